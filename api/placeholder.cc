@@ -1,0 +1,1 @@
+// Removed once the folder has real sources; CMake needs one source per library.
