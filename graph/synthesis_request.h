@@ -1,0 +1,140 @@
+// Synthesis requests and reports: what a user asks for ("walk along this floor
+// polyline", "be at this pose at t = 2 s", "last exactly 8 s") and what the
+// synthesis says it did. Plain data; Synthesize (synthesis.h) consumes it.
+//
+// Frames and units: floor positions are (x, z) in the graph's file units (Y up,
+// floor = XZ plane), in the world frame of the output clip. Headings are yaw
+// angles in radians, atan2(fx, fz): 0 faces +Z, positive turns toward +X (see
+// core/floor_transform.h). Times are seconds from the first output frame.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/motion.h"
+#include "core/result.h"
+#include "graph/motion_graph.h"
+#include "graph/walk.h"
+
+namespace mg::graph {
+
+// Where the walk starts: a clip and frame of the graph (the node at or after
+// that frame on that clip). frame = -1: the first node of that clip.
+struct StartSpec {
+  std::string clip;
+  int frame = -1;
+};
+
+// Pass through frame `frame` of clip `clip` (the graph frame nearest it: the
+// output frame that plays that clip frame, or the nearest one on that clip) at
+// time time_s +- tolerance_s. Several pose constraints are met in time order.
+struct PoseConstraint {
+  std::string clip;
+  int frame = 0;
+  double time_s = 0;
+  double tolerance_s = 0.2;
+};
+
+// Be at `position` (world floor, file units) at time time_s (the output frame
+// nearest it), within `tolerance` (file units; < 0 means 0.25 body length, the
+// skeleton's CharacteristicLength()), optionally facing facing_rad (world
+// heading) within facing_tolerance_rad.
+struct LocationConstraint {
+  Eigen::Vector2d position{0, 0};
+  double time_s = 0;
+  double tolerance = -1;
+  std::optional<double> facing_rad;
+  double facing_tolerance_rad = 0.5;
+};
+
+struct SynthesisRequest {
+  // Floor polyline (x, z), file units, world. >= 2 points unless other
+  // constraints (poses, locations, duration) drive the walk; then it may be empty.
+  std::vector<Eigen::Vector2d> path;
+  std::optional<StartSpec> start;                 // default: graph.default_start_node()
+  // Where the start node's first floor sample is placed and which way it faces.
+  // Defaults: path[0] (origin without a path), facing along the first segment
+  // (the start clip's own heading without a path).
+  std::optional<Eigen::Vector2d> start_position;
+  std::optional<double> start_heading_rad;
+  uint64_t seed = 0;                              // breaks exact ties reproducibly
+  std::vector<PoseConstraint> poses;
+  std::vector<LocationConstraint> locations;
+  std::optional<double> duration_s;               // total duration exactly T (+- one output frame)
+  double fps = 0;                                 // output frame rate; 0 = the graph's
+  int deadline_ms = 2000;                         // search deadline, wall clock (the server caps it)
+  long long max_expansions = 2'000'000;           // search node-expansion budget
+  double horizon_s = 3.0;                         // optimisation horizon: how deep each search round looks
+  double commit_s = 1.0;                          // keep this much of each round's best walk, then repeat
+  bool foot_cleanup = true;                       // foot-skate cleanup in the renderer
+};
+
+// One piece of the output: frames [begin, end) of clip `clip` in graph frames
+// (the graph's frame rate); transition = a blended transition window leaving
+// `clip` at `begin`.
+struct SegmentInfo {
+  std::string clip;
+  int begin = 0, end = 0;
+  bool transition = false;
+};
+
+// How well one constraint was met. kind: "pose", "location", "facing",
+// "duration", "path"; index into the request's list of that kind. error: seconds
+// off the window (pose), file units (location), radians (facing), seconds
+// (duration), progress shortfall (path).
+struct ConstraintError {
+  std::string kind;
+  int index = 0;
+  double error = 0;
+  bool satisfied = false;
+  std::string detail;
+};
+
+struct SearchStats {
+  long long expanded = 0;     // search nodes expanded (all rounds)
+  double seconds = 0;         // wall-clock search time
+  bool deadline_hit = false;  // stopped by deadline_ms: the walk is the best found so far
+  bool budget_hit = false;    // stopped by max_expansions: the walk is the best found so far
+  int rounds = 0;             // horizon rounds (path following) / search passes (constraints)
+};
+
+struct SynthesisReport {
+  std::vector<SegmentInfo> segments;
+  int transitions_used = 0;
+  int frames = 0;              // output frames
+  double duration_s = 0;       // (frames - 1) / fps
+  double fps = 0;              // output frame rate
+  // Path following (0 without a path), file units: per output frame, distance
+  // between the character's floor position and the polyline point at the same
+  // arc length; final_distance = |last position - last path point|.
+  double path_error_mean = 0, path_error_max = 0, final_distance = 0;
+  double path_error_mean_bh = 0, path_error_max_bh = 0;   // the same in body lengths (Skeleton::CharacteristicLength)
+  double progress = 0;         // covered arc length / polyline length, 0..1
+  SearchStats search;
+  std::vector<ConstraintError> constraints;
+  std::vector<std::string> warnings;
+};
+
+struct SynthesisResult {
+  core::Motion motion;
+  SynthesisReport report;
+  Walk walk;
+};
+
+// Checks a request against a graph; the error message names the field:
+// "path: expected at least 2 points, got 1", "path[3]: not finite",
+// "start.clip: unknown clip 'x'", "poses[0].frame: 900 outside clip '07_01' (0..95)".
+Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request);
+
+// Validates, searches a walk (path following and/or constraints), renders it and
+// reports. kInvalidArgument for a bad request, kUnsatisfiable when a constraint
+// cannot be met (the message names it and the best error reached), kCancelled
+// when *cancel becomes true.
+Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,
+                                   const std::atomic<bool>* cancel = nullptr);
+
+}  // namespace mg::graph
