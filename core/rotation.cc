@@ -43,30 +43,42 @@ Eigen::Quaterniond EulerToQuaternion(const Eigen::Vector3d& a, const EulerOrder&
   return q.normalized();
 }
 
-Eigen::Vector3d MatrixToEuler(const Eigen::Matrix3d& R, const EulerOrder& o) {
-  const int i = o.axes[0], j = o.axes[1];
-  const double eps = 1e-9;
-  if (!o.proper()) {
-    const int k = o.axes[2];
-    const double s = Parity(i, j);
-    const double sb = std::clamp(s * R(i, k), -1.0, 1.0);
-    const double b = std::asin(sb);
-    if (std::abs(sb) < 1.0 - eps) {
-      return {std::atan2(-s * R(j, k), R(k, k)), b, std::atan2(-s * R(i, j), R(i, i))};
-    }
-    // Gimbal lock: R = R_i(a) R_j(b) with c = 0.
-    return {std::atan2(s * R(k, j), R(j, j)), b, 0.0};
-  }
-  // Proper Euler (i, j, i): k is the remaining axis.
-  const int k = 3 - i - j;
+namespace {
+// Below this |cos b| (Tait-Bryan) or |sin b| (proper) the matrix is treated as exactly
+// gimbal-locked: only a +- c is defined and the caller chooses c. Above it the
+// general branch stays accurate because c is solved from R_i(a)^T R (see below),
+// which absorbs any error in the ill-conditioned a.
+constexpr double kLockEps = 1e-14;
+
+// The first angle given the third one, for a locked matrix (or any matrix):
+// N = R * R_third(c)^T = R_i(a) R_j(b) and column j of R_i(a) R_j(b) is R_i(a) e_j.
+double FirstAngleGivenThird(const Eigen::Matrix3d& R, const EulerOrder& o, double c) {
+  const int i = o.axes[0], j = o.axes[1], k = 3 - i - j;
   const double s = Parity(i, j);
-  const double cb = std::clamp(R(i, i), -1.0, 1.0);
-  const double b = std::acos(cb);
-  if (std::abs(cb) < 1.0 - eps) {
-    return {std::atan2(R(j, i), -s * R(k, i)), b, std::atan2(R(i, j), s * R(i, k))};
-  }
-  // b = 0 or pi: R = R_i(a) R_j(b), c = 0.
-  return {std::atan2(-s * R(j, k), R(j, j)), b, 0.0};
+  const Eigen::Vector3d col = R * AxisRotation(o.axes[2], c).transpose().col(j);
+  return std::atan2(s * col[k], col[j]);
+}
+
+bool Locked(const Eigen::Matrix3d& R, const EulerOrder& o) {
+  const int i = o.axes[0], j = o.axes[1], k = 3 - i - j;
+  // Tait-Bryan: |cos b| = |(R(i,i), R(i,j))|; proper: |sin b| = |(R(i,j), R(i,k))|.
+  return o.proper() ? std::hypot(R(i, j), R(i, k)) < kLockEps : std::hypot(R(i, i), R(i, j)) < kLockEps;
+}
+}  // namespace
+
+Eigen::Vector3d MatrixToEuler(const Eigen::Matrix3d& R, const EulerOrder& o) {
+  const int i = o.axes[0], j = o.axes[1], k = 3 - i - j;
+  const double s = Parity(i, j);
+  // b from atan2 of two exact entries (no asin/acos precision loss near the lock).
+  const double b = o.proper() ? std::atan2(std::hypot(R(i, j), R(i, k)), R(i, i))
+                              : std::atan2(s * R(i, k), std::hypot(R(i, i), R(i, j)));
+  if (Locked(R, o)) return {FirstAngleGivenThird(R, o, 0.0), b, 0.0};
+  // a from the column that does not depend on c, then c from M = R_i(a)^T R, whose
+  // row j is row j of R_third(c) (R_j(b) fixes axis j) whatever the precision of a.
+  const double a = o.proper() ? std::atan2(R(j, i), -s * R(k, i)) : std::atan2(-s * R(j, k), R(k, k));
+  const Eigen::RowVector3d mj = AxisRotation(i, a).col(j).transpose() * R;  // row j of R_i(a)^T R
+  const double c = o.proper() ? std::atan2(-s * mj[k], mj[j]) : std::atan2(s * mj[i], mj[j]);
+  return {a, b, c};
 }
 
 double WrapAngle(double a) {
@@ -77,6 +89,8 @@ double WrapAngle(double a) {
 
 Eigen::Vector3d MatrixToEulerNear(const Eigen::Matrix3d& R, const EulerOrder& o, const Eigen::Vector3d& prev) {
   Eigen::Vector3d e1 = MatrixToEuler(R, o);
+  // At an exact lock only a +- c is defined: keep c where it was and solve a.
+  if (Locked(R, o)) e1 = {FirstAngleGivenThird(R, o, prev[2]), e1[1], prev[2]};
   // The other solution: (a + pi, pi - b, c + pi) for Tait-Bryan, (a + pi, -b, c + pi) for proper.
   Eigen::Vector3d e2 = o.proper() ? Eigen::Vector3d(e1[0] + kPi, -e1[1], e1[2] + kPi)
                                   : Eigen::Vector3d(e1[0] + kPi, kPi - e1[1], e1[2] + kPi);
@@ -144,19 +158,15 @@ Eigen::Vector3d LogQuat(const Eigen::Quaterniond& qin) {
 
 Eigen::Quaterniond Slerp(const Eigen::Quaterniond& a, const Eigen::Quaterniond& bin, double t) {
   Eigen::Quaterniond b = bin;
-  double d = a.dot(b);
-  if (d < 0) {  // shortest arc
-    b.coeffs() = -b.coeffs();
-    d = -d;
-  }
-  if (d > 0.9995) {
-    Eigen::Quaterniond r;
+  if (a.dot(b) < 0) b.coeffs() = -b.coeffs();  // shortest arc
+  // Arc angle on the unit 3-sphere from atan2 (acos of the dot loses ~1e-8 rad near 0).
+  const double phi = 2.0 * std::atan2((a.coeffs() - b.coeffs()).norm(), (a.coeffs() + b.coeffs()).norm());
+  Eigen::Quaterniond r;
+  if (phi < 1e-9) {  // nlerp is exact to O(phi^3) here and avoids 0/0
     r.coeffs() = (1 - t) * a.coeffs() + t * b.coeffs();
     return r.normalized();
   }
-  const double phi = std::acos(std::clamp(d, -1.0, 1.0));
   const double s = std::sin(phi);
-  Eigen::Quaterniond r;
   r.coeffs() = (std::sin((1 - t) * phi) / s) * a.coeffs() + (std::sin(t * phi) / s) * b.coeffs();
   return r.normalized();
 }
@@ -165,9 +175,13 @@ Eigen::Matrix3d SlerpMatrix(const Eigen::Matrix3d& R1, const Eigen::Matrix3d& R2
   return R1 * ExpMap(t * LogMap(R1.transpose() * R2));
 }
 
-double AngleBetween(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
-  const double d = std::min(1.0, std::abs(a.normalized().dot(b.normalized())));
-  return 2.0 * std::acos(d);
+double AngleBetween(const Eigen::Quaterniond& ain, const Eigen::Quaterniond& bin) {
+  const Eigen::Vector4d a = ain.coeffs().normalized();
+  Eigen::Vector4d b = bin.coeffs().normalized();
+  if (a.dot(b) < 0) b = -b;
+  // Rotation angle = 2 * (angle between the unit 4-vectors) = 4 * atan2(|a-b|, |a+b|):
+  // accurate for tiny angles too (2 acos(dot) is off by ~3e-8 rad there).
+  return 4.0 * std::atan2((a - b).norm(), (a + b).norm());
 }
 
 Eigen::Quaterniond YawRotation(double yaw) { return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY())); }
