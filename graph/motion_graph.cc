@@ -1,0 +1,257 @@
+#include "graph/motion_graph.h"
+
+#include <algorithm>
+#include <boost/graph/adjacency_list.hpp>
+#include <boost/graph/strong_components.hpp>
+#include <cmath>
+#include <map>
+#include <string>
+#include <tuple>
+
+#include "core/rotation.h"
+
+namespace mg::graph {
+namespace {
+
+FloorSample Transform(const core::FloorTransform& T, const FloorSample& s) {
+  return {core::ApplyXZ(T, s.position), core::ApplyToHeading(T, s.heading)};
+}
+
+FloorSample SampleOf(const core::FloorTrajectory& f, int frame) { return {f.position[frame], f.heading[frame]}; }
+
+// Choice-point structure for a set of transitions: per clip, sorted node frames.
+struct Layout {
+  std::vector<std::vector<int>> frames;  // per clip
+  std::vector<int> first_node;           // per clip, index of its first node
+  int num_nodes = 0;
+  int NodeOf(int clip, int frame) const {
+    const auto& f = frames[clip];
+    auto it = std::lower_bound(f.begin(), f.end(), frame);
+    return first_node[clip] + static_cast<int>(it - f.begin());
+  }
+};
+
+Layout MakeLayout(const MotionDatabase& db, const std::vector<Transition>& ts) {
+  Layout l;
+  l.frames.assign(db.num_clips(), {});
+  for (const Transition& t : ts) {
+    l.frames[t.from_clip].push_back(t.from_frame);
+    l.frames[t.to_clip].push_back(t.to_frame + 1);
+  }
+  l.first_node.resize(db.num_clips());
+  for (int c = 0; c < db.num_clips(); ++c) {
+    auto& f = l.frames[c];
+    std::sort(f.begin(), f.end());
+    f.erase(std::unique(f.begin(), f.end()), f.end());
+    l.first_node[c] = l.num_nodes;
+    l.num_nodes += static_cast<int>(f.size());
+  }
+  return l;
+}
+
+}  // namespace
+
+Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<const MotionDatabase> database,
+                                                              std::vector<Transition> candidates,
+                                                              const GraphAssemblyOptions& options) {
+  if (!database || database->num_clips() == 0)
+    return MakeError(ErrorCode::kInvalidArgument, "graph: empty database");
+  const MotionDatabase& db = *database;
+  if (db.floor.size() != db.clips.size())
+    return MakeError(ErrorCode::kFailedPrecondition, "graph: database not finalized");
+  const int k = options.window_frames;
+  if (k < 1) return MakeError(ErrorCode::kInvalidArgument, "graph: window_frames must be >= 1, got " + std::to_string(k));
+  for (size_t n = 0; n < candidates.size(); ++n) {
+    const Transition& t = candidates[n];
+    auto bad = [&](const std::string& what) {
+      return MakeError(ErrorCode::kInvalidArgument, "graph: transition " + std::to_string(n) + ": " + what);
+    };
+    if (t.from_clip < 0 || t.from_clip >= db.num_clips() || t.to_clip < 0 || t.to_clip >= db.num_clips())
+      return bad("clip index out of range");
+    if (t.from_frame < 0 || t.from_frame + k > db.clips[t.from_clip].num_frames())
+      return bad("leaving frame " + std::to_string(t.from_frame) + " leaves no room for a " + std::to_string(k) +
+                 "-frame window in clip '" + db.sources[t.from_clip].name + "'");
+    if (t.to_frame - k + 1 < 0 || t.to_frame + 1 >= db.clips[t.to_clip].num_frames())
+      return bad("arriving frame " + std::to_string(t.to_frame) + " out of range in clip '" +
+                 db.sources[t.to_clip].name + "'");
+    if (!std::isfinite(t.cost) || !std::isfinite(t.align.theta) || !std::isfinite(t.align.tx) ||
+        !std::isfinite(t.align.tz))
+      return bad("non-finite cost or alignment");
+  }
+  const int candidate_count = static_cast<int>(candidates.size());
+
+  // Prune to the largest strongly connected component; repeat until stable (a
+  // second pass only merges split points of dropped transitions).
+  using BGraph = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
+  std::vector<Transition> kept = std::move(candidates);
+  for (int pass = 0; pass < 4; ++pass) {
+    Layout l = MakeLayout(db, kept);
+    BGraph g(l.num_nodes);
+    std::vector<int> node_clip(l.num_nodes), node_frame(l.num_nodes);
+    for (int c = 0; c < db.num_clips(); ++c)
+      for (size_t q = 0; q < l.frames[c].size(); ++q) {
+        const int n = l.first_node[c] + static_cast<int>(q);
+        node_clip[n] = c;
+        node_frame[n] = l.frames[c][q];
+        if (q + 1 < l.frames[c].size()) boost::add_edge(n, n + 1, g);
+      }
+    for (const Transition& t : kept)
+      boost::add_edge(l.NodeOf(t.from_clip, t.from_frame), l.NodeOf(t.to_clip, t.to_frame + 1), g);
+    std::vector<int> comp(l.num_nodes);
+    const int num_comp = l.num_nodes ? boost::strong_components(g, comp.data()) : 0;
+    // Size of a component = frames covered by its clip edges (both ends inside).
+    std::vector<long> frames_in(num_comp, 0);
+    std::vector<int> has_transition(num_comp, 0);
+    for (int n = 0; n + 1 < l.num_nodes; ++n)
+      if (node_clip[n] == node_clip[n + 1] && comp[n] == comp[n + 1]) frames_in[comp[n]] += node_frame[n + 1] - node_frame[n];
+    for (const Transition& t : kept) {
+      const int a = l.NodeOf(t.from_clip, t.from_frame), b = l.NodeOf(t.to_clip, t.to_frame + 1);
+      if (comp[a] == comp[b]) {
+        has_transition[comp[a]] = 1;
+        frames_in[comp[a]] += k;
+      }
+    }
+    int best = -1;
+    for (int c = 0; c < num_comp; ++c)
+      if (has_transition[c] && (best < 0 || frames_in[c] > frames_in[best])) best = c;
+    if (best < 0)
+      return MakeError(ErrorCode::kUnsatisfiable,
+                       "graph: no usable strongly connected component: " + std::to_string(candidate_count) +
+                           " candidate transitions, none on a cycle; try a larger threshold");
+    std::vector<Transition> next;
+    for (const Transition& t : kept)
+      if (comp[l.NodeOf(t.from_clip, t.from_frame)] == best && comp[l.NodeOf(t.to_clip, t.to_frame + 1)] == best)
+        next.push_back(t);
+    bool all_in = next.size() == kept.size();
+    if (all_in)
+      for (int n = 0; n < l.num_nodes; ++n) all_in = all_in && comp[n] == best;
+    kept = std::move(next);
+    if (all_in) break;
+  }
+
+  // Freeze into CSR arrays.
+  auto graph = std::shared_ptr<MotionGraph>(new MotionGraph());
+  MotionGraph& mg = *graph;
+  mg.database_ = database;
+  mg.window_frames_ = k;
+  std::sort(kept.begin(), kept.end(), [](const Transition& a, const Transition& b) {
+    return std::tie(a.from_clip, a.from_frame, a.to_clip, a.to_frame) < std::tie(b.from_clip, b.from_frame, b.to_clip, b.to_frame);
+  });
+  mg.transitions_ = kept;
+  Layout l = MakeLayout(db, kept);
+  for (int c = 0; c < db.num_clips(); ++c)
+    for (int f : l.frames[c]) mg.nodes_.push_back({c, f});
+
+  auto add_samples = [&](Edge& e, const std::vector<FloorSample>& s, const FloorSample& next) {
+    e.samples_offset = static_cast<int>(mg.samples_.size());
+    e.num_frames = static_cast<int>(s.size());
+    double len = 0;
+    for (size_t q = 0; q < s.size(); ++q)
+      len += ((q + 1 < s.size() ? s[q + 1].position : next.position) - s[q].position).norm();
+    e.length = len;
+    mg.samples_.insert(mg.samples_.end(), s.begin(), s.end());
+    mg.next_samples_.push_back(next);
+  };
+
+  // Out-edges grouped by source node: clip edge first, then transitions in sorted order.
+  std::vector<std::vector<int>> trans_from(l.num_nodes);
+  for (size_t t = 0; t < kept.size(); ++t) trans_from[l.NodeOf(kept[t].from_clip, kept[t].from_frame)].push_back(int(t));
+  std::vector<FloorSample> buf;
+  for (int n = 0; n < l.num_nodes; ++n) {
+    const Node nd = mg.nodes_[n];
+    const auto& fl = db.floor[nd.clip];
+    if (n + 1 < l.num_nodes && mg.nodes_[n + 1].clip == nd.clip) {
+      Edge e;
+      e.source = n;
+      e.target = n + 1;
+      e.kind = EdgeKind::kClip;
+      e.clip = nd.clip;
+      e.begin = nd.frame;
+      e.end = mg.nodes_[n + 1].frame;
+      buf.clear();
+      for (int f = e.begin; f < e.end; ++f) buf.push_back(SampleOf(fl, f));
+      add_samples(e, buf, SampleOf(fl, e.end));
+      mg.edges_.push_back(e);
+    }
+    for (int ti : trans_from[n]) {
+      const Transition& t = kept[ti];
+      Edge e;
+      e.source = n;
+      e.target = l.NodeOf(t.to_clip, t.to_frame + 1);
+      e.kind = EdgeKind::kTransition;
+      e.clip = t.from_clip;
+      e.begin = t.from_frame;
+      e.end = t.from_frame + k;
+      e.transition = ti;
+      e.cost = t.cost;
+      e.frame_change = t.align;
+      const auto& fb = db.floor[t.to_clip];
+      buf.clear();
+      for (int p = 0; p < k; ++p) {
+        const double a = KovarAlpha(p, k);
+        const FloorSample sa = SampleOf(fl, t.from_frame + p);
+        const FloorSample sb = Transform(t.align, SampleOf(fb, t.to_frame - k + 1 + p));
+        buf.push_back({a * sa.position + (1 - a) * sb.position,
+                       sa.heading + (1 - a) * core::WrapAngle(sb.heading - sa.heading)});
+      }
+      add_samples(e, buf, Transform(t.align, SampleOf(fb, t.to_frame + 1)));
+      mg.edges_.push_back(e);
+    }
+  }
+  // CSR (edges are already grouped by source in order).
+  const int nn = l.num_nodes, ne = static_cast<int>(mg.edges_.size());
+  mg.out_offsets_.assign(nn + 1, 0);
+  mg.in_offsets_.assign(nn + 1, 0);
+  for (const Edge& e : mg.edges_) {
+    ++mg.out_offsets_[e.source + 1];
+    ++mg.in_offsets_[e.target + 1];
+  }
+  for (int n = 0; n < nn; ++n) {
+    mg.out_offsets_[n + 1] += mg.out_offsets_[n];
+    mg.in_offsets_[n + 1] += mg.in_offsets_[n];
+  }
+  mg.out_ids_.resize(ne);
+  mg.in_ids_.resize(ne);
+  std::vector<int> out_fill(mg.out_offsets_.begin(), mg.out_offsets_.end() - 1);
+  std::vector<int> in_fill(mg.in_offsets_.begin(), mg.in_offsets_.end() - 1);
+  for (int e = 0; e < ne; ++e) {
+    mg.out_ids_[out_fill[mg.edges_[e].source]++] = e;
+    mg.in_ids_[in_fill[mg.edges_[e].target]++] = e;
+  }
+
+  // Stats and default start.
+  GraphStats& st = mg.stats_;
+  st.clips_in = db.num_clips();
+  st.frames_in = db.num_frames();
+  st.candidate_transitions = candidate_count;
+  st.transitions = static_cast<int>(kept.size());
+  st.nodes = nn;
+  st.edges = ne;
+  std::vector<int> clip_frames(db.num_clips(), 0);
+  for (const Edge& e : mg.edges_)
+    if (e.kind == EdgeKind::kClip) clip_frames[e.clip] += e.num_frames;
+  for (int c = 0; c < db.num_clips(); ++c) {
+    st.frames_kept += clip_frames[c];
+    st.clips_kept += clip_frames[c] > 0;
+  }
+  st.scc_share = st.frames_in ? static_cast<double>(st.frames_kept) / st.frames_in : 0;
+  const int best_clip = static_cast<int>(std::max_element(clip_frames.begin(), clip_frames.end()) - clip_frames.begin());
+  mg.default_start_ = l.frames[best_clip].empty() ? 0 : l.first_node[best_clip];
+  return std::shared_ptr<const MotionGraph>(graph);
+}
+
+int MotionGraph::FindNode(int clip, int frame) const {
+  auto it = std::lower_bound(nodes_.begin(), nodes_.end(), Node{clip, frame},
+                             [](const Node& a, const Node& b) { return std::tie(a.clip, a.frame) < std::tie(b.clip, b.frame); });
+  return it != nodes_.end() && it->clip == clip && it->frame == frame ? static_cast<int>(it - nodes_.begin()) : -1;
+}
+
+int MotionGraph::NodeAtOrBefore(int clip, int frame) const {
+  auto it = std::upper_bound(nodes_.begin(), nodes_.end(), Node{clip, frame},
+                             [](const Node& a, const Node& b) { return std::tie(a.clip, a.frame) < std::tie(b.clip, b.frame); });
+  if (it == nodes_.begin()) return -1;
+  --it;
+  return it->clip == clip ? static_cast<int>(it - nodes_.begin()) : -1;
+}
+
+}  // namespace mg::graph
