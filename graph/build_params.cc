@@ -1,0 +1,66 @@
+#include "graph/build_params.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace mg::graph {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+Error OutOfRange(const char* field, const std::string& range, double got) {
+  return MakeError(ErrorCode::kInvalidArgument,
+                   std::string("params.") + field + ": expected " + range + ", got " + Num(got));
+}
+
+}  // namespace
+
+const char* BuildModeName(BuildMode mode) {
+  switch (mode) {
+    case BuildMode::kAuto: return "auto";
+    case BuildMode::kDense: return "dense";
+    case BuildMode::kCandidates: return "candidates";
+  }
+  return "auto";
+}
+
+std::optional<BuildMode> ParseBuildMode(std::string_view name) {
+  if (name == "auto") return BuildMode::kAuto;
+  if (name == "dense") return BuildMode::kDense;
+  if (name == "candidates") return BuildMode::kCandidates;
+  return std::nullopt;
+}
+
+int BuildParams::window_frames() const {
+  const double k = std::round(window_s * fps);
+  if (!(k >= 1)) return 1;
+  return k > 1e6 ? 1000000 : static_cast<int>(k);
+}
+
+int BuildParams::min_clip_frames_used() const {
+  return min_clip_frames > 0 ? min_clip_frames : 2 * window_frames() + 1;
+}
+
+Status ValidateBuildParams(const BuildParams& p) {
+  if (!(p.fps >= 1 && p.fps <= 240)) return OutOfRange("fps", "1..240", p.fps);
+  if (!(p.window_s > 0 && p.window_s <= 5)) return OutOfRange("window_s", "a duration in (0, 5] seconds", p.window_s);
+  if (std::round(p.window_s * p.fps) < 1)
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "params.window_s: expected at least one frame at " + Num(p.fps) + " fps (>= " +
+                         Num(0.5 / p.fps) + " s), got " + Num(p.window_s));
+  if (p.threshold && !(*p.threshold > 0 && *p.threshold <= 10))
+    return OutOfRange("threshold", "a relative distance in (0, 10] or auto", *p.threshold);
+  if (!(p.dense_limit_frames >= 2 && p.dense_limit_frames <= 10'000'000))
+    return OutOfRange("dense_limit_frames", "2..10000000", p.dense_limit_frames);
+  if (!(p.knn >= 1 && p.knn <= 1024)) return OutOfRange("knn", "1..1024", p.knn);
+  if (!(p.min_clip_frames >= 0 && p.min_clip_frames <= 1'000'000))
+    return OutOfRange("min_clip_frames", "0 (auto) or up to 1000000", p.min_clip_frames);
+  if (!(p.image_size >= 16 && p.image_size <= 16384)) return OutOfRange("image_size", "16..16384", p.image_size);
+  return Status::Ok();
+}
+
+}  // namespace mg::graph

@@ -1,0 +1,721 @@
+#include "graph/graph_file.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <optional>
+#include <system_error>
+#include <utility>
+#include <vector>
+
+#include "core/file_io.h"
+
+namespace mg::graph {
+namespace {
+
+constexpr char kMagic[8] = {'M', 'O', 'G', 'R', 'A', 'P', 'H', '\0'};
+
+constexpr uint32_t Tag(const char (&s)[5]) {
+  return uint32_t(uint8_t(s[0])) | uint32_t(uint8_t(s[1])) << 8 | uint32_t(uint8_t(s[2])) << 16 |
+         uint32_t(uint8_t(s[3])) << 24;
+}
+constexpr uint32_t kTagParams = Tag("PARM");
+constexpr uint32_t kTagSkeleton = Tag("SKEL");
+constexpr uint32_t kTagClips = Tag("CLIP");
+constexpr uint32_t kTagTransitions = Tag("TRAN");
+constexpr uint32_t kTagStats = Tag("STAT");
+
+std::string TagName(uint32_t tag) {
+  std::string s;
+  for (int b = 0; b < 4; ++b) {
+    const char c = static_cast<char>((tag >> (8 * b)) & 0xff);
+    s += (c >= 0x20 && c < 0x7f) ? c : '?';
+  }
+  return s;
+}
+
+// ---------------------------------------------------------------- encoding
+
+class Writer {
+ public:
+  void U8(uint8_t v) { buf_.push_back(static_cast<char>(v)); }
+  void U32(uint32_t v) {
+    for (int b = 0; b < 4; ++b) buf_.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
+  }
+  void U64(uint64_t v) {
+    for (int b = 0; b < 8; ++b) buf_.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
+  }
+  void I32(int32_t v) { U32(static_cast<uint32_t>(v)); }
+  void I64(int64_t v) { U64(static_cast<uint64_t>(v)); }
+  void F32(float v) { U32(std::bit_cast<uint32_t>(v)); }
+  void F64(double v) { U64(std::bit_cast<uint64_t>(v)); }
+  void Str(std::string_view s) {
+    U32(static_cast<uint32_t>(s.size()));
+    buf_.append(s.data(), s.size());
+  }
+  void Bytes(std::string_view s) { buf_.append(s.data(), s.size()); }
+  void Section(uint32_t tag, const Writer& content) {
+    U32(tag);
+    U64(content.buf_.size());
+    buf_.append(content.buf_);
+  }
+  size_t size() const { return buf_.size(); }
+  std::string& str() { return buf_; }
+  const std::string& str() const { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+// Key/value records (see graph_file.h).
+enum KvType : uint8_t { kI64 = 0, kF64 = 1, kStr = 2, kStrList = 3, kF64List = 4 };
+
+class KvWriter {
+ public:
+  void I64(std::string_view k, int64_t v) { Key(k, kI64).I64(v); }
+  void F64(std::string_view k, double v) { Key(k, kF64).F64(v); }
+  void Str(std::string_view k, std::string_view v) { Key(k, kStr).Str(v); }
+  void StrList(std::string_view k, const std::vector<std::string>& v) {
+    Writer& w = Key(k, kStrList);
+    w.U32(static_cast<uint32_t>(v.size()));
+    for (const auto& s : v) w.Str(s);
+  }
+  void F64List(std::string_view k, const std::vector<double>& v) {
+    Writer& w = Key(k, kF64List);
+    w.U32(static_cast<uint32_t>(v.size()));
+    for (double d : v) w.F64(d);
+  }
+  Writer Finish() const {
+    Writer out;
+    out.U32(count_);
+    out.Bytes(body_.str());
+    return out;
+  }
+
+ private:
+  Writer& Key(std::string_view k, KvType t) {
+    ++count_;
+    body_.Str(k);
+    body_.U8(t);
+    return body_;
+  }
+  Writer body_;
+  uint32_t count_ = 0;
+};
+
+// ---------------------------------------------------------------- decoding
+
+// Bounded reader: every read checks the remaining bytes; the first failure sticks
+// (later reads return zeros) and is reported by error().
+class Reader {
+ public:
+  explicit Reader(std::string_view data) : data_(data) {}
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+  size_t remaining() const { return data_.size() - pos_; }
+  void Fail(std::string msg) {
+    if (error_.empty()) error_ = std::move(msg);
+  }
+
+  uint8_t U8() { return static_cast<uint8_t>(Take(1)[0]); }
+  uint32_t U32() {
+    const char* p = Take(4);
+    uint32_t v = 0;
+    for (int b = 0; b < 4; ++b) v |= uint32_t(uint8_t(p[b])) << (8 * b);
+    return v;
+  }
+  uint64_t U64() {
+    const char* p = Take(8);
+    uint64_t v = 0;
+    for (int b = 0; b < 8; ++b) v |= uint64_t(uint8_t(p[b])) << (8 * b);
+    return v;
+  }
+  int32_t I32() { return static_cast<int32_t>(U32()); }
+  int64_t I64() { return static_cast<int64_t>(U64()); }
+  float F32() { return std::bit_cast<float>(U32()); }
+  double F64() { return std::bit_cast<double>(U64()); }
+  std::string Str(size_t max_len = size_t{1} << 20) {
+    const uint32_t n = U32();
+    if (!ok()) return {};
+    if (n > max_len) {
+      Fail("string of " + std::to_string(n) + " bytes, expected at most " + std::to_string(max_len));
+      return {};
+    }
+    const char* p = Take(n);
+    return ok() ? std::string(p, n) : std::string();
+  }
+  std::string_view View(size_t n) {
+    const char* p = Take(n);
+    return ok() ? std::string_view(p, n) : std::string_view();
+  }
+  // A count of items that each take at least min_item_bytes: refused when the remaining
+  // bytes cannot hold them, so no allocation ever exceeds the input.
+  size_t Count(const char* what, size_t min_item_bytes) {
+    const uint32_t n = U32();
+    if (!ok()) return 0;
+    if (min_item_bytes > 0 && n > remaining() / min_item_bytes) {
+      Fail(std::string(what) + ": count " + std::to_string(n) + " needs at least " +
+           std::to_string(static_cast<unsigned long long>(n) * min_item_bytes) + " bytes, " +
+           std::to_string(remaining()) + " left");
+      return 0;
+    }
+    return n;
+  }
+
+ private:
+  static constexpr char kZeros[8] = {};
+  const char* Take(size_t n) {
+    if (!ok()) return kZeros;
+    if (n > remaining()) {
+      Fail("truncated: needs " + std::to_string(n) + " more bytes, " + std::to_string(remaining()) + " left");
+      return n <= sizeof(kZeros) ? kZeros : nullptr;
+    }
+    const char* p = data_.data() + pos_;
+    pos_ += n;
+    return p;
+  }
+  std::string_view data_;
+  size_t pos_ = 0;
+  std::string error_;
+};
+
+struct KvValue {
+  uint8_t type = kI64;
+  int64_t i = 0;
+  double f = 0;
+  std::string s;
+  std::vector<std::string> strs;
+  std::vector<double> nums;
+};
+
+class KvMap {
+ public:
+  static std::optional<KvMap> Parse(Reader& r) {
+    KvMap m;
+    const size_t n = r.Count("records", 5);
+    for (size_t q = 0; q < n && r.ok(); ++q) {
+      std::string key = r.Str(256);
+      KvValue v;
+      v.type = r.U8();
+      switch (v.type) {
+        case kI64: v.i = r.I64(); break;
+        case kF64: v.f = r.F64(); break;
+        case kStr: v.s = r.Str(); break;
+        case kStrList: {
+          const size_t c = r.Count("string list", 4);
+          for (size_t k = 0; k < c && r.ok(); ++k) v.strs.push_back(r.Str());
+          break;
+        }
+        case kF64List: {
+          const size_t c = r.Count("number list", 8);
+          for (size_t k = 0; k < c && r.ok(); ++k) v.nums.push_back(r.F64());
+          break;
+        }
+        default: r.Fail("record '" + key + "': unknown type " + std::to_string(v.type)); break;
+      }
+      if (r.ok()) m.values_[std::move(key)] = std::move(v);
+    }
+    if (!r.ok()) return std::nullopt;
+    return m;
+  }
+  // Typed lookups: a missing key leaves *out unchanged; a key of the wrong type is an error.
+  void Get(std::string_view k, int64_t* out) { Fetch(k, kI64, [&](const KvValue& v) { *out = v.i; }); }
+  void Get(std::string_view k, int* out) {
+    Fetch(k, kI64, [&](const KvValue& v) {
+      if (v.i < INT32_MIN || v.i > INT32_MAX) error_ = std::string(k) + ": " + std::to_string(v.i) + " out of range";
+      else *out = static_cast<int>(v.i);
+    });
+  }
+  void Get(std::string_view k, long long* out) { Fetch(k, kI64, [&](const KvValue& v) { *out = v.i; }); }
+  void Get(std::string_view k, bool* out) { Fetch(k, kI64, [&](const KvValue& v) { *out = v.i != 0; }); }
+  void Get(std::string_view k, double* out) { Fetch(k, kF64, [&](const KvValue& v) { *out = v.f; }); }
+  void Get(std::string_view k, std::string* out) { Fetch(k, kStr, [&](const KvValue& v) { *out = v.s; }); }
+  void Get(std::string_view k, std::vector<std::string>* out) {
+    Fetch(k, kStrList, [&](const KvValue& v) { *out = v.strs; });
+  }
+  void Get(std::string_view k, std::vector<double>* out) { Fetch(k, kF64List, [&](const KvValue& v) { *out = v.nums; }); }
+  bool Has(std::string_view k) const { return values_.count(std::string(k)) > 0; }
+  const std::string& error() const { return error_; }
+
+ private:
+  template <class F>
+  void Fetch(std::string_view k, uint8_t type, F&& f) {
+    auto it = values_.find(std::string(k));
+    if (it == values_.end()) return;
+    if (it->second.type != type) {
+      if (error_.empty()) error_ = "record '" + std::string(k) + "': type " + std::to_string(it->second.type) +
+                                   ", expected " + std::to_string(type);
+      return;
+    }
+    f(it->second);
+  }
+  std::map<std::string, KvValue> values_;
+  std::string error_;
+};
+
+// ---------------------------------------------------------------- sections
+
+Writer EncodeParams(const BuildParams& p) {
+  KvWriter kv;
+  kv.F64("fps", p.fps);
+  kv.F64("window_s", p.window_s);
+  if (p.threshold) kv.F64("threshold", *p.threshold);
+  kv.I64("contacts", p.contacts);
+  kv.Str("mode", BuildModeName(p.mode));
+  kv.I64("dense_limit_frames", p.dense_limit_frames);
+  kv.I64("knn", p.knn);
+  kv.I64("min_clip_frames", p.min_clip_frames);
+  kv.I64("trim_hygiene", p.trim_hygiene);
+  kv.I64("image_size", p.image_size);
+  return kv.Finish();
+}
+
+Result<BuildParams> DecodeParams(Reader& r) {
+  auto kv = KvMap::Parse(r);
+  if (!kv) return MakeError(ErrorCode::kCorrupt, r.error());
+  BuildParams p;
+  kv->Get("fps", &p.fps);
+  kv->Get("window_s", &p.window_s);
+  if (kv->Has("threshold")) {
+    double t = 0;
+    kv->Get("threshold", &t);
+    p.threshold = t;
+  }
+  kv->Get("contacts", &p.contacts);
+  std::string mode = BuildModeName(p.mode);
+  kv->Get("mode", &mode);
+  kv->Get("dense_limit_frames", &p.dense_limit_frames);
+  kv->Get("knn", &p.knn);
+  kv->Get("min_clip_frames", &p.min_clip_frames);
+  kv->Get("trim_hygiene", &p.trim_hygiene);
+  kv->Get("image_size", &p.image_size);
+  if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
+  auto m = ParseBuildMode(mode);
+  if (!m) return MakeError(ErrorCode::kCorrupt, "mode: unknown '" + mode + "'");
+  p.mode = *m;
+  if (Status s = ValidateBuildParams(p); !s.ok()) return MakeError(ErrorCode::kCorrupt, s.error().message);
+  return p;
+}
+
+Writer EncodeReport(const BuildReport& r) {
+  KvWriter kv;
+  kv.I64("clips_in", r.clips_in);
+  kv.I64("source_frames_in", r.source_frames_in);
+  kv.I64("hygiene_clips_flagged", r.hygiene_clips_flagged);
+  kv.I64("hygiene_frames_dropped", r.hygiene_frames_dropped);
+  kv.StrList("hygiene_findings", r.hygiene_findings);
+  kv.StrList("rejected_clips", r.rejected_clips);
+  kv.I64("pieces", r.pieces);
+  kv.I64("frames_in", r.frames_in);
+  kv.F64("fps", r.fps);
+  kv.I64("window_frames", r.window_frames);
+  kv.I64("num_joints", r.num_joints);
+  kv.F64("body_length", r.body_length);
+  kv.Str("mode_used", r.mode_used);
+  kv.I64("pairs_evaluated", r.pairs_evaluated);
+  kv.F64("threshold", r.threshold);
+  kv.F64("threshold_units", r.threshold_units);
+  kv.Str("threshold_mode", r.threshold_mode);
+  kv.I64("candidate_transitions", r.candidate_transitions);
+  kv.I64("transitions", r.transitions);
+  kv.I64("nodes", r.nodes);
+  kv.I64("edges", r.edges);
+  kv.I64("frames_kept", r.frames_kept);
+  kv.I64("clips_kept", r.clips_kept);
+  kv.F64("scc_share", r.scc_share);
+  kv.I64("frames_discarded", r.frames_discarded);
+  kv.I64("clips_discarded", r.clips_discarded);
+  std::vector<std::string> names;
+  std::vector<double> secs;
+  for (const auto& s : r.stages) {
+    names.push_back(s.stage);
+    secs.push_back(s.seconds);
+  }
+  kv.StrList("stage_names", names);
+  kv.F64List("stage_seconds", secs);
+  kv.F64("total_seconds", r.total_seconds);
+  return kv.Finish();
+}
+
+Result<BuildReport> DecodeReport(Reader& rd) {
+  auto kv = KvMap::Parse(rd);
+  if (!kv) return MakeError(ErrorCode::kCorrupt, rd.error());
+  BuildReport r;
+  kv->Get("clips_in", &r.clips_in);
+  kv->Get("source_frames_in", &r.source_frames_in);
+  kv->Get("hygiene_clips_flagged", &r.hygiene_clips_flagged);
+  kv->Get("hygiene_frames_dropped", &r.hygiene_frames_dropped);
+  kv->Get("hygiene_findings", &r.hygiene_findings);
+  kv->Get("rejected_clips", &r.rejected_clips);
+  kv->Get("pieces", &r.pieces);
+  kv->Get("frames_in", &r.frames_in);
+  kv->Get("fps", &r.fps);
+  kv->Get("window_frames", &r.window_frames);
+  kv->Get("num_joints", &r.num_joints);
+  kv->Get("body_length", &r.body_length);
+  kv->Get("mode_used", &r.mode_used);
+  kv->Get("pairs_evaluated", &r.pairs_evaluated);
+  kv->Get("threshold", &r.threshold);
+  kv->Get("threshold_units", &r.threshold_units);
+  kv->Get("threshold_mode", &r.threshold_mode);
+  kv->Get("candidate_transitions", &r.candidate_transitions);
+  kv->Get("transitions", &r.transitions);
+  kv->Get("nodes", &r.nodes);
+  kv->Get("edges", &r.edges);
+  kv->Get("frames_kept", &r.frames_kept);
+  kv->Get("clips_kept", &r.clips_kept);
+  kv->Get("scc_share", &r.scc_share);
+  kv->Get("frames_discarded", &r.frames_discarded);
+  kv->Get("clips_discarded", &r.clips_discarded);
+  std::vector<std::string> names;
+  std::vector<double> secs;
+  kv->Get("stage_names", &names);
+  kv->Get("stage_seconds", &secs);
+  kv->Get("total_seconds", &r.total_seconds);
+  if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
+  if (names.size() != secs.size())
+    return MakeError(ErrorCode::kCorrupt, "stage_names: " + std::to_string(names.size()) +
+                                              " names, expected one per stage time (" + std::to_string(secs.size()) + ")");
+  for (size_t s = 0; s < names.size(); ++s) r.stages.push_back({names[s], secs[s]});
+  return r;
+}
+
+Writer EncodeSkeleton(const core::Skeleton& sk) {
+  Writer w;
+  w.U32(static_cast<uint32_t>(sk.num_joints()));
+  for (const core::Joint& j : sk.joints()) {
+    w.Str(j.name);
+    w.I32(j.parent);
+    for (int a = 0; a < 3; ++a) w.F64(j.offset[a]);
+    w.U8(static_cast<uint8_t>(j.channels.size()));
+    for (core::Channel c : j.channels) w.U8(static_cast<uint8_t>(c));
+    w.U8(j.end_site ? 1 : 0);
+    if (j.end_site)
+      for (int a = 0; a < 3; ++a) w.F64((*j.end_site)[a]);
+  }
+  return w;
+}
+
+Result<core::SkeletonPtr> DecodeSkeleton(Reader& r) {
+  // name length (4) + parent (4) + offset (24) + channel count (1) + end flag (1)
+  const size_t n = r.Count("joints", 34);
+  if (r.ok() && n == 0) return MakeError(ErrorCode::kCorrupt, "no joints");
+  std::vector<core::Joint> joints;
+  joints.reserve(n);
+  for (size_t q = 0; q < n && r.ok(); ++q) {
+    core::Joint j;
+    j.name = r.Str(4096);
+    j.parent = r.I32();
+    for (int a = 0; a < 3; ++a) j.offset[a] = r.F64();
+    const uint8_t nc = r.U8();
+    if (nc > 6) r.Fail("joint " + std::to_string(q) + ": " + std::to_string(nc) + " channels, expected at most 6");
+    for (int c = 0; c < nc && r.ok(); ++c) {
+      const uint8_t code = r.U8();
+      if (code > static_cast<uint8_t>(core::Channel::kZrotation))
+        r.Fail("joint " + std::to_string(q) + ": unknown channel code " + std::to_string(code));
+      j.channels.push_back(static_cast<core::Channel>(code));
+    }
+    const uint8_t has_end = r.U8();
+    if (has_end > 1) r.Fail("joint " + std::to_string(q) + ": bad End Site flag " + std::to_string(has_end));
+    if (has_end == 1) {
+      Eigen::Vector3d e;
+      for (int a = 0; a < 3; ++a) e[a] = r.F64();
+      j.end_site = e;
+    }
+    joints.push_back(std::move(j));
+  }
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  auto sk = core::Skeleton::Create(std::move(joints));
+  if (!sk.ok()) return MakeError(ErrorCode::kCorrupt, sk.error().message);
+  return core::SkeletonPtr(std::make_shared<const core::Skeleton>(std::move(sk).value()));
+}
+
+Writer EncodeClips(const MotionDatabase& db) {
+  Writer w;
+  w.F64(db.frame_time);
+  w.U32(static_cast<uint32_t>(db.clips.size()));
+  for (size_t c = 0; c < db.clips.size(); ++c) {
+    const core::Motion& m = db.clips[c];
+    const ClipSource& s = db.sources[c];
+    w.Str(s.name);
+    w.Str(s.path);
+    w.U64(s.source_checksum);
+    w.I32(s.source_first_frame);
+    w.F64(s.source_fps);
+    w.U32(static_cast<uint32_t>(m.num_frames()));
+    const size_t nr = static_cast<size_t>(m.num_frames()) * m.num_joints();
+    const Eigen::Quaterniond* q = m.rotations_data();
+    for (size_t k = 0; k < nr; ++k) {
+      w.F64(q[k].w());
+      w.F64(q[k].x());
+      w.F64(q[k].y());
+      w.F64(q[k].z());
+    }
+    const size_t nt = static_cast<size_t>(m.num_frames()) * m.num_slots();
+    const Eigen::Vector3d* t = m.translations_data();
+    for (size_t k = 0; k < nt; ++k)
+      for (int a = 0; a < 3; ++a) w.F64(t[k][a]);
+  }
+  return w;
+}
+
+Status DecodeClips(Reader& r, const core::SkeletonPtr& sk, MotionDatabase* db) {
+  db->skeleton = sk;
+  db->frame_time = r.F64();
+  if (r.ok() && !(db->frame_time > 0 && db->frame_time <= 10))
+    return MakeError(ErrorCode::kCorrupt, "frame time " + std::to_string(db->frame_time) + " s, expected (0, 10]");
+  // name (4) + path (4) + checksum (8) + first frame (4) + fps (8) + frames (4)
+  const size_t nc = r.Count("clips", 32);
+  const size_t J = static_cast<size_t>(sk->num_joints());
+  const size_t S = sk->translated_joints().size();
+  const size_t frame_bytes = J * 32 + S * 24;
+  for (size_t c = 0; c < nc && r.ok(); ++c) {
+    ClipSource s;
+    s.name = r.Str(4096);
+    s.path = r.Str(1 << 16);
+    s.source_checksum = r.U64();
+    s.source_first_frame = r.I32();
+    s.source_fps = r.F64();
+    const uint32_t nf = r.U32();
+    if (!r.ok()) break;
+    if (nf > r.remaining() / frame_bytes) {
+      r.Fail("clip '" + s.name + "': " + std::to_string(nf) + " frames need " +
+             std::to_string(static_cast<unsigned long long>(nf) * frame_bytes) + " bytes, " +
+             std::to_string(r.remaining()) + " left");
+      break;
+    }
+    core::Motion m(sk, db->frame_time, static_cast<int>(nf));
+    m.set_name(s.name);
+    // All rotations (frames x joints), then all translations (frames x slots).
+    for (uint32_t f = 0; f < nf && r.ok(); ++f)
+      for (size_t j = 0; j < J; ++j) {
+        const double qw = r.F64(), qx = r.F64(), qy = r.F64(), qz = r.F64();
+        const double n2 = qw * qw + qx * qx + qy * qy + qz * qz;
+        if (!(std::abs(n2 - 1) < 1e-6)) {
+          r.Fail("clip '" + s.name + "': frame " + std::to_string(f) + " joint " + std::to_string(j) +
+                 ": not a unit quaternion");
+          break;
+        }
+        m.rotation(static_cast<int>(f), static_cast<int>(j)) = Eigen::Quaterniond(qw, qx, qy, qz);
+      }
+    for (uint32_t f = 0; f < nf && r.ok(); ++f)
+      for (size_t t = 0; t < S; ++t) {
+        Eigen::Vector3d v;
+        for (int a = 0; a < 3; ++a) v[a] = r.F64();
+        if (!v.allFinite()) {
+          r.Fail("clip '" + s.name + "': frame " + std::to_string(f) + ": non-finite translation");
+          break;
+        }
+        m.translation(static_cast<int>(f), static_cast<int>(t)) = v;
+      }
+    if (!r.ok()) break;
+    db->clips.push_back(std::move(m));
+    db->sources.push_back(std::move(s));
+  }
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  return Status::Ok();
+}
+
+Writer EncodeTransitions(const MotionGraph& g) {
+  Writer w;
+  w.I32(g.window_frames());
+  w.U32(static_cast<uint32_t>(g.transitions().size()));
+  for (const Transition& t : g.transitions()) {
+    w.I32(t.from_clip);
+    w.I32(t.from_frame);
+    w.I32(t.to_clip);
+    w.I32(t.to_frame);
+    w.F32(t.cost);
+    w.F64(t.align.theta);
+    w.F64(t.align.tx);
+    w.F64(t.align.tz);
+  }
+  return w;
+}
+
+Status DecodeTransitions(Reader& r, int* window_frames, std::vector<Transition>* out) {
+  *window_frames = r.I32();
+  if (r.ok() && !(*window_frames >= 1 && *window_frames <= 1000000))
+    return MakeError(ErrorCode::kCorrupt, "window frames " + std::to_string(*window_frames) + ", expected >= 1");
+  const size_t n = r.Count("transitions", 44);
+  out->reserve(n);
+  for (size_t q = 0; q < n && r.ok(); ++q) {
+    Transition t;
+    t.from_clip = r.I32();
+    t.from_frame = r.I32();
+    t.to_clip = r.I32();
+    t.to_frame = r.I32();
+    t.cost = r.F32();
+    t.align.theta = r.F64();
+    t.align.tx = r.F64();
+    t.align.tz = r.F64();
+    out->push_back(t);
+  }
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  return Status::Ok();
+}
+
+uint32_t ReadU32(std::string_view b, size_t at) {
+  uint32_t v = 0;
+  for (int k = 0; k < 4; ++k) v |= uint32_t(uint8_t(b[at + k])) << (8 * k);
+  return v;
+}
+uint64_t ReadU64(std::string_view b, size_t at) {
+  uint64_t v = 0;
+  for (int k = 0; k < 8; ++k) v |= uint64_t(uint8_t(b[at + k])) << (8 * k);
+  return v;
+}
+
+}  // namespace
+
+uint64_t Fnv1a64(std::string_view bytes, uint64_t seed) {
+  uint64_t h = seed;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+bool LooksLikeGraphFile(std::string_view first_bytes) {
+  return first_bytes.size() >= sizeof(kMagic) && std::memcmp(first_bytes.data(), kMagic, sizeof(kMagic)) == 0;
+}
+
+std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report) {
+  Writer payload;
+  payload.Section(kTagParams, EncodeParams(params));
+  payload.Section(kTagSkeleton, EncodeSkeleton(*graph.database().skeleton));
+  payload.Section(kTagClips, EncodeClips(graph.database()));
+  payload.Section(kTagTransitions, EncodeTransitions(graph));
+  payload.Section(kTagStats, EncodeReport(report));
+
+  Writer header;
+  header.Bytes(std::string_view(kMagic, sizeof(kMagic)));
+  header.U32(kGraphFileVersion);
+  header.U32(static_cast<uint32_t>(kGraphFileHeaderSize));
+  header.U64(payload.size());
+  header.U64(Fnv1a64(payload.str()));
+  header.U64(Fnv1a64(header.str()));
+  std::string out = std::move(header.str());
+  out += payload.str();
+  return out;
+}
+
+Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name) {
+  const std::string prefix = source_name.empty() ? "graph file: " : "graph file: " + std::string(source_name) + ": ";
+  auto corrupt = [&](const std::string& m) { return MakeError(ErrorCode::kCorrupt, prefix + m); };
+  if (bytes.empty()) return corrupt("empty file");
+  if (std::memcmp(bytes.data(), kMagic, std::min(bytes.size(), sizeof(kMagic))) != 0)
+    return corrupt("not a mograph graph file (bad magic)");
+  if (bytes.size() < kGraphFileHeaderSize)
+    return corrupt("truncated: expected at least " + std::to_string(kGraphFileHeaderSize) + " bytes, got " +
+                   std::to_string(bytes.size()));
+  const uint32_t version = ReadU32(bytes, 8);
+  if (version != kGraphFileVersion)
+    return corrupt("version " + std::to_string(version) + ", expected " + std::to_string(kGraphFileVersion));
+  const uint32_t header_size = ReadU32(bytes, 12);
+  if (header_size != kGraphFileHeaderSize)
+    return corrupt("header size " + std::to_string(header_size) + ", expected " + std::to_string(kGraphFileHeaderSize));
+  if (Fnv1a64(bytes.substr(0, 32)) != ReadU64(bytes, 32)) return corrupt("checksum mismatch (header)");
+  const uint64_t payload_size = ReadU64(bytes, 16);
+  const uint64_t have = bytes.size() - header_size;
+  if (payload_size != have) {
+    const unsigned long long expected = static_cast<unsigned long long>(header_size) + payload_size;
+    if (payload_size > have)
+      return corrupt("truncated: expected " + std::to_string(expected) + " bytes, got " + std::to_string(bytes.size()));
+    return corrupt("expected " + std::to_string(expected) + " bytes, got " + std::to_string(bytes.size()) +
+                   " (trailing data)");
+  }
+  const std::string_view payload = bytes.substr(header_size);
+  if (Fnv1a64(payload) != ReadU64(bytes, 24)) return corrupt("checksum mismatch");
+
+  // Sections by tag.
+  std::map<uint32_t, std::string_view> sections;
+  Reader top(payload);
+  while (top.ok() && top.remaining() > 0) {
+    const uint32_t tag = top.U32();
+    const uint64_t size = top.U64();
+    if (!top.ok()) break;
+    if (size > top.remaining())
+      return corrupt("section " + TagName(tag) + ": size " + std::to_string(size) + ", only " +
+                     std::to_string(top.remaining()) + " bytes left");
+    if (!sections.emplace(tag, top.View(static_cast<size_t>(size))).second)
+      return corrupt("section " + TagName(tag) + " appears twice");
+  }
+  if (!top.ok()) return corrupt("sections: " + top.error());
+  for (uint32_t tag : {kTagParams, kTagSkeleton, kTagClips, kTagTransitions, kTagStats})
+    if (!sections.count(tag)) return corrupt("section " + TagName(tag) + " missing");
+
+  auto section_error = [&](uint32_t tag, const std::string& m) { return corrupt("section " + TagName(tag) + ": " + m); };
+  auto finish = [&](uint32_t tag, Reader& r) -> Status {
+    if (!r.ok()) return section_error(tag, r.error());
+    if (r.remaining() != 0)
+      return section_error(tag, std::to_string(r.remaining()) + " unexpected bytes at the end");
+    return Status::Ok();
+  };
+
+  LoadedGraph out;
+  {
+    Reader r(sections[kTagParams]);
+    auto p = DecodeParams(r);
+    if (!p.ok()) return section_error(kTagParams, p.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagParams, r));
+    out.params = std::move(p).value();
+  }
+  {
+    Reader r(sections[kTagStats]);
+    auto rep = DecodeReport(r);
+    if (!rep.ok()) return section_error(kTagStats, rep.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagStats, r));
+    out.report = std::move(rep).value();
+  }
+  core::SkeletonPtr skeleton;
+  {
+    Reader r(sections[kTagSkeleton]);
+    auto sk = DecodeSkeleton(r);
+    if (!sk.ok()) return section_error(kTagSkeleton, sk.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagSkeleton, r));
+    skeleton = std::move(sk).value();
+  }
+  auto db = std::make_shared<MotionDatabase>();
+  {
+    Reader r(sections[kTagClips]);
+    if (Status s = DecodeClips(r, skeleton, db.get()); !s.ok()) return section_error(kTagClips, s.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagClips, r));
+  }
+  int window_frames = 0;
+  std::vector<Transition> transitions;
+  {
+    Reader r(sections[kTagTransitions]);
+    if (Status s = DecodeTransitions(r, &window_frames, &transitions); !s.ok())
+      return section_error(kTagTransitions, s.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagTransitions, r));
+  }
+  if (Status s = db->Finalize(); !s.ok()) return corrupt(s.error().message);
+  GraphAssemblyOptions options;
+  options.window_frames = window_frames;
+  auto graph = MotionGraph::Build(std::move(db), std::move(transitions), options);
+  if (!graph.ok()) return corrupt(graph.error().message);
+  out.graph = std::move(graph).value();
+  return out;
+}
+
+Status SaveGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
+                 const std::filesystem::path& path) {
+  return core::WriteFileAtomic(path, SerializeGraph(graph, params, report));
+}
+
+Result<LoadedGraph> LoadGraph(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    return MakeError(ErrorCode::kNotFound, "graph file: " + path.string() + ": no such file");
+  auto bytes = core::ReadFileToString(path, size_t{1} << 34);
+  if (!bytes.ok()) return bytes.error();
+  return ParseGraph(bytes.value(), path.filename().string());
+}
+
+}  // namespace mg::graph

@@ -1,0 +1,77 @@
+// Graph files: a built motion graph saved with everything search and synthesis
+// need, so a server can load it without the source BVH files.
+//
+// Layout (all integers and floats little-endian; floats IEEE-754 binary64):
+//   header, 40 bytes:
+//     0  char[8]  magic "MOGRAPH\0"
+//     8  u32      format version (kGraphFileVersion)
+//    12  u32      header size in bytes (40 for version 1)
+//    16  u64      payload size in bytes
+//    24  u64      FNV-1a 64 of the payload bytes
+//    32  u64      FNV-1a 64 of header bytes 0..31
+//   payload: a sequence of sections, each
+//     u32 tag (4 ASCII chars), u64 size, `size` bytes of content.
+//   Version 1 sections, in this order (readers skip unknown tags):
+//     "PARM" BuildParams as key/value records
+//     "SKEL" skeleton: joints (name, parent, offset, channels, End Site)
+//     "CLIP" frame time, then per clip: source (name, path, checksum, first frame,
+//            fps), frame count, rotations (w x y z per joint per frame), translations
+//            (x y z per slot per frame, file units)
+//     "TRAN" window frames, kept transitions (clips, frames, cost, align)
+//     "STAT" BuildReport as key/value records
+//   Strings: u32 length + bytes. Key/value records: u32 count, then per record a
+//   string key, a u8 type (0 i64, 1 f64, 2 string, 3 string list, 4 f64 list) and the
+//   value. Unknown keys are ignored, missing keys keep their defaults, so fields can
+//   be added without a version bump.
+//
+// Loading checks, in order: size >= header, magic, version, header size, header
+// checksum, payload size against the file size, payload checksum; then every count is
+// bounded by the bytes that remain before anything is allocated. The database is
+// finalized and the graph rebuilt (MotionGraph::Build) from the stored transitions, which
+// is deterministic: the same nodes, edges and samples as when the file was saved.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "core/result.h"
+#include "graph/build_params.h"
+#include "graph/build_report.h"
+#include "graph/motion_graph.h"
+
+namespace mg::graph {
+
+inline constexpr uint32_t kGraphFileVersion = 1;
+inline constexpr size_t kGraphFileHeaderSize = 40;
+
+struct LoadedGraph {
+  MotionGraphPtr graph;
+  BuildParams params;
+  BuildReport report;
+};
+
+// Serialises to bytes (the exact file content).
+std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report);
+// Parses bytes produced by SerializeGraph. Errors (code kCorrupt unless noted):
+//   "graph file: empty file", "graph file: not a mograph graph file (bad magic)",
+//   "graph file: version 3, expected 1", "graph file: truncated: expected N bytes, got M",
+//   "graph file: checksum mismatch", "graph file: section SKEL: ...".
+// source_name prefixes nothing; it is only used in messages when non-empty ("graph file: x.graph: ...").
+Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name = {});
+
+// Writes atomically (core::WriteFileAtomic: temp file + rename).
+Status SaveGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
+                 const std::filesystem::path& path);
+// Reads and parses; kIo when the file cannot be read, kNotFound when it does not exist.
+Result<LoadedGraph> LoadGraph(const std::filesystem::path& path);
+
+// FNV-1a 64 of a byte string (offset basis 0xcbf29ce484222325, prime 0x100000001b3);
+// the payload checksum and ClipSource::source_checksum.
+uint64_t Fnv1a64(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ull);
+
+// True when the bytes start with the graph file magic (for `mograph info` dispatch).
+bool LooksLikeGraphFile(std::string_view first_bytes);
+
+}  // namespace mg::graph
