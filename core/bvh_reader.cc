@@ -1,0 +1,600 @@
+#include "core/bvh_reader.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <string>
+#include <system_error>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "core/file_io.h"
+#include "core/rotation.h"
+
+namespace mg::core {
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
+bool IsEol(char c) { return c == '\n' || c == '\r'; }
+bool IsSpace(char c) { return IsBlank(c) || IsEol(c); }
+
+char Lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+
+// ASCII case-insensitive equality (keywords, channel names).
+bool IEq(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (Lower(a[i]) != Lower(b[i])) return false;
+  return true;
+}
+
+bool IStartsWith(std::string_view s, std::string_view prefix) {
+  return s.size() >= prefix.size() && IEq(s.substr(0, prefix.size()), prefix);
+}
+
+// A token as it appears in an error message: quoted, at most 40 bytes, anything
+// outside printable ASCII shown as \xNN (so binary input cannot garble messages).
+std::string Quote(std::string_view s) {
+  std::string out = "'";
+  size_t n = 0;
+  for (unsigned char c : s) {
+    if (n++ >= 40) {
+      out += "...";
+      break;
+    }
+    if (c >= 0x20 && c < 0x7f) {
+      out.push_back(static_cast<char>(c));
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", c);
+      out += buf;
+    }
+  }
+  out += "'";
+  return out;
+}
+
+std::string Found(std::string_view token) { return token.empty() ? "end of line" : Quote(token); }
+
+bool IsValidUtf8(std::string_view s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    int extra;
+    uint32_t cp;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xE0) == 0xC0) {
+      extra = 1;
+      cp = c & 0x1F;
+    } else if ((c & 0xF0) == 0xE0) {
+      extra = 2;
+      cp = c & 0x0F;
+    } else if ((c & 0xF8) == 0xF0) {
+      extra = 3;
+      cp = c & 0x07;
+    } else {
+      return false;
+    }
+    if (i + extra >= s.size()) return false;
+    for (int k = 1; k <= extra; ++k) {
+      const unsigned char d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3F);
+    }
+    // Reject overlong forms, surrogates and code points past U+10FFFF.
+    if ((extra == 1 && cp < 0x80) || (extra == 2 && cp < 0x800) || (extra == 3 && cp < 0x10000) || cp > 0x10FFFF ||
+        (cp >= 0xD800 && cp <= 0xDFFF))
+      return false;
+    i += extra + 1;
+  }
+  return true;
+}
+
+// Parses a whole token as a double (from_chars: locale-independent, no allocation).
+// Accepts a leading '+', ".5", "-0", "1e-5"; values that underflow become 0 (or the
+// nearest subnormal). Returns false when the token is not exactly one number.
+// Non-finite results ("inf", "nan", 1e999) are returned as such; callers reject them.
+bool ParseDouble(std::string_view tok, double* out) {
+  const char* b = tok.data();
+  const char* e = b + tok.size();
+  if (b != e && *b == '+') {
+    ++b;
+    if (b == e || *b == '-') return false;  // "+-5"
+  }
+  auto [ptr, ec] = std::from_chars(b, e, *out);
+  if (ec == std::errc::result_out_of_range && ptr == e && tok.size() < 128) {
+    // Overflow or total underflow: let strtod say which (HUGE_VAL -> rejected as non-finite).
+    char buf[128];
+    std::memcpy(buf, tok.data(), tok.size());
+    buf[tok.size()] = '\0';
+    *out = std::strtod(buf, nullptr);
+    return true;
+  }
+  return ec == std::errc() && ptr == e;
+}
+
+class Cursor {
+ public:
+  explicit Cursor(std::string_view text) : p_(text.data()), end_(text.data() + text.size()) {}
+
+  size_t line() const { return line_; }
+  bool AtEnd() const { return p_ == end_; }
+  size_t remaining() const { return static_cast<size_t>(end_ - p_); }
+  const char*& pos() { return p_; }
+  const char* end() const { return end_; }
+
+  // Skips blanks and line ends (LF, CRLF, lone CR), counting lines.
+  void SkipSpace() {
+    while (p_ != end_) {
+      const char c = *p_;
+      if (IsBlank(c)) {
+        ++p_;
+      } else if (c == '\n') {
+        ++line_;
+        ++p_;
+      } else if (c == '\r') {
+        ++line_;
+        ++p_;
+        if (p_ != end_ && *p_ == '\n') ++p_;
+      } else {
+        break;
+      }
+    }
+  }
+  void SkipBlanks() {
+    while (p_ != end_ && IsBlank(*p_)) ++p_;
+  }
+  bool AtEol() const { return p_ == end_ || IsEol(*p_); }
+
+  // Next token on the current line; empty at the end of the line.
+  std::string_view TokenOnLine() {
+    SkipBlanks();
+    const char* b = p_;
+    while (p_ != end_ && !IsSpace(*p_)) ++p_;
+    return {b, static_cast<size_t>(p_ - b)};
+  }
+  // Next token, crossing line ends; empty at the end of the text. line() is its line.
+  std::string_view Token() {
+    SkipSpace();
+    return TokenOnLine();
+  }
+  // The rest of the current line, trimmed of blanks.
+  std::string_view RestOfLine() {
+    SkipBlanks();
+    const char* b = p_;
+    while (p_ != end_ && !IsEol(*p_)) ++p_;
+    const char* e = p_;
+    while (e > b && IsBlank(e[-1])) --e;
+    return {b, static_cast<size_t>(e - b)};
+  }
+
+ private:
+  const char* p_;
+  const char* end_;
+  size_t line_ = 1;
+};
+
+// Per joint: which columns of a motion row feed it.
+struct JointLayout {
+  int num_rot = 0;
+  std::array<int, 3> rot_axis{};
+  std::array<int, 3> rot_col{};
+  int num_pos = 0;
+  std::array<int, 3> pos_axis{};
+  std::array<int, 3> pos_col{};
+  int slot = -1;
+  EulerOrder order;  // valid when num_rot == 3
+};
+
+class Parser {
+ public:
+  Parser(std::string_view text, std::string_view source, const BvhReadOptions& options)
+      : text_(text), source_(source), options_(options), cur_(text) {}
+
+  Result<Motion> Parse();
+
+ private:
+  Error Fail(size_t line, const std::string& msg, ErrorCode code = ErrorCode::kParse) const {
+    return MakeError(code, "bvh: " + source_ + ": line " + std::to_string(line) + ": " + msg);
+  }
+  std::string JointRef(int j) const { return "joint " + Quote(joints_[j].name); }
+
+  // After a ROOT/JOINT keyword: reads the name and the opening brace, appends the joint.
+  std::optional<Error> StartJoint(std::string_view keyword, size_t keyword_line, int parent);
+  std::optional<Error> ParseOffset(size_t line, const char* what, Eigen::Vector3d* out);
+  std::optional<Error> ParseChannels(size_t line, int j);
+  std::optional<Error> ParseEndSite(size_t line, int j);
+  std::optional<Error> ParseHierarchy();
+  Result<Motion> ParseMotion(SkeletonPtr skeleton);
+
+  struct Open {
+    int joint;
+    size_t line;
+    bool has_offset = false;
+    bool has_channels = false;
+    bool has_children = false;
+  };
+
+  std::string_view text_;
+  std::string source_;
+  const BvhReadOptions& options_;
+  Cursor cur_;
+  std::vector<Joint> joints_;
+  std::vector<size_t> joint_line_;
+  std::unordered_map<std::string, size_t> name_line_;
+  std::vector<Open> stack_;
+  size_t hierarchy_line_ = 1;
+};
+
+std::optional<Error> Parser::StartJoint(std::string_view keyword, size_t keyword_line, int parent) {
+  std::string_view name = cur_.RestOfLine();
+  bool brace_on_line = false;
+  if (!name.empty() && name.back() == '{') {  // "JOINT Neck {"
+    brace_on_line = true;
+    name.remove_suffix(1);
+    while (!name.empty() && IsBlank(name.back())) name.remove_suffix(1);
+  }
+  if (name.empty())
+    return Fail(keyword_line, "expected a joint name after '" + std::string(keyword) + "', found " +
+                                  (brace_on_line ? std::string("'{'") : std::string("end of line")));
+  for (unsigned char c : name)
+    if (c < 0x20 || c == 0x7f)
+      return Fail(keyword_line, "joint name " + Quote(name) + " contains a control character");
+  if (!IsValidUtf8(name)) return Fail(keyword_line, "joint name " + Quote(name) + " is not valid UTF-8");
+  if (static_cast<int>(joints_.size()) >= options_.max_joints)
+    return Fail(keyword_line,
+                "more joints than the limit of " + std::to_string(options_.max_joints) + " (BvhReadOptions::max_joints)",
+                ErrorCode::kInvalidArgument);
+  std::string name_str(name);
+  auto [it, inserted] = name_line_.emplace(name_str, keyword_line);
+  if (!inserted)
+    return Fail(keyword_line, "duplicate joint name " + Quote(name) + " (first defined on line " +
+                                  std::to_string(it->second) + "); joint names must be unique");
+  if (!brace_on_line) {
+    std::string_view tok = cur_.Token();
+    if (tok != "{")
+      return Fail(cur_.line(), "expected '{' after " + std::string(keyword) + " " + Quote(name) + ", found " +
+                                   (tok.empty() ? std::string("end of file") : Quote(tok)));
+  }
+  Joint joint;
+  joint.name = std::move(name_str);
+  joint.parent = parent;
+  joints_.push_back(std::move(joint));
+  joint_line_.push_back(keyword_line);
+  stack_.push_back(Open{static_cast<int>(joints_.size()) - 1, keyword_line});
+  return std::nullopt;
+}
+
+std::optional<Error> Parser::ParseOffset(size_t line, const char* what, Eigen::Vector3d* out) {
+  int count = 0;
+  for (std::string_view tok = cur_.TokenOnLine(); !tok.empty(); tok = cur_.TokenOnLine(), ++count) {
+    if (count >= 3) continue;  // counted below for the message
+    double v;
+    if (!ParseDouble(tok, &v))
+      return Fail(line, std::string(what) + ": expected a number, found " + Quote(tok));
+    if (!std::isfinite(v)) return Fail(line, std::string(what) + ": expected a finite number, found " + Quote(tok));
+    (*out)[count] = v;
+  }
+  if (count != 3)
+    return Fail(line, std::string(what) + ": expected 3 numbers, got " + std::to_string(count));
+  return std::nullopt;
+}
+
+std::optional<Error> Parser::ParseChannels(size_t line, int j) {
+  std::string_view count_tok = cur_.TokenOnLine();
+  int n = -1;
+  if (!count_tok.empty()) {
+    auto [ptr, ec] = std::from_chars(count_tok.data(), count_tok.data() + count_tok.size(), n);
+    if (ec != std::errc() || ptr != count_tok.data() + count_tok.size()) n = -1;
+  }
+  if (n < 0 || n > 6)
+    return Fail(line, "CHANNELS: expected a channel count 0..6, found " + Found(count_tok));
+  std::vector<Channel>& channels = joints_[j].channels;
+  bool seen[6] = {false, false, false, false, false, false};
+  int listed = 0;
+  for (std::string_view tok = cur_.TokenOnLine(); !tok.empty(); tok = cur_.TokenOnLine(), ++listed) {
+    if (listed >= 6) continue;  // more than any valid count: only counted
+    static constexpr Channel kAll[6] = {Channel::kXposition, Channel::kYposition, Channel::kZposition,
+                                        Channel::kXrotation, Channel::kYrotation, Channel::kZrotation};
+    int found = -1;
+    for (int k = 0; k < 6; ++k)
+      if (IEq(tok, ChannelName(kAll[k]))) found = k;
+    if (found < 0)
+      return Fail(line, "CHANNELS: expected a channel name (Xposition, Yposition, Zposition, Xrotation, "
+                        "Yrotation, Zrotation), found " + Quote(tok));
+    if (seen[found])
+      return Fail(line, "CHANNELS: channel " + std::string(ChannelName(kAll[found])) + " listed twice for " +
+                            JointRef(j));
+    seen[found] = true;
+    channels.push_back(kAll[found]);
+  }
+  if (listed != n)
+    return Fail(line, "CHANNELS: expected " + std::to_string(n) + " channel names (as the count says), got " +
+                          std::to_string(listed));
+  return std::nullopt;
+}
+
+std::optional<Error> Parser::ParseEndSite(size_t line, int j) {
+  std::string_view site = cur_.TokenOnLine();
+  if (!IEq(site, "Site")) return Fail(line, "expected 'End Site', found 'End' followed by " + Found(site));
+  if (joints_[j].end_site)
+    return Fail(line, JointRef(j) + " has a second End Site; only one per joint is supported");
+  std::string_view tok = cur_.Token();
+  if (tok != "{")
+    return Fail(cur_.line(), "expected '{' after 'End Site', found " + (tok.empty() ? "end of file" : Quote(tok)));
+  tok = cur_.Token();
+  if (!IEq(tok, "OFFSET"))
+    return Fail(cur_.line(), "expected 'OFFSET' in the End Site of " + JointRef(j) + ", found " +
+                                 (tok.empty() ? "end of file" : Quote(tok)));
+  Eigen::Vector3d offset;
+  if (auto err = ParseOffset(cur_.line(), "End Site OFFSET", &offset)) return err;
+  tok = cur_.Token();
+  if (tok != "}")
+    return Fail(cur_.line(), "expected '}' to close the End Site of " + JointRef(j) + " (opened on line " +
+                                 std::to_string(line) + "), found " + (tok.empty() ? "end of file" : Quote(tok)));
+  joints_[j].end_site = offset;
+  return std::nullopt;
+}
+
+std::optional<Error> Parser::ParseHierarchy() {
+  std::string_view tok = cur_.Token();
+  if (tok.empty()) return Fail(cur_.line(), "expected 'HIERARCHY', found end of file (the input is empty)");
+  if (!IEq(tok, "HIERARCHY")) return Fail(cur_.line(), "expected 'HIERARCHY', found " + Quote(tok));
+  hierarchy_line_ = cur_.line();
+  tok = cur_.Token();
+  if (!IEq(tok, "ROOT"))
+    return Fail(cur_.line(), "expected 'ROOT', found " + (tok.empty() ? "end of file" : Quote(tok)));
+  if (auto err = StartJoint("ROOT", cur_.line(), -1)) return err;
+
+  // Iterative (explicit stack), so deep nesting in hostile input cannot overflow the C++ stack.
+  while (!stack_.empty()) {
+    Open& top = stack_.back();
+    const int j = top.joint;
+    tok = cur_.Token();
+    const size_t line = cur_.line();
+    if (tok == "}") {
+      if (!top.has_offset) return Fail(line, "expected 'OFFSET' in " + JointRef(j) + ", found '}'");
+      stack_.pop_back();
+    } else if (IEq(tok, "OFFSET")) {
+      if (top.has_offset) return Fail(line, "second OFFSET in " + JointRef(j));
+      if (top.has_children)
+        return Fail(line, "OFFSET of " + JointRef(j) + " must come before its JOINT / End Site children");
+      top.has_offset = true;
+      if (auto err = ParseOffset(line, "OFFSET", &joints_[j].offset)) return err;
+    } else if (IEq(tok, "CHANNELS")) {
+      if (top.has_channels) return Fail(line, "second CHANNELS in " + JointRef(j));
+      if (top.has_children)
+        return Fail(line, "CHANNELS of " + JointRef(j) + " must come before its JOINT / End Site children");
+      top.has_channels = true;
+      if (auto err = ParseChannels(line, j)) return err;
+    } else if (IEq(tok, "JOINT") || IEq(tok, "End")) {
+      if (!top.has_offset)
+        return Fail(line, "expected 'OFFSET' in " + JointRef(j) + " before its children, found " + Quote(tok));
+      top.has_children = true;
+      if (IEq(tok, "End")) {
+        if (auto err = ParseEndSite(line, j)) return err;
+      } else {
+        if (auto err = StartJoint("JOINT", line, j)) return err;  // invalidates `top`
+      }
+    } else if (tok.empty() || IEq(tok, "MOTION") || IEq(tok, "ROOT")) {
+      return Fail(line, "expected '}' to close " + JointRef(j) + " (opened on line " +
+                            std::to_string(joint_line_[j]) + "), found " + (tok.empty() ? "end of file" : Quote(tok)));
+    } else {
+      return Fail(line, "expected 'OFFSET', 'CHANNELS', 'JOINT', 'End Site' or '}' in " + JointRef(j) + ", found " +
+                            Quote(tok));
+    }
+  }
+  return std::nullopt;
+}
+
+Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
+  // Frames: n
+  std::string_view tok = cur_.Token();
+  const size_t frames_line = cur_.line();
+  std::string_view value;
+  if (IEq(tok, "Frames:")) {
+    value = cur_.TokenOnLine();
+  } else if (IStartsWith(tok, "Frames:")) {
+    value = tok.substr(7);  // "Frames:317"
+  } else {
+    return Fail(frames_line, "expected 'Frames:', found " + (tok.empty() ? "end of file" : Quote(tok)));
+  }
+  if (value.empty()) return Fail(frames_line, "Frames: expected the number of frames, found end of line");
+  const std::string frames_text = value.size() <= 40 ? std::string(value) : std::string(value.substr(0, 40)) + "...";
+  uint64_t declared = 0;
+  {
+    const char* b = value.data();
+    const char* e = b + value.size();
+    if (*b == '+') ++b;
+    auto [ptr, ec] = std::from_chars(b, e, declared);
+    const bool digits_only = b != e && *b >= '0' && *b <= '9' && ptr == e;
+    if (!digits_only || (ec != std::errc() && ec != std::errc::result_out_of_range))
+      return Fail(frames_line, "Frames: expected a non-negative integer, got " + Quote(value));
+    if (ec == std::errc::result_out_of_range) declared = UINT64_MAX;
+  }
+  if (std::string_view extra = cur_.TokenOnLine(); !extra.empty())
+    return Fail(frames_line, "Frames: expected one number, found an extra " + Quote(extra));
+
+  // Frame Time: t
+  tok = cur_.Token();
+  const size_t time_line = cur_.line();
+  if (!IEq(tok, "Frame"))
+    return Fail(time_line, "expected 'Frame Time:', found " + (tok.empty() ? "end of file" : Quote(tok)));
+  tok = cur_.TokenOnLine();
+  if (IEq(tok, "Time:")) {
+    value = cur_.TokenOnLine();
+  } else if (IStartsWith(tok, "Time:")) {
+    value = tok.substr(5);
+  } else {
+    return Fail(time_line, "expected 'Frame Time:', found 'Frame' followed by " + Found(tok));
+  }
+  double frame_time = 0;
+  if (value.empty()) return Fail(time_line, "Frame Time: expected seconds per frame, found end of line");
+  if (!ParseDouble(value, &frame_time) || !std::isfinite(frame_time) || frame_time <= 0)
+    return Fail(time_line, "Frame Time: expected a positive finite number of seconds, got " + Quote(value));
+  if (std::string_view extra = cur_.TokenOnLine(); !extra.empty())
+    return Fail(time_line, "Frame Time: expected one number, found an extra " + Quote(extra));
+
+  // Bounds on the declared count before anything is allocated from it.
+  const int num_channels = skeleton->num_channels();
+  const uint64_t num_joints = static_cast<uint64_t>(skeleton->num_joints());
+  const uint64_t remaining = cur_.remaining();
+  if (declared > static_cast<uint64_t>(std::max(0, options_.max_frames)))
+    return Fail(frames_line,
+                "Frames: " + frames_text + " is more than the limit of " + std::to_string(options_.max_frames) +
+                    " (BvhReadOptions::max_frames)",
+                ErrorCode::kInvalidArgument);
+  if (num_channels > 0) {
+    // A row of c values needs at least 2c bytes (value + separator or line end).
+    const uint64_t capacity = (remaining + 1) / (2 * static_cast<uint64_t>(num_channels));
+    if (declared > capacity)
+      return Fail(frames_line, "Frames: " + frames_text + " rows of " + std::to_string(num_channels) +
+                                   " values cannot fit in the remaining " + std::to_string(remaining) +
+                                   " bytes (at most " + std::to_string(capacity) + " rows)");
+  }
+  if (declared * num_joints > std::max<uint64_t>(remaining, uint64_t{1} << 20))
+    return Fail(frames_line, "Frames: " + frames_text + " frames x " + std::to_string(num_joints) +
+                                 " joints is more than the remaining " + std::to_string(remaining) +
+                                 " bytes can describe");
+  const int frames = static_cast<int>(declared);
+
+  // Column layout per joint.
+  const Skeleton& sk = *skeleton;
+  std::vector<JointLayout> layout(sk.num_joints());
+  int col = 0;
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    JointLayout& L = layout[j];
+    for (Channel c : sk.joint(j).channels) {
+      if (IsRotation(c)) {
+        L.rot_axis[L.num_rot] = ChannelAxis(c);
+        L.rot_col[L.num_rot++] = col++;
+      } else {
+        L.pos_axis[L.num_pos] = ChannelAxis(c);
+        L.pos_col[L.num_pos++] = col++;
+      }
+    }
+    L.slot = sk.translation_slot(j);
+    if (L.num_rot == 3) L.order.axes = L.rot_axis;
+  }
+
+  Motion motion(std::move(skeleton), frame_time, frames);
+  if (num_channels == 0) {
+    cur_.SkipSpace();
+    if (!cur_.AtEnd())
+      return Fail(cur_.line(), "expected no motion values (the hierarchy has no channels), found " +
+                                   Quote(cur_.TokenOnLine()));
+    return motion;
+  }
+
+  std::vector<double> row(num_channels);
+  const char* const end = cur_.end();
+  for (int f = 0; f < frames; ++f) {
+    cur_.SkipSpace();  // blank lines between rows are allowed
+    if (cur_.AtEnd())
+      return Fail(cur_.line(), "truncated motion: expected " + std::to_string(frames) +
+                                   " rows (Frames: on line " + std::to_string(frames_line) + "), got " +
+                                   std::to_string(f));
+    const size_t row_line = cur_.line();
+    const char*& p = cur_.pos();
+    int count = 0;
+    for (;;) {
+      while (p != end && IsBlank(*p)) ++p;
+      if (p == end || IsEol(*p)) break;
+      const char* b = p;
+      while (p != end && !IsSpace(*p)) ++p;
+      if (count < num_channels) {
+        const std::string_view tok(b, static_cast<size_t>(p - b));
+        double v;
+        if (!ParseDouble(tok, &v))
+          return Fail(row_line, "value " + std::to_string(count + 1) + ": expected a number, found " + Quote(tok));
+        if (!std::isfinite(v))
+          return Fail(row_line,
+                      "value " + std::to_string(count + 1) + ": expected a finite number, found " + Quote(tok));
+        row[count] = v;
+      }
+      ++count;
+    }
+    if (count != num_channels)
+      return Fail(row_line, "expected " + std::to_string(num_channels) + " values, got " + std::to_string(count));
+
+    for (int j = 0; j < sk.num_joints(); ++j) {
+      const JointLayout& L = layout[j];
+      Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+      if (L.num_rot == 3) {
+        q = EulerToQuaternion(Eigen::Vector3d(row[L.rot_col[0]] * kDegToRad, row[L.rot_col[1]] * kDegToRad,
+                                              row[L.rot_col[2]] * kDegToRad),
+                              L.order);
+      } else {
+        for (int k = 0; k < L.num_rot; ++k)
+          q = q * Eigen::Quaterniond(Eigen::AngleAxisd(row[L.rot_col[k]] * kDegToRad,
+                                                       Eigen::Vector3d::Unit(L.rot_axis[k])));
+      }
+      motion.rotation(f, j) = q;
+      if (L.slot >= 0) {
+        Eigen::Vector3d& t = motion.translation(f, L.slot);  // pre-set to OFFSET by Motion
+        for (int k = 0; k < L.num_pos; ++k) t[L.pos_axis[k]] = row[L.pos_col[k]];
+      }
+    }
+  }
+  cur_.SkipSpace();
+  if (!cur_.AtEnd())
+    return Fail(cur_.line(), "expected end of file after the " + std::to_string(frames) +
+                                 " rows declared by Frames: (line " + std::to_string(frames_line) +
+                                 "), found another row starting " + Quote(cur_.TokenOnLine()));
+  return motion;
+}
+
+Result<Motion> Parser::Parse() {
+  if (text_.size() > options_.max_bytes)
+    return MakeError(ErrorCode::kInvalidArgument, "bvh: " + source_ + ": input too large: expected at most " +
+                                                      std::to_string(options_.max_bytes) + " bytes, got " +
+                                                      std::to_string(text_.size()));
+  if (text_.substr(0, 3) == "\xEF\xBB\xBF") {  // UTF-8 byte order mark
+    const char*& p = cur_.pos();
+    p += 3;
+  }
+  if (auto err = ParseHierarchy()) return *err;
+
+  std::string_view tok = cur_.Token();
+  if (IEq(tok, "ROOT")) {
+    std::string_view name = cur_.RestOfLine();
+    return Fail(cur_.line(), "second ROOT " + Quote(name) + ": only one skeleton per file is supported");
+  }
+  if (!IEq(tok, "MOTION"))
+    return Fail(cur_.line(), "expected 'MOTION' after the hierarchy, found " +
+                                 (tok.empty() ? std::string("end of file") : Quote(tok)));
+
+  auto skeleton = Skeleton::Create(std::move(joints_));
+  if (!skeleton.ok())
+    return Fail(hierarchy_line_, "invalid hierarchy: " + skeleton.error().message);
+  return ParseMotion(std::make_shared<const Skeleton>(std::move(skeleton).value()));
+}
+
+}  // namespace
+
+Result<Motion> ParseBvh(std::string_view text, std::string_view source_name, const BvhReadOptions& options) {
+  Parser parser(text, source_name, options);
+  return parser.Parse();
+}
+
+Result<Motion> ReadBvhFile(const std::filesystem::path& path, const BvhReadOptions& options) {
+  auto text = ReadFileToString(path, options.max_bytes);
+  if (!text.ok()) return MakeError(text.error().code, "bvh: " + text.error().message);
+  auto motion = ParseBvh(text.value(), path.filename().string(), options);
+  if (motion.ok()) motion->set_name(path.stem().string());
+  return motion;
+}
+
+}  // namespace mg::core
