@@ -1,0 +1,223 @@
+#include "core/hygiene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "core/kinematics.h"
+#include "core/rotation.h"
+#include "core/travel.h"
+
+namespace mg::core {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  return v[mid];
+}
+
+std::string Format(const char* fmt, double a = 0, double b = 0, double c = 0, double d = 0, double e = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, a, b, c, d, e);
+  return buf;
+}
+
+std::string FrameSpan(int first, int last) {
+  return first == last ? "frame " + std::to_string(first)
+                       : "frames " + std::to_string(first) + "-" + std::to_string(last);
+}
+
+// Every listed channel of frame f is 0: rotations identity, listed position axes 0.
+bool IsZeroFrame(const Motion& m, int f, double length_tolerance) {
+  const Skeleton& sk = m.skeleton();
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    if (m.rotation(f, j).vec().norm() > 1e-9) return false;
+    const int slot = sk.translation_slot(j);
+    if (slot < 0) continue;
+    const Eigen::Vector3d& t = m.translation(f, slot);
+    for (Channel c : sk.joint(j).channels)
+      if (!IsRotation(c) && std::abs(t[ChannelAxis(c)]) > length_tolerance) return false;
+  }
+  return true;
+}
+
+bool SameFrame(const Motion& m, int a, int b, double length_tolerance) {
+  for (int j = 0; j < m.num_joints(); ++j)
+    if ((m.rotation(a, j).coeffs() - m.rotation(b, j).coeffs()).cwiseAbs().maxCoeff() > 1e-9) return false;
+  for (int s = 0; s < m.num_slots(); ++s)
+    if ((m.translation(a, s) - m.translation(b, s)).cwiseAbs().maxCoeff() > length_tolerance) return false;
+  return true;
+}
+
+// Mean over joints with rotation channels of the rotation angle between frames a and b, radians.
+double RotationChange(const Motion& m, const std::vector<int>& rotating, int a, int b) {
+  if (rotating.empty()) return 0.0;
+  double sum = 0.0;
+  for (int j : rotating) sum += AngleBetween(m.rotation(a, j), m.rotation(b, j));
+  return sum / static_cast<double>(rotating.size());
+}
+
+}  // namespace
+
+const char* HygieneKindName(HygieneKind kind) {
+  switch (kind) {
+    case HygieneKind::kRestPose: return "rest_pose";
+    case HygieneKind::kZeroFrames: return "zero_frames";
+    case HygieneKind::kFrozen: return "frozen";
+    case HygieneKind::kJump: return "jump";
+  }
+  return "?";
+}
+
+HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
+  HygieneReport report;
+  const int nf = m.num_frames();
+  report.num_frames = nf;
+  if (nf == 0 || m.num_joints() == 0) return report;
+  const Skeleton& sk = m.skeleton();
+  const double body = sk.CharacteristicLength();
+  const double tol = 1e-9 * body;
+
+  std::vector<int> rotating;
+  for (int j = 0; j < sk.num_joints(); ++j)
+    if (std::any_of(sk.joint(j).channels.begin(), sk.joint(j).channels.end(), IsRotation)) rotating.push_back(j);
+
+  // Zero frames and frozen repeats.
+  std::vector<char> zero(nf, 0), repeat(nf, 0);
+  for (int f = 0; f < nf; ++f) zero[f] = IsZeroFrame(m, f, tol);
+  for (int f = 1; f < nf; ++f) repeat[f] = !zero[f] && !zero[f - 1] && SameFrame(m, f - 1, f, tol);
+
+  std::vector<HygieneFinding> findings;
+  for (int f = 0; f < nf;) {
+    if (!zero[f]) {
+      ++f;
+      continue;
+    }
+    int g = f;
+    while (g + 1 < nf && zero[g + 1]) ++g;
+    findings.push_back({HygieneKind::kZeroFrames, f, g, FrameSpan(f, g) + ": every channel is 0"});
+    f = g + 1;
+  }
+  for (int f = 1; f < nf;) {
+    if (!repeat[f]) {
+      ++f;
+      continue;
+    }
+    int g = f;
+    while (g + 1 < nf && repeat[g + 1]) ++g;
+    findings.push_back({HygieneKind::kFrozen, f - 1, g,
+                        FrameSpan(f - 1, g) + ": " + std::to_string(g - f + 2) + " identical frames (frozen capture)"});
+    f = g + 1;
+  }
+
+  // Typical frame-to-frame rotation change, over transitions between good frames.
+  std::vector<double> changes;
+  for (int f = 2; f < nf; ++f)
+    if (!zero[f] && !zero[f - 1] && !repeat[f]) changes.push_back(RotationChange(m, rotating, f - 1, f));
+  const double median_change = Median(changes);
+  report.median_rotation_change_deg = median_change * kRadToDeg;
+
+  bool rest_pose = false;
+  if (!zero[0] && changes.size() >= 3) {
+    int g = 1;
+    while (g < nf && zero[g]) ++g;
+    if (g < nf) {
+      const double d = RotationChange(m, rotating, 0, g);
+      // Isolated: the change right after it is ordinary (a converter's ramp-in
+      // over several frames is motion, not an inserted pose).
+      const double next = g + 1 < nf && !zero[g + 1] ? RotationChange(m, rotating, g, g + 1) : 0.0;
+      if (d > opt.rest_pose_factor * std::max(median_change, next) && d * kRadToDeg > opt.rest_pose_min_deg) {
+        rest_pose = true;
+        const double ratio = median_change > 0 ? d / median_change : 0.0;
+        findings.push_back(
+            {HygieneKind::kRestPose, 0, 0,
+             "frame 0: synthetic rest/T-pose (mean joint rotation change to frame " + std::to_string(g) + ": " +
+                 Format("%.1f deg, %.0fx the clip's median %.2f deg)", d * kRadToDeg, ratio, median_change * kRadToDeg)});
+      }
+    }
+  }
+
+  // Jumps of the travel joint.
+  const TravelFrame travel = EstimateTravelFrame({&m});
+  report.travel_joint = travel.joint;
+  if (nf >= 2) {
+    const std::vector<Eigen::Vector3d> pos = GlobalPositions(m);
+    const int nj = m.num_joints();
+    auto step = [&](int f) { return (pos[static_cast<size_t>(f) * nj + travel.joint] - pos[static_cast<size_t>(f - 1) * nj + travel.joint]).norm(); };
+    auto ordinary = [&](int f) { return !zero[f] && !zero[f - 1] && !(rest_pose && f == 1); };
+    std::vector<double> steps;
+    for (int f = 1; f < nf; ++f)
+      if (ordinary(f) && !repeat[f]) steps.push_back(step(f));
+    report.median_step = Median(steps);
+    if (steps.size() >= 3) {
+      const double min_step = opt.jump_body_lengths_per_s * body * m.frame_time();
+      for (int f = 1; f < nf; ++f) {
+        if (!ordinary(f)) continue;
+        const double s = step(f);
+        if (s > opt.jump_factor * report.median_step && s > min_step) {
+          const double ratio = report.median_step > 0 ? s / report.median_step : 0.0;
+          findings.push_back(
+              {HygieneKind::kJump, f - 1, f,
+               FrameSpan(f - 1, f) + ": " + sk.joint(travel.joint).name +
+                   Format(" jumps %.3g units in one frame (%.0fx the median step %.3g; %.1f body lengths/s)", s,
+                          ratio, report.median_step, s / m.frame_time() / body)});
+        }
+      }
+    }
+  }
+
+  std::stable_sort(findings.begin(), findings.end(), [](const HygieneFinding& a, const HygieneFinding& b) {
+    return a.first_frame != b.first_frame ? a.first_frame < b.first_frame : a.last_frame < b.last_frame;
+  });
+  report.findings = std::move(findings);
+  return report;
+}
+
+std::vector<FrameRange> CleanRanges(const Motion& m, const HygieneReport& report, int min_frames) {
+  std::vector<FrameRange> out;
+  const int nf = m.num_frames();
+  if (nf == 0 || report.num_frames != nf) return out;
+  std::vector<char> bad(nf, 0), cut_before(nf + 1, 0);
+  for (const HygieneFinding& h : report.findings) {
+    const int a = std::clamp(h.first_frame, 0, nf - 1), b = std::clamp(h.last_frame, 0, nf - 1);
+    switch (h.kind) {
+      case HygieneKind::kRestPose:
+      case HygieneKind::kZeroFrames:
+        for (int f = a; f <= b; ++f) bad[f] = 1;
+        break;
+      case HygieneKind::kFrozen:
+        for (int f = a + 1; f <= b; ++f) bad[f] = 1;
+        break;
+      case HygieneKind::kJump:
+        cut_before[b] = 1;
+        break;
+    }
+  }
+  int begin = -1;
+  for (int f = 0; f <= nf; ++f) {
+    const bool ends = f == nf || bad[f] || cut_before[f];
+    if (begin >= 0 && ends) {
+      if (f - begin >= std::max(1, min_frames)) out.push_back({begin, f});
+      begin = -1;
+    }
+    if (f < nf && !bad[f] && begin < 0) begin = f;
+  }
+  return out;
+}
+
+std::vector<Motion> CleanClip(const Motion& m, const HygieneReport& report, int min_frames) {
+  std::vector<Motion> out;
+  for (const FrameRange& r : CleanRanges(m, report, min_frames)) {
+    Motion piece = m.Slice(r.begin, r.end);
+    piece.set_name(out.empty() ? m.name() : m.name() + "#" + std::to_string(out.size() + 1));
+    out.push_back(std::move(piece));
+  }
+  return out;
+}
+
+}  // namespace mg::core

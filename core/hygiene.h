@@ -1,0 +1,80 @@
+// Clip hygiene: finds the frames of real mocap files that break graph building
+// and cuts them out. Every rule is relative to the clip's own statistics and to
+// Skeleton::CharacteristicLength() (a body length, file units), never to a
+// particular file, so it carries over to other studios' skeletons, units and
+// frame rates.
+//
+// Findings (frame numbers are 0-based indices into the clip):
+// - kRestPose: frame 0 is a synthetic T-pose / rest pose put in front of the
+//   take by a converter: the mean per-joint rotation change from frame 0 to the
+//   next good frame g is above rest_pose_factor x the clip's median frame-to-frame
+//   change, above rest_pose_factor x the change from g to g+1 (the jump is
+//   isolated; a ramp over several frames is motion) AND above rest_pose_min_deg.
+// - kZeroFrames: frames whose channels are all zero (every rotation identity and
+//   every position channel 0): dropped tracking written out as zeros.
+// - kFrozen: runs of >= 2 consecutive identical frames (all channels equal):
+//   tracking lost, the last pose repeated. The first frame of the run is kept,
+//   its repeats are bad.
+// - kJump: the travel joint (core/travel.h, of this clip) moves from frame a to
+//   a+1 by more than jump_factor x the clip's median per-frame displacement AND
+//   faster than jump_body_lengths_per_s body lengths per second. Transitions
+//   into or out of zero frames and a rest-pose frame 0 are reported under those
+//   findings, not as jumps.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/motion.h"
+
+namespace mg::core {
+
+enum class HygieneKind { kRestPose, kZeroFrames, kFrozen, kJump };
+
+const char* HygieneKindName(HygieneKind kind);  // "rest_pose", "zero_frames", "frozen", "jump"
+
+struct HygieneFinding {
+  HygieneKind kind = HygieneKind::kZeroFrames;
+  // Frames involved, inclusive. kRestPose: 0..0. kZeroFrames: the zero run.
+  // kFrozen: the run of identical frames (first..last). kJump: a..a+1 (the clip
+  // is cut between them; no frame is bad by itself).
+  int first_frame = 0;
+  int last_frame = 0;
+  std::string description;  // for people, e.g. "frames 1-4: every channel is 0"
+};
+
+struct HygieneOptions {
+  double rest_pose_factor = 8.0;       // x median rotation change
+  double rest_pose_min_deg = 3.0;      // mean per-joint rotation change, degrees
+  double jump_factor = 6.0;            // x median per-frame displacement of the travel joint
+  double jump_body_lengths_per_s = 4.0;  // and faster than this (~7 m/s for a 1.8 m body)
+};
+
+struct HygieneReport {
+  std::vector<HygieneFinding> findings;  // ordered by first_frame
+  int num_frames = 0;                    // of the analysed clip
+  int travel_joint = 0;                  // joint used for the jump rule
+  double median_rotation_change_deg = 0; // mean per-joint rotation change per frame, median over frames
+  double median_step = 0;                // travel joint displacement per frame, file units, median
+  bool clean() const { return findings.empty(); }
+};
+
+HygieneReport AnalyzeClip(const Motion& motion, const HygieneOptions& options = {});
+
+// Half-open frame range [begin, end) of a clip.
+struct FrameRange {
+  int begin = 0;
+  int end = 0;
+  int size() const { return end - begin; }
+};
+
+// The clean pieces: bad frames (rest pose, zero frames, the repeats of a frozen
+// run) removed, the clip cut at jumps, pieces shorter than min_frames dropped.
+// A report that was not made for this clip (other frame count) gives no pieces.
+std::vector<FrameRange> CleanRanges(const Motion& motion, const HygieneReport& report, int min_frames);
+
+// The clean pieces as clips sharing the skeleton, named "<name>" for the first
+// kept piece and "<name>#2", "<name>#3"... for the next ones.
+std::vector<Motion> CleanClip(const Motion& motion, const HygieneReport& report, int min_frames);
+
+}  // namespace mg::core
