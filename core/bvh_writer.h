@@ -1,0 +1,58 @@
+// BVH writer: the inverse of core/bvh_reader.h, in the plain dialect that Blender's
+// BVH importer and three.js BVHLoader read: "HIERARCHY", "ROOT name", "JOINT name",
+// "End Site", "OFFSET x y z", "CHANNELS n ...", "MOTION", "Frames: n",
+// "Frame Time: t" (%.9g seconds), one row per frame, tab indentation, LF line ends.
+//
+// Layout: every joint is written with its own channels (same channels, same order) and
+// its End Site. Joints are written depth-first from the root, children in index
+// order; for a Skeleton read from a file that is the file's order, so joint indices
+// survive a round trip (a Skeleton built in another topological order is re-indexed
+// by the reader; names and parents are kept). Joints with both children and an
+// End Site get the End Site after the children. OFFSET and all motion values are
+// written with `precision` significant digits (%.*g); -0 is written as 0.
+//
+// Rotations (quaternions in Motion, local default frame) become degrees:
+// - 3 rotation channels: Euler angles of the joint's listed order (intrinsic, see
+//   core/rotation.h). Frame 0 uses MatrixToEuler; later frames MatrixToEulerNear of
+//   the previous frame's angles, so curves stay continuous (no 360-degree jumps; the
+//   angles may therefore leave (-180, 180] on clips that keep turning).
+// - 2 rotation channels a, b: the exact optimum R_a(alpha) R_b(beta) nearest to the
+//   rotation (smallest rotation angle between them): with u = (cos alpha/2, sin alpha/2),
+//   v = (cos beta/2, sin beta/2), the quaternion dot product is u^T M v for a 2x2 M
+//   built from q, maximised by M's top singular vectors. Exact when the rotation is of
+//   that form (e.g. read from such a file).
+// - 1 rotation channel a: the twist about a (alpha = 2 atan2(q_a, q_w)), likewise the
+//   nearest rotation about that axis.
+// - 0 rotation channels: nothing is written (the rotation is taken as identity).
+// 1- and 2-channel angles are unwrapped against the previous frame too.
+// Position channels write the joint's translation slot for the listed axes; an axis
+// without a channel is not written (the reader restores it from OFFSET).
+//
+// Round-trip accuracy (read -> write -> read, precision 6): global joint positions
+// agree to about 1e-5 x Skeleton::CharacteristicLength(); see tests/core/bvh_writer_test.cc
+// for the measured bound.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "core/motion.h"
+#include "core/result.h"
+
+namespace mg::core {
+
+struct BvhWriteOptions {
+  int precision = 6;  // significant digits (%.*g) for motion values and offsets; clamped to 1..17
+};
+
+// The BVH text of `motion`. Values must be finite (WriteBvhFile checks); a Motion
+// without a skeleton gives "".
+std::string FormatBvh(const Motion& motion, const BvhWriteOptions& options = {});
+
+// Validates the motion (skeleton present, Frame Time finite > 0, finite values, joint
+// names that survive a re-read: non-empty, no control characters, no leading or
+// trailing blanks, not ending in '{'), then writes FormatBvh's text atomically
+// (core/file_io.h WriteFileAtomic).
+Status WriteBvhFile(const Motion& motion, const std::filesystem::path& path, const BvhWriteOptions& options = {});
+
+}  // namespace mg::core
