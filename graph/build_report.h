@@ -22,6 +22,7 @@ struct BuildReport {
   long long hygiene_frames_dropped = 0;  // source frames removed by trimming
   std::vector<std::string> hygiene_findings;  // one line each: "07_12: frames 1..1: all channels zero"
   std::vector<std::string> rejected_clips;    // "name: reason" (other skeleton, too short, ...)
+  std::vector<std::string> notes;             // other warnings ("contacts: no feet found, not used")
   // Database (after hygiene + resampling).
   int pieces = 0;                     // clean pieces in the database (a clip may split in several)
   int frames_in = 0;                  // working-rate frames in the database
@@ -34,7 +35,9 @@ struct BuildReport {
   long long pairs_evaluated = 0;
   double threshold = 0;               // relative (RMS distance / body length)
   double threshold_units = 0;         // same threshold, file units
-  std::string threshold_mode;         // "auto" / "given" (as the distance kernel reports it)
+  std::string threshold_mode;         // "fixed" / "auto: ..." (as the distance kernel reports it)
+  int local_minima = 0;               // canonical minima before the threshold and contact filter
+  int dropped_by_contacts = 0;        // minima dropped because the foot contacts differ
   int candidate_transitions = 0;
   // Graph (largest SCC).
   int transitions = 0;                // kept

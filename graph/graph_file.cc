@@ -309,6 +309,7 @@ Writer EncodeReport(const BuildReport& r) {
   kv.I64("hygiene_frames_dropped", r.hygiene_frames_dropped);
   kv.StrList("hygiene_findings", r.hygiene_findings);
   kv.StrList("rejected_clips", r.rejected_clips);
+  kv.StrList("notes", r.notes);
   kv.I64("pieces", r.pieces);
   kv.I64("frames_in", r.frames_in);
   kv.F64("fps", r.fps);
@@ -320,6 +321,8 @@ Writer EncodeReport(const BuildReport& r) {
   kv.F64("threshold", r.threshold);
   kv.F64("threshold_units", r.threshold_units);
   kv.Str("threshold_mode", r.threshold_mode);
+  kv.I64("local_minima", r.local_minima);
+  kv.I64("dropped_by_contacts", r.dropped_by_contacts);
   kv.I64("candidate_transitions", r.candidate_transitions);
   kv.I64("transitions", r.transitions);
   kv.I64("nodes", r.nodes);
@@ -351,6 +354,7 @@ Result<BuildReport> DecodeReport(Reader& rd) {
   kv->Get("hygiene_frames_dropped", &r.hygiene_frames_dropped);
   kv->Get("hygiene_findings", &r.hygiene_findings);
   kv->Get("rejected_clips", &r.rejected_clips);
+  kv->Get("notes", &r.notes);
   kv->Get("pieces", &r.pieces);
   kv->Get("frames_in", &r.frames_in);
   kv->Get("fps", &r.fps);
@@ -362,6 +366,8 @@ Result<BuildReport> DecodeReport(Reader& rd) {
   kv->Get("threshold", &r.threshold);
   kv->Get("threshold_units", &r.threshold_units);
   kv->Get("threshold_mode", &r.threshold_mode);
+  kv->Get("local_minima", &r.local_minima);
+  kv->Get("dropped_by_contacts", &r.dropped_by_contacts);
   kv->Get("candidate_transitions", &r.candidate_transitions);
   kv->Get("transitions", &r.transitions);
   kv->Get("nodes", &r.nodes);

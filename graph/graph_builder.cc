@@ -1,0 +1,444 @@
+#include "graph/graph_builder.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <system_error>
+#include <thread>
+#include <utility>
+
+#include "core/bvh_reader.h"
+#include "core/file_io.h"
+#include "core/foot_contact.h"
+#include "core/hygiene.h"
+#include "core/time_warp.h"
+#include "graph/graph_file.h"
+
+namespace mg::graph {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string Fmt(double v, int precision = 4) {
+  std::ostringstream s;
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+bool Cancelled(const std::atomic<bool>* cancel) { return cancel && cancel->load(std::memory_order_relaxed); }
+Error CancelledError() { return MakeError(ErrorCode::kCancelled, "build: cancelled"); }
+
+// Times stages and forwards progress.
+class Stages {
+ public:
+  Stages(const BuildProgress& progress, BuildReport* report) : progress_(progress), report_(report) {}
+  void Begin(const char* name) {
+    name_ = name;
+    t0_ = Clock::now();
+    Progress(0);
+  }
+  void Progress(double fraction) const {
+    if (progress_) progress_(name_, std::clamp(fraction, 0.0, 1.0));
+  }
+  void End() {
+    Progress(1);
+    report_->stages.push_back({name_, Since(t0_)});
+  }
+
+ private:
+  const BuildProgress& progress_;
+  BuildReport* report_;
+  std::string name_;
+  Clock::time_point t0_;
+};
+
+// The skeleton all database clips are expressed on: the reference joints with, for
+// every joint that has position channels in any clip, position channels added (so
+// no clip's translation data is lost). Same pointer when nothing needs adding.
+Result<core::SkeletonPtr> MergedSkeleton(const core::SkeletonPtr& reference,
+                                         const std::vector<const core::Motion*>& clips) {
+  std::vector<uint8_t> translated(reference->num_joints(), 0);
+  bool extra = false;
+  for (const core::Motion* m : clips)
+    for (int j : m->skeleton().translated_joints())
+      if (reference->translation_slot(j) < 0 && !translated[j]) {
+        translated[j] = 1;
+        extra = true;
+      }
+  if (!extra) return reference;
+  std::vector<core::Joint> joints = reference->joints();
+  for (int j = 0; j < reference->num_joints(); ++j)
+    if (translated[j])
+      joints[j].channels.insert(joints[j].channels.begin(),
+                                {core::Channel::kXposition, core::Channel::kYposition, core::Channel::kZposition});
+  auto sk = core::Skeleton::Create(std::move(joints));
+  if (!sk.ok()) return MakeError(ErrorCode::kInternal, "build: merging channel layouts: " + sk.error().message);
+  return core::SkeletonPtr(std::make_shared<const core::Skeleton>(std::move(sk).value()));
+}
+
+// The same motion on `target` (same topology): rotations copied, every translation
+// slot of `target` filled with the source's local translation of that joint.
+core::Motion Rebase(const core::Motion& m, const core::SkeletonPtr& target) {
+  if (m.skeleton_ptr() == target) return m;
+  core::Motion out(target, m.frame_time(), m.num_frames());
+  out.set_name(m.name());
+  const int J = m.num_joints();
+  const auto& tj = target->translated_joints();
+  for (int f = 0; f < m.num_frames(); ++f) {
+    for (int j = 0; j < J; ++j) out.rotation(f, j) = m.rotation(f, j);
+    for (size_t s = 0; s < tj.size(); ++s) out.translation(f, static_cast<int>(s)) = m.LocalTranslation(f, tj[s]);
+  }
+  return out;
+}
+
+TransitionFinderParams::Mode FinderMode(BuildMode m) {
+  switch (m) {
+    case BuildMode::kDense: return TransitionFinderParams::Mode::kDense;
+    case BuildMode::kCandidates: return TransitionFinderParams::Mode::kCandidates;
+    case BuildMode::kAuto: break;
+  }
+  return TransitionFinderParams::Mode::kAuto;
+}
+
+int HardwareThreads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return n == 0 ? 1 : static_cast<int>(std::min(n, 64u));
+}
+
+}  // namespace
+
+Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<ClipSource> sources,
+                               const BuildParams& params, const BuildProgress& progress,
+                               const std::atomic<bool>* cancel) {
+  const Clock::time_point t_total = Clock::now();
+  MG_RETURN_IF_ERROR(ValidateBuildParams(params));
+  if (clips.empty()) return MakeError(ErrorCode::kInvalidArgument, "build: no clips");
+  if (sources.empty()) sources.resize(clips.size());
+  if (sources.size() != clips.size())
+    return MakeError(ErrorCode::kInvalidArgument, "build: expected one source per clip (" +
+                                                      std::to_string(clips.size()) + "), got " +
+                                                      std::to_string(sources.size()));
+  for (size_t c = 0; c < clips.size(); ++c) {
+    if (sources[c].name.empty()) sources[c].name = clips[c].name().empty() ? "clip" + std::to_string(c) : clips[c].name();
+    if (sources[c].source_fps <= 0 && clips[c].num_frames() > 0) sources[c].source_fps = clips[c].fps();
+  }
+
+  BuildOutput out;
+  BuildReport& rep = out.report;
+  Stages stage(progress, &rep);
+  rep.clips_in = static_cast<int>(clips.size());
+  rep.fps = params.fps;
+  const int k = params.window_frames();
+  rep.window_frames = k;
+  const int min_frames = params.min_clip_frames_used();
+
+  // --- Hygiene: analyse every clip, cut out the bad frames, split at jumps.
+  stage.Begin("hygiene");
+  std::vector<core::Motion> pieces;
+  std::vector<ClipSource> piece_sources;
+  for (size_t c = 0; c < clips.size(); ++c) {
+    if (Cancelled(cancel)) return CancelledError();
+    const core::Motion& m = clips[c];
+    const ClipSource& src = sources[c];
+    rep.source_frames_in += m.num_frames();
+    if (!m.skeleton_ptr() || m.num_joints() == 0 || m.num_frames() < 2) {
+      rep.rejected_clips.push_back(src.name + ": " + std::to_string(m.num_frames()) + " frames, expected at least 2");
+      rep.hygiene_frames_dropped += m.num_frames();
+      continue;
+    }
+    // Shortest piece worth keeping, in this clip's own frames.
+    const int min_source_frames =
+        std::max(2, static_cast<int>(std::ceil(min_frames * m.fps() / params.fps - 1e-9)));
+    const core::HygieneReport hy = core::AnalyzeClip(m);
+    if (!hy.clean()) ++rep.hygiene_clips_flagged;
+    for (const core::HygieneFinding& f : hy.findings)
+      rep.hygiene_findings.push_back(src.name + ": " + core::HygieneKindName(f.kind) + ": " + f.description);
+    std::vector<core::FrameRange> ranges;
+    if (params.trim_hygiene) {
+      ranges = core::CleanRanges(m, hy, min_source_frames);
+    } else if (m.num_frames() >= min_source_frames) {
+      ranges.push_back({0, m.num_frames()});
+    }
+    int kept = 0;
+    for (size_t r = 0; r < ranges.size(); ++r) {
+      ClipSource ps = src;
+      ps.name = r == 0 ? src.name : src.name + "#" + std::to_string(r + 1);
+      ps.source_first_frame = src.source_first_frame + ranges[r].begin;
+      core::Motion piece = m.Slice(ranges[r].begin, ranges[r].end);
+      piece.set_name(ps.name);
+      kept += piece.num_frames();
+      pieces.push_back(std::move(piece));
+      piece_sources.push_back(std::move(ps));
+    }
+    rep.hygiene_frames_dropped += m.num_frames() - kept;
+    if (ranges.empty())
+      rep.rejected_clips.push_back(src.name + ": no clean piece of at least " + std::to_string(min_source_frames) +
+                                   " frames (" + std::to_string(m.num_frames()) + " frames, " +
+                                   std::to_string(hy.findings.size()) + " hygiene findings)");
+    stage.Progress(static_cast<double>(c + 1) / clips.size());
+  }
+  clips.clear();
+  clips.shrink_to_fit();
+  stage.End();
+
+  // --- Resample to the working frame rate.
+  stage.Begin("resample");
+  std::vector<core::Motion> resampled;
+  std::vector<ClipSource> resampled_sources;
+  for (size_t p = 0; p < pieces.size(); ++p) {
+    if (Cancelled(cancel)) return CancelledError();
+    core::Motion& m = pieces[p];
+    if (std::abs(m.frame_time() * params.fps - 1) > 1e-9) {
+      auto r = core::Resample(m, params.fps);
+      if (!r.ok()) return MakeError(r.error().code, "build: clip '" + piece_sources[p].name + "': " + r.error().message);
+      m = std::move(r).value();
+      m.set_frame_time(1.0 / params.fps);
+      m.set_name(piece_sources[p].name);
+    }
+    if (m.num_frames() < min_frames) {
+      rep.rejected_clips.push_back(piece_sources[p].name + ": " + std::to_string(m.num_frames()) + " frames at " +
+                                   Fmt(params.fps) + " fps, expected at least " + std::to_string(min_frames));
+      continue;
+    }
+    resampled.push_back(std::move(m));
+    resampled_sources.push_back(std::move(piece_sources[p]));
+    stage.Progress(static_cast<double>(p + 1) / pieces.size());
+  }
+  pieces.clear();
+  stage.End();
+
+  // --- One skeleton: the topology holding the most frames wins; other skeletons
+  // are rejected by name. Channel layouts may differ (merged).
+  stage.Begin("database");
+  if (resampled.empty())
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "build: no usable clip: " +
+                         (rep.rejected_clips.empty() ? std::string("all clips were empty")
+                                                     : std::to_string(rep.rejected_clips.size()) +
+                                                           " rejected, first: " + rep.rejected_clips.front()));
+  std::vector<int> group(resampled.size(), -1);
+  std::vector<int> group_rep;  // index of the first clip of each group
+  std::vector<long long> group_frames;
+  for (size_t c = 0; c < resampled.size(); ++c) {
+    for (size_t g = 0; g < group_rep.size() && group[c] < 0; ++g) {
+      const core::Motion& r = resampled[group_rep[g]];
+      if (resampled[c].skeleton_ptr() == r.skeleton_ptr() || resampled[c].skeleton().SameTopology(r.skeleton()))
+        group[c] = static_cast<int>(g);
+    }
+    if (group[c] < 0) {
+      group[c] = static_cast<int>(group_rep.size());
+      group_rep.push_back(static_cast<int>(c));
+      group_frames.push_back(0);
+    }
+    group_frames[group[c]] += resampled[c].num_frames();
+  }
+  const int best = static_cast<int>(std::max_element(group_frames.begin(), group_frames.end()) - group_frames.begin());
+  const core::Motion& ref = resampled[group_rep[best]];
+  const std::string& ref_name = resampled_sources[group_rep[best]].name;
+  auto db = std::make_shared<MotionDatabase>();
+  db->frame_time = 1.0 / params.fps;
+  {
+    std::vector<const core::Motion*> same;
+    for (size_t c = 0; c < resampled.size(); ++c)
+      if (group[c] == best) same.push_back(&resampled[c]);
+    auto merged = MergedSkeleton(ref.skeleton_ptr(), same);
+    if (!merged.ok()) return merged.error();
+    db->skeleton = merged.value();
+  }
+  for (size_t c = 0; c < resampled.size(); ++c) {
+    if (group[c] != best) {
+      const core::Skeleton& s = resampled[c].skeleton();
+      rep.rejected_clips.push_back(resampled_sources[c].name + ": a different skeleton than '" + ref_name + "' (" +
+                                   std::to_string(s.num_joints()) + " joints, root '" + s.joint(0).name +
+                                   "'; expected " + std::to_string(ref.num_joints()) + " joints, root '" +
+                                   ref.skeleton().joint(0).name + "', same names, parents and offsets)");
+      continue;
+    }
+    db->clips.push_back(Rebase(resampled[c], db->skeleton));
+    db->sources.push_back(std::move(resampled_sources[c]));
+    resampled[c] = core::Motion();
+  }
+  resampled.clear();
+  MG_RETURN_IF_ERROR(db->Finalize());
+  rep.pieces = db->num_clips();
+  rep.frames_in = db->num_frames();
+  rep.num_joints = db->skeleton->num_joints();
+  rep.body_length = db->skeleton->CharacteristicLength();
+  stage.End();
+
+  // --- Foot contacts -> per global frame mask (bit f = foot f planted).
+  stage.Begin("contacts");
+  std::vector<uint8_t> contact_mask;
+  if (params.contacts) {
+    auto feet = core::DetectFootJoints(*db->skeleton);
+    if (!feet.ok()) {
+      rep.notes.push_back("contacts: not used: " + feet.error().message);
+    } else {
+      contact_mask.assign(db->num_frames(), 0);
+      for (int c = 0; c < db->num_clips(); ++c) {
+        if (Cancelled(cancel)) return CancelledError();
+        auto fc = core::DetectContacts(db->clips[c], feet.value());
+        if (!fc.ok()) return MakeError(fc.error().code, "build: contacts of clip '" + db->sources[c].name + "': " +
+                                                            fc.error().message);
+        for (int f = 0; f < db->clips[c].num_frames(); ++f)
+          contact_mask[db->clip_offset[c] + f] = static_cast<uint8_t>((fc->contact[0][f] ? 1 : 0) | (fc->contact[1][f] ? 2 : 0));
+        stage.Progress(static_cast<double>(c + 1) / db->num_clips());
+      }
+    }
+  }
+  stage.End();
+
+  // --- Candidate transitions.
+  stage.Begin("transitions");
+  TransitionFinderParams tp;
+  tp.window_frames = k;
+  tp.threshold = params.threshold;
+  tp.require_contact_match = params.contacts && !contact_mask.empty();
+  tp.contact_mask = std::move(contact_mask);
+  tp.mode = FinderMode(params.mode);
+  tp.dense_limit_frames = params.dense_limit_frames;
+  tp.knn = params.knn;
+  tp.image_size = params.image_size;
+  tp.num_threads = HardwareThreads();
+  auto found = FindTransitions(*db, tp, [&](double f) { stage.Progress(f); }, cancel);
+  if (!found.ok()) {
+    if (found.error().code == ErrorCode::kCancelled) return found.error();
+    return MakeError(found.error().code, "build: transitions: " + found.error().message);
+  }
+  TransitionFinderResult& tr = found.value();
+  rep.mode_used = tr.mode_used;
+  rep.pairs_evaluated = tr.pairs_evaluated;
+  rep.threshold = tr.threshold_used;
+  rep.threshold_units = tr.threshold_used_units;
+  rep.threshold_mode = tr.threshold_mode;
+  rep.local_minima = tr.local_minima;
+  rep.dropped_by_contacts = tr.dropped_by_contacts;
+  rep.candidate_transitions = static_cast<int>(tr.candidates.size());
+  out.image = std::move(tr.image);
+  stage.End();
+  if (Cancelled(cancel)) return CancelledError();
+
+  // --- Graph: Boost.Graph assembly, largest SCC, frozen CSR.
+  stage.Begin("graph");
+  GraphAssemblyOptions go;
+  go.window_frames = k;
+  auto graph = MotionGraph::Build(db, std::move(tr.candidates), go);
+  if (!graph.ok()) {
+    if (graph.error().code != ErrorCode::kUnsatisfiable) return graph.error();
+    const double larger = std::min(10.0, std::max(rep.threshold * 1.5, rep.threshold + 0.01));
+    return MakeError(ErrorCode::kUnsatisfiable,
+                     "build: no usable strongly connected component: " + std::to_string(rep.candidate_transitions) +
+                         " candidate transitions between " + std::to_string(rep.pieces) + " clips (" +
+                         std::to_string(rep.frames_in) + " frames) at threshold " + Fmt(rep.threshold) +
+                         " (" + rep.threshold_mode + "), none on a cycle; try a larger threshold, e.g. --threshold " +
+                         Fmt(larger, 3) + (params.contacts ? ", or --no-contacts" : "") + ", or more clips");
+  }
+  out.graph = std::move(graph).value();
+  const GraphStats& st = out.graph->stats();
+  rep.transitions = st.transitions;
+  rep.nodes = st.nodes;
+  rep.edges = st.edges;
+  rep.frames_kept = st.frames_kept;
+  rep.clips_kept = st.clips_kept;
+  rep.scc_share = st.scc_share;
+  rep.frames_discarded = rep.frames_in - st.frames_kept;
+  rep.clips_discarded = rep.pieces - st.clips_kept;
+  stage.End();
+  rep.total_seconds = Since(t_total);
+  return out;
+}
+
+Result<std::vector<core::Motion>> LoadClips(const std::vector<std::filesystem::path>& files_or_dirs,
+                                            std::vector<ClipSource>* sources) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& p : files_or_dirs) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(p, ec)) {
+      std::vector<std::filesystem::path> in_dir;
+      for (const auto& e : std::filesystem::directory_iterator(p, ec)) {
+        std::string ext = e.path().extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
+        if (ext == ".bvh" && !e.is_directory()) in_dir.push_back(e.path());
+      }
+      if (ec) return MakeError(ErrorCode::kIo, "bvh: " + p.string() + ": " + ec.message());
+      std::sort(in_dir.begin(), in_dir.end());
+      if (in_dir.empty()) return MakeError(ErrorCode::kNotFound, "bvh: " + p.string() + ": no .bvh files in the directory");
+      files.insert(files.end(), in_dir.begin(), in_dir.end());
+    } else if (std::filesystem::exists(p, ec)) {
+      files.push_back(p);
+    } else {
+      return MakeError(ErrorCode::kNotFound, "bvh: " + p.string() + ": no such file or directory");
+    }
+  }
+  if (files.empty()) return MakeError(ErrorCode::kNotFound, "bvh: no input files");
+
+  // Parse on a few threads (files are independent); results keep the input order.
+  std::vector<Result<core::Motion>> parsed(files.size(), Error{ErrorCode::kInternal, "not read"});
+  std::vector<uint64_t> checksums(files.size(), 0);
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t i; (i = next.fetch_add(1)) < files.size();) {
+      auto text = core::ReadFileToString(files[i]);
+      if (!text.ok()) {
+        parsed[i] = MakeError(text.error().code, "bvh: " + text.error().message);
+        continue;
+      }
+      checksums[i] = Fnv1a64(text.value());
+      parsed[i] = core::ParseBvh(text.value(), files[i].filename().string());
+    }
+  };
+  const int nt = std::min<int>(HardwareThreads(), static_cast<int>(files.size()));
+  std::vector<std::thread> threads;
+  for (int t = 1; t < nt; ++t) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+
+  std::vector<core::Motion> clips;
+  std::vector<ClipSource> srcs;
+  std::set<std::string> names;
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (!parsed[i].ok()) return parsed[i].error();
+    core::Motion m = std::move(parsed[i]).value();
+    std::string name = files[i].stem().string();
+    if (names.count(name)) name = files[i].parent_path().filename().string() + "/" + name;
+    for (int n = 2; names.count(name); ++n) name = files[i].stem().string() + "@" + std::to_string(n);
+    names.insert(name);
+    m.set_name(name);
+    ClipSource s;
+    s.name = name;
+    s.path = files[i].string();
+    s.source_checksum = checksums[i];
+    s.source_fps = m.num_frames() > 0 ? m.fps() : 0;
+    clips.push_back(std::move(m));
+    srcs.push_back(std::move(s));
+  }
+  if (sources) *sources = std::move(srcs);
+  return clips;
+}
+
+Result<BuildOutput> BuildGraphFromFiles(const std::vector<std::filesystem::path>& files_or_dirs,
+                                        const BuildParams& params, const BuildProgress& progress,
+                                        const std::atomic<bool>* cancel) {
+  MG_RETURN_IF_ERROR(ValidateBuildParams(params));
+  const Clock::time_point t0 = Clock::now();
+  if (progress) progress("load", 0);
+  std::vector<ClipSource> sources;
+  auto clips = LoadClips(files_or_dirs, &sources);
+  if (!clips.ok()) return clips.error();
+  if (progress) progress("load", 1);
+  const double load_seconds = Since(t0);
+  auto out = BuildGraph(std::move(clips).value(), std::move(sources), params, progress, cancel);
+  if (!out.ok()) return out;
+  out->report.stages.insert(out->report.stages.begin(), StageTime{"load", load_seconds});
+  out->report.total_seconds += load_seconds;
+  return out;
+}
+
+}  // namespace mg::graph

@@ -1,0 +1,66 @@
+// Graph construction pipeline: raw clips -> motion graph.
+//
+//   hygiene (core::AnalyzeClip / CleanClip: drop the synthetic T-pose, all-zero
+//   frames, root jumps, frozen runs; split at bad frames)
+//   -> resample to params.fps (core::Resample)
+//   -> one skeleton (same topology required; differing channel layouts are merged)
+//   -> MotionDatabase::Finalize (travel joint, floor trajectories)
+//   -> foot contacts (core::DetectFootJoints / DetectContacts) -> contact mask
+//   -> FindTransitions (aligned window distances, local minima below the threshold)
+//   -> MotionGraph::Build (Boost.Graph, largest SCC, frozen CSR)
+//
+// Every stage reports progress and honours cancellation; every failure is an Error
+// naming the clip or parameter involved.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/motion.h"
+#include "core/result.h"
+#include "graph/build_params.h"
+#include "graph/build_report.h"
+#include "graph/motion_database.h"
+#include "graph/motion_graph.h"
+#include "graph/transition_finder.h"
+
+namespace mg::graph {
+
+struct BuildOutput {
+  MotionGraphPtr graph;
+  BuildReport report;
+  DistanceImage image;  // min-pooled distance matrix, for WriteDistancePng
+};
+
+// Progress: stage name and the fraction of that stage done, in [0, 1]. Called from the
+// calling thread (the distance kernel may call it from its own thread: keep it cheap and
+// thread-safe).
+using BuildProgress = std::function<void(std::string_view stage, double fraction)>;
+
+// Builds a graph. clips: as read (any frame rates, possibly with hygiene problems);
+// sources: one per clip (empty = names taken from the clips). Fails with
+// kInvalidArgument on bad params or when no clip survives, kUnsatisfiable when no
+// usable strongly connected component exists ("... try a larger threshold"),
+// kCancelled when *cancel becomes true.
+Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<ClipSource> sources,
+                               const BuildParams& params, const BuildProgress& progress = nullptr,
+                               const std::atomic<bool>* cancel = nullptr);
+
+// Reads BVH clips. Each entry is a .bvh file or a directory (all *.bvh directly in it,
+// sorted by name; no recursion). Fills `sources` (name = file stem, path, FNV-1a 64
+// checksum of the file bytes, source fps). Fails on the first unreadable file, or when
+// no file is found.
+Result<std::vector<core::Motion>> LoadClips(const std::vector<std::filesystem::path>& files_or_dirs,
+                                            std::vector<ClipSource>* sources);
+
+// LoadClips + BuildGraph.
+Result<BuildOutput> BuildGraphFromFiles(const std::vector<std::filesystem::path>& files_or_dirs,
+                                        const BuildParams& params, const BuildProgress& progress = nullptr,
+                                        const std::atomic<bool>* cancel = nullptr);
+
+}  // namespace mg::graph
