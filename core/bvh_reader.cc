@@ -449,7 +449,6 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
 
   // Bounds on the declared count before anything is allocated from it.
   const int num_channels = skeleton->num_channels();
-  const uint64_t num_joints = static_cast<uint64_t>(skeleton->num_joints());
   const uint64_t remaining = cur_.remaining();
   if (declared > static_cast<uint64_t>(std::max(0, options_.max_frames)))
     return Fail(frames_line,
@@ -464,10 +463,16 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
                                    " values cannot fit in the remaining " + std::to_string(remaining) +
                                    " bytes (at most " + std::to_string(capacity) + " rows)");
   }
-  if (declared * num_joints > std::max<uint64_t>(remaining, uint64_t{1} << 20))
-    return Fail(frames_line, "Frames: " + frames_text + " frames x " + std::to_string(num_joints) +
-                                 " joints is more than the remaining " + std::to_string(remaining) +
-                                 " bytes can describe");
+  // Joints without channels cost memory per frame that no text pays for: allow up to 4
+  // per channel, or 2^20 such joint-frames in all (a rule on the skeleton and Frames:
+  // only, so that whatever FormatBvh writes reads back).
+  uint64_t unbacked = 0;
+  for (int j = 0; j < skeleton->num_joints(); ++j) unbacked += skeleton->joint(j).channels.empty();
+  if (unbacked > 4 * static_cast<uint64_t>(num_channels) && declared * unbacked > (uint64_t{1} << 20))
+    return Fail(frames_line, "Frames: " + frames_text + " frames x " + std::to_string(unbacked) +
+                                 " joints without channels is more than the limit of 2^20 joint-frames "
+                                 "(allowed when a skeleton has at most 4 channel-less joints per channel)",
+                ErrorCode::kInvalidArgument);
   const int frames = static_cast<int>(declared);
 
   // Column layout per joint.

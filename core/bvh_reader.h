@@ -38,10 +38,10 @@
 // than Frames: (truncated), non-empty text after the last row, NUL and other control
 // characters.
 //
-// Memory bound: besides the limits below, Frames: x joints may not exceed
-// max(remaining bytes, 2^20): every joint-frame costs ~56 bytes in Motion, so the
-// result stays within a small multiple of the input size even for skeletons made
-// mostly of channel-less joints.
+// Memory bound: Frames: may not exceed what the remaining text can hold (a row of c
+// values needs >= 2c bytes), so joints with channels cost at most ~28 bytes of Motion
+// per input byte. Joints without channels are backed by no text: a skeleton with more
+// than 4 of them per channel may have at most 2^20 such joint-frames in all.
 #pragma once
 
 #include <cstddef>

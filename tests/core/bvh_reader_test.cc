@@ -207,7 +207,20 @@ TEST(BvhReaderReject, AbsurdFrameCount) {
   // No channels at all: the joint-frame budget still bounds memory.
   const std::string no_channels =
       "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 0\n}\nMOTION\nFrames: 9000000\nFrame Time: 0.1\n";
-  ExpectError(no_channels, 8, {"frames x 1 joints is more than the remaining"});
+  ExpectError(no_channels, 8, {"Frames: 9000000 frames x 1 joints without channels is more than the limit"});
+  // One channel, ten channel-less joints: the rows fit in the text, but the unbacked
+  // joint-frames are capped (and a smaller clip of the same skeleton is fine).
+  std::string sparse = "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 1 Yrotation\n";
+  for (int i = 0; i < 10; ++i) sparse += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
+  sparse += "}\nMOTION\n";  // MOTION is line 47
+  auto rows = [](int n) {
+    std::string r;
+    for (int i = 0; i < n; ++i) r += "0\n";
+    return r;
+  };
+  ExpectError(sparse + "Frames: 200000\nFrame Time: 0.1\n" + rows(200000), 48,
+              {"Frames: 200000 frames x 10 joints without channels is more than the limit of 2^20"});
+  EXPECT_TRUE(ParseBvh(sparse + "Frames: 1000\nFrame Time: 0.1\n" + rows(1000)).ok());
 }
 
 TEST(BvhReaderReject, FrameTimeNotPositive) {
