@@ -1,0 +1,268 @@
+#include "graph/foot_cleanup.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "core/floor_transform.h"
+#include "core/kinematics.h"
+#include "core/limb_ik.h"
+#include "core/rotation.h"
+#include "core/stitching.h"
+
+namespace mg::graph {
+namespace {
+
+constexpr double kPivotSharpness = 0.01;  // sigma of the pivot weights, fraction of CharacteristicLength
+constexpr double kReachSlack = 0.995;     // goals beyond this share of the leg length lower the root
+constexpr double kFloorQuantile = 0.05;   // per-point floor, as core::DetectContacts
+
+double LowQuantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const size_t k = static_cast<size_t>(std::floor(q * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+struct Phase {
+  int begin = 0, end = 0;             // frames [begin, end) in contact
+  int ramp_before = 0, ramp_after = 0;  // frames of blend-in before / blend-out after
+};
+
+std::vector<Phase> PhasesOf(const std::vector<uint8_t>& contact, int ramp) {
+  std::vector<Phase> phases;
+  const int n = static_cast<int>(contact.size());
+  for (int f = 0; f < n;) {
+    if (!contact[f]) {
+      ++f;
+      continue;
+    }
+    int e = f;
+    while (e < n && contact[e]) ++e;
+    phases.push_back(Phase{f, e, 0, 0});
+    f = e;
+  }
+  for (size_t p = 0; p < phases.size(); ++p) {
+    const int free_before = p == 0 ? phases[p].begin : phases[p].begin - phases[p - 1].end;
+    const int free_after = p + 1 == phases.size() ? n - phases[p].end : phases[p + 1].begin - phases[p].end;
+    // A gap between two phases is split: the earlier phase's ramp takes the first half.
+    phases[p].ramp_before = std::min(ramp, p == 0 ? free_before : free_before - free_before / 2);
+    phases[p].ramp_after = std::min(ramp, p + 1 == phases.size() ? free_after : free_after / 2);
+  }
+  return phases;
+}
+
+// Per-foot plan: IK weight and ankle goal (world) per frame.
+struct FootPlan {
+  core::LimbChain chain;
+  std::vector<double> weight;
+  std::vector<Eigen::Vector3d> goal;
+};
+
+Status CheckInputs(const core::Motion* motion, const core::FootJoints& feet, const core::FootContacts& contacts,
+                   const FootCleanupOptions& o) {
+  if (!motion || motion->num_joints() == 0 || motion->num_frames() == 0)
+    return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: empty motion");
+  if (!std::isfinite(o.blend_s) || o.blend_s < 0)
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "foot cleanup: blend_s: expected a finite value >= 0 s, got " + std::to_string(o.blend_s));
+  if (!std::isfinite(o.max_root_drop) || o.max_root_drop < 0)
+    return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: max_root_drop: expected a finite value >= 0, got " +
+                                                      std::to_string(o.max_root_drop));
+  const int nf = motion->num_frames();
+  if (contacts.num_frames != nf || static_cast<int>(contacts.contact[0].size()) != nf ||
+      static_cast<int>(contacts.contact[1].size()) != nf)
+    return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: contact labels cover " +
+                                                      std::to_string(contacts.contact[0].size()) + " and " +
+                                                      std::to_string(contacts.contact[1].size()) + " frames, expected " +
+                                                      std::to_string(nf));
+  for (const core::Foot& foot : feet.feet) {
+    if (foot.joints.empty()) return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: a foot has no joints");
+    for (int j : foot.joints)
+      if (j < 0 || j >= motion->num_joints())
+        return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: foot joint " + std::to_string(j) +
+                                                          " out of range (0.." +
+                                                          std::to_string(motion->num_joints() - 1) + ")");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::FootJoints& feet,
+                                           const core::FootContacts& contacts, const FootCleanupOptions& options) {
+  MG_RETURN_IF_ERROR(CheckInputs(motion, feet, contacts, options));
+  FootCleanupReport report;
+  const core::Skeleton& sk = motion->skeleton();
+  const int nf = motion->num_frames(), nj = motion->num_joints();
+  const double L = sk.CharacteristicLength();
+  const double sigma = kPivotSharpness * L;
+  const int ramp = static_cast<int>(std::lround(options.blend_s / motion->frame_time()));
+  std::vector<Eigen::Quaterniond> ori;
+  const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(*motion, &ori);
+  auto P = [&](int f, int j) -> const Eigen::Vector3d& { return pos[static_cast<size_t>(f) * nj + j]; };
+
+  std::vector<FootPlan> plans;
+  for (int k = 0; k < 2; ++k) {
+    const core::Foot& foot = feet.feet[k];
+    Result<core::LimbChain> chain = core::FindLimbChain(sk, foot.ankle());
+    if (!chain.ok()) continue;
+    ++report.feet;
+    FootPlan plan;
+    plan.chain = chain.value();
+    plan.weight.assign(nf, 0.0);
+    plan.goal.assign(nf, Eigen::Vector3d::Zero());
+    // Contact points per frame (joints, then the toe End Site).
+    const int np = static_cast<int>(foot.joints.size()) + (foot.toe_end_site ? 1 : 0);
+    std::vector<Eigen::Vector3d> pts(static_cast<size_t>(np) * nf);
+    for (int f = 0; f < nf; ++f) {
+      for (int i = 0; i < static_cast<int>(foot.joints.size()); ++i) pts[static_cast<size_t>(i) * nf + f] = P(f, foot.joints[i]);
+      if (foot.toe_end_site) {
+        const int t = foot.toe();
+        pts[static_cast<size_t>(np - 1) * nf + f] =
+            P(f, t) + ori[static_cast<size_t>(f) * nj + t] * *sk.joint(t).end_site;
+      }
+    }
+    std::vector<double> floor(np);
+    {
+      std::vector<double> h(nf);
+      for (int i = 0; i < np; ++i) {
+        for (int f = 0; f < nf; ++f) h[f] = pts[static_cast<size_t>(i) * nf + f].y();
+        floor[i] = LowQuantile(h, kFloorQuantile);
+      }
+    }
+    // Pivot weights w_i(f), normalised.
+    std::vector<double> w(static_cast<size_t>(np) * nf);
+    for (int f = 0; f < nf; ++f) {
+      double low = INFINITY;
+      for (int i = 0; i < np; ++i) low = std::min(low, pts[static_cast<size_t>(i) * nf + f].y() - floor[i]);
+      double sum = 0;
+      for (int i = 0; i < np; ++i) {
+        const double h = pts[static_cast<size_t>(i) * nf + f].y() - floor[i];
+        const double v = sigma > 0 ? std::exp(-(h - low) / sigma) : 1.0;
+        w[static_cast<size_t>(i) * nf + f] = v;
+        sum += v;
+      }
+      for (int i = 0; i < np; ++i) w[static_cast<size_t>(i) * nf + f] /= sum;
+    }
+    auto xz = [](const Eigen::Vector3d& p) { return Eigen::Vector2d(p.x(), p.z()); };
+    const std::vector<Phase> phases = PhasesOf(contacts.contact[k], ramp);
+    report.phases += static_cast<int>(phases.size());
+    std::vector<Eigen::Vector2d> targets(np);
+    std::vector<Eigen::Vector2d> d(nf, Eigen::Vector2d::Zero());
+    for (const Phase& ph : phases) {
+      for (int i = 0; i < np; ++i) {
+        Eigen::Vector2d acc = Eigen::Vector2d::Zero();
+        double wsum = 0;
+        for (int f = ph.begin; f < ph.end; ++f) {
+          const double wi = w[static_cast<size_t>(i) * nf + f];
+          acc += wi * xz(pts[static_cast<size_t>(i) * nf + f]);
+          wsum += wi;
+        }
+        targets[i] = wsum > 0 ? Eigen::Vector2d(acc / wsum) : xz(pts[static_cast<size_t>(i) * nf + ph.begin]);
+      }
+      for (int f = ph.begin; f < ph.end; ++f) {
+        Eigen::Vector2d df = Eigen::Vector2d::Zero();
+        for (int i = 0; i < np; ++i)
+          df += w[static_cast<size_t>(i) * nf + f] * (targets[i] - xz(pts[static_cast<size_t>(i) * nf + f]));
+        d[f] = df;
+        plan.weight[f] = 1.0;
+        report.max_correction = std::max(report.max_correction, df.norm());
+      }
+      for (int m = 1; m <= ph.ramp_before; ++m) {
+        const int f = ph.begin - m;
+        d[f] = d[ph.begin];
+        plan.weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_before + 1));
+      }
+      for (int m = 1; m <= ph.ramp_after; ++m) {
+        const int f = ph.end - 1 + m;
+        d[f] = d[ph.end - 1];
+        plan.weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_after + 1));
+      }
+    }
+    for (int f = 0; f < nf; ++f) plan.goal[f] = P(f, foot.ankle()) + Eigen::Vector3d(d[f].x(), 0, d[f].y());
+    plans.push_back(std::move(plan));
+  }
+
+  // Root height: lower the carrier where a goal is out of reach.
+  const int carrier = core::CarrierJoint(sk);
+  if (options.adjust_root_height && carrier >= 0 && options.max_root_drop > 0 && !plans.empty()) {
+    const double cap = options.max_root_drop * L;
+    std::vector<double> raw(nf, 0.0);
+    for (const FootPlan& plan : plans)
+      for (int f = 0; f < nf; ++f) {
+        const double wf = plan.weight[f];
+        if (wf <= 0) continue;
+        const Eigen::Vector3d& a = P(f, plan.chain.a);
+        const Eigen::Vector3d& b = P(f, plan.chain.b);
+        const Eigen::Vector3d& c = P(f, plan.chain.c);
+        const double reach = kReachSlack * ((b - a).norm() + (c - b).norm());
+        const Eigen::Vector3d g = c + wf * (plan.goal[f] - c);
+        const Eigen::Vector3d ag = g - a;
+        const double horizontal2 = ag.x() * ag.x() + ag.z() * ag.z();
+        const double vertical = -ag.y();  // hip above goal: positive
+        if (ag.squaredNorm() <= reach * reach) continue;
+        const double need = vertical - std::sqrt(std::max(reach * reach - horizontal2, 0.0));
+        raw[f] = std::max(raw[f], std::clamp(need, 0.0, cap));
+      }
+    // Widen (running max) then smooth (moving average) over the ramp length.
+    const int r = std::max(ramp, 1);
+    std::vector<double> widened(nf, 0.0), drop(nf, 0.0);
+    for (int f = 0; f < nf; ++f)
+      for (int g = std::max(0, f - r); g <= std::min(nf - 1, f + r); ++g) widened[f] = std::max(widened[f], raw[g]);
+    for (int f = 0; f < nf; ++f) {
+      double sum = 0;
+      int count = 0;
+      for (int g = f - r; g <= f + r; ++g) {
+        sum += widened[std::clamp(g, 0, nf - 1)];
+        ++count;
+      }
+      drop[f] = sum / count;
+    }
+    const int slot = sk.translation_slot(carrier);
+    const int parent = sk.parent(carrier);
+    for (int f = 0; f < nf; ++f) {
+      if (drop[f] <= 0) continue;
+      const Eigen::Quaterniond qp = parent >= 0 ? ori[static_cast<size_t>(f) * nj + parent] : Eigen::Quaterniond::Identity();
+      motion->translation(f, slot) += qp.conjugate() * Eigen::Vector3d(0, -drop[f], 0);
+      report.max_root_drop = std::max(report.max_root_drop, drop[f]);
+    }
+  }
+
+  // IK, blended in and out.
+  for (const FootPlan& plan : plans) {
+    core::LimbIkOptions ik;
+    ik.keep_end_orientation = true;
+    const int joints[3] = {plan.chain.a, plan.chain.b, plan.chain.c};
+    for (int f = 0; f < nf; ++f) {
+      const double wf = plan.weight[f];
+      if (wf <= 0) continue;
+      ++report.frames_corrected;
+      Eigen::Quaterniond* rot = &motion->rotation(f, 0);
+      const Eigen::Vector3d* trans = motion->num_slots() > 0 ? &motion->translation(f, 0) : nullptr;
+      Eigen::Quaterniond before[3];
+      for (int n = 0; n < 3; ++n) before[n] = rot[joints[n]];
+      Result<core::LimbIkResult> solved = core::LimbIk(sk, plan.chain, plan.goal[f], rot, trans, ik);
+      if (!solved.ok()) return solved.error();
+      if (solved->bend_axis_b.squaredNorm() > 0) ik.previous_bend_axis_b = solved->bend_axis_b;
+      if (wf >= 1.0) {
+        report.max_residual = std::max(report.max_residual, solved->residual);
+        continue;
+      }
+      for (int n = 0; n < 3; ++n) rot[joints[n]] = core::Slerp(before[n], rot[joints[n]], wf);
+    }
+  }
+  return report;
+}
+
+Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const FootCleanupOptions& options) {
+  if (!motion || motion->num_joints() == 0 || motion->num_frames() == 0)
+    return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: empty motion");
+  Result<core::FootJoints> feet = core::DetectFootJoints(motion->skeleton());
+  if (!feet.ok()) return FootCleanupReport{};
+  Result<core::FootContacts> contacts = core::DetectContacts(*motion, feet.value());
+  if (!contacts.ok()) return contacts.error();
+  return CleanupFootSkate(motion, feet.value(), contacts.value(), options);
+}
+
+}  // namespace mg::graph

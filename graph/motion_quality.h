@@ -1,0 +1,119 @@
+// Quality metrics of a motion (a synthesized clip or a source clip), the figures
+// docs/quality.md reports: how well a clip follows a floor path, how much its
+// feet skate, and whether it pops (joint acceleration spikes, floor jumps).
+//
+// Frames and units: world = the clip's frame (file units, Y up, floor = XZ).
+// Speeds in file units per second, accelerations in file units per second^2,
+// both from the clip's own frame time. "Body lengths" divide by
+// Skeleton::CharacteristicLength(). Metrics pooled over several clips compare
+// like with like only when the clips share a frame rate (finite differences
+// grow with the rate): compare an output with the graph database's clips, which
+// are at the graph's working rate.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "core/motion.h"
+#include "core/travel.h"
+
+namespace mg::graph {
+
+// ---- Path following -------------------------------------------------------
+
+// How a floor trajectory follows a floor polyline.
+//
+// Definitions. The polyline P(s) is parameterised by arc length s in [0, L].
+// Each frame's floor position x_f is projected on the polyline, tracked along
+// it: s_0 = argmin |x_0 - P(s)| over the whole polyline; then s_f = argmin
+// |x_f - P(s)| over s in [s_{f-1} - D_f, s_{f-1} + D_f], with
+// D_f = |x_f - x_{f-1}| + 0.5 body length. The tracking keeps a path that
+// comes back near itself (a closed circle ends where it starts) from jumping
+// between its ends. deviation_f = |x_f - P(s_f)|.
+//   mean / max        : mean and largest deviation_f, file units
+//   progress          : s_last / L (0..1), how far along the path the clip ends
+//   final_distance    : |x_last - P(L)|, file units
+// Kovar et al.'s arc-length error (the search objective) is also given:
+// arc_error_f = |x_f - P(min(a_f, L))| where a_f is the clip's own travelled
+// floor distance up to frame f, measured from x_0.
+struct PathDeviation {
+  double mean = 0, max = 0;              // file units
+  double mean_bl = 0, max_bl = 0;        // body lengths
+  double arc_mean = 0, arc_max = 0;      // Kovar's arc-length error, file units
+  double progress = 0;                   // 0..1
+  double final_distance = 0;             // file units
+  double path_length = 0;                // L, file units
+  int frames = 0;
+};
+
+// `positions`: per frame (x, z); `path`: >= 2 points (x, z), file units.
+// body_length > 0 (file units). Fewer than 2 path points or no positions give
+// a zero PathDeviation with frames = number of positions.
+PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions,
+                                   const std::vector<Eigen::Vector2d>& path, double body_length);
+
+// ---- Foot skate -----------------------------------------------------------
+
+// Horizontal (XZ) speed of planted feet. Feet: core::DetectFootJoints; a foot's
+// contact points are its joints (ankle .. toe) and the toe End Site when it has
+// one. On each frame where core::DetectContacts says a foot is in contact, the
+// speed of its lowest point (smallest height above that point's own floor, the
+// 5% height quantile over the clip, as DetectContacts judges heights) is the
+// central difference |x_{f+1} - x_{f-1}| / (2 dt) (one-sided at the clip ends),
+// file units per second. Pooled over both feet, frames and clips.
+// Caveat: DetectContacts only calls a foot planted when it is slow (below 15%
+// of the body length per second, with hysteresis), so a foot that skates faster
+// than that is not counted at all: compare means, and read contact_share too.
+struct FootSkate {
+  double mean = 0;          // units/s
+  double p95 = 0;           // 95th percentile, units/s
+  double max = 0;           // units/s
+  long long samples = 0;    // (foot, frame) pairs in contact
+  double contact_share = 0; // samples / (feet x frames)
+};
+
+// All clips must share one skeleton layout (the first clip's foot joints are
+// used for all). Clips with fewer than 2 frames are skipped.
+FootSkate MeasureFootSkate(const std::vector<const core::Motion*>& clips);
+FootSkate MeasureFootSkate(const core::Motion& motion);
+
+// ---- Pops -----------------------------------------------------------------
+
+// Joint acceleration magnitude |p_{f+1} - 2 p_f + p_{f-1}| / dt^2 of every
+// joint's global position at every interior frame, pooled over clips.
+struct Acceleration {
+  double max = 0;           // units/s^2
+  double p999 = 0;          // 99.9th percentile, units/s^2
+  int max_clip = -1, max_frame = -1, max_joint = -1;  // where max occurs (index into the clip list)
+  long long samples = 0;
+};
+Acceleration MeasureJointAcceleration(const std::vector<const core::Motion*>& clips);
+Acceleration MeasureJointAcceleration(const core::Motion& motion);
+
+// Largest frame-to-frame floor displacement |x_{f+1} - x_f| of the travel
+// joint (core::ComputeFloorTrajectory with `travel`), file units, over clips.
+struct FloorJump {
+  double max = 0;            // file units
+  int max_clip = -1, max_frame = -1;  // step from max_frame to max_frame + 1
+};
+FloorJump MeasureFloorJump(const std::vector<const core::Motion*>& clips, const core::TravelFrame& travel);
+
+// ---- Everything at once ---------------------------------------------------
+
+struct MotionQuality {
+  PathDeviation path;       // zero when no path is given
+  FootSkate skate;
+  Acceleration acceleration;
+  FloorJump floor_jump;
+  double body_length = 0;   // Skeleton::CharacteristicLength, file units
+  double duration_s = 0;
+  int frames = 0;
+};
+
+// `travel`: the joint and forward axis that carry the character (the graph
+// database's, so output and sources are measured on the same joint). `path`
+// may be empty (no path metrics).
+MotionQuality MeasureQuality(const core::Motion& motion, const core::TravelFrame& travel,
+                             const std::vector<Eigen::Vector2d>& path = {});
+
+}  // namespace mg::graph
