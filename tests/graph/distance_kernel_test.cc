@@ -1,0 +1,165 @@
+#include "graph/distance_kernel.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "graph/clip_loader.h"
+#include "graph/window_distance.h"
+#include "test_data.h"
+
+namespace mg::graph {
+namespace {
+
+// Tolerance of the float kernel against the double reference, on the relative cost
+// sqrt(D) / L: |cost_fast - cost_ref| <= kRel * cost_ref + kAbs. The absolute part
+// covers near-zero distances, where D is a difference of second moments ~1e5 times
+// larger and float rounding (~1e-7 of them) dominates; sqrt turns that into ~3e-4.
+constexpr double kRel = 2e-4;
+constexpr double kAbs = 3e-4;
+
+class DistanceKernelTest : public ::testing::Test {
+ protected:
+  static constexpr int kK = 10;
+  static void SetUpTestSuite() {
+    const auto dir = test::DataDir() / "cmu";
+    test::LoadOptions opt;
+    opt.drop_first_frame = true;
+    // Long wandering clips (uneven terrain 38 s, jumps and turns, walking in all
+    // directions) next to short straight walks and a run: far from the origin.
+    auto db = test::LoadDatabase(
+        {dir / "03_03.bvh", dir / "01_01.bvh", dir / "09_12.bvh", dir / "07_01.bvh", dir / "09_01.bvh"}, opt);
+    ASSERT_TRUE(db.ok()) << db.error().message;
+    db_ = new MotionDatabase(std::move(db.value()));
+    auto cloud = BuildPoseCloud(*db_);
+    ASSERT_TRUE(cloud.ok());
+    cloud_ = new PoseCloud(std::move(cloud.value()));
+    auto kernel = DistanceKernel::Create(*cloud_, kK);
+    ASSERT_TRUE(kernel.ok());
+    kernel_ = new DistanceKernel(std::move(kernel.value()));
+  }
+  static void TearDownTestSuite() {
+    delete kernel_;
+    delete cloud_;
+    delete db_;
+  }
+  static double Cost(float d) { return std::sqrt(static_cast<double>(d)) / cloud_->characteristic_length; }
+  static MotionDatabase* db_;
+  static PoseCloud* cloud_;
+  static DistanceKernel* kernel_;
+};
+MotionDatabase* DistanceKernelTest::db_ = nullptr;
+PoseCloud* DistanceKernelTest::cloud_ = nullptr;
+DistanceKernel* DistanceKernelTest::kernel_ = nullptr;
+
+TEST_F(DistanceKernelTest, TheDataWandersFarFromTheOrigin) {
+  // Otherwise the precision tests below would prove little.
+  double far = 0;
+  for (int f = 0; f < cloud_->num_frames; ++f) {
+    const double* p = cloud_->point(f, 0);
+    far = std::max(far, std::hypot(p[0], p[2]));
+  }
+  EXPECT_GT(far, 1.5 * cloud_->characteristic_length);  // metres away
+  EXPECT_GT(cloud_->num_frames, 2000);
+}
+
+TEST_F(DistanceKernelTest, RandomPairsMatchTheReference) {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> any(0, cloud_->num_frames - 1);
+  double worst_rel = 0, worst_abs = 0;
+  int checked = 0;
+  DistanceKernel::Workspace ws;
+  while (checked < 3000) {
+    const int a = any(rng), b = any(rng);
+    if (!kernel_->valid(a) || !kernel_->valid(b)) {
+      EXPECT_TRUE(std::isinf(kernel_->PairDistance(a, b)));
+      continue;
+    }
+    auto ref = ReferenceWindowDistance(*cloud_, a, b, kK);
+    ASSERT_TRUE(ref.ok());
+    float block = 0;
+    kernel_->ComputeBlock(a, a + 1, b, b + 1, &block, 1, &ws);
+    for (float d : {kernel_->PairDistance(a, b), block}) {
+      const double err = std::abs(Cost(d) - ref->cost);
+      EXPECT_LE(err, kRel * ref->cost + kAbs) << a << " " << b << " ref " << ref->cost;
+      if (ref->cost > 0.01) worst_rel = std::max(worst_rel, err / ref->cost);
+      worst_abs = std::max(worst_abs, err);
+    }
+    ++checked;
+  }
+  std::printf("[ info ] random pairs: max relative cost error %.3g (cost > 0.01), max absolute %.3g\n", worst_rel,
+              worst_abs);
+}
+
+TEST_F(DistanceKernelTest, FullTileMatchesTheReference) {
+  // One tile of 40 rows against every column (crossing all clip boundaries).
+  const int n = cloud_->num_frames;
+  const int r0 = db_->clip_offset[2] - 25;  // straddles the end of clip 1
+  const int rows = 40;
+  std::vector<float> out(static_cast<size_t>(rows) * n);
+  DistanceKernel::Workspace ws;
+  kernel_->ComputeBlock(r0, r0 + rows, 0, n, out.data(), n, &ws);
+  double worst_rel = 0;
+  long long finite = 0;
+  for (int i = 0; i < rows; ++i)
+    for (int b = 0; b < n; ++b) {
+      const float d = out[static_cast<size_t>(i) * n + b];
+      const int a = r0 + i;
+      if (!cloud_->WindowInside(a, kK) || !cloud_->WindowInside(b, kK)) {
+        EXPECT_TRUE(std::isinf(d)) << a << " " << b;
+        continue;
+      }
+      ++finite;
+      auto ref = ReferenceWindowDistance(*cloud_, a, b, kK);
+      ASSERT_TRUE(ref.ok());
+      const double err = std::abs(Cost(d) - ref->cost);
+      ASSERT_LE(err, kRel * ref->cost + kAbs) << a << " " << b << " ref " << ref->cost;
+      if (ref->cost > 0.01) worst_rel = std::max(worst_rel, err / ref->cost);
+    }
+  EXPECT_GT(finite, rows * n / 2);
+  std::printf("[ info ] full tile %d x %d: max relative cost error %.3g (cost > 0.01)\n", rows, n, worst_rel);
+}
+
+TEST_F(DistanceKernelTest, BlocksAgreeWithEachOtherAndWithPairs) {
+  // A block computed whole equals the same entries computed in pieces (tiling and
+  // column blocking do not change the maths), and the diagonal is ~0.
+  const int r0 = 200, rows = 70, c0 = 100, cols = DistanceKernel::kColumnBlock + 300;
+  std::vector<float> whole(static_cast<size_t>(rows) * cols), piece(static_cast<size_t>(rows) * cols);
+  DistanceKernel::Workspace ws;
+  kernel_->ComputeBlock(r0, r0 + rows, c0, c0 + cols, whole.data(), cols, &ws);
+  for (int i0 = 0; i0 < rows; i0 += 17)
+    for (int j0 = 0; j0 < cols; j0 += 301) {
+      const int i1 = std::min(rows, i0 + 17), j1 = std::min(cols, j0 + 301);
+      kernel_->ComputeBlock(r0 + i0, r0 + i1, c0 + j0, c0 + j1, piece.data() + static_cast<size_t>(i0) * cols + j0,
+                            cols, &ws);
+    }
+  for (size_t e = 0; e < whole.size(); ++e) {
+    const int a = r0 + static_cast<int>(e) / cols, b = c0 + static_cast<int>(e) % cols;
+    if (std::isinf(whole[e])) {
+      EXPECT_TRUE(std::isinf(piece[e]));
+      continue;
+    }
+    EXPECT_NEAR(Cost(piece[e]), Cost(whole[e]), kAbs) << a << " " << b;
+    EXPECT_NEAR(Cost(kernel_->PairDistance(a, b)), Cost(whole[e]), kAbs) << a << " " << b;
+    if (a == b) {
+      EXPECT_LT(Cost(whole[e]), kAbs);
+    }
+  }
+}
+
+TEST_F(DistanceKernelTest, InvalidWindowsAreInfinite) {
+  const int end0 = db_->clip_offset[1];
+  for (int a = end0 - kK + 1; a < end0; ++a) EXPECT_FALSE(kernel_->valid(a));
+  EXPECT_TRUE(kernel_->valid(end0 - kK));
+  EXPECT_TRUE(kernel_->valid(end0));
+  float row[5];
+  DistanceKernel::Workspace ws;
+  kernel_->ComputeBlock(end0 - 3, end0 - 2, 0, 5, row, 5, &ws);
+  for (float v : row) EXPECT_TRUE(std::isinf(v));
+  EXPECT_FALSE(DistanceKernel::Create(*cloud_, 0).ok());
+}
+
+}  // namespace
+}  // namespace mg::graph
