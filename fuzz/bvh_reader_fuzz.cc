@@ -1,0 +1,45 @@
+// libFuzzer target for the BVH reader (untrusted input). Properties checked:
+// - ParseBvh never crashes, hangs, leaks or trips ASan/UBSan, whatever the bytes;
+// - whatever it accepts, FormatBvh writes text that ParseBvh accepts again, with the
+//   same joints (names, parents, channels, End Sites) and frame count;
+// - every rejection carries the "bvh: <source>: " prefix.
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+
+#include "core/bvh_reader.h"
+#include "core/bvh_writer.h"
+
+namespace {
+
+[[noreturn]] void Die(const char* what, const std::string& detail) {
+  std::fprintf(stderr, "bvh_reader_fuzz: %s\n%s\n", what, detail.c_str());
+  std::abort();
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  auto first = mg::core::ParseBvh(text, "fuzz");
+  if (!first.ok()) {
+    if (first.error().message.rfind("bvh: fuzz: ", 0) != 0)
+      Die("error message without the source prefix", first.error().message);
+    return 0;
+  }
+  const std::string written = mg::core::FormatBvh(*first);
+  auto second = mg::core::ParseBvh(written, "rewritten");
+  if (!second.ok()) Die("FormatBvh output does not parse", second.error().message + "\n--- text:\n" + written);
+  const mg::core::Skeleton& a = first->skeleton();
+  const mg::core::Skeleton& b = second->skeleton();
+  if (second->num_frames() != first->num_frames() || b.num_joints() != a.num_joints() ||
+      b.num_channels() != a.num_channels())
+    Die("round trip changed the layout", written);
+  for (int j = 0; j < a.num_joints(); ++j)
+    if (a.joint(j).name != b.joint(j).name || a.parent(j) != b.parent(j) || a.joint(j).channels != b.joint(j).channels ||
+        a.joint(j).end_site.has_value() != b.joint(j).end_site.has_value())
+      Die("round trip changed a joint", a.joint(j).name);
+  return 0;
+}
