@@ -1,0 +1,36 @@
+// The `mograph` command line: one CLI::App with a subcommand per job. Each
+// subcommand is registered by one Add*Command function, defined in its own
+// tools/cli_<name>.cc and called from tools/main.cc. To add a command:
+//   1. declare `void AddFooCommand(CLI::App& app);` below,
+//   2. define it in tools/cli_foo.cc (CMake picks up tools/*.cc by itself): create the
+//      subcommand with app.add_subcommand("foo", "one-line help"), add options, and set
+//      ->callback([...] { ...; SetExitCode(0); }); report failures with
+//      Fail("message") or Check(status) / Unwrap(result) from tools/cli_util.h,
+//   3. add the line `mg::cli::AddFooCommand(app);` to main.cc.
+// Every command gets --help from CLI11; every failure ends as one line
+// "mograph: error: <message>" on stderr and a non-zero exit status.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace mg::cli {
+
+void AddInfoCommand(CLI::App& app);      // mograph info FILE [--json]
+void AddConvertCommand(CLI::App& app);   // mograph convert IN.bvh OUT.bvh [--fps F] [--trim]
+void AddGenerateCommand(CLI::App& app);  // mograph generate --out DIR [--fps F]
+void AddServeCommand(CLI::App& app);     // mograph serve [--host H] [--port P] [--data-dir DIR] [--bvh DIR] [--token T] ...
+void AddBuildCommand(CLI::App& app);     // mograph build [--bvh DIR_OR_FILES...] --out GRAPH [...]; info for .graph
+
+// `mograph info FILE` dispatches on FILE's extension (lower-cased, with its dot,
+// e.g. ".mgg"). ".bvh" is built in; other formats register a handler from their
+// Add*Command function (so before parsing). The handler prints the description
+// (as one JSON object when json is true) and returns the exit status; it may also
+// call Fail(). Registering an extension again replaces its handler.
+using InfoHandler = std::function<int(const std::string& path, bool json)>;
+void RegisterInfoHandler(std::string extension, InfoHandler handler);
+std::vector<std::string> InfoExtensions();  // registered extensions, sorted (".bvh" not included)
+
+}  // namespace mg::cli

@@ -1,0 +1,194 @@
+// mograph info FILE [--json]: what a file holds. BVH is built in; other formats
+// (graph files...) plug in through RegisterInfoHandler (tools/cli.h).
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <numbers>
+
+#include "core/bvh_reader.h"
+#include "core/foot_contact.h"
+#include "core/hygiene.h"
+#include "core/travel.h"
+#include "tools/cli.h"
+#include "tools/cli_util.h"
+
+namespace mg::cli {
+namespace {
+
+using nlohmann::json;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+std::map<std::string, InfoHandler>& Handlers() {
+  static std::map<std::string, InfoHandler> handlers;
+  return handlers;
+}
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+// Everything `info` says about a BVH clip, as JSON; the text form is printed from it.
+json DescribeBvh(const std::string& path) {
+  const core::Motion m = Unwrap(core::ReadBvhFile(path));
+  const core::Skeleton& sk = m.skeleton();
+  json out;
+  out["file"] = path;
+  out["format"] = "bvh";
+  out["name"] = m.name();
+  int end_sites = 0;
+  for (const core::Joint& j : sk.joints()) end_sites += j.end_site.has_value();
+  out["joints"] = sk.num_joints();
+  out["end_sites"] = end_sites;
+  out["channels"] = sk.num_channels();
+  out["root"] = sk.joint(0).name;
+  out["body_length"] = sk.CharacteristicLength();
+  out["frames"] = m.num_frames();
+  out["fps"] = m.fps();
+  out["frame_time_s"] = m.frame_time();
+  out["duration_s"] = m.duration();
+
+  // Travel over the longest clean piece, so glitches (teleports) do not count as walking.
+  const core::HygieneReport report = core::AnalyzeClip(m);
+  const std::vector<core::FrameRange> ranges = core::CleanRanges(m, report, 2);
+  core::FrameRange span{0, m.num_frames()};
+  for (const core::FrameRange& r : ranges)
+    if (span.size() == m.num_frames() || r.size() > span.size()) span = r;
+  const core::Motion part = span.size() == m.num_frames() ? m : m.Slice(span.begin, span.end);
+  const core::TravelFrame travel = core::EstimateTravelFrame({&part});
+  const core::TravelStats stats = core::SummarizeTrajectory(core::ComputeFloorTrajectory(part, travel));
+  out["travel"] = {
+      {"joint", sk.joint(travel.joint).name},
+      {"first_frame", span.begin},
+      {"last_frame", span.end - 1},
+      {"forward_local", {travel.forward_local.x(), travel.forward_local.y(), travel.forward_local.z()}},
+      {"path_length", stats.path_length},
+      {"net_distance", stats.net_distance},
+      {"mean_speed", part.duration() > 0 ? stats.path_length / part.duration() : 0.0},
+      {"heading_change_deg", stats.heading_change * kRadToDeg},
+  };
+
+  auto feet = core::DetectFootJoints(sk);
+  if (!feet.ok()) {
+    out["feet"] = json::array();
+    out["feet_error"] = feet.error().message;
+  } else {
+    auto contacts = core::DetectContacts(m, feet.value());
+    json list = json::array();
+    for (int k = 0; k < 2; ++k) {
+      const core::Foot& foot = feet->feet[k];
+      json names = json::array();
+      for (int j : foot.joints) names.push_back(sk.joint(j).name);
+      json item = {{"ankle", sk.joint(foot.ankle()).name}, {"toe", sk.joint(foot.toe()).name}, {"joints", names}};
+      if (contacts.ok()) item["contact_share"] = contacts->ContactShare(k);
+      list.push_back(item);
+    }
+    out["feet"] = list;
+    if (!contacts.ok()) out["feet_error"] = contacts.error().message;
+  }
+
+  json findings = json::array();
+  for (const core::HygieneFinding& f : report.findings)
+    findings.push_back({{"kind", core::HygieneKindName(f.kind)},
+                        {"first_frame", f.first_frame},
+                        {"last_frame", f.last_frame},
+                        {"description", f.description}});
+  out["hygiene"] = findings;
+  json pieces = json::array();
+  for (const core::FrameRange& r : ranges)
+    pieces.push_back({{"begin", r.begin}, {"end", r.end}, {"frames", r.size()}});
+  out["clean_pieces"] = pieces;
+  return out;
+}
+
+void PrintBvhText(const json& d) {
+  std::cout << d["file"].get<std::string>() << "\n";
+  std::cout << Printf("  skeleton  %d joints (%d End Sites), %d channels, root %s, body length %.4g units\n",
+                      d["joints"].get<int>(), d["end_sites"].get<int>(), d["channels"].get<int>(),
+                      d["root"].get<std::string>().c_str(), d["body_length"].get<double>());
+  std::cout << Printf("  frames    %d at %.6g fps (frame time %.6g s), %.3f s\n", d["frames"].get<int>(),
+                      d["fps"].get<double>(), d["frame_time_s"].get<double>(), d["duration_s"].get<double>());
+  const json& t = d["travel"];
+  std::cout << Printf(
+      "  travel    %s (local forward %+.2f %+.2f %+.2f), frames %d-%d: path %.4g units, start->end %.4g units, "
+      "%.4g units/s, heading change %+.1f deg\n",
+      t["joint"].get<std::string>().c_str(), t["forward_local"][0].get<double>(), t["forward_local"][1].get<double>(),
+      t["forward_local"][2].get<double>(), t["first_frame"].get<int>(), t["last_frame"].get<int>(),
+      t["path_length"].get<double>(), t["net_distance"].get<double>(), t["mean_speed"].get<double>(),
+      t["heading_change_deg"].get<double>());
+  std::cout << "  feet      ";
+  if (d["feet"].empty()) {
+    std::cout << "not found";
+  } else {
+    bool first = true;
+    for (const json& f : d["feet"]) {
+      if (!first) std::cout << ", ";
+      first = false;
+      std::cout << f["ankle"].get<std::string>();
+      if (f["toe"] != f["ankle"]) std::cout << ".." << f["toe"].get<std::string>();
+      if (f.contains("contact_share")) std::cout << Printf(" (contact %.0f%%)", 100.0 * f["contact_share"].get<double>());
+    }
+  }
+  if (d.contains("feet_error")) std::cout << " (" << d["feet_error"].get<std::string>() << ")";
+  std::cout << "\n";
+  const json& h = d["hygiene"];
+  if (h.empty()) {
+    std::cout << "  hygiene   clean\n";
+  } else {
+    std::cout << Printf("  hygiene   %zu finding%s\n", h.size(), h.size() == 1 ? "" : "s");
+    for (const json& f : h) std::cout << "    " << f["description"].get<std::string>() << "\n";
+  }
+  const json& p = d["clean_pieces"];
+  std::cout << Printf("  clean     %zu piece%s", p.size(), p.size() == 1 ? "" : "s");
+  const char* sep = ": ";
+  for (const json& r : p) {
+    std::cout << Printf("%sframes %d-%d", sep, r["begin"].get<int>(), r["end"].get<int>() - 1);
+    sep = ", ";
+  }
+  std::cout << "\n";
+}
+
+int InfoMain(const std::string& path, bool as_json) {
+  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  if (ext == ".bvh") {
+    const json d = DescribeBvh(path);
+    if (as_json) {
+      PrintJson(d);
+    } else {
+      PrintBvhText(d);
+    }
+    return 0;
+  }
+  auto it = Handlers().find(ext);
+  if (it != Handlers().end()) return it->second(path, as_json);
+  std::string known = ".bvh";
+  for (const std::string& e : InfoExtensions()) known += ", " + e;
+  Fail("info: " + path + ": unknown file type '" + ext + "', expected one of: " + known);
+}
+
+}  // namespace
+
+void RegisterInfoHandler(std::string extension, InfoHandler handler) {
+  Handlers()[Lower(std::move(extension))] = std::move(handler);
+}
+
+std::vector<std::string> InfoExtensions() {
+  std::vector<std::string> out;
+  for (const auto& [ext, handler] : Handlers()) out.push_back(ext);
+  return out;
+}
+
+void AddInfoCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("info", "Describe a file: a BVH clip (skeleton, frames, travel, feet, hygiene)");
+  auto path = std::make_shared<std::string>();
+  auto as_json = std::make_shared<bool>(false);
+  cmd->add_option("FILE", *path, "The file to describe (.bvh, or a registered format)")->required();
+  cmd->add_flag("--json", *as_json, "Print one JSON object instead of text");
+  cmd->callback([path, as_json] { SetExitCode(InfoMain(*path, *as_json)); });
+}
+
+}  // namespace mg::cli
