@@ -24,13 +24,19 @@
 // - 1 rotation channel a: the twist about a (alpha = 2 atan2(q_a, q_w)), likewise the
 //   nearest rotation about that axis.
 // - 0 rotation channels: nothing is written (the rotation is taken as identity).
-// 1- and 2-channel angles are unwrapped against the previous frame too.
+// 1- and 2-channel angles are unwrapped against the previous frame too. Finally each
+// angle curve is shifted by a whole number of turns so that its range is centred on 0
+// (same rotations, same continuity; frame 0 may then differ from MatrixToEuler by a
+// multiple of 360 degrees): fewer digits before the decimal point keep more after it.
 // Position channels write the joint's translation slot for the listed axes; an axis
 // without a channel is not written (the reader restores it from OFFSET).
 //
-// Round-trip accuracy (read -> write -> read, precision 6): global joint positions
-// agree to about 1e-5 x Skeleton::CharacteristicLength(); see tests/core/bvh_writer_test.cc
-// for the measured bound.
+// Round-trip accuracy (read -> write -> read): global positions of joints and End Sites
+// agree within 2e-5 x Skeleton::CharacteristicLength() at precision 6 (measured max over
+// the 104 shared CMU clips: 1.23e-5; it comes from angles of a few hundred degrees,
+// which keep 3 decimals at %.6g), 3.4e-7 at precision 7, ~1e-13 at 17.
+// Names are written verbatim: three.js BVHLoader keeps only a name's first word and
+// Blender joins the words with '_', so names with spaces are only safe for this reader.
 #pragma once
 
 #include <filesystem>
