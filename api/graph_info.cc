@@ -1,0 +1,118 @@
+#include "api/graph_info.h"
+
+#include "api/build_params_json.h"
+#include "api/names.h"
+#include "api/report_json.h"
+
+namespace mg::api {
+
+const char* GraphStatusName(GraphStatus status) {
+  switch (status) {
+    case GraphStatus::kBuilding: return "building";
+    case GraphStatus::kReady: return "ready";
+    case GraphStatus::kFailed: return "failed";
+  }
+  return "failed";
+}
+
+std::optional<GraphStatus> ParseGraphStatus(std::string_view name) {
+  if (name == "building") return GraphStatus::kBuilding;
+  if (name == "ready") return GraphStatus::kReady;
+  if (name == "failed") return GraphStatus::kFailed;
+  return std::nullopt;
+}
+
+Json GraphInfoToJson(const GraphInfo& info) {
+  Json j;
+  j["id"] = info.id;
+  j["name"] = info.name;
+  j["status"] = GraphStatusName(info.status);
+  j["progress"] = info.progress;
+  if (!info.stage.empty()) j["stage"] = info.stage;
+  if (!info.error.empty()) j["error"] = info.error;
+  j["clips"] = info.clips;
+  j["origin"] = info.origin;
+  j["params"] = BuildParamsToJson(info.params);
+  j["stats"] = info.report ? BuildReportToJson(*info.report) : Json::object();
+  j["created_at"] = info.created_at;
+  if (!info.finished_at.empty()) j["finished_at"] = info.finished_at;
+  return j;
+}
+
+Result<GraphInfo> GraphInfoFromJson(const Json& value, std::string_view what) {
+  GraphInfo info;
+  auto r_or = ObjectReader::Make(value, std::string(what));
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  const Json* id = r.Find("id");
+  if (!id) return FieldError(r.FieldPath("id"), "required");
+  MG_RETURN_IF_ERROR(ReadString(*id, r.FieldPath("id"), &info.id));
+  if (!IsValidId(info.id)) return FieldError(r.FieldPath("id"), "not a graph id: '" + Printable(info.id) + "'");
+  MG_RETURN_IF_ERROR(r.String("name", &info.name));
+  std::string status;
+  MG_RETURN_IF_ERROR(r.String("status", &status));
+  const auto parsed = ParseGraphStatus(status);
+  if (!parsed) return FieldError(r.FieldPath("status"), "expected building, ready or failed, got '" + Printable(status) + "'");
+  info.status = *parsed;
+  MG_RETURN_IF_ERROR(r.Number("progress", &info.progress));
+  MG_RETURN_IF_ERROR(r.String("stage", &info.stage));
+  MG_RETURN_IF_ERROR(r.String("error", &info.error));
+  if (const Json* clips = r.Find("clips")) {
+    if (!clips->is_array()) return TypeError(r.FieldPath("clips"), "array", *clips);
+    for (size_t i = 0; i < clips->size(); ++i) {
+      std::string c;
+      MG_RETURN_IF_ERROR(ReadString((*clips)[i], IndexPath(r.FieldPath("clips"), i), &c));
+      info.clips.push_back(std::move(c));
+    }
+  }
+  MG_RETURN_IF_ERROR(r.String("origin", &info.origin));
+  if (const Json* params = r.Find("params")) {
+    auto p = BuildParamsFromJson(*params, "params");
+    if (!p.ok()) return FieldError(what, p.error().message);
+    info.params = p.value();
+  }
+  r.Find("stats");
+  MG_RETURN_IF_ERROR(r.String("created_at", &info.created_at));
+  MG_RETURN_IF_ERROR(r.String("finished_at", &info.finished_at));
+  MG_RETURN_IF_ERROR(r.Finish());
+  return info;
+}
+
+Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body) {
+  GraphCreateRequest req;
+  bool blank = true;
+  for (char c : body) blank = blank && (c == ' ' || c == '\t' || c == '\r' || c == '\n');
+  if (blank) return req;
+  auto json = ParseJson(body, "body");
+  if (!json.ok()) return json.error();
+  auto r_or = ObjectReader::Make(json.value(), "");
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  if (const Json* name = r.Find("name")) {
+    std::string n;
+    MG_RETURN_IF_ERROR(ReadString(*name, "name", &n));
+    MG_RETURN_IF_ERROR(ValidateName(n, "name"));
+    req.name = n;
+  }
+  if (const Json* clips = r.Find("clips")) {
+    if (!clips->is_array()) return TypeError("clips", "array of clip ids or names", *clips);
+    if (clips->empty()) return FieldError("clips", "expected at least 1 clip, got 0 (omit the field to use every clip)");
+    std::vector<std::string> list;
+    for (size_t i = 0; i < clips->size(); ++i) {
+      std::string c;
+      MG_RETURN_IF_ERROR(ReadString((*clips)[i], IndexPath("clips", i), &c));
+      if (!IsValidId(c)) MG_RETURN_IF_ERROR(ValidateName(c, IndexPath("clips", i)));
+      list.push_back(std::move(c));
+    }
+    req.clips = std::move(list);
+  }
+  if (const Json* params = r.Find("params")) {
+    auto p = BuildParamsFromJson(*params, "params");
+    if (!p.ok()) return p.error();
+    req.params = p.value();
+  }
+  MG_RETURN_IF_ERROR(r.Finish());
+  return req;
+}
+
+}  // namespace mg::api

@@ -1,0 +1,241 @@
+#include "api/openapi.h"
+
+#include <algorithm>
+#include <cctype>
+
+namespace mg::api {
+namespace {
+
+// Keep in step with server/http_server.cc's route table (tests/server compares them)
+// and with docs/api.md.
+constexpr const char* kDocument = R"json(
+{
+  "openapi": "3.0.3",
+  "info": {
+    "title": "mograph",
+    "version": "1",
+    "description": "Motion graphs from BVH clips (Kovar, Gleicher, Pighin 2002): upload clips, build graphs, synthesize motion along floor paths. Lengths are in the clips' own file units (Y up, floor = XZ), times in seconds, angles in radians. Writes (POST, DELETE) need 'Authorization: Bearer <token>' when the server runs with --token. Every error is {\"error\":{\"code\",\"message\"}}."
+  },
+  "servers": [{"url": "http://localhost:8080"}],
+  "components": {
+    "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer"}},
+    "parameters": {
+      "ClipId": {"name": "id", "in": "path", "required": true, "description": "Clip id ([a-z0-9]{12})", "schema": {"type": "string", "pattern": "^[a-z0-9]{12}$"}},
+      "GraphRef": {"name": "id", "in": "path", "required": true, "description": "Graph id ([a-z0-9]{12}) or graph name", "schema": {"type": "string"}}
+    },
+    "schemas": {
+      "Error": {
+        "type": "object",
+        "required": ["error"],
+        "properties": {"error": {"type": "object", "required": ["code", "message"], "properties": {
+          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, payload_too_large, building, already_exists, failed_precondition, unsatisfiable, cancelled, io_error, corrupt, internal"},
+          "message": {"type": "string", "example": "path: expected at least 2 points, got 1"}}}}
+      },
+      "Hygiene": {
+        "type": "object",
+        "properties": {"kind": {"type": "string", "enum": ["rest_pose", "zero_frames", "frozen", "jump"]}, "first_frame": {"type": "integer"}, "last_frame": {"type": "integer"}, "description": {"type": "string"}}
+      },
+      "Clip": {
+        "type": "object",
+        "properties": {
+          "id": {"type": "string"}, "name": {"type": "string"}, "frames": {"type": "integer"}, "fps": {"type": "number"},
+          "joints": {"type": "integer"}, "duration_s": {"type": "number"},
+          "hygiene": {"type": "array", "items": {"$ref": "#/components/schemas/Hygiene"}},
+          "checksum": {"type": "string", "description": "FNV-1a 64 of the BVH bytes, hex"}, "bytes": {"type": "integer"}, "created_at": {"type": "string"}
+        }
+      },
+      "BuildParams": {
+        "type": "object",
+        "additionalProperties": false,
+        "properties": {
+          "fps": {"type": "number", "default": 30, "description": "working frame rate, 1..240"},
+          "window_s": {"type": "number", "default": 0.3333333333333333, "description": "window / blend length, seconds"},
+          "threshold": {"oneOf": [{"type": "number"}, {"type": "string", "enum": ["auto"]}], "nullable": true, "default": "auto", "description": "unit-free: RMS aligned point distance / body length; auto or null picks it from the data"},
+          "contacts": {"type": "boolean", "default": true, "description": "require equal foot contacts at both ends of a transition"},
+          "mode": {"type": "string", "enum": ["auto", "dense", "candidates"], "default": "auto"},
+          "dense_limit_frames": {"type": "integer", "default": 40000},
+          "knn": {"type": "integer", "default": 32},
+          "min_clip_frames": {"type": "integer", "default": 0},
+          "trim_hygiene": {"type": "boolean", "default": true},
+          "image_size": {"type": "integer", "default": 1024}
+        }
+      },
+      "GraphCreate": {
+        "type": "object",
+        "additionalProperties": false,
+        "properties": {
+          "name": {"type": "string", "pattern": "^[A-Za-z0-9_-][A-Za-z0-9._-]{0,63}$"},
+          "clips": {"type": "array", "items": {"type": "string"}, "description": "clip ids or names; absent = every stored clip"},
+          "params": {"$ref": "#/components/schemas/BuildParams"}
+        }
+      },
+      "Graph": {
+        "type": "object",
+        "properties": {
+          "id": {"type": "string"}, "name": {"type": "string"},
+          "status": {"type": "string", "enum": ["building", "ready", "failed"]},
+          "progress": {"type": "number", "minimum": 0, "maximum": 1},
+          "stage": {"type": "string"}, "error": {"type": "string"},
+          "clips": {"type": "array", "items": {"type": "string"}}, "origin": {"type": "string"},
+          "params": {"$ref": "#/components/schemas/BuildParams"},
+          "stats": {"type": "object", "description": "build report: clips_in, frames_in, frames_kept, nodes, edges, transitions, scc_share, threshold, threshold_units, body_length, stages, total_seconds, ..."},
+          "created_at": {"type": "string"}, "finished_at": {"type": "string"}
+        }
+      },
+      "Point": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, z], file units"},
+      "SynthesizeRequest": {
+        "type": "object",
+        "additionalProperties": false,
+        "properties": {
+          "path": {"type": "array", "items": {"$ref": "#/components/schemas/Point"}, "description": "floor polyline, at least 2 points unless constraints drive the walk"},
+          "start": {"type": "object", "additionalProperties": false, "required": ["clip"], "properties": {"clip": {"type": "string"}, "frame": {"type": "integer", "default": -1}}},
+          "start_position": {"$ref": "#/components/schemas/Point"},
+          "start_heading_rad": {"type": "number"},
+          "seed": {"type": "integer", "minimum": 0, "default": 0},
+          "constraints": {"type": "object", "additionalProperties": false, "properties": {
+            "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["clip", "frame", "time_s"], "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "time_s": {"type": "number"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
+            "locations": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["position", "time_s"], "properties": {"position": {"$ref": "#/components/schemas/Point"}, "time_s": {"type": "number"}, "tolerance": {"type": "number", "default": -1}, "facing_rad": {"type": "number"}, "facing_tolerance_rad": {"type": "number", "default": 0.5}}}},
+            "duration_s": {"type": "number"}}},
+          "fps": {"type": "number", "default": 0, "description": "output frame rate; 0 = the graph's"},
+          "deadline_ms": {"type": "integer", "default": 2000, "description": "search deadline, capped by --deadline-cap-ms"},
+          "max_expansions": {"type": "integer", "default": 2000000},
+          "horizon_s": {"type": "number", "default": 3},
+          "commit_s": {"type": "number", "default": 1},
+          "foot_cleanup": {"type": "boolean", "default": true},
+          "format": {"type": "string", "enum": ["bvh", "json"], "default": "bvh"},
+          "precision": {"type": "integer", "minimum": 1, "maximum": 17, "default": 6}
+        }
+      },
+      "SynthesisReport": {
+        "type": "object",
+        "properties": {
+          "segments": {"type": "array", "items": {"type": "object", "properties": {"clip": {"type": "string"}, "begin": {"type": "integer"}, "end": {"type": "integer"}, "transition": {"type": "boolean"}}}},
+          "transitions_used": {"type": "integer"}, "frames": {"type": "integer"}, "duration_s": {"type": "number"}, "fps": {"type": "number"},
+          "path_error_mean": {"type": "number"}, "path_error_max": {"type": "number"}, "final_distance": {"type": "number"},
+          "path_error_mean_bh": {"type": "number"}, "path_error_max_bh": {"type": "number"}, "progress": {"type": "number"},
+          "search": {"type": "object", "properties": {"expanded": {"type": "integer"}, "seconds": {"type": "number"}, "deadline_hit": {"type": "boolean"}, "budget_hit": {"type": "boolean"}, "rounds": {"type": "integer"}}},
+          "constraints": {"type": "array", "items": {"type": "object", "properties": {"kind": {"type": "string"}, "index": {"type": "integer"}, "error": {"type": "number"}, "satisfied": {"type": "boolean"}, "detail": {"type": "string"}}}},
+          "warnings": {"type": "array", "items": {"type": "string"}},
+          "deadline_ms": {"type": "integer", "description": "the deadline used (after the server cap)"}
+        }
+      }
+    },
+    "responses": {
+      "BadRequest": {"description": "malformed JSON, wrong type, unknown field, value out of range", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "Unauthorized": {"description": "missing or wrong bearer token", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "NotFound": {"description": "no such clip or graph", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "Conflict": {"description": "graph still building (code building), failed, or name already used", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "TooLarge": {"description": "request body larger than --max-body-mb", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+    }
+  },
+  "paths": {
+    "/healthz": {
+      "get": {"summary": "Liveness", "responses": {"200": {"description": "{\"status\":\"ok\"}", "content": {"application/json": {"schema": {"type": "object", "properties": {"status": {"type": "string"}}}}}}}}
+    },
+    "/metrics": {
+      "get": {"summary": "Prometheus metrics: requests by route and status, latency histogram, builds running / queued, graphs and clips stored", "responses": {"200": {"description": "Prometheus text exposition format 0.0.4", "content": {"text/plain": {"schema": {"type": "string"}}}}}}
+    },
+    "/openapi.json": {
+      "get": {"summary": "This document", "responses": {"200": {"description": "OpenAPI 3 document", "content": {"application/json": {"schema": {"type": "object"}}}}}}
+    },
+    "/v1/clips": {
+      "post": {
+        "summary": "Upload a BVH clip", "security": [{"bearer": []}],
+        "parameters": [{"name": "name", "in": "query", "required": false, "description": "clip name, unique, [A-Za-z0-9._-]{1,64}; default: the id", "schema": {"type": "string"}}],
+        "requestBody": {"required": true, "content": {"text/plain": {"schema": {"type": "string", "description": "BVH text"}}}},
+        "responses": {
+          "201": {"description": "stored", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Clip"}}}},
+          "400": {"description": "BVH parse error (message carries the line number) or bad name", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+          "401": {"$ref": "#/components/responses/Unauthorized"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"}}
+      },
+      "get": {"summary": "List clips", "responses": {"200": {"description": "clips", "content": {"application/json": {"schema": {"type": "object", "properties": {"clips": {"type": "array", "items": {"$ref": "#/components/schemas/Clip"}}}}}}}}}
+    },
+    "/v1/clips/{id}": {
+      "parameters": [{"$ref": "#/components/parameters/ClipId"}],
+      "get": {"summary": "One clip", "responses": {"200": {"description": "clip", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Clip"}}}}, "404": {"$ref": "#/components/responses/NotFound"}}},
+      "delete": {"summary": "Delete a clip (graphs built from it keep working: graph files are self-contained)", "security": [{"bearer": []}], "responses": {"200": {"description": "{\"id\",\"deleted\":true}"}, "401": {"$ref": "#/components/responses/Unauthorized"}, "404": {"$ref": "#/components/responses/NotFound"}}}
+    },
+    "/v1/clips/{id}/bvh": {
+      "parameters": [{"$ref": "#/components/parameters/ClipId"}],
+      "get": {"summary": "The clip's BVH text as uploaded", "responses": {"200": {"description": "BVH", "content": {"text/plain": {"schema": {"type": "string"}}}}, "404": {"$ref": "#/components/responses/NotFound"}}}
+    },
+    "/v1/graphs": {
+      "post": {
+        "summary": "Build a graph (queued; at most --max-builds run at once)", "security": [{"bearer": []}],
+        "requestBody": {"required": false, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/GraphCreate"}}}},
+        "responses": {
+          "202": {"description": "{\"id\",\"name\",\"status\":\"building\"}", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Graph"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"}}
+      },
+      "get": {"summary": "List graphs (every status)", "responses": {"200": {"description": "graphs", "content": {"application/json": {"schema": {"type": "object", "properties": {"graphs": {"type": "array", "items": {"$ref": "#/components/schemas/Graph"}}}}}}}}}
+    },
+    "/v1/graphs/{id}": {
+      "parameters": [{"$ref": "#/components/parameters/GraphRef"}],
+      "get": {"summary": "One graph: status, progress, stats", "responses": {"200": {"description": "graph", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Graph"}}}}, "404": {"$ref": "#/components/responses/NotFound"}}},
+      "delete": {"summary": "Delete a graph; cancels its build when still building", "security": [{"bearer": []}], "responses": {"200": {"description": "{\"id\",\"deleted\":true,\"cancelled\"}"}, "401": {"$ref": "#/components/responses/Unauthorized"}, "404": {"$ref": "#/components/responses/NotFound"}}}
+    },
+    "/v1/graphs/{id}/distance.png": {
+      "parameters": [{"$ref": "#/components/parameters/GraphRef"}],
+      "get": {"summary": "The (min-pooled) frame distance matrix with the chosen transitions marked", "responses": {"200": {"description": "PNG", "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}}}, "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"}}}
+    },
+    "/v1/graphs/{id}/synthesize": {
+      "parameters": [{"$ref": "#/components/parameters/GraphRef"}],
+      "post": {
+        "summary": "Synthesize motion along a floor path and/or constraints", "security": [{"bearer": []}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SynthesizeRequest"}}}},
+        "responses": {
+          "200": {
+            "description": "format bvh: the BVH text, report headline in X-Mograph-* headers; format json: {\"bvh\", \"report\"}",
+            "headers": {
+              "X-Mograph-Frames": {"schema": {"type": "integer"}}, "X-Mograph-Duration-S": {"schema": {"type": "number"}},
+              "X-Mograph-Fps": {"schema": {"type": "number"}}, "X-Mograph-Progress": {"schema": {"type": "number"}},
+              "X-Mograph-Path-Error-Mean": {"schema": {"type": "number"}}, "X-Mograph-Path-Error-Max": {"schema": {"type": "number"}},
+              "X-Mograph-Final-Distance": {"schema": {"type": "number"}}, "X-Mograph-Path-Error-Mean-Bh": {"schema": {"type": "number"}},
+              "X-Mograph-Transitions": {"schema": {"type": "integer"}}, "X-Mograph-Expanded": {"schema": {"type": "integer"}},
+              "X-Mograph-Search-Ms": {"schema": {"type": "number"}}, "X-Mograph-Deadline-Hit": {"schema": {"type": "boolean"}},
+              "X-Mograph-Budget-Hit": {"schema": {"type": "boolean"}}, "X-Mograph-Constraints-Satisfied": {"schema": {"type": "boolean"}},
+              "X-Mograph-Deadline-Ms": {"schema": {"type": "integer"}}
+            },
+            "content": {
+              "application/octet-stream": {"schema": {"type": "string", "description": "BVH text"}},
+              "application/json": {"schema": {"type": "object", "properties": {"bvh": {"type": "string"}, "report": {"$ref": "#/components/schemas/SynthesisReport"}}}}
+            }
+          },
+          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"},
+          "422": {"description": "constraints cannot be met (message names the constraint and the best error)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+          "503": {"description": "cancelled by shutdown", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+        }
+      }
+    }
+  }
+}
+)json";
+
+}  // namespace
+
+const Json& OpenApiDocument() {
+  static const Json document = Json::parse(kDocument);
+  return document;
+}
+
+std::vector<std::pair<std::string, std::string>> OpenApiOperations(const Json& document) {
+  static const char* kMethods[] = {"get", "put", "post", "delete", "options", "head", "patch", "trace"};
+  std::vector<std::pair<std::string, std::string>> out;
+  const auto paths = document.find("paths");
+  if (paths == document.end() || !paths->is_object()) return out;
+  for (auto it = paths->begin(); it != paths->end(); ++it) {
+    if (!it.value().is_object()) continue;
+    for (const char* m : kMethods) {
+      if (!it.value().contains(m)) continue;
+      std::string upper = m;
+      for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      out.emplace_back(upper, it.key());
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace mg::api

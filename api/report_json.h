@@ -1,0 +1,33 @@
+// Reports as JSON: the build report of a graph ("stats" of GET /v1/graphs/{id}) and
+// the synthesis report (format "json" of POST /v1/graphs/{id}/synthesize), plus the
+// synthesis report's headline figures as HTTP response headers (format "bvh").
+// Field names mirror the C++ structs; units as documented there (file units,
+// seconds, body lengths for *_bh).
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "api/json_fields.h"
+#include "graph/build_report.h"
+#include "graph/synthesis_request.h"
+
+namespace mg::api {
+
+Json BuildReportToJson(const graph::BuildReport& report);
+Json SynthesisReportToJson(const graph::SynthesisReport& report);
+
+// Headline figures, in this order:
+//   X-Mograph-Frames, X-Mograph-Duration-S, X-Mograph-Fps, X-Mograph-Progress,
+//   X-Mograph-Path-Error-Mean, X-Mograph-Path-Error-Max, X-Mograph-Final-Distance
+//   (file units), X-Mograph-Path-Error-Mean-Bh (body lengths), X-Mograph-Transitions,
+//   X-Mograph-Expanded, X-Mograph-Search-Ms, X-Mograph-Deadline-Hit ("true"/"false"),
+//   X-Mograph-Budget-Hit, X-Mograph-Constraints-Satisfied ("true" when every
+//   reported constraint is met).
+std::vector<std::pair<std::string, std::string>> ReportHeaders(const graph::SynthesisReport& report);
+
+// The header names above, comma-separated (for Access-Control-Expose-Headers).
+std::string ReportHeaderNames();
+
+}  // namespace mg::api

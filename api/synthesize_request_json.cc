@@ -1,0 +1,180 @@
+#include "api/synthesize_request_json.h"
+
+#include <algorithm>
+#include <limits>
+#include <sstream>
+
+#include "api/names.h"
+
+namespace mg::api {
+namespace {
+
+constexpr int kIntMax = std::numeric_limits<int>::max();
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+Status ReadPath(const Json& value, const SynthesizeLimits& limits, std::vector<Eigen::Vector2d>* out) {
+  if (!value.is_array()) return TypeError("path", "array of [x, z] points", value);
+  if (value.size() > limits.max_path_points)
+    return FieldError("path", "expected at most " + std::to_string(limits.max_path_points) + " points, got " +
+                                  std::to_string(value.size()));
+  out->clear();
+  out->reserve(value.size());
+  for (size_t i = 0; i < value.size(); ++i) {
+    double x = 0, z = 0;
+    MG_RETURN_IF_ERROR(ReadPoint2(value[i], IndexPath("path", i), &x, &z));
+    out->emplace_back(x, z);
+  }
+  return Status::Ok();
+}
+
+Status ReadStart(const Json& value, graph::StartSpec* out) {
+  auto r_or = ObjectReader::Make(value, "start");
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  const Json* clip = r.Find("clip");
+  if (!clip) return FieldError("start.clip", "required (the clip to start in)");
+  MG_RETURN_IF_ERROR(ReadString(*clip, "start.clip", &out->clip));
+  MG_RETURN_IF_ERROR(r.Int("frame", -1, kIntMax, &out->frame));
+  return r.Finish();
+}
+
+Status ReadPose(const Json& value, const std::string& path, graph::PoseConstraint* out) {
+  auto r_or = ObjectReader::Make(value, path);
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  const Json* clip = r.Find("clip");
+  if (!clip) return FieldError(r.FieldPath("clip"), "required");
+  MG_RETURN_IF_ERROR(ReadString(*clip, r.FieldPath("clip"), &out->clip));
+  const Json* frame = r.Find("frame");
+  if (!frame) return FieldError(r.FieldPath("frame"), "required");
+  MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->frame));
+  const Json* time = r.Find("time_s");
+  if (!time) return FieldError(r.FieldPath("time_s"), "required");
+  MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));
+  MG_RETURN_IF_ERROR(r.Number("tolerance_s", &out->tolerance_s));
+  return r.Finish();
+}
+
+Status ReadLocation(const Json& value, const std::string& path, graph::LocationConstraint* out) {
+  auto r_or = ObjectReader::Make(value, path);
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  const Json* position = r.Find("position");
+  if (!position) return FieldError(r.FieldPath("position"), "required ([x, z])");
+  double x = 0, z = 0;
+  MG_RETURN_IF_ERROR(ReadPoint2(*position, r.FieldPath("position"), &x, &z));
+  out->position = {x, z};
+  const Json* time = r.Find("time_s");
+  if (!time) return FieldError(r.FieldPath("time_s"), "required");
+  MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));
+  MG_RETURN_IF_ERROR(r.Number("tolerance", &out->tolerance));
+  MG_RETURN_IF_ERROR(r.OptionalNumber("facing_rad", &out->facing_rad));
+  MG_RETURN_IF_ERROR(r.Number("facing_tolerance_rad", &out->facing_tolerance_rad));
+  return r.Finish();
+}
+
+Status ReadConstraints(const Json& value, const SynthesizeLimits& limits, graph::SynthesisRequest* request) {
+  auto r_or = ObjectReader::Make(value, "constraints");
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  size_t count = 0;
+  if (const Json* poses = r.Find("poses")) {
+    if (!poses->is_array()) return TypeError("constraints.poses", "array", *poses);
+    count += poses->size();
+    if (count > limits.max_constraints)
+      return FieldError("constraints", "expected at most " + std::to_string(limits.max_constraints) +
+                                           " constraints, got " + std::to_string(count));
+    request->poses.resize(poses->size());
+    for (size_t i = 0; i < poses->size(); ++i)
+      MG_RETURN_IF_ERROR(ReadPose((*poses)[i], IndexPath("constraints.poses", i), &request->poses[i]));
+  }
+  if (const Json* locations = r.Find("locations")) {
+    if (!locations->is_array()) return TypeError("constraints.locations", "array", *locations);
+    count += locations->size();
+    if (count > limits.max_constraints)
+      return FieldError("constraints", "expected at most " + std::to_string(limits.max_constraints) +
+                                           " constraints, got " + std::to_string(count));
+    request->locations.resize(locations->size());
+    for (size_t i = 0; i < locations->size(); ++i)
+      MG_RETURN_IF_ERROR(
+          ReadLocation((*locations)[i], IndexPath("constraints.locations", i), &request->locations[i]));
+  }
+  MG_RETURN_IF_ERROR(r.OptionalNumber("duration_s", &request->duration_s));
+  return r.Finish();
+}
+
+}  // namespace
+
+Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits) {
+  auto json = ParseJson(body, "body");
+  if (!json.ok()) return json.error();
+  return SynthesizeCallFromJson(json.value(), limits);
+}
+
+Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const SynthesizeLimits& limits) {
+  SynthesizeCall call;
+  graph::SynthesisRequest& req = call.request;
+  auto r_or = ObjectReader::Make(body, "");
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+
+  if (const Json* path = r.Find("path")) MG_RETURN_IF_ERROR(ReadPath(*path, limits, &req.path));
+  if (const Json* start = r.Find("start")) {
+    graph::StartSpec spec;
+    MG_RETURN_IF_ERROR(ReadStart(*start, &spec));
+    req.start = spec;
+  }
+  if (const Json* p = r.Find("start_position")) {
+    double x = 0, z = 0;
+    MG_RETURN_IF_ERROR(ReadPoint2(*p, "start_position", &x, &z));
+    req.start_position = Eigen::Vector2d(x, z);
+  }
+  MG_RETURN_IF_ERROR(r.OptionalNumber("start_heading_rad", &req.start_heading_rad));
+  MG_RETURN_IF_ERROR(r.Uint64("seed", &req.seed));
+  if (const Json* c = r.Find("constraints")) MG_RETURN_IF_ERROR(ReadConstraints(*c, limits, &req));
+  MG_RETURN_IF_ERROR(r.Number("fps", &req.fps));
+  if (req.fps != 0 && !(req.fps >= 1 && req.fps <= 240))
+    return FieldError("fps", "expected 0 (the graph's) or 1..240, got " + Num(req.fps));
+
+  const int cap = std::max(1, limits.deadline_cap_ms);
+  if (const Json* d = r.Find("deadline_ms")) {
+    int ms = 0;
+    MG_RETURN_IF_ERROR(ReadInt(*d, "deadline_ms", 1, kIntMax, &ms));
+    req.deadline_ms = ms;
+  }
+  if (req.deadline_ms > cap) {
+    req.deadline_ms = cap;
+    call.deadline_capped = true;
+  }
+  MG_RETURN_IF_ERROR(r.Int64("max_expansions", 1, std::numeric_limits<long long>::max(), &req.max_expansions));
+  req.max_expansions = std::min(req.max_expansions, std::max(1LL, limits.max_expansions_cap));
+  MG_RETURN_IF_ERROR(r.Number("horizon_s", &req.horizon_s));
+  MG_RETURN_IF_ERROR(r.Number("commit_s", &req.commit_s));
+  if (!(req.horizon_s > 0 && req.horizon_s <= 60))
+    return FieldError("horizon_s", "expected a duration in (0, 60] seconds, got " + Num(req.horizon_s));
+  if (!(req.commit_s > 0 && req.commit_s <= req.horizon_s))
+    return FieldError("commit_s", "expected a duration in (0, horizon_s = " + Num(req.horizon_s) + "] seconds, got " +
+                                      Num(req.commit_s));
+  MG_RETURN_IF_ERROR(r.Bool("foot_cleanup", &req.foot_cleanup));
+  if (const Json* f = r.Find("format")) {
+    std::string name;
+    MG_RETURN_IF_ERROR(ReadString(*f, "format", &name));
+    if (name == "bvh") {
+      call.format = OutputFormat::kBvh;
+    } else if (name == "json") {
+      call.format = OutputFormat::kJson;
+    } else {
+      return FieldError("format", "expected \"bvh\" or \"json\", got '" + Printable(name) + "'");
+    }
+  }
+  MG_RETURN_IF_ERROR(r.Int("precision", 1, 17, &call.precision));
+  MG_RETURN_IF_ERROR(r.Finish());
+  return call;
+}
+
+}  // namespace mg::api

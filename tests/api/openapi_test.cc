@@ -1,0 +1,52 @@
+#include "api/openapi.h"
+
+#include <gtest/gtest.h>
+
+#include <functional>
+
+namespace mg::api {
+namespace {
+
+TEST(OpenApi, DocumentIsOpenApi3WithOperations) {
+  const Json& doc = OpenApiDocument();
+  EXPECT_EQ(doc["openapi"].get<std::string>().rfind("3.", 0), 0u);
+  const auto ops = OpenApiOperations(doc);
+  EXPECT_GE(ops.size(), 14u);
+  EXPECT_NE(std::find(ops.begin(), ops.end(), std::make_pair(std::string("POST"), std::string("/v1/graphs/{id}/synthesize"))),
+            ops.end());
+}
+
+TEST(OpenApi, EveryRefResolves) {
+  const Json& doc = OpenApiDocument();
+  int refs = 0;
+  std::function<void(const Json&)> walk = [&](const Json& v) {
+    if (v.is_object()) {
+      for (auto it = v.begin(); it != v.end(); ++it) {
+        if (it.key() == "$ref") {
+          ++refs;
+          const std::string ref = it.value().get<std::string>();
+          ASSERT_EQ(ref.rfind("#/", 0), 0u) << ref;
+          const Json::json_pointer pointer(ref.substr(1));
+          EXPECT_TRUE(doc.contains(pointer)) << "unresolved " << ref;
+        } else {
+          walk(it.value());
+        }
+      }
+    } else if (v.is_array()) {
+      for (const Json& e : v) walk(e);
+    }
+  };
+  walk(doc);
+  EXPECT_GT(refs, 20);
+}
+
+TEST(OpenApi, EveryPathParameterDeclared) {
+  const Json& doc = OpenApiDocument();
+  for (auto it = doc["paths"].begin(); it != doc["paths"].end(); ++it) {
+    if (it.key().find('{') == std::string::npos) continue;
+    EXPECT_TRUE(it.value().contains("parameters")) << it.key();
+  }
+}
+
+}  // namespace
+}  // namespace mg::api

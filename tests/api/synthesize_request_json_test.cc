@@ -1,0 +1,110 @@
+#include "api/synthesize_request_json.h"
+
+#include <gtest/gtest.h>
+
+namespace mg::api {
+namespace {
+
+std::string ErrorOf(std::string_view body, const SynthesizeLimits& limits = {}) {
+  auto r = ParseSynthesizeRequest(body, limits);
+  if (r.ok()) return "ok";
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+  return r.error().message;
+}
+
+TEST(ParseSynthesizeRequest, FullRequest) {
+  auto r = ParseSynthesizeRequest(R"({
+    "path": [[0, 0], [400, 0], [400, 400]],
+    "start": {"clip": "walk_straight", "frame": 3},
+    "start_position": [1, 2], "start_heading_rad": 0.5, "seed": 42,
+    "constraints": {"poses": [{"clip": "walk_left_30", "frame": 10, "time_s": 2, "tolerance_s": 0.1}],
+                    "locations": [{"position": [400, 0], "time_s": 3, "tolerance": 20, "facing_rad": 1.5}],
+                    "duration_s": 8},
+    "fps": 60, "deadline_ms": 500, "max_expansions": 1000, "horizon_s": 2, "commit_s": 0.5,
+    "foot_cleanup": false, "format": "json", "precision": 9})");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const graph::SynthesisRequest& q = r->request;
+  ASSERT_EQ(q.path.size(), 3u);
+  EXPECT_EQ(q.path[2], Eigen::Vector2d(400, 400));
+  ASSERT_TRUE(q.start.has_value());
+  EXPECT_EQ(q.start->clip, "walk_straight");
+  EXPECT_EQ(q.start->frame, 3);
+  EXPECT_EQ(*q.start_position, Eigen::Vector2d(1, 2));
+  EXPECT_EQ(*q.start_heading_rad, 0.5);
+  EXPECT_EQ(q.seed, 42u);
+  ASSERT_EQ(q.poses.size(), 1u);
+  EXPECT_EQ(q.poses[0].clip, "walk_left_30");
+  EXPECT_EQ(q.poses[0].frame, 10);
+  EXPECT_EQ(q.poses[0].tolerance_s, 0.1);
+  ASSERT_EQ(q.locations.size(), 1u);
+  EXPECT_EQ(q.locations[0].tolerance, 20);
+  EXPECT_EQ(*q.locations[0].facing_rad, 1.5);
+  EXPECT_EQ(*q.duration_s, 8);
+  EXPECT_EQ(q.fps, 60);
+  EXPECT_EQ(q.deadline_ms, 500);
+  EXPECT_EQ(q.max_expansions, 1000);
+  EXPECT_EQ(q.horizon_s, 2);
+  EXPECT_EQ(q.commit_s, 0.5);
+  EXPECT_FALSE(q.foot_cleanup);
+  EXPECT_EQ(r->format, OutputFormat::kJson);
+  EXPECT_EQ(r->precision, 9);
+  EXPECT_FALSE(r->deadline_capped);
+}
+
+TEST(ParseSynthesizeRequest, Defaults) {
+  auto r = ParseSynthesizeRequest(R"({"path": [[0, 0], [1, 0]]})");
+  ASSERT_TRUE(r.ok());
+  const graph::SynthesisRequest defaults;
+  EXPECT_EQ(r->format, OutputFormat::kBvh);
+  EXPECT_EQ(r->request.deadline_ms, defaults.deadline_ms);
+  EXPECT_EQ(r->request.seed, 0u);
+  EXPECT_FALSE(r->request.start.has_value());
+  EXPECT_TRUE(r->request.foot_cleanup);
+}
+
+TEST(ParseSynthesizeRequest, PathErrorsNameTheElement) {
+  EXPECT_EQ(ErrorOf(R"({"path": [[0, 0], ["1", 0]]})"), "path[1][0]: expected number, got string");
+  EXPECT_EQ(ErrorOf(R"({"path": [[0, 0], [1, null]]})"), "path[1][1]: expected number, got null");
+  EXPECT_EQ(ErrorOf(R"({"path": [[0, 0], [1]]})"), "path[1]: expected [x, z] (2 numbers), got 1 values");
+  EXPECT_EQ(ErrorOf(R"({"path": "0,0"})"), "path: expected array of [x, z] points, got string");
+  EXPECT_NE(ErrorOf(R"({"path": [[0, 0], [1e400, 0]]})").find("finite"), std::string::npos);
+}
+
+TEST(ParseSynthesizeRequest, UnknownFieldsAnywhere) {
+  EXPECT_EQ(ErrorOf(R"({"path": [], "paht": []})").rfind("paht: unknown field", 0), 0u);
+  EXPECT_EQ(ErrorOf(R"({"start": {"clip": "a", "frmae": 1}})").rfind("start.frmae: unknown field", 0), 0u);
+  EXPECT_EQ(ErrorOf(R"({"constraints": {"poses": [{"clip": "a", "frame": 1, "time_s": 1, "x": 0}]}})")
+                .rfind("constraints.poses[0].x: unknown field", 0),
+            0u);
+}
+
+TEST(ParseSynthesizeRequest, TypesAndRanges) {
+  EXPECT_EQ(ErrorOf(R"({"seed": -1})"), "seed: expected non-negative integer, got -1");
+  EXPECT_EQ(ErrorOf(R"({"deadline_ms": "fast"})"), "deadline_ms: expected integer, got string");
+  EXPECT_EQ(ErrorOf(R"({"deadline_ms": 0})"), "deadline_ms: expected 1..2147483647, got 0");
+  EXPECT_EQ(ErrorOf(R"({"format": "fbx"})"), "format: expected \"bvh\" or \"json\", got 'fbx'");
+  EXPECT_EQ(ErrorOf(R"({"fps": 1000})"), "fps: expected 0 (the graph's) or 1..240, got 1000");
+  EXPECT_EQ(ErrorOf(R"({"foot_cleanup": 1})"), "foot_cleanup: expected boolean, got number");
+  EXPECT_EQ(ErrorOf(R"({"start": {"frame": 2}})"), "start.clip: required (the clip to start in)");
+  EXPECT_EQ(ErrorOf(R"({"constraints": {"locations": [{"time_s": 1}]}})"),
+            "constraints.locations[0].position: required ([x, z])");
+  EXPECT_EQ(ErrorOf(R"({"horizon_s": 0})"), "horizon_s: expected a duration in (0, 60] seconds, got 0");
+  EXPECT_EQ(ErrorOf("[1, 2]"), "body: expected object, got array");
+  EXPECT_NE(ErrorOf("{\"path\": [[0,0],").find("malformed JSON"), std::string::npos);
+}
+
+TEST(ParseSynthesizeRequest, LimitsApplied) {
+  SynthesizeLimits limits;
+  limits.deadline_cap_ms = 300;
+  limits.max_path_points = 3;
+  limits.max_expansions_cap = 50;
+  auto r = ParseSynthesizeRequest(R"({"deadline_ms": 5000, "max_expansions": 1000})", limits);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->request.deadline_ms, 300);
+  EXPECT_TRUE(r->deadline_capped);
+  EXPECT_EQ(r->request.max_expansions, 50);
+  EXPECT_EQ(ErrorOf(R"({"path": [[0,0],[1,0],[2,0],[3,0]]})", limits), "path: expected at most 3 points, got 4");
+}
+
+}  // namespace
+}  // namespace mg::api
