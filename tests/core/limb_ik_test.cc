@@ -8,6 +8,7 @@
 #include <random>
 
 #include "core/bvh_reader.h"
+#include "core/foot_contact.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
 #include "test_data.h"
@@ -339,6 +340,39 @@ TEST(LimbIkRealTest, LiftsFeetOnWalk) {
       ASSERT_LT((g.positions[c] - target).norm(), 1e-9 * L) << foot << " frame " << f;
     }
   }
+}
+
+// Name-free pipeline on two conversions (different skeletons, units, rotation orders):
+// feet by topology -> leg chain by topology -> IK on every 10th frame.
+TEST(LimbIkRealTest, FootChainsByTopologyOnTwoSkeletons) {
+  int tested = 0;
+  for (const char* folder : {"cmu", "cmu_daz"}) {
+    const auto files = mg::test::BvhFiles(folder);
+    auto it = std::find_if(files.begin(), files.end(), [](const auto& p) { return p.filename() == "07_01.bvh"; });
+    if (it == files.end()) continue;
+    auto walk = ReadBvhFile(*it);
+    ASSERT_TRUE(walk.ok()) << walk.error().message;
+    const Skeleton& sk = walk->skeleton();
+    const double L = sk.CharacteristicLength();
+    auto feet = DetectFootJoints(sk);
+    ASSERT_TRUE(feet.ok()) << folder << ": " << feet.error().message;
+    for (const Foot& foot : feet->feet) {
+      auto ch = FindLimbChain(sk, foot.ankle());
+      ASSERT_TRUE(ch.ok()) << ch.error().message;
+      LimbIkOptions opt;
+      for (int f = 1; f < walk->num_frames(); f += 10) {
+        const Eigen::Vector3d target = ForwardKinematics(*walk, f).positions[ch->c] + Eigen::Vector3d(0, 0.04 * L, 0);
+        Pose p = walk->GetPose(f);
+        auto res = LimbIk(sk, *ch, target, &p, opt);
+        ASSERT_TRUE(res.ok());
+        opt.previous_bend_axis_b = res->bend_axis_b;
+        ASSERT_LT((ForwardKinematics(sk, p).positions[ch->c] - target).norm(), 1e-9 * L)
+            << folder << " " << sk.joint(ch->c).name << " frame " << f;
+      }
+    }
+    ++tested;
+  }
+  if (tested == 0) GTEST_SKIP() << "no 07_01.bvh in cmu/ or cmu_daz/";
 }
 
 }  // namespace
