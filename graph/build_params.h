@@ -44,6 +44,11 @@ struct BuildParams {
   // Apply the core's hygiene step (drop synthetic T-pose, all-zero frames, root jumps,
   // frozen runs; split the clip at bad frames). Off = clips are used as read.
   bool trim_hygiene = true;
+  // Clips whose skeleton has the same joints (names, parents) as the reference but other
+  // offsets - another actor of the same rig, as CMU's subjects - are played on the
+  // reference skeleton: rotations kept, translations scaled by the ratio of leg lengths
+  // (rest-pose root height above the lowest point). Off = such clips are rejected.
+  bool merge_subjects = true;
   // Longest side of the distance picture (pixels); the matrix is min-pooled to fit.
   int image_size = 1024;
 

@@ -83,19 +83,45 @@ Result<core::SkeletonPtr> MergedSkeleton(const core::SkeletonPtr& reference,
   return core::SkeletonPtr(std::make_shared<const core::Skeleton>(std::move(sk).value()));
 }
 
-// The same motion on `target` (same topology): rotations copied, every translation
-// slot of `target` filled with the source's local translation of that joint.
-core::Motion Rebase(const core::Motion& m, const core::SkeletonPtr& target) {
-  if (m.skeleton_ptr() == target) return m;
+// The same motion on `target` (same joints): rotations copied, every translation slot
+// of `target` filled with the source's local translation of that joint times `scale`.
+core::Motion Rebase(const core::Motion& m, const core::SkeletonPtr& target, double scale) {
+  if (m.skeleton_ptr() == target && scale == 1) return m;
   core::Motion out(target, m.frame_time(), m.num_frames());
   out.set_name(m.name());
   const int J = m.num_joints();
   const auto& tj = target->translated_joints();
   for (int f = 0; f < m.num_frames(); ++f) {
     for (int j = 0; j < J; ++j) out.rotation(f, j) = m.rotation(f, j);
-    for (size_t s = 0; s < tj.size(); ++s) out.translation(f, static_cast<int>(s)) = m.LocalTranslation(f, tj[s]);
+    for (size_t s = 0; s < tj.size(); ++s) {
+      // A joint without position channels in the source keeps the target's offset.
+      const bool has = m.skeleton().translation_slot(tj[s]) >= 0;
+      out.translation(f, static_cast<int>(s)) = has ? Eigen::Vector3d(scale * m.LocalTranslation(f, tj[s]))
+                                                    : target->joint(tj[s]).offset;
+    }
   }
   return out;
+}
+
+// Same joint names and parents (offsets and channels may differ).
+bool SameStructure(const core::Skeleton& a, const core::Skeleton& b) {
+  if (a.num_joints() != b.num_joints()) return false;
+  for (int j = 0; j < a.num_joints(); ++j)
+    if (a.joint(j).name != b.joint(j).name || a.parent(j) != b.parent(j)) return false;
+  return true;
+}
+
+// Rest-pose height of the root above the lowest joint or End Site (file units): the
+// leg length that sets how high the root travels, so translations of another actor
+// scale by the ratio of these.
+double LegLength(const core::Skeleton& s) {
+  const std::vector<Eigen::Vector3d> rest = s.RestPositions();
+  double low = rest[0].y();
+  for (int j = 0; j < s.num_joints(); ++j) {
+    low = std::min(low, rest[j].y());
+    if (s.joint(j).end_site) low = std::min(low, rest[j].y() + s.joint(j).end_site->y());
+  }
+  return rest[0].y() - low;
 }
 
 TransitionFinderParams::Mode FinderMode(BuildMode m) {
@@ -214,8 +240,11 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
   pieces.clear();
   stage.End();
 
-  // --- One skeleton: the topology holding the most frames wins; other skeletons
-  // are rejected by name. Channel layouts may differ (merged).
+  // --- One skeleton. Clips are grouped by structure (joint names and parents); the
+  // structure holding the most frames wins, the others are rejected by name. Inside it
+  // the subject (exact offsets) with the most frames gives the reference skeleton;
+  // other subjects are retargeted onto it (params.merge_subjects) or rejected. Channel
+  // layouts may differ (merged).
   stage.Begin("database");
   if (resampled.empty())
     return MakeError(ErrorCode::kInvalidArgument,
@@ -223,49 +252,90 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
                          (rep.rejected_clips.empty() ? std::string("all clips were empty")
                                                      : std::to_string(rep.rejected_clips.size()) +
                                                            " rejected, first: " + rep.rejected_clips.front()));
-  std::vector<int> group(resampled.size(), -1);
-  std::vector<int> group_rep;  // index of the first clip of each group
-  std::vector<long long> group_frames;
-  for (size_t c = 0; c < resampled.size(); ++c) {
-    for (size_t g = 0; g < group_rep.size() && group[c] < 0; ++g) {
-      const core::Motion& r = resampled[group_rep[g]];
-      if (resampled[c].skeleton_ptr() == r.skeleton_ptr() || resampled[c].skeleton().SameTopology(r.skeleton()))
-        group[c] = static_cast<int>(g);
+  const size_t n_res = resampled.size();
+  auto group_by = [&](auto same, const std::vector<uint8_t>& include, std::vector<int>* group) {
+    std::vector<int> reps;
+    std::vector<long long> frames;
+    group->assign(n_res, -1);
+    for (size_t c = 0; c < n_res; ++c) {
+      if (!include[c]) continue;
+      for (size_t g = 0; g < reps.size() && (*group)[c] < 0; ++g)
+        if (resampled[c].skeleton_ptr() == resampled[reps[g]].skeleton_ptr() ||
+            same(resampled[c].skeleton(), resampled[reps[g]].skeleton()))
+          (*group)[c] = static_cast<int>(g);
+      if ((*group)[c] < 0) {
+        (*group)[c] = static_cast<int>(reps.size());
+        reps.push_back(static_cast<int>(c));
+        frames.push_back(0);
+      }
+      frames[(*group)[c]] += resampled[c].num_frames();
     }
-    if (group[c] < 0) {
-      group[c] = static_cast<int>(group_rep.size());
-      group_rep.push_back(static_cast<int>(c));
-      group_frames.push_back(0);
-    }
-    group_frames[group[c]] += resampled[c].num_frames();
-  }
-  const int best = static_cast<int>(std::max_element(group_frames.begin(), group_frames.end()) - group_frames.begin());
-  const core::Motion& ref = resampled[group_rep[best]];
-  const std::string& ref_name = resampled_sources[group_rep[best]].name;
+    const int best = static_cast<int>(std::max_element(frames.begin(), frames.end()) - frames.begin());
+    return std::make_pair(best, reps[best]);
+  };
+  std::vector<int> structure, subject;
+  const auto [best_structure, structure_rep] =
+      group_by([](const core::Skeleton& a, const core::Skeleton& b) { return SameStructure(a, b); },
+               std::vector<uint8_t>(n_res, 1), &structure);
+  std::vector<uint8_t> in_structure(n_res);
+  for (size_t c = 0; c < n_res; ++c) in_structure[c] = structure[c] == best_structure;
+  const auto [best_subject, subject_rep] =
+      group_by([](const core::Skeleton& a, const core::Skeleton& b) { return a.SameTopology(b); }, in_structure,
+               &subject);
+  (void)structure_rep;
+  // Copies: the entries are moved out below.
+  const core::SkeletonPtr ref_skeleton = resampled[subject_rep].skeleton_ptr();
+  const std::string ref_name = resampled_sources[subject_rep].name;
+  const double ref_leg = LegLength(*ref_skeleton);
   auto db = std::make_shared<MotionDatabase>();
   db->frame_time = 1.0 / params.fps;
+  std::vector<uint8_t> use(n_res, 0);
+  for (size_t c = 0; c < n_res; ++c)
+    use[c] = in_structure[c] && (subject[c] == best_subject || params.merge_subjects);
   {
-    std::vector<const core::Motion*> same;
-    for (size_t c = 0; c < resampled.size(); ++c)
-      if (group[c] == best) same.push_back(&resampled[c]);
-    auto merged = MergedSkeleton(ref.skeleton_ptr(), same);
+    std::vector<const core::Motion*> used;
+    for (size_t c = 0; c < n_res; ++c)
+      if (use[c]) used.push_back(&resampled[c]);
+    auto merged = MergedSkeleton(ref_skeleton, used);
     if (!merged.ok()) return merged.error();
     db->skeleton = merged.value();
   }
-  for (size_t c = 0; c < resampled.size(); ++c) {
-    if (group[c] != best) {
-      const core::Skeleton& s = resampled[c].skeleton();
+  int retargeted = 0;
+  double scale_min = 1, scale_max = 1;
+  std::set<int> other_subjects;
+  for (size_t c = 0; c < n_res; ++c) {
+    const core::Skeleton& s = resampled[c].skeleton();
+    if (!in_structure[c]) {
       rep.rejected_clips.push_back(resampled_sources[c].name + ": a different skeleton than '" + ref_name + "' (" +
                                    std::to_string(s.num_joints()) + " joints, root '" + s.joint(0).name +
-                                   "'; expected " + std::to_string(ref.num_joints()) + " joints, root '" +
-                                   ref.skeleton().joint(0).name + "', same names, parents and offsets)");
+                                   "'; expected " + std::to_string(ref_skeleton->num_joints()) + " joints, root '" +
+                                   ref_skeleton->joint(0).name + "', same names and parents)");
       continue;
     }
-    db->clips.push_back(Rebase(resampled[c], db->skeleton));
+    if (!use[c]) {
+      rep.rejected_clips.push_back(resampled_sources[c].name + ": same joints as '" + ref_name +
+                                   "' but other offsets (another actor); merging subjects is off");
+      continue;
+    }
+    double scale = 1;
+    if (subject[c] != best_subject) {
+      const double leg = LegLength(s);
+      scale = leg > 0 && ref_leg > 0 ? ref_leg / leg : ref_skeleton->CharacteristicLength() / s.CharacteristicLength();
+      ++retargeted;
+      other_subjects.insert(subject[c]);
+      scale_min = std::min(scale_min, scale);
+      scale_max = std::max(scale_max, scale);
+    }
+    db->clips.push_back(Rebase(resampled[c], db->skeleton, scale));
     db->sources.push_back(std::move(resampled_sources[c]));
     resampled[c] = core::Motion();
   }
   resampled.clear();
+  if (retargeted > 0)
+    rep.notes.push_back("retargeted " + std::to_string(retargeted) + " clips of other actors (" +
+                        std::to_string(other_subjects.size()) + " other skeletons with the same joints) onto the skeleton of '" +
+                        ref_name + "': rotations kept, translations scaled by " + Fmt(scale_min, 3) + ".." +
+                        Fmt(scale_max, 3));
   MG_RETURN_IF_ERROR(db->Finalize());
   rep.pieces = db->num_clips();
   rep.frames_in = db->num_frames();

@@ -270,6 +270,7 @@ Writer EncodeParams(const BuildParams& p) {
   kv.I64("knn", p.knn);
   kv.I64("min_clip_frames", p.min_clip_frames);
   kv.I64("trim_hygiene", p.trim_hygiene);
+  kv.I64("merge_subjects", p.merge_subjects);
   kv.I64("image_size", p.image_size);
   return kv.Finish();
 }
@@ -292,6 +293,7 @@ Result<BuildParams> DecodeParams(Reader& r) {
   kv->Get("knn", &p.knn);
   kv->Get("min_clip_frames", &p.min_clip_frames);
   kv->Get("trim_hygiene", &p.trim_hygiene);
+  kv->Get("merge_subjects", &p.merge_subjects);
   kv->Get("image_size", &p.image_size);
   if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
   auto m = ParseBuildMode(mode);
