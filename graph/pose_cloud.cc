@@ -10,23 +10,51 @@ PointSet SelectPoints(const core::Skeleton& skeleton, const PoseCloudOptions& op
   PointSet set;
   // "Zero" relative to the body: offsets written as -0.0000 or 1e-15 count as zero.
   const double eps = 1e-6 * skeleton.CharacteristicLength();
-  for (int j = 0; j < skeleton.num_joints(); ++j) {
+  const int nj = skeleton.num_joints();
+  std::vector<int> joint_point(nj, -1);  // point index of a kept joint
+  std::vector<int> anchor(nj, -1);       // nearest kept joint point at or above j
+  std::vector<double> bone(nj, 0.0);     // rest length from anchor(parent) down to j
+  std::vector<double> mass;
+  for (int j = 0; j < nj; ++j) {
     const core::Joint& joint = skeleton.joint(j);
+    const int parent = skeleton.parent(j);
     const bool coincides = j > 0 && skeleton.translation_slot(j) < 0 && joint.offset.norm() <= eps;
+    // Length of the (possibly multi-joint, zero-length-padded) bone from the parent's
+    // anchor point to j.
+    const double length = parent < 0 ? 0.0 : bone[parent] * (joint_point[parent] < 0 ? 1.0 : 0.0) + joint.offset.norm();
     if (!coincides) {
+      joint_point[j] = set.size();
       set.joint.push_back(j);
       set.end_site.push_back(0);
+      mass.push_back(0.0);
+      if (parent >= 0 && anchor[parent] >= 0) {  // a bone from the anchor to this point
+        mass[anchor[parent]] += 0.5 * length;
+        mass.back() += 0.5 * length;
+      }
+      anchor[j] = joint_point[j];
+      bone[j] = 0.0;
+    } else {
+      anchor[j] = parent >= 0 ? anchor[parent] : -1;
+      bone[j] = length;
     }
     if (options.include_end_sites && joint.end_site && joint.end_site->norm() > eps) {
+      const double l = (joint_point[j] < 0 ? bone[j] : 0.0) + joint.end_site->norm();
       set.joint.push_back(j);
       set.end_site.push_back(1);
+      mass.push_back(0.5 * l);
+      if (anchor[j] >= 0) mass[anchor[j]] += 0.5 * l;
     }
   }
-  if (set.joint.empty()) {  // a single root joint without anything else: keep it
+  if (set.joint.empty()) {  // not even a root point (cannot happen: joint 0 is always kept)
     set.joint.push_back(0);
     set.end_site.push_back(0);
+    mass.push_back(0.0);
   }
-  set.weight.assign(set.joint.size(), 1.0 / static_cast<double>(set.joint.size()));
+  double total = 0;
+  for (double m : mass) total += m;
+  set.weight.resize(mass.size());
+  for (size_t p = 0; p < mass.size(); ++p)
+    set.weight[p] = total > 0 ? mass[p] / total : 1.0 / static_cast<double>(mass.size());
   return set;
 }
 

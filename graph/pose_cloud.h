@@ -9,11 +9,17 @@
 // joint without position channels whose OFFSET is zero (CMU has ten of these:
 // LHipJoint, LowerBack, Neck, ...), and End Sites with a zero offset.
 //
-// Weights. Uniform over the points kept, summing to 1 per frame (so over a window of
-// k frames each point-frame weighs w_p / k and the window's weights sum to 1). Then
-// the window distance is a weighted *mean* squared point distance, and
-// sqrt(distance) / characteristic_length is an RMS point distance relative to the
-// body size: unit-free and independent of the joint count.
+// Weights. The skeleton as a stick figure of uniform density: every bone (rest
+// pose, between a kept point and the nearest kept point above it) gives half its
+// length to each of its two end points; weights are normalised to sum 1 per frame
+// (so over a window of k frames each point-frame weighs w_p / k and the window's
+// weights sum to 1). This does not depend on how finely a skeleton is cut into
+// joints: 15 short finger joints weigh about what one hand-length bone does, and
+// splitting a bone in two moves little weight. The window distance is then a
+// weighted *mean* squared point distance, and sqrt(distance) /
+// characteristic_length is an RMS point distance relative to the body size:
+// unit-free and independent of the joint count. (A skeleton whose bones all have
+// zero length gets uniform weights.)
 #pragma once
 
 #include <cstdint>
@@ -33,7 +39,7 @@ struct PoseCloudOptions {
 struct PointSet {
   std::vector<int> joint;          // joint of each point
   std::vector<uint8_t> end_site;   // 1 = the point is that joint's End Site
-  std::vector<double> weight;      // per point, sum 1
+  std::vector<double> weight;      // per point, sum 1 (bone-length weights, see above)
   int size() const { return static_cast<int>(joint.size()); }
 };
 PointSet SelectPoints(const core::Skeleton& skeleton, const PoseCloudOptions& options = {});

@@ -50,7 +50,45 @@ TEST_F(PoseCloudTest, SkipsPointsThatAlwaysCoincideWithTheirParent) {
     }
   }
   EXPECT_NEAR(std::accumulate(with.weight.begin(), with.weight.end(), 0.0), 1.0, 1e-12);
-  EXPECT_DOUBLE_EQ(with.weight.front(), with.weight.back());  // uniform
+  // The thigh carries more weight than a finger joint.
+  double knee = 0, finger = 0;
+  for (int p = 0; p < with.size(); ++p) {
+    if (with.end_site[p]) continue;
+    if (sk.joint(with.joint[p]).name == "LeftLeg") knee = with.weight[p];
+    if (sk.joint(with.joint[p]).name == "LeftHandIndex1") finger = with.weight[p];
+  }
+  EXPECT_GT(knee, 3 * finger);
+  EXPECT_GT(finger, 0.0);
+}
+
+TEST(PoseCloud, WeightsAreHalfBoneLengthsAtEachEnd) {
+  // root -(2)- a -(0)- b -(1)- c -(3)- End Site.  b coincides with a and is dropped;
+  // the bone a..c has length 1.
+  std::vector<core::Joint> joints(4);
+  joints[0].name = "root";
+  joints[0].channels = {core::Channel::kXposition, core::Channel::kYposition, core::Channel::kZposition};
+  joints[1].name = "a";
+  joints[1].parent = 0;
+  joints[1].offset = {0, 2, 0};
+  joints[2].name = "b";
+  joints[2].parent = 1;
+  joints[3].name = "c";
+  joints[3].parent = 2;
+  joints[3].offset = {1, 0, 0};
+  joints[3].end_site = Eigen::Vector3d(0, 0, 3);
+  auto sk = core::Skeleton::Create(joints);
+  ASSERT_TRUE(sk.ok()) << sk.error().message;
+  const PointSet set = SelectPoints(*sk);
+  ASSERT_EQ(set.size(), 4);
+  EXPECT_EQ(set.joint, (std::vector<int>{0, 1, 3, 3}));
+  EXPECT_EQ(set.end_site, (std::vector<uint8_t>{0, 0, 0, 1}));
+  const std::vector<double> expect = {1 / 6.0, 1.5 / 6.0, 2 / 6.0, 1.5 / 6.0};
+  for (int p = 0; p < 4; ++p) EXPECT_NEAR(set.weight[p], expect[p], 1e-12) << p;
+  PoseCloudOptions no_sites;
+  no_sites.include_end_sites = false;
+  const PointSet joints_only = SelectPoints(*sk, no_sites);
+  ASSERT_EQ(joints_only.size(), 3);
+  EXPECT_NEAR(joints_only.weight[2], 0.5 / 3.0, 1e-12);
 }
 
 TEST_F(PoseCloudTest, PointsAreForwardKinematicsOfEveryClipFrame) {

@@ -1,0 +1,562 @@
+#include "graph/transition_finder.h"
+
+#include <flann/flann.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <thread>
+#include <unordered_map>
+
+#include "graph/distance_kernel.h"
+#include "graph/window_distance.h"
+
+namespace mg::graph {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr int kTileRows = 64;
+
+// A canonical local minimum of the symmetric matrix: window starts a < b.
+struct Minimum {
+  int a = 0, b = 0;
+  float d = 0;  // D(a, b), file units^2 (float kernel)
+};
+
+// Everything both modes share.
+struct Context {
+  const MotionDatabase* db = nullptr;
+  const TransitionFinderParams* params = nullptr;
+  PoseCloud cloud;
+  int n = 0, k = 1, exclude = 1;
+  double length = 1;
+  float cap_d = kInf;  // collect minima with D below this (squared, file units)
+
+  bool Trivial(int a, int b) const {
+    return cloud.frame_clip[a] == cloud.frame_clip[b] && std::abs(a - b) < exclude;
+  }
+  // Neighbour (a2, b2) of (a, b) belongs to the same clip pair and the matrix.
+  bool SameBlock(int a, int b, int a2, int b2) const {
+    return a2 >= 0 && b2 >= 0 && a2 < n && b2 < n && cloud.frame_clip[a2] == cloud.frame_clip[a] &&
+           cloud.frame_clip[b2] == cloud.frame_clip[b];
+  }
+  // The local-minimum test of the header; value(a2, b2) gives a neighbour's D.
+  template <class Value>
+  bool IsLocalMin(int a, int b, float d, const Value& value) const {
+    for (int da = -1; da <= 1; ++da)
+      for (int dbb = -1; dbb <= 1; ++dbb) {
+        if (da == 0 && dbb == 0) continue;
+        const int a2 = a + da, b2 = b + dbb;
+        if (!SameBlock(a, b, a2, b2)) continue;
+        const float v = value(a2, b2);
+        const bool before = da < 0 || (da == 0 && dbb < 0);
+        if (before ? !(d < v) : !(d <= v)) return false;
+      }
+    return true;
+  }
+};
+
+// ---------------------------------------------------------------- dense mode
+
+struct DenseWorker {
+  DistanceKernel::Workspace ws;
+  std::vector<float> buffer;
+  std::vector<float> image;  // squared distances, min-pooled
+};
+
+struct ImageMap {
+  int side = 0;
+  std::vector<int> pixel;        // pixel of each global frame
+  std::vector<int> first_frame;  // first frame of each pixel, size side + 1
+};
+
+ImageMap MakeImageMap(int n, int image_size) {
+  ImageMap m;
+  if (image_size <= 0 || n <= 0) return m;
+  m.side = std::min(image_size, n);
+  m.pixel.resize(n);
+  m.first_frame.assign(m.side + 1, n);
+  for (int g = n - 1; g >= 0; --g) {
+    m.pixel[g] = static_cast<int>(static_cast<long long>(g) * m.side / n);
+    m.first_frame[m.pixel[g]] = g;
+  }
+  return m;
+}
+
+// One tile: canonical rows [r0, r1), i.e. entries (a, b) with a in the tile and b > a.
+void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageMap& im, int r0, int r1,
+                  DenseWorker* w, std::vector<Minimum>* out, long long* pairs) {
+  const int n = ctx.n;
+  const int rows_lo = std::max(r0 - 1, 0), rows_hi = std::min(r1 + 1, n);
+  const int cols_lo = r0;
+  const std::ptrdiff_t stride = n - cols_lo;
+  w->buffer.resize(static_cast<size_t>(rows_hi - rows_lo) * stride);
+  kernel.ComputeBlock(rows_lo, rows_hi, cols_lo, n, w->buffer.data(), stride, &w->ws);
+  *pairs += static_cast<long long>(rows_hi - rows_lo) * stride;
+  const float* buf = w->buffer.data();
+  auto value = [&](int a2, int b2) { return buf[(a2 - rows_lo) * stride + (b2 - cols_lo)]; };
+  for (int a = r0; a < r1; ++a) {
+    if (!kernel.valid(a)) continue;
+    const float* row = buf + (a - rows_lo) * stride - cols_lo;
+    if (im.side > 0) {
+      float* img_row = w->image.data() + static_cast<size_t>(im.pixel[a]) * im.side;
+      for (int q = im.pixel[a]; q < im.side; ++q) {
+        const int lo = std::max(a, im.first_frame[q]), hi = im.first_frame[q + 1];
+        if (hi <= lo) continue;
+        const float mn = Eigen::Map<const Eigen::ArrayXf>(row + lo, hi - lo).minCoeff();
+        img_row[q] = std::min(img_row[q], mn);
+      }
+    }
+    const int* clip = ctx.cloud.frame_clip.data();
+    for (int b = a + 1; b < n; ++b) {
+      const float d = row[b];
+      if (!(d < ctx.cap_d)) continue;
+      // Cheap same-row rejection before the full 8-neighbour test.
+      if (clip[b - 1] == clip[b] && !(d < row[b - 1])) continue;
+      if (b + 1 < n && clip[b + 1] == clip[b] && !(d <= row[b + 1])) continue;
+      if (ctx.Trivial(a, b)) continue;
+      if (ctx.IsLocalMin(a, b, d, value)) out->push_back({a, b, d});
+    }
+  }
+}
+
+Status RunDense(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
+                const std::atomic<bool>* cancel, std::vector<Minimum>* minima, DistanceImage* image,
+                long long* pairs_evaluated) {
+  const int n = ctx.n;
+  const int num_tiles = (n + kTileRows - 1) / kTileRows;
+  const ImageMap im = MakeImageMap(n, ctx.params->image_size);
+  std::vector<std::vector<Minimum>> tile_minima(num_tiles);
+  const int num_threads = std::max(1, std::min(ctx.params->num_threads, num_tiles));
+  std::vector<DenseWorker> workers(num_threads);
+  for (auto& w : workers) w.image.assign(static_cast<size_t>(im.side) * im.side, kInf);
+  std::vector<long long> worker_pairs(num_threads, 0);
+  std::atomic<int> next_tile{0};
+  std::atomic<long long> work_done{0};
+  std::atomic<bool> stopped{false};
+  const double total_work = 0.5 * static_cast<double>(n) * (n + 1);
+  auto run = [&](int id) {
+    for (;;) {
+      if (cancel && cancel->load()) {
+        stopped = true;
+        return;
+      }
+      if (stopped.load()) return;
+      const int t = next_tile.fetch_add(1);
+      if (t >= num_tiles) return;
+      const int r0 = t * kTileRows, r1 = std::min(n, r0 + kTileRows);
+      RunDenseTile(ctx, kernel, im, r0, r1, &workers[id], &tile_minima[t], &worker_pairs[id]);
+      long long work = 0;
+      for (int a = r0; a < r1; ++a) work += n - a;
+      work_done += work;
+      if (id == 0 && progress) progress(std::min(1.0, static_cast<double>(work_done.load()) / total_work));
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int id = 1; id < num_threads; ++id) threads.emplace_back(run, id);
+  run(0);
+  for (auto& th : threads) th.join();
+  if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+  for (auto& tm : tile_minima) minima->insert(minima->end(), tm.begin(), tm.end());
+  for (long long p : worker_pairs) *pairs_evaluated += p;
+  if (im.side > 0) {
+    image->width = image->height = im.side;
+    image->frames_per_pixel = static_cast<double>(n) / im.side;
+    image->values.assign(static_cast<size_t>(im.side) * im.side, kInf);
+    for (const auto& w : workers)
+      for (size_t i = 0; i < w.image.size(); ++i) image->values[i] = std::min(image->values[i], w.image[i]);
+  }
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------- candidate mode
+
+uint64_t Key(int a, int b, int n) { return static_cast<uint64_t>(a) * static_cast<uint64_t>(n) + b; }
+
+// Memoised exact distances of a sparse set of pairs (symmetric).
+class SparseDistances {
+ public:
+  SparseDistances(const DistanceKernel& kernel, int n) : kernel_(kernel), n_(n) {}
+  float Get(int a, int b) {
+    if (a > b) std::swap(a, b);
+    const uint64_t key = Key(a, b, n_);
+    auto it = memo_.find(key);
+    if (it != memo_.end()) return it->second;
+    const float d = kernel_.PairDistance(a, b);
+    memo_.emplace(key, d);
+    return d;
+  }
+  // Known value or NaN.
+  float Peek(int a, int b) const {
+    if (a > b) std::swap(a, b);
+    auto it = memo_.find(Key(a, b, n_));
+    return it == memo_.end() ? std::numeric_limits<float>::quiet_NaN() : it->second;
+  }
+  void Put(int a, int b, float d) { memo_.emplace(Key(std::min(a, b), std::max(a, b), n_), d); }
+  size_t size() const { return memo_.size(); }
+  const std::unordered_map<uint64_t, float>& memo() const { return memo_; }
+  void Reserve(size_t n) { memo_.reserve(n); }
+
+ private:
+  const DistanceKernel& kernel_;
+  int n_;
+  std::unordered_map<uint64_t, float> memo_;
+};
+
+Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
+                     const std::atomic<bool>* cancel, std::vector<Minimum>* minima, DistanceImage* image,
+                     long long* pairs_evaluated, FeatureNormalisation* normalisation) {
+  const int n = ctx.n;
+  auto features_or = BuildWindowFeatures(*ctx.db, ctx.cloud, ctx.k);
+  if (!features_or.ok()) return features_or.error();
+  WindowFeatures& features = features_or.value();
+  *normalisation = features.normalisation;
+  const int rows = static_cast<int>(features.data.rows()), dims = static_cast<int>(features.data.cols());
+  if (rows < 2) return Status::Ok();
+  if (progress) progress(0.05);
+
+  // k nearest neighbours; the trivial ones (same clip, near the diagonal) are the
+  // closest of all and do not count, so ask for enough extra.
+  const int want = std::min(rows - 1, ctx.params->knn + 2 * ctx.exclude + 1);
+  flann::Matrix<float> dataset(features.data.data(), rows, dims);
+  flann::seed_random(12345);
+  flann::Index<flann::L2<float>> index(dataset, flann::KDTreeIndexParams(8));
+  index.buildIndex();
+  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+  std::vector<int> nn_index(static_cast<size_t>(rows) * want);
+  std::vector<float> nn_dist(static_cast<size_t>(rows) * want);
+  {
+    const int num_threads = std::max(1, std::min(ctx.params->num_threads, rows));
+    std::vector<std::thread> threads;
+    auto search = [&](int id) {
+      const int lo = static_cast<int>(static_cast<long long>(rows) * id / num_threads);
+      const int hi = static_cast<int>(static_cast<long long>(rows) * (id + 1) / num_threads);
+      if (hi <= lo) return;
+      flann::Matrix<float> queries(features.data.data() + static_cast<size_t>(lo) * dims, hi - lo, dims);
+      flann::Matrix<int> idx(nn_index.data() + static_cast<size_t>(lo) * want, hi - lo, want);
+      flann::Matrix<float> dst(nn_dist.data() + static_cast<size_t>(lo) * want, hi - lo, want);
+      index.knnSearch(queries, idx, dst, want, flann::SearchParams(128));
+    };
+    for (int id = 1; id < num_threads; ++id) threads.emplace_back(search, id);
+    search(0);
+    for (auto& th : threads) th.join();
+  }
+  if (progress) progress(0.3);
+  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+
+  // Canonical candidate pairs.
+  std::vector<uint64_t> keys;
+  keys.reserve(static_cast<size_t>(rows) * ctx.params->knn);
+  for (int r = 0; r < rows; ++r) {
+    const int a = features.windows[r];
+    int kept = 0;
+    for (int q = 0; q < want && kept < ctx.params->knn; ++q) {
+      const int idx = nn_index[static_cast<size_t>(r) * want + q];
+      if (idx < 0 || idx >= rows) continue;
+      const int b = features.windows[idx];
+      if (b == a || ctx.Trivial(a, b)) continue;
+      ++kept;
+      keys.push_back(Key(std::min(a, b), std::max(a, b), n));
+    }
+  }
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  // Exact distances of the candidates, in parallel (each value is independent).
+  std::vector<float> values(keys.size());
+  {
+    const int num_threads = std::max(1, ctx.params->num_threads);
+    std::vector<std::thread> threads;
+    auto eval = [&](int id) {
+      const size_t lo = keys.size() * id / num_threads, hi = keys.size() * (id + 1) / num_threads;
+      for (size_t i = lo; i < hi; ++i)
+        values[i] = kernel.PairDistance(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n));
+    };
+    for (int id = 1; id < num_threads; ++id) threads.emplace_back(eval, id);
+    eval(0);
+    for (auto& th : threads) th.join();
+  }
+  if (progress) progress(0.6);
+  SparseDistances dist(kernel, n);
+  dist.Reserve(keys.size() * 3);
+  for (size_t i = 0; i < keys.size(); ++i)
+    dist.Put(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n), values[i]);
+
+  // Seeds: evaluated pairs below the cap that are minima among the evaluated pairs.
+  std::vector<Minimum> found;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    if ((i & 4095) == 0 && cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+    const int a0 = static_cast<int>(keys[i] / n), b0 = static_cast<int>(keys[i] % n);
+    const float d0 = values[i];
+    if (!(d0 < ctx.cap_d)) continue;
+    auto peek = [&](int a2, int b2) {
+      const float v = dist.Peek(a2, b2);
+      return std::isnan(v) ? kInf : v;
+    };
+    if (!ctx.IsLocalMin(a0, b0, d0, peek)) continue;
+    // Steepest descent on the exact distance until a true local minimum.
+    int a = a0, b = b0;
+    float d = d0;
+    for (int step = 0; step < 10000; ++step) {
+      auto get = [&](int a2, int b2) { return dist.Get(a2, b2); };
+      if (ctx.IsLocalMin(a, b, d, get)) {
+        if (d < ctx.cap_d && !ctx.Trivial(a, b)) found.push_back({a, b, d});
+        break;
+      }
+      int best_a = a, best_b = b;
+      float best = d;
+      for (int da = -1; da <= 1; ++da)
+        for (int dbb = -1; dbb <= 1; ++dbb) {
+          const int a2 = a + da, b2 = b + dbb;
+          if ((da == 0 && dbb == 0) || !ctx.SameBlock(a, b, a2, b2)) continue;
+          const float v = dist.Get(a2, b2);
+          if (v < best || (v == best && (a2 < best_a || (a2 == best_a && b2 < best_b)))) {
+            best = v;
+            best_a = a2;
+            best_b = b2;
+          }
+        }
+      if (best_a == a && best_b == b) break;  // cannot happen after a failed IsLocalMin; be safe
+      a = best_a;
+      b = best_b;
+      d = best;
+      if (a > b) std::swap(a, b);  // symmetric: continue in the canonical half
+      if (a == b || ctx.Trivial(a, b)) break;  // slid into the diagonal valley: no transition here
+    }
+  }
+  std::sort(found.begin(), found.end(), [](const Minimum& x, const Minimum& y) {
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  });
+  found.erase(std::unique(found.begin(), found.end(),
+                          [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
+              found.end());
+  *minima = std::move(found);
+  *pairs_evaluated = static_cast<long long>(dist.size());
+
+  const ImageMap im = MakeImageMap(n, ctx.params->image_size);
+  if (im.side > 0) {
+    image->width = image->height = im.side;
+    image->frames_per_pixel = static_cast<double>(n) / im.side;
+    image->values.assign(static_cast<size_t>(im.side) * im.side, kInf);
+    for (const auto& [key, d] : dist.memo()) {
+      const int a = static_cast<int>(key / n), b = static_cast<int>(key % n);
+      float& v1 = image->values[static_cast<size_t>(im.pixel[a]) * im.side + im.pixel[b]];
+      v1 = std::min(v1, d);
+    }
+  }
+  if (progress) progress(0.9);
+  return Status::Ok();
+}
+
+Status ValidateParams(const MotionDatabase& db, const TransitionFinderParams& p) {
+  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, "transitions: " + m); };
+  if (p.window_frames < 1) return bad("window_frames: expected >= 1, got " + std::to_string(p.window_frames));
+  if (p.threshold && !(*p.threshold > 0 && std::isfinite(*p.threshold)))
+    return bad("threshold: expected a finite value > 0 (relative RMS distance), got " + std::to_string(*p.threshold));
+  if (p.knn < 1) return bad("knn: expected >= 1, got " + std::to_string(p.knn));
+  if (p.image_size < 0) return bad("image_size: expected >= 0, got " + std::to_string(p.image_size));
+  if (p.num_threads < 1) return bad("num_threads: expected >= 1, got " + std::to_string(p.num_threads));
+  if (p.dense_limit_frames < 0)
+    return bad("dense_limit_frames: expected >= 0, got " + std::to_string(p.dense_limit_frames));
+  if (p.exclude_diagonal_frames < -1)
+    return bad("exclude_diagonal_frames: expected -1 (automatic) or >= 0, got " +
+               std::to_string(p.exclude_diagonal_frames));
+  if (db.clip_offset.size() != db.clips.size() + 1 || db.clips.empty())
+    return MakeError(ErrorCode::kFailedPrecondition,
+                     "transitions: the database is empty or not finalized (call MotionDatabase::Finalize first)");
+  if (!p.contact_mask.empty() && static_cast<int>(p.contact_mask.size()) != db.num_frames())
+    return bad("contact_mask: expected one entry per frame (" + std::to_string(db.num_frames()) + "), got " +
+               std::to_string(p.contact_mask.size()));
+  return Status::Ok();
+}
+
+std::string Format(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+}  // namespace
+
+AutoThreshold ResolveAutoThreshold(std::vector<float> costs, int num_frames) {
+  const long long m = static_cast<long long>(std::ceil(kAutoTransitionsPerFrame * std::max(num_frames, 0)));
+  double cm = kAutoThresholdMax;
+  bool enough = false;
+  if (m >= 1 && static_cast<long long>(costs.size()) >= m) {
+    std::nth_element(costs.begin(), costs.begin() + (m - 1), costs.end());
+    cm = costs[m - 1];
+    enough = true;
+  }
+  AutoThreshold out;
+  out.threshold = std::clamp(cm, kAutoThresholdMin, kAutoThresholdMax);
+  out.description = "auto: cost of the " + std::to_string(m) + "-th best of " + std::to_string(costs.size()) +
+                    " local minima (" + Format(kAutoTransitionsPerFrame) + " per frame) = " +
+                    (enough ? Format(cm) : std::string("n/a")) + ", clamped to [" + Format(kAutoThresholdMin) + ", " +
+                    Format(kAutoThresholdMax) + "] -> " + Format(out.threshold);
+  return out;
+}
+
+Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseCloud& cloud, int k) {
+  if (k < 1) return MakeError(ErrorCode::kInvalidArgument, "features: expected window_frames >= 1, got " + std::to_string(k));
+  if (static_cast<int>(db.floor.size()) != db.num_clips() || cloud.num_frames != db.num_frames())
+    return MakeError(ErrorCode::kFailedPrecondition,
+                     "features: the database is not finalized or does not match the pose cloud");
+  WindowFeatures wf;
+  for (int a = 0; a < cloud.num_frames; ++a)
+    if (cloud.WindowInside(a, k)) wf.windows.push_back(a);
+  const int np = cloud.num_points();
+  const int dims = 6 * np;
+  const double cv = k > 1 ? std::sqrt((k + 1.0) / (12.0 * (k - 1.0))) : 0.0;
+  wf.data.resize(static_cast<Eigen::Index>(wf.windows.size()), dims);
+  std::vector<double> raw(dims);
+  std::vector<double> scale(dims);
+  for (int p = 0; p < np; ++p)
+    for (int c = 0; c < 3; ++c) {
+      scale[3 * p + c] = std::sqrt(cloud.points.weight[p]) / cloud.characteristic_length;
+      scale[3 * np + 3 * p + c] = scale[3 * p + c] * cv;
+    }
+  std::vector<double> sum(dims, 0.0);
+  // First pass: raw local coordinates (file units), kept in double until the offset is known.
+  std::vector<double> all(static_cast<size_t>(wf.windows.size()) * dims);
+  for (size_t r = 0; r < wf.windows.size(); ++r) {
+    const int a = wf.windows[r];
+    const int m = a + (k - 1) / 2;
+    const int c = cloud.frame_clip[m];
+    const int local = m - cloud.clip_offset[c];
+    const Eigen::Vector2d& fp = db.floor[c].position[local];
+    const double h = db.floor[c].heading[local];
+    const double ch = std::cos(h), sh = std::sin(h);
+    // Ry(-heading): the character's forward direction becomes +Z.
+    auto to_local = [&](double x, double z, double* lx, double* lz) {
+      *lx = ch * x - sh * z;
+      *lz = sh * x + ch * z;
+    };
+    double* out = all.data() + r * dims;
+    for (int p = 0; p < np; ++p) {
+      const double* q = cloud.point(m, p);
+      to_local(q[0] - fp.x(), q[2] - fp.y(), &out[3 * p], &out[3 * p + 2]);
+      out[3 * p + 1] = q[1];
+      const double* q0 = cloud.point(a, p);
+      const double* q1 = cloud.point(a + k - 1, p);
+      to_local(q1[0] - q0[0], q1[2] - q0[2], &out[3 * np + 3 * p], &out[3 * np + 3 * p + 2]);
+      out[3 * np + 3 * p + 1] = q1[1] - q0[1];
+    }
+    for (int d = 0; d < dims; ++d) sum[d] += out[d];
+  }
+  wf.normalisation.offset.resize(dims);
+  wf.normalisation.scale.resize(dims);
+  const double inv_rows = wf.windows.empty() ? 0.0 : 1.0 / static_cast<double>(wf.windows.size());
+  for (int d = 0; d < dims; ++d) {
+    wf.normalisation.offset[d] = static_cast<float>(sum[d] * inv_rows);
+    wf.normalisation.scale[d] = static_cast<float>(scale[d]);
+  }
+  for (size_t r = 0; r < wf.windows.size(); ++r)
+    for (int d = 0; d < dims; ++d)
+      wf.data(static_cast<Eigen::Index>(r), d) = static_cast<float>((all[r * dims + d] - sum[d] * inv_rows) * scale[d]);
+  return wf;
+}
+
+Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const TransitionFinderParams& params,
+                                               const std::function<void(double)>& progress,
+                                               const std::atomic<bool>* cancel) {
+  const auto start = std::chrono::steady_clock::now();
+  MG_RETURN_IF_ERROR(ValidateParams(db, params));
+  Context ctx;
+  ctx.db = &db;
+  ctx.params = &params;
+  auto cloud = BuildPoseCloud(db);
+  if (!cloud.ok()) return cloud.error();
+  ctx.cloud = std::move(cloud.value());
+  ctx.n = ctx.cloud.num_frames;
+  ctx.k = params.window_frames;
+  // The diagonal (a == b, zero cost) is always trivial.
+  ctx.exclude = std::max(1, params.exclude_diagonal_frames < 0 ? params.window_frames : params.exclude_diagonal_frames);
+  ctx.length = ctx.cloud.characteristic_length;
+  const double cap_rel = params.threshold ? *params.threshold : kAutoThresholdMax;
+  ctx.cap_d = static_cast<float>(cap_rel * cap_rel * ctx.length * ctx.length);
+  auto kernel = DistanceKernel::Create(ctx.cloud, ctx.k);
+  if (!kernel.ok()) return kernel.error();
+
+  TransitionFinderResult result;
+  const bool dense = params.mode == TransitionFinderParams::Mode::kDense ||
+                     (params.mode == TransitionFinderParams::Mode::kAuto && ctx.n <= params.dense_limit_frames);
+  result.mode_used = dense ? "dense" : "candidates";
+  std::vector<Minimum> minima;
+  if (dense) {
+    MG_RETURN_IF_ERROR(RunDense(ctx, kernel.value(), progress, cancel, &minima, &result.image, &result.pairs_evaluated));
+  } else {
+    MG_RETURN_IF_ERROR(RunCandidates(ctx, kernel.value(), progress, cancel, &minima, &result.image,
+                                     &result.pairs_evaluated, &result.feature_normalisation));
+  }
+  // Image: squared distances -> relative cost, then symmetric.
+  if (result.image.width > 0) {
+    const int side = result.image.width;
+    for (float& v : result.image.values) v = std::isfinite(v) ? static_cast<float>(std::sqrt(v) / ctx.length) : kInf;
+    for (int r = 0; r < side; ++r)
+      for (int c = r + 1; c < side; ++c) {
+        float& x = result.image.values[static_cast<size_t>(r) * side + c];
+        float& y = result.image.values[static_cast<size_t>(c) * side + r];
+        x = y = std::min(x, y);
+      }
+  }
+
+  // Threshold.
+  std::vector<float> costs(minima.size());
+  for (size_t i = 0; i < minima.size(); ++i) costs[i] = static_cast<float>(std::sqrt(minima[i].d) / ctx.length);
+  result.local_minima = static_cast<int>(minima.size());
+  if (params.threshold) {
+    result.threshold_used = *params.threshold;
+    result.threshold_mode = "fixed";
+  } else {
+    AutoThreshold at = ResolveAutoThreshold(costs, ctx.n);
+    result.threshold_used = at.threshold;
+    result.threshold_mode = std::move(at.description);
+  }
+  result.threshold_used_units = result.threshold_used * ctx.length;
+
+  // Filter, both directions, exact cost and alignment from the reference.
+  const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
+  const int k = ctx.k;
+  auto clip_frames = [&](int c) { return ctx.cloud.clip_offset[c + 1] - ctx.cloud.clip_offset[c]; };
+  for (size_t i = 0; i < minima.size(); ++i) {
+    if (!(costs[i] < result.threshold_used)) continue;
+    ++result.minima_below_threshold;
+    const int a = minima[i].a, b = minima[i].b;
+    if (check_contacts) {
+      const auto& mask = params.contact_mask;
+      if (mask[a] != mask[b] || mask[a + k - 1] != mask[b + k - 1]) {
+        ++result.dropped_by_contacts;
+        continue;
+      }
+    }
+    for (int dir = 0; dir < 2; ++dir) {
+      const int from = dir == 0 ? a : b, to = dir == 0 ? b : a;  // window starts
+      const int from_clip = ctx.cloud.frame_clip[from], to_clip = ctx.cloud.frame_clip[to];
+      const int i_local = from - ctx.cloud.clip_offset[from_clip];
+      const int j_local = to - ctx.cloud.clip_offset[to_clip] + k - 1;
+      if (i_local + k > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
+      auto ref = ReferenceWindowDistance(ctx.cloud, from, to, k);
+      if (!ref.ok()) return ref.error();
+      Transition t;
+      t.from_clip = from_clip;
+      t.from_frame = i_local;
+      t.to_clip = to_clip;
+      t.to_frame = j_local;
+      t.cost = static_cast<float>(ref->cost);
+      t.align = ref->align;
+      result.candidates.push_back(t);
+    }
+  }
+  std::sort(result.candidates.begin(), result.candidates.end(), [](const Transition& x, const Transition& y) {
+    if (x.from_clip != y.from_clip) return x.from_clip < y.from_clip;
+    if (x.from_frame != y.from_frame) return x.from_frame < y.from_frame;
+    if (x.to_clip != y.to_clip) return x.to_clip < y.to_clip;
+    return x.to_frame < y.to_frame;
+  });
+  if (progress) progress(1.0);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace mg::graph

@@ -1,0 +1,153 @@
+// Candidate transitions of a motion graph (Kovar, Gleicher, Pighin 2002): local
+// minima of the aligned window distance below a threshold.
+//
+// The matrix. Rows and columns are window starts (global frames, see
+// window_distance.h): entry (a, b) = D(window a, window b). Transition A_i -> B_j
+// (transition.h) is entry (a = i, b = j - k + 1). D is symmetric (D(a, b) = D(b, a)
+// with the inverse alignment), so one local minimum (a, b) of the matrix yields the
+// two transitions a -> b (from_frame i = a, to_frame j = b + k - 1) and b -> a
+// (i = b, j = a + k - 1), each kept when its frames exist (i + k <= frames(A),
+// j + 1 < frames(B): B must go on after the blend). Both directions are therefore
+// always evaluated; only half of the matrix is computed.
+// Entries are undefined (+inf) when a window crosses a clip boundary.
+//
+// Local minimum: a defined entry, below the threshold, not trivial, and no larger
+// than any of its 8 neighbours in the same clip pair (strictly smaller than the
+// neighbours before it in row-major order, so a plateau yields one minimum).
+// Trivial: a and b in the same clip with |a - b| < exclude_diagonal_frames, i.e.
+// the transition would skip (forward or back) fewer frames than that. Trivial
+// entries still serve as neighbours, so the sides of the zero-cost diagonal valley
+// never become minima.
+//
+// Contacts (Lee et al. 2002, require_contact_match with a contact_mask): a local
+// minimum is dropped unless the contact states agree where the windows are
+// blended: mask[a] == mask[b] and mask[a + k - 1] == mask[b + k - 1] (the first
+// and last blended frames, i.e. both ends of the transition).
+//
+// Threshold (relative cost = sqrt(D) / Skeleton::CharacteristicLength(), an RMS
+// point distance relative to the body size: unit-free, independent of the joint
+// count). Fixed: params.threshold (default kDefaultRelativeThreshold when a
+// caller wants a fixed one). Automatic (nullopt): see ResolveAutoThreshold.
+//
+// Modes. kDense evaluates every pair with the tiled GEMM kernel
+// (distance_kernel.h): memory O(N x tile), never N x N; tiles run on
+// num_threads threads and results are merged in tile order (identical for any
+// thread count). kCandidates (large databases): FLANN k-nearest neighbours of
+// heading- and position-invariant window features (see BuildWindowFeatures),
+// the exact distance on those pairs only, then local minima: every evaluated
+// pair below the cap that is no larger than its *evaluated* neighbours starts a
+// steepest descent on the exact distance (evaluating the 8 neighbours of each
+// step), which ends in a true local minimum of the full matrix by the definition
+// above. So candidate mode reports a subset of the dense minima (recall measured
+// in tests/graph/transition_finder_test.cc and the benchmark).
+//
+// Each returned Transition carries the cost and align of the double-precision
+// reference (ReferenceWindowDistance), not the float kernel's value.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/result.h"
+#include "graph/motion_database.h"
+#include "graph/pose_cloud.h"
+#include "graph/transition.h"
+
+namespace mg::graph {
+
+// A sensible fixed threshold: RMS point distance of 3.5 % of the body size
+// (about 6 cm for a 1.75 m body).
+inline constexpr double kDefaultRelativeThreshold = 0.035;
+
+struct TransitionFinderParams {
+  int window_frames = 10;              // k, ~1/3 s at the working rate (caller converts seconds)
+  std::optional<double> threshold;     // relative cost (see above); nullopt = automatic
+  bool require_contact_match = true;   // Lee et al. 2002: same foot-contact state where the windows are blended
+  std::vector<uint8_t> contact_mask;   // per global frame, bit f = foot f in contact (empty = no check)
+  enum class Mode { kAuto, kDense, kCandidates } mode = Mode::kAuto;
+  int dense_limit_frames = 40000;      // kAuto uses dense below this many frames, FLANN candidates above
+  int knn = 32;                        // FLANN neighbours per window in candidate mode (trivial ones not counted)
+  int exclude_diagonal_frames = -1;    // same-clip pairs with |a - b| < this are trivial (a = i, b = j - k + 1); -1 = window_frames
+  int image_size = 1024;               // down-sampled distance image side (0 = none)
+  int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
+};
+
+// Min-pooled relative cost over window starts: pixel (r, c) covers rows
+// a in [r * frames_per_pixel, (r + 1) * frames_per_pixel) and columns b likewise
+// (pixel of global frame g: floor(g * width / num_frames)). A transition
+// A_i -> B_j sits at row global(i), column global(j) - k + 1. Symmetric.
+// Candidate mode only knows the evaluated pairs; the rest is +inf.
+struct DistanceImage {
+  int width = 0, height = 0;
+  std::vector<float> values;  // row-major, relative cost, +inf where undefined
+  double frames_per_pixel = 1;
+};
+
+// How candidate-mode features were normalised (stored so the same mapping can be
+// reproduced): feature = (raw - offset) * scale, per dimension.
+struct FeatureNormalisation {
+  std::vector<float> offset, scale;
+};
+
+struct TransitionFinderResult {
+  std::vector<Transition> candidates;  // sorted by (from_clip, from_frame, to_clip, to_frame)
+  double threshold_used = 0;           // relative (unit-free)
+  double threshold_used_units = 0;     // the same as an RMS distance in file units
+  std::string threshold_mode;          // "fixed" or "auto: <rule and what it resolved to>"
+  long long pairs_evaluated = 0;       // matrix entries computed (dense: half the matrix plus tile halos)
+  double seconds = 0;
+  std::string mode_used;               // "dense" / "candidates"
+  int local_minima = 0;                // canonical minima (a < b) before threshold and contact filter
+  int minima_below_threshold = 0;      // of those, below the threshold
+  int dropped_by_contacts = 0;         // canonical minima dropped by the contact rule
+  FeatureNormalisation feature_normalisation;  // candidate mode only
+  DistanceImage image;
+};
+
+// progress(fraction in [0, 1]) is called from the calling thread only; may be null.
+// cancel (may be null) is polled between tiles -> kCancelled.
+// Errors: kInvalidArgument for bad params (k < 1, contact mask of the wrong size,
+// threshold <= 0 ...), kFailedPrecondition for an unfinalized database.
+Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const TransitionFinderParams& params,
+                                               const std::function<void(double)>& progress = nullptr,
+                                               const std::atomic<bool>* cancel = nullptr);
+
+// The automatic threshold. Inputs: the relative costs of all non-trivial local
+// minima up to kAutoThresholdMax (any order) and the number of frames N. Rule:
+//   t = clamp(c_m, kAutoThresholdMin, kAutoThresholdMax), c_m = the m-th smallest
+//   minimum cost, m = ceil(kAutoTransitionsPerFrame * N)
+// (c_m = kAutoThresholdMax when there are fewer minima). In words: aim at one
+// minimum - i.e. two transitions - per 1/kAutoTransitionsPerFrame frames, but never
+// refuse a transition whose cost is below the "certainly invisible" level and never
+// accept one above the "visibly bad" level. Nothing in it depends on units or joints.
+inline constexpr double kAutoThresholdMin = 0.02;
+inline constexpr double kAutoThresholdMax = 0.06;
+inline constexpr double kAutoTransitionsPerFrame = 0.1;
+struct AutoThreshold {
+  double threshold = 0;
+  std::string description;  // "auto: ..." with the numbers
+};
+AutoThreshold ResolveAutoThreshold(std::vector<float> minima_costs, int num_frames);
+
+// Candidate-mode features of every valid window (PoseCloud::WindowInside), one row
+// each (row-major, FLANN reads it in place): with m = a + (k - 1) / 2 the window's
+// middle frame and F_m the floor frame of database.travel at m (floor position
+// subtracted, rotated by -heading), per point p
+//   sqrt(w_p) / L * F_m(x_p(m))                                 (pose, 3 values)
+//   sqrt(w_p) / L * c_v * F_m-rotation(x_p(a+k-1) - x_p(a))      (velocity over the window, 3)
+// c_v = sqrt((k + 1) / (12 (k - 1))) (0 for k = 1): for poses that differ linearly in
+// time, the squared feature distance then approximates the squared relative window
+// cost. `windows` receives the window start of each row.
+struct WindowFeatures {
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> data;
+  std::vector<int> windows;
+  FeatureNormalisation normalisation;
+};
+Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseCloud& cloud, int window_frames);
+
+}  // namespace mg::graph

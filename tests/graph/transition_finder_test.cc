@@ -1,0 +1,447 @@
+#include "graph/transition_finder.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <tuple>
+
+#include "core/floor_transform.h"
+#include "core/kinematics.h"
+#include "core/rotation.h"
+#include "graph/clip_loader.h"
+#include "graph/distance_kernel.h"
+#include "graph/window_distance.h"
+#include "test_data.h"
+
+namespace mg::graph {
+namespace {
+
+using Mode = TransitionFinderParams::Mode;
+constexpr int kK = 10;
+
+core::Motion MoveOnFloor(const core::Motion& m, const core::FloorTransform& t) {
+  core::Motion out = m;
+  const int slot = m.skeleton().translation_slot(0);
+  for (int f = 0; f < m.num_frames(); ++f) {
+    out.translation(f, slot) = core::Apply(t, m.translation(f, slot));
+    out.rotation(f, 0) = (core::YawRotation(t.theta) * m.rotation(f, 0)).normalized();
+  }
+  return out;
+}
+
+std::vector<std::filesystem::path> CmuFiles(const std::vector<std::string>& names) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& n : names) out.push_back(test::DataDir() / "cmu" / (n + ".bvh"));
+  return out;
+}
+
+MotionDatabase* LoadOrDie(const std::vector<std::filesystem::path>& files, bool drop_first) {
+  test::LoadOptions opt;
+  opt.drop_first_frame = drop_first;
+  auto db = test::LoadDatabase(files, opt);
+  EXPECT_TRUE(db.ok()) << db.error().message;
+  return db.ok() ? new MotionDatabase(std::move(db.value())) : nullptr;
+}
+
+// Canonical matrix entry (window starts, a < b) of a transition.
+std::pair<int, int> Canonical(const MotionDatabase& db, const Transition& t, int k) {
+  const int a = db.clip_offset[t.from_clip] + t.from_frame;
+  const int b = db.clip_offset[t.to_clip] + t.to_frame - k + 1;
+  return {std::min(a, b), std::max(a, b)};
+}
+
+class TransitionFinderTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    walks_ = LoadOrDie(CmuFiles({"07_01", "07_02", "07_03", "07_04", "07_05", "07_06", "08_01", "08_02"}), true);
+    std::vector<std::filesystem::path> daz = test::BvhFiles("cmu_daz");
+    daz_ = LoadOrDie(daz, false);
+  }
+  static void TearDownTestSuite() {
+    delete walks_;
+    delete daz_;
+  }
+  static MotionDatabase* walks_;
+  static MotionDatabase* daz_;
+};
+MotionDatabase* TransitionFinderTest::walks_ = nullptr;
+MotionDatabase* TransitionFinderTest::daz_ = nullptr;
+
+TEST_F(TransitionFinderTest, AClipAndItsMovedCopyGiveTheObviousTransitions) {
+  ASSERT_TRUE(walks_);
+  const core::FloorTransform move{2.2, -80.0, 40.0};
+  std::vector<core::Motion> clips = {walks_->clips[0], MoveOnFloor(walks_->clips[0], move)};
+  clips[1].set_name("copy");
+  auto db = test::MakeDatabase(std::move(clips));
+  ASSERT_TRUE(db.ok());
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = 0.03;
+  p.mode = Mode::kDense;
+  auto r = FindTransitions(*db, p);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const core::FloorTransform inv = core::Inverse(move);
+  int forward = 0, backward = 0;
+  for (const Transition& t : r->candidates) {
+    if (t.from_clip == t.to_clip) continue;
+    if (t.cost < 1e-3) {
+      // Zero cost only where the copies match frame for frame: A_i -> B_{i+k-1}.
+      EXPECT_EQ(t.to_frame, t.from_frame + kK - 1) << t.from_clip << ":" << t.from_frame << " -> " << t.to_frame;
+      const core::FloorTransform& expect = t.from_clip == 0 ? inv : move;  // align maps B onto A
+      EXPECT_NEAR(core::WrapAngle(t.align.theta - expect.theta), 0.0, 1e-6);
+      EXPECT_NEAR(t.align.tx, expect.tx, 1e-4);
+      EXPECT_NEAR(t.align.tz, expect.tz, 1e-4);
+      (t.from_clip == 0 ? forward : backward)++;
+    }
+  }
+  EXPECT_GE(forward, 1);
+  EXPECT_GE(backward, 1);
+}
+
+TEST_F(TransitionFinderTest, DenseMinimaMatchABruteForceScanOfTheFullMatrix) {
+  ASSERT_TRUE(walks_);
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = 0.05;
+  p.mode = Mode::kDense;
+  auto r = FindTransitions(*walks_, p);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->mode_used, "dense");
+  // The whole N x N matrix with the same kernel, then the header's definition.
+  auto cloud = BuildPoseCloud(*walks_);
+  ASSERT_TRUE(cloud.ok());
+  auto kernel = DistanceKernel::Create(*cloud, kK);
+  ASSERT_TRUE(kernel.ok());
+  const int n = cloud->num_frames;
+  std::vector<float> m(static_cast<size_t>(n) * n);
+  DistanceKernel::Workspace ws;
+  kernel->ComputeBlock(0, n, 0, n, m.data(), n, &ws);
+  const double L = cloud->characteristic_length;
+  const float cap = static_cast<float>(0.05 * 0.05 * L * L);
+  std::set<std::pair<int, int>> brute;
+  auto clip = [&](int g) { return cloud->frame_clip[g]; };
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      const float d = m[static_cast<size_t>(a) * n + b];
+      if (!(d < cap) || (clip(a) == clip(b) && b - a < kK)) continue;
+      bool is_min = true;
+      for (int da = -1; da <= 1 && is_min; ++da)
+        for (int db = -1; db <= 1 && is_min; ++db) {
+          const int a2 = a + da, b2 = b + db;
+          if ((da == 0 && db == 0) || a2 < 0 || b2 < 0 || a2 >= n || b2 >= n) continue;
+          if (clip(a2) != clip(a) || clip(b2) != clip(b)) continue;
+          const float v = m[static_cast<size_t>(a2) * n + b2];
+          const bool before = da < 0 || (da == 0 && db < 0);
+          is_min = before ? d < v : d <= v;
+        }
+      if (!is_min) continue;
+      // Keep it when at least one direction is a playable transition.
+      const int ca = clip(a), cb = clip(b);
+      const int la = a - walks_->clip_offset[ca], lb = b - walks_->clip_offset[cb];
+      const int na = walks_->clips[ca].num_frames(), nb = walks_->clips[cb].num_frames();
+      if (lb + kK < nb || la + kK < na) brute.insert({a, b});
+    }
+  std::set<std::pair<int, int>> found;
+  for (const Transition& t : r->candidates) found.insert(Canonical(*walks_, t, kK));
+  EXPECT_EQ(found, brute);
+  EXPECT_GT(brute.size(), 20u);
+  EXPECT_EQ(r->minima_below_threshold, r->local_minima);  // fixed threshold = collection cap
+}
+
+TEST_F(TransitionFinderTest, ResultsDoNotDependOnTheThreadCount) {
+  ASSERT_TRUE(walks_);
+  TransitionFinderParams p;
+  p.mode = Mode::kDense;
+  p.image_size = 64;
+  p.num_threads = 1;
+  auto one = FindTransitions(*walks_, p);
+  p.num_threads = 2;
+  auto two = FindTransitions(*walks_, p);
+  ASSERT_TRUE(one.ok() && two.ok());
+  ASSERT_EQ(one->candidates.size(), two->candidates.size());
+  for (size_t i = 0; i < one->candidates.size(); ++i) {
+    const Transition &x = one->candidates[i], &y = two->candidates[i];
+    EXPECT_EQ(std::tie(x.from_clip, x.from_frame, x.to_clip, x.to_frame),
+              std::tie(y.from_clip, y.from_frame, y.to_clip, y.to_frame));
+    EXPECT_EQ(x.cost, y.cost);
+  }
+  EXPECT_EQ(one->image.values, two->image.values);
+  EXPECT_EQ(one->threshold_used, two->threshold_used);
+}
+
+TEST_F(TransitionFinderTest, EachAlignMapsTheArrivingWindowOntoTheLeavingOne) {
+  ASSERT_TRUE(walks_);
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  auto r = FindTransitions(*walks_, p);
+  ASSERT_TRUE(r.ok());
+  ASSERT_FALSE(r->candidates.empty());
+  auto cloud = BuildPoseCloud(*walks_);
+  ASSERT_TRUE(cloud.ok());
+  const double L = walks_->skeleton->CharacteristicLength();
+  for (const Transition& t : r->candidates) {
+    // Window A_i .. A_{i+k-1} against B_{j-k+1} .. B_j, B moved by align (FK here, not the cloud).
+    double sum = 0, wsum = 0;
+    for (int s = 0; s < kK; ++s) {
+      const core::GlobalPose pa = core::ForwardKinematics(walks_->clips[t.from_clip], t.from_frame + s);
+      const core::GlobalPose pb = core::ForwardKinematics(walks_->clips[t.to_clip], t.to_frame - kK + 1 + s);
+      for (int q = 0; q < cloud->num_points(); ++q) {
+        const int j = cloud->points.joint[q];
+        const bool site = cloud->points.end_site[q];
+        const Eigen::Vector3d xa = site ? core::EndSitePosition(*walks_->skeleton, j, pa) : pa.positions[j];
+        const Eigen::Vector3d xb = site ? core::EndSitePosition(*walks_->skeleton, j, pb) : pb.positions[j];
+        const double w = cloud->points.weight[q] / kK;
+        sum += w * (xa - core::Apply(t.align, xb)).squaredNorm();
+        wsum += w;
+      }
+    }
+    EXPECT_NEAR(wsum, 1.0, 1e-9);
+    EXPECT_NEAR(std::sqrt(sum) / L, t.cost, 1e-6);
+    EXPECT_LT(t.cost, r->threshold_used * 1.001);
+    EXPECT_TRUE(t.from_frame + kK <= walks_->clips[t.from_clip].num_frames());
+    EXPECT_TRUE(t.to_frame + 1 < walks_->clips[t.to_clip].num_frames());
+    EXPECT_GE(t.to_frame - kK + 1, 0);
+  }
+}
+
+TEST_F(TransitionFinderTest, AutoThresholdGivesSensibleCountsOnTwoSkeletons) {
+  ASSERT_TRUE(walks_ && daz_);
+  EXPECT_NE(walks_->skeleton->num_joints(), daz_->skeleton->num_joints());  // 31 vs 43
+  for (MotionDatabase* db : {walks_, daz_}) {
+    TransitionFinderParams p;
+    p.window_frames = kK;
+    auto contacts = test::ContactMask(*db);
+    ASSERT_TRUE(contacts.ok()) << contacts.error().message;
+    p.contact_mask = contacts.value();
+    auto r = FindTransitions(*db, p);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    const double per_frame = static_cast<double>(r->candidates.size()) / db->num_frames();
+    std::printf("[ info ] %d joints, %d frames, L = %.1f: %s; %zu transitions (%.3f per frame), %d minima, "
+                "%d dropped by contacts, %.2f s\n",
+                db->skeleton->num_joints(), db->num_frames(), db->skeleton->CharacteristicLength(),
+                r->threshold_mode.c_str(), r->candidates.size(), per_frame, r->local_minima, r->dropped_by_contacts,
+                r->seconds);
+    EXPECT_EQ(r->threshold_mode.rfind("auto:", 0), 0u);
+    EXPECT_GE(r->threshold_used, kAutoThresholdMin);
+    EXPECT_LE(r->threshold_used, kAutoThresholdMax);
+    EXPECT_NEAR(r->threshold_used_units, r->threshold_used * db->skeleton->CharacteristicLength(), 1e-9);
+    // Sensible: a handful of transitions per second of motion, not one per frame.
+    EXPECT_GT(per_frame, 0.03);
+    EXPECT_LT(per_frame, 0.5);
+    EXPECT_GT(r->dropped_by_contacts, 0);
+  }
+}
+
+TEST(AutoThreshold, QuantileRuleAndClamps) {
+  std::vector<float> costs;
+  for (int i = 0; i < 1000; ++i) costs.push_back(0.0001f * i);  // 0 .. 0.0999
+  // m = 0.1 * 3000 = 300 -> 300th smallest = 0.0299.
+  AutoThreshold a = ResolveAutoThreshold(costs, 3000);
+  EXPECT_NEAR(a.threshold, 0.0299, 1e-6);
+  EXPECT_NE(a.description.find("300-th"), std::string::npos) << a.description;
+  EXPECT_NEAR(ResolveAutoThreshold(costs, 100).threshold, kAutoThresholdMin, 1e-12);      // m = 10 -> 0.0009
+  EXPECT_NEAR(ResolveAutoThreshold(costs, 100000).threshold, kAutoThresholdMax, 1e-12);   // too few minima
+  EXPECT_NEAR(ResolveAutoThreshold({}, 100).threshold, kAutoThresholdMax, 1e-12);
+}
+
+TEST_F(TransitionFinderTest, ContactRuleComparesBothEndsOfTheBlend) {
+  ASSERT_TRUE(walks_);
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = 0.04;
+  p.mode = Mode::kDense;
+  auto none = FindTransitions(*walks_, p);
+  ASSERT_TRUE(none.ok());
+  // Clip 0 in state 1, every other clip in state 2: only transitions inside clip 0 or
+  // between other clips survive.
+  p.contact_mask.assign(walks_->num_frames(), 2);
+  for (int g = 0; g < walks_->clip_offset[1]; ++g) p.contact_mask[g] = 1;
+  auto split = FindTransitions(*walks_, p);
+  ASSERT_TRUE(split.ok());
+  int crossing = 0;
+  for (const Transition& t : none->candidates) crossing += (t.from_clip == 0) != (t.to_clip == 0);
+  EXPECT_GT(crossing, 0);
+  EXPECT_EQ(split->candidates.size() + crossing, none->candidates.size());
+  for (const Transition& t : split->candidates) EXPECT_EQ(t.from_clip == 0, t.to_clip == 0);
+  // Switched off, the mask is ignored.
+  p.require_contact_match = false;
+  auto off = FindTransitions(*walks_, p);
+  ASSERT_TRUE(off.ok());
+  EXPECT_EQ(off->candidates.size(), none->candidates.size());
+  // Real contacts: every kept transition agrees at both ends.
+  p.require_contact_match = true;
+  auto mask = test::ContactMask(*walks_);
+  ASSERT_TRUE(mask.ok());
+  p.contact_mask = mask.value();
+  auto real = FindTransitions(*walks_, p);
+  ASSERT_TRUE(real.ok());
+  for (const Transition& t : real->candidates) {
+    const int a = walks_->clip_offset[t.from_clip] + t.from_frame;
+    const int b = walks_->clip_offset[t.to_clip] + t.to_frame - kK + 1;
+    EXPECT_EQ(p.contact_mask[a], p.contact_mask[b]);
+    EXPECT_EQ(p.contact_mask[a + kK - 1], p.contact_mask[b + kK - 1]);
+  }
+  EXPECT_LT(real->candidates.size(), none->candidates.size());
+}
+
+TEST_F(TransitionFinderTest, ImageIsASymmetricMinPoolOfTheMatrix) {
+  ASSERT_TRUE(walks_);
+  TransitionFinderParams p;
+  p.image_size = 100;
+  auto r = FindTransitions(*walks_, p);
+  ASSERT_TRUE(r.ok());
+  const DistanceImage& im = r->image;
+  ASSERT_EQ(im.width, 100);
+  ASSERT_EQ(im.height, 100);
+  ASSERT_EQ(im.values.size(), 100u * 100u);
+  EXPECT_NEAR(im.frames_per_pixel, walks_->num_frames() / 100.0, 1e-12);
+  auto cloud = BuildPoseCloud(*walks_);
+  ASSERT_TRUE(cloud.ok());
+  for (int y = 0; y < 100; ++y) {
+    bool any_window = false;  // pixels covering only clip ends (no whole window) stay +inf
+    for (int g = 0; g < walks_->num_frames(); ++g)
+      if (static_cast<long long>(g) * 100 / walks_->num_frames() == y && cloud->WindowInside(g, kK)) any_window = true;
+    if (any_window) {
+      EXPECT_LT(im.values[y * 100 + y], 1e-3);  // the diagonal (a window against itself)
+    } else {
+      EXPECT_TRUE(std::isinf(im.values[y * 100 + y]));
+    }
+    for (int x = 0; x < 100; ++x) {
+      EXPECT_EQ(im.values[y * 100 + x], im.values[x * 100 + y]);
+      EXPECT_GE(im.values[y * 100 + x], 0.0f);
+    }
+  }
+  for (const Transition& t : r->candidates) {
+    const auto [a, b] = Canonical(*walks_, t, kK);
+    const int py = static_cast<int>(static_cast<long long>(a) * 100 / walks_->num_frames());
+    const int px = static_cast<int>(static_cast<long long>(b) * 100 / walks_->num_frames());
+    EXPECT_LE(im.values[py * 100 + px], t.cost + 1e-3);
+  }
+  p.image_size = 0;
+  auto none = FindTransitions(*walks_, p);
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->image.width, 0);
+  EXPECT_TRUE(none->image.values.empty());
+}
+
+TEST_F(TransitionFinderTest, RejectsBadParameters) {
+  ASSERT_TRUE(walks_);
+  auto expect_error = [&](TransitionFinderParams p, const std::string& what) {
+    auto r = FindTransitions(*walks_, p);
+    ASSERT_FALSE(r.ok()) << what;
+    EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+    EXPECT_NE(r.error().message.find(what), std::string::npos) << r.error().message;
+  };
+  TransitionFinderParams p;
+  p.window_frames = 0;
+  expect_error(p, "window_frames");
+  p = {};
+  p.threshold = -0.1;
+  expect_error(p, "threshold");
+  p = {};
+  p.contact_mask.assign(5, 0);
+  expect_error(p, "contact_mask: expected one entry per frame");
+  p = {};
+  p.knn = 0;
+  expect_error(p, "knn");
+  p = {};
+  p.num_threads = 0;
+  expect_error(p, "num_threads");
+  MotionDatabase empty;
+  auto r = FindTransitions(empty, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kFailedPrecondition);
+}
+
+TEST_F(TransitionFinderTest, CancelAndProgress) {
+  ASSERT_TRUE(walks_);
+  std::atomic<bool> cancel{true};
+  auto r = FindTransitions(*walks_, {}, nullptr, &cancel);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kCancelled);
+  std::vector<double> seen;
+  cancel = false;
+  auto ok = FindTransitions(*walks_, {}, [&](double f) { seen.push_back(f); }, &cancel);
+  ASSERT_TRUE(ok.ok());
+  ASSERT_FALSE(seen.empty());
+  for (size_t i = 1; i < seen.size(); ++i) EXPECT_GE(seen[i], seen[i - 1]);
+  EXPECT_DOUBLE_EQ(seen.back(), 1.0);
+}
+
+TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
+  // A moderate mixed set: walks, runs, dribbling with turns, uneven terrain.
+  std::vector<std::string> names = {"02_01", "02_02", "02_03", "03_01", "03_02", "05_01", "06_01", "06_02",
+                                    "06_03", "06_06", "06_08", "06_10", "06_11", "09_12"};
+  for (int i = 1; i <= 12; ++i) names.push_back((i < 10 ? "07_0" : "07_") + std::to_string(i));
+  for (int i = 1; i <= 11; ++i) names.push_back((i < 10 ? "09_0" : "09_") + std::to_string(i));
+  for (int i = 1; i <= 11; ++i) names.push_back((i < 10 ? "08_0" : "08_") + std::to_string(i));
+  std::unique_ptr<MotionDatabase> db(LoadOrDie(CmuFiles(names), true));
+  ASSERT_TRUE(db);
+  auto mask = test::ContactMask(*db);
+  ASSERT_TRUE(mask.ok());
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.contact_mask = mask.value();
+  p.mode = Mode::kDense;
+  auto dense = FindTransitions(*db, p);
+  ASSERT_TRUE(dense.ok());
+  p.mode = Mode::kCandidates;
+  p.threshold = dense->threshold_used;
+  auto cand = FindTransitions(*db, p);
+  ASSERT_TRUE(cand.ok()) << cand.error().message;
+  EXPECT_EQ(cand->mode_used, "candidates");
+  using Key = std::tuple<int, int, int, int>;
+  std::set<Key> found;
+  for (const Transition& t : cand->candidates) found.insert({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+  int hit = 0;
+  for (const Transition& t : dense->candidates) hit += found.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+  const double recall = static_cast<double>(hit) / std::max<size_t>(1, dense->candidates.size());
+  const double precision = static_cast<double>(hit) / std::max<size_t>(1, cand->candidates.size());
+  std::printf("[ info ] %d frames: dense %zu transitions (%.2f s, %lld pairs), candidates %zu (%.2f s, %lld pairs): "
+              "recall %.4f, precision %.4f\n",
+              db->num_frames(), dense->candidates.size(), dense->seconds, dense->pairs_evaluated,
+              cand->candidates.size(), cand->seconds, cand->pairs_evaluated, recall, precision);
+  EXPECT_GT(db->num_frames(), 4000);
+  EXPECT_GT(dense->candidates.size(), 200u);
+  EXPECT_GE(recall, 0.95);
+  // Candidate mode reports true local minima of the same matrix (float kernels of
+  // both paths may break near-ties differently).
+  EXPECT_GE(precision, 0.99);
+  EXPECT_LT(cand->pairs_evaluated, dense->pairs_evaluated / 5);
+  // Features: one row per valid window, normalisation stored.
+  auto cloud = BuildPoseCloud(*db);
+  ASSERT_TRUE(cloud.ok());
+  auto features = BuildWindowFeatures(*db, *cloud, kK);
+  ASSERT_TRUE(features.ok());
+  EXPECT_EQ(features->data.cols(), 6 * cloud->num_points());
+  EXPECT_EQ(static_cast<size_t>(features->data.rows()), features->windows.size());
+  EXPECT_EQ(cand->feature_normalisation.scale.size(), static_cast<size_t>(features->data.cols()));
+}
+
+TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
+  const auto dir = test::DataDir() / "cmu";
+  std::unique_ptr<MotionDatabase> base(LoadOrDie({dir / "07_01.bvh"}, true));
+  ASSERT_TRUE(base);
+  std::vector<core::Motion> clips = {base->clips[0], MoveOnFloor(base->clips[0], {-1.3, 55.0, 210.0})};
+  auto db = test::MakeDatabase(std::move(clips));
+  ASSERT_TRUE(db.ok());
+  auto cloud = BuildPoseCloud(*db);
+  ASSERT_TRUE(cloud.ok());
+  auto f = BuildWindowFeatures(*db, *cloud, kK);
+  ASSERT_TRUE(f.ok());
+  const int per_clip = db->clips[0].num_frames() - kK + 1;
+  ASSERT_EQ(static_cast<int>(f->windows.size()), 2 * per_clip);
+  double worst = 0, typical = 0;
+  for (int r = 0; r < per_clip; ++r) {
+    worst = std::max(worst, static_cast<double>((f->data.row(r) - f->data.row(r + per_clip)).norm()));
+    if (r + 5 < per_clip) typical += (f->data.row(r) - f->data.row(r + 5)).norm() / per_clip;
+  }
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(typical, 100 * worst);
+}
+
+}  // namespace
+}  // namespace mg::graph
