@@ -83,9 +83,17 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
   const double body = sk.CharacteristicLength();
   const double tol = 1e-9 * body;
 
+  // Joints whose rotation changes at all in the clip: dead joints (uncaptured
+  // fingers) would only dilute the mean rotation change.
   std::vector<int> rotating;
-  for (int j = 0; j < sk.num_joints(); ++j)
-    if (std::any_of(sk.joint(j).channels.begin(), sk.joint(j).channels.end(), IsRotation)) rotating.push_back(j);
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    if (!std::any_of(sk.joint(j).channels.begin(), sk.joint(j).channels.end(), IsRotation)) continue;
+    for (int f = 1; f < nf; ++f)
+      if ((m.rotation(f, j).coeffs() - m.rotation(0, j).coeffs()).cwiseAbs().maxCoeff() > 1e-9) {
+        rotating.push_back(j);
+        break;
+      }
+  }
 
   // Zero frames and frozen repeats.
   std::vector<char> zero(nf, 0), repeat(nf, 0);
@@ -156,16 +164,25 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
     report.median_step = Median(steps);
     if (steps.size() >= 3) {
       const double min_step = opt.jump_body_lengths_per_s * body * m.frame_time();
+      std::vector<double> near;
       for (int f = 1; f < nf; ++f) {
         if (!ordinary(f)) continue;
         const double s = step(f);
-        if (s > opt.jump_factor * report.median_step && s > min_step) {
-          const double ratio = report.median_step > 0 ? s / report.median_step : 0.0;
+        if (s <= min_step) continue;
+        // Typical step around f (the ordinary steps up to 3 frames either side):
+        // a discontinuity stands out against its neighbours, while fast but
+        // smooth motion (a leap) does not.
+        near.clear();
+        for (int g = std::max(1, f - 3); g <= std::min(nf - 1, f + 3); ++g)
+          if (g != f && ordinary(g) && !repeat[g]) near.push_back(step(g));
+        const double typical = near.empty() ? report.median_step : Median(near);
+        if (s > opt.jump_factor * typical) {
+          const double ratio = typical > 0 ? s / typical : 0.0;
           findings.push_back(
               {HygieneKind::kJump, f - 1, f,
                FrameSpan(f - 1, f) + ": " + sk.joint(travel.joint).name +
-                   Format(" jumps %.3g units in one frame (%.0fx the median step %.3g; %.1f body lengths/s)", s,
-                          ratio, report.median_step, s / m.frame_time() / body)});
+                   Format(" jumps %.3g units in one frame (%.0fx the typical step %.3g; %.1f body lengths/s)", s,
+                          ratio, typical, s / m.frame_time() / body)});
         }
       }
     }

@@ -6,8 +6,8 @@
 //
 // Findings (frame numbers are 0-based indices into the clip):
 // - kRestPose: frame 0 is a synthetic T-pose / rest pose put in front of the
-//   take by a converter: the mean per-joint rotation change from frame 0 to the
-//   next good frame g is above rest_pose_factor x the clip's median frame-to-frame
+//   take by a converter: the mean per-joint rotation change (over the joints
+//   whose rotation changes at all in the clip) from frame 0 to the next good frame g is above rest_pose_factor x the clip's median frame-to-frame
 //   change, above rest_pose_factor x the change from g to g+1 (the jump is
 //   isolated; a ramp over several frames is motion) AND above rest_pose_min_deg.
 // - kZeroFrames: frames whose channels are all zero (every rotation identity and
@@ -16,8 +16,11 @@
 //   tracking lost, the last pose repeated. The first frame of the run is kept,
 //   its repeats are bad.
 // - kJump: the travel joint (core/travel.h, of this clip) moves from frame a to
-//   a+1 by more than jump_factor x the clip's median per-frame displacement AND
-//   faster than jump_body_lengths_per_s body lengths per second. Transitions
+//   a+1 faster than jump_body_lengths_per_s body lengths per second AND by more
+//   than jump_factor x the typical step there: the median of the ordinary steps
+//   up to 3 frames either side (the clip's median step when there are none). A
+//   discontinuity stands out against its neighbours; a fast but smooth leap
+//   does not. Transitions
 //   into or out of zero frames and a rest-pose frame 0 are reported under those
 //   findings, not as jumps.
 #pragma once
@@ -46,7 +49,7 @@ struct HygieneFinding {
 struct HygieneOptions {
   double rest_pose_factor = 8.0;       // x median rotation change
   double rest_pose_min_deg = 3.0;      // mean per-joint rotation change, degrees
-  double jump_factor = 6.0;            // x median per-frame displacement of the travel joint
+  double jump_factor = 5.0;            // x typical per-frame displacement of the travel joint
   double jump_body_lengths_per_s = 4.0;  // and faster than this (~7 m/s for a 1.8 m body)
 };
 

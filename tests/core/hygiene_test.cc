@@ -203,6 +203,14 @@ TEST_F(CmuHygieneTest, FrozenRunThenJumpIn03_02) {
   EXPECT_EQ(ranges.back().end, clip_03_02_->num_frames());
 }
 
+TEST_F(CmuHygieneTest, OneFrameDiscontinuityIn05_16) {
+  // The hips step ~0.12 units per frame around it, then 1.02 units from 466 to 467.
+  const auto jumps = OfKind(Report("05_16"), HygieneKind::kJump);
+  ASSERT_EQ(jumps.size(), 1u);
+  EXPECT_EQ(jumps[0].first_frame, 466);
+  EXPECT_EQ(jumps[0].last_frame, 467);
+}
+
 TEST_F(CmuHygieneTest, OrdinaryWalksHaveNothingButTheTPose) {
   for (const char* name : {"07_01", "07_02", "08_01", "09_01", "02_01"}) {
     const HygieneReport& r = Report(name);
