@@ -249,6 +249,8 @@ std::optional<Error> Parser::StartJoint(std::string_view keyword, size_t keyword
   if (name.empty())
     return Fail(keyword_line, "expected a joint name after '" + std::string(keyword) + "', found " +
                                   (brace_on_line ? std::string("'{'") : std::string("end of line")));
+  if (name.back() == '{')  // "JOINT c{{": a name ending in '{' could not be written back unambiguously
+    return Fail(keyword_line, "joint name " + Quote(name) + " ends in '{'");
   for (unsigned char c : name)
     if (c < 0x20 || c == 0x7f)
       return Fail(keyword_line, "joint name " + Quote(name) + " contains a control character");

@@ -31,7 +31,7 @@
 //   Joint::end_site (joint frame, file units).
 //
 // Rejected (each with its line): a second ROOT (one skeleton per file), unknown or
-// misspelt keywords and channel names, missing braces, CHANNELS count not matching the
+// misspelt keywords and channel names, missing braces, joint names ending in '{', CHANNELS count not matching the
 // names listed, a channel listed twice, duplicate / empty / non-UTF-8 joint names,
 // non-finite numbers, Frames: not a non-negative integer or more than the remaining
 // text could hold, Frame Time <= 0, rows with too few / too many values, fewer rows

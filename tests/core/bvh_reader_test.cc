@@ -299,6 +299,7 @@ TEST(BvhReaderReject, DuplicateJointName) {
 TEST(BvhReaderReject, EmptyJointName) {
   ExpectError(With(6, "\tJOINT   "), 6, {"expected a joint name after 'JOINT', found end of line"});
   ExpectError(With(6, "\tJOINT {"), 6, {"expected a joint name after 'JOINT', found '{'"});
+  ExpectError(With(6, "\tJOINT Spine{{"), 6, {"joint name 'Spine{' ends in '{'"});  // found by the fuzzer
 }
 
 TEST(BvhReaderReject, MissingOffsetOrMotion) {
