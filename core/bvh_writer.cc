@@ -63,7 +63,14 @@ void AppendHierarchy(std::string& out, const Skeleton& sk, int precision) {
     Indent(out, depth);
     out += "{\n";
     Indent(out, depth + 1);
-    AppendOffset(out, jt.offset, precision);
+    // An axis that has a position channel is written with OFFSET 0 there: the
+    // channel carries the whole local translation (our reader: channels replace
+    // OFFSET; three.js BVHLoader: channel + OFFSET; Blender, for the root: channel
+    // relative to the rest head). With 0 all three read the same positions.
+    Eigen::Vector3d offset = jt.offset;
+    for (Channel c : jt.channels)
+      if (!IsRotation(c)) offset[ChannelAxis(c)] = 0.0;
+    AppendOffset(out, offset, precision);
     Indent(out, depth + 1);
     out += "CHANNELS ";
     out += std::to_string(jt.channels.size());

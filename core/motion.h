@@ -5,8 +5,9 @@
 // (see skeleton.h), a unit quaternion. Per frame f and translation slot s (one
 // per joint with position channels, Skeleton::translated_joints()): the joint's
 // local translation in its parent's frame, file units. It *replaces* the joint's
-// OFFSET (BVH convention as read by Blender and three.js); joints without
-// position channels use their OFFSET.
+// OFFSET on the axes that have a position channel (how Blender reads the root;
+// three.js BVHLoader adds OFFSET instead, which is why the writer puts 0 in
+// OFFSET on those axes); joints without position channels use their OFFSET.
 //
 // Time: frame f is at f * frame_time() seconds; duration() = (n - 1) * frame_time().
 #pragma once
