@@ -40,6 +40,8 @@ constexpr double kArmDown = 80.0 * kDeg;  // upper arm from horizontal (T-pose) 
 constexpr double kLift = 11.0;          // swing ankle lift at a full step
 constexpr double kReach = 0.985 * (kThigh + kShin);  // hip-to-ankle distance the IK may use
 constexpr double kPathStep = 1.0 / 480.0;  // path integration step, s
+constexpr double kMaxFps = 1000.0;
+constexpr double kMaxSeconds = 600.0;
 
 Joint MakeJoint(const char* name, int parent, Eigen::Vector3d offset) {
   Joint j;
@@ -262,11 +264,12 @@ SkeletonPtr LocomotionSkeleton() {
 
 Motion GenerateWalk(const WalkSpec& spec, const LocomotionOptions& opt) {
   const LocomotionOptions defaults;
-  const double fps = opt.fps > 0 && std::isfinite(opt.fps) ? opt.fps : defaults.fps;
-  const double period = opt.gait_period_s > 0 ? opt.gait_period_s : defaults.gait_period_s;
-  const double stride = opt.stride_cm > 0 ? opt.stride_cm : defaults.stride_cm;
+  auto valid = [](double v) { return v > 0 && std::isfinite(v); };
+  const double fps = valid(opt.fps) ? std::min(opt.fps, kMaxFps) : defaults.fps;
+  const double period = valid(opt.gait_period_s) ? std::clamp(opt.gait_period_s, 0.4, 4.0) : defaults.gait_period_s;
+  const double stride = valid(opt.stride_cm) ? std::min(opt.stride_cm, 250.0) : defaults.stride_cm;
   WalkSpec s = spec;
-  if (!(s.seconds > 0) || !std::isfinite(s.seconds)) s.seconds = defaults.clip_seconds;
+  s.seconds = valid(s.seconds) ? std::min(s.seconds, kMaxSeconds) : defaults.clip_seconds;
   const int nf = std::max(2, static_cast<int>(std::lround(s.seconds * fps)) + 1);
   s.seconds = (nf - 1) / fps;
   const double dt = 1.0 / fps;

@@ -59,8 +59,9 @@ Motion GenerateWalk(const WalkSpec& spec, const LocomotionOptions& options = {})
 
 // The set: "walk_straight", then "walk_left_<r>" and "walk_right_<r>" for each
 // rate r (degrees/s, integer-formatted when whole), then "walk_start_stop".
-// Options out of range (fps <= 0, non-positive durations, period or stride) are
-// replaced by the defaults.
+// Options that are not finite and > 0 are replaced by the defaults; large ones are
+// clamped (fps <= 1000, seconds <= 600, period 0.4..4 s, stride <= 250 cm), so
+// the set never needs more than a bounded amount of memory.
 std::vector<Motion> GenerateLocomotionSet(const LocomotionOptions& options = {});
 
 }  // namespace mg::core

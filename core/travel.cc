@@ -23,6 +23,10 @@ double Median(std::vector<double> v) {
   return v[mid];
 }
 
+size_t Index(int frame, int num_joints, int joint) {
+  return static_cast<size_t>(frame) * static_cast<size_t>(num_joints) + static_cast<size_t>(joint);
+}
+
 std::vector<int> Depths(const Skeleton& sk) {
   std::vector<int> depth(sk.num_joints(), 0);
   for (int j = 1; j < sk.num_joints(); ++j) depth[j] = depth[sk.parent(j)] + 1;
@@ -112,7 +116,7 @@ TravelFrame EstimateTravelFrame(const std::vector<const Motion*>& clips) {
     std::vector<double> steps(nf - 1);
     for (int j = 0; j < nj; ++j) {
       for (int f = 0; f + 1 < nf; ++f) {
-        Eigen::Vector3d d = positions[c][(f + 1) * nj + j] - positions[c][f * nj + j];
+        Eigen::Vector3d d = positions[c][Index(f + 1, nj, j)] - positions[c][Index(f, nj, j)];
         d.y() = 0;
         steps[f] = d.norm();
       }
@@ -151,9 +155,9 @@ TravelFrame EstimateTravelFrame(const std::vector<const Motion*>& clips) {
     const int nf = usable[c]->num_frames();
     for (int f = 0; f + 1 < nf; ++f) {
       if (glitch[c][static_cast<size_t>(f) * nj + best]) continue;
-      Eigen::Vector3d d = positions[c][(f + 1) * nj + best] - positions[c][f * nj + best];
+      Eigen::Vector3d d = positions[c][Index(f + 1, nj, best)] - positions[c][Index(f, nj, best)];
       d.y() = 0;
-      sum += orientations[c][f * nj + best].normalized().conjugate() * d;
+      sum += orientations[c][Index(f, nj, best)].normalized().conjugate() * d;
       total += d.norm();
     }
   }
