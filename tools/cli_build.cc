@@ -1,0 +1,275 @@
+// mograph build --bvh DIR_OR_FILES... --out GRAPH [--fps 30] [--window-s S]
+//   [--threshold T|auto] [--no-contacts] [--mode auto|dense|candidates] [--image FILE.png] [--json]
+// Builds a motion graph (graph/graph_builder.h) and saves it (graph/graph_file.h).
+// Without --bvh it builds from the built-in generated locomotion set.
+// Also registers `mograph info GRAPH` for graph files (".graph", ".mgg").
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/locomotion_generator.h"
+#include "graph/distance_image.h"
+#include "graph/graph_builder.h"
+#include "graph/graph_file.h"
+#include "tools/cli.h"
+#include "tools/cli_util.h"
+
+namespace mg::cli {
+namespace {
+
+using nlohmann::json;
+
+struct BuildArgs {
+  std::vector<std::string> bvh;
+  std::string out;
+  double fps = 30;
+  double window_s = 1.0 / 3;
+  std::string threshold = "auto";
+  bool no_contacts = false;
+  std::string mode = "auto";
+  std::string image;
+  bool json = false;
+};
+
+json ReportJson(const graph::BuildReport& r, const graph::BuildParams& p) {
+  json stages = json::object();
+  for (const auto& s : r.stages) stages[s.stage] = s.seconds;
+  json params = {{"fps", p.fps},
+                 {"window_s", p.window_s},
+                 {"threshold", p.threshold ? json(*p.threshold) : json("auto")},
+                 {"contacts", p.contacts},
+                 {"mode", graph::BuildModeName(p.mode)},
+                 {"min_clip_frames", p.min_clip_frames_used()},
+                 {"trim_hygiene", p.trim_hygiene}};
+  return {
+      {"clips", {{"in", r.clips_in}, {"pieces", r.pieces}, {"kept", r.clips_kept}, {"discarded", r.clips_discarded}}},
+      {"frames",
+       {{"source_in", r.source_frames_in},
+        {"in", r.frames_in},
+        {"kept", r.frames_kept},
+        {"discarded", r.frames_discarded},
+        {"hygiene_dropped_source", r.hygiene_frames_dropped}}},
+      {"fps", r.fps},
+      {"window_frames", r.window_frames},
+      {"joints", r.num_joints},
+      {"body_length", r.body_length},
+      {"nodes", r.nodes},
+      {"edges", r.edges},
+      {"transitions", {{"candidates", r.candidate_transitions}, {"kept", r.transitions}, {"local_minima", r.local_minima},
+                       {"dropped_by_contacts", r.dropped_by_contacts}}},
+      {"scc_share", r.scc_share},
+      {"threshold", {{"relative", r.threshold}, {"units", r.threshold_units}, {"mode", r.threshold_mode}}},
+      {"mode", r.mode_used},
+      {"pairs_evaluated", r.pairs_evaluated},
+      {"hygiene", {{"clips_flagged", r.hygiene_clips_flagged}, {"findings", r.hygiene_findings}}},
+      {"rejected_clips", r.rejected_clips},
+      {"notes", r.notes},
+      {"seconds", {{"total", r.total_seconds}, {"stages", stages}}},
+      {"params", params},
+  };
+}
+
+void PrintReportTable(const graph::BuildReport& r) {
+  auto row = [](const char* key, const std::string& value) { std::cout << Printf("  %-22s %s\n", key, value.c_str()); };
+  row("clips", Printf("%d in, %d clean pieces, %d kept, %d discarded", r.clips_in, r.pieces, r.clips_kept,
+                      r.clips_discarded));
+  row("frames", Printf("%d at %.6g fps (%lld source), %d kept, %d discarded", r.frames_in, r.fps, r.source_frames_in,
+                       r.frames_kept, r.frames_discarded));
+  row("hygiene", Printf("%d clips flagged, %lld source frames dropped", r.hygiene_clips_flagged,
+                        r.hygiene_frames_dropped));
+  row("window", Printf("%d frames", r.window_frames));
+  row("threshold", Printf("%.4g relative (%.4g units, body length %.4g) - %s", r.threshold, r.threshold_units,
+                          r.body_length, r.threshold_mode.c_str()));
+  row("mode", Printf("%s, %lld pairs evaluated", r.mode_used.c_str(), r.pairs_evaluated));
+  row("transitions", Printf("%d kept of %d candidates (%d local minima, %d dropped by contacts)", r.transitions,
+                            r.candidate_transitions, r.local_minima, r.dropped_by_contacts));
+  row("nodes / edges", Printf("%d / %d", r.nodes, r.edges));
+  row("SCC share", Printf("%.1f %% of frames", 100 * r.scc_share));
+  std::string times;
+  for (const auto& s : r.stages) times += Printf("%s%s %.2f", times.empty() ? "" : ", ", s.stage.c_str(), s.seconds);
+  row("seconds", Printf("%.2f total (%s)", r.total_seconds, times.c_str()));
+  for (const auto& c : r.rejected_clips) row("rejected", c);
+  for (const auto& n : r.notes) row("note", n);
+}
+
+// Progress: a redrawn bar on a terminal, one line per stage (start, end) otherwise.
+class ProgressReporter {
+ public:
+  ProgressReporter() : tty_(::isatty(STDERR_FILENO) == 1) {}
+  ~ProgressReporter() { Finish(); }
+  void operator()(std::string_view stage, double fraction) {
+    const auto now = std::chrono::steady_clock::now();
+    if (stage != stage_) {
+      if (tty_) {
+        Draw(1.0);
+        std::fputc('\n', stderr);
+      } else if (!stage_.empty()) {
+        Progress(Printf("%s done", stage_.c_str()));
+      }
+      stage_ = std::string(stage);
+      drawn_ = -1;
+      next_quarter_ = 1;
+      stage_start_ = now;
+      if (!tty_) Progress(Printf("%s ...", stage_.c_str()));
+    }
+    if (tty_) {
+      const int pct = static_cast<int>(std::floor(100 * fraction));
+      if (pct != drawn_ && (now - last_ > std::chrono::milliseconds(50) || pct == 100)) {
+        Draw(fraction);
+        drawn_ = pct;
+        last_ = now;
+      }
+    } else if (fraction < 1 && fraction >= 0.25 * next_quarter_ && now - stage_start_ > std::chrono::seconds(1)) {
+      // Plain lines: quarters, and only for stages that take a while.
+      const int q = static_cast<int>(fraction * 4);
+      Progress(Printf("%s %d%%", stage_.c_str(), 25 * q));
+      next_quarter_ = q + 1;
+    }
+  }
+  void Finish() {
+    if (stage_.empty()) return;
+    if (tty_) {
+      Draw(1.0);
+      std::fputc('\n', stderr);
+    } else {
+      Progress(Printf("%s done", stage_.c_str()));
+    }
+    stage_.clear();
+  }
+
+ private:
+  void Draw(double f) const {
+    constexpr int kWidth = 30;
+    const int n = static_cast<int>(std::lround(std::clamp(f, 0.0, 1.0) * kWidth));
+    std::fprintf(stderr, "\rmograph: %-12s [%s%s] %3d%%", stage_.c_str(), std::string(n, '#').c_str(),
+                 std::string(kWidth - n, ' ').c_str(), static_cast<int>(std::lround(100 * std::clamp(f, 0.0, 1.0))));
+    std::fflush(stderr);
+  }
+  bool tty_;
+  std::string stage_;
+  int drawn_ = -1;
+  int next_quarter_ = 1;
+  std::chrono::steady_clock::time_point last_{};
+  std::chrono::steady_clock::time_point stage_start_{};
+};
+
+graph::BuildParams ParamsFrom(const BuildArgs& a) {
+  graph::BuildParams p;
+  p.fps = a.fps;
+  p.window_s = a.window_s;
+  if (a.threshold != "auto") {
+    try {
+      size_t used = 0;
+      p.threshold = std::stod(a.threshold, &used);
+      if (used != a.threshold.size()) throw std::invalid_argument("trailing");
+    } catch (const std::exception&) {
+      Fail("build: --threshold: expected a relative distance (e.g. 0.04) or 'auto', got '" + a.threshold + "'");
+    }
+  }
+  p.contacts = !a.no_contacts;
+  auto mode = graph::ParseBuildMode(a.mode);
+  if (!mode) Fail("build: --mode: expected auto, dense or candidates, got '" + a.mode + "'");
+  p.mode = *mode;
+  Check(graph::ValidateBuildParams(p));
+  return p;
+}
+
+void BuildMain(const BuildArgs& a) {
+  const graph::BuildParams params = ParamsFrom(a);
+  ProgressReporter progress;
+  auto on_progress = [&progress](std::string_view stage, double f) { progress(stage, f); };
+  Result<graph::BuildOutput> built = [&]() -> Result<graph::BuildOutput> {
+    if (a.bvh.empty()) {
+      Progress("no --bvh given: building from the built-in generated locomotion set");
+      std::vector<core::Motion> clips = core::GenerateLocomotionSet();
+      std::vector<graph::ClipSource> sources;
+      for (const core::Motion& m : clips) sources.push_back({m.name(), "generated:" + m.name(), 0, 0, m.fps()});
+      return graph::BuildGraph(std::move(clips), std::move(sources), params, on_progress);
+    }
+    std::vector<std::filesystem::path> paths(a.bvh.begin(), a.bvh.end());
+    return graph::BuildGraphFromFiles(paths, params, on_progress);
+  }();
+  progress.Finish();
+  graph::BuildOutput out = Unwrap(std::move(built));
+  const auto t_save = std::chrono::steady_clock::now();
+  Check(graph::SaveGraph(*out.graph, params, out.report, a.out));
+  const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_save).count();
+  Progress(Printf("wrote %s (%.2f s)", a.out.c_str(), save_s));
+  if (!a.image.empty()) {
+    Check(graph::WriteDistancePng(out.image, out.graph.get(), out.graph->database(), a.image));
+    Progress(Printf("wrote %s (%d x %d pixels, %.3g frames per pixel)", a.image.c_str(), out.image.width,
+                    out.image.height, out.image.frames_per_pixel));
+  }
+  if (a.json) {
+    json j = ReportJson(out.report, params);
+    j["graph_file"] = a.out;
+    j["seconds"]["save"] = save_s;
+    if (!a.image.empty()) j["image_file"] = a.image;
+    PrintJson(j);
+  } else {
+    std::cout << a.out << "\n";
+    PrintReportTable(out.report);
+  }
+}
+
+int GraphInfo(const std::string& path, bool as_json) {
+  const graph::LoadedGraph g = Unwrap(graph::LoadGraph(path));
+  const graph::MotionGraph& mg = *g.graph;
+  if (as_json) {
+    json j = ReportJson(g.report, g.params);
+    j["file"] = path;
+    j["format"] = "mograph graph";
+    j["format_version"] = graph::kGraphFileVersion;
+    j["loaded"] = {{"clips", mg.database().num_clips()},
+                   {"frames", mg.database().num_frames()},
+                   {"nodes", mg.num_nodes()},
+                   {"edges", mg.num_edges()},
+                   {"transitions", static_cast<int>(mg.transitions().size())},
+                   {"window_frames", mg.window_frames()},
+                   {"travel_joint", mg.database().skeleton->joint(mg.database().travel.joint).name}};
+    PrintJson(j);
+  } else {
+    std::cout << path << "  (mograph graph, format version " << graph::kGraphFileVersion << ")\n";
+    PrintReportTable(g.report);
+    std::cout << Printf("  %-22s %d clips, %d frames, %d joints, travel joint %s\n", "loaded",
+                        mg.database().num_clips(), mg.database().num_frames(), mg.database().skeleton->num_joints(),
+                        mg.database().skeleton->joint(mg.database().travel.joint).name.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddBuildCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "build", "Build a motion graph from BVH clips (or the built-in generated set) and save it as a graph file");
+  auto a = std::make_shared<BuildArgs>();
+  cmd->add_option("--bvh", a->bvh, "BVH files and/or directories (all *.bvh in each); default: built-in set")
+      ->expected(1, -1);
+  cmd->add_option("--out", a->out, "Graph file to write (e.g. walks.graph)")->required();
+  cmd->add_option("--fps", a->fps, "Working frame rate (Hz), 1..240")->capture_default_str();
+  cmd->add_option("--window-s", a->window_s, "Window / blend length (seconds)")->capture_default_str();
+  cmd->add_option("--threshold", a->threshold,
+                  "Transition threshold: RMS point distance relative to body size (e.g. 0.04), or 'auto'")
+      ->capture_default_str();
+  cmd->add_flag("--no-contacts", a->no_contacts, "Do not require matching foot contacts at transitions");
+  cmd->add_option("--mode", a->mode, "Transition search: auto, dense or candidates (k-NN)")->capture_default_str();
+  cmd->add_option("--image", a->image, "Also write the distance matrix picture (PNG)");
+  cmd->add_flag("--json", a->json, "Print the stats as one JSON object");
+  cmd->callback([a] {
+    BuildMain(*a);
+    SetExitCode(0);
+  });
+  RegisterInfoHandler(".graph", GraphInfo);
+  RegisterInfoHandler(".mgg", GraphInfo);
+}
+
+}  // namespace mg::cli
