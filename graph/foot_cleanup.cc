@@ -13,8 +13,7 @@
 namespace mg::graph {
 namespace {
 
-constexpr double kPivotSharpness = 0.01;  // sigma of the pivot weights, fraction of CharacteristicLength
-constexpr double kReachSlack = 0.995;     // goals beyond this share of the leg length lower the root
+constexpr double kReachSlack = 0.98;     // goals beyond this share of the leg length lower the root
 constexpr double kFloorQuantile = 0.05;   // per-point floor, as core::DetectContacts
 
 double LowQuantile(std::vector<double> v, double q) {
@@ -69,6 +68,9 @@ Status CheckInputs(const core::Motion* motion, const core::FootJoints& feet, con
   if (!std::isfinite(o.max_root_drop) || o.max_root_drop < 0)
     return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: max_root_drop: expected a finite value >= 0, got " +
                                                       std::to_string(o.max_root_drop));
+  if (!std::isfinite(o.pivot_height) || o.pivot_height <= 0)
+    return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: pivot_height: expected a finite value > 0, got " +
+                                                      std::to_string(o.pivot_height));
   const int nf = motion->num_frames();
   if (contacts.num_frames != nf || static_cast<int>(contacts.contact[0].size()) != nf ||
       static_cast<int>(contacts.contact[1].size()) != nf)
@@ -96,7 +98,7 @@ Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::Foo
   const core::Skeleton& sk = motion->skeleton();
   const int nf = motion->num_frames(), nj = motion->num_joints();
   const double L = sk.CharacteristicLength();
-  const double sigma = kPivotSharpness * L;
+  const double sigma = options.pivot_height * L;
   const int ramp = static_cast<int>(std::lround(options.blend_s / motion->frame_time()));
   std::vector<Eigen::Quaterniond> ori;
   const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(*motion, &ori);
@@ -169,14 +171,20 @@ Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::Foo
         plan.weight[f] = 1.0;
         report.max_correction = std::max(report.max_correction, df.norm());
       }
+      // Ramps: d continues linearly with its slope at the phase end (so the
+      // corrected foot's velocity has no jump there: held = 0, then easing out),
+      // weighted down to 0 by 1 - smoothstep.
+      const bool sloped = ph.end - ph.begin >= 2;
+      const Eigen::Vector2d slope_in = sloped ? Eigen::Vector2d(d[ph.begin + 1] - d[ph.begin]) : Eigen::Vector2d::Zero();
+      const Eigen::Vector2d slope_out = sloped ? Eigen::Vector2d(d[ph.end - 1] - d[ph.end - 2]) : Eigen::Vector2d::Zero();
       for (int m = 1; m <= ph.ramp_before; ++m) {
         const int f = ph.begin - m;
-        d[f] = d[ph.begin];
+        d[f] = d[ph.begin] - m * slope_in;
         plan.weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_before + 1));
       }
       for (int m = 1; m <= ph.ramp_after; ++m) {
         const int f = ph.end - 1 + m;
-        d[f] = d[ph.end - 1];
+        d[f] = d[ph.end - 1] + m * slope_out;
         plan.weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_after + 1));
       }
     }

@@ -11,7 +11,7 @@
 //     from core::DetectContacts on the motion itself.
 //  2. Pivot: a foot rolls (heel strike, flat, heel off), so no single joint is
 //     still for the whole phase. Each contact point i (foot joints, toe End Site)
-//     gets a per-frame weight w_i(f) = exp(-(h_i(f) - min_k h_k(f)) / (0.01 L)),
+//     gets a per-frame weight w_i(f) = exp(-(h_i(f) - min_k h_k(f)) / (pivot_height L)),
 //     normalised over i, with h_i its height above its own floor (the 5% height
 //     quantile over the clip, as core::DetectContacts judges it) and L the
 //     skeleton's CharacteristicLength(): the lowest point carries the foot.
@@ -28,7 +28,7 @@
 //     `blend_s` before and after it, so the foot eases into and out of its
 //     planted spot. Two phases' ramps never overlap: a short swing gap is split
 //     between them.
-//  5. Root height: a goal out of the leg's reach (hip to goal longer than 0.995
+//  5. Root height: a goal out of the leg's reach (hip to goal longer than 0.98
 //     of the leg) is met by lowering the character: the carrier joint (the
 //     shallowest joint with position channels) moves down by the missing length,
 //     at most max_root_drop body lengths, widened and smoothed over `blend_s`
@@ -49,9 +49,10 @@
 namespace mg::graph {
 
 struct FootCleanupOptions {
-  double blend_s = 0.1;          // ramp in / out around each phase, seconds
+  double blend_s = 0.2;          // ramp in / out around each phase, seconds
   bool adjust_root_height = true;
   double max_root_drop = 0.05;   // largest lowering of the character, body lengths (CharacteristicLength)
+  double pivot_height = 0.02;    // sigma of the pivot weights (step 2), body lengths; > 0
 };
 
 struct FootCleanupReport {

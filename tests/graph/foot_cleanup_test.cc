@@ -1,0 +1,227 @@
+#include "graph/foot_cleanup.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "core/foot_contact.h"
+#include "core/kinematics.h"
+#include "core/locomotion_generator.h"
+#include "graph/motion_quality.h"
+
+namespace mg::graph {
+namespace {
+
+struct Fixture {
+  core::Motion walk;            // generated: planted feet do not move at all
+  core::FootJoints feet;
+  core::FootContacts contacts;  // labels of the clean walk
+  double L = 0;
+};
+
+Fixture MakeFixture(double fps = 30) {
+  core::LocomotionOptions o;
+  o.fps = fps;
+  Fixture fx;
+  fx.walk = core::GenerateWalk({"walk_left_15", 15.0, false, 4.0}, o);
+  auto feet = core::DetectFootJoints(fx.walk.skeleton());
+  EXPECT_TRUE(feet.ok());
+  fx.feet = feet.value();
+  auto c = core::DetectContacts(fx.walk, fx.feet);
+  EXPECT_TRUE(c.ok());
+  fx.contacts = c.value();
+  fx.L = fx.walk.skeleton().CharacteristicLength();
+  return fx;
+}
+
+// The whole body slides sideways and back (amplitude `amp`, period `period_s`):
+// planted feet skate at up to 2 pi amp / period.
+core::Motion AddSkate(const core::Motion& m, double amp, double period_s) {
+  core::Motion out = m;
+  const int slot = out.skeleton().translation_slot(0);
+  for (int f = 0; f < out.num_frames(); ++f) {
+    const double t = f * out.frame_time();
+    out.translation(f, slot).x() += amp * std::sin(2 * std::numbers::pi * t / period_s);
+    out.translation(f, slot).z() += 0.5 * amp * std::sin(2 * std::numbers::pi * t / (1.3 * period_s));
+  }
+  return out;
+}
+
+// Mean horizontal speed (units/s) of all foot joints on labelled contact frames,
+// skipping each phase's first and last `skip` frames.
+double ContactSpeed(const core::Motion& m, const core::FootJoints& feet, const core::FootContacts& c, int skip) {
+  const auto g = core::GlobalPositions(m);
+  const int nj = m.num_joints(), nf = m.num_frames();
+  double sum = 0;
+  int n = 0;
+  for (int k = 0; k < 2; ++k)
+    for (int f = 1; f + 1 < nf; ++f) {
+      bool inner = true;
+      for (int q = f - skip; q <= f + skip; ++q) inner = inner && q >= 0 && q < nf && c.contact[k][q];
+      if (!inner) continue;
+      for (int j : feet.feet[k].joints) {
+        const Eigen::Vector3d d = g[static_cast<size_t>(f + 1) * nj + j] - g[static_cast<size_t>(f - 1) * nj + j];
+        sum += std::hypot(d.x(), d.z()) / (2 * m.frame_time());
+        ++n;
+      }
+    }
+  return n ? sum / n : 0.0;
+}
+
+double MaxFootStep(const core::Motion& m, const core::FootJoints& feet) {
+  const auto g = core::GlobalPositions(m);
+  const int nj = m.num_joints();
+  double worst = 0;
+  for (const core::Foot& foot : feet.feet)
+    for (int j : foot.joints)
+      for (int f = 1; f < m.num_frames(); ++f)
+        worst = std::max(worst, (g[static_cast<size_t>(f) * nj + j] - g[static_cast<size_t>(f - 1) * nj + j]).norm());
+  return worst;
+}
+
+TEST(FootCleanupTest, SkatingFootGetsPlanted) {
+  const Fixture fx = MakeFixture();
+  ASSERT_GT(fx.contacts.ContactShare(0), 0.4);
+  const core::Motion skating = AddSkate(fx.walk, 0.03 * fx.L, 0.8);
+  const double before = ContactSpeed(skating, fx.feet, fx.contacts, 1);
+  ASSERT_GT(before, 0.05 * fx.L);  // it really skates (~0.1 body lengths per second)
+  core::Motion cleaned = skating;
+  auto r = CleanupFootSkate(&cleaned, fx.feet, fx.contacts);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->feet, 2);
+  EXPECT_GE(r->phases, 6);
+  EXPECT_GT(r->max_correction, 0.01 * fx.L);
+  EXPECT_LT(r->max_residual, 1e-6 * fx.L);
+  const double after = ContactSpeed(cleaned, fx.feet, fx.contacts, 1);
+  EXPECT_LT(after * 5, before) << "before " << before << " after " << after;
+  // Even counting the phase end frames, the planted feet barely move.
+  EXPECT_LT(ContactSpeed(cleaned, fx.feet, fx.contacts, 0) * 3, ContactSpeed(skating, fx.feet, fx.contacts, 0));
+  // Unchanged: frame count, skeleton, the hips (only legs are edited here).
+  EXPECT_EQ(cleaned.num_frames(), skating.num_frames());
+  EXPECT_EQ(cleaned.skeleton_ptr(), skating.skeleton_ptr());
+  for (int f = 0; f < cleaned.num_frames(); ++f)
+    EXPECT_LT((cleaned.translation(f, 0) - skating.translation(f, 0)).norm(), 1e-12 + 0.05 * fx.L);
+}
+
+TEST(FootCleanupTest, NoDiscontinuityAtPhaseEnds) {
+  const Fixture fx = MakeFixture();
+  const core::Motion skating = AddSkate(fx.walk, 0.03 * fx.L, 0.8);
+  core::Motion cleaned = skating;
+  ASSERT_TRUE(CleanupFootSkate(&cleaned, fx.feet, fx.contacts).ok());
+  // The largest per-frame step of a foot joint (that is the swing) stays what it was,
+  // and no joint gets an acceleration spike above the skating clip's largest.
+  EXPECT_LT(MaxFootStep(cleaned, fx.feet), 1.05 * MaxFootStep(skating, fx.feet));
+  const Acceleration a_before = MeasureJointAcceleration(skating);
+  const Acceleration a_after = MeasureJointAcceleration(cleaned);
+  EXPECT_LE(a_after.max, a_before.max) << "frame " << a_after.max_frame << " joint " << a_after.max_joint;
+  // A hard switch (no ramps) is worse than the blended one at the phase ends.
+  core::Motion hard = skating;
+  FootCleanupOptions no_ramp;
+  no_ramp.blend_s = 0;
+  ASSERT_TRUE(CleanupFootSkate(&hard, fx.feet, fx.contacts, no_ramp).ok());
+  EXPECT_GT(MeasureJointAcceleration(hard).max, a_after.max);
+}
+
+TEST(FootCleanupTest, CleanMotionIsLeftAlmostUnchanged) {
+  const Fixture fx = MakeFixture();
+  // Without the root adjustment only the detector's touch-down / lift-off frames
+  // (labelled planted while the foot still moves a little) are touched.
+  core::Motion cleaned = fx.walk;
+  FootCleanupOptions o;
+  o.adjust_root_height = false;
+  auto r = CleanupFootSkate(&cleaned, fx.feet, fx.contacts, o);
+  ASSERT_TRUE(r.ok());
+  auto worst_change = [&](const core::Motion& m) {
+    const auto a = core::GlobalPositions(fx.walk), b = core::GlobalPositions(m);
+    double worst = 0;
+    for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
+    return worst;
+  };
+  EXPECT_LT(worst_change(cleaned), 0.01 * fx.L);
+  EXPECT_LT(r->max_correction, 0.005 * fx.L);
+  // With it, the generator's straight legs also get the hips lowered a little
+  // (knees kept below 98% extension), never more than max_root_drop.
+  core::Motion lowered = fx.walk;
+  auto r2 = CleanupFootSkate(&lowered, fx.feet, fx.contacts);
+  ASSERT_TRUE(r2.ok());
+  EXPECT_LE(r2->max_root_drop, 0.05 * fx.L + 1e-12);
+  EXPECT_LT(worst_change(lowered), 0.02 * fx.L);
+  EXPECT_LE(MeasureJointAcceleration(lowered).max, MeasureJointAcceleration(fx.walk).max);
+}
+
+TEST(FootCleanupTest, LowersTheRootWhenAPlantedFootIsOutOfReach) {
+  const Fixture fx = MakeFixture();
+  // A large slide (6% of the body length): holding the feet stretches the legs
+  // beyond their reach, so the hips must come down.
+  const core::Motion skating = AddSkate(fx.walk, 0.06 * fx.L, 1.6);
+  core::Motion cleaned = skating;
+  auto r = CleanupFootSkate(&cleaned, fx.feet, fx.contacts);
+  ASSERT_TRUE(r.ok());
+  EXPECT_GT(r->max_root_drop, 0.005 * fx.L);
+  EXPECT_LE(r->max_root_drop, 0.05 * fx.L + 1e-12);
+  // The hips only ever go down, and only vertically.
+  const int slot = skating.skeleton().translation_slot(0);
+  for (int f = 0; f < skating.num_frames(); ++f) {
+    const Eigen::Vector3d d = cleaned.translation(f, slot) - skating.translation(f, slot);
+    EXPECT_LE(d.y(), 1e-12);
+    EXPECT_GE(d.y(), -0.05 * fx.L - 1e-12);
+    EXPECT_LT(std::hypot(d.x(), d.z()), 1e-12);
+  }
+  // Without it the same goals are reached less well.
+  core::Motion no_drop = skating;
+  FootCleanupOptions o;
+  o.adjust_root_height = false;
+  auto r2 = CleanupFootSkate(&no_drop, fx.feet, fx.contacts, o);
+  ASSERT_TRUE(r2.ok());
+  EXPECT_EQ(r2->max_root_drop, 0.0);
+  EXPECT_GT(r2->max_residual, r->max_residual);
+  EXPECT_GT(r2->max_residual, 0.001 * fx.L);
+}
+
+TEST(FootCleanupTest, DetectsContactsItselfWhenNoLabelsAreGiven) {
+  Fixture fx = MakeFixture();
+  core::Motion m = AddSkate(fx.walk, 0.01 * fx.L, 1.0);  // slow enough to be detected as planted
+  const double before = ContactSpeed(m, fx.feet, fx.contacts, 1);
+  auto r = CleanupFootSkate(&m);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->feet, 2);
+  EXPECT_GT(r->phases, 4);
+  EXPECT_LT(ContactSpeed(m, fx.feet, fx.contacts, 2) * 3, before);
+}
+
+TEST(FootCleanupTest, RejectsBadInput) {
+  Fixture fx = MakeFixture();
+  core::Motion m = fx.walk;
+  EXPECT_FALSE(CleanupFootSkate(nullptr, fx.feet, fx.contacts).ok());
+  core::Motion empty;
+  EXPECT_FALSE(CleanupFootSkate(&empty).ok());
+  core::FootContacts short_labels = fx.contacts;
+  short_labels.num_frames -= 1;
+  short_labels.contact[0].pop_back();
+  short_labels.contact[1].pop_back();
+  auto r = CleanupFootSkate(&m, fx.feet, short_labels);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(r.error().message.find("expected " + std::to_string(m.num_frames())), std::string::npos)
+      << r.error().message;
+  FootCleanupOptions o;
+  o.blend_s = -1;
+  auto r2 = CleanupFootSkate(&m, fx.feet, fx.contacts, o);
+  ASSERT_FALSE(r2.ok());
+  EXPECT_NE(r2.error().message.find("blend_s"), std::string::npos);
+  o = FootCleanupOptions{};
+  o.max_root_drop = std::nan("");
+  auto r3 = CleanupFootSkate(&m, fx.feet, fx.contacts, o);
+  ASSERT_FALSE(r3.ok());
+  EXPECT_NE(r3.error().message.find("max_root_drop"), std::string::npos);
+  core::FootJoints bad = fx.feet;
+  bad.feet[0].joints = {m.num_joints() + 3};
+  auto r4 = CleanupFootSkate(&m, bad, fx.contacts);
+  ASSERT_FALSE(r4.ok());
+  EXPECT_NE(r4.error().message.find("out of range"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mg::graph
