@@ -1,0 +1,123 @@
+#include "server/build_job.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+
+#include "graph/distance_image.h"
+#include "graph/graph_builder.h"
+
+namespace mg::server {
+namespace {
+
+struct StageWeight {
+  const char* stage;
+  double weight;
+};
+// Rough shares of a build's wall time; the distance kernel dominates.
+constexpr StageWeight kStages[] = {{"hygiene", 0.05}, {"resample", 0.05}, {"database", 0.05},
+                                   {"contacts", 0.05}, {"transitions", 0.7}, {"graph", 0.1}};
+
+std::string Percent(double p) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%.0f%%", 100 * p);
+  return buf;
+}
+
+}  // namespace
+
+double BuildStageProgress(std::string_view stage, double fraction) {
+  double before = 0;
+  for (const StageWeight& s : kStages) {
+    if (stage == s.stage) {
+      const double f = std::isfinite(fraction) ? std::clamp(fraction, 0.0, 1.0) : 0.0;
+      return 0.05 + 0.9 * (before + s.weight * f);
+    }
+    before += s.weight;
+  }
+  return -1;
+}
+
+void RunBuildJob(GraphRegistry& registry, const std::shared_ptr<GraphEntry>& entry, const ClipLoader& loader,
+                 const LogSink& log) {
+  const std::string label = "build '" + entry->name + "' (" + entry->id + ")";
+  try {
+    if (entry->cancel.load()) {
+      registry.Fail(*entry, "cancelled");
+      return;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    registry.SetProgress(*entry, "loading", 0);
+    log(label + ": loading clips");
+    auto clips = loader(&entry->cancel);
+    if (!clips.ok()) {
+      log(label + ": failed: " + clips.error().message);
+      registry.Fail(*entry, clips.error().message);
+      return;
+    }
+    const api::GraphInfo info = GraphRegistry::Snapshot(*entry).info;
+    log(label + ": " + std::to_string(clips->clips.size()) + " clips loaded, building");
+
+    // Progress: update the entry on every call (cheap), log at most every 10 %.
+    std::mutex log_mu;
+    int last_logged_decile = -1;
+    std::string last_stage;
+    graph::BuildProgress progress = [&](std::string_view stage, double fraction) {
+      const double p = BuildStageProgress(stage, fraction);
+      if (p < 0) return;
+      registry.SetProgress(*entry, stage, p);
+      std::lock_guard<std::mutex> lock(log_mu);
+      const int decile = static_cast<int>(p * 10);
+      if (decile > last_logged_decile || stage != last_stage) {
+        last_logged_decile = decile;
+        last_stage = std::string(stage);
+        log(label + ": " + std::string(stage) + " " + Percent(std::clamp(fraction, 0.0, 1.0)) + " (overall " +
+            Percent(p) + ")");
+      }
+    };
+    auto built = graph::BuildGraph(std::move(clips->clips), std::move(clips->sources), info.params, progress,
+                                   &entry->cancel);
+    if (!built.ok()) {
+      const std::string message =
+          built.error().code == ErrorCode::kCancelled ? "cancelled" : built.error().message;
+      log(label + ": failed: " + message);
+      registry.Fail(*entry, message);
+      return;
+    }
+    registry.SetProgress(*entry, "saving", 0.96);
+    std::string png;
+    if (built->image.width > 0 && built->image.height > 0) {
+      auto encoded = graph::EncodeDistancePng(built->image, built->graph.get(), built->graph->database());
+      if (encoded.ok()) {
+        png = std::move(encoded.value());
+      } else {
+        log(label + ": no distance picture: " + encoded.error().message);
+      }
+    }
+    const graph::BuildReport report = built->report;
+    Status saved = registry.Complete(*entry, std::move(built.value()), std::move(png));
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!saved.ok()) {
+      log(label + ": failed: " + saved.error().message);
+      return;
+    }
+    char summary[256];
+    std::snprintf(summary, sizeof summary,
+                  ": ready in %.2f s: %d clips, %d frames kept of %d, %d nodes, %d edges, %d transitions, "
+                  "threshold %.4g",
+                  seconds, report.clips_kept, report.frames_kept, report.frames_in, report.nodes, report.edges,
+                  report.transitions, report.threshold);
+    log(label + summary);
+  } catch (const std::exception& e) {
+    log(label + ": failed: internal error: " + e.what());
+    registry.Fail(*entry, std::string("internal error: ") + e.what());
+  } catch (...) {
+    log(label + ": failed: internal error");
+    registry.Fail(*entry, "internal error");
+  }
+}
+
+}  // namespace mg::server

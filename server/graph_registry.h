@@ -1,0 +1,96 @@
+// Graphs known to the server, in memory and on disk under <dir>:
+//   <id>.json   api::GraphInfo (status building / ready / failed), written before a
+//               build starts and rewritten when it ends
+//   <id>.graph  graph file (graph/graph_file.h: versioned, checksummed), ready graphs
+//   <id>.png    the distance picture of the build (optional)
+// All writes are atomic (core::WriteFileAtomic). File names are built only from
+// ids that pass api::IsValidId: no request string ever reaches the file system.
+//
+// On Open: a graph recorded as "building" was interrupted by the previous process
+// and is reported failed ("interrupted by restart"); a ready graph whose file does
+// not load (bad checksum, truncated, wrong version) is refused with a log line and
+// reported failed with the loader's message, never served.
+//
+// Thread safety: the registry map is guarded by a shared_mutex; each entry's
+// mutable state by the entry's own mutex. Lock order: map, then entry - never an
+// entry lock while waiting for the map. File writes happen outside both locks.
+// Served graphs are shared_ptr<const MotionGraph>: immutable, shared by request
+// threads.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "api/graph_info.h"
+#include "core/result.h"
+#include "graph/graph_builder.h"
+#include "graph/motion_graph.h"
+#include "server/log.h"
+
+namespace mg::server {
+
+struct GraphEntry {
+  std::string id, name;                      // fixed at registration (read without the lock)
+  mutable std::mutex mu;
+  api::GraphInfo info;                       // guarded by mu
+  graph::MotionGraphPtr graph;               // guarded by mu; set once when ready
+  std::shared_ptr<const std::string> png;    // guarded by mu; distance picture PNG bytes, may be null
+  bool deleted = false;                      // guarded by mu; set by Remove, the build then discards its result
+  std::atomic<bool> cancel{false};           // polled by the build
+};
+
+// A consistent copy of an entry's state.
+struct GraphSnapshot {
+  api::GraphInfo info;
+  graph::MotionGraphPtr graph;
+  std::shared_ptr<const std::string> png;
+};
+
+class GraphRegistry {
+ public:
+  static Result<std::unique_ptr<GraphRegistry>> Open(const std::filesystem::path& dir, LogSink log);
+
+  // Registers a graph about to be built: status building, stage "queued", metadata
+  // written. info.id must be empty (a new id is generated). kFailedPrecondition when
+  // another graph has the same name.
+  Result<std::shared_ptr<GraphEntry>> Create(api::GraphInfo info);
+
+  // By id, then by name; nullptr when unknown.
+  std::shared_ptr<GraphEntry> Find(std::string_view id_or_name) const;
+  static GraphSnapshot Snapshot(const GraphEntry& entry);
+  std::vector<GraphSnapshot> List() const;  // by creation time, then id
+
+  // Forgets the graph, cancels its build if running, deletes its files. kNotFound.
+  Result<GraphSnapshot> Remove(std::string_view id_or_name);
+
+  // Build bookkeeping (no effect on a deleted entry). progress in [0, 1].
+  void SetProgress(GraphEntry& entry, std::string_view stage, double progress);
+  // Saves graph file, picture and metadata, then serves the graph. A failing save
+  // marks the graph failed and returns the error.
+  Status Complete(GraphEntry& entry, graph::BuildOutput output, std::string png);
+  void Fail(GraphEntry& entry, std::string message);
+
+  struct Counts {
+    int building = 0, ready = 0, failed = 0;
+  };
+  Counts counts() const;
+
+ private:
+  GraphRegistry(std::filesystem::path dir, LogSink log) : dir_(std::move(dir)), log_(std::move(log)) {}
+  std::filesystem::path PathFor(const std::string& id, const char* ext) const { return dir_ / (id + ext); }
+  Status WriteInfo(const api::GraphInfo& info) const;
+
+  std::filesystem::path dir_;
+  LogSink log_;
+  mutable std::shared_mutex mu_;
+  std::map<std::string, std::shared_ptr<GraphEntry>> graphs_;  // by id
+};
+
+}  // namespace mg::server

@@ -1,0 +1,450 @@
+#include "server/service.h"
+
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <thread>
+
+#include "api/clip_info.h"
+#include "api/names.h"
+#include "api/openapi.h"
+#include "api/report_json.h"
+#include "core/bvh_writer.h"
+#include "core/file_io.h"
+#include "core/locomotion_generator.h"
+#include "graph/graph_builder.h"
+#include "graph/graph_file.h"
+#include "graph/synthesis.h"
+
+namespace mg::server {
+
+namespace fs = std::filesystem;
+using api::Json;
+
+namespace {
+
+constexpr const char* kDefaultGraphName = "default";
+
+std::string Hex64(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
+  return buf;
+}
+
+std::string Percent(double p) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%.0f%%", 100 * p);
+  return buf;
+}
+
+api::ApiError NotFound(std::string_view what, std::string_view id) {
+  return api::MakeApiError(404, "not_found", std::string(what) + " '" + api::Printable(id) + "' not found");
+}
+
+// What `default` is built from, and a fingerprint of exactly that input.
+struct DefaultSource {
+  std::string origin;
+  ClipLoader loader;
+};
+
+Result<DefaultSource> BvhDirSource(const fs::path& dir) {
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(dir, ec);
+  const fs::path shown = ec ? dir : canonical;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file() && e.path().extension() == ".bvh") files.push_back(e.path());
+  if (ec) return MakeError(ErrorCode::kNotFound, "--bvh: cannot list " + dir.string() + ": " + ec.message());
+  if (files.empty()) return MakeError(ErrorCode::kNotFound, "--bvh: no *.bvh files in " + dir.string());
+  std::sort(files.begin(), files.end());
+  // Fingerprint: names and contents of every file (what LoadClips will read).
+  uint64_t h = graph::Fnv1a64("");
+  for (const fs::path& f : files) {
+    auto bytes = core::ReadFileToString(f);
+    if (!bytes.ok()) return bytes.error();
+    h = graph::Fnv1a64(f.filename().string() + '\n' + Hex64(graph::Fnv1a64(bytes.value())) + '\n', h);
+  }
+  DefaultSource src;
+  src.origin = "bvh:" + shown.string() + ":" + Hex64(h);
+  src.loader = [dir](const std::atomic<bool>*) -> Result<LoadedClips> {
+    LoadedClips out;
+    auto clips = graph::LoadClips({dir}, &out.sources);
+    if (!clips.ok()) return clips.error();
+    out.clips = std::move(clips.value());
+    return out;
+  };
+  return src;
+}
+
+DefaultSource GeneratedSource() {
+  auto clips = std::make_shared<const std::vector<core::Motion>>(core::GenerateLocomotionSet());
+  auto sources = std::make_shared<std::vector<graph::ClipSource>>();
+  uint64_t h = graph::Fnv1a64("");
+  for (const core::Motion& m : *clips) {
+    const std::string text = core::FormatBvh(m);
+    graph::ClipSource s;
+    s.name = m.name();
+    s.path = "generated:" + m.name();
+    s.source_checksum = graph::Fnv1a64(text);
+    s.source_fps = m.fps();
+    h = graph::Fnv1a64(m.name() + '\n' + Hex64(s.source_checksum) + '\n', h);
+    sources->push_back(std::move(s));
+  }
+  DefaultSource src;
+  src.origin = "generated:" + Hex64(h);
+  src.loader = [clips, sources](const std::atomic<bool>*) -> Result<LoadedClips> {
+    return LoadedClips{*clips, *sources};
+  };
+  return src;
+}
+
+}  // namespace
+
+std::optional<std::string> HttpRequest::Query(std::string_view key) const {
+  for (const auto& [k, v] : query)
+    if (k == key) return v;
+  return std::nullopt;
+}
+
+HttpResponse JsonResponse(int status, const Json& body) {
+  HttpResponse r;
+  r.status = status;
+  r.body = api::DumpJson(body);
+  return r;
+}
+
+HttpResponse ErrorResponse(const api::ApiError& error) {
+  HttpResponse r;
+  r.status = error.status;
+  r.body = api::ErrorEnvelope(error);
+  return r;
+}
+
+Service::Service(ServiceOptions options) : options_(std::move(options)) {
+  if (!options_.log) options_.log = StderrLog;
+}
+
+Result<std::unique_ptr<Service>> Service::Create(ServiceOptions options) {
+  std::unique_ptr<Service> s(new Service(std::move(options)));
+  auto clips = ClipStore::Open(s->options_.data_dir / "clips", s->options_.log);
+  if (!clips.ok()) return clips.error();
+  s->clips_ = std::move(clips.value());
+  auto graphs = GraphRegistry::Open(s->options_.data_dir / "graphs", s->options_.log);
+  if (!graphs.ok()) return graphs.error();
+  s->graphs_ = std::move(graphs.value());
+  s->builds_ = std::make_unique<BuildQueue>(std::max(1, s->options_.max_builds));
+  const auto counts = s->graphs_->counts();
+  s->options_.log("store: " + s->options_.data_dir.string() + ": " + std::to_string(s->clips_->size()) + " clips, " +
+                  std::to_string(counts.ready) + " ready graphs, " + std::to_string(counts.failed) + " failed");
+  return s;
+}
+
+Service::~Service() { Shutdown(); }
+
+void Service::Shutdown() {
+  if (shut_down_.exchange(true)) return;
+  stopping_.store(true);
+  std::vector<std::shared_ptr<GraphEntry>> building;
+  for (const GraphSnapshot& g : graphs_->List()) {
+    if (g.info.status != api::GraphStatus::kBuilding) continue;
+    if (auto e = graphs_->Find(g.info.id)) {
+      e->cancel.store(true);
+      building.push_back(std::move(e));
+    }
+  }
+  builds_->Shutdown();  // running builds see cancel and record "cancelled"
+  for (const auto& e : building)
+    if (GraphRegistry::Snapshot(*e).info.status == api::GraphStatus::kBuilding)
+      graphs_->Fail(*e, "interrupted by shutdown");
+}
+
+Result<std::shared_ptr<GraphEntry>> Service::StartBuild(api::GraphInfo info, ClipLoader loader) {
+  if (stopping_.load()) return MakeError(ErrorCode::kCancelled, "the server is shutting down");
+  auto entry = graphs_->Create(std::move(info));
+  if (!entry.ok()) return entry.error();
+  std::shared_ptr<GraphEntry> e = entry.value();
+  GraphRegistry* registry = graphs_.get();
+  const LogSink log = options_.log;
+  const auto hook = options_.before_build;
+  const bool queued = builds_->Submit([registry, e, loader = std::move(loader), log, hook] {
+    if (hook) hook(e->id);
+    RunBuildJob(*registry, e, loader, log);
+  });
+  if (!queued) {
+    graphs_->Fail(*e, "interrupted by shutdown");
+    return MakeError(ErrorCode::kCancelled, "the server is shutting down");
+  }
+  return e;
+}
+
+Status Service::StartDefaultGraph(bool wait) {
+  if (!options_.default_graph) return Status::Ok();
+  DefaultSource source;
+  if (options_.bvh_dir) {
+    auto src = BvhDirSource(*options_.bvh_dir);
+    if (!src.ok()) return src.error();
+    source = std::move(src.value());
+  } else {
+    source = GeneratedSource();
+  }
+  if (auto existing = graphs_->Find(kDefaultGraphName)) {
+    const GraphSnapshot snap = GraphRegistry::Snapshot(*existing);
+    if (snap.info.origin == source.origin && snap.info.status == api::GraphStatus::kReady) {
+      options_.log("default: serving stored graph " + snap.info.id + " (same input: " + source.origin + ")");
+      return Status::Ok();
+    }
+    if (snap.info.origin.rfind("generated:", 0) != 0 && snap.info.origin.rfind("bvh:", 0) != 0) {
+      options_.log("default: keeping graph " + snap.info.id + " named 'default' created through the API");
+      return Status::Ok();
+    }
+    options_.log("default: replacing stored graph " + snap.info.id + " (" + api::GraphStatusName(snap.info.status) +
+                 ", built from other input)");
+    auto removed = graphs_->Remove(snap.info.id);
+    if (!removed.ok()) return removed.error();
+  }
+  api::GraphInfo info;
+  info.name = kDefaultGraphName;
+  info.origin = source.origin;
+  auto entry = StartBuild(std::move(info), std::move(source.loader));
+  if (!entry.ok()) return entry.error();
+  options_.log("default: building graph " + entry.value()->id + " from " + source.origin);
+  if (!wait) return Status::Ok();
+  auto done = WaitForGraph(entry.value()->id, 1e9);
+  if (!done.ok()) return done.error();
+  if (done->status != api::GraphStatus::kReady)
+    return MakeError(ErrorCode::kFailedPrecondition, "default graph failed to build: " + done->error);
+  return Status::Ok();
+}
+
+Result<api::GraphInfo> Service::WaitForGraph(std::string_view id_or_name, double timeout_s) const {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::min(timeout_s, 1e7));
+  for (;;) {
+    auto e = graphs_->Find(id_or_name);
+    if (!e) return MakeError(ErrorCode::kNotFound, "graph '" + api::Printable(id_or_name) + "' not found");
+    api::GraphInfo info = GraphRegistry::Snapshot(*e).info;
+    if (info.status != api::GraphStatus::kBuilding) return info;
+    if (std::chrono::steady_clock::now() > deadline)
+      return MakeError(ErrorCode::kCancelled, "graph '" + info.name + "' still building after the wait");
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+bool Service::ReadyGraph(std::string_view id_or_name, GraphSnapshot* out, api::ApiError* error) const {
+  auto e = graphs_->Find(id_or_name);
+  if (!e) {
+    *error = NotFound("graph", id_or_name);
+    return false;
+  }
+  *out = GraphRegistry::Snapshot(*e);
+  const api::GraphInfo& info = out->info;
+  if (info.status == api::GraphStatus::kBuilding) {
+    *error = api::MakeApiError(409, "building",
+                               "graph '" + info.name + "' is still building (" +
+                                   (info.stage.empty() ? std::string("queued") : info.stage) + ", " +
+                                   Percent(info.progress) + "); poll GET /v1/graphs/" + info.id);
+    return false;
+  }
+  if (info.status == api::GraphStatus::kFailed || !out->graph) {
+    *error = api::MakeApiError(409, "failed_precondition",
+                               "graph '" + info.name + "' failed to build: " + info.error);
+    return false;
+  }
+  return true;
+}
+
+// ---- routes -----------------------------------------------------------------
+
+HttpResponse Service::Healthz(const HttpRequest&) { return JsonResponse(200, {{"status", "ok"}}); }
+
+HttpResponse Service::MetricsText(const HttpRequest&) {
+  const auto counts = graphs_->counts();
+  std::vector<Gauge> gauges = {
+      {"mograph_builds_running", "Graph builds running now.", "", static_cast<double>(builds_->running())},
+      {"mograph_builds_queued", "Graph builds waiting for a build worker.", "", static_cast<double>(builds_->queued())},
+      {"mograph_graphs_stored", "Graphs known to the server, by status.", "status=\"building\"",
+       static_cast<double>(counts.building)},
+      {"mograph_graphs_stored", "Graphs known to the server, by status.", "status=\"ready\"",
+       static_cast<double>(counts.ready)},
+      {"mograph_graphs_stored", "Graphs known to the server, by status.", "status=\"failed\"",
+       static_cast<double>(counts.failed)},
+      {"mograph_clips_stored", "Clips in the store.", "", static_cast<double>(clips_->size())},
+  };
+  HttpResponse r;
+  r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  r.body = metrics_.Render(gauges);
+  return r;
+}
+
+HttpResponse Service::OpenApi(const HttpRequest&) {
+  HttpResponse r;
+  r.body = api::DumpJson(api::OpenApiDocument(), 2);
+  return r;
+}
+
+HttpResponse Service::CreateClip(const HttpRequest& req) {
+  const std::string name = req.Query("name").value_or("");
+  if (req.body.empty())
+    return ErrorResponse(api::MakeApiError(400, "invalid_argument", "body: expected BVH text, got an empty body"));
+  auto info = clips_->Add(name, req.body);
+  if (!info.ok()) return ErrorResponse(api::ToApiError(info.error()));
+  HttpResponse r = JsonResponse(201, api::ClipInfoToJson(info.value()));
+  r.headers.emplace_back("Location", "/v1/clips/" + info->id);
+  options_.log("store: clip " + info->id + " ('" + info->name + "') stored: " + std::to_string(info->frames) +
+               " frames, " + std::to_string(info->hygiene.size()) + " hygiene findings");
+  return r;
+}
+
+HttpResponse Service::ListClips(const HttpRequest&) {
+  Json list = Json::array();
+  for (const api::ClipInfo& c : clips_->List()) list.push_back(api::ClipInfoToJson(c));
+  return JsonResponse(200, {{"clips", std::move(list)}});
+}
+
+HttpResponse Service::GetClip(const HttpRequest& req) {
+  const auto info = clips_->Resolve(req.params.at(0));
+  if (!info) return ErrorResponse(NotFound("clip", req.params.at(0)));
+  return JsonResponse(200, api::ClipInfoToJson(*info));
+}
+
+HttpResponse Service::GetClipBvh(const HttpRequest& req) {
+  const auto info = clips_->Resolve(req.params.at(0));
+  if (!info) return ErrorResponse(NotFound("clip", req.params.at(0)));
+  auto text = clips_->ReadBvh(info->id);
+  if (!text.ok()) return ErrorResponse(api::ToApiError(text.error()));
+  HttpResponse r;
+  r.content_type = "text/plain; charset=utf-8";
+  r.body = std::move(text.value());
+  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + info->name + ".bvh\"");
+  return r;
+}
+
+HttpResponse Service::DeleteClip(const HttpRequest& req) {
+  const auto info = clips_->Resolve(req.params.at(0));
+  if (!info) return ErrorResponse(NotFound("clip", req.params.at(0)));
+  Status st = clips_->Remove(info->id);
+  if (!st.ok()) return ErrorResponse(api::ToApiError(st.error()));
+  options_.log("store: clip " + info->id + " ('" + info->name + "') deleted");
+  return JsonResponse(200, {{"id", info->id}, {"name", info->name}, {"deleted", true}});
+}
+
+HttpResponse Service::CreateGraph(const HttpRequest& req) {
+  auto parsed = api::ParseGraphCreateRequest(req.body);
+  if (!parsed.ok()) return ErrorResponse(api::ToApiError(parsed.error()));
+  std::vector<api::ClipInfo> chosen;
+  if (parsed->clips) {
+    for (size_t i = 0; i < parsed->clips->size(); ++i) {
+      const std::string& ref = (*parsed->clips)[i];
+      auto info = clips_->Resolve(ref);
+      if (!info)
+        return ErrorResponse(api::MakeApiError(
+            404, "not_found", "clips[" + std::to_string(i) + "]: unknown clip '" + api::Printable(ref) + "'"));
+      chosen.push_back(std::move(*info));
+    }
+  } else {
+    chosen = clips_->List();
+    if (chosen.empty())
+      return ErrorResponse(api::MakeApiError(409, "failed_precondition",
+                                             "clips: the store has no clips; upload some with POST /v1/clips first"));
+  }
+  api::GraphInfo info;
+  if (parsed->name) info.name = *parsed->name;
+  info.origin = "clips";
+  info.params = parsed->params;
+  for (const auto& c : chosen) info.clips.push_back(c.id);
+  const ClipStore* store = clips_.get();
+  ClipLoader loader = [store, chosen](const std::atomic<bool>* cancel) -> Result<LoadedClips> {
+    LoadedClips out;
+    for (const api::ClipInfo& c : chosen) {
+      if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "cancelled");
+      auto motion = store->LoadMotion(c.id);
+      if (!motion.ok()) return MakeError(motion.error().code, "clip " + c.id + ": " + motion.error().message);
+      graph::ClipSource src;
+      src.name = c.name;
+      src.path = "clips/" + c.id;
+      src.source_checksum = c.checksum;
+      src.source_fps = motion->fps();
+      out.clips.push_back(std::move(motion.value()));
+      out.sources.push_back(std::move(src));
+    }
+    return out;
+  };
+  auto entry = StartBuild(std::move(info), std::move(loader));
+  if (!entry.ok()) return ErrorResponse(api::ToApiError(entry.error()));
+  const std::shared_ptr<GraphEntry>& e = entry.value();
+  options_.log("build '" + e->name + "' (" + e->id + "): queued, " + std::to_string(chosen.size()) + " clips");
+  HttpResponse r = JsonResponse(202, {{"id", e->id}, {"name", e->name}, {"status", "building"}});
+  r.headers.emplace_back("Location", "/v1/graphs/" + e->id);
+  return r;
+}
+
+HttpResponse Service::ListGraphs(const HttpRequest&) {
+  Json list = Json::array();
+  for (const GraphSnapshot& g : graphs_->List()) list.push_back(api::GraphInfoToJson(g.info));
+  return JsonResponse(200, {{"graphs", std::move(list)}});
+}
+
+HttpResponse Service::GetGraph(const HttpRequest& req) {
+  auto e = graphs_->Find(req.params.at(0));
+  if (!e) return ErrorResponse(NotFound("graph", req.params.at(0)));
+  return JsonResponse(200, api::GraphInfoToJson(GraphRegistry::Snapshot(*e).info));
+}
+
+HttpResponse Service::DeleteGraph(const HttpRequest& req) {
+  auto removed = graphs_->Remove(req.params.at(0));
+  if (!removed.ok()) return ErrorResponse(api::ToApiError(removed.error()));
+  const bool was_building = removed->info.status == api::GraphStatus::kBuilding;
+  options_.log("store: graph " + removed->info.id + " ('" + removed->info.name + "') deleted" +
+               (was_building ? " (build cancelled)" : ""));
+  return JsonResponse(200, {{"id", removed->info.id},
+                            {"name", removed->info.name},
+                            {"deleted", true},
+                            {"cancelled", was_building}});
+}
+
+HttpResponse Service::GetDistancePng(const HttpRequest& req) {
+  GraphSnapshot g;
+  api::ApiError error;
+  if (!ReadyGraph(req.params.at(0), &g, &error)) return ErrorResponse(error);
+  if (!g.png || g.png->empty())
+    return ErrorResponse(api::MakeApiError(404, "not_found", "graph '" + g.info.name + "' has no distance picture"));
+  HttpResponse r;
+  r.content_type = "image/png";
+  r.body = *g.png;
+  return r;
+}
+
+HttpResponse Service::Synthesize(const HttpRequest& req) {
+  api::SynthesizeLimits limits;
+  limits.deadline_cap_ms = options_.deadline_cap_ms;
+  auto call = api::ParseSynthesizeRequest(req.body, limits);
+  if (!call.ok()) return ErrorResponse(api::ToApiError(call.error()));
+  GraphSnapshot g;
+  api::ApiError error;
+  if (!ReadyGraph(req.params.at(0), &g, &error)) return ErrorResponse(error);
+  auto result = graph::Synthesize(*g.graph, call->request, graph::SynthesisOptions{}, &stopping_);
+  if (!result.ok()) {
+    if (result.error().code == ErrorCode::kCancelled)
+      return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+    return ErrorResponse(api::ToApiError(result.error()));
+  }
+  core::BvhWriteOptions write;
+  write.precision = call->precision;
+  std::string bvh = core::FormatBvh(result->motion, write);
+  const int deadline_ms = call->request.deadline_ms;
+  if (call->format == api::OutputFormat::kJson) {
+    Json report = api::SynthesisReportToJson(result->report);
+    report["deadline_ms"] = deadline_ms;
+    if (call->deadline_capped)
+      report["warnings"].push_back("deadline_ms lowered to the server's cap of " + std::to_string(deadline_ms) + " ms");
+    return JsonResponse(200, {{"bvh", std::move(bvh)}, {"report", std::move(report)}});
+  }
+  HttpResponse r;
+  r.content_type = "text/plain; charset=utf-8";
+  r.body = std::move(bvh);
+  r.headers = api::ReportHeaders(result->report);
+  r.headers.emplace_back("X-Mograph-Deadline-Ms", std::to_string(deadline_ms));
+  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"walk.bvh\"");
+  return r;
+}
+
+}  // namespace mg::server

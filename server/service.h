@@ -1,0 +1,125 @@
+// The HTTP API's behaviour without the HTTP transport: every route is a method
+// taking an HttpRequest and returning an HttpResponse (status, content type, body,
+// extra headers). server/http_server.cc binds these methods to cpp-httplib routes
+// through one route table and adds auth, CORS, limits, logging and metrics.
+//
+// State: a ClipStore (<data_dir>/clips), a GraphRegistry (<data_dir>/graphs) and a
+// BuildQueue of max_builds workers. Served graphs are shared_ptr<const
+// MotionGraph>, so any number of request threads synthesize on one graph at once.
+//
+// The `default` graph (StartDefaultGraph): built from the clips in bvh_dir when set
+// (in the background), else from core::GenerateLocomotionSet() (quick). A stored
+// ready graph named `default` built from exactly the same input (same files and
+// checksums / same generated clips) is reused instead of rebuilt; a stale one is
+// replaced. A `default` graph created through the API (origin "clips") is left alone.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "api/api_error.h"
+#include "api/graph_info.h"
+#include "api/synthesize_request_json.h"
+#include "core/result.h"
+#include "server/build_job.h"
+#include "server/build_queue.h"
+#include "server/clip_store.h"
+#include "server/graph_registry.h"
+#include "server/log.h"
+#include "server/metrics.h"
+
+namespace mg::server {
+
+struct ServiceOptions {
+  std::filesystem::path data_dir = "mograph-data";
+  std::optional<std::filesystem::path> bvh_dir;  // build `default` from these *.bvh files
+  bool default_graph = true;                     // StartDefaultGraph does something
+  int max_builds = 1;                            // builds running at once; the rest queue
+  int deadline_cap_ms = 10000;                   // synthesize deadline_ms is capped to this
+  LogSink log = StderrLog;
+  // Called on the build worker just before each build starts (graph id). A test
+  // seam: tests hold builds here to observe the "building" state deterministically.
+  std::function<void(const std::string& graph_id)> before_build;
+};
+
+struct HttpRequest {
+  std::string method;
+  std::vector<std::string> params;                          // path parameters ({id}), in pattern order
+  std::vector<std::pair<std::string, std::string>> query;   // decoded query parameters
+  std::string_view body;                                    // valid during the call
+  std::optional<std::string> Query(std::string_view key) const;
+};
+
+struct HttpResponse {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;
+};
+
+HttpResponse JsonResponse(int status, const api::Json& body);
+HttpResponse ErrorResponse(const api::ApiError& error);
+
+class Service {
+ public:
+  static Result<std::unique_ptr<Service>> Create(ServiceOptions options);
+  ~Service();  // Shutdown()
+  Service(const Service&) = delete;
+  Service& operator=(const Service&) = delete;
+
+  // See the file comment. wait = block until `default` is ready or failed.
+  Status StartDefaultGraph(bool wait);
+  // Blocks until the graph is no longer building (or timeout_s passes: kCancelled).
+  Result<api::GraphInfo> WaitForGraph(std::string_view id_or_name, double timeout_s) const;
+  // Cancels running builds, drops queued ones (recorded failed: "interrupted by
+  // shutdown"), joins the build workers; synthesize calls in flight see cancel and end
+  // with 503. Idempotent.
+  void Shutdown();
+
+  // Routes (see api/openapi.cc for the contract of each).
+  HttpResponse Healthz(const HttpRequest& req);
+  HttpResponse MetricsText(const HttpRequest& req);
+  HttpResponse OpenApi(const HttpRequest& req);
+  HttpResponse CreateClip(const HttpRequest& req);
+  HttpResponse ListClips(const HttpRequest& req);
+  HttpResponse GetClip(const HttpRequest& req);
+  HttpResponse GetClipBvh(const HttpRequest& req);
+  HttpResponse DeleteClip(const HttpRequest& req);
+  HttpResponse CreateGraph(const HttpRequest& req);
+  HttpResponse ListGraphs(const HttpRequest& req);
+  HttpResponse GetGraph(const HttpRequest& req);
+  HttpResponse DeleteGraph(const HttpRequest& req);
+  HttpResponse GetDistancePng(const HttpRequest& req);
+  HttpResponse Synthesize(const HttpRequest& req);
+
+  Metrics& metrics() { return metrics_; }
+  const ClipStore& clips() const { return *clips_; }
+  const GraphRegistry& graphs() const { return *graphs_; }
+  const ServiceOptions& options() const { return options_; }
+  const LogSink& log() const { return options_.log; }
+
+ private:
+  explicit Service(ServiceOptions options);
+  // Registers and queues a build; the response body of POST /v1/graphs.
+  Result<std::shared_ptr<GraphEntry>> StartBuild(api::GraphInfo info, ClipLoader loader);
+  // The graph for a read / synthesize: 404 unknown, 409 building / failed.
+  // False (and *error set) when the graph cannot serve.
+  bool ReadyGraph(std::string_view id_or_name, GraphSnapshot* out, api::ApiError* error) const;
+
+  ServiceOptions options_;
+  Metrics metrics_;
+  std::unique_ptr<ClipStore> clips_;
+  std::unique_ptr<GraphRegistry> graphs_;
+  std::unique_ptr<BuildQueue> builds_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<bool> shut_down_{false};
+};
+
+}  // namespace mg::server
