@@ -34,6 +34,10 @@ double AutoScale(const std::vector<float>& values) {
   return s > 0 ? s : 1;
 }
 
+// Boundary lines closer than this to the previous one are skipped, so runs of tiny
+// clips in a down-sampled picture do not paint over the distances.
+constexpr int kMinBoundarySpacing = 3;
+
 }  // namespace
 
 std::array<uint8_t, 3> DistanceColour(double t) {
@@ -78,8 +82,12 @@ Result<std::vector<uint8_t>> RenderDistanceRgb(const DistanceImage& image, const
   auto col_of = [&](long long g) { return static_cast<int>(std::floor(static_cast<double>(g) * w / n)); };
   auto row_of = [&](long long g) { return static_cast<int>(std::floor(static_cast<double>(g) * h / n)); };
   // Clip boundaries (skip the first clip: its boundary is the image edge).
+  int last_x = 0, last_y = 0;
   for (size_t c = 1; c + 1 < database.clip_offset.size(); ++c) {
     const int x = col_of(database.clip_offset[c]), y = row_of(database.clip_offset[c]);
+    if (x - last_x < kMinBoundarySpacing || y - last_y < kMinBoundarySpacing) continue;
+    last_x = x;
+    last_y = y;
     for (int q = 0; q < h; ++q) put(x, q, kBoundaryColour);
     for (int q = 0; q < w; ++q) put(q, y, kBoundaryColour);
   }

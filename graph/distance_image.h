@@ -14,7 +14,8 @@
 // - +inf (undefined: window runs past a clip end, excluded diagonal band, not a
 //   candidate) is neutral grey kUndefinedGrey.
 // - clip boundaries: 1-pixel lines in kBoundaryColour (white) at the first row and column
-//   of every clip but the first.
+//   of every clip but the first (a line less than 3 pixels after the previous drawn one
+//   is skipped, so many tiny clips do not hide the picture).
 // - kept transitions of `graph` (when given): filled squares of side 2 * dot_radius + 1
 //   in kTransitionColour (pure red, not on the ramp) centred on the transition's pixel.
 #pragma once
