@@ -138,6 +138,27 @@ int HardwareThreads() {
   return n == 0 ? 1 : static_cast<int>(std::min(n, 64u));
 }
 
+// Runs f(i) for i in [0, n) on up to HardwareThreads() threads (the caller's among
+// them); progress(fraction) is only called from the calling thread. Items are
+// independent, so results (stored by index) do not depend on the thread count.
+// Stops handing out items once *cancel is set.
+template <class F>
+void ParallelFor(size_t n, const std::atomic<bool>* cancel, const F& f, const std::function<void(double)>& progress) {
+  std::atomic<size_t> next{0}, done{0};
+  auto work = [&](bool caller) {
+    for (size_t i; !Cancelled(cancel) && (i = next.fetch_add(1)) < n;) {
+      f(i);
+      const size_t d = done.fetch_add(1) + 1;
+      if (caller && progress) progress(static_cast<double>(d) / n);
+    }
+  };
+  const int nt = static_cast<int>(std::min<size_t>(HardwareThreads(), n));
+  std::vector<std::thread> threads;
+  for (int t = 1; t < nt; ++t) threads.emplace_back(work, false);
+  work(true);
+  for (auto& t : threads) t.join();
+}
+
 }  // namespace
 
 Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<ClipSource> sources,
@@ -167,6 +188,11 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
 
   // --- Hygiene: analyse every clip, cut out the bad frames, split at jumps.
   stage.Begin("hygiene");
+  auto usable = [](const core::Motion& m) { return m.skeleton_ptr() && m.num_joints() > 0 && m.num_frames() >= 2; };
+  std::vector<core::HygieneReport> hygiene(clips.size());
+  ParallelFor(
+      clips.size(), cancel, [&](size_t c) { if (usable(clips[c])) hygiene[c] = core::AnalyzeClip(clips[c]); },
+      [&](double f) { stage.Progress(0.9 * f); });
   std::vector<core::Motion> pieces;
   std::vector<ClipSource> piece_sources;
   for (size_t c = 0; c < clips.size(); ++c) {
@@ -174,7 +200,7 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
     const core::Motion& m = clips[c];
     const ClipSource& src = sources[c];
     rep.source_frames_in += m.num_frames();
-    if (!m.skeleton_ptr() || m.num_joints() == 0 || m.num_frames() < 2) {
+    if (!usable(m)) {
       rep.rejected_clips.push_back(src.name + ": " + std::to_string(m.num_frames()) + " frames, expected at least 2");
       rep.hygiene_frames_dropped += m.num_frames();
       continue;
@@ -182,7 +208,7 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
     // Shortest piece worth keeping, in this clip's own frames.
     const int min_source_frames =
         std::max(2, static_cast<int>(std::ceil(min_frames * m.fps() / params.fps - 1e-9)));
-    const core::HygieneReport hy = core::AnalyzeClip(m);
+    const core::HygieneReport& hy = hygiene[c];
     if (!hy.clean()) ++rep.hygiene_clips_flagged;
     for (const core::HygieneFinding& f : hy.findings)
       rep.hygiene_findings.push_back(src.name + ": " + core::HygieneKindName(f.kind) + ": " + f.description);
@@ -208,7 +234,7 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
       rep.rejected_clips.push_back(src.name + ": no clean piece of at least " + std::to_string(min_source_frames) +
                                    " frames (" + std::to_string(m.num_frames()) + " frames, " +
                                    std::to_string(hy.findings.size()) + " hygiene findings)");
-    stage.Progress(static_cast<double>(c + 1) / clips.size());
+    clips[c] = core::Motion();  // the pieces hold copies: keep peak memory near one copy of the input
   }
   clips.clear();
   clips.shrink_to_fit();
@@ -218,16 +244,28 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
   stage.Begin("resample");
   std::vector<core::Motion> resampled;
   std::vector<ClipSource> resampled_sources;
+  std::vector<Status> resample_status(pieces.size());
+  ParallelFor(
+      pieces.size(), cancel,
+      [&](size_t p) {
+        core::Motion& m = pieces[p];
+        if (std::abs(m.frame_time() * params.fps - 1) <= 1e-9) return;
+        auto r = core::Resample(m, params.fps);
+        if (!r.ok()) {
+          resample_status[p] = r.error();
+          return;
+        }
+        m = std::move(r).value();
+        m.set_frame_time(1.0 / params.fps);
+        m.set_name(piece_sources[p].name);
+      },
+      [&](double f) { stage.Progress(f); });
+  if (Cancelled(cancel)) return CancelledError();
   for (size_t p = 0; p < pieces.size(); ++p) {
-    if (Cancelled(cancel)) return CancelledError();
     core::Motion& m = pieces[p];
-    if (std::abs(m.frame_time() * params.fps - 1) > 1e-9) {
-      auto r = core::Resample(m, params.fps);
-      if (!r.ok()) return MakeError(r.error().code, "build: clip '" + piece_sources[p].name + "': " + r.error().message);
-      m = std::move(r).value();
-      m.set_frame_time(1.0 / params.fps);
-      m.set_name(piece_sources[p].name);
-    }
+    if (!resample_status[p].ok())
+      return MakeError(resample_status[p].error().code,
+                       "build: clip '" + piece_sources[p].name + "': " + resample_status[p].error().message);
     if (m.num_frames() < min_frames) {
       rep.rejected_clips.push_back(piece_sources[p].name + ": " + std::to_string(m.num_frames()) + " frames at " +
                                    Fmt(params.fps) + " fps, expected at least " + std::to_string(min_frames));
@@ -235,7 +273,6 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
     }
     resampled.push_back(std::move(m));
     resampled_sources.push_back(std::move(piece_sources[p]));
-    stage.Progress(static_cast<double>(p + 1) / pieces.size());
   }
   pieces.clear();
   stage.End();
