@@ -10,13 +10,19 @@ cmake -S . -B build-release -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build-release -j"$(nproc)" --target mograph
 MOGRAPH="$PWD/build-release/tools/mograph"
 
-# ---- What "run" does: the single place to change (the HTTP service replaces this). ----
-# For now: write the built-in locomotion set to a scratch directory and describe one clip.
+# ---- What "run" does: start the HTTP service. ----
+# No arguments: serves the graph `default` built from the built-in generated
+# locomotion set (units: cm). `--bvh DIR` builds `default` from real clips
+# instead; every other `mograph serve` flag passes through (see --help).
 run() {
-  local out
-  out="$(mktemp -d)"
-  trap 'rm -rf "$out"' EXIT
-  "$MOGRAPH" generate --out "$out"
-  "$MOGRAPH" info "$out/walk_straight.bvh"
+  local port=8080 prev=""
+  for a in "$@"; do
+    if [ "$prev" = "--port" ]; then port="$a"; fi
+    prev="$a"
+  done
+  echo "mograph: starting the service on http://127.0.0.1:${port} (Ctrl-C stops it)"
+  echo "  web page: http://127.0.0.1:${port}/"
+  echo "  try:      curl -s -X POST localhost:${port}/v1/graphs/default/synthesize -d '{\"path\":[[0,0],[400,0],[400,400]]}' -o walk.bvh"
+  exec "$MOGRAPH" serve "$@"
 }
 run "$@"
