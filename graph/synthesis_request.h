@@ -22,8 +22,8 @@
 
 namespace mg::graph {
 
-// Where the walk starts: a clip and frame of the graph (the node at or after
-// that frame on that clip). frame = -1: the first node of that clip.
+// Where the walk starts: a clip and frame of the graph (the node of that clip
+// nearest that frame; walks start at nodes). frame = -1: the clip's first node.
 struct StartSpec {
   std::string clip;
   int frame = -1;
@@ -56,9 +56,9 @@ struct SynthesisRequest {
   // constraints (poses, locations, duration) drive the walk; then it may be empty.
   std::vector<Eigen::Vector2d> path;
   std::optional<StartSpec> start;                 // default: graph.default_start_node()
-  // Where the start node's first floor sample is placed and which way it faces.
-  // Defaults: path[0] (origin without a path), facing along the first segment
-  // (the start clip's own heading without a path).
+  // Where the start node's first floor sample is placed and which way its start
+  // direction (see synthesis.h) points. Defaults: path[0], along the first
+  // segment; without a path the start clip's own placement.
   std::optional<Eigen::Vector2d> start_position;
   std::optional<double> start_heading_rad;
   uint64_t seed = 0;                              // breaks exact ties reproducibly
@@ -108,12 +108,13 @@ struct SynthesisReport {
   int frames = 0;              // output frames
   double duration_s = 0;       // (frames - 1) / fps
   double fps = 0;              // output frame rate
-  // Path following (0 without a path), file units: per output frame, distance
-  // between the character's floor position and the polyline point at the same
-  // arc length; final_distance = |last position - last path point|.
+  // Path following (0 without a path), measured on the output, file units: per
+  // output frame, the distance from the character's floor position to the
+  // polyline (graph::MeasurePathDeviation's tracked projection);
+  // final_distance = |last position - last path point|.
   double path_error_mean = 0, path_error_max = 0, final_distance = 0;
   double path_error_mean_bh = 0, path_error_max_bh = 0;   // the same in body lengths (Skeleton::CharacteristicLength)
-  double progress = 0;         // covered arc length / polyline length, 0..1
+  double progress = 0;         // covered arc length of the polyline (where the output ends, projected) / its length, 0..1
   SearchStats search;
   std::vector<ConstraintError> constraints;
   std::vector<std::string> warnings;

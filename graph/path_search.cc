@@ -1,0 +1,871 @@
+#include "graph/path_search.h"
+
+#include <algorithm>
+#include <chrono>
+#include <climits>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <string>
+
+#include "core/rotation.h"
+
+namespace mg::graph {
+
+Polyline::Polyline(const std::vector<Eigen::Vector2d>& points) {
+  for (const Eigen::Vector2d& p : points)
+    if (points_.empty() || (p - points_.back()).norm() > 0) points_.push_back(p);
+  if (points_.size() < 2) return;
+  cum_.assign(1, 0.0);
+  for (size_t i = 0; i + 1 < points_.size(); ++i) {
+    const Eigen::Vector2d d = points_[i + 1] - points_[i];
+    const double n = d.norm();
+    dir_.push_back(d / n);
+    cum_.push_back(cum_.back() + n);
+  }
+}
+
+Eigen::Vector2d Polyline::At(double s, int* segment) const {
+  if (points_.empty()) return {0, 0};
+  if (points_.size() < 2) return points_[0];
+  const int last = static_cast<int>(dir_.size()) - 1;
+  int i = std::clamp(*segment, 0, last);
+  s = std::clamp(s, 0.0, cum_.back());
+  while (i < last && s > cum_[i + 1]) ++i;
+  while (i > 0 && s < cum_[i]) --i;
+  *segment = i;
+  return points_[i] + (s - cum_[i]) * dir_[i];
+}
+
+std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius) {
+  std::vector<Eigen::Vector2d> p;
+  for (const Eigen::Vector2d& q : points)
+    if (p.empty() || (q - p.back()).norm() > 0) p.push_back(q);
+  if (radius <= 0 || p.size() < 3) return p;
+  std::vector<Eigen::Vector2d> out = {p[0]};
+  for (size_t i = 1; i + 1 < p.size(); ++i) {
+    const Eigen::Vector2d d1 = p[i] - p[i - 1], d2 = p[i + 1] - p[i];
+    const double l1 = d1.norm(), l2 = d2.norm();
+    const Eigen::Vector2d u1 = d1 / l1, u2 = d2 / l2;
+    const double cross = u1.x() * u2.y() - u1.y() * u2.x();
+    const double phi = std::atan2(std::abs(cross), u1.dot(u2));  // turn angle, 0..pi
+    if (phi < 1e-3) {
+      out.push_back(p[i]);
+      continue;
+    }
+    // Tangent length; at most half of each neighbouring segment.
+    double t = radius * std::tan(std::min(phi, 3.0) / 2);
+    t = std::min({t, 0.5 * l1, 0.5 * l2});
+    const double r = t / std::tan(std::min(phi, 3.0) / 2);
+    const Eigen::Vector2d a = p[i] - u1 * t;
+    // Centre: from a, perpendicular to u1 towards the turn side.
+    const Eigen::Vector2d n1 = cross > 0 ? Eigen::Vector2d(-u1.y(), u1.x()) : Eigen::Vector2d(u1.y(), -u1.x());
+    const Eigen::Vector2d c = a + n1 * r;
+    const int steps = std::max(1, static_cast<int>(std::ceil(phi / (5.0 * M_PI / 180))));
+    const Eigen::Vector2d v0 = a - c;
+    for (int k = 0; k <= steps; ++k) {
+      const double ang = (cross > 0 ? 1 : -1) * phi * k / steps;
+      const double ca = std::cos(ang), sa = std::sin(ang);
+      const Eigen::Vector2d q = c + Eigen::Vector2d(ca * v0.x() - sa * v0.y(), sa * v0.x() + ca * v0.y());
+      if ((q - out.back()).norm() > 1e-9 * (1 + radius)) out.push_back(q);
+    }
+  }
+  if ((p.back() - out.back()).norm() > 0) out.push_back(p.back());
+  return out;
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using Clock = std::chrono::steady_clock;
+
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// Per-request constants and scratch (the graph stays untouched).
+struct Context {
+  const MotionGraph& g;
+  const SearchProblem& pb;
+  const PathSearchOptions& opt;
+  bool has_path = false;
+  double L = 0;
+  double bl = 1, lambda = 0;
+  double step_max = 1, v_ref = 1, v_fast = 1;  // per-frame floor steps, file units
+  double w_transition = 0;                      // w_t * k * bl^2
+  double w_location = 0, w_facing = 0;
+  int K = 0;                                    // pose stages
+  Eigen::Vector2d end_point{0, 0};              // P(L)
+  double end_tolerance = 0, end_extra = 0;      // file units
+  std::vector<float> cum;                       // per stored sample: arc length from its edge's first sample
+  std::vector<LocationTarget> locs;             // sorted by frame
+
+  Context(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options)
+      : g(graph), pb(problem), opt(options) {
+    has_path = pb.path.valid();
+    L = has_path ? pb.path.length() : 0;
+    const auto& db = g.database();
+    bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+    lambda = has_path ? (opt.time_weight * bl) * (opt.time_weight * bl) : 0.0;
+    w_transition = opt.transition_weight * g.window_frames() * bl * bl;
+    w_location = opt.location_weight;
+    w_facing = opt.location_weight * 0.25 * bl * bl;
+    K = pb.stages ? pb.stages->num_stages() : 0;
+    if (has_path) end_point = pb.path.points().back();
+    end_tolerance = opt.end_tolerance_bl * bl;
+    end_extra = opt.end_extra_bl * bl;
+    locs = pb.locations;
+    std::stable_sort(locs.begin(), locs.end(), [](const LocationTarget& a, const LocationTarget& b) { return a.frame < b.frame; });
+
+    // Per-sample cumulative arc and the speed statistics the bounds need.
+    size_t total = 0;
+    for (int e = 0; e < g.num_edges(); ++e) total = std::max(total, size_t(g.edge(e).samples_offset + g.edge(e).num_frames));
+    cum.assign(total, 0.f);
+    std::vector<float> clip_steps;
+    double clip_len = 0, clip_frames = 0, mx = 0;
+    for (int e = 0; e < g.num_edges(); ++e) {
+      const Edge& ed = g.edge(e);
+      const auto s = g.samples(ed);
+      double acc = 0;
+      for (int q = 0; q < ed.num_frames; ++q) {
+        cum[ed.samples_offset + q] = static_cast<float>(acc);
+        const Eigen::Vector2d& nxt = q + 1 < ed.num_frames ? s[q + 1].position : g.next_sample(e).position;
+        const double st = (nxt - s[q].position).norm();
+        acc += st;
+        mx = std::max(mx, st);
+        if (ed.kind == EdgeKind::kClip) clip_steps.push_back(static_cast<float>(st));
+      }
+      if (ed.kind == EdgeKind::kClip) {
+        clip_len += ed.length;
+        clip_frames += ed.num_frames;
+      }
+    }
+    // float arc offsets lose precision on long edges: widen the largest step so bounds stay admissible.
+    step_max = std::max(mx * (1 + 1e-5) + 1e-9 * bl, 1e-9 * bl);
+    v_ref = clip_frames > 0 ? clip_len / clip_frames : step_max;
+    if (!clip_steps.empty()) {
+      const size_t k = clip_steps.size() * 95 / 100;
+      std::nth_element(clip_steps.begin(), clip_steps.begin() + std::min(k, clip_steps.size() - 1), clip_steps.end());
+      v_fast = clip_steps[std::min(k, clip_steps.size() - 1)];
+    } else {
+      v_fast = step_max;
+    }
+    v_ref = std::clamp(v_ref, 1e-6 * bl, step_max);
+    v_fast = std::clamp(v_fast, v_ref, step_max);
+  }
+};
+
+// The distance still to travel before the walk may end, R = max(0, L - a,
+// min(|p - P(L)| - end_tolerance, L + end_extra - a)): the walk ends when R = 0,
+// i.e. once it has covered the path's length and is near the path's end (or has
+// travelled end_extra beyond the length). R shrinks by at most the distance
+// travelled, which keeps the bounds admissible.
+double Remaining(const Context& cx, double a, const Eigen::Vector2d& p) {
+  const double r = std::max(cx.L - a, std::min((p - cx.end_point).norm() - cx.end_tolerance, cx.L + cx.end_extra - a));
+  return std::max(0.0, r);
+}
+
+struct State {
+  int node = 0;
+  core::FloorTransform W;
+  double cw = 1, sw = 0;   // cos, sin of W.theta
+  double a = 0;            // arc length at the next frame to play
+  int frame = 0;           // next output frame
+  int seg = 0;             // polyline cursor
+  int stage = 0;           // pose constraints met
+  int loc = 0;             // next location target
+  // The last counted frame:
+  int lf = -1;
+  double la = 0;           // its arc length
+  double dev = 0;          // its path deviation
+  Eigen::Vector2d p{0, 0}; // its world floor position
+  int le = -1, lq = 0;     // its edge and offset in that edge (-1: before the walk)
+  bool ended = false;      // the walk's end was reached (at frame lf)
+  bool capped = false;     // ended by max_frames
+};
+
+enum class Play { kOk, kPruned, kInfeasible };
+
+// Plays edge e from `in`, adding the costs of its frames up to `round_end` (the
+// last output frame this round counts) to *g. Stops when *g exceeds `bound`.
+// `out` is the state after the edge (node-level fields) and at the last counted
+// frame (lf, la, dev, p).
+Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double bound, State* out, double* g) {
+  const Edge& ed = cx.g.edge(e);
+  const FloorSample* smp = cx.g.samples(ed).data();
+  const float* cum = cx.cum.data() + ed.samples_offset;
+  StageOracle::Advance adv{in.stage, -1};
+  if (cx.pb.stages) adv = cx.pb.stages->Play(in.stage, e, in.frame);
+  *out = in;
+  double cost = *g;
+  if (ed.kind == EdgeKind::kTransition && in.frame <= round_end) cost += cx.w_transition * double(ed.cost) * double(ed.cost);
+  const int n = ed.num_frames;
+  const int end_frame = cx.pb.end_frame;
+  const int last = std::min(n - 1, round_end - in.frame);
+  const double cw = in.cw, sw = in.sw, tx = in.W.tx, tz = in.W.tz;
+  for (int q = 0; q <= last; ++q) {
+    const int f = in.frame + q;
+    const double x = smp[q].position.x(), z = smp[q].position.y();
+    const Eigen::Vector2d p(cw * x + sw * z + tx, -sw * x + cw * z + tz);
+    const double a = in.a + cum[q];
+    double fc = cx.lambda;
+    if (cx.has_path) {
+      const Eigen::Vector2d ref = cx.pb.path.At(std::min(a, cx.L), &out->seg);
+      const double d2 = (p - ref).squaredNorm();
+      fc += d2;
+      out->dev = std::sqrt(d2);
+    }
+    while (out->loc < static_cast<int>(cx.locs.size()) && cx.locs[out->loc].frame <= f) {
+      const LocationTarget& t = cx.locs[out->loc];
+      if (t.frame == f) {
+        fc += cx.w_location * (p - t.position).squaredNorm();
+        if (t.facing) {
+          const double dh = core::WrapAngle(smp[q].heading + in.W.theta - *t.facing);
+          fc += cx.w_facing * dh * dh;
+        }
+      }
+      ++out->loc;
+    }
+    cost += fc;
+    out->lf = f;
+    out->la = a;
+    out->p = p;
+    out->le = e;
+    out->lq = q;
+    bool ended = false;
+    if (end_frame > 0) {
+      if (f == end_frame - 1) {
+        if (adv.stage < cx.K || adv.last_event > f) return Play::kInfeasible;
+        ended = true;
+      }
+    } else if (cx.has_path && a >= cx.L && f >= cx.pb.min_frames - 1 && adv.stage >= cx.K && adv.last_event <= f &&
+               Remaining(cx, a, p) <= 0) {
+      ended = true;
+    }
+    if (!ended && f >= cx.pb.max_frames - 1) ended = out->capped = true;
+    if (ended) {
+      if (cx.has_path) cost += cx.lambda * Remaining(cx, a, p) / cx.v_ref;
+      out->ended = true;
+      *g = cost;
+      return Play::kOk;
+    }
+    if (cost > bound) return Play::kPruned;
+  }
+  *g = cost;
+  out->node = ed.target;
+  out->a = in.a + ed.length;
+  out->frame = in.frame + n;
+  out->stage = adv.stage;
+  if (ed.kind == EdgeKind::kTransition) {
+    out->W = core::Compose(in.W, ed.frame_change);
+    out->cw = std::cos(out->W.theta);
+    out->sw = std::sin(out->W.theta);
+  }
+  if (cx.pb.stages && !cx.pb.stages->Feasible(out->stage, out->frame, out->node)) return Play::kInfeasible;
+  return Play::kOk;
+}
+
+struct Child {
+  int edge = 0;
+  State st;
+  double g = 0, key = 0, bound = 0;
+  uint64_t tie = 0;
+  bool complete = false;
+};
+
+// Best cost so far per merged search state, for one round: open addressing on
+// the state's 64-bit key hash (a full-hash collision merges two unrelated
+// states; at 2^-64 per pair it is ignored).
+class StateTable {
+ public:
+  void Clear() {
+    if (slots_.empty()) slots_.assign(size_t(1) << 12, Slot{});
+    ++stamp_;
+    used_ = 0;
+  }
+  // The recorded cost of `key` (infinity when absent).
+  double Get(uint64_t key) const {
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = key & mask;; i = (i + 1) & mask) {
+      const Slot& s = slots_[i];
+      if (s.stamp != stamp_) return std::numeric_limits<double>::infinity();
+      if (s.key == key) return s.g;
+    }
+  }
+  // True when `key` was recorded with a cost <= g (the new visit is dominated);
+  // otherwise records g.
+  bool Dominated(uint64_t key, double g) {
+    if (2 * (used_ + 1) > slots_.size()) Grow();
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = key & mask;; i = (i + 1) & mask) {
+      Slot& s = slots_[i];
+      if (s.stamp != stamp_) {
+        s = {key, g, stamp_};
+        ++used_;
+        return false;
+      }
+      if (s.key == key) {
+        if (s.g <= g) return true;
+        s.g = g;
+        return false;
+      }
+    }
+  }
+
+ private:
+  struct Slot {
+    uint64_t key = 0;
+    double g = 0;
+    uint32_t stamp = 0;
+  };
+  void Grow() {
+    std::vector<Slot> old = std::move(slots_);
+    slots_.assign(old.size() * 2, Slot{});
+    const size_t mask = slots_.size() - 1;
+    for (const Slot& s : old) {
+      if (s.stamp != stamp_) continue;
+      size_t i = s.key & mask;
+      while (slots_[i].stamp == stamp_) i = (i + 1) & mask;
+      slots_[i] = s;
+    }
+  }
+  std::vector<Slot> slots_;
+  uint32_t stamp_ = 0;
+  size_t used_ = 0;
+};
+
+class Searcher {
+ public:
+  Searcher(const Context& cx, const std::atomic<bool>* cancel) : cx_(cx), cancel_(cancel) {}
+
+  Result<SearchOutcome> Run() {
+    const auto& pb = cx_.pb;
+    const auto& opt = cx_.opt;
+    const auto t0 = Clock::now();
+    const double ft = cx_.g.database().frame_time;
+    const int H = std::max(1, static_cast<int>(std::lround(opt.horizon_s / ft)));
+    const int C = std::clamp(static_cast<int>(std::lround(opt.commit_s / ft)), 1, H);
+    const bool timed = opt.deadline_ms > 0;
+    const auto deadline = t0 + std::chrono::milliseconds(timed ? opt.deadline_ms : 0);
+    const long long budget = opt.max_expansions > 0 ? opt.max_expansions : LLONG_MAX;
+
+    H_ = H;
+    BuildReach(H);
+    tolerance_ = H * (opt.tolerance_bl * cx_.bl) * (opt.tolerance_bl * cx_.bl);
+    relative_tolerance_ = std::clamp(opt.relative_tolerance, 0.0, 0.5);
+    merge_ = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
+    cell_ = std::max(opt.merge_cell_bl, 1e-9) * cx_.bl;
+    angle_cell_ = std::max(opt.merge_angle_rad, 1e-9);
+    State cur;
+    cur.node = pb.start_node;
+    cur.W = pb.start;
+    cur.cw = std::cos(pb.start.theta);
+    cur.sw = std::sin(pb.start.theta);
+    if (pb.stages && !pb.stages->Feasible(0, 0, cur.node))
+      return MakeError(ErrorCode::kUnsatisfiable, "search: the pose constraints cannot be met from the start");
+
+    SearchOutcome out;
+    out.walk.start_node = pb.start_node;
+    out.walk.start = pb.start;
+    double total = 0;
+    std::vector<int> warm;  // previous round's best extension, uncommitted part
+    while (!cur.ended) {
+      if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
+      ++out.stats.rounds;
+      round_end_ = cur.frame + H - 1;
+      // Incumbents: greedy descent, and the previous best continued.
+      best_ = kInf;
+      best_edges_.clear();
+      Greedy(cur, 0, {}, &best_, &best_edges_);
+      if (!warm.empty()) {
+        double s = kInf;
+        std::vector<int> edges;
+        Greedy(cur, 0, warm, &s, &edges);
+        if (s < best_) {
+          best_ = s;
+          best_edges_ = edges;
+        }
+      }
+      if (best_edges_.empty()) return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(cur.node));
+      const bool spent = expanded_ >= budget || (timed && Clock::now() >= deadline);
+      if (opt.mode != SearchMode::kGreedy && !spent) {
+        // Share what is left of the limits over the rounds still to come.
+        double frames_left;
+        if (pb.end_frame > 0) frames_left = pb.end_frame - cur.frame;
+        else if (cx_.has_path) frames_left = std::max((cx_.L - cur.a) / cx_.v_ref, double(pb.min_frames - cur.frame));
+        else frames_left = H;
+        const double rounds_left = std::max(1.0, std::ceil(frames_left / C));
+        const long long left = budget - expanded_;
+        round_budget_end_ = budget == LLONG_MAX ? LLONG_MAX : expanded_ + std::max(1LL, static_cast<long long>(2.0 * left / rounds_left));
+        round_budget_end_ = std::min(round_budget_end_, budget);
+        has_round_deadline_ = timed;
+        if (timed) {
+          const auto left_t = deadline - Clock::now();
+          round_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(left_t * std::min(1.0, 2.0 / rounds_left));
+        }
+        stop_ = false;
+        path_.clear();
+        if (merge_) table_.Clear();
+        if (opt.mode == SearchMode::kBranchAndBound) AStar(cur);
+        else Exhaustive(cur, 0, 0);
+        if (stop_by_time_) out.stats.deadline_hit = true;
+        if (stop_by_budget_) out.stats.budget_hit = true;
+        stop_by_time_ = stop_by_budget_ = false;
+        if (cancelled_) return MakeError(ErrorCode::kCancelled, "search: cancelled");
+      } else if (opt.mode != SearchMode::kGreedy) {
+        if (expanded_ >= budget) out.stats.budget_hit = true;
+        else out.stats.deadline_hit = true;
+      }
+      // Commit the first C frames' worth of edges; a best extension that ends
+      // the walk is kept whole.
+      const bool ends = EndsWithin(cur, 0);
+      int committed = 0;
+      size_t used = 0;
+      while (used < best_edges_.size() && !cur.ended && (ends || committed < C)) {
+        State next;
+        double g = total;
+        const Play r = PlayEdge(cx_, cur, best_edges_[used], INT_MAX, kInf, &next, &g);
+        if (r != Play::kOk) return MakeError(ErrorCode::kInternal, "search: committed edge became infeasible");
+        committed += next.frame - cur.frame;
+        total = g;
+        cur = next;
+        out.walk.edges.push_back(best_edges_[used]);
+        ++used;
+      }
+      warm.assign(best_edges_.begin() + used, best_edges_.end());
+    }
+    out.frames = cur.lf + 1;
+    out.cost = total;
+    out.capped = cur.capped;
+    out.covered = !cx_.has_path || cur.la >= cx_.L;
+    out.stats.expanded = expanded_;
+    out.stats.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    return out;
+  }
+
+ private:
+  // Does the rest of the best extension (from edge `from`) end the walk?
+  bool EndsWithin(const State& s, size_t from) {
+    State st = s, next;
+    double g = 0;
+    for (size_t i = from; i < best_edges_.size(); ++i) {
+      if (PlayEdge(cx_, st, best_edges_[i], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
+      if (next.ended) return true;
+      st = next;
+    }
+    return false;
+  }
+
+  bool Cancelled() {
+    if (cancel_ && cancel_->load(std::memory_order_relaxed)) cancelled_ = true;
+    return cancelled_;
+  }
+
+  void CheckLimits() {
+    if (expanded_ >= round_budget_end_) {
+      stop_ = stop_by_budget_ = true;
+      return;
+    }
+    if ((expanded_ & 255) == 0) {
+      if (Cancelled()) stop_ = true;
+      if (has_round_deadline_ && Clock::now() >= round_deadline_) stop_ = stop_by_time_ = true;
+    }
+  }
+
+  // reach_[n * (M + 1) + m]: the longest floor distance any walk from node n
+  // travels from its first frame to its m-th frame (m = 0..M, M >= H): the
+  // per-node best-case progress. Phi(n, x) = the fewest frames after n's first
+  // frame by which a walk from n can have travelled x: from the table up to M,
+  // beyond it extrapolated at `speed`. With speed = the largest per-frame step,
+  // Phi obeys Phi(n, x) <= m + Phi(n', x - y) for any walk reaching n' after m
+  // frames and y travelled, which keeps Bound() admissible; Tail() extrapolates
+  // at the best sustained speed (a realistic estimate, never below Bound's).
+  void BuildReach(int H) {
+    const MotionGraph& g = cx_.g;
+    const double dt = g.database().frame_time;
+    M_ = std::max(H, static_cast<int>(std::lround(8.0 / dt)));
+    const int W = M_ + 1;
+    reach_.assign(static_cast<size_t>(g.num_nodes()) * W, 0.f);
+    for (int m = 1; m <= M_; ++m)
+      for (int n = 0; n < g.num_nodes(); ++n) {
+        float best = 0;
+        for (int e : g.out_edges(n)) {
+          const Edge& ed = g.edge(e);
+          const float v = m < ed.num_frames ? cx_.cum[ed.samples_offset + m]
+                                            : static_cast<float>(ed.length) + reach_[static_cast<size_t>(ed.target) * W + (m - ed.num_frames)];
+          best = std::max(best, v);
+        }
+        reach_[static_cast<size_t>(n) * W + m] = best;
+      }
+    // float rounding: widen slightly so the bounds stay below the truth.
+    double sus = 0;
+    for (int n = 0; n < g.num_nodes(); ++n) {
+      for (int m = 1; m <= M_; ++m) reach_[static_cast<size_t>(n) * W + m] *= 1 + 1e-5f;
+      sus = std::max(sus, double(reach_[static_cast<size_t>(n) * W + M_]) / M_);
+    }
+    v_sustained_ = std::clamp(sus, cx_.v_ref, cx_.step_max);
+  }
+
+  double Phi(int n, double x, bool admissible) const {
+    if (x <= 0) return 0;
+    const float* R = reach_.data() + static_cast<size_t>(n) * (M_ + 1);
+    if (x <= R[M_]) return static_cast<double>(std::lower_bound(R, R + M_ + 1, static_cast<float>(x)) - R);
+    return M_ + (x - R[M_]) / (admissible ? cx_.step_max : v_sustained_);
+  }
+
+  // Scoring estimate of the cost after the last counted frame of `st` (a
+  // horizon's cut, or a node): lambda for the frames the remaining distance
+  // needs at best from there (Phi), a deviation estimate, and the location terms
+  // still to come at the reference speed.
+  double Tail(const State& st) const {
+    if (st.ended) return 0;
+    const int f = st.lf;
+    double t = 0;
+    if (cx_.has_path) {
+      const double rem = Remaining(cx_, st.la, st.p);
+      double frames_left;
+      if (cx_.pb.end_frame > 0) {
+        frames_left = cx_.pb.end_frame - 1 - f;
+        t += cx_.lambda * (frames_left + std::max(0.0, rem - frames_left * cx_.v_ref) / cx_.v_ref);
+      } else {
+        frames_left = FramesAfter(st, rem, false);
+        frames_left = std::max(frames_left, double(cx_.pb.min_frames - 1 - f));
+        t += cx_.lambda * frames_left;
+      }
+      // Deviation estimate for up to a horizon of frames after the cut: the same
+      // disk argument as Bound() at the reference speed.
+      int seg = st.seg;
+      const int n = static_cast<int>(std::min<double>(frames_left, H_));
+      for (int m = 1; m <= n; ++m) {
+        const double s = cx_.v_ref * m;
+        const double r = (cx_.pb.path.At(std::min(st.la + s, cx_.L), &seg) - st.p).norm() - s;
+        if (r <= 0) break;
+        t += r * r;
+      }
+    }
+    for (size_t k = st.loc; k < cx_.locs.size(); ++k) {
+      const double r = std::max(0.0, (st.p - cx_.locs[k].position).norm() - cx_.v_ref * (cx_.locs[k].frame - f));
+      t += cx_.w_location * r * r;
+    }
+    return t;
+  }
+
+  // Frames after st's last counted frame until a walk can have travelled x more.
+  double FramesAfter(const State& st, double x, bool admissible) const {
+    if (x <= 0) return 0;
+    if (st.le < 0) return Phi(st.node, x, admissible);
+    const Edge& ed = cx_.g.edge(st.le);
+    const float* cum = cx_.cum.data() + ed.samples_offset;
+    const double c0 = cum[st.lq];
+    // Within the rest of the edge?
+    const double rest = ed.length - c0;
+    if (x <= rest) {
+      for (int q = st.lq + 1; q < ed.num_frames; ++q)
+        if (cum[q] - c0 >= x) return q - st.lq;
+      return ed.num_frames - st.lq;
+    }
+    return (ed.num_frames - st.lq) + Phi(ed.target, x - rest, admissible);
+  }
+
+  // Admissible bound of the score still to come for a child that stops at a node
+  // (st.frame = the next frame, st.lf = st.frame - 1) inside the round.
+  double Bound(const State& st) const {
+    const auto& pb = cx_.pb;
+    const int f = st.frame;
+    int last = round_end_;
+    if (pb.end_frame > 0) last = std::min(last, pb.end_frame - 1);
+    last = std::min(last, pb.max_frames - 1);
+    const int k = last - f + 1;
+    if (k <= 0) return 0;
+    const float* R = reach_.data() + static_cast<size_t>(st.node) * (M_ + 1);
+    const double base = st.a - st.la;  // step from the last counted frame into frame f
+    double t = 0;
+    if (cx_.has_path) {
+      const double lam = cx_.lambda, rem = std::max(0.0, Remaining(cx_, st.la, st.p) - base);
+      int counted = k;  // frames f .. f + counted - 1 are surely output
+      if (pb.end_frame > 0) {
+        const double far = R[k - 1];
+        t += lam * k;
+        if (pb.end_frame - 1 <= round_end_) {
+          t += lam * std::max(0.0, rem - far) / cx_.v_ref;
+        } else {
+          const double j = pb.end_frame - 1 - round_end_;
+          t += lam * j + lam * std::max(0.0, rem - far - j * cx_.v_ref) / cx_.v_ref;
+        }
+      } else {
+        // Ends at frame f + j with j >= Phi (j >= min_frames - 1 - f), or is cut
+        // (or capped) and its Tail needs the rest; only frames up to the earliest
+        // possible end are surely counted.
+        const double phi = Phi(st.node, rem, true);
+        const double first_end = std::max(phi, double(pb.min_frames - 1 - f));
+        if (last < round_end_) t += lam * std::min<double>(k, first_end + 1);  // capped inside this round
+        else t += lam * (first_end + 1);
+        counted = static_cast<int>(std::min<double>(k, first_end + 1));
+      }
+      // Deviation, in-horizon frames: after travelling s from its last counted
+      // frame the character is within s of p there, and the reference point is
+      // P(a + s), so d >= |P(a + s) - p| - s, which does not grow with s; s is at
+      // most base + R[m] on frame f + m.
+      int seg = st.seg;
+      for (int m = 0; m < counted && m <= M_; ++m) {
+        const double s = base + R[m];
+        const double r = (cx_.pb.path.At(std::min(st.la + s, cx_.L), &seg) - st.p).norm() - s;
+        if (r <= 0) break;
+        t += r * r;
+      }
+    }
+    for (size_t i = st.loc; i < cx_.locs.size(); ++i) {
+      const LocationTarget& lt = cx_.locs[i];
+      if (lt.frame < f) continue;
+      const double dist = (st.p - lt.position).norm();
+      const double r = lt.frame <= last ? dist - (base + R[std::min(lt.frame - f, M_)])
+                                        : dist - (base + R[std::min(k - 1, M_)]) - cx_.v_ref * (lt.frame - last);
+      if (r > 0) t += cx_.w_location * r * r;
+    }
+    return t;
+  }
+
+  // Merged state of a child at a node: node, next frame, pose stage, location
+  // index, and cells of its next frame's world floor position, heading and arc
+  // length. Walks in one cell continue (almost) alike; the cheaper one is kept.
+  uint64_t MergeKey(const State& st) const {
+    const FloorSample& s0 = cx_.g.samples(cx_.g.edge(cx_.g.out_edges(st.node)[0]))[0];
+    const double x = st.cw * s0.position.x() + st.sw * s0.position.y() + st.W.tx;
+    const double z = -st.sw * s0.position.x() + st.cw * s0.position.y() + st.W.tz;
+    const double h = s0.heading + st.W.theta;
+    const int64_t q[7] = {st.node, st.frame, st.stage * 65536 + st.loc, static_cast<int64_t>(std::floor(x / cell_)),
+                          static_cast<int64_t>(std::floor(z / cell_)), static_cast<int64_t>(std::floor(h / angle_cell_)),
+                          static_cast<int64_t>(std::floor(st.a / cell_))};
+    uint64_t k = 0x243F6A8885A308D3ull;
+    for (int64_t v : q) k = SplitMix64(k ^ static_cast<uint64_t>(v));
+    return k;
+  }
+
+  uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
+
+  // Children of s in visiting order (score estimate, then the seeded tie-break).
+  void Children(const State& s, double g, double bound, bool with_bound, std::vector<Child>* kids) {
+    kids->clear();
+    for (int e : cx_.g.out_edges(s.node)) {
+      Child c;
+      c.edge = e;
+      c.g = g;
+      if (PlayEdge(cx_, s, e, round_end_, bound, &c.st, &c.g) != Play::kOk) continue;
+      c.complete = c.st.ended || c.st.lf >= round_end_;
+      c.key = c.g + Tail(c.st);
+      c.bound = with_bound && !c.complete ? c.g + Bound(c.st) : c.key;
+      c.tie = Tie(e);
+      kids->push_back(c);
+    }
+    std::sort(kids->begin(), kids->end(), [](const Child& a, const Child& b) {
+      return a.key < b.key || (a.key == b.key && (a.tie < b.tie || (a.tie == b.tie && a.edge < b.edge)));
+    });
+  }
+
+  // Greedy descent from s to the end of the round, first following `prefix` as
+  // far as it stays playable. Updates *best / *edges when it scores lower.
+  void Greedy(const State& s0, double g0, const std::vector<int>& prefix, double* best, std::vector<int>* edges) {
+    State s = s0;
+    double g = g0;
+    std::vector<int> walk;
+    std::vector<Child> kids;
+    size_t i = 0;
+    for (;;) {
+      ++expanded_;
+      Children(s, g, kInf, false, &kids);
+      if (kids.empty()) return;
+      const Child* pick = &kids[0];
+      if (i < prefix.size()) {
+        const Child* follow = nullptr;
+        for (const Child& c : kids)
+          if (c.edge == prefix[i]) follow = &c;
+        if (follow) {
+          pick = follow;
+          ++i;
+        } else {
+          i = prefix.size();  // the previous plan no longer applies: greedy from here
+        }
+      }
+      walk.push_back(pick->edge);
+      if (pick->complete) {
+        if (pick->key < *best) {
+          *best = pick->key;
+          *edges = walk;
+        }
+        return;
+      }
+      s = pick->st;
+      g = pick->g;
+    }
+  }
+
+  // Best-first (A*) over the round's walk prefixes, ordered by g + Bound (ties:
+  // the deeper prefix, then the seeded tie-break). Stops when the smallest
+  // bound left cannot beat the best complete extension by more than the
+  // tolerance: that extension is then optimal within it.
+  struct Open {
+    State st;
+    double g;
+    int parent, edge;
+    uint64_t key;
+  };
+  struct QItem {
+    double bound, g;
+    uint64_t tie;
+    int id;
+    bool operator<(const QItem& o) const {  // std heap: max-heap, so "less" = worse
+      if (bound != o.bound) return bound > o.bound;
+      if (g != o.g) return g < o.g;
+      return tie > o.tie;
+    }
+  };
+
+  double Threshold() const { return best_ * (1 + 1e-9 - relative_tolerance_) - tolerance_; }
+
+  void AStar(const State& root) {
+    arena_.clear();
+    heap_.clear();
+    arena_.push_back({root, 0, -1, -1, 0});
+    heap_.push_back({0, 0, 0, 0});
+    std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
+    while (!heap_.empty()) {
+      std::pop_heap(heap_.begin(), heap_.end());
+      const QItem it = heap_.back();
+      heap_.pop_back();
+      if (it.bound > Threshold()) break;
+      if (merge_ && it.id > 0 && table_.Get(arena_[it.id].key) < arena_[it.id].g) continue;  // beaten since pushed
+      ++expanded_;
+      CheckLimits();
+      if (stop_) break;
+      const State st = arena_[it.id].st;
+      const double g = arena_[it.id].g;
+      Children(st, g, best_, true, &kids);
+      for (const Child& c : kids) {
+        if (c.bound > Threshold()) continue;
+        if (c.complete) {
+          if (c.key < best_) {
+            best_ = c.key;
+            best_edges_.clear();
+            best_edges_.push_back(c.edge);
+            for (int id = it.id; id > 0; id = arena_[id].parent) best_edges_.push_back(arena_[id].edge);
+            std::reverse(best_edges_.begin(), best_edges_.end());
+          }
+          continue;
+        }
+        uint64_t key = 0;
+        if (merge_) {
+          key = MergeKey(c.st);
+          if (table_.Dominated(key, c.g)) continue;
+        }
+        if (arena_.size() >= kMaxOpen) {
+          stop_ = stop_by_budget_ = true;
+          break;
+        }
+        arena_.push_back({c.st, c.g, it.id, c.edge, key});
+        heap_.push_back({c.bound, c.g, c.tie, static_cast<int>(arena_.size() - 1)});
+        std::push_heap(heap_.begin(), heap_.end());
+      }
+      if (stop_) break;
+    }
+  }
+
+  // Every extension of the round, depth first, no pruning (the reference the
+  // tests compare the best-first search with).
+  void Exhaustive(const State& s, double g, size_t depth) {
+    ++expanded_;
+    CheckLimits();
+    if (stop_) return;
+    while (kids_.size() <= depth) kids_.emplace_back();
+    std::vector<Child>& kids = kids_[depth];
+    Children(s, g, kInf, false, &kids);
+    for (const Child& c : kids) {
+      if (stop_) return;
+      if (c.complete) {
+        if (c.key < best_) {
+          best_ = c.key;
+          best_edges_ = path_;
+          best_edges_.push_back(c.edge);
+        }
+        continue;
+      }
+      path_.push_back(c.edge);
+      Exhaustive(c.st, c.g, depth + 1);
+      path_.pop_back();
+    }
+  }
+
+  const Context& cx_;
+  const std::atomic<bool>* cancel_;
+  long long expanded_ = 0, round_budget_end_ = LLONG_MAX;
+  Clock::time_point round_deadline_;
+  bool has_round_deadline_ = false;
+  bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;
+  int round_end_ = 0;
+  double best_ = kInf;
+  std::vector<int> best_edges_, path_;
+  std::deque<std::vector<Child>> kids_;  // per depth; a deque keeps references stable while it grows
+  static constexpr size_t kMaxOpen = size_t(1) << 20;  // prefixes kept per round (~160 MB at most)
+  std::vector<Open> arena_;
+  std::vector<QItem> heap_;
+  std::vector<float> reach_;
+  int M_ = 0, H_ = 1;
+  double v_sustained_ = 1;
+  double tolerance_ = 0;   // absolute pruning slack of a round's score
+  double relative_tolerance_ = 0;
+  bool merge_ = false;
+  double cell_ = 1, angle_cell_ = 1;
+  StateTable table_;
+};
+
+}  // namespace
+
+Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
+                                 const std::atomic<bool>* cancel) {
+  if (problem.start_node < 0 || problem.start_node >= graph.num_nodes())
+    return MakeError(ErrorCode::kInvalidArgument, "search: start node " + std::to_string(problem.start_node) +
+                                                      " out of range (graph has " + std::to_string(graph.num_nodes()) + " nodes)");
+  if (!problem.path.valid() && problem.end_frame <= 0)
+    return MakeError(ErrorCode::kInvalidArgument, "search: nothing ends the walk: expected a path or an end frame");
+  if (problem.max_frames < 1)
+    return MakeError(ErrorCode::kInvalidArgument, "search: max_frames must be >= 1, got " + std::to_string(problem.max_frames));
+  if (!(options.horizon_s > 0) || !(options.commit_s > 0))
+    return MakeError(ErrorCode::kInvalidArgument, "search: horizon_s and commit_s must be > 0");
+  Context cx(graph, problem, options);
+  Searcher s(cx, cancel);
+  return s.Run();
+}
+
+WalkCost EvaluateWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
+                      const Walk& walk) {
+  Context cx(graph, problem, options);
+  WalkCost wc;
+  State cur;
+  cur.node = walk.start_node;
+  cur.W = walk.start;
+  cur.cw = std::cos(walk.start.theta);
+  cur.sw = std::sin(walk.start.theta);
+  if (problem.stages && !problem.stages->Feasible(0, 0, cur.node)) wc.feasible = false;
+  double g = 0;
+  for (int e : walk.edges) {
+    if (e < 0 || e >= graph.num_edges() || graph.edge(e).source != cur.node) {
+      wc.feasible = false;
+      break;
+    }
+    State next;
+    if (PlayEdge(cx, cur, e, INT_MAX, kInf, &next, &g) != Play::kOk) {
+      wc.feasible = false;
+      break;
+    }
+    cur = next;
+    if (cur.ended) break;
+  }
+  wc.cost = g;
+  wc.frames = cur.lf + 1;
+  wc.ended = cur.ended;
+  return wc;
+}
+
+}  // namespace mg::graph

@@ -1,0 +1,379 @@
+#include "graph/synthesis.h"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "graph/constraint_search.h"
+#include "graph/motion_quality.h"
+#include "graph/walk_renderer.h"
+
+namespace mg::graph {
+namespace {
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+std::string Fixed(double v, int digits = 3) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+Error Invalid(const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); }
+
+bool Finite(double v) { return std::isfinite(v); }
+bool Finite(const Eigen::Vector2d& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
+
+// "07_01 (0..95)" check of a clip frame.
+Status CheckClipFrame(const MotionDatabase& db, const std::string& field, const std::string& clip, int frame,
+                      bool allow_minus_one, int* clip_index) {
+  const int c = db.FindClip(clip);
+  if (c < 0) return MakeError(ErrorCode::kNotFound, field + ".clip: unknown clip '" + clip + "'");
+  const int n = db.clips[c].num_frames();
+  if (!(allow_minus_one && frame == -1) && (frame < 0 || frame >= n))
+    return Invalid(field + ".frame: " + std::to_string(frame) + " outside clip '" + clip + "' (0.." +
+                   std::to_string(n - 1) + ")");
+  if (clip_index) *clip_index = c;
+  return Status::Ok();
+}
+
+Status CheckTime(const std::string& field, double t) {
+  if (!Finite(t)) return Invalid(field + ": not finite");
+  if (t < 0) return Invalid(field + ": expected >= 0 s, got " + Num(t));
+  if (t > kMaxSynthesisSeconds)
+    return Invalid(field + ": expected at most " + Num(kMaxSynthesisSeconds) + " s, got " + Num(t));
+  return Status::Ok();
+}
+
+// Mean floor speed of the graph's clip edges, file units per graph frame.
+double MeanClipStep(const MotionGraph& g) {
+  double len = 0, frames = 0;
+  for (int e = 0; e < g.num_edges(); ++e)
+    if (g.edge(e).kind == EdgeKind::kClip) {
+      len += g.edge(e).length;
+      frames += g.edge(e).num_frames;
+    }
+  return frames > 0 ? len / frames : 0;
+}
+
+// A turning radius the graph's clips comfortably achieve, file units: over the
+// clips' floor trajectories, chords of one second before and after each frame
+// (a full gait cycle, so the hips' sway cancels); frames where both chords are
+// at least 0.1 body length long and the direction turns at >= 10 deg/s give a
+// radius (chord length / turn angle); the 20th percentile of those. 0 when the
+// clips never turn.
+double EstimateTurnRadius(const MotionGraph& g) {
+  const MotionDatabase& db = g.database();
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  const int w = std::max(1, static_cast<int>(std::lround(1.0 / db.frame_time)));
+  const double min_angle = 10.0 * M_PI / 180 * (w * db.frame_time);
+  std::vector<double> radii;
+  for (const core::FloorTrajectory& fl : db.floor) {
+    const int n = static_cast<int>(fl.position.size());
+    for (int f = w; f + w < n; f += std::max(1, w / 6)) {
+      const Eigen::Vector2d d1 = fl.position[f] - fl.position[f - w], d2 = fl.position[f + w] - fl.position[f];
+      const double l1 = d1.norm(), l2 = d2.norm();
+      if (l1 < 0.1 * bl || l2 < 0.1 * bl) continue;
+      const double ang = std::atan2(std::abs(d1.x() * d2.y() - d1.y() * d2.x()), d1.dot(d2));
+      if (ang < min_angle) continue;
+      radii.push_back(0.5 * (l1 + l2) / ang);
+    }
+  }
+  if (radii.empty()) return 0;
+  const size_t k = radii.size() / 5;
+  std::nth_element(radii.begin(), radii.begin() + k, radii.end());
+  return radii[k];
+}
+
+}  // namespace
+
+Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
+  const MotionDatabase& db = graph.database();
+  const bool other = !r.poses.empty() || !r.locations.empty() || r.duration_s.has_value();
+  if (r.path.size() == 1 || (r.path.empty() && !other))
+    return Invalid("path: expected at least 2 points, got " + std::to_string(r.path.size()));
+  for (size_t i = 0; i < r.path.size(); ++i)
+    if (!Finite(r.path[i])) return Invalid("path[" + std::to_string(i) + "]: not finite");
+  if (!r.path.empty() && !Polyline(r.path).valid())
+    return Invalid("path: all " + std::to_string(r.path.size()) + " points coincide (length 0)");
+  if (r.start) {
+    int c = -1;
+    MG_RETURN_IF_ERROR(CheckClipFrame(db, "start", r.start->clip, r.start->frame, true, &c));
+    if (graph.NodeAtOrBefore(c, INT_MAX) < 0)
+      return MakeError(ErrorCode::kUnsatisfiable, "start.clip: clip '" + r.start->clip + "' has no frame kept in the graph");
+  }
+  if (r.start_position && !Finite(*r.start_position)) return Invalid("start_position: not finite");
+  if (r.start_heading_rad && !Finite(*r.start_heading_rad)) return Invalid("start_heading_rad: not finite");
+  if (r.duration_s) {
+    if (!Finite(*r.duration_s)) return Invalid("duration_s: not finite");
+    if (*r.duration_s <= 0) return Invalid("duration_s: expected > 0 s, got " + Num(*r.duration_s));
+    if (*r.duration_s > kMaxSynthesisSeconds)
+      return Invalid("duration_s: expected at most " + Num(kMaxSynthesisSeconds) + " s, got " + Num(*r.duration_s));
+  }
+  for (size_t i = 0; i < r.poses.size(); ++i) {
+    const PoseConstraint& p = r.poses[i];
+    const std::string at = "poses[" + std::to_string(i) + "]";
+    MG_RETURN_IF_ERROR(CheckClipFrame(db, at, p.clip, p.frame, false, nullptr));
+    MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", p.time_s));
+    if (!Finite(p.tolerance_s) || p.tolerance_s < 0)
+      return Invalid(at + ".tolerance_s: expected a finite value >= 0, got " + Num(p.tolerance_s));
+    if (r.duration_s && p.time_s - p.tolerance_s > *r.duration_s)
+      return Invalid(at + ".time_s: " + Num(p.time_s) + " s is after the end of the walk (duration_s " +
+                     Num(*r.duration_s) + " s)");
+  }
+  for (size_t i = 0; i < r.locations.size(); ++i) {
+    const LocationConstraint& l = r.locations[i];
+    const std::string at = "locations[" + std::to_string(i) + "]";
+    if (!Finite(l.position)) return Invalid(at + ".position: not finite");
+    MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", l.time_s));
+    if (!Finite(l.tolerance)) return Invalid(at + ".tolerance: not finite");
+    if (l.facing_rad && !Finite(*l.facing_rad)) return Invalid(at + ".facing_rad: not finite");
+    if (!Finite(l.facing_tolerance_rad) || l.facing_tolerance_rad < 0)
+      return Invalid(at + ".facing_tolerance_rad: expected a finite value >= 0, got " + Num(l.facing_tolerance_rad));
+    if (r.duration_s && l.time_s > *r.duration_s + 1e-9)
+      return Invalid(at + ".time_s: " + Num(l.time_s) + " s is after the end of the walk (duration_s " +
+                     Num(*r.duration_s) + " s)");
+  }
+  if (!Finite(r.fps) || r.fps < 0 || r.fps > 1000) return Invalid("fps: expected 0 (the graph's) or 0..1000, got " + Num(r.fps));
+  if (r.deadline_ms <= 0) return Invalid("deadline_ms: expected > 0, got " + std::to_string(r.deadline_ms));
+  if (r.max_expansions <= 0) return Invalid("max_expansions: expected > 0, got " + std::to_string(r.max_expansions));
+  if (!Finite(r.horizon_s) || r.horizon_s <= 0 || r.horizon_s > 30)
+    return Invalid("horizon_s: expected 0..30 s, got " + Num(r.horizon_s));
+  if (!Finite(r.commit_s) || r.commit_s <= 0 || r.commit_s > r.horizon_s)
+    return Invalid("commit_s: expected 0..horizon_s (" + Num(r.horizon_s) + ") s, got " + Num(r.commit_s));
+  if (graph.num_nodes() == 0) return MakeError(ErrorCode::kFailedPrecondition, "graph: no nodes");
+  (void)db;
+  return Status::Ok();
+}
+
+Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest& r) {
+  const MotionDatabase& db = g.database();
+  StartPlacement sp;
+  sp.node = g.default_start_node();
+  if (r.start) {
+    const int c = db.FindClip(r.start->clip);
+    if (c < 0) return MakeError(ErrorCode::kNotFound, "start.clip: unknown clip '" + r.start->clip + "'");
+    // Nodes are sorted by (clip, frame): the clip's nodes are a contiguous run.
+    const int last = g.NodeAtOrBefore(c, INT_MAX);
+    if (last < 0) return MakeError(ErrorCode::kUnsatisfiable, "start.clip: clip '" + r.start->clip + "' has no frame kept in the graph");
+    int first = last;
+    while (first > 0 && g.node(first - 1).clip == c) --first;
+    sp.node = first;
+    if (r.start->frame >= 0) {
+      int best = INT_MAX;
+      for (int n = first; n <= last; ++n) {
+        const int d = std::abs(g.node(n).frame - r.start->frame);
+        if (d < best) {
+          best = d;
+          sp.node = n;
+        }
+      }
+    }
+  }
+  const bool has_path = r.path.size() >= 2;
+  if (!has_path && !r.start_position && !r.start_heading_rad) return sp;  // the clip's own coordinates
+
+  const Node nd = g.node(sp.node);
+  const core::FloorTrajectory& fl = db.floor[nd.clip];
+  const Eigen::Vector2d from = fl.position[nd.frame];
+  // Start direction: travel over the next second, else the facing heading.
+  const int n = static_cast<int>(fl.position.size());
+  const int ahead = std::min(n - 1, nd.frame + std::max(1, static_cast<int>(std::lround(1.0 / db.frame_time))));
+  const Eigen::Vector2d d = fl.position[ahead] - from;
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  const double from_heading = d.norm() >= 0.1 * bl ? std::atan2(d.x(), d.y()) : fl.heading[nd.frame];
+
+  Eigen::Vector2d to = from;
+  double to_heading = from_heading;
+  if (has_path) {
+    const Polyline pl(r.path);
+    to = pl.points()[0];
+    const Eigen::Vector2d dir = pl.Direction(0);
+    to_heading = std::atan2(dir.x(), dir.y());
+  }
+  if (r.start_position) to = *r.start_position;
+  if (r.start_heading_rad) to_heading = *r.start_heading_rad;
+  sp.transform = core::AlignFloor(from, from_heading, to, to_heading);
+  return sp;
+}
+
+Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,
+                                   const std::atomic<bool>* cancel) {
+  return Synthesize(graph, request, SynthesisOptions{}, cancel);
+}
+
+Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
+                                   const std::atomic<bool>* cancel) {
+  MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
+  const MotionDatabase& db = graph.database();
+  const double dt = db.frame_time;
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  auto start = ResolveStart(graph, r);
+  if (!start.ok()) return start.error();
+
+  SearchProblem pb;
+  pb.start_node = start->node;
+  pb.start = start->transform;
+  if (r.path.size() >= 2) pb.path = Polyline(RoundCorners(r.path, EstimateTurnRadius(graph)));
+  const bool has_path = pb.path.valid();
+
+  // Poses: placed on the graph, tabulated over the time-expanded graph.
+  auto targets = ResolvePoseTargets(graph, r.poses);
+  if (!targets.ok()) return targets.error();
+  std::unique_ptr<PoseSchedule> schedule;
+  int last_constrained = -1;
+  if (!targets->empty()) {
+    auto s = PoseSchedule::Build(graph, *targets);
+    if (!s.ok()) return s.error();
+    schedule = std::move(s.value());
+    pb.stages = schedule.get();
+    for (const PoseTarget& t : schedule->targets()) last_constrained = std::max(last_constrained, t.latest);
+    if (!schedule->Feasible(0, 0, pb.start_node)) {
+      const auto fail = schedule->Diagnose(pb.start_node, static_cast<int>(std::lround(10.0 / dt)));
+      const int k = std::max(fail.target, 0);
+      const PoseTarget& t = schedule->targets()[k];
+      const PoseConstraint& pc = r.poses[t.index];
+      std::string m = "poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
+                      " cannot be played at " + Fixed(pc.time_s) + " s +- " + Fixed(pc.tolerance_s) + " s";
+      if (k > 0) m += " after the earlier poses";
+      if (fail.nearest_frame >= 0) {
+        const double tn = fail.nearest_frame * dt;
+        const double err = tn < pc.time_s - pc.tolerance_s ? pc.time_s - pc.tolerance_s - tn : tn - pc.time_s - pc.tolerance_s;
+        m += "; nearest reachable time " + Fixed(tn) + " s (best error " + Fixed(err) + " s outside the window)";
+      } else {
+        m += "; it cannot be reached at all in that time";
+      }
+      return MakeError(ErrorCode::kUnsatisfiable, m);
+    }
+  }
+  std::vector<double> loc_tol;
+  for (const LocationConstraint& l : r.locations) {
+    LocationTarget t;
+    t.frame = static_cast<int>(std::lround(l.time_s / dt));
+    t.position = l.position;
+    t.facing = l.facing_rad;
+    pb.locations.push_back(t);
+    last_constrained = std::max(last_constrained, t.frame);
+    loc_tol.push_back(l.tolerance < 0 ? 0.25 * bl : l.tolerance);
+  }
+  const int max_total = static_cast<int>(std::lround(kMaxSynthesisSeconds / dt)) + 1;
+  if (r.duration_s) {
+    pb.end_frame = static_cast<int>(std::lround(*r.duration_s / dt)) + 1;
+    pb.max_frames = pb.end_frame;
+  } else if (has_path) {
+    int max_loc = -1;
+    for (const LocationTarget& t : pb.locations) max_loc = std::max(max_loc, t.frame);
+    pb.min_frames = max_loc + 1;
+    const double v = MeanClipStep(graph);
+    const double cap = v > 0 ? 3 * pb.path.length() / v + 10.0 / dt + pb.min_frames : max_total;
+    pb.max_frames = static_cast<int>(std::min<double>(max_total, std::max<double>(cap, last_constrained + 2)));
+  } else {
+    pb.end_frame = last_constrained + 1;
+    pb.max_frames = pb.end_frame;
+  }
+
+  PathSearchOptions po = so.search;
+  po.horizon_s = r.horizon_s;
+  po.commit_s = r.commit_s;
+  po.deadline_ms = r.deadline_ms;
+  po.max_expansions = r.max_expansions;
+  po.seed = r.seed;
+  auto found = SearchWalk(graph, pb, po, cancel);
+  if (!found.ok()) return found.error();
+  const SearchOutcome& oc = *found;
+
+  SynthesisResult res;
+  res.walk = oc.walk;
+  SynthesisReport& rep = res.report;
+  rep.search = oc.stats;
+
+  // Segments, cut at the walk's end.
+  int f = 0;
+  for (int e : oc.walk.edges) {
+    if (f >= oc.frames) break;
+    const Edge& ed = graph.edge(e);
+    const int used = std::min(ed.num_frames, oc.frames - f);
+    SegmentInfo si;
+    si.clip = db.sources[ed.clip].name;
+    si.begin = ed.begin;
+    si.end = ed.begin + used;
+    si.transition = ed.kind == EdgeKind::kTransition;
+    rep.transitions_used += si.transition;
+    rep.segments.push_back(si);
+    f += ed.num_frames;
+  }
+
+  rep.constraints = CheckConstraints(graph, oc.walk, oc.frames, *targets, r.poses, r.locations, loc_tol, r.duration_s);
+  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
+
+  if (so.render) {
+    RenderOptions ro;
+    ro.fps = r.fps;
+    ro.foot_cleanup = r.foot_cleanup;
+    ro.max_frames = oc.frames;
+    auto m = RenderWalk(graph, oc.walk, ro);
+    if (!m.ok()) return m.error();
+    res.motion = std::move(m.value());
+    rep.frames = res.motion.num_frames();
+    rep.fps = res.motion.fps();
+    rep.duration_s = res.motion.duration();
+  } else {
+    rep.frames = oc.frames;
+    rep.fps = 1.0 / dt;
+    rep.duration_s = (oc.frames - 1) * dt;
+  }
+
+  if (has_path) {
+    std::vector<Eigen::Vector2d> pos;
+    if (so.render) {
+      const core::FloorTrajectory tr = core::ComputeFloorTrajectory(res.motion, db.travel);
+      pos = tr.position;
+    } else {
+      const auto s = WalkFloorSamples(graph, oc.walk);
+      for (int i = 0; i < oc.frames && i < static_cast<int>(s.size()); ++i) pos.push_back(s[i].position);
+    }
+    const PathDeviation pd = MeasurePathDeviation(pos, r.path, bl);
+    rep.path_error_mean = pd.mean;
+    rep.path_error_max = pd.max;
+    rep.path_error_mean_bh = pd.mean / bl;
+    rep.path_error_max_bh = pd.max / bl;
+    rep.final_distance = pd.final_distance;
+    rep.progress = pd.progress;
+    ConstraintError ce;
+    ce.kind = "path";
+    ce.error = 1 - pd.progress;
+    ce.satisfied = oc.covered;
+    ce.detail = "progress " + Fixed(pd.progress) + ", mean deviation " + Fixed(pd.mean / bl) + " body lengths, final distance " +
+                Fixed(pd.final_distance, 2) + " units";
+    rep.constraints.push_back(ce);
+    if (oc.capped && !oc.covered)
+      rep.warnings.push_back("path: not covered within " + Fixed(pb.max_frames * dt, 1) + " s of motion; progress " +
+                             Fixed(pd.progress));
+    else if (r.duration_s && !oc.covered)
+      rep.warnings.push_back("path: not covered within duration_s " + Num(*r.duration_s) + " s; progress " + Fixed(pd.progress));
+  }
+  if (oc.stats.deadline_hit)
+    rep.warnings.push_back("search: deadline of " + std::to_string(r.deadline_ms) + " ms reached; the walk is the best found in time");
+  if (oc.stats.budget_hit)
+    rep.warnings.push_back("search: expansion budget of " + std::to_string(r.max_expansions) +
+                           " reached; the walk is the best found within it");
+
+  // Hard constraints not met: say which and the best error reached.
+  for (const ConstraintError& ce : rep.constraints) {
+    if (ce.satisfied || ce.kind == "path") continue;
+    std::string field = ce.kind == "pose" ? "poses" : ce.kind == "duration" ? "duration_s" : "locations";
+    if (ce.kind != "duration") field += "[" + std::to_string(ce.index) + "]";
+    if (ce.kind == "facing") field += ".facing";
+    return MakeError(ErrorCode::kUnsatisfiable, field + ": not met: " + ce.detail + " (best error " + Fixed(ce.error) +
+                                                    (ce.kind == "facing" ? " rad)" : ce.kind == "location" ? " units)" : " s)"));
+  }
+  return res;
+}
+
+}  // namespace mg::graph
