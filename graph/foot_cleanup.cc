@@ -15,6 +15,7 @@ namespace {
 
 constexpr double kReachSlack = 0.98;     // goals beyond this share of the leg length lower the root
 constexpr double kFloorQuantile = 0.05;   // per-point floor, as core::DetectContacts
+constexpr double kStraightKnee = 0.01;    // knee off the hip-ankle line by less than this share of the leg: straight
 
 double LowQuantile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -54,9 +55,54 @@ std::vector<Phase> PhasesOf(const std::vector<uint8_t>& contact, int ramp) {
 // Per-foot plan: IK weight and ankle goal (world) per frame.
 struct FootPlan {
   core::LimbChain chain;
+  int toe = -1;               // a foot joint below the ankle, -1 when none
+  bool toe_end_site = false;  // else the ankle's End Site gives the toe direction
   std::vector<double> weight;
   std::vector<Eigen::Vector3d> goal;
 };
+
+// Knees bend towards the toes. LimbIk keeps the current bend plane, so a knee
+// that is straight or nearly so in the data (common at heel strike in mocap:
+// the tiny bend then points anywhere, even backwards) would be bent sideways or
+// backwards when the goal comes closer. Such a knee (off the hip-ankle line by
+// less than 1% of the leg, or bent more than 60 degrees away from the toes) is
+// first straightened (b's world rotation turns bc
+// onto ab; c keeps its world orientation) and the toe direction is given as the
+// pole, which LimbIk uses for straight limbs. `pos` / `ori` are the frame's world
+// positions / orientations before any edit (a vertical root drop does not change
+// the bend).
+void StraightenBackwardKnee(const core::Skeleton& sk, const FootPlan& plan, int f,
+                            const std::vector<Eigen::Vector3d>& pos, const std::vector<Eigen::Quaterniond>& ori,
+                            Eigen::Quaterniond* rot, core::LimbIkOptions* ik) {
+  const int nj = sk.num_joints();
+  const size_t row = static_cast<size_t>(f) * nj;
+  const core::LimbChain& ch = plan.chain;
+  const Eigen::Vector3d a = pos[row + ch.a], b = pos[row + ch.b], c = pos[row + ch.c];
+  Eigen::Vector3d toe;
+  if (plan.toe >= 0) toe = pos[row + plan.toe];
+  else if (plan.toe_end_site && sk.joint(ch.c).end_site) toe = c + ori[row + ch.c] * *sk.joint(ch.c).end_site;
+  else return;
+  const Eigen::Vector3d ac = c - a;
+  if (ac.norm() <= 0) return;
+  const Eigen::Vector3d u = ac.normalized();
+  Eigen::Vector3d pole = toe - c;
+  pole -= pole.dot(u) * u;
+  if (pole.norm() <= 1e-9 * sk.CharacteristicLength()) return;
+  ik->pole = pole;
+  Eigen::Vector3d knee = b - a;
+  knee -= knee.dot(u) * u;  // where the knee sticks out of the hip-ankle line
+  // A clearly forward bend (over ~2 degrees, within 60 degrees of the pole) is
+  // kept; a tiny bend's direction is noise.
+  const double leg = (b - a).norm() + (c - b).norm();
+  if (knee.dot(pole.normalized()) > 0.5 * knee.norm() && knee.norm() > kStraightKnee * leg) return;
+  const Eigen::Vector3d ab = b - a, bc = c - b;
+  if (ab.norm() <= 0 || bc.norm() <= 0) return;
+  const Eigen::Quaterniond turn = Eigen::Quaterniond::FromTwoVectors(bc, ab);  // world, at b
+  const Eigen::Quaterniond& Gb = ori[row + ch.b];
+  const Eigen::Quaterniond& Gc = ori[row + ch.c];
+  rot[ch.b] = (rot[ch.b] * (Gb.conjugate() * turn * Gb)).normalized();
+  rot[ch.c] = (rot[ch.c] * (Gc.conjugate() * turn.conjugate() * Gc)).normalized();
+}
 
 Status CheckInputs(const core::Motion* motion, const core::FootJoints& feet, const core::FootContacts& contacts,
                    const FootCleanupOptions& o) {
@@ -112,6 +158,8 @@ Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::Foo
     ++report.feet;
     FootPlan plan;
     plan.chain = chain.value();
+    if (foot.joints.size() > 1) plan.toe = foot.toe();
+    else plan.toe_end_site = foot.toe_end_site;
     plan.weight.assign(nf, 0.0);
     plan.goal.assign(nf, Eigen::Vector3d::Zero());
     // Contact points per frame (joints, then the toe End Site).
@@ -250,6 +298,8 @@ Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::Foo
       const Eigen::Vector3d* trans = motion->num_slots() > 0 ? &motion->translation(f, 0) : nullptr;
       Eigen::Quaterniond before[3];
       for (int n = 0; n < 3; ++n) before[n] = rot[joints[n]];
+      ik.pole.reset();
+      StraightenBackwardKnee(sk, plan, f, pos, ori, rot, &ik);
       Result<core::LimbIkResult> solved = core::LimbIk(sk, plan.chain, plan.goal[f], rot, trans, ik);
       if (!solved.ok()) return solved.error();
       if (solved->bend_axis_b.squaredNorm() > 0) ik.previous_bend_axis_b = solved->bend_axis_b;

@@ -13,7 +13,9 @@
 #include "core/locomotion_generator.h"
 #include "core/rotation.h"
 #include "core/travel.h"
+#include "graph/graph_builder.h"
 #include "graph/motion_quality.h"
+#include "test_data.h"
 
 namespace mg::graph {
 namespace {
@@ -387,6 +389,82 @@ TEST_F(WalkRendererTest, RejectsBadInput) {
   auto r4 = RenderWalk(g, none, RenderOptions{});
   ASSERT_TRUE(r4.ok());
   EXPECT_EQ(r4->num_frames(), 0);
+}
+
+// Real clips: a graph on six CMU walks (default build parameters), walks that take
+// a transition at every other node.
+class CmuWalkRender : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    std::vector<std::filesystem::path> files;
+    for (const char* n : {"07_01", "07_02", "07_03", "07_04", "07_05", "07_06"}) {
+      const auto p = test::DataDir() / "cmu" / (std::string(n) + ".bvh");
+      if (std::filesystem::exists(p)) files.push_back(p);
+    }
+    if (files.size() < 6) return;
+    auto out = BuildGraphFromFiles(files, BuildParams{});
+    if (out.ok()) graph_ = new MotionGraphPtr(out->graph);
+    else error_ = new std::string(out.error().message);
+  }
+  static void TearDownTestSuite() {
+    delete graph_;
+    delete error_;
+    graph_ = nullptr;
+    error_ = nullptr;
+  }
+  void SetUp() override {
+    if (error_) FAIL() << *error_;
+    if (!graph_) GTEST_SKIP() << "cmu walks not found under " << test::DataDir();
+  }
+  static const MotionGraph& graph() { return **graph_; }
+  static MotionGraphPtr* graph_;
+  static std::string* error_;
+};
+MotionGraphPtr* CmuWalkRender::graph_ = nullptr;
+std::string* CmuWalkRender::error_ = nullptr;
+
+TEST_F(CmuWalkRender, TrajectoryJumpsAccelerationSkateAndBvh) {
+  const MotionGraph& g = graph();
+  const MotionDatabase& db = g.database();
+  const Walk w = MakeWalk(g, 40, 2, core::FloorTransform{1.0, 50.0, -20.0});
+  ASSERT_GE(CountTransitions(g, w), 8);
+  RenderOptions raw;
+  raw.foot_cleanup = false;
+  auto plain = RenderWalk(g, w, raw);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  // The travel joint follows the walk's floor samples exactly.
+  const std::vector<FloorSample> expected = WalkFloorSamples(g, w);
+  const core::FloorTrajectory got = core::ComputeFloorTrajectory(*plain, db.travel);
+  ASSERT_EQ(got.position.size(), expected.size());
+  double worst = 0;
+  for (size_t f = 0; f < expected.size(); ++f) worst = std::max(worst, (got.position[f] - expected[f].position).norm());
+  EXPECT_LT(worst, 1e-9 * db.skeleton->CharacteristicLength());
+
+  auto cleaned = RenderWalkDetailed(g, w, RenderOptions{});
+  ASSERT_TRUE(cleaned.ok()) << cleaned.error().message;
+  const core::Motion& out = cleaned->motion;
+  std::vector<const core::Motion*> sources;
+  for (const auto& c : db.clips) sources.push_back(&c);
+  const FloorJump src_jump = MeasureFloorJump(sources, db.travel);
+  const Acceleration src_acc = MeasureJointAcceleration(sources);
+  const FootSkate src_skate = MeasureFootSkate(sources);
+  for (const core::Motion* m : std::vector<const core::Motion*>{&*plain, &out}) {
+    EXPECT_LE(MeasureFloorJump({m}, db.travel).max, src_jump.max * 1.02);
+    const Acceleration acc = MeasureJointAcceleration(*m);
+    EXPECT_LE(acc.max, src_acc.max) << "frame " << acc.max_frame << " joint " << acc.max_joint;
+  }
+  // Cleanup holds the feet the sources plant: the output skates less than without
+  // it and no more than the sources themselves.
+  const FootSkate skate_plain = MeasureFootSkate(*plain), skate = MeasureFootSkate(out);
+  EXPECT_LT(skate.mean, skate_plain.mean);
+  EXPECT_LE(skate.mean, src_skate.mean) << "plain " << skate_plain.mean;
+  EXPECT_GT(cleaned->cleanup.phases, 10);
+  // BVH round trip, same channel layout.
+  auto back = core::ParseBvh(core::FormatBvh(out), "synth.bvh");
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  ASSERT_EQ(back->num_frames(), out.num_frames());
+  EXPECT_LT(MaxPositionDifference(*back, out), 1e-4 * db.skeleton->CharacteristicLength());
+  for (int j = 0; j < out.num_joints(); ++j) EXPECT_EQ(back->skeleton().joint(j).channels, out.skeleton().joint(j).channels);
 }
 
 }  // namespace
