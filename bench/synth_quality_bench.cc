@@ -236,6 +236,14 @@ int Run(int argc, char** argv) {
                 q.path.final_distance / bl, q.skate.mean, plain_skate.mean, q.skate.p95, q.acceleration.max,
                 plain_acc.max, q.floor_jump.max);
     if (verbose) {
+      const core::FloorTrajectory tr = core::ComputeFloorTrajectory(out, db.travel);
+      if (!tr.position.empty())
+        std::fprintf(stderr, "%s: floor start (%.2f, %.2f) heading %.2f, end (%.2f, %.2f); report: progress %.3f, "
+                     "arc error mean %.3f bl (here: progress %.3f, arc mean %.3f bl), %zu warnings%s%s\n",
+                     p.name.c_str(), tr.position.front().x(), tr.position.front().y(), tr.heading.front(),
+                     tr.position.back().x(), tr.position.back().y(), res->report.progress, res->report.path_error_mean_bh, q.path.progress, q.path.arc_mean / bl,
+                     res->report.warnings.size(), res->report.warnings.empty() ? "" : ": ",
+                     res->report.warnings.empty() ? "" : res->report.warnings.front().c_str());
       const graph::Acceleration& a = q.acceleration;
       std::fprintf(stderr, "%s: max accel %.0f at frame %d joint %s; without cleanup %.0f at frame %d joint %s\n",
                    p.name.c_str(), a.max, a.max_frame, a.max_joint >= 0 ? db.skeleton->joint(a.max_joint).name.c_str() : "-",
