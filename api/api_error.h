@@ -9,8 +9,8 @@
 //   kCancelled                -> 503 (stopped by shutdown / cancellation)
 //   kIo, kCorrupt, kInternal  -> 500
 // HTTP-only conditions have their own codes: 401 "unauthenticated", 404
-// "not_found" (no such route), 409 "building" (graph still building), 409
-// "already_exists", 413 "payload_too_large", 500 "internal".
+// "not_found" (no such route), 409 "building" (graph still building), 413
+// "payload_too_large", 500 "internal".
 #pragma once
 
 #include <string>

@@ -28,7 +28,7 @@ constexpr const char* kDocument = R"json(
         "type": "object",
         "required": ["error"],
         "properties": {"error": {"type": "object", "required": ["code", "message"], "properties": {
-          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, payload_too_large, building, already_exists, failed_precondition, unsatisfiable, cancelled, io_error, corrupt, internal"},
+          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, payload_too_large, building, failed_precondition, unsatisfiable, cancelled, io_error, corrupt, internal"},
           "message": {"type": "string", "example": "path: expected at least 2 points, got 1"}}}}
       },
       "Hygiene": {
@@ -198,7 +198,7 @@ constexpr const char* kDocument = R"json(
               "X-Mograph-Deadline-Ms": {"schema": {"type": "integer"}}
             },
             "content": {
-              "application/octet-stream": {"schema": {"type": "string", "description": "BVH text"}},
+              "text/plain": {"schema": {"type": "string", "description": "BVH text"}},
               "application/json": {"schema": {"type": "object", "properties": {"bvh": {"type": "string"}, "report": {"$ref": "#/components/schemas/SynthesisReport"}}}}
             }
           },

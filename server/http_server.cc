@@ -164,6 +164,13 @@ void HttpServer::Impl::Configure() {
   const int n = threads;
   http.new_task_queue = [n] { return new httplib::ThreadPool(static_cast<size_t>(n)); };
   http.set_payload_max_length(options.max_body_bytes);
+  // httplib's default also sets SO_REUSEPORT, which lets a second server bind the
+  // same port silently and share its connections; keep only SO_REUSEADDR so that
+  // "address in use" is reported.
+  http.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   http.set_keep_alive_max_count(100);
 
   if (!options.cors_origin.empty()) {
@@ -176,10 +183,18 @@ void HttpServer::Impl::Configure() {
     http.set_default_headers(headers);
   }
 
-  http.set_pre_routing_handler([](const httplib::Request&, httplib::Response&) {
+  http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response&) {
     t_request.route = nullptr;
     t_request.started = true;
     t_request.start = std::chrono::steady_clock::now();
+    // Bodies here are BVH text or JSON, whatever the client labels them. `curl -d` /
+    // `--data-binary` label them application/x-www-form-urlencoded, which httplib
+    // caps at 8 KB (413) and parses into query parameters. Relabel before the body is
+    // read: the Request is httplib's own non-const object, handed out as const.
+    auto& headers = const_cast<httplib::Request&>(req).headers;
+    const auto ct = headers.find("Content-Type");
+    if (ct != headers.end() && ct->second.rfind("application/x-www-form-urlencoded", 0) == 0)
+      ct->second = "application/octet-stream";
     return httplib::Server::HandlerResponse::Unhandled;
   });
 

@@ -89,5 +89,20 @@ TEST_F(HttpAuthTest, CorsOriginAndPreflight) {
   EXPECT_NE(r->get_header_value("Access-Control-Allow-Headers").find("Authorization"), std::string::npos);
 }
 
+TEST_F(HttpAuthTest, PortInUseIsAnError) {
+  ServerOptions options;
+  options.host = "127.0.0.1";
+  options.port = server_->port();
+  options.service.data_dir = test::TempDir() / "http_auth_second";
+  options.service.default_graph = false;
+  options.service.log = [](std::string_view) {};
+  auto second = HttpServer::Create(options);
+  ASSERT_TRUE(second.ok());
+  auto port = (*second)->Bind();
+  ASSERT_FALSE(port.ok());
+  EXPECT_NE(port.error().message.find("cannot bind 127.0.0.1:" + std::to_string(server_->port())), std::string::npos)
+      << port.error().message;
+}
+
 }  // namespace
 }  // namespace mg::server

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <latch>
 #include <thread>
 
 #include "api/names.h"
@@ -72,7 +73,15 @@ TEST_F(HttpServerTest, MetricsCountRequestsByRouteAndStatus) {
   auto c = server_->Client();
   ASSERT_TRUE(c->Get("/healthz"));
   ASSERT_TRUE(c->Get("/v1/clips/zzzzzzzzzzzz"));
+  // A request is counted by the access logger right after its response is written,
+  // possibly on another server thread: poll briefly.
+  const std::string not_found_line =
+      "mograph_http_requests_total{method=\"GET\",route=\"/v1/clips/{id}\",status=\"404\"}";
   auto r = c->Get("/metrics");
+  for (int i = 0; i < 100 && r && r->body.find(not_found_line) == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    r = c->Get("/metrics");
+  }
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);
   EXPECT_EQ(r->get_header_value("Content-Type").rfind("text/plain", 0), 0u);
@@ -145,6 +154,20 @@ TEST_F(HttpServerTest, ClipLifecycle) {
   ExpectError(c->Get(("/v1/clips/" + id).c_str()), 404, "not_found");
   ExpectError(c->Get(("/v1/clips/" + id + "/bvh").c_str()), 404, "not_found");
   ExpectError(c->Delete(("/v1/clips/" + id).c_str()), 404, "not_found");
+}
+
+TEST_F(HttpServerTest, FormEncodedLabelIsIgnored) {
+  // What `curl --data-binary @clip.bvh` sends: a large body labelled form-urlencoded.
+  const std::string bvh = GeneratedBvh("curl_upload", 0, 8);
+  ASSERT_GT(bvh.size(), 8192u);
+  auto r = server_->Client()->Post("/v1/clips?name=curl_upload", bvh, "application/x-www-form-urlencoded");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 201) << r->body;
+  EXPECT_EQ(JsonOf(r)["name"], "curl_upload");
+  r = server_->Client()->Post("/v1/graphs/default/synthesize", R"({"path":[[0,0],[200,0]]})",
+                              "application/x-www-form-urlencoded");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
 }
 
 TEST_F(HttpServerTest, BadBvhNamesTheLine) {
@@ -370,12 +393,11 @@ TEST_F(HttpServerTest, ParallelSynthesizeMatchesSequential) {
   std::vector<std::string> got(kThreads);
   std::vector<int> status(kThreads, 0);
   std::vector<std::thread> threads;
-  std::atomic<int> ready{0};
+  std::latch ready(kThreads);  // blocking, not spinning: spinners would starve the server on 2 cores
   for (int t = 0; t < kThreads; ++t) {
     threads.emplace_back([&, t] {
       auto client = server_->Client();
-      ready.fetch_add(1);
-      while (ready.load() < kThreads) std::this_thread::yield();  // fire together
+      ready.arrive_and_wait();  // fire together
       auto r = client->Post("/v1/graphs/default/synthesize", bodies[t % bodies.size()], "application/json");
       if (r) {
         status[t] = r->status;
