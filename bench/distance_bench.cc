@@ -120,6 +120,22 @@ void BM_FastPath(benchmark::State& state) {
   state.counters["MAC/pair"] = 5.0 * s->cloud.num_points() + 5.0 * kWindow;
 }
 
+// Tile height: rows per ComputeBlock call (the finder uses 64 + 2 halo rows).
+void BM_FastPathTileRows(benchmark::State& state) {
+  const Subset* s = GetSubset(0);
+  if (!s) return state.SkipWithError("no data");
+  const int n = s->cloud.num_frames, rows = static_cast<int>(state.range(0));
+  graph::DistanceKernel::Workspace ws;
+  std::vector<float> out(static_cast<size_t>(rows) * n);
+  for (auto _ : state) {
+    for (int r0 = 0; r0 < kRows; r0 += rows) {
+      s->kernel->ComputeBlock(r0, r0 + rows, 0, n, out.data(), n, &ws);
+      benchmark::DoNotOptimize(out.data());
+    }
+  }
+  SetRate(state, *s, static_cast<double>(kRows) * n);
+}
+
 void BM_GemmOnly(benchmark::State& state) {
   const Subset* s = GetSubset(static_cast<int>(state.range(0)));
   if (!s) return state.SkipWithError("no data");
@@ -230,6 +246,7 @@ void Sizes(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_FastPath)->Apply(Sizes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastPathTileRows)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_GemmOnly)->Apply(Sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EigenGemmWide)->Apply(Sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PairFloat)->Apply(Sizes)->Unit(benchmark::kMillisecond);

@@ -20,9 +20,10 @@
 // travel joint. Source figures: the same metrics pooled over every database clip.
 //
 // Graph: $MOGRAPH_GRAPH or --graph FILE (a saved graph, graph_file.h), else
-// built from $MOGRAPH_DATA/cmu (--data DIR) with default BuildParams (timed).
+// built from $MOGRAPH_DATA/cmu (--data DIR; --set SUBDIR for another folder, e.g.
+// cmu_daz with --units-per-metre 100) with default BuildParams (timed).
 //
-// Run:  build/bench/synth_quality_bench [--graph FILE] [--data DIR] [--deadline-ms N]
+// Run:  build/bench/synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N]
 //                                       [--units-per-metre U] [--save FILE] [--verbose]
 // (--verbose: where each output's acceleration peak is, and the walk around it, on stderr)
 // Prints a Markdown table (the one in docs/quality.md) and exits 0 when every
@@ -102,7 +103,7 @@ double PolylineLength(const std::vector<Vector2d>& p) {
 const char* Check(bool ok) { return ok ? "yes" : "**no**"; }
 
 int Run(int argc, char** argv) {
-  std::string graph_file, save_file;
+  std::string graph_file, save_file, set = "cmu";
   std::filesystem::path data;
   int deadline_ms = -1;
   double upm = 17.73;
@@ -121,13 +122,14 @@ int Run(int argc, char** argv) {
     };
     if (a == "--graph") graph_file = next();
     else if (a == "--data") data = next();
+    else if (a == "--set") set = next();
     else if (a == "--save") save_file = next();
     else if (a == "--deadline-ms") deadline_ms = std::atoi(next().c_str());
     else if (a == "--units-per-metre") upm = std::atof(next().c_str());
     else if (a == "--verbose") verbose = true;
     else {
       std::fprintf(stderr,
-                   "usage: synth_quality_bench [--graph FILE] [--data DIR] [--deadline-ms N] "
+                   "usage: synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N] "
                    "[--units-per-metre U] [--save FILE] [--verbose]\n");
       return 2;
     }
@@ -151,13 +153,13 @@ int Run(int argc, char** argv) {
     graph_origin = "loaded from " + graph_file;
   } else {
     graph::BuildParams params;
-    auto built = graph::BuildGraphFromFiles({data / "cmu"}, params);
+    auto built = graph::BuildGraphFromFiles({data / set}, params);
     if (!built.ok()) {
       std::fprintf(stderr, "synth_quality_bench: %s (set MOGRAPH_DATA or --graph)\n", built.error().message.c_str());
       return 1;
     }
     g = built->graph;
-    graph_origin = "built from " + (data / "cmu").string() + " with default BuildParams";
+    graph_origin = "built from " + (data / set).string() + " with default BuildParams";
     if (!save_file.empty()) {
       Status s = graph::SaveGraph(*g, params, built->report, save_file);
       if (!s.ok()) std::fprintf(stderr, "synth_quality_bench: --save: %s\n", s.error().message.c_str());

@@ -356,6 +356,7 @@ class Searcher {
     BuildReach(H);
     tolerance_ = H * (opt.tolerance_bl * cx_.bl) * (opt.tolerance_bl * cx_.bl);
     relative_tolerance_ = std::clamp(opt.relative_tolerance, 0.0, 0.5);
+    beam_ = opt.mode == SearchMode::kBranchAndBound ? std::max(0, opt.beam_width) : 0;
     merge_ = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
     cell_ = std::max(opt.merge_cell_bl, 1e-9) * cx_.bl;
     angle_cell_ = std::max(opt.merge_angle_rad, 1e-9);
@@ -376,6 +377,7 @@ class Searcher {
       if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
       ++out.stats.rounds;
       round_end_ = cur.frame + H - 1;
+      round_start_ = cur.frame;
       // Incumbents: greedy descent, and the previous best continued.
       best_ = kInf;
       best_edges_.clear();
@@ -539,11 +541,13 @@ class Searcher {
       // disk argument as Bound() at the reference speed.
       int seg = st.seg;
       const int n = static_cast<int>(std::min<double>(frames_left, H_));
-      for (int m = 1; m <= n; ++m) {
+      const int stride = std::max(1, (n + 15) / 16);
+      for (int m0 = 1; m0 <= n; m0 += stride) {
+        const int m = std::min(m0 + stride - 1, n);
         const double s = cx_.v_ref * m;
         const double r = (cx_.pb.path.At(std::min(st.la + s, cx_.L), &seg) - st.p).norm() - s;
         if (r <= 0) break;
-        t += r * r;
+        t += (m - m0 + 1) * r * r;
       }
     }
     for (size_t k = st.loc; k < cx_.locs.size(); ++k) {
@@ -609,12 +613,17 @@ class Searcher {
       // frame the character is within s of p there, and the reference point is
       // P(a + s), so d >= |P(a + s) - p| - s, which does not grow with s; s is at
       // most base + R[m] on frame f + m.
+      // r(m) does not grow with m, so blocks of `stride` frames each count the
+      // value at their last frame (at most 16 evaluations; still a lower bound).
       int seg = st.seg;
-      for (int m = 0; m < counted && m <= M_; ++m) {
+      const int n = std::min(counted, M_ + 1);
+      const int stride = std::max(1, (n + 15) / 16);
+      for (int m0 = 0; m0 < n; m0 += stride) {
+        const int m = std::min(m0 + stride, n) - 1;
         const double s = base + R[m];
         const double r = (cx_.pb.path.At(std::min(st.la + s, cx_.L), &seg) - st.p).norm() - s;
         if (r <= 0) break;
-        t += r * r;
+        t += (m - m0 + 1) * r * r;
       }
     }
     for (size_t i = st.loc; i < cx_.locs.size(); ++i) {
@@ -711,6 +720,7 @@ class Searcher {
     double g;
     int parent, edge;
     uint64_t key;
+    double bound = 0;
   };
   struct QItem {
     double bound, g;
@@ -726,17 +736,35 @@ class Searcher {
   double Threshold() const { return best_ * (1 + 1e-9 - relative_tolerance_) - tolerance_; }
 
   void AStar(const State& root) {
+    per_frame_.assign(round_end_ - round_start_ + 2, 0);
     arena_.clear();
     heap_.clear();
+    bheap_.clear();
+    closed_.clear();
     arena_.push_back({root, 0, -1, -1, 0});
+    closed_.push_back(0);
     heap_.push_back({0, 0, 0, 0});
+    bheap_.push_back({0, 0, 0, 0});
     std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
     while (!heap_.empty()) {
+      // Proof of optimality: the smallest bound still open.
+      while (!bheap_.empty() && closed_[bheap_.front().id]) {
+        std::pop_heap(bheap_.begin(), bheap_.end());
+        bheap_.pop_back();
+      }
+      if (bheap_.empty() || bheap_.front().bound > Threshold()) break;
       std::pop_heap(heap_.begin(), heap_.end());
       const QItem it = heap_.back();
       heap_.pop_back();
-      if (it.bound > Threshold()) break;
+      closed_[it.id] = 1;
+      if (arena_[it.id].bound > Threshold()) continue;
       if (merge_ && it.id > 0 && table_.Get(arena_[it.id].key) < arena_[it.id].g) continue;  // beaten since pushed
+      if (beam_ > 0) {
+        // At most beam_ expansions per output frame: the best-bounded prefixes that reach it.
+        int& n = per_frame_[std::clamp(arena_[it.id].st.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1)];
+        if (n >= beam_) continue;
+        ++n;
+      }
       ++expanded_;
       CheckLimits();
       if (stop_) break;
@@ -764,9 +792,13 @@ class Searcher {
           stop_ = stop_by_budget_ = true;
           break;
         }
-        arena_.push_back({c.st, c.g, it.id, c.edge, key});
-        heap_.push_back({c.bound, c.g, c.tie, static_cast<int>(arena_.size() - 1)});
+        const int id = static_cast<int>(arena_.size());
+        arena_.push_back({c.st, c.g, it.id, c.edge, key, c.bound});
+        closed_.push_back(0);
+        heap_.push_back({c.bound, c.g, c.tie, id});
         std::push_heap(heap_.begin(), heap_.end());
+        bheap_.push_back({c.bound, c.g, c.tie, id});
+        std::push_heap(bheap_.begin(), bheap_.end());
       }
       if (stop_) break;
     }
@@ -809,7 +841,11 @@ class Searcher {
   std::deque<std::vector<Child>> kids_;  // per depth; a deque keeps references stable while it grows
   static constexpr size_t kMaxOpen = size_t(1) << 20;  // prefixes kept per round (~160 MB at most)
   std::vector<Open> arena_;
-  std::vector<QItem> heap_;
+  std::vector<QItem> heap_, bheap_;  // by visiting order / by bound (lazy deletion via closed_)
+  std::vector<char> closed_;
+  int round_start_ = 0;
+  int beam_ = 0;
+  std::vector<int> per_frame_;
   std::vector<float> reach_;
   int M_ = 0, H_ = 1;
   double v_sustained_ = 1;

@@ -190,6 +190,12 @@ struct PathSearchOptions {
   // An approximation; 0 turns it off (then the search is exact up to tolerance_bl).
   double merge_cell_bl = 0.02;
   double merge_angle_rad = 0.035;
+  // Beam (kBranchAndBound only): at most beam_width prefixes are expanded per
+  // output frame of a round - the best-bounded ones, since the search pops in
+  // bound order. Caps a round at beam_width * H expansions on dense graphs
+  // (nodes on nearly every frame), where the near-optimal band is too wide to
+  // prove; an approximation, 0 = off (exact within the tolerances).
+  int beam_width = 64;
 };
 
 struct SearchOutcome {

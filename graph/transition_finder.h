@@ -33,8 +33,11 @@
 // (distance_kernel.h): memory O(N x tile), never N x N; tiles run on
 // num_threads threads and results are merged in tile order (identical for any
 // thread count). kCandidates (large databases): FLANN k-nearest neighbours of
-// heading- and position-invariant window features (see BuildWindowFeatures),
-// the exact distance on those pairs only, then local minima: every evaluated
+// heading- and position-invariant window features (see BuildWindowFeatures,
+// projected on their principal components; one deterministic k-d tree that reads
+// the row-major float matrix in place), the knn nearest non-trivial windows of
+// every window, the exact distance (float kernel) on those pairs only, then local
+// minima: every evaluated
 // pair below the cap that is no larger than its *evaluated* neighbours starts a
 // steepest descent on the exact distance (evaluating the 8 neighbours of each
 // step), which ends in a true local minimum of the full matrix by the definition
@@ -89,9 +92,14 @@ struct DistanceImage {
 };
 
 // How candidate-mode features were normalised (stored so the same mapping can be
-// reproduced): feature = (raw - offset) * scale, per dimension.
+// reproduced): feature = (raw - offset) * scale, per dimension; FLANN then searches
+// feature * projection (principal components holding >= 99 % of the variance,
+// at most 40 of them).
 struct FeatureNormalisation {
-  std::vector<float> offset, scale;
+  std::vector<float> offset, scale;  // per raw dimension (6 P)
+  std::vector<float> projection;     // 6 P x projected_dims, column-major
+  int projected_dims = 0;
+  double projected_energy = 0;       // share of the feature variance kept
 };
 
 struct TransitionFinderResult {

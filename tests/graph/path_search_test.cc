@@ -125,6 +125,7 @@ PathSearchOptions ExactOptions() {
   o.tolerance_bl = 0;
   o.relative_tolerance = 0;
   o.merge_cell_bl = 0;
+  o.beam_width = 0;
   o.deadline_ms = 0;
   o.max_expansions = 0;
   return o;

@@ -418,7 +418,21 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
   ASSERT_TRUE(features.ok());
   EXPECT_EQ(features->data.cols(), 6 * cloud->num_points());
   EXPECT_EQ(static_cast<size_t>(features->data.rows()), features->windows.size());
-  EXPECT_EQ(cand->feature_normalisation.scale.size(), static_cast<size_t>(features->data.cols()));
+  const FeatureNormalisation& norm = cand->feature_normalisation;
+  EXPECT_EQ(norm.scale.size(), static_cast<size_t>(features->data.cols()));
+  EXPECT_EQ(norm.offset.size(), static_cast<size_t>(features->data.cols()));
+  EXPECT_GT(norm.projected_dims, 0);
+  EXPECT_LE(norm.projected_dims, 40);
+  EXPECT_EQ(norm.projection.size(), static_cast<size_t>(features->data.cols()) * norm.projected_dims);
+  EXPECT_TRUE(norm.projected_energy >= 0.99 || norm.projected_dims == 40) << norm.projected_energy;
+  // Deterministic: the same candidates again.
+  auto again = FindTransitions(*db, p);
+  ASSERT_TRUE(again.ok());
+  ASSERT_EQ(again->candidates.size(), cand->candidates.size());
+  for (size_t i = 0; i < again->candidates.size(); ++i) {
+    EXPECT_EQ(again->candidates[i].from_frame, cand->candidates[i].from_frame);
+    EXPECT_EQ(again->candidates[i].to_frame, cand->candidates[i].to_frame);
+  }
 }
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
