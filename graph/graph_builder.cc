@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -160,6 +161,64 @@ void ParallelFor(size_t n, const std::atomic<bool>* cancel, const F& f, const st
 }
 
 }  // namespace
+
+AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
+                                    const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
+                                    double first_stage, int window_frames) {
+  // Thresholds worth trying: just above each distinct minimum cost >= first_stage
+  // (the set kept at c is {minimum_cost < c}), in increasing order.
+  std::vector<float> levels;
+  for (float c : minimum_cost)
+    if (c >= first_stage && c < kAutoThresholdMax) levels.push_back(c);
+  std::sort(levels.begin(), levels.end());
+  levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+  auto above = [](float c) { return static_cast<double>(std::nextafter(c, std::numeric_limits<float>::infinity())); };
+  GraphAssemblyOptions go;
+  go.window_frames = window_frames;
+  int builds = 0;
+  auto share_at = [&](double t) {
+    std::vector<Transition> subset;
+    for (size_t i = 0; i < candidates.size(); ++i)
+      if (minimum_cost[i] < t) subset.push_back(candidates[i]);
+    ++builds;
+    auto g = MotionGraph::Build(database, std::move(subset), go);
+    return g.ok() ? g.value()->stats().scc_share : 0.0;
+  };
+  AutoThreshold out;
+  const double s0 = share_at(first_stage);
+  if (s0 >= kAutoSccShare) {
+    out.threshold = first_stage;
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames >= " + Fmt(100 * kAutoSccShare, 3) +
+                      " %: kept";
+    return out;
+  }
+  const double s_max = levels.empty() ? s0 : share_at(above(levels.back()));
+  if (s_max < kAutoSccShare) {
+    out.threshold = kAutoThresholdMax;
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames, still " + Fmt(100 * s_max, 3) +
+                      " % (< " + Fmt(100 * kAutoSccShare, 3) + " %) with every transition below the cap: raised to the cap " +
+                      Fmt(kAutoThresholdMax);
+    return out;
+  }
+  // Bisection for the first level whose share reaches the target (share grows with the level).
+  size_t lo = 0, hi = levels.size() - 1;  // answer in [lo, hi]; levels[hi] reaches it
+  double s_hi = s_max;
+  while (lo < hi) {
+    const size_t mid = lo + (hi - lo) / 2;
+    const double s = share_at(above(levels[mid]));
+    if (s >= kAutoSccShare) {
+      hi = mid;
+      s_hi = s;
+    } else {
+      lo = mid + 1;
+    }
+  }
+  out.threshold = above(levels[hi]);
+  out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * kAutoSccShare, 3) +
+                    " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * kAutoSccShare, 3) +
+                    " %: " + Fmt(100 * s_hi, 3) + " %; " + std::to_string(builds) + " trial graphs)";
+  return out;
+}
 
 Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<ClipSource> sources,
                                const BuildParams& params, const BuildProgress& progress,
@@ -414,6 +473,10 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
   tp.knn = params.knn;
   tp.image_size = params.image_size;
   tp.num_threads = HardwareThreads();
+  tp.refine_auto_threshold = [&](const std::vector<Transition>& below_cap, const std::vector<float>& minimum_cost,
+                                 double first_stage) {
+    return ConnectivityThreshold(db, below_cap, minimum_cost, first_stage, k);
+  };
   auto found = FindTransitions(*db, tp, [&](double f) { stage.Progress(f); }, cancel);
   if (!found.ok()) {
     if (found.error().code == ErrorCode::kCancelled) return found.error();

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -57,6 +58,23 @@ Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<Clip
 // no file is found.
 Result<std::vector<core::Motion>> LoadClips(const std::vector<std::filesystem::path>& files_or_dirs,
                                             std::vector<ClipSource>* sources);
+
+// The automatic threshold's second stage (TransitionFinderParams::refine_auto_threshold):
+// the density rule alone (ResolveAutoThreshold) can leave most of a database outside
+// the largest strongly connected component, i.e. unreachable by any search: on the
+// shared CMU set it keeps 14 % of the frames, and searched walks then crawl along on
+// the few slow clips that happen to connect. So the threshold is raised, if needed,
+// to the smallest one at which the largest SCC holds kAutoSccShare of the frames:
+//   t = min { c >= first_stage : scc_share(transitions costing < c) >= kAutoSccShare },
+// searched over the candidates' own costs (bisection: the largest SCC only grows as
+// transitions are added), and kAutoThresholdMax when even that is not enough.
+// Unit- and skeleton-free like the first stage; the description says what it found.
+// candidates / minimum_cost: as refine_auto_threshold receives them (a transition
+// is in at threshold c when its minimum_cost < c).
+inline constexpr double kAutoSccShare = 0.5;
+AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
+                                    const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
+                                    double first_stage, int window_frames);
 
 // LoadClips + BuildGraph.
 Result<BuildOutput> BuildGraphFromFiles(const std::vector<std::filesystem::path>& files_or_dirs,

@@ -414,6 +414,13 @@ Status ValidateParams(const MotionDatabase& db, const TransitionFinderParams& p)
   return Status::Ok();
 }
 
+bool TransitionLess(const Transition& x, const Transition& y) {
+  if (x.from_clip != y.from_clip) return x.from_clip < y.from_clip;
+  if (x.from_frame != y.from_frame) return x.from_frame < y.from_frame;
+  if (x.to_clip != y.to_clip) return x.to_clip < y.to_clip;
+  return x.to_frame < y.to_frame;
+}
+
 std::string Format(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.4g", v);
@@ -548,6 +555,7 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
   std::vector<float> costs(minima.size());
   for (size_t i = 0; i < minima.size(); ++i) costs[i] = static_cast<float>(std::sqrt(minima[i].d) / ctx.length);
   result.local_minima = static_cast<int>(minima.size());
+  const bool refine = !params.threshold && params.refine_auto_threshold;
   if (params.threshold) {
     result.threshold_used = *params.threshold;
     result.threshold_mode = "fixed";
@@ -556,20 +564,23 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
     result.threshold_used = at.threshold;
     result.threshold_mode = std::move(at.description);
   }
-  result.threshold_used_units = result.threshold_used * ctx.length;
 
-  // Filter, both directions, exact cost and alignment from the reference.
+  // Filter (contact rule), both directions, exact cost and alignment from the
+  // reference. With a second auto stage, everything below the cap first.
+  const double select_below = refine ? std::max(result.threshold_used, kAutoThresholdMax) : result.threshold_used;
   const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
   const int k = ctx.k;
   auto clip_frames = [&](int c) { return ctx.cloud.clip_offset[c + 1] - ctx.cloud.clip_offset[c]; };
+  std::vector<Transition> selected;
+  std::vector<float> selected_minimum_cost;  // per selected transition: its minimum's cost
+  std::vector<float> dropped_costs;          // minima dropped by the contact rule
   for (size_t i = 0; i < minima.size(); ++i) {
-    if (!(costs[i] < result.threshold_used)) continue;
-    ++result.minima_below_threshold;
+    if (!(costs[i] < select_below)) continue;
     const int a = minima[i].a, b = minima[i].b;
     if (check_contacts) {
       const auto& mask = params.contact_mask;
       if (mask[a] != mask[b] || mask[a + k - 1] != mask[b + k - 1]) {
-        ++result.dropped_by_contacts;
+        dropped_costs.push_back(costs[i]);
         continue;
       }
     }
@@ -588,15 +599,33 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
       t.to_frame = j_local;
       t.cost = static_cast<float>(ref->cost);
       t.align = ref->align;
-      result.candidates.push_back(t);
+      selected.push_back(t);
+      selected_minimum_cost.push_back(costs[i]);
     }
   }
-  std::sort(result.candidates.begin(), result.candidates.end(), [](const Transition& x, const Transition& y) {
-    if (x.from_clip != y.from_clip) return x.from_clip < y.from_clip;
-    if (x.from_frame != y.from_frame) return x.from_frame < y.from_frame;
-    if (x.to_clip != y.to_clip) return x.to_clip < y.to_clip;
-    return x.to_frame < y.to_frame;
-  });
+  if (refine) {
+    std::vector<size_t> order(selected.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return TransitionLess(selected[x], selected[y]); });
+    std::vector<Transition> sorted;
+    std::vector<float> sorted_cost;
+    for (size_t i : order) {
+      sorted.push_back(selected[i]);
+      sorted_cost.push_back(selected_minimum_cost[i]);
+    }
+    selected.swap(sorted);
+    selected_minimum_cost.swap(sorted_cost);
+    AutoThreshold second = params.refine_auto_threshold(selected, selected_minimum_cost, result.threshold_used);
+    const double t = std::clamp(second.threshold, result.threshold_used, std::max(result.threshold_used, kAutoThresholdMax));
+    result.threshold_mode += "; " + second.description;
+    result.threshold_used = t;
+  }
+  for (size_t i = 0; i < selected.size(); ++i)
+    if (selected_minimum_cost[i] < result.threshold_used) result.candidates.push_back(selected[i]);
+  for (float c : costs) result.minima_below_threshold += c < result.threshold_used;
+  for (float c : dropped_costs) result.dropped_by_contacts += c < result.threshold_used;
+  result.threshold_used_units = result.threshold_used * ctx.length;
+  std::stable_sort(result.candidates.begin(), result.candidates.end(), TransitionLess);
   if (progress) progress(1.0);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

@@ -67,6 +67,11 @@ namespace mg::graph {
 // (about 6 cm for a 1.75 m body).
 inline constexpr double kDefaultRelativeThreshold = 0.035;
 
+struct AutoThreshold {
+  double threshold = 0;
+  std::string description;  // "auto: ..." with the numbers
+};
+
 struct TransitionFinderParams {
   int window_frames = 10;              // k, ~1/3 s at the working rate (caller converts seconds)
   std::optional<double> threshold;     // relative cost (see above); nullopt = automatic
@@ -78,6 +83,17 @@ struct TransitionFinderParams {
   int exclude_diagonal_frames = -1;    // same-clip pairs with |a - b| < this are trivial (a = i, b = j - k + 1); -1 = window_frames
   int image_size = 1024;               // down-sampled distance image side (0 = none)
   int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
+  // Automatic mode only (threshold == nullopt): a second stage of the rule. Called once
+  // with every transition whose minimum costs less than kAutoThresholdMax (contact rule
+  // applied, sorted like TransitionFinderResult::candidates), the cost of each one's
+  // local minimum (what the threshold is compared with: a transition is kept when
+  // minimum_cost < threshold) and the first stage's threshold (ResolveAutoThreshold);
+  // returns the threshold to use (clamped to [first stage, kAutoThresholdMax]) and a
+  // sentence saying why. The graph builder uses it to look at the connectivity of the
+  // graph each threshold would give.
+  std::function<AutoThreshold(const std::vector<Transition>& below_cap, const std::vector<float>& minimum_cost,
+                              double first_stage)>
+      refine_auto_threshold;
 };
 
 // Min-pooled relative cost over window starts: pixel (r, c) covers rows
@@ -136,10 +152,6 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
 inline constexpr double kAutoThresholdMin = 0.02;
 inline constexpr double kAutoThresholdMax = 0.06;
 inline constexpr double kAutoTransitionsPerFrame = 0.1;
-struct AutoThreshold {
-  double threshold = 0;
-  std::string description;  // "auto: ..." with the numbers
-};
 AutoThreshold ResolveAutoThreshold(std::vector<float> minima_costs, int num_frames);
 
 // Candidate-mode features of every valid window (PoseCloud::WindowInside), one row

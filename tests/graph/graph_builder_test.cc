@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <set>
@@ -311,6 +313,75 @@ TEST(GraphBuilderTest, TinyThresholdGivesNoUsableComponent) {
   EXPECT_NE(out.error().message.find("no usable strongly connected component"), std::string::npos)
       << out.error().message;
   EXPECT_NE(out.error().message.find("larger threshold"), std::string::npos) << out.error().message;
+}
+
+// The automatic threshold's second stage on the whole shared cmu/ set (87 clips of
+// 8 actors: walks, runs, dance, climbing): the density rule alone leaves most frames
+// outside the largest SCC, so the threshold is raised to the smallest candidate
+// level that puts half of the frames on it - and no smaller level would.
+TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
+  const auto dir = test::DataDir() / "cmu";
+  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no " << dir;
+  std::vector<ClipSource> sources;
+  auto clips = LoadClips({dir}, &sources);
+  ASSERT_TRUE(clips.ok()) << clips.error().message;
+  auto out = BuildGraph(clips.value(), sources, BuildParams{});
+  ASSERT_TRUE(out.ok()) << out.error().message;
+  const BuildReport& r = out->report;
+  std::printf("[ info ] cmu/ auto: %s; SCC share %.3f, %d transitions\n", r.threshold_mode.c_str(), r.scc_share,
+              r.transitions);
+  EXPECT_EQ(r.threshold_mode.rfind("auto:", 0), 0u) << r.threshold_mode;
+  ASSERT_NE(r.threshold_mode.find("raised to"), std::string::npos) << r.threshold_mode;
+  EXPECT_GE(r.scc_share, kAutoSccShare);
+  EXPECT_GT(r.threshold, kAutoThresholdMin);
+  EXPECT_LT(r.threshold, kAutoThresholdMax);
+  for (const Transition& t : out->graph->transitions()) EXPECT_LE(t.cost, r.threshold * 1.001);
+  // Minimal: a fixed threshold just below the chosen one connects less than half.
+  BuildParams below;
+  below.threshold = r.threshold * 0.995;
+  auto smaller = BuildGraph(std::move(clips).value(), sources, below);
+  ASSERT_TRUE(smaller.ok()) << smaller.error().message;
+  EXPECT_LT(smaller->report.scc_share, kAutoSccShare);
+  EXPECT_LT(smaller->report.transitions, r.transitions);
+}
+
+TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStageAndCapsTheHopeless) {
+  auto out = BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{});
+  ASSERT_TRUE(out.ok()) << out.error().message;
+  const MotionGraph& g = *out->graph;
+  const auto db = g.database_ptr();
+  // Nothing to connect with: the cap, and the description says so.
+  AutoThreshold none = ConnectivityThreshold(db, {}, {}, 0.03, g.window_frames());
+  EXPECT_DOUBLE_EQ(none.threshold, kAutoThresholdMax);
+  EXPECT_NE(none.description.find("raised to the cap"), std::string::npos) << none.description;
+  // The generated set's own transitions already connect it whole at their largest cost.
+  std::vector<float> costs;
+  float largest = 0;
+  for (const Transition& t : g.transitions()) {
+    costs.push_back(t.cost);
+    largest = std::max(largest, t.cost);
+  }
+  ASSERT_GE(g.stats().scc_share, kAutoSccShare);
+  AutoThreshold kept = ConnectivityThreshold(db, g.transitions(), costs, largest * 1.01, g.window_frames());
+  EXPECT_DOUBLE_EQ(kept.threshold, largest * 1.01);
+  EXPECT_NE(kept.description.find("kept"), std::string::npos) << kept.description;
+  // From a first stage that keeps nothing, the answer is the smallest level reaching the share.
+  AutoThreshold raised = ConnectivityThreshold(db, g.transitions(), costs, 0, g.window_frames());
+  EXPECT_LE(raised.threshold, largest * 1.0001);
+  std::vector<Transition> at, below;
+  for (size_t i = 0; i < costs.size(); ++i) {
+    if (costs[i] < raised.threshold) at.push_back(g.transitions()[i]);
+    if (costs[i] < std::nextafter(static_cast<float>(raised.threshold), 0.0f) - 1e-7f) below.push_back(g.transitions()[i]);
+  }
+  GraphAssemblyOptions go;
+  go.window_frames = g.window_frames();
+  auto g_at = MotionGraph::Build(db, at, go);
+  ASSERT_TRUE(g_at.ok()) << g_at.error().message;
+  EXPECT_GE(g_at.value()->stats().scc_share, kAutoSccShare);
+  auto g_below = MotionGraph::Build(db, below, go);
+  if (g_below.ok()) {
+    EXPECT_LT(g_below.value()->stats().scc_share, kAutoSccShare);
+  }
 }
 
 TEST(GraphBuilderTest, CancelStopsTheBuild) {
