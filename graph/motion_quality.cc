@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <optional>
 
@@ -48,8 +49,12 @@ struct Polyline {
     lo = std::max(lo, 0.0);
     hi = std::min(hi, length());
     double best_s = lo, best_d = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i + 1 < p.size(); ++i) {
-      if (s[i + 1] < lo || s[i] > hi) continue;
+    // First segment that can overlap [lo, hi]: the last point at or before lo.
+    size_t first = static_cast<size_t>(std::upper_bound(s.begin(), s.end(), lo) - s.begin());
+    first = first > 0 ? first - 1 : 0;
+    for (size_t i = first; i + 1 < p.size(); ++i) {
+      if (s[i] > hi) break;
+      if (s[i + 1] < lo) continue;
       const double len = s[i + 1] - s[i];
       double arc = s[i];
       if (len > 0) {
@@ -87,17 +92,85 @@ PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions
   const double L = line.length();
   out.path_length = L;
   const double bl = body_length > 0 ? body_length : 1.0;
-  const double window = 0.5 * bl;
-  double s = line.Project(positions[0], 0.0, L);
-  double travelled = 0;
-  double sum = 0, arc_sum = 0;
-  for (size_t f = 0; f < positions.size(); ++f) {
-    const Eigen::Vector2d& x = positions[f];
-    if (f > 0) {
-      const double step = (x - positions[f - 1]).norm();
-      travelled += step;
-      s = line.Project(x, s - step - window, s + step + window);
+  if (!(L > 0)) return out;
+
+  // Pieces [j h, (j + 1) h) of the polyline; h >= kPieceBl body lengths, and at
+  // most ~kMaxCells frame x piece cells (the back-pointers are 2 bytes each).
+  constexpr double kPieceBl = 0.05;
+  constexpr double kMaxCells = 8e6;
+  const int F = static_cast<int>(positions.size());
+  const double max_pieces = std::clamp(kMaxCells / F, 16.0, 65535.0);
+  const int M = std::max(1, static_cast<int>(std::ceil(std::min(L / (kPieceBl * bl), max_pieces))));
+  const double h = L / M;
+  // Each piece as straight sub-segments [a, b] (arc la..lb): one, or more where a
+  // corner falls inside the piece.
+  struct Sub {
+    Eigen::Vector2d a, b;
+    double la, lb;
+  };
+  std::vector<Sub> subs;
+  std::vector<int> first_sub(M + 1, 0);
+  for (int j = 0, seg = 0; j < M; ++j) {
+    first_sub[j] = static_cast<int>(subs.size());
+    const double lo = j * h, hi = j + 1 == M ? L : (j + 1) * h;
+    while (seg + 2 < static_cast<int>(line.p.size()) && line.s[seg + 1] <= lo) ++seg;
+    for (int i = seg; i + 1 < static_cast<int>(line.p.size()) && line.s[i] < hi; ++i) {
+      const double la = std::max(lo, line.s[i]), lb = std::min(hi, line.s[i + 1]);
+      if (lb < la) continue;
+      subs.push_back({line.At(la), line.At(lb), la, lb});
     }
+    if (static_cast<int>(subs.size()) == first_sub[j]) subs.push_back({line.At(lo), line.At(lo), lo, lo});
+  }
+  first_sub[M] = static_cast<int>(subs.size());
+  // Nearest point of piece j to x: (squared distance, arc length).
+  auto nearest = [&](const Eigen::Vector2d& x, int j) {
+    double best = std::numeric_limits<double>::infinity(), arc = 0;
+    for (int k = first_sub[j]; k < first_sub[j + 1]; ++k) {
+      const Sub& u = subs[k];
+      const Eigen::Vector2d ab = u.b - u.a;
+      const double len2 = ab.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((x - u.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      const double d = (x - (u.a + t * ab)).squaredNorm();
+      if (d < best) {
+        best = d;
+        arc = u.la + t * (u.lb - u.la);
+      }
+    }
+    return std::pair<double, double>(best, arc);
+  };
+  auto piece_arc = [&](const Eigen::Vector2d& x, int j) { return nearest(x, j).second; };
+  auto piece_dist = [&](const Eigen::Vector2d& x, int j) { return std::sqrt(nearest(x, j).first); };
+
+  // D(f, j) = d(x_f, piece j) + min_{j' <= j} D(f - 1, j'); back[f][j] = that j'.
+  std::vector<double> D(M), prev(M);
+  std::vector<uint16_t> back(static_cast<size_t>(F) * M);
+  for (int j = 0; j < M; ++j) D[j] = piece_dist(positions[0], j);
+  for (int f = 1; f < F; ++f) {
+    prev.swap(D);
+    double run = std::numeric_limits<double>::infinity();
+    int arg = 0;
+    uint16_t* bk = &back[static_cast<size_t>(f) * M];
+    for (int j = 0; j < M; ++j) {
+      if (prev[j] < run) {
+        run = prev[j];
+        arg = j;
+      }
+      bk[j] = static_cast<uint16_t>(arg);
+      D[j] = run + piece_dist(positions[f], j);
+    }
+  }
+  int j = static_cast<int>(std::min_element(D.begin(), D.end()) - D.begin());
+  std::vector<int> piece(F);
+  for (int f = F - 1; f >= 0; --f) {
+    piece[f] = j;
+    if (f > 0) j = back[static_cast<size_t>(f) * M + j];
+  }
+
+  double travelled = 0, sum = 0, arc_sum = 0, s = 0;
+  for (int f = 0; f < F; ++f) {
+    const Eigen::Vector2d& x = positions[f];
+    if (f > 0) travelled += (x - positions[f - 1]).norm();
+    s = piece_arc(x, piece[f]);
     const double d = (x - line.At(s)).norm();
     const double a = (x - line.At(std::min(travelled, L))).norm();
     sum += d;
@@ -105,12 +178,11 @@ PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions
     out.max = std::max(out.max, d);
     out.arc_max = std::max(out.arc_max, a);
   }
-  const double n = static_cast<double>(positions.size());
-  out.mean = sum / n;
-  out.arc_mean = arc_sum / n;
+  out.mean = sum / F;
+  out.arc_mean = arc_sum / F;
   out.mean_bl = out.mean / bl;
   out.max_bl = out.max / bl;
-  out.progress = L > 0 ? s / L : 0.0;
+  out.progress = s / L;
   out.final_distance = (positions.back() - path.back()).norm();
   return out;
 }

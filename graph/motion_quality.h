@@ -24,12 +24,17 @@ namespace mg::graph {
 // How a floor trajectory follows a floor polyline.
 //
 // Definitions. The polyline P(s) is parameterised by arc length s in [0, L].
-// Each frame's floor position x_f is projected on the polyline, tracked along
-// it: s_0 = argmin |x_0 - P(s)| over the whole polyline; then s_f = argmin
-// |x_f - P(s)| over s in [s_{f-1} - D_f, s_{f-1} + D_f], with
-// D_f = |x_f - x_{f-1}| + 0.5 body length. The tracking keeps a path that
-// comes back near itself (a closed circle ends where it starts) from jumping
-// between its ends. deviation_f = |x_f - P(s_f)|.
+// Each frame's floor position x_f is matched to a point P(s_f) with the matching
+// monotone along the path: s_f = argmin over s in piece j_f of |x_f - P(s)|, the
+// polyline cut into pieces of length h = L / M (about 0.05 body lengths; fewer
+// pieces for very long inputs, at most 8e6 frame x piece cells), and the
+// non-decreasing piece sequence j_0 <= j_1 <= ... chosen by dynamic programming
+// to minimise the summed distance. Monotone matching is what "follows the path"
+// means: a walk that cuts a sharp corner is matched to the leg it is on, even
+// where the path turns back towards where it came from (a plain nearest point
+// would stay on the first leg), and a closed path (a circle) ends at full
+// progress, not at its start. Within a piece s may step back, by < h.
+// deviation_f = |x_f - P(s_f)|.
 //   mean / max        : mean and largest deviation_f, file units
 //   progress          : s_last / L (0..1), how far along the path the clip ends
 //   final_distance    : |x_last - P(L)|, file units

@@ -56,6 +56,36 @@ TEST(PathDeviationTest, CutCornerDeviation) {
   EXPECT_NEAR(d.progress, 1.0, 1e-12);
 }
 
+TEST(PathDeviationTest, CutCornerOfAPathThatTurnsBack) {
+  // 120-degree turn: up 100, then back down-right. The walk cuts the corner 20
+  // units early on a straight chord, then goes along the second leg. A nearest
+  // point tracked from frame to frame follows the first leg back down (the walk
+  // moves downwards); the monotone matching puts it on the second leg.
+  const Vector2d c(0, 100), dir2(std::sin(2 * std::numbers::pi / 3), std::cos(2 * std::numbers::pi / 3));
+  const std::vector<Vector2d> path{{0, 0}, c, c + 100 * dir2};
+  std::vector<Vector2d> pos;
+  for (int f = 0; f <= 80; ++f) pos.emplace_back(0, f);
+  const Vector2d a(0, 80), b = c + 20 * dir2;  // chord from 20 before to 20 after the corner
+  for (int f = 1; f <= 20; ++f) pos.push_back(a + (b - a) * (f / 20.0));
+  for (int f = 1; f <= 80; ++f) pos.push_back(b + f * dir2);
+  const PathDeviation d = MeasurePathDeviation(pos, path, 10.0);
+  EXPECT_NEAR(d.progress, 1.0, 1e-9);
+  EXPECT_NEAR(d.final_distance, 0.0, 1e-9);
+  // The deepest point of the chord is its middle; its distance to the corner
+  // region: the chord is 20 sin(60 deg) = 17.3 from the corner along the bisector.
+  const Vector2d mid = 0.5 * (a + b);
+  const double expected_max = std::min(std::abs(mid.x()), std::abs((mid - c).x() * dir2.y() - (mid - c).y() * dir2.x()));
+  EXPECT_NEAR(d.max, expected_max, 1e-6);
+  EXPECT_LT(d.mean, 2.0);
+}
+
+TEST(PathDeviationTest, StandingStillAtTheStartMakesNoProgress) {
+  std::vector<Vector2d> pos(50, Vector2d(1, 0));
+  const PathDeviation d = MeasurePathDeviation(pos, {{0, 0}, {0, 100}, {0, 0}}, 10.0);
+  EXPECT_NEAR(d.mean, 1.0, 1e-12);
+  EXPECT_NEAR(d.progress, 0.0, 1e-12);
+}
+
 TEST(PathDeviationTest, ClosedCircleEndsAtFullProgress) {
   // A closed polyline (first point = last) must not report progress 0 at the end.
   const double r = 50;
