@@ -9,26 +9,13 @@
 #include "core/interpolation.h"
 #include "core/rotation.h"
 #include "core/stitching.h"
+#include "core/test_fixtures.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
-
-SkeletonPtr TestSkeleton() {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("leg", 0, {0.2, -1, 0}),
-                           J("shin", 2, {0, -1, 0})};
-  return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
-}
+using test::FourJointSkeleton;
+using test::PoseDiff;
 
 Motion RandomMotion(const SkeletonPtr& sk, int frames, std::mt19937& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
@@ -40,15 +27,8 @@ Motion RandomMotion(const SkeletonPtr& sk, int frames, std::mt19937& rng) {
   return m;
 }
 
-double PoseDiff(const Pose& a, const Pose& b) {
-  double d = 0;
-  for (size_t j = 0; j < a.rotations.size(); ++j) d = std::max(d, AngleBetween(a.rotations[j], b.rotations[j]));
-  for (size_t s = 0; s < a.translations.size(); ++s) d = std::max(d, (a.translations[s] - b.translations[s]).norm());
-  return d;
-}
-
 TEST(BlendTest, EndpointsAndPerFrameInterpolation) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   std::mt19937 rng(1);
   const Motion m1 = RandomMotion(sk, 11, rng), m2 = RandomMotion(sk, 11, rng);
   auto zero = Blend(m1, m2, [](double) { return 0.0; });
@@ -71,7 +51,7 @@ TEST(BlendTest, EndpointsAndPerFrameInterpolation) {
 }
 
 TEST(BlendTest, RejectsMismatchedInput) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   std::mt19937 rng(2);
   const Motion m1 = RandomMotion(sk, 10, rng), m2 = RandomMotion(sk, 9, rng);
   auto r = Blend(m1, m2, [](double u) { return u; });
@@ -94,7 +74,7 @@ TEST(BlendTest, RejectsMismatchedInput) {
 }
 
 TEST(BlendTransitionTest, KovarWeightsEndOnTheSecondClip) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   std::mt19937 rng(3);
   const int k = 8;
   const Motion a = RandomMotion(sk, k, rng), b = RandomMotion(sk, k, rng);

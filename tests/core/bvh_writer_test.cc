@@ -18,10 +18,14 @@
 #include "core/bvh_reader.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
+
+using test::MakeSkeleton;
+using test::RandomRotation;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
@@ -55,17 +59,6 @@ Joint J(const std::string& name, int parent, Eigen::Vector3d offset, const std::
   j.channels = Ch(channels);
   j.end_site = end_site;
   return j;
-}
-
-SkeletonPtr MakeSkeleton(std::vector<Joint> joints) {
-  auto s = Skeleton::Create(std::move(joints));
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  return std::make_shared<const Skeleton>(std::move(s).value());
-}
-
-Eigen::Quaterniond RandomRotation(std::mt19937& rng) {
-  std::normal_distribution<double> n(0, 1);
-  return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
 }
 
 // Product of axis rotations with random angles in (-180, 180] degrees.

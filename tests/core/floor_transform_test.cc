@@ -9,10 +9,13 @@
 #include "core/kinematics.h"
 #include "core/locomotion_generator.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 #include "core/travel.h"
 
 namespace mg::core {
 namespace {
+
+using test::TestJoint;
 
 constexpr double kPi = std::numbers::pi;
 
@@ -60,16 +63,6 @@ TEST(FloorTransformTest, AlignFloorMapsOneFloorFrameOntoAnother) {
   EXPECT_NEAR(ApplyToHeading(t, 0.3), -2.0, 1e-12);
 }
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  if (translated) j.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
-  j.channels.insert(j.channels.end(), {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation});
-  return j;
-}
-
 // Checks that every joint of `after` is T applied to the same joint of `before`.
 void ExpectMovedRigidly(const Motion& before, const Motion& after, const FloorTransform& t, int first_joint = 0) {
   ASSERT_EQ(before.num_frames(), after.num_frames());
@@ -99,8 +92,8 @@ TEST(FloorTransformTest, MovesAGeneratedWalkRigidly) {
 TEST(FloorTransformTest, CompensatesThroughARotatedStaticParent) {
   // A reference root without position channels, tilted and turned, carrying a
   // translated hips: the carrier is the hips and the world result is still exact.
-  std::vector<Joint> joints = {J("ref", -1, {5, 0, 0}, false), J("hips", 0, {0, 90, 0}, true),
-                               J("leg", 1, {10, -45, 0}, false), J("arm", 1, {-20, 40, 3}, false)};
+  std::vector<Joint> joints = {TestJoint("ref", -1, {5, 0, 0}, false), TestJoint("hips", 0, {0, 90, 0}, true),
+                               TestJoint("leg", 1, {10, -45, 0}, false), TestJoint("arm", 1, {-20, 40, 3}, false)};
   joints[3].end_site = Eigen::Vector3d(0, 0, 10);
   auto sk = Skeleton::Create(std::move(joints));
   ASSERT_TRUE(sk.ok()) << sk.error().message;
@@ -129,7 +122,7 @@ TEST(FloorTransformTest, CompensatesThroughARotatedStaticParent) {
 }
 
 TEST(FloorTransformTest, RefusesSkeletonsWithoutPositionChannels) {
-  auto sk = Skeleton::Create({J("a", -1, {0, 0, 0}, false), J("b", 0, {0, 1, 0}, false)});
+  auto sk = Skeleton::Create({TestJoint("a", -1, {0, 0, 0}, false), TestJoint("b", 0, {0, 1, 0}, false)});
   ASSERT_TRUE(sk.ok());
   SkeletonPtr skp = std::make_shared<const Skeleton>(std::move(sk).value());
   EXPECT_EQ(CarrierJoint(*skp), -1);

@@ -10,37 +10,31 @@
 #include <string>
 
 #include "core/bvh_reader.h"
+#include "core/test_fixtures.h"
 #include "core/time_warp.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
+using test::MakeSkeleton;
+using test::TestJoint;
 
 // Names are deliberately meaningless: detection must not use them.
 enum { kRoot, kQ1, kQ2, kQ3, kQ4, kQ5, kW1, kW2, kW3, kW4, kW5, kS1, kS2, kS3, kA1, kA2, kB1, kB2 };
 SkeletonPtr Biped(double scale = 1.0) {
   auto S = [scale](double x, double y, double z) -> Eigen::Vector3d { return Eigen::Vector3d(x, y, z) * scale; };
   std::vector<Joint> js = {
-      J("r", -1, S(0, 0, 0), true), J("q1", 0, S(0, 0, 0)),    J("q2", 1, S(1, -0.5, 0)),  J("q3", 2, S(0, -4, 0)),
-      J("q4", 3, S(0, -4, 0)),      J("q5", 4, S(0, -0.45, 1.5)), J("w1", 0, S(0, 0, 0)),  J("w2", 6, S(-1, -0.5, 0)),
-      J("w3", 7, S(0, -4, 0)),      J("w4", 8, S(0, -4, 0)),    J("w5", 9, S(0, -0.45, 1.5)), J("s1", 0, S(0, 2, 0)),
-      J("s2", 11, S(0, 2, 0)),      J("s3", 12, S(0, 1.5, 0)),  J("a1", 12, S(2, 0, 0)),   J("a2", 14, S(4, 0, 0)),
-      J("b1", 12, S(-2, 0, 0)),     J("b2", 16, S(-4, 0, 0))};
+      TestJoint("r", -1, S(0, 0, 0), true),    TestJoint("q1", 0, S(0, 0, 0)),        TestJoint("q2", 1, S(1, -0.5, 0)),
+      TestJoint("q3", 2, S(0, -4, 0)),         TestJoint("q4", 3, S(0, -4, 0)),       TestJoint("q5", 4, S(0, -0.45, 1.5)),
+      TestJoint("w1", 0, S(0, 0, 0)),          TestJoint("w2", 6, S(-1, -0.5, 0)),    TestJoint("w3", 7, S(0, -4, 0)),
+      TestJoint("w4", 8, S(0, -4, 0)),         TestJoint("w5", 9, S(0, -0.45, 1.5)),  TestJoint("s1", 0, S(0, 2, 0)),
+      TestJoint("s2", 11, S(0, 2, 0)),         TestJoint("s3", 12, S(0, 1.5, 0)),     TestJoint("a1", 12, S(2, 0, 0)),
+      TestJoint("a2", 14, S(4, 0, 0)),         TestJoint("b1", 12, S(-2, 0, 0)),      TestJoint("b2", 16, S(-4, 0, 0))};
   js[kQ5].end_site = S(0, 0, 1);
   js[kW5].end_site = S(0, 0, 1);
   js[kS3].end_site = S(0, 1, 0);
-  return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
+  return MakeSkeleton(std::move(js));
 }
 
 TEST(DetectFootJointsTest, FindsAnklesAndToesByTopology) {
@@ -60,11 +54,12 @@ TEST(DetectFootJointsTest, LegsBelowAPelvisJointAndArmsHangingLow) {
   // root -> pelvis -> two legs; spine with arms hanging down to hip height: the arms must
   // not be taken for legs, the branch is the pelvis, and a foot without toe joint uses
   // its End Site.
-  std::vector<Joint> js = {J("r", -1, {0, 0, 0}, true), J("p", 0, {0, -0.5, 0}),   J("l1", 1, {1, -0.2, 0}),
-                           J("l2", 2, {0, -4, 0}),      J("l3", 3, {0, -4, 0}),    J("m1", 1, {-1, -0.2, 0}),
-                           J("m2", 5, {0, -4, 0}),      J("m3", 6, {0, -4, 0}),    J("s", 0, {0, 3, 0}),
-                           J("a1", 8, {2, 0, 0}),       J("a2", 9, {0, -3, 0}),    J("b1", 8, {-2, 0, 0}),
-                           J("b2", 11, {0, -3, 0})};
+  std::vector<Joint> js = {
+      TestJoint("r", -1, {0, 0, 0}, true), TestJoint("p", 0, {0, -0.5, 0}), TestJoint("l1", 1, {1, -0.2, 0}),
+      TestJoint("l2", 2, {0, -4, 0}),      TestJoint("l3", 3, {0, -4, 0}),  TestJoint("m1", 1, {-1, -0.2, 0}),
+      TestJoint("m2", 5, {0, -4, 0}),      TestJoint("m3", 6, {0, -4, 0}),  TestJoint("s", 0, {0, 3, 0}),
+      TestJoint("a1", 8, {2, 0, 0}),       TestJoint("a2", 9, {0, -3, 0}),  TestJoint("b1", 8, {-2, 0, 0}),
+      TestJoint("b2", 11, {0, -3, 0})};
   js[4].end_site = Eigen::Vector3d(0, -0.4, 1.2);
   js[7].end_site = Eigen::Vector3d(0, -0.4, 1.2);
   js[10].end_site = Eigen::Vector3d(0, -0.5, 0);
@@ -80,7 +75,8 @@ TEST(DetectFootJointsTest, LegsBelowAPelvisJointAndArmsHangingLow) {
 }
 
 TEST(DetectFootJointsTest, RejectsSkeletonsWithoutTwoLegs) {
-  std::vector<Joint> js = {J("r", -1, {0, 0, 0}, true), J("a", 0, {0, -4, 0}), J("b", 1, {0, -4, 0})};
+  std::vector<Joint> js = {TestJoint("r", -1, {0, 0, 0}, true), TestJoint("a", 0, {0, -4, 0}),
+                           TestJoint("b", 1, {0, -4, 0})};
   auto sk = Skeleton::Create(std::move(js));
   auto feet = DetectFootJoints(*sk);
   ASSERT_FALSE(feet.ok());

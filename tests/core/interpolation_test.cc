@@ -8,45 +8,17 @@
 
 #include "core/kinematics.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
-
-SkeletonPtr TestSkeleton() {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("head", 1, {0, 1, 0}),
-                           J("leg", 0, {0.2, -1, 0}), J("shin", 3, {0, -1, 0})};
-  return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
-}
-
-Pose RandomPose(const Skeleton& sk, std::mt19937& rng) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Pose p;
-  for (int j = 0; j < sk.num_joints(); ++j)
-    p.rotations.push_back(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized());
-  for (size_t s = 0; s < sk.translated_joints().size(); ++s) p.translations.emplace_back(n(rng), n(rng), n(rng));
-  return p;
-}
-
-double PoseDiff(const Pose& a, const Pose& b) {
-  double d = 0;
-  for (size_t j = 0; j < a.rotations.size(); ++j) d = std::max(d, AngleBetween(a.rotations[j], b.rotations[j]));
-  for (size_t s = 0; s < a.translations.size(); ++s) d = std::max(d, (a.translations[s] - b.translations[s]).norm());
-  return d;
-}
+using test::FiveJointSkeleton;
+using test::PoseDiff;
+using test::RandomPose;
 
 TEST(InterpolatePoseTest, EndpointsAndMidpoint) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton();
   std::mt19937 rng(1);
   for (int i = 0; i < 100; ++i) {
     const Pose a = RandomPose(*sk, rng), b = RandomPose(*sk, rng);
@@ -69,7 +41,7 @@ TEST(InterpolatePoseTest, EndpointsAndMidpoint) {
 }
 
 TEST(InterpolatePoseTest, InterpolateFramesMatchesPoses) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton();
   std::mt19937 rng(2);
   Motion a(sk, 1.0 / 30, 3), b(sk, 1.0 / 30, 2);
   for (int f = 0; f < 3; ++f) a.SetPose(f, RandomPose(*sk, rng));
@@ -80,7 +52,7 @@ TEST(InterpolatePoseTest, InterpolateFramesMatchesPoses) {
 }
 
 TEST(SampleMotionTest, FramesExactlyBetweenInterpolatedOutsideClamped) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton();
   std::mt19937 rng(3);
   const double ft = 1.0 / 120;
   Motion m(sk, ft, 6);

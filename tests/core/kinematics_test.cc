@@ -7,36 +7,25 @@
 #include <random>
 
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 
 namespace mg::core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using test::MakeSkeleton;
+using test::TestJoint;
 
-Joint MakeJoint(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  if (translated)
-    j.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition,
-                  Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  else
-    j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  return j;
-}
+constexpr double kPi = 3.14159265358979323846;
 
 // root (translated) -> a -> b, with an End Site on b; plus a side branch c off root.
 SkeletonPtr ChainSkeleton() {
   std::vector<Joint> joints;
-  joints.push_back(MakeJoint("root", -1, {0, 0, 0}, true));
-  joints.push_back(MakeJoint("a", 0, {1, 0, 0}));
-  joints.push_back(MakeJoint("b", 1, {0, 2, 0}));
+  joints.push_back(TestJoint("root", -1, {0, 0, 0}, true));
+  joints.push_back(TestJoint("a", 0, {1, 0, 0}));
+  joints.push_back(TestJoint("b", 1, {0, 2, 0}));
   joints.back().end_site = Eigen::Vector3d(0, 0, 3);
-  joints.push_back(MakeJoint("c", 0, {0, -1, 0.5}));
-  auto s = Skeleton::Create(std::move(joints));
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  return std::make_shared<const Skeleton>(std::move(s).value());
+  joints.push_back(TestJoint("c", 0, {0, -1, 0.5}));
+  return MakeSkeleton(std::move(joints));
 }
 
 TEST(KinematicsTest, ZeroPoseGivesRestPositions) {
@@ -80,8 +69,8 @@ TEST(KinematicsTest, MatchesHandComputedChain) {
 
 TEST(KinematicsTest, TranslationSlotReplacesOffset) {
   std::vector<Joint> joints;
-  joints.push_back(MakeJoint("root", -1, {100, 100, 100}, true));
-  joints.push_back(MakeJoint("child", 0, {0, 1, 0}, true));  // translated non-root joint
+  joints.push_back(TestJoint("root", -1, {100, 100, 100}, true));
+  joints.push_back(TestJoint("child", 0, {0, 1, 0}, true));  // translated non-root joint
   auto s = Skeleton::Create(std::move(joints));
   ASSERT_TRUE(s.ok());
   auto sk = std::make_shared<const Skeleton>(std::move(s).value());

@@ -11,41 +11,31 @@
 #include "core/foot_contact.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false, bool rotated = true) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  if (rotated) j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
+using test::RandomUnit;
+using test::TestJoint;
 
 // CMU-like: zero-length hip joints under the root, a straight right leg in the rest pose,
 // a bent left leg, a zero-length neck.
 enum { kRoot, kLHip, kLUpLeg, kLLeg, kLFoot, kLToe, kRHip, kRUpLeg, kRLeg, kRFoot, kRToe, kSpine, kNeck, kHead };
 SkeletonPtr TestSkeleton() {
   std::vector<Joint> js = {
-      J("root", -1, {0, 0, 0}, true), J("lhip", 0, {0, 0, 0}),        J("lupleg", 1, {1, -0.5, 0.3}),
-      J("lleg", 2, {0.3, -4, 0.1}),   J("lfoot", 3, {0.1, -4.2, -0.2}), J("ltoe", 4, {0, -0.4, 1.5}),
-      J("rhip", 0, {0, 0, 0}),        J("rupleg", 6, {-1, -0.5, 0.3}),  J("rleg", 7, {0, -4, 0}),
-      J("rfoot", 8, {0, -4, 0}),      J("rtoe", 9, {0, -0.4, 1.5}),     J("spine", 0, {0, 2, 0}),
-      J("neck", 11, {0, 0, 0}),       J("head", 12, {0, 1.5, 0})};
+      TestJoint("root", -1, {0, 0, 0}, true), TestJoint("lhip", 0, {0, 0, 0}),
+      TestJoint("lupleg", 1, {1, -0.5, 0.3}), TestJoint("lleg", 2, {0.3, -4, 0.1}),
+      TestJoint("lfoot", 3, {0.1, -4.2, -0.2}), TestJoint("ltoe", 4, {0, -0.4, 1.5}),
+      TestJoint("rhip", 0, {0, 0, 0}),        TestJoint("rupleg", 6, {-1, -0.5, 0.3}),
+      TestJoint("rleg", 7, {0, -4, 0}),       TestJoint("rfoot", 8, {0, -4, 0}),
+      TestJoint("rtoe", 9, {0, -0.4, 1.5}),   TestJoint("spine", 0, {0, 2, 0}),
+      TestJoint("neck", 11, {0, 0, 0}),       TestJoint("head", 12, {0, 1.5, 0})};
   js[kLToe].end_site = Eigen::Vector3d(0, 0, 1);
   js[kRToe].end_site = Eigen::Vector3d(0, 0, 1);
   js[kHead].end_site = Eigen::Vector3d(0, 1, 0);
   return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
-}
-
-Eigen::Vector3d RandomUnit(std::mt19937& rng) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  return Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
 }
 
 Pose RandomPose(const Skeleton& sk, std::mt19937& rng, double max_angle = 1.5) {
@@ -117,8 +107,10 @@ TEST(FindLimbChainTest, PrefersCoincidentJointWithRotationChannels) {
   // knee -> knee_twist (zero length) -> foot: knee_twist is the lowest coincident joint;
   // without rotation channels the knee itself is used.
   for (bool twist_rotates : {true, false}) {
-    std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("up", 0, {1, 0, 0}), J("knee", 1, {0, -4, 0}),
-                             J("twist", 2, {0, 0, 0}, false, twist_rotates), J("foot", 3, {0, -4, 0})};
+    std::vector<Joint> js = {TestJoint("root", -1, {0, 0, 0}, true), TestJoint("up", 0, {1, 0, 0}),
+                             TestJoint("knee", 1, {0, -4, 0}),
+                             TestJoint("twist", 2, {0, 0, 0}, false, twist_rotates ? "ZYX" : ""),
+                             TestJoint("foot", 3, {0, -4, 0})};
     auto sk = Skeleton::Create(std::move(js));
     ASSERT_TRUE(sk.ok());
     auto ch = FindLimbChain(*sk, 4);
@@ -250,8 +242,8 @@ TEST(LimbIkTest, StraightLimbBendsTowardsThePole) {
 }
 
 TEST(LimbIkTest, ZeroLengthLowerBoneStillAims) {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("up", 0, {1, 0, 0}), J("knee", 1, {0, -4, 0}),
-                           J("tip", 2, {0, 0, 0})};
+  std::vector<Joint> js = {TestJoint("root", -1, {0, 0, 0}, true), TestJoint("up", 0, {1, 0, 0}),
+                           TestJoint("knee", 1, {0, -4, 0}), TestJoint("tip", 2, {0, 0, 0})};
   auto sk = Skeleton::Create(std::move(js)).value();
   const LimbChain ch{1, 2, 3};
   Pose p{{4, Eigen::Quaterniond::Identity()}, {Eigen::Vector3d::Zero()}};

@@ -12,27 +12,13 @@
 #include "core/limb_ik.h"
 #include "core/rotation.h"
 #include "core/stitching.h"
+#include "core/test_fixtures.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
-
-SkeletonPtr TestSkeleton() {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("leg", 0, {0.2, -1, 0}),
-                           J("shin", 2, {0, -1, 0})};
-  return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
-}
+using test::FourJointSkeleton;
 
 Motion SmoothMotion(const SkeletonPtr& sk, int frames) {
   Motion m(sk, 1.0 / 120, frames);
@@ -53,7 +39,7 @@ Pose KeyPose(const Skeleton& sk) {
 }
 
 TEST(MotionWarpTest, HitsTheKeyPoseExactlyAndLeavesFarFramesAlone) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m = SmoothMotion(sk, 100);
   const Pose key = KeyPose(*sk);
   const int kf = 40, in = 20, out = 30;
@@ -79,7 +65,7 @@ TEST(MotionWarpTest, HitsTheKeyPoseExactlyAndLeavesFarFramesAlone) {
 }
 
 TEST(MotionWarpTest, ZeroRampsChangeOnlyTheKeyAndRampsMayPassTheEnds) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m = SmoothMotion(sk, 20);
   const Pose key = KeyPose(*sk);
   auto w = WarpToKeyframe(m, 5, key, 0, 0);
@@ -100,7 +86,7 @@ TEST(MotionWarpTest, ZeroRampsChangeOnlyTheKeyAndRampsMayPassTheEnds) {
 }
 
 TEST(MotionWarpTest, RejectsInvalidInput) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   Motion m = SmoothMotion(sk, 20);
   const Pose key = KeyPose(*sk);
   auto r = WarpToKeyframe(m, 20, key, 1, 1);
@@ -126,7 +112,7 @@ TEST(MotionWarpTest, RejectsInvalidInput) {
 }
 
 TEST(ApplyDisplacementTest, AddsWeightedDifference) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   Motion m = SmoothMotion(sk, 10);
   const Motion orig = m;
   PoseDelta d = IdentityDelta(*sk);

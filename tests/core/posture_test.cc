@@ -6,37 +6,14 @@
 #include <random>
 
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
-
-SkeletonPtr TestSkeleton() {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("head", 1, {0, 1, 0}),
-                           J("leg", 0, {0.2, -1, 0}), J("shin", 3, {0, -1, 0}, true)};
-  auto s = Skeleton::Create(std::move(js));
-  EXPECT_TRUE(s.ok());
-  return std::make_shared<const Skeleton>(std::move(s).value());
-}
-
-Pose RandomPose(const Skeleton& sk, std::mt19937& rng) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Pose p;
-  for (int j = 0; j < sk.num_joints(); ++j)
-    p.rotations.push_back(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized());
-  for (size_t s = 0; s < sk.translated_joints().size(); ++s) p.translations.emplace_back(n(rng), n(rng), n(rng));
-  return p;
-}
+using test::FiveJointSkeleton;
+using test::RandomPose;
+using test::TestJoint;
 
 void ExpectPoseNear(const Pose& a, const Pose& b, double tol) {
   ASSERT_EQ(a.rotations.size(), b.rotations.size());
@@ -50,7 +27,7 @@ void ExpectDeltaNear(const PoseDelta& a, const PoseDelta& b, double tol) {
 }
 
 TEST(PostureTest, AddOfDifferenceRecoversTarget) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(1);
   for (int i = 0; i < 200; ++i) {
     const Pose o1 = RandomPose(*sk, rng), o2 = RandomPose(*sk, rng);
@@ -65,7 +42,7 @@ TEST(PostureTest, AddOfDifferenceRecoversTarget) {
 }
 
 TEST(PostureTest, AddMayAliasItsInput) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(2);
   const Pose o1 = RandomPose(*sk, rng), o2 = RandomPose(*sk, rng);
   Pose o = o1;
@@ -74,7 +51,7 @@ TEST(PostureTest, AddMayAliasItsInput) {
 }
 
 TEST(PostureTest, ScaleLaws) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   for (int i = 0; i < 200; ++i) {
@@ -94,7 +71,7 @@ TEST(PostureTest, ScaleLaws) {
 }
 
 TEST(PostureTest, ComposeAppliesFirstThenSecond) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(4);
   for (int i = 0; i < 100; ++i) {
     const Pose o = RandomPose(*sk, rng);
@@ -110,7 +87,7 @@ TEST(PostureTest, ComposeAppliesFirstThenSecond) {
 }
 
 TEST(PostureTest, AddScaledMatchesScaleThenAdd) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(5);
   Motion m(sk, 1.0 / 30, 3);
   for (int i = 0; i < 50; ++i) {
@@ -130,7 +107,7 @@ TEST(PostureTest, AddScaledMatchesScaleThenAdd) {
 }
 
 TEST(PostureTest, SubtractFramesEqualsPoseSubtract) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(6);
   Motion a(sk, 1.0 / 30, 4), b(sk, 1.0 / 30, 4);
   for (int f = 0; f < 4; ++f) {
@@ -143,7 +120,7 @@ TEST(PostureTest, SubtractFramesEqualsPoseSubtract) {
 }
 
 TEST(MotionDeltaTest, DisplacementMapRoundTrip) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   std::mt19937 rng(7);
   Motion m1(sk, 1.0 / 60, 10), m2(sk, 1.0 / 60, 10);
   for (int f = 0; f < 10; ++f) {
@@ -169,7 +146,7 @@ TEST(MotionDeltaTest, DisplacementMapRoundTrip) {
 }
 
 TEST(MotionDeltaTest, RejectsMismatchedClips) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FiveJointSkeleton(true);
   Motion m1(sk, 1.0 / 60, 10), m2(sk, 1.0 / 60, 9);
   auto d = Subtract(m2, m1);
   ASSERT_FALSE(d.ok());
@@ -177,7 +154,7 @@ TEST(MotionDeltaTest, RejectsMismatchedClips) {
   EXPECT_NE(d.error().message.find("expected equal frame counts, got 9 and 10"), std::string::npos)
       << d.error().message;
 
-  std::vector<Joint> other = {J("root", -1, {0, 0, 0}, true), J("x", 0, {0, 1, 0})};
+  std::vector<Joint> other = {TestJoint("root", -1, {0, 0, 0}, true), TestJoint("x", 0, {0, 1, 0})};
   auto sk2 = std::make_shared<const Skeleton>(Skeleton::Create(std::move(other)).value());
   Motion m3(sk2, 1.0 / 60, 10);
   auto d2 = Subtract(m3, m1);
@@ -194,12 +171,10 @@ TEST(MotionDeltaTest, RejectsMismatchedClips) {
 }
 
 TEST(SameLayoutTest, ComparesJointsParentsAndSlots) {
-  SkeletonPtr a = TestSkeleton(), b = TestSkeleton();
+  SkeletonPtr a = FiveJointSkeleton(true), b = FiveJointSkeleton(true);
   EXPECT_TRUE(SameLayout(*a, *b));
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("head", 1, {0, 1, 0}),
-                           J("leg", 0, {0.2, -1, 0}), J("shin", 3, {0, -1, 0}, false)};
-  auto c = Skeleton::Create(std::move(js));
-  ASSERT_TRUE(c.ok());
+  SkeletonPtr c = FiveJointSkeleton(false);
+  ASSERT_NE(c, nullptr);
   EXPECT_FALSE(SameLayout(*a, *c));  // shin has no translation slot
 }
 

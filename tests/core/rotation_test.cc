@@ -1,4 +1,5 @@
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 
 #include <gtest/gtest.h>
 
@@ -10,6 +11,9 @@
 namespace mg::core {
 namespace {
 
+using test::RandomRotation;
+using test::RandomUnit;
+
 constexpr double kPi = 3.14159265358979323846;
 
 const std::vector<std::string>& AllOrders() {
@@ -19,18 +23,6 @@ const std::vector<std::string>& AllOrders() {
 }
 
 double MatDiff(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) { return (a - b).cwiseAbs().maxCoeff(); }
-
-Eigen::Vector3d RandomUnit(std::mt19937& rng) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Vector3d v(n(rng), n(rng), n(rng));
-  return v.normalized();
-}
-
-Eigen::Quaterniond RandomQuat(std::mt19937& rng) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Quaterniond q(n(rng), n(rng), n(rng), n(rng));
-  return q.normalized();
-}
 
 TEST(EulerOrderTest, ParsesAllTwelveAndRejectsInvalid) {
   for (const std::string& s : AllOrders()) {
@@ -198,7 +190,7 @@ TEST(ExpLogTest, LogAtExactlyPiGivesEitherAxis) {
 TEST(QuaternionTest, QAndMinusQAreTheSameRotation) {
   std::mt19937 rng(6);
   for (int i = 0; i < 500; ++i) {
-    const Eigen::Quaterniond q = RandomQuat(rng);
+    const Eigen::Quaterniond q = RandomRotation(rng);
     Eigen::Quaterniond nq;
     nq.coeffs() = -q.coeffs();
     EXPECT_LT((LogQuat(q) - LogQuat(nq)).norm(), 1e-12);
@@ -218,7 +210,7 @@ TEST(SkewTest, IsTheCrossProductMatrix) {
 TEST(SlerpTest, EndpointsAndHalfAngle) {
   std::mt19937 rng(7);
   for (int i = 0; i < 500; ++i) {
-    const Eigen::Quaterniond a = RandomQuat(rng), b = RandomQuat(rng);
+    const Eigen::Quaterniond a = RandomRotation(rng), b = RandomRotation(rng);
     EXPECT_LT(AngleBetween(Slerp(a, b, 0.0), a), 1e-12);
     EXPECT_LT(AngleBetween(Slerp(a, b, 1.0), b), 1e-12);
     const double full = AngleBetween(a, b);
@@ -247,7 +239,7 @@ TEST(SlerpTest, NearlyEqualInputsGiveNoNaNAndStayAccurate) {
   const double angles[] = {0.0, 1e-15, 1e-12, 1e-9, 1e-6, 1e-4, 1e-2};
   for (double ang : angles) {
     for (int i = 0; i < 50; ++i) {
-      const Eigen::Quaterniond a = RandomQuat(rng);
+      const Eigen::Quaterniond a = RandomRotation(rng);
       const Eigen::Quaterniond b = a * Eigen::Quaterniond(Eigen::AngleAxisd(ang, RandomUnit(rng)));
       for (double t : {0.0, 0.1, 0.25, 0.5, 0.9, 1.0}) {
         const Eigen::Quaterniond s = Slerp(a, b, t);
@@ -264,9 +256,9 @@ TEST(SlerpTest, MatrixFormEqualsQuaternionSlerp) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int i = 0; i < 500; ++i) {
-    const Eigen::Quaterniond a = RandomQuat(rng);
+    const Eigen::Quaterniond a = RandomRotation(rng);
     // Mix of large and tiny differences.
-    const Eigen::Quaterniond b = i % 2 ? RandomQuat(rng)
+    const Eigen::Quaterniond b = i % 2 ? RandomRotation(rng)
                                        : a * Eigen::Quaterniond(Eigen::AngleAxisd(1e-3 * u(rng), RandomUnit(rng)));
     const double t = u(rng);
     const Eigen::Matrix3d m = SlerpMatrix(a.toRotationMatrix(), b.toRotationMatrix(), t);
@@ -279,7 +271,7 @@ TEST(SlerpTest, MatrixFormEqualsQuaternionSlerp) {
 TEST(AngleBetweenTest, IsAccurateForSmallAndLargeAngles) {
   std::mt19937 rng(10);
   for (double ang : {0.0, 1e-10, 1e-7, 1e-4, 0.5, 2.0, kPi - 1e-6, kPi}) {
-    const Eigen::Quaterniond a = RandomQuat(rng);
+    const Eigen::Quaterniond a = RandomRotation(rng);
     const Eigen::Quaterniond b = a * Eigen::Quaterniond(Eigen::AngleAxisd(ang, RandomUnit(rng)));
     EXPECT_NEAR(AngleBetween(a, b), ang, 1e-12 + 1e-9 * ang) << ang;
   }

@@ -11,27 +11,14 @@
 #include "core/kinematics.h"
 #include "core/posture.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
-
-SkeletonPtr TestSkeleton() {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("leg", 0, {0.2, -1, 0}),
-                           J("shin", 2, {0, -1, 0})};
-  return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
-}
+using test::FourJointSkeleton;
+using test::TestJoint;
 
 // Smooth motion: joint j turns about its own axis at rate w_j starting at phase0.
 Motion SmoothMotion(const SkeletonPtr& sk, int frames, double phase0, double rate, Eigen::Vector3d root0) {
@@ -79,7 +66,7 @@ TEST(TransitionFunctionTest, ShapesAndKovarAlpha) {
 }
 
 TEST(StitchTest, RemovesTheSeamJumpAndReturnsToTheSecondClip) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m1 = SmoothMotion(sk, 60, 0.0, 2.0, {0, 3, 0});
   const Motion m2 = SmoothMotion(sk, 80, 1.5, 2.0, {2, 3, 5});  // different posture and place
   const double tr = 0.25;                                        // 30 frames
@@ -121,7 +108,7 @@ TEST(StitchTest, RemovesTheSeamJumpAndReturnsToTheSecondClip) {
 TEST(StitchTest, SeamPoseIsTheFirstClipsLastPose) {
   // m2'(0) = m2(0) + 1 * (m1(T1) - m2(0)) = m1(T1): check through the posture algebra and
   // that the first appended frame is m2(1) + s(ft / Tr) d.
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m1 = SmoothMotion(sk, 10, 0.0, 1.0, {0, 3, 0});
   const Motion m2 = SmoothMotion(sk, 10, 2.0, -1.0, {4, 3, 1});
   const PoseDelta d = Subtract(m1.GetPose(9), m2.GetPose(0));
@@ -137,7 +124,7 @@ TEST(StitchTest, SeamPoseIsTheFirstClipsLastPose) {
 }
 
 TEST(StitchTest, AppendStitchedChainsAndStartsFromEmpty) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion a = SmoothMotion(sk, 20, 0.0, 1.0, {0, 3, 0});
   const Motion b = SmoothMotion(sk, 20, 1.0, 1.0, {1, 3, 0});
   Motion out;
@@ -152,7 +139,7 @@ TEST(StitchTest, AppendStitchedChainsAndStartsFromEmpty) {
 }
 
 TEST(StitchTest, RejectsInvalidInput) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion a = SmoothMotion(sk, 20, 0.0, 1.0, {0, 3, 0});
   Motion slow = a;
   slow.set_frame_time(1.0 / 30);
@@ -166,7 +153,7 @@ TEST(StitchTest, RejectsInvalidInput) {
   auto empty = Stitch(a, Motion(sk, 1.0 / 120, 0), 0.1);
   ASSERT_FALSE(empty.ok());
   EXPECT_NE(empty.error().message.find("has no frames"), std::string::npos);
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true)};
+  std::vector<Joint> js = {TestJoint("root", -1, {0, 0, 0}, true)};
   auto other = std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
   Motion out = a;
   Status st = AppendStitched(&out, Motion(other, 1.0 / 120, 5), 0.1);

@@ -12,27 +12,14 @@
 #include "core/interpolation.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
 
-Joint J(const char* name, int parent, Eigen::Vector3d offset, bool translated = false) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  j.channels = {Channel::kZrotation, Channel::kYrotation, Channel::kXrotation};
-  if (translated)
-    j.channels.insert(j.channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
-  return j;
-}
-
-SkeletonPtr TestSkeleton() {
-  std::vector<Joint> js = {J("root", -1, {0, 0, 0}, true), J("spine", 0, {0, 1, 0}), J("leg", 0, {0.2, -1, 0}),
-                           J("shin", 2, {0, -1, 0})};
-  return std::make_shared<const Skeleton>(Skeleton::Create(std::move(js)).value());
-}
+using test::FourJointSkeleton;
+using test::PoseDiff;
 
 // Analytic motion: every joint turns at a constant angular velocity about a fixed axis
 // and the root moves at constant velocity, so linear interpolation / slerp between
@@ -52,13 +39,6 @@ Motion AnalyticMotion(const SkeletonPtr& sk, double fps, int frames) {
   Motion m(sk, 1.0 / fps, frames);
   for (int f = 0; f < frames; ++f) m.SetPose(f, Analytic(*sk, f / fps));
   return m;
-}
-
-double PoseDiff(const Pose& a, const Pose& b) {
-  double d = 0;
-  for (size_t j = 0; j < a.rotations.size(); ++j) d = std::max(d, AngleBetween(a.rotations[j], b.rotations[j]));
-  for (size_t s = 0; s < a.translations.size(); ++s) d = std::max(d, (a.translations[s] - b.translations[s]).norm());
-  return d;
 }
 
 // Largest and mean world joint-position difference between two clips of equal length,
@@ -96,7 +76,7 @@ const Result<Motion>& Walk() {
   const Motion& walk = *walk_
 
 TEST(ResampleTest, AnalyticMotionIsReproducedAtAnyRate) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m = AnalyticMotion(sk, 120, 241);  // 2 s
   for (double fps : {30.0, 50.0, 60.0, 97.0, 240.0}) {
     auto r = Resample(m, fps);
@@ -111,7 +91,7 @@ TEST(ResampleTest, AnalyticMotionIsReproducedAtAnyRate) {
 }
 
 TEST(ResampleTest, ToThirtyFpsKeepsDurationWithinAFrame) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   for (int frames : {2, 100, 317, 318, 319}) {
     const Motion m = AnalyticMotion(sk, 120, frames);
     auto r = Resample(m, 30);
@@ -123,7 +103,7 @@ TEST(ResampleTest, ToThirtyFpsKeepsDurationWithinAFrame) {
 }
 
 TEST(ResampleTest, RejectsBadRates) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m = AnalyticMotion(sk, 120, 10);
   for (double fps : {0.0, -30.0, std::nan(""), static_cast<double>(INFINITY)}) {
     auto r = Resample(m, fps);
@@ -140,7 +120,7 @@ TEST(ResampleTest, RejectsBadRates) {
 }
 
 TEST(TimeWarpTest, DoubleSpeedThenBackOnAnalyticMotion) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const double ft = 1.0 / 120;
   const Motion m = AnalyticMotion(sk, 120, 241);
   auto fast = TimeWarp(m, [](double t) { return 2 * t; }, ft, 121);  // m2(t) = m1(2t)
@@ -152,7 +132,7 @@ TEST(TimeWarpTest, DoubleSpeedThenBackOnAnalyticMotion) {
 }
 
 TEST(TimeWarpTest, SampledMapEqualsCallbackAndNonUniformWarpHoldsEnds) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const double ft = 1.0 / 120;
   const Motion m = AnalyticMotion(sk, 120, 121);
   // Ease in/out: s(t) = T * smoothstep(t / T), monotone, with a held start and end.
@@ -178,7 +158,7 @@ TEST(TimeWarpTest, SampledMapEqualsCallbackAndNonUniformWarpHoldsEnds) {
 }
 
 TEST(TimeWarpTest, RejectsInvalidMaps) {
-  SkeletonPtr sk = TestSkeleton();
+  SkeletonPtr sk = FourJointSkeleton();
   const Motion m = AnalyticMotion(sk, 120, 50);
   auto back = TimeWarp(m, [](double t) { return 1.0 - t; }, 1.0 / 120, 10);
   ASSERT_FALSE(back.ok());

@@ -9,21 +9,20 @@
 #include "core/bvh_reader.h"
 #include "core/locomotion_generator.h"
 #include "core/rotation.h"
+#include "core/test_fixtures.h"
 #include "test_data.h"
 
 namespace mg::core {
 namespace {
 
+using test::MakeSkeleton;
+using test::TestJoint;
+
 constexpr double kPi = std::numbers::pi;
 
+// Daz-like rotation order.
 Joint TravelJoint(const char* name, int parent, Eigen::Vector3d offset, bool translated) {
-  Joint j;
-  j.name = name;
-  j.parent = parent;
-  j.offset = offset;
-  if (translated) j.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
-  j.channels.insert(j.channels.end(), {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
-  return j;
+  return TestJoint(name, parent, offset, translated, "ZXY");
 }
 
 // A small biped: root "hips" (translated) with two legs ending in toes that point
@@ -49,9 +48,7 @@ SkeletonPtr Biped(bool static_root = false) {
     j.push_back(TravelJoint(side > 0 ? "lhand" : "rhand", arm, {side * 50, 0, 0}, false));
     j.back().end_site = Eigen::Vector3d(side * 15, 0, 0);
   }
-  auto s = Skeleton::Create(std::move(j));
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  return std::make_shared<const Skeleton>(std::move(s).value());
+  return MakeSkeleton(std::move(j));
 }
 
 // Hips walk along world direction `travel_yaw` while facing `face_yaw`, 1 m/s, 30 fps.
