@@ -193,11 +193,14 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
     return out;
   }
   const double s_max = levels.empty() ? s0 : share_at(above(levels.back()));
-  if (s_max < kAutoSccShare) {
-    out.threshold = kAutoThresholdMax;
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames, still " + Fmt(100 * s_max, 3) +
-                      " % (< " + Fmt(100 * kAutoSccShare, 3) + " %) with every transition below the cap: raised to the cap " +
-                      Fmt(kAutoThresholdMax);
+  // The share to reach: kAutoSccShare, or when even every transition below the cap
+  // does not give that, the most the cap gives (with as few costly transitions as
+  // give it).
+  const bool reachable = s_max >= kAutoSccShare;
+  const double target = reachable ? kAutoSccShare : s_max;
+  if (levels.empty() || s0 >= target) {
+    out.threshold = first_stage;
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames, no larger with more transitions: kept";
     return out;
   }
   // Bisection for the first level whose share reaches the target (share grows with the level).
@@ -206,7 +209,7 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   while (lo < hi) {
     const size_t mid = lo + (hi - lo) / 2;
     const double s = share_at(above(levels[mid]));
-    if (s >= kAutoSccShare) {
+    if (s >= target) {
       hi = mid;
       s_hi = s;
     } else {
@@ -214,9 +217,16 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
     }
   }
   out.threshold = above(levels[hi]);
-  out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * kAutoSccShare, 3) +
-                    " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * kAutoSccShare, 3) +
-                    " %: " + Fmt(100 * s_hi, 3) + " %; " + std::to_string(builds) + " trial graphs)";
+  if (reachable) {
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * kAutoSccShare, 3) +
+                      " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * kAutoSccShare, 3) +
+                      " %: " + Fmt(100 * s_hi, 3) + " %; " + std::to_string(builds) + " trial graphs)";
+  } else {
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames; at most " + Fmt(100 * s_max, 3) +
+                      " % (< " + Fmt(100 * kAutoSccShare, 3) + " %) with every transition below the cap " +
+                      Fmt(kAutoThresholdMax) + ": raised to " + Fmt(out.threshold) + ", the smallest that gives it (" +
+                      std::to_string(builds) + " trial graphs)";
+  }
   return out;
 }
 

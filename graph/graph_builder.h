@@ -67,7 +67,9 @@ Result<std::vector<core::Motion>> LoadClips(const std::vector<std::filesystem::p
 // to the smallest one at which the largest SCC holds kAutoSccShare of the frames:
 //   t = min { c >= first_stage : scc_share(transitions costing < c) >= kAutoSccShare },
 // searched over the candidates' own costs (bisection: the largest SCC only grows as
-// transitions are added), and kAutoThresholdMax when even that is not enough.
+// transitions are added). When even every candidate below kAutoThresholdMax gives a
+// smaller share, the target becomes the share that all of them give: the smallest
+// threshold with the most connectivity the cap allows.
 // Unit- and skeleton-free like the first stage; the description says what it found.
 // candidates / minimum_cost: as refine_auto_threshold receives them (a transition
 // is in at threshold c when its minimum_cost < c).

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "core/bvh_reader.h"
@@ -345,15 +346,43 @@ TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
   EXPECT_LT(smaller->report.transitions, r.transitions);
 }
 
-TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStageAndCapsTheHopeless) {
+// cmu_daz/ (13 clips, another skeleton) cannot reach half of its frames on one
+// cycle below the cap: the rule takes the smallest threshold that connects as
+// much as the cap does.
+TEST(GraphBuilderTest, AutoThresholdTakesTheCheapestMostConnectedGraphWhenHalfIsOutOfReach) {
+  const auto dir = test::DataDir() / "cmu_daz";
+  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no " << dir;
+  std::vector<ClipSource> sources;
+  auto clips = LoadClips({dir}, &sources);
+  ASSERT_TRUE(clips.ok()) << clips.error().message;
+  auto build = [&](std::optional<double> t) {
+    BuildParams p;
+    p.threshold = t;
+    auto out = BuildGraph(clips.value(), sources, p);
+    EXPECT_TRUE(out.ok()) << out.error().message;
+    return out.ok() ? out->report : BuildReport{};
+  };
+  const BuildReport a = build(std::nullopt);
+  std::printf("[ info ] cmu_daz/ auto: %s; SCC share %.3f\n", a.threshold_mode.c_str(), a.scc_share);
+  ASSERT_NE(a.threshold_mode.find("the smallest that gives it"), std::string::npos) << a.threshold_mode;
+  const BuildReport cap = build(kAutoThresholdMax);
+  EXPECT_LT(cap.scc_share, kAutoSccShare);
+  EXPECT_NEAR(a.scc_share, cap.scc_share, 1e-12);
+  EXPECT_LE(a.threshold, kAutoThresholdMax);
+  EXPECT_LE(a.transitions, cap.transitions);
+  const BuildReport below = build(a.threshold * 0.995);
+  EXPECT_LT(below.scc_share, a.scc_share);
+}
+
+TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStage) {
   auto out = BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{});
   ASSERT_TRUE(out.ok()) << out.error().message;
   const MotionGraph& g = *out->graph;
   const auto db = g.database_ptr();
-  // Nothing to connect with: the cap, and the description says so.
+  // Nothing to connect with: raising would not help, so the first stage stays.
   AutoThreshold none = ConnectivityThreshold(db, {}, {}, 0.03, g.window_frames());
-  EXPECT_DOUBLE_EQ(none.threshold, kAutoThresholdMax);
-  EXPECT_NE(none.description.find("raised to the cap"), std::string::npos) << none.description;
+  EXPECT_DOUBLE_EQ(none.threshold, 0.03);
+  EXPECT_NE(none.description.find("no larger"), std::string::npos) << none.description;
   // The generated set's own transitions already connect it whole at their largest cost.
   std::vector<float> costs;
   float largest = 0;
