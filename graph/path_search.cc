@@ -373,10 +373,26 @@ class Searcher {
     out.walk.start = pb.start;
     double total = 0;
     std::vector<int> warm;  // previous round's best extension, uncommitted part
+    // Stall recovery (path following only): the state at the start of every
+    // committed round, to go back to when the walk stops making headway.
+    struct Mark {
+      State st;
+      double total;
+      size_t walk_size;
+    };
+    std::vector<Mark> marks;
+    const bool recover = cx_.has_path && pb.end_frame <= 0 && !pb.stages && opt.mode == SearchMode::kBranchAndBound;
+    const int H_long = std::min(M_, 2 * H);
+    const int S = 2 * H;       // stall window, frames
+    int long_until = -1;       // rounds starting before this frame look H_long deep
+    int backtracks = 0;
     while (!cur.ended) {
       if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
       ++out.stats.rounds;
-      round_end_ = cur.frame + H - 1;
+      const int Hr = cur.frame < long_until ? H_long : H;
+      H_ = Hr;
+      if (recover) marks.push_back({cur, total, out.walk.edges.size()});
+      round_end_ = cur.frame + Hr - 1;
       round_start_ = cur.frame;
       // Incumbents: greedy descent, and the previous best continued.
       best_ = kInf;
@@ -438,7 +454,30 @@ class Searcher {
         ++used;
       }
       warm.assign(best_edges_.begin() + used, best_edges_.end());
+      // Stalled: over the last S frames the character moved less than a quarter
+      // of the reference speed would take it, with the path not yet covered (a
+      // walk caught in a slow corner of the graph - in-place motion with no way
+      // out within the horizon - pays deviation every frame but each round's
+      // horizon sees nothing better). Go back one horizon before the stall began
+      // and search that stretch again with twice the horizon.
+      if (recover && !cur.ended && cur.la < cx_.L && backtracks < kMaxBacktracks) {
+        int j = static_cast<int>(marks.size()) - 1;
+        while (j >= 0 && marks[j].st.lf > cur.lf - S) --j;
+        if (j >= 0 && (cur.p - marks[j].st.p).norm() < 0.25 * cx_.v_ref * (cur.lf - marks[j].st.lf)) {
+          const int from = marks[j].st.frame - H;
+          int k = j;
+          while (k > 0 && marks[k].st.frame > from) --k;
+          long_until = cur.frame + H;
+          cur = marks[k].st;
+          total = marks[k].total;
+          out.walk.edges.resize(marks[k].walk_size);
+          marks.resize(k);
+          warm.clear();
+          ++backtracks;
+        }
+      }
     }
+    H_ = H;
     out.frames = cur.lf + 1;
     out.cost = total;
     out.capped = cur.capped;
@@ -848,6 +887,7 @@ class Searcher {
   std::vector<int> per_frame_;
   std::vector<float> reach_;
   int M_ = 0, H_ = 1;
+  static constexpr int kMaxBacktracks = 4;
   double v_sustained_ = 1;
   double tolerance_ = 0;   // absolute pruning slack of a round's score
   double relative_tolerance_ = 0;
