@@ -381,7 +381,8 @@ class Searcher {
       size_t walk_size;
     };
     std::vector<Mark> marks;
-    const bool recover = cx_.has_path && pb.end_frame <= 0 && !pb.stages && opt.mode == SearchMode::kBranchAndBound;
+    const bool recover = opt.stall_recovery && cx_.has_path && pb.end_frame <= 0 && !pb.stages &&
+                         opt.mode == SearchMode::kBranchAndBound;
     const int H_long = std::min(M_, 2 * H);
     const int S = 2 * H;       // stall window, frames
     int long_until = -1;       // rounds starting before this frame look H_long deep

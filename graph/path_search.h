@@ -196,6 +196,12 @@ struct PathSearchOptions {
   // (nodes on nearly every frame), where the near-optimal band is too wide to
   // prove; an approximation, 0 = off (exact within the tolerances).
   int beam_width = 64;
+  // Stall recovery (kBranchAndBound path following without pose or duration
+  // constraints): when the walk moved less than a quarter of the reference speed
+  // over the last 2 H frames while the path is not covered, the search goes back
+  // H frames before that stretch and searches it again with a 2 H horizon
+  // (capped at the 8 s reach table), at most 4 times per walk.
+  bool stall_recovery = true;
 };
 
 struct SearchOutcome {

@@ -1,0 +1,73 @@
+// Path search stall recovery (path_search.h PathSearchOptions::stall_recovery) on
+// a real case: the shared cmu/ set built with default parameters, a 90-degree left
+// turn after 5 m. Without recovery the walk overshoots the corner, turns inside
+// the playground-climbing clip 01_06 and stays there (a 1.4 s loop of in-place
+// motion whose exits lie beyond the 3 s horizon) until the frame cap; with it the
+// search goes back before the stall and walks the second leg.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+#include "graph/graph_builder.h"
+#include "graph/motion_quality.h"
+#include "graph/synthesis.h"
+#include "test_data.h"
+
+namespace mg::graph {
+namespace {
+
+class StallRecoveryTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto dir = test::DataDir() / "cmu";
+    if (!std::filesystem::is_directory(dir)) return;
+    auto out = BuildGraphFromFiles({dir}, BuildParams{});
+    if (out.ok()) graph_ = new MotionGraphPtr(out->graph);
+  }
+  static void TearDownTestSuite() {
+    delete graph_;
+    graph_ = nullptr;
+  }
+  void SetUp() override {
+    if (!graph_) GTEST_SKIP() << "cmu/ not found under " << test::DataDir() << " (or its build failed)";
+  }
+  static MotionGraphPtr* graph_;
+};
+MotionGraphPtr* StallRecoveryTest::graph_ = nullptr;
+
+TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
+  const MotionGraph& g = **graph_;
+  const double bl = g.database().skeleton->CharacteristicLength();
+  const double m = 17.73;  // CMU skeleton units per metre (data README)
+  SynthesisRequest rq;
+  rq.path = {{0, 0}, {0, 5 * m}, {-5 * m, 5 * m}};
+  rq.deadline_ms = 60000;  // far from binding: the expansion budget decides, the same walk on any machine
+  SynthesisOptions so;
+  so.render = false;
+
+  so.search.stall_recovery = false;
+  auto without = Synthesize(g, rq, so);
+  ASSERT_TRUE(without.ok()) << without.error().message;
+  so.search.stall_recovery = true;
+  auto with = Synthesize(g, rq, so);
+  ASSERT_TRUE(with.ok()) << with.error().message;
+  const SynthesisReport& a = without->report;
+  const SynthesisReport& b = with->report;
+  std::printf("[ info ] without recovery: %d frames, progress %.3f, final distance %.2f bl; with: %d frames, "
+              "progress %.3f, final distance %.2f bl\n",
+              a.frames, a.progress, a.final_distance / bl, b.frames, b.progress, b.final_distance / bl);
+  // The case still stalls without recovery (if not, it no longer tests anything:
+  // find another one).
+  EXPECT_LT(a.progress, 0.9);
+  EXPECT_GT(a.frames, 30 * 30);
+  // With recovery the path is covered in a walking time.
+  EXPECT_GE(b.progress, 0.98);
+  EXPECT_LT(b.final_distance, 0.5 * bl);
+  EXPECT_LT(b.frames, 20 * 30);  // 10 m at a walk ~ 8 s; 20 s is generous
+}
+
+}  // namespace
+}  // namespace mg::graph
