@@ -65,8 +65,8 @@ void AppendHierarchy(std::string& out, const Skeleton& sk, int precision) {
     Indent(out, depth + 1);
     // An axis that has a position channel is written with OFFSET 0 there: the
     // channel carries the whole local translation (our reader: channels replace
-    // OFFSET; three.js BVHLoader: channel + OFFSET; Blender, for the root: channel
-    // relative to the rest head). With 0 all three read the same positions.
+    // OFFSET; three.js BVHLoader: channel + OFFSET; Blender, any joint: channels
+    // replace OFFSET). With 0 all three read the same positions (tests/interop).
     Eigen::Vector3d offset = jt.offset;
     for (Channel c : jt.channels)
       if (!IsRotation(c)) offset[ChannelAxis(c)] = 0.0;

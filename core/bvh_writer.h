@@ -36,7 +36,17 @@
 // the 104 shared CMU clips: 1.23e-5; it comes from angles of a few hundred degrees,
 // which keep 3 decimals at %.6g), 3.4e-7 at precision 7, ~1e-13 at 17.
 // Names are written verbatim: three.js BVHLoader keeps only a name's first word and
-// Blender joins the words with '_', so names with spaces are only safe for this reader.
+// Blender joins the words with '_', so names with spaces are only safe for this reader;
+// three.js's AnimationMixer also cannot bind joints whose names contain '.', ':', '/',
+// '[' or ']' (they stay in the rest pose).
+//
+// Other loaders (tests/interop, docs/interop.md): Blender 3.4's importer and three.js r160
+// BVHLoader read the joint and End Site positions of our files within ~1e-6 x
+// CharacteristicLength() of our reader + FK (their single-precision storage), on the
+// shared CMU sets and on static-ROOT / 6-channels-per-joint layouts. Layouts they cannot
+// read as written: Blender fails on joints with 1 or 2 rotation channels and puts an
+// axis without a position channel at 0 instead of its OFFSET (joints with some position
+// channels but not all three); three.js reads both.
 #pragma once
 
 #include <filesystem>

@@ -12,3 +12,14 @@ foreach(lib core graph api server)
     gtest_discover_tests(mograph_${lib}_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
   endif()
 endforeach()
+
+# Interop (tests/interop, docs/interop.md): our BVH files as Blender's importer and three.js's
+# BVHLoader read them. Each test skips itself, saying why, when its tool is missing;
+# scripts/interop.sh installs both and runs them. Label `interop` (ctest -L / -LE interop).
+add_executable(mograph_interop_tests ${CMAKE_CURRENT_SOURCE_DIR}/interop/interop_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/test_data.cc)
+target_include_directories(mograph_interop_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mograph_interop_tests PRIVATE mograph::graph nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_compile_definitions(mograph_interop_tests PRIVATE MOGRAPH_DEFAULT_DATA="${MOGRAPH_DEFAULT_DATA}"
+  MOGRAPH_INTEROP_SCRIPTS="${CMAKE_CURRENT_SOURCE_DIR}/interop" MOGRAPH_EXE="$<TARGET_FILE:mograph>")
+add_dependencies(mograph_interop_tests mograph)
+gtest_discover_tests(mograph_interop_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS interop)

@@ -1,0 +1,111 @@
+# Imports a BVH file with Blender's own importer and dumps what Blender shows, per frame,
+# as JSON. Run headless:
+#   blender -b --factory-startup --python tests/interop/blender_import.py -- IN.bvh OUT.json
+#
+# Import settings: the operator's defaults (bpy.ops.import_anim.bvh(filepath=...)) except
+# update_scene_fps / update_scene_duration, which only set the scene's frame rate and end
+# frame from the file (so the frame time Blender read can be reported) and do not touch the
+# armature or its animation. The defaults that matter:
+#   axis_forward='-Z', axis_up='Y': the file is taken as Y-up, -Z-forward and turned into
+#     Blender's Z-up, -Y-forward world, i.e. a file point (x, y, z) appears at Blender
+#     (x, -z, y). The rotation is baked into the armature (transform_apply), so the armature
+#     object's matrix_world is the identity afterwards.
+#   global_scale=1: Blender units = file units (no cm -> m conversion).
+#   rotate_mode='NATIVE': each pose bone keeps its joint's Euler order.
+#   frame_start=1, use_fps_scale=False: BVH frame f (0-based) is Blender frame 1 + f, one
+#     Blender frame per BVH frame whatever the scene's frame rate.
+#
+# Output (world = Blender's world frame, Blender units):
+#   {"tool": "blender", "version": "3.4.1",
+#    "frame_time": scene fps_base / fps (seconds),
+#    "frames": number of keys on the action's curves (= frames imported),
+#    "frame_range": [first, last] Blender frame of the action,
+#    "axis_forward": ..., "axis_up": ..., "global_scale": ...,
+#    "bones": [{"name": ..., "parent": name or null}, ...] (file order),
+#    "heads": [[x, y, z, ...3 per bone], ...one list per frame],
+#    "tails": [[...], ...] same layout (a bone's tail is its End Site when it has one)}
+import json
+import sys
+
+import bpy
+
+
+def patch_universal_newline_mode():
+    """Debian bookworm's Blender 3.4.1 runs on the system Python 3.11, where open(..., 'rU')
+    (used by io_anim_bvh.import_bvh.read_bvh) raises "ValueError: invalid mode: 'rU'": the
+    importer cannot read any file. Give that module an open() without the 'U' flag (text
+    mode reads CR, LF and CRLF alike anyway); nothing else of the importer changes."""
+    import builtins
+    import io_anim_bvh.import_bvh as importer
+
+    def open_without_u(file, mode='r', *args, **kwargs):
+        return builtins.open(file, mode.replace('U', ''), *args, **kwargs)
+
+    try:
+        builtins.open(__file__, 'rU').close()
+    except ValueError:
+        importer.open = open_without_u
+        return True
+    return False
+
+
+def main(argv):
+    if len(argv) != 2:
+        raise SystemExit("usage: blender -b --factory-startup --python blender_import.py -- IN.bvh OUT.json")
+    bvh_path, out_path = argv
+
+    patched = patch_universal_newline_mode()
+
+    # Defaults of the operator (stated explicitly so a changed default shows up here).
+    op_args = dict(filepath=bvh_path, axis_forward='-Z', axis_up='Y', global_scale=1.0,
+                   rotate_mode='NATIVE', frame_start=1, use_fps_scale=False,
+                   update_scene_fps=True, update_scene_duration=True)
+    result = bpy.ops.import_anim.bvh(**op_args)
+    if result != {'FINISHED'}:
+        raise SystemExit("blender: import of %s returned %s" % (bvh_path, result))
+
+    scene = bpy.context.scene
+    arm = next(o for o in scene.objects if o.type == 'ARMATURE')
+    action = arm.animation_data.action if arm.animation_data else None
+    key_counts = sorted({len(c.keyframe_points) for c in action.fcurves}) if action else [0]
+    if len(key_counts) != 1:
+        raise SystemExit("blender: curves have different key counts %s" % key_counts)
+    num_frames = key_counts[0]
+    frame_range = list(action.frame_range) if action else [1, 1]
+
+    # The importer creates the bones in file order; arm.data.bones keeps that order.
+    bones = list(arm.data.bones)
+    pose_bones = [arm.pose.bones[b.name] for b in bones]
+    mw = arm.matrix_world.copy()
+
+    heads, tails = [], []
+    for f in range(num_frames):
+        scene.frame_set(1 + f)
+        h, t = [], []
+        for pb in pose_bones:
+            h.extend(mw @ pb.head)
+            t.extend(mw @ pb.tail)
+        heads.append(h)
+        tails.append(t)
+
+    out = {
+        "tool": "blender",
+        "version": bpy.app.version_string,
+        "frame_time": scene.render.fps_base / scene.render.fps,
+        "frames": num_frames,
+        "frame_range": frame_range,
+        "axis_forward": op_args["axis_forward"],
+        "axis_up": op_args["axis_up"],
+        "global_scale": op_args["global_scale"],
+        "patched_open_mode_rU": patched,
+        "matrix_world": [list(r) for r in mw],
+        "bones": [{"name": b.name, "parent": b.parent.name if b.parent else None} for b in bones],
+        "heads": heads,
+        "tails": tails,
+    }
+    with open(out_path, "w") as fh:
+        json.dump(out, fh)
+
+
+if __name__ == "__main__":
+    main(sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else [])

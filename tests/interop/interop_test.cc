@@ -1,0 +1,694 @@
+// Interop: do Blender's BVH importer and three.js's BVHLoader see the motion that our
+// BVH files hold?
+//
+// For each case (a clip written by our writer: `mograph generate`, `mograph convert` of
+// real clips in three conventions, a synthesized walk, two synthetic channel layouts) the
+// test writes the BVH file, runs the external loader on it (tests/interop/blender_import.py
+// under `blender -b`, tests/interop/threejs_load.mjs under node) and compares, at every
+// frame, the world position of every joint (and of every End Site the tool exposes) with
+// our own forward kinematics (core/kinematics.h) of the same file as our reader reads it.
+// Also: same number of frames, same frame time.
+//
+// Axis and unit mapping:
+// - three.js keeps the file's axes and units: compared as is.
+// - Blender (import defaults axis_forward='-Z', axis_up='Y', global_scale=1) turns the
+//   file's Y-up world into its Z-up one: file (x, y, z) is Blender (x, -z, y); units are
+//   kept. The test maps Blender positions back with file = (bx, bz, -by).
+// Tolerance: kTolerance x Skeleton::CharacteristicLength() (the body size), per joint per
+// frame. Both tools store keys in single precision (Float32Array; Blender's float
+// properties), which alone costs ~1e-7 of the coordinates' magnitude.
+//
+// External tools (each test skips itself, saying why, when its tool is missing):
+//   blender: $MOGRAPH_BLENDER or `blender` on PATH;
+//   three.js: node ($MOGRAPH_NODE or `node` on PATH) and the npm package `three` in
+//     $MOGRAPH_THREE_DIR or $XDG_CACHE_HOME/mograph-interop (default ~/.cache/mograph-interop),
+//     a directory holding node_modules/three. scripts/interop.sh installs both.
+// $MOGRAPH_INTEROP_OUT: keep the written BVH and the tools' JSON there (default: a
+// temporary directory removed at exit). $MOGRAPH_EXE: the `mograph` CLI to run (default:
+// the one built with this test).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/bvh_reader.h"
+#include "core/bvh_writer.h"
+#include "core/kinematics.h"
+#include "core/locomotion_generator.h"
+#include "core/rotation.h"
+#include "graph/graph_builder.h"
+#include "graph/synthesis.h"
+#include "test_data.h"
+
+namespace mg::test {
+namespace {
+
+namespace fs = std::filesystem;
+using core::Channel;
+using nlohmann::json;
+
+constexpr double kTolerance = 1e-4;  // x CharacteristicLength, per joint and frame
+constexpr double kPi = 3.14159265358979323846;
+
+// ---------------------------------------------------------------------------------------
+// Running external programs.
+
+std::string Env(const char* name) {
+  const char* v = std::getenv(name);
+  return v && *v ? std::string(v) : std::string();
+}
+
+std::optional<fs::path> FindProgram(const std::string& env_name, const std::string& program) {
+  const std::string env = Env(env_name.c_str());
+  if (!env.empty()) return fs::exists(env) ? std::optional<fs::path>(env) : std::nullopt;
+  std::stringstream path(Env("PATH"));
+  std::string dir;
+  while (std::getline(path, dir, ':')) {
+    if (dir.empty()) continue;
+    const fs::path p = fs::path(dir) / program;
+    std::error_code ec;
+    if (fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0) return p;
+  }
+  return std::nullopt;
+}
+
+std::string Quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs `command` under sh with a time limit, output to `log`; returns "" or a message
+// with the end of the log.
+std::string Run(const std::string& command, const fs::path& log, int timeout_s = 600) {
+  const std::string full = "timeout " + std::to_string(timeout_s) + " " + command + " > " + Quote(log) + " 2>&1";
+  const int rc = std::system(full.c_str());
+  if (rc == 0) return "";
+  std::string text = ReadText(log);
+  if (text.size() > 3000) text = "..." + text.substr(text.size() - 3000);
+  return "command failed (status " + std::to_string(rc) + "): " + full + "\n" + text;
+}
+
+fs::path OutDir() {
+  const std::string keep = Env("MOGRAPH_INTEROP_OUT");
+  const fs::path dir = keep.empty() ? TempDir() / "interop" : fs::path(keep);
+  fs::create_directories(dir);
+  return dir;
+}
+
+struct Tool {
+  std::string name;                   // "blender", "three"
+  std::string missing;                // why it cannot run ("" = available)
+  std::function<std::string(const fs::path& bvh, const fs::path& json_out, const fs::path& log)> run;
+};
+
+Tool Blender() {
+  Tool t{"blender", "", nullptr};
+  const auto blender = FindProgram("MOGRAPH_BLENDER", "blender");
+  if (!blender) {
+    t.missing = "blender not found (set MOGRAPH_BLENDER or put blender on PATH; scripts/interop.sh installs it)";
+    return t;
+  }
+  const fs::path script = fs::path(MOGRAPH_INTEROP_SCRIPTS) / "blender_import.py";
+  t.run = [blender = *blender, script](const fs::path& bvh, const fs::path& out, const fs::path& log) {
+    return Run(Quote(blender) + " -b --factory-startup --python-exit-code 3 --python " + Quote(script) + " -- " +
+                   Quote(bvh) + " " + Quote(out),
+               log);
+  };
+  return t;
+}
+
+Tool Three() {
+  Tool t{"three", "", nullptr};
+  const auto node = FindProgram("MOGRAPH_NODE", "node");
+  if (!node) {
+    t.missing = "node not found (set MOGRAPH_NODE or put node on PATH; scripts/interop.sh installs nodejs)";
+    return t;
+  }
+  fs::path dir = Env("MOGRAPH_THREE_DIR");
+  if (dir.empty()) {
+    const std::string cache = Env("XDG_CACHE_HOME");
+    dir = (cache.empty() ? fs::path(Env("HOME")) / ".cache" : fs::path(cache)) / "mograph-interop";
+  }
+  const fs::path modules = dir.filename() == "node_modules" ? dir : dir / "node_modules";
+  if (!fs::exists(modules / "three" / "examples" / "jsm" / "loaders" / "BVHLoader.js")) {
+    t.missing = "three.js not found in " + modules.string() +
+                " (run scripts/interop.sh, which npm-installs `three` there, or set MOGRAPH_THREE_DIR)";
+    return t;
+  }
+  const fs::path script = fs::path(MOGRAPH_INTEROP_SCRIPTS) / "threejs_load.mjs";
+  t.run = [node = *node, modules, script](const fs::path& bvh, const fs::path& out, const fs::path& log) {
+    return Run("env NODE_PATH=" + Quote(modules) + " " + Quote(node) + " " + Quote(script) + " " + Quote(bvh) + " " +
+                   Quote(out),
+               log);
+  };
+  return t;
+}
+
+// ---------------------------------------------------------------------------------------
+// The cases: each writes one BVH file with our writer and returns its path.
+
+struct Prepared {
+  fs::path bvh;
+  std::string skip;   // non-empty: the case cannot run here (data missing)
+  std::string error;  // non-empty: preparing failed (a test failure)
+  std::string note;   // how the file was made, when that varies
+};
+
+Prepared Fail(std::string e) { return {{}, "", std::move(e), ""}; }
+
+// The `mograph` executable: $MOGRAPH_EXE, default the one built with this test.
+std::string MographExe() {
+  const std::string env = Env("MOGRAPH_EXE");
+  return env.empty() ? std::string(MOGRAPH_EXE) : env;
+}
+
+Prepared MographCli(const std::string& args, const fs::path& out_bvh, const std::string& name) {
+  const std::string err = Run(Quote(MographExe()) + " " + args, OutDir() / (name + ".mograph.log"));
+  if (!err.empty()) return Fail(err);
+  return {out_bvh, "", "", ""};
+}
+
+// `mograph convert` of a real clip (source file never copied; only our output is kept).
+Prepared ConvertReal(const std::string& name, const std::string& sub, const std::string& file, const std::string& opts) {
+  const fs::path in = DataDir() / sub / file;
+  if (!fs::exists(in)) return {{}, "no data: " + in.string() + " (set MOGRAPH_DATA)", "", ""};
+  const fs::path out = OutDir() / (name + ".bvh");
+  return MographCli("convert " + Quote(in) + " " + Quote(out) + " " + opts, out, name);
+}
+
+Prepared Generated(const std::string& name) {
+  const fs::path dir = OutDir() / (name + "_set");
+  Prepared p = MographCli("generate --out " + Quote(dir), dir / "walk_left_60.bvh", name);
+  return p;
+}
+
+// The floor path of the synthesized walk: 1.25 turns of a circle of radius 3 m (cm, the
+// built-in set's units), so the root keeps turning past 360 degrees.
+std::vector<Eigen::Vector2d> CirclePath() {
+  std::vector<Eigen::Vector2d> path;
+  const double radius = 300;
+  for (int i = 0; i <= 80; ++i) {
+    const double a = 2.5 * kPi * i / 80;
+    path.emplace_back(radius * std::sin(a), radius * (1 - std::cos(a)));
+  }
+  return path;
+}
+
+// A walk synthesized along CirclePath on a graph of the built-in set: with `mograph build`
+// + `mograph synth` when the CLI has `synth`, else through the library (graph/synthesis.h)
+// and our writer.
+Prepared SynthesizedWalk(const std::string& name) {
+  const fs::path out = OutDir() / (name + ".bvh");
+  const fs::path help = OutDir() / (name + ".help.log");
+  const bool has_synth = Run(Quote(MographExe()) + " --help", help, 60).empty() &&
+                         ReadText(help).find("\n  synth ") != std::string::npos;
+  if (has_synth) {
+    const fs::path graph = OutDir() / (name + ".graph"), path = OutDir() / (name + ".path.json");
+    json pts = json::array();
+    for (const Eigen::Vector2d& p : CirclePath()) pts.push_back({p.x(), p.y()});
+    std::ofstream(path) << pts.dump();
+    Prepared p = MographCli("build --out " + Quote(graph), out, name + ".build");
+    if (!p.error.empty()) return p;
+    p = MographCli("synth --graph " + Quote(graph) + " --path " + Quote(path) + " --out " + Quote(out) +
+                       " --report " + Quote(OutDir() / (name + ".report.json")) + " --deadline-ms 5000",
+                   out, name);
+    p.note = "mograph build (built-in set) + mograph synth";
+    return p;
+  }
+  auto built = graph::BuildGraph(core::GenerateLocomotionSet(), {}, graph::BuildParams{});
+  if (!built.ok()) return Fail("build: " + built.error().message);
+  graph::SynthesisRequest r;
+  r.path = CirclePath();
+  r.deadline_ms = 5000;
+  auto res = graph::Synthesize(*built->graph, r);
+  if (!res.ok()) return Fail("synthesize: " + res.error().message);
+  const Status st = core::WriteBvhFile(res->motion, out);
+  if (!st.ok()) return Fail(st.error().message);
+  return {out, "", "", "graph::Synthesize + WriteBvhFile (this mograph has no synth command)"};
+}
+
+// Synthetic skeletons with the channel layouts real files use but the CMU sets do not:
+// a static ROOT with 6 channels and a child (Hips) that carries the travel and turns
+// 1.5 times around; 6 channels on non-root joints; position channels listed after or
+// between rotation channels; orders XYZ, YZX, XZY, YXZ, ZXY, ZYX; a joint without
+// channels; a joint with both a child and an End Site. `partial` adds what only some
+// loaders accept: 1 and 2 rotation channels, position channels on some axes only.
+struct JointSpec {
+  std::string name;
+  int parent;
+  Eigen::Vector3d offset;
+  std::string channels;  // e.g. "Xp Yp Zp Zr Xr Yr"
+  std::optional<Eigen::Vector3d> end_site;
+};
+
+std::vector<Channel> ParseChannels(const std::string& s) {
+  std::vector<Channel> out;
+  std::stringstream ss(s);
+  std::string tok;
+  while (ss >> tok) {
+    const int axis = tok[0] - 'X';
+    out.push_back(static_cast<Channel>((tok[1] == 'r' ? 3 : 0) + axis));
+  }
+  return out;
+}
+
+Prepared SyntheticLayout(const std::string& name, bool partial) {
+  std::vector<JointSpec> spec = {
+      {"Root", -1, {10, 0, -5}, "Xp Yp Zp Zr Yr Xr", std::nullopt},
+      {"Hips", 0, {0, 90, 0}, "Xp Yp Zp Xr Yr Zr", std::nullopt},
+      {"Spine", 1, {0, 10, 0}, partial ? "Yr" : "Yr Zr Xr", std::nullopt},
+      {"Chest", 2, {0, 15, 1}, partial ? "Zr Xr Yr Yp" : "Zr Xr Yr Xp Yp Zp", std::nullopt},
+      {"Neck", 3, {0, 12, 0}, "", std::nullopt},
+      {"Head", 4, {0, 8, 1}, partial ? "Zr Xr" : "Xr Zr Yr", Eigen::Vector3d(0, 10, 0)},
+      {"LeftArm", 3, {15, 8, 0}, "Yr Xr Zr", Eigen::Vector3d(20, 0, 0)},
+      {"LeftHand", 6, {25, 0, 0}, partial ? "Zp Xr" : "Xp Xr Yp Yr Zp Zr", Eigen::Vector3d(8, 0, 0)},
+      {"LeftLeg", 1, {9, -5, 0}, partial ? "Xp Zp Zr Yr Xr" : "Zr Yr Xr Xp Yp Zp", std::nullopt},
+      {"LeftFoot", 8, {0, -80, 0}, "Zr Xr Yr", Eigen::Vector3d(0, -5, 15)},
+      {"RightLeg", 1, {-9, -5, 0}, "Zr Yr Xr", std::nullopt},
+      {"RightFoot", 10, {0, -80, 0}, "Zr Xr Yr", Eigen::Vector3d(0, -5, 15)},
+  };
+  std::vector<core::Joint> joints;
+  for (const JointSpec& s : spec) {
+    core::Joint j;
+    j.name = s.name;
+    j.parent = s.parent;
+    j.offset = s.offset;
+    j.channels = ParseChannels(s.channels);
+    j.end_site = s.end_site;
+    joints.push_back(std::move(j));
+  }
+  auto sk = core::Skeleton::Create(std::move(joints));
+  if (!sk.ok()) return Fail(sk.error().message);
+  const auto skeleton = std::make_shared<const core::Skeleton>(std::move(sk.value()));
+  const int frames = 240;
+  const double dt = 1.0 / 60;
+  core::Motion m(skeleton, dt, frames);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f * dt;
+    for (int j = 0; j < skeleton->num_joints(); ++j) {
+      const core::Joint& jt = skeleton->joint(j);
+      // Per rotation channel, a smooth angle curve; composed in listed order, so the
+      // rotation is exactly representable in the joint's layout.
+      Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+      int k = 0;
+      for (Channel c : jt.channels) {
+        if (!core::IsRotation(c)) continue;
+        const double angle = 0.9 * std::sin(1.3 * t * (1 + 0.37 * j) + 0.7 * k + 0.3 * j);
+        q = q * Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d::Unit(core::ChannelAxis(c))));
+        ++k;
+      }
+      if (jt.name == "Root") q = Eigen::Quaterniond::Identity();     // static ROOT
+      if (jt.name == "Hips") q = core::YawRotation(3 * kPi * t / (frames * dt)) * q;  // 1.5 turns
+      m.rotation(f, j) = q.normalized();
+      const int slot = skeleton->translation_slot(j);
+      if (slot < 0) continue;
+      Eigen::Vector3d tr = jt.offset;  // axes without a position channel keep the OFFSET
+      for (Channel c : jt.channels) {
+        if (core::IsRotation(c)) continue;
+        const int a = core::ChannelAxis(c);
+        tr[a] = jt.offset[a] + 3 * std::sin(2.1 * t + a + j);
+      }
+      if (jt.name == "Root") tr = jt.offset;                          // static ROOT
+      if (jt.name == "Hips") {                                        // travels on a circle
+        const double a = 3 * kPi * t / (frames * dt);
+        tr = Eigen::Vector3d(150 * std::sin(a), 90 + 2 * std::sin(6 * t), 150 * (1 - std::cos(a)));
+      }
+      m.translation(f, slot) = tr;
+    }
+  }
+  const fs::path out = OutDir() / (name + ".bvh");
+  const Status st = core::WriteBvhFile(m, out);
+  if (!st.ok()) return Fail(st.error().message);
+  return {out, "", "", ""};
+}
+
+struct Case {
+  std::string name;
+  std::function<Prepared()> prepare;
+  std::vector<std::string> tools;  // the tools that read this layout
+  std::string source;              // what the file is, for the log
+};
+
+const std::vector<Case>& Cases() {
+  static const std::vector<Case> cases = {
+      {"generated", [] { return Generated("generated"); }, {"blender", "three"},
+       "mograph generate: walk_left_60.bvh (cm, ZXY joints, turning 60 deg/s)"},
+      {"cmu_convert", [] { return ConvertReal("cmu_convert", "cmu", "06_10.bvh", "--trim --fps 30"); },
+       {"blender", "three"}, "mograph convert cmu/06_10.bvh --trim --fps 30 (ZYX, 90-degree turns)"},
+      {"cmu_daz", [] { return ConvertReal("cmu_daz", "cmu_daz", "12_01.bvh", ""); }, {"blender", "three"},
+       "mograph convert cmu_daz/12_01.bvh (cm, root ZYX, joints ZXY)"},
+      {"cmu_max", [] { return ConvertReal("cmu_max", "cmu_max", "131_01.bvh", "--fps 60"); }, {"blender", "three"},
+       "mograph convert cmu_max/131_01.bvh --fps 60 (ZYX and ZXY mixed)"},
+      {"synth_walk", [] { return SynthesizedWalk("synth_walk"); }, {"blender", "three"},
+       "a walk synthesized on the built-in set along 1.25 turns of a 3 m circle"},
+      {"layout_6ch", [] { return SyntheticLayout("layout_6ch", false); }, {"blender", "three"},
+       "synthetic: static ROOT, travelling Hips, 6 channels on non-root joints, 6 orders"},
+      // Blender 3.4's importer cannot read joints with 1 or 2 rotation channels (KeyError
+      // in its rotation-order table) and gives axes without a position channel 0 instead
+      // of OFFSET: see docs/interop.md. three.js reads both.
+      {"layout_partial", [] { return SyntheticLayout("layout_partial", true); }, {"three"},
+       "synthetic: 1 and 2 rotation channels, position channels on some axes"},
+  };
+  return cases;
+}
+
+// ---------------------------------------------------------------------------------------
+// Reading the tools' JSON into our joints' order.
+
+struct Reading {
+  std::string version;
+  int frames = 0;
+  double frame_time = 0;
+  std::vector<std::vector<Eigen::Vector3d>> joints;                    // [frame][our joint]
+  std::vector<std::vector<std::optional<Eigen::Vector3d>>> end_sites;  // [frame][our joint]
+};
+
+// Blender joins the words of a name with '_' and keeps at most 63 bytes.
+std::string BlenderName(const std::string& name) {
+  std::stringstream ss(name);
+  std::string w, out;
+  while (ss >> w) out += (out.empty() ? "" : "_") + w;
+  return out.substr(0, 63);
+}
+
+// three.js BVHLoader keeps the first word of a name.
+std::string ThreeName(const std::string& name) {
+  std::stringstream ss(name);
+  std::string w;
+  ss >> w;
+  return w;
+}
+
+Eigen::Vector3d At(const json& flat, size_t i) {
+  return {flat.at(3 * i).get<double>(), flat.at(3 * i + 1).get<double>(), flat.at(3 * i + 2).get<double>()};
+}
+
+Result<json> LoadJson(const fs::path& p) {
+  try {
+    return json::parse(ReadText(p));
+  } catch (const std::exception& e) {
+    return MakeError(ErrorCode::kParse, p.string() + ": " + e.what());
+  }
+}
+
+// The index in `bones` (the tool's list) of each of our joints, found by the name the
+// tool gives it; End Site entries are not candidates.
+Result<std::vector<size_t>> JointBones(const json& bones, const core::Skeleton& sk, const std::string& tool,
+                                       std::string (*tool_name)(const std::string&)) {
+  std::map<std::string, size_t> bone;
+  for (size_t b = 0; b < bones.size(); ++b)
+    if (!bones[b].value("end_site", false)) bone[bones[b].at("name").get<std::string>()] = b;
+  std::vector<size_t> index(sk.num_joints());
+  for (int k = 0; k < sk.num_joints(); ++k) {
+    auto it = bone.find(tool_name(sk.joint(k).name));
+    if (it == bone.end()) return MakeError(ErrorCode::kNotFound, tool + " has no bone for joint '" + sk.joint(k).name + "'");
+    index[k] = it->second;
+  }
+  return index;
+}
+
+Reading Header(const json& j) {
+  Reading r;
+  r.version = j.at("version").get<std::string>();
+  r.frames = j.at("frames").get<int>();
+  r.frame_time = j.at("frame_time").is_null() ? 0.0 : j.at("frame_time").get<double>();
+  return r;
+}
+
+Result<Reading> ReadBlender(const json& j, const core::Skeleton& sk) {
+  Reading r = Header(j);
+  auto index = JointBones(j.at("bones"), sk, "blender", BlenderName);
+  if (!index.ok()) return index.error();
+  // Blender world (Z up) back to the file's axes: file (x, y, z) = Blender (x, -z, y).
+  auto to_file = [](const Eigen::Vector3d& b) { return Eigen::Vector3d(b.x(), b.z(), -b.y()); };
+  const json& heads = j.at("heads");
+  const json& tails = j.at("tails");
+  for (size_t f = 0; f < heads.size(); ++f) {
+    std::vector<Eigen::Vector3d> row(sk.num_joints());
+    std::vector<std::optional<Eigen::Vector3d>> ends(sk.num_joints());
+    for (int k = 0; k < sk.num_joints(); ++k) {
+      row[k] = to_file(At(heads[f], (*index)[k]));
+      // A bone's tail is its End Site, unless Blender lengthened a zero-length bone
+      // (End Site offsets up to 0.001 units; 0.002 keeps clear of that rule).
+      if (sk.joint(k).end_site && sk.joint(k).end_site->norm() > 0.002) ends[k] = to_file(At(tails[f], (*index)[k]));
+    }
+    r.joints.push_back(std::move(row));
+    r.end_sites.push_back(std::move(ends));
+  }
+  return r;
+}
+
+Result<Reading> ReadThree(const json& j, const core::Skeleton& sk) {
+  Reading r = Header(j);
+  const json& bones = j.at("bones");
+  auto index = JointBones(bones, sk, "three", ThreeName);
+  if (!index.ok()) return index.error();
+  // End Sites are bones named ENDSITE; their parent says whose.
+  std::vector<std::optional<size_t>> end_bone(sk.num_joints());
+  for (size_t b = 0; b < bones.size(); ++b) {
+    if (!bones[b].at("end_site").get<bool>()) continue;
+    const int parent = bones[b].at("parent").get<int>();
+    for (int k = 0; k < sk.num_joints(); ++k)
+      if (parent >= 0 && (*index)[k] == static_cast<size_t>(parent)) end_bone[k] = b;
+  }
+  for (int k = 0; k < sk.num_joints(); ++k)
+    if (sk.joint(k).end_site.has_value() != end_bone[k].has_value())
+      return MakeError(ErrorCode::kInvalidArgument, "three: End Site of joint '" + sk.joint(k).name + "' " +
+                                                        (end_bone[k] ? "not in the file" : "missing"));
+  for (const json& row_json : j.at("positions")) {
+    std::vector<Eigen::Vector3d> row(sk.num_joints());
+    std::vector<std::optional<Eigen::Vector3d>> ends(sk.num_joints());
+    for (int k = 0; k < sk.num_joints(); ++k) {
+      row[k] = At(row_json, (*index)[k]);
+      if (end_bone[k]) ends[k] = At(row_json, *end_bone[k]);
+    }
+    r.joints.push_back(std::move(row));
+    r.end_sites.push_back(std::move(ends));
+  }
+  return r;
+}
+
+// Reads a tool's JSON; a missing or mistyped field is an error, not an exception.
+Result<Reading> ReadTool(const std::string& tool, const fs::path& p, const core::Skeleton& sk) {
+  auto j = LoadJson(p);
+  if (!j.ok()) return j.error();
+  try {
+    return tool == "blender" ? ReadBlender(*j, sk) : ReadThree(*j, sk);
+  } catch (const std::exception& e) {
+    return MakeError(ErrorCode::kParse, p.string() + ": " + e.what());
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+
+struct Param {
+  std::string tool;
+  std::string case_name;
+};
+
+void PrintTo(const Param& p, std::ostream* os) { *os << p.tool << "/" << p.case_name; }
+
+std::string ParamName(const testing::TestParamInfo<Param>& info) {
+  return info.param.tool + "_" + info.param.case_name;
+}
+
+std::vector<Param> AllParams() {
+  std::vector<Param> out;
+  for (const char* tool : {"blender", "three"})
+    for (const Case& c : Cases())
+      for (const std::string& t : c.tools)
+        if (t == tool) out.push_back({tool, c.name});
+  return out;
+}
+
+// What a tool read, against our reader + FK of the same file.
+struct Comparison {
+  std::string version;
+  int frames = 0, our_frames = 0, end_sites = 0, worst_frame = -1;
+  double frame_time = 0, our_frame_time = 0, body = 1;
+  double joint_max = 0, end_max = 0;  // file units
+  std::string worst_joint;
+};
+
+Result<Comparison> Compare(const Tool& tool, const fs::path& bvh, const std::string& label) {
+  auto read = core::ReadBvhFile(bvh);
+  if (!read.ok()) return read.error();
+  const core::Motion& m = read.value();
+  const core::Skeleton& sk = m.skeleton();
+  const fs::path json_path = OutDir() / (label + "." + tool.name + ".json");
+  const std::string err = tool.run(bvh, json_path, OutDir() / (label + "." + tool.name + ".log"));
+  if (!err.empty()) return MakeError(ErrorCode::kInternal, err);
+  auto reading = ReadTool(tool.name, json_path, sk);
+  if (!reading.ok()) return reading.error();
+  const Reading& r = reading.value();
+  if (static_cast<int>(r.joints.size()) != r.frames)
+    return MakeError(ErrorCode::kInternal, tool.name + ": " + std::to_string(r.joints.size()) +
+                                               " position rows for " + std::to_string(r.frames) + " frames");
+  Comparison c;
+  c.version = r.version;
+  c.frames = r.frames;
+  c.our_frames = m.num_frames();
+  c.frame_time = r.frame_time;
+  c.our_frame_time = m.frame_time();
+  c.body = sk.CharacteristicLength();
+  for (int f = 0; f < std::min(r.frames, m.num_frames()); ++f) {
+    const core::GlobalPose pose = core::ForwardKinematics(m, f);
+    for (int k = 0; k < sk.num_joints(); ++k) {
+      const double e = (r.joints[f][k] - pose.positions[k]).norm();
+      if (e > c.joint_max) {
+        c.joint_max = e;
+        c.worst_frame = f;
+        c.worst_joint = sk.joint(k).name;
+      }
+      if (r.end_sites[f][k]) {
+        c.end_max = std::max(c.end_max, (*r.end_sites[f][k] - core::EndSitePosition(sk, k, pose)).norm());
+        if (f == 0) ++c.end_sites;
+      }
+    }
+  }
+  return c;
+}
+
+class InteropTest : public testing::TestWithParam<Param> {};
+
+TEST_P(InteropTest, ToolSeesOurJointPositions) {
+  const Param& p = GetParam();
+  const Tool tool = p.tool == "blender" ? Blender() : Three();
+  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  const Case* c = nullptr;
+  for (const Case& k : Cases())
+    if (k.name == p.case_name) c = &k;
+  ASSERT_NE(c, nullptr);
+  const Prepared prep = c->prepare();
+  if (!prep.skip.empty()) GTEST_SKIP() << prep.skip;
+  ASSERT_TRUE(prep.error.empty()) << prep.error;
+
+  auto cmp = Compare(tool, prep.bvh, p.case_name);
+  ASSERT_TRUE(cmp.ok()) << cmp.error().message;
+  const Comparison& r = cmp.value();
+  std::ostringstream line;
+  line.precision(3);
+  line << "[interop] " << p.tool << " " << r.version << " | " << p.case_name << ": " << c->source
+       << (prep.note.empty() ? "" : " (" + prep.note + ")") << " | "
+       << r.our_frames << " frames, " << r.end_sites << " End Sites | max joint error " << r.joint_max / r.body
+       << " x body (" << r.joint_max << " units, body " << r.body << ", frame " << r.worst_frame << " "
+       << r.worst_joint << "), End Sites " << r.end_max / r.body << " x body | frame time " << r.frame_time
+       << " vs " << r.our_frame_time;
+  std::cout << line.str() << "\n";
+  RecordProperty("max_joint_error_rel", std::to_string(r.joint_max / r.body));
+  RecordProperty("max_end_site_error_rel", std::to_string(r.end_max / r.body));
+
+  EXPECT_EQ(r.frames, r.our_frames) << p.tool << " read a different number of frames";
+  // Both tools keep the frame time in single precision.
+  if (r.our_frames > 1) {
+    EXPECT_NEAR(r.frame_time, r.our_frame_time, 1e-6 * r.our_frame_time) << p.tool;
+  }
+  EXPECT_LE(r.joint_max, kTolerance * r.body) << line.str();
+  EXPECT_LE(r.end_max, kTolerance * r.body) << line.str();
+}
+
+// Controls: files that do NOT follow our writer's rules, to show that the comparison
+// sees a disagreement and to pin down the tools' behaviour docs/interop.md describes.
+// A root and a child with 3 position channels; the child's OFFSET is (0, 5, 0) and its
+// channels say (0, 0, 0): our reader (and Blender) put the child at the channels,
+// three.js at channels + OFFSET, 5 units off. This is why the writer writes OFFSET 0 on
+// axes that have a position channel.
+constexpr const char* kOffsetOnPositionAxes =
+    "HIERARCHY\nROOT a\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+    "\tJOINT b\n\t{\n\t\tOFFSET 0 5 0\n\t\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+    "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 10 0\n\t\t}\n\t}\n}\n"
+    "MOTION\nFrames: 3\nFrame Time: 0.1\n"
+    "1 2 3 0 0 0 0 0 0 0 0 0\n"
+    "1 2 4 30 0 0 0 0 0 0 45 0\n"
+    "1 2 5 60 10 0 0 0 0 10 90 0\n";
+
+// A joint with a Yposition channel only and OFFSET z = 1 (as our writer writes it): our
+// reader and three.js keep z = 1, Blender's importer puts the joint at z = 0.
+constexpr const char* kPartialPositionAxes =
+    "HIERARCHY\nROOT a\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+    "\tJOINT b\n\t{\n\t\tOFFSET 0 0 1\n\t\tCHANNELS 4 Yposition Zrotation Yrotation Xrotation\n"
+    "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 10 0\n\t\t}\n\t}\n}\n"
+    "MOTION\nFrames: 3\nFrame Time: 0.1\n"
+    "1 2 3 0 0 0 5 0 0 0\n"
+    "1 2 4 30 0 0 6 0 45 0\n"
+    "1 2 5 60 10 0 7 10 90 0\n";
+
+Result<Comparison> CompareText(const Tool& tool, const std::string& label, const char* text) {
+  const fs::path bvh = OutDir() / (label + ".bvh");
+  std::ofstream(bvh, std::ios::binary) << text;
+  return Compare(tool, bvh, label);
+}
+
+TEST(InteropControlTest, ThreeAddsOffsetToPositionChannels) {
+  const Tool tool = Three();
+  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  auto c = CompareText(tool, "control_offset_on_position_axes", kOffsetOnPositionAxes);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_NEAR(c->joint_max, 5.0, 1e-5);  // joint b, moved by R_a * (0, 5, 0)
+  EXPECT_NEAR(c->end_max, 5.0, 1e-5);
+}
+
+TEST(InteropControlTest, BlenderReplacesOffsetWithPositionChannels) {
+  const Tool tool = Blender();
+  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  auto c = CompareText(tool, "control_offset_on_position_axes", kOffsetOnPositionAxes);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_LT(c->joint_max, 1e-5);
+  EXPECT_LT(c->end_max, 1e-5);
+}
+
+TEST(InteropControlTest, ThreeKeepsOffsetOnAxesWithoutPositionChannel) {
+  const Tool tool = Three();
+  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  auto c = CompareText(tool, "control_partial_position_axes", kPartialPositionAxes);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_LT(c->joint_max, 1e-5);
+  EXPECT_LT(c->end_max, 1e-5);
+}
+
+// three.js's AnimationMixer binds a track to its bone by PropertyBinding, which cannot
+// parse names with '.', ':', '/', '[' or ']' (Mixamo's "mixamorig:Hips"): such a joint
+// is not animated (it keeps its rest pose). Our writer keeps names as they are.
+TEST(InteropControlTest, ThreeLeavesJointsNamedWithColonUnanimated) {
+  const Tool tool = Three();
+  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  std::string text = kPartialPositionAxes;
+  text.replace(text.find("JOINT b"), 7, "JOINT rig:b");
+  auto c = CompareText(tool, "control_colon_name", text.c_str());
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->worst_joint, "rig:b");
+  EXPECT_GT(c->joint_max, 1.0);
+}
+
+TEST(InteropControlTest, BlenderZeroesAxesWithoutPositionChannel) {
+  const Tool tool = Blender();
+  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  auto c = CompareText(tool, "control_partial_position_axes", kPartialPositionAxes);
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_NEAR(c->joint_max, 1.0, 1e-5);  // joint b, moved by R_a * (0, 0, -1)
+  EXPECT_NEAR(c->end_max, 1.0, 1e-5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Interop, InteropTest, testing::ValuesIn(AllParams()), ParamName);
+
+}  // namespace
+}  // namespace mg::test
