@@ -107,9 +107,16 @@ std::string Run(const std::string& command, const fs::path& log, int timeout_s =
   return "command failed (status " + std::to_string(rc) + "): " + full + "\n" + text;
 }
 
+// One directory per test (ctest runs them in parallel processes; they must not share
+// files), under $MOGRAPH_INTEROP_OUT or the process's temporary directory.
 fs::path OutDir() {
   const std::string keep = Env("MOGRAPH_INTEROP_OUT");
-  const fs::path dir = keep.empty() ? TempDir() / "interop" : fs::path(keep);
+  std::string name = "interop";
+  if (const auto* info = testing::UnitTest::GetInstance()->current_test_info())
+    name = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : name)
+    if (c == '/') c = '.';
+  const fs::path dir = (keep.empty() ? TempDir() : fs::path(keep)) / name;
   fs::create_directories(dir);
   return dir;
 }
