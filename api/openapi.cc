@@ -138,6 +138,12 @@ constexpr const char* kDocument = R"json(
     "/openapi.json": {
       "get": {"summary": "This document", "responses": {"200": {"description": "OpenAPI 3 document", "content": {"application/json": {"schema": {"type": "object"}}}}}}
     },
+    "/": {
+      "get": {"summary": "The web front-end (clients/web/index.html, embedded in the binary): draw a floor path, synthesize, play the result; it calls this API with relative URLs", "responses": {"200": {"description": "HTML page", "content": {"text/html": {"schema": {"type": "string"}}}}}}
+    },
+    "/index.html": {
+      "get": {"summary": "The web front-end (same page as GET /)", "responses": {"200": {"description": "HTML page", "content": {"text/html": {"schema": {"type": "string"}}}}}}
+    },
     "/v1/clips": {
       "post": {
         "summary": "Upload a BVH clip", "security": [{"bearer": []}],

@@ -29,6 +29,8 @@ const RouteDef kRoutes[] = {
     {"GET", "/healthz", &Service::Healthz},
     {"GET", "/metrics", &Service::MetricsText},
     {"GET", "/openapi.json", &Service::OpenApi},
+    {"GET", "/", &Service::WebPage},
+    {"GET", "/index.html", &Service::WebPage},
     {"POST", "/v1/clips", &Service::CreateClip},
     {"GET", "/v1/clips", &Service::ListClips},
     {"GET", "/v1/clips/{id}", &Service::GetClip},

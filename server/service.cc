@@ -15,6 +15,7 @@
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
 #include "graph/synthesis.h"
+#include "server/web_page.h"
 
 namespace mg::server {
 
@@ -278,6 +279,15 @@ HttpResponse Service::MetricsText(const HttpRequest&) {
 HttpResponse Service::OpenApi(const HttpRequest&) {
   HttpResponse r;
   r.body = api::DumpJson(api::OpenApiDocument(), 2);
+  return r;
+}
+
+HttpResponse Service::WebPage(const HttpRequest&) {
+  HttpResponse r;
+  r.content_type = "text/html; charset=utf-8";
+  r.body = std::string(WebPageHtml());
+  // The page is part of the binary: a new build may change it, so browsers revalidate.
+  r.headers.emplace_back("Cache-Control", "no-cache");
   return r;
 }
 

@@ -87,6 +87,7 @@ class Service {
   HttpResponse Healthz(const HttpRequest& req);
   HttpResponse MetricsText(const HttpRequest& req);
   HttpResponse OpenApi(const HttpRequest& req);
+  HttpResponse WebPage(const HttpRequest& req);  // the embedded clients/web/index.html
   HttpResponse CreateClip(const HttpRequest& req);
   HttpResponse ListClips(const HttpRequest& req);
   HttpResponse GetClip(const HttpRequest& req);

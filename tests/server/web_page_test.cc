@@ -1,0 +1,79 @@
+// GET / and GET /index.html serve the embedded web page (server/web_page.h).
+#include "server/web_page.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "core/file_io.h"
+#include "http_test_support.h"
+#include "test_data.h"
+
+namespace mg::server {
+namespace {
+
+using testing::TestServer;
+
+constexpr const char* kTitle = "<title>mograph — motion graph synthesis</title>";
+
+class WebPageTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    ServerOptions options;
+    options.service.data_dir = test::TempDir() / "http_web_page";
+    // The page needs no graph; skip building `default`.
+    server_ = TestServer::Start(options, /*start_default=*/false).release();
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+  }
+  void SetUp() override { ASSERT_NE(server_, nullptr); }
+  static TestServer* server_;
+};
+TestServer* WebPageTest::server_ = nullptr;
+
+TEST_F(WebPageTest, RootServesTheHtmlPage) {
+  auto r = server_->Client()->Get("/");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_EQ(r->get_header_value("Cache-Control"), "no-cache");
+  EXPECT_NE(r->body.find(kTitle), std::string::npos);
+  EXPECT_EQ(r->body.rfind("<!doctype html>", 0), 0u);
+  EXPECT_NE(r->body.find("</html>"), std::string::npos);
+  EXPECT_EQ(r->body, std::string(WebPageHtml()));
+}
+
+TEST_F(WebPageTest, IndexHtmlIsTheSamePage) {
+  auto c = server_->Client();
+  auto root = c->Get("/");
+  auto index = c->Get("/index.html");
+  ASSERT_TRUE(root);
+  ASSERT_TRUE(index);
+  EXPECT_EQ(index->status, 200);
+  EXPECT_EQ(index->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_EQ(index->body, root->body);
+}
+
+TEST_F(WebPageTest, EmbeddedBytesAreTheSourceFile) {
+  // The source tree's page, found next to this test file; the embed must be byte-exact
+  // (UTF-8 in the title, no lost trailing newline).
+  const std::filesystem::path page =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "clients" / "web" / "index.html";
+  if (!std::filesystem::exists(page)) GTEST_SKIP() << page << " not found (built outside the source tree)";
+  auto bytes = core::ReadFileToString(page);
+  ASSERT_TRUE(bytes.ok()) << bytes.error().message;
+  EXPECT_EQ(std::string(WebPageHtml()), bytes.value());
+}
+
+TEST_F(WebPageTest, OtherPathsStillGetTheJsonNotFound) {
+  auto r = server_->Client()->Get("/index.htm");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 404);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "application/json");
+}
+
+}  // namespace
+}  // namespace mg::server
