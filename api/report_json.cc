@@ -71,6 +71,11 @@ Json SynthesisReportToJson(const graph::SynthesisReport& r) {
   j["final_distance"] = r.final_distance;
   j["path_error_mean_bh"] = r.path_error_mean_bh;
   j["path_error_max_bh"] = r.path_error_max_bh;
+  j["arc_error_mean"] = r.arc_error_mean;
+  j["arc_error_max"] = r.arc_error_max;
+  j["arc_error_sum_sq"] = r.arc_error_sum_sq;
+  j["arc_error_mean_bh"] = r.arc_error_mean_bh;
+  j["arc_error_max_bh"] = r.arc_error_max_bh;
   j["progress"] = r.progress;
   j["search"] = {{"expanded", r.search.expanded},
                  {"seconds", r.search.seconds},

@@ -21,11 +21,23 @@
 // the graph's mean speed, plus 10 s; at most kMaxSynthesisSeconds) stops a walk
 // that never covers its path; the report warns.
 //
-// Report path figures are measured on the rendered output (its travel joint,
-// graph::MeasurePathDeviation): path_error_* is the arc-length error of the
-// objective (distance to the polyline point at the walk's own travelled
-// distance), progress is how far along the polyline the output ends (tracked
-// projection), final_distance the distance from the last frame to the path's end.
+// Report path figures, measured on the rendered output (its travel joint's floor
+// trajectory x_f, f = 0 .. frames-1, at the output frame rate) against the
+// request's polyline P (its own points; the search follows the same polyline
+// with corners rounded to the graph's turning radius, path_search.h RoundCorners),
+// L = P's length, file units:
+//  - arc_error_*: Kovar et al.'s arc-length error, the objective's path term:
+//    e_f = |x_f - P(min(a_f, L))| with a_0 = 0, a_f = a_{f-1} + |x_f - x_{f-1}|
+//    (the output's own travelled floor distance). arc_error_mean / _max = mean /
+//    largest e_f; arc_error_sum_sq = sum_f e_f^2 (file units^2), the objective
+//    (Kovar 2002, section 5) evaluated on the output.
+//  - path_error_*: deviation from the path, graph::MeasurePathDeviation's tracked
+//    projection: d_f = |x_f - P(s_f)|, s_f the projection of x_f tracked along
+//    the polyline (motion_quality.h). Unlike e_f it does not grow when the walk
+//    is slower or faster than its reference point; it is the figure the quality
+//    targets (docs/quality.md) use.
+//  - progress = s_last / L; final_distance = |x_last - P(L)|.
+// *_bh: the same divided by the body length (Skeleton::CharacteristicLength).
 #pragma once
 
 #include <atomic>

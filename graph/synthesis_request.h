@@ -74,8 +74,8 @@ struct SynthesisRequest {
 };
 
 // One piece of the output: frames [begin, end) of clip `clip` in graph frames
-// (the graph's frame rate); transition = a blended transition window leaving
-// `clip` at `begin`.
+// (the graph's frame rate; consecutive clip edges that continue one clip are one
+// piece); transition = a blended transition window leaving `clip` at `begin`.
 struct SegmentInfo {
   std::string clip;
   int begin = 0, end = 0;
@@ -108,12 +108,18 @@ struct SynthesisReport {
   int frames = 0;              // output frames
   double duration_s = 0;       // (frames - 1) / fps
   double fps = 0;              // output frame rate
-  // Path following (0 without a path), measured on the output, file units: per
-  // output frame, the distance from the character's floor position to the
-  // polyline (graph::MeasurePathDeviation's tracked projection);
-  // final_distance = |last position - last path point|.
+  // Path following (0 without a path), measured on the output (exact
+  // definitions in synthesis.h), file units. path_error_*: per output frame, the
+  // distance from the character's floor position to the polyline
+  // (graph::MeasurePathDeviation's tracked projection); final_distance =
+  // |last position - last path point|.
   double path_error_mean = 0, path_error_max = 0, final_distance = 0;
   double path_error_mean_bh = 0, path_error_max_bh = 0;   // the same in body lengths (Skeleton::CharacteristicLength)
+  // Kovar's arc-length error (the search objective's path term): per output
+  // frame, the distance to the polyline point at the output's own travelled
+  // floor distance; arc_error_sum_sq = the sum of its squares (file units^2).
+  double arc_error_mean = 0, arc_error_max = 0, arc_error_sum_sq = 0;
+  double arc_error_mean_bh = 0, arc_error_max_bh = 0;     // in body lengths
   double progress = 0;         // covered arc length of the polyline (where the output ends, projected) / its length, 0..1
   SearchStats search;
   std::vector<ConstraintError> constraints;
