@@ -31,8 +31,14 @@ Eigen::Vector2d Polyline::At(double s, int* segment) const {
   const int last = static_cast<int>(dir_.size()) - 1;
   int i = std::clamp(*segment, 0, last);
   s = std::clamp(s, 0.0, cum_.back());
-  while (i < last && s > cum_[i + 1]) ++i;
-  while (i > 0 && s < cum_[i]) --i;
+  // A few linear steps from the cursor (the usual case), else a binary search:
+  // the same segment either way (the first one ending at or after s, going
+  // forward; the last one starting at or before s, going back).
+  for (int k = 0; k < 4 && i < last && s > cum_[i + 1]; ++k) ++i;
+  if (i < last && s > cum_[i + 1])
+    i = static_cast<int>(std::lower_bound(cum_.begin() + i + 2, cum_.begin() + last + 1, s) - cum_.begin()) - 1;
+  for (int k = 0; k < 4 && i > 0 && s < cum_[i]; ++k) --i;
+  if (i > 0 && s < cum_[i]) i = static_cast<int>(std::upper_bound(cum_.begin(), cum_.begin() + i, s) - cum_.begin()) - 1;
   *segment = i;
   return points_[i] + (s - cum_[i]) * dir_[i];
 }
@@ -696,6 +702,9 @@ class Searcher {
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
 
   // Children of s in visiting order (score estimate, then the seeded tie-break).
+  // with_bound (the best-first search): incomplete children get their bound and,
+  // as their estimate, the bound too (the search orders them by bound only; the
+  // Tail estimate is only needed to score complete extensions).
   void Children(const State& s, double g, double bound, bool with_bound, std::vector<Child>* kids) {
     kids->clear();
     for (int e : cx_.g.out_edges(s.node)) {
@@ -704,8 +713,12 @@ class Searcher {
       c.g = g;
       if (PlayEdge(cx_, s, e, round_end_, bound, &c.st, &c.g) != Play::kOk) continue;
       c.complete = c.st.ended || c.st.lf >= round_end_;
-      c.key = c.g + Tail(c.st);
-      c.bound = with_bound && !c.complete ? c.g + Bound(c.st) : c.key;
+      if (with_bound && !c.complete) {
+        c.bound = c.key = c.g + Bound(c.st);
+      } else {
+        c.key = c.g + Tail(c.st);
+        c.bound = c.key;
+      }
       c.tie = Tie(e);
       kids->push_back(c);
     }
@@ -759,13 +772,15 @@ class Searcher {
     State st;
     double g;
     int parent, edge;
-    uint64_t key;
-    double bound = 0;
   };
+  // The fields the pop needs (bound, g, merge key, frame) are copied here so that
+  // prefixes skipped at the pop (merged, over the beam) never touch the arena.
   struct QItem {
     double bound, g;
     uint64_t tie;
     int id;
+    int frame;     // the prefix's next output frame
+    uint64_t key;  // its merge key
     bool operator<(const QItem& o) const {  // std heap: max-heap, so "less" = worse
       if (bound != o.bound) return bound > o.bound;
       if (g != o.g) return g < o.g;
@@ -779,29 +794,20 @@ class Searcher {
     per_frame_.assign(round_end_ - round_start_ + 2, 0);
     arena_.clear();
     heap_.clear();
-    bheap_.clear();
-    closed_.clear();
-    arena_.push_back({root, 0, -1, -1, 0});
-    closed_.push_back(0);
-    heap_.push_back({0, 0, 0, 0});
-    bheap_.push_back({0, 0, 0, 0});
+    arena_.push_back({root, 0, -1, -1});
+    heap_.push_back({0, 0, 0, 0, root.frame, 0});
     std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
     while (!heap_.empty()) {
-      // Proof of optimality: the smallest bound still open.
-      while (!bheap_.empty() && closed_[bheap_.front().id]) {
-        std::pop_heap(bheap_.begin(), bheap_.end());
-        bheap_.pop_back();
-      }
-      if (bheap_.empty() || bheap_.front().bound > Threshold()) break;
+      // Proof of optimality: the heap pops in bound order, so its top is the
+      // smallest bound still open.
+      if (heap_.front().bound > Threshold()) break;
       std::pop_heap(heap_.begin(), heap_.end());
       const QItem it = heap_.back();
       heap_.pop_back();
-      closed_[it.id] = 1;
-      if (arena_[it.id].bound > Threshold()) continue;
-      if (merge_ && it.id > 0 && table_.Get(arena_[it.id].key) < arena_[it.id].g) continue;  // beaten since pushed
+      if (merge_ && it.id > 0 && table_.Get(it.key) < it.g) continue;  // beaten since pushed
       if (beam_ > 0) {
         // At most beam_ expansions per output frame: the best-bounded prefixes that reach it.
-        int& n = per_frame_[std::clamp(arena_[it.id].st.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1)];
+        int& n = per_frame_[std::clamp(it.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1)];
         if (n >= beam_) continue;
         ++n;
       }
@@ -833,12 +839,9 @@ class Searcher {
           break;
         }
         const int id = static_cast<int>(arena_.size());
-        arena_.push_back({c.st, c.g, it.id, c.edge, key, c.bound});
-        closed_.push_back(0);
-        heap_.push_back({c.bound, c.g, c.tie, id});
+        arena_.push_back({c.st, c.g, it.id, c.edge});
+        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, key});
         std::push_heap(heap_.begin(), heap_.end());
-        bheap_.push_back({c.bound, c.g, c.tie, id});
-        std::push_heap(bheap_.begin(), bheap_.end());
       }
       if (stop_) break;
     }
@@ -881,8 +884,7 @@ class Searcher {
   std::deque<std::vector<Child>> kids_;  // per depth; a deque keeps references stable while it grows
   static constexpr size_t kMaxOpen = size_t(1) << 20;  // prefixes kept per round (~160 MB at most)
   std::vector<Open> arena_;
-  std::vector<QItem> heap_, bheap_;  // by visiting order / by bound (lazy deletion via closed_)
-  std::vector<char> closed_;
+  std::vector<QItem> heap_;  // open prefixes by bound (then the deeper, then the seeded tie-break)
   int round_start_ = 0;
   int beam_ = 0;
   std::vector<int> per_frame_;
