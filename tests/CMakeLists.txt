@@ -23,3 +23,6 @@ target_compile_definitions(mograph_interop_tests PRIVATE MOGRAPH_DEFAULT_DATA="$
   MOGRAPH_INTEROP_SCRIPTS="${CMAKE_CURRENT_SOURCE_DIR}/interop" MOGRAPH_EXE="$<TARGET_FILE:mograph>")
 add_dependencies(mograph_interop_tests mograph)
 gtest_discover_tests(mograph_interop_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS interop)
+
+# CLI tests (tests/tools): the `mograph` binary run as real processes.
+add_subdirectory(tools)

@@ -23,6 +23,7 @@ void AddConvertCommand(CLI::App& app);   // mograph convert IN.bvh OUT.bvh [--fp
 void AddGenerateCommand(CLI::App& app);  // mograph generate --out DIR [--fps F]
 void AddServeCommand(CLI::App& app);     // mograph serve [--host H] [--port P] [--data-dir DIR] [--bvh DIR] [--token T] ...
 void AddBuildCommand(CLI::App& app);     // mograph build [--bvh DIR_OR_FILES...] --out GRAPH [...]; info for .graph
+void AddSynthCommand(CLI::App& app);     // mograph synth --graph GRAPH --path PATH.json --out OUT.bvh [--report R.json] ...
 
 // `mograph info FILE` dispatches on FILE's extension (lower-cased, with its dot,
 // e.g. ".mgg"). ".bvh" is built in; other formats register a handler from their

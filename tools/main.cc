@@ -12,5 +12,6 @@ int main(int argc, char** argv) {
   mg::cli::AddGenerateCommand(app);
   mg::cli::AddServeCommand(app);
   mg::cli::AddBuildCommand(app);
+  mg::cli::AddSynthCommand(app);
   return mg::cli::Run(app, argc, argv);
 }

@@ -1,0 +1,281 @@
+// The `mograph` command line as a user runs it: real processes of the built
+// binary (path from CMake, MOGRAPH_EXE), exit statuses, stdout / stderr and the
+// files they write. synth on a graph built here from the generated set; each bad
+// input of synth gets a non-zero exit and a one-line message naming the file and
+// field; info, convert, generate and build --json briefly (a success and a
+// failure each).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <vector>
+
+#include "core/bvh_reader.h"
+#include "core/travel.h"
+#include "test_data.h"
+
+namespace mg {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct Proc {
+  int status = -1;  // exit status
+  std::string out, err;
+};
+
+// Single-quoted for /bin/sh.
+std::string Quote(const std::string& s) {
+  std::string q(1, '\'');
+  for (char c : s) {
+    if (c == '\'') q.append("'\\''");
+    else q.push_back(c);
+  }
+  q.push_back('\'');
+  return q;
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void Write(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+}
+
+// Runs `mograph <args>` with stdout and stderr captured.
+Proc Mograph(const std::vector<std::string>& args) {
+  static int n = 0;
+  const fs::path dir = test::TempDir();
+  const fs::path out = dir / ("run" + std::to_string(n) + ".out"), err = dir / ("run" + std::to_string(n) + ".err");
+  ++n;
+  std::string cmd = Quote(MOGRAPH_EXE);
+  for (const std::string& a : args) {
+    cmd.push_back(' ');
+    cmd.append(Quote(a));
+  }
+  cmd.append(" >").append(Quote(out.string())).append(" 2>").append(Quote(err.string())).append(" </dev/null");
+  const int raw = std::system(cmd.c_str());
+  Proc r;
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  return r;
+}
+
+// A failed run: non-zero exit, exactly one line on stderr, containing `fragment`.
+void ExpectFailure(const Proc& r, const std::string& fragment, const std::string& what) {
+  EXPECT_NE(r.status, 0) << what;
+  EXPECT_NE(r.err.find(fragment), std::string::npos) << what << ": stderr was: " << r.err;
+  EXPECT_EQ(r.err.rfind("mograph: error: ", 0), 0u) << what << ": " << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << ": " << r.err;
+}
+
+// Files left in a folder (temp files of an atomic write must not survive).
+std::vector<std::string> Listing(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// The generated set written and built into a graph once per process.
+class CliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(test::TempDir() / "cli");
+    fs::create_directories(*dir_ / "gen");
+    const Proc gen = Mograph({"generate", "--out", (*dir_ / "gen").string()});
+    ASSERT_EQ(gen.status, 0) << gen.err;
+    const Proc build = Mograph({"build", "--bvh", (*dir_ / "gen").string(), "--out", Graph(), "--json"});
+    ASSERT_EQ(build.status, 0) << build.err;
+    build_json_ = new json(json::parse(build.out));
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete build_json_;
+    dir_ = nullptr;
+    build_json_ = nullptr;
+  }
+  static fs::path Dir() { return *dir_; }
+  static std::string Graph() { return (*dir_ / "gen.graph").string(); }
+  static std::string File(const std::string& name, const std::string& text) {
+    const fs::path p = *dir_ / name;
+    Write(p, text);
+    return p.string();
+  }
+  // A 6 m straight line along +Z in the generated set's centimetres.
+  static std::string StraightPath() { return File("straight.json", "[[0, 0], [0, 600]]"); }
+  static fs::path* dir_;
+  static json* build_json_;
+};
+fs::path* CliTest::dir_ = nullptr;
+json* CliTest::build_json_ = nullptr;
+
+TEST_F(CliTest, BuildJsonAndInfo) {
+  const json& b = *build_json_;
+  EXPECT_EQ(b["graph_file"], Graph());
+  EXPECT_GT(b["nodes"].get<int>(), 0);
+  EXPECT_GT(b["transitions"]["kept"].get<int>(), 0);
+  EXPECT_EQ(b["clips"]["in"].get<int>(), static_cast<int>(Listing(Dir() / "gen").size()));
+
+  const Proc info = Mograph({"info", Graph(), "--json"});
+  ASSERT_EQ(info.status, 0) << info.err;
+  const json i = json::parse(info.out);
+  EXPECT_EQ(i["nodes"], b["nodes"]);
+  EXPECT_EQ(i["loaded"]["nodes"], b["nodes"]);
+
+  const std::string bvh = (Dir() / "gen" / Listing(Dir() / "gen").front()).string();
+  const Proc clip = Mograph({"info", bvh});
+  EXPECT_EQ(clip.status, 0) << clip.err;
+  EXPECT_NE(clip.out.find("frames"), std::string::npos) << clip.out;
+
+  ExpectFailure(Mograph({"info", (Dir() / "missing.bvh").string()}), "missing.bvh", "info of a missing file");
+  ExpectFailure(Mograph({"build", "--bvh", (Dir() / "gen").string(), "--out", (Dir() / "x.graph").string(),
+                         "--threshold", "abc"}),
+                "--threshold", "build with a bad threshold");
+  EXPECT_FALSE(fs::exists(Dir() / "x.graph"));
+}
+
+TEST_F(CliTest, GenerateAndConvert) {
+  // generate: a folder that cannot be created (below a regular file).
+  const std::string file = File("plain.txt", "x");
+  ExpectFailure(Mograph({"generate", "--out", file + "/sub"}), "cannot create directory", "generate below a file");
+
+  const std::string in = (Dir() / "gen" / Listing(Dir() / "gen").front()).string();
+  const std::string out = (Dir() / "converted.bvh").string();
+  const Proc c = Mograph({"convert", in, out, "--fps", "60"});
+  ASSERT_EQ(c.status, 0) << c.err;
+  auto a = core::ReadBvhFile(in);
+  auto b = core::ReadBvhFile(out);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_NEAR(b->fps(), 60, 1e-6);
+  EXPECT_NEAR(b->duration(), a->duration(), 1.0 / 30);
+  ExpectFailure(Mograph({"convert", (Dir() / "nope.bvh").string(), out}), "nope.bvh", "convert of a missing file");
+  const std::string bad = File("bad.bvh", "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n");
+  ExpectFailure(Mograph({"convert", bad, (Dir() / "bad_out.bvh").string()}), "bad.bvh", "convert of a broken file");
+  EXPECT_FALSE(fs::exists(Dir() / "bad_out.bvh"));
+}
+
+TEST_F(CliTest, SynthWritesBvhAndReport) {
+  const std::string out = (Dir() / "walk.bvh").string(), report = (Dir() / "walk.json").string();
+  const Proc r = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out, "--report", report,
+                         "--deadline-ms", "60000"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("progress"), std::string::npos) << r.out;
+  auto m = core::ReadBvhFile(out);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  const json rep = json::parse(Slurp(report));
+  EXPECT_EQ(rep["frames"].get<int>(), m->num_frames());
+  EXPECT_NEAR(rep["fps"].get<double>(), m->fps(), 1e-6);  // Frame Time is written with 9 digits
+  EXPECT_NEAR(rep["duration_s"].get<double>(), m->duration(), 1e-6);
+  EXPECT_GE(rep["progress"].get<double>(), 0.98);
+  EXPECT_LE(rep["path_error_mean_bh"].get<double>(), 0.1);
+  EXPECT_LE(rep["path_error_mean_bh"].get<double>(), rep["path_error_max_bh"].get<double>());
+  EXPECT_GE(rep["arc_error_max"].get<double>(), rep["arc_error_mean"].get<double>());
+  EXPECT_GT(rep["arc_error_sum_sq"].get<double>(), 0);
+  EXPECT_GT(rep["segments"].size(), 0u);
+  EXPECT_GT(rep["search"]["expanded"].get<long long>(), 0);
+  EXPECT_FALSE(rep["search"]["deadline_hit"].get<bool>());
+  EXPECT_EQ(rep["deadline_ms"].get<int>(), 60000);
+  EXPECT_TRUE(rep["warnings"].is_array());
+  int frames = 0;
+  for (const json& s : rep["segments"]) frames += s["end"].get<int>() - s["begin"].get<int>();
+  EXPECT_EQ(frames, m->num_frames());
+  // The character walks from the path's start to its end (the root's floor path).
+  const auto tr = core::ComputeFloorTrajectory(*m, core::EstimateTravelFrame({&*m}));
+  EXPECT_LT(tr.position.front().norm(), 1.0);
+  EXPECT_NEAR(tr.position.back().y(), 600, 30);
+
+  // Same seed, same output; another rate and the {"path": ...} form; a duration constraint.
+  const std::string out2 = (Dir() / "walk2.bvh").string();
+  const std::string wrapped = File("wrapped.json", R"({"path": [[0, 0], [0, 600]]})");
+  const std::string timed = File("timed.json", R"({"duration_s": 5})");
+  const Proc r2 = Mograph({"synth", "--graph", Graph(), "--path", wrapped, "--out", out2, "--deadline-ms", "60000",
+                          "--fps", "60", "--seed", "0", "--constraints", timed});
+  ASSERT_EQ(r2.status, 0) << r2.err;
+  auto m2 = core::ReadBvhFile(out2);
+  ASSERT_TRUE(m2.ok()) << m2.error().message;
+  EXPECT_NEAR(m2->fps(), 60, 1e-6);
+  EXPECT_NEAR(m2->duration(), 5.0, 1.0 / 60 + 1e-6);
+  const Proc r3 = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out2, "--deadline-ms", "60000"});
+  ASSERT_EQ(r3.status, 0) << r3.err;
+  EXPECT_EQ(Slurp(out2), Slurp(out));
+}
+
+TEST_F(CliTest, SynthBadInput) {
+  const std::string out = (Dir() / "bad_out.bvh").string();
+  Write(out, "previous content");
+  const std::string path = StraightPath();
+  auto synth = [&](const std::string& graph, const std::string& p, std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {"synth", "--graph", graph, "--path", p, "--out", out, "--report",
+                                     (Dir() / "bad_report.json").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Mograph(args);
+  };
+  const std::string one = File("one.json", "[[0, 0]]");
+  ExpectFailure(synth(Graph(), one), "one.json: path: expected at least 2 points, got 1", "one point");
+  const std::string nan = File("nan.json", "[[0, 0], [NaN, 1]]");
+  ExpectFailure(synth(Graph(), nan), "nan.json: malformed JSON", "NaN");
+  const std::string huge = File("huge.json", "[[0, 0], [1e400, 1]]");
+  ExpectFailure(synth(Graph(), huge), "huge.json", "overflowing number");
+  const std::string str = File("str.json", R"([[0, 0], [0, "1"]])");
+  ExpectFailure(synth(Graph(), str), "str.json: path[1][1]: expected number, got string", "string coordinate");
+  const std::string extra = File("extra.json", R"({"path": [[0, 0], [0, 1]], "speed": 2})");
+  ExpectFailure(synth(Graph(), extra), "extra.json: speed: unknown field", "unknown field in the path file");
+  ExpectFailure(synth(Graph(), (Dir() / "absent.json").string()), "absent.json: no such file", "missing path file");
+
+  const std::string clip = File("clip.json", R"({"poses": [{"clip": "no_such_clip", "frame": 0, "time_s": 1}]})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", clip}), "clip.json: poses[0].clip: unknown clip 'no_such_clip'",
+                "unknown clip");
+  const std::string name = Listing(Dir() / "gen").front().substr(0, Listing(Dir() / "gen").front().size() - 4);
+  const std::string frame =
+      File("frame.json", R"({"poses": [{"clip": ")" + name + R"(", "frame": 100000, "time_s": 1}]})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", frame}), "frame.json: poses[0].frame: 100000 outside clip",
+                "pose frame outside the clip");
+  const std::string typo = File("typo.json", R"({"duration": 5})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", typo}), "typo.json: duration: unknown field", "typo");
+  const std::string far = File("far.json", R"({"locations": [{"position": [100000, 0], "time_s": 1}]})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", far}), "far.json: locations[0]", "unreachable location");
+  const std::string start = File("start.json", R"({"constraints": {}, "start": {"clip": "nope"}})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", start}), "start.json: start.clip: unknown clip 'nope'",
+                "unknown start clip in a request body");
+  const std::string body = File("body.json", R"({"path": [[0, 0], [1, 1]], "constraints": {}})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", body}), "body.json: path: not allowed here", "two paths");
+
+  const std::string garbage = File("garbage.graph", "this is not a graph file at all, just some text");
+  ExpectFailure(synth(garbage, path), "garbage.graph", "corrupt graph");
+  std::string bytes = Slurp(Graph());
+  bytes.resize(bytes.size() / 2);
+  const std::string half = File("half.graph", bytes);
+  ExpectFailure(synth(half, path), "half.graph", "truncated graph");
+  ExpectFailure(synth((Dir() / "none.graph").string(), path), "none.graph", "missing graph");
+  ExpectFailure(Mograph({"synth", "--graph", Graph(), "--path", path, "--out", (Dir() / "no_dir" / "x.bvh").string()}),
+                "synth: --out: ", "unwritable output");
+
+  // Usage errors (CLI11): exit status 2.
+  EXPECT_EQ(synth(Graph(), path, {"--fps", "0"}).status, 2);
+  EXPECT_EQ(synth(Graph(), path, {"--deadline-ms", "-5"}).status, 2);
+  EXPECT_EQ(Mograph({"synth", "--graph", Graph(), "--path", path}).status, 2);  // no --out
+
+  // Nothing was written: the old output is intact, no report, no temp files.
+  EXPECT_EQ(Slurp(out), "previous content");
+  EXPECT_FALSE(fs::exists(Dir() / "bad_report.json"));
+  for (const std::string& f : Listing(Dir()))
+    EXPECT_EQ(f.find(".tmp."), std::string::npos) << f;
+}
+
+}  // namespace
+}  // namespace mg

@@ -1,0 +1,183 @@
+// mograph synth --graph GRAPH --path PATH.json --out OUT.bvh [--report REPORT.json]
+//   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS]
+// Synthesizes a walk along a floor path on a saved graph (graph/synthesis.h) and
+// writes it as BVH, with the synthesis report as JSON beside it.
+//
+// Inputs are read with the HTTP API's parser (api/synthesize_request_json.h), so
+// the CLI and POST /v1/graphs/{id}/synthesize accept the same JSON:
+//   PATH.json  [[x, z], ...] or {"path": [[x, z], ...]}: the floor polyline, the
+//              graph's file units (Y up, floor = XZ plane).
+//   C.json     the request's "constraints" object ({"poses": [...], "locations":
+//              [...], "duration_s": T}), or a whole request body with a
+//              "constraints" field (then also "start", "start_position",
+//              "horizon_s", "foot_cleanup", ...; its "path" must be absent: the
+//              path comes from PATH.json).
+// --seed, --fps and --deadline-ms override the same fields of a request body.
+// REPORT.json is the report the HTTP API returns with format "json"
+// (api/report_json.h SynthesisReportToJson, plus "deadline_ms").
+// Both outputs are written atomically (core/file_io.h); on any error nothing is
+// written and the command exits 1 with one line naming the file and field.
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "api/json_fields.h"
+#include "api/report_json.h"
+#include "api/synthesize_request_json.h"
+#include "core/bvh_writer.h"
+#include "core/file_io.h"
+#include "graph/graph_file.h"
+#include "graph/synthesis.h"
+#include "tools/cli.h"
+#include "tools/cli_util.h"
+
+namespace mg::cli {
+namespace {
+
+using api::Json;
+
+// Input files are small documents; refuse anything absurd before reading it.
+constexpr size_t kMaxInputBytes = size_t{256} << 20;
+
+struct SynthArgs {
+  std::string graph, path, out, report, constraints;
+  std::optional<uint64_t> seed;
+  std::optional<double> fps;
+  std::optional<int> deadline_ms;
+};
+
+bool StartsWith(const std::string& s, std::string_view prefix) { return s.compare(0, prefix.size(), prefix) == 0; }
+
+// A JSON document from a file; errors name the file.
+Json ReadJsonFile(const std::string& file) {
+  auto text = core::ReadFileToString(file, kMaxInputBytes);
+  if (!text.ok()) Fail("synth: " + text.error().message);
+  auto json = api::ParseJson(text.value(), file);
+  if (!json.ok()) Fail("synth: " + json.error().message);
+  return std::move(json.value());
+}
+
+// Which input a request field came from, for messages: the path file for "path",
+// the constraints file for the rest (the parser's and ValidateRequest's field
+// paths start with the field's name).
+std::string Attribute(const std::string& message, const SynthArgs& a, bool constraints_object) {
+  if (StartsWith(message, "path")) return "synth: " + a.path + ": " + message;
+  if (a.constraints.empty()) return "synth: " + message;
+  std::string m = message;
+  // In the constraints-object form the file's fields are the object's own.
+  if (constraints_object && StartsWith(m, "constraints.")) m = m.substr(12);
+  else if (constraints_object && StartsWith(m, "constraints: ")) m = m.substr(13);
+  return "synth: " + a.constraints + ": " + m;
+}
+
+// PATH.json and C.json -> one request body for the API's parser.
+Json RequestBody(const SynthArgs& a, bool* constraints_object) {
+  Json body = Json::object();
+  *constraints_object = false;
+  if (!a.constraints.empty()) {
+    Json c = ReadJsonFile(a.constraints);
+    if (!c.is_object()) Fail("synth: " + a.constraints + ": expected object, got " + api::JsonTypeName(c));
+    if (c.contains("constraints")) {
+      if (c.contains("path"))
+        Fail("synth: " + a.constraints + ": path: not allowed here; the path comes from --path " + a.path);
+      body = std::move(c);
+    } else {
+      body["constraints"] = std::move(c);
+      *constraints_object = true;
+    }
+  }
+  Json p = ReadJsonFile(a.path);
+  if (p.is_object()) {
+    for (auto it = p.begin(); it != p.end(); ++it)
+      if (it.key() != "path") Fail("synth: " + a.path + ": " + it.key() + ": unknown field (expected only \"path\")");
+    if (!p.contains("path")) Fail("synth: " + a.path + ": path: required ([[x, z], ...])");
+    body["path"] = std::move(p["path"]);
+  } else if (p.is_array()) {
+    body["path"] = std::move(p);
+  } else {
+    Fail("synth: " + a.path + ": expected an array of [x, z] points or {\"path\": [...]}, got " + api::JsonTypeName(p));
+  }
+  return body;
+}
+
+void SynthMain(const SynthArgs& a) {
+  bool constraints_object = false;
+  const Json body = RequestBody(a, &constraints_object);
+  api::SynthesizeLimits limits;
+  limits.deadline_cap_ms = std::numeric_limits<int>::max();  // no server to protect: the request's own deadline
+  limits.max_expansions_cap = std::numeric_limits<long long>::max();
+  auto call_or = api::SynthesizeCallFromJson(body, limits);
+  if (!call_or.ok()) Fail(Attribute(call_or.error().message, a, constraints_object));
+  api::SynthesizeCall call = std::move(call_or.value());
+  graph::SynthesisRequest& req = call.request;
+  if (a.seed) req.seed = *a.seed;
+  if (a.fps) req.fps = *a.fps;
+  if (a.deadline_ms) req.deadline_ms = *a.deadline_ms;
+
+  const graph::LoadedGraph g = Unwrap(graph::LoadGraph(a.graph));
+  const graph::MotionGraph& mg = *g.graph;
+  if (const Status s = graph::ValidateRequest(mg, req); !s.ok())
+    Fail(Attribute(s.error().message, a, constraints_object));
+  auto result = graph::Synthesize(mg, req, graph::SynthesisOptions{});
+  if (!result.ok()) Fail(Attribute(result.error().message, a, constraints_object));
+  const graph::SynthesisReport& rep = result->report;
+
+  core::BvhWriteOptions write;
+  write.precision = call.precision;
+  if (const Status s = core::WriteBvhFile(result->motion, a.out, write); !s.ok())
+    Fail("synth: --out: " + s.error().message);
+  if (!a.report.empty()) {
+    Json report = api::SynthesisReportToJson(rep);
+    report["deadline_ms"] = req.deadline_ms;
+    if (const Status s = core::WriteFileAtomic(a.report, api::DumpJson(report, 2) + "\n"); !s.ok())
+      Fail("synth: --report: " + s.error().message);
+  }
+
+  const double bl = mg.database().skeleton->CharacteristicLength();
+  auto row = [](const char* key, const std::string& value) { std::cout << Printf("  %-12s %s\n", key, value.c_str()); };
+  std::cout << a.out << "\n";
+  row("frames", Printf("%d at %.6g fps (%.2f s of motion)", rep.frames, rep.fps, rep.duration_s));
+  if (!req.path.empty())
+    row("path", Printf("progress %.3f, mean deviation %.3f bl (max %.3f), arc-length error %.3f bl, final distance "
+                       "%.3g units (body length %.4g units)",
+                       rep.progress, rep.path_error_mean_bh, rep.path_error_max_bh, rep.arc_error_mean_bh,
+                       rep.final_distance, bl));
+  row("walk", Printf("%zu segments, %d transitions", rep.segments.size(), rep.transitions_used));
+  row("search", Printf("%lld nodes expanded in %.3f s, %d rounds%s%s", rep.search.expanded, rep.search.seconds,
+                       rep.search.rounds, rep.search.deadline_hit ? ", deadline hit" : "",
+                       rep.search.budget_hit ? ", expansion budget hit" : ""));
+  for (const graph::ConstraintError& c : rep.constraints)
+    if (c.kind != "path") row("constraint", Printf("%s[%d] %s: %s", c.kind.c_str(), c.index,
+                                                   c.satisfied ? "met" : "NOT met", c.detail.c_str()));
+  for (const std::string& w : rep.warnings) row("warning", w);
+  if (!a.report.empty()) row("report", a.report);
+}
+
+}  // namespace
+
+void AddSynthCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "synth", "Synthesize a walk along a floor path on a graph file and write it as BVH (plus a JSON report)");
+  auto a = std::make_shared<SynthArgs>();
+  cmd->add_option("--graph", a->graph, "Graph file (from 'mograph build')")->required();
+  cmd->add_option("--path", a->path, "Floor path, JSON: [[x, z], ...] or {\"path\": [...]}, file units")->required();
+  cmd->add_option("--out", a->out, "BVH file to write (atomically)")->required();
+  cmd->add_option("--report", a->report, "Also write the synthesis report (the HTTP API's JSON report)");
+  cmd->add_option("--seed", a->seed, "Seed breaking exact ties in the search (default 0)");
+  cmd->add_option("--constraints", a->constraints,
+                  "Constraints, JSON: the request's \"constraints\" object, or a whole request body");
+  cmd->add_option("--fps", a->fps, "Output frame rate (Hz), 1..240; default: the graph's")
+      ->check(CLI::Range(1.0, 240.0));
+  cmd->add_option("--deadline-ms", a->deadline_ms, "Search deadline, wall clock (default 2000)")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
+  cmd->callback([a] {
+    SynthMain(*a);
+    SetExitCode(0);
+  });
+}
+
+}  // namespace mg::cli
