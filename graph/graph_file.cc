@@ -29,6 +29,18 @@ constexpr uint32_t kTagClips = Tag("CLIP");
 constexpr uint32_t kTagTransitions = Tag("TRAN");
 constexpr uint32_t kTagStats = Tag("STAT");
 
+// Plausibility bounds on stored numbers, far beyond any real data, so that sums and
+// products derived from them (FK, path lengths, blends) stay finite.
+constexpr double kMaxCoordinate = 1e12;  // file units (1e12 mm = 10^6 km)
+constexpr double kMaxAngle = 1e3;        // radians (alignment angles are in [-pi, pi])
+// MotionGraph::Build stores window_frames floor samples (~50 bytes each with the search
+// tables) per transition. Files this program writes have well under 0.1 transition
+// samples per payload byte (frame data dominates: ~700 bytes per frame for 21 joints);
+// 2 per byte always admits windows up to 88 frames and keeps the graph's memory within
+// ~100x the file size. (A crafted 1.6 MB file with 20000 transitions of 900-frame
+// windows used to load into 0.94 GB.)
+constexpr size_t kMaxSamplesPerByte = 2;
+
 std::string TagName(uint32_t tag) {
   std::string s;
   for (int b = 0; b < 4; ++b) {
@@ -419,6 +431,8 @@ Result<core::SkeletonPtr> DecodeSkeleton(Reader& r) {
     j.name = r.Str(4096);
     j.parent = r.I32();
     for (int a = 0; a < 3; ++a) j.offset[a] = r.F64();
+    if (r.ok() && !(j.offset.cwiseAbs().maxCoeff() <= kMaxCoordinate))
+      r.Fail("joint " + std::to_string(q) + ": offset not finite or beyond 1e12 file units");
     const uint8_t nc = r.U8();
     if (nc > 6) r.Fail("joint " + std::to_string(q) + ": " + std::to_string(nc) + " channels, expected at most 6");
     for (int c = 0; c < nc && r.ok(); ++c) {
@@ -432,6 +446,8 @@ Result<core::SkeletonPtr> DecodeSkeleton(Reader& r) {
     if (has_end == 1) {
       Eigen::Vector3d e;
       for (int a = 0; a < 3; ++a) e[a] = r.F64();
+      if (r.ok() && !(e.cwiseAbs().maxCoeff() <= kMaxCoordinate))
+        r.Fail("joint " + std::to_string(q) + ": End Site not finite or beyond 1e12 file units");
       j.end_site = e;
     }
     joints.push_back(std::move(j));
@@ -514,8 +530,8 @@ Status DecodeClips(Reader& r, const core::SkeletonPtr& sk, MotionDatabase* db) {
       for (size_t t = 0; t < S; ++t) {
         Eigen::Vector3d v;
         for (int a = 0; a < 3; ++a) v[a] = r.F64();
-        if (!v.allFinite()) {
-          r.Fail("clip '" + s.name + "': frame " + std::to_string(f) + ": non-finite translation");
+        if (!(v.cwiseAbs().maxCoeff() <= kMaxCoordinate)) {
+          r.Fail("clip '" + s.name + "': frame " + std::to_string(f) + ": translation not finite or beyond 1e12 file units");
           break;
         }
         m.translation(static_cast<int>(f), static_cast<int>(t)) = v;
@@ -545,11 +561,25 @@ Writer EncodeTransitions(const MotionGraph& g) {
   return w;
 }
 
-Status DecodeTransitions(Reader& r, int* window_frames, std::vector<Transition>* out) {
+// Transitions are checked against the clips here, before MotionGraph::Build sees them:
+// frame indices near INT_MAX / INT_MIN overflowed its window arithmetic (UBSan); costs
+// must be finite and >= 0 for the searches' bounds; Build stores window_frames floor
+// samples per transition, so transitions x window is bounded by the file size
+// (kMaxSamplesPerByte) to keep memory proportional to the input. (Findings of the graph
+// file fuzzing work; regression tests in tests/graph/graph_file_test.cc.)
+Status DecodeTransitions(Reader& r, const MotionDatabase& db, size_t payload_bytes, int* window_frames,
+                         std::vector<Transition>* out) {
   *window_frames = r.I32();
   if (r.ok() && !(*window_frames >= 1 && *window_frames <= 1000000))
-    return MakeError(ErrorCode::kCorrupt, "window frames " + std::to_string(*window_frames) + ", expected >= 1");
+    return MakeError(ErrorCode::kCorrupt,
+                     "window frames " + std::to_string(*window_frames) + ", expected 1..1000000");
   const size_t n = r.Count("transitions", 44);
+  if (r.ok() && n * static_cast<size_t>(*window_frames) > kMaxSamplesPerByte * payload_bytes)
+    return MakeError(ErrorCode::kCorrupt, std::to_string(n) + " transitions of " + std::to_string(*window_frames) +
+                                              "-frame windows need " +
+                                              std::to_string(n * static_cast<size_t>(*window_frames)) +
+                                              " samples, more than " + std::to_string(kMaxSamplesPerByte) +
+                                              " per byte of a " + std::to_string(payload_bytes) + "-byte payload");
   out->reserve(n);
   for (size_t q = 0; q < n && r.ok(); ++q) {
     Transition t;
@@ -561,6 +591,25 @@ Status DecodeTransitions(Reader& r, int* window_frames, std::vector<Transition>*
     t.align.theta = r.F64();
     t.align.tx = r.F64();
     t.align.tz = r.F64();
+    if (!r.ok()) break;
+    const std::string which = "transition " + std::to_string(q) + ": ";
+    if (t.from_clip < 0 || t.from_clip >= db.num_clips() || t.to_clip < 0 || t.to_clip >= db.num_clips())
+      return MakeError(ErrorCode::kCorrupt, which + "clip " + std::to_string(t.from_clip) + " -> " +
+                                                std::to_string(t.to_clip) + ", expected 0.." +
+                                                std::to_string(db.num_clips() - 1));
+    const int from_frames = db.clips[t.from_clip].num_frames(), to_frames = db.clips[t.to_clip].num_frames();
+    if (t.from_frame < 0 || t.from_frame >= from_frames || t.to_frame < 0 || t.to_frame >= to_frames)
+      return MakeError(ErrorCode::kCorrupt, which + "frame " + std::to_string(t.from_frame) + " -> " +
+                                                std::to_string(t.to_frame) + ", expected 0.." +
+                                                std::to_string(from_frames - 1) + " -> 0.." +
+                                                std::to_string(to_frames - 1));
+    if (!(std::isfinite(t.cost) && t.cost >= 0))
+      return MakeError(ErrorCode::kCorrupt, which + "cost " + std::to_string(t.cost) + ", expected finite and >= 0");
+    if (!(std::abs(t.align.theta) <= kMaxAngle && std::abs(t.align.tx) <= kMaxCoordinate &&
+          std::abs(t.align.tz) <= kMaxCoordinate))
+      return MakeError(ErrorCode::kCorrupt, which + "alignment out of range (theta " + std::to_string(t.align.theta) +
+                                                ", x " + std::to_string(t.align.tx) + ", z " +
+                                                std::to_string(t.align.tz) + ")");
     out->push_back(t);
   }
   if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
@@ -699,7 +748,7 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
   std::vector<Transition> transitions;
   {
     Reader r(sections[kTagTransitions]);
-    if (Status s = DecodeTransitions(r, &window_frames, &transitions); !s.ok())
+    if (Status s = DecodeTransitions(r, *db, payload.size(), &window_frames, &transitions); !s.ok())
       return section_error(kTagTransitions, s.error().message);
     MG_RETURN_IF_ERROR(finish(kTagTransitions, r));
   }

@@ -26,7 +26,11 @@
 //
 // Loading checks, in order: size >= header, magic, version, header size, header
 // checksum, payload size against the file size, payload checksum; then every count is
-// bounded by the bytes that remain before anything is allocated. The database is
+// bounded by the bytes that remain before anything is allocated, stored coordinates must
+// be finite and within 1e12 file units, transitions must name existing clips and frames
+// with a finite cost >= 0, and transitions x window frames (the floor samples the graph
+// keeps) may not exceed 2 per payload byte, so memory stays linear in the file size
+// (fuzz/graph_file_fuzz.cc exercises all of this with valid checksums). The database is
 // finalized and the graph rebuilt (MotionGraph::Build) from the stored transitions, which
 // is deterministic: the same nodes, edges and samples as when the file was saved.
 #pragma once

@@ -3,8 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -350,6 +354,118 @@ TEST(GraphFileTest, RandomCorruptionNeverCrashes) {
     }
   }
   EXPECT_LT(accepted, 600);
+}
+
+// Offset of a section's content in a serialised file (the sections follow the header).
+size_t SectionContent(const std::string& b, const char* tag) {
+  size_t p = kGraphFileHeaderSize;
+  while (p + 12 <= b.size()) {
+    uint64_t size = 0;
+    for (int k = 0; k < 8; ++k) size |= uint64_t(uint8_t(b[p + 4 + k])) << (8 * k);
+    if (b.compare(p, 4, tag) == 0) return p + 12;
+    p += 12 + size;
+  }
+  ADD_FAILURE() << "no section " << tag;
+  return 0;
+}
+void PutI32(std::string& b, size_t at, int32_t v) {
+  for (int k = 0; k < 4; ++k) b[at + k] = static_cast<char>((static_cast<uint32_t>(v) >> (8 * k)) & 0xff);
+}
+// TRAN content: i32 window frames, u32 count, then per transition i32 from_clip,
+// from_frame, to_clip, to_frame, f32 cost, f64 theta, tx, tz (44 bytes).
+size_t TransitionField(const std::string& b, int transition, int field_offset) {
+  return SectionContent(b, "TRAN") + 8 + 44 * static_cast<size_t>(transition) + field_offset;
+}
+
+// Fuzzer findings (fuzz/graph_file_fuzz.cc): with valid checksums, transition frames near
+// the int limits reached MotionGraph::Build, whose window arithmetic (from_frame + k,
+// to_frame - k + 1) overflowed (UBSan: signed integer overflow).
+TEST(GraphFileTest, TransitionFramesNearIntLimitsAreRejectedBeforeTheGraphIsBuilt) {
+  const struct {
+    int field_offset;
+    int32_t value;
+  } cases[] = {{4, INT32_MAX}, {4, INT32_MIN}, {12, INT32_MIN}, {12, INT32_MAX}, {12, -1}, {4, 60}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(std::to_string(c.field_offset) + ": " + std::to_string(c.value));
+    std::string b = Bytes();
+    PutI32(b, TransitionField(b, 0, c.field_offset), c.value);
+    FixChecksums(b);
+    ExpectRejected(b, "section TRAN: transition 0: frame ");
+  }
+}
+
+TEST(GraphFileTest, TransitionClipOutOfRangeIsRejected) {
+  for (int32_t clip : {3, -1, INT32_MAX}) {
+    for (int field_offset : {0, 8}) {
+      std::string b = Bytes();
+      PutI32(b, TransitionField(b, 1, field_offset), clip);
+      FixChecksums(b);
+      ExpectRejected(b, "section TRAN: transition 1: clip ");
+    }
+  }
+}
+
+TEST(GraphFileTest, NonFiniteOrNegativeTransitionCostIsRejected) {
+  for (float cost : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), -0.5f}) {
+    std::string b = Bytes();
+    PutI32(b, TransitionField(b, 2, 16), std::bit_cast<int32_t>(cost));
+    FixChecksums(b);
+    ExpectRejected(b, "section TRAN: transition 2: cost ");
+  }
+  std::string b = Bytes();
+  PutU64(b, TransitionField(b, 0, 28), std::bit_cast<uint64_t>(std::numeric_limits<double>::quiet_NaN()));  // tx
+  FixChecksums(b);
+  ExpectRejected(b, "section TRAN: transition 0: alignment out of range");
+  b = Bytes();
+  PutU64(b, TransitionField(b, 1, 20), std::bit_cast<uint64_t>(1e6));  // theta, radians
+  FixChecksums(b);
+  ExpectRejected(b, "section TRAN: transition 1: alignment out of range (theta 1000000");
+}
+
+// MotionGraph::Build keeps window_frames floor samples per transition: a small file with a
+// huge window would make it allocate far more than the file (here 3 transitions x 10^6
+// frames); the window is refused before any transition is read.
+TEST(GraphFileTest, TransitionWindowBeyondTheFileSizeIsRejected) {
+  std::string b = Bytes();
+  PutI32(b, SectionContent(b, "TRAN"), 1000000);
+  FixChecksums(b);
+  ExpectRejected(b, "section TRAN: 3 transitions of 1000000-frame windows need 3000000 samples, more than 2 per byte");
+  // A window larger than every clip but within the bound still fails cleanly in Build.
+  b = Bytes();
+  PutI32(b, SectionContent(b, "TRAN"), 200);
+  FixChecksums(b);
+  ExpectRejected(b, "no room for a 200-frame window");
+}
+
+TEST(GraphFileTest, TranslationBeyondThePlausibleRangeIsRejected) {
+  // CLIP content: f64 frame time, u32 clip count, then clip 0: name, path, u64 checksum,
+  // i32 first frame, f64 fps, u32 frames, rotations (frames x joints x 4 f64), translations.
+  const MotionDatabase& db = Built().graph->database();
+  const core::Motion& m = db.clips[0];
+  std::string b = Bytes();
+  const size_t first_translation = SectionContent(b, "CLIP") + 8 + 4 + 4 + db.sources[0].name.size() + 4 +
+                                   db.sources[0].path.size() + 8 + 4 + 8 + 4 +
+                                   static_cast<size_t>(m.num_frames()) * m.num_joints() * 32;
+  PutU64(b, first_translation + 8, std::bit_cast<uint64_t>(-1e13));  // frame 0 slot 0, y
+  FixChecksums(b);
+  ExpectRejected(b, "section CLIP: clip 'clip0': frame 0: translation not finite or beyond 1e12 file units");
+  // The same position is accepted with an ordinary value (the offset is right).
+  b = Bytes();
+  PutU64(b, first_translation + 8, std::bit_cast<uint64_t>(17.5));
+  FixChecksums(b);
+  auto ok = ParseGraph(b);
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_EQ(ok->graph->database().clips[0].translation(0, 0).y(), 17.5);
+}
+
+TEST(GraphFileTest, NonFiniteJointOffsetIsRejected) {
+  // SKEL content: u32 joint count, then joint 0: name "Hips" (u32 4 + 4 bytes), i32 parent,
+  // f64 offset x y z.
+  std::string b = Bytes();
+  const size_t offset_y = SectionContent(b, "SKEL") + 4 + 8 + 4 + 8;
+  PutU64(b, offset_y, std::bit_cast<uint64_t>(std::numeric_limits<double>::infinity()));
+  FixChecksums(b);
+  ExpectRejected(b, "section SKEL: joint 0: offset not finite or beyond 1e12 file units");
 }
 
 TEST(GraphFileTest, LoadGraphReportsMissingFile) {
