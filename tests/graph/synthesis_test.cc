@@ -68,32 +68,29 @@ Fixture* MakeFixture(Result<BuildOutput> built) {
   return f;
 }
 
+// Built on first use, so that a test process (ctest runs one per test) builds
+// only the graphs its test needs.
 class SynthesisSetTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    generated_ = MakeFixture(BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{}));
-    if (!test::BvhFiles("cmu").empty())
-      cmu_ = MakeFixture(BuildGraphFromFiles({test::DataDir() / "cmu"}, BuildParams{}));
+  static const Fixture* Generated() {
+    static const std::unique_ptr<Fixture> f(MakeFixture(BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{})));
+    return f->graph ? f.get() : nullptr;
   }
-  static void TearDownTestSuite() {
-    delete generated_;
-    delete cmu_;
-    generated_ = cmu_ = nullptr;
+  // Null when the cmu/ clips are absent.
+  static const Fixture* Cmu() {
+    static const std::unique_ptr<Fixture> f(
+        test::BvhFiles("cmu").empty() ? new Fixture
+                                      : MakeFixture(BuildGraphFromFiles({test::DataDir() / "cmu"}, BuildParams{})));
+    return f->graph ? f.get() : nullptr;
   }
   // The data sets present: the generated one always, cmu/ when the data is there.
   static std::vector<std::pair<std::string, const Fixture*>> Sets() {
     std::vector<std::pair<std::string, const Fixture*>> s;
-    if (generated_ && generated_->graph) s.emplace_back("generated", generated_);
-    if (cmu_ && cmu_->graph) s.emplace_back("cmu", cmu_);
+    if (Generated()) s.emplace_back("generated", Generated());
+    if (Cmu()) s.emplace_back("cmu", Cmu());
     return s;
   }
-  static const Fixture* Cmu() { return cmu_ && cmu_->graph ? cmu_ : nullptr; }
-  static const Fixture* Generated() { return generated_; }
-  static Fixture* generated_;
-  static Fixture* cmu_;
 };
-Fixture* SynthesisSetTest::generated_ = nullptr;
-Fixture* SynthesisSetTest::cmu_ = nullptr;
 
 // Synthesizes `path` on `fx` and checks the quality targets and that the
 // report's figures are those of the rendered output (synthesis.h definitions).
@@ -146,11 +143,6 @@ TEST_F(SynthesisSetTest, GeneratedSetFollowsLineAndTurn) {
   }
 }
 
-TEST_F(SynthesisSetTest, RealClipsFollowLine) {
-  const Fixture* fx = Cmu();
-  if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
-  ExpectFollows(*fx, Straight(fx->bl));
-}
 
 // Known miss (reported to the lead; enable when the search meets it): on the cmu/
 // graph built with default BuildParams (auto threshold 0.0405, 3800 nodes) the
@@ -165,10 +157,11 @@ TEST_F(SynthesisSetTest, DISABLED_RealClipsFollowTurn) {
   ExpectFollows(*fx, Turn90(fx->bl));
 }
 
-
-TEST_F(SynthesisSetTest, SearchBeatsGreedyOnRealClips) {
+// One test for both (one cmu/ build per test process).
+TEST_F(SynthesisSetTest, RealClipsFollowLineAndSearchBeatsGreedy) {
   const Fixture* fx = Cmu();
   if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
+  ExpectFollows(*fx, Straight(fx->bl));
   for (const auto& path : {Turn90(fx->bl), Straight(fx->bl)}) {
     SynthesisOptions search, greedy;
     search.render = greedy.render = false;  // figures from the walk's floor samples
