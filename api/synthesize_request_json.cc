@@ -138,8 +138,8 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
   MG_RETURN_IF_ERROR(r.Uint64("seed", &req.seed));
   if (const Json* c = r.Find("constraints")) MG_RETURN_IF_ERROR(ReadConstraints(*c, limits, &req));
   MG_RETURN_IF_ERROR(r.Number("fps", &req.fps));
-  if (req.fps != 0 && !(req.fps >= 1 && req.fps <= 240))
-    return FieldError("fps", "expected 0 (the graph's) or 1..240, got " + Num(req.fps));
+  if (req.fps != 0 && !(req.fps >= 1 && req.fps <= graph::kMaxOutputFps))
+    return FieldError("fps", "expected 0 (the graph's) or 1.." + Num(graph::kMaxOutputFps) + ", got " + Num(req.fps));
 
   const int cap = std::max(1, limits.deadline_cap_ms);
   if (const Json* d = r.Find("deadline_ms")) {
@@ -155,8 +155,9 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
   req.max_expansions = std::min(req.max_expansions, std::max(1LL, limits.max_expansions_cap));
   MG_RETURN_IF_ERROR(r.Number("horizon_s", &req.horizon_s));
   MG_RETURN_IF_ERROR(r.Number("commit_s", &req.commit_s));
-  if (!(req.horizon_s > 0 && req.horizon_s <= 60))
-    return FieldError("horizon_s", "expected a duration in (0, 60] seconds, got " + Num(req.horizon_s));
+  if (!(req.horizon_s > 0 && req.horizon_s <= graph::kMaxHorizonS))
+    return FieldError("horizon_s", "expected a duration in (0, " + Num(graph::kMaxHorizonS) + "] seconds, got " +
+                                       Num(req.horizon_s));
   if (!(req.commit_s > 0 && req.commit_s <= req.horizon_s))
     return FieldError("commit_s", "expected a duration in (0, horizon_s = " + Num(req.horizon_s) + "] seconds, got " +
                                       Num(req.commit_s));

@@ -163,11 +163,12 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
       return Invalid(at + ".time_s: " + Num(l.time_s) + " s is after the end of the walk (duration_s " +
                      Num(*r.duration_s) + " s)");
   }
-  if (!Finite(r.fps) || r.fps < 0 || r.fps > 1000) return Invalid("fps: expected 0 (the graph's) or 0..1000, got " + Num(r.fps));
+  if (!Finite(r.fps) || (r.fps != 0 && !(r.fps >= 1 && r.fps <= kMaxOutputFps)))
+    return Invalid("fps: expected 0 (the graph's) or 1.." + Num(kMaxOutputFps) + ", got " + Num(r.fps));
   if (r.deadline_ms <= 0) return Invalid("deadline_ms: expected > 0, got " + std::to_string(r.deadline_ms));
   if (r.max_expansions <= 0) return Invalid("max_expansions: expected > 0, got " + std::to_string(r.max_expansions));
-  if (!Finite(r.horizon_s) || r.horizon_s <= 0 || r.horizon_s > 30)
-    return Invalid("horizon_s: expected 0..30 s, got " + Num(r.horizon_s));
+  if (!Finite(r.horizon_s) || r.horizon_s <= 0 || r.horizon_s > kMaxHorizonS)
+    return Invalid("horizon_s: expected a duration in (0, " + Num(kMaxHorizonS) + "] seconds, got " + Num(r.horizon_s));
   if (!Finite(r.commit_s) || r.commit_s <= 0 || r.commit_s > r.horizon_s)
     return Invalid("commit_s: expected 0..horizon_s (" + Num(r.horizon_s) + ") s, got " + Num(r.commit_s));
   if (graph.num_nodes() == 0) return MakeError(ErrorCode::kFailedPrecondition, "graph: no nodes");

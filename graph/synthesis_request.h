@@ -51,6 +51,10 @@ struct LocationConstraint {
   double facing_tolerance_rad = 0.5;
 };
 
+// Limits every front end applies (ValidateRequest and the API's JSON parser).
+inline constexpr double kMaxOutputFps = 240;    // output frame rate, frames per second
+inline constexpr double kMaxHorizonS = 30;      // search horizon, seconds
+
 struct SynthesisRequest {
   // Floor polyline (x, z), file units, world. >= 2 points unless other
   // constraints (poses, locations, duration) drive the walk; then it may be empty.

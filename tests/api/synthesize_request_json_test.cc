@@ -88,7 +88,8 @@ TEST(ParseSynthesizeRequest, TypesAndRanges) {
   EXPECT_EQ(ErrorOf(R"({"start": {"frame": 2}})"), "start.clip: required (the clip to start in)");
   EXPECT_EQ(ErrorOf(R"({"constraints": {"locations": [{"time_s": 1}]}})"),
             "constraints.locations[0].position: required ([x, z])");
-  EXPECT_EQ(ErrorOf(R"({"horizon_s": 0})"), "horizon_s: expected a duration in (0, 60] seconds, got 0");
+  EXPECT_EQ(ErrorOf(R"({"horizon_s": 0})"), "horizon_s: expected a duration in (0, 30] seconds, got 0");
+  EXPECT_EQ(ErrorOf(R"({"horizon_s": 31})"), "horizon_s: expected a duration in (0, 30] seconds, got 31");
   EXPECT_EQ(ErrorOf("[1, 2]"), "body: expected object, got array");
   EXPECT_NE(ErrorOf("{\"path\": [[0,0],").find("malformed JSON"), std::string::npos);
 }

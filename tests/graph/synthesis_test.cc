@@ -274,10 +274,10 @@ TEST_F(SynthesisSetTest, ValidateRequestNamesTheField) {
          r.locations = {l};
        },
        "locations[0].facing_rad: not finite"},
-      {[](SynthesisRequest& r) { r.fps = -1; }, "fps: expected 0 (the graph's) or 0..1000, got -1"},
+      {[](SynthesisRequest& r) { r.fps = -1; }, "fps: expected 0 (the graph's) or 1..240, got -1"},
       {[](SynthesisRequest& r) { r.deadline_ms = 0; }, "deadline_ms: expected > 0, got 0"},
       {[](SynthesisRequest& r) { r.max_expansions = 0; }, "max_expansions: expected > 0, got 0"},
-      {[](SynthesisRequest& r) { r.horizon_s = 31; }, "horizon_s: expected 0..30 s, got 31"},
+      {[](SynthesisRequest& r) { r.horizon_s = 31; }, "horizon_s: expected a duration in (0, 30] seconds, got 31"},
       {[](SynthesisRequest& r) { r.commit_s = 5; }, "commit_s: expected 0..horizon_s (3) s, got 5"},
   };
   for (const Case& c : cases) {
