@@ -3,9 +3,25 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <set>
+#include <string>
+
+#include "api/report_json.h"
 
 namespace mg::api {
 namespace {
+
+// The documented report is the report the service sends: same top-level keys
+// (deadline_ms is added by the service after the cap, not by the serializer).
+TEST(OpenApi, SynthesisReportSchemaListsExactlyTheSerializedKeys) {
+  const Json& props = OpenApiDocument()["components"]["schemas"]["SynthesisReport"]["properties"];
+  std::set<std::string> documented, sent;
+  for (auto it = props.begin(); it != props.end(); ++it) documented.insert(it.key());
+  const Json j = SynthesisReportToJson(graph::SynthesisReport{});
+  for (auto it = j.begin(); it != j.end(); ++it) sent.insert(it.key());
+  sent.insert("deadline_ms");
+  EXPECT_EQ(documented, sent);
+}
 
 TEST(OpenApi, DocumentIsOpenApi3WithOperations) {
   const Json& doc = OpenApiDocument();
