@@ -1,15 +1,19 @@
 # mograph service image: build stage compiles with Debian bookworm's packages, the
-# runtime stage carries only the shared libraries and the `mograph` binary.
+# runtime stage carries only the shared libraries the binary links and `mograph` itself.
 #   podman build --isolation=chroot --pull=never -t mograph .
 #   (no registry here: ../shared/tools/local-base-image.sh imports debian:bookworm)
 # Run the service:   mograph serve --host 0.0.0.0 --port 8080 --data-dir /data
-# Batch jobs:        mograph build --bvh /clips --out /data/g.graph ; mograph synth ...
+#                    (the web page is embedded: open http://HOST:8080/)
+# Batch jobs:        mograph generate --out /data/clips ; mograph build --bvh /data/clips --out /data/g.graph ;
+#                    mograph synth --graph /data/g.graph --path path.json --out /data/walk.bvh
+# README.md "Container" lists the exact commands that were verified.
 FROM debian:bookworm AS build
 ENV DEBIAN_FRONTEND=noninteractive
+# Only what `mograph` needs (tests and benchmarks are not built here).
 RUN apt-get update \
  && apt-get install -y --no-install-recommends build-essential cmake ninja-build pkg-config \
       libeigen3-dev libboost-graph-dev libflann-dev liblz4-dev nlohmann-json3-dev libcpp-httplib-dev \
-      libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libpng-dev \
+      libcli11-dev libpng-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY CMakeLists.txt ./
@@ -18,21 +22,27 @@ COPY graph graph
 COPY api api
 COPY server server
 COPY tools tools
-COPY clients clients
-COPY tests tests
+# clients/web/index.html is embedded into the binary (server/embed_file.cmake).
+COPY clients/web/index.html clients/web/index.html
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOGRAPH_BUILD_TESTS=OFF \
  && ninja -C /build mograph \
  && install -m 0755 /build/tools/mograph /usr/local/bin/mograph
 
 FROM debian:bookworm
 ENV DEBIAN_FRONTEND=noninteractive
+# Boost.Graph, Eigen and FLANN are used header-only; the binary links lz4, libpng and
+# cpp-httplib (which brings OpenSSL, zlib, brotli). The ldd check below fails the build
+# when a library is missing.
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libboost-graph1.74.0 libflann1.9 liblz4-1 libcpp-httplib0.11 libpng16-16 \
+ && apt-get install -y --no-install-recommends liblz4-1 libcpp-httplib0.11 libpng16-16 \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --create-home --home-dir /home/mograph mograph \
  && mkdir -p /data && chown mograph /data
 COPY --from=build /usr/local/bin/mograph /usr/local/bin/mograph
+RUN if ldd /usr/local/bin/mograph | grep 'not found'; then exit 1; fi \
+ && mograph --help >/dev/null
 USER mograph
+WORKDIR /home/mograph
 VOLUME /data
 EXPOSE 8080
 ENTRYPOINT ["mograph"]
