@@ -2,7 +2,7 @@
 //
 //   {"fps": 30, "window_s": 0.333, "threshold": 0.05 | "auto" | null,
 //    "contacts": true, "mode": "auto" | "dense" | "candidates",
-//    "dense_limit_frames": 40000, "knn": 32, "min_clip_frames": 0,
+//    "dense_limit_frames": 40000, "knn": 128, "min_clip_frames": 0,
 //    "trim_hygiene": true, "image_size": 1024}
 //
 // Every field is optional (absent = the BuildParams default). threshold is unit-free

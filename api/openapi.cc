@@ -54,7 +54,7 @@ constexpr const char* kDocument = R"json(
           "contacts": {"type": "boolean", "default": true, "description": "require equal foot contacts at both ends of a transition"},
           "mode": {"type": "string", "enum": ["auto", "dense", "candidates"], "default": "auto"},
           "dense_limit_frames": {"type": "integer", "default": 40000},
-          "knn": {"type": "integer", "default": 32},
+          "knn": {"type": "integer", "default": 128},
           "min_clip_frames": {"type": "integer", "default": 0},
           "trim_hygiene": {"type": "boolean", "default": true},
           "image_size": {"type": "integer", "default": 1024}

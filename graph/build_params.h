@@ -37,7 +37,7 @@ struct BuildParams {
   // kAuto switches from dense to candidates above this many working-rate frames.
   int dense_limit_frames = 40000;
   // kCandidates: neighbours per frame.
-  int knn = 32;
+  int knn = 128;
   // Clean pieces shorter than this (working-rate frames) are dropped. 0 = automatic:
   // 2 * window_frames + 1 (a piece must hold a leaving and an arriving window).
   int min_clip_frames = 0;

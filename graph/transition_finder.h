@@ -79,7 +79,7 @@ struct TransitionFinderParams {
   std::vector<uint8_t> contact_mask;   // per global frame, bit f = foot f in contact (empty = no check)
   enum class Mode { kAuto, kDense, kCandidates } mode = Mode::kAuto;
   int dense_limit_frames = 40000;      // kAuto uses dense below this many frames, FLANN candidates above
-  int knn = 32;                        // FLANN neighbours per window in candidate mode (trivial ones not counted)
+  int knn = 128;                       // FLANN neighbours per window in candidate mode (trivial ones not counted)
   int exclude_diagonal_frames = -1;    // same-clip pairs with |a - b| < this are trivial (a = i, b = j - k + 1); -1 = window_frames
   int image_size = 1024;               // down-sampled distance image side (0 = none)
   int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
