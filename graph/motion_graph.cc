@@ -1,9 +1,11 @@
 #include "graph/motion_graph.h"
 
-#include <algorithm>
 #include <boost/graph/adjacency_list.hpp>
 #include <boost/graph/strong_components.hpp>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <tuple>
@@ -68,10 +70,11 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
     };
     if (t.from_clip < 0 || t.from_clip >= db.num_clips() || t.to_clip < 0 || t.to_clip >= db.num_clips())
       return bad("clip index out of range");
-    if (t.from_frame < 0 || t.from_frame + k > db.clips[t.from_clip].num_frames())
+    // 64-bit: frames come from files (graph_file.h) and may be anything.
+    if (t.from_frame < 0 || int64_t{t.from_frame} + k > db.clips[t.from_clip].num_frames())
       return bad("leaving frame " + std::to_string(t.from_frame) + " leaves no room for a " + std::to_string(k) +
                  "-frame window in clip '" + db.sources[t.from_clip].name + "'");
-    if (t.to_frame - k + 1 < 0 || t.to_frame + 1 >= db.clips[t.to_clip].num_frames())
+    if (int64_t{t.to_frame} - k + 1 < 0 || int64_t{t.to_frame} + 1 >= db.clips[t.to_clip].num_frames())
       return bad("arriving frame " + std::to_string(t.to_frame) + " out of range in clip '" +
                  db.sources[t.to_clip].name + "'");
     if (!std::isfinite(t.cost) || !std::isfinite(t.align.theta) || !std::isfinite(t.align.tx) ||

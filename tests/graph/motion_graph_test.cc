@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <set>
 
@@ -238,6 +239,10 @@ TEST(MotionGraphTest, RejectsOutOfRangeTransitions) {
       {T(0, 56, 1, 20), "leaving frame"},     // 56 + 5 > 60
       {T(0, 10, 1, 3), "arriving frame"},     // 3 - 5 + 1 < 0
       {T(0, 10, 1, 59), "arriving frame"},    // 59 + 1 >= 60
+      // Extreme frames (from a crafted graph file) must not overflow the window arithmetic.
+      {T(0, std::numeric_limits<int>::max(), 1, 20), "leaving frame"},
+      {T(0, 10, 1, std::numeric_limits<int>::min()), "arriving frame"},
+      {T(0, 10, 1, std::numeric_limits<int>::max()), "arriving frame"},
   };
   for (const Case& c : cases) {
     auto g = MotionGraph::Build(db, {c.t, T(1, 40, 0, 9)}, K(5));
