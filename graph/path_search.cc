@@ -363,6 +363,8 @@ class Searcher {
     tolerance_ = H * (opt.tolerance_bl * cx_.bl) * (opt.tolerance_bl * cx_.bl);
     relative_tolerance_ = std::clamp(opt.relative_tolerance, 0.0, 0.5);
     beam_ = opt.mode == SearchMode::kBranchAndBound ? std::max(0, opt.beam_width) : 0;
+    sectors_ = std::clamp(opt.beam_heading_sectors, 1, 360);
+    sector_cap_ = (beam_ + 1) / 2;
     merge_ = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
     cell_ = std::max(opt.merge_cell_bl, 1e-9) * cx_.bl;
     angle_cell_ = std::max(opt.merge_angle_rad, 1e-9);
@@ -699,6 +701,15 @@ class Searcher {
     return k;
   }
 
+  // Heading sector (0 .. sectors_ - 1) of the world heading of a node child's
+  // next frame (the first sample of its node's out-edges, which all start at
+  // the node's frame).
+  int Sector(const State& st) const {
+    const double h = cx_.g.samples(cx_.g.edge(cx_.g.out_edges(st.node)[0]))[0].heading + st.W.theta;
+    const double u = (h - 2 * M_PI * std::floor(h / (2 * M_PI))) / (2 * M_PI);  // [0, 1]
+    return std::min(sectors_ - 1, static_cast<int>(u * sectors_));
+  }
+
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
 
   // Children of s in visiting order (score estimate, then the seeded tie-break).
@@ -781,6 +792,7 @@ class Searcher {
     int id;
     int frame;     // the prefix's next output frame
     uint64_t key;  // its merge key
+    int sector;    // heading sector of its next frame (beam diversity)
     bool operator<(const QItem& o) const {  // std heap: max-heap, so "less" = worse
       if (bound != o.bound) return bound > o.bound;
       if (g != o.g) return g < o.g;
@@ -792,10 +804,11 @@ class Searcher {
 
   void AStar(const State& root) {
     per_frame_.assign(round_end_ - round_start_ + 2, 0);
+    if (beam_ > 0 && sectors_ > 1) per_sector_.assign(per_frame_.size() * sectors_, 0);
     arena_.clear();
     heap_.clear();
     arena_.push_back({root, 0, -1, -1});
-    heap_.push_back({0, 0, 0, 0, root.frame, 0});
+    heap_.push_back({0, 0, 0, 0, root.frame, 0, 0});
     std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
     while (!heap_.empty()) {
       // Proof of optimality: the heap pops in bound order, so its top is the
@@ -807,8 +820,15 @@ class Searcher {
       if (merge_ && it.id > 0 && table_.Get(it.key) < it.g) continue;  // beaten since pushed
       if (beam_ > 0) {
         // At most beam_ expansions per output frame: the best-bounded prefixes that reach it.
-        int& n = per_frame_[std::clamp(it.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1)];
+        // At most sector_cap_ of them in one heading sector.
+        const int fi = std::clamp(it.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1);
+        int& n = per_frame_[fi];
         if (n >= beam_) continue;
+        if (sectors_ > 1) {
+          int& ns = per_sector_[static_cast<size_t>(fi) * sectors_ + it.sector];
+          if (ns >= sector_cap_) continue;
+          ++ns;
+        }
         ++n;
       }
       ++expanded_;
@@ -840,7 +860,7 @@ class Searcher {
         }
         const int id = static_cast<int>(arena_.size());
         arena_.push_back({c.st, c.g, it.id, c.edge});
-        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, key});
+        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, key, sectors_ > 1 && beam_ > 0 ? Sector(c.st) : 0});
         std::push_heap(heap_.begin(), heap_.end());
       }
       if (stop_) break;
@@ -888,6 +908,8 @@ class Searcher {
   int round_start_ = 0;
   int beam_ = 0;
   std::vector<int> per_frame_;
+  int sectors_ = 0, sector_cap_ = 0;  // beam diversity: heading sectors, expansions per (frame, sector)
+  std::vector<int> per_sector_;        // per (frame, sector) of the round
   std::vector<float> reach_;
   int M_ = 0, H_ = 1;
   static constexpr int kMaxBacktracks = 4;

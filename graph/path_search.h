@@ -196,6 +196,13 @@ struct PathSearchOptions {
   // (nodes on nearly every frame), where the near-optimal band is too wide to
   // prove; an approximation, 0 = off (exact within the tolerances).
   int beam_width = 64;
+  // Beam diversity: the frame's beam is shared over beam_heading_sectors equal
+  // sectors of world heading (of the prefix's next frame): at most half of
+  // beam_width (rounded up) of a frame's expansions go to prefixes heading into
+  // one sector. At a sharp corner the best-bounded prefixes are near-identical
+  // walks still going straight (their bound has not yet seen the turn); the
+  // rule keeps the ones that turn early in the beam. <= 1: off (the plain beam).
+  int beam_heading_sectors = 8;
   // Stall recovery (kBranchAndBound path following without pose or duration
   // constraints): when the walk moved less than a quarter of the reference speed
   // over the last 2 H frames while the path is not covered, the search goes back

@@ -40,13 +40,14 @@ core::SkeletonPtr SmallSkeleton() {
   return std::make_shared<const core::Skeleton>(std::move(sk).value());
 }
 
-// A clip whose hips travel at `speed` units/frame while turning at `turn` rad/frame.
+// A clip whose hips travel at `speed` units/frame while turning at `turn` rad/frame,
+// starting with yaw `yaw0`.
 core::Motion TurningClip(const core::SkeletonPtr& sk, int frames, double speed, double turn, double phase,
-                         const std::string& name) {
+                         const std::string& name, double yaw0 = 0) {
   core::Motion m(sk, 1.0 / 30, frames);
   m.set_name(name);
   Eigen::Vector2d p(0, 0);
-  double yaw = 0;
+  double yaw = yaw0;
   for (int f = 0; f < frames; ++f) {
     m.translation(f, 0) = Eigen::Vector3d(p.x(), 18 + 0.3 * std::sin(0.5 * f + phase), p.y());
     m.rotation(f, 0) = core::YawRotation(yaw);
@@ -60,7 +61,9 @@ core::Motion TurningClip(const core::SkeletonPtr& sk, int frames, double speed, 
 }
 
 // A random strongly connected little graph: 3 clips, random transitions.
-MotionGraphPtr RandomGraph(uint32_t seed, int window = 4) {
+// one_heading: every clip keeps yaw 0.3 and no transition turns, so every walk
+// from a node with identity W0 heads 0.3 rad at every frame.
+MotionGraphPtr RandomGraph(uint32_t seed, int window = 4, bool one_heading = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   auto db = std::make_shared<MotionDatabase>();
@@ -68,7 +71,8 @@ MotionGraphPtr RandomGraph(uint32_t seed, int window = 4) {
   db->skeleton = sk;
   for (int c = 0; c < 3; ++c) {
     const std::string name = "c" + std::to_string(c);
-    db->clips.push_back(TurningClip(sk, 40, 0.8 + 0.6 * u(rng), (u(rng) - 0.5) * 0.06, u(rng) * 6, name));
+    const double speed = 0.8 + 0.6 * u(rng), turn = (u(rng) - 0.5) * 0.06, phase = u(rng) * 6;
+    db->clips.push_back(one_heading ? TurningClip(sk, 40, speed, 0, phase, name, 0.3) : TurningClip(sk, 40, speed, turn, phase, name));
     db->sources.push_back({name, "", 0, 0, 30});
   }
   EXPECT_TRUE(db->Finalize().ok());
@@ -81,6 +85,7 @@ MotionGraphPtr RandomGraph(uint32_t seed, int window = 4) {
     tr.to_frame = window - 1 + static_cast<int>(u(rng) * (40 - window - 1));
     tr.cost = static_cast<float>(0.01 + 0.05 * u(rng));
     tr.align = {(u(rng) - 0.5) * 0.4, (u(rng) - 0.5) * 4, (u(rng) - 0.5) * 4};
+    if (one_heading) tr.align.theta = 0;
     ts.push_back(tr);
   }
   // Close the loop so the graph has a large SCC: end of each clip to the start of the next.
@@ -91,7 +96,7 @@ MotionGraphPtr RandomGraph(uint32_t seed, int window = 4) {
     tr.to_clip = (c + 1) % 3;
     tr.to_frame = window;
     tr.cost = 0.02f;
-    tr.align = {0.05, 1, 1};
+    tr.align = {one_heading ? 0.0 : 0.05, 1, 1};
     ts.push_back(tr);
   }
   auto g = MotionGraph::Build(db, ts, {window});
@@ -237,6 +242,43 @@ TEST(PathSearchTest, BranchAndBoundEqualsExhaustiveOnRandomGraphs) {
     EXPECT_TRUE(ValidateWalk(*g, a->walk).ok());
     EXPECT_NEAR(EvaluateWalk(*g, pb, exact, a->walk).cost, a->cost, 1e-9 * a->cost);
   }
+}
+
+// Beam diversity: at most half of a frame's beam goes to one heading sector. On
+// a graph where every walk keeps one heading, a beam of 2 B with sectors is
+// therefore exactly the plain beam of B (same walk, same expansions), while the
+// plain beam of 2 B searches more.
+TEST(PathSearchTest, BeamSharesEachFrameOverHeadingSectors) {
+  int wider = 0;
+  for (uint32_t seed = 1; seed <= 8; ++seed) {
+    auto g = RandomGraph(seed, 4, true);
+    ASSERT_TRUE(g);
+    SearchProblem pb = ProblemOn(*g, seed, 45);
+    PathSearchOptions opt;
+    opt.deadline_ms = 0;
+    opt.max_expansions = 0;
+    opt.merge_cell_bl = 0;
+    opt.tolerance_bl = 0;
+    opt.horizon_s = 0.8;
+    opt.commit_s = 0.2;
+    opt.beam_width = 4;
+    opt.beam_heading_sectors = 8;
+    PathSearchOptions plain = opt, plain_half = opt;
+    plain.beam_heading_sectors = 1;
+    plain_half.beam_heading_sectors = 1;
+    plain_half.beam_width = 2;
+    auto a = SearchWalk(*g, pb, opt);
+    auto b = SearchWalk(*g, pb, plain_half);
+    auto c = SearchWalk(*g, pb, plain);
+    ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+    EXPECT_EQ(a->walk.edges, b->walk.edges) << "seed " << seed;
+    EXPECT_EQ(a->stats.expanded, b->stats.expanded) << "seed " << seed;
+    EXPECT_GE(c->stats.expanded, a->stats.expanded) << "seed " << seed;
+    if (c->stats.expanded > a->stats.expanded) ++wider;
+    EXPECT_TRUE(ValidateWalk(*g, a->walk).ok());
+    EXPECT_NEAR(EvaluateWalk(*g, pb, opt, a->walk).cost, a->cost, 1e-9 * a->cost);
+  }
+  EXPECT_GE(wider, 4);  // the beam binds: the test can tell the two apart
 }
 
 // One round that spans the whole (fixed-length) walk finds the global optimum

@@ -144,14 +144,13 @@ TEST_F(SynthesisSetTest, GeneratedSetFollowsLineAndTurn) {
 }
 
 
-// Known miss (reported to the lead; enable when the search meets it): on the cmu/
-// graph built with default BuildParams (auto threshold 0.0405, 3800 nodes) the
-// walk overshoots the sharp corner and cuts back: mean deviation 0.168 bl (max
-// 0.52), progress 1.0. The same search with beam_width 0 (each round exact within
-// tolerance_bl) gives 0.051 bl in 2.8 s; --threshold 0.045 gives 0.048 bl with the
-// default beam, 0.05 gives 0.119, 0.035 gives 0.125: the per-frame beam's
-// approximation, not the graph's density.
-TEST_F(SynthesisSetTest, DISABLED_RealClipsFollowTurn) {
+// The sharp corner on the cmu/ graph built with default BuildParams (auto
+// threshold 0.0405, 3800 nodes). With the plain per-frame beam (every expansion
+// slot taken by near-identical prefixes still going straight) the walk
+// overshot the corner and cut back: mean deviation 0.168 bl; the beam's
+// heading sectors (PathSearchOptions::beam_heading_sectors) keep the turning
+// prefixes in the search.
+TEST_F(SynthesisSetTest, RealClipsFollowTurn) {
   const Fixture* fx = Cmu();
   if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
   ExpectFollows(*fx, Turn90(fx->bl));
