@@ -21,7 +21,7 @@ run() {
     prev="$a"
   done
   echo "mograph: starting the service on http://127.0.0.1:${port} (Ctrl-C stops it)"
-  echo "  web page: open clients/web/index.html in a browser"
+  echo "  web page: http://127.0.0.1:${port}/ (served by the service)"
   echo "  try:      curl -s -X POST localhost:${port}/v1/graphs/default/synthesize -d '{\"path\":[[0,0],[400,0],[400,400]]}' -o walk.bvh"
   exec "$MOGRAPH" serve "$@"
 }
