@@ -8,6 +8,7 @@
 
 #include "core/foot_contact.h"
 #include "core/kinematics.h"
+#include "graph/path_search.h"
 
 namespace mg::graph {
 namespace {
@@ -23,54 +24,6 @@ double Quantile(std::vector<double>& v, double q) {
   const double t = pos - static_cast<double>(lo);
   return v[lo] * (1 - t) + v[hi] * t;
 }
-
-// A polyline parameterised by arc length.
-struct Polyline {
-  std::vector<Eigen::Vector2d> p;
-  std::vector<double> s;  // cumulative arc length at each point
-
-  explicit Polyline(const std::vector<Eigen::Vector2d>& points) : p(points) {
-    s.assign(p.size(), 0.0);
-    for (size_t i = 1; i < p.size(); ++i) s[i] = s[i - 1] + (p[i] - p[i - 1]).norm();
-  }
-  double length() const { return s.empty() ? 0.0 : s.back(); }
-
-  Eigen::Vector2d At(double arc) const {
-    if (arc <= 0) return p.front();
-    if (arc >= length()) return p.back();
-    const size_t i = static_cast<size_t>(std::upper_bound(s.begin(), s.end(), arc) - s.begin()) - 1;
-    const double len = s[i + 1] - s[i];
-    if (len <= 0) return p[i];
-    return p[i] + (arc - s[i]) / len * (p[i + 1] - p[i]);
-  }
-
-  // Arc length of the point nearest x among the points with arc length in [lo, hi].
-  double Project(const Eigen::Vector2d& x, double lo, double hi) const {
-    lo = std::max(lo, 0.0);
-    hi = std::min(hi, length());
-    double best_s = lo, best_d = std::numeric_limits<double>::infinity();
-    // First segment that can overlap [lo, hi]: the last point at or before lo.
-    size_t first = static_cast<size_t>(std::upper_bound(s.begin(), s.end(), lo) - s.begin());
-    first = first > 0 ? first - 1 : 0;
-    for (size_t i = first; i + 1 < p.size(); ++i) {
-      if (s[i] > hi) break;
-      if (s[i + 1] < lo) continue;
-      const double len = s[i + 1] - s[i];
-      double arc = s[i];
-      if (len > 0) {
-        const double t = (x - p[i]).dot(p[i + 1] - p[i]) / (len * len);
-        arc = s[i] + std::clamp(t, 0.0, 1.0) * len;
-      }
-      arc = std::clamp(arc, std::max(lo, s[i]), std::min(hi, s[i + 1]));
-      const double d = (x - At(arc)).squaredNorm();
-      if (d < best_d) {
-        best_d = d;
-        best_s = arc;
-      }
-    }
-    return best_s;
-  }
-};
 
 // The q-quantile order statistic (no interpolation), as core::DetectContacts takes
 // its per-point floor.
@@ -110,16 +63,22 @@ PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions
   };
   std::vector<Sub> subs;
   std::vector<int> first_sub(M + 1, 0);
+  const std::vector<double>& arc = line.arc_lengths();
+  const int num_points = static_cast<int>(line.points().size());
+  int cursor = 0;
   for (int j = 0, seg = 0; j < M; ++j) {
     first_sub[j] = static_cast<int>(subs.size());
     const double lo = j * h, hi = j + 1 == M ? L : (j + 1) * h;
-    while (seg + 2 < static_cast<int>(line.p.size()) && line.s[seg + 1] <= lo) ++seg;
-    for (int i = seg; i + 1 < static_cast<int>(line.p.size()) && line.s[i] < hi; ++i) {
-      const double la = std::max(lo, line.s[i]), lb = std::min(hi, line.s[i + 1]);
+    while (seg + 2 < num_points && arc[seg + 1] <= lo) ++seg;
+    for (int i = seg; i + 1 < num_points && arc[i] < hi; ++i) {
+      const double la = std::max(lo, arc[i]), lb = std::min(hi, arc[i + 1]);
       if (lb < la) continue;
-      subs.push_back({line.At(la), line.At(lb), la, lb});
+      subs.push_back({line.At(la, &cursor), line.At(lb, &cursor), la, lb});
     }
-    if (static_cast<int>(subs.size()) == first_sub[j]) subs.push_back({line.At(lo), line.At(lo), lo, lo});
+    if (static_cast<int>(subs.size()) == first_sub[j]) {
+      const Eigen::Vector2d q = line.At(lo, &cursor);
+      subs.push_back({q, q, lo, lo});
+    }
   }
   first_sub[M] = static_cast<int>(subs.size());
   // Nearest point of piece j to x: (squared distance, arc length).
@@ -138,7 +97,6 @@ PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions
     }
     return std::pair<double, double>(best, arc);
   };
-  auto piece_arc = [&](const Eigen::Vector2d& x, int j) { return nearest(x, j).second; };
   auto piece_dist = [&](const Eigen::Vector2d& x, int j) { return std::sqrt(nearest(x, j).first); };
 
   // D(f, j) = d(x_f, piece j) + min_{j' <= j} D(f - 1, j'); back[f][j] = that j'.
@@ -167,12 +125,14 @@ PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions
   }
 
   double travelled = 0, sum = 0, arc_sum = 0, s = 0;
+  int arc_cursor = 0;
   for (int f = 0; f < F; ++f) {
     const Eigen::Vector2d& x = positions[f];
     if (f > 0) travelled += (x - positions[f - 1]).norm();
-    s = piece_arc(x, piece[f]);
-    const double d = (x - line.At(s)).norm();
-    const double a = (x - line.At(std::min(travelled, L))).norm();
+    const auto [d2, arc_f] = nearest(x, piece[f]);
+    s = arc_f;
+    const double d = std::sqrt(d2);
+    const double a = (x - line.At(std::min(travelled, L), &arc_cursor)).norm();
     sum += d;
     arc_sum += a;
     out.max = std::max(out.max, d);

@@ -100,6 +100,8 @@ class Polyline {
   bool valid() const { return points_.size() >= 2; }
   double length() const { return cum_.empty() ? 0.0 : cum_.back(); }
   const std::vector<Eigen::Vector2d>& points() const { return points_; }
+  // Arc length at each point (0 first, length() last).
+  const std::vector<double>& arc_lengths() const { return cum_; }
   // P(s), s clamped to [0, L]. `segment` is an in/out cursor (start at 0): the
   // segment holding s; from a cursor at or before s the lookup is amortised O(1).
   Eigen::Vector2d At(double s, int* segment) const;
