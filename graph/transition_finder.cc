@@ -603,18 +603,19 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
       selected_minimum_cost.push_back(costs[i]);
     }
   }
+  // Sorted like the result (the filter below keeps the order).
+  std::vector<size_t> order(selected.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return TransitionLess(selected[x], selected[y]); });
+  std::vector<Transition> sorted;
+  std::vector<float> sorted_cost;
+  for (size_t i : order) {
+    sorted.push_back(selected[i]);
+    sorted_cost.push_back(selected_minimum_cost[i]);
+  }
+  selected.swap(sorted);
+  selected_minimum_cost.swap(sorted_cost);
   if (refine) {
-    std::vector<size_t> order(selected.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return TransitionLess(selected[x], selected[y]); });
-    std::vector<Transition> sorted;
-    std::vector<float> sorted_cost;
-    for (size_t i : order) {
-      sorted.push_back(selected[i]);
-      sorted_cost.push_back(selected_minimum_cost[i]);
-    }
-    selected.swap(sorted);
-    selected_minimum_cost.swap(sorted_cost);
     AutoThreshold second = params.refine_auto_threshold(selected, selected_minimum_cost, result.threshold_used);
     const double t = std::clamp(second.threshold, result.threshold_used, std::max(result.threshold_used, kAutoThresholdMax));
     result.threshold_mode += "; " + second.description;
@@ -625,7 +626,6 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
   for (float c : costs) result.minima_below_threshold += c < result.threshold_used;
   for (float c : dropped_costs) result.dropped_by_contacts += c < result.threshold_used;
   result.threshold_used_units = result.threshold_used * ctx.length;
-  std::stable_sort(result.candidates.begin(), result.candidates.end(), TransitionLess);
   if (progress) progress(1.0);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
