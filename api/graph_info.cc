@@ -44,10 +44,7 @@ Result<GraphInfo> GraphInfoFromJson(const Json& value, std::string_view what) {
   auto r_or = ObjectReader::Make(value, std::string(what));
   if (!r_or.ok()) return r_or.error();
   ObjectReader& r = r_or.value();
-  const Json* id = r.Find("id");
-  if (!id) return FieldError(r.FieldPath("id"), "required");
-  MG_RETURN_IF_ERROR(ReadString(*id, r.FieldPath("id"), &info.id));
-  if (!IsValidId(info.id)) return FieldError(r.FieldPath("id"), "not a graph id: '" + Printable(info.id) + "'");
+  MG_RETURN_IF_ERROR(ReadStoredId(r, "graph", &info.id));
   MG_RETURN_IF_ERROR(r.String("name", &info.name));
   std::string status;
   MG_RETURN_IF_ERROR(r.String("status", &status));

@@ -20,6 +20,15 @@ Status ValidateName(std::string_view name, std::string_view field) {
                        " characters of [A-Za-z0-9._-] (not starting with '.'), got '" + Printable(name) + "'");
 }
 
+Status ReadStoredId(ObjectReader& r, std::string_view kind, std::string* id) {
+  const Json* value = r.Find("id");
+  if (!value) return FieldError(r.FieldPath("id"), "required");
+  MG_RETURN_IF_ERROR(ReadString(*value, r.FieldPath("id"), id));
+  if (!IsValidId(*id))
+    return FieldError(r.FieldPath("id"), "not a " + std::string(kind) + " id: '" + Printable(*id) + "'");
+  return Status::Ok();
+}
+
 std::string Printable(std::string_view text) {
   std::string out;
   for (char c : text.substr(0, 64)) {

@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 
+#include "api/json_fields.h"
 #include "core/result.h"
 
 namespace mg::api {
@@ -20,6 +21,10 @@ bool IsValidId(std::string_view id);
 // 1..kMaxNameLength characters of [A-Za-z0-9._-], not starting with '.'; the
 // error names the field: "name: expected 1..64 characters of [A-Za-z0-9._-], got 'a b'".
 Status ValidateName(std::string_view name, std::string_view field = "name");
+
+// The required field "id" of a stored record (clip or graph metadata), checked
+// with IsValidId: "id: not a <kind> id: '...'".
+Status ReadStoredId(ObjectReader& r, std::string_view kind, std::string* id);
 
 // A printable echo of user input for messages: control / non-ASCII bytes become
 // '?', at most 64 characters (then "...").
