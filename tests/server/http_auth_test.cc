@@ -13,24 +13,18 @@ using testing::GeneratedBvh;
 using testing::JsonOf;
 using testing::TestServer;
 
-class HttpAuthTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
+class HttpAuthTest : public testing::SuiteServerTest<HttpAuthTest> {
+ public:
+  static constexpr bool kStartDefault = false;
+  static ServerOptions Options() {
     ServerOptions options;
     options.service.data_dir = test::TempDir() / "http_auth";
     options.service.default_graph = false;
     options.token = "s3cret-token";
     options.cors_origin = "https://studio.example";
-    server_ = TestServer::Start(options, /*start_default=*/false).release();
+    return options;
   }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
-  void SetUp() override { ASSERT_NE(server_, nullptr); }
-  static TestServer* server_;
 };
-TestServer* HttpAuthTest::server_ = nullptr;
 
 TEST_F(HttpAuthTest, WritesNeedTheToken) {
   auto c = server_->Client();

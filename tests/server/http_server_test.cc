@@ -26,20 +26,18 @@ using testing::TestServer;
 
 constexpr size_t kMaxBody = size_t{2} << 20;  // 2 MB for this suite
 
-class HttpServerTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
+class HttpServerTest : public testing::SuiteServerTest<HttpServerTest> {
+ public:
+  static constexpr bool kStartDefault = true;
+  static ServerOptions Options() {
     ServerOptions options;
     options.service.data_dir = test::TempDir() / "http_main";
     options.service.deadline_cap_ms = 60000;
     options.max_body_bytes = kMaxBody;
-    server_ = TestServer::Start(options).release();
+    return options;
   }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
-  void SetUp() override { ASSERT_NE(server_, nullptr); }
+
+ protected:
 
   static std::string UploadClip(const std::string& name, double turn = 0) {
     auto c = server_->Client();
@@ -49,10 +47,7 @@ class HttpServerTest : public ::testing::Test {
     EXPECT_EQ(r->status, 201) << r->body;
     return JsonOf(r)["id"].get<std::string>();
   }
-
-  static TestServer* server_;
 };
-TestServer* HttpServerTest::server_ = nullptr;
 
 TEST_F(HttpServerTest, Healthz) {
   auto r = server_->Client()->Get("/healthz");

@@ -93,6 +93,21 @@ class TestServer {
   std::vector<std::string> lines_;
 };
 
+// A fixture sharing one TestServer across its test suite. Derived provides
+// `static ServerOptions Options()` and `static constexpr bool kStartDefault`
+// (build/reuse the `default` graph before serving).
+template <class Derived>
+class SuiteServerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { server_ = TestServer::Start(Derived::Options(), Derived::kStartDefault).release(); }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+  }
+  void SetUp() override { ASSERT_NE(server_, nullptr); }
+  static inline TestServer* server_ = nullptr;
+};
+
 inline api::Json JsonOf(const httplib::Result& r) {
   if (!r) return api::Json();
   auto j = api::ParseJson(r->body, "response");

@@ -17,22 +17,15 @@ using testing::TestServer;
 
 constexpr const char* kTitle = "<title>mograph — motion graph synthesis</title>";
 
-class WebPageTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
+class WebPageTest : public testing::SuiteServerTest<WebPageTest> {
+ public:
+  static constexpr bool kStartDefault = false;  // the page needs no graph
+  static ServerOptions Options() {
     ServerOptions options;
     options.service.data_dir = test::TempDir() / "http_web_page";
-    // The page needs no graph; skip building `default`.
-    server_ = TestServer::Start(options, /*start_default=*/false).release();
+    return options;
   }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
-  void SetUp() override { ASSERT_NE(server_, nullptr); }
-  static TestServer* server_;
 };
-TestServer* WebPageTest::server_ = nullptr;
 
 TEST_F(WebPageTest, RootServesTheHtmlPage) {
   auto r = server_->Client()->Get("/");
