@@ -1,34 +1,14 @@
 #!/usr/bin/env bash
 # Fuzz the BVH reader (+ FormatBvh round trip) with libFuzzer, ASan and UBSan.
 # Usage: fuzz/run_bvh_fuzz.sh [SECONDS]      (default 60; not part of CI)
-# Builds in <repo>/build-fuzz with clang++; installs clang and libclang-rt-14-dev
+# Builds in $MOGRAPH_FUZZ_BUILD (default <repo>/build-fuzz) with clang++; installs clang and libclang-rt-14-dev
 # (libFuzzer runtime) with apt-get when missing. Seeds: fuzz/corpus/ (never modified);
 # new inputs go to build-fuzz/bvh_corpus, crashes to build-fuzz/bvh_artifacts/.
 # Exit status: 0 when nothing was found, non-zero when the fuzzer reported a failure.
 set -euo pipefail
 
 seconds="${1:-60}"
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build="$root/build-fuzz"
-
-have_fuzzer_runtime() {
-  compgen -G "/usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a" >/dev/null
-}
-packages=()
-command -v clang++ >/dev/null 2>&1 || packages+=(clang)
-have_fuzzer_runtime || packages+=(libclang-rt-14-dev)
-if ((${#packages[@]})); then
-  sudo=""
-  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
-  echo "installing: ${packages[*]}"
-  $sudo apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${packages[@]}"
-fi
-
-mkdir -p "$build"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DMOGRAPH_BUILD_FUZZ=ON -DMOGRAPH_BUILD_TESTS=OFF >"$build/configure.log" 2>&1 ||
-  { cat "$build/configure.log"; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/fuzz_setup.sh"
 ninja -C "$build" bvh_reader_fuzz
 
 # Keywords help the fuzzer get past the grammar quickly.
