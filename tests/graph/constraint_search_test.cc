@@ -11,6 +11,7 @@
 
 #include "core/locomotion_generator.h"
 #include "core/rotation.h"
+#include "generated_graph.h"
 #include "graph/graph_builder.h"
 #include "graph/synthesis.h"
 
@@ -19,16 +20,8 @@ namespace {
 
 class ConstraintTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    auto out = BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{});
-    ASSERT_TRUE(out.ok()) << out.error().message;
-    graph_ = new MotionGraphPtr(out->graph);
-  }
-  static void TearDownTestSuite() {
-    delete graph_;
-    graph_ = nullptr;
-  }
-  static const MotionGraph& G() { return **graph_; }
+  void SetUp() override { ASSERT_NE(test::GeneratedGraph(), nullptr); }
+  static const MotionGraph& G() { return *test::GeneratedGraph(); }
   static double Dt() { return G().database().frame_time; }
   // A kept clip edge of clip `name` at least `min_frames` long (its index), or -1.
   static int ClipEdge(const std::string& name, int min_frames) {
@@ -43,9 +36,7 @@ class ConstraintTest : public ::testing::Test {
     so.search.deadline_ms = 0;
     return so;
   }
-  static MotionGraphPtr* graph_;
 };
-MotionGraphPtr* ConstraintTest::graph_ = nullptr;
 
 // Output frames at which clip frame (clip, frame) plays in the walk (clip edges only).
 std::vector<int> PlayFrames(const MotionGraph& g, const Walk& w, int frames, int clip, int frame) {

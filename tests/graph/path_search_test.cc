@@ -12,6 +12,7 @@
 
 #include "core/locomotion_generator.h"
 #include "core/rotation.h"
+#include "generated_graph.h"
 #include "graph/graph_builder.h"
 #include "graph/walk.h"
 
@@ -326,16 +327,8 @@ TEST(PathSearchTest, SingleRoundIsGloballyOptimal) {
 
 class GeneratedSetTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    auto out = BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{});
-    ASSERT_TRUE(out.ok()) << out.error().message;
-    graph_ = new MotionGraphPtr(out->graph);
-  }
-  static void TearDownTestSuite() {
-    delete graph_;
-    graph_ = nullptr;
-  }
-  static const MotionGraph& G() { return **graph_; }
+  void SetUp() override { ASSERT_NE(test::GeneratedGraph(), nullptr); }
+  static const MotionGraph& G() { return *test::GeneratedGraph(); }
   // Problem starting at the default node placed at path[0] facing along the path.
   static SearchProblem Along(const std::vector<Eigen::Vector2d>& pts) {
     SearchProblem pb;
@@ -349,9 +342,7 @@ class GeneratedSetTest : public ::testing::Test {
     pb.max_frames = 3000;
     return pb;
   }
-  static MotionGraphPtr* graph_;
 };
-MotionGraphPtr* GeneratedSetTest::graph_ = nullptr;
 
 std::vector<Eigen::Vector2d> Arc(double radius, double angle, int n) {
   std::vector<Eigen::Vector2d> p;
