@@ -8,7 +8,7 @@
 
 #include "core/foot_contact.h"
 #include "core/kinematics.h"
-#include "graph/path_search.h"
+#include "graph/polyline.h"
 
 namespace mg::graph {
 namespace {

@@ -12,74 +12,6 @@
 
 namespace mg::graph {
 
-Polyline::Polyline(const std::vector<Eigen::Vector2d>& points) {
-  for (const Eigen::Vector2d& p : points)
-    if (points_.empty() || (p - points_.back()).norm() > 0) points_.push_back(p);
-  if (points_.size() < 2) return;
-  cum_.assign(1, 0.0);
-  for (size_t i = 0; i + 1 < points_.size(); ++i) {
-    const Eigen::Vector2d d = points_[i + 1] - points_[i];
-    const double n = d.norm();
-    dir_.push_back(d / n);
-    cum_.push_back(cum_.back() + n);
-  }
-}
-
-Eigen::Vector2d Polyline::At(double s, int* segment) const {
-  if (points_.empty()) return {0, 0};
-  if (points_.size() < 2) return points_[0];
-  const int last = static_cast<int>(dir_.size()) - 1;
-  int i = std::clamp(*segment, 0, last);
-  s = std::clamp(s, 0.0, cum_.back());
-  // A few linear steps from the cursor (the usual case), else a binary search:
-  // the same segment either way (the first one ending at or after s, going
-  // forward; the last one starting at or before s, going back).
-  for (int k = 0; k < 4 && i < last && s > cum_[i + 1]; ++k) ++i;
-  if (i < last && s > cum_[i + 1])
-    i = static_cast<int>(std::lower_bound(cum_.begin() + i + 2, cum_.begin() + last + 1, s) - cum_.begin()) - 1;
-  for (int k = 0; k < 4 && i > 0 && s < cum_[i]; ++k) --i;
-  if (i > 0 && s < cum_[i]) i = static_cast<int>(std::upper_bound(cum_.begin(), cum_.begin() + i, s) - cum_.begin()) - 1;
-  *segment = i;
-  return points_[i] + (s - cum_[i]) * dir_[i];
-}
-
-std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius) {
-  std::vector<Eigen::Vector2d> p;
-  for (const Eigen::Vector2d& q : points)
-    if (p.empty() || (q - p.back()).norm() > 0) p.push_back(q);
-  if (radius <= 0 || p.size() < 3) return p;
-  std::vector<Eigen::Vector2d> out = {p[0]};
-  for (size_t i = 1; i + 1 < p.size(); ++i) {
-    const Eigen::Vector2d d1 = p[i] - p[i - 1], d2 = p[i + 1] - p[i];
-    const double l1 = d1.norm(), l2 = d2.norm();
-    const Eigen::Vector2d u1 = d1 / l1, u2 = d2 / l2;
-    const double cross = u1.x() * u2.y() - u1.y() * u2.x();
-    const double phi = std::atan2(std::abs(cross), u1.dot(u2));  // turn angle, 0..pi
-    if (phi < 1e-3) {
-      out.push_back(p[i]);
-      continue;
-    }
-    // Tangent length; at most half of each neighbouring segment.
-    double t = radius * std::tan(std::min(phi, 3.0) / 2);
-    t = std::min({t, 0.5 * l1, 0.5 * l2});
-    const double r = t / std::tan(std::min(phi, 3.0) / 2);
-    const Eigen::Vector2d a = p[i] - u1 * t;
-    // Centre: from a, perpendicular to u1 towards the turn side.
-    const Eigen::Vector2d n1 = cross > 0 ? Eigen::Vector2d(-u1.y(), u1.x()) : Eigen::Vector2d(u1.y(), -u1.x());
-    const Eigen::Vector2d c = a + n1 * r;
-    const int steps = std::max(1, static_cast<int>(std::ceil(phi / (5.0 * M_PI / 180))));
-    const Eigen::Vector2d v0 = a - c;
-    for (int k = 0; k <= steps; ++k) {
-      const double ang = (cross > 0 ? 1 : -1) * phi * k / steps;
-      const double ca = std::cos(ang), sa = std::sin(ang);
-      const Eigen::Vector2d q = c + Eigen::Vector2d(ca * v0.x() - sa * v0.y(), sa * v0.x() + ca * v0.y());
-      if ((q - out.back()).norm() > 1e-9 * (1 + radius)) out.push_back(q);
-    }
-  }
-  if ((p.back() - out.back()).norm() > 0) out.push_back(p.back());
-  return out;
-}
-
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -107,6 +39,7 @@ struct Context {
   Eigen::Vector2d end_point{0, 0};              // P(L)
   double end_tolerance = 0, end_extra = 0;      // file units
   std::vector<float> cum;                       // per stored sample: arc length from its edge's first sample
+  std::vector<FloorSample> head;                // per node: the first sample of its out-edges (its own frame)
   std::vector<LocationTarget> locs;             // sorted by frame
 
   Context(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options)
@@ -149,6 +82,9 @@ struct Context {
         clip_frames += ed.num_frames;
       }
     }
+    head.assign(g.num_nodes(), FloorSample{});
+    for (int n = 0; n < g.num_nodes(); ++n)
+      if (!g.out_edges(n).empty()) head[n] = g.samples(g.edge(g.out_edges(n)[0]))[0];
     // float arc offsets lose precision on long edges: widen the largest step so bounds stay admissible.
     step_max = std::max(mx * (1 + 1e-5) + 1e-9 * bl, 1e-9 * bl);
     v_ref = clip_frames > 0 ? clip_len / clip_frames : step_max;
@@ -186,7 +122,6 @@ struct State {
   // The last counted frame:
   int lf = -1;
   double la = 0;           // its arc length
-  double dev = 0;          // its path deviation
   Eigen::Vector2d p{0, 0}; // its world floor position
   int le = -1, lq = 0;     // its edge and offset in that edge (-1: before the walk)
   bool ended = false;      // the walk's end was reached (at frame lf)
@@ -198,7 +133,7 @@ enum class Play { kOk, kPruned, kInfeasible };
 // Plays edge e from `in`, adding the costs of its frames up to `round_end` (the
 // last output frame this round counts) to *g. Stops when *g exceeds `bound`.
 // `out` is the state after the edge (node-level fields) and at the last counted
-// frame (lf, la, dev, p).
+// frame (lf, la, p).
 Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double bound, State* out, double* g) {
   const Edge& ed = cx.g.edge(e);
   const FloorSample* smp = cx.g.samples(ed).data();
@@ -222,7 +157,6 @@ Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double b
       const Eigen::Vector2d ref = cx.pb.path.At(std::min(a, cx.L), &out->seg);
       const double d2 = (p - ref).squaredNorm();
       fc += d2;
-      out->dev = std::sqrt(d2);
     }
     while (out->loc < static_cast<int>(cx.locs.size()) && cx.locs[out->loc].frame <= f) {
       const LocationTarget& t = cx.locs[out->loc];
@@ -689,7 +623,7 @@ class Searcher {
   // index, and cells of its next frame's world floor position, heading and arc
   // length. Walks in one cell continue (almost) alike; the cheaper one is kept.
   uint64_t MergeKey(const State& st) const {
-    const FloorSample& s0 = cx_.g.samples(cx_.g.edge(cx_.g.out_edges(st.node)[0]))[0];
+    const FloorSample& s0 = cx_.head[st.node];
     const double x = st.cw * s0.position.x() + st.sw * s0.position.y() + st.W.tx;
     const double z = -st.sw * s0.position.x() + st.cw * s0.position.y() + st.W.tz;
     const double h = s0.heading + st.W.theta;
@@ -704,10 +638,34 @@ class Searcher {
   // Heading sector (0 .. sectors_ - 1) of the world heading of a node child's
   // next frame (the first sample of its node's out-edges, which all start at
   // the node's frame).
-  int Sector(const State& st) const {
-    const double h = cx_.g.samples(cx_.g.edge(cx_.g.out_edges(st.node)[0]))[0].heading + st.W.theta;
+  int Sector(const State& st) const { return SectorOf(st.node, st.W.theta); }
+  int SectorOf(int node, double theta) const {
+    const double h = cx_.head[node].heading + theta;
     const double u = (h - 2 * M_PI * std::floor(h / (2 * M_PI))) / (2 * M_PI);  // [0, 1]
     return std::min(sectors_ - 1, static_cast<int>(u * sectors_));
+  }
+
+  // Would the child of s over edge e be dropped by the beam when popped? True
+  // only for a child that stops at a node inside the round (not complete, not
+  // ending the walk within the edge) whose frame, or frame and heading sector,
+  // has already had all its beam expansions: the counts only grow, so the pop
+  // would skip it. Such children are not played, and not recorded for merging
+  // either (a prefix the beam drops does not stand in for one in another
+  // heading sector of the same merge cell).
+  bool BeamFull(const State& s, int e) const {
+    const Edge& ed = cx_.g.edge(e);
+    const int n = ed.num_frames;
+    const int last = s.frame + n - 1;  // the edge's last output frame
+    if (last >= round_end_) return false;                                   // complete: reaches the horizon
+    if (cx_.pb.end_frame > 0 && cx_.pb.end_frame - 1 <= last) return false; // may end the walk
+    if (last >= cx_.pb.max_frames - 1) return false;                        // may be capped
+    if (cx_.has_path && s.a + cx_.cum[ed.samples_offset + n - 1] >= cx_.L) return false;  // may cover the path
+    const int fi = last + 1 - round_start_;
+    if (per_frame_[fi] >= beam_) return true;
+    if (sectors_ <= 1) return false;
+    // Compose(W, frame_change).theta, as PlayEdge computes it.
+    const double theta = ed.kind == EdgeKind::kTransition ? s.W.theta + ed.frame_change.theta : s.W.theta;
+    return per_sector_[static_cast<size_t>(fi) * sectors_ + SectorOf(ed.target, theta)] >= sector_cap_;
   }
 
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
@@ -718,7 +676,9 @@ class Searcher {
   // Tail estimate is only needed to score complete extensions).
   void Children(const State& s, double g, double bound, bool with_bound, std::vector<Child>* kids) {
     kids->clear();
+    const bool beam_filter = with_bound && beam_ > 0;
     for (int e : cx_.g.out_edges(s.node)) {
+      if (beam_filter && BeamFull(s, e)) continue;
       Child c;
       c.edge = e;
       c.g = g;

@@ -85,41 +85,11 @@
 #include "core/floor_transform.h"
 #include "core/result.h"
 #include "graph/motion_graph.h"
+#include "graph/polyline.h"
 #include "graph/synthesis_request.h"
 #include "graph/walk.h"
 
 namespace mg::graph {
-
-// A floor polyline (x, z), file units, parameterised by arc length.
-class Polyline {
- public:
-  Polyline() = default;
-  // Consecutive duplicate points are dropped.
-  explicit Polyline(const std::vector<Eigen::Vector2d>& points);
-  // At least one segment of positive length.
-  bool valid() const { return points_.size() >= 2; }
-  double length() const { return cum_.empty() ? 0.0 : cum_.back(); }
-  const std::vector<Eigen::Vector2d>& points() const { return points_; }
-  // Arc length at each point (0 first, length() last).
-  const std::vector<double>& arc_lengths() const { return cum_; }
-  // P(s), s clamped to [0, L]. `segment` is an in/out cursor (start at 0): the
-  // segment holding s; from a cursor at or before s the lookup is amortised O(1).
-  Eigen::Vector2d At(double s, int* segment) const;
-  // Unit direction of segment i.
-  Eigen::Vector2d Direction(int i) const { return dir_[i]; }
-
- private:
-  std::vector<Eigen::Vector2d> points_, dir_;
-  std::vector<double> cum_;  // arc length at each point
-};
-
-// The polyline with every corner replaced by a circular arc of `radius` (file
-// units; smaller where the neighbouring segments are too short for it), sampled
-// every <= 5 degrees. A character turns with a finite radius: following the
-// arc-length objective around a sharp corner would otherwise leave it behind
-// the reference point for the rest of the path by the distance the cut corner
-// saves. radius <= 0 returns the points unchanged.
-std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius);
 
 // Discrete timed constraints that a walk must meet, checked on the time-expanded
 // graph (constraint_search.h PoseSchedule implements it). Stages 0..K: stage s
@@ -194,9 +164,11 @@ struct PathSearchOptions {
   double merge_angle_rad = 0.035;
   // Beam (kBranchAndBound only): at most beam_width prefixes are expanded per
   // output frame of a round - the best-bounded ones, since the search pops in
-  // bound order. Caps a round at beam_width * H expansions on dense graphs
-  // (nodes on nearly every frame), where the near-optimal band is too wide to
-  // prove; an approximation, 0 = off (exact within the tolerances).
+  // bound order. A child whose frame (or frame and heading sector, below) has
+  // had all its expansions already is not even played. Caps a round at
+  // beam_width * H expansions on dense graphs (nodes on nearly every frame),
+  // where the near-optimal band is too wide to prove; an approximation, 0 = off
+  // (exact within the tolerances).
   int beam_width = 64;
   // Beam diversity: the frame's beam is shared over beam_heading_sectors equal
   // sectors of world heading (of the prefix's next frame): at most half of

@@ -24,7 +24,7 @@
 // Report path figures, measured on the rendered output (its travel joint's floor
 // trajectory x_f, f = 0 .. frames-1, at the output frame rate) against the
 // request's polyline P (its own points; the search follows the same polyline
-// with corners rounded to the graph's turning radius, path_search.h RoundCorners),
+// with corners rounded to the graph's turning radius, polyline.h RoundCorners),
 // L = P's length, file units:
 //  - arc_error_*: Kovar et al.'s arc-length error, the objective's path term:
 //    e_f = |x_f - P(min(a_f, L))| with a_0 = 0, a_f = a_{f-1} + |x_f - x_{f-1}|

@@ -137,39 +137,6 @@ PathSearchOptions ExactOptions() {
   return o;
 }
 
-TEST(PolylineTest, ArcLengthAndCursor) {
-  Polyline pl({{0, 0}, {0, 0}, {3, 0}, {3, 4}});
-  ASSERT_TRUE(pl.valid());
-  EXPECT_EQ(pl.points().size(), 3u);  // the duplicate dropped
-  EXPECT_DOUBLE_EQ(pl.length(), 7.0);
-  int seg = 0;
-  EXPECT_TRUE(pl.At(1.5, &seg).isApprox(Eigen::Vector2d(1.5, 0)));
-  EXPECT_TRUE(pl.At(5, &seg).isApprox(Eigen::Vector2d(3, 2)));
-  EXPECT_EQ(seg, 1);
-  EXPECT_TRUE(pl.At(100, &seg).isApprox(Eigen::Vector2d(3, 4)));  // clamped to L
-  EXPECT_TRUE(pl.At(-1, &seg).isApprox(Eigen::Vector2d(0, 0)));   // the cursor also moves back
-  EXPECT_FALSE(Polyline({{1, 1}, {1, 1}}).valid());
-}
-
-TEST(RoundCornersTest, RightAngleBecomesArcOfRadius) {
-  const double r = 2;
-  const auto out = RoundCorners({{0, 0}, {0, 10}, {10, 10}}, r);
-  ASSERT_GT(out.size(), 4u);
-  EXPECT_TRUE(out.front().isApprox(Eigen::Vector2d(0, 0)));
-  EXPECT_TRUE(out.back().isApprox(Eigen::Vector2d(10, 10)));
-  // The arc: every interior point lies at distance r from the centre (2, 8).
-  for (size_t i = 1; i + 1 < out.size(); ++i) EXPECT_NEAR((out[i] - Eigen::Vector2d(2, 8)).norm(), r, 1e-9) << i;
-  // Length: the corner saves (2 - pi/2) r, less the chords' shortfall on the arc.
-  const double expect = 20 - (2 - M_PI / 2) * r;
-  EXPECT_NEAR(Polyline(out).length(), expect, 0.01);
-  EXPECT_LT(Polyline(out).length(), expect);
-  // Short segments limit the radius: tangent length at most half a segment.
-  const auto tight = RoundCorners({{0, 0}, {0, 1}, {1, 1}}, 5);
-  ASSERT_GT(tight.size(), 3u);
-  for (size_t i = 1; i + 1 < tight.size(); ++i) EXPECT_NEAR((tight[i] - Eigen::Vector2d(0.5, 0.5)).norm(), 0.5, 1e-9);
-  EXPECT_EQ(RoundCorners({{0, 0}, {0, 1}, {1, 1}}, 0).size(), 3u);
-}
-
 // The objective by hand on a one-clip walk: J = sum(d^2 + lambda) with d the
 // distance to the polyline point at the walk's own arc length.
 TEST(EvaluateWalkTest, MatchesTheDefinition) {

@@ -1,0 +1,76 @@
+#include "graph/polyline.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mg::graph {
+
+Polyline::Polyline(const std::vector<Eigen::Vector2d>& points) {
+  for (const Eigen::Vector2d& p : points)
+    if (points_.empty() || (p - points_.back()).norm() > 0) points_.push_back(p);
+  if (points_.size() < 2) return;
+  cum_.assign(1, 0.0);
+  for (size_t i = 0; i + 1 < points_.size(); ++i) {
+    const Eigen::Vector2d d = points_[i + 1] - points_[i];
+    const double n = d.norm();
+    dir_.push_back(d / n);
+    cum_.push_back(cum_.back() + n);
+  }
+}
+
+Eigen::Vector2d Polyline::AtSearch(double s, int* segment) const {
+  if (points_.empty()) return {0, 0};
+  if (points_.size() < 2) return points_[0];
+  const int last = static_cast<int>(dir_.size()) - 1;
+  int i = std::clamp(*segment, 0, last);
+  s = std::clamp(s, 0.0, cum_.back());
+  // A few linear steps from the cursor (the usual case), else a binary search:
+  // the same segment either way (the first one ending at or after s, going
+  // forward; the last one starting at or before s, going back).
+  for (int k = 0; k < 4 && i < last && s > cum_[i + 1]; ++k) ++i;
+  if (i < last && s > cum_[i + 1])
+    i = static_cast<int>(std::lower_bound(cum_.begin() + i + 2, cum_.begin() + last + 1, s) - cum_.begin()) - 1;
+  for (int k = 0; k < 4 && i > 0 && s < cum_[i]; ++k) --i;
+  if (i > 0 && s < cum_[i]) i = static_cast<int>(std::upper_bound(cum_.begin(), cum_.begin() + i, s) - cum_.begin()) - 1;
+  *segment = i;
+  return points_[i] + (s - cum_[i]) * dir_[i];
+}
+
+std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius) {
+  std::vector<Eigen::Vector2d> p;
+  for (const Eigen::Vector2d& q : points)
+    if (p.empty() || (q - p.back()).norm() > 0) p.push_back(q);
+  if (radius <= 0 || p.size() < 3) return p;
+  std::vector<Eigen::Vector2d> out = {p[0]};
+  for (size_t i = 1; i + 1 < p.size(); ++i) {
+    const Eigen::Vector2d d1 = p[i] - p[i - 1], d2 = p[i + 1] - p[i];
+    const double l1 = d1.norm(), l2 = d2.norm();
+    const Eigen::Vector2d u1 = d1 / l1, u2 = d2 / l2;
+    const double cross = u1.x() * u2.y() - u1.y() * u2.x();
+    const double phi = std::atan2(std::abs(cross), u1.dot(u2));  // turn angle, 0..pi
+    if (phi < 1e-3) {
+      out.push_back(p[i]);
+      continue;
+    }
+    // Tangent length; at most half of each neighbouring segment.
+    double t = radius * std::tan(std::min(phi, 3.0) / 2);
+    t = std::min({t, 0.5 * l1, 0.5 * l2});
+    const double r = t / std::tan(std::min(phi, 3.0) / 2);
+    const Eigen::Vector2d a = p[i] - u1 * t;
+    // Centre: from a, perpendicular to u1 towards the turn side.
+    const Eigen::Vector2d n1 = cross > 0 ? Eigen::Vector2d(-u1.y(), u1.x()) : Eigen::Vector2d(u1.y(), -u1.x());
+    const Eigen::Vector2d c = a + n1 * r;
+    const int steps = std::max(1, static_cast<int>(std::ceil(phi / (5.0 * M_PI / 180))));
+    const Eigen::Vector2d v0 = a - c;
+    for (int k = 0; k <= steps; ++k) {
+      const double ang = (cross > 0 ? 1 : -1) * phi * k / steps;
+      const double ca = std::cos(ang), sa = std::sin(ang);
+      const Eigen::Vector2d q = c + Eigen::Vector2d(ca * v0.x() - sa * v0.y(), sa * v0.x() + ca * v0.y());
+      if ((q - out.back()).norm() > 1e-9 * (1 + radius)) out.push_back(q);
+    }
+  }
+  if ((p.back() - out.back()).norm() > 0) out.push_back(p.back());
+  return out;
+}
+
+}  // namespace mg::graph

@@ -1,0 +1,83 @@
+#include "graph/polyline.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace mg::graph {
+namespace {
+
+TEST(PolylineTest, ArcLengthAndCursor) {
+  Polyline pl({{0, 0}, {0, 0}, {3, 0}, {3, 4}});
+  ASSERT_TRUE(pl.valid());
+  EXPECT_EQ(pl.points().size(), 3u);  // the duplicate dropped
+  EXPECT_DOUBLE_EQ(pl.length(), 7.0);
+  int seg = 0;
+  EXPECT_TRUE(pl.At(1.5, &seg).isApprox(Eigen::Vector2d(1.5, 0)));
+  EXPECT_TRUE(pl.At(5, &seg).isApprox(Eigen::Vector2d(3, 2)));
+  EXPECT_EQ(seg, 1);
+  EXPECT_TRUE(pl.At(100, &seg).isApprox(Eigen::Vector2d(3, 4)));  // clamped to L
+  EXPECT_TRUE(pl.At(-1, &seg).isApprox(Eigen::Vector2d(0, 0)));   // the cursor also moves back
+  EXPECT_FALSE(Polyline({{1, 1}, {1, 1}}).valid());
+}
+
+TEST(RoundCornersTest, RightAngleBecomesArcOfRadius) {
+  const double r = 2;
+  const auto out = RoundCorners({{0, 0}, {0, 10}, {10, 10}}, r);
+  ASSERT_GT(out.size(), 4u);
+  EXPECT_TRUE(out.front().isApprox(Eigen::Vector2d(0, 0)));
+  EXPECT_TRUE(out.back().isApprox(Eigen::Vector2d(10, 10)));
+  // The arc: every interior point lies at distance r from the centre (2, 8).
+  for (size_t i = 1; i + 1 < out.size(); ++i) EXPECT_NEAR((out[i] - Eigen::Vector2d(2, 8)).norm(), r, 1e-9) << i;
+  // Length: the corner saves (2 - pi/2) r, less the chords' shortfall on the arc.
+  const double expect = 20 - (2 - M_PI / 2) * r;
+  EXPECT_NEAR(Polyline(out).length(), expect, 0.01);
+  EXPECT_LT(Polyline(out).length(), expect);
+  // Short segments limit the radius: tangent length at most half a segment.
+  const auto tight = RoundCorners({{0, 0}, {0, 1}, {1, 1}}, 5);
+  ASSERT_GT(tight.size(), 3u);
+  for (size_t i = 1; i + 1 < tight.size(); ++i) EXPECT_NEAR((tight[i] - Eigen::Vector2d(0.5, 0.5)).norm(), 0.5, 1e-9);
+  EXPECT_EQ(RoundCorners({{0, 0}, {0, 1}, {1, 1}}, 0).size(), 3u);
+}
+
+// At() with a cursor (fast path on the cursor's segment, short walks, binary
+// search) against plain code: the segment found by a scan from the start, for
+// arc lengths visited forwards in small and large steps, backwards, at the
+// points themselves and outside [0, L].
+TEST(PolylineTest, CursorLookupMatchesPlainScan) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector2d> pts = {{0, 0}};
+  for (int i = 0; i < 200; ++i) pts.push_back(pts.back() + Eigen::Vector2d(u(rng), u(rng)) * (i % 7 == 0 ? 10.0 : 0.3));
+  const Polyline pl(pts);
+  ASSERT_TRUE(pl.valid());
+  const auto& cum = pl.arc_lengths();
+  const double L = pl.length();
+  const auto plain = [&](double s) {
+    s = std::clamp(s, 0.0, L);
+    size_t i = 0;
+    while (i + 2 < cum.size() && s > cum[i + 1]) ++i;
+    return Eigen::Vector2d(pl.points()[i] + (s - cum[i]) * pl.Direction(static_cast<int>(i)));
+  };
+  std::vector<double> queries;
+  for (double s = -1; s < L + 1; s += 0.05) queries.push_back(s);          // small steps forward
+  for (double s = L + 1; s > -1; s -= 0.7) queries.push_back(s);           // backward
+  for (int i = 0; i < 2000; ++i) queries.push_back((u(rng) + 1) / 2 * L);  // random jumps
+  for (double c : cum) queries.push_back(c);                               // the points themselves
+  int seg = 0;
+  for (double s : queries) {
+    const Eigen::Vector2d got = pl.At(s, &seg), want = plain(s);
+    ASSERT_LT((got - want).norm(), 1e-9 * (1 + L)) << "s = " << s;
+    ASSERT_GE(seg, 0);
+    ASSERT_LT(seg, static_cast<int>(cum.size()) - 1);
+    const double sc = std::clamp(s, 0.0, L);
+    EXPECT_LE(cum[seg], sc + 1e-12) << "cursor past s = " << s;
+    EXPECT_GE(cum[seg + 1], sc - 1e-12) << "cursor before s = " << s;
+  }
+}
+
+}  // namespace
+}  // namespace mg::graph
