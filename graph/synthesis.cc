@@ -1,9 +1,12 @@
 #include "graph/synthesis.h"
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <optional>
 #include <string>
 
 #include "graph/constraint_search.h"
@@ -308,14 +311,52 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   po.deadline_ms = r.deadline_ms;
   po.max_expansions = r.max_expansions;
   po.seed = r.seed;
-  auto found = SearchWalk(graph, pb, po, cancel);
-  if (!found.ok()) return found.error();
-  const SearchOutcome& oc = *found;
+  // Location constraints are hard, but the search weighs them against the path
+  // (w_l * squared distance, path_search.h). When a walk misses one while a path
+  // pulls elsewhere, the search runs again with w_l ten times higher (at most
+  // so.location_retries times, within what is left of the deadline and the
+  // expansion budget); the first walk that meets every location is kept, else
+  // the one closest to them. The report's search statistics sum the runs.
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<SearchOutcome> kept;
+  std::vector<ConstraintError> kept_checks;
+  double kept_miss = std::numeric_limits<double>::infinity();
+  SearchStats total;
+  for (int attempt = 0;; ++attempt) {
+    auto found = SearchWalk(graph, pb, po, cancel);
+    if (!found.ok()) return found.error();
+    total.expanded += found->stats.expanded;
+    total.seconds += found->stats.seconds;
+    total.rounds += found->stats.rounds;
+    total.deadline_hit = total.deadline_hit || found->stats.deadline_hit;
+    total.budget_hit = total.budget_hit || found->stats.budget_hit;
+    auto checks = CheckConstraints(graph, found->walk, found->frames, *targets, r.poses, r.locations, loc_tol, r.duration_s);
+    double miss = 0;  // location and facing errors beyond their tolerances
+    for (const ConstraintError& ce : checks)
+      if (!ce.satisfied && (ce.kind == "location" || ce.kind == "facing")) miss += std::max(ce.error, 1e-9);
+    if (miss < kept_miss) {
+      kept = std::move(found.value());
+      kept_checks = std::move(checks);
+      kept_miss = miss;
+    }
+    if (kept_miss == 0 || !has_path || pb.locations.empty() || attempt >= so.location_retries) break;
+    const long long used_ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count();
+    if (r.deadline_ms > 0) {
+      if (used_ms >= r.deadline_ms) break;
+      po.deadline_ms = static_cast<int>(r.deadline_ms - used_ms);
+    }
+    if (r.max_expansions > 0) {
+      if (total.expanded >= r.max_expansions) break;
+      po.max_expansions = r.max_expansions - total.expanded;
+    }
+    po.location_weight *= 10;
+  }
+  const SearchOutcome& oc = *kept;
 
   SynthesisResult res;
   res.walk = oc.walk;
   SynthesisReport& rep = res.report;
-  rep.search = oc.stats;
+  rep.search = total;
 
   // Segments, cut at the walk's end.
   int f = 0;
@@ -340,7 +381,7 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     rep.segments.push_back(si);
   }
 
-  rep.constraints = CheckConstraints(graph, oc.walk, oc.frames, *targets, r.poses, r.locations, loc_tol, r.duration_s);
+  rep.constraints = std::move(kept_checks);
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
 
   if (so.render) {

@@ -21,6 +21,13 @@
 // the graph's mean speed, plus 10 s; at most kMaxSynthesisSeconds) stops a walk
 // that never covers its path; the report warns.
 //
+// Location retries. Locations are hard constraints but soft terms of the search
+// (w_l, path_search.h): with a path, a walk that misses one is searched again
+// with w_l 10x higher, up to SynthesisOptions::location_retries times, within
+// what is left of deadline_ms and max_expansions; the first walk meeting every
+// location is kept (else the closest, and the error names the miss). The
+// report's search statistics sum the runs.
+//
 // Report path figures, measured on the rendered output (its travel joint's floor
 // trajectory x_f, f = 0 .. frames-1, at the output frame rate) against the
 // request's polyline P (its own points; the search follows the same polyline
@@ -59,6 +66,10 @@ struct SynthesisOptions {
   // max_expansions and seed are taken from the request.
   PathSearchOptions search;
   bool render = true;   // false: search and report only (motion left empty)
+  // With a path and location constraints: searches again with the location
+  // weight 10x higher while a location is missed, at most this many times
+  // (Synthesize, "location retries").
+  int location_retries = 2;
 };
 
 Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,

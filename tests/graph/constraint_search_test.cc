@@ -139,6 +139,42 @@ TEST_F(ConstraintTest, LocationWithKnownAnswer) {
   EXPECT_TRUE(loc && face);
 }
 
+// A path and a location off it that pull apart: the first search weighs the
+// path more and misses the location; the retries with a higher location weight
+// meet it, and the walk still covers the path.
+TEST_F(ConstraintTest, LocationOffThePathIsMetByRetries) {
+  const double bl = G().database().skeleton->CharacteristicLength();
+  SynthesisRequest r;
+  r.path = {{0, 0}, {0, 20 * bl}};
+  LocationConstraint lc;
+  lc.position = {0.6 * bl, 1.3 * bl};  // within 3 s of walking (about 1.4 bl)
+  lc.time_s = 3.0;
+  lc.tolerance = 0.25 * bl;
+  r.locations.push_back(lc);
+  const auto location_check = [](const SynthesisReport& rep) {
+    for (const auto& ce : rep.constraints)
+      if (ce.kind == "location") return ce;
+    return ConstraintError{};
+  };
+  SynthesisOptions once = Fast();
+  once.location_retries = 0;
+  once.search.location_weight = 1.0;
+  auto a = Synthesize(G(), r, once);
+  ASSERT_FALSE(a.ok()) << "the case no longer needs the retries: make the location pull harder";
+  EXPECT_EQ(a.error().code, ErrorCode::kUnsatisfiable);
+  EXPECT_NE(a.error().message.find("locations[0]: not met"), std::string::npos) << a.error().message;
+
+  SynthesisOptions retried = once;
+  retried.location_retries = 2;  // weights 10 and 100
+  auto b = Synthesize(G(), r, retried);
+  ASSERT_TRUE(b.ok()) << b.error().message;
+  const ConstraintError ce = location_check(b->report);
+  EXPECT_EQ(ce.kind, "location");
+  EXPECT_TRUE(ce.satisfied) << ce.detail;
+  EXPECT_LE(ce.error, 0.25 * bl);
+  EXPECT_GE(b->report.progress, 0.95);
+}
+
 TEST_F(ConstraintTest, FarLocationIsUnsatisfiable) {
   SynthesisRequest r;
   LocationConstraint lc;
