@@ -16,6 +16,7 @@ namespace {
 constexpr double kReachSlack = 0.98;     // goals beyond this share of the leg length lower the root
 constexpr double kFloorQuantile = 0.05;   // per-point floor, as core::DetectContacts
 constexpr double kStraightKnee = 0.01;    // knee off the hip-ankle line by less than this share of the leg: straight
+constexpr double kBentKnee = 0.05;        // ... by more than this share: clearly bent (kept as the data has it)
 
 double LowQuantile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -65,7 +66,8 @@ struct FootPlan {
 // that is straight or nearly so in the data (common at heel strike in mocap:
 // the tiny bend then points anywhere, even backwards) would be bent sideways or
 // backwards when the goal comes closer. Such a knee (off the hip-ankle line by
-// less than 1% of the leg, or bent more than 60 degrees away from the toes) is
+// less than 1% of the leg, or by less than 5% and more than 60 degrees away from
+// the toes) is
 // first straightened (b's world rotation turns bc
 // onto ab; c keeps its world orientation) and the toe direction is given as the
 // pole, which LimbIk uses for straight limbs. `pos` / `ori` are the frame's world
@@ -92,8 +94,13 @@ void StraightenBackwardKnee(const core::Skeleton& sk, const FootPlan& plan, int 
   Eigen::Vector3d knee = b - a;
   knee -= knee.dot(u) * u;  // where the knee sticks out of the hip-ankle line
   // A clearly forward bend (over ~2 degrees, within 60 degrees of the pole) is
-  // kept; a tiny bend's direction is noise.
+  // kept; a tiny bend's direction is noise. A clear bend (the knee off the line
+  // by kBentKnee of the leg, ~11 degrees) is the data's own and is kept whatever
+  // the toes do: at toe-off the foot points down and back, so the toe direction
+  // says nothing about the knee, and turning a swing leg's knee onto it flips
+  // the leg (the blend between the two then swings the foot through the air).
   const double leg = (b - a).norm() + (c - b).norm();
+  if (knee.norm() > kBentKnee * leg) return;
   if (knee.dot(pole.normalized()) > 0.5 * knee.norm() && knee.norm() > kStraightKnee * leg) return;
   const Eigen::Vector3d ab = b - a, bc = c - b;
   if (ab.norm() <= 0 || bc.norm() <= 0) return;

@@ -6,10 +6,14 @@
 #include <numbers>
 #include <vector>
 
+#include "core/bvh_reader.h"
 #include "core/foot_contact.h"
 #include "core/kinematics.h"
+#include "core/limb_ik.h"
 #include "core/locomotion_generator.h"
+#include "core/time_warp.h"
 #include "graph/motion_quality.h"
+#include "test_data.h"
 
 namespace mg::graph {
 namespace {
@@ -122,6 +126,59 @@ TEST(FootCleanupTest, NoDiscontinuityAtPhaseEnds) {
   no_ramp.blend_s = 0;
   ASSERT_TRUE(CleanupFootSkate(&hard, fx.feet, fx.contacts, no_ramp).ok());
   EXPECT_GT(MeasureJointAcceleration(hard).max, a_after.max);
+}
+
+// Largest acceleration (file units / s^2) of the legs' joints: each foot's
+// joints and its hip and knee, over interior frames.
+double MaxLegAcceleration(const core::Motion& m) {
+  auto feet = core::DetectFootJoints(m.skeleton());
+  if (!feet.ok()) return 0;
+  std::vector<int> joints;
+  for (const core::Foot& foot : feet->feet) {
+    joints.insert(joints.end(), foot.joints.begin(), foot.joints.end());
+    if (auto ch = core::FindLimbChain(m.skeleton(), foot.ankle()); ch.ok()) {
+      joints.push_back(ch->a);
+      joints.push_back(ch->b);
+    }
+  }
+  const std::vector<Eigen::Vector3d> p = core::GlobalPositions(m);
+  const int nj = m.num_joints();
+  const double dt2 = m.frame_time() * m.frame_time();
+  double mx = 0;
+  for (int f = 1; f + 1 < m.num_frames(); ++f)
+    for (int j : joints) {
+      const size_t i = static_cast<size_t>(f) * nj + j;
+      mx = std::max(mx, (p[i + nj] - 2 * p[i] + p[i - nj]).norm() / dt2);
+    }
+  return mx;
+}
+
+// Real clips of three skeletons (the shared cmu_max/ mixed rotation orders,
+// cmu_daz/ ZXY in cm, a few cmu/ walks and runs) at the graph rate of 30 fps:
+// the cleanup must not make a leg pop. It once did on cmu_max/131_0x: at toe-off
+// the foot points down and back, the knee was turned onto the toe direction, and
+// the blend between the two legs swung the toe 10 units in a frame (leg
+// acceleration 6-10x the clip's own).
+TEST(FootCleanupTest, RealClipsGetNoLegPop) {
+  std::vector<std::filesystem::path> files = test::BvhFiles("cmu_max");
+  for (const auto& f : test::BvhFiles("cmu_daz")) files.push_back(f);
+  for (const auto& f : test::BvhFiles("cmu"))
+    for (const char* name : {"07_01", "08_01", "09_01", "02_01", "16_15", "35_01"})
+      if (f.stem() == name) files.push_back(f);
+  if (files.size() < 4) GTEST_SKIP() << "shared clips not found under " << test::DataDir();
+  for (const auto& file : files) {
+    SCOPED_TRACE(file.string());
+    auto read = core::ReadBvhFile(file);
+    ASSERT_TRUE(read.ok()) << read.error().message;
+    auto m = core::Resample(*read, 30);
+    ASSERT_TRUE(m.ok()) << m.error().message;
+    core::Motion cleaned = *m;
+    auto rep = CleanupFootSkate(&cleaned);
+    ASSERT_TRUE(rep.ok()) << rep.error().message;
+    const double before = MaxLegAcceleration(*m), after = MaxLegAcceleration(cleaned);
+    EXPECT_GT(before, 0);
+    EXPECT_LE(after, 1.25 * before) << "before " << before << ", after " << after;
+  }
 }
 
 TEST(FootCleanupTest, CleanMotionIsLeftAlmostUnchanged) {
