@@ -279,7 +279,8 @@ class StateTable {
 
 class Searcher {
  public:
-  Searcher(const Context& cx, const std::atomic<bool>* cancel) : cx_(cx), cancel_(cancel) {}
+  // cx.lambda is raised during stall-recovery rounds (and restored).
+  Searcher(Context& cx, const std::atomic<bool>* cancel) : cx_(cx), cancel_(cancel) {}
 
   Result<SearchOutcome> Run() {
     const auto& pb = cx_.pb;
@@ -329,11 +330,19 @@ class Searcher {
     const int S = 2 * H;       // stall window, frames
     int long_until = -1;       // rounds starting before this frame look H_long deep
     int backtracks = 0;
+    int streak = 0;            // stalls in a row at one stretch (each within S frames of the last)
+    int last_stall = INT_MIN / 2;  // frame at which the last stall was detected
+    const double lambda = cx_.lambda;
+    const double scale_step = std::max(0.0, opt.stall_time_weight_step);
     while (!cur.ended) {
       if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
       ++out.stats.rounds;
-      const int Hr = cur.frame < long_until ? H_long : H;
+      const bool recovering = cur.frame < long_until;
+      const int Hr = recovering ? H_long : H;
       H_ = Hr;
+      // The k-th recovery in a row (k = streak) weighs time 1 + step (k - 1) times more.
+      const double scale = recovering ? 1 + scale_step * (streak - 1) : 1.0;
+      cx_.lambda = lambda * scale * scale;
       if (recover) marks.push_back({cur, total, out.walk.edges.size()});
       round_end_ = cur.frame + Hr - 1;
       round_start_ = cur.frame;
@@ -408,6 +417,8 @@ class Searcher {
         while (j >= 0 && marks[j].st.lf > cur.lf - S) --j;
         if (j >= 0 && (cur.p - marks[j].st.p).norm() < 0.25 * cx_.v_ref * (cur.lf - marks[j].st.lf)) {
           const int from = marks[j].st.frame - H;
+          streak = cur.frame < last_stall + S ? streak + 1 : 1;
+          last_stall = cur.frame;
           int k = j;
           while (k > 0 && marks[k].st.frame > from) --k;
           long_until = cur.frame + H;
@@ -421,8 +432,25 @@ class Searcher {
       }
     }
     H_ = H;
+    cx_.lambda = lambda;
     out.frames = cur.lf + 1;
     out.cost = total;
+    if (backtracks > 0) {
+      // Recovery rounds scored with a raised lambda: J of the walk is recomputed.
+      State st;
+      st.node = pb.start_node;
+      st.W = pb.start;
+      st.cw = std::cos(pb.start.theta);
+      st.sw = std::sin(pb.start.theta);
+      double g = 0;
+      for (int e : out.walk.edges) {
+        State next;
+        if (PlayEdge(cx_, st, e, INT_MAX, kInf, &next, &g) != Play::kOk) break;
+        st = next;
+        if (st.ended) break;
+      }
+      out.cost = g;
+    }
     out.capped = cur.capped;
     out.covered = !cx_.has_path || cur.la >= cx_.L;
     out.stats.expanded = expanded_;
@@ -852,7 +880,7 @@ class Searcher {
     }
   }
 
-  const Context& cx_;
+  Context& cx_;
   const std::atomic<bool>* cancel_;
   long long expanded_ = 0, round_budget_end_ = LLONG_MAX;
   Clock::time_point round_deadline_;

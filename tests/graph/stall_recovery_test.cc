@@ -6,6 +6,7 @@
 // search goes back before the stall and walks the second leg.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -67,6 +68,41 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   EXPECT_GE(b.progress, 0.98);
   EXPECT_LT(b.final_distance, 0.5 * bl);
   EXPECT_LT(b.frames, 20 * 30);  // 10 m at a walk ~ 8 s; 20 s is generous
+}
+
+// A walk that keeps stalling: started in the brisk walk 07_12, a 120-degree
+// right turn after 5 m. Past the corner the walk settles in the walking
+// basketball dribbles (06_10 .. 06_12) and edges along the path facing away from
+// it: little deviation, since its reference point edges along too, and each
+// recovery's doubled horizon alone finds nothing better. The escalating time
+// weight of repeated recoveries makes the creep dearer than the way out.
+TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
+  const MotionGraph& g = **graph_;
+  const double m = 17.73;  // CMU skeleton units per metre (data README)
+  SynthesisRequest rq;
+  rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(2.094), 5 * m + 5 * m * std::cos(2.094)}};
+  rq.start = StartSpec{"07_12", 18};
+  rq.deadline_ms = 60000;
+  SynthesisOptions so;
+  so.render = false;
+
+  so.search.stall_time_weight_step = 0;  // recoveries with the longer horizon only
+  auto flat = Synthesize(g, rq, so);
+  ASSERT_TRUE(flat.ok()) << flat.error().message;
+  so.search.stall_time_weight_step = PathSearchOptions{}.stall_time_weight_step;
+  auto escalated = Synthesize(g, rq, so);
+  ASSERT_TRUE(escalated.ok()) << escalated.error().message;
+  const SynthesisReport& a = flat->report;
+  const SynthesisReport& b = escalated->report;
+  std::printf("[ info ] flat: %.1f s, progress %.3f, mean deviation %.3f bl; escalated: %.1f s, progress %.3f, "
+              "mean deviation %.3f bl\n",
+              a.duration_s, a.progress, a.path_error_mean_bh, b.duration_s, b.progress, b.path_error_mean_bh);
+  // Without the escalation the walk creeps (if not, the case no longer tests anything).
+  EXPECT_GT(a.duration_s, 30);
+  // With it, 10 m take a walking time and the path is covered.
+  EXPECT_LT(b.duration_s, 20);
+  EXPECT_GE(b.progress, 0.98);
+  EXPECT_LT(b.path_error_mean_bh, 0.15);
 }
 
 }  // namespace
