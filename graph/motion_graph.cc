@@ -11,6 +11,7 @@
 #include <tuple>
 
 #include "core/rotation.h"
+#include "graph/search_tables.h"
 
 namespace mg::graph {
 namespace {
@@ -241,6 +242,15 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
   const int best_clip = static_cast<int>(std::max_element(clip_frames.begin(), clip_frames.end()) - clip_frames.begin());
   mg.default_start_ = l.frames[best_clip].empty() ? 0 : l.first_node[best_clip];
   return std::shared_ptr<const MotionGraph>(graph);
+}
+
+MotionGraph::~MotionGraph() = default;
+
+const SearchTables& MotionGraph::search_tables() const {
+  std::call_once(search_tables_once_, [this] {
+    search_tables_ = std::make_unique<const SearchTables>(ComputeSearchTables(*this, DefaultReachFrames(*this)));
+  });
+  return *search_tables_;
 }
 
 int MotionGraph::FindNode(int clip, int frame) const {

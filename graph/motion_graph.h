@@ -23,6 +23,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -72,8 +73,11 @@ struct GraphAssemblyOptions {
   int window_frames = 10;      // k: blend / window length in frames
 };
 
+struct SearchTables;  // search_tables.h
+
 class MotionGraph {
  public:
+  ~MotionGraph();
   // Assembles, prunes (largest SCC) and freezes. Fails with kUnsatisfiable when no
   // strongly connected component with a transition exists ("no usable SCC: ...
   // try a larger threshold").
@@ -109,6 +113,10 @@ class MotionGraph {
   int NodeAtOrBefore(int clip, int frame) const;
   // A deterministic default start: the node of the clip whose kept part is longest, earliest frame.
   int default_start_node() const { return default_start_; }
+  // The path search's graph-only tables (search_tables.h), computed on the first
+  // call (thread-safe: concurrent requests wait for the one computation) and
+  // kept for the graph's lifetime.
+  const SearchTables& search_tables() const;
 
  private:
   MotionGraph() = default;
@@ -122,6 +130,8 @@ class MotionGraph {
   std::vector<Transition> transitions_;   // kept transitions only; Edge::transition indexes this
   GraphStats stats_;
   int default_start_ = 0;
+  mutable std::once_flag search_tables_once_;
+  mutable std::unique_ptr<const SearchTables> search_tables_;
 };
 
 using MotionGraphPtr = std::shared_ptr<const MotionGraph>;

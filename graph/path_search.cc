@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/rotation.h"
+#include "graph/search_tables.h"
 
 namespace mg::graph {
 
@@ -38,12 +39,13 @@ struct Context {
   int K = 0;                                    // pose stages
   Eigen::Vector2d end_point{0, 0};              // P(L)
   double end_tolerance = 0, end_extra = 0;      // file units
-  std::vector<float> cum;                       // per stored sample: arc length from its edge's first sample
-  std::vector<FloorSample> head;                // per node: the first sample of its out-edges (its own frame)
+  const SearchTables& tables;                   // the graph's (search_tables.h)
+  const std::vector<float>& cum;                // per stored sample: arc length from its edge's first sample
+  const std::vector<FloorSample>& head;         // per node: the first sample of its out-edges (its own frame)
   std::vector<LocationTarget> locs;             // sorted by frame
 
   Context(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options)
-      : g(graph), pb(problem), opt(options) {
+      : g(graph), pb(problem), opt(options), tables(graph.search_tables()), cum(tables.cum), head(tables.head) {
     has_path = pb.path.valid();
     L = has_path ? pb.path.length() : 0;
     const auto& db = g.database();
@@ -59,44 +61,9 @@ struct Context {
     locs = pb.locations;
     std::stable_sort(locs.begin(), locs.end(), [](const LocationTarget& a, const LocationTarget& b) { return a.frame < b.frame; });
 
-    // Per-sample cumulative arc and the speed statistics the bounds need.
-    size_t total = 0;
-    for (int e = 0; e < g.num_edges(); ++e) total = std::max(total, size_t(g.edge(e).samples_offset + g.edge(e).num_frames));
-    cum.assign(total, 0.f);
-    std::vector<float> clip_steps;
-    double clip_len = 0, clip_frames = 0, mx = 0;
-    for (int e = 0; e < g.num_edges(); ++e) {
-      const Edge& ed = g.edge(e);
-      const auto s = g.samples(ed);
-      double acc = 0;
-      for (int q = 0; q < ed.num_frames; ++q) {
-        cum[ed.samples_offset + q] = static_cast<float>(acc);
-        const Eigen::Vector2d& nxt = q + 1 < ed.num_frames ? s[q + 1].position : g.next_sample(e).position;
-        const double st = (nxt - s[q].position).norm();
-        acc += st;
-        mx = std::max(mx, st);
-        if (ed.kind == EdgeKind::kClip) clip_steps.push_back(static_cast<float>(st));
-      }
-      if (ed.kind == EdgeKind::kClip) {
-        clip_len += ed.length;
-        clip_frames += ed.num_frames;
-      }
-    }
-    head.assign(g.num_nodes(), FloorSample{});
-    for (int n = 0; n < g.num_nodes(); ++n)
-      if (!g.out_edges(n).empty()) head[n] = g.samples(g.edge(g.out_edges(n)[0]))[0];
-    // float arc offsets lose precision on long edges: widen the largest step so bounds stay admissible.
-    step_max = std::max(mx * (1 + 1e-5) + 1e-9 * bl, 1e-9 * bl);
-    v_ref = clip_frames > 0 ? clip_len / clip_frames : step_max;
-    if (!clip_steps.empty()) {
-      const size_t k = clip_steps.size() * 95 / 100;
-      std::nth_element(clip_steps.begin(), clip_steps.begin() + std::min(k, clip_steps.size() - 1), clip_steps.end());
-      v_fast = clip_steps[std::min(k, clip_steps.size() - 1)];
-    } else {
-      v_fast = step_max;
-    }
-    v_ref = std::clamp(v_ref, 1e-6 * bl, step_max);
-    v_fast = std::clamp(v_fast, v_ref, step_max);
+    step_max = tables.step_max;
+    v_ref = tables.v_ref;
+    v_fast = tables.v_fast;
   }
 };
 
@@ -496,34 +463,21 @@ class Searcher {
   // frames and y travelled, which keeps Bound() admissible; Tail() extrapolates
   // at the best sustained speed (a realistic estimate, never below Bound's).
   void BuildReach(int H) {
-    const MotionGraph& g = cx_.g;
-    const double dt = g.database().frame_time;
-    M_ = std::max(H, static_cast<int>(std::lround(8.0 / dt)));
-    const int W = M_ + 1;
-    reach_.assign(static_cast<size_t>(g.num_nodes()) * W, 0.f);
-    for (int m = 1; m <= M_; ++m)
-      for (int n = 0; n < g.num_nodes(); ++n) {
-        float best = 0;
-        for (int e : g.out_edges(n)) {
-          const Edge& ed = g.edge(e);
-          const float v = m < ed.num_frames ? cx_.cum[ed.samples_offset + m]
-                                            : static_cast<float>(ed.length) + reach_[static_cast<size_t>(ed.target) * W + (m - ed.num_frames)];
-          best = std::max(best, v);
-        }
-        reach_[static_cast<size_t>(n) * W + m] = best;
-      }
-    // float rounding: widen slightly so the bounds stay below the truth.
-    double sus = 0;
-    for (int n = 0; n < g.num_nodes(); ++n) {
-      for (int m = 1; m <= M_; ++m) reach_[static_cast<size_t>(n) * W + m] *= 1 + 1e-5f;
-      sus = std::max(sus, double(reach_[static_cast<size_t>(n) * W + M_]) / M_);
+    const SearchTables& t = cx_.tables;
+    M_ = std::max(H, t.M);
+    double sus = t.reach_rate;
+    if (M_ == t.M) {
+      reach_ = t.reach.data();  // the graph's shared table
+    } else {
+      sus = ComputeReach(cx_.g, cx_.cum, M_, &own_reach_);  // a horizon beyond 8 s
+      reach_ = own_reach_.data();
     }
     v_sustained_ = std::clamp(sus, cx_.v_ref, cx_.step_max);
   }
 
   double Phi(int n, double x, bool admissible) const {
     if (x <= 0) return 0;
-    const float* R = reach_.data() + static_cast<size_t>(n) * (M_ + 1);
+    const float* R = reach_ + static_cast<size_t>(n) * (M_ + 1);
     if (x <= R[M_]) return static_cast<double>(std::lower_bound(R, R + M_ + 1, static_cast<float>(x)) - R);
     return M_ + (x - R[M_]) / (admissible ? cx_.step_max : v_sustained_);
   }
@@ -594,7 +548,7 @@ class Searcher {
     last = std::min(last, pb.max_frames - 1);
     const int k = last - f + 1;
     if (k <= 0) return 0;
-    const float* R = reach_.data() + static_cast<size_t>(st.node) * (M_ + 1);
+    const float* R = reach_ + static_cast<size_t>(st.node) * (M_ + 1);
     const double base = st.a - st.la;  // step from the last counted frame into frame f
     double t = 0;
     if (cx_.has_path) {
@@ -898,7 +852,8 @@ class Searcher {
   std::vector<int> per_frame_;
   int sectors_ = 0, sector_cap_ = 0;  // beam diversity: heading sectors, expansions per (frame, sector)
   std::vector<int> per_sector_;        // per (frame, sector) of the round
-  std::vector<float> reach_;
+  const float* reach_ = nullptr;  // (M_ + 1) per node: the graph's shared table or own_reach_
+  std::vector<float> own_reach_;
   int M_ = 0, H_ = 1;
   static constexpr int kMaxBacktracks = 4;
   double v_sustained_ = 1;

@@ -45,8 +45,9 @@
 // Tail = an estimate of the cost after the horizon from the state at the last
 // counted frame: lambda times the fewest frames in which the graph can travel
 // the remaining distance from there (a per-node table of the longest distance
-// any walk travels in m frames, m up to 8 s, computed per request), a deviation
-// estimate, and the location terms still to come at the reference speed. An
+// any walk travels in m frames, m up to 8 s, computed once per graph and
+// shared: search_tables.h), a deviation estimate, and the location terms still
+// to come at the reference speed. An
 // extension is complete when it reaches the horizon or the walk's end. The best
 // extension's first commit_s worth of edges (at least one edge) is kept and the
 // next round starts where they end; a best extension that ends the walk is kept

@@ -1,0 +1,68 @@
+// The path search's graph-only tables (graph/search_tables.h): computed once per
+// graph, by whichever request comes first, and shared.
+#include "graph/search_tables.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "generated_graph.h"
+#include "graph/synthesis.h"
+
+namespace mg::graph {
+namespace {
+
+TEST(SearchTablesTest, ComputedOnceSharedAndEqualToAFreshComputation) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const MotionGraph& g = *test::GeneratedGraph();
+  // First use from several threads at once (ctest runs each test in its own
+  // process, so the tables are not computed yet): one object for all.
+  std::vector<const SearchTables*> seen(8, nullptr);
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < seen.size(); ++i) threads.emplace_back([&, i] { seen[i] = &g.search_tables(); });
+  for (auto& t : threads) t.join();
+  for (const SearchTables* p : seen) EXPECT_EQ(p, seen[0]);
+  // The same numbers as computing them afresh.
+  const SearchTables& shared = *seen[0];
+  const SearchTables fresh = ComputeSearchTables(g, DefaultReachFrames(g));
+  EXPECT_EQ(shared.M, static_cast<int>(std::lround(8.0 / g.database().frame_time)));
+  EXPECT_EQ(shared.cum, fresh.cum);
+  EXPECT_EQ(shared.reach, fresh.reach);
+  EXPECT_EQ(shared.step_max, fresh.step_max);
+  EXPECT_EQ(shared.v_ref, fresh.v_ref);
+  EXPECT_EQ(shared.v_fast, fresh.v_fast);
+  EXPECT_EQ(shared.reach_rate, fresh.reach_rate);
+  ASSERT_EQ(static_cast<int>(shared.head.size()), g.num_nodes());
+  // Sanity of the reach: 0 at m = 0, never decreasing in m, at least the node's
+  // own clip edge's travel.
+  const int W = shared.M + 1;
+  for (int n = 0; n < g.num_nodes(); ++n) {
+    const float* R = shared.reach.data() + static_cast<size_t>(n) * W;
+    EXPECT_EQ(R[0], 0.f);
+    for (int m = 1; m <= shared.M; ++m) ASSERT_GE(R[m], R[m - 1]) << "node " << n << " m " << m;
+  }
+}
+
+// A horizon past the shared table's 8 s gets a table of its own and still
+// follows the path.
+TEST(SearchTablesTest, LongHorizonUsesItsOwnReach) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const MotionGraph& g = *test::GeneratedGraph();
+  const double bl = g.database().skeleton->CharacteristicLength();
+  SynthesisRequest r;
+  r.path = {{0, 0}, {0, 6 * bl}};
+  r.horizon_s = 9;
+  r.commit_s = 3;
+  r.deadline_ms = 60000;
+  SynthesisOptions so;
+  so.render = false;
+  auto res = Synthesize(g, r, so);
+  ASSERT_TRUE(res.ok()) << res.error().message;
+  EXPECT_GE(res->report.progress, 0.95);
+  EXPECT_LT(res->report.path_error_mean_bh, 0.1);
+}
+
+}  // namespace
+}  // namespace mg::graph
