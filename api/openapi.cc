@@ -93,7 +93,7 @@ constexpr const char* kDocument = R"json(
           "start_heading_rad": {"type": "number"},
           "seed": {"type": "integer", "minimum": 0, "default": 0},
           "constraints": {"type": "object", "additionalProperties": false, "properties": {
-            "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["clip", "frame", "time_s"], "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "time_s": {"type": "number"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
+            "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["time_s"], "description": "pass through clip + frame, or through the graph frame nearest the pose in bvh (frame: which of its frames, default 0)", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "bvh": {"type": "string", "description": "BVH text on the graph skeleton's joints"}, "time_s": {"type": "number"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
             "locations": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["position", "time_s"], "properties": {"position": {"$ref": "#/components/schemas/Point"}, "time_s": {"type": "number"}, "tolerance": {"type": "number", "default": -1}, "facing_rad": {"type": "number"}, "facing_tolerance_rad": {"type": "number", "default": 0.5}}}},
             "duration_s": {"type": "number"}}},
           "fps": {"type": "number", "default": 0, "description": "output frame rate; 0 = the graph's"},

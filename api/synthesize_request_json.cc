@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include "api/names.h"
+#include "core/bvh_reader.h"
 
 namespace mg::api {
 namespace {
@@ -48,11 +50,27 @@ Status ReadPose(const Json& value, const std::string& path, graph::PoseConstrain
   if (!r_or.ok()) return r_or.error();
   ObjectReader& r = r_or.value();
   const Json* clip = r.Find("clip");
-  if (!clip) return FieldError(r.FieldPath("clip"), "required");
-  MG_RETURN_IF_ERROR(ReadString(*clip, r.FieldPath("clip"), &out->clip));
+  const Json* bvh = r.Find("bvh");
   const Json* frame = r.Find("frame");
-  if (!frame) return FieldError(r.FieldPath("frame"), "required");
-  MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->frame));
+  if (bvh) {
+    // A pose as BVH text on the graph's skeleton: the walk passes through the
+    // graph frame nearest it (graph/pose_match.h); "frame" picks the BVH's frame.
+    if (clip) return FieldError(r.FieldPath("clip"), "give either clip (and frame) or bvh, not both");
+    std::string text;
+    MG_RETURN_IF_ERROR(ReadString(*bvh, r.FieldPath("bvh"), &text));
+    auto motion = core::ParseBvh(text, r.FieldPath("bvh"));  // "bvh: constraints.poses[0].bvh: line N: ..."
+    if (!motion.ok()) return MakeError(ErrorCode::kInvalidArgument, motion.error().message);
+    out->pose = std::make_shared<const core::Motion>(std::move(motion.value()));
+    if (frame) MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->pose_frame));
+    if (out->pose_frame >= out->pose->num_frames())
+      return FieldError(r.FieldPath("frame"), "frame " + std::to_string(out->pose_frame) + " outside the bvh's " +
+                                                  std::to_string(out->pose->num_frames()) + " frames");
+  } else {
+    if (!clip) return FieldError(r.FieldPath("clip"), "required (or bvh: a pose as BVH text)");
+    MG_RETURN_IF_ERROR(ReadString(*clip, r.FieldPath("clip"), &out->clip));
+    if (!frame) return FieldError(r.FieldPath("frame"), "required");
+    MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->frame));
+  }
   const Json* time = r.Find("time_s");
   if (!time) return FieldError(r.FieldPath("time_s"), "required");
   MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));

@@ -11,6 +11,7 @@
 
 #include "graph/constraint_search.h"
 #include "graph/motion_quality.h"
+#include "graph/pose_match.h"
 #include "graph/walk_renderer.h"
 
 namespace mg::graph {
@@ -145,7 +146,15 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
   for (size_t i = 0; i < r.poses.size(); ++i) {
     const PoseConstraint& p = r.poses[i];
     const std::string at = "poses[" + std::to_string(i) + "]";
-    MG_RETURN_IF_ERROR(CheckClipFrame(db, at, p.clip, p.frame, false, nullptr));
+    if (p.pose) {
+      if (Status st = CheckPose(graph, *p.pose, p.pose_frame); !st.ok()) {
+        std::string msg = st.error().message;
+        if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
+        return MakeError(st.error().code, at + ".pose: " + msg);
+      }
+    } else {
+      MG_RETURN_IF_ERROR(CheckClipFrame(db, at, p.clip, p.frame, false, nullptr));
+    }
     MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", p.time_s));
     if (!Finite(p.tolerance_s) || p.tolerance_s < 0)
       return Invalid(at + ".tolerance_s: expected a finite value >= 0, got " + Num(p.tolerance_s));
@@ -235,10 +244,30 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   return Synthesize(graph, request, SynthesisOptions{}, cancel);
 }
 
-Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
+Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request, const SynthesisOptions& so,
                                    const std::atomic<bool>* cancel) {
-  MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
   const MotionDatabase& db = graph.database();
+  // Pose constraints given as poses: their nearest graph frames stand in for them.
+  std::vector<std::optional<PoseMatch>> matched(request.poses.size());
+  std::optional<SynthesisRequest> resolved;
+  for (size_t i = 0; i < request.poses.size(); ++i) {
+    const PoseConstraint& pc = request.poses[i];
+    if (!pc.pose) continue;
+    auto m = NearestKeptFrame(graph, *pc.pose, pc.pose_frame);
+    if (!m.ok()) {
+      std::string msg = m.error().message;
+      if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
+      return MakeError(m.error().code, "poses[" + std::to_string(i) + "].pose: " + msg);
+    }
+    if (!resolved) resolved = request;
+    PoseConstraint& out = resolved->poses[i];
+    out.clip = db.sources[m->clip].name;
+    out.frame = m->frame;
+    out.pose.reset();
+    matched[i] = *m;
+  }
+  const SynthesisRequest& r = resolved ? *resolved : request;
+  MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
   const double dt = db.frame_time;
   const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
   auto start = ResolveStart(graph, r);
@@ -382,6 +411,11 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   }
 
   rep.constraints = std::move(kept_checks);
+  for (ConstraintError& ce : rep.constraints)
+    if (ce.kind == "pose" && ce.index >= 0 && ce.index < static_cast<int>(matched.size()) && matched[ce.index])
+      ce.detail = "nearest graph frame to the given pose: clip '" + r.poses[ce.index].clip + "' frame " +
+                  std::to_string(r.poses[ce.index].frame) + " (RMS distance " + Fixed(matched[ce.index]->cost) +
+                  " body lengths); " + ce.detail;
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
 
   if (so.render) {

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,11 +33,17 @@ struct StartSpec {
 // Pass through frame `frame` of clip `clip` (the graph frame nearest it: the
 // output frame that plays that clip frame, or the nearest one on that clip) at
 // time time_s +- tolerance_s. Several pose constraints are met in time order.
+// Or, with `pose` set, pass through the graph frame nearest that pose (frame
+// `pose_frame` of that motion, on the graph skeleton's joints; pose_match.h):
+// Synthesize finds the clip and frame (the report's constraint detail names them
+// and the match's distance); clip and frame are then ignored.
 struct PoseConstraint {
   std::string clip;
   int frame = 0;
   double time_s = 0;
   double tolerance_s = 0.2;
+  std::shared_ptr<const core::Motion> pose = nullptr;
+  int pose_frame = 0;
 };
 
 // Be at `position` (world floor, file units) at time time_s (the output frame

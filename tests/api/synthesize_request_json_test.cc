@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+#include <string>
+
 namespace mg::api {
 namespace {
 
@@ -76,6 +79,37 @@ TEST(ParseSynthesizeRequest, UnknownFieldsAnywhere) {
   EXPECT_EQ(ErrorOf(R"({"constraints": {"poses": [{"clip": "a", "frame": 1, "time_s": 1, "x": 0}]}})")
                 .rfind("constraints.poses[0].x: unknown field", 0),
             0u);
+}
+
+// A pose constraint given as BVH text (the walk passes through the graph frame
+// nearest it, graph/pose_match.h).
+TEST(ParseSynthesizeRequest, PoseGivenAsBvh) {
+  const std::string bvh =
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      " End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.033333\n0 90 0 0 0 0\n1 91 0 0 0 10\n";
+  const auto body = [&](const std::string& pose) {
+    return R"({"constraints": {"poses": [)" + pose + R"(]}})";
+  };
+  const std::string text = nlohmann::json(bvh).dump();
+  auto r = ParseSynthesizeRequest(body(R"({"bvh": )" + text + R"(, "frame": 1, "time_s": 2})"), {});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_EQ(r->request.poses.size(), 1u);
+  const graph::PoseConstraint& pc = r->request.poses[0];
+  ASSERT_NE(pc.pose, nullptr);
+  EXPECT_EQ(pc.pose->num_frames(), 2);
+  EXPECT_EQ(pc.pose_frame, 1);
+  EXPECT_TRUE(pc.clip.empty());
+  // Errors name the field (and the BVH line).
+  EXPECT_EQ(ErrorOf(body(R"({"bvh": )" + text + R"(, "clip": "a", "time_s": 2})")),
+            "constraints.poses[0].clip: give either clip (and frame) or bvh, not both");
+  EXPECT_EQ(ErrorOf(body(R"({"bvh": )" + text + R"(, "frame": 2, "time_s": 2})")),
+            "constraints.poses[0].frame: frame 2 outside the bvh's 2 frames");
+  const std::string broken = nlohmann::json("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0\n}\n").dump();
+  const std::string e = ErrorOf(body(R"({"bvh": )" + broken + R"(, "time_s": 2})"));
+  EXPECT_NE(e.find("constraints.poses[0].bvh"), std::string::npos) << e;
+  EXPECT_NE(e.find("line 4"), std::string::npos) << e;
+  EXPECT_EQ(ErrorOf(body(R"({"frame": 1, "time_s": 2})")),
+            "constraints.poses[0].clip: required (or bvh: a pose as BVH text)");
 }
 
 TEST(ParseSynthesizeRequest, TypesAndRanges) {

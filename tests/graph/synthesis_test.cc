@@ -25,6 +25,7 @@
 #include "core/travel.h"
 #include "graph/graph_builder.h"
 #include "graph/motion_quality.h"
+#include "graph/pose_match.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -154,6 +155,35 @@ TEST_F(SynthesisSetTest, RealClipsFollowTurn) {
   const Fixture* fx = Cmu();
   if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
   ExpectFollows(*fx, Turn90(fx->bl));
+}
+
+// A pose given as a frame of an original cmu/ file (07_01 at 120 fps, frame 240,
+// the actor's own bone lengths) is found in the cmu/ graph (30 fps, retargeted
+// onto 05_01's skeleton) as clip 07_01 frame 60, and a walk passes through it.
+TEST_F(SynthesisSetTest, RealClipsPoseGivenAsAFrameOfAFile) {
+  const Fixture* fx = Cmu();
+  if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
+  auto file = core::ReadBvhFile(test::DataDir() / "cmu" / "07_01.bvh");
+  ASSERT_TRUE(file.ok()) << file.error().message;
+  auto m = NearestKeptFrame(*fx->graph, *file, 240);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  EXPECT_EQ(fx->graph->database().sources[m->clip].name, "07_01");
+  EXPECT_NEAR(m->frame, 60, 1);
+  EXPECT_LT(m->cost, 0.05);  // bone lengths differ (retargeting), the pose is the same
+  SynthesisRequest r = Along(Straight(fx->bl));
+  PoseConstraint pc;
+  pc.pose = std::make_shared<const core::Motion>(std::move(file.value()));
+  pc.pose_frame = 240;
+  pc.time_s = 3;
+  pc.tolerance_s = 1;
+  r.poses.push_back(pc);
+  auto res = Synthesize(*fx->graph, r);
+  ASSERT_TRUE(res.ok()) << res.error().message;
+  bool met = false;
+  for (const auto& ce : res->report.constraints)
+    if (ce.kind == "pose") met = ce.satisfied && ce.detail.find("clip '07_01' frame") != std::string::npos;
+  EXPECT_TRUE(met);
+  EXPECT_GE(res->report.progress, 0.98);
 }
 
 // One test for both (one cmu/ build per test process).
