@@ -34,6 +34,13 @@ Error Invalid(const std::string& m) { return MakeError(ErrorCode::kInvalidArgume
 bool Finite(double v) { return std::isfinite(v); }
 bool Finite(const Eigen::Vector2d& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
 
+// pose_match.h's "pose: ..." error as the request field's: "poses[i].pose: ...".
+Error PoseError(size_t i, const Error& e) {
+  std::string msg = e.message;
+  if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
+  return MakeError(e.code, "poses[" + std::to_string(i) + "].pose: " + msg);
+}
+
 // "07_01 (0..95)" check of a clip frame.
 Status CheckClipFrame(const MotionDatabase& db, const std::string& field, const std::string& clip, int frame,
                       bool allow_minus_one, int* clip_index) {
@@ -147,11 +154,7 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
     const PoseConstraint& p = r.poses[i];
     const std::string at = "poses[" + std::to_string(i) + "]";
     if (p.pose) {
-      if (Status st = CheckPose(graph, *p.pose, p.pose_frame); !st.ok()) {
-        std::string msg = st.error().message;
-        if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
-        return MakeError(st.error().code, at + ".pose: " + msg);
-      }
+      if (Status st = CheckPose(graph, *p.pose, p.pose_frame); !st.ok()) return PoseError(i, st.error());
     } else {
       MG_RETURN_IF_ERROR(CheckClipFrame(db, at, p.clip, p.frame, false, nullptr));
     }
@@ -254,11 +257,7 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     const PoseConstraint& pc = request.poses[i];
     if (!pc.pose) continue;
     auto m = NearestKeptFrame(graph, *pc.pose, pc.pose_frame);
-    if (!m.ok()) {
-      std::string msg = m.error().message;
-      if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
-      return MakeError(m.error().code, "poses[" + std::to_string(i) + "].pose: " + msg);
-    }
+    if (!m.ok()) return PoseError(i, m.error());
     if (!resolved) resolved = request;
     PoseConstraint& out = resolved->poses[i];
     out.clip = db.sources[m->clip].name;
