@@ -1,5 +1,5 @@
 // mograph synth --graph GRAPH --path PATH.json --out OUT.bvh [--report REPORT.json]
-//   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS]
+//   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS] [--start CLIP[:FRAME]]
 // Synthesizes a walk along a floor path on a saved graph (graph/synthesis.h) and
 // writes it as BVH, with the synthesis report as JSON beside it.
 //
@@ -12,7 +12,7 @@
 //              "constraints" field (then also "start", "start_position",
 //              "horizon_s", "foot_cleanup", ...; its "path" must be absent: the
 //              path comes from PATH.json).
-// --seed, --fps and --deadline-ms override the same fields of a request body.
+// --seed, --fps, --deadline-ms and --start override the same fields of a request body.
 // REPORT.json is the report the HTTP API returns with format "json"
 // (api/report_json.h SynthesisReportToJson, plus "deadline_ms").
 // Both outputs are written atomically (core/file_io.h); on any error nothing is
@@ -23,6 +23,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "api/json_fields.h"
@@ -44,7 +45,7 @@ using api::Json;
 constexpr size_t kMaxInputBytes = size_t{256} << 20;
 
 struct SynthArgs {
-  std::string graph, path, out, report, constraints;
+  std::string graph, path, out, report, constraints, start;
   std::optional<uint64_t> seed;
   std::optional<double> fps;
   std::optional<int> deadline_ms;
@@ -66,6 +67,7 @@ Json ReadJsonFile(const std::string& file) {
 // paths start with the field's name).
 std::string Attribute(const std::string& message, const SynthArgs& a, bool constraints_object) {
   if (StartsWith(message, "path")) return "synth: " + a.path + ": " + message;
+  if (!a.start.empty() && StartsWith(message, "start")) return "synth: --start " + a.start + ": " + message;
   if (a.constraints.empty()) return "synth: " + message;
   std::string m = message;
   // In the constraints-object form the file's fields are the object's own.
@@ -89,6 +91,29 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
       body["constraints"] = std::move(c);
       *constraints_object = true;
     }
+  }
+  if (!a.start.empty()) {
+    // CLIP or CLIP:FRAME (the clip's node nearest FRAME); overrides a request body's "start".
+    Json st = Json::object();
+    const size_t colon = a.start.rfind(':');
+    std::string clip = a.start;
+    if (colon != std::string::npos) {
+      clip = a.start.substr(0, colon);
+      const std::string f = a.start.substr(colon + 1);
+      size_t used = 0;
+      long long frame = -1;
+      try {
+        frame = std::stoll(f, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (f.empty() || used != f.size() || frame < 0 || frame > std::numeric_limits<int>::max())
+        Fail("synth: --start: expected CLIP or CLIP:FRAME (FRAME a frame number >= 0), got '" + a.start + "'");
+      st["frame"] = frame;
+    }
+    if (clip.empty()) Fail("synth: --start: expected CLIP or CLIP:FRAME, got '" + a.start + "'");
+    st["clip"] = clip;
+    body["start"] = std::move(st);
   }
   Json p = ReadJsonFile(a.path);
   if (p.is_object()) {
@@ -168,6 +193,8 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--out", a->out, "BVH file to write (atomically)")->required();
   cmd->add_option("--report", a->report, "Also write the synthesis report (the HTTP API's JSON report)");
   cmd->add_option("--seed", a->seed, "Seed breaking exact ties in the search (default 0)");
+  cmd->add_option("--start", a->start,
+                  "Start clip, CLIP or CLIP:FRAME (its node nearest FRAME; default: the graph's default start)");
   cmd->add_option("--constraints", a->constraints,
                   "Constraints, JSON: the request's \"constraints\" object, or a whole request body");
   cmd->add_option("--fps", a->fps, "Output frame rate (Hz), 1..240; default: the graph's")

@@ -213,6 +213,12 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
   const Proc r3 = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out2, "--deadline-ms", "60000"});
   ASSERT_EQ(r3.status, 0) << r3.err;
   EXPECT_EQ(Slurp(out2), Slurp(out));
+  // --start: the walk's first segment is in that clip.
+  const std::string report4 = (Dir() / "walk4.json").string();
+  const Proc r4 = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out2, "--report", report4,
+                          "--deadline-ms", "60000", "--start", "walk_left_30:0"});
+  ASSERT_EQ(r4.status, 0) << r4.err;
+  EXPECT_EQ(json::parse(Slurp(report4))["segments"][0]["clip"].get<std::string>(), "walk_left_30");
 }
 
 TEST_F(CliTest, SynthBadInput) {
@@ -252,6 +258,10 @@ TEST_F(CliTest, SynthBadInput) {
   const std::string start = File("start.json", R"({"constraints": {}, "start": {"clip": "nope"}})");
   ExpectFailure(synth(Graph(), path, {"--constraints", start}), "start.json: start.clip: unknown clip 'nope'",
                 "unknown start clip in a request body");
+  ExpectFailure(synth(Graph(), path, {"--start", "nope:3"}), "--start nope:3: start.clip: unknown clip 'nope'",
+                "unknown --start clip");
+  ExpectFailure(synth(Graph(), path, {"--start", "walk_straight:x"}),
+                "--start: expected CLIP or CLIP:FRAME (FRAME a frame number >= 0), got 'walk_straight:x'", "bad --start frame");
   const std::string body = File("body.json", R"({"path": [[0, 0], [1, 1]], "constraints": {}})");
   ExpectFailure(synth(Graph(), path, {"--constraints", body}), "body.json: path: not allowed here", "two paths");
 
