@@ -74,7 +74,8 @@
 // and SearchStats says so. Deterministic for a graph, problem and seed unless
 // the deadline stops a round.
 //
-// Threading: the graph is only read; all scratch lives in the call.
+// Threading: the graph is only read (its search tables, search_tables.h, are
+// computed once on first use, thread-safe); all scratch lives in the call.
 #pragma once
 
 #include <Eigen/Core>
