@@ -175,6 +175,35 @@ Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double b
   return Play::kOk;
 }
 
+// J of `walk` under cx (EvaluateWalk's definition).
+WalkCost Replay(const Context& cx, const Walk& walk) {
+  WalkCost wc;
+  State cur;
+  cur.node = walk.start_node;
+  cur.W = walk.start;
+  cur.cw = std::cos(walk.start.theta);
+  cur.sw = std::sin(walk.start.theta);
+  if (cx.pb.stages && !cx.pb.stages->Feasible(0, 0, cur.node)) wc.feasible = false;
+  double g = 0;
+  for (int e : walk.edges) {
+    if (e < 0 || e >= cx.g.num_edges() || cx.g.edge(e).source != cur.node) {
+      wc.feasible = false;
+      break;
+    }
+    State next;
+    if (PlayEdge(cx, cur, e, INT_MAX, kInf, &next, &g) != Play::kOk) {
+      wc.feasible = false;
+      break;
+    }
+    cur = next;
+    if (cur.ended) break;
+  }
+  wc.cost = g;
+  wc.frames = cur.lf + 1;
+  wc.ended = cur.ended;
+  return wc;
+}
+
 struct Child {
   int edge = 0;
   State st;
@@ -402,22 +431,7 @@ class Searcher {
     cx_.lambda = lambda;
     out.frames = cur.lf + 1;
     out.cost = total;
-    if (backtracks > 0) {
-      // Recovery rounds scored with a raised lambda: J of the walk is recomputed.
-      State st;
-      st.node = pb.start_node;
-      st.W = pb.start;
-      st.cw = std::cos(pb.start.theta);
-      st.sw = std::sin(pb.start.theta);
-      double g = 0;
-      for (int e : out.walk.edges) {
-        State next;
-        if (PlayEdge(cx_, st, e, INT_MAX, kInf, &next, &g) != Play::kOk) break;
-        st = next;
-        if (st.ended) break;
-      }
-      out.cost = g;
-    }
+    if (backtracks > 0) out.cost = Replay(cx_, out.walk).cost;  // recovery rounds had a raised lambda
     out.capped = cur.capped;
     out.covered = !cx_.has_path || cur.la >= cx_.L;
     out.stats.expanded = expanded_;
@@ -884,32 +898,8 @@ Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& 
 
 WalkCost EvaluateWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
                       const Walk& walk) {
-  Context cx(graph, problem, options);
-  WalkCost wc;
-  State cur;
-  cur.node = walk.start_node;
-  cur.W = walk.start;
-  cur.cw = std::cos(walk.start.theta);
-  cur.sw = std::sin(walk.start.theta);
-  if (problem.stages && !problem.stages->Feasible(0, 0, cur.node)) wc.feasible = false;
-  double g = 0;
-  for (int e : walk.edges) {
-    if (e < 0 || e >= graph.num_edges() || graph.edge(e).source != cur.node) {
-      wc.feasible = false;
-      break;
-    }
-    State next;
-    if (PlayEdge(cx, cur, e, INT_MAX, kInf, &next, &g) != Play::kOk) {
-      wc.feasible = false;
-      break;
-    }
-    cur = next;
-    if (cur.ended) break;
-  }
-  wc.cost = g;
-  wc.frames = cur.lf + 1;
-  wc.ended = cur.ended;
-  return wc;
+  const Context cx(graph, problem, options);
+  return Replay(cx, walk);
 }
 
 }  // namespace mg::graph

@@ -58,6 +58,20 @@ PointSet SelectPoints(const core::Skeleton& skeleton, const PoseCloudOptions& op
   return set;
 }
 
+void FramePoints(const core::Motion& m, const PointSet& points, const std::vector<Eigen::Vector3d>& pos,
+                 const std::vector<Eigen::Quaterniond>& ori, int f, double* out) {
+  const int nj = m.num_joints();
+  for (int p = 0; p < points.size(); ++p) {
+    const int j = points.joint[p];
+    const size_t idx = static_cast<size_t>(f) * nj + j;
+    Eigen::Vector3d x = pos[idx];
+    if (points.end_site[p] && m.skeleton().joint(j).end_site) x += ori[idx] * *m.skeleton().joint(j).end_site;
+    out[3 * p + 0] = x.x();
+    out[3 * p + 1] = x.y();
+    out[3 * p + 2] = x.z();
+  }
+}
+
 Result<PoseCloud> BuildPoseCloud(const MotionDatabase& db, const PoseCloudOptions& options) {
   if (db.clips.empty() || !db.skeleton)
     return MakeError(ErrorCode::kInvalidArgument, "pose cloud: the database has no clips");
@@ -80,20 +94,10 @@ Result<PoseCloud> BuildPoseCloud(const MotionDatabase& db, const PoseCloudOption
                                                         std::to_string(m.num_joints()) + " joints, expected " +
                                                         std::to_string(db.skeleton->num_joints()));
     const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(m, &orientations);
-    const int nj = m.num_joints();
     for (int f = 0; f < m.num_frames(); ++f) {
       const int g = db.clip_offset[c] + f;
       cloud.frame_clip[g] = c;
-      double* out = cloud.positions.data() + static_cast<size_t>(g) * np * 3;
-      for (int p = 0; p < np; ++p) {
-        const int j = cloud.points.joint[p];
-        const size_t idx = static_cast<size_t>(f) * nj + j;
-        Eigen::Vector3d x = pos[idx];
-        if (cloud.points.end_site[p]) x += orientations[idx] * *m.skeleton().joint(j).end_site;
-        out[3 * p + 0] = x.x();
-        out[3 * p + 1] = x.y();
-        out[3 * p + 2] = x.z();
-      }
+      FramePoints(m, cloud.points, pos, orientations, f, cloud.positions.data() + static_cast<size_t>(g) * np * 3);
     }
   }
   return cloud;

@@ -22,9 +22,12 @@
 // zero length gets uniform weights.)
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
 
+#include "core/motion.h"
 #include "core/result.h"
 #include "core/skeleton.h"
 #include "graph/motion_database.h"
@@ -64,6 +67,13 @@ struct PoseCloud {
     return frame_clip[start] == frame_clip[start + k - 1];
   }
 };
+
+// The points of frame f of `m` (world = the motion's frame, file units): out[3 p
+// .. 3 p + 2] = point p of `points` (a joint, or its End Site). pos / ori: m's
+// core::GlobalPositions (and orientations). The skeleton must have the joints
+// `points` was selected on (an End Site it lacks gives the joint itself).
+void FramePoints(const core::Motion& m, const PointSet& points, const std::vector<Eigen::Vector3d>& pos,
+                 const std::vector<Eigen::Quaterniond>& ori, int f, double* out);
 
 // FK of every frame of every clip. Fails (kInvalidArgument) on an empty database
 // or one that was not finalized (clip_offset missing).

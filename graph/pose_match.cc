@@ -7,48 +7,9 @@
 
 #include "core/kinematics.h"
 #include "graph/pose_cloud.h"
+#include "graph/window_distance.h"
 
 namespace mg::graph {
-namespace {
-
-// Points of frame f of m (world = the motion's frame, file units).
-void FramePoints(const core::Motion& m, const PointSet& ps, const std::vector<Eigen::Vector3d>& pos,
-                 const std::vector<Eigen::Quaterniond>& ori, int f, std::vector<Eigen::Vector3d>* out) {
-  const int nj = m.num_joints();
-  out->resize(ps.size());
-  for (int p = 0; p < ps.size(); ++p) {
-    const int j = ps.joint[p];
-    const size_t idx = static_cast<size_t>(f) * nj + j;
-    Eigen::Vector3d x = pos[idx];
-    if (ps.end_site[p] && m.skeleton().joint(j).end_site) x += ori[idx] * *m.skeleton().joint(j).end_site;
-    (*out)[p] = x;
-  }
-}
-
-// The closed form of window_distance.h for one frame: D between point sets a, b.
-double AlignedDistanceSq(const PointSet& ps, const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
-  double ax = 0, az = 0, bx = 0, bz = 0;
-  for (int p = 0; p < ps.size(); ++p) {
-    ax += ps.weight[p] * a[p].x();
-    az += ps.weight[p] * a[p].z();
-    bx += ps.weight[p] * b[p].x();
-    bz += ps.weight[p] * b[p].z();
-  }
-  double H = 0, H2 = 0, A = 0, B = 0, Y = 0;
-  for (int p = 0; p < ps.size(); ++p) {
-    const double w = ps.weight[p];
-    const double x1 = a[p].x() - ax, z1 = a[p].z() - az, x2 = b[p].x() - bx, z2 = b[p].z() - bz;
-    H += w * (x1 * x1 + z1 * z1);
-    H2 += w * (x2 * x2 + z2 * z2);
-    A += w * (x1 * x2 + z1 * z2);
-    B += w * (x1 * z2 - z1 * x2);
-    const double dy = a[p].y() - b[p].y();
-    Y += w * dy * dy;
-  }
-  return std::max(0.0, H + H2 - 2 * std::sqrt(A * A + B * B) + Y);
-}
-
-}  // namespace
 
 Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_frame) {
   const MotionDatabase& db = graph.database();
@@ -78,10 +39,10 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
   const core::Skeleton& sk = *db.skeleton;
   const PointSet points = SelectPoints(sk);
   std::vector<Eigen::Quaterniond> ori;
-  std::vector<Eigen::Vector3d> query, cand;
+  std::vector<double> query(3 * static_cast<size_t>(points.size())), cand(query.size());
   {
     const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(pose, &ori);
-    FramePoints(pose, points, pos, ori, pose_frame, &query);
+    FramePoints(pose, points, pos, ori, pose_frame, query.data());
   }
   PoseMatch best;
   double best_d = std::numeric_limits<double>::infinity();
@@ -99,8 +60,8 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
     const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(m, &ori);
     for (int f = 0; f < m.num_frames(); ++f) {
       if (!kept[f]) continue;
-      FramePoints(m, points, pos, ori, f, &cand);
-      const double d = AlignedDistanceSq(points, query, cand);
+      FramePoints(m, points, pos, ori, f, cand.data());
+      const double d = ClosedFormWindowDistance(query.data(), cand.data(), points.weight, 1);
       if (d < best_d) {
         best_d = d;
         best = {c, f, 0.0};

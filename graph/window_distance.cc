@@ -25,14 +25,14 @@ struct Moments {
   double vertical = 0;                            // sum w (y - y')^2
 };
 
-Moments ComputeMoments(const PoseCloud& cloud, int a, int b, int k) {
+// Windows as point arrays: frame t, point p at a + 3 (t np + p).
+Moments ComputeMoments(const double* a, const double* b, const std::vector<double>& w, int k) {
   Moments m;
-  const int np = cloud.num_points();
-  const std::vector<double>& w = cloud.points.weight;
+  const int np = static_cast<int>(w.size());
   for (int t = 0; t < k; ++t)
     for (int p = 0; p < np; ++p) {
-      const double* pa = cloud.point(a + t, p);
-      const double* pb = cloud.point(b + t, p);
+      const double* pa = a + 3 * (static_cast<size_t>(t) * np + p);
+      const double* pb = b + 3 * (static_cast<size_t>(t) * np + p);
       const double wt = w[p] / k;
       m.mean_a[0] += wt * pa[0];
       m.mean_a[1] += wt * pa[2];
@@ -41,8 +41,8 @@ Moments ComputeMoments(const PoseCloud& cloud, int a, int b, int k) {
     }
   for (int t = 0; t < k; ++t)
     for (int p = 0; p < np; ++p) {
-      const double* pa = cloud.point(a + t, p);
-      const double* pb = cloud.point(b + t, p);
+      const double* pa = a + 3 * (static_cast<size_t>(t) * np + p);
+      const double* pb = b + 3 * (static_cast<size_t>(t) * np + p);
       const double wt = w[p] / k;
       const double xa = pa[0] - m.mean_a[0], za = pa[2] - m.mean_a[1];
       const double xb = pb[0] - m.mean_b[0], zb = pb[2] - m.mean_b[1];
@@ -54,6 +54,10 @@ Moments ComputeMoments(const PoseCloud& cloud, int a, int b, int k) {
       m.vertical += wt * dy * dy;
     }
   return m;
+}
+
+Moments ComputeMoments(const PoseCloud& cloud, int a, int b, int k) {
+  return ComputeMoments(cloud.point(a, 0), cloud.point(b, 0), cloud.points.weight, k);
 }
 
 }  // namespace
@@ -85,7 +89,11 @@ Result<WindowMatch> ReferenceWindowDistance(const PoseCloud& cloud, int a, int b
 
 Result<double> ClosedFormWindowDistance(const PoseCloud& cloud, int a, int b, int k) {
   MG_RETURN_IF_ERROR(CheckWindows(cloud, a, b, k));
-  const Moments m = ComputeMoments(cloud, a, b, k);
+  return ClosedFormWindowDistance(cloud.point(a, 0), cloud.point(b, 0), cloud.points.weight, k);
+}
+
+double ClosedFormWindowDistance(const double* a, const double* b, const std::vector<double>& weights, int k) {
+  const Moments m = ComputeMoments(a, b, weights, k);
   return std::max(0.0, m.H_a + m.H_b - 2 * std::hypot(m.A, m.B) + m.vertical);
 }
 

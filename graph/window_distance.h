@@ -21,6 +21,8 @@
 // alignment. Units: D in file units squared; cost = sqrt(D) / characteristic_length.
 #pragma once
 
+#include <vector>
+
 #include "core/floor_transform.h"
 #include "core/result.h"
 #include "graph/pose_cloud.h"
@@ -43,5 +45,10 @@ Result<WindowMatch> ReferenceWindowDistance(const PoseCloud& cloud, int a, int b
 // The same quantity through the closed form only (no explicit transform), in double.
 // Used to cross-check the residual above. Same preconditions.
 Result<double> ClosedFormWindowDistance(const PoseCloud& cloud, int a, int b, int k);
+
+// The closed form on two windows given as point arrays (k frames x weights.size()
+// points x (x, y, z), the layout of PoseCloud::positions), e.g. a pose from
+// outside the database against a database frame (pose_match.h).
+double ClosedFormWindowDistance(const double* a, const double* b, const std::vector<double>& weights, int k);
 
 }  // namespace mg::graph
