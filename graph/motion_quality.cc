@@ -135,6 +135,7 @@ PathDeviation MeasurePathDeviation(const std::vector<Eigen::Vector2d>& positions
     const double a = (x - line.At(std::min(travelled, L), &arc_cursor)).norm();
     sum += d;
     arc_sum += a;
+    out.arc_sum_sq += a * a;
     out.max = std::max(out.max, d);
     out.arc_max = std::max(out.arc_max, a);
   }

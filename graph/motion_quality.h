@@ -45,6 +45,7 @@ struct PathDeviation {
   double mean = 0, max = 0;              // file units
   double mean_bl = 0, max_bl = 0;        // body lengths
   double arc_mean = 0, arc_max = 0;      // Kovar's arc-length error, file units
+  double arc_sum_sq = 0;                 // sum over frames of its square, file units^2 (the search objective's path term)
   double progress = 0;                   // 0..1
   double final_distance = 0;             // file units
   double path_length = 0;                // L, file units

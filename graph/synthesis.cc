@@ -102,29 +102,6 @@ double EstimateTurnRadius(const MotionGraph& g) {
   return radii[k];
 }
 
-// Kovar's arc-length error of a floor trajectory (synthesis.h): e_f = |x_f -
-// P(min(a_f, L))|, a_f the trajectory's own travelled distance from x_0.
-struct ArcLengthError {
-  double mean = 0, max = 0, sum_sq = 0;
-};
-ArcLengthError MeasureArcLengthError(const std::vector<Eigen::Vector2d>& x, const std::vector<Eigen::Vector2d>& path) {
-  ArcLengthError out;
-  const Polyline line(path);
-  if (!line.valid() || x.empty()) return out;
-  const double L = line.length();
-  double a = 0, sum = 0;
-  int segment = 0;  // a only grows: the cursor lookup is amortised O(1)
-  for (size_t f = 0; f < x.size(); ++f) {
-    if (f > 0) a += (x[f] - x[f - 1]).norm();
-    const double e = (x[f] - line.At(std::min(a, L), &segment)).norm();
-    sum += e;
-    out.sum_sq += e * e;
-    out.max = std::max(out.max, e);
-  }
-  out.mean = sum / static_cast<double>(x.size());
-  return out;
-}
-
 }  // namespace
 
 Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
@@ -450,12 +427,11 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     rep.path_error_max_bh = pd.max / bl;
     rep.final_distance = pd.final_distance;
     rep.progress = pd.progress;
-    const ArcLengthError ae = MeasureArcLengthError(pos, r.path);
-    rep.arc_error_mean = ae.mean;
-    rep.arc_error_max = ae.max;
-    rep.arc_error_sum_sq = ae.sum_sq;
-    rep.arc_error_mean_bh = ae.mean / bl;
-    rep.arc_error_max_bh = ae.max / bl;
+    rep.arc_error_mean = pd.arc_mean;
+    rep.arc_error_max = pd.arc_max;
+    rep.arc_error_sum_sq = pd.arc_sum_sq;
+    rep.arc_error_mean_bh = pd.arc_mean / bl;
+    rep.arc_error_max_bh = pd.arc_max / bl;
     ConstraintError ce;
     ce.kind = "path";
     ce.error = 1 - pd.progress;
