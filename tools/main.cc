@@ -13,5 +13,6 @@ int main(int argc, char** argv) {
   mg::cli::AddServeCommand(app);
   mg::cli::AddBuildCommand(app);
   mg::cli::AddSynthCommand(app);
+  mg::cli::AddBatchCommand(app);
   return mg::cli::Run(app, argc, argv);
 }
