@@ -49,7 +49,7 @@ void AppendOffset(std::string& out, const Eigen::Vector3d& o, int precision) {
   out += '\n';
 }
 
-void AppendHierarchy(std::string& out, const Skeleton& sk, int precision) {
+void AppendHierarchy(std::string& out, const Skeleton& sk, int precision, bool keep_position_offsets) {
   out += "HIERARCHY\n";
   // Explicit stack (joint, next child) so that long chains cannot overflow the C++ stack.
   std::vector<std::pair<int, size_t>> stack;
@@ -68,8 +68,9 @@ void AppendHierarchy(std::string& out, const Skeleton& sk, int precision) {
     // OFFSET; three.js BVHLoader: channel + OFFSET; Blender, any joint: channels
     // replace OFFSET). With 0 all three read the same positions (tests/interop).
     Eigen::Vector3d offset = jt.offset;
-    for (Channel c : jt.channels)
-      if (!IsRotation(c)) offset[ChannelAxis(c)] = 0.0;
+    if (!keep_position_offsets)
+      for (Channel c : jt.channels)
+        if (!IsRotation(c)) offset[ChannelAxis(c)] = 0.0;
     AppendOffset(out, offset, precision);
     Indent(out, depth + 1);
     out += "CHANNELS ";
@@ -165,7 +166,7 @@ std::string FormatBvh(const Motion& motion, const BvhWriteOptions& options) {
   std::string out;
   out.reserve(static_cast<size_t>(sk.num_joints()) * 64 +
               static_cast<size_t>(motion.num_frames()) * static_cast<size_t>(sk.num_channels()) * (precision + 4));
-  AppendHierarchy(out, sk, precision);
+  AppendHierarchy(out, sk, precision, options.keep_position_offsets);
 
   out += "MOTION\nFrames: ";
   out += std::to_string(motion.num_frames());

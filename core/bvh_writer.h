@@ -59,6 +59,12 @@ namespace mg::core {
 
 struct BvhWriteOptions {
   int precision = 6;  // significant digits (%.*g) for motion values and offsets; clamped to 1..17
+  // OFFSET on an axis that has a position channel. Loaders disagree there (three.js adds
+  // it to the channel; this reader and Blender's use the channel alone), so by default 0
+  // is written, which all of them read alike. true writes Joint::offset as it is: a
+  // layout whose OFFSETs repeat the first frame's positions, as some studios' files do
+  // (core/relayout.h all-channels); three.js then reads those joints displaced by OFFSET.
+  bool keep_position_offsets = false;
 };
 
 // The BVH text of `motion`. Values must be finite (WriteBvhFile checks); a Motion

@@ -19,7 +19,7 @@
 namespace mg::cli {
 
 void AddInfoCommand(CLI::App& app);      // mograph info FILE [--json]
-void AddConvertCommand(CLI::App& app);   // mograph convert IN.bvh OUT.bvh [--fps F] [--trim]
+void AddConvertCommand(CLI::App& app);   // mograph convert IN.bvh OUT.bvh [--fps F] [--trim] [--relayout KIND,...]
 void AddGenerateCommand(CLI::App& app);  // mograph generate --out DIR [--fps F]
 void AddServeCommand(CLI::App& app);     // mograph serve [--host H] [--port P] [--data-dir DIR] [--bvh DIR] [--token T] ...
 void AddBuildCommand(CLI::App& app);     // mograph build [--bvh DIR_OR_FILES...] --out GRAPH [...]; info for .graph

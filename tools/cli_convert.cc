@@ -1,10 +1,13 @@
-// mograph convert IN.bvh OUT.bvh [--fps F] [--trim]: clean and/or resample a clip.
+// mograph convert IN.bvh OUT.bvh [--fps F] [--trim] [--relayout KIND,...]: clean,
+// resample and/or re-express a clip in another skeleton layout (core/relayout.h).
 #include <algorithm>
+#include <cstdint>
 #include <memory>
 
 #include "core/bvh_reader.h"
 #include "core/bvh_writer.h"
 #include "core/hygiene.h"
+#include "core/relayout.h"
 #include "core/time_warp.h"
 #include "tools/cli.h"
 #include "tools/cli_util.h"
@@ -16,6 +19,10 @@ struct ConvertArgs {
   std::string in, out;
   double fps = 0;  // 0 = keep the file's rate
   bool trim = false;
+  std::string relayout;  // "" = keep the layout
+  uint64_t seed = 1;
+  int precision = 0;     // 0 = 6, or 8 with --relayout
+  bool keep_offsets = false;
 };
 
 std::string Range(const core::FrameRange& r) { return Printf("frames %d-%d", r.begin, r.end - 1); }
@@ -48,14 +55,38 @@ void ConvertMain(const ConvertArgs& a) {
     m = Unwrap(core::Resample(m, a.fps));
     Progress(Printf("resample: %.6g -> %.6g fps, %d frames", from, a.fps, m.num_frames()));
   }
-  Check(core::WriteBvhFile(m, a.out));
+  core::BvhWriteOptions write;
+  write.precision = a.precision > 0 ? a.precision : a.relayout.empty() ? 6 : 8;
+  write.keep_position_offsets = a.keep_offsets || !a.relayout.empty();
+  if (a.relayout.empty()) {
+    Check(core::WriteBvhFile(m, a.out, write));
+  } else {
+    const std::vector<core::RelayoutStep> steps = Unwrap(core::ParseRelayoutSpec(a.relayout));
+    core::RelayoutOptions options;
+    options.seed = a.seed;
+    const core::RelayoutResult r = Unwrap(core::Relayout(m, steps, options));
+    Check(core::WriteBvhFile(r.motion, a.out, write));
+    // The promise of a relayout is that no world position moves: check it on the file
+    // as written, read back by our reader.
+    const core::Motion back = Unwrap(core::ReadBvhFile(a.out));
+    const double err = Unwrap(core::MaxRelayoutError(m, r, back));
+    std::string world;
+    if (!r.world_rotation.isIdentity(0)) world += ", world rotated so +Y is +Z";
+    if (r.world_scale != 1) world += Printf(", lengths x %.9g", r.world_scale);
+    Progress(Printf("relayout %s: %d joints, %d channels%s; re-read world positions within %.3g body lengths (%.3g units)",
+                    core::RelayoutSpecName(steps).c_str(), back.num_joints(), back.skeleton().num_channels(),
+                    world.c_str(), err / core::MaxFrameExtent(m), err));
+  }
   Progress(Printf("wrote %s (%d frames at %.6g fps, %.3f s)", a.out.c_str(), m.num_frames(), m.fps(), m.duration()));
 }
 
 }  // namespace
 
 void AddConvertCommand(CLI::App& app) {
-  CLI::App* cmd = app.add_subcommand("convert", "Rewrite a BVH clip: drop bad frames (--trim) and/or change its frame rate (--fps)");
+  CLI::App* cmd = app.add_subcommand(
+      "convert",
+      "Rewrite a BVH clip: drop bad frames (--trim), change its frame rate (--fps), re-express it in another skeleton "
+      "layout (--relayout)");
   auto a = std::make_shared<ConvertArgs>();
   cmd->add_option("IN", a->in, "Input BVH file")->required();
   cmd->add_option("OUT", a->out, "Output BVH file (written atomically)")
@@ -65,6 +96,23 @@ void AddConvertCommand(CLI::App& app) {
   cmd->add_flag("--trim", a->trim,
                 "Remove a synthetic rest-pose frame 0, all-zero and frozen frames, cut at jumps, and write the longest "
                 "clean piece");
+  cmd->add_option("--relayout", a->relayout,
+                  "Re-express the clip in another layout without moving any world joint position, kinds applied in "
+                  "order, comma-separated: static-root (a constant ROOT above the root), all-channels (6 channels "
+                  "per joint, OFFSET = first frame), bone-x (bones along local X, orientation baked into the "
+                  "rotations), z-up (world turned so +Y becomes +Z), scale=F (lengths x F), orders=random (Euler "
+                  "orders and channel order per joint), rename (meaningless joint names). Applied after --trim "
+                  "and --fps; the written file is re-read and checked")
+      ->type_name("KIND[,KIND...]");
+  cmd->add_option("--seed", a->seed, "Seed of the random choices of bone-x, orders=random and rename")
+      ->default_val(1);
+  cmd->add_option("--precision", a->precision,
+                  "Significant digits of the written numbers (default 6, or 8 with --relayout)")
+      ->check(CLI::Range(1, 17));
+  cmd->add_flag("--keep-offsets", a->keep_offsets,
+                "Write each joint's OFFSET as it is also on axes with a position channel (default: 0 there, which "
+                "three.js, Blender and mograph all read alike; implied by --relayout, whose layouts define their "
+                "OFFSETs)");
   cmd->callback([a] {
     ConvertMain(*a);
     SetExitCode(0);

@@ -254,6 +254,82 @@ TEST(BvhWriter, PositionChannelsOnNonRootJointsRoundTrip) {
   EXPECT_EQ(Reparse(m, 9).translation(0, 2), Eigen::Vector3d(0, -7.25, 0));
 }
 
+// Channels in any order on any joint: position channels after the rotations, between
+// them, in another axis order. Each value must land in its own column (checked on the
+// text, not only through our reader, which could share a mistake), and the clip must
+// read back exactly.
+TEST(BvhWriter, ChannelsInAnyOrderGoToTheirOwnColumns) {
+  auto sk = MakeSkeleton({
+      J("root", -1, {0, 0, 0}, "Zrotation Yrotation Xrotation Xposition Yposition Zposition"),
+      J("mixed", 0, {0, 4, 0}, "Zposition Xrotation Xposition Zrotation Yposition Yrotation"),
+      J("after", 1, {1, 2, 0}, "Yrotation Xrotation Zrotation Yposition Zposition Xposition", Eigen::Vector3d(0, 1, 0)),
+      J("partial", 0, {2, 0, 3}, "Xrotation Zposition Yrotation", Eigen::Vector3d(1, 0, 0)),
+  });
+  std::mt19937 rng(11);
+  Motion m(sk, 0.05, 12);
+  for (int f = 0; f < m.num_frames(); ++f) {
+    m.rotation(f, 0) = RandomAxisProduct("ZYX", rng);
+    m.rotation(f, 1) = RandomAxisProduct("XZY", rng);
+    m.rotation(f, 2) = RandomAxisProduct("YXZ", rng);
+    m.rotation(f, 3) = RandomAxisProduct("XY", rng);
+    m.translation(f, 0) = {1.0 + f, 2.5, -3.0 * f};
+    m.translation(f, 1) = {0.25 * f, 4 + 0.5 * f, -f / 8.0};
+    m.translation(f, 2) = {7.0, -0.125 * f, 0.75};
+    m.translation(f, 3) = {2, 0, 3 + 0.5 * f};  // only z has a channel; x, y keep the OFFSET
+  }
+  BvhWriteOptions o;
+  o.precision = 17;
+  const std::string text = FormatBvh(m, o);
+  EXPECT_NE(text.find("CHANNELS 6 Zposition Xrotation Xposition Zrotation Yposition Yrotation\n"), std::string::npos);
+  const auto rows = MotionRows(text);
+  ASSERT_EQ(rows.size(), 12u);
+  for (int f = 0; f < m.num_frames(); ++f) {
+    const std::vector<double>& r = rows[f];
+    ASSERT_EQ(r.size(), 6u + 6u + 6u + 3u);
+    // root: rotations 0-2, positions x y z in 3-5.
+    EXPECT_EQ(r[3], m.translation(f, 0).x());
+    EXPECT_EQ(r[4], m.translation(f, 0).y());
+    EXPECT_EQ(r[5], m.translation(f, 0).z());
+    // mixed: Zposition at 6, Xposition at 8, Yposition at 10.
+    EXPECT_EQ(r[6], m.translation(f, 1).z());
+    EXPECT_EQ(r[8], m.translation(f, 1).x());
+    EXPECT_EQ(r[10], m.translation(f, 1).y());
+    // after: Y Z X positions at 15, 16, 17.
+    EXPECT_EQ(r[15], m.translation(f, 2).y());
+    EXPECT_EQ(r[16], m.translation(f, 2).z());
+    EXPECT_EQ(r[17], m.translation(f, 2).x());
+    // partial: Zposition at 19, between its two rotation channels.
+    EXPECT_EQ(r[19], m.translation(f, 3).z());
+    // The rotation columns of `mixed` (7, 9, 11) are its X, Z, Y angles, in that order.
+    const Eigen::Quaterniond q = EulerToQuaternion(Eigen::Vector3d(r[7], r[9], r[11]) * kDeg, *EulerOrder::Parse("XZY"));
+    EXPECT_LT(AngleBetween(q, m.rotation(f, 1)), 1e-12);
+  }
+  Motion back = Reparse(m, 17);
+  for (int j = 0; j < sk->num_joints(); ++j) EXPECT_EQ(back.skeleton().joint(j).channels, sk->joint(j).channels);
+  EXPECT_LT(MaxPositionError(m, back), 1e-12);
+}
+
+// keep_position_offsets: the OFFSET of an axis with a position channel is written as the
+// skeleton has it (default: 0); the motion reads back the same either way.
+TEST(BvhWriter, KeepPositionOffsetsWritesTheSkeletonsOffsets) {
+  auto sk = MakeSkeleton({J("root", -1, {1, 90, 2}, "Xposition Yposition Zposition Zrotation Yrotation Xrotation"),
+                          J("b", 0, {0, 5, 1}, "Yposition Xrotation", Eigen::Vector3d(0, 1, 0))});
+  Motion m(sk, 0.1, 2);
+  m.translation(1, 0) = {3, 91, 4};
+  m.translation(1, 1) = {0, 6, 1};
+  BvhWriteOptions keep;
+  keep.keep_position_offsets = true;
+  const std::string kept = FormatBvh(m, keep), zeroed = FormatBvh(m);
+  EXPECT_NE(kept.find("\tOFFSET 1 90 2\n"), std::string::npos);
+  EXPECT_NE(kept.find("\t\tOFFSET 0 5 1\n"), std::string::npos);
+  EXPECT_NE(zeroed.find("\tOFFSET 0 0 0\n"), std::string::npos);
+  EXPECT_NE(zeroed.find("\t\tOFFSET 0 0 1\n"), std::string::npos);
+  auto a = ParseBvh(kept), b = ParseBvh(zeroed);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(MaxPositionError(*a, m), 0.0);
+  EXPECT_EQ(MaxPositionError(*b, m), 0.0);
+}
+
 TEST(BvhWriter, JointsWithoutRotationChannelsAreWrittenAsIdentity) {
   auto sk = MakeSkeleton({J("a", -1, {0, 0, 0}, "Xposition Yposition Zposition"), J("b", 0, {0, 5, 0}, "",
                                                                                      Eigen::Vector3d(0, 1, 0))});

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/bvh_reader.h"
+#include "core/relayout.h"
 #include "core/travel.h"
 #include "test_data.h"
 
@@ -167,6 +168,41 @@ TEST_F(CliTest, GenerateAndConvert) {
   const std::string bad = File("bad.bvh", "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n");
   ExpectFailure(Mograph({"convert", bad, (Dir() / "bad_out.bvh").string()}), "bad.bvh", "convert of a broken file");
   EXPECT_FALSE(fs::exists(Dir() / "bad_out.bvh"));
+}
+
+// convert --relayout: the file holds the layout core::Relayout makes with the same seed,
+// and its world positions are the input's (after the known z-up turn and scale).
+TEST_F(CliTest, ConvertRelayout) {
+  const std::string in = (Dir() / "gen" / Listing(Dir() / "gen").front()).string();
+  const std::string out = (Dir() / "relayout.bvh").string();
+  const std::string spec = "static-root,all-channels,bone-x,z-up,scale=0.01,orders=random,rename";
+  const Proc c = Mograph({"convert", in, out, "--relayout", spec, "--seed", "7"});
+  ASSERT_EQ(c.status, 0) << c.err;
+  EXPECT_NE(c.err.find("re-read world positions within"), std::string::npos) << c.err;
+  auto a = core::ReadBvhFile(in);
+  auto b = core::ReadBvhFile(out);
+  ASSERT_TRUE(a.ok() && b.ok());
+  auto steps = core::ParseRelayoutSpec(spec);
+  ASSERT_TRUE(steps.ok());
+  core::RelayoutOptions seven;
+  seven.seed = 7;
+  auto r = core::Relayout(*a, *steps, seven);
+  ASSERT_TRUE(r.ok());
+  ASSERT_EQ(b->num_joints(), a->num_joints() + 1);
+  for (int j = 0; j < b->num_joints(); ++j) {
+    EXPECT_EQ(b->skeleton().joint(j).name, r->motion.skeleton().joint(j).name);
+    EXPECT_EQ(b->skeleton().joint(j).channels, r->motion.skeleton().joint(j).channels);
+    EXPECT_EQ(b->skeleton().joint(j).channels.size(), 6u);
+  }
+  auto err = core::MaxRelayoutError(*a, *r, *b);
+  ASSERT_TRUE(err.ok()) << err.error().message;
+  EXPECT_LT(*err, 1e-5 * core::MaxFrameExtent(*a));
+
+  ExpectFailure(Mograph({"convert", in, (Dir() / "relayout_bad.bvh").string(), "--relayout", "static-root,upside-down"}),
+                "item 2 'upside-down': unknown kind", "convert with an unknown relayout kind");
+  ExpectFailure(Mograph({"convert", in, (Dir() / "relayout_bad.bvh").string(), "--relayout", "scale=0"}),
+                "expected a scale factor", "convert with a zero scale");
+  EXPECT_FALSE(fs::exists(Dir() / "relayout_bad.bvh"));
 }
 
 TEST_F(CliTest, SynthWritesBvhAndReport) {
