@@ -1,7 +1,8 @@
 # Benchmarks (Google Benchmark): one executable per bench/*_bench.cc, named after the
 # file (distance_bench.cc -> distance_bench). They read the real clips through
-# MOGRAPH_DATA (default: ../shared/data/bvh next to the repository) and may use the
-# test helpers in tests/ (header-only ones such as tests/graph/clip_loader.h).
+# MOGRAPH_DATA (default: ../shared/data/bvh next to the repository), build their
+# databases with the build's own stages (graph/build_stages.h) and may use the
+# header-only test helpers in tests/.
 find_package(benchmark REQUIRED)
 get_filename_component(MOGRAPH_BENCH_DATA "${PROJECT_SOURCE_DIR}/../shared/data/bvh" ABSOLUTE)
 file(GLOB MOGRAPH_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)

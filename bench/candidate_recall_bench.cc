@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "graph/build_params.h"
-#include "graph/clip_loader.h"
+#include "graph/build_stages.h"
 #include "graph/graph_builder.h"
 #include "graph/transition_finder.h"
 
@@ -52,13 +52,13 @@ int Run(int argc, char** argv) {
     return 1;
   }
   std::sort(files.begin(), files.end());
-  auto loaded = test::LoadDatabase(files, test::LoadOptions{});
+  auto loaded = graph::DatabaseFromFiles(files, graph::BuildParams{});
   if (!loaded.ok()) {
     std::fprintf(stderr, "candidate_recall_bench: %s\n", loaded.error().message.c_str());
     return 1;
   }
-  auto db = std::make_shared<const graph::MotionDatabase>(std::move(loaded).value());
-  auto mask = test::ContactMask(*db);
+  std::shared_ptr<const graph::MotionDatabase> db = std::move(loaded).value();
+  auto mask = graph::ContactsStage(*db, graph::BuildParams{});
   if (!mask.ok()) {
     std::fprintf(stderr, "candidate_recall_bench: %s\n", mask.error().message.c_str());
     return 1;

@@ -23,7 +23,7 @@
 #include <memory>
 #include <random>
 
-#include "graph/clip_loader.h"
+#include "graph/build_stages.h"
 #include "graph/distance_kernel.h"
 #include "graph/transition_finder.h"
 #include "graph/window_distance.h"
@@ -48,13 +48,13 @@ const std::vector<core::Motion>& AllClips() {
       if (e.path().extension() == ".bvh") files.push_back(e.path());
     std::sort(files.begin(), files.end());
     std::vector<core::Motion> out;
-    test::LoadOptions opt;
-    opt.drop_first_frame = true;
-    for (const auto& f : files) {
-      Status st = test::LoadWorkingClips(f, opt, &out);
-      if (!st.ok()) std::fprintf(stderr, "skipping %s: %s\n", f.c_str(), st.error().message.c_str());
+    auto db = graph::DatabaseFromFiles(files, graph::BuildParams{});
+    if (db.ok()) {
+      out = std::move(db.value()->clips);
+    } else {
+      std::fprintf(stderr, "no clips under %s (set MOGRAPH_DATA): %s\n", (DataDir() / "cmu").c_str(),
+                   db.error().message.c_str());
     }
-    if (out.empty()) std::fprintf(stderr, "no clips under %s (set MOGRAPH_DATA)\n", (DataDir() / "cmu").c_str());
     return out;
   }();
   return clips;
@@ -83,16 +83,16 @@ const Subset* GetSubset(int n) {
     total += take;
   }
   auto s = std::make_unique<Subset>();
-  auto db = test::MakeDatabase(std::move(clips));
+  auto db = graph::DatabaseStage(graph::ClipSet{std::move(clips), {}}, graph::BuildParams{});
   if (!db.ok()) return nullptr;
-  s->db = std::move(db.value());
+  s->db = std::move(*db.value());
   auto cloud = graph::BuildPoseCloud(s->db);
   if (!cloud.ok()) return nullptr;
   s->cloud = std::move(cloud.value());
   auto kernel = graph::DistanceKernel::Create(s->cloud, kWindow);
   if (!kernel.ok()) return nullptr;
   s->kernel = std::make_unique<graph::DistanceKernel>(std::move(kernel.value()));
-  auto contacts = test::ContactMask(s->db);
+  auto contacts = graph::ContactsStage(s->db, graph::BuildParams{});
   if (contacts.ok()) s->contacts = std::move(contacts.value());
   return (cache[n] = std::move(s)).get();
 }

@@ -7,19 +7,17 @@
 #include <exception>
 #include <mutex>
 
+#include "graph/build_stages.h"
 #include "graph/distance_image.h"
 #include "graph/graph_builder.h"
 
 namespace mg::server {
 namespace {
 
-struct StageWeight {
-  const char* stage;
-  double weight;
-};
-// Rough shares of a build's wall time; the distance kernel dominates.
-constexpr StageWeight kStages[] = {{"hygiene", 0.05}, {"resample", 0.05}, {"database", 0.05},
-                                   {"contacts", 0.05}, {"transitions", 0.7}, {"graph", 0.1}};
+// Job states around BuildGraph's stages (docs/api.md): the clips are read by the
+// service's loader, not the Load stage, and saved by the registry.
+constexpr const char* kLoadingState = "loading";
+constexpr const char* kSavingState = "saving";
 
 std::string Percent(double p) {
   char buf[16];
@@ -31,8 +29,8 @@ std::string Percent(double p) {
 
 double BuildStageProgress(std::string_view stage, double fraction) {
   double before = 0;
-  for (const StageWeight& s : kStages) {
-    if (stage == s.stage) {
+  for (const graph::BuildStageInfo& s : graph::kBuildStages) {
+    if (s.weight > 0 && stage == s.name) {
       const double f = std::isfinite(fraction) ? std::clamp(fraction, 0.0, 1.0) : 0.0;
       return 0.05 + 0.9 * (before + s.weight * f);
     }
@@ -50,7 +48,7 @@ void RunBuildJob(GraphRegistry& registry, const std::shared_ptr<GraphEntry>& ent
       return;
     }
     const auto t0 = std::chrono::steady_clock::now();
-    registry.SetProgress(*entry, "loading", 0);
+    registry.SetProgress(*entry, kLoadingState, 0);
     log(label + ": loading clips");
     auto clips = loader(&entry->cancel);
     if (!clips.ok()) {
@@ -87,7 +85,7 @@ void RunBuildJob(GraphRegistry& registry, const std::shared_ptr<GraphEntry>& ent
       registry.Fail(*entry, message);
       return;
     }
-    registry.SetProgress(*entry, "saving", 0.96);
+    registry.SetProgress(*entry, kSavingState, 0.96);
     std::string png;
     if (built->image.width > 0 && built->image.height > 0) {
       auto encoded = graph::EncodeDistancePng(built->image, built->graph.get(), built->graph->database());

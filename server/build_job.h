@@ -25,8 +25,8 @@ struct LoadedClips {
 // Produces the input clips; runs on the worker thread. May poll *cancel.
 using ClipLoader = std::function<Result<LoadedClips>(const std::atomic<bool>* cancel)>;
 
-// Overall progress for a BuildGraph stage ("hygiene", "resample", "database",
-// "contacts", "transitions", "graph") at `fraction` of that stage: loading takes
+// Overall progress for a BuildGraph stage (a name of graph::kBuildStages with a
+// weight: "hygiene" .. "graph") at `fraction` of that stage: loading takes
 // [0, 0.05), BuildGraph [0.05, 0.95), saving the rest; unknown stages keep the
 // previous value (returns a negative number).
 double BuildStageProgress(std::string_view stage, double fraction);

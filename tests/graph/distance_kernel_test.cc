@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <random>
 
-#include "graph/clip_loader.h"
+#include "graph/build_stages.h"
 #include "graph/window_distance.h"
 #include "test_data.h"
 
@@ -25,14 +25,12 @@ class DistanceKernelTest : public ::testing::Test {
   static constexpr int kK = 10;
   static void SetUpTestSuite() {
     const auto dir = test::DataDir() / "cmu";
-    test::LoadOptions opt;
-    opt.drop_first_frame = true;
     // Long wandering clips (uneven terrain 38 s, jumps and turns, walking in all
     // directions) next to short straight walks and a run: far from the origin.
-    auto db = test::LoadDatabase(
-        {dir / "03_03.bvh", dir / "01_01.bvh", dir / "09_12.bvh", dir / "07_01.bvh", dir / "09_01.bvh"}, opt);
+    auto db = DatabaseFromFiles(
+        {dir / "03_03.bvh", dir / "01_01.bvh", dir / "09_12.bvh", dir / "07_01.bvh", dir / "09_01.bvh"}, BuildParams{});
     ASSERT_TRUE(db.ok()) << db.error().message;
-    db_ = new MotionDatabase(std::move(db.value()));
+    db_ = new MotionDatabase(std::move(*db.value()));
     auto cloud = BuildPoseCloud(*db_);
     ASSERT_TRUE(cloud.ok());
     cloud_ = new PoseCloud(std::move(cloud.value()));

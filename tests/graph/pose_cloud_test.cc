@@ -5,7 +5,7 @@
 #include <numeric>
 
 #include "core/kinematics.h"
-#include "graph/clip_loader.h"
+#include "graph/build_stages.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -15,11 +15,9 @@ class PoseCloudTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const auto dir = test::DataDir() / "cmu";
-    test::LoadOptions opt;
-    opt.drop_first_frame = true;
-    auto db = test::LoadDatabase({dir / "07_01.bvh", dir / "07_02.bvh"}, opt);
+    auto db = DatabaseFromFiles({dir / "07_01.bvh", dir / "07_02.bvh"}, BuildParams{});
     ASSERT_TRUE(db.ok()) << db.error().message;
-    db_ = new MotionDatabase(std::move(db.value()));
+    db_ = new MotionDatabase(std::move(*db.value()));
   }
   static void TearDownTestSuite() {
     delete db_;
@@ -65,14 +63,16 @@ TEST(PoseCloud, WeightsAreHalfBoneLengthsAtEachEnd) {
   // root -(2)- a -(0)- b -(1)- c -(3)- End Site.  b coincides with a and is dropped;
   // the bone a..c has length 1.
   std::vector<core::Joint> joints(4);
-  joints[0].name = "root";
+  // Names assigned as strings: GCC 12 -O3 reports a false -Wrestrict on char-literal
+  // assignment here.
+  joints[0].name = std::string("root");
   joints[0].channels = {core::Channel::kXposition, core::Channel::kYposition, core::Channel::kZposition};
-  joints[1].name = "a";
+  joints[1].name = std::string("a");
   joints[1].parent = 0;
   joints[1].offset = {0, 2, 0};
-  joints[2].name = "b";
+  joints[2].name = std::string("b");
   joints[2].parent = 1;
-  joints[3].name = "c";
+  joints[3].name = std::string("c");
   joints[3].parent = 2;
   joints[3].offset = {1, 0, 0};
   joints[3].end_site = Eigen::Vector3d(0, 0, 3);

@@ -11,7 +11,7 @@
 #include "core/floor_transform.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
-#include "graph/clip_loader.h"
+#include "graph/build_stages.h"
 #include "graph/distance_kernel.h"
 #include "graph/window_distance.h"
 #include "test_data.h"
@@ -38,13 +38,22 @@ std::vector<std::filesystem::path> CmuFiles(const std::vector<std::string>& name
   return out;
 }
 
-MotionDatabase* LoadOrDie(const std::vector<std::filesystem::path>& files, bool drop_first) {
-  test::LoadOptions opt;
-  opt.drop_first_frame = drop_first;
-  auto db = test::LoadDatabase(files, opt);
-  EXPECT_TRUE(db.ok()) << db.error().message;
-  return db.ok() ? new MotionDatabase(std::move(db.value())) : nullptr;
+// The Database stage on clips already at the working rate (30 fps).
+Result<MotionDatabase> DatabaseOf(std::vector<core::Motion> clips) {
+  auto db = DatabaseStage(ClipSet{std::move(clips), {}}, BuildParams{});
+  if (!db.ok()) return db.error();
+  return std::move(*db.value());
 }
+
+// The database a build makes of `files`.
+MotionDatabase* LoadOrDie(const std::vector<std::filesystem::path>& files) {
+  auto db = DatabaseFromFiles(files, BuildParams{});
+  EXPECT_TRUE(db.ok()) << db.error().message;
+  return db.ok() ? new MotionDatabase(std::move(*db.value())) : nullptr;
+}
+
+// The contacts a build uses.
+Result<ContactMask> ContactMaskOf(const MotionDatabase& db) { return ContactsStage(db, BuildParams{}); }
 
 // Canonical matrix entry (window starts, a < b) of a transition.
 std::pair<int, int> Canonical(const MotionDatabase& db, const Transition& t, int k) {
@@ -56,9 +65,9 @@ std::pair<int, int> Canonical(const MotionDatabase& db, const Transition& t, int
 class TransitionFinderTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    walks_ = LoadOrDie(CmuFiles({"07_01", "07_02", "07_03", "07_04", "07_05", "07_06", "08_01", "08_02"}), true);
+    walks_ = LoadOrDie(CmuFiles({"07_01", "07_02", "07_03", "07_04", "07_05", "07_06", "08_01", "08_02"}));
     std::vector<std::filesystem::path> daz = test::BvhFiles("cmu_daz");
-    daz_ = LoadOrDie(daz, false);
+    daz_ = LoadOrDie(daz);
   }
   static void TearDownTestSuite() {
     delete walks_;
@@ -75,7 +84,7 @@ TEST_F(TransitionFinderTest, AClipAndItsMovedCopyGiveTheObviousTransitions) {
   const core::FloorTransform move{2.2, -80.0, 40.0};
   std::vector<core::Motion> clips = {walks_->clips[0], MoveOnFloor(walks_->clips[0], move)};
   clips[1].set_name("copy");
-  auto db = test::MakeDatabase(std::move(clips));
+  auto db = DatabaseOf(std::move(clips));
   ASSERT_TRUE(db.ok());
   TransitionFinderParams p;
   p.window_frames = kK;
@@ -213,7 +222,7 @@ TEST_F(TransitionFinderTest, AutoThresholdGivesSensibleCountsOnTwoSkeletons) {
   for (MotionDatabase* db : {walks_, daz_}) {
     TransitionFinderParams p;
     p.window_frames = kK;
-    auto contacts = test::ContactMask(*db);
+    auto contacts = ContactMaskOf(*db);
     ASSERT_TRUE(contacts.ok()) << contacts.error().message;
     p.contact_mask = contacts.value();
     auto r = FindTransitions(*db, p);
@@ -273,7 +282,7 @@ TEST_F(TransitionFinderTest, ContactRuleComparesBothEndsOfTheBlend) {
   EXPECT_EQ(off->candidates.size(), none->candidates.size());
   // Real contacts: every kept transition agrees at both ends.
   p.require_contact_match = true;
-  auto mask = test::ContactMask(*walks_);
+  auto mask = ContactMaskOf(*walks_);
   ASSERT_TRUE(mask.ok());
   p.contact_mask = mask.value();
   auto real = FindTransitions(*walks_, p);
@@ -378,9 +387,9 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
   for (int i = 1; i <= 12; ++i) names.push_back((i < 10 ? "07_0" : "07_") + std::to_string(i));
   for (int i = 1; i <= 11; ++i) names.push_back((i < 10 ? "09_0" : "09_") + std::to_string(i));
   for (int i = 1; i <= 11; ++i) names.push_back((i < 10 ? "08_0" : "08_") + std::to_string(i));
-  std::unique_ptr<MotionDatabase> db(LoadOrDie(CmuFiles(names), true));
+  std::unique_ptr<MotionDatabase> db(LoadOrDie(CmuFiles(names)));
   ASSERT_TRUE(db);
-  auto mask = test::ContactMask(*db);
+  auto mask = ContactMaskOf(*db);
   ASSERT_TRUE(mask.ok());
   TransitionFinderParams p;
   p.window_frames = kK;
@@ -437,10 +446,10 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
   const auto dir = test::DataDir() / "cmu";
-  std::unique_ptr<MotionDatabase> base(LoadOrDie({dir / "07_01.bvh"}, true));
+  std::unique_ptr<MotionDatabase> base(LoadOrDie({dir / "07_01.bvh"}));
   ASSERT_TRUE(base);
   std::vector<core::Motion> clips = {base->clips[0], MoveOnFloor(base->clips[0], {-1.3, 55.0, 210.0})};
-  auto db = test::MakeDatabase(std::move(clips));
+  auto db = DatabaseOf(std::move(clips));
   ASSERT_TRUE(db.ok());
   auto cloud = BuildPoseCloud(*db);
   ASSERT_TRUE(cloud.ok());

@@ -6,11 +6,18 @@
 #include <random>
 
 #include "core/rotation.h"
-#include "graph/clip_loader.h"
+#include "graph/build_stages.h"
 #include "test_data.h"
 
 namespace mg::graph {
 namespace {
+
+// The Database stage on clips already at the working rate (30 fps).
+Result<MotionDatabase> DatabaseOf(std::vector<core::Motion> clips) {
+  auto db = DatabaseStage(ClipSet{std::move(clips), {}}, BuildParams{});
+  if (!db.ok()) return db.error();
+  return std::move(*db.value());
+}
 
 // Moves a clip rigidly on the floor by editing its root (joint 0, which carries the
 // position channels in cmu/) translation and rotation directly.
@@ -31,17 +38,16 @@ class WindowDistanceTest : public ::testing::Test {
   static constexpr int kK = 10;
   static void SetUpTestSuite() {
     const auto dir = test::DataDir() / "cmu";
-    test::LoadOptions opt;
-    opt.drop_first_frame = true;
-    std::vector<core::Motion> clips;
-    ASSERT_TRUE(test::LoadWorkingClips(dir / "07_01.bvh", opt, &clips).ok());
-    ASSERT_TRUE(test::LoadWorkingClips(dir / "09_12.bvh", opt, &clips).ok());  // walks forward, back, sideways
-    ASSERT_GE(clips.size(), 2u);
-    clips.resize(2);
+    // 09_12 walks forward, back, sideways.
+    auto loaded = DatabaseFromFiles({dir / "07_01.bvh", dir / "09_12.bvh"}, BuildParams{});
+    ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+    const MotionDatabase& both = *loaded.value();
+    ASSERT_GE(both.FindClip("09_12"), 1);
+    std::vector<core::Motion> clips = {both.clips[0], both.clips[both.FindClip("09_12")]};
     // Clip 2: a copy of clip 0 moved on the floor (quadrant 3 angle, far away).
     clips.push_back(MoveOnFloor(clips[0], moved_));
     clips.back().set_name("moved");
-    auto db = test::MakeDatabase(std::move(clips));
+    auto db = DatabaseOf(std::move(clips));
     ASSERT_TRUE(db.ok()) << db.error().message;
     db_ = new MotionDatabase(std::move(db.value()));
     auto cloud = BuildPoseCloud(*db_);
@@ -107,7 +113,7 @@ TEST_F(WindowDistanceTest, AllFourQuadrantsOfTheAngle) {
   // rotation whichever quadrant it lies in (atan would fold two of them).
   for (double theta : {0.3, 1.9, -1.9, -0.3, 3.1, -3.1}) {
     std::vector<core::Motion> clips = {db_->clips[1], MoveOnFloor(db_->clips[1], {theta, 5.0, -3.0})};
-    auto db = test::MakeDatabase(std::move(clips));
+    auto db = DatabaseOf(std::move(clips));
     ASSERT_TRUE(db.ok());
     auto cloud = BuildPoseCloud(*db);
     ASSERT_TRUE(cloud.ok());

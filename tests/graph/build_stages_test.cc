@@ -1,0 +1,212 @@
+// The build's stages called one by one: each does its own job on a typed input, and
+// composed by hand they give exactly what BuildGraph gives.
+#include "graph/build_stages.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/locomotion_generator.h"
+#include "graph/graph_builder.h"
+#include "test_data.h"
+
+namespace mg::graph {
+namespace {
+
+// Everything but the wall times.
+void ExpectSameReport(const BuildReport& a, const BuildReport& b) {
+  EXPECT_EQ(a.clips_in, b.clips_in);
+  EXPECT_EQ(a.source_frames_in, b.source_frames_in);
+  EXPECT_EQ(a.hygiene_findings, b.hygiene_findings);
+  EXPECT_EQ(a.rejected_clips, b.rejected_clips);
+  EXPECT_EQ(a.notes, b.notes);
+  EXPECT_EQ(a.pieces, b.pieces);
+  EXPECT_EQ(a.frames_in, b.frames_in);
+  EXPECT_EQ(a.window_frames, b.window_frames);
+  EXPECT_EQ(a.body_length, b.body_length);
+  EXPECT_EQ(a.pairs_evaluated, b.pairs_evaluated);
+  EXPECT_EQ(a.threshold, b.threshold);
+  EXPECT_EQ(a.threshold_mode, b.threshold_mode);
+  EXPECT_EQ(a.local_minima, b.local_minima);
+  EXPECT_EQ(a.dropped_by_contacts, b.dropped_by_contacts);
+  EXPECT_EQ(a.candidate_transitions, b.candidate_transitions);
+  EXPECT_EQ(a.transitions, b.transitions);
+  EXPECT_EQ(a.nodes, b.nodes);
+  EXPECT_EQ(a.edges, b.edges);
+  EXPECT_EQ(a.frames_kept, b.frames_kept);
+  EXPECT_EQ(a.scc_share, b.scc_share);
+}
+
+TEST(BuildStagesTest, StagesComposedByHandEqualBuildGraph) {
+  const BuildParams params;
+  BuildReport rep;
+  auto pieces = CleanStage(ClipSet{core::GenerateLocomotionSet(), {}}, params, &rep);
+  ASSERT_TRUE(pieces.ok()) << pieces.error().message;
+  auto resampled = ResampleStage(std::move(pieces).value(), params, &rep);
+  ASSERT_TRUE(resampled.ok()) << resampled.error().message;
+  auto db = DatabaseStage(std::move(resampled).value(), params, &rep);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  const std::shared_ptr<const MotionDatabase> database = db.value();
+  auto contacts = ContactsStage(*database, params, &rep);
+  ASSERT_TRUE(contacts.ok()) << contacts.error().message;
+  EXPECT_EQ(static_cast<int>(contacts->size()), database->num_frames());
+  auto found = TransitionsStage(database, contacts.value(), params, &rep);
+  ASSERT_TRUE(found.ok()) << found.error().message;
+  auto graph = GraphStage(database, found->candidates, params, &rep);
+  ASSERT_TRUE(graph.ok()) << graph.error().message;
+
+  auto built = BuildGraph(core::GenerateLocomotionSet(), {}, params);
+  ASSERT_TRUE(built.ok()) << built.error().message;
+  ExpectSameReport(rep, built->report);
+  const auto& a = graph.value()->transitions();
+  const auto& b = built->graph->transitions();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].from_clip, b[i].from_clip);
+    EXPECT_EQ(a[i].from_frame, b[i].from_frame);
+    EXPECT_EQ(a[i].to_frame, b[i].to_frame);
+    EXPECT_EQ(a[i].cost, b[i].cost);
+  }
+  // A stage called without a report sink does the same work.
+  auto quiet = TransitionsStage(database, contacts.value(), params);
+  ASSERT_TRUE(quiet.ok());
+  EXPECT_EQ(quiet->candidates.size(), found->candidates.size());
+}
+
+TEST(BuildStagesTest, ReportedStagesFollowTheStageList) {
+  std::vector<std::string> seen;
+  auto built = BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{}, [&](std::string_view s, double) {
+    if (seen.empty() || seen.back() != s) seen.emplace_back(s);
+  });
+  ASSERT_TRUE(built.ok()) << built.error().message;
+  std::vector<std::string> expected, timed;
+  for (const BuildStageInfo& s : kBuildStages)
+    if (s.stage != BuildStage::kLoad && s.stage != BuildStage::kSave) expected.emplace_back(s.name);
+  for (const StageTime& t : built->report.stages) timed.push_back(t.stage);
+  EXPECT_EQ(seen, expected);
+  EXPECT_EQ(timed, expected);
+  double weights = 0;
+  for (const BuildStageInfo& s : kBuildStages) weights += s.weight;
+  EXPECT_NEAR(weights, 1.0, 1e-12);
+  EXPECT_STREQ(BuildStageName(BuildStage::kClean), "hygiene");
+}
+
+TEST(BuildStagesTest, CleanSplitsAClipAtZeroFramesAndNamesThePieces) {
+  core::Motion m = core::GenerateLocomotionSet()[0];
+  m.set_name("walk");
+  const int mid = m.num_frames() / 2;
+  for (int f = mid; f < mid + 3; ++f) {
+    for (int j = 0; j < m.num_joints(); ++j) m.rotation(f, j).setIdentity();
+    for (int s = 0; s < m.num_slots(); ++s) m.translation(f, s).setZero();
+  }
+  BuildReport rep;
+  auto pieces = CleanStage(ClipSet{{m}, {}}, BuildParams{}, &rep);
+  ASSERT_TRUE(pieces.ok()) << pieces.error().message;
+  ASSERT_EQ(pieces->clips.size(), 2u);
+  EXPECT_EQ(pieces->sources[0].name, "walk");
+  EXPECT_EQ(pieces->sources[1].name, "walk#2");
+  EXPECT_GT(pieces->sources[1].source_first_frame, mid);
+  EXPECT_EQ(rep.clips_in, 1);
+  EXPECT_EQ(rep.hygiene_clips_flagged, 1);
+  EXPECT_GE(rep.hygiene_frames_dropped, 3);
+  // Off: the clip is used as read.
+  BuildParams raw;
+  raw.trim_hygiene = false;
+  auto whole = CleanStage(ClipSet{{m}, {}}, raw);
+  ASSERT_TRUE(whole.ok());
+  ASSERT_EQ(whole->clips.size(), 1u);
+  EXPECT_EQ(whole->clips[0].num_frames(), m.num_frames());
+  // No clips, or a source count that does not match.
+  EXPECT_EQ(CleanStage({}, BuildParams{}).error().code, ErrorCode::kInvalidArgument);
+  auto mismatch = CleanStage(ClipSet{{m, m}, {ClipSource{}}}, BuildParams{});
+  ASSERT_FALSE(mismatch.ok());
+  EXPECT_NE(mismatch.error().message.find("expected one source per clip (2), got 1"), std::string::npos);
+}
+
+TEST(BuildStagesTest, ResampleReachesTheWorkingRateAndRejectsShortPieces) {
+  core::LocomotionOptions opt;
+  opt.fps = 60;
+  core::Motion fast = core::GenerateLocomotionSet(opt)[0];
+  core::Motion tiny = fast.Slice(0, 30);  // 0.5 s: 15 frames at 30 fps, fewer than 2 k + 1 = 21
+  ClipSet in{{fast, tiny}, std::vector<ClipSource>(2)};
+  in.sources[0].name = "fast";
+  in.sources[1].name = "tiny";
+  BuildReport rep;
+  auto out = ResampleStage(std::move(in), BuildParams{}, &rep);
+  ASSERT_TRUE(out.ok()) << out.error().message;
+  ASSERT_EQ(out->clips.size(), 1u);
+  EXPECT_NEAR(out->clips[0].fps(), 30.0, 1e-9);
+  EXPECT_NEAR(out->clips[0].num_frames(), fast.num_frames() / 2, 1);
+  EXPECT_EQ(out->clips[0].name(), "fast");
+  ASSERT_EQ(rep.rejected_clips.size(), 1u);
+  EXPECT_EQ(rep.rejected_clips[0].rfind("tiny: ", 0), 0u) << rep.rejected_clips[0];
+}
+
+TEST(BuildStagesTest, DatabaseKeepsTheSkeletonWithTheMostFrames) {
+  std::vector<core::Motion> walks = core::GenerateLocomotionSet();
+  // Another structure: the same clip with its root joint renamed.
+  std::vector<core::Joint> joints = walks[0].skeleton().joints();
+  joints[0].name = "other_root";
+  auto sk = core::Skeleton::Create(std::move(joints));
+  ASSERT_TRUE(sk.ok());
+  core::Motion other(std::make_shared<const core::Skeleton>(std::move(sk).value()), walks[0].frame_time(),
+                     walks[0].num_frames());
+  for (int f = 0; f < other.num_frames(); ++f) {
+    for (int j = 0; j < other.num_joints(); ++j) other.rotation(f, j) = walks[0].rotation(f, j);
+    for (int s = 0; s < other.num_slots(); ++s) other.translation(f, s) = walks[0].translation(f, s);
+  }
+  other.set_name("renamed");
+  std::vector<core::Motion> clips = {other, walks[0], walks[1]};
+  BuildReport rep;
+  auto db = DatabaseStage(ClipSet{std::move(clips), {}}, BuildParams{}, &rep);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  EXPECT_EQ(db.value()->num_clips(), 2);
+  EXPECT_EQ(db.value()->sources[0].name, walks[0].name());
+  ASSERT_EQ(rep.rejected_clips.size(), 1u);
+  EXPECT_NE(rep.rejected_clips[0].find("renamed: a different skeleton"), std::string::npos) << rep.rejected_clips[0];
+  EXPECT_EQ(rep.pieces, 2);
+  EXPECT_EQ(rep.frames_in, db.value()->num_frames());
+  auto none = DatabaseStage({}, BuildParams{});
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.error().message.find("no usable clip"), std::string::npos);
+}
+
+TEST(BuildStagesTest, ContactsOffGivesNoMaskAndCancelledStagesSaySo) {
+  auto db = DatabaseFromClips(ClipSet{core::GenerateLocomotionSet(), {}}, BuildParams{});
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  BuildParams off;
+  off.contacts = false;
+  auto none = ContactsStage(*db.value(), off);
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->empty());
+  std::atomic<bool> cancel{true};
+  StageContext ctx;
+  ctx.cancel = &cancel;
+  auto cancelled = ContactsStage(*db.value(), BuildParams{}, nullptr, ctx);
+  ASSERT_FALSE(cancelled.ok());
+  EXPECT_EQ(cancelled.error().code, ErrorCode::kCancelled);
+  auto clean = CleanStage(ClipSet{core::GenerateLocomotionSet(), {}}, BuildParams{}, nullptr, ctx);
+  ASSERT_FALSE(clean.ok());
+  EXPECT_EQ(clean.error().code, ErrorCode::kCancelled);
+}
+
+TEST(BuildStagesTest, LoadFindsTheClipsABuildReads) {
+  const auto files = test::BvhFiles("cmu_max");
+  if (files.empty()) GTEST_SKIP() << "cmu_max/ not found under " << test::DataDir();
+  auto loaded = LoadStage({test::DataDir() / "cmu_max"});
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_EQ(loaded->clips.size(), files.size());
+  ASSERT_EQ(loaded->sources.size(), files.size());
+  for (const ClipSource& s : loaded->sources) EXPECT_NE(s.source_checksum, 0u);
+  auto db = DatabaseFromFiles({test::DataDir() / "cmu_max"}, BuildParams{});
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  auto built = BuildGraphFromFiles({test::DataDir() / "cmu_max"}, BuildParams{});
+  ASSERT_TRUE(built.ok()) << built.error().message;
+  EXPECT_EQ(db.value()->num_frames(), built->graph->database().num_frames());
+  EXPECT_EQ(db.value()->num_clips(), built->graph->database().num_clips());
+}
+
+}  // namespace
+}  // namespace mg::graph
