@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace mg::cli {
@@ -26,13 +27,16 @@ void AddBuildCommand(CLI::App& app);     // mograph build [--bvh DIR_OR_FILES...
 void AddSynthCommand(CLI::App& app);     // mograph synth --graph GRAPH --path PATH.json --out OUT.bvh [--report R.json] ...
 void AddBatchCommand(CLI::App& app);     // mograph batch --graph GRAPH --jobs JOBS.jsonl --out DIR [--shard I/N] ...
 
-// `mograph info FILE` dispatches on FILE's extension (lower-cased, with its dot,
-// e.g. ".mgg"). ".bvh" is built in; other formats register a handler from their
-// Add*Command function (so before parsing). The handler prints the description
-// (as one JSON object when json is true) and returns the exit status; it may also
-// call Fail(). Registering an extension again replaces its handler.
+// `mograph info FILE` decides what FILE is from its content, never its name: BVH text
+// (built in: the first word is HIERARCHY) or a format registered here, recognised by
+// `looks_like` from the file's first bytes (at most kInfoSniffBytes; e.g. the graph
+// file's magic). Formats register from their Add*Command function (so before parsing).
+// The handler prints the description (as one JSON object when json is true) and returns
+// the exit status; it may also call Fail(). Registering a name again replaces it.
+constexpr size_t kInfoSniffBytes = 64;
 using InfoHandler = std::function<int(const std::string& path, bool json)>;
-void RegisterInfoHandler(std::string extension, InfoHandler handler);
-std::vector<std::string> InfoExtensions();  // registered extensions, sorted (".bvh" not included)
+using InfoSniffer = std::function<bool(std::string_view first_bytes)>;
+void RegisterInfoHandler(std::string format_name, InfoSniffer looks_like, InfoHandler handler);
+std::vector<std::string> InfoFormats();  // registered format names, sorted ("BVH" not included)
 
 }  // namespace mg::cli

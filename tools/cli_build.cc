@@ -268,8 +268,7 @@ void AddBuildCommand(CLI::App& app) {
     BuildMain(*a);
     SetExitCode(0);
   });
-  RegisterInfoHandler(".graph", GraphInfo);
-  RegisterInfoHandler(".mgg", GraphInfo);
+  RegisterInfoHandler("mograph graph", graph::LooksLikeGraphFile, GraphInfo);
 }
 
 }  // namespace mg::cli

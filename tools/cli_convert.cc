@@ -22,7 +22,7 @@ struct ConvertArgs {
   std::string relayout;  // "" = keep the layout
   uint64_t seed = 1;
   int precision = 0;     // 0 = 6, or 8 with --relayout
-  bool keep_offsets = false;
+  std::string offsets;   // "zero" | "keep"; "" = keep with --relayout, else zero
 };
 
 std::string Range(const core::FrameRange& r) { return Printf("frames %d-%d", r.begin, r.end - 1); }
@@ -57,7 +57,7 @@ void ConvertMain(const ConvertArgs& a) {
   }
   core::BvhWriteOptions write;
   write.precision = a.precision > 0 ? a.precision : a.relayout.empty() ? 6 : 8;
-  write.keep_position_offsets = a.keep_offsets || !a.relayout.empty();
+  write.keep_position_offsets = a.offsets.empty() ? !a.relayout.empty() : a.offsets == "keep";
   if (a.relayout.empty()) {
     Check(core::WriteBvhFile(m, a.out, write));
   } else {
@@ -109,10 +109,12 @@ void AddConvertCommand(CLI::App& app) {
   cmd->add_option("--precision", a->precision,
                   "Significant digits of the written numbers (default 6, or 8 with --relayout)")
       ->check(CLI::Range(1, 17));
-  cmd->add_flag("--keep-offsets", a->keep_offsets,
-                "Write each joint's OFFSET as it is also on axes with a position channel (default: 0 there, which "
-                "three.js, Blender and mograph all read alike; implied by --relayout, whose layouts define their "
-                "OFFSETs)");
+  cmd->add_option("--offsets", a->offsets,
+                  "OFFSET written on axes that have a position channel: zero (what three.js, Blender and mograph all "
+                  "read alike; three.js adds OFFSET to position channels) or keep (each joint's own OFFSET, e.g. the "
+                  "first frame's position for all-channels). Default: keep with --relayout, whose layouts define "
+                  "their OFFSETs, else zero")
+      ->check(CLI::IsMember({"zero", "keep"}));
   cmd->callback([a] {
     ConvertMain(*a);
     SetExitCode(0);

@@ -1,13 +1,16 @@
-// mograph info FILE [--json]: what a file holds. BVH is built in; other formats
-// (graph files...) plug in through RegisterInfoHandler (tools/cli.h).
+// mograph info FILE [--json]: what a file holds, decided from its content (not its
+// name). BVH is built in; other formats (graph files...) plug in through
+// RegisterInfoHandler (tools/cli.h).
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <numbers>
+#include <string_view>
 
 #include "core/bvh_reader.h"
 #include "core/foot_contact.h"
@@ -22,14 +25,39 @@ namespace {
 using nlohmann::json;
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
-std::map<std::string, InfoHandler>& Handlers() {
-  static std::map<std::string, InfoHandler> handlers;
-  return handlers;
+struct InfoFormat {
+  InfoSniffer looks_like;
+  InfoHandler handler;
+};
+
+std::map<std::string, InfoFormat>& Formats() {
+  static std::map<std::string, InfoFormat> formats;
+  return formats;
 }
 
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
+// BVH text starts with the keyword HIERARCHY (any case; after blanks, blank lines or a
+// UTF-8 byte order mark).
+bool LooksLikeBvh(std::string_view head) {
+  if (head.starts_with("\xEF\xBB\xBF")) head.remove_prefix(3);
+  while (!head.empty() && std::isspace(static_cast<unsigned char>(head.front()))) head.remove_prefix(1);
+  constexpr std::string_view kKeyword = "HIERARCHY";
+  if (head.size() < kKeyword.size()) return false;
+  for (size_t i = 0; i < kKeyword.size(); ++i)
+    if (std::toupper(static_cast<unsigned char>(head[i])) != kKeyword[i]) return false;
+  return head.size() == kKeyword.size() || std::isspace(static_cast<unsigned char>(head[kKeyword.size()]));
+}
+
+// The first bytes of the file, for the error message: printable ASCII kept, others as \xNN.
+std::string Shown(std::string_view head) {
+  std::string out;
+  for (unsigned char c : head.substr(0, 16)) {
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      out += Printf("\\x%02x", c);
+    }
+  }
+  return out;
 }
 
 // Everything `info` says about a BVH clip, as JSON; the text form is printed from it.
@@ -153,8 +181,16 @@ void PrintBvhText(const json& d) {
 }
 
 int InfoMain(const std::string& path, bool as_json) {
-  const std::string ext = Lower(std::filesystem::path(path).extension().string());
-  if (ext == ".bvh") {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) Fail("info: " + path + ": no such file");
+  if (std::filesystem::is_directory(path, ec)) Fail("info: " + path + ": is a directory, expected a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) Fail("info: " + path + ": cannot open the file for reading");
+  std::string head(kInfoSniffBytes, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  if (head.empty()) Fail("info: " + path + ": empty file, expected BVH text or a mograph graph file");
+  if (LooksLikeBvh(head)) {
     const json d = DescribeBvh(path);
     if (as_json) {
       PrintJson(d);
@@ -163,22 +199,22 @@ int InfoMain(const std::string& path, bool as_json) {
     }
     return 0;
   }
-  auto it = Handlers().find(ext);
-  if (it != Handlers().end()) return it->second(path, as_json);
-  std::string known = ".bvh";
-  for (const std::string& e : InfoExtensions()) known += ", " + e;
-  Fail("info: " + path + ": unknown file type '" + ext + "', expected one of: " + known);
+  for (const auto& [name, format] : Formats())
+    if (format.looks_like(head)) return format.handler(path, as_json);
+  std::string known = "BVH text (starting with HIERARCHY)";
+  for (const std::string& name : InfoFormats()) known += ", " + name;
+  Fail("info: " + path + ": unknown content (starts with \"" + Shown(head) + "\"), expected one of: " + known);
 }
 
 }  // namespace
 
-void RegisterInfoHandler(std::string extension, InfoHandler handler) {
-  Handlers()[Lower(std::move(extension))] = std::move(handler);
+void RegisterInfoHandler(std::string format_name, InfoSniffer looks_like, InfoHandler handler) {
+  Formats()[std::move(format_name)] = {std::move(looks_like), std::move(handler)};
 }
 
-std::vector<std::string> InfoExtensions() {
+std::vector<std::string> InfoFormats() {
   std::vector<std::string> out;
-  for (const auto& [ext, handler] : Handlers()) out.push_back(ext);
+  for (const auto& [name, format] : Formats()) out.push_back(name);
   return out;
 }
 
@@ -186,7 +222,8 @@ void AddInfoCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("info", "Describe a file: a BVH clip (skeleton, frames, travel, feet, hygiene)");
   auto path = std::make_shared<std::string>();
   auto as_json = std::make_shared<bool>(false);
-  cmd->add_option("FILE", *path, "The file to describe (.bvh, or a registered format)")->required();
+  cmd->add_option("FILE", *path, "The file to describe: BVH text or a mograph graph file (told apart by content)")
+      ->required();
   cmd->add_flag("--json", *as_json, "Print one JSON object instead of text");
   cmd->callback([path, as_json] { SetExitCode(InfoMain(*path, *as_json)); });
 }

@@ -2,12 +2,17 @@
 // BVH files hold?
 //
 // For each case (a clip written by our writer: `mograph generate`, `mograph convert` of
-// real clips in three conventions, a synthesized walk, two synthetic channel layouts) the
+// real clips in three conventions, a synthesized walk, two synthetic channel layouts, and
+// the layouts of `mograph convert --relayout` of a real clip, each kind and all combined) the
 // test writes the BVH file, runs the external loader on it (tests/interop/blender_import.py
 // under `blender -b`, tests/interop/threejs_load.mjs under node) and compares, at every
 // frame, the world position of every joint (and of every End Site the tool exposes) with
 // our own forward kinematics (core/kinematics.h) of the same file as our reader reads it.
-// Also: same number of frames, same frame time.
+// Also: same number of frames, same frame time. Relayout cases are compared with the
+// original clip too (through the relayout's joint map and world change). three.js adds
+// OFFSET to position channels: on files with non-zero OFFSETs there (all-channels with
+// --offsets keep) it is checked against that reading of the file, and shown to differ from
+// ours (docs/interop.md, "The OFFSET convention").
 //
 // Axis and unit mapping:
 // - three.js keeps the file's axes and units: compared as is.
@@ -30,12 +35,14 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -46,6 +53,7 @@
 #include "core/bvh_writer.h"
 #include "core/kinematics.h"
 #include "core/locomotion_generator.h"
+#include "core/relayout.h"
 #include "core/rotation.h"
 #include "graph/graph_builder.h"
 #include "graph/synthesis.h"
@@ -173,14 +181,22 @@ Tool Three() {
 // ---------------------------------------------------------------------------------------
 // The cases: each writes one BVH file with our writer and returns its path.
 
+// A relayouted file's promise: its world positions are those of `original` (our reading of
+// the file it was made from), through result's joint map and world change.
+struct Identity {
+  core::Motion original;
+  core::RelayoutResult result;
+};
+
 struct Prepared {
   fs::path bvh;
   std::string skip;   // non-empty: the case cannot run here (data missing)
   std::string error;  // non-empty: preparing failed (a test failure)
   std::string note;   // how the file was made, when that varies
+  std::shared_ptr<const Identity> identity;  // set for `mograph convert --relayout` cases
 };
 
-Prepared Fail(std::string e) { return {{}, "", std::move(e), ""}; }
+Prepared Fail(std::string e) { return {{}, "", std::move(e), "", nullptr}; }
 
 // The `mograph` executable: $MOGRAPH_EXE, default the one built with this test.
 std::string MographExe() {
@@ -191,13 +207,13 @@ std::string MographExe() {
 Prepared MographCli(const std::string& args, const fs::path& out_bvh, const std::string& name) {
   const std::string err = Run(Quote(MographExe()) + " " + args, OutDir() / (name + ".mograph.log"));
   if (!err.empty()) return Fail(err);
-  return {out_bvh, "", "", ""};
+  return {out_bvh, "", "", "", nullptr};
 }
 
 // `mograph convert` of a real clip (source file never copied; only our output is kept).
 Prepared ConvertReal(const std::string& name, const std::string& sub, const std::string& file, const std::string& opts) {
   const fs::path in = DataDir() / sub / file;
-  if (!fs::exists(in)) return {{}, "no data: " + in.string() + " (set MOGRAPH_DATA)", "", ""};
+  if (!fs::exists(in)) return {{}, "no data: " + in.string() + " (set MOGRAPH_DATA)", "", "", nullptr};
   const fs::path out = OutDir() / (name + ".bvh");
   return MographCli("convert " + Quote(in) + " " + Quote(out) + " " + opts, out, name);
 }
@@ -250,7 +266,7 @@ Prepared SynthesizedWalk(const std::string& name) {
   if (!res.ok()) return Fail("synthesize: " + res.error().message);
   const Status st = core::WriteBvhFile(res->motion, out);
   if (!st.ok()) return Fail(st.error().message);
-  return {out, "", "", "graph::Synthesize + WriteBvhFile (this mograph has no synth command)"};
+  return {out, "", "", "graph::Synthesize + WriteBvhFile (this mograph has no synth command)", nullptr};
 }
 
 // Synthetic skeletons with the channel layouts real files use but the CMU sets do not:
@@ -345,7 +361,32 @@ Prepared SyntheticLayout(const std::string& name, bool partial) {
   const fs::path out = OutDir() / (name + ".bvh");
   const Status st = core::WriteBvhFile(m, out);
   if (!st.ok()) return Fail(st.error().message);
-  return {out, "", "", ""};
+  return {out, "", "", "", nullptr};
+}
+
+// The layouts of issue 10, made by `mograph convert --relayout SPEC` from a real clip
+// (cmu/06_10, trimmed, 30 fps: first `mograph convert --trim --fps 30`, then the relayout
+// of that file, so that the original is a file our reader reads). `offsets` is convert's
+// --offsets: keep (the layout's own OFFSETs: all-channels writes the first frame's
+// positions there) or zero (what every loader reads alike). The same relayout is made
+// in-process (same seed) for the joint map and the world change.
+Prepared RelayoutCase(const std::string& name, const std::string& spec, const std::string& offsets) {
+  Prepared base = ConvertReal(name + ".base", "cmu", "06_10.bvh", "--trim --fps 30");
+  if (!base.skip.empty() || !base.error.empty()) return base;
+  const fs::path out = OutDir() / (name + ".bvh");
+  Prepared p = MographCli("convert " + Quote(base.bvh) + " " + Quote(out) + " --relayout " + Quote(spec) +
+                              " --offsets " + offsets,
+                          out, name);
+  if (!p.error.empty()) return p;
+  auto original = core::ReadBvhFile(base.bvh);
+  if (!original.ok()) return Fail(original.error().message);
+  auto steps = core::ParseRelayoutSpec(spec);
+  if (!steps.ok()) return Fail(steps.error().message);
+  auto r = core::Relayout(*original, *steps);
+  if (!r.ok()) return Fail(r.error().message);
+  p.identity = std::make_shared<const Identity>(Identity{std::move(original).value(), std::move(r).value()});
+  p.note = "mograph convert --relayout " + spec + " --offsets " + offsets;
+  return p;
 }
 
 struct Case {
@@ -375,7 +416,24 @@ const std::vector<Case>& Cases() {
       {"layout_partial", [] { return SyntheticLayout("layout_partial", true); }, {"three"},
        "synthetic: 1 and 2 rotation channels, position channels on some axes"},
   };
-  return cases;
+  static const std::vector<Case> all = [] {
+    std::vector<Case> out = cases;
+    const std::string every = "static-root,all-channels,bone-x,z-up,scale=2.54,orders=random,rename";
+    for (const std::string& spec : {std::string("static-root"), std::string("all-channels"), std::string("bone-x"),
+                                    std::string("z-up"), std::string("scale=2.54"), std::string("orders=random"),
+                                    std::string("rename"), every}) {
+      std::string name = "relayout_" + (spec == every ? std::string("all") : spec);
+      for (char& c : name)
+        if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+      out.push_back({name, [name, spec] { return RelayoutCase(name, spec, "keep"); }, {"blender", "three"},
+                     "relayout of cmu/06_10 (trimmed, 30 fps): " + spec});
+    }
+    // The combined layout as our writer writes it by default (OFFSET 0 on position axes).
+    out.push_back({"relayout_all_zero_offsets", [every] { return RelayoutCase("relayout_all_zero_offsets", every, "zero"); },
+                   {"blender", "three"}, "relayout of cmu/06_10 (trimmed, 30 fps): all kinds, OFFSET 0 on position axes"});
+    return out;
+  }();
+  return all;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -534,9 +592,40 @@ struct Comparison {
   double frame_time = 0, our_frame_time = 0, body = 1;
   double joint_max = 0, end_max = 0;  // file units
   std::string worst_joint;
+  // The file has a non-zero OFFSET on an axis with a position channel: three.js then
+  // reads channel + OFFSET there (docs/interop.md), not our FK.
+  bool offsets_on_position_axes = false;
+  // three.js only: against the three.js reading of the file (our FK with OFFSET added to
+  // every position channel), which is ours when offsets_on_position_axes is false.
+  double three_model_max = 0;
+  // Relayout cases: against the original clip's world positions (through the relayout's
+  // joint map and world change), joints and End Sites; -1 when not applicable.
+  double identity_max = -1;
 };
 
-Result<Comparison> Compare(const Tool& tool, const fs::path& bvh, const std::string& label) {
+// Our reader's motion as three.js's BVHLoader reads it: a joint's translation is its
+// position channels plus OFFSET on those axes (OFFSET alone on the others).
+core::Motion ThreeJsReading(const core::Motion& m) {
+  core::Motion out = m;
+  const core::Skeleton& sk = m.skeleton();
+  for (int s = 0; s < m.num_slots(); ++s) {
+    const core::Joint& jt = sk.joint(sk.translated_joints()[s]);
+    for (int f = 0; f < m.num_frames(); ++f)
+      for (Channel c : jt.channels)
+        if (!core::IsRotation(c)) out.translation(f, s)[core::ChannelAxis(c)] += jt.offset[core::ChannelAxis(c)];
+  }
+  return out;
+}
+
+bool HasOffsetsOnPositionAxes(const core::Skeleton& sk) {
+  for (const core::Joint& jt : sk.joints())
+    for (Channel c : jt.channels)
+      if (!core::IsRotation(c) && jt.offset[core::ChannelAxis(c)] != 0) return true;
+  return false;
+}
+
+Result<Comparison> Compare(const Tool& tool, const fs::path& bvh, const std::string& label,
+                           const Identity* identity = nullptr) {
   auto read = core::ReadBvhFile(bvh);
   if (!read.ok()) return read.error();
   const core::Motion& m = read.value();
@@ -556,9 +645,45 @@ Result<Comparison> Compare(const Tool& tool, const fs::path& bvh, const std::str
   c.our_frames = m.num_frames();
   c.frame_time = r.frame_time;
   c.our_frame_time = m.frame_time();
-  c.body = sk.CharacteristicLength();
+  c.body = core::MaxFrameExtent(m);
+  c.offsets_on_position_axes = HasOffsetsOnPositionAxes(sk);
+  const core::Motion three = ThreeJsReading(m);
+  // identity: joint k of the file -> the relayout's joint of that name -> its source.
+  std::vector<int> source(sk.num_joints(), -1);
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  if (identity) {
+    c.identity_max = 0;
+    A = identity->result.world_scale * identity->result.world_rotation;
+    const core::Skeleton& rs = identity->result.motion.skeleton();
+    for (int k = 0; k < sk.num_joints(); ++k) {
+      const int j = rs.Find(sk.joint(k).name);
+      if (j < 0) return MakeError(ErrorCode::kNotFound, "relayout has no joint '" + sk.joint(k).name + "'");
+      source[k] = identity->result.source_joint[j];
+    }
+    if (identity->original.num_frames() != m.num_frames())
+      return MakeError(ErrorCode::kInternal, "relayout changed the frame count");
+  }
   for (int f = 0; f < std::min(r.frames, m.num_frames()); ++f) {
     const core::GlobalPose pose = core::ForwardKinematics(m, f);
+    if (tool.name == "three") {
+      const core::GlobalPose tp = core::ForwardKinematics(three, f);
+      for (int k = 0; k < sk.num_joints(); ++k) {
+        c.three_model_max = std::max(c.three_model_max, (r.joints[f][k] - tp.positions[k]).norm());
+        if (r.end_sites[f][k])
+          c.three_model_max = std::max(c.three_model_max, (*r.end_sites[f][k] - core::EndSitePosition(sk, k, tp)).norm());
+      }
+    }
+    if (identity) {
+      const core::GlobalPose o = core::ForwardKinematics(identity->original, f);
+      const core::Skeleton& os = identity->original.skeleton();
+      for (int k = 0; k < sk.num_joints(); ++k) {
+        if (source[k] < 0) continue;
+        c.identity_max = std::max(c.identity_max, (r.joints[f][k] - A * o.positions[source[k]]).norm());
+        if (r.end_sites[f][k] && os.joint(source[k]).end_site)
+          c.identity_max =
+              std::max(c.identity_max, (*r.end_sites[f][k] - A * core::EndSitePosition(os, source[k], o)).norm());
+      }
+    }
     for (int k = 0; k < sk.num_joints(); ++k) {
       const double e = (r.joints[f][k] - pose.positions[k]).norm();
       if (e > c.joint_max) {
@@ -589,17 +714,23 @@ TEST_P(InteropTest, ToolSeesOurJointPositions) {
   if (!prep.skip.empty()) GTEST_SKIP() << prep.skip;
   ASSERT_TRUE(prep.error.empty()) << prep.error;
 
-  auto cmp = Compare(tool, prep.bvh, p.case_name);
+  auto cmp = Compare(tool, prep.bvh, p.case_name, prep.identity.get());
   ASSERT_TRUE(cmp.ok()) << cmp.error().message;
   const Comparison& r = cmp.value();
+  // three.js on a file with OFFSETs on position axes: it adds them (its convention), so
+  // it must match the three.js reading of the file, not our FK.
+  const bool three_displaced = p.tool == "three" && r.offsets_on_position_axes;
   std::ostringstream line;
   line.precision(3);
   line << "[interop] " << p.tool << " " << r.version << " | " << p.case_name << ": " << c->source
        << (prep.note.empty() ? "" : " (" + prep.note + ")") << " | "
        << r.our_frames << " frames, " << r.end_sites << " End Sites | max joint error " << r.joint_max / r.body
        << " x body (" << r.joint_max << " units, body " << r.body << ", frame " << r.worst_frame << " "
-       << r.worst_joint << "), End Sites " << r.end_max / r.body << " x body | frame time " << r.frame_time
-       << " vs " << r.our_frame_time;
+       << r.worst_joint << "), End Sites " << r.end_max / r.body << " x body";
+  if (p.tool == "three") line << " | three.js reading (channel + OFFSET) " << r.three_model_max / r.body << " x body";
+  if (r.identity_max >= 0) line << " | vs the original clip " << r.identity_max / r.body << " x body";
+  if (three_displaced) line << " | OFFSETs on position axes: three.js adds them (expected)";
+  line << " | frame time " << r.frame_time << " vs " << r.our_frame_time;
   std::cout << line.str() << "\n";
   RecordProperty("max_joint_error_rel", std::to_string(r.joint_max / r.body));
   RecordProperty("max_end_site_error_rel", std::to_string(r.end_max / r.body));
@@ -609,8 +740,19 @@ TEST_P(InteropTest, ToolSeesOurJointPositions) {
   if (r.our_frames > 1) {
     EXPECT_NEAR(r.frame_time, r.our_frame_time, 1e-6 * r.our_frame_time) << p.tool;
   }
-  EXPECT_LE(r.joint_max, kTolerance * r.body) << line.str();
-  EXPECT_LE(r.end_max, kTolerance * r.body) << line.str();
+  if (p.tool == "three") {
+    EXPECT_LE(r.three_model_max, kTolerance * r.body) << line.str();
+  }
+  if (three_displaced) {
+    EXPECT_GT(r.joint_max, kTolerance * r.body) << "three.js did not add OFFSET to the position channels: " << line.str();
+  } else {
+    EXPECT_LE(r.joint_max, kTolerance * r.body) << line.str();
+    EXPECT_LE(r.end_max, kTolerance * r.body) << line.str();
+    // The relayout moved no world position, as this tool reads the file.
+    if (r.identity_max >= 0) {
+      EXPECT_LE(r.identity_max, kTolerance * r.body) << line.str();
+    }
+  }
 }
 
 // Controls: files that do NOT follow our writer's rules, to show that the comparison

@@ -150,6 +150,41 @@ TEST_F(CliTest, BuildJsonAndInfo) {
   EXPECT_FALSE(fs::exists(Dir() / "x.graph"));
 }
 
+// info tells the formats apart by content: a graph file under any name, BVH text under
+// any name, and a clear refusal of anything else.
+TEST_F(CliTest, InfoDecidesByContentNotByName) {
+  const std::string mgraph = (Dir() / "g.mgraph").string();
+  fs::copy_file(Graph(), mgraph, fs::copy_options::overwrite_existing);
+  const Proc g = Mograph({"info", mgraph, "--json"});
+  ASSERT_EQ(g.status, 0) << g.err;
+  EXPECT_EQ(json::parse(g.out)["format"], "mograph graph");
+  const Proc g_text = Mograph({"info", mgraph});
+  ASSERT_EQ(g_text.status, 0) << g_text.err;
+  EXPECT_NE(g_text.out.find("mograph graph"), std::string::npos) << g_text.out;
+
+  const std::string clip = (Dir() / "gen" / Listing(Dir() / "gen").front()).string();
+  const std::string renamed = (Dir() / "clip.graph").string();  // BVH text under a graph's name
+  fs::copy_file(clip, renamed, fs::copy_options::overwrite_existing);
+  const Proc b = Mograph({"info", renamed, "--json"});
+  ASSERT_EQ(b.status, 0) << b.err;
+  EXPECT_EQ(json::parse(b.out)["format"], "bvh");
+  // Lower-case keyword, a byte order mark and blank lines before it are still BVH.
+  const std::string text = Slurp(clip);
+  const std::string odd = File("odd_start.txt", "\xEF\xBB\xBF\r\n\n  hierarchy" + text.substr(text.find('\n')));
+  const Proc o = Mograph({"info", odd, "--json"});
+  EXPECT_EQ(o.status, 0) << o.err;
+
+  ExpectFailure(Mograph({"info", File("notes.bvh", "just some notes\n")}),
+                "unknown content (starts with \"just some notes\\x0a\"), expected one of: BVH text", "info of plain text");
+  ExpectFailure(Mograph({"info", File("empty.mgraph", "")}), "empty file", "info of an empty file");
+  ExpectFailure(Mograph({"info", File("hierarchyx.bvh", "HIERARCHYX\n")}), "unknown content",
+                "info of a word that only starts like HIERARCHY");
+  ExpectFailure(Mograph({"info", Dir().string()}), "is a directory", "info of a directory");
+  // A truncated graph file is recognised by its magic and refused by the graph loader.
+  const std::string bytes = Slurp(Graph());
+  ExpectFailure(Mograph({"info", File("cut.bin", bytes.substr(0, 100))}), "graph file", "info of a truncated graph");
+}
+
 TEST_F(CliTest, GenerateAndConvert) {
   // generate: a folder that cannot be created (below a regular file).
   const std::string file = File("plain.txt", "x");
