@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/file_io.h"
+#include "graph/feature_search.h"
 
 namespace mg::graph {
 namespace {
@@ -28,6 +29,8 @@ constexpr uint32_t kTagSkeleton = Tag("SKEL");
 constexpr uint32_t kTagClips = Tag("CLIP");
 constexpr uint32_t kTagTransitions = Tag("TRAN");
 constexpr uint32_t kTagStats = Tag("STAT");
+constexpr uint32_t kTagFeatures = Tag("FEAT");  // motion-matching features, optional (feature_database.h)
+constexpr uint32_t kFeaturesVersion = 1;
 
 // Plausibility bounds on stored numbers, far beyond any real data, so that sums and
 // products derived from them (FK, path lengths, blends) stay finite.
@@ -616,6 +619,64 @@ Status DecodeTransitions(Reader& r, const MotionDatabase& db, size_t payload_byt
   return Status::Ok();
 }
 
+// "FEAT": u32 section version, f64 frame time, i32 future frames x3, i32 feet x2,
+// u32 frames, u32 dims, f32 mean x dims, u32 groups, f32 scale x groups, f64
+// default weight x groups, u8 candidate x frames, f32 raw x frames x dims.
+Writer EncodeFeatures(const FeatureDatabase& fd) {
+  Writer w;
+  w.U32(kFeaturesVersion);
+  w.F64(fd.frame_time);
+  for (int f : fd.future_frames) w.I32(f);
+  for (int j : fd.feet) w.I32(j);
+  w.U32(static_cast<uint32_t>(fd.num_frames));
+  w.U32(kFeatureDims);
+  for (float m : fd.mean) w.F32(m);
+  w.U32(kNumFeatureGroups);
+  for (float s : fd.scale) w.F32(s);
+  for (double d : fd.default_weights.w) w.F64(d);
+  for (uint8_t c : fd.candidate) w.U8(c);
+  for (float v : fd.raw) w.F32(v);
+  return w;
+}
+
+// Null tables (built on first use instead) for a section version this reader
+// does not know; an error for a malformed one.
+Result<std::unique_ptr<MatchingTables>> DecodeFeatures(Reader& r, const MotionDatabase& db) {
+  const uint32_t version = r.U32();
+  if (r.ok() && version != kFeaturesVersion) {
+    r.View(r.remaining());
+    return std::unique_ptr<MatchingTables>();
+  }
+  FeatureDatabase fd;
+  fd.frame_time = r.F64();
+  for (int& f : fd.future_frames) f = r.I32();
+  for (int& j : fd.feet) j = r.I32();
+  const uint32_t frames = r.U32(), dims = r.U32();
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  if (frames != static_cast<uint32_t>(db.num_frames()) || dims != kFeatureDims)
+    return MakeError(ErrorCode::kCorrupt, std::to_string(frames) + " frames of " + std::to_string(dims) +
+                                              " features, expected " + std::to_string(db.num_frames()) + " of " +
+                                              std::to_string(kFeatureDims));
+  fd.num_frames = static_cast<int>(frames);
+  for (float& m : fd.mean) m = r.F32();
+  if (r.U32() != kNumFeatureGroups && r.ok()) return MakeError(ErrorCode::kCorrupt, "feature group count mismatch");
+  for (float& s : fd.scale) s = r.F32();
+  for (double& d : fd.default_weights.w) d = r.F64();
+  const size_t need = static_cast<size_t>(frames) * (1 + 4 * kFeatureDims);
+  if (r.ok() && r.remaining() != need)
+    return MakeError(ErrorCode::kCorrupt, std::to_string(r.remaining()) + " bytes of rows, expected " + std::to_string(need));
+  fd.candidate.resize(frames);
+  for (uint8_t& c : fd.candidate) c = r.U8();
+  fd.raw.resize(static_cast<size_t>(frames) * kFeatureDims);
+  for (float& v : fd.raw) v = r.F32();
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  MG_RETURN_IF_ERROR(CheckFeatureDatabase(fd, db));
+  auto t = std::make_unique<MatchingTables>();
+  t->features = std::move(fd);
+  t->index = FeatureIndex(t->features);
+  return t;
+}
+
 uint32_t ReadU32(std::string_view b, size_t at) {
   uint32_t v = 0;
   for (int k = 0; k < 4; ++k) v |= uint32_t(uint8_t(b[at + k])) << (8 * k);
@@ -649,6 +710,7 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
   payload.Section(kTagClips, EncodeClips(graph.database()));
   payload.Section(kTagTransitions, EncodeTransitions(graph));
   payload.Section(kTagStats, EncodeReport(report));
+  if (const MatchingTables* mt = graph.matching()) payload.Section(kTagFeatures, EncodeFeatures(mt->features));
 
   Writer header;
   header.Bytes(std::string_view(kMagic, sizeof(kMagic)));
@@ -758,6 +820,13 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
   auto graph = MotionGraph::Build(std::move(db), std::move(transitions), options);
   if (!graph.ok()) return corrupt(graph.error().message);
   out.graph = std::move(graph).value();
+  if (sections.count(kTagFeatures)) {  // absent in older files: built on first use
+    Reader r(sections[kTagFeatures]);
+    auto ft = DecodeFeatures(r, out.graph->database());
+    if (!ft.ok()) return section_error(kTagFeatures, ft.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagFeatures, r));
+    if (*ft) out.graph->InstallMatching(std::move(ft).value());
+  }
   return out;
 }
 

@@ -19,6 +19,9 @@
 //            (x y z per slot per frame, file units)
 //     "TRAN" window frames, kept transitions (clips, frames, cost, align)
 //     "STAT" BuildReport as key/value records
+//     "FEAT" (optional) motion-matching features (feature_database.h): its own u32
+//            section version (1), then the FeatureDatabase fields; a file without
+//            it (or with an unknown section version) builds them on first use
 //   Strings: u32 length + bytes. Key/value records: u32 count, then per record a
 //   string key, a u8 type (0 i64, 1 f64, 2 string, 3 string list, 4 f64 list) and the
 //   value. Unknown keys are ignored, missing keys keep their defaults, so fields can

@@ -11,6 +11,7 @@
 #include <tuple>
 
 #include "core/rotation.h"
+#include "graph/feature_search.h"
 #include "graph/search_tables.h"
 
 namespace mg::graph {

@@ -25,6 +25,7 @@
 #include <memory>
 #include <mutex>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "core/result.h"
@@ -74,6 +75,7 @@ struct GraphAssemblyOptions {
 };
 
 struct SearchTables;  // search_tables.h
+struct MatchingTables;  // feature_search.h
 
 class MotionGraph {
  public:
@@ -117,6 +119,15 @@ class MotionGraph {
   // call (thread-safe: concurrent requests wait for the one computation) and
   // kept for the graph's lifetime.
   const SearchTables& search_tables() const;
+  // Motion matching's features and their search index (feature_search.h): the
+  // ones installed by InstallMatching (the graph file's stored features), else
+  // built from the database on the first call (thread-safe, kept for the graph's
+  // lifetime). Null, with *error set when given, when the database cannot be
+  // matched (no two feet, every clip too short).
+  const MatchingTables* matching(std::string* error = nullptr) const;
+  // Sets the tables before the graph is shared (graph file loading); ignored
+  // once matching() has run or tables were installed.
+  void InstallMatching(std::unique_ptr<const MatchingTables> tables) const;
 
  private:
   MotionGraph() = default;
@@ -132,6 +143,9 @@ class MotionGraph {
   int default_start_ = 0;
   mutable std::once_flag search_tables_once_;
   mutable std::unique_ptr<const SearchTables> search_tables_;
+  mutable std::once_flag matching_once_;
+  mutable std::unique_ptr<const MatchingTables> matching_;
+  mutable std::string matching_error_;
 };
 
 using MotionGraphPtr = std::shared_ptr<const MotionGraph>;

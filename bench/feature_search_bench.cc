@@ -1,0 +1,166 @@
+// Motion matching's nearest-feature search (graph/feature_search.h), one query
+// at a time on one thread (docs/quality.md, "Motion matching"):
+//
+//   Nearest/cmu, BruteForce/cmu   the features of the cmu/ graph's database
+//   Nearest/1h,  BruteForce/1h    the same rows replicated to one hour of motion
+//                                 (each copy's raw features moved by 1% of the
+//                                 group scale of noise, so copies are not identical)
+//
+// Queries (fixed seed): the pose part of a random candidate frame and the
+// trajectory part of another (what a controller asks: "from this pose, go
+// there"), the default weights. Counters: candidates, us_per_query.
+//
+// Graph: --graph FILE or $MOGRAPH_GRAPH, else built from $MOGRAPH_DATA/cmu.
+// Run:  build/bench/feature_search_bench [--graph FILE] --benchmark_counters_tabular=true
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "graph/feature_search.h"
+#include "graph/graph_builder.h"
+#include "graph/graph_file.h"
+
+namespace mg {
+namespace {
+
+std::string g_graph_file;
+
+struct Set {
+  graph::FeatureDatabase features;
+  graph::FeatureIndex index;
+  std::vector<std::vector<float>> queries;
+};
+
+std::vector<std::vector<float>> MakeQueries(const graph::FeatureIndex& ix, int n) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> pick(0, ix.size() - 1);
+  std::vector<std::vector<float>> qs;
+  const int traj = graph::GroupInfo(graph::kTrajectoryPosition).begin;
+  for (int i = 0; i < n; ++i) {
+    std::vector<float> q;
+    const float* pose = ix.row(pick(rng));
+    const float* future = ix.row(pick(rng));
+    q.assign(pose, pose + graph::kFeatureDims);
+    for (int d = traj; d < graph::kFeatureDims; ++d) q[d] = future[d];
+    qs.push_back(std::move(q));
+  }
+  return qs;
+}
+
+const Set* Cmu() {
+  static const Set* set = [] () -> const Set* {
+    graph::MotionGraphPtr g;
+    std::string file = g_graph_file;
+    if (file.empty())
+      if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) file = env;
+    if (!file.empty()) {
+      auto loaded = graph::LoadGraph(file);
+      if (!loaded.ok()) {
+        std::fprintf(stderr, "%s\n", loaded.error().message.c_str());
+        return nullptr;
+      }
+      g = loaded->graph;
+    } else {
+      const char* env = std::getenv("MOGRAPH_DATA");
+      const std::filesystem::path data = env && *env ? env : MOGRAPH_DEFAULT_DATA;
+      auto built = graph::BuildGraphFromFiles({data / "cmu"}, graph::BuildParams{});
+      if (!built.ok()) {
+        std::fprintf(stderr, "%s\n", built.error().message.c_str());
+        return nullptr;
+      }
+      g = built->graph;
+    }
+    std::string err;
+    const graph::MatchingTables* mt = g->matching(&err);
+    if (!mt) {
+      std::fprintf(stderr, "%s\n", err.c_str());
+      return nullptr;
+    }
+    auto* s = new Set{mt->features, mt->index, {}};
+    s->queries = MakeQueries(s->index, 1024);
+    std::fprintf(stderr, "cmu: %d frames (%.1f s), %d candidates\n", s->features.num_frames,
+                 s->features.num_frames * s->features.frame_time, s->index.size());
+    return s;
+  }();
+  return set;
+}
+
+const Set* Hour() {
+  static const Set* set = [] () -> const Set* {
+    const Set* c = Cmu();
+    if (!c) return nullptr;
+    const graph::FeatureDatabase& src = c->features;
+    const int copies = static_cast<int>(std::ceil(3600.0 / (src.num_frames * src.frame_time)));
+    graph::FeatureDatabase fd = src;
+    fd.num_frames = src.num_frames * copies;
+    fd.raw.clear();
+    fd.candidate.clear();
+    std::mt19937 rng(5);
+    std::normal_distribution<float> noise(0, 0.01f);
+    for (int k = 0; k < copies; ++k) {
+      for (size_t i = 0; i < src.raw.size(); ++i)
+        fd.raw.push_back(src.raw[i] + (k == 0 ? 0.f : noise(rng) * src.scale[graph::GroupOfDim(static_cast<int>(i % graph::kFeatureDims))]));
+      fd.candidate.insert(fd.candidate.end(), src.candidate.begin(), src.candidate.end());
+    }
+    auto* s = new Set{fd, graph::FeatureIndex(fd), {}};
+    s->queries = c->queries;
+    std::fprintf(stderr, "1 h: %d copies, %d frames (%.1f s), %d candidates\n", copies, fd.num_frames,
+                 fd.num_frames * fd.frame_time, s->index.size());
+    return s;
+  }();
+  return set;
+}
+
+void Run(benchmark::State& state, const Set* s, bool brute) {
+  if (!s) {
+    state.SkipWithError("no feature set (see stderr)");
+    return;
+  }
+  const auto w2 = graph::FeatureIndex::SquaredWeights(s->features.default_weights);
+  size_t q = 0;
+  long long sum = 0;
+  for (auto _ : state) {
+    const float* query = s->queries[q++ % s->queries.size()].data();
+    const graph::FeatureMatch m = brute ? s->index.NearestBruteForce(query, w2) : s->index.Nearest(query, w2);
+    sum += m.frame;
+    benchmark::DoNotOptimize(sum);
+  }
+  state.counters["candidates"] = s->index.size();
+  state.counters["us_per_query"] = benchmark::Counter(static_cast<double>(state.iterations()) * 1e-6,
+                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void BM_NearestCmu(benchmark::State& st) { Run(st, Cmu(), false); }
+void BM_BruteForceCmu(benchmark::State& st) { Run(st, Cmu(), true); }
+void BM_NearestHour(benchmark::State& st) { Run(st, Hour(), false); }
+void BM_BruteForceHour(benchmark::State& st) { Run(st, Hour(), true); }
+BENCHMARK(BM_NearestCmu)->Name("Nearest/cmu")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BruteForceCmu)->Name("BruteForce/cmu")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NearestHour)->Name("Nearest/1h")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BruteForceHour)->Name("BruteForce/1h")->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace mg
+
+int main(int argc, char** argv) {
+  std::vector<char*> rest;
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--graph") == 0 && i + 1 < argc) {
+      mg::g_graph_file = argv[++i];
+      continue;
+    }
+    rest.push_back(argv[i]);
+  }
+  int n = static_cast<int>(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

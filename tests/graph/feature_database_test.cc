@@ -1,0 +1,241 @@
+// Motion-matching features against a hand computation on generated clips, the
+// search against brute force, and the graph file's FEAT section.
+#include "graph/feature_database.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "core/rotation.h"
+#include "generated_graph.h"
+#include "graph/feature_search.h"
+#include "graph/graph_file.h"
+
+namespace mg::graph {
+namespace {
+
+using core::Channel;
+
+core::Joint J(const std::string& name, int parent, Eigen::Vector3d offset, bool root = false) {
+  core::Joint j;
+  j.name = name;
+  j.parent = parent;
+  j.offset = offset;
+  if (root) j.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
+  for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) j.channels.push_back(c);
+  return j;
+}
+
+// Root 10 units up; legs at x = +-2, ankles 9 below the root, toe End Sites on the floor.
+core::SkeletonPtr Biped() {
+  std::vector<core::Joint> js = {J("a", -1, {0, 0, 0}, true), J("b", 0, {0, 5, 0}),
+                                 J("c", 0, {2, -1, 0}),       J("d", 2, {0, -4, 0}),
+                                 J("e", 3, {0, -4, 0}),       J("f", 0, {-2, -1, 0}),
+                                 J("g", 5, {0, -4, 0}),       J("h", 6, {0, -4, 0})};
+  js[4].end_site = Eigen::Vector3d(0, -1, 1);
+  js[7].end_site = Eigen::Vector3d(0, -1, 1);
+  auto sk = core::Skeleton::Create(std::move(js));
+  EXPECT_TRUE(sk.ok()) << sk.error().message;
+  return std::make_shared<const core::Skeleton>(std::move(sk).value());
+}
+
+constexpr double kDt = 1.0 / 30;
+constexpr int kFrames = 121;
+
+// Circle of radius r at angular rate w (heading w t, turning towards +X); w = 0: straight at speed r.
+core::Motion Clip(const core::SkeletonPtr& sk, double r, double w, const std::string& name) {
+  core::Motion m(sk, kDt, kFrames);
+  m.set_name(name);
+  for (int f = 0; f < kFrames; ++f) {
+    const double t = f * kDt;
+    m.translation(f, 0) = w == 0 ? Eigen::Vector3d(0, 10, r * t) : Eigen::Vector3d(r * (1 - std::cos(w * t)), 10, r * std::sin(w * t));
+    m.rotation(f, 0) = core::YawRotation(w * t);
+  }
+  return m;
+}
+
+MotionDatabase Database() {
+  auto sk = Biped();
+  MotionDatabase db;
+  db.skeleton = sk;
+  db.frame_time = kDt;
+  db.clips = {Clip(sk, 50, 0.5, "circle"), Clip(sk, 40, 0, "straight")};
+  EXPECT_TRUE(db.Finalize().ok());
+  return db;
+}
+
+TEST(FeatureDatabase, MatchesHandComputation) {
+  const MotionDatabase db = Database();
+  ASSERT_EQ(db.travel.joint, 0);
+  auto fd = BuildFeatureDatabase(db);
+  ASSERT_TRUE(fd.ok()) << fd.error().message;
+  EXPECT_EQ(fd->num_frames, 2 * kFrames);
+  EXPECT_EQ(fd->future_frames, (std::array<int, 3>{10, 20, 30}));
+  EXPECT_EQ(fd->feet[0], 4);
+  EXPECT_EQ(fd->feet[1], 7);
+  const double r = 50, w = 0.5, s = std::sin(w * kDt) / kDt;
+  // The travel heading is the root's yaw plus a constant delta: EstimateTravelFrame's
+  // forward axis comes from finite-difference chords, which on the circle lead the
+  // yaw by half a frame's turn. The expected floor frame turns by delta too.
+  const double delta = db.floor[0].heading[0];
+  ASSERT_LT(std::abs(delta), 0.01);
+  for (int f = 0; f < kFrames; ++f) {
+    ASSERT_NEAR(db.floor[0].heading[f], w * f * kDt + delta, 1e-9);
+    ASSERT_NEAR(db.floor[1].heading[f], delta, 1e-9);
+  }
+  // Ry(-delta) on (x, z).
+  auto turn = [&](double* v, int at, int stride) {
+    const double x = v[at], z = v[at + stride];
+    v[at] = x * std::cos(delta) - z * std::sin(delta);
+    v[at + stride] = x * std::sin(delta) + z * std::cos(delta);
+  };
+  for (int f = 1; f + 1 < kFrames; ++f) {
+    SCOPED_TRACE("circle frame " + std::to_string(f));
+    const float* row = fd->row(f);
+    const double expect[kFeatureDims] = {
+        2, 1, 0, -2, 1, 0,                          // ankles: under the hips at x = +-2, 1 above the floor
+        0, 0, (r - 2) * s, 0, 0, (r + 2) * s,       // the inner (left, +X) foot is slower
+        0, 0, r * s,                                // travel joint: forward at the chord speed
+        0, 0, 0, 0, 0, 0,                           // trajectory: filled below
+        0, 0, 0, 0, 0, 0};
+    double traj[kFeatureDims];
+    std::copy(expect, expect + kFeatureDims, traj);
+    for (int k = 0; k < 3; ++k) {
+      const int ff = std::min(kFrames - 1, f + 10 * (k + 1));
+      const double tau = (ff - f) * kDt;
+      traj[15 + 2 * k] = r * (1 - std::cos(w * tau));
+      traj[16 + 2 * k] = r * std::sin(w * tau);
+      traj[21 + 2 * k] = std::sin(w * tau);
+      traj[22 + 2 * k] = std::cos(w * tau);
+      turn(traj, 15 + 2 * k, 1);
+    }
+    for (int at : {0, 3, 6, 9, 12}) turn(traj, at, 2);
+    for (int d = 0; d < kFeatureDims; ++d) EXPECT_NEAR(row[d], traj[d], 1e-3) << "dimension " << d;
+  }
+  // Straight clip: everything forward, feet at rest under the hips.
+  for (int f = 1; f + 1 < kFrames; ++f) {
+    const float* row = fd->row(kFrames + f);
+    EXPECT_NEAR(row[8], 40 * std::cos(delta), 1e-3);
+    EXPECT_NEAR(row[12], -40 * std::sin(delta), 1e-3);
+    EXPECT_NEAR(row[14], 40 * std::cos(delta), 1e-3);
+    if (f + 30 < kFrames) {
+      EXPECT_NEAR(row[20], 40 * std::cos(delta), 1e-3);
+    }
+    EXPECT_NEAR(row[26], 1, 1e-6);
+  }
+  // Candidates: 1 <= f <= n - 1 - 30 - 10.
+  for (int f = 0; f < kFrames; ++f) EXPECT_EQ(fd->candidate[f], f >= 1 && f <= kFrames - 41) << f;
+  // Normalisation: the travel velocity is (-sin delta, 0, cos delta) times r s on 80
+  // candidates and times 40 on 80: stds |r s - 40| / 2 times sin delta, 0, cos delta;
+  // the group's scale is their mean.
+  EXPECT_EQ(fd->num_candidates(), 2 * (kFrames - 41));
+  EXPECT_NEAR(fd->mean[14], 0.5 * (r * s + 40) * std::cos(delta), 1e-3);
+  EXPECT_NEAR(fd->scale[kTravelVelocity], std::abs(r * s - 40) / 2 * (std::abs(std::sin(delta)) + std::cos(delta)) / 3, 1e-4);
+  EXPECT_EQ(fd->scale[kFootPosition], 1.f);  // constant group
+  EXPECT_TRUE(CheckFeatureDatabase(*fd, db).ok());
+}
+
+TEST(FeatureDatabase, RejectsSkeletonWithoutFeetAndShortClips) {
+  std::vector<core::Joint> js = {J("a", -1, {0, 0, 0}, true), J("b", 0, {0, 5, 0})};
+  auto sk = std::make_shared<const core::Skeleton>(core::Skeleton::Create(std::move(js)).value());
+  MotionDatabase db;
+  db.skeleton = sk;
+  db.clips = {core::Motion(sk, kDt, 60)};
+  ASSERT_TRUE(db.Finalize().ok());
+  auto fd = BuildFeatureDatabase(db);
+  ASSERT_FALSE(fd.ok());
+  EXPECT_NE(fd.error().message.find("two feet"), std::string::npos) << fd.error().message;
+
+  MotionDatabase shortdb;
+  shortdb.skeleton = Biped();
+  shortdb.clips = {Clip(shortdb.skeleton, 40, 0, "short").Slice(0, 40)};
+  ASSERT_TRUE(shortdb.Finalize().ok());
+  auto fs = BuildFeatureDatabase(shortdb);
+  ASSERT_FALSE(fs.ok());
+  EXPECT_NE(fs.error().message.find("long enough"), std::string::npos) << fs.error().message;
+}
+
+TEST(FeatureSearch, EqualsBruteForceOnRandomQueries) {
+  const MotionGraphPtr& g = test::GeneratedGraph();
+  ASSERT_TRUE(g);
+  std::string err;
+  const MatchingTables* mt = g->matching(&err);
+  ASSERT_TRUE(mt) << err;
+  const FeatureIndex& ix = mt->index;
+  ASSERT_GT(ix.size(), 100);
+  std::mt19937 rng(7);
+  std::normal_distribution<float> n(0, 1);
+  std::uniform_int_distribution<int> pick(0, ix.size() - 1);
+  for (int q = 0; q < 400; ++q) {
+    FeatureWeights w;
+    if (q % 4 == 1)
+      for (double& x : w.w) x = std::uniform_real_distribution<double>(0, 2)(rng);
+    const auto w2 = FeatureIndex::SquaredWeights(w);
+    float query[kFeatureDims];
+    // Half near a database row (the realistic case), half anywhere.
+    const float* base = ix.row(pick(rng));
+    for (int d = 0; d < kFeatureDims; ++d) query[d] = (q % 2 ? base[d] + 0.1f * n(rng) : 2 * n(rng));
+    const FeatureMatch a = ix.Nearest(query, w2), b = ix.NearestBruteForce(query, w2);
+    ASSERT_EQ(a.frame, b.frame) << "query " << q;
+    ASSERT_EQ(a.cost, b.cost) << "query " << q;
+  }
+  // A row of the index is its own nearest neighbour at cost 0.
+  const int i = ix.size() / 2;
+  const FeatureMatch m = ix.Nearest(ix.row(i), FeatureIndex::SquaredWeights({}));
+  EXPECT_EQ(m.cost, 0.f);
+}
+
+// Removes one section from a graph file and fixes the checksums (an older writer's file).
+std::string WithoutSection(const std::string& file, const char* tag) {
+  std::string payload;
+  size_t at = kGraphFileHeaderSize;
+  while (at < file.size()) {
+    uint64_t size = 0;
+    std::memcpy(&size, file.data() + at + 4, 8);
+    if (std::memcmp(file.data() + at, tag, 4) != 0) payload += file.substr(at, 12 + size);
+    at += 12 + size;
+  }
+  std::string header = file.substr(0, 16);
+  auto put64 = [&](uint64_t v) {
+    for (int b = 0; b < 8; ++b) header.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
+  };
+  put64(payload.size());
+  put64(Fnv1a64(payload));
+  put64(Fnv1a64(header));
+  return header + payload;
+}
+
+TEST(FeatureDatabase, StoredInGraphFileAndBuiltForOldFiles) {
+  const MotionGraphPtr& g = test::GeneratedGraph();
+  ASSERT_TRUE(g);
+  const std::string bytes = SerializeGraph(*g, BuildParams{}, BuildReport{});
+  ASSERT_NE(bytes.find("FEAT"), std::string::npos);
+  const FeatureDatabase& built = g->matching()->features;
+  for (const std::string& file : {bytes, WithoutSection(bytes, "FEAT")}) {
+    auto loaded = ParseGraph(file);
+    ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+    const MatchingTables* mt = loaded->graph->matching();
+    ASSERT_TRUE(mt);
+    EXPECT_EQ(mt->features.raw, built.raw);
+    EXPECT_EQ(mt->features.candidate, built.candidate);
+    EXPECT_EQ(mt->features.mean, built.mean);
+    EXPECT_EQ(mt->features.scale, built.scale);
+    EXPECT_EQ(mt->index.size(), g->matching()->index.size());
+  }
+  // A stored feature section that does not fit the clips is refused.
+  auto loaded = ParseGraph(bytes);
+  ASSERT_TRUE(loaded.ok());
+  std::string bad = bytes;
+  const size_t feat = bad.find("FEAT");
+  // The u32 frame count sits after tag (4), size (8), version (4), frame time (8), futures (12), feet (8).
+  const size_t frames_at = feat + 4 + 8 + 4 + 8 + 12 + 8;
+  bad[frames_at] = static_cast<char>(bad[frames_at] + 1);
+  auto refused = ParseGraph(WithoutSection(bad, "none"));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.error().message.find("section FEAT"), std::string::npos) << refused.error().message;
+}
+
+}  // namespace
+}  // namespace mg::graph
