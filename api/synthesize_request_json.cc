@@ -126,6 +126,29 @@ Status ReadConstraints(const Json& value, const SynthesizeLimits& limits, graph:
   return r.Finish();
 }
 
+// "matching": {"weights": {"foot_position": 0.75, ...}, "search_interval_s", "halflife_s"}.
+Status ReadMatching(const Json& value, graph::MotionMatchingOptions* out) {
+  auto r_or = ObjectReader::Make(value, "matching");
+  if (!r_or.ok()) return r_or.error();
+  ObjectReader& r = r_or.value();
+  if (const Json* w = r.Find("weights")) {
+    auto w_or = ObjectReader::Make(*w, "matching.weights");
+    if (!w_or.ok()) return w_or.error();
+    graph::FeatureWeights weights;
+    for (int g = 0; g < graph::kNumFeatureGroups; ++g)
+      MG_RETURN_IF_ERROR(w_or->Number(graph::GroupInfo(g).name, &weights.w[g]));
+    MG_RETURN_IF_ERROR(w_or->Finish());
+    if (Status st = graph::ValidateWeights(weights, "matching.weights"); !st.ok()) return st;
+    out->weights = weights;
+  }
+  MG_RETURN_IF_ERROR(r.Number("search_interval_s", &out->search_interval_s));
+  MG_RETURN_IF_ERROR(r.Number("halflife_s", &out->halflife_s));
+  MG_RETURN_IF_ERROR(r.Finish());
+  if (Status st = graph::ValidateMotionMatchingOptions(*out); !st.ok())
+    return FieldError("matching", st.error().message);
+  return Status::Ok();
+}
+
 }  // namespace
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits) {
@@ -180,6 +203,29 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
     return FieldError("commit_s", "expected a duration in (0, horizon_s = " + Num(req.horizon_s) + "] seconds, got " +
                                       Num(req.commit_s));
   MG_RETURN_IF_ERROR(r.Bool("foot_cleanup", &req.foot_cleanup));
+  if (const Json* m = r.Find("method")) {
+    std::string name;
+    MG_RETURN_IF_ERROR(ReadString(*m, "method", &name));
+    if (name == "graph_search") {
+      req.method = graph::SynthesisMethod::kGraphSearch;
+    } else if (name == "motion_matching") {
+      req.method = graph::SynthesisMethod::kMotionMatching;
+    } else {
+      return FieldError("method", "expected \"graph_search\" or \"motion_matching\", got '" + Printable(name) + "'");
+    }
+  }
+  if (const Json* m = r.Find("matching")) MG_RETURN_IF_ERROR(ReadMatching(*m, &req.matching));
+  if (const Json* t = r.Find("transitions")) {
+    std::string name;
+    MG_RETURN_IF_ERROR(ReadString(*t, "transitions", &name));
+    if (name == "blend") {
+      req.transitions = graph::TransitionStyle::kBlend;
+    } else if (name == "inertialize") {
+      req.transitions = graph::TransitionStyle::kInertialize;
+    } else {
+      return FieldError("transitions", "expected \"blend\" or \"inertialize\", got '" + Printable(name) + "'");
+    }
+  }
   if (const Json* f = r.Find("format")) {
     std::string name;
     MG_RETURN_IF_ERROR(ReadString(*f, "format", &name));

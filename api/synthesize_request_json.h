@@ -10,7 +10,12 @@
 //                    "duration_s": 8.0},
 //    "fps": 0, "deadline_ms": 2000, "max_expansions": 2000000,
 //    "horizon_s": 3, "commit_s": 1, "foot_cleanup": true,
-//    "format": "bvh" | "json", "precision": 6}
+//    "format": "bvh" | "json", "precision": 6,
+//    "method": "graph_search" | "motion_matching",  how the walk is made (synthesis_request.h)
+//    "matching": {"weights": {"foot_position", "foot_velocity", "travel_velocity",
+//                             "trajectory_position", "trajectory_facing"},
+//                 "search_interval_s": 0.1, "halflife_s": 0.1},   motion matching's knobs
+//    "transitions": "blend" | "inertialize"}      graph search: how transitions are rendered
 //
 // All fields are optional here; what makes a request complete (e.g. a path of at
 // least 2 points unless constraints drive the walk, clips that exist) is decided

@@ -226,6 +226,7 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
 
 Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request, const SynthesisOptions& so,
                                    const std::atomic<bool>* cancel) {
+  if (request.method == SynthesisMethod::kMotionMatching) return SynthesizeMotionMatching(graph, request, cancel);
   const MotionDatabase& db = graph.database();
   // Pose constraints given as poses: their nearest graph frames stand in for them.
   std::vector<std::optional<PoseMatch>> matched(request.poses.size());
@@ -399,6 +400,7 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     ro.fps = r.fps;
     ro.foot_cleanup = r.foot_cleanup;
     ro.max_frames = oc.frames;
+    ro.transitions = r.transitions;
     auto m = RenderWalk(graph, oc.walk, ro);
     if (!m.ok()) return m.error();
     res.motion = std::move(m.value());

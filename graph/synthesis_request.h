@@ -19,6 +19,8 @@
 #include "core/motion.h"
 #include "core/result.h"
 #include "graph/motion_graph.h"
+#include "graph/motion_matching.h"
+#include "graph/walk_renderer.h"
 #include "graph/walk.h"
 
 namespace mg::graph {
@@ -62,7 +64,14 @@ struct LocationConstraint {
 inline constexpr double kMaxOutputFps = 240;    // output frame rate, frames per second
 inline constexpr double kMaxHorizonS = 30;      // search horizon, seconds
 
+// How a walk is made: the graph search (path_search.h, constraint_search.h) or
+// motion matching on the same database (motion_matching.h; paths only).
+enum class SynthesisMethod { kGraphSearch, kMotionMatching };
+
 struct SynthesisRequest {
+  SynthesisMethod method = SynthesisMethod::kGraphSearch;
+  MotionMatchingOptions matching;                 // kMotionMatching: weights, search interval, half-life
+  TransitionStyle transitions = TransitionStyle::kBlend;  // kGraphSearch: how transitions are rendered
   // Floor polyline (x, z), file units, world. >= 2 points unless other
   // constraints (poses, locations, duration) drive the walk; then it may be empty.
   std::vector<Eigen::Vector2d> path;

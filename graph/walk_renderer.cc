@@ -6,6 +6,7 @@
 
 #include "core/floor_transform.h"
 #include "core/foot_contact.h"
+#include "core/inertialization.h"
 #include "core/interpolation.h"
 #include "core/posture.h"
 #include "core/rotation.h"
@@ -92,6 +93,9 @@ class PoseBlender {
 };
 
 Status CheckOptions(const RenderOptions& o) {
+  if (!std::isfinite(o.halflife_s) || o.halflife_s <= 0 || o.halflife_s > 10)
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "render: halflife_s: expected (0, 10] s, got " + std::to_string(o.halflife_s));
   if (!std::isfinite(o.fps) || o.fps < 0)
     return MakeError(ErrorCode::kInvalidArgument,
                      "render: fps: expected 0 (graph rate) or a positive frame rate, got " + std::to_string(o.fps));
@@ -156,6 +160,11 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
   out.origins.reserve(total);
   core::Pose a, b, blended;
   int produced = 0;
+  const bool inertialize = options.transitions == TransitionStyle::kInertialize;
+  core::Inertializer inertializer(sk);
+  auto emit = [&](const core::Pose& pose) {
+    out.motion.AppendPose(inertialize ? inertializer.Apply(pose, options.halflife_s, db.frame_time) : pose);
+  };
   for (size_t n = 0; n < walk.edges.size() && produced < total; ++n) {
     const Edge& e = graph.edge(walk.edges[n]);
     const core::FloorTransform& W = transforms[n];
@@ -164,7 +173,7 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
       for (int f = e.begin; f < e.end && produced < total; ++f, ++produced) {
         a = clip.GetPose(f);
         MG_RETURN_IF_ERROR(core::ApplyFloorTransform(a, sk, W));
-        out.motion.AppendPose(a);
+        emit(a);
         out.origins.push_back(FrameOrigin{e.clip, f, -1, -1, 0.0});
       }
       continue;
@@ -174,6 +183,26 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
     const core::Motion& B = db.clips[t.to_clip];
     const core::FloorTrajectory& fa = db.floor[t.from_clip];
     const core::FloorTrajectory& fb = db.floor[t.to_clip];
+    if (inertialize) {
+      // B's frames placed by W o align; A's would-be frame against B's first one.
+      const core::FloorTransform WB = core::Compose(W, t.align);
+      for (int p = 0; p < k && produced < total; ++p, ++produced) {
+        const int ib = t.to_frame - k + 1 + p;
+        b = B.GetPose(ib);
+        MG_RETURN_IF_ERROR(core::ApplyFloorTransform(b, sk, WB));
+        if (p == 0) {
+          core::Pose sp = A.GetPose(std::max(0, t.from_frame - 1)), sn = A.GetPose(t.from_frame);
+          core::Pose dp = B.GetPose(std::max(0, ib - 1));
+          MG_RETURN_IF_ERROR(core::ApplyFloorTransform(sp, sk, W));
+          MG_RETURN_IF_ERROR(core::ApplyFloorTransform(sn, sk, W));
+          MG_RETURN_IF_ERROR(core::ApplyFloorTransform(dp, sk, WB));
+          inertializer.Transition(sp, sn, dp, b, db.frame_time);
+        }
+        emit(b);
+        out.origins.push_back(FrameOrigin{t.to_clip, ib, -1, -1, 0.0});
+      }
+      continue;
+    }
     for (int p = 0; p < k && produced < total; ++p, ++produced) {
       const int ia = t.from_frame + p, ib = t.to_frame - k + 1 + p;
       // Step 1: each pose in its own floor frame (source-clip samples; the placement
@@ -191,7 +220,7 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
       const core::FloorTransform place =
           core::Compose(FrameOf(target.position, target.heading), core::Inverse(FrameOf(own.position, own.heading)));
       MG_RETURN_IF_ERROR(core::ApplyFloorTransform(blended, sk, place));
-      out.motion.AppendPose(blended);
+      emit(blended);
       out.origins.push_back(FrameOrigin{t.from_clip, ia, t.to_clip, ib, weight_b});
     }
   }

@@ -44,7 +44,16 @@
 
 namespace mg::graph {
 
+// Transition edges: Kovar's blend (above), or inertialization (core/inertialization.h):
+// the window plays B's frames placed by W o align, and the difference between A's
+// frame and B's at the window's first frame (poses and velocities) decays as an
+// offset with half-life RenderOptions::halflife_s. The floor trajectory then
+// follows B's samples plus the decaying offset instead of the blended samples.
+enum class TransitionStyle { kBlend, kInertialize };
+
 struct RenderOptions {
+  TransitionStyle transitions = TransitionStyle::kBlend;
+  double halflife_s = 0.1;    // kInertialize: the offsets' half-life, seconds
   double fps = 0;             // output frame rate; 0 = the graph's frame rate
   bool foot_cleanup = true;   // hold planted feet with limb IK (foot_cleanup.h)
   int max_frames = -1;        // cut after this many graph-rate frames; -1 = all

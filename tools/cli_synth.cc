@@ -1,5 +1,6 @@
 // mograph synth --graph GRAPH --path PATH.json --out OUT.bvh [--report REPORT.json]
 //   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS] [--start CLIP[:FRAME]]
+//   [--method graph_search|motion_matching] [--transitions blend|inertialize]
 // Synthesizes a walk along a floor path on a saved graph (graph/synthesis.h) and
 // writes it as BVH, with the synthesis report as JSON beside it.
 //
@@ -45,7 +46,7 @@ using api::Json;
 constexpr size_t kMaxInputBytes = size_t{256} << 20;
 
 struct SynthArgs {
-  std::string graph, path, out, report, constraints, start;
+  std::string graph, path, out, report, constraints, start, method, transitions;
   std::optional<uint64_t> seed;
   std::optional<double> fps;
   std::optional<int> deadline_ms;
@@ -115,6 +116,8 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
     st["clip"] = clip;
     body["start"] = std::move(st);
   }
+  if (!a.method.empty()) body["method"] = a.method;
+  if (!a.transitions.empty()) body["transitions"] = a.transitions;
   Json p = ReadJsonFile(a.path);
   if (p.is_object()) {
     for (auto it = p.begin(); it != p.end(); ++it)
@@ -201,6 +204,11 @@ void AddSynthCommand(CLI::App& app) {
       ->check(CLI::Range(1.0, 240.0));
   cmd->add_option("--deadline-ms", a->deadline_ms, "Search deadline, wall clock (default 2000)")
       ->check(CLI::Range(1, std::numeric_limits<int>::max()));
+  cmd->add_option("--method", a->method,
+                  "graph_search (default) or motion_matching (path following by motion matching on the same clips)")
+      ->check(CLI::IsMember({"graph_search", "motion_matching"}));
+  cmd->add_option("--transitions", a->transitions, "Graph search transitions: blend (default) or inertialize")
+      ->check(CLI::IsMember({"blend", "inertialize"}));
   cmd->callback([a] {
     SynthMain(*a);
     SetExitCode(0);

@@ -1,0 +1,334 @@
+#include "graph/motion_matching.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+
+#include "core/foot_contact.h"
+#include "core/rotation.h"
+#include "core/time_warp.h"
+#include "graph/foot_cleanup.h"
+#include "graph/motion_quality.h"
+#include "graph/polyline.h"
+#include "graph/synthesis.h"
+
+namespace mg::graph {
+namespace {
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+std::string Fixed(double v, int digits = 3) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// Arc length of the point of `pl` nearest x among the segments overlapping
+// [lo, hi] (arc lengths), tracked: the caller passes a window around the last one.
+double ProjectOnWindow(const Polyline& pl, const Eigen::Vector2d& x, double lo, double hi) {
+  const auto& pts = pl.points();
+  const auto& cum = pl.arc_lengths();
+  double best_d = std::numeric_limits<double>::infinity(), best_s = std::clamp(lo, 0.0, pl.length());
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    if (cum[i + 1] < lo || cum[i] > hi) continue;
+    const Eigen::Vector2d d = pts[i + 1] - pts[i];
+    const double len = cum[i + 1] - cum[i];
+    double u = len > 0 ? (x - pts[i]).dot(d) / (len * len) : 0;
+    u = std::clamp(u, std::max(0.0, (lo - cum[i]) / std::max(len, 1e-12)), std::min(1.0, (hi - cum[i]) / std::max(len, 1e-12)));
+    const double dist = (pts[i] + u * d - x).norm();
+    if (dist < best_d) {
+      best_d = dist;
+      best_s = cum[i] + u * len;
+    }
+  }
+  return best_s;
+}
+
+}  // namespace
+
+Status ValidateMotionMatchingOptions(const MotionMatchingOptions& o) {
+  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); };
+  if (o.weights) MG_RETURN_IF_ERROR(ValidateWeights(*o.weights));
+  if (!std::isfinite(o.search_interval_s) || o.search_interval_s <= 0 || o.search_interval_s > 10)
+    return bad("search_interval_s: expected (0, 10] s, got " + Num(o.search_interval_s));
+  if (!std::isfinite(o.halflife_s) || o.halflife_s < 0 || o.halflife_s > 10)
+    return bad("halflife_s: expected [0, 10] s, got " + Num(o.halflife_s));
+  if (!std::isfinite(o.ignore_near_s) || o.ignore_near_s < 0 || o.ignore_near_s > 10)
+    return bad("ignore_near_s: expected [0, 10] s, got " + Num(o.ignore_near_s));
+  return Status::Ok();
+}
+
+Result<MotionMatcher> MotionMatcher::Create(const MotionGraph& graph, int clip, int frame,
+                                            const core::FloorTransform& placement, const MotionMatchingOptions& options) {
+  MG_RETURN_IF_ERROR(ValidateMotionMatchingOptions(options));
+  std::string err;
+  const MatchingTables* t = graph.matching(&err);
+  if (!t) return MakeError(ErrorCode::kFailedPrecondition, "motion matching: " + err);
+  const MotionDatabase& db = graph.database();
+  if (clip < 0 || clip >= db.num_clips())
+    return MakeError(ErrorCode::kInvalidArgument, "motion matching: clip " + std::to_string(clip) + " out of range");
+  if (frame < 0 || frame >= db.clips[clip].num_frames())
+    return MakeError(ErrorCode::kInvalidArgument, "motion matching: frame " + std::to_string(frame) + " outside clip '" +
+                                                      db.sources[clip].name + "'");
+  MotionMatcher m;
+  m.graph_ = &graph;
+  m.tables_ = t;
+  m.options_ = options;
+  m.w2_ = FeatureIndex::SquaredWeights(options.weights ? *options.weights : t->features.default_weights);
+  m.clip_ = clip;
+  m.frame_ = frame;
+  m.W_ = placement;
+  m.inertializer_ = core::Inertializer(*db.skeleton);
+  m.interval_frames_ = std::max(1, static_cast<int>(std::lround(options.search_interval_s / db.frame_time)));
+  m.ignore_near_frames_ = static_cast<int>(std::lround(options.ignore_near_s / db.frame_time));
+  return m;
+}
+
+core::Pose MotionMatcher::Placed(int clip, int frame, const core::FloorTransform& W) const {
+  const MotionDatabase& db = graph_->database();
+  core::Pose p = db.clips[clip].GetPose(frame);
+  (void)core::ApplyFloorTransform(p, *db.skeleton, W);  // the skeleton has a carrier (checked by the graph build)
+  return p;
+}
+
+Eigen::Vector2d MotionMatcher::position() const {
+  return core::ApplyXZ(W_, graph_->database().floor[clip_].position[frame_]);
+}
+
+double MotionMatcher::heading() const {
+  return core::ApplyToHeading(W_, graph_->database().floor[clip_].heading[frame_]);
+}
+
+double MotionMatcher::speed() const {
+  const float* r = tables_->features.row(graph_->database().clip_offset[clip_] + frame_) + GroupInfo(kTravelVelocity).begin;
+  return std::hypot(r[0], r[2]);
+}
+
+core::Pose MotionMatcher::Current() const { return Placed(clip_, frame_, W_); }
+
+core::Pose MotionMatcher::Step(const DesiredTrajectory& desired) {
+  const MotionDatabase& db = graph_->database();
+  const FeatureDatabase& fd = tables_->features;
+  const double dt = db.frame_time;
+  switched_ = false;
+  const int n = db.clips[clip_].num_frames();
+  const int next = frame_ + 1;
+  const int g_next = db.clip_offset[clip_] + next;
+  const bool next_ok = next < n && fd.candidate[g_next];
+  ++since_search_;
+  if (!next_ok || since_search_ >= interval_frames_) {
+    since_search_ = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    // Query: the played frame's pose features, the desired trajectory in its floor frame.
+    float q[kFeatureDims];
+    std::copy(fd.row(db.clip_offset[clip_] + frame_), fd.row(db.clip_offset[clip_] + frame_) + kFeatureDims, q);
+    const Eigen::Vector2d origin = position();
+    const double h = heading();
+    const Eigen::Quaterniond to_local = core::YawRotation(-h);
+    for (int k = 0; k < kTrajectorySamples; ++k) {
+      const Eigen::Vector2d d = desired.position[k] - origin;
+      const Eigen::Vector3d l = to_local * Eigen::Vector3d(d.x(), 0, d.y());
+      q[GroupInfo(kTrajectoryPosition).begin + 2 * k] = static_cast<float>(l.x());
+      q[GroupInfo(kTrajectoryPosition).begin + 2 * k + 1] = static_cast<float>(l.z());
+      q[GroupInfo(kTrajectoryFacing).begin + 2 * k] = static_cast<float>(std::sin(desired.heading[k] - h));
+      q[GroupInfo(kTrajectoryFacing).begin + 2 * k + 1] = static_cast<float>(std::cos(desired.heading[k] - h));
+    }
+    float z[kFeatureDims];
+    fd.Normalize(q, z);
+    const FeatureMatch best = tables_->index.Nearest(z, w2_);
+    ++searches_;
+    float continue_cost = std::numeric_limits<float>::infinity();
+    if (next_ok) {
+      float zn[kFeatureDims];
+      fd.Normalize(fd.row(g_next), zn);
+      continue_cost = FeatureCost(zn, z, w2_);
+    }
+    search_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const int bc = best.frame >= 0 ? db.ClipOfGlobalFrame(best.frame) : -1;
+    const int bf = bc >= 0 ? best.frame - db.clip_offset[bc] : -1;
+    const bool near = bc == clip_ && std::abs(bf - next) <= ignore_near_frames_;
+    const bool take = best.frame >= 0 && (!next_ok || (!near && best.cost < continue_cost));
+    if (take) {
+      // Where the old clip's next frame would have been (the last frame held at a clip end).
+      const int an = std::min(next, n - 1);
+      const core::FloorTrajectory& fa = db.floor[clip_];
+      const core::FloorTrajectory& fb = db.floor[bc];
+      const core::FloorTransform W2 = core::AlignFloor(fb.position[bf], fb.heading[bf], core::ApplyXZ(W_, fa.position[an]),
+                                                       core::ApplyToHeading(W_, fa.heading[an]));
+      if (options_.halflife_s > 0)
+        inertializer_.Transition(Placed(clip_, frame_, W_), Placed(clip_, an, W_), Placed(bc, bf - 1, W2),
+                                 Placed(bc, bf, W2), dt);
+      clip_ = bc;
+      frame_ = bf;
+      W_ = W2;
+      switched_ = true;
+      ++switches_;
+    } else {
+      frame_ = std::min(next, n - 1);
+    }
+  } else {
+    frame_ = next;
+  }
+  const core::Pose p = Placed(clip_, frame_, W_);
+  if (options_.halflife_s <= 0) return p;
+  return inertializer_.Apply(p, options_.halflife_s, dt);
+}
+
+Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const SynthesisRequest& r,
+                                                 const std::atomic<bool>* cancel) {
+  MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
+  auto unsupported = [](const std::string& what) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "method: motion_matching follows a path only; " + what + " need \"method\": \"graph_search\"");
+  };
+  if (!r.poses.empty()) return unsupported("poses");
+  if (!r.locations.empty()) return unsupported("locations");
+  if (r.duration_s) return unsupported("duration_s");
+  const MotionDatabase& db = graph.database();
+  const double dt = db.frame_time;
+  const double bl = db.skeleton->CharacteristicLength();
+  auto start = ResolveStart(graph, r);
+  if (!start.ok()) return start.error();
+  const Node nd = graph.node(start->node);
+  auto mm = MotionMatcher::Create(graph, nd.clip, nd.frame, start->transform, r.matching);
+  if (!mm.ok()) return mm.error();
+  MotionMatcher& m = mm.value();
+  const FeatureDatabase& fd = m.tables().features;
+
+  // v_ref: mean floor speed of the moving candidate frames.
+  double vsum = 0;
+  long long vn = 0;
+  for (int g = 0; g < fd.num_frames; ++g) {
+    if (!fd.candidate[g]) continue;
+    const float* v = fd.row(g) + GroupInfo(kTravelVelocity).begin;
+    const double s = std::hypot(v[0], v[2]);
+    if (s > 0.1 * bl) {
+      vsum += s;
+      ++vn;
+    }
+  }
+  const double v_ref = vn > 0 ? vsum / vn : bl;
+
+  const Polyline pl(r.path);
+  const double L = pl.length();
+  const int cap = static_cast<int>(std::min(kMaxSynthesisSeconds / dt, (3 * L / v_ref + 10.0) / dt)) + 1;
+
+  SynthesisResult res;
+  SynthesisReport& rep = res.report;
+  res.walk.start_node = start->node;
+  res.walk.start = start->transform;
+  core::Motion out(db.skeleton, dt, 0);
+  out.Reserve(cap);
+  std::vector<std::pair<int, int>> origin;  // (clip, frame) per output frame
+  out.AppendPose(m.Current());
+  origin.push_back({m.clip(), m.frame()});
+  double s = 0;
+  bool covered = false;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (out.num_frames() < cap) {
+    if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
+    const Eigen::Vector2d x = m.position();
+    const double v = std::clamp(m.speed(), v_ref, 2 * v_ref);
+    s = ProjectOnWindow(pl, x, s - 0.5 * bl, s + v * dt * 2 + bl);
+    if (s >= L - 0.5 * bl && (x - pl.points().back()).norm() < 0.25 * bl) {
+      covered = true;
+      break;
+    }
+    DesiredTrajectory want;
+    int seg = 0;
+    Eigen::Vector2d prev = pl.At(s, &seg);
+    double prev_heading = m.heading();
+    for (int k = 0; k < kTrajectorySamples; ++k) {
+      const Eigen::Vector2d p = pl.At(std::min(L, s + v * fd.future_frames[k] * dt), &seg);
+      const Eigen::Vector2d d = p - prev;
+      want.position[k] = p;
+      // Facing along the chord from the previous sample (rounds the corners); near the end, unchanged.
+      want.heading[k] = d.norm() > 0.05 * bl ? std::atan2(d.x(), d.y()) : prev_heading;
+      // Keep headings continuous with the character's (no 2 pi jumps).
+      want.heading[k] = m.heading() + core::WrapAngle(want.heading[k] - m.heading());
+      prev = p;
+      prev_heading = want.heading[k];
+    }
+    out.AppendPose(m.Step(want));
+    origin.push_back({m.clip(), m.frame()});
+  }
+  rep.search.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rep.search.rounds = m.searches();
+  rep.search.expanded = m.searches();
+  rep.transitions_used = m.switches();
+  for (size_t f = 0; f < origin.size(); ++f) {
+    const auto [c, fr] = origin[f];
+    SegmentInfo* last = rep.segments.empty() ? nullptr : &rep.segments.back();
+    if (last && last->clip == db.sources[c].name && last->end == fr) {
+      last->end = fr + 1;
+      continue;
+    }
+    rep.segments.push_back(SegmentInfo{db.sources[c].name, fr, fr + 1, false});
+  }
+
+  // Foot locking from the played clips' contact labels, then the limb IK (foot_cleanup.h).
+  if (r.foot_cleanup) {
+    auto feet = core::DetectFootJoints(*db.skeleton);
+    if (feet.ok()) {
+      std::vector<std::optional<core::FootContacts>> per_clip(db.num_clips());
+      core::FootContacts labels;
+      labels.num_frames = out.num_frames();
+      for (auto& c : labels.contact) c.assign(out.num_frames(), 0);
+      for (size_t f = 0; f < origin.size(); ++f) {
+        const int c = origin[f].first;
+        if (!per_clip[c]) {
+          auto d = core::DetectContacts(db.clips[c], *feet);
+          if (!d.ok()) return d.error();
+          per_clip[c] = std::move(d).value();
+        }
+        for (int k = 0; k < 2; ++k) labels.contact[k][f] = per_clip[c]->contact[k][origin[f].second];
+      }
+      auto cleaned = CleanupFootSkate(&out, *feet, labels);
+      if (!cleaned.ok()) return cleaned.error();
+    }
+  }
+  if (r.fps > 0 && std::abs(r.fps * dt - 1.0) > 1e-9) {
+    auto rs = core::Resample(out, r.fps);
+    if (!rs.ok()) return rs.error();
+    out = std::move(rs).value();
+  }
+  out.set_name("synthesized");
+  res.motion = std::move(out);
+  rep.frames = res.motion.num_frames();
+  rep.fps = res.motion.fps();
+  rep.duration_s = res.motion.duration();
+
+  const core::FloorTrajectory tr = core::ComputeFloorTrajectory(res.motion, db.travel);
+  const PathDeviation pd = MeasurePathDeviation(tr.position, r.path, bl);
+  rep.path_error_mean = pd.mean;
+  rep.path_error_max = pd.max;
+  rep.path_error_mean_bh = pd.mean / bl;
+  rep.path_error_max_bh = pd.max / bl;
+  rep.final_distance = pd.final_distance;
+  rep.progress = pd.progress;
+  rep.arc_error_mean = pd.arc_mean;
+  rep.arc_error_max = pd.arc_max;
+  rep.arc_error_sum_sq = pd.arc_sum_sq;
+  rep.arc_error_mean_bh = pd.arc_mean / bl;
+  rep.arc_error_max_bh = pd.arc_max / bl;
+  ConstraintError ce;
+  ce.kind = "path";
+  ce.error = 1 - pd.progress;
+  ce.satisfied = covered;
+  ce.detail = "motion matching: " + std::to_string(m.switches()) + " switches in " + std::to_string(m.searches()) +
+              " searches; progress " + Fixed(pd.progress) + ", mean deviation " + Fixed(pd.mean / bl) +
+              " body lengths, final distance " + Fixed(pd.final_distance, 2) + " units";
+  rep.constraints.push_back(ce);
+  if (!covered)
+    rep.warnings.push_back("path: not covered within " + Fixed(cap * dt, 1) + " s of motion; progress " + Fixed(pd.progress));
+  return res;
+}
+
+}  // namespace mg::graph
