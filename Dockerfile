@@ -2,8 +2,12 @@
 # runtime stage carries only the shared libraries the binary links and `mograph` itself.
 #   podman build --isolation=chroot --pull=never -t mograph .
 #   (no registry here: ../shared/tools/local-base-image.sh imports debian:bookworm)
-# Run the service:   mograph serve --host 0.0.0.0 --port 8080 --data-dir /data
-#                    (the web page is embedded: open http://HOST:8080/)
+# Run the service:   podman run -e MOGRAPH_TOKEN="$(openssl rand -hex 16)" -p 8080:8080 -v mograph-data:/data mograph
+#                    (writes then need 'Authorization: Bearer <token>'; the token may also come from a
+#                    mounted file: ... mograph serve --host 0.0.0.0 --token-file /run/secrets/mograph_token ...).
+#                    Without a token the default command refuses to start on 0.0.0.0 and says so;
+#                    add --allow-unauthenticated (after the image name: the whole command) only on a
+#                    trusted network. The web page is embedded: open http://HOST:8080/.
 # Batch jobs:        mograph generate --out /data/clips ; mograph build --bvh /data/clips --out /data/g.graph ;
 #                    mograph synth --graph /data/g.graph --path path.json --out /data/walk.bvh
 # README.md "Container" lists the exact commands that were verified.
@@ -46,4 +50,5 @@ WORKDIR /home/mograph
 VOLUME /data
 EXPOSE 8080
 ENTRYPOINT ["mograph"]
+# Needs MOGRAPH_TOKEN (or --token-file): see the top of this file.
 CMD ["serve", "--host", "0.0.0.0", "--port", "8080", "--data-dir", "/data"]

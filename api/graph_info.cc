@@ -75,12 +75,12 @@ Result<GraphInfo> GraphInfoFromJson(const Json& value, std::string_view what) {
   return info;
 }
 
-Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body) {
+Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const Limits& limits) {
   GraphCreateRequest req;
   bool blank = true;
   for (char c : body) blank = blank && (c == ' ' || c == '\t' || c == '\r' || c == '\n');
   if (blank) return req;
-  auto json = ParseJson(body, "body");
+  auto json = ParseJson(body, "body", JsonShapeLimits{limits.json_max_depth, limits.json_max_elements});
   if (!json.ok()) return json.error();
   auto r_or = ObjectReader::Make(json.value(), "");
   if (!r_or.ok()) return r_or.error();
@@ -88,17 +88,24 @@ Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body) {
   if (const Json* name = r.Find("name")) {
     std::string n;
     MG_RETURN_IF_ERROR(ReadString(*name, "name", &n));
-    MG_RETURN_IF_ERROR(ValidateName(n, "name"));
+    MG_RETURN_IF_ERROR(ValidateNewName(n, "name"));
     req.name = n;
   }
   if (const Json* clips = r.Find("clips")) {
     if (!clips->is_array()) return TypeError("clips", "array of clip ids or names", *clips);
     if (clips->empty()) return FieldError("clips", "expected at least 1 clip, got 0 (omit the field to use every clip)");
+    if (clips->size() > static_cast<size_t>(limits.max_build_clips))
+      return FieldError("clips", "expected at most " + std::to_string(limits.max_build_clips) +
+                                     " clips (--max-build-clips), got " + std::to_string(clips->size()));
     std::vector<std::string> list;
     for (size_t i = 0; i < clips->size(); ++i) {
       std::string c;
       MG_RETURN_IF_ERROR(ReadString((*clips)[i], IndexPath("clips", i), &c));
       if (!IsValidId(c)) MG_RETURN_IF_ERROR(ValidateName(c, IndexPath("clips", i)));
+      for (size_t k = 0; k < list.size(); ++k)
+        if (list[k] == c)
+          return FieldError(IndexPath("clips", i), "clip '" + Printable(c) + "' is listed twice (also clips[" +
+                                                       std::to_string(k) + "])");
       list.push_back(std::move(c));
     }
     req.clips = std::move(list);
@@ -107,6 +114,13 @@ Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body) {
     auto p = BuildParamsFromJson(*params, "params");
     if (!p.ok()) return p.error();
     req.params = p.value();
+    if (req.params.image_size > limits.max_image_size)
+      return FieldError("params.image_size", "expected at most " + std::to_string(limits.max_image_size) +
+                                                 " (--max-image-size), got " + std::to_string(req.params.image_size));
+    if (req.params.dense_limit_frames > limits.max_dense_limit_frames)
+      return FieldError("params.dense_limit_frames",
+                        "expected at most " + std::to_string(limits.max_dense_limit_frames) +
+                            " (--max-dense-limit-frames), got " + std::to_string(req.params.dense_limit_frames));
   }
   MG_RETURN_IF_ERROR(r.Finish());
   return req;

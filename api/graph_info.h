@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "api/json_fields.h"
+#include "api/limits.h"
 #include "graph/build_params.h"
 #include "graph/build_report.h"
 
@@ -46,6 +47,8 @@ struct GraphCreateRequest {
   std::optional<std::vector<std::string>> clips;
   graph::BuildParams params;
 };
-Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body);
+// Limits (api/limits.h) checked here, before anything is looked up or queued: JSON
+// shape, clips (count, duplicates), params.image_size, params.dense_limit_frames.
+Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const Limits& limits = {});
 
 }  // namespace mg::api

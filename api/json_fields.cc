@@ -38,8 +38,55 @@ std::string Quote(std::string_view s) {
 
 }  // namespace
 
-Result<Json> ParseJson(std::string_view text, std::string_view what) {
+Status CheckJsonShape(std::string_view text, std::string_view what, const JsonShapeLimits& shape) {
+  int depth = 0;
+  size_t values = 0;
+  bool in_value = false;  // inside a number / literal (counted once, at its first byte)
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    switch (c) {
+      case '"': {
+        ++values;  // keys count too: an object of a million keys is a million values
+        in_value = false;
+        for (++i; i < text.size() && text[i] != '"'; ++i)
+          if (text[i] == '\\') ++i;
+        break;
+      }
+      case '[':
+      case '{':
+        ++values;
+        in_value = false;
+        if (++depth > shape.max_depth)
+          return MakeError(ErrorCode::kInvalidArgument, std::string(what) + ": JSON nested deeper than " +
+                                                            std::to_string(shape.max_depth) + " levels at byte " +
+                                                            std::to_string(i) + " (--json-max-depth)");
+        break;
+      case ']':
+      case '}':
+        --depth;
+        in_value = false;
+        break;
+      case ',':
+      case ':':
+      case ' ':
+      case '\t':
+      case '\n':
+      case '\r': in_value = false; break;
+      default:
+        if (!in_value) ++values;
+        in_value = true;
+    }
+    if (values > shape.max_elements)
+      return MakeError(ErrorCode::kInvalidArgument, std::string(what) + ": more than " +
+                                                        std::to_string(shape.max_elements) +
+                                                        " JSON values (--json-max-elements)");
+  }
+  return Status::Ok();
+}
+
+Result<Json> ParseJson(std::string_view text, std::string_view what, const JsonShapeLimits& shape) {
   const std::string where(what);
+  MG_RETURN_IF_ERROR(CheckJsonShape(text, what, shape));
   // Track the field names of every open object to refuse repeated fields (the
   // parser would keep the last one silently).
   std::vector<std::set<std::string>> open_objects;

@@ -23,7 +23,18 @@ using Json = nlohmann::json;
 // malformed text ("body: malformed JSON at line 1, column 2: ..."), overflowing
 // numbers and objects that repeat a field ("body: duplicate field 'path'").
 // `what` names the document in messages ("body", "clips/x.json").
-Result<Json> ParseJson(std::string_view text, std::string_view what = "body");
+// Size and nesting are checked on the text before the document tree is built
+// (CheckJsonShape), so a body of a million '[' costs no tree and no deep recursion.
+struct JsonShapeLimits {
+  int max_depth = 64;               // nested arrays / objects
+  size_t max_elements = 2'000'000;  // values of any kind (an array counts, and each of its items)
+};
+Result<Json> ParseJson(std::string_view text, std::string_view what = "body", const JsonShapeLimits& shape = {});
+
+// One pass over the text (strings skipped with their escapes): "body: JSON nested
+// deeper than 64 levels at byte 129 (--json-max-depth)", "body: more than 2000000
+// JSON values (--json-max-elements)". Malformed text is left to the parser.
+Status CheckJsonShape(std::string_view text, std::string_view what, const JsonShapeLimits& shape);
 
 // Serialises compactly (indent < 0) or pretty; invalid UTF-8 in strings (echoed user
 // input) is replaced by U+FFFD instead of throwing.

@@ -20,6 +20,15 @@ Status ValidateName(std::string_view name, std::string_view field) {
                        " characters of [A-Za-z0-9._-] (not starting with '.'), got '" + Printable(name) + "'");
 }
 
+Status ValidateNewName(std::string_view name, std::string_view field) {
+  MG_RETURN_IF_ERROR(ValidateName(name, field));
+  if (IsValidId(name))
+    return MakeError(ErrorCode::kInvalidArgument,
+                     std::string(field) + ": '" + std::string(name) + "' has the form of an id ([a-z0-9]{" +
+                         std::to_string(kIdLength) + "}), which could name another object; pick another name");
+  return Status::Ok();
+}
+
 Status ReadStoredId(ObjectReader& r, std::string_view kind, std::string* id) {
   const Json* value = r.Find("id");
   if (!value) return FieldError(r.FieldPath("id"), "required");

@@ -22,6 +22,12 @@ bool IsValidId(std::string_view id);
 // error names the field: "name: expected 1..64 characters of [A-Za-z0-9._-], got 'a b'".
 Status ValidateName(std::string_view name, std::string_view field = "name");
 
+// A name given to a new clip or graph: ValidateName's rules, and not of the form of
+// an id (so that a name can never equal, or later shadow, another object's id:
+// lookups try the id first): "name: 'abcdef123456' has the form of an id
+// ([a-z0-9]{12}); pick another name".
+Status ValidateNewName(std::string_view name, std::string_view field = "name");
+
 // The required field "id" of a stored record (clip or graph metadata), checked
 // with IsValidId: "id: not a <kind> id: '...'".
 Status ReadStoredId(ObjectReader& r, std::string_view kind, std::string* id);

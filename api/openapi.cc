@@ -28,7 +28,7 @@ constexpr const char* kDocument = R"json(
         "type": "object",
         "required": ["error"],
         "properties": {"error": {"type": "object", "required": ["code", "message"], "properties": {
-          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, payload_too_large, building, failed_precondition, unsatisfiable, cancelled, io_error, corrupt, internal"},
+          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, request_timeout (408), length_required (411), payload_too_large (413), unsupported_media_type (415), too_many_requests (429), headers_too_large (431), building, failed_precondition, unsatisfiable, cancelled, unavailable (503), io_error, corrupt, internal. Every limit with its flag and status: info.x-mograph-limits"},
           "message": {"type": "string", "example": "path: expected at least 2 points, got 1"}}}}
       },
       "Hygiene": {

@@ -58,7 +58,9 @@ Status ReadPose(const Json& value, const std::string& path, graph::PoseConstrain
     if (clip) return FieldError(r.FieldPath("clip"), "give either clip (and frame) or bvh, not both");
     std::string text;
     MG_RETURN_IF_ERROR(ReadString(*bvh, r.FieldPath("bvh"), &text));
-    auto motion = core::ParseBvh(text, r.FieldPath("bvh"));  // "bvh: constraints.poses[0].bvh: line N: ..."
+    core::BvhReadOptions read;  // frames at most 4x the text (plus 1 MiB), as for uploads
+    read.memory_floor_bytes = size_t{1} << 20;
+    auto motion = core::ParseBvh(text, r.FieldPath("bvh"), read);  // "bvh: constraints.poses[0].bvh: line N: ..."
     if (!motion.ok()) return MakeError(ErrorCode::kInvalidArgument, motion.error().message);
     out->pose = std::make_shared<const core::Motion>(std::move(motion.value()));
     if (frame) MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->pose_frame));
@@ -152,7 +154,7 @@ Status ReadMatching(const Json& value, graph::MotionMatchingOptions* out) {
 }  // namespace
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits) {
-  auto json = ParseJson(body, "body");
+  auto json = ParseJson(body, "body", limits.json);
   if (!json.ok()) return json.error();
   return SynthesizeCallFromJson(json.value(), limits);
 }

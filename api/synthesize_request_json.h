@@ -39,6 +39,7 @@ struct SynthesizeLimits {
   long long max_expansions_cap = 50'000'000;
   size_t max_path_points = 100000;
   size_t max_constraints = 1000;           // poses + locations
+  JsonShapeLimits json;                    // checked before the document is built
 };
 
 struct SynthesizeCall {

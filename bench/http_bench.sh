@@ -13,7 +13,7 @@
 # built-in generated set in centimetres, with a 12 m L path = 10 s at its 1.2 m/s),
 # BENCH_PATH (the JSON path, overrides the default), PORT (default 18080),
 # WRK_THREADS / WRK_CONNS / WRK_DURATION (2 / 8 / 10s), DEADLINE_MS (2000),
-# SERVE_THREADS (request threads, default: the server's own choice).
+# SERVE_SYNTHESES (syntheses running at once, --max-syntheses; default 0: the server's own choice).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -25,7 +25,7 @@ WRK_THREADS="${WRK_THREADS:-2}"
 WRK_CONNS="${WRK_CONNS:-8}"
 WRK_DURATION="${WRK_DURATION:-10s}"
 DEADLINE_MS="${DEADLINE_MS:-2000}"
-SERVE_THREADS="${SERVE_THREADS:-0}"
+SERVE_SYNTHESES="${SERVE_SYNTHESES:-0}"
 if [ "$BVH_DIR" = "generated" ]; then
   BENCH_PATH="${BENCH_PATH:-[[0,0],[0,800],[400,800]]}"
   SOURCE_ARGS=()
@@ -55,7 +55,7 @@ cleanup() {
 trap cleanup EXIT
 
 "$MOGRAPH" serve --host 127.0.0.1 --port "$PORT" "${SOURCE_ARGS[@]}" --data-dir "$WORK/store" \
-  --threads "$SERVE_THREADS" --quiet 2>"$WORK/serve.log" &
+  --max-syntheses "$SERVE_SYNTHESES" --quiet 2>"$WORK/serve.log" &
 SERVER_PID=$!
 URL="http://127.0.0.1:$PORT"
 

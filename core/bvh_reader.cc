@@ -478,7 +478,7 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
   const int frames = static_cast<int>(declared);
 
   // Column layout per joint.
-  const Skeleton& sk = *skeleton;
+  const Skeleton& sk = *skeleton;  // `skeleton` stays alive until the Motion holds it
   std::vector<JointLayout> layout(sk.num_joints());
   int col = 0;
   for (int j = 0; j < sk.num_joints(); ++j) {
@@ -496,17 +496,39 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
     if (L.num_rot == 3) L.order.axes = L.rot_axis;
   }
 
-  Motion motion(std::move(skeleton), frame_time, frames);
+  // The frame array grows as rows arrive (never from Frames: alone): reserved
+  // from the first row's length for the text that is left, grown by half when a
+  // longer-than-estimated tail needs more. Its size may not pass
+  // max(max_memory_ratio x the input's size, memory_floor_bytes).
+  const int nj = sk.num_joints();
+  const int ns = static_cast<int>(sk.translated_joints().size());
+  const uint64_t frame_bytes = static_cast<uint64_t>(nj) * sizeof(Eigen::Quaterniond) +
+                               static_cast<uint64_t>(ns) * sizeof(Eigen::Vector3d);
+  const double budget = std::max(options_.max_memory_ratio * static_cast<double>(text_.size()),
+                                 static_cast<double>(options_.memory_floor_bytes));
+  auto over_budget = [&](uint64_t rows) { return static_cast<double>(rows) * static_cast<double>(frame_bytes) > budget; };
+  Motion motion(skeleton, frame_time, 0);
   if (num_channels == 0) {
     cur_.SkipSpace();
     if (!cur_.AtEnd())
       return Fail(cur_.line(), "expected no motion values (the hierarchy has no channels), found " +
                                    Quote(cur_.TokenOnLine()));
-    return motion;
+    if (over_budget(static_cast<uint64_t>(frames)))
+      return Fail(frames_line,
+                  "Frames: " + frames_text + " frames of a skeleton without channels would take " +
+                      std::to_string(static_cast<uint64_t>(frames) * frame_bytes) + " bytes, more than " +
+                      std::to_string(static_cast<uint64_t>(budget)) + " (BvhReadOptions::max_memory_ratio)",
+                  ErrorCode::kInvalidArgument);
+    return Motion(std::move(skeleton), frame_time, frames);
   }
 
+  Pose pose;
+  pose.rotations.resize(nj);
+  pose.translations.resize(ns);
   std::vector<double> row(num_channels);
   const char* const end = cur_.end();
+  int reserved = 0;
+  uint64_t row_bytes = 1;
   for (int f = 0; f < frames; ++f) {
     cur_.SkipSpace();  // blank lines between rows are allowed
     if (cur_.AtEnd())
@@ -515,6 +537,7 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
                                    std::to_string(f));
     const size_t row_line = cur_.line();
     const char*& p = cur_.pos();
+    const char* const row_start = p;
     int count = 0;
     for (;;) {
       while (p != end && IsBlank(*p)) ++p;
@@ -536,7 +559,27 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
     if (count != num_channels)
       return Fail(row_line, "expected " + std::to_string(num_channels) + " values, got " + std::to_string(count));
 
-    for (int j = 0; j < sk.num_joints(); ++j) {
+    if (f == 0) row_bytes = static_cast<uint64_t>(p - row_start) + 1;
+    if (f == reserved) {
+      const uint64_t left = static_cast<uint64_t>(end - p) / row_bytes + 1;
+      uint64_t want = f == 0 ? left + 1 : std::max<uint64_t>(static_cast<uint64_t>(reserved) / 2, 1) + reserved;
+      want = std::min<uint64_t>(want, static_cast<uint64_t>(frames));
+      if (over_budget(want)) {
+        // Grow only as far as the budget allows; a row past it is refused below.
+        want = std::max<uint64_t>(static_cast<uint64_t>(f) + 1, static_cast<uint64_t>(budget / frame_bytes));
+        if (over_budget(static_cast<uint64_t>(f) + 1))
+          return Fail(row_line, "the motion data would take more than " +
+                                    std::to_string(static_cast<uint64_t>(budget)) + " bytes (" +
+                                    std::to_string(frame_bytes) + " per frame) for " +
+                                    std::to_string(text_.size()) +
+                                    " bytes of text (BvhReadOptions::max_memory_ratio)",
+                      ErrorCode::kInvalidArgument);
+      }
+      reserved = static_cast<int>(want);
+      motion.Reserve(reserved);
+    }
+
+    for (int j = 0; j < nj; ++j) {
       const JointLayout& L = layout[j];
       Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
       if (L.num_rot == 3) {
@@ -548,12 +591,14 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
           q = q * Eigen::Quaterniond(Eigen::AngleAxisd(row[L.rot_col[k]] * kDegToRad,
                                                        Eigen::Vector3d::Unit(L.rot_axis[k])));
       }
-      motion.rotation(f, j) = q;
+      pose.rotations[j] = q;
       if (L.slot >= 0) {
-        Eigen::Vector3d& t = motion.translation(f, L.slot);  // pre-set to OFFSET by Motion
+        Eigen::Vector3d& t = pose.translations[L.slot];
+        t = sk.joint(j).offset;  // an axis without a position channel keeps OFFSET
         for (int k = 0; k < L.num_pos; ++k) t[L.pos_axis[k]] = row[L.pos_col[k]];
       }
     }
+    motion.AppendPose(pose);
   }
   cur_.SkipSpace();
   if (!cur_.AtEnd())

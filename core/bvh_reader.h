@@ -38,9 +38,12 @@
 // than Frames: (truncated), non-empty text after the last row, NUL and other control
 // characters.
 //
-// Memory bound: Frames: may not exceed what the remaining text can hold (a row of c
-// values needs >= 2c bytes), so joints with channels cost at most ~28 bytes of Motion
-// per input byte. Joints without channels are backed by no text: a skeleton with more
+// Memory bound: nothing is allocated from Frames: alone; the frame array grows as rows
+// arrive (reserved from the first row's length for the text left). Frames: may not
+// exceed what the remaining text can hold (a row of c values needs >= 2c bytes), and
+// the frames may take at most max(max_memory_ratio (4) x the input's size,
+// memory_floor_bytes (64 MiB)), so the parser's peak is about 4x its input plus the
+// input itself. Joints without channels are backed by no text: a skeleton with more
 // than 4 of them per channel may have at most 2^20 such joint-frames in all.
 #pragma once
 
@@ -57,6 +60,10 @@ struct BvhReadOptions {
   size_t max_bytes = size_t{1} << 30;  // input larger than this is refused
   int max_joints = 4096;               // ROOT + JOINTs (End Sites not counted)
   int max_frames = 10'000'000;         // largest accepted Frames: value
+  // The parsed frames (Motion's flat arrays) may take at most
+  // max(max_memory_ratio x input bytes, memory_floor_bytes); beyond: kInvalidArgument.
+  double max_memory_ratio = 4;
+  size_t memory_floor_bytes = size_t{64} << 20;
 };
 
 // Parses BVH text. source_name is used in error messages ("bvh: <source_name>: line N: ...").

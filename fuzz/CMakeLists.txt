@@ -31,3 +31,12 @@ add_executable(graph_file_seeds graph_file_seeds.cc)
 target_link_libraries(graph_file_seeds PRIVATE mograph::graph)
 target_compile_options(graph_file_seeds PRIVATE -fsanitize=fuzzer-no-link ${MOGRAPH_FUZZ_SANITIZERS})
 target_link_options(graph_file_seeds PRIVATE -fsanitize=fuzzer-no-link ${MOGRAPH_FUZZ_SANITIZERS})
+
+# JSON request bodies (api/: synthesize and graph-build requests). fuzz/run_json_fuzz.sh.
+target_compile_options(mograph_api PRIVATE -fsanitize=fuzzer-no-link ${MOGRAPH_FUZZ_SANITIZERS})
+foreach(target synthesize_request_fuzz graph_request_fuzz)
+  add_executable(${target} ${target}.cc)
+  target_link_libraries(${target} PRIVATE mograph::api)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer ${MOGRAPH_FUZZ_SANITIZERS})
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer ${MOGRAPH_FUZZ_SANITIZERS})
+endforeach()

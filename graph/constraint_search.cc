@@ -69,7 +69,7 @@ Result<std::vector<PoseTarget>> ResolvePoseTargets(const MotionGraph& graph, con
 }
 
 Result<std::unique_ptr<PoseSchedule>> PoseSchedule::Build(const MotionGraph& graph, std::vector<PoseTarget> targets,
-                                                          size_t max_bytes) {
+                                                          size_t max_bytes, const std::atomic<bool>* cancel) {
   std::unique_ptr<PoseSchedule> ps(new PoseSchedule(graph));
   const int K = static_cast<int>(targets.size());
   const int N = graph.num_nodes();
@@ -97,6 +97,8 @@ Result<std::unique_ptr<PoseSchedule>> PoseSchedule::Build(const MotionGraph& gra
     auto& rows = ps->bits_[k];
     rows.assign((static_cast<size_t>(last) + 1) * ps->words_, 0);
     for (int f = last; f >= 0; --f) {
+      if (cancel && cancel->load(std::memory_order_relaxed))
+        return MakeError(ErrorCode::kCancelled, "poses: cancelled");
       uint64_t* row = rows.data() + static_cast<size_t>(f) * ps->words_;
       for (int n = 0; n < N; ++n) {
         bool ok = false;

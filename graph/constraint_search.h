@@ -13,6 +13,7 @@
 // Time: output frame f plays at f * frame_time seconds (the graph's frame time).
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -46,8 +47,10 @@ class PoseSchedule final : public StageOracle {
   // Tabulates feasibility for targets in time order. Memory: one bit per
   // (stage, frame up to that stage's latest start, node); fails with
   // kInvalidArgument when that exceeds max_bytes.
+  // kCancelled when *cancel becomes true (polled per frame row; may be null).
   static Result<std::unique_ptr<PoseSchedule>> Build(const MotionGraph& graph, std::vector<PoseTarget> targets,
-                                                     size_t max_bytes = size_t(512) << 20);
+                                                     size_t max_bytes = size_t(512) << 20,
+                                                     const std::atomic<bool>* cancel = nullptr);
 
   int num_stages() const override { return static_cast<int>(targets_.size()); }
   bool Feasible(int stage, int frame, int node) const override;

@@ -33,6 +33,12 @@ Error Invalid(const std::string& m) { return MakeError(ErrorCode::kInvalidArgume
 
 bool Finite(double v) { return std::isfinite(v); }
 bool Finite(const Eigen::Vector2d& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
+// Positions, lengths and angles far beyond any motion (1e200) are finite but
+// overflow the search's squared distances: refused like non-finite ones.
+constexpr double kMaxCoordinate = 1e12;  // file units
+constexpr double kMaxAngle = 1e6;        // radians
+bool InRange(const Eigen::Vector2d& v) { return std::abs(v.x()) <= kMaxCoordinate && std::abs(v.y()) <= kMaxCoordinate; }
+std::string RangeText() { return "beyond +-1e12 file units"; }
 
 // pose_match.h's "pose: ..." error as the request field's: "poses[i].pose: ...".
 Error PoseError(size_t i, const Error& e) {
@@ -109,8 +115,10 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
   const bool other = !r.poses.empty() || !r.locations.empty() || r.duration_s.has_value();
   if (r.path.size() == 1 || (r.path.empty() && !other))
     return Invalid("path: expected at least 2 points, got " + std::to_string(r.path.size()));
-  for (size_t i = 0; i < r.path.size(); ++i)
+  for (size_t i = 0; i < r.path.size(); ++i) {
     if (!Finite(r.path[i])) return Invalid("path[" + std::to_string(i) + "]: not finite");
+    if (!InRange(r.path[i])) return Invalid("path[" + std::to_string(i) + "]: " + RangeText());
+  }
   if (!r.path.empty() && !Polyline(r.path).valid())
     return Invalid("path: all " + std::to_string(r.path.size()) + " points coincide (length 0)");
   if (r.start) {
@@ -120,7 +128,10 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
       return MakeError(ErrorCode::kUnsatisfiable, "start.clip: clip '" + r.start->clip + "' has no frame kept in the graph");
   }
   if (r.start_position && !Finite(*r.start_position)) return Invalid("start_position: not finite");
+  if (r.start_position && !InRange(*r.start_position)) return Invalid("start_position: " + RangeText());
   if (r.start_heading_rad && !Finite(*r.start_heading_rad)) return Invalid("start_heading_rad: not finite");
+  if (r.start_heading_rad && std::abs(*r.start_heading_rad) > kMaxAngle)
+    return Invalid("start_heading_rad: beyond +-1e6 radians");
   if (r.duration_s) {
     if (!Finite(*r.duration_s)) return Invalid("duration_s: not finite");
     if (*r.duration_s <= 0) return Invalid("duration_s: expected > 0 s, got " + Num(*r.duration_s));
@@ -146,10 +157,13 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
     const LocationConstraint& l = r.locations[i];
     const std::string at = "locations[" + std::to_string(i) + "]";
     if (!Finite(l.position)) return Invalid(at + ".position: not finite");
+    if (!InRange(l.position)) return Invalid(at + ".position: " + RangeText());
     MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", l.time_s));
     if (!Finite(l.tolerance)) return Invalid(at + ".tolerance: not finite");
+    if (std::abs(l.tolerance) > kMaxCoordinate) return Invalid(at + ".tolerance: " + RangeText());
     if (l.facing_rad && !Finite(*l.facing_rad)) return Invalid(at + ".facing_rad: not finite");
-    if (!Finite(l.facing_tolerance_rad) || l.facing_tolerance_rad < 0)
+    if (l.facing_rad && std::abs(*l.facing_rad) > kMaxAngle) return Invalid(at + ".facing_rad: beyond +-1e6 radians");
+    if (!Finite(l.facing_tolerance_rad) || l.facing_tolerance_rad < 0 || l.facing_tolerance_rad > kMaxAngle)
       return Invalid(at + ".facing_tolerance_rad: expected a finite value >= 0, got " + Num(l.facing_tolerance_rad));
     if (r.duration_s && l.time_s > *r.duration_s + 1e-9)
       return Invalid(at + ".time_s: " + Num(l.time_s) + " s is after the end of the walk (duration_s " +
@@ -227,6 +241,10 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
 Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request, const SynthesisOptions& so,
                                    const std::atomic<bool>* cancel) {
   if (request.method == SynthesisMethod::kMotionMatching) return SynthesizeMotionMatching(graph, request, cancel);
+  // The search deadline counts from here: pose matching and the pose tables come
+  // out of it (rendering after the search is bounded by the output-length limit
+  // and polls `cancel`).
+  const auto t_request = std::chrono::steady_clock::now();
   const MotionDatabase& db = graph.database();
   // Pose constraints given as poses: their nearest graph frames stand in for them.
   std::vector<std::optional<PoseMatch>> matched(request.poses.size());
@@ -257,12 +275,45 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   const bool has_path = pb.path.valid();
 
   // Poses: placed on the graph, tabulated over the time-expanded graph.
+  // The output's length limit, in graph frames, before anything is tabulated,
+  // searched or rendered: max_seconds of motion, and output frames x joints at most
+  // max_joint_frames at the output frame rate.
+  const double out_fps = r.fps > 0 ? r.fps : 1.0 / dt;
+  const double limit_s = std::clamp(so.max_seconds, dt, kMaxSynthesisSeconds);
+  const double joints = std::max(1, db.skeleton ? db.skeleton->num_joints() : 1);
+  const double out_frames_cap = std::max(2.0, static_cast<double>(so.max_joint_frames) / joints);
+  const double limit_by_frames_s = (out_frames_cap - 1) / out_fps;
+  const double max_s = std::min(limit_s, limit_by_frames_s);
+  const int max_total = static_cast<int>(std::floor(max_s / dt + 1e-9)) + 1;
+  const std::string limit_text = Fixed(max_s, 1) + " s of motion (" +
+                                 (max_s < limit_s ? "at most " + std::to_string(so.max_joint_frames) +
+                                                        " output frames x joints at " + Num(out_fps) + " fps"
+                                                  : std::string("the server's limit")) +
+                                 ")";
+  if (r.duration_s && std::lround(*r.duration_s / dt) + 1 > max_total)
+    return Invalid("duration_s: " + Num(*r.duration_s) + " s is longer than the limit of " + limit_text);
+  for (size_t i = 0; i < r.locations.size(); ++i)
+    if (std::lround(r.locations[i].time_s / dt) >= max_total)
+      return Invalid("locations[" + std::to_string(i) + "].time_s: " + Num(r.locations[i].time_s) +
+                     " s is after the limit of " + limit_text);
+
   auto targets = ResolvePoseTargets(graph, r.poses);
   if (!targets.ok()) return targets.error();
+  // Pose windows end at the limit (a tolerance of an hour must not make an hour of motion).
+  for (PoseTarget& t : *targets) {
+    if (t.earliest > max_total - 1)
+      return Invalid("poses[" + std::to_string(t.index) + "].time_s: " + Num(r.poses[t.index].time_s) +
+                     " s is after the limit of " + limit_text);
+    t.latest = std::min(t.latest, max_total - 1);
+    if (t.latest < t.offset)
+      return MakeError(ErrorCode::kUnsatisfiable, "poses[" + std::to_string(t.index) + "]: clip '" +
+                                                      r.poses[t.index].clip + "' frame " + std::to_string(t.frame) +
+                                                      " cannot play within the limit of " + limit_text);
+  }
   std::unique_ptr<PoseSchedule> schedule;
   int last_constrained = -1;
   if (!targets->empty()) {
-    auto s = PoseSchedule::Build(graph, *targets);
+    auto s = PoseSchedule::Build(graph, *targets, size_t(512) << 20, cancel);
     if (!s.ok()) return s.error();
     schedule = std::move(s.value());
     pb.stages = schedule.get();
@@ -295,7 +346,6 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     last_constrained = std::max(last_constrained, t.frame);
     loc_tol.push_back(l.tolerance < 0 ? 0.25 * bl : l.tolerance);
   }
-  const int max_total = static_cast<int>(std::lround(kMaxSynthesisSeconds / dt)) + 1;
   if (r.duration_s) {
     pb.end_frame = static_cast<int>(std::lround(*r.duration_s / dt)) + 1;
     pb.max_frames = pb.end_frame;
@@ -307,14 +357,17 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     const double cap = v > 0 ? 3 * pb.path.length() / v + 10.0 / dt + pb.min_frames : max_total;
     pb.max_frames = static_cast<int>(std::min<double>(max_total, std::max<double>(cap, last_constrained + 2)));
   } else {
-    pb.end_frame = last_constrained + 1;
+    pb.end_frame = std::min(last_constrained + 1, max_total);
     pb.max_frames = pb.end_frame;
   }
 
+  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
   PathSearchOptions po = so.search;
   po.horizon_s = r.horizon_s;
   po.commit_s = r.commit_s;
-  po.deadline_ms = r.deadline_ms;
+  const long long before_search_ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t_request).count();
+  po.deadline_ms = static_cast<int>(std::max<long long>(1, r.deadline_ms - before_search_ms));
   po.max_expansions = r.max_expansions;
   po.seed = r.seed;
   // Location constraints are hard, but the search weighs them against the path
@@ -323,7 +376,7 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   // so.location_retries times, within what is left of the deadline and the
   // expansion budget); the first walk that meets every location is kept, else
   // the one closest to them. The report's search statistics sum the runs.
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = t_request;
   std::optional<SearchOutcome> kept;
   std::vector<ConstraintError> kept_checks;
   double kept_miss = std::numeric_limits<double>::infinity();
@@ -397,6 +450,7 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
 
   if (so.render) {
     RenderOptions ro;
+    ro.cancel = cancel;
     ro.fps = r.fps;
     ro.foot_cleanup = r.foot_cleanup;
     ro.max_frames = oc.frames;

@@ -70,6 +70,14 @@ struct SynthesisOptions {
   // weight 10x higher while a location is missed, at most this many times
   // (Synthesize, "location retries").
   int location_retries = 2;
+  // Output size limits, applied before any search or rendering (the server's
+  // --max-synth-seconds / --max-synth-joint-frames): whatever the constraints ask
+  // (a pose tolerance of an hour, a path that is never covered), the walk has at
+  // most max_seconds of motion (at most kMaxSynthesisSeconds) and at most
+  // max_joint_frames output frames x skeleton joints; pose windows are cut at that
+  // end, a duration or location beyond it is refused (kInvalidArgument).
+  double max_seconds = kMaxSynthesisSeconds;
+  long long max_joint_frames = 16'000'000;
 };
 
 Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,

@@ -165,7 +165,9 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
   auto emit = [&](const core::Pose& pose) {
     out.motion.AppendPose(inertialize ? inertializer.Apply(pose, options.halflife_s, db.frame_time) : pose);
   };
+  auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
   for (size_t n = 0; n < walk.edges.size() && produced < total; ++n) {
+    if (cancelled()) return MakeError(ErrorCode::kCancelled, "render: cancelled");
     const Edge& e = graph.edge(walk.edges[n]);
     const core::FloorTransform& W = transforms[n];
     if (e.kind == EdgeKind::kClip) {
@@ -225,6 +227,7 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
     }
   }
 
+  if (cancelled()) return MakeError(ErrorCode::kCancelled, "render: cancelled");
   if (options.foot_cleanup && out.motion.num_frames() > 0) {
     Result<core::FootJoints> feet = core::DetectFootJoints(sk);
     if (feet.ok()) {
@@ -236,6 +239,7 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
       out.cleanup = cleaned.value();
     }
   }
+  if (cancelled()) return MakeError(ErrorCode::kCancelled, "render: cancelled");
   if (options.fps > 0 && out.motion.num_frames() > 0 &&
       std::abs(options.fps * db.frame_time - 1.0) > 1e-9) {
     Result<core::Motion> resampled = core::Resample(out.motion, options.fps);

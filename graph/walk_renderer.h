@@ -37,6 +37,8 @@
 #include <vector>
 
 #include "core/motion.h"
+#include <atomic>
+
 #include "core/result.h"
 #include "graph/foot_cleanup.h"
 #include "graph/motion_graph.h"
@@ -58,6 +60,9 @@ struct RenderOptions {
   bool foot_cleanup = true;   // hold planted feet with limb IK (foot_cleanup.h)
   int max_frames = -1;        // cut after this many graph-rate frames; -1 = all
   FootCleanupOptions cleanup; // used when foot_cleanup is on
+  // Polled between edges and stages: kCancelled when it becomes true (a request's
+  // deadline or the server's shutdown; may be null).
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // Where one graph-rate output frame comes from: frame frame_a of clip clip_a,

@@ -1,6 +1,7 @@
 #include "server/clip_store.h"
 
 #include <algorithm>
+#include <cstdio>
 
 #include "api/names.h"
 #include "core/bvh_reader.h"
@@ -18,6 +19,28 @@ Result<std::unique_ptr<ClipStore>> ClipStore::Open(const fs::path& dir, LogSink 
   fs::create_directories(dir, ec);
   if (ec) return MakeError(ErrorCode::kIo, "store: cannot create " + dir.string() + ": " + ec.message());
   std::unique_ptr<ClipStore> store(new ClipStore(dir, std::move(log)));
+  // Hygiene first: temp files of writes a crash interrupted ("<id>.<ext>.tmp.<pid>.<n>",
+  // core::WriteFileAtomic) and .bvh files without their .json (an upload that never
+  // completed: the .json is written last) are removed.
+  std::vector<fs::path> bvh_files;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    const size_t tmp = name.find(".tmp.");
+    if (tmp != std::string::npos && api::IsValidId(name.substr(0, std::min(tmp, api::kIdLength)))) {
+      std::error_code rm;
+      fs::remove(e.path(), rm);
+      store->log_("store: removed clips/" + name + " (left by an interrupted write)");
+    } else if (e.path().extension() == ".bvh" && api::IsValidId(e.path().stem().string())) {
+      bvh_files.push_back(e.path());
+    }
+  }
+  for (const fs::path& p : bvh_files) {
+    std::error_code ex;
+    if (fs::exists(store->JsonPath(p.stem().string()), ex)) continue;
+    std::error_code rm;
+    fs::remove(p, rm);
+    store->log_("store: removed clips/" + p.filename().string() + " (an upload that never completed)");
+  }
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const fs::path& p = e.path();
     if (p.extension() != ".json") continue;
@@ -52,12 +75,23 @@ Result<std::unique_ptr<ClipStore>> ClipStore::Open(const fs::path& dir, LogSink 
   return store;
 }
 
-Result<api::ClipInfo> ClipStore::Add(std::string_view name, std::string_view bvh_text) {
-  if (!name.empty()) MG_RETURN_IF_ERROR(api::ValidateName(name, "name"));
+Result<api::ClipInfo> ClipStore::Add(std::string_view name, std::string_view bvh_text, const UploadLimits& limits) {
+  if (!name.empty()) MG_RETURN_IF_ERROR(api::ValidateNewName(name, "name"));
   // Parse outside any lock: it is the expensive part.
   const std::string source = name.empty() ? std::string("upload") : std::string(name);
-  auto motion = core::ParseBvh(bvh_text, source);
+  // An upload's frames may take at most 4x its bytes (plus 1 MiB for tiny clips).
+  core::BvhReadOptions read;
+  read.memory_floor_bytes = size_t{1} << 20;
+  auto motion = core::ParseBvh(bvh_text, source, read);
   if (!motion.ok()) return motion.error();
+  const double ft = motion->frame_time();
+  if (!(ft >= limits.min_frame_time_s && ft <= limits.max_frame_time_s)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "bvh: %s: Frame Time %g s is outside the accepted %g..%g s", api::Printable(source).c_str(),
+                  ft, limits.min_frame_time_s, limits.max_frame_time_s);
+    return MakeError(ErrorCode::kInvalidArgument,
+                     std::string(buf) + " (--min-frame-time-s / --max-frame-time-s)");
+  }
   const core::HygieneReport hygiene = core::AnalyzeClip(motion.value());
 
   std::lock_guard<std::mutex> write_lock(write_mu_);
@@ -125,7 +159,19 @@ std::optional<api::ClipInfo> ClipStore::Resolve(std::string_view id_or_name) con
 Result<std::string> ClipStore::ReadBvh(std::string_view id) const {
   const auto info = Get(id);
   if (!info) return MakeError(ErrorCode::kNotFound, "clip '" + api::Printable(id) + "' not found");
-  return core::ReadFileToString(BvhPath(info->id));
+  auto text = core::ReadFileToString(BvhPath(info->id));
+  if (!text.ok()) return text.error();
+  MG_RETURN_IF_ERROR(VerifyChecksum(*info, text.value()));
+  return text;
+}
+
+Status ClipStore::VerifyChecksum(const api::ClipInfo& info, std::string_view text) const {
+  if (graph::Fnv1a64(text) == info.checksum && text.size() == info.bytes) return Status::Ok();
+  log_("store: clip " + info.id + " ('" + info.name + "'): clips/" + info.id +
+       ".bvh does not match its recorded checksum / size (changed or damaged on disk)");
+  return MakeError(ErrorCode::kFailedPrecondition, "clip '" + info.name + "' (" + info.id +
+                                            "): its stored BVH does not match the checksum recorded at upload "
+                                            "(changed or damaged on disk); delete it and upload it again");
 }
 
 Result<core::Motion> ClipStore::LoadMotion(std::string_view id) const {
@@ -133,6 +179,7 @@ Result<core::Motion> ClipStore::LoadMotion(std::string_view id) const {
   if (!info) return MakeError(ErrorCode::kNotFound, "clip '" + api::Printable(id) + "' not found (deleted?)");
   auto text = core::ReadFileToString(BvhPath(info->id));
   if (!text.ok()) return text.error();
+  MG_RETURN_IF_ERROR(VerifyChecksum(*info, text.value()));
   auto motion = core::ParseBvh(text.value(), info->name);
   if (!motion.ok()) return motion.error();
   motion->set_name(info->name);

@@ -1,7 +1,10 @@
 // Uploaded clips on disk: <dir>/<id>.bvh (the BVH text exactly as uploaded) and
 // <dir>/<id>.json (api::ClipInfo). The .json is written last and removed first, so
 // it marks a complete clip; a .bvh without its .json is an interrupted upload and
-// is ignored. File names are built only from ids that pass api::IsValidId.
+// is removed at Open, as are temp files of interrupted writes. The stored text is
+// checked against the checksum and size recorded at upload whenever it is read
+// (ReadBvh, LoadMotion: kFailedPrecondition, 409, otherwise). File names are built only from ids
+// that pass api::IsValidId.
 // Thread-safe: reads share a lock, writes are serialised.
 #pragma once
 
@@ -32,7 +35,15 @@ class ClipStore {
   // analysis, stores both files. name: "" = the new id; otherwise api::ValidateName
   // rules, unique among clips (kFailedPrecondition "name: clip name 'x' is already
   // used by clip <id>").
-  Result<api::ClipInfo> Add(std::string_view name, std::string_view bvh_text);
+  // The clip's Frame Time must lie in [min_frame_time_s, max_frame_time_s]
+  // (kInvalidArgument otherwise: a 2-frame clip with a Frame Time of hours would
+  // resample to millions of frames).
+  struct UploadLimits {
+    double min_frame_time_s = 0;
+    double max_frame_time_s = 1e300;
+  };
+  Result<api::ClipInfo> Add(std::string_view name, std::string_view bvh_text, const UploadLimits& limits);
+  Result<api::ClipInfo> Add(std::string_view name, std::string_view bvh_text) { return Add(name, bvh_text, {}); }
 
   std::vector<api::ClipInfo> List() const;                            // by creation time, then id
   std::optional<api::ClipInfo> Get(std::string_view id) const;        // by id only
@@ -48,6 +59,8 @@ class ClipStore {
  private:
   ClipStore(std::filesystem::path dir, LogSink log) : dir_(std::move(dir)), log_(std::move(log)) {}
   std::filesystem::path BvhPath(const std::string& id) const { return dir_ / (id + ".bvh"); }
+  // kFailedPrecondition (and a log line) when `text` is not what was uploaded (FNV-1a 64 and size).
+  Status VerifyChecksum(const api::ClipInfo& info, std::string_view text) const;
   std::filesystem::path JsonPath(const std::string& id) const { return dir_ / (id + ".json"); }
 
   std::filesystem::path dir_;

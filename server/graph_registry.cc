@@ -1,6 +1,7 @@
 #include "server/graph_registry.h"
 
 #include <algorithm>
+#include <fstream>
 
 #include "api/names.h"
 #include "core/file_io.h"
@@ -20,6 +21,16 @@ bool IsOurTempFile(const fs::path& p) {
   return tmp != std::string::npos && api::IsValidId(name.substr(0, std::min(tmp, api::kIdLength)));
 }
 
+// The format version field of a graph file (0 when it cannot be read or is not one).
+uint32_t FileVersion(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[12] = {};
+  if (!in.read(head, sizeof head) || std::string_view(head, 8) != std::string_view("MOGRAPH\0", 8)) return 0;
+  const auto* b = reinterpret_cast<const unsigned char*>(head);
+  return static_cast<uint32_t>(b[8]) | (static_cast<uint32_t>(b[9]) << 8) | (static_cast<uint32_t>(b[10]) << 16) |
+         (static_cast<uint32_t>(b[11]) << 24);
+}
+
 }  // namespace
 
 Result<std::unique_ptr<GraphRegistry>> GraphRegistry::Open(const fs::path& dir, LogSink log) {
@@ -27,14 +38,27 @@ Result<std::unique_ptr<GraphRegistry>> GraphRegistry::Open(const fs::path& dir, 
   fs::create_directories(dir, ec);
   if (ec) return MakeError(ErrorCode::kIo, "store: cannot create " + dir.string() + ": " + ec.message());
   std::unique_ptr<GraphRegistry> reg(new GraphRegistry(dir, std::move(log)));
-  std::vector<fs::path> metadata;
+  std::vector<fs::path> metadata, data_files;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (IsOurTempFile(e.path())) {
       std::error_code rm;
       fs::remove(e.path(), rm);  // left by a crash mid-write
+      reg->log_("store: removed graphs/" + e.path().filename().string() + " (left by an interrupted write)");
       continue;
     }
-    if (e.path().extension() == ".json" && api::IsValidId(e.path().stem().string())) metadata.push_back(e.path());
+    const std::string ext = e.path().extension().string();
+    if (!api::IsValidId(e.path().stem().string())) continue;
+    if (ext == ".json") metadata.push_back(e.path());
+    if (ext == ".graph" || ext == ".png") data_files.push_back(e.path());
+  }
+  // A graph file or picture without its metadata (deleted while a save was under
+  // way, or the metadata write never happened): nothing refers to it.
+  for (const fs::path& p : data_files) {
+    std::error_code ex;
+    if (fs::exists(reg->PathFor(p.stem().string(), ".json"), ex)) continue;
+    std::error_code rm;
+    fs::remove(p, rm);
+    reg->log_("store: removed graphs/" + p.filename().string() + " (no metadata refers to it)");
   }
   if (ec) return MakeError(ErrorCode::kIo, "store: cannot list " + dir.string() + ": " + ec.message());
   std::sort(metadata.begin(), metadata.end());
@@ -73,10 +97,20 @@ Result<std::unique_ptr<GraphRegistry>> GraphRegistry::Open(const fs::path& dir, 
     } else if (info.status == api::GraphStatus::kReady) {
       auto loaded = graph::LoadGraph(reg->PathFor(id, ".graph"));
       if (!loaded.ok()) {
-        reg->log_("store: refusing graph " + id + " ('" + info.name + "'): " + loaded.error().message);
         info.status = api::GraphStatus::kFailed;
         info.error = loaded.error().message;
         info.progress = 0;
+        // A file another version of mograph wrote: say so, and how to get it back.
+        // Service::Create rebuilds it from its stored clips when they are all there.
+        const uint32_t version = FileVersion(reg->PathFor(id, ".graph"));
+        if (version != 0 && version != graph::kGraphFileVersion) {
+          entry->older_format = true;
+          info.error = "graph file format version " + std::to_string(version) + ", this server reads version " +
+                       std::to_string(graph::kGraphFileVersion) +
+                       ": build it again from its clips (POST /v1/graphs with the same clips and params), or "
+                       "DELETE it";
+        }
+        reg->log_("store: refusing graph " + id + " ('" + info.name + "'): " + info.error);
       } else {
         entry->graph = loaded->graph;
         info.params = loaded->params;
@@ -180,6 +214,22 @@ Result<GraphSnapshot> GraphRegistry::Remove(std::string_view id_or_name) {
     if (ec) log_("store: cannot remove graphs/" + id + ext + ": " + ec.message());
   }
   return GraphSnapshot{entry->info, entry->graph, entry->png};
+}
+
+Status GraphRegistry::Requeue(GraphEntry& entry) {
+  std::lock_guard<std::mutex> lock(entry.mu);
+  if (entry.deleted) return MakeError(ErrorCode::kNotFound, "graph " + entry.id + " was deleted");
+  entry.info.status = api::GraphStatus::kBuilding;
+  entry.info.stage = "queued";
+  entry.info.progress = 0;
+  entry.info.error.clear();
+  entry.info.report.reset();
+  entry.info.finished_at.clear();
+  entry.graph.reset();
+  entry.png.reset();
+  entry.older_format = false;
+  entry.cancel.store(false);
+  return WriteInfo(entry.info);
 }
 
 void GraphRegistry::SetProgress(GraphEntry& entry, std::string_view stage, double progress) {

@@ -9,7 +9,10 @@
 // On Open: a graph recorded as "building" was interrupted by the previous process
 // and is reported failed ("interrupted by restart"); a ready graph whose file does
 // not load (bad checksum, truncated, wrong version) is refused with a log line and
-// reported failed with the loader's message, never served.
+// reported failed with the loader's message, never served; a file of another format
+// version is flagged (GraphEntry::older_format; Service rebuilds it from its clips
+// when they are stored, else its message says how to rebuild it). Temp files of
+// interrupted writes and .graph / .png files no metadata refers to are removed.
 //
 // Thread safety: the registry map is guarded by a shared_mutex; each entry's
 // mutable state by the entry's own mutex. Lock order: map, then entry - never an
@@ -44,6 +47,7 @@ struct GraphEntry {
   std::shared_ptr<const std::string> png;    // guarded by mu; distance picture PNG bytes, may be null
   bool deleted = false;                      // guarded by mu; set by Remove, the build then discards its result
   std::atomic<bool> cancel{false};           // polled by the build
+  bool older_format = false;                 // guarded by mu; failed at Open: a graph file of another format version
 };
 
 // A consistent copy of an entry's state.
@@ -70,6 +74,9 @@ class GraphRegistry {
   // Forgets the graph, cancels its build if running, deletes its files. kNotFound.
   Result<GraphSnapshot> Remove(std::string_view id_or_name);
 
+  // A failed entry (a graph file of an older format version) back to building /
+  // queued, metadata rewritten; the caller then runs its build.
+  Status Requeue(GraphEntry& entry);
   // Build bookkeeping (no effect on a deleted entry). progress in [0, 1].
   void SetProgress(GraphEntry& entry, std::string_view stage, double progress);
   // Saves graph file, picture and metadata, then serves the graph. A failing save

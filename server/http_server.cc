@@ -1,10 +1,14 @@
 #include "server/http_server.h"
 
 #include <httplib.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <sys/socket.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <optional>
 #include <cstdio>
 #include <exception>
 #include <thread>
@@ -12,6 +16,7 @@
 #include "api/api_error.h"
 #include "api/names.h"
 #include "api/report_json.h"
+#include "server/connection.h"
 
 namespace mg::server {
 namespace {
@@ -96,13 +101,147 @@ void WriteError(httplib::Response& res, const api::ApiError& e) {
 // once, a load generator) overflows the kernel's accept queue and clients see
 // dropped / reset connections. Linux lets listen() be called again on a listening
 // socket to change the backlog; svr_sock_ is protected, hence the subclass.
+//
+// The subclass also serves each connection itself (server/connection.h): httplib's
+// own loop reads through a stream with per-recv timeouts only; ours reads through
+// a DeadlineStream (header / body deadlines and byte budgets, shutdown noticed
+// within 100 ms) and calls httplib's request processing for each request.
+// process_and_close_socket is a private virtual of httplib::Server: overriding
+// it is allowed, and process_request, which it calls, is protected.
 class ListeningServer : public httplib::Server {
  public:
   bool RaiseBacklog(int backlog) {
     const socket_t sock = svr_sock_;
     return sock != INVALID_SOCKET && ::listen(sock, backlog) == 0;
   }
+  const api::Limits* limits = nullptr;
+  const std::atomic<bool>* stopping = nullptr;
+  std::function<std::string()> shed_response;  // the whole HTTP response for a shed connection
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    if (ShedCurrentConnection()) {
+      WriteAndClose(sock, shed_response());
+      return true;
+    }
+    // Responses are written as headers + body: without TCP_NODELAY the body can wait
+    // for the client's delayed ACK of the headers.
+    int one = 1;
+    ::setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    DeadlineStream stream(sock, *limits, stopping);
+    Connection conn;
+    conn.stream = &stream;
+    SetCurrentConnection(&conn);
+    bool ret = false;
+    bool first = true;
+    for (size_t count = std::max<size_t>(1, keep_alive_max_count_); count > 0 && svr_sock_ != INVALID_SOCKET;
+         --count) {
+      if (first) {
+        if (!stream.WaitForRequest(std::chrono::seconds(std::max(1, limits->header_timeout_s)))) break;
+      } else {
+        if (!stream.WaitForRequest(std::chrono::seconds(std::max(1, limits->keep_alive_timeout_s)))) break;
+        stream.StartRequest();
+      }
+      first = false;
+      bool closed = false;
+      const bool last = count == 1 || (stopping && stopping->load());
+      ret = process_request(stream, last, closed, nullptr);
+      if (!ret || closed || conn.close_after_response || stream.failure() != DeadlineStream::Failure::kNone) {
+        conn.close_after_response = true;
+        break;
+      }
+    }
+    SetCurrentConnection(nullptr);
+    if (conn.close_after_response) {
+      LingeringClose(sock, std::chrono::milliseconds(2000));
+    } else {
+      ::shutdown(sock, SHUT_RDWR);
+      ::close(sock);
+    }
+    return ret;
+  }
 };
+
+// Marks the request "Connection: close" (httplib then says so in the response and
+// ends the connection) and the connection to be closed after it.
+void CloseAfterResponse(const httplib::Request& req) {
+  auto& headers = const_cast<httplib::Request&>(req).headers;
+  headers.erase("Connection");
+  headers.emplace("Connection", "close");
+  if (Connection* c = CurrentConnection()) c->close_after_response = true;
+}
+
+bool IEquals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
+  return true;
+}
+
+std::string Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return std::string(s);
+}
+
+std::string SizeText(size_t bytes) {
+  return bytes >= (size_t{1} << 20) && bytes % (size_t{1} << 20) == 0 ? std::to_string(bytes >> 20) + " MB"
+                                                                        : std::to_string(bytes) + " bytes";
+}
+
+// Decides, from the headers alone, how much body a request may send, before any
+// of it is read. An error when the body is refused outright: compressed (415), a
+// transfer coding other than chunked (411), ambiguous framing (400), a declared
+// length over the limit (413). Otherwise the byte budget for the body: its
+// Content-Length, or for chunked bodies the limit plus room for the chunk framing
+// (the decoded body is checked against the limit itself in Dispatch).
+std::optional<api::ApiError> CheckBodyFraming(const httplib::Request& req, size_t max_body, uint64_t* budget) {
+  const size_t encodings = req.get_header_value_count("Content-Encoding");
+  for (size_t i = 0; i < encodings; ++i) {
+    const std::string v = Trim(req.get_header_value("Content-Encoding", i));
+    if (!v.empty() && !IEquals(v, "identity"))
+      return api::MakeApiError(415, "unsupported_media_type",
+                               "Content-Encoding: " + api::Printable(v) +
+                                   " is not accepted; send the body uncompressed (the body limit of " +
+                                   SizeText(max_body) + " applies to the bytes sent)");
+  }
+  const bool has_te = req.has_header("Transfer-Encoding");
+  const bool has_cl = req.has_header("Content-Length");
+  if (has_te) {
+    const std::string te = Trim(req.get_header_value("Transfer-Encoding"));
+    if (req.get_header_value_count("Transfer-Encoding") != 1 || !IEquals(te, "chunked"))
+      return api::MakeApiError(411, "length_required",
+                               "Transfer-Encoding: " + api::Printable(te) +
+                                   " is not supported; send the body with a Content-Length (or "
+                                   "Transfer-Encoding: chunked alone)");
+    if (has_cl)
+      return api::MakeApiError(400, "invalid_argument",
+                               "both Transfer-Encoding and Content-Length given; send one of them");
+    *budget = max_body + max_body / 8 + (64 << 10);
+    return std::nullopt;
+  }
+  if (!has_cl) {
+    *budget = 0;
+    return std::nullopt;
+  }
+  std::string first;
+  for (size_t i = 0; i < req.get_header_value_count("Content-Length"); ++i) {
+    const std::string v = Trim(req.get_header_value("Content-Length", i));
+    bool digits = !v.empty() && v.size() <= 19;
+    for (char c : v) digits = digits && c >= '0' && c <= '9';
+    if (!digits || (i > 0 && v != first))
+      return api::MakeApiError(400, "invalid_argument",
+                               "Content-Length: expected one non-negative integer, got '" + api::Printable(v) + "'");
+    first = v;
+  }
+  const uint64_t length = std::stoull(first);
+  if (length > max_body)
+    return api::MakeApiError(413, "payload_too_large",
+                             "request body of " + std::to_string(length) + " bytes is larger than the limit of " +
+                                 SizeText(max_body) + " (--max-body-mb)");
+  *budget = length;
+  return std::nullopt;
+}
 
 constexpr int kListenBacklog = 1024;
 
@@ -119,8 +258,9 @@ struct HttpServer::Impl {
   std::unique_ptr<Service> service;
   ListeningServer http;
   int bound_port = -1;
-  int threads = 1;
   std::atomic<bool> stop_requested{false};
+  ConnectionPool* pool = nullptr;  // owned by httplib while it listens
+  std::mutex pool_mu;
 
   void Dispatch(const RouteDef& route, const httplib::Request& req, httplib::Response& res);
   void Configure();
@@ -128,12 +268,30 @@ struct HttpServer::Impl {
 
 void HttpServer::Impl::Dispatch(const RouteDef& route, const httplib::Request& req, httplib::Response& res) {
   t_request.route = route.pattern;
+  if (Connection* c = CurrentConnection()) c->stream->StartHandler();
+  const size_t max_body = options.service.limits.max_body_bytes;
+  if (req.body.size() > max_body) {  // a chunked body, decoded
+    CloseAfterResponse(req);
+    WriteError(res, api::MakeApiError(413, "payload_too_large",
+                                      "request body of " + std::to_string(req.body.size()) +
+                                          " bytes is larger than the limit of " + SizeText(max_body) +
+                                          " (--max-body-mb)"));
+    return;
+  }
   const std::string_view method = route.method;
   if (!options.token.empty() && (method == "POST" || method == "DELETE")) {
     const std::string auth = req.get_header_value("Authorization");
-    const std::string_view prefix = "Bearer ";
-    const bool ok = auth.size() > prefix.size() && auth.compare(0, prefix.size(), prefix) == 0 &&
-                    ConstantTimeEquals(std::string_view(auth).substr(prefix.size()), options.token);
+    // RFC 7235: the scheme is case-insensitive ("bearer", "BEARER"); blanks after it.
+    const std::string_view prefix = "Bearer";
+    std::string_view credentials;
+    const bool scheme = auth.size() > prefix.size() && IEquals(std::string_view(auth).substr(0, prefix.size()), prefix) &&
+                        (auth[prefix.size()] == ' ' || auth[prefix.size()] == '\t');
+    if (scheme) {
+      credentials = std::string_view(auth).substr(prefix.size());
+      while (!credentials.empty() && (credentials.front() == ' ' || credentials.front() == '\t')) credentials.remove_prefix(1);
+      while (!credentials.empty() && (credentials.back() == ' ' || credentials.back() == '\t')) credentials.remove_suffix(1);
+    }
+    const bool ok = scheme && ConstantTimeEquals(credentials, options.token);
     if (!ok) {
       WriteError(res, api::MakeApiError(401, "unauthenticated",
                                         auth.empty() ? "missing Authorization: Bearer <token> (writes need the server's token)"
@@ -151,9 +309,23 @@ void HttpServer::Impl::Dispatch(const RouteDef& route, const httplib::Request& r
   try {
     out = (service.get()->*route.handler)(r);
   } catch (const std::exception& e) {
-    out = ErrorResponse(api::MakeApiError(500, "internal", std::string("internal error: ") + e.what()));
+    // The details (which may name files of the server) go to the log only.
+    service->log()(std::string("http: internal error in ") + route.method + " " + route.pattern + ": " + e.what());
+    out = ErrorResponse(api::MakeApiError(500, "internal", "internal error (the server log has the details)"));
   } catch (...) {
     out = ErrorResponse(api::MakeApiError(500, "internal", "internal error"));
+  }
+  if (out.status >= 500 && out.status != 503) {
+    // A 500's message may name the server's files (the store's paths, an I/O
+    // error): the log gets it, the client the code and a generic message.
+    service->log()(std::string("http: ") + route.method + " " + route.pattern + ": " + std::to_string(out.status) +
+                   ": " + out.body);
+    std::string code = "internal";
+    if (auto j = api::ParseJson(out.body); j.ok() && j->contains("error") && (*j)["error"].contains("code") &&
+                                            (*j)["error"]["code"].is_string())
+      code = (*j)["error"]["code"].get<std::string>();
+    out.body = api::ErrorEnvelope(code, "internal error (the server log has the details)");
+    out.content_type = "application/json";
   }
   res.status = out.status;
   for (auto& [k, v] : out.headers) res.set_header(k, v);
@@ -161,11 +333,30 @@ void HttpServer::Impl::Dispatch(const RouteDef& route, const httplib::Request& r
 }
 
 void HttpServer::Impl::Configure() {
-  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = options.threads > 0 ? options.threads : std::max(8, 2 * hw);
-  const int n = threads;
-  http.new_task_queue = [n] { return new httplib::ThreadPool(static_cast<size_t>(n)); };
-  http.set_payload_max_length(options.max_body_bytes);
+  const api::Limits& limits = options.service.limits;
+  http.limits = &options.service.limits;
+  http.stopping = &stop_requested;
+  http.new_task_queue = [this] {
+    auto* pool = new ConnectionPool(options.service.limits.max_connections, options.service.limits.max_queued_connections);
+    std::lock_guard<std::mutex> lock(pool_mu);
+    this->pool = pool;
+    return pool;
+  };
+  http.shed_response = [this] {
+    const std::string body = api::ErrorEnvelope(api::MakeApiError(
+        503, "unavailable",
+        "the server is at its limit of " + std::to_string(options.service.limits.max_connections) +
+            " connections (--max-connections) and " + std::to_string(options.service.limits.max_queued_connections) +
+            " waiting (--max-queued-connections); retry shortly"));
+    std::string r = "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nRetry-After: 1\r\n";
+    if (!options.cors_origin.empty()) r += "Access-Control-Allow-Origin: " + options.cors_origin + "\r\n";
+    r += "Connection: close\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+    return r;
+  };
+  http.set_payload_max_length(limits.max_body_bytes);
+  http.set_read_timeout(std::max(1, limits.read_timeout_s), 0);
+  http.set_write_timeout(std::max(1, limits.write_timeout_s), 0);
+  http.set_keep_alive_timeout(std::max(1, limits.keep_alive_timeout_s));
   // httplib's default also sets SO_REUSEPORT, which lets a second server bind the
   // same port silently and share its connections; keep only SO_REUSEADDR so that
   // "address in use" is reported.
@@ -185,7 +376,7 @@ void HttpServer::Impl::Configure() {
     http.set_default_headers(headers);
   }
 
-  http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response&) {
+  http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_request.route = nullptr;
     t_request.started = true;
     t_request.start = std::chrono::steady_clock::now();
@@ -197,6 +388,18 @@ void HttpServer::Impl::Configure() {
     const auto ct = headers.find("Content-Type");
     if (ct != headers.end() && ct->second.rfind("application/x-www-form-urlencoded", 0) == 0)
       ct->second = "application/octet-stream";
+    // The body's framing, decided before a byte of it is read (httplib reads
+    // chunked and compressed bodies without its limit, and a POST without a length
+    // until the client closes: HTTP/1.1 says such a request has no body).
+    uint64_t budget = 0;
+    if (auto refused = CheckBodyFraming(req, options.service.limits.max_body_bytes, &budget)) {
+      CloseAfterResponse(req);
+      WriteError(res, *refused);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!req.has_header("Transfer-Encoding") && !req.has_header("Content-Length"))
+      headers.emplace("Content-Length", "0");
+    if (Connection* c = CurrentConnection()) c->stream->StartBody(budget);
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
@@ -226,11 +429,52 @@ void HttpServer::Impl::Configure() {
 
   // Envelope for every error response our handlers did not already describe:
   // httplib's own 404 (no route), 413 (body over the limit), 400 (bad request line).
-  const size_t max_mb = std::max<size_t>(1, options.max_body_bytes >> 20);
-  httplib::Server::HandlerWithResponse error_handler = [max_mb, this](const httplib::Request& req,
+  httplib::Server::HandlerWithResponse error_handler = [this](const httplib::Request& req,
                                                                       httplib::Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     api::ApiError e;
+    // A read our stream refused: say why (httplib reports every failed read as 400).
+    const Connection* conn = CurrentConnection();
+    const auto failure = conn ? conn->stream->failure() : DeadlineStream::Failure::kNone;
+    if (failure != DeadlineStream::Failure::kNone) CloseAfterResponse(req);
+    const api::Limits& lim = options.service.limits;
+    switch (failure) {
+      case DeadlineStream::Failure::kHeaderTimeout:
+        res.status = 408;
+        e = api::MakeApiError(408, "request_timeout",
+                              "request headers not received within " + std::to_string(lim.header_timeout_s) +
+                                  " s (--header-timeout-s) or a pause longer than " +
+                                  std::to_string(lim.read_timeout_s) + " s (--read-timeout-s)");
+        break;
+      case DeadlineStream::Failure::kHeaderTooLarge:
+        res.status = 431;
+        e = api::MakeApiError(431, "headers_too_large",
+                              "request line and headers larger than the limit of " +
+                                  std::to_string(lim.max_header_bytes >> 10) + " KB (--max-header-kb)");
+        break;
+      case DeadlineStream::Failure::kBodyTimeout:
+        res.status = 408;
+        e = api::MakeApiError(408, "request_timeout",
+                              "request body not received within " + std::to_string(lim.body_timeout_s) +
+                                  " s (--body-timeout-s) or a pause longer than " +
+                                  std::to_string(lim.read_timeout_s) + " s (--read-timeout-s)");
+        break;
+      case DeadlineStream::Failure::kBodyTooLarge:
+        res.status = 413;
+        e = api::MakeApiError(413, "payload_too_large",
+                              "request body larger than the limit of " + SizeText(lim.max_body_bytes) +
+                                  " (--max-body-mb)");
+        break;
+      case DeadlineStream::Failure::kStopping:
+        res.status = 503;
+        e = api::MakeApiError(503, "unavailable", "the server is shutting down");
+        break;
+      case DeadlineStream::Failure::kNone: break;
+    }
+    if (failure != DeadlineStream::Failure::kNone) {
+      res.set_content(api::ErrorEnvelope(e), "application/json");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     switch (res.status) {
       case 404:
         e = api::MakeApiError(404, "not_found", "no route for " + api::Printable(req.method) + " " + api::Printable(req.path) +
@@ -239,12 +483,16 @@ void HttpServer::Impl::Configure() {
       case 413:
         e = api::MakeApiError(413, "payload_too_large",
                               "request body larger than the server's limit of " +
-                                  (options.max_body_bytes >= (size_t{1} << 20) ? std::to_string(max_mb) + " MB"
-                                                                               : std::to_string(options.max_body_bytes) + " bytes") +
-                                  " (--max-body-mb)");
+                                  SizeText(options.service.limits.max_body_bytes) + " (--max-body-mb)");
         break;
-      case 414: e = api::MakeApiError(414, "uri_too_long", "request URI too long"); break;
-      case 400: e = api::MakeApiError(400, "invalid_argument", "malformed HTTP request"); break;
+      case 414:
+        CloseAfterResponse(req);  // what follows on the connection cannot be trusted
+        e = api::MakeApiError(414, "uri_too_long", "request URI too long");
+        break;
+      case 400:
+        CloseAfterResponse(req);
+        e = api::MakeApiError(400, "invalid_argument", "malformed HTTP request");
+        break;
       case 500: e = api::MakeApiError(500, "internal", "internal error"); break;
       default:
         e = api::MakeApiError(res.status, "http_" + std::to_string(res.status), "HTTP error " + std::to_string(res.status));
@@ -255,15 +503,14 @@ void HttpServer::Impl::Configure() {
   };
   http.set_error_handler(std::move(error_handler));
   // Backstop: Dispatch already catches, so this only sees exceptions thrown by httplib itself.
-  http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
-    std::string what = "internal error";
+  http.set_exception_handler([this](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
     try {
       if (ep) std::rethrow_exception(ep);
     } catch (const std::exception& e) {
-      what += std::string(": ") + e.what();
+      service->log()(std::string("http: internal error: ") + e.what());
     } catch (...) {
     }
-    WriteError(res, api::MakeApiError(500, "internal", what));
+    WriteError(res, api::MakeApiError(500, "internal", "internal error (the server log has the details)"));
   });
 
   http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
@@ -343,11 +590,12 @@ Status HttpServer::Run() {
 
 void HttpServer::Stop() {
   impl_->stop_requested.store(true);
+  if (impl_->service) impl_->service->BeginShutdown();  // syntheses in flight: 503 now
   if (impl_->http.is_running()) impl_->http.stop();
 }
 
 Service& HttpServer::service() { return *impl_->service; }
 int HttpServer::port() const { return impl_->bound_port; }
-int HttpServer::threads() const { return impl_->threads; }
+int HttpServer::max_connections() const { return impl_->options.service.limits.max_connections; }
 
 }  // namespace mg::server

@@ -7,8 +7,10 @@
 //   (401 otherwise); reads are open;
 // - CORS: Access-Control-Allow-Origin: <cors_origin> (and the X-Mograph-* report
 //   headers exposed) on every response, OPTIONS preflight for any path;
-// - limits: request bodies above max_body_bytes get 413; synthesize deadlines are
-//   capped (ServiceOptions::deadline_cap_ms); a thread pool of `threads` workers;
+// - limits (api/limits.h, ServiceOptions::limits): connections served one thread
+//   each with header / body deadlines and byte budgets (server/connection.h);
+//   bodies over max_body_bytes get 413 whatever their framing, compressed bodies
+//   415, transfer codings other than chunked 411; a full server answers 503;
 // - errors: every error response, including httplib's own (404 no route, 413,
 //   400), carries the JSON envelope; an exception in a handler becomes a 500
 //   envelope, never a crash;
@@ -33,9 +35,8 @@ struct ServerOptions {
   ServiceOptions service;
   std::string token;                        // empty = no auth
   std::string cors_origin = "*";            // empty = no CORS headers
-  size_t max_body_bytes = size_t{64} << 20;
-  int threads = 0;                          // request workers; 0 = max(8, 2 x hardware threads)
   bool access_log = true;
+  // Limits (body size, connections, timeouts, ...) are service.limits (api/limits.h).
 };
 
 struct RouteInfo {
@@ -65,7 +66,7 @@ class HttpServer {
 
   Service& service();
   int port() const;
-  int threads() const;
+  int max_connections() const;
 
  private:
   struct Impl;

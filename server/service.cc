@@ -99,6 +99,26 @@ DefaultSource GeneratedSource() {
   return src;
 }
 
+// Loads stored clips for a build (on the build worker).
+ClipLoader StoredClipLoader(const ClipStore* store, std::vector<api::ClipInfo> chosen) {
+  return [store, chosen](const std::atomic<bool>* cancel) -> Result<LoadedClips> {
+    LoadedClips out;
+    for (const api::ClipInfo& c : chosen) {
+      if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "cancelled");
+      auto motion = store->LoadMotion(c.id);
+      if (!motion.ok()) return MakeError(motion.error().code, "clip " + c.id + ": " + motion.error().message);
+      graph::ClipSource src;
+      src.name = c.name;
+      src.path = "clips/" + c.id;
+      src.source_checksum = c.checksum;
+      src.source_fps = motion->fps();
+      out.clips.push_back(std::move(motion.value()));
+      out.sources.push_back(std::move(src));
+    }
+    return out;
+  };
+}
+
 }  // namespace
 
 std::optional<std::string> HttpRequest::Query(std::string_view key) const {
@@ -133,7 +153,9 @@ Result<std::unique_ptr<Service>> Service::Create(ServiceOptions options) {
   auto graphs = GraphRegistry::Open(s->options_.data_dir / "graphs", s->options_.log);
   if (!graphs.ok()) return graphs.error();
   s->graphs_ = std::move(graphs.value());
-  s->builds_ = std::make_unique<BuildQueue>(std::max(1, s->options_.max_builds));
+  s->builds_ = std::make_unique<BuildQueue>(std::max(1, s->options_.limits.max_builds));
+  s->watchdog_ = std::make_unique<RequestWatchdog>(&s->stopping_);
+  s->RebuildOlderFormats();
   const auto counts = s->graphs_->counts();
   s->options_.log("store: " + s->options_.data_dir.string() + ": " + std::to_string(s->clips_->size()) + " clips, " +
                   std::to_string(counts.ready) + " ready graphs, " + std::to_string(counts.failed) + " failed");
@@ -144,7 +166,7 @@ Service::~Service() { Shutdown(); }
 
 void Service::Shutdown() {
   if (shut_down_.exchange(true)) return;
-  stopping_.store(true);
+  BeginShutdown();
   std::vector<std::shared_ptr<GraphEntry>> building;
   for (const GraphSnapshot& g : graphs_->List()) {
     if (g.info.status != api::GraphStatus::kBuilding) continue;
@@ -159,23 +181,84 @@ void Service::Shutdown() {
       graphs_->Fail(*e, "interrupted by shutdown");
 }
 
+void Service::RebuildOlderFormats() {
+  for (const GraphSnapshot& g : graphs_->List()) {
+    auto e = graphs_->Find(g.info.id);
+    if (!e || g.info.status != api::GraphStatus::kFailed) continue;
+    {
+      std::lock_guard<std::mutex> lock(e->mu);
+      if (!e->older_format) continue;
+    }
+    if (g.info.origin != "clips") continue;  // `default` is rebuilt by StartDefaultGraph
+    std::vector<api::ClipInfo> chosen;
+    std::string missing;
+    for (const std::string& id : g.info.clips) {
+      if (auto c = clips_->Get(id)) {
+        chosen.push_back(std::move(*c));
+      } else {
+        missing += (missing.empty() ? "" : ", ") + id;
+      }
+    }
+    if (!missing.empty() || chosen.empty()) {
+      std::lock_guard<std::mutex> lock(e->mu);
+      e->info.error += " (its clips " + (missing.empty() ? std::string("are unknown") : missing + " are no longer stored") +
+                       ": upload them again first)";
+      continue;
+    }
+    Status st = graphs_->Requeue(*e);
+    if (!st.ok()) {
+      options_.log("store: cannot rebuild graph " + g.info.id + ": " + st.error().message);
+      continue;
+    }
+    options_.log("store: graph " + g.info.id + " ('" + g.info.name +
+                 "') has a graph file of an older format version: rebuilding it from its " +
+                 std::to_string(chosen.size()) + " stored clips");
+    QueueBuild(e, StoredClipLoader(clips_.get(), std::move(chosen)));
+  }
+}
+
 Result<std::shared_ptr<GraphEntry>> Service::StartBuild(api::GraphInfo info, ClipLoader loader) {
   if (stopping_.load()) return MakeError(ErrorCode::kCancelled, "the server is shutting down");
   auto entry = graphs_->Create(std::move(info));
   if (!entry.ok()) return entry.error();
   std::shared_ptr<GraphEntry> e = entry.value();
+  if (!QueueBuild(e, std::move(loader))) return MakeError(ErrorCode::kCancelled, "the server is shutting down");
+  return e;
+}
+
+bool Service::QueueBuild(const std::shared_ptr<GraphEntry>& e, ClipLoader loader) {
   GraphRegistry* registry = graphs_.get();
   const LogSink log = options_.log;
   const auto hook = options_.before_build;
-  const bool queued = builds_->Submit([registry, e, loader = std::move(loader), log, hook] {
+  const int deadline_s = std::max(1, options_.limits.build_deadline_s);
+  const bool queued = builds_->Submit([registry, e, loader = std::move(loader), log, hook, deadline_s] {
     if (hook) hook(e->id);
+    // The build's deadline: a watcher cancels it when it runs longer.
+    std::mutex mu;
+    std::condition_variable cv;
+    bool done = false, expired = false;
+    std::thread watcher([&] {
+      std::unique_lock<std::mutex> lock(mu);
+      if (!cv.wait_for(lock, std::chrono::seconds(deadline_s), [&] { return done; })) {
+        expired = true;
+        e->cancel.store(true);
+      }
+    });
     RunBuildJob(*registry, e, loader, log);
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      done = true;
+    }
+    cv.notify_all();
+    watcher.join();
+    if (expired && GraphRegistry::Snapshot(*e).info.status != api::GraphStatus::kReady) {
+      const std::string m = "build deadline of " + std::to_string(deadline_s) + " s passed (--build-deadline-s)";
+      log("build '" + e->name + "' (" + e->id + "): failed: " + m);
+      registry->Fail(*e, m);
+    }
   });
-  if (!queued) {
-    graphs_->Fail(*e, "interrupted by shutdown");
-    return MakeError(ErrorCode::kCancelled, "the server is shutting down");
-  }
-  return e;
+  if (!queued) graphs_->Fail(*e, "interrupted by shutdown");
+  return queued;
 }
 
 Status Service::StartDefaultGraph(bool wait) {
@@ -277,8 +360,15 @@ HttpResponse Service::MetricsText(const HttpRequest&) {
 }
 
 HttpResponse Service::OpenApi(const HttpRequest&) {
+  // The document, plus this server's limits (api/limits.h) with their values,
+  // flags and statuses.
+  Json doc = api::OpenApiDocument();
+  Json limits = Json::array();
+  for (const api::LimitInfo& l : api::DescribeLimits(options_.limits))
+    limits.push_back({{"name", l.name}, {"flag", l.flag}, {"value", l.value}, {"status", l.status}, {"description", l.what}});
+  doc["info"]["x-mograph-limits"] = std::move(limits);
   HttpResponse r;
-  r.body = api::DumpJson(api::OpenApiDocument(), 2);
+  r.body = api::DumpJson(doc, 2);
   return r;
 }
 
@@ -295,7 +385,8 @@ HttpResponse Service::CreateClip(const HttpRequest& req) {
   const std::string name = req.Query("name").value_or("");
   if (req.body.empty())
     return ErrorResponse(api::MakeApiError(400, "invalid_argument", "body: expected BVH text, got an empty body"));
-  auto info = clips_->Add(name, req.body);
+  auto info = clips_->Add(name, req.body,
+                          ClipStore::UploadLimits{options_.limits.min_frame_time_s, options_.limits.max_frame_time_s});
   if (!info.ok()) return ErrorResponse(api::ToApiError(info.error()));
   HttpResponse r = JsonResponse(201, api::ClipInfoToJson(info.value()));
   r.headers.emplace_back("Location", "/v1/clips/" + info->id);
@@ -338,7 +429,7 @@ HttpResponse Service::DeleteClip(const HttpRequest& req) {
 }
 
 HttpResponse Service::CreateGraph(const HttpRequest& req) {
-  auto parsed = api::ParseGraphCreateRequest(req.body);
+  auto parsed = api::ParseGraphCreateRequest(req.body, options_.limits);
   if (!parsed.ok()) return ErrorResponse(api::ToApiError(parsed.error()));
   std::vector<api::ClipInfo> chosen;
   if (parsed->clips) {
@@ -356,28 +447,46 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
       return ErrorResponse(api::MakeApiError(409, "failed_precondition",
                                              "clips: the store has no clips; upload some with POST /v1/clips first"));
   }
+  // Limits known before queueing: the same clip twice (by id and by name), the
+  // frames after resampling to params.fps (from the stored clips' metadata), the
+  // build queue's length.
+  const api::Limits& lim = options_.limits;
+  if (chosen.size() > static_cast<size_t>(lim.max_build_clips))
+    return ErrorResponse(api::MakeApiError(400, "invalid_argument",
+                                           "clips: the build would use " + std::to_string(chosen.size()) +
+                                               " clips, more than the limit of " + std::to_string(lim.max_build_clips) +
+                                               " (--max-build-clips); list the clips to use"));
+  double frames = 0;
+  for (size_t i = 0; i < chosen.size(); ++i) {
+    for (size_t k = 0; k < i; ++k)
+      if (chosen[k].id == chosen[i].id)
+        return ErrorResponse(api::MakeApiError(400, "invalid_argument",
+                                               "clips[" + std::to_string(i) + "]: clip " + chosen[i].id + " ('" +
+                                                   chosen[i].name + "') is listed twice (also clips[" +
+                                                   std::to_string(k) + "])"));
+    frames += chosen[i].duration_s * parsed->params.fps + 1;
+  }
+  if (frames > static_cast<double>(lim.max_build_frames))
+    return ErrorResponse(api::MakeApiError(
+        400, "invalid_argument",
+        "clips: " + std::to_string(static_cast<long long>(frames)) + " frames at params.fps " +
+            api::Printable(std::to_string(parsed->params.fps)) + " is more than the limit of " +
+            std::to_string(lim.max_build_frames) + " frames (--max-build-frames)"));
+  if (builds_->queued() >= lim.max_queued_builds) {
+    HttpResponse busy = ErrorResponse(api::MakeApiError(
+        429, "too_many_requests",
+        std::to_string(builds_->queued()) + " builds are waiting already (--max-queued-builds " +
+            std::to_string(lim.max_queued_builds) + "); retry when one has finished"));
+    busy.headers.emplace_back("Retry-After", "30");
+    return busy;
+  }
   api::GraphInfo info;
   if (parsed->name) info.name = *parsed->name;
   info.origin = "clips";
   info.params = parsed->params;
   for (const auto& c : chosen) info.clips.push_back(c.id);
   const ClipStore* store = clips_.get();
-  ClipLoader loader = [store, chosen](const std::atomic<bool>* cancel) -> Result<LoadedClips> {
-    LoadedClips out;
-    for (const api::ClipInfo& c : chosen) {
-      if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "cancelled");
-      auto motion = store->LoadMotion(c.id);
-      if (!motion.ok()) return MakeError(motion.error().code, "clip " + c.id + ": " + motion.error().message);
-      graph::ClipSource src;
-      src.name = c.name;
-      src.path = "clips/" + c.id;
-      src.source_checksum = c.checksum;
-      src.source_fps = motion->fps();
-      out.clips.push_back(std::move(motion.value()));
-      out.sources.push_back(std::move(src));
-    }
-    return out;
-  };
+  ClipLoader loader = StoredClipLoader(store, chosen);
   auto entry = StartBuild(std::move(info), std::move(loader));
   if (!entry.ok()) return ErrorResponse(api::ToApiError(entry.error()));
   const std::shared_ptr<GraphEntry>& e = entry.value();
@@ -424,15 +533,81 @@ HttpResponse Service::GetDistancePng(const HttpRequest& req) {
 }
 
 HttpResponse Service::Synthesize(const HttpRequest& req) {
+  const api::Limits& lim = options_.limits;
   api::SynthesizeLimits limits;
-  limits.deadline_cap_ms = options_.deadline_cap_ms;
+  limits.deadline_cap_ms = lim.deadline_cap_ms;
+  limits.max_path_points = lim.max_path_points;
+  limits.max_constraints = lim.max_constraints;
+  limits.json = api::JsonShapeLimits{lim.json_max_depth, lim.json_max_elements};
   auto call = api::ParseSynthesizeRequest(req.body, limits);
   if (!call.ok()) return ErrorResponse(api::ToApiError(call.error()));
   GraphSnapshot g;
   api::ApiError error;
   if (!ReadyGraph(req.params.at(0), &g, &error)) return ErrorResponse(error);
-  auto result = graph::Synthesize(*g.graph, call->request, graph::SynthesisOptions{}, &stopping_);
+  if (stopping_.load())
+    return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+  // A slot: at most max_syntheses run at once; a request waits for one within its
+  // own deadline, behind at most max_queued_syntheses others.
+  const int slots = lim.max_syntheses > 0 ? lim.max_syntheses
+                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  {
+    std::unique_lock<std::mutex> lock(synth_mu_);
+    if (synth_running_ >= slots) {
+      if (synth_waiting_ >= lim.max_queued_syntheses) {
+        HttpResponse busy = ErrorResponse(api::MakeApiError(
+            503, "unavailable",
+            std::to_string(synth_running_) + " syntheses are running and " + std::to_string(synth_waiting_) +
+                " waiting (--max-syntheses, --max-queued-syntheses); retry shortly"));
+        busy.headers.emplace_back("Retry-After", "1");
+        return busy;
+      }
+      ++synth_waiting_;
+      const bool got = synth_cv_.wait_for(lock, std::chrono::milliseconds(call->request.deadline_ms), [&] {
+        return synth_running_ < slots || stopping_.load();
+      });
+      --synth_waiting_;
+      if (stopping_.load())
+        return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+      if (!got) {
+        HttpResponse busy = ErrorResponse(api::MakeApiError(
+            503, "unavailable",
+            "no synthesis slot became free within the request's deadline of " +
+                std::to_string(call->request.deadline_ms) + " ms (--max-syntheses " + std::to_string(slots) +
+                "); retry shortly"));
+        busy.headers.emplace_back("Retry-After", "1");
+        return busy;
+      }
+    }
+    ++synth_running_;
+  }
+  struct SlotRelease {
+    Service* s;
+    ~SlotRelease() {
+      {
+        std::lock_guard<std::mutex> lock(s->synth_mu_);
+        --s->synth_running_;
+      }
+      s->synth_cv_.notify_one();
+    }
+  } release{this};
+  graph::SynthesisOptions so;
+  so.max_seconds = lim.max_synth_seconds;
+  so.max_joint_frames = lim.max_synth_joint_frames;
+  // Every stage polls the ticket: the watchdog cancels it on shutdown, or when the
+  // synthesis runs past twice its deadline plus a second (the search itself stops at
+  // the deadline with the best walk so far; this bounds everything after it).
+  RequestWatchdog::Ticket ticket;
+  const int deadline_ms = call->request.deadline_ms;
+  ticket.deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(2LL * deadline_ms + 1000);
+  watchdog_->Add(&ticket);
+  auto result = graph::Synthesize(*g.graph, call->request, so, &ticket.cancel);
+  watchdog_->Remove(&ticket);
   if (!result.ok()) {
+    if (result.error().code == ErrorCode::kCancelled && ticket.expired.load())
+      return ErrorResponse(api::MakeApiError(
+          503, "deadline_exceeded",
+          "synthesis stopped: not finished within twice its deadline_ms of " + std::to_string(deadline_ms) +
+              " ms plus 1 s; ask for a shorter walk or a longer deadline_ms (capped by --deadline-cap-ms)"));
     if (result.error().code == ErrorCode::kCancelled)
       return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
     return ErrorResponse(api::ToApiError(result.error()));
@@ -440,7 +615,6 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   core::BvhWriteOptions write;
   write.precision = call->precision;
   std::string bvh = core::FormatBvh(result->motion, write);
-  const int deadline_ms = call->request.deadline_ms;
   if (call->format == api::OutputFormat::kJson) {
     Json report = api::SynthesisReportToJson(result->report);
     report["deadline_ms"] = deadline_ms;

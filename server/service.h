@@ -15,6 +15,8 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -26,6 +28,7 @@
 
 #include "api/api_error.h"
 #include "api/graph_info.h"
+#include "api/limits.h"
 #include "api/synthesize_request_json.h"
 #include "core/result.h"
 #include "server/build_job.h"
@@ -34,6 +37,7 @@
 #include "server/graph_registry.h"
 #include "server/log.h"
 #include "server/metrics.h"
+#include "server/request_watchdog.h"
 
 namespace mg::server {
 
@@ -41,8 +45,7 @@ struct ServiceOptions {
   std::filesystem::path data_dir = "mograph-data";
   std::optional<std::filesystem::path> bvh_dir;  // build `default` from these *.bvh files
   bool default_graph = true;                     // StartDefaultGraph does something
-  int max_builds = 1;                            // builds running at once; the rest queue
-  int deadline_cap_ms = 10000;                   // synthesize deadline_ms is capped to this
+  api::Limits limits;                            // every limit (api/limits.h); the HTTP layer's too
   LogSink log = StderrLog;
   // Called on the build worker just before each build starts (graph id). A test
   // seam: tests hold builds here to observe the "building" state deterministically.
@@ -82,6 +85,13 @@ class Service {
   // shutdown"), joins the build workers; synthesize calls in flight see cancel and end
   // with 503. Idempotent.
   void Shutdown();
+  // The first step of Shutdown, callable from any thread at once when a stop is
+  // requested: syntheses in flight see cancel and end with 503 within their next
+  // poll, new builds and syntheses are refused. Idempotent.
+  void BeginShutdown() {
+    stopping_.store(true);
+    synth_cv_.notify_all();
+  }
 
   // Routes (see api/openapi.cc for the contract of each).
   HttpResponse Healthz(const HttpRequest& req);
@@ -110,6 +120,10 @@ class Service {
   explicit Service(ServiceOptions options);
   // Registers and queues a build; the response body of POST /v1/graphs.
   Result<std::shared_ptr<GraphEntry>> StartBuild(api::GraphInfo info, ClipLoader loader);
+  // Queues the build of a registered entry (false: shutting down, entry failed).
+  bool QueueBuild(const std::shared_ptr<GraphEntry>& entry, ClipLoader loader);
+  // Graphs whose file has an older format version: rebuilt from their stored clips.
+  void RebuildOlderFormats();
   // The graph for a read / synthesize: 404 unknown, 409 building / failed.
   // False (and *error set) when the graph cannot serve.
   bool ReadyGraph(std::string_view id_or_name, GraphSnapshot* out, api::ApiError* error) const;
@@ -121,6 +135,11 @@ class Service {
   std::unique_ptr<BuildQueue> builds_;
   std::atomic<bool> stopping_{false};
   std::atomic<bool> shut_down_{false};
+  // Synthesis slots (Limits::max_syntheses running, max_queued_syntheses waiting).
+  std::mutex synth_mu_;
+  std::condition_variable synth_cv_;
+  int synth_running_ = 0, synth_waiting_ = 0;
+  std::unique_ptr<RequestWatchdog> watchdog_;  // hard deadlines and stops of syntheses in flight
 };
 
 }  // namespace mg::server

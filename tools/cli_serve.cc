@@ -1,13 +1,23 @@
 // mograph serve: the HTTP JSON service (server/http_server.h) with a `default`
 // graph: built from the built-in generated walking set before serving, or, with
 // --bvh DIR, from DIR's clips in the background (the API answers 409 "building"
-// for it meanwhile). SIGTERM / SIGINT: stop accepting, answer requests in flight,
-// exit 0.
+// for it meanwhile). SIGTERM / SIGINT: stop accepting, cancel syntheses in flight
+// (503), exit 0.
+//
+// Secure defaults: writes need a token unless the server listens on loopback only;
+// on any other address `serve` refuses to start without one, unless
+// --allow-unauthenticated says so. The token comes from $MOGRAPH_TOKEN,
+// --token-file (first line) or --token (visible to every local user in the process
+// list: the first two are preferred). CORS: `*` on loopback by default, none
+// otherwise unless --cors names origins (or `*`).
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <string>
 
+#include "api/limits.h"
 #include "server/http_server.h"
 #include "server/signal_watcher.h"
 #include "tools/cli.h"
@@ -22,14 +32,33 @@ struct ServeArgs {
   std::string data_dir = "mograph-data";
   std::string bvh;
   std::string token;
-  std::string cors = "*";
+  std::string token_file;
+  bool allow_unauthenticated = false;
+  std::string cors = "auto";
   double max_body_mb = 64;
-  int threads = 0;
-  int max_builds = 1;
-  int deadline_cap_ms = 10000;
+  int max_header_kb = 64;
+  api::Limits limits;
   bool no_default = false;
   bool quiet = false;
 };
+
+bool IsLoopback(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+std::string ReadToken(const ServeArgs& a) {
+  std::string token = a.token;
+  if (!a.token_file.empty()) {
+    std::ifstream in(a.token_file);
+    if (!in) Fail("--token-file: cannot read " + a.token_file);
+    std::getline(in, token);
+    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
+    if (token.empty()) Fail("--token-file: " + a.token_file + ": the first line is empty");
+  } else if (token.empty()) {
+    if (const char* env = std::getenv("MOGRAPH_TOKEN")) token = env;
+  }
+  return token;
+}
 
 void ServeMain(const ServeArgs& a) {
   // Before any thread exists, so every server thread inherits the blocked mask and
@@ -39,30 +68,41 @@ void ServeMain(const ServeArgs& a) {
   server::ServerOptions options;
   options.host = a.host;
   options.port = a.port;
-  options.token = a.token;
-  options.cors_origin = a.cors == "none" ? "" : a.cors;
-  options.max_body_bytes = static_cast<size_t>(a.max_body_mb * 1024 * 1024);
-  options.threads = a.threads;
+  options.token = ReadToken(a);
+  const bool loopback = IsLoopback(a.host);
+  if (options.token.empty() && !loopback && !a.allow_unauthenticated)
+    Fail("serve: refusing to listen on " + a.host +
+         " without a token: anyone who reaches it could upload, build and delete. Set MOGRAPH_TOKEN "
+         "(or --token-file FILE) so that writes need 'Authorization: Bearer <token>', or pass "
+         "--allow-unauthenticated if the network in front of it is trusted");
+  if (a.cors == "auto") {
+    options.cors_origin = loopback ? "*" : "";
+  } else {
+    options.cors_origin = a.cors == "none" ? "" : a.cors;
+  }
   options.access_log = !a.quiet;
   options.service.data_dir = a.data_dir;
   if (!a.bvh.empty()) options.service.bvh_dir = a.bvh;
   options.service.default_graph = !a.no_default;
-  options.service.max_builds = a.max_builds;
-  options.service.deadline_cap_ms = a.deadline_cap_ms;
+  options.service.limits = a.limits;
+  options.service.limits.max_body_bytes = static_cast<size_t>(a.max_body_mb * 1024 * 1024);
+  options.service.limits.max_header_bytes = static_cast<size_t>(a.max_header_kb) << 10;
 
   std::unique_ptr<server::HttpServer> http = Unwrap(server::HttpServer::Create(options));
   const int port = Unwrap(http->Bind());
   server::HttpServer* raw = http.get();
   server::ShutdownSignalWatcher watcher([raw](int sig) {
     server::StderrLog(std::string("serve: ") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") +
-                      ": no new connections, finishing requests in flight (again to exit at once)");
+                      ": no new connections, syntheses in flight cancelled (503) (again to exit at once)");
     raw->Stop();
   });
   // The generated set builds in moments: serve it ready. Real clips build in the background.
   Check(http->service().StartDefaultGraph(/*wait=*/a.bvh.empty()));
   const std::string url = "http://" + a.host + ":" + std::to_string(port);
-  server::StderrLog("serve: listening on " + url + " (" + std::to_string(http->threads()) + " request threads, data in " +
-                    a.data_dir + (a.token.empty() ? "" : ", writes need the token") + ")");
+  server::StderrLog("serve: listening on " + url + " (up to " + std::to_string(http->max_connections()) +
+                    " connections, data in " + a.data_dir +
+                    (options.token.empty() ? ", no token: writes are open" : ", writes need the token") +
+                    (options.cors_origin.empty() ? ", no CORS" : ", CORS " + options.cors_origin) + ")");
   server::StderrLog("serve: try: curl -s -X POST " + a.host + ":" + std::to_string(port) +
                     "/v1/graphs/default/synthesize -d '{\"path\":[[0,0],[400,0],[400,400]]}' -o walk.bvh");
   Check(http->Run());
@@ -74,23 +114,71 @@ void ServeMain(const ServeArgs& a) {
 void AddServeCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("serve", "HTTP JSON service: clips, graph builds, synthesis (see docs/api.md)");
   auto a = std::make_shared<ServeArgs>();
-  cmd->add_option("--host", a->host, "Address to listen on")->capture_default_str();
+  api::Limits& l = a->limits;
+  cmd->add_option("--host", a->host, "Address to listen on (not loopback: needs a token or --allow-unauthenticated)")
+      ->capture_default_str();
   cmd->add_option("--port", a->port, "Port (0 = any free port)")->check(CLI::Range(0, 65535))->capture_default_str();
   cmd->add_option("--data-dir", a->data_dir, "Store for clips and graphs (created if missing)")->capture_default_str();
   cmd->add_option("--bvh", a->bvh, "Build the `default` graph from this folder's *.bvh files (in the background)");
-  cmd->add_option("--token", a->token, "Require 'Authorization: Bearer TOKEN' for POST and DELETE");
-  cmd->add_option("--cors", a->cors, "Access-Control-Allow-Origin value ('none': no CORS headers)")->capture_default_str();
-  cmd->add_option("--max-body-mb", a->max_body_mb, "Largest request body, MB (413 beyond)")
+  cmd->add_option("--token", a->token,
+                  "Require 'Authorization: Bearer TOKEN' for POST and DELETE (visible in the process list: prefer "
+                  "$MOGRAPH_TOKEN or --token-file)");
+  cmd->add_option("--token-file", a->token_file, "Read the token from the first line of this file");
+  cmd->add_flag("--allow-unauthenticated", a->allow_unauthenticated,
+                "Listen on a non-loopback address without a token (writes open to anyone who reaches it)");
+  cmd->add_option("--cors", a->cors,
+                  "Access-Control-Allow-Origin value: an origin, '*' or 'none'; auto = '*' on loopback, none elsewhere")
+      ->capture_default_str();
+  cmd->add_option("--max-body-mb", a->max_body_mb, "Largest request body, MB, chunked included (413 beyond)")
       ->check(CLI::Range(0.001, 4096.0))
       ->capture_default_str();
-  cmd->add_option("--threads", a->threads, "Request worker threads (0 = max(8, 2 x cores))")
-      ->check(CLI::Range(0, 1024))
+  cmd->add_option("--max-header-kb", a->max_header_kb, "Largest request line + headers, KB (431 beyond)")
+      ->check(CLI::Range(1, 1024))
       ->capture_default_str();
-  cmd->add_option("--max-builds", a->max_builds, "Graph builds running at once (the rest queue)")
-      ->check(CLI::Range(1, 64))
+  auto int_opt = [&](const char* flag, int* v, int lo, int hi, const char* help) {
+    cmd->add_option(flag, *v, help)->check(CLI::Range(lo, hi))->capture_default_str();
+  };
+  int_opt("--max-connections", &l.max_connections, 1, 4096, "Connections served at once, one thread each");
+  int_opt("--max-queued-connections", &l.max_queued_connections, 0, 4096,
+          "Connections waiting beyond --max-connections (more get 503)");
+  int_opt("--header-timeout-s", &l.header_timeout_s, 1, 3600, "Request line + headers must arrive within (408)");
+  int_opt("--read-timeout-s", &l.read_timeout_s, 1, 3600, "Longest pause while a request is received (408)");
+  int_opt("--body-timeout-s", &l.body_timeout_s, 1, 86400, "A request body must arrive within (408)");
+  int_opt("--keep-alive-timeout-s", &l.keep_alive_timeout_s, 1, 3600, "Idle keep-alive connections closed after");
+  int_opt("--write-timeout-s", &l.write_timeout_s, 1, 3600, "Longest pause while a response is written");
+  int_opt("--json-max-depth", &l.json_max_depth, 1, 10000, "Nesting depth of a JSON body (400 beyond)");
+  cmd->add_option("--json-max-elements", l.json_max_elements, "Values in a JSON body (400 beyond)")
+      ->check(CLI::Range(size_t{1}, size_t{1} << 40))
       ->capture_default_str();
-  cmd->add_option("--deadline-cap-ms", a->deadline_cap_ms, "Upper limit for a request's search deadline_ms")
-      ->check(CLI::Range(1, 3600000))
+  cmd->add_option("--max-path-points", l.max_path_points, "Points of a synthesize path (400 beyond)")
+      ->check(CLI::Range(size_t{2}, size_t{1} << 30))
+      ->capture_default_str();
+  cmd->add_option("--max-constraints", l.max_constraints, "Pose + location constraints per request (400 beyond)")
+      ->check(CLI::Range(size_t{0}, size_t{1} << 30))
+      ->capture_default_str();
+  cmd->add_option("--max-synth-seconds", l.max_synth_seconds, "Seconds of synthesized motion, whatever the constraints (<= 600)")
+      ->check(CLI::Range(1.0, 600.0))
+      ->capture_default_str();
+  cmd->add_option("--max-synth-joint-frames", l.max_synth_joint_frames, "Output frames x joints of one synthesis")
+      ->check(CLI::Range(1000LL, 1LL << 40))
+      ->capture_default_str();
+  int_opt("--deadline-cap-ms", &l.deadline_cap_ms, 1, 3600000, "Upper limit for a request's deadline_ms");
+  int_opt("--max-syntheses", &l.max_syntheses, 0, 1024, "Syntheses running at once (0 = hardware threads)");
+  int_opt("--max-queued-syntheses", &l.max_queued_syntheses, 0, 100000, "Syntheses waiting for a slot (more get 503)");
+  int_opt("--max-build-clips", &l.max_build_clips, 1, 1000000, "Clips in one build (400 beyond)");
+  cmd->add_option("--max-build-frames", l.max_build_frames, "Frames of a build after resampling (400 beyond)")
+      ->check(CLI::Range(1LL, 1LL << 40))
+      ->capture_default_str();
+  int_opt("--max-image-size", &l.max_image_size, 0, 16384, "Largest params.image_size (400 beyond)");
+  int_opt("--max-dense-limit-frames", &l.max_dense_limit_frames, 0, 10000000, "Largest params.dense_limit_frames (400 beyond)");
+  int_opt("--max-builds", &l.max_builds, 1, 64, "Graph builds running at once (the rest queue)");
+  int_opt("--max-queued-builds", &l.max_queued_builds, 0, 100000, "Builds waiting (more get 429)");
+  int_opt("--build-deadline-s", &l.build_deadline_s, 1, 604800, "A build running longer fails");
+  cmd->add_option("--min-frame-time-s", l.min_frame_time_s, "Smallest Frame Time of an uploaded clip (400 below)")
+      ->check(CLI::Range(1e-9, 1e9))
+      ->capture_default_str();
+  cmd->add_option("--max-frame-time-s", l.max_frame_time_s, "Largest Frame Time of an uploaded clip (400 above)")
+      ->check(CLI::Range(1e-9, 1e9))
       ->capture_default_str();
   cmd->add_flag("--no-default", a->no_default, "Do not build or serve the `default` graph");
   cmd->add_flag("--quiet", a->quiet, "No access log lines");

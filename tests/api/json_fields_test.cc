@@ -120,3 +120,28 @@ TEST(DumpJson, InvalidUtf8IsReplacedNotThrown) {
 
 }  // namespace
 }  // namespace mg::api
+
+namespace mg::api {
+namespace {
+
+// Size and nesting are refused on the text, before the tree is built: a body of a
+// million '[' neither builds a tree nor recurses.
+TEST(ParseJsonShape, DepthAndElementsCheckedBeforeParsing) {
+  const std::string deep = std::string(1'000'000, '[') + std::string(1'000'000, ']');
+  auto r = ParseJson(deep, "body");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message, "body: JSON nested deeper than 64 levels at byte 64 (--json-max-depth)");
+  JsonShapeLimits small{4, 10};
+  EXPECT_TRUE(ParseJson(R"({"a":[[1,2],[3]]})", "body", small).ok());
+  auto wide = ParseJson("[1,2,3,4,5,6,7,8,9,10,11]", "body", small);
+  ASSERT_FALSE(wide.ok());
+  EXPECT_EQ(wide.error().message, "body: more than 10 JSON values (--json-max-elements)");
+  // Brackets and quotes inside strings do not count.
+  EXPECT_TRUE(ParseJson(R"(["[[[[[[", "\"{{{{{{"])", "body", small).ok());
+  auto objects = ParseJson(R"({"a":{"b":{"c":{"d":{"e":1}}}}})", "body", small);
+  ASSERT_FALSE(objects.ok());
+  EXPECT_NE(objects.error().message.find("nested deeper than 4 levels"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mg::api

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -221,6 +223,64 @@ TEST(BvhReaderReject, AbsurdFrameCount) {
   ExpectError(sparse + "Frames: 200000\nFrame Time: 0.1\n" + rows(200000), 48,
               {"Frames: 200000 frames x 10 joints without channels is more than the limit of 2^20"});
   EXPECT_TRUE(ParseBvh(sparse + "Frames: 1000\nFrame Time: 0.1\n" + rows(1000)).ok());
+}
+
+// Issue 12: a 6 MB upload declaring Frames: 1000000 grew the process to 428 MB
+// (~70x) before failing: the frame array was allocated from the declared count.
+// Now it grows as rows arrive, and frame data beyond max(4 x the input,
+// memory_floor_bytes) is refused at the row that would pass it.
+TEST(BvhReaderReject, FrameMemoryIsBoundedByTheInput) {
+  // 3 channels and 12 channel-less joints: 416 bytes of frame data per 6-byte row.
+  std::string sk = "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n";
+  for (int i = 0; i < 12; ++i) sk += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
+  sk += "}\nMOTION\n";
+  const int motion_line = 1 + static_cast<int>(std::count(sk.begin(), sk.end(), '\n'));
+  auto rows = [](int n) {
+    std::string r;
+    r.reserve(static_cast<size_t>(n) * 6);
+    for (int i = 0; i < n; ++i) r += "0 0 0\n";
+    return r;
+  };
+  BvhReadOptions small;
+  small.memory_floor_bytes = size_t{1} << 20;  // 1 MiB, so that the 4x rule decides here
+  // 20,000 rows = 120 kB of text would take 8.3 MB: refused once past 4 x 120 kB... or the floor.
+  const std::string text = sk + "Frames: 20000\nFrame Time: 0.1\n" + rows(20000);
+  auto r = ParseBvh(text, "sparse", small);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(r.error().message.find("BvhReadOptions::max_memory_ratio"), std::string::npos) << r.error().message;
+  // The row where it stops: the budget (1 MiB) / 416 bytes per frame = 2520 frames.
+  const int budget_rows = static_cast<int>((size_t{1} << 20) / (13 * sizeof(Eigen::Quaterniond)));
+  EXPECT_NE(r.error().message.find("line " + std::to_string(motion_line + 2 + budget_rows) + ":"), std::string::npos)
+      << r.error().message;
+  // A clip of the same skeleton within the budget reads.
+  auto ok = ParseBvh(sk + "Frames: 2000\nFrame Time: 0.1\n" + rows(2000), "sparse", small);
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_EQ(ok->num_frames(), 2000);
+  // A declared count far above the rows present (truncated) costs only the rows read.
+  auto cut = ParseBvh(sk + "Frames: 1000000\nFrame Time: 0.1\n" + rows(1000) + std::string(7'000'000, ' '), "cut", small);
+  ASSERT_FALSE(cut.ok());
+  EXPECT_NE(cut.error().message.find("truncated motion: expected 1000000 rows"), std::string::npos)
+      << cut.error().message;
+}
+
+// The frame array grown row by row holds the same values as the rows say.
+TEST(BvhReader, GrownFrameArrayMatchesTheRows) {
+  std::string t = "HIERARCHY\nROOT r\n{\nOFFSET 1 2 3\nCHANNELS 4 Yposition Zrotation Xrotation Yrotation\n"
+                  "JOINT a\n{\nOFFSET 0 1 0\nCHANNELS 1 Xrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\n"
+                  "MOTION\nFrames: 300\nFrame Time: 0.01\n";
+  for (int f = 0; f < 300; ++f)
+    t += std::to_string(f) + (f % 7 ? " 0 0 0 " : " 10.5 -20.25 30.125 ") + std::to_string(f % 90) + "\n";
+  auto m = ParseBvh(t);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  ASSERT_EQ(m->num_frames(), 300);
+  for (int f = 0; f < 300; ++f) {
+    EXPECT_EQ(m->translation(f, 0), Eigen::Vector3d(1, f, 3)) << f;  // X and Z keep OFFSET
+    const double ax = (f % 90) * 3.14159265358979323846 / 180;
+    EXPECT_NEAR(m->rotation(f, 1).angularDistance(Eigen::Quaterniond(Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()))),
+                0, 1e-12)
+        << f;
+  }
 }
 
 TEST(BvhReaderReject, FrameTimeNotPositive) {

@@ -325,5 +325,54 @@ TEST_F(SynthesisSetTest, ValidateRequestNamesTheField) {
   EXPECT_EQ(message(timed), "ok");
 }
 
+// Issue 12: a pose tolerance of an hour asked for a 3,600 s walk (108,001 frames)
+// and got it. The walk is capped at SynthesisOptions::max_seconds whatever the
+// constraints say, and at max_joint_frames output frames x joints; the limit
+// applies before the search, so a small limit gives a small walk quickly.
+TEST_F(SynthesisSetTest, OutputLengthIsCappedWhateverTheConstraints) {
+  const Fixture* fx = Generated();
+  ASSERT_TRUE(fx && fx->graph);
+  const MotionGraph& g = *fx->graph;
+  const MotionDatabase& db = g.database();
+  const std::string clip = db.sources[0].name;
+  SynthesisRequest r;
+  r.poses = {{clip, 0, 0.0, 3600.0}};
+  r.deadline_ms = 60000;
+  SynthesisOptions so;
+  so.max_seconds = 20;
+  auto res = Synthesize(g, r, so);
+  ASSERT_TRUE(res.ok()) << res.error().message;
+  EXPECT_LE(res->report.duration_s, 20 + 1e-6);
+  EXPECT_GT(res->report.duration_s, 19);  // the constraint-only walk ends at its (cut) window's end
+  // The default limit: 600 s, not 3,600 s.
+  r.deadline_ms = 2000;
+  SynthesisOptions search_only;
+  search_only.render = false;
+  auto full = Synthesize(g, r, search_only);
+  ASSERT_TRUE(full.ok()) << full.error().message;
+  EXPECT_LE(full->report.duration_s, kMaxSynthesisSeconds + 1e-6);
+  EXPECT_LE(full->report.frames, static_cast<int>(std::lround(kMaxSynthesisSeconds / db.frame_time)) + 1);
+  // Output frames x joints: at 240 fps a 60 s walk of this skeleton is 14,401 x joints.
+  SynthesisRequest timed;
+  timed.duration_s = 60;
+  timed.fps = 240;
+  SynthesisOptions small;
+  small.max_joint_frames = 1000LL * db.skeleton->num_joints();
+  auto refused = Synthesize(g, timed, small);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(refused.error().message.rfind("duration_s: 60 s is longer than the limit of", 0), 0u)
+      << refused.error().message;
+  // A location beyond the limit is refused by name, not searched for.
+  SynthesisRequest late;
+  late.locations = {LocationConstraint{}};
+  late.locations[0].time_s = 30;
+  so.max_seconds = 10;
+  auto loc = Synthesize(g, late, so);
+  ASSERT_FALSE(loc.ok());
+  EXPECT_EQ(loc.error().message.rfind("locations[0].time_s: 30 s is after the limit of 10.0 s", 0), 0u)
+      << loc.error().message;
+}
+
 }  // namespace
 }  // namespace mg::graph

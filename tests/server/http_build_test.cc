@@ -48,7 +48,7 @@ TEST(HttpBuild, BuildingStateQueueAndCancel) {
   const auto data = test::TempDir() / "http_build";
   options.service.data_dir = data;
   options.service.default_graph = false;
-  options.service.max_builds = 1;
+  options.service.limits.max_builds = 1;
   options.service.before_build = [gate](const std::string&) { gate->Wait(); };
   auto server = TestServer::Start(options, /*start_default=*/false);
   ASSERT_NE(server, nullptr);

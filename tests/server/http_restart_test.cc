@@ -23,7 +23,7 @@ TEST(HttpRestart, RestoresClipsAndGraphsRefusesCorruptFiles) {
   const auto data = test::TempDir() / "http_restart";
   ServerOptions options;
   options.service.data_dir = data;
-  options.service.deadline_cap_ms = 60000;
+  options.service.limits.deadline_cap_ms = 60000;
   const std::string path_body = R"({"path":[[0,0],[300,0],[300,300]], "deadline_ms": 60000})";
 
   std::string clip_a, clip_b, kept, corrupt, default_id, walk_before, clip_json_before;

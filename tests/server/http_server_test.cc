@@ -32,8 +32,8 @@ class HttpServerTest : public testing::SuiteServerTest<HttpServerTest> {
   static ServerOptions Options() {
     ServerOptions options;
     options.service.data_dir = test::TempDir() / "http_main";
-    options.service.deadline_cap_ms = 60000;
-    options.max_body_bytes = kMaxBody;
+    options.service.limits.deadline_cap_ms = 60000;
+    options.service.limits.max_body_bytes = kMaxBody;
     return options;
   }
 

@@ -1,0 +1,31 @@
+// libFuzzer target: the JSON body of POST /v1/graphs/{id}/synthesize
+// (api::ParseSynthesizeRequest, with the server's default limits), including the
+// BVH text of pose constraints. Any input must give a request or an error with a
+// message - never a crash, a hang or unbounded memory (run with -rss_limit_mb).
+// Seeds: fuzz/corpus_synthesize/. Run: bash fuzz/run_json_fuzz.sh synthesize 600
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "api/limits.h"
+#include "api/synthesize_request_json.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string_view body(reinterpret_cast<const char*>(data), size);
+  const mg::api::Limits server;
+  mg::api::SynthesizeLimits limits;
+  limits.deadline_cap_ms = server.deadline_cap_ms;
+  limits.max_path_points = server.max_path_points;
+  limits.max_constraints = server.max_constraints;
+  limits.json = mg::api::JsonShapeLimits{server.json_max_depth, server.json_max_elements};
+  auto call = mg::api::ParseSynthesizeRequest(body, limits);
+  if (call.ok()) {
+    // What the parser promises: sizes within the limits, the deadline capped.
+    if (call->request.path.size() > limits.max_path_points) __builtin_trap();
+    if (call->request.poses.size() + call->request.locations.size() > limits.max_constraints) __builtin_trap();
+    if (call->request.deadline_ms > limits.deadline_cap_ms) __builtin_trap();
+  } else if (call.error().message.empty()) {
+    __builtin_trap();
+  }
+  return 0;
+}
