@@ -34,11 +34,10 @@
 // cleanup). Name "synthesized".
 #pragma once
 
+#include <atomic>
 #include <vector>
 
 #include "core/motion.h"
-#include <atomic>
-
 #include "core/result.h"
 #include "graph/foot_cleanup.h"
 #include "graph/motion_graph.h"

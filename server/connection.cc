@@ -268,13 +268,17 @@ void WriteAndClose(socket_t sock, const std::string& response) {
   ::close(sock);
 }
 
-void LingeringClose(socket_t sock, milliseconds linger) {
+void LingeringClose(socket_t sock, milliseconds linger, const std::atomic<bool>* stopping) {
   ::shutdown(sock, SHUT_WR);
   const auto until = Clock::now() + linger;
   char sink[16384];
   for (;;) {
+    if (stopping && stopping->load()) break;
     const milliseconds left = Until(until);
-    if (left.count() <= 1 || PollFor(sock, POLLIN, left) <= 0) break;
+    if (left.count() <= 1) break;
+    const int r = PollFor(sock, POLLIN, std::min(left, kPollSlice));
+    if (r < 0) break;
+    if (r == 0) continue;
     const ssize_t n = ::recv(sock, sink, sizeof sink, MSG_DONTWAIT);
     if (n == 0 || (n < 0 && errno != EINTR && errno != EAGAIN)) break;
   }

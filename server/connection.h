@@ -137,7 +137,7 @@ void WriteAndClose(socket_t sock, const std::string& response);
 
 // Closes a connection whose request body may be unread: stops sending, reads and
 // drops what the client still sends for up to `linger` (so the response is not
-// lost to a TCP reset), then closes.
-void LingeringClose(socket_t sock, std::chrono::milliseconds linger);
+// lost to a TCP reset), then closes; at once when *stopping becomes true.
+void LingeringClose(socket_t sock, std::chrono::milliseconds linger, const std::atomic<bool>* stopping);
 
 }  // namespace mg::server

@@ -153,7 +153,7 @@ class ListeningServer : public httplib::Server {
     }
     SetCurrentConnection(nullptr);
     if (conn.close_after_response) {
-      LingeringClose(sock, std::chrono::milliseconds(2000));
+      LingeringClose(sock, std::chrono::milliseconds(2000), stopping);
     } else {
       ::shutdown(sock, SHUT_RDWR);
       ::close(sock);
