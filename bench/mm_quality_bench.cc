@@ -1,0 +1,150 @@
+// Motion matching against the graph search on the quality paths of
+// docs/quality.md (the same four shapes as bench/synth_quality_bench.cc):
+// for each path, graph::Synthesize with
+//   graph search, blended transitions (the default request),
+//   graph search, inertialized transitions ("transitions": "inertialize"),
+//   motion matching ("method": "motion_matching", default matching options),
+// all with foot cleanup on at the graph's frame rate, and the output measured
+// with graph::MeasureMotionQuality's parts: path deviation (mean / max, body
+// lengths), progress, foot skate (mean u/s), largest joint acceleration
+// (u/s^2), largest floor step, transitions (motion matching: switches), and
+// wall time per output second (ms per second of motion).
+//
+// Graph: --graph FILE or $MOGRAPH_GRAPH, else built from $MOGRAPH_DATA/cmu.
+// --units-per-metre U (default 17.73, CMU).
+// Run:  build/bench/mm_quality_bench --graph cmu.graph
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "graph/graph_builder.h"
+#include "graph/graph_file.h"
+#include "graph/motion_quality.h"
+#include "graph/synthesis.h"
+
+namespace mg {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Eigen::Vector2d;
+
+// The arcs of bench/synth_quality_bench.cc: radius r from the last point at heading
+// h (atan2(dx, dz)), turning by `turn` (positive towards +X), a point every `step`.
+void AppendArc(std::vector<Vector2d>* pts, double r, double heading, double turn, double step) {
+  const Vector2d from = pts->back();
+  const double sign = turn > 0 ? 1.0 : -1.0;
+  const Vector2d centre = from + sign * r * Vector2d(std::cos(heading), -std::sin(heading));
+  const int n = std::max(2, static_cast<int>(std::ceil(std::abs(turn) * r / step)));
+  for (int i = 1; i <= n; ++i) {
+    const double h = heading + turn * i / n;
+    pts->push_back(centre - sign * r * Vector2d(std::cos(h), -std::sin(h)));
+  }
+}
+
+struct NamedPath {
+  std::string name;
+  std::vector<Vector2d> points;
+};
+
+std::vector<NamedPath> Paths(double upm) {
+  std::vector<NamedPath> out;
+  const double step = 0.1 * upm;
+  out.push_back({"straight 10 m", {{0, 0}, {0, 10 * upm}}});
+  out.push_back({"90-degree turn", {{0, 0}, {0, 5 * upm}, {5 * upm, 5 * upm}}});
+  std::vector<Vector2d> s{{0, 0}};
+  AppendArc(&s, 3 * upm, 0.0, std::numbers::pi / 2, step);
+  AppendArc(&s, 3 * upm, std::numbers::pi / 2, -std::numbers::pi / 2, step);
+  out.push_back({"S curve", s});
+  std::vector<Vector2d> c{{0, 0}};
+  AppendArc(&c, 3 * upm, 0.0, 2 * std::numbers::pi, step);
+  out.push_back({"circle r = 3 m", c});
+  return out;
+}
+
+int Run(int argc, char** argv) {
+  std::string graph_file;
+  double upm = 17.73;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--graph") == 0 && i + 1 < argc) graph_file = argv[++i];
+    else if (std::strcmp(argv[i], "--units-per-metre") == 0 && i + 1 < argc) upm = std::atof(argv[++i]);
+    else {
+      std::fprintf(stderr, "usage: mm_quality_bench [--graph FILE] [--units-per-metre U]\n");
+      return 2;
+    }
+  }
+  if (graph_file.empty())
+    if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) graph_file = env;
+  graph::MotionGraphPtr g;
+  if (!graph_file.empty()) {
+    auto loaded = graph::LoadGraph(graph_file);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "mm_quality_bench: %s\n", loaded.error().message.c_str());
+      return 1;
+    }
+    g = loaded->graph;
+  } else {
+    const char* env = std::getenv("MOGRAPH_DATA");
+    const std::filesystem::path data = env && *env ? env : MOGRAPH_DEFAULT_DATA;
+    auto built = graph::BuildGraphFromFiles({data / "cmu"}, graph::BuildParams{});
+    if (!built.ok()) {
+      std::fprintf(stderr, "mm_quality_bench: %s\n", built.error().message.c_str());
+      return 1;
+    }
+    g = built->graph;
+  }
+  const graph::MotionDatabase& db = g->database();
+  const double bl = db.skeleton->CharacteristicLength();
+  std::string err;
+  const auto t_feat = Clock::now();
+  if (!g->matching(&err)) {
+    std::fprintf(stderr, "mm_quality_bench: %s\n", err.c_str());
+    return 1;
+  }
+  std::printf("graph: %d clips, %d frames; features ready in %.3f s (stored in the file or built now)\n\n",
+              db.num_clips(), db.num_frames(), std::chrono::duration<double>(Clock::now() - t_feat).count());
+  std::printf("| path | method | frames | s | transitions / switches | ms per output s | mean dev bl | max dev bl | "
+              "progress | skate mean u/s | max accel u/s^2 | max floor step u |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  int failures = 0;
+  for (const NamedPath& p : Paths(upm)) {
+    for (int method = 0; method < 3; ++method) {
+      graph::SynthesisRequest r;
+      r.path = p.points;
+      const char* name = "graph search (blend)";
+      if (method == 1) {
+        r.transitions = graph::TransitionStyle::kInertialize;
+        name = "graph search (inertialize)";
+      } else if (method == 2) {
+        r.method = graph::SynthesisMethod::kMotionMatching;
+        name = "motion matching";
+      }
+      const auto t0 = Clock::now();
+      auto res = graph::Synthesize(*g, r);
+      const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+      if (!res.ok()) {
+        std::printf("| %s | %s | failed: %s |\n", p.name.c_str(), name, res.error().message.c_str());
+        ++failures;
+        continue;
+      }
+      const graph::SynthesisReport& rep = res->report;
+      const graph::FootSkate skate = graph::MeasureFootSkate(res->motion);
+      const graph::Acceleration acc = graph::MeasureJointAcceleration(res->motion);
+      const graph::FloorJump jump = graph::MeasureFloorJump({&res->motion}, db.travel);
+      std::printf("| %s | %s | %d | %.1f | %d | %.1f | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f |\n", p.name.c_str(), name,
+                  rep.frames, rep.duration_s, rep.transitions_used, 1000 * secs / std::max(rep.duration_s, 1e-9),
+                  rep.path_error_mean / bl, rep.path_error_max / bl, rep.progress, skate.mean, acc.max, jump.max);
+    }
+  }
+  return failures == 0 ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace mg
+
+int main(int argc, char** argv) { return mg::Run(argc, argv); }
