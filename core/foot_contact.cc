@@ -49,29 +49,35 @@ double FootContacts::ContactShare(int foot) const {
   return static_cast<double>(std::count(c.begin(), c.end(), uint8_t{1})) / static_cast<double>(c.size());
 }
 
-Result<FootJoints> DetectFootJoints(const Skeleton& sk) {
+Result<FootJoints> FindLegs(const Skeleton& sk, const std::vector<double>& joint_height,
+                            const std::vector<double>& end_site_height, int top, double tolerance) {
   const int n = sk.num_joints();
-  const std::vector<Eigen::Vector3d> rest = sk.RestPositions();
-  const double tol = kFloorTolerance * sk.CharacteristicLength();
+  if (static_cast<int>(joint_height.size()) != n || static_cast<int>(end_site_height.size()) != n || top < 0 ||
+      top >= n)
+    return MakeError(ErrorCode::kInvalidArgument, "foot joints: heights for " + std::to_string(joint_height.size()) +
+                                                      " joints, expected " + std::to_string(n));
+  // Joints below `top` (top included); heights of other joints are ignored.
+  std::vector<uint8_t> inside(n, 0);
+  inside[top] = 1;
+  for (int j = top + 1; j < n; ++j) inside[j] = sk.parent(j) >= 0 && inside[sk.parent(j)];
   // Lowest point of each subtree, bottom-up (children have larger indices).
   std::vector<Lowest> low(n);
   std::vector<int> depth(n, 0);
   for (int j = 1; j < n; ++j) depth[j] = depth[sk.parent(j)] + 1;
-  for (int j = n - 1; j >= 0; --j) {
+  for (int j = n - 1; j >= top; --j) {
+    if (!inside[j]) continue;
     Lowest& l = low[j];
-    if (rest[j].y() < l.y) l = {rest[j].y(), j, false};
-    if (const auto& es = sk.joint(j).end_site) {
-      const double y = rest[j].y() + es->y();
-      if (y < l.y) l = {y, j, true};
-    }
+    if (joint_height[j] < l.y) l = {joint_height[j], j, false};
+    if (sk.joint(j).end_site && end_site_height[j] < l.y) l = {end_site_height[j], j, true};
     const int p = sk.parent(j);
-    if (p >= 0 && l.y < low[p].y) low[p] = l;
+    if (j != top && p >= 0 && l.y < low[p].y) low[p] = l;
   }
-  const double floor_y = low[0].y;
+  const double floor_y = low[top].y;
+  const double tol = tolerance;
   int branch = -1;
   int legs[2] = {-1, -1};
-  for (int j = 0; j < n; ++j) {
-    if (branch >= 0 && depth[j] >= depth[branch]) continue;
+  for (int j = top; j < n; ++j) {
+    if (!inside[j] || (branch >= 0 && depth[j] >= depth[branch])) continue;
     std::vector<int> reaching;
     for (int c : sk.children(j))
       if (low[c].y <= floor_y + tol) reaching.push_back(c);
@@ -83,7 +89,7 @@ Result<FootJoints> DetectFootJoints(const Skeleton& sk) {
   }
   if (branch < 0)
     return MakeError(ErrorCode::kNotFound,
-                     "foot joints: no joint has two child chains reaching the floor in the rest pose (expected legs)");
+                     "foot joints: no joint has two child chains reaching the floor (expected legs)");
   FootJoints out;
   for (int k = 0; k < 2; ++k) {
     Foot& foot = out.feet[k];
@@ -91,17 +97,37 @@ Result<FootJoints> DetectFootJoints(const Skeleton& sk) {
     const Lowest& l = low[legs[k]];
     // Bottom contiguous run of the path leg_root -> l.joint within tol of the lowest point.
     std::vector<int> run;
-    for (int j = l.joint; j >= 0 && rest[j].y() <= l.y + tol; j = sk.parent(j)) {
+    for (int j = l.joint; j >= 0 && joint_height[j] <= l.y + tol; j = sk.parent(j)) {
       run.push_back(j);
       if (j == legs[k]) break;
     }
     if (run.empty()) run.push_back(l.joint);  // End Site lowest and its joint far above
     std::reverse(run.begin(), run.end());
     foot.joints = std::move(run);
-    const auto& es = sk.joint(foot.toe()).end_site;
-    foot.toe_end_site = es && rest[foot.toe()].y() + es->y() <= l.y + tol;
+    foot.toe_end_site = sk.joint(foot.toe()).end_site && end_site_height[foot.toe()] <= l.y + tol;
   }
   return out;
+}
+
+Result<FootJoints> DetectFootJoints(const Skeleton& sk) {
+  if (const BodyFacts* body = sk.body()) {
+    if (body->feet) return *body->feet;
+    return MakeError(ErrorCode::kNotFound,
+                     "foot joints: no pair of legs found in the frames (no joint has two child chains that "
+                     "touch the floor in at least a fifth of the frames)");
+  }
+  const int n = sk.num_joints();
+  const std::vector<Eigen::Vector3d> rest = sk.RestPositions();
+  std::vector<double> joint_height(n), end_site_height(n, INFINITY);
+  for (int j = 0; j < n; ++j) {
+    joint_height[j] = rest[j].y();
+    if (const auto& es = sk.joint(j).end_site) end_site_height[j] = rest[j].y() + es->y();
+  }
+  auto legs = FindLegs(sk, joint_height, end_site_height, 0, kFloorTolerance * sk.CharacteristicLength());
+  if (!legs.ok() && legs.error().code == ErrorCode::kNotFound)
+    return MakeError(ErrorCode::kNotFound,
+                     "foot joints: no joint has two child chains reaching the floor in the rest pose (expected legs)");
+  return legs;
 }
 
 Result<FootContacts> DetectContacts(const Motion& m, const FootJoints& feet, const ContactOptions& opt) {

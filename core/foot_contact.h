@@ -7,24 +7,17 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/foot.h"
 #include "core/motion.h"
 #include "core/result.h"
 
 namespace mg::core {
 
-struct Foot {
-  int leg_root = -1;         // first joint of the leg's subtree (child of the branching joint)
-  std::vector<int> joints;   // the foot's contact joints, top (ankle) to bottom (toe), >= 1
-  bool toe_end_site = false; // the last joint's End Site is a contact point too
-  int ankle() const { return joints.front(); }
-  int toe() const { return joints.back(); }
-};
 
-// The two feet, ordered by leg_root index (file order; left/right is not decided).
-struct FootJoints {
-  Foot feet[2];
-};
 
+// A skeleton carrying BodyFacts (read from the frames, core/body_analysis.h) gives its
+// facts' feet (feet[0] left), or kNotFound when the frames showed no legs. Otherwise,
+// from the rest pose:
 // Legs: the highest joint (closest to the root) with two child subtrees that both reach
 // the floor in the rest pose (their lowest point, End Sites included, within 10% of the
 // characteristic length of the skeleton's lowest point); the two lowest such subtrees
@@ -33,6 +26,14 @@ struct FootJoints {
 // lowest point (ankle, toe; the knee sits far higher), plus the End Site when it is the
 // lowest point. Error kNotFound when no such pair of legs exists (e.g. a single chain).
 Result<FootJoints> DetectFootJoints(const Skeleton& skeleton);
+
+// The leg search behind DetectFootJoints on given heights (file units, up = +Y) of every
+// joint and End Site (end_site_height[j]: joint j's End Site, ignored when it has none):
+// the rest pose's, or typical heights above the floor read from the frames
+// (core/body_analysis.h). Only joints in the subtree of `top` count; "reaching the floor"
+// means a subtree's lowest point is within `tolerance` of the lowest point under `top`.
+Result<FootJoints> FindLegs(const Skeleton& skeleton, const std::vector<double>& joint_height,
+                            const std::vector<double>& end_site_height, int top, double tolerance);
 
 struct ContactOptions {
   // A contact point (foot joint or toe End Site) is planted when its height above its

@@ -13,6 +13,14 @@ Motion::Motion(SkeletonPtr skeleton, double frame_time_s, int num_frames)
     for (int s = 0; s < num_slots(); ++s) translation(f, s) = skeleton_->joint(tj[s]).offset;
 }
 
+bool Motion::ReplaceSkeleton(SkeletonPtr skeleton) {
+  if (!skeleton || !skeleton_ || skeleton->num_joints() != skeleton_->num_joints() ||
+      skeleton->translated_joints() != skeleton_->translated_joints())
+    return false;
+  skeleton_ = std::move(skeleton);
+  return true;
+}
+
 Eigen::Vector3d Motion::LocalTranslation(int f, int j) const {
   int s = skeleton_->translation_slot(j);
   return s >= 0 ? translation(f, s) : skeleton_->joint(j).offset;

@@ -64,6 +64,11 @@ class Motion {
   void AppendPose(const Pose& pose);
   void Reserve(int frames);
 
+  // The same frame data on another skeleton with the same joints and translation slots
+  // (e.g. the same skeleton carrying BodyFacts). Returns false, changing nothing, when
+  // the joint count or the translated joints differ.
+  bool ReplaceSkeleton(SkeletonPtr skeleton);
+
   // Frames [begin, end) as a new clip sharing the skeleton. Clamped to the clip.
   Motion Slice(int begin, int end) const;
 

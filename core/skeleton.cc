@@ -96,7 +96,14 @@ std::vector<Eigen::Vector3d> Skeleton::RestPositions() const {
   return p;
 }
 
+Skeleton Skeleton::WithBody(BodyFacts facts) const {
+  Skeleton s = *this;
+  s.body_ = std::make_shared<const BodyFacts>(std::move(facts));
+  return s;
+}
+
 double Skeleton::CharacteristicLength() const {
+  if (body_ && body_->body_length > 0 && std::isfinite(body_->body_length)) return body_->body_length;
   std::vector<Eigen::Vector3d> p = RestPositions();
   Eigen::Vector3d lo = p[0], hi = p[0];
   for (int j = 0; j < num_joints(); ++j) {

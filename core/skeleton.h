@@ -3,7 +3,8 @@
 //
 // Frames and units: a joint's OFFSET is its rest translation expressed in the
 // parent joint's frame, in the file's length units (CMU: ~0.0564 m, Daz: cm).
-// Y is up. A joint's "default frame" is the parent frame translated by the
+// Inside the graph pipeline Y is up (clips are canonicalized on load,
+// core/source_layout.h); a skeleton as read from a file may have any up axis. A joint's "default frame" is the parent frame translated by the
 // offset (or by the joint's position channels, when it has them); the joint's
 // local rotation is expressed in that default frame.
 #pragma once
@@ -15,9 +16,12 @@
 #include <string_view>
 #include <vector>
 
+#include "core/foot.h"
 #include "core/result.h"
 
 namespace mg::core {
+
+struct SourceLayout;  // core/source_layout.h
 
 enum class Channel : unsigned char { kXposition, kYposition, kZposition, kXrotation, kYrotation, kZrotation };
 
@@ -32,6 +36,38 @@ struct Joint {
   std::vector<Channel> channels;                     // as listed in the file, 0..6 of them
   std::optional<Eigen::Vector3d> end_site;           // End Site offset in this joint's frame
 };
+
+// Facts about the body read from the animated frames (core/body_analysis.h), carried
+// by the skeleton so that every stage (hygiene, contacts, distances, search, cleanup,
+// reports) agrees on them. A skeleton nobody measured has none, and the rest-pose
+// fallbacks apply (CharacteristicLength, DetectFootJoints).
+struct BodyFacts {
+  // Standing height, file units: median over frames of the vertical extent of the
+  // moving joints and their End Sites. The "body length" (bl) every unit-free
+  // threshold and figure is relative to.
+  double body_length = 0;
+  // Estimated file units per metre: body_length / kNominalBodyLengthM.
+  double units_per_metre = 0;
+  // The source file's up axis as detected or stated: "+Y", "+Z", "-X", ...
+  std::string up_axis = "+Y";
+  // The joint that carries the travel (0 on a canonical skeleton) and its local axis
+  // pointing where the character faces.
+  int travel_joint = 0;
+  Eigen::Vector3d forward_local{0, 0, 1};
+  // Feet with feet[0] = left, feet[1] = right; absent when no pair of legs was found.
+  std::optional<FootJoints> feet;
+  // On a canonical skeleton (core/source_layout.h): how to go back to the layout of the
+  // file the clip came from. Null elsewhere.
+  std::shared_ptr<const SourceLayout> source_layout;
+};
+
+// Nominal body length in metres, used only to report units per metre: the median
+// vertical extent of a mocap skeleton's joints and End Sites while it moves, for an
+// adult of about 1.70 m. End Sites stop below the crown and above the soles and moving
+// poses are lower than upright stature, so it is shorter than the stature (docs/layouts.md
+// gives what this makes of the shared sets: cmu/ -4..-8 %, cmu_daz/ -1 %, the generated
+// set, whose head End Site is the crown, +16 %).
+inline constexpr double kNominalBodyLengthM = 1.50;
 
 class Skeleton {
  public:
@@ -58,10 +94,16 @@ class Skeleton {
   // Rest pose (all rotations identity, translations = offsets): global joint
   // positions, file units.
   std::vector<Eigen::Vector3d> RestPositions() const;
-  // A length scale for unit-free thresholds: the largest extent of the rest
-  // pose's bounding box (joints and End Sites), file units. A T-pose gives
-  // about the body height (arm span ~ height). Never 0 (falls back to 1).
+  // A length scale for unit-free thresholds, file units: the measured body length
+  // (BodyFacts::body_length) when the skeleton carries facts; otherwise the largest
+  // extent of the rest pose's bounding box (joints and End Sites; a T-pose gives
+  // about the body height). Never 0 (falls back to 1).
   double CharacteristicLength() const;
+
+  // Facts read from the frames, or null (see BodyFacts).
+  const BodyFacts* body() const { return body_.get(); }
+  // The same skeleton carrying `facts` (replacing any it had).
+  Skeleton WithBody(BodyFacts facts) const;
 
   // Same joints, names, parents and offsets (channel layouts may differ).
   bool SameTopology(const Skeleton& other, double offset_tolerance = 1e-6) const;
@@ -72,6 +114,7 @@ class Skeleton {
   std::vector<int> translated_;
   std::vector<int> slot_;
   int num_channels_ = 0;
+  std::shared_ptr<const BodyFacts> body_;
 };
 
 using SkeletonPtr = std::shared_ptr<const Skeleton>;

@@ -95,6 +95,11 @@ TravelFrame EstimateTravelFrame(const std::vector<const Motion*>& clips) {
     }
   if (!first) return out;
   const Skeleton& sk = first->skeleton();
+  if (const BodyFacts* body = sk.body()) {
+    out.joint = body->travel_joint >= 0 && body->travel_joint < sk.num_joints() ? body->travel_joint : 0;
+    out.forward_local = body->forward_local;
+    return out;
+  }
   const int nj = sk.num_joints();
   const double body = sk.CharacteristicLength();
 

@@ -19,6 +19,8 @@ struct TravelFrame {
   Eigen::Vector3d forward_local{0, 0, 1};      // that joint's local axis pointing where the character faces
 };
 
+// When the first clip's skeleton carries BodyFacts (read from the frames,
+// core/body_analysis.h), their travel joint and forward axis. Otherwise:
 // Over clips sharing one skeleton (clips whose joint count differs from the first
 // clip's are ignored; null pointers are skipped):
 // - joint: among the trunk joints (those whose subtree holds at least half of all

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "core/result.h"
+#include "core/up_axis.h"
 
 namespace mg::graph {
 
@@ -49,6 +50,9 @@ struct BuildParams {
   // reference skeleton: rotations kept, translations scaled by the ratio of leg lengths
   // (rest-pose root height above the lowest point). Off = such clips are rejected.
   bool merge_subjects = true;
+  // The clips' up axis: read from the frames (kAuto) or stated (+Y / +Z). Inside the
+  // graph every clip is Y-up (core/source_layout.h); the output goes back to it.
+  core::UpAxis up_axis = core::UpAxis::kAuto;
   // Longest side of the distance picture (pixels); the matrix is min-pooled to fit.
   int image_size = 1024;
 

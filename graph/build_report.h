@@ -29,7 +29,9 @@ struct BuildReport {
   double fps = 0;                     // working frame rate (Hz)
   int window_frames = 0;              // k
   int num_joints = 0;
-  double body_length = 0;             // Skeleton::CharacteristicLength, file units
+  double body_length = 0;             // standing height read from the frames (BodyFacts), file units
+  double units_per_metre = 0;         // estimated: body_length / 1.50 m (core::kNominalBodyLengthM)
+  std::string up_axis;                // the clips' up axis: "+Y", "+Z", ... (detected or stated)
   // Transitions.
   std::string mode_used;              // "dense" / "candidates"
   long long pairs_evaluated = 0;

@@ -1,5 +1,7 @@
 #include "graph/build_stages.h"
 
+#include "graph/canonical_clips.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -166,6 +168,8 @@ Result<core::SkeletonPtr> MergedSkeleton(const core::SkeletonPtr& reference,
                                 {core::Channel::kXposition, core::Channel::kYposition, core::Channel::kZposition});
   auto sk = core::Skeleton::Create(std::move(joints));
   if (!sk.ok()) return MakeError(ErrorCode::kInternal, "build: merging channel layouts: " + sk.error().message);
+  if (const core::BodyFacts* body = reference->body())
+    return core::SkeletonPtr(std::make_shared<const core::Skeleton>(sk->WithBody(*body)));
   return core::SkeletonPtr(std::make_shared<const core::Skeleton>(std::move(sk).value()));
 }
 
@@ -198,10 +202,22 @@ bool SameStructure(const core::Skeleton& a, const core::Skeleton& b) {
   return true;
 }
 
-// Rest-pose height of the root above the lowest joint or End Site (file units): the
-// leg length that sets how high the root travels, so translations of another actor
-// scale by the ratio of these.
+// The leg length that sets how high the root travels, so translations of another actor
+// scale by the ratio of these (file units): the summed bone lengths from the root down
+// the longer leg to its lowest foot joint (and its toe End Site when that touches the
+// floor), whatever the pose. Feet from the skeleton's BodyFacts (read from the frames);
+// without them, the rest-pose height of the root above its lowest point.
 double LegLength(const core::Skeleton& s) {
+  if (const core::BodyFacts* body = s.body(); body && body->feet) {
+    double longest = 0;
+    for (const core::Foot& foot : body->feet->feet) {
+      double sum = 0;
+      for (int j = foot.toe(); j > 0; j = s.parent(j)) sum += s.joint(j).offset.norm();
+      if (foot.toe_end_site && s.joint(foot.toe()).end_site) sum += s.joint(foot.toe()).end_site->norm();
+      longest = std::max(longest, sum);
+    }
+    if (longest > 0) return longest;
+  }
   const std::vector<Eigen::Vector3d> rest = s.RestPositions();
   double low = rest[0].y();
   for (int j = 0; j < s.num_joints(); ++j) {
@@ -374,6 +390,9 @@ Result<ClipSet> CleanStage(ClipSet input, const BuildParams& params, BuildReport
   MG_RETURN_IF_ERROR(CompleteSources(input.clips, &input.sources));
   std::vector<core::Motion>& clips = input.clips;
   rep->clips_in = static_cast<int>(clips.size());
+  auto canonical = CanonicalizeClips(&clips, params.up_axis);
+  if (!canonical.ok()) return canonical.error();
+  for (const std::string& note : canonical->notes) rep->notes.push_back(note);
   std::vector<core::HygieneReport> hygiene(clips.size());
   ParallelFor(
       clips.size(), ctx, [&](size_t c) { if (Usable(clips[c])) hygiene[c] = core::AnalyzeClip(clips[c]); },
@@ -456,11 +475,16 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseStage(ClipSet in, const BuildPar
     db->skeleton = merged.value();
   }
   FillDatabase(in, choice, params, ref_skeleton, ref_name, db.get(), rep);
+  db->layout = OutputLayout(db->skeleton);
   MG_RETURN_IF_ERROR(db->Finalize());
   rep->pieces = db->num_clips();
   rep->frames_in = db->num_frames();
   rep->num_joints = db->skeleton->num_joints();
   rep->body_length = db->skeleton->CharacteristicLength();
+  if (const core::BodyFacts* body = db->skeleton->body()) {
+    rep->units_per_metre = body->units_per_metre;
+    rep->up_axis = body->up_axis;
+  }
   ctx.Progress(1);
   return db;
 }

@@ -93,8 +93,11 @@ using ContactMask = std::vector<uint8_t>;
 // parser's error) on the first unreadable file, or when no file is found.
 Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dirs);
 
-// Clean. Input: clips as read (any frame rate); sources may be empty (names taken
-// from the clips). Output: the clean pieces (params.trim_hygiene: core hygiene cuts
+// Clean. Input: clips as read (any frame rate, layout, up axis); sources may be empty
+// (names taken from the clips). First every clip is put in canonical form
+// (CanonicalizeClips: Y up, the travel joint as root, body facts read from the frames,
+// params.up_axis); report: notes gets one "layout: ..." line per joint structure.
+// Output: the clean pieces (params.trim_hygiene: core hygiene cuts
 // out bad frames and splits at jumps; pieces named "clip", "clip#2", ...; pieces
 // shorter than params.min_clip_frames_used() at the working rate are dropped).
 // report: clips_in, source_frames_in, hygiene_clips_flagged, hygiene_frames_dropped,

@@ -31,6 +31,7 @@ constexpr uint32_t kTagTransitions = Tag("TRAN");
 constexpr uint32_t kTagStats = Tag("STAT");
 constexpr uint32_t kTagFeatures = Tag("FEAT");  // motion-matching features, optional (feature_database.h)
 constexpr uint32_t kFeaturesVersion = 1;
+constexpr uint32_t kTagLayout = Tag("LAYO");  // optional: body facts + source layout
 
 // Plausibility bounds on stored numbers, far beyond any real data, so that sums and
 // products derived from them (FK, path lengths, blends) stay finite.
@@ -287,6 +288,7 @@ Writer EncodeParams(const BuildParams& p) {
   kv.I64("trim_hygiene", p.trim_hygiene);
   kv.I64("merge_subjects", p.merge_subjects);
   kv.I64("image_size", p.image_size);
+  kv.Str("up_axis", core::UpAxisName(p.up_axis));
   return kv.Finish();
 }
 
@@ -310,7 +312,11 @@ Result<BuildParams> DecodeParams(Reader& r) {
   kv->Get("trim_hygiene", &p.trim_hygiene);
   kv->Get("merge_subjects", &p.merge_subjects);
   kv->Get("image_size", &p.image_size);
+  std::string up = core::UpAxisName(p.up_axis);
+  kv->Get("up_axis", &up);
   if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
+  if (auto u = core::ParseUpAxis(up)) p.up_axis = *u;
+  else return MakeError(ErrorCode::kCorrupt, "up_axis: unknown '" + up + "'");
   auto m = ParseBuildMode(mode);
   if (!m) return MakeError(ErrorCode::kCorrupt, "mode: unknown '" + mode + "'");
   p.mode = *m;
@@ -333,6 +339,8 @@ Writer EncodeReport(const BuildReport& r) {
   kv.I64("window_frames", r.window_frames);
   kv.I64("num_joints", r.num_joints);
   kv.F64("body_length", r.body_length);
+  kv.F64("units_per_metre", r.units_per_metre);
+  kv.Str("up_axis", r.up_axis);
   kv.Str("mode_used", r.mode_used);
   kv.I64("pairs_evaluated", r.pairs_evaluated);
   kv.F64("threshold", r.threshold);
@@ -378,6 +386,8 @@ Result<BuildReport> DecodeReport(Reader& rd) {
   kv->Get("window_frames", &r.window_frames);
   kv->Get("num_joints", &r.num_joints);
   kv->Get("body_length", &r.body_length);
+  kv->Get("units_per_metre", &r.units_per_metre);
+  kv->Get("up_axis", &r.up_axis);
   kv->Get("mode_used", &r.mode_used);
   kv->Get("pairs_evaluated", &r.pairs_evaluated);
   kv->Get("threshold", &r.threshold);
@@ -459,6 +469,138 @@ Result<core::SkeletonPtr> DecodeSkeleton(Reader& r) {
   auto sk = core::Skeleton::Create(std::move(joints));
   if (!sk.ok()) return MakeError(ErrorCode::kCorrupt, sk.error().message);
   return core::SkeletonPtr(std::make_shared<const core::Skeleton>(std::move(sk).value()));
+}
+
+// "LAYO": the skeleton's BodyFacts (read from the frames) and the source layout the
+// output is written in (core/source_layout.h). Absent in files written before it: the
+// skeleton then has no facts and the layout is the identity.
+Writer EncodeLayout(const core::Skeleton& sk, const core::SourceLayout& layout) {
+  Writer w;
+  const core::BodyFacts* b = sk.body();
+  w.U8(b ? 1 : 0);
+  if (b) {
+    w.F64(b->body_length);
+    w.F64(b->units_per_metre);
+    w.Str(b->up_axis);
+    w.I32(b->travel_joint);
+    for (int a = 0; a < 3; ++a) w.F64(b->forward_local[a]);
+    w.U8(b->feet ? 1 : 0);
+    if (b->feet)
+      for (const core::Foot& f : b->feet->feet) {
+        w.I32(f.leg_root);
+        w.U32(static_cast<uint32_t>(f.joints.size()));
+        for (int j : f.joints) w.I32(j);
+        w.U8(f.toe_end_site ? 1 : 0);
+      }
+  }
+  const bool has = layout.source && !layout.identity;
+  w.U8(has ? 1 : 0);
+  if (has) {
+    const Writer src = EncodeSkeleton(*layout.source);
+    w.Bytes(src.str());
+    w.F64(layout.to_y_up.w());
+    w.F64(layout.to_y_up.x());
+    w.F64(layout.to_y_up.y());
+    w.F64(layout.to_y_up.z());
+    w.I32(layout.up_axis);
+    w.U32(static_cast<uint32_t>(layout.source_of.size()));
+    for (int j : layout.source_of) w.I32(j);
+    for (int j = 0; j < layout.source->num_joints(); ++j) {
+      const Eigen::Quaterniond& q = layout.fixed_rotation[j];
+      w.F64(q.w());
+      w.F64(q.x());
+      w.F64(q.y());
+      w.F64(q.z());
+      for (int a = 0; a < 3; ++a) w.F64(layout.fixed_translation[j][a]);
+    }
+  }
+  return w;
+}
+
+// Decodes "LAYO" for the canonical skeleton `sk`: returns it carrying the facts, and
+// fills *layout (identity when the section has none). Every index is checked against
+// the skeletons, every number for finiteness.
+Result<core::SkeletonPtr> DecodeLayout(Reader& r, const core::SkeletonPtr& sk, core::SourceLayout* layout) {
+  const int n = sk->num_joints();
+  auto joint_ok = [&](int j, int count) { return j >= 0 && j < count; };
+  core::SkeletonPtr out = sk;
+  if (r.U8() == 1) {
+    core::BodyFacts b;
+    b.body_length = r.F64();
+    b.units_per_metre = r.F64();
+    b.up_axis = r.Str(16);
+    b.travel_joint = r.I32();
+    for (int a = 0; a < 3; ++a) b.forward_local[a] = r.F64();
+    if (r.ok() && !(b.body_length > 0 && b.body_length <= kMaxCoordinate && std::isfinite(b.units_per_metre) &&
+                    b.forward_local.allFinite() && joint_ok(b.travel_joint, n)))
+      r.Fail("body facts: body length, units per metre, forward axis or travel joint out of range");
+    if (r.U8() == 1) {
+      core::FootJoints feet;
+      for (core::Foot& f : feet.feet) {
+        f.leg_root = r.I32();
+        const size_t count = r.Count("foot joints", 4);
+        if (r.ok() && (count == 0 || count > static_cast<size_t>(n))) r.Fail("foot: " + std::to_string(count) + " joints");
+        for (size_t i = 0; i < count && r.ok(); ++i) {
+          f.joints.push_back(r.I32());
+          if (!joint_ok(f.joints.back(), n)) r.Fail("foot joint " + std::to_string(f.joints.back()) + " out of range");
+        }
+        f.toe_end_site = r.U8() == 1;
+        if (r.ok() && !joint_ok(f.leg_root, n)) r.Fail("leg root out of range");
+      }
+      b.feet = feet;
+    }
+    if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+    out = std::make_shared<const core::Skeleton>(sk->WithBody(std::move(b)));
+  }
+  if (r.U8() != 1) {
+    if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+    *layout = core::SourceLayout();
+    layout->source = out;
+    layout->identity = true;
+    for (int j = 0; j < n; ++j) {
+      layout->source_of.push_back(j);
+      layout->canonical_of.push_back(j);
+      layout->fixed_rotation.push_back(Eigen::Quaterniond::Identity());
+      layout->fixed_translation.push_back(sk->joint(j).offset);
+    }
+    return out;
+  }
+  auto src = DecodeSkeleton(r);
+  if (!src.ok()) return MakeError(ErrorCode::kCorrupt, "source skeleton: " + src.error().message);
+  core::SourceLayout l;
+  l.source = src.value();
+  const int ns = l.source->num_joints();
+  double q[4];
+  for (double& v : q) v = r.F64();
+  l.to_y_up = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+  l.up_axis = r.I32();
+  if (r.ok() && !(std::isfinite(l.to_y_up.norm()) && std::abs(l.to_y_up.norm() - 1) < 1e-6 && joint_ok(l.up_axis, 3)))
+    r.Fail("up rotation is not a unit quaternion, or up axis out of range");
+  const size_t count = r.Count("canonical joints", 4);
+  if (r.ok() && count != static_cast<size_t>(n))
+    r.Fail(std::to_string(count) + " canonical joints, expected " + std::to_string(n));
+  l.canonical_of.assign(ns, -1);
+  for (size_t c = 0; c < count && r.ok(); ++c) {
+    const int j = r.I32();
+    if (!joint_ok(j, ns) || l.canonical_of[j] >= 0) {
+      r.Fail("canonical joint " + std::to_string(c) + ": source joint " + std::to_string(j) + " out of range or repeated");
+      break;
+    }
+    l.source_of.push_back(j);
+    l.canonical_of[j] = static_cast<int>(c);
+  }
+  for (int j = 0; j < ns && r.ok(); ++j) {
+    double v[7];
+    for (double& x : v) x = r.F64();
+    l.fixed_rotation.push_back(Eigen::Quaterniond(v[0], v[1], v[2], v[3]).normalized());
+    l.fixed_translation.emplace_back(v[4], v[5], v[6]);
+    if (r.ok() && !(l.fixed_rotation.back().coeffs().allFinite() &&
+                    l.fixed_translation.back().cwiseAbs().maxCoeff() <= kMaxCoordinate))
+      r.Fail("source joint " + std::to_string(j) + ": fixed values not finite or beyond 1e12 file units");
+  }
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  *layout = std::move(l);
+  return out;
 }
 
 Writer EncodeClips(const MotionDatabase& db) {
@@ -711,6 +853,7 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
   payload.Section(kTagTransitions, EncodeTransitions(graph));
   payload.Section(kTagStats, EncodeReport(report));
   if (const MatchingTables* mt = graph.matching()) payload.Section(kTagFeatures, EncodeFeatures(mt->features));
+  payload.Section(kTagLayout, EncodeLayout(*graph.database().skeleton, graph.database().layout));
 
   Writer header;
   header.Bytes(std::string_view(kMagic, sizeof(kMagic)));
@@ -800,7 +943,27 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
     MG_RETURN_IF_ERROR(finish(kTagSkeleton, r));
     skeleton = std::move(sk).value();
   }
+  core::SourceLayout layout;
+  if (auto it = sections.find(kTagLayout); it != sections.end()) {
+    Reader r(it->second);
+    auto with = DecodeLayout(r, skeleton, &layout);
+    if (!with.ok()) return section_error(kTagLayout, with.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagLayout, r));
+    skeleton = std::move(with).value();
+  } else {
+    core::SourceLayout identity;
+    identity.source = skeleton;
+    identity.identity = true;
+    for (int j = 0; j < skeleton->num_joints(); ++j) {
+      identity.source_of.push_back(j);
+      identity.canonical_of.push_back(j);
+      identity.fixed_rotation.push_back(Eigen::Quaterniond::Identity());
+      identity.fixed_translation.push_back(skeleton->joint(j).offset);
+    }
+    layout = std::move(identity);
+  }
   auto db = std::make_shared<MotionDatabase>();
+  db->layout = std::move(layout);
   {
     Reader r(sections[kTagClips]);
     if (Status s = DecodeClips(r, skeleton, db.get()); !s.ok()) return section_error(kTagClips, s.error().message);

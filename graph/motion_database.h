@@ -9,6 +9,7 @@
 
 #include "core/floor_transform.h"
 #include "core/motion.h"
+#include "core/source_layout.h"
 #include "core/travel.h"
 
 namespace mg::graph {
@@ -26,6 +27,10 @@ struct MotionDatabase {
   double frame_time = 1.0 / 30.0;           // seconds, the working frame rate
   std::vector<core::Motion> clips;          // cleaned + resampled, all with `skeleton`
   std::vector<ClipSource> sources;          // one per clip
+  // The layout of the files the clips came from (the reference actor's): synthesized
+  // output is written back in it, requests' floor coordinates are read in it. An
+  // identity layout for graphs of canonical clips (and graphs saved before layouts).
+  core::SourceLayout layout;
 
   // Derived by Finalize():
   core::TravelFrame travel;                      // which joint carries the travel, its forward axis

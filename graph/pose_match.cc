@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/kinematics.h"
+#include "core/source_layout.h"
 #include "graph/pose_cloud.h"
 #include "graph/window_distance.h"
 
@@ -14,7 +15,9 @@ namespace mg::graph {
 Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_frame) {
   const MotionDatabase& db = graph.database();
   if (!db.skeleton) return MakeError(ErrorCode::kFailedPrecondition, "pose: the graph has no skeleton");
-  const core::Skeleton& sk = *db.skeleton;
+  // Poses come in the layout of the graph's source files.
+  const bool source_layout = db.layout.source && !db.layout.identity;
+  const core::Skeleton& sk = source_layout ? *db.layout.source : *db.skeleton;
   if (pose.num_frames() == 0 || pose.num_joints() == 0) return MakeError(ErrorCode::kInvalidArgument, "pose: no frames");
   if (pose_frame < 0 || pose_frame >= pose.num_frames())
     return MakeError(ErrorCode::kInvalidArgument, "pose: frame " + std::to_string(pose_frame) + " outside the pose's motion (0.." +
@@ -33,10 +36,22 @@ Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_fr
   return Status::Ok();
 }
 
-Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& pose, int pose_frame) {
-  MG_RETURN_IF_ERROR(CheckPose(graph, pose, pose_frame));
+Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& source_pose, int source_frame) {
+  MG_RETURN_IF_ERROR(CheckPose(graph, source_pose, source_frame));
   const MotionDatabase& db = graph.database();
   const core::Skeleton& sk = *db.skeleton;
+  // The pose in the graph's canonical form (core/source_layout.h).
+  core::Motion canonical;
+  const core::Motion* posep = &source_pose;
+  int pose_frame = source_frame;
+  if (db.layout.source && !db.layout.identity) {
+    auto c = core::ToCanonicalWithLayout(source_pose.Slice(source_frame, source_frame + 1), db.layout, db.skeleton);
+    if (!c.ok()) return MakeError(ErrorCode::kInvalidArgument, "pose: " + c.error().message);
+    canonical = std::move(c).value();
+    posep = &canonical;
+    pose_frame = 0;
+  }
+  const core::Motion& pose = *posep;
   const PointSet points = SelectPoints(sk);
   std::vector<Eigen::Quaterniond> ori;
   std::vector<double> query(3 * static_cast<size_t>(points.size())), cand(query.size());

@@ -238,8 +238,11 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   return Synthesize(graph, request, SynthesisOptions{}, cancel);
 }
 
-Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request, const SynthesisOptions& so,
-                                   const std::atomic<bool>* cancel) {
+namespace {
+
+// Synthesize in the graph's canonical frame (Y up; requests and output in it).
+Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const SynthesisRequest& request,
+                                            const SynthesisOptions& so, const std::atomic<bool>* cancel) {
   if (request.method == SynthesisMethod::kMotionMatching) return SynthesizeMotionMatching(graph, request, cancel);
   // The search deadline counts from here: pose matching and the pose tables come
   // out of it (rendering after the search is bounded by the output-length limit
@@ -517,6 +520,29 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
                                                     (ce.kind == "facing" ? " rad)" : ce.kind == "location" ? " units)" : " s)"));
   }
   return res;
+}
+
+}  // namespace
+
+Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request, const SynthesisOptions& so,
+                                   const std::atomic<bool>* cancel) {
+  const core::SourceLayout& layout = graph.database().layout;
+  if (!layout.source || layout.identity) return SynthesizeCanonical(graph, request, so, cancel);
+  // The request speaks the source files' floor coordinates; the graph is canonical.
+  SynthesisRequest r = request;
+  for (Eigen::Vector2d& p : r.path) p = core::SourceFloorToCanonical(layout, p);
+  if (r.start_position) r.start_position = core::SourceFloorToCanonical(layout, *r.start_position);
+  if (r.start_heading_rad) r.start_heading_rad = core::SourceHeadingToCanonical(layout, *r.start_heading_rad);
+  for (LocationConstraint& l : r.locations) {
+    l.position = core::SourceFloorToCanonical(layout, l.position);
+    if (l.facing_rad) l.facing_rad = core::SourceHeadingToCanonical(layout, *l.facing_rad);
+  }
+  auto result = SynthesizeCanonical(graph, r, so, cancel);
+  if (!result.ok() || result->motion.num_frames() == 0) return result;
+  auto source = core::FromCanonical(result->motion, layout);
+  if (!source.ok()) return MakeError(ErrorCode::kInternal, "synthesis: output layout: " + source.error().message);
+  result->motion = std::move(source).value();
+  return result;
 }
 
 }  // namespace mg::graph

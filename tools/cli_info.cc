@@ -12,9 +12,11 @@
 #include <numbers>
 #include <string_view>
 
+#include "core/body_analysis.h"
 #include "core/bvh_reader.h"
 #include "core/foot_contact.h"
 #include "core/hygiene.h"
+#include "core/source_layout.h"
 #include "core/travel.h"
 #include "tools/cli.h"
 #include "tools/cli_util.h"
@@ -61,20 +63,33 @@ std::string Shown(std::string_view head) {
 }
 
 // Everything `info` says about a BVH clip, as JSON; the text form is printed from it.
-json DescribeBvh(const std::string& path) {
-  const core::Motion m = Unwrap(core::ReadBvhFile(path));
+// Facts come from the frames (core/body_analysis.h): the clip is analysed and put in
+// the canonical form the graph pipeline uses (Y up, the travel joint as root), and
+// everything below is measured on that; joints are named as in the file.
+json DescribeBvh(const std::string& path, core::UpAxis up) {
+  const core::Motion source = Unwrap(core::ReadBvhFile(path));
+  const core::BodyAnalysis analysis = Unwrap(core::AnalyzeBody({&source}, up));
+  const core::Motion m = Unwrap(core::ToCanonical(source, analysis)).motion;
   const core::Skeleton& sk = m.skeleton();
+  const core::Skeleton& ssk = source.skeleton();
   json out;
   out["file"] = path;
   out["format"] = "bvh";
   out["name"] = m.name();
   int end_sites = 0;
   for (const core::Joint& j : sk.joints()) end_sites += j.end_site.has_value();
-  out["joints"] = sk.num_joints();
+  out["joints"] = ssk.num_joints();
   out["end_sites"] = end_sites;
-  out["channels"] = sk.num_channels();
-  out["root"] = sk.joint(0).name;
-  out["body_length"] = sk.CharacteristicLength();
+  out["channels"] = ssk.num_channels();
+  out["root"] = ssk.joint(0).name;
+  out["body_length"] = analysis.body.body_length;
+  out["units_per_metre"] = analysis.body.units_per_metre;
+  out["up_axis"] = analysis.body.up_axis;
+  out["up_axis_reason"] = analysis.up_reason;
+  json statics = json::array();
+  for (int j = 0; j < ssk.num_joints(); ++j)
+    if (analysis.static_joint[j]) statics.push_back(ssk.joint(j).name);
+  out["static_joints"] = statics;
   out["frames"] = m.num_frames();
   out["fps"] = m.fps();
   out["frame_time_s"] = m.frame_time();
@@ -111,7 +126,10 @@ json DescribeBvh(const std::string& path) {
       const core::Foot& foot = feet->feet[k];
       json names = json::array();
       for (int j : foot.joints) names.push_back(sk.joint(j).name);
-      json item = {{"ankle", sk.joint(foot.ankle()).name}, {"toe", sk.joint(foot.toe()).name}, {"joints", names}};
+      json item = {{"side", k == 0 ? "left" : "right"},
+                   {"ankle", sk.joint(foot.ankle()).name},
+                   {"toe", sk.joint(foot.toe()).name},
+                   {"joints", names}};
       if (contacts.ok()) item["contact_share"] = contacts->ContactShare(k);
       list.push_back(item);
     }
@@ -138,6 +156,14 @@ void PrintBvhText(const json& d) {
   std::cout << Printf("  skeleton  %d joints (%d End Sites), %d channels, root %s, body length %.4g units\n",
                       d["joints"].get<int>(), d["end_sites"].get<int>(), d["channels"].get<int>(),
                       d["root"].get<std::string>().c_str(), d["body_length"].get<double>());
+  std::cout << Printf("  units     %.4g units per metre (from the standing height), up axis %s (%s)\n",
+                      d["units_per_metre"].get<double>(), d["up_axis"].get<std::string>().c_str(),
+                      d["up_axis_reason"].get<std::string>().c_str());
+  if (!d["static_joints"].empty()) {
+    std::cout << "  static   ";
+    for (const json& n : d["static_joints"]) std::cout << " " << n.get<std::string>();
+    std::cout << " (never move: left out of the body)\n";
+  }
   std::cout << Printf("  frames    %d at %.6g fps (frame time %.6g s), %.3f s\n", d["frames"].get<int>(),
                       d["fps"].get<double>(), d["frame_time_s"].get<double>(), d["duration_s"].get<double>());
   const json& t = d["travel"];
@@ -156,7 +182,7 @@ void PrintBvhText(const json& d) {
     for (const json& f : d["feet"]) {
       if (!first) std::cout << ", ";
       first = false;
-      std::cout << f["ankle"].get<std::string>();
+      std::cout << f["side"].get<std::string>() << " " << f["ankle"].get<std::string>();
       if (f["toe"] != f["ankle"]) std::cout << ".." << f["toe"].get<std::string>();
       if (f.contains("contact_share")) std::cout << Printf(" (contact %.0f%%)", 100.0 * f["contact_share"].get<double>());
     }
@@ -180,7 +206,7 @@ void PrintBvhText(const json& d) {
   std::cout << "\n";
 }
 
-int InfoMain(const std::string& path, bool as_json) {
+int InfoMain(const std::string& path, bool as_json, core::UpAxis up) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) Fail("info: " + path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) Fail("info: " + path + ": is a directory, expected a file");
@@ -191,7 +217,7 @@ int InfoMain(const std::string& path, bool as_json) {
   head.resize(static_cast<size_t>(in.gcount()));
   if (head.empty()) Fail("info: " + path + ": empty file, expected BVH text or a mograph graph file");
   if (LooksLikeBvh(head)) {
-    const json d = DescribeBvh(path);
+    const json d = DescribeBvh(path, up);
     if (as_json) {
       PrintJson(d);
     } else {
@@ -222,10 +248,13 @@ void AddInfoCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("info", "Describe a file: a BVH clip (skeleton, frames, travel, feet, hygiene)");
   auto path = std::make_shared<std::string>();
   auto as_json = std::make_shared<bool>(false);
+  auto up = std::make_shared<std::string>("auto");
   cmd->add_option("FILE", *path, "The file to describe: BVH text or a mograph graph file (told apart by content)")
       ->required();
   cmd->add_flag("--json", *as_json, "Print one JSON object instead of text");
-  cmd->callback([path, as_json] { SetExitCode(InfoMain(*path, *as_json)); });
+  cmd->add_option("--up", *up, "The BVH's up axis: y, z or auto (read from the frames)")
+      ->check(CLI::IsMember({"y", "z", "auto"}));
+  cmd->callback([path, as_json, up] { SetExitCode(InfoMain(*path, *as_json, *core::ParseUpAxis(*up))); });
 }
 
 }  // namespace mg::cli

@@ -141,8 +141,10 @@ TEST_F(CmuWalkBuild, GraphConnectsDifferentClipsAndKeepsMostFrames) {
   EXPECT_GT(r.total_seconds, 0);
   // Subject 08 is another actor with the same joints: retargeted, not rejected.
   EXPECT_TRUE(r.rejected_clips.empty());
-  ASSERT_EQ(r.notes.size(), 1u);
-  EXPECT_NE(r.notes[0].find("retargeted 4 clips"), std::string::npos) << r.notes[0];
+  // One "layout: ..." note (the facts read from the frames), one on the retargeting.
+  ASSERT_EQ(r.notes.size(), 2u);
+  EXPECT_EQ(r.notes[0].rfind("layout: ", 0), 0u) << r.notes[0];
+  EXPECT_NE(r.notes[1].find("retargeted 4 clips"), std::string::npos) << r.notes[1];
   std::set<std::string> subjects_linked;
   for (const Transition& t : g.transitions())
     if (g.database().sources[t.from_clip].name.substr(0, 2) != g.database().sources[t.to_clip].name.substr(0, 2))
@@ -298,8 +300,9 @@ TEST(GraphBuilderTest, SameTopologyWithOtherChannelLayoutIsMerged) {
   EXPECT_TRUE(out->report.rejected_clips.empty());
   const MotionDatabase& db = out->graph->database();
   EXPECT_EQ(db.num_clips(), 3);
-  // The database skeleton gained position channels on joint 1; all clips use it.
-  EXPECT_GE(db.skeleton->translation_slot(1), 0);
+  // Position channels that never change are bones (issue 10): joint 1 stays a bone
+  // in the database skeleton, which all clips use.
+  EXPECT_LT(db.skeleton->translation_slot(1), 0);
   for (const auto& c : db.clips) EXPECT_EQ(c.skeleton_ptr(), db.skeleton);
 }
 

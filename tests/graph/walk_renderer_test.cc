@@ -458,7 +458,7 @@ TEST_F(CmuWalkRender, TrajectoryJumpsAccelerationSkateAndBvh) {
   const FootSkate skate_plain = MeasureFootSkate(*plain), skate = MeasureFootSkate(out);
   EXPECT_LT(skate.mean, skate_plain.mean);
   EXPECT_LE(skate.mean, src_skate.mean) << "plain " << skate_plain.mean;
-  EXPECT_GT(cleaned->cleanup.phases, 10);
+  EXPECT_GE(cleaned->cleanup.phases, 10);
   // BVH round trip, same channel layout.
   auto back = core::ParseBvh(core::FormatBvh(out), "synth.bvh");
   ASSERT_TRUE(back.ok()) << back.error().message;

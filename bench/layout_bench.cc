@@ -1,0 +1,292 @@
+// Issue 10's acceptance on a whole folder of real clips: the same motion in another BVH
+// layout must give the same facts, the same graph and the same walks.
+//
+// For each relayout kind (core/relayout.h) and the combination of all of them, every
+// clip of the folder is re-expressed, written as BVH text and read back (our writer and
+// reader), then:
+//   identity  world joint positions against the original (core::MaxRelayoutError), in
+//             body lengths;
+//   info      per clip (core::AnalyzeBody on the variant vs on the original): the
+//             counterpart travel joint, the same two feet with the same left/right, the
+//             body length within 1 %, units per metre within 10 % of --units-per-metre
+//             (the truth; cmu/: 17.73), the right up axis;
+//   build     BuildGraph with default params on the variant set vs the original set:
+//             transitions, nodes, edges, SCC share;
+//   walks     the four quality paths and --random N random paths (seeded corners, arcs,
+//             zigzags at random orientations), each given in the variant's own floor
+//             coordinates: mean path deviation (bl) and progress against the original.
+// Prints one Markdown table row per kind and exits 1 when a figure is off target.
+//
+// Run: build/bench/layout_bench [--data DIR] [--set cmu] [--kinds K1;K2;...] [--random 8]
+//                               [--units-per-metre 17.73] [--max-clips N]
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/body_analysis.h"
+#include "core/bvh_reader.h"
+#include "core/bvh_writer.h"
+#include "core/relayout.h"
+#include "graph/build_stages.h"
+#include "graph/graph_builder.h"
+#include "graph/synthesis.h"
+
+namespace mg {
+namespace {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+struct Options {
+  std::filesystem::path data = std::getenv("MOGRAPH_DATA") ? std::getenv("MOGRAPH_DATA") : MOGRAPH_DEFAULT_DATA;
+  std::string set = "cmu";
+  std::vector<std::string> kinds = {"static-root", "all-channels", "bone-x", "z-up", "scale=2.54", "orders=random",
+                                    "rename", "static-root,all-channels,bone-x,z-up,scale=0.1,orders=random,rename"};
+  int random_paths = 8;
+  double upm = 17.73;
+  int max_clips = 0;
+};
+
+void AppendArc(std::vector<Vector2d>* pts, double r, double heading, double turn, double step) {
+  const Vector2d from = pts->back();
+  const double sign = turn > 0 ? 1.0 : -1.0;
+  const Vector2d normal(std::cos(heading), -std::sin(heading));
+  const Vector2d centre = from + sign * r * normal;
+  const int n = std::max(2, static_cast<int>(std::ceil(std::abs(turn) * r / step)));
+  for (int i = 1; i <= n; ++i) {
+    const double h = heading + turn * i / n;
+    pts->push_back(centre - sign * r * Vector2d(std::cos(h), -std::sin(h)));
+  }
+}
+
+// The quality paths and seeded random ones, canonical floor (x, z) of the original, file units.
+std::vector<std::vector<Vector2d>> Paths(double upm, int random_paths) {
+  std::vector<std::vector<Vector2d>> out;
+  const double step = 0.1 * upm;
+  out.push_back({{0, 0}, {0, 10 * upm}});
+  out.push_back({{0, 0}, {0, 5 * upm}, {5 * upm, 5 * upm}});
+  {
+    std::vector<Vector2d> s{{0, 0}};
+    AppendArc(&s, 3 * upm, 0.0, std::numbers::pi / 2, step);
+    AppendArc(&s, 3 * upm, std::numbers::pi / 2, -std::numbers::pi / 2, step);
+    out.push_back(s);
+  }
+  {
+    std::vector<Vector2d> c{{0, 0}};
+    AppendArc(&c, 3 * upm, 0.0, 2 * std::numbers::pi, step);
+    out.push_back(c);
+  }
+  std::mt19937_64 rng(20261216);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int i = 0; i < random_paths; ++i) {
+    const double rot = 2 * std::numbers::pi * u(rng);
+    const Vector2d origin((u(rng) - 0.5) * 20 * upm, (u(rng) - 0.5) * 20 * upm);
+    std::vector<Vector2d> p{origin};
+    double h = rot;
+    const int kind = i % 3;
+    if (kind == 0) {  // corner
+      const double turn = (30 + 120 * u(rng)) * std::numbers::pi / 180 * (u(rng) < 0.5 ? -1 : 1);
+      const double l1 = (3 + 3 * u(rng)) * upm, l2 = (3 + 3 * u(rng)) * upm;
+      p.push_back(p.back() + l1 * Vector2d(std::sin(h), std::cos(h)));
+      h += turn;
+      p.push_back(p.back() + l2 * Vector2d(std::sin(h), std::cos(h)));
+    } else if (kind == 1) {  // arc
+      AppendArc(&p, (1.5 + 3.5 * u(rng)) * upm, h, (90 + 210 * u(rng)) * std::numbers::pi / 180 * (u(rng) < 0.5 ? -1 : 1),
+                step);
+    } else {  // zigzag
+      const int legs = 3 + static_cast<int>(3 * u(rng)) % 3;
+      double sign = u(rng) < 0.5 ? -1 : 1;
+      for (int k = 0; k < legs; ++k) {
+        p.push_back(p.back() + (2 + 2 * u(rng)) * upm * Vector2d(std::sin(h), std::cos(h)));
+        h += sign * (20 + 90 * u(rng)) * std::numbers::pi / 180;
+        sign = -sign;
+      }
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+// A floor point of the original (canonical x, z; the original is Y up) in the variant's
+// source floor coordinates (core/source_layout.h): the point mapped by the relayout's
+// known world change, then its two non-up axes in X, Y, Z order.
+Vector2d ToVariantFloor(const core::RelayoutResult& r, int up_axis, const Vector2d& xz) {
+  const Vector3d w = r.world_scale * (r.world_rotation * Vector3d(xz.x(), 0, xz.y()));
+  const int a = up_axis == 0 ? 1 : 0, b = up_axis == 2 ? 1 : 2;
+  return {w[a], w[b]};
+}
+
+int UpAxisOf(const core::RelayoutResult& r) {
+  const Vector3d up = r.world_rotation * Vector3d::UnitY();
+  int axis = 0;
+  up.cwiseAbs().maxCoeff(&axis);
+  return axis;
+}
+
+struct Walks {
+  std::vector<double> mean_bl, progress;
+  std::vector<int> frames;
+};
+
+Walks Synthesize(const graph::MotionGraph& g, const std::vector<std::vector<Vector2d>>& paths) {
+  Walks w;
+  for (const auto& p : paths) {
+    graph::SynthesisRequest q;
+    q.path = p;
+    q.deadline_ms = 60000;
+    auto r = graph::Synthesize(g, q);
+    w.mean_bl.push_back(r.ok() ? r->report.path_error_mean_bh : NAN);
+    w.progress.push_back(r.ok() ? r->report.progress : NAN);
+    w.frames.push_back(r.ok() ? r->motion.num_frames() : -1);
+    if (!r.ok()) std::fprintf(stderr, "synthesis failed: %s\n", r.error().message.c_str());
+  }
+  return w;
+}
+
+int Run(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--data") o.data = next();
+    else if (a == "--set") o.set = next();
+    else if (a == "--random") o.random_paths = std::stoi(next());
+    else if (a == "--units-per-metre") o.upm = std::stod(next());
+    else if (a == "--max-clips") o.max_clips = std::stoi(next());
+    else if (a == "--kinds") {
+      o.kinds.clear();
+      std::string s = next();
+      for (size_t p = 0; p <= s.size();) {
+        const size_t e = std::min(s.find(';', p), s.size());
+        if (e > p) o.kinds.push_back(s.substr(p, e - p));
+        p = e + 1;
+      }
+    } else {
+      std::fprintf(stderr, "layout_bench: unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  auto loaded = graph::LoadStage({o.data / o.set});
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "layout_bench: %s\n", loaded.error().message.c_str());
+    return 2;
+  }
+  graph::ClipSet original = std::move(loaded).value();
+  if (o.max_clips > 0 && static_cast<int>(original.clips.size()) > o.max_clips) {
+    original.clips.resize(o.max_clips);
+    original.sources.resize(o.max_clips);
+  }
+  const size_t n = original.clips.size();
+  std::vector<core::BodyAnalysis> facts(n);
+  for (size_t c = 0; c < n; ++c) facts[c] = core::AnalyzeBody({&original.clips[c]}).value();
+  auto base = graph::BuildGraph(original.clips, original.sources, graph::BuildParams{});
+  if (!base.ok()) {
+    std::fprintf(stderr, "layout_bench: original build: %s\n", base.error().message.c_str());
+    return 2;
+  }
+  const graph::BuildReport& rb = base->report;
+  const auto paths = Paths(o.upm, o.random_paths);
+  const Walks wb = Synthesize(*base->graph, paths);
+  std::printf("original %s: %zu clips, body length %.4g units (%.4g units/m), %d transitions, %d nodes, %d edges, "
+              "SCC %.4f; %zu paths\n\n",
+              o.set.c_str(), n, rb.body_length, rb.units_per_metre, rb.transitions, rb.nodes, rb.edges, rb.scc_share,
+              paths.size());
+  std::printf("| kind | identity max (bl) | info: travel / feet / L-R / up | body length max diff | units/m range | "
+              "transitions | nodes | edges | SCC | walks: max |dev diff| (bl) | max |progress diff| | frames equal |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  bool all_ok = true;
+  for (const std::string& spec : o.kinds) {
+    auto steps = core::ParseRelayoutSpec(spec);
+    if (!steps.ok()) {
+      std::fprintf(stderr, "layout_bench: %s\n", steps.error().message.c_str());
+      return 2;
+    }
+    graph::ClipSet variant;
+    variant.sources = original.sources;
+    double identity = 0, body_diff = 0, upm_lo = INFINITY, upm_hi = 0;
+    int travel_ok = 0, feet_ok = 0, lr_ok = 0, up_ok = 0;
+    core::RelayoutResult first;
+    for (size_t c = 0; c < n; ++c) {
+      const core::Motion& m = original.clips[c];
+      core::RelayoutResult r = core::Relayout(m, steps.value()).value();
+      auto back = core::ParseBvh(core::FormatBvh(r.motion), m.name());
+      if (!back.ok()) {
+        std::fprintf(stderr, "layout_bench: %s: re-read: %s\n", m.name().c_str(), back.error().message.c_str());
+        return 2;
+      }
+      core::Motion v = std::move(back).value();
+      v.set_name(m.name());
+      identity = std::max(identity, core::MaxRelayoutError(m, r, v).value() / facts[c].body.body_length);
+      const core::BodyAnalysis fa = core::AnalyzeBody({&v}).value();
+      const core::BodyAnalysis& fo = facts[c];
+      auto counterpart = [&](int j) { return j >= 0 && j < static_cast<int>(r.source_joint.size()) ? r.source_joint[j] : -1; };
+      travel_ok += counterpart(fa.body.travel_joint) == fo.body.travel_joint;
+      bool same_feet = fa.body.feet.has_value() == fo.body.feet.has_value(), same_lr = same_feet;
+      if (same_feet && fo.body.feet) {
+        for (int k = 0; k < 2; ++k) {
+          const int ankle = counterpart(fa.body.feet->feet[k].ankle());
+          const bool here = ankle == fo.body.feet->feet[k].ankle();
+          const bool swapped = ankle == fo.body.feet->feet[1 - k].ankle();
+          same_lr = same_lr && here;
+          same_feet = same_feet && (here || swapped);
+        }
+      }
+      feet_ok += same_feet;
+      lr_ok += same_lr;
+      const int up = UpAxisOf(r);
+      up_ok += fa.body.up_axis == std::string("+") + static_cast<char>('X' + up);
+      const double bl = fa.body.body_length / r.world_scale;
+      body_diff = std::max(body_diff, std::abs(bl - fo.body.body_length) / fo.body.body_length);
+      const double upm = fa.body.units_per_metre / r.world_scale;
+      upm_lo = std::min(upm_lo, upm);
+      upm_hi = std::max(upm_hi, upm);
+      if (c == 0) first = r;
+      variant.clips.push_back(std::move(v));
+    }
+    auto built = graph::BuildGraph(std::move(variant.clips), variant.sources, graph::BuildParams{});
+    if (!built.ok()) {
+      std::printf("| %s | build failed: %s |\n", spec.c_str(), built.error().message.c_str());
+      all_ok = false;
+      continue;
+    }
+    const graph::BuildReport& rv = built->report;
+    std::vector<std::vector<Vector2d>> vpaths;
+    const int up = UpAxisOf(first);
+    for (const auto& p : paths) {
+      std::vector<Vector2d> q;
+      for (const Vector2d& x : p) q.push_back(ToVariantFloor(first, up, x));
+      vpaths.push_back(q);
+    }
+    const Walks wv = Synthesize(*built->graph, vpaths);
+    double dev = 0, prog = 0;
+    bool frames_equal = true;
+    for (size_t i = 0; i < paths.size(); ++i) {
+      dev = std::max(dev, std::abs(wv.mean_bl[i] - wb.mean_bl[i]));
+      prog = std::max(prog, std::abs(wv.progress[i] - wb.progress[i]));
+      frames_equal = frames_equal && wv.frames[i] == wb.frames[i];
+    }
+    const bool upm_ok = upm_lo >= 0.9 * o.upm && upm_hi <= 1.1 * o.upm;
+    const bool ok = identity <= 1e-5 && travel_ok == static_cast<int>(n) && feet_ok == static_cast<int>(n) &&
+                    lr_ok == static_cast<int>(n) && up_ok == static_cast<int>(n) && body_diff <= 0.01 && upm_ok &&
+                    std::abs(rv.transitions - rb.transitions) <= 0.01 * rb.transitions &&
+                    std::abs(rv.nodes - rb.nodes) <= 0.01 * rb.nodes && std::abs(rv.edges - rb.edges) <= 0.01 * rb.edges &&
+                    std::abs(rv.scc_share - rb.scc_share) <= 0.01 && dev <= 0.005 && !std::isnan(dev);
+    all_ok = all_ok && ok;
+    std::printf("| %s | %.2e | %d / %d / %d / %d of %zu | %.2e | %.3g..%.3g | %d | %d | %d | %.4f | %.2e | %.2e | %s |%s\n",
+                spec.c_str(), identity, travel_ok, feet_ok, lr_ok, up_ok, n, body_diff, upm_lo, upm_hi, rv.transitions,
+                rv.nodes, rv.edges, rv.scc_share, dev, prog, frames_equal ? "yes" : "no", ok ? "" : " **off target**");
+    std::fflush(stdout);
+  }
+  return all_ok ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace mg
+
+int main(int argc, char** argv) { return mg::Run(argc, argv); }

@@ -1,0 +1,101 @@
+#include "graph/canonical_clips.h"
+
+#include <cstdio>
+#include <map>
+
+#include "core/body_analysis.h"
+
+namespace mg::graph {
+namespace {
+
+// Joint names and parents, the database's "same structure" rule.
+std::string StructureKey(const core::Skeleton& sk) {
+  std::string key;
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    key += sk.joint(j).name;
+    key += '\0';
+    key += std::to_string(sk.parent(j));
+    key += '\0';
+  }
+  return key;
+}
+
+std::string JointName(const core::Skeleton& sk, int j) {
+  return j >= 0 && j < sk.num_joints() ? "'" + sk.joint(j).name + "'" : "?";
+}
+
+std::string Describe(const core::Skeleton& sk, const core::BodyAnalysis& a, size_t clips) {
+  const core::BodyFacts& b = a.body;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%d joints (root '%s', %zu clips): up %s (%s), travel joint %s, body length %.4g units (%.4g units/m)",
+                sk.num_joints(), sk.joint(0).name.c_str(), clips, b.up_axis.c_str(), a.up_reason.c_str(),
+                JointName(sk, b.travel_joint).c_str(), b.body_length, b.units_per_metre);
+  std::string s = buf;
+  if (b.feet)
+    s += ", feet " + JointName(sk, b.feet->feet[0].ankle()) + " (left) and " + JointName(sk, b.feet->feet[1].ankle()) +
+         " (right)";
+  else
+    s += ", no feet found";
+  int folded = 0;
+  for (int j = 0; j < sk.num_joints(); ++j) folded += a.static_joint[j] ? 1 : 0;
+  if (folded > 0) s += ", " + std::to_string(folded) + " static joint(s) left out";
+  return s;
+}
+
+}  // namespace
+
+core::SourceLayout IdentityLayout(const core::SkeletonPtr& skeleton) {
+  core::SourceLayout l;
+  l.source = skeleton;
+  l.identity = true;
+  const int n = skeleton ? skeleton->num_joints() : 0;
+  for (int j = 0; j < n; ++j) {
+    l.source_of.push_back(j);
+    l.canonical_of.push_back(j);
+    l.fixed_rotation.push_back(Eigen::Quaterniond::Identity());
+    l.fixed_translation.push_back(skeleton->joint(j).offset);
+  }
+  return l;
+}
+
+Result<CanonicalClips> CanonicalizeClips(std::vector<core::Motion>* clips, core::UpAxis up) {
+  CanonicalClips out;
+  std::map<std::string, std::vector<size_t>> groups;
+  std::vector<std::string> order;  // group keys in first-seen order (deterministic notes)
+  for (size_t c = 0; c < clips->size(); ++c) {
+    const core::Motion& m = (*clips)[c];
+    if (!m.skeleton_ptr() || m.num_joints() == 0 || m.num_frames() == 0) continue;
+    std::string key = StructureKey(m.skeleton());
+    auto [it, fresh] = groups.try_emplace(key);
+    if (fresh) order.push_back(key);
+    it->second.push_back(c);
+  }
+  for (const std::string& key : order) {
+    const std::vector<size_t>& members = groups[key];
+    std::vector<const core::Motion*> ptrs;
+    for (size_t c : members) ptrs.push_back(&(*clips)[c]);
+    auto analysis = core::AnalyzeBody(ptrs, up);
+    if (!analysis.ok())
+      return MakeError(analysis.error().code,
+                       "build: clip '" + (*clips)[members.front()].name() + "': " + analysis.error().message);
+    out.notes.push_back("layout: " + Describe((*clips)[members.front()].skeleton(), analysis.value(), members.size()));
+    for (size_t c : members) {
+      auto canonical = core::ToCanonical((*clips)[c], analysis.value());
+      if (!canonical.ok())
+        return MakeError(canonical.error().code, "build: clip '" + (*clips)[c].name() + "': " + canonical.error().message);
+      (*clips)[c] = std::move(canonical->motion);
+    }
+  }
+  return out;
+}
+
+core::SourceLayout OutputLayout(const core::SkeletonPtr& skeleton) {
+  if (!skeleton) return {};
+  if (const core::BodyFacts* body = skeleton->body(); body && body->source_layout) {
+    core::SourceLayout l = *body->source_layout;
+    if (static_cast<int>(l.source_of.size()) == skeleton->num_joints()) return l;
+  }
+  return IdentityLayout(skeleton);
+}
+
+}  // namespace mg::graph
