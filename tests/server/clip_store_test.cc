@@ -43,7 +43,7 @@ TEST(ClipStore, AddListGetRemoveAndReopen) {
   ASSERT_FALSE(dup.ok());
   EXPECT_EQ(dup.error().code, ErrorCode::kFailedPrecondition);
 
-  // Reopen: same clips; junk in the folder is ignored.
+  // Reopen: same clips; junk in the folder is ignored or removed.
   ASSERT_TRUE(core::WriteFileAtomic(dir / "zzzzzzzzzzzz.bvh", text).ok());   // .bvh without .json
   ASSERT_TRUE(core::WriteFileAtomic(dir / "yyyyyyyyyyyy.json", "{not json").ok());
   std::vector<std::string> log;
@@ -54,6 +54,8 @@ TEST(ClipStore, AddListGetRemoveAndReopen) {
   bool logged = false;
   for (const auto& l : log) logged = logged || l.find("yyyyyyyyyyyy") != std::string::npos;
   EXPECT_TRUE(logged);
+  // The .bvh without its .json (an upload that never completed) is removed at Open.
+  EXPECT_FALSE(std::filesystem::exists(dir / "zzzzzzzzzzzz.bvh"));
 
   ASSERT_TRUE((*again)->Remove(a->id).ok());
   EXPECT_FALSE(std::filesystem::exists(dir / (a->id + ".bvh")));
