@@ -2,8 +2,9 @@
 
 namespace mg::api {
 
-Result<graph::BuildParams> BuildParamsFromJson(const Json& value, std::string_view path) {
-  graph::BuildParams p;
+Result<graph::BuildParams> BuildParamsFromJson(const Json& value, std::string_view path,
+                                               const graph::BuildParams& defaults) {
+  graph::BuildParams p = defaults;
   auto reader_or = ObjectReader::Make(value, std::string(path));
   if (!reader_or.ok()) return reader_or.error();
   ObjectReader& r = reader_or.value();
@@ -33,6 +34,13 @@ Result<graph::BuildParams> BuildParamsFromJson(const Json& value, std::string_vi
   MG_RETURN_IF_ERROR(r.Int("min_clip_frames", -2147483647, 2147483647, &p.min_clip_frames));
   MG_RETURN_IF_ERROR(r.Bool("trim_hygiene", &p.trim_hygiene));
   MG_RETURN_IF_ERROR(r.Int("image_size", -2147483647, 2147483647, &p.image_size));
+  if (const Json* u = r.Find("up_axis")) {
+    std::string name;
+    MG_RETURN_IF_ERROR(ReadString(*u, r.FieldPath("up_axis"), &name));
+    const auto up = core::ParseUpAxis(name);
+    if (!up) return FieldError(r.FieldPath("up_axis"), "expected auto, y or z, got '" + name + "'");
+    p.up_axis = *up;
+  }
   MG_RETURN_IF_ERROR(r.Finish());
   MG_RETURN_IF_ERROR(graph::ValidateBuildParams(p));
   return p;
@@ -54,6 +62,7 @@ Json BuildParamsToJson(const graph::BuildParams& p) {
   j["min_clip_frames"] = p.min_clip_frames;
   j["trim_hygiene"] = p.trim_hygiene;
   j["image_size"] = p.image_size;
+  j["up_axis"] = core::UpAxisName(p.up_axis);
   return j;
 }
 

@@ -75,8 +75,10 @@ Result<GraphInfo> GraphInfoFromJson(const Json& value, std::string_view what) {
   return info;
 }
 
-Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const Limits& limits) {
+Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const Limits& limits,
+                                                   const graph::BuildParams& defaults) {
   GraphCreateRequest req;
+  req.params = defaults;
   bool blank = true;
   for (char c : body) blank = blank && (c == ' ' || c == '\t' || c == '\r' || c == '\n');
   if (blank) return req;
@@ -111,7 +113,7 @@ Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const 
     req.clips = std::move(list);
   }
   if (const Json* params = r.Find("params")) {
-    auto p = BuildParamsFromJson(*params, "params");
+    auto p = BuildParamsFromJson(*params, "params", defaults);
     if (!p.ok()) return p.error();
     req.params = p.value();
     if (req.params.image_size > limits.max_image_size)

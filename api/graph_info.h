@@ -41,7 +41,8 @@ Json GraphInfoToJson(const GraphInfo& info);
 Result<GraphInfo> GraphInfoFromJson(const Json& value, std::string_view what);
 
 // POST /v1/graphs body: {"name"?: string, "clips"?: [id or name, ...] (absent = every
-// stored clip), "params"?: {...}}. An empty body means {}.
+// stored clip), "params"?: {...}}. An empty body means {}. Fields absent from "params"
+// take their value from `defaults` (the server's build defaults, e.g. serve --up).
 struct GraphCreateRequest {
   std::optional<std::string> name;
   std::optional<std::vector<std::string>> clips;
@@ -49,6 +50,8 @@ struct GraphCreateRequest {
 };
 // Limits (api/limits.h) checked here, before anything is looked up or queued: JSON
 // shape, clips (count, duplicates), params.image_size, params.dense_limit_frames.
-Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const Limits& limits = {});
+// Fields the body leaves out take their values from `defaults` (mograph serve --up).
+Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const Limits& limits = {},
+                                                   const graph::BuildParams& defaults = {});
 
 }  // namespace mg::api

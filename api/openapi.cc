@@ -57,7 +57,8 @@ constexpr const char* kDocument = R"json(
           "knn": {"type": "integer", "default": 128},
           "min_clip_frames": {"type": "integer", "default": 0},
           "trim_hygiene": {"type": "boolean", "default": true},
-          "image_size": {"type": "integer", "default": 1024}
+          "image_size": {"type": "integer", "default": 1024},
+          "up_axis": {"type": "string", "enum": ["auto", "y", "z"], "default": "auto", "description": "which axis of the clips' world is up: auto reads it from the animated frames; y or z states it (mograph build / serve --up)"}
         }
       },
       "GraphCreate": {
@@ -78,7 +79,10 @@ constexpr const char* kDocument = R"json(
           "stage": {"type": "string"}, "error": {"type": "string"},
           "clips": {"type": "array", "items": {"type": "string"}}, "origin": {"type": "string"},
           "params": {"$ref": "#/components/schemas/BuildParams"},
-          "stats": {"type": "object", "description": "build report: clips_in, frames_in, frames_kept, nodes, edges, transitions, scc_share, threshold, threshold_units, body_length, stages, total_seconds, ..."},
+          "stats": {"type": "object", "description": "build report: clips_in, frames_in, frames_kept, nodes, edges, transitions, scc_share, threshold, threshold_units, body_length, units_per_metre, up_axis, stages, total_seconds, ...", "properties": {
+            "body_length": {"type": "number", "description": "body size, file units"},
+            "units_per_metre": {"type": "number", "description": "file units per metre, estimated from the standing height in the frames (0 = not estimated)"},
+            "up_axis": {"type": "string", "description": "the clips' up axis as used by the build: +Y, +Z, ... (empty = not determined)", "example": "+Y"}}},
           "created_at": {"type": "string"}, "finished_at": {"type": "string"}
         }
       },

@@ -35,6 +35,8 @@ Json BuildReportToJson(const graph::BuildReport& r) {
   j["window_frames"] = r.window_frames;
   j["num_joints"] = r.num_joints;
   j["body_length"] = r.body_length;
+  j["units_per_metre"] = r.units_per_metre;
+  j["up_axis"] = r.up_axis;
   j["mode_used"] = r.mode_used;
   j["pairs_evaluated"] = r.pairs_evaluated;
   j["threshold"] = r.threshold;

@@ -273,7 +273,8 @@ Status Service::StartDefaultGraph(bool wait) {
   }
   if (auto existing = graphs_->Find(kDefaultGraphName)) {
     const GraphSnapshot snap = GraphRegistry::Snapshot(*existing);
-    if (snap.info.origin == source.origin && snap.info.status == api::GraphStatus::kReady) {
+    if (snap.info.origin == source.origin && snap.info.status == api::GraphStatus::kReady &&
+        snap.info.params.up_axis == options_.build_defaults.up_axis) {
       options_.log("default: serving stored graph " + snap.info.id + " (same input: " + source.origin + ")");
       return Status::Ok();
     }
@@ -289,6 +290,7 @@ Status Service::StartDefaultGraph(bool wait) {
   api::GraphInfo info;
   info.name = kDefaultGraphName;
   info.origin = source.origin;
+  info.params = options_.build_defaults;
   auto entry = StartBuild(std::move(info), std::move(source.loader));
   if (!entry.ok()) return entry.error();
   options_.log("default: building graph " + entry.value()->id + " from " + source.origin);
@@ -429,7 +431,7 @@ HttpResponse Service::DeleteClip(const HttpRequest& req) {
 }
 
 HttpResponse Service::CreateGraph(const HttpRequest& req) {
-  auto parsed = api::ParseGraphCreateRequest(req.body, options_.limits);
+  auto parsed = api::ParseGraphCreateRequest(req.body, options_.limits, options_.build_defaults);
   if (!parsed.ok()) return ErrorResponse(api::ToApiError(parsed.error()));
   std::vector<api::ClipInfo> chosen;
   if (parsed->clips) {

@@ -46,6 +46,9 @@ struct ServiceOptions {
   std::optional<std::filesystem::path> bvh_dir;  // build `default` from these *.bvh files
   bool default_graph = true;                     // StartDefaultGraph does something
   api::Limits limits;                            // every limit (api/limits.h); the HTTP layer's too
+  // Build parameters a POST /v1/graphs body does not set, and those of `default`
+  // (mograph serve --up sets up_axis).
+  graph::BuildParams build_defaults;
   LogSink log = StderrLog;
   // Called on the build worker just before each build starts (graph id). A test
   // seam: tests hold builds here to observe the "building" state deterministically.

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/locomotion_generator.h"
+#include "core/up_axis.h"
 #include "graph/distance_image.h"
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
@@ -35,6 +36,7 @@ struct BuildArgs {
   std::string threshold = "auto";
   bool no_contacts = false;
   std::string mode = "auto";
+  std::string up = "auto";
   std::string image;
   bool json = false;
 };
@@ -48,7 +50,8 @@ json ReportJson(const graph::BuildReport& r, const graph::BuildParams& p) {
                  {"contacts", p.contacts},
                  {"mode", graph::BuildModeName(p.mode)},
                  {"min_clip_frames", p.min_clip_frames_used()},
-                 {"trim_hygiene", p.trim_hygiene}};
+                 {"trim_hygiene", p.trim_hygiene},
+                 {"up_axis", core::UpAxisName(p.up_axis)}};
   return {
       {"clips", {{"in", r.clips_in}, {"pieces", r.pieces}, {"kept", r.clips_kept}, {"discarded", r.clips_discarded}}},
       {"frames",
@@ -61,6 +64,8 @@ json ReportJson(const graph::BuildReport& r, const graph::BuildParams& p) {
       {"window_frames", r.window_frames},
       {"joints", r.num_joints},
       {"body_length", r.body_length},
+      {"units_per_metre", r.units_per_metre},
+      {"up_axis", r.up_axis},
       {"nodes", r.nodes},
       {"edges", r.edges},
       {"transitions", {{"candidates", r.candidate_transitions}, {"kept", r.transitions}, {"local_minima", r.local_minima},
@@ -86,6 +91,9 @@ void PrintReportTable(const graph::BuildReport& r) {
   row("hygiene", Printf("%d clips flagged, %lld source frames dropped", r.hygiene_clips_flagged,
                         r.hygiene_frames_dropped));
   row("window", Printf("%d frames", r.window_frames));
+  row("body", Printf("length %.4g units, %s units per metre, up %s", r.body_length,
+                     r.units_per_metre > 0 ? Printf("%.4g", r.units_per_metre).c_str() : "(not estimated)",
+                     r.up_axis.empty() ? "(not determined)" : r.up_axis.c_str()));
   row("threshold", Printf("%.4g relative (%.4g units, body length %.4g) - %s", r.threshold, r.threshold_units,
                           r.body_length, r.threshold_mode.c_str()));
   row("mode", Printf("%s, %lld pairs evaluated", r.mode_used.c_str(), r.pairs_evaluated));
@@ -178,6 +186,9 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
   auto mode = graph::ParseBuildMode(a.mode);
   if (!mode) Fail("build: --mode: expected auto, dense or candidates, got '" + a.mode + "'");
   p.mode = *mode;
+  auto up = core::ParseUpAxis(a.up);
+  if (!up) Fail("build: --up: expected y, z or auto, got '" + a.up + "'");
+  p.up_axis = *up;
   Check(graph::ValidateBuildParams(p));
   return p;
 }
@@ -262,6 +273,9 @@ void AddBuildCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--no-contacts", a->no_contacts, "Do not require matching foot contacts at transitions");
   cmd->add_option("--mode", a->mode, "Transition search: auto, dense or candidates (k-NN)")->capture_default_str();
+  cmd->add_option("--up", a->up, "Up axis of the clips: y, z, or auto (read from the animated frames)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
   cmd->add_option("--image", a->image, "Also write the distance matrix picture (PNG)");
   cmd->add_flag("--json", a->json, "Print the stats as one JSON object");
   cmd->callback([a] {

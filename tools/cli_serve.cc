@@ -18,6 +18,7 @@
 #include <string>
 
 #include "api/limits.h"
+#include "core/up_axis.h"
 #include "server/http_server.h"
 #include "server/signal_watcher.h"
 #include "tools/cli.h"
@@ -39,6 +40,7 @@ struct ServeArgs {
   int max_header_kb = 64;
   api::Limits limits;
   bool no_default = false;
+  std::string up = "auto";
   bool quiet = false;
 };
 
@@ -87,6 +89,9 @@ void ServeMain(const ServeArgs& a) {
   options.service.limits = a.limits;
   options.service.limits.max_body_bytes = static_cast<size_t>(a.max_body_mb * 1024 * 1024);
   options.service.limits.max_header_bytes = static_cast<size_t>(a.max_header_kb) << 10;
+  auto up = core::ParseUpAxis(a.up);
+  if (!up) Fail("serve: --up: expected y, z or auto, got '" + a.up + "'");
+  options.service.build_defaults.up_axis = *up;
 
   std::unique_ptr<server::HttpServer> http = Unwrap(server::HttpServer::Create(options));
   const int port = Unwrap(http->Bind());
@@ -181,6 +186,11 @@ void AddServeCommand(CLI::App& app) {
       ->check(CLI::Range(1e-9, 1e9))
       ->capture_default_str();
   cmd->add_flag("--no-default", a->no_default, "Do not build or serve the `default` graph");
+  cmd->add_option("--up", a->up,
+                  "Up axis of the clips for the `default` graph and for builds whose params do not set up_axis: y, z, "
+                  "or auto (read from the animated frames)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
   cmd->add_flag("--quiet", a->quiet, "No access log lines");
   cmd->callback([a] {
     ServeMain(*a);

@@ -67,6 +67,23 @@ TEST(ParseGraphCreateRequest, EmptyBodyAndFields) {
   EXPECT_EQ(full->params.fps, 24);
 }
 
+// The server's build defaults (mograph serve --up z) fill what the body leaves out.
+TEST(ParseGraphCreateRequest, ServerDefaultsFillAbsentParams) {
+  graph::BuildParams defaults;
+  defaults.up_axis = core::UpAxis::kZ;
+  for (const char* body : {"", "{}", R"({"params": {"fps": 24}})"}) {
+    auto r = ParseGraphCreateRequest(body, defaults);
+    ASSERT_TRUE(r.ok()) << body << ": " << r.error().message;
+    EXPECT_EQ(r->params.up_axis, core::UpAxis::kZ) << body;
+  }
+  auto y = ParseGraphCreateRequest(R"({"params": {"up_axis": "y"}})", defaults);
+  ASSERT_TRUE(y.ok());
+  EXPECT_EQ(y->params.up_axis, core::UpAxis::kY);
+  auto none = ParseGraphCreateRequest("{}");
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->params.up_axis, core::UpAxis::kAuto);
+}
+
 TEST(ParseGraphCreateRequest, Errors) {
   auto e = [](const char* body) {
     auto r = ParseGraphCreateRequest(body);

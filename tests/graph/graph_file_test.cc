@@ -96,6 +96,7 @@ const Fixture& Built() {
     f.params.knn = 17;
     f.params.min_clip_frames = 12;
     f.params.trim_hygiene = false;
+    f.params.up_axis = core::UpAxis::kZ;
     f.report.clips_in = 3;
     f.report.source_frames_in = 987;
     f.report.hygiene_findings = {"07_12: frames 1-1: every channel is 0", "09_10: rest pose"};
@@ -107,6 +108,8 @@ const Fixture& Built() {
     f.report.threshold = 0.042;
     f.report.threshold_units = 1.5;
     f.report.threshold_mode = "given";
+    f.report.units_per_metre = 17.73;
+    f.report.up_axis = "+Z";
     f.report.mode_used = "candidates";
     f.report.pairs_evaluated = 1234567890123ll;
     f.report.candidate_transitions = 3;
@@ -227,7 +230,10 @@ TEST(GraphFileTest, RoundTripKeepsGraphDataParamsAndStats) {
   EXPECT_EQ(p.knn, 17);
   EXPECT_EQ(p.min_clip_frames, 12);
   EXPECT_FALSE(p.trim_hygiene);
+  EXPECT_EQ(p.up_axis, core::UpAxis::kZ);
   const BuildReport& r = loaded->report;
+  EXPECT_EQ(r.units_per_metre, 17.73);
+  EXPECT_EQ(r.up_axis, "+Z");
   EXPECT_EQ(r.clips_in, 3);
   EXPECT_EQ(r.source_frames_in, 987);
   EXPECT_EQ(r.hygiene_findings, fx.report.hygiene_findings);

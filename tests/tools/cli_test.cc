@@ -131,6 +131,10 @@ TEST_F(CliTest, BuildJsonAndInfo) {
   EXPECT_GT(b["nodes"].get<int>(), 0);
   EXPECT_GT(b["transitions"]["kept"].get<int>(), 0);
   EXPECT_EQ(b["clips"]["in"].get<int>(), static_cast<int>(Listing(Dir() / "gen").size()));
+  // The body facts the build read from the frames are reported, and the --up it was given.
+  EXPECT_TRUE(b.contains("units_per_metre") && b["units_per_metre"].is_number()) << b.dump();
+  EXPECT_TRUE(b.contains("up_axis") && b["up_axis"].is_string()) << b.dump();
+  EXPECT_EQ(b["params"]["up_axis"], "auto");
 
   const Proc info = Mograph({"info", Graph(), "--json"});
   ASSERT_EQ(info.status, 0) << info.err;
@@ -148,6 +152,18 @@ TEST_F(CliTest, BuildJsonAndInfo) {
                          "--threshold", "abc"}),
                 "--threshold", "build with a bad threshold");
   EXPECT_FALSE(fs::exists(Dir() / "x.graph"));
+  ExpectFailure(Mograph({"build", "--out", (Dir() / "x.graph").string(), "--up", "x"}), "--up",
+                "build with a bad --up");
+  ExpectFailure(Mograph({"serve", "--up", "sideways", "--port", "0"}), "--up", "serve with a bad --up");
+  EXPECT_FALSE(fs::exists(Dir() / "x.graph"));
+  // --up is stored with the graph and shown by info.
+  const std::string zgraph = (Dir() / "z.graph").string();
+  const Proc z = Mograph({"build", "--out", zgraph, "--up", "y", "--json"});
+  ASSERT_EQ(z.status, 0) << z.err;
+  EXPECT_EQ(json::parse(z.out)["params"]["up_axis"], "y");
+  const Proc zi = Mograph({"info", zgraph, "--json"});
+  ASSERT_EQ(zi.status, 0) << zi.err;
+  EXPECT_EQ(json::parse(zi.out)["params"]["up_axis"], "y");
 }
 
 // info tells the formats apart by content: a graph file under any name, BVH text under
