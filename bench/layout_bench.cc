@@ -193,10 +193,17 @@ int Run(int argc, char** argv) {
   const graph::BuildReport& rb = base->report;
   const auto paths = Paths(o.upm, o.random_paths);
   const Walks wb = Synthesize(*base->graph, paths);
-  std::printf("original %s: %zu clips, body length %.4g units (%.4g units/m), %d transitions, %d nodes, %d edges, "
-              "SCC %.4f; %zu paths\n\n",
-              o.set.c_str(), n, rb.body_length, rb.units_per_metre, rb.transitions, rb.nodes, rb.edges, rb.scc_share,
-              paths.size());
+  int wrong_up = 0;
+  for (size_t c = 0; c < n; ++c)
+    if (facts[c].body.up_axis != "+Y") {
+      ++wrong_up;
+      std::fprintf(stderr, "original %s: up %s (%s)\n", original.clips[c].name().c_str(), facts[c].body.up_axis.c_str(),
+                   facts[c].up_reason.c_str());
+    }
+  std::printf("original %s: %zu clips (%d with an up axis other than +Y), body length %.4g units (%.4g units/m), "
+              "%d transitions, %d nodes, %d edges, SCC %.4f; %zu paths\n\n",
+              o.set.c_str(), n, wrong_up, rb.body_length, rb.units_per_metre, rb.transitions, rb.nodes, rb.edges,
+              rb.scc_share, paths.size());
   std::printf("| kind | identity max (bl) | info: travel / feet / L-R / up | body length max diff | units/m range | "
               "transitions | nodes | edges | SCC | walks: max |dev diff| (bl) | max |progress diff| | frames equal |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -215,7 +222,9 @@ int Run(int argc, char** argv) {
     for (size_t c = 0; c < n; ++c) {
       const core::Motion& m = original.clips[c];
       core::RelayoutResult r = core::Relayout(m, steps.value()).value();
-      auto back = core::ParseBvh(core::FormatBvh(r.motion), m.name());
+      core::BvhWriteOptions write;
+      write.precision = 8;  // as `mograph convert --relayout` writes (6 digits alone err ~1.3e-5 bl)
+      auto back = core::ParseBvh(core::FormatBvh(r.motion, write), m.name());
       if (!back.ok()) {
         std::fprintf(stderr, "layout_bench: %s: re-read: %s\n", m.name().c_str(), back.error().message.c_str());
         return 2;

@@ -202,6 +202,48 @@ int TravelJoint(const Skeleton& sk, const Samples& s, const std::vector<Eigen::V
   return best < 0 ? 0 : best;
 }
 
+// Along +Y of `y_up`: the median over samples of (centroid of the largest child subtree
+// - the branching joint), at the first joint at or below `travel` with two or more
+// moving children, when one child subtree holds at least 1.5x the moving joints of any
+// other; 0 when there is no such joint.
+double UpperBodySide(const Skeleton& sk, const Samples& s, const std::vector<Eigen::Vector3d>& y_up,
+                     const std::vector<uint8_t>& is_static, int travel) {
+  const int nj = sk.num_joints();
+  std::vector<int> size(nj, 0);
+  for (int j = nj - 1; j >= 0; --j) {
+    if (!is_static[j]) ++size[j];
+    if (j > 0) size[sk.parent(j)] += size[j];
+  }
+  int b = travel;
+  for (int guard = 0; guard < nj; ++guard) {
+    std::vector<int> kids;
+    for (int c : sk.children(b))
+      if (size[c] > 0) kids.push_back(c);
+    if (kids.size() >= 2) break;
+    if (kids.empty()) return 0;
+    b = kids.front();
+  }
+  std::vector<int> kids;
+  for (int c : sk.children(b))
+    if (size[c] > 0) kids.push_back(c);
+  if (kids.size() < 2) return 0;
+  std::sort(kids.begin(), kids.end(), [&](int x, int y) { return size[x] > size[y]; });
+  if (size[kids[0]] < 1.5 * size[kids[1]]) return 0;
+  std::vector<int> members;
+  std::vector<uint8_t> in(nj, 0);
+  for (int j = kids[0]; j < nj; ++j) {
+    in[j] = j == kids[0] || (sk.parent(j) >= 0 && in[sk.parent(j)]);
+    if (in[j] && !is_static[j]) members.push_back(j);
+  }
+  std::vector<double> d(s.size());
+  for (int k = 0; k < s.size(); ++k) {
+    double c = 0;
+    for (int j : members) c += y_up[static_cast<size_t>(k) * s.num_points + j].y();
+    d[k] = c / static_cast<double>(members.size()) - y_up[static_cast<size_t>(k) * s.num_points + b].y();
+  }
+  return Median(std::move(d));
+}
+
 }  // namespace
 
 Eigen::Quaterniond RotationToYUp(int axis, int sign) {
@@ -252,14 +294,27 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
     out.up_reason = "stated: +Z";
   } else {
     axis = static_cast<int>(std::max_element(extent, extent + 3) - extent);
+    // Sign, first from the body's build: the travel joint is found on the floor plane
+    // (the same for either sign); at the first joint at or below it that branches, the
+    // child subtree holding clearly the most moving joints (a trunk: spine, arms, head
+    // over two legs) lies on the up side.
+    const Eigen::Quaterniond provisional = RotationToYUp(axis, 1);
+    std::vector<Eigen::Vector3d> rotated(s.points.size());
+    for (size_t i = 0; i < rotated.size(); ++i) rotated[i] = provisional * s.points[i];
+    const double upper = UpperBodySide(sk, s, rotated, out.static_joint,
+                                       TravelJoint(sk, s, rotated, out.static_joint, extent[axis]));
     const double score = FloorSideScore(s, moving, axis, extent[axis]);
-    sign = score >= 0 ? 1 : -1;
+    const bool by_build = std::abs(upper) > 0.01 * extent[axis];
+    sign = by_build ? (upper > 0 ? 1 : -1) : (score >= 0 ? 1 : -1);
     double next = 0;
     for (int a = 0; a < 3; ++a)
       if (a != axis) next = std::max(next, extent[a]);
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "auto: %s (body %.2fx longer along it than across; floor-side evidence %+.2f)",
-                  AxisLabel(axis, sign).c_str(), next > 0 ? extent[axis] / next : 0.0, score);
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "auto: %s (body %.2fx longer along it than across; sign from %s: trunk side %+.3f body lengths, "
+                  "floor-side evidence %+.2f)",
+                  AxisLabel(axis, sign).c_str(), next > 0 ? extent[axis] / next : 0.0,
+                  by_build ? "the build" : "the floor", upper / extent[axis], score);
     out.up_reason = buf;
   }
   out.to_y_up = RotationToYUp(axis, sign);

@@ -55,9 +55,6 @@ struct BuildParams {
   core::UpAxis up_axis = core::UpAxis::kAuto;
   // Longest side of the distance picture (pixels); the matrix is min-pooled to fit.
   int image_size = 1024;
-  // Which axis of the clips' world is up (core/up_axis.h): kAuto reads it from the
-  // frames; kY / kZ state it (`--up`, the API's "up_axis").
-  core::UpAxis up_axis = core::UpAxis::kAuto;
 
   int window_frames() const;      // round(window_s * fps), >= 1
   int min_clip_frames_used() const;  // min_clip_frames, or its automatic value

@@ -72,11 +72,11 @@ TEST(ParseGraphCreateRequest, ServerDefaultsFillAbsentParams) {
   graph::BuildParams defaults;
   defaults.up_axis = core::UpAxis::kZ;
   for (const char* body : {"", "{}", R"({"params": {"fps": 24}})"}) {
-    auto r = ParseGraphCreateRequest(body, defaults);
+    auto r = ParseGraphCreateRequest(body, Limits{}, defaults);
     ASSERT_TRUE(r.ok()) << body << ": " << r.error().message;
     EXPECT_EQ(r->params.up_axis, core::UpAxis::kZ) << body;
   }
-  auto y = ParseGraphCreateRequest(R"({"params": {"up_axis": "y"}})", defaults);
+  auto y = ParseGraphCreateRequest(R"({"params": {"up_axis": "y"}})", Limits{}, defaults);
   ASSERT_TRUE(y.ok());
   EXPECT_EQ(y->params.up_axis, core::UpAxis::kY);
   auto none = ParseGraphCreateRequest("{}");
