@@ -40,7 +40,8 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends liblz4-1 libcpp-httplib0.11 libpng16-16 \
  && rm -rf /var/lib/apt/lists/* \
- && useradd --system --create-home --home-dir /home/mograph mograph \
+ && groupadd --system --gid 10001 mograph \
+ && useradd --system --uid 10001 --gid 10001 --create-home --home-dir /home/mograph mograph \
  && mkdir -p /data && chown mograph /data
 COPY --from=build /usr/local/bin/mograph /usr/local/bin/mograph
 RUN if ldd /usr/local/bin/mograph | grep 'not found'; then exit 1; fi \

@@ -11,6 +11,7 @@ PACKAGES=(
   nlohmann-json3-dev libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libpng-dev
+  python3 python3-yaml
 )
 
 if ! command -v dpkg >/dev/null 2>&1; then

@@ -34,3 +34,6 @@ gtest_discover_tests(mograph_hostile_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEO
 
 # CLI tests (tests/tools): the `mograph` binary run as real processes.
 add_subdirectory(tools)
+
+# deploy/ (tests/deploy): the Kubernetes manifests' wiring.
+add_subdirectory(deploy)
