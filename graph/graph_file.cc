@@ -841,6 +841,18 @@ uint64_t Fnv1a64(std::string_view bytes, uint64_t seed) {
   return h;
 }
 
+std::string SerializeBuildParams(const BuildParams& params) { return EncodeParams(params).str(); }
+
+Result<BuildParams> ParseBuildParams(std::string_view bytes) {
+  Reader r(bytes);
+  auto p = DecodeParams(r);
+  if (!p.ok()) return p;
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, "params: " + r.error());
+  if (r.remaining() != 0)
+    return MakeError(ErrorCode::kCorrupt, "params: " + std::to_string(r.remaining()) + " unexpected bytes at the end");
+  return p;
+}
+
 bool LooksLikeGraphFile(std::string_view first_bytes) {
   return first_bytes.size() >= sizeof(kMagic) && std::memcmp(first_bytes.data(), kMagic, sizeof(kMagic)) == 0;
 }

@@ -78,6 +78,12 @@ Result<LoadedGraph> LoadGraph(const std::filesystem::path& path);
 // the payload checksum and ClipSource::source_checksum.
 uint64_t Fnv1a64(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ull);
 
+// The "PARM" section's content alone: canonical (equal params, equal bytes) and its
+// inverse (kCorrupt on malformed bytes or params out of range); for other files that
+// carry build params (build_part.h).
+std::string SerializeBuildParams(const BuildParams& params);
+Result<BuildParams> ParseBuildParams(std::string_view bytes);
+
 // True when the bytes start with the graph file magic (for `mograph info` dispatch).
 bool LooksLikeGraphFile(std::string_view first_bytes);
 

@@ -20,11 +20,7 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr int kTileRows = 128;  // measured: 128 rows ~7 % faster than 64 (less halo), 256 no better
 
-// A canonical local minimum of the symmetric matrix: window starts a < b.
-struct Minimum {
-  int a = 0, b = 0;
-  float d = 0;  // D(a, b), file units^2 (float kernel)
-};
+using Minimum = TransitionMinimum;
 
 // Everything both modes share.
 struct Context {
@@ -123,21 +119,28 @@ void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageM
   }
 }
 
-Status RunDense(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
-                const std::atomic<bool>* cancel, std::vector<Minimum>* minima, DistanceImage* image,
-                long long* pairs_evaluated) {
+Status RunDense(const Context& ctx, const DistanceKernel& kernel, const MinimaShard& shard,
+                const std::function<void(double)>& progress, const std::atomic<bool>* cancel,
+                std::vector<Minimum>* minima, DistanceImage* image, long long* pairs_evaluated) {
   const int n = ctx.n;
-  const int num_tiles = (n + kTileRows - 1) / kTileRows;
+  // This shard's tiles: t = shard.index, index + count, ... (interleaved, so every
+  // shard gets about the same share of the triangle).
+  const int all_tiles = (n + kTileRows - 1) / kTileRows;
+  const int num_tiles = all_tiles > shard.index ? (all_tiles - shard.index + shard.count - 1) / shard.count : 0;
+  auto tile_of = [&](int i) { return shard.index + i * shard.count; };
   const ImageMap im = MakeImageMap(n, ctx.params->image_size);
   std::vector<std::vector<Minimum>> tile_minima(num_tiles);
-  const int num_threads = std::max(1, std::min(ctx.params->num_threads, num_tiles));
+  const int num_threads = std::max(1, std::min(ctx.params->num_threads, std::max(num_tiles, 1)));
   std::vector<DenseWorker> workers(num_threads);
   for (auto& w : workers) w.image.assign(static_cast<size_t>(im.side) * im.side, kInf);
   std::vector<long long> worker_pairs(num_threads, 0);
   std::atomic<int> next_tile{0};
   std::atomic<long long> work_done{0};
   std::atomic<bool> stopped{false};
-  const double total_work = 0.5 * static_cast<double>(n) * (n + 1);
+  double total_work = 0;
+  for (int i = 0; i < num_tiles; ++i)
+    for (int a = tile_of(i) * kTileRows, e = std::min(n, a + kTileRows); a < e; ++a) total_work += n - a;
+  total_work = std::max(total_work, 1.0);
   auto run = [&](int id) {
     for (;;) {
       if (cancel && cancel->load()) {
@@ -147,7 +150,7 @@ Status RunDense(const Context& ctx, const DistanceKernel& kernel, const std::fun
       if (stopped.load()) return;
       const int t = next_tile.fetch_add(1);
       if (t >= num_tiles) return;
-      const int r0 = t * kTileRows, r1 = std::min(n, r0 + kTileRows);
+      const int r0 = tile_of(t) * kTileRows, r1 = std::min(n, r0 + kTileRows);
       RunDenseTile(ctx, kernel, im, r0, r1, &workers[id], &tile_minima[t], &worker_pairs[id]);
       long long work = 0;
       for (int a = r0; a < r1; ++a) work += n - a;
@@ -507,10 +510,10 @@ Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseC
   return wf;
 }
 
-Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const TransitionFinderParams& params,
-                                               const std::function<void(double)>& progress,
-                                               const std::atomic<bool>* cancel) {
-  const auto start = std::chrono::steady_clock::now();
+namespace {
+
+// The context both halves share: pose cloud, sizes, the cap below which minima are kept.
+Result<Context> MakeContext(const MotionDatabase& db, const TransitionFinderParams& params) {
   MG_RETURN_IF_ERROR(ValidateParams(db, params));
   Context ctx;
   ctx.db = &db;
@@ -525,20 +528,50 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
   ctx.length = ctx.cloud.characteristic_length;
   const double cap_rel = params.threshold ? *params.threshold : kAutoThresholdMax;
   ctx.cap_d = static_cast<float>(cap_rel * cap_rel * ctx.length * ctx.length);
+  return ctx;
+}
+
+bool UseDense(const Context& ctx, const TransitionFinderParams& params) {
+  return params.mode == TransitionFinderParams::Mode::kDense ||
+         (params.mode == TransitionFinderParams::Mode::kAuto && ctx.n <= params.dense_limit_frames);
+}
+
+Result<TransitionMinima> MinimaIn(const Context& ctx, const MinimaShard& shard,
+                                  const std::function<void(double)>& progress, const std::atomic<bool>* cancel) {
+  if (shard.count < 1 || shard.index < 0 || shard.index >= shard.count)
+    return MakeError(ErrorCode::kInvalidArgument, "transitions: shard: expected 0 <= index < count, got " +
+                                                      std::to_string(shard.index) + "/" + std::to_string(shard.count));
   auto kernel = DistanceKernel::Create(ctx.cloud, ctx.k);
   if (!kernel.ok()) return kernel.error();
-
-  TransitionFinderResult result;
-  const bool dense = params.mode == TransitionFinderParams::Mode::kDense ||
-                     (params.mode == TransitionFinderParams::Mode::kAuto && ctx.n <= params.dense_limit_frames);
-  result.mode_used = dense ? "dense" : "candidates";
-  std::vector<Minimum> minima;
+  TransitionMinima out;
+  out.num_frames = ctx.n;
+  out.shard = shard;
+  const bool dense = UseDense(ctx, *ctx.params);
+  out.mode_used = dense ? "dense" : "candidates";
   if (dense) {
-    MG_RETURN_IF_ERROR(RunDense(ctx, kernel.value(), progress, cancel, &minima, &result.image, &result.pairs_evaluated));
+    MG_RETURN_IF_ERROR(RunDense(ctx, kernel.value(), shard, progress, cancel, &out.minima, &out.image,
+                                &out.pairs_evaluated));
   } else {
-    MG_RETURN_IF_ERROR(RunCandidates(ctx, kernel.value(), progress, cancel, &minima, &result.image,
-                                     &result.pairs_evaluated, &result.feature_normalisation));
+    if (shard.count != 1)
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "transitions: candidate mode (" + std::to_string(ctx.n) +
+                           " frames) cannot be sharded: its neighbour search and descents need every window; "
+                           "use the dense mode for a sharded build (--mode dense)");
+    MG_RETURN_IF_ERROR(RunCandidates(ctx, kernel.value(), progress, cancel, &out.minima, &out.image,
+                                     &out.pairs_evaluated, &out.feature_normalisation));
   }
+  return out;
+}
+
+Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found,
+                                      const std::function<void(double)>& progress) {
+  const TransitionFinderParams& params = *ctx.params;
+  TransitionFinderResult result;
+  result.mode_used = found.mode_used;
+  result.pairs_evaluated = found.pairs_evaluated;
+  result.feature_normalisation = std::move(found.feature_normalisation);
+  result.image = std::move(found.image);
+  std::vector<Minimum>& minima = found.minima;
   // Image: squared distances -> relative cost, then symmetric.
   if (result.image.width > 0) {
     const int side = result.image.width;
@@ -627,7 +660,75 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
   for (float c : dropped_costs) result.dropped_by_contacts += c < result.threshold_used;
   result.threshold_used_units = result.threshold_used * ctx.length;
   if (progress) progress(1.0);
-  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace
+
+Result<TransitionMinima> FindTransitionMinima(const MotionDatabase& db, const TransitionFinderParams& params,
+                                              const MinimaShard& shard, const std::function<void(double)>& progress,
+                                              const std::atomic<bool>* cancel) {
+  auto ctx = MakeContext(db, params);
+  if (!ctx.ok()) return ctx.error();
+  return MinimaIn(ctx.value(), shard, progress, cancel);
+}
+
+Result<TransitionFinderResult> SelectTransitions(const MotionDatabase& db, const TransitionFinderParams& params,
+                                                 std::vector<TransitionMinima> shards,
+                                                 const std::function<void(double)>& progress) {
+  auto ctx_or = MakeContext(db, params);
+  if (!ctx_or.ok()) return ctx_or.error();
+  const Context& ctx = ctx_or.value();
+  if (shards.empty()) return MakeError(ErrorCode::kInvalidArgument, "transitions: no minima shards");
+  const int count = shards.front().shard.count;
+  std::vector<int> seen(static_cast<size_t>(std::max(count, 1)), 0);
+  for (const TransitionMinima& m : shards) {
+    if (m.shard.count != count || m.shard.index < 0 || m.shard.index >= count)
+      return MakeError(ErrorCode::kInvalidArgument, "transitions: shard " + std::to_string(m.shard.index) + "/" +
+                                                        std::to_string(m.shard.count) + " is not one of " +
+                                                        std::to_string(count));
+    if (seen[m.shard.index]++)
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "transitions: shard " + std::to_string(m.shard.index) + "/" + std::to_string(count) + " given twice");
+    if (m.num_frames != ctx.n)
+      return MakeError(ErrorCode::kInvalidArgument, "transitions: shard " + std::to_string(m.shard.index) + " has " +
+                                                        std::to_string(m.num_frames) + " frames, expected " +
+                                                        std::to_string(ctx.n));
+    if (m.mode_used != shards.front().mode_used)
+      return MakeError(ErrorCode::kInvalidArgument, "transitions: shards of different modes (" + m.mode_used +
+                                                        ", " + shards.front().mode_used + ")");
+  }
+  for (int i = 0; i < count; ++i)
+    if (!seen[i])
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "transitions: shard " + std::to_string(i) + "/" + std::to_string(count) + " missing");
+  // One shard's minima are sorted by (a, b); the union, sorted, is what one run finds.
+  TransitionMinima all = std::move(shards.front());
+  for (size_t s = 1; s < shards.size(); ++s) {
+    all.minima.insert(all.minima.end(), shards[s].minima.begin(), shards[s].minima.end());
+    all.pairs_evaluated += shards[s].pairs_evaluated;
+    if (all.image.width == 0) all.image = std::move(shards[s].image);
+    else if (shards[s].image.width == all.image.width)
+      for (size_t i = 0; i < all.image.values.size(); ++i)
+        all.image.values[i] = std::min(all.image.values[i], shards[s].image.values[i]);
+  }
+  if (shards.size() > 1)
+    std::sort(all.minima.begin(), all.minima.end(),
+              [](const Minimum& x, const Minimum& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+  all.shard = {0, 1};
+  return Select(ctx, std::move(all), progress);
+}
+
+Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const TransitionFinderParams& params,
+                                               const std::function<void(double)>& progress,
+                                               const std::atomic<bool>* cancel) {
+  const auto start = std::chrono::steady_clock::now();
+  auto ctx = MakeContext(db, params);
+  if (!ctx.ok()) return ctx.error();
+  auto minima = MinimaIn(ctx.value(), MinimaShard{}, progress, cancel);
+  if (!minima.ok()) return minima.error();
+  auto result = Select(ctx.value(), std::move(minima).value(), progress);
+  if (result.ok()) result->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 

@@ -133,6 +133,50 @@ struct TransitionFinderResult {
   DistanceImage image;
 };
 
+// ---- The search in two halves, for sharded builds (mograph build --shard / --merge).
+// FindTransitions = FindTransitionMinima (the distance matrix and its local minima:
+// nearly all of the time) + SelectTransitions (threshold, contact rule, reference
+// costs and alignments). The minima of shards 0..count-1 of one database and params,
+// given together to SelectTransitions, give exactly FindTransitions' result
+// (image included, seconds excepted).
+
+// A canonical local minimum of the symmetric matrix: window starts a < b, whose cost
+// is below the collection cap (the fixed threshold, or kAutoThresholdMax when automatic).
+struct TransitionMinimum {
+  int a = 0, b = 0;
+  float d = 0;  // D(a, b), file units^2 (float kernel)
+};
+
+// Dense mode: tiles of 128 rows (window starts a), tile t belonging to shard t mod
+// count, so every shard gets about 1/count of the triangle. Candidate mode has only
+// shard 0/1 (its neighbour search needs every window).
+struct MinimaShard {
+  int index = 0, count = 1;
+};
+
+struct TransitionMinima {
+  MinimaShard shard;
+  int num_frames = 0;                  // of the database (checked when merging)
+  std::string mode_used;               // "dense" / "candidates"
+  std::vector<TransitionMinimum> minima;  // sorted by (a, b)
+  long long pairs_evaluated = 0;
+  FeatureNormalisation feature_normalisation;  // candidate mode only
+  DistanceImage image;                 // squared distances (file units^2), min-pooled, upper triangle; may be empty
+};
+
+// Errors: as FindTransitions; kInvalidArgument for a shard outside 0 <= index < count,
+// or a sharded candidate-mode search.
+Result<TransitionMinima> FindTransitionMinima(const MotionDatabase& db, const TransitionFinderParams& params,
+                                              const MinimaShard& shard, const std::function<void(double)>& progress = nullptr,
+                                              const std::atomic<bool>* cancel = nullptr);
+
+// The shards must be 0..count-1 of one count, each once, of a database with the same
+// number of frames and one mode (kInvalidArgument naming the shard otherwise);
+// callers check that they come from the same inputs and params (build_part.h).
+Result<TransitionFinderResult> SelectTransitions(const MotionDatabase& db, const TransitionFinderParams& params,
+                                                 std::vector<TransitionMinima> shards,
+                                                 const std::function<void(double)>& progress = nullptr);
+
 // progress(fraction in [0, 1]) is called from the calling thread only; may be null.
 // cancel (may be null) is polled between tiles -> kCancelled.
 // Errors: kInvalidArgument for bad params (k < 1, contact mask of the wrong size,
