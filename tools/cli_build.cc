@@ -2,6 +2,9 @@
 //   [--threshold T|auto] [--no-contacts] [--mode auto|dense|candidates] [--image FILE.png] [--json]
 // Builds a motion graph (graph/graph_builder.h) and saves it (graph/graph_file.h).
 // Without --bvh it builds from the built-in generated locomotion set.
+// Sharded (graph/sharded_build.h, tools/cli_build_shard.h):
+//   mograph build --bvh ... [params] --shard I/N|env [--shard-count N] --out PART.mgpart
+//   mograph build --merge PART_OR_DIR... --out GRAPH   (params and inputs from the parts)
 // Also registers `mograph info GRAPH` for graph files (".graph", ".mgg").
 #include <unistd.h>
 
@@ -12,6 +15,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +25,7 @@
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
 #include "tools/cli.h"
+#include "tools/cli_build_shard.h"
 #include "tools/cli_util.h"
 
 namespace mg::cli {
@@ -39,6 +44,9 @@ struct BuildArgs {
   std::string up = "auto";
   std::string image;
   bool json = false;
+  std::optional<std::string> shard;   // --shard I/N | env (tools/cli_build_shard.h)
+  std::optional<int> shard_count;
+  std::vector<std::string> merge;     // --merge PART_OR_DIR...
 };
 
 json ReportJson(const graph::BuildReport& r, const graph::BuildParams& p) {
@@ -194,10 +202,22 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
 }
 
 void BuildMain(const BuildArgs& a) {
-  const graph::BuildParams params = ParamsFrom(a);
   ProgressReporter progress;
   auto on_progress = [&progress](std::string_view stage, double f) { progress(stage, f); };
+  if (a.shard || a.shard_count) {
+    if (!a.merge.empty()) Fail("build: --shard and --merge do not go together");
+    if (!a.image.empty()) Fail("build --shard: --image is not available (parts do not carry the distance picture)");
+    BuildShardPart(std::vector<std::filesystem::path>(a.bvh.begin(), a.bvh.end()), ParamsFrom(a), a.shard,
+                   a.shard_count, a.out, a.json, on_progress);
+    return;
+  }
+  if (!a.merge.empty() && !a.bvh.empty()) Fail("build --merge: the parts name their input files; drop --bvh");
+  if (!a.merge.empty() && !a.image.empty())
+    Fail("build --merge: --image is not available (parts do not carry the distance picture)");
+  graph::BuildParams params;
   Result<graph::BuildOutput> built = [&]() -> Result<graph::BuildOutput> {
+    if (!a.merge.empty()) return MergeBuildParts(a.merge, &params, on_progress);
+    params = ParamsFrom(a);
     if (a.bvh.empty()) {
       Progress("no --bvh given: building from the built-in generated locomotion set");
       std::vector<core::Motion> clips = core::GenerateLocomotionSet();
@@ -278,6 +298,14 @@ void AddBuildCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--image", a->image, "Also write the distance matrix picture (PNG)");
   cmd->add_flag("--json", a->json, "Print the stats as one JSON object");
+  cmd->add_option("--shard", a->shard,
+                  "Compute block I of N of the transition search and write it as a part to --out (I/N, or env: "
+                  "from SLURM_ARRAY_TASK_ID / JOB_COMPLETION_INDEX); join the parts with --merge");
+  cmd->add_option("--shard-count", a->shard_count, "N for --shard env with JOB_COMPLETION_INDEX (Kubernetes)");
+  cmd->add_option("--merge", a->merge,
+                  "Join the parts of a sharded build (.mgpart files or folders of them) into the graph --out; "
+                  "inputs and params come from the parts")
+      ->expected(1, -1);
   cmd->callback([a] {
     BuildMain(*a);
     SetExitCode(0);
