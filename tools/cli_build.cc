@@ -116,10 +116,11 @@ void PrintReportTable(const graph::BuildReport& r) {
   for (const auto& n : r.notes) row("note", n);
 }
 
-// Progress: a redrawn bar on a terminal, one line per stage (start, end) otherwise.
+// Progress: a redrawn bar (stage, percent, ETA of the stage) on a terminal, plain lines
+// per stage (start, quarters of long stages, end) in a pipe or when `plain` (--json).
 class ProgressReporter {
  public:
-  ProgressReporter() : tty_(::isatty(STDERR_FILENO) == 1) {}
+  explicit ProgressReporter(bool plain = false) : tty_(!plain && ::isatty(STDERR_FILENO) == 1) {}
   ~ProgressReporter() { Finish(); }
   void operator()(std::string_view stage, double fraction) {
     const auto now = std::chrono::steady_clock::now();
@@ -165,8 +166,14 @@ class ProgressReporter {
   void Draw(double f) const {
     constexpr int kWidth = 30;
     const int n = static_cast<int>(std::lround(std::clamp(f, 0.0, 1.0) * kWidth));
-    std::fprintf(stderr, "\rmograph: %-12s [%s%s] %3d%%", stage_.c_str(), std::string(n, '#').c_str(),
-                 std::string(kWidth - n, ' ').c_str(), static_cast<int>(std::lround(100 * std::clamp(f, 0.0, 1.0))));
+    // ETA of the stage from its own rate so far, once there is something to go on.
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count();
+    std::string eta = "          ";
+    if (f >= 1) eta = Printf("%7.1f s ", elapsed);
+    else if (f > 0.02 && elapsed > 0.5) eta = Printf("ETA %4.0f s", elapsed * (1 - f) / f);
+    std::fprintf(stderr, "\rmograph: %-12s [%s%s] %3d%% %s", stage_.c_str(), std::string(n, '#').c_str(),
+                 std::string(kWidth - n, ' ').c_str(), static_cast<int>(std::lround(100 * std::clamp(f, 0.0, 1.0))),
+                 eta.c_str());
     std::fflush(stderr);
   }
   bool tty_;
@@ -202,7 +209,7 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
 }
 
 void BuildMain(const BuildArgs& a) {
-  ProgressReporter progress;
+  ProgressReporter progress(a.json);
   auto on_progress = [&progress](std::string_view stage, double f) { progress(stage, f); };
   if (a.shard || a.shard_count) {
     if (!a.merge.empty()) Fail("build: --shard and --merge do not go together");
