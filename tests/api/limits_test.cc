@@ -27,7 +27,7 @@ TEST(LimitsTest, EveryLimitHasAFlagAStatusAndIsDocumented) {
   EXPECT_EQ(all.size(), 27u) << "a field of Limits was added or removed: describe it in DescribeLimits";
   std::set<std::string> flags, names;
   const std::string doc =
-      ReadDoc(std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "docs" / "api.md");
+      ReadDoc(std::filesystem::path(MOGRAPH_SOURCE_DIR) / "docs" / "api.md");  // __FILE__ may be relative (ccache)
   ASSERT_FALSE(doc.empty()) << "docs/api.md not found";
   for (const LimitInfo& l : all) {
     EXPECT_TRUE(flags.insert(l.flag).second) << l.flag;

@@ -61,7 +61,13 @@ TEST_F(HttpServerTest, OpenApiIsServed) {
   auto r = server_->Client()->Get("/openapi.json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);
-  EXPECT_EQ(JsonOf(r), api::OpenApiDocument());
+  // The served document is the static one plus this server's limits (info.x-mograph-limits).
+  Json served = JsonOf(r);
+  ASSERT_TRUE(served["info"].contains("x-mograph-limits"));
+  EXPECT_TRUE(served["info"]["x-mograph-limits"].is_array());
+  EXPECT_FALSE(served["info"]["x-mograph-limits"].empty());
+  served["info"].erase("x-mograph-limits");
+  EXPECT_EQ(served, api::OpenApiDocument());
 }
 
 TEST_F(HttpServerTest, MetricsCountRequestsByRouteAndStatus) {
