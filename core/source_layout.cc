@@ -75,6 +75,20 @@ void FloorAxes(int up, int* a, int* b) {
 
 }  // namespace
 
+SourceLayout IdentityLayout(const SkeletonPtr& skeleton) {
+  SourceLayout l;
+  l.source = skeleton;
+  l.identity = true;
+  const int n = skeleton ? skeleton->num_joints() : 0;
+  for (int j = 0; j < n; ++j) {
+    l.source_of.push_back(j);
+    l.canonical_of.push_back(j);
+    l.fixed_rotation.push_back(Eigen::Quaterniond::Identity());
+    l.fixed_translation.push_back(skeleton->joint(j).offset);
+  }
+  return l;
+}
+
 Result<CanonicalClip> ToCanonical(const Motion& source, const BodyAnalysis& analysis) {
   const Skeleton& sk = source.skeleton();
   const int n = sk.num_joints();

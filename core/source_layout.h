@@ -52,6 +52,10 @@ struct CanonicalClip {
   SourceLayout layout;  // how to go back
 };
 
+// A layout that maps `skeleton` to itself (clips already canonical; graphs saved before
+// layouts were stored): identity = true, fixed values = the skeleton's offsets.
+SourceLayout IdentityLayout(const SkeletonPtr& skeleton);
+
 // Re-expresses `source` in the canonical form decided by `analysis` (AnalyzeBody over
 // clips of the same structure). Errors (kInvalidArgument): joint counts differ.
 Result<CanonicalClip> ToCanonical(const Motion& source, const BodyAnalysis& analysis);

@@ -44,20 +44,6 @@ std::string Describe(const core::Skeleton& sk, const core::BodyAnalysis& a, size
 
 }  // namespace
 
-core::SourceLayout IdentityLayout(const core::SkeletonPtr& skeleton) {
-  core::SourceLayout l;
-  l.source = skeleton;
-  l.identity = true;
-  const int n = skeleton ? skeleton->num_joints() : 0;
-  for (int j = 0; j < n; ++j) {
-    l.source_of.push_back(j);
-    l.canonical_of.push_back(j);
-    l.fixed_rotation.push_back(Eigen::Quaterniond::Identity());
-    l.fixed_translation.push_back(skeleton->joint(j).offset);
-  }
-  return l;
-}
-
 Result<CanonicalClips> CanonicalizeClips(std::vector<core::Motion>* clips, core::UpAxis up) {
   CanonicalClips out;
   std::map<std::string, std::vector<size_t>> groups;
@@ -95,7 +81,7 @@ core::SourceLayout OutputLayout(const core::SkeletonPtr& skeleton) {
     core::SourceLayout l = *body->source_layout;
     if (static_cast<int>(l.source_of.size()) == skeleton->num_joints()) return l;
   }
-  return IdentityLayout(skeleton);
+  return core::IdentityLayout(skeleton);
 }
 
 }  // namespace mg::graph

@@ -32,7 +32,4 @@ Result<CanonicalClips> CanonicalizeClips(std::vector<core::Motion>* clips, core:
 // reference skeleton carries (BodyFacts::source_layout), else an identity layout on it.
 core::SourceLayout OutputLayout(const core::SkeletonPtr& skeleton);
 
-// A SourceLayout that maps `skeleton` to itself (graphs saved before layouts were stored).
-core::SourceLayout IdentityLayout(const core::SkeletonPtr& skeleton);
-
 }  // namespace mg::graph

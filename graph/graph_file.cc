@@ -554,15 +554,7 @@ Result<core::SkeletonPtr> DecodeLayout(Reader& r, const core::SkeletonPtr& sk, c
   }
   if (r.U8() != 1) {
     if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
-    *layout = core::SourceLayout();
-    layout->source = out;
-    layout->identity = true;
-    for (int j = 0; j < n; ++j) {
-      layout->source_of.push_back(j);
-      layout->canonical_of.push_back(j);
-      layout->fixed_rotation.push_back(Eigen::Quaterniond::Identity());
-      layout->fixed_translation.push_back(sk->joint(j).offset);
-    }
+    *layout = core::IdentityLayout(out);
     return out;
   }
   auto src = DecodeSkeleton(r);
@@ -963,16 +955,7 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
     MG_RETURN_IF_ERROR(finish(kTagLayout, r));
     skeleton = std::move(with).value();
   } else {
-    core::SourceLayout identity;
-    identity.source = skeleton;
-    identity.identity = true;
-    for (int j = 0; j < skeleton->num_joints(); ++j) {
-      identity.source_of.push_back(j);
-      identity.canonical_of.push_back(j);
-      identity.fixed_rotation.push_back(Eigen::Quaterniond::Identity());
-      identity.fixed_translation.push_back(skeleton->joint(j).offset);
-    }
-    layout = std::move(identity);
+    layout = core::IdentityLayout(skeleton);
   }
   auto db = std::make_shared<MotionDatabase>();
   db->layout = std::move(layout);
