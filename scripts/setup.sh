@@ -3,7 +3,18 @@
 # Idempotent: when every package is already installed it only checks (dpkg -s)
 # and exits; otherwise it runs apt-get update + apt-get install -y, as root or
 # through sudo.
+#
+# --test (scripts/test.sh): also the tools the tests drive from outside: curl (the docs
+# examples, tests/docs), Blender and Node.js + npm (the interop tests, tests/interop;
+# Blender is ~190 packages, a few minutes on a fresh machine). If those cannot be
+# installed (no network), setup says so and continues: the tests that need them skip
+# and say why; the build packages above are still required.
 set -euo pipefail
+
+TEST_PACKAGES=()
+if [ "${1:-}" = "--test" ]; then
+  TEST_PACKAGES=(curl blender nodejs npm)
+fi
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
@@ -17,6 +28,25 @@ PACKAGES=(
 if ! command -v dpkg >/dev/null 2>&1; then
   echo "setup: error: dpkg not found; install these packages by hand: ${PACKAGES[*]}" >&2
   exit 1
+fi
+
+# The test tools: installed when missing, never fatal (tests say what is missing).
+if [ "${#TEST_PACKAGES[@]}" -gt 0 ]; then
+  test_missing=()
+  for p in "${TEST_PACKAGES[@]}"; do
+    dpkg -s "$p" 2>/dev/null | grep -q '^Status: install ok installed' || test_missing+=("$p")
+  done
+  if [ "${#test_missing[@]}" -gt 0 ]; then
+    sudo_test=()
+    [ "$(id -u)" -ne 0 ] && command -v sudo >/dev/null 2>&1 && sudo_test=(sudo)
+    echo "setup: test tools missing: ${test_missing[*]}"
+    if ! { DEBIAN_FRONTEND=noninteractive "${sudo_test[@]}" apt-get update &&
+           DEBIAN_FRONTEND=noninteractive "${sudo_test[@]}" apt-get install -y "${test_missing[@]}"; }; then
+      echo "setup: warning: could not install ${test_missing[*]}: the tests that need them will skip, saying why" >&2
+    fi
+  else
+    echo "setup: test tools installed: ${TEST_PACKAGES[*]}"
+  fi
 fi
 
 # Fast path: one dpkg call for all of them.

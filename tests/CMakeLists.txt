@@ -38,3 +38,6 @@ add_subdirectory(tools)
 
 # deploy/ (tests/deploy): the Kubernetes manifests' wiring.
 add_subdirectory(deploy)
+
+# README.md and docs/api.md examples against a live server (tests/docs).
+add_subdirectory(docs)
