@@ -616,8 +616,8 @@ class Searcher {
   }
 
   // Merged state of a child at a node: node, next frame, pose stage, location
-  // index, and cells of its next frame's world floor position, heading and arc
-  // length. Walks in one cell continue (almost) alike; the cheaper one is kept.
+  // index, and cells of its next frame's floor position, heading (both in the
+  // request frame, SearchWalk) and arc length. Walks in one cell continue (almost) alike; the cheaper one is kept.
   uint64_t MergeKey(const State& st) const {
     const FloorSample& s0 = cx_.head[st.node];
     const double x = st.cw * s0.position.x() + st.sw * s0.position.y() + st.W.tx;
@@ -631,7 +631,8 @@ class Searcher {
     return k;
   }
 
-  // Heading sector (0 .. sectors_ - 1) of the world heading of a node child's
+  // Heading sector (0 .. sectors_ - 1) of the heading, in the request frame
+  // (SearchWalk: heading 0 = the path's start direction), of a node child's
   // next frame (the first sample of its node's out-edges, which all start at
   // the node's frame).
   int Sector(const State& st) const { return SectorOf(st.node, st.W.theta); }
@@ -891,15 +892,85 @@ Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& 
     return MakeError(ErrorCode::kInvalidArgument, "search: max_frames must be >= 1, got " + std::to_string(problem.max_frames));
   if (!(options.horizon_s > 0) || !(options.commit_s > 0))
     return MakeError(ErrorCode::kInvalidArgument, "search: horizon_s and commit_s must be > 0");
-  Context cx(graph, problem, options);
+  // The search runs in the request's own frame (CanonicalFrame), so that a
+  // request moved by a rigid floor transform gives the same walk moved by it.
+  const core::FloorTransform to_world = CanonicalFrame(graph, problem);
+  const double bl = graph.database().skeleton ? graph.database().skeleton->CharacteristicLength() : 1.0;
+  const SearchProblem local = ToFrame(problem, core::Inverse(to_world), bl);
+  Context cx(graph, local, options);
   Searcher s(cx, cancel);
-  return s.Run();
+  auto out = s.Run();
+  if (!out.ok()) return out;
+  out->walk.start = core::Compose(to_world, out->walk.start);
+  return out;
+}
+
+core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProblem& problem) {
+  core::FloorTransform f;
+  if (problem.path.valid()) {
+    const Eigen::Vector2d d = problem.path.Direction(0);
+    const Eigen::Vector2d o = problem.path.points()[0];
+    f.theta = std::atan2(d.x(), d.y());
+    f.tx = o.x();
+    f.tz = o.y();
+    return f;
+  }
+  // No path: the start node's first frame as placed by W0.
+  const auto& tables = graph.search_tables();
+  FloorSample s0;
+  if (problem.start_node >= 0 && problem.start_node < static_cast<int>(tables.head.size())) s0 = tables.head[problem.start_node];
+  const Eigen::Vector2d o = core::Apply(problem.start, s0.position);
+  f.theta = core::WrapAngle(s0.heading + problem.start.theta);
+  f.tx = o.x();
+  f.tz = o.y();
+  return f;
+}
+
+namespace {
+// Rounds to a grid of `q`: a value computed two ways that differ only by
+// floating-point rounding (~1e-16 relative) lands on the same grid point unless
+// it straddles a grid line (probability ~ the rounding error / q).
+double Snap(double v, double q) { return std::round(v / q) * q; }
+Eigen::Vector2d Snap(const Eigen::Vector2d& v, double q) { return {Snap(v.x(), q), Snap(v.y(), q)}; }
+constexpr double kPositionGrid = 1e-9;  // body lengths
+constexpr double kAngleGrid = 1e-12;    // radians
+core::FloorTransform SnapTransform(core::FloorTransform w, double bl) {
+  w.theta = Snap(core::WrapAngle(w.theta), kAngleGrid);
+  w.tx = Snap(w.tx, kPositionGrid * bl);
+  w.tz = Snap(w.tz, kPositionGrid * bl);
+  return w;
+}
+}  // namespace
+
+SearchProblem ToFrame(const SearchProblem& problem, const core::FloorTransform& t, double bl) {
+  const double q = kPositionGrid * bl;  // file units
+  constexpr double qa = kAngleGrid;
+  SearchProblem out = problem;
+  out.start = SnapTransform(core::Compose(t, problem.start), bl);
+  if (problem.path.valid()) {
+    std::vector<Eigen::Vector2d> pts;
+    pts.reserve(problem.path.points().size());
+    for (const Eigen::Vector2d& p : problem.path.points()) pts.push_back(Snap(core::Apply(t, p), q));
+    out.path = Polyline(pts);
+  }
+  for (LocationTarget& l : out.locations) {
+    l.position = Snap(core::Apply(t, l.position), q);
+    if (l.facing) *l.facing = Snap(core::WrapAngle(*l.facing + t.theta), qa);
+  }
+  return out;
 }
 
 WalkCost EvaluateWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
                       const Walk& walk) {
-  const Context cx(graph, problem, options);
-  return Replay(cx, walk);
+  // In the frame SearchWalk searches in, so that J agrees with its cost to rounding.
+  const core::FloorTransform to_world = CanonicalFrame(graph, problem);
+  const double bl = graph.database().skeleton ? graph.database().skeleton->CharacteristicLength() : 1.0;
+  const core::FloorTransform from_world = core::Inverse(to_world);
+  const SearchProblem local = ToFrame(problem, from_world, bl);
+  Walk w = walk;
+  w.start = SnapTransform(core::Compose(from_world, walk.start), bl);
+  const Context cx(graph, local, options);
+  return Replay(cx, w);
 }
 
 }  // namespace mg::graph

@@ -74,6 +74,17 @@
 // and SearchStats says so. Deterministic for a graph, problem and seed unless
 // the deadline stops a round.
 //
+// Frame invariance: SearchWalk runs the search in the request's own frame
+// (CanonicalFrame: the path's first point at the origin, its first segment
+// along +Z; without a path the start node's first frame as W0 places it), with
+// the problem's positions and angles there rounded to a grid (1e-9 body lengths,
+// 1e-12 rad, ToFrame) so that the same request moved by any rigid floor transform
+// gives bit-identical search inputs (barring a value within rounding error of a
+// grid line) and therefore the same walk, its start moved by that transform.
+// Every choice inside (heading sectors, merge cells, float accumulation, ties)
+// then sees the same numbers. A round stopped by the deadline breaks this, as it
+// breaks determinism.
+//
 // Threading: the graph is only read (its search tables, search_tables.h, are
 // computed once on first use, thread-safe); all scratch lives in the call.
 #pragma once
@@ -173,7 +184,8 @@ struct PathSearchOptions {
   // (exact within the tolerances).
   int beam_width = 64;
   // Beam diversity: the frame's beam is shared over beam_heading_sectors equal
-  // sectors of world heading (of the prefix's next frame): at most half of
+  // sectors of heading (of the prefix's next frame, in the request frame: sector
+  // 0 starts at the path's start direction): at most half of
   // beam_width (rounded up) of a frame's expansions go to prefixes heading into
   // one sector. At a sharp corner the best-bounded prefixes are near-identical
   // walks still going straight (their bound has not yet seen the turn); the
@@ -210,7 +222,17 @@ struct SearchOutcome {
 Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& problem,
                                  const PathSearchOptions& options, const std::atomic<bool>* cancel = nullptr);
 
-// J of a given walk (the definition above), and where it ends. Edges past the
+// The request frame -> world transform SearchWalk searches in (see "Frame
+// invariance"): origin at the path's first point, +Z along its first segment;
+// without a path, the start node's first floor sample placed by problem.start.
+core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProblem& problem);
+// `problem` with its world positions and headings (start, path, locations)
+// mapped by t and rounded to the grid (1e-9 bl positions, 1e-12 rad angles,
+// angles wrapped to (-pi, pi]).
+SearchProblem ToFrame(const SearchProblem& problem, const core::FloorTransform& t, double bl);
+
+// J of a given walk (the definition above), and where it ends; evaluated in
+// the request frame, as SearchWalk evaluates it. Edges past the
 // walk's end are ignored; a walk that runs out of edges before its end is scored
 // over the frames it has (ended = false).
 struct WalkCost {
