@@ -106,6 +106,7 @@ constexpr const char* kDocument = R"json(
           "horizon_s": {"type": "number", "default": 3},
           "commit_s": {"type": "number", "default": 1},
           "foot_cleanup": {"type": "boolean", "default": true},
+          "path_fitting": {"type": "boolean", "default": true, "description": "after the search, bend the walk toward the path with smooth displacement maps (speed change and extra turning limited); false keeps the searched walk"},
           "format": {"type": "string", "enum": ["bvh", "json"], "default": "bvh"},
           "precision": {"type": "integer", "minimum": 1, "maximum": 17, "default": 6}
         }
@@ -121,6 +122,7 @@ constexpr const char* kDocument = R"json(
           "arc_error_max": {"type": "number"}, "arc_error_sum_sq": {"type": "number", "description": "sum over frames of the squared arc-length error (the search objective's path term), file units squared"},
           "arc_error_mean_bh": {"type": "number"}, "arc_error_max_bh": {"type": "number"},
           "search": {"type": "object", "properties": {"expanded": {"type": "integer"}, "seconds": {"type": "number"}, "deadline_hit": {"type": "boolean"}, "budget_hit": {"type": "boolean"}, "rounds": {"type": "integer"}}},
+          "fitting": {"type": "object", "description": "what path fitting changed", "properties": {"applied": {"type": "boolean"}, "max_offset": {"type": "number", "description": "largest position offset, file units"}, "max_offset_bh": {"type": "number"}, "max_heading_deg": {"type": "number"}, "max_speed_change": {"type": "number", "description": "largest relative change of a frame's floor step"}, "max_extra_turn_deg_s": {"type": "number"}, "mean_error_before_bh": {"type": "number"}, "mean_error_after_bh": {"type": "number"}}},
           "constraints": {"type": "array", "items": {"type": "object", "properties": {"kind": {"type": "string"}, "index": {"type": "integer"}, "error": {"type": "number"}, "satisfied": {"type": "boolean"}, "detail": {"type": "string"}}}},
           "warnings": {"type": "array", "items": {"type": "string"}},
           "deadline_ms": {"type": "integer", "description": "the deadline used (after the server cap)"}

@@ -84,6 +84,14 @@ Json SynthesisReportToJson(const graph::SynthesisReport& r) {
                  {"deadline_hit", r.search.deadline_hit},
                  {"budget_hit", r.search.budget_hit},
                  {"rounds", r.search.rounds}};
+  j["fitting"] = {{"applied", r.fitting.applied},
+                  {"max_offset", r.fitting.max_offset},
+                  {"max_offset_bh", r.fitting.max_offset_bl},
+                  {"max_heading_deg", r.fitting.max_heading_deg},
+                  {"max_speed_change", r.fitting.max_speed_change},
+                  {"max_extra_turn_deg_s", r.fitting.max_extra_turn_deg_s},
+                  {"mean_error_before_bh", r.fitting.mean_error_before_bl},
+                  {"mean_error_after_bh", r.fitting.mean_error_after_bl}};
   Json constraints = Json::array();
   for (const auto& c : r.constraints)
     constraints.push_back({{"kind", c.kind},

@@ -228,6 +228,7 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
       return FieldError("transitions", "expected \"blend\" or \"inertialize\", got '" + Printable(name) + "'");
     }
   }
+  MG_RETURN_IF_ERROR(r.Bool("path_fitting", &req.path_fitting));
   if (const Json* f = r.Find("format")) {
     std::string name;
     MG_RETURN_IF_ERROR(ReadString(*f, "format", &name));

@@ -9,7 +9,7 @@
 //                                   "facing_rad", "facing_tolerance_rad"}],
 //                    "duration_s": 8.0},
 //    "fps": 0, "deadline_ms": 2000, "max_expansions": 2000000,
-//    "horizon_s": 3, "commit_s": 1, "foot_cleanup": true,
+//    "horizon_s": 3, "commit_s": 1, "foot_cleanup": true, "path_fitting": true,
 //    "format": "bvh" | "json", "precision": 6,
 //    "method": "graph_search" | "motion_matching",  how the walk is made (synthesis_request.h)
 //    "matching": {"weights": {"foot_position", "foot_velocity", "travel_velocity",

@@ -28,6 +28,7 @@
 // (--verbose: where each output's acceleration peak is, and the walk around it, on stderr)
 // Prints a Markdown table (the one in docs/quality.md) and exits 0 when every
 // path was synthesized (targets are reported, not enforced).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -35,6 +36,7 @@
 #include <cstring>
 #include <filesystem>
 #include <numbers>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -94,6 +96,126 @@ std::vector<NamedPath> Paths(double upm) {
   return out;
 }
 
+// ---- The random path suite (issue 11) ----------------------------------------
+// 40 paths from a fixed seed, 8 of each kind, in metres (x upm):
+//   corner    a leg of 3-6 m, a sharp turn of 30-150 deg, a leg of 3-6 m
+//   arc       radius 1.5-5 m over 90-300 deg
+//   S curve   an arc of radius 1.5-5 m over 60-150 deg, then one the other way
+//             (radius and angle drawn again)
+//   zigzag    3-5 legs of 2-4 m, turns of 20-110 deg alternating in direction
+//   straight  5-15 m
+// The first turn's direction is drawn (left or right), and every path is then
+// rotated by a uniform angle and moved by up to +-20 m in x and z, so the suite
+// also checks that nothing depends on the path's place in the world. The draws
+// use a plain 53-bit mapping of std::mt19937_64 (fully specified by the
+// standard), so the suite is the same on every platform.
+struct SuitePath {
+  std::string kind, what;
+  std::vector<Vector2d> points;  // file units
+};
+
+class SuiteRng {
+ public:
+  explicit SuiteRng(uint64_t seed) : rng_(seed) {}
+  double Uniform(double lo, double hi) { return lo + (hi - lo) * static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
+  int Int(int lo, int hi) { return std::min(hi, lo + static_cast<int>(Uniform(0, hi - lo + 1))); }  // [lo, hi]
+  double Sign() { return Uniform(0, 1) < 0.5 ? -1.0 : 1.0; }
+
+ private:
+  std::mt19937_64 rng_;
+};
+
+std::vector<SuitePath> Suite(double upm, uint64_t seed) {
+  SuiteRng rng(seed);
+  const double step = 0.1 * upm;
+  constexpr double kDeg = std::numbers::pi / 180;
+  std::vector<SuitePath> out;
+  char buf[160];
+  auto line = [&](std::vector<Vector2d>* p, double heading, double len) {
+    p->push_back(p->back() + len * Vector2d(std::sin(heading), std::cos(heading)));
+  };
+  for (int i = 0; i < 40; ++i) {
+    SuitePath sp;
+    std::vector<Vector2d> p{{0, 0}};
+    const double sign = rng.Sign();
+    const char* side = sign > 0 ? "left" : "right";  // +heading turns towards +X: left, facing +Z with +Y up (right-handed)
+    switch (i % 5) {
+      case 0: {
+        const double a = rng.Uniform(3, 6), turn = rng.Uniform(30, 150), b = rng.Uniform(3, 6);
+        line(&p, 0, a * upm);
+        line(&p, sign * turn * kDeg, b * upm);
+        sp.kind = "corner";
+        std::snprintf(buf, sizeof buf, "%.1f m, %.0f deg %s, %.1f m", a, turn, side, b);
+        break;
+      }
+      case 1: {
+        const double r = rng.Uniform(1.5, 5), turn = rng.Uniform(90, 300);
+        AppendArc(&p, r * upm, 0, sign * turn * kDeg, step);
+        sp.kind = "arc";
+        std::snprintf(buf, sizeof buf, "r %.1f m, %.0f deg %s", r, turn, side);
+        break;
+      }
+      case 2: {
+        const double r1 = rng.Uniform(1.5, 5), t1 = rng.Uniform(60, 150), r2 = rng.Uniform(1.5, 5), t2 = rng.Uniform(60, 150);
+        AppendArc(&p, r1 * upm, 0, sign * t1 * kDeg, step);
+        AppendArc(&p, r2 * upm, sign * t1 * kDeg, -sign * t2 * kDeg, step);
+        sp.kind = "S curve";
+        std::snprintf(buf, sizeof buf, "r %.1f m %.0f deg %s, r %.1f m %.0f deg back", r1, t1, side, r2, t2);
+        break;
+      }
+      case 3: {
+        const int legs = rng.Int(3, 5);
+        double h = 0, sg = sign;
+        std::string w = std::to_string(legs) + " legs:";
+        for (int k = 0; k < legs; ++k) {
+          if (k > 0) {
+            const double turn = rng.Uniform(20, 110);
+            h += sg * turn * kDeg;
+            std::snprintf(buf, sizeof buf, " %s%.0f", sg > 0 ? "L" : "R", turn);
+            w += buf;
+            sg = -sg;
+          }
+          const double len = rng.Uniform(2, 4);
+          line(&p, h, len * upm);
+          std::snprintf(buf, sizeof buf, " %.1f m", len);
+          w += buf;
+        }
+        sp.kind = "zigzag";
+        std::snprintf(buf, sizeof buf, "%s", w.c_str());
+        break;
+      }
+      default: {
+        const double len = rng.Uniform(5, 15);
+        line(&p, 0, len * upm);
+        sp.kind = "straight";
+        std::snprintf(buf, sizeof buf, "%.1f m", len);
+        break;
+      }
+    }
+    // Random orientation and position.
+    const double theta = rng.Uniform(-std::numbers::pi, std::numbers::pi);
+    const Vector2d offset(rng.Uniform(-20, 20) * upm, rng.Uniform(-20, 20) * upm);
+    const double c = std::cos(theta), s = std::sin(theta);
+    for (Vector2d& q : p) q = Vector2d(c * q.x() + s * q.y(), -s * q.x() + c * q.y()) + offset;
+    sp.what = buf;
+    char at[64];
+    std::snprintf(at, sizeof at, "; at %.0f deg", theta / kDeg);
+    sp.what += at;
+    sp.points = std::move(p);
+    out.push_back(std::move(sp));
+  }
+  return out;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double x = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(std::floor(x));
+  const size_t j = std::min(v.size() - 1, i + 1);
+  return v[i] + (x - i) * (v[j] - v[i]);
+}
+
 double PolylineLength(const std::vector<Vector2d>& p) {
   double l = 0;
   for (size_t i = 1; i < p.size(); ++i) l += (p[i] - p[i - 1]).norm();
@@ -102,12 +224,162 @@ double PolylineLength(const std::vector<Vector2d>& p) {
 
 const char* Check(bool ok) { return ok ? "yes" : "**no**"; }
 
+// One synthesis of a suite path: the figures the suite reports.
+struct SuiteResult {
+  bool ok = false;
+  std::string error;
+  int frames = 0;
+  double seconds = 0, wall_s = 0, search_s = 0;
+  bool deadline_hit = false;
+  int transitions = 0;
+  graph::PathFittingReport fitting;
+  graph::MotionQuality q;
+  graph::MotionQuality q_unfitted;  // the same walk rendered without path fitting (foot cleanup on)
+};
+
+SuiteResult RunOne(const graph::MotionGraph& g, const graph::SynthesisRequest& req) {
+  SuiteResult r;
+  const auto s0 = Clock::now();
+  auto res = graph::Synthesize(g, req, graph::SynthesisOptions{});
+  r.wall_s = Seconds(s0, Clock::now());  // server-side: validation, search, render, foot cleanup, report
+  if (!res.ok()) {
+    r.error = res.error().message;
+    return r;
+  }
+  r.ok = true;
+  r.frames = res->motion.num_frames();
+  r.seconds = res->motion.duration();
+  r.search_s = res->report.search.seconds;
+  r.deadline_hit = res->report.search.deadline_hit;
+  r.transitions = res->report.transitions_used;
+  r.fitting = res->report.fitting;
+  r.q = graph::MeasureQuality(res->motion, g.database().travel, req.path);
+  graph::RenderOptions ro;
+  ro.foot_cleanup = req.foot_cleanup;
+  ro.max_frames = res->report.frames;
+  ro.fps = req.fps;
+  auto plain = graph::RenderWalk(g, res->walk, ro);
+  if (plain.ok()) r.q_unfitted = graph::MeasureQuality(*plain, g.database().travel, req.path);
+  return r;
+}
+
+// Runs the suite; prints the per-path table, the summary and the targets.
+// Returns the number of failed syntheses.
+int RunSuite(const graph::MotionGraph& g, const std::vector<SuitePath>& paths, uint64_t seed, double upm, int deadline_ms,
+             const graph::FootSkate& src_skate, const graph::Acceleration& src_acc) {
+  std::printf("\n## Random path suite (seed %llu, %zu paths)\n\n", static_cast<unsigned long long>(seed), paths.size());
+  std::printf("Deadline %d ms. Path fitting on (the default); in parentheses the same walk rendered without it "
+              "(path_fitting = false gives that walk: fitting runs after the search). synth ms: the whole "
+              "Synthesize call (validation, search, fitting, render with foot cleanup, report).\n\n",
+              deadline_ms);
+  std::printf("| # | kind | path | length m | frames | s | transitions | deadline hit | synth ms | realtime x | "
+              "mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::vector<double> means, maxes, progress, skate, accel, rt;
+  std::vector<double> means0, maxes0, progress0, skate0, accel0;
+  std::vector<std::string> done_kinds;
+  int failures = 0, deadline_hits = 0;
+  for (size_t i = 0; i < paths.size(); ++i) {
+    const SuitePath& p = paths[i];
+    graph::SynthesisRequest req;
+    req.path = p.points;
+    req.deadline_ms = deadline_ms;
+    const SuiteResult r = RunOne(g, req);
+    if (!r.ok) {
+      std::printf("| %zu | %s | %s | %.1f | failed: %s |\n", i, p.kind.c_str(), p.what.c_str(),
+                  PolylineLength(p.points) / upm, r.error.c_str());
+      ++failures;
+      continue;
+    }
+    const double realtime = r.seconds / std::max(r.wall_s, 1e-9);
+    const graph::MotionQuality& q0 = r.q_unfitted;
+    std::printf("| %zu | %s | %s | %.1f | %d | %.1f | %d | %s | %.0f | %.0f | %.3f (%.3f) | %.3f (%.3f) | %.3f (%.3f) | "
+                "%.2f (%.2f) | %.0f (%.0f) | %.3f | %.3f |\n",
+                i, p.kind.c_str(), p.what.c_str(), PolylineLength(p.points) / upm, r.frames, r.seconds, r.transitions,
+                r.deadline_hit ? "**yes**" : "no", 1000 * r.wall_s, realtime, r.q.path.mean_bl,
+                q0.path.mean_bl, r.q.path.max_bl, q0.path.max_bl, r.q.path.progress, q0.path.progress, r.q.skate.mean,
+                q0.skate.mean, r.q.acceleration.max, q0.acceleration.max, r.fitting.max_offset_bl,
+                r.fitting.max_speed_change);
+    done_kinds.push_back(p.kind);
+    means0.push_back(q0.path.mean_bl);
+    maxes0.push_back(q0.path.max_bl);
+    progress0.push_back(q0.path.progress);
+    skate0.push_back(q0.skate.mean);
+    accel0.push_back(q0.acceleration.max);
+    std::fflush(stdout);
+    means.push_back(r.q.path.mean_bl);
+    maxes.push_back(r.q.path.max_bl);
+    progress.push_back(r.q.path.progress);
+    skate.push_back(r.q.skate.mean);
+    accel.push_back(r.q.acceleration.max);
+    rt.push_back(realtime);
+    deadline_hits += r.deadline_hit;
+  }
+  if (means.empty()) return failures;
+  auto average = [](const std::vector<double>& v) {
+    double t = 0;
+    for (double x : v) t += x;
+    return t / v.size();
+  };
+  const double mean_of_means = average(means);
+  {
+    int over0 = 0;
+    for (double v : means0) over0 += v > 0.1;
+    std::printf("\nWithout path fitting: per-path mean deviation mean %.3f bl, p90 %.3f bl, max %.3f bl (%d paths over "
+                "0.1 bl); largest per-frame deviation %.3f bl; min progress %.3f; skate mean largest %.2f u/s (median "
+                "%.2f); largest acceleration %.0f u/s^2\n",
+                average(means0), Quantile(means0, 0.9), Quantile(means0, 1.0), over0, Quantile(maxes0, 1.0),
+                Quantile(progress0, 0.0), Quantile(skate0, 1.0), Quantile(skate0, 0.5), Quantile(accel0, 1.0));
+    // Per kind, with fitting (without).
+    std::vector<std::string> kinds;
+    for (const SuitePath& p : paths)
+      if (std::find(kinds.begin(), kinds.end(), p.kind) == kinds.end()) kinds.push_back(p.kind);
+    std::printf("\n| kind | paths | mean dev bl | max of mean dev bl | min progress |\n|---|---|---|---|---|\n");
+    for (const std::string& k : kinds) {
+      std::vector<double> m, m0, pr, pr0;
+      for (size_t j = 0; j < means.size(); ++j) {
+        if (done_kinds[j] != k) continue;
+        m.push_back(means[j]);
+        m0.push_back(means0[j]);
+        pr.push_back(progress[j]);
+        pr0.push_back(progress0[j]);
+      }
+      if (m.empty()) continue;
+      std::printf("| %s | %zu | %.3f (%.3f) | %.3f (%.3f) | %.3f (%.3f) |\n", k.c_str(), m.size(), average(m), average(m0),
+                  Quantile(m, 1.0), Quantile(m0, 1.0), Quantile(pr, 0.0), Quantile(pr0, 0.0));
+    }
+  }
+  const double p90 = Quantile(means, 0.9), worst = Quantile(means, 1.0);
+  const double min_progress = Quantile(progress, 0.0), max_skate = Quantile(skate, 1.0), max_acc = Quantile(accel, 1.0);
+  const double min_rt = Quantile(rt, 0.0);
+  int over = 0;
+  for (double v : means) over += v > 0.1;
+  std::printf("\nWith path fitting: summary over %zu paths (per-path mean deviation): mean %.3f bl, p90 %.3f bl, max %.3f bl "
+              "(%d paths over 0.1 bl); largest per-frame deviation %.3f bl; min progress %.3f; "
+              "skate mean largest %.2f u/s (median %.2f); largest acceleration %.0f u/s^2; realtime x min %.0f "
+              "(median %.0f); %d deadline hits\n\n",
+              means.size(), mean_of_means, p90, worst, over, Quantile(maxes, 1.0), min_progress, max_skate,
+              Quantile(skate, 0.5), max_acc, min_rt, Quantile(rt, 0.5), deadline_hits);
+  std::printf("| target | value | met |\n|---|---|---|\n");
+  std::printf("| mean deviation <= 0.05 bl | %.3f | %s |\n", mean_of_means, Check(mean_of_means <= 0.05));
+  std::printf("| p90 deviation <= 0.08 bl | %.3f | %s |\n", p90, Check(p90 <= 0.08));
+  std::printf("| max deviation <= 0.15 bl | %.3f | %s |\n", worst, Check(worst <= 0.15));
+  std::printf("| progress >= 0.98 on every path | min %.3f | %s |\n", min_progress, Check(min_progress >= 0.98));
+  std::printf("| skate <= sources' mean (%.2f u/s) on every path | max %.2f | %s |\n", src_skate.mean, max_skate,
+              Check(max_skate <= src_skate.mean));
+  std::printf("| acceleration <= sources' max (%.0f u/s^2) | max %.0f | %s |\n", src_acc.max, max_acc,
+              Check(max_acc <= src_acc.max));
+  std::printf("| synthesis >= 100x real time on every path | min %.0f | %s |\n", min_rt, Check(min_rt >= 100));
+  return failures;
+}
+
 int Run(int argc, char** argv) {
   std::string graph_file, save_file, set = "cmu";
   std::filesystem::path data;
   int deadline_ms = -1;
   double upm = 17.73;
-  bool verbose = false;
+  bool verbose = false, named = true, suite = true;
+  uint64_t suite_seed = 11;
   if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) graph_file = env;
   if (const char* env = std::getenv("MOGRAPH_DATA"); env && *env) data = env;
   else data = MOGRAPH_DEFAULT_DATA;
@@ -127,10 +399,13 @@ int Run(int argc, char** argv) {
     else if (a == "--deadline-ms") deadline_ms = std::atoi(next().c_str());
     else if (a == "--units-per-metre") upm = std::atof(next().c_str());
     else if (a == "--verbose") verbose = true;
+    else if (a == "--no-named") named = false;
+    else if (a == "--no-suite") suite = false;
+    else if (a == "--suite-seed") suite_seed = std::strtoull(next().c_str(), nullptr, 10);
     else {
       std::fprintf(stderr,
                    "usage: synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N] "
-                   "[--units-per-metre U] [--save FILE] [--verbose]\n");
+                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--suite-seed S]\n");
       return 2;
     }
   }
@@ -204,7 +479,7 @@ int Run(int argc, char** argv) {
   };
   std::vector<Verdict> verdicts;
   int failures = 0;
-  for (const NamedPath& p : Paths(upm)) {
+  for (const NamedPath& p : named ? Paths(upm) : std::vector<NamedPath>{}) {
     graph::SynthesisRequest req;
     req.path = p.points;
     if (deadline_ms >= 0) req.deadline_ms = deadline_ms;
@@ -271,6 +546,11 @@ int Run(int argc, char** argv) {
   for (const Verdict& v : verdicts)
     std::printf("| %s | %s | %s | %s | %s |\n", v.name.c_str(), Check(v.dev), Check(v.progress), Check(v.skate),
                 Check(v.accel));
+  // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
+  // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
+  if (suite)
+    failures += RunSuite(*g, Suite(upm, suite_seed), suite_seed, upm, deadline_ms >= 0 ? deadline_ms : 60000, src_skate,
+                         src_acc);
   return failures == 0 ? 0 : 1;
 }
 

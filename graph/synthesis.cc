@@ -79,6 +79,18 @@ double MeanClipStep(const MotionGraph& g) {
   return frames > 0 ? len / frames : 0;
 }
 
+// The largest frame-to-frame floor step inside the graph's clip edges, file units.
+double LargestClipStep(const MotionGraph& g) {
+  double m = 0;
+  for (int e = 0; e < g.num_edges(); ++e) {
+    const Edge& ed = g.edge(e);
+    if (ed.kind != EdgeKind::kClip) continue;
+    const auto s = g.samples(ed);
+    for (size_t i = 1; i < s.size(); ++i) m = std::max(m, (s[i].position - s[i - 1].position).norm());
+  }
+  return m;
+}
+
 // A turning radius the graph's clips comfortably achieve, file units: over the
 // clips' floor trajectories, chords of one second before and after each frame
 // (a full gait cycle, so the hips' sway cancels); frames where both chords are
@@ -451,6 +463,22 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
                   " body lengths); " + ce.detail;
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
 
+  // Path fitting: per-frame corrections bending the walk toward the path.
+  std::optional<PathFitting> fit;
+  if (has_path && r.path_fitting) {
+    std::vector<FloorSample> samples = WalkFloorSamples(graph, oc.walk);
+    if (static_cast<int>(samples.size()) > oc.frames) samples.resize(oc.frames);
+    PathFittingOptions fo = so.fitting;
+    // No output floor step beyond the largest of the graph's clip edges (the sources' steps).
+    if (fo.max_step <= 0) fo.max_step = LargestClipStep(graph);
+    std::vector<int> pinned;  // location constraints stay where the search met them
+    for (const LocationTarget& t : pb.locations) pinned.push_back(t.frame);
+    auto fr = FitPath(samples, r.path, dt, bl, fo, pinned);
+    if (!fr.ok()) return fr.error();
+    fit = std::move(fr.value());
+    rep.fitting = fit->report;
+  }
+
   if (so.render) {
     RenderOptions ro;
     ro.cancel = cancel;
@@ -458,6 +486,7 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     ro.foot_cleanup = r.foot_cleanup;
     ro.max_frames = oc.frames;
     ro.transitions = r.transitions;
+    if (fit) ro.corrections = &fit->corrections;
     auto m = RenderWalk(graph, oc.walk, ro);
     if (!m.ok()) return m.error();
     res.motion = std::move(m.value());
@@ -477,7 +506,8 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
       pos = tr.position;
     } else {
       const auto s = WalkFloorSamples(graph, oc.walk);
-      for (int i = 0; i < oc.frames && i < static_cast<int>(s.size()); ++i) pos.push_back(s[i].position);
+      for (int i = 0; i < oc.frames && i < static_cast<int>(s.size()); ++i)
+        pos.push_back(fit ? core::Apply(fit->corrections[i], s[i].position) : s[i].position);
     }
     const PathDeviation pd = MeasurePathDeviation(pos, r.path, bl);
     rep.path_error_mean = pd.mean;

@@ -1,8 +1,11 @@
 // Synthesis: a request (synthesis_request.h) in, a clip and a report out.
 //
 //   ValidateRequest -> start node and placement W0 -> pose schedule (time-expanded
-//   DP, constraint_search.h) -> SearchWalk (path_search.h) -> RenderWalk
-//   (walk_renderer.h, cut at the walk's end frame) -> report.
+//   DP, constraint_search.h) -> SearchWalk (path_search.h) -> FitPath (with a
+//   path and request.path_fitting: path_fitting.h, the walk's floor trajectory
+//   bent toward the request's path) -> RenderWalk (walk_renderer.h, cut at the
+//   walk's end frame, the fitting's corrections applied before foot cleanup)
+//   -> report.
 //
 // Start placement. The start node is request.start (the node of that clip
 // nearest the frame; frame -1: the clip's first node) or the graph's default.
@@ -78,6 +81,8 @@ struct SynthesisOptions {
   // end, a duration or location beyond it is refused (kInvalidArgument).
   double max_seconds = kMaxSynthesisSeconds;
   long long max_joint_frames = 16'000'000;
+  // Path fitting (request.path_fitting): the displacement map's limits.
+  PathFittingOptions fitting;
 };
 
 Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,

@@ -21,6 +21,7 @@
 #include "graph/motion_graph.h"
 #include "graph/motion_matching.h"
 #include "graph/walk_renderer.h"
+#include "graph/path_fitting.h"
 #include "graph/walk.h"
 
 namespace mg::graph {
@@ -91,6 +92,7 @@ struct SynthesisRequest {
   double horizon_s = 3.0;                         // optimisation horizon: how deep each search round looks
   double commit_s = 1.0;                          // keep this much of each round's best walk, then repeat
   bool foot_cleanup = true;                       // foot-skate cleanup in the renderer
+  bool path_fitting = true;                       // bend the walk toward the path after the search (path_fitting.h)
 };
 
 // One piece of the output: frames [begin, end) of clip `clip` in graph frames
@@ -142,6 +144,7 @@ struct SynthesisReport {
   double arc_error_mean_bh = 0, arc_error_max_bh = 0;     // in body lengths
   double progress = 0;         // covered arc length of the polyline (where the output ends, projected) / its length, 0..1
   SearchStats search;
+  PathFittingReport fitting;   // what path fitting changed (path_fitting.h; zero when off or without a path)
   std::vector<ConstraintError> constraints;
   std::vector<std::string> warnings;
 };

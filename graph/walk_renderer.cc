@@ -1,5 +1,6 @@
 #include "graph/walk_renderer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -228,6 +229,14 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
   }
 
   if (cancelled()) return MakeError(ErrorCode::kCancelled, "render: cancelled");
+  if (options.corrections) {
+    const int nc = std::min(out.motion.num_frames(), static_cast<int>(options.corrections->size()));
+    for (int f = 0; f < nc; ++f) {
+      a = out.motion.GetPose(f);
+      MG_RETURN_IF_ERROR(core::ApplyFloorTransform(a, sk, (*options.corrections)[f]));
+      out.motion.SetPose(f, a);
+    }
+  }
   if (options.foot_cleanup && out.motion.num_frames() > 0) {
     Result<core::FootJoints> feet = core::DetectFootJoints(sk);
     if (feet.ok()) {

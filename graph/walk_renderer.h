@@ -62,6 +62,10 @@ struct RenderOptions {
   // Polled between edges and stages: kCancelled when it becomes true (a request's
   // deadline or the server's shutdown; may be null).
   const std::atomic<bool>* cancel = nullptr;
+  // Per graph-rate output frame, a rigid floor correction (world -> world)
+  // applied to the placed pose before foot cleanup (path fitting,
+  // path_fitting.h); frames past its end are left alone. Null: none.
+  const std::vector<core::FloorTransform>* corrections = nullptr;
 };
 
 // Where one graph-rate output frame comes from: frame frame_a of clip clip_a,

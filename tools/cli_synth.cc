@@ -13,7 +13,7 @@
 //              "constraints" field (then also "start", "start_position",
 //              "horizon_s", "foot_cleanup", ...; its "path" must be absent: the
 //              path comes from PATH.json).
-// --seed, --fps, --deadline-ms and --start override the same fields of a request body.
+// --seed, --fps, --deadline-ms, --start and --no-path-fitting override the same fields of a request body.
 // REPORT.json is the report the HTTP API returns with format "json"
 // (api/report_json.h SynthesisReportToJson, plus "deadline_ms").
 // Both outputs are written atomically (core/file_io.h); on any error nothing is
@@ -50,6 +50,7 @@ struct SynthArgs {
   std::optional<uint64_t> seed;
   std::optional<double> fps;
   std::optional<int> deadline_ms;
+  bool no_path_fitting = false;
 };
 
 bool StartsWith(const std::string& s, std::string_view prefix) { return s.compare(0, prefix.size(), prefix) == 0; }
@@ -145,6 +146,7 @@ void SynthMain(const SynthArgs& a) {
   if (a.seed) req.seed = *a.seed;
   if (a.fps) req.fps = *a.fps;
   if (a.deadline_ms) req.deadline_ms = *a.deadline_ms;
+  if (a.no_path_fitting) req.path_fitting = false;
 
   const graph::LoadedGraph g = Unwrap(graph::LoadGraph(a.graph));
   const graph::MotionGraph& mg = *g.graph;
@@ -209,6 +211,8 @@ void AddSynthCommand(CLI::App& app) {
       ->check(CLI::IsMember({"graph_search", "motion_matching"}));
   cmd->add_option("--transitions", a->transitions, "Graph search transitions: blend (default) or inertialize")
       ->check(CLI::IsMember({"blend", "inertialize"}));
+  cmd->add_flag("--no-path-fitting", a->no_path_fitting,
+                "Keep the searched walk as it is: no bending toward the path after the search (request path_fitting: false)");
   cmd->callback([a] {
     SynthMain(*a);
     SetExitCode(0);

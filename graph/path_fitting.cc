@@ -1,0 +1,233 @@
+#include "graph/path_fitting.h"
+
+#include <Eigen/Sparse>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "core/rotation.h"
+#include "graph/polyline.h"
+
+namespace mg::graph {
+namespace {
+
+using Eigen::Vector2d;
+constexpr double kDeg = std::numbers::pi / 180;
+
+// t_f: the nearest point of the polyline to x_f within the tracked arc window
+// (path_fitting.h); *err gets the mean distance.
+std::vector<Vector2d> MatchPath(const std::vector<Vector2d>& x, const Polyline& pl, double bl, double* err) {
+  const std::vector<Vector2d>& pts = pl.points();
+  const std::vector<double>& cum = pl.arc_lengths();
+  const double L = pl.length();
+  const int nseg = static_cast<int>(pts.size()) - 1;
+  std::vector<Vector2d> t(x.size());
+  double s = 0, sum = 0;
+  for (size_t f = 0; f < x.size(); ++f) {
+    const double step = f > 0 ? (x[f] - x[f - 1]).norm() : 0.0;
+    const double lo = f > 0 ? std::max(0.0, s - 0.25 * bl) : 0.0;
+    const double hi = std::min(L, (f > 0 ? s + step : 0.0) + 0.5 * bl);
+    int i = static_cast<int>(std::upper_bound(cum.begin(), cum.end(), lo) - cum.begin()) - 1;
+    i = std::clamp(i, 0, nseg - 1);
+    double best = std::numeric_limits<double>::infinity(), best_s = lo;
+    Vector2d best_p = pts[i];
+    for (; i < nseg && cum[i] <= hi; ++i) {
+      const double a = std::max(lo, cum[i]), b = std::min(hi, cum[i + 1]);
+      if (b < a) continue;
+      const Vector2d dir = pl.Direction(i);
+      const double u = std::clamp(cum[i] + (x[f] - pts[i]).dot(dir), a, b);
+      const Vector2d p = pts[i] + (u - cum[i]) * dir;
+      const double d = (x[f] - p).squaredNorm();
+      if (d < best) {
+        best = d;
+        best_s = u;
+        best_p = p;
+      }
+    }
+    s = best_s;
+    t[f] = best_p;
+    sum += std::sqrt(best);
+  }
+  *err = x.empty() ? 0.0 : sum / x.size();
+  return t;
+}
+
+// Running minimum over +-w, then a moving average over +-w.
+std::vector<double> SmoothMin(const std::vector<double>& c, int w) {
+  const int n = static_cast<int>(c.size());
+  std::vector<double> m(n), out(n);
+  for (int f = 0; f < n; ++f) {
+    double v = 1;
+    for (int k = std::max(0, f - w); k <= std::min(n - 1, f + w); ++k) v = std::min(v, c[k]);
+    m[f] = v;
+  }
+  std::vector<double> pre(n + 1, 0);
+  for (int f = 0; f < n; ++f) pre[f + 1] = pre[f] + m[f];
+  for (int f = 0; f < n; ++f) {
+    const int a = std::max(0, f - w), b = std::min(n - 1, f + w);
+    out[f] = (pre[b + 1] - pre[a]) / (b - a + 1);
+  }
+  return out;
+}
+
+// Per frame, the factor by which d must shrink to keep the limits (1 = kept).
+std::vector<double> LimitFactors(const std::vector<Vector2d>& x, const std::vector<Vector2d>& d, double eps,
+                                 double max_offset, double max_step, double* worst) {
+  const size_t n = x.size();
+  std::vector<double> c(n, 1.0);
+  *worst = 0;
+  for (size_t f = 0; f < n; ++f) {
+    const double o = d[f].norm() / max_offset;
+    if (o > 1) c[f] = std::min(c[f], 1 / o);
+    *worst = std::max(*worst, o);
+    if (f + 1 < n) {
+      const double step = (x[f + 1] - x[f]).norm();
+      double allowed = eps * step;
+      if (max_step > 0) allowed = std::min(allowed, std::max(0.0, max_step - step));
+      const double dd = (d[f + 1] - d[f]).norm();
+      const double r = allowed > 0 ? dd / allowed : (dd > 0 ? std::numeric_limits<double>::infinity() : 0.0);
+      if (r > 1) {
+        const double k = std::isfinite(r) ? 1 / r : 0.0;
+        c[f] = std::min(c[f], k);
+        c[f + 1] = std::min(c[f + 1], k);
+      }
+      *worst = std::max(*worst, r);
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
+Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::vector<Vector2d>& path, double dt,
+                            double bl, const PathFittingOptions& o, const std::vector<int>& pinned) {
+  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, "path fitting: " + m); };
+  if (!(dt > 0) || !(bl > 0) || !std::isfinite(dt) || !std::isfinite(bl)) return bad("frame time and body length must be > 0");
+  if (!(o.smooth_s > 0) || !(o.max_speed_change >= 0) || !(o.max_offset_bl > 0) || !(o.heading_window_s > 0) ||
+      !(o.max_heading_deg >= 0) || !(o.max_turn_rate_deg_s >= 0) || o.iterations < 1 || o.iterations > 100 ||
+      !std::isfinite(o.smooth_s + o.max_speed_change + o.max_offset_bl + o.heading_window_s + o.max_heading_deg +
+                     o.max_turn_rate_deg_s + o.max_step))
+    return bad("options out of range");
+  const Polyline pl(path);
+  if (!pl.valid()) return bad("expected a path of at least 2 distinct points");
+  const int n = static_cast<int>(samples.size());
+  std::vector<Vector2d> x(n);
+  for (int f = 0; f < n; ++f) {
+    x[f] = samples[f].position;
+    if (!std::isfinite(x[f].x()) || !std::isfinite(x[f].y()) || !std::isfinite(samples[f].heading))
+      return bad("frame " + std::to_string(f) + ": not finite");
+  }
+  PathFitting out;
+  out.corrections.assign(n, core::FloorTransform{});
+  if (n < 3) return out;
+  std::vector<char> pin(n, 0);
+  for (int f : pinned)
+    if (f >= 0 && f < n) pin[f] = 1;
+  constexpr double kPin = 1e8;
+
+  // The displacement map: (I + mu D2^T D2) d = t - x per coordinate, re-matched.
+  const double span = o.smooth_s / dt;
+  const double mu = span * span * span * span;
+  Eigen::SparseMatrix<double> A(n, n);
+  {
+    std::vector<Eigen::Triplet<double>> tr;
+    tr.reserve(9 * n);
+    for (int f = 0; f < n; ++f) tr.emplace_back(f, f, pin[f] ? kPin : 1.0);
+    for (int f = 1; f + 1 < n; ++f) {
+      const int idx[3] = {f - 1, f, f + 1};
+      const double w[3] = {1, -2, 1};
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) tr.emplace_back(idx[a], idx[b], mu * w[a] * w[b]);
+    }
+    A.setFromTriplets(tr.begin(), tr.end());
+  }
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  if (solver.info() != Eigen::Success) return MakeError(ErrorCode::kInternal, "path fitting: factorisation failed");
+  std::vector<Vector2d> d(n, Vector2d::Zero()), y = x;
+  double before = 0;
+  for (int it = 0; it < o.iterations; ++it) {
+    double e = 0;
+    const std::vector<Vector2d> t = MatchPath(y, pl, bl, &e);
+    if (it == 0) before = e;
+    Eigen::VectorXd rx(n), rz(n);
+    for (int f = 0; f < n; ++f) {
+      rx[f] = pin[f] ? 0.0 : t[f].x() - x[f].x();
+      rz[f] = pin[f] ? 0.0 : t[f].y() - x[f].y();
+    }
+    const Eigen::VectorXd dx = solver.solve(rx), dz = solver.solve(rz);
+    for (int f = 0; f < n; ++f) {
+      d[f] = Vector2d(dx[f], dz[f]);
+      y[f] = x[f] + d[f];
+    }
+  }
+
+  for (int f = 0; f < n; ++f)
+    if (pin[f]) d[f] = Vector2d::Zero();
+
+  // Limits: shrink d smoothly where a frame breaks them, then exactly (a
+  // uniform factor) if the smooth passes leave any excess.
+  const double max_offset = o.max_offset_bl * bl;
+  const int w = std::max(1, static_cast<int>(std::lround(span)));
+  double worst = 0;
+  for (int pass = 0; pass < 20; ++pass) {
+    const std::vector<double> c = LimitFactors(x, d, o.max_speed_change, max_offset, o.max_step, &worst);
+    if (worst <= 1) break;
+    const std::vector<double> s = SmoothMin(c, w);
+    for (int f = 0; f < n; ++f) d[f] *= s[f];
+  }
+  LimitFactors(x, d, o.max_speed_change, max_offset, o.max_step, &worst);
+  if (worst > 1) {
+    const double k = std::isfinite(worst) ? 1 / worst : 0.0;
+    for (Vector2d& v : d) v *= k;
+  }
+  for (int f = 0; f < n; ++f) y[f] = x[f] + d[f];
+
+  // Heading offsets: the change of the direction of travel, clamped and rate-limited.
+  const int hw = std::max(1, static_cast<int>(std::lround(o.heading_window_s / dt)));
+  std::vector<double> phi(n, 0.0);
+  const double max_phi = o.max_heading_deg * kDeg, rate = o.max_turn_rate_deg_s * kDeg * dt;
+  for (int f = 0; f < n; ++f) {
+    const int a = std::max(0, f - hw), b = std::min(n - 1, f + hw);
+    const Vector2d u = x[b] - x[a], v = y[b] - y[a];
+    if (u.norm() < 0.1 * bl || v.norm() < 0.1 * bl) continue;
+    phi[f] = std::clamp(core::WrapAngle(std::atan2(v.x(), v.y()) - std::atan2(u.x(), u.y())), -max_phi, max_phi);
+  }
+  if (!pinned.empty()) {
+    // |phi_f| <= rate x (frames to the nearest pinned frame): 0 there, and the passes below keep it.
+    std::vector<double> reach(n, std::numeric_limits<double>::infinity());
+    for (int f = 0; f < n; ++f) reach[f] = pin[f] ? 0.0 : (f > 0 ? reach[f - 1] + 1 : reach[f]);
+    for (int f = n - 2; f >= 0; --f) reach[f] = std::min(reach[f], reach[f + 1] + 1);
+    for (int f = 0; f < n; ++f) phi[f] = std::clamp(phi[f], -rate * reach[f], rate * reach[f]);
+  }
+  for (int f = 1; f < n; ++f) phi[f] = std::clamp(phi[f], phi[f - 1] - rate, phi[f - 1] + rate);
+  for (int f = n - 2; f >= 0; --f) phi[f] = std::clamp(phi[f], phi[f + 1] - rate, phi[f + 1] + rate);
+
+  // Corrections and the report.
+  PathFittingReport& rep = out.report;
+  for (int f = 0; f < n; ++f) {
+    core::FloorTransform c;
+    c.theta = phi[f];
+    const Vector2d rx = core::Apply(core::FloorTransform{phi[f], 0, 0}, x[f]);
+    c.tx = y[f].x() - rx.x();
+    c.tz = y[f].y() - rx.y();
+    out.corrections[f] = c;
+    rep.max_offset = std::max(rep.max_offset, d[f].norm());
+    rep.max_heading_deg = std::max(rep.max_heading_deg, std::abs(phi[f]) / kDeg);
+    if (f + 1 < n) {
+      rep.max_extra_turn_deg_s = std::max(rep.max_extra_turn_deg_s, std::abs(phi[f + 1] - phi[f]) / kDeg / dt);
+      const double s0 = (x[f + 1] - x[f]).norm();
+      if (s0 > 1e-3 * bl) rep.max_speed_change = std::max(rep.max_speed_change, std::abs((y[f + 1] - y[f]).norm() / s0 - 1));
+    }
+  }
+  double after = 0;
+  MatchPath(y, pl, bl, &after);
+  rep.applied = true;
+  rep.max_offset_bl = rep.max_offset / bl;
+  rep.mean_error_before_bl = before / bl;
+  rep.mean_error_after_bl = after / bl;
+  return out;
+}
+
+}  // namespace mg::graph
