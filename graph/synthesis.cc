@@ -470,7 +470,8 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     if (static_cast<int>(samples.size()) > oc.frames) samples.resize(oc.frames);
     PathFittingOptions fo = so.fitting;
     // No output floor step beyond the largest of the graph's clip edges (the sources' steps).
-    if (fo.max_step <= 0) fo.max_step = LargestClipStep(graph);
+    // (1e-6 below it, so rounding in the renderer or the resampler cannot push a step over it).
+    if (fo.max_step <= 0) fo.max_step = LargestClipStep(graph) * (1 - 1e-6);
     std::vector<int> pinned;  // location constraints stay where the search met them
     for (const LocationTarget& t : pb.locations) pinned.push_back(t.frame);
     auto fr = FitPath(samples, r.path, dt, bl, fo, pinned);

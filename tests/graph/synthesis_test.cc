@@ -243,6 +243,8 @@ TEST_F(SynthesisSetTest, OutputRoundTripsThroughBvhFileAndKeepsFloorSteps) {
       // No frame-to-frame floor step larger than the sources' largest (at the
       // graph's rate; at 60 fps the steps halve).
       const FloorJump jump = MeasureFloorJump({&out}, db.travel);
+      // (1e-9 relative: the path fitting's per-frame rigid correction re-rounds a step the
+      // sources' largest already has.)
       const double rate = fps > 0 ? 1.0 / (db.frame_time * fps) : 1.0;
       EXPECT_LE(jump.max, fx->source_jump.max * rate * (1 + 1e-9))  // equal steps at 60 fps round differently
           << "frame " << jump.max_frame << ", source max " << fx->source_jump.max;

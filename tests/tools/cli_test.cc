@@ -306,6 +306,17 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
                           "--deadline-ms", "60000", "--start", "walk_left_30:0"});
   ASSERT_EQ(r4.status, 0) << r4.err;
   EXPECT_EQ(json::parse(Slurp(report4))["segments"][0]["clip"].get<std::string>(), "walk_left_30");
+  // Path fitting is on by default (the report says what it changed); --no-path-fitting keeps the searched walk.
+  EXPECT_TRUE(rep["fitting"]["applied"].get<bool>());
+  EXPECT_LE(rep["fitting"]["max_speed_change"].get<double>(), 0.15 + 1e-9);
+  const std::string report5 = (Dir() / "walk5.json").string();
+  const Proc r5 = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out2, "--report", report5,
+                          "--deadline-ms", "60000", "--no-path-fitting"});
+  ASSERT_EQ(r5.status, 0) << r5.err;
+  const json rep5 = json::parse(Slurp(report5));
+  EXPECT_FALSE(rep5["fitting"]["applied"].get<bool>());
+  EXPECT_EQ(rep5["frames"].get<int>(), rep["frames"].get<int>());  // the same walk, not bent
+  EXPECT_NE(Slurp(out2), Slurp(out));
 }
 
 TEST_F(CliTest, SynthBadInput) {
