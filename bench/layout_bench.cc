@@ -12,12 +12,13 @@
 //             (the truth; cmu/: 17.73), the right up axis;
 //   build     BuildGraph with default params on the variant set vs the original set:
 //             transitions, nodes, edges, SCC share;
-//   walks     the four quality paths and --random N random paths (seeded corners, arcs,
-//             zigzags at random orientations), each given in the variant's own floor
+//   walks     the four quality paths and the first --random N (default all 40) paths of
+//             the random path suite (bench/path_suite.h, seed 11, as synth_quality_bench
+//             runs it), each given in the variant's own floor
 //             coordinates: mean path deviation (bl) and progress against the original.
 // Prints one Markdown table row per kind and exits 1 when a figure is off target.
 //
-// Run: build/bench/layout_bench [--data DIR] [--set cmu] [--kinds K1;K2;...] [--random 8]
+// Run: build/bench/layout_bench [--data DIR] [--set cmu] [--kinds K1;K2;...] [--random 40]
 //                               [--units-per-metre 17.73] [--max-clips N]
 #include <chrono>
 #include <cmath>
@@ -36,6 +37,7 @@
 #include "graph/build_stages.h"
 #include "graph/graph_builder.h"
 #include "graph/synthesis.h"
+#include "path_suite.h"
 
 namespace mg {
 namespace {
@@ -47,69 +49,21 @@ struct Options {
   std::filesystem::path data = std::getenv("MOGRAPH_DATA") ? std::getenv("MOGRAPH_DATA") : MOGRAPH_DEFAULT_DATA;
   std::string set = "cmu";
   std::vector<std::string> kinds = {"static-root", "all-channels", "bone-x", "z-up", "scale=2.54", "orders=random",
-                                    "rename", "static-root,all-channels,bone-x,z-up,scale=0.1,orders=random,rename"};
-  int random_paths = 8;
+                                    "rename", "static-root,all-channels,bone-x,z-up,scale=0.1,orders=random,rename",
+                                    "standard", "static-root,all-channels,bone-x,z-up,scale=0.1,orders=random,rename,standard"};
+  int random_paths = 40;
   double upm = 17.73;
   int max_clips = 0;
 };
 
-void AppendArc(std::vector<Vector2d>* pts, double r, double heading, double turn, double step) {
-  const Vector2d from = pts->back();
-  const double sign = turn > 0 ? 1.0 : -1.0;
-  const Vector2d normal(std::cos(heading), -std::sin(heading));
-  const Vector2d centre = from + sign * r * normal;
-  const int n = std::max(2, static_cast<int>(std::ceil(std::abs(turn) * r / step)));
-  for (int i = 1; i <= n; ++i) {
-    const double h = heading + turn * i / n;
-    pts->push_back(centre - sign * r * Vector2d(std::cos(h), -std::sin(h)));
-  }
-}
-
-// The quality paths and seeded random ones, canonical floor (x, z) of the original, file units.
-std::vector<std::vector<Vector2d>> Paths(double upm, int random_paths) {
+// The four quality paths and the first `suite_paths` of the random path suite
+// (bench/path_suite.h, seed 11, the same as synth_quality_bench's), canonical floor
+// (x, z) of the original, file units.
+std::vector<std::vector<Vector2d>> Paths(double upm, int suite_paths) {
   std::vector<std::vector<Vector2d>> out;
-  const double step = 0.1 * upm;
-  out.push_back({{0, 0}, {0, 10 * upm}});
-  out.push_back({{0, 0}, {0, 5 * upm}, {5 * upm, 5 * upm}});
-  {
-    std::vector<Vector2d> s{{0, 0}};
-    AppendArc(&s, 3 * upm, 0.0, std::numbers::pi / 2, step);
-    AppendArc(&s, 3 * upm, std::numbers::pi / 2, -std::numbers::pi / 2, step);
-    out.push_back(s);
-  }
-  {
-    std::vector<Vector2d> c{{0, 0}};
-    AppendArc(&c, 3 * upm, 0.0, 2 * std::numbers::pi, step);
-    out.push_back(c);
-  }
-  std::mt19937_64 rng(20261216);
-  std::uniform_real_distribution<double> u(0, 1);
-  for (int i = 0; i < random_paths; ++i) {
-    const double rot = 2 * std::numbers::pi * u(rng);
-    const Vector2d origin((u(rng) - 0.5) * 20 * upm, (u(rng) - 0.5) * 20 * upm);
-    std::vector<Vector2d> p{origin};
-    double h = rot;
-    const int kind = i % 3;
-    if (kind == 0) {  // corner
-      const double turn = (30 + 120 * u(rng)) * std::numbers::pi / 180 * (u(rng) < 0.5 ? -1 : 1);
-      const double l1 = (3 + 3 * u(rng)) * upm, l2 = (3 + 3 * u(rng)) * upm;
-      p.push_back(p.back() + l1 * Vector2d(std::sin(h), std::cos(h)));
-      h += turn;
-      p.push_back(p.back() + l2 * Vector2d(std::sin(h), std::cos(h)));
-    } else if (kind == 1) {  // arc
-      AppendArc(&p, (1.5 + 3.5 * u(rng)) * upm, h, (90 + 210 * u(rng)) * std::numbers::pi / 180 * (u(rng) < 0.5 ? -1 : 1),
-                step);
-    } else {  // zigzag
-      const int legs = 3 + static_cast<int>(3 * u(rng)) % 3;
-      double sign = u(rng) < 0.5 ? -1 : 1;
-      for (int k = 0; k < legs; ++k) {
-        p.push_back(p.back() + (2 + 2 * u(rng)) * upm * Vector2d(std::sin(h), std::cos(h)));
-        h += sign * (20 + 90 * u(rng)) * std::numbers::pi / 180;
-        sign = -sign;
-      }
-    }
-    out.push_back(p);
-  }
+  for (const bench::NamedPath& p : bench::NamedPaths(upm)) out.push_back(p.points);
+  const std::vector<bench::SuitePath> suite = bench::Suite(upm, 11);
+  for (int i = 0; i < suite_paths && i < static_cast<int>(suite.size()); ++i) out.push_back(suite[i].points);
   return out;
 }
 

@@ -48,13 +48,15 @@ const std::vector<std::string>& Specs() {
   static const std::vector<std::string> specs = {
       "static-root", "all-channels", "bone-x", "z-up", "scale=2.54", "orders=random", "rename",
       "static-root,all-channels,bone-x,z-up,scale=2.54,orders=random,rename",
+      "standard",
+      "static-root,all-channels,bone-x,z-up,scale=2.54,orders=random,rename,standard",
   };
   return specs;
 }
 
 void BM_RelayoutAndFormat(benchmark::State& state, const fs::path& clip) {
   auto m = core::ReadBvhFile(clip);
-  auto steps = core::ParseRelayoutSpec(Specs().back());
+  auto steps = core::ParseRelayoutSpec(Specs()[7]);  // every kind but standard
   if (!m.ok() || !steps.ok()) {
     state.SkipWithError("cannot read the clip");
     return;

@@ -244,6 +244,27 @@ double UpperBodySide(const Skeleton& sk, const Samples& s, const std::vector<Eig
   return Median(std::move(d));
 }
 
+// The median over samples of the summed joint-to-parent world distances from each
+// foot's ankle up to the travel joint; the larger of the two feet. 0 when the travel
+// joint is not above the ankle.
+double LegChainLength(const Skeleton& sk, const Samples& s, const FootJoints& feet, int travel) {
+  double longest = 0;
+  for (const Foot& foot : feet.feet) {
+    std::vector<int> chain;
+    int j = foot.ankle();
+    for (; j >= 0 && j != travel; j = sk.parent(j)) chain.push_back(j);
+    if (j != travel || chain.empty()) continue;
+    std::vector<double> length(s.size());
+    for (int k = 0; k < s.size(); ++k) {
+      double sum = 0;
+      for (int c : chain) sum += (s.p(k, c) - s.p(k, sk.parent(c))).norm();
+      length[k] = sum;
+    }
+    longest = std::max(longest, Median(std::move(length)));
+  }
+  return longest;
+}
+
 }  // namespace
 
 Eigen::Quaterniond RotationToYUp(int axis, int sign) {
@@ -325,7 +346,8 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
   for (size_t i = 0; i < y_up.size(); ++i) y_up[i] = out.to_y_up * s.points[i];
   const double body = extent[axis] > 0 ? extent[axis] : 1.0;
   out.body.body_length = body;
-  out.body.units_per_metre = body / kNominalBodyLengthM;
+  out.body.units_per_metre = body / kNominalBodyLengthM;  // replaced from the legs below when found
+  out.units_reason = "body length";
 
   // Travel joint and canonical root.
   const int travel = TravelJoint(sk, s, y_up, out.static_joint, body);
@@ -416,6 +438,16 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
     FootJoints feet = legs.value();
     if (lateral[1] > lateral[0]) std::swap(feet.feet[0], feet.feet[1]);
     out.body.feet = feet;
+
+    // Units per metre from the legs: the bone path from the travel joint down to the
+    // ankle (world distances, so any layout, pose or rest orientation reads the same),
+    // median over samples, the longer leg. Unlike the vertical extent it does not
+    // shrink in crouched clips or grow with raised arms.
+    const double leg = LegChainLength(sk, s, feet, travel);
+    if (leg > 0) {
+      out.body.units_per_metre = leg / kNominalLegChainM;
+      out.units_reason = "legs";
+    }
   }
 
   // Position channels: bones or real translation.

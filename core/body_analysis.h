@@ -30,6 +30,9 @@
 //   cancelling out); otherwise the mean horizontal heel-to-toe direction of the feet.
 // - left and right: left = up x forward (right-handed world); the leg whose joints lie
 //   further along it on average is feet[0].
+// - units per metre (reported only, never used by the pipeline): from the legs when
+//   feet are found, the median world length of the bone path from the travel joint to
+//   the higher-leg ankle over kNominalLegChainM; otherwise body length / kNominalBodyLengthM.
 // - translations: a joint's position channels are a bone when their values never change
 //   (within 1e-6 body lengths), real translation otherwise.
 #pragma once
@@ -46,6 +49,13 @@ namespace mg::core {
 
 inline constexpr int kMaxAnalysisFrames = 6000;
 
+// Nominal length in metres of the bone path from the pelvis (travel) joint down one leg
+// to the ankle joint, for an adult of about 1.72 m: pelvis centre to hip joint about
+// 0.10 m, thigh 0.43 m, shank 0.42 m (adult segment ratios of about 0.245 and 0.246 of
+// stature). Used for units per metre when the feet are found: unlike the vertical
+// extent it is the same in every pose and every clip of one skeleton.
+inline constexpr double kNominalLegChainM = 0.95;
+
 struct BodyAnalysis {
   // v_analysis = to_y_up * v_source, for world positions and orientations.
   Eigen::Quaterniond to_y_up = Eigen::Quaterniond::Identity();
@@ -56,6 +66,7 @@ struct BodyAnalysis {
   // frame; body_length in file units.
   BodyFacts body;
   std::string up_reason;                     // how the up axis was decided, for reports
+  std::string units_reason;                  // what units_per_metre was read from: "legs" or "body length"
 };
 
 // Clips must share one joint structure (the first clip's joint count; others are

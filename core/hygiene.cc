@@ -32,20 +32,6 @@ std::string FrameSpan(int first, int last) {
                        : "frames " + std::to_string(first) + "-" + std::to_string(last);
 }
 
-// Every listed channel of frame f is 0: rotations identity, listed position axes 0.
-bool IsZeroFrame(const Motion& m, int f, double length_tolerance) {
-  const Skeleton& sk = m.skeleton();
-  for (int j = 0; j < sk.num_joints(); ++j) {
-    if (m.rotation(f, j).vec().norm() > 1e-9) return false;
-    const int slot = sk.translation_slot(j);
-    if (slot < 0) continue;
-    const Eigen::Vector3d& t = m.translation(f, slot);
-    for (Channel c : sk.joint(j).channels)
-      if (!IsRotation(c) && std::abs(t[ChannelAxis(c)]) > length_tolerance) return false;
-  }
-  return true;
-}
-
 bool SameFrame(const Motion& m, int a, int b, double length_tolerance) {
   for (int j = 0; j < m.num_joints(); ++j)
     if ((m.rotation(a, j).coeffs() - m.rotation(b, j).coeffs()).cwiseAbs().maxCoeff() > 1e-9) return false;
@@ -95,22 +81,21 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
       }
   }
 
-  // Zero frames and frozen repeats.
+  // Zero frames: the travel joint exactly at the world origin. That is what a frame
+  // written as all zeros is in world terms, and unlike "every channel is 0" it reads the
+  // same whatever the file's layout (joint orients baked into the rotations, a static
+  // root, another up axis or unit). Frame 0 is left to the rest-pose rule below when it
+  // is one (a converter's T-pose often sits at the origin too).
+  const TravelFrame travel = EstimateTravelFrame({&m});
+  report.travel_joint = travel.joint;
+  const std::vector<Eigen::Vector3d> pos = GlobalPositions(m);
+  const int nj = m.num_joints();
+  auto travel_at = [&](int f) -> const Eigen::Vector3d& { return pos[static_cast<size_t>(f) * nj + travel.joint]; };
   std::vector<char> zero(nf, 0), repeat(nf, 0);
-  for (int f = 0; f < nf; ++f) zero[f] = IsZeroFrame(m, f, tol);
+  for (int f = 0; f < nf; ++f) zero[f] = travel_at(f).norm() <= tol;
   for (int f = 1; f < nf; ++f) repeat[f] = !zero[f] && !zero[f - 1] && SameFrame(m, f - 1, f, tol);
 
   std::vector<HygieneFinding> findings;
-  for (int f = 0; f < nf;) {
-    if (!zero[f]) {
-      ++f;
-      continue;
-    }
-    int g = f;
-    while (g + 1 < nf && zero[g + 1]) ++g;
-    findings.push_back({HygieneKind::kZeroFrames, f, g, FrameSpan(f, g) + ": every channel is 0"});
-    f = g + 1;
-  }
   for (int f = 1; f < nf;) {
     if (!repeat[f]) {
       ++f;
@@ -131,7 +116,7 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
   report.median_rotation_change_deg = median_change * kRadToDeg;
 
   bool rest_pose = false;
-  if (!zero[0] && changes.size() >= 3) {
+  if (changes.size() >= 3) {
     int g = 1;
     while (g < nf && zero[g]) ++g;
     if (g < nf) {
@@ -141,6 +126,7 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
       const double next = g + 1 < nf && !zero[g + 1] ? RotationChange(m, rotating, g, g + 1) : 0.0;
       if (d > opt.rest_pose_factor * std::max(median_change, next) && d * kRadToDeg > opt.rest_pose_min_deg) {
         rest_pose = true;
+        zero[0] = 0;
         const double ratio = median_change > 0 ? d / median_change : 0.0;
         findings.push_back(
             {HygieneKind::kRestPose, 0, 0,
@@ -150,13 +136,22 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
     }
   }
 
+  for (int f = 0; f < nf;) {
+    if (!zero[f]) {
+      ++f;
+      continue;
+    }
+    int g = f;
+    while (g + 1 < nf && zero[g + 1]) ++g;
+    findings.push_back({HygieneKind::kZeroFrames, f, g,
+                        FrameSpan(f, g) + ": " + sk.joint(travel.joint).name +
+                            " exactly at the world origin (frames written as zeros)"});
+    f = g + 1;
+  }
+
   // Jumps of the travel joint.
-  const TravelFrame travel = EstimateTravelFrame({&m});
-  report.travel_joint = travel.joint;
   if (nf >= 2) {
-    const std::vector<Eigen::Vector3d> pos = GlobalPositions(m);
-    const int nj = m.num_joints();
-    auto step = [&](int f) { return (pos[static_cast<size_t>(f) * nj + travel.joint] - pos[static_cast<size_t>(f - 1) * nj + travel.joint]).norm(); };
+    auto step = [&](int f) { return (travel_at(f) - travel_at(f - 1)).norm(); };
     auto ordinary = [&](int f) { return !zero[f] && !zero[f - 1] && !(rest_pose && f == 1); };
     std::vector<double> steps;
     for (int f = 1; f < nf; ++f)

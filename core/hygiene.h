@@ -10,8 +10,10 @@
 //   whose rotation changes at all in the clip) from frame 0 to the next good frame g is above rest_pose_factor x the clip's median frame-to-frame
 //   change, above rest_pose_factor x the change from g to g+1 (the jump is
 //   isolated; a ramp over several frames is motion) AND above rest_pose_min_deg.
-// - kZeroFrames: frames whose channels are all zero (every rotation identity and
-//   every position channel 0): dropped tracking written out as zeros.
+// - kZeroFrames: frames whose travel joint is exactly at the world origin (within
+//   1e-9 body lengths): dropped tracking written out as zeros, read in world terms so
+//   that any layout of the same frames gives the same finding. Frame 0 is a rest pose
+//   instead when the rest-pose rule holds for it.
 // - kFrozen: runs of >= 2 consecutive identical frames (all channels equal):
 //   tracking lost, the last pose repeated. The first frame of the run is kept,
 //   its repeats are bad.

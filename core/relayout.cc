@@ -10,7 +10,9 @@
 #include <unordered_map>
 #include <utility>
 
+#include "core/body_analysis.h"
 #include "core/kinematics.h"
+#include "core/source_layout.h"
 
 namespace mg::core {
 namespace {
@@ -201,6 +203,8 @@ double LengthScale(Layout& L) {
   return s > 0 ? s : 1.0;
 }
 
+void ChangeJointFrames(Layout& L, const std::vector<Eigen::Quaterniond>& C);
+
 void BoneX(Layout& L, Rng& rng) {
   const int n = L.num_joints();
   const double tiny = 1e-9 * LengthScale(L);
@@ -227,6 +231,14 @@ void BoneX(Layout& L, Rng& rng) {
                 : random;
     C[j].normalize();
   }
+  ChangeJointFrames(L, C);
+}
+
+// Gives joint j the local frame C[j] (in its old frame): R'_j = C_parent^-1 R_j C_j (C of
+// the world = identity), translations / OFFSETs t'_j = C_parent^-1 t_j, End Sites
+// C_j^-1 e_j. Every world position stays; joint j's frame in the world becomes O_j C_j.
+void ChangeJointFrames(Layout& L, const std::vector<Eigen::Quaterniond>& C) {
+  const int n = L.num_joints();
   auto parent_inv = [&](int j) {
     const int p = L.joints[j].parent;
     return p < 0 ? Eigen::Quaterniond::Identity() : C[p].conjugate();
@@ -316,7 +328,53 @@ std::string FormatNumber(double v) {
   return ec == std::errc() ? std::string(buf, ptr) : std::to_string(v);
 }
 
-const char* kKnownKinds = "static-root, all-channels, bone-x, z-up, scale=F, orders=random, rename";
+// standard: the canonical form of the motion as it is now, its joints traced back to
+// the input's through the canonical joints' sources.
+Result<bool> Standard(Layout& L, const Motion& like) {
+  auto current = ToMotion(L, like);
+  if (!current.ok()) return current.error();
+  auto analysis = AnalyzeBody({&current.value()});
+  if (!analysis.ok()) return MakeError(ErrorCode::kInvalidArgument, "relayout standard: " + analysis.error().message);
+  auto canonical = ToCanonical(current.value(), analysis.value());
+  if (!canonical.ok()) return MakeError(ErrorCode::kInvalidArgument, "relayout standard: " + canonical.error().message);
+  const Motion& c = canonical->motion;
+  Layout out = FromMotion(c);
+  for (int j = 0; j < out.num_joints(); ++j) out.source[j] = L.source[canonical->layout.source_of[j]];
+  // A rest pose that stands: every joint's frame aligned with the world's at a typical
+  // frame of the clip (the one whose height is the median one), turned about +Y so that
+  // the body faces +Z there. The all-zero pose is then that frame's pose, facing +Z, and
+  // OFFSETs are its bones in world axes, as in cmu/-like files.
+  if (c.num_frames() > 0) {
+    std::vector<Eigen::Quaterniond> orient;
+    const std::vector<Eigen::Vector3d> pos = GlobalPositions(c, &orient);
+    const int nj = c.num_joints();
+    std::vector<std::pair<double, int>> height;
+    for (int f = 0; f < c.num_frames(); ++f) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (int j = 0; j < nj; ++j) {
+        lo = std::min(lo, pos[static_cast<size_t>(f) * nj + j].y());
+        hi = std::max(hi, pos[static_cast<size_t>(f) * nj + j].y());
+      }
+      height.emplace_back(hi - lo, f);
+    }
+    std::nth_element(height.begin(), height.begin() + height.size() / 2, height.end());
+    const int f0 = height[height.size() / 2].second;
+    const BodyFacts* body = c.skeleton().body();
+    Eigen::Vector3d forward = orient[static_cast<size_t>(f0) * nj] * (body ? body->forward_local : Eigen::Vector3d::UnitZ());
+    forward.y() = 0;
+    const double heading = forward.norm() > 1e-9 ? std::atan2(forward.x(), forward.z()) : 0.0;
+    const Eigen::Quaterniond face(Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitY()));
+    std::vector<Eigen::Quaterniond> C(nj);
+    for (int j = 0; j < nj; ++j) C[j] = (orient[static_cast<size_t>(f0) * nj + j].conjugate() * face).normalized();
+    ChangeJointFrames(out, C);
+  }
+  out.world_rotation = canonical->layout.to_y_up.toRotationMatrix() * L.world_rotation;
+  out.world_scale = L.world_scale;
+  L = std::move(out);
+  return true;
+}
+
+const char* kKnownKinds = "static-root, all-channels, bone-x, z-up, scale=F, orders=random, rename, standard";
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -352,6 +410,8 @@ Result<std::vector<RelayoutStep>> ParseRelayoutSpec(std::string_view spec) {
       step.kind = RelayoutKind::kOrdersRandom;
     } else if (item == "rename") {
       step.kind = RelayoutKind::kRename;
+    } else if (item == "standard") {
+      step.kind = RelayoutKind::kStandard;
     } else if (item.starts_with("scale=")) {
       const std::string_view number = item.substr(6);
       double v = 0;
@@ -383,6 +443,7 @@ std::string RelayoutStepName(const RelayoutStep& step) {
     case RelayoutKind::kScale: return "scale=" + FormatNumber(step.scale);
     case RelayoutKind::kOrdersRandom: return "orders=random";
     case RelayoutKind::kRename: return "rename";
+    case RelayoutKind::kStandard: return "standard";
   }
   return "?";
 }
@@ -419,6 +480,9 @@ Result<RelayoutResult> Relayout(const Motion& motion, std::span<const RelayoutSt
         break;
       case RelayoutKind::kOrdersRandom: OrdersRandom(L, rng); break;
       case RelayoutKind::kRename: Rename(L, rng); break;
+      case RelayoutKind::kStandard:
+        if (auto ok = Standard(L, motion); !ok.ok()) return ok.error();
+        break;
     }
   }
   RelayoutResult out;

@@ -35,6 +35,12 @@
 //                  shuffled (their axis order, and before or after the rotations).
 //   rename         every joint renamed to a meaningless name ("x" + a number, numbered in a
 //                  seeded random order).
+//   standard       the reverse, a cmu/-like layout: the motion's canonical form
+//                  (core/source_layout.h, from core::AnalyzeBody on this clip): Y up (the
+//                  world turned by the detected up axis), the travel joint as ROOT with 6
+//                  channels, static joints above it folded away, constant position
+//                  channels made OFFSETs (the bone), varying ones kept as translation.
+//                  Fails when the body analysis does (no joint moves).
 // Joints whose new layout cannot hold their motion with their current channels gain
 // channels: 1 or 2 rotation channels (or none) become 3 where the rotation changes
 // (bone-x, z-up on the root, orders=random for 2), and position channels on only some
@@ -53,7 +59,7 @@
 
 namespace mg::core {
 
-enum class RelayoutKind { kStaticRoot, kAllChannels, kBoneX, kZUp, kScale, kOrdersRandom, kRename };
+enum class RelayoutKind { kStaticRoot, kAllChannels, kBoneX, kZUp, kScale, kOrdersRandom, kRename, kStandard };
 
 struct RelayoutStep {
   RelayoutKind kind = RelayoutKind::kRename;

@@ -30,7 +30,7 @@ struct BuildReport {
   int window_frames = 0;              // k
   int num_joints = 0;
   double body_length = 0;             // standing height read from the frames (BodyFacts), file units
-  double units_per_metre = 0;         // estimated: body_length / 1.50 m (core::kNominalBodyLengthM)
+  double units_per_metre = 0;         // estimated from the legs (core/body_analysis.h), 0 = not estimated
   std::string up_axis;                // the clips' up axis: "+Y", "+Z", ... (detected or stated)
   // Transitions.
   std::string mode_used;              // "dense" / "candidates"

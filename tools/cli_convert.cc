@@ -101,7 +101,8 @@ void AddConvertCommand(CLI::App& app) {
                   "order, comma-separated: static-root (a constant ROOT above the root), all-channels (6 channels "
                   "per joint, OFFSET = first frame), bone-x (bones along local X, orientation baked into the "
                   "rotations), z-up (world turned so +Y becomes +Z), scale=F (lengths x F), orders=random (Euler "
-                  "orders and channel order per joint), rename (meaningless joint names). Applied after --trim "
+                  "orders and channel order per joint), rename (meaningless joint names), standard (the reverse: a cmu/-like layout, Y up, the travel joint as "
+                  "ROOT with 6 channels, static joints folded away, OFFSETs from the bones). Applied after --trim "
                   "and --fps; the written file is re-read and checked")
       ->type_name("KIND[,KIND...]");
   cmd->add_option("--seed", a->seed, "Seed of the random choices of bone-x, orders=random and rename")

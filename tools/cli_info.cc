@@ -84,6 +84,7 @@ json DescribeBvh(const std::string& path, core::UpAxis up) {
   out["root"] = ssk.joint(0).name;
   out["body_length"] = analysis.body.body_length;
   out["units_per_metre"] = analysis.body.units_per_metre;
+  out["units_per_metre_from"] = analysis.units_reason;
   out["up_axis"] = analysis.body.up_axis;
   out["up_axis_reason"] = analysis.up_reason;
   json statics = json::array();
@@ -156,8 +157,10 @@ void PrintBvhText(const json& d) {
   std::cout << Printf("  skeleton  %d joints (%d End Sites), %d channels, root %s, body length %.4g units\n",
                       d["joints"].get<int>(), d["end_sites"].get<int>(), d["channels"].get<int>(),
                       d["root"].get<std::string>().c_str(), d["body_length"].get<double>());
-  std::cout << Printf("  units     %.4g units per metre (from the standing height), up axis %s (%s)\n",
-                      d["units_per_metre"].get<double>(), d["up_axis"].get<std::string>().c_str(),
+  std::cout << Printf("  units     %.4g units per metre (from the %s), up axis %s (%s)\n",
+                      d["units_per_metre"].get<double>(),
+                      d["units_per_metre_from"] == "legs" ? "leg bones, 0.95 m" : "standing height, 1.50 m",
+                      d["up_axis"].get<std::string>().c_str(),
                       d["up_axis_reason"].get<std::string>().c_str());
   if (!d["static_joints"].empty()) {
     std::cout << "  static   ";

@@ -7,11 +7,13 @@
 #include <cmath>
 
 #include "core/body_analysis.h"
+#include "core/bvh_reader.h"
 #include "core/kinematics.h"
 #include "core/locomotion_generator.h"
 #include "core/rotation.h"
 #include "core/source_layout.h"
 #include "tests/core/layout_variants.h"
+#include "tests/test_data.h"
 
 namespace mg::core {
 namespace {
@@ -36,10 +38,10 @@ TEST(BodyAnalysisTest, GeneratedWalkFacts) {
   EXPECT_EQ(m.skeleton().joint(a->body.travel_joint).name, "Hips");
   EXPECT_EQ(a->canonical_root, 0);
   // 174 cm head top (the generated head End Site is the crown): the body length is the
-  // standing height; units per metre = body length / 1.50 m.
+  // standing height. Units per metre come from the legs (the file is in cm): within 5 %.
   EXPECT_NEAR(a->body.body_length, 174, 174 * 0.05);
-  EXPECT_NEAR(a->body.units_per_metre, a->body.body_length / kNominalBodyLengthM, 1e-9);
-  EXPECT_NEAR(a->body.units_per_metre, 100, 20);
+  EXPECT_EQ(a->units_reason, "legs");
+  EXPECT_NEAR(a->body.units_per_metre, 100, 5);
   ASSERT_TRUE(a->body.feet.has_value());
   EXPECT_EQ(m.skeleton().joint(a->body.feet->feet[0].leg_root).name, "LeftUpLeg");
   EXPECT_EQ(m.skeleton().joint(a->body.feet->feet[1].leg_root).name, "RightUpLeg");
@@ -171,6 +173,33 @@ TEST(BodyAnalysisTest, NothingMovingIsAnError) {
   auto a = AnalyzeBody({&m});
   ASSERT_FALSE(a.ok());
   EXPECT_NE(a.error().message.find("no joint moves"), std::string::npos) << a.error().message;
+}
+
+
+// Units per metre on real clips, each clip alone, against the units the data README
+// states: cmu/ and cmu_max/ in CMU units (1 unit = 0.0564 m, 17.73 units/m), cmu_daz/ in
+// cm. Within 10 % for every clip, crouched or not (the legs do not change with the pose);
+// clips of one skeleton give one figure.
+TEST(BodyAnalysisTest, UnitsPerMetreOnRealClipsWithinTenPercent) {
+  struct Set {
+    const char* sub;
+    double truth;
+    int stride;
+  } sets[] = {{"cmu", 1 / 0.0564, 5}, {"cmu_max", 1 / 0.0564, 1}, {"cmu_daz", 100, 2}};
+  int checked = 0;
+  for (const Set& set : sets) {
+    const auto files = test::BvhFiles(set.sub);
+    for (size_t i = 0; i < files.size(); i += static_cast<size_t>(set.stride)) {
+      auto m = ReadBvhFile(files[i]);
+      ASSERT_TRUE(m.ok()) << files[i] << ": " << m.error().message;
+      auto a = AnalyzeBody({&m.value()});
+      ASSERT_TRUE(a.ok()) << files[i] << ": " << a.error().message;
+      EXPECT_EQ(a->units_reason, "legs") << files[i];
+      EXPECT_NEAR(a->body.units_per_metre / set.truth, 1.0, 0.10) << files[i] << ": " << a->body.units_per_metre;
+      ++checked;
+    }
+  }
+  if (checked == 0) GTEST_SKIP() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "core/bvh_reader.h"
 #include "core/locomotion_generator.h"
+#include "tests/core/layout_variants.h"
 #include "test_data.h"
 
 namespace mg::core {
@@ -76,7 +77,7 @@ TEST(HygieneTest, FindsZeroFramesAndSplitsAtThem) {
   ASSERT_EQ(zero.size(), 1u);
   EXPECT_EQ(zero[0].first_frame, 50);
   EXPECT_EQ(zero[0].last_frame, 52);
-  EXPECT_EQ(zero[0].description, "frames 50-52: every channel is 0");
+  EXPECT_EQ(zero[0].description, "frames 50-52: Hips exactly at the world origin (frames written as zeros)");
   // Neither the jumps into and out of the zeros nor their repeats are reported again.
   EXPECT_EQ(r.findings.size(), 1u) << r.findings.back().description;
   const auto pieces = CleanClip(m, r, 10);
@@ -86,6 +87,24 @@ TEST(HygieneTest, FindsZeroFramesAndSplitsAtThem) {
   EXPECT_EQ(pieces[0].num_frames(), 50);
   EXPECT_EQ(pieces[1].num_frames(), m.num_frames() - 53);
   EXPECT_EQ(pieces[1].translation(0, 0), m.translation(53, 0));
+}
+
+TEST(HygieneTest, ZeroFramesAreFoundInAnyLayout) {
+  // The same frames re-expressed with bones along local X (joint orients baked into the
+  // rotations: no channel of the zero frames is 0 any more) and under a static root:
+  // the same findings, so the same pieces.
+  Motion m = CleanWalk();
+  for (int f : {50, 51, 52}) ZeroFrame(m, f);
+  const HygieneReport original = AnalyzeClip(m);
+  for (const Motion& variant : {test::BoneX(m), test::WithStaticRoot(m)}) {
+    const HygieneReport r = AnalyzeClip(variant);
+    ASSERT_EQ(r.findings.size(), original.findings.size());
+    for (size_t i = 0; i < r.findings.size(); ++i) {
+      EXPECT_EQ(r.findings[i].kind, original.findings[i].kind);
+      EXPECT_EQ(r.findings[i].first_frame, original.findings[i].first_frame);
+      EXPECT_EQ(r.findings[i].last_frame, original.findings[i].last_frame);
+    }
+  }
 }
 
 TEST(HygieneTest, FindsAFrozenRunAndKeepsItsFirstFrame) {
@@ -174,12 +193,12 @@ TEST_F(CmuHygieneTest, ZeroFramesOf07_12And09_10) {
   ASSERT_EQ(a.size(), 1u);
   EXPECT_EQ(a[0].first_frame, 1);
   EXPECT_EQ(a[0].last_frame, 1);
-  EXPECT_EQ(a[0].description, "frame 1: every channel is 0");
+  EXPECT_EQ(a[0].description, "frame 1: Hips exactly at the world origin (frames written as zeros)");
   const auto b = OfKind(Report("09_10"), HygieneKind::kZeroFrames);
   ASSERT_EQ(b.size(), 1u);
   EXPECT_EQ(b[0].first_frame, 1);
   EXPECT_EQ(b[0].last_frame, 4);
-  EXPECT_EQ(b[0].description, "frames 1-4: every channel is 0");
+  EXPECT_EQ(b[0].description, "frames 1-4: Hips exactly at the world origin (frames written as zeros)");
   // The teleports into and out of the zeros are not reported as jumps as well.
   EXPECT_TRUE(OfKind(Report("07_12"), HygieneKind::kJump).empty());
   EXPECT_TRUE(OfKind(Report("09_10"), HygieneKind::kJump).empty());

@@ -35,6 +35,8 @@ constexpr double kPi = 3.14159265358979323846;
 const std::vector<std::string> kSpecs = {
     "static-root", "all-channels", "bone-x", "z-up", "scale=2.54", "orders=random", "rename",
     "static-root,all-channels,bone-x,z-up,scale=2.54,orders=random,rename",
+    "standard",
+    "static-root,all-channels,bone-x,z-up,scale=2.54,orders=random,rename,standard",
 };
 
 std::vector<Channel> Ch(const std::string& spec) {  // "Xp Yr ..." (p = position, r = rotation)

@@ -269,6 +269,36 @@ Prepared SynthesizedWalk(const std::string& name) {
   return {out, "", "", "graph::Synthesize + WriteBvhFile (this mograph has no synth command)", nullptr};
 }
 
+// A walk synthesized on a graph of the built-in set after every clip was re-expressed
+// with `mograph convert --relayout spec`: the walk comes out in that layout (static
+// ROOT, 6 channels per joint, bones along local X, Z up, ... as the sources), and the
+// other tools must read it as our FK does. The circle is given in the variant's own
+// floor coordinates (for Z up: x, y).
+Prepared SynthesizedWalkInLayout(const std::string& name, const std::string& spec) {
+  const fs::path gen = OutDir() / (name + ".gen"), var = OutDir() / (name + ".var");
+  fs::create_directories(var);
+  Prepared p = MographCli("generate --out " + Quote(gen), {}, name + ".generate");
+  if (!p.error.empty()) return p;
+  for (const auto& e : fs::directory_iterator(gen)) {
+    if (e.path().extension() != ".bvh") continue;
+    p = MographCli("convert " + Quote(e.path()) + " " + Quote(var / e.path().filename()) + " --relayout " + Quote(spec),
+                   {}, name + ".convert." + e.path().stem().string());
+    if (!p.error.empty()) return p;
+  }
+  const fs::path out = OutDir() / (name + ".bvh"), graph = OutDir() / (name + ".graph"),
+                 path = OutDir() / (name + ".path.json");
+  json pts = json::array();
+  for (const Eigen::Vector2d& q : CirclePath()) pts.push_back({q.x(), q.y()});
+  std::ofstream(path) << pts.dump();
+  p = MographCli("build --bvh " + Quote(var) + " --out " + Quote(graph), out, name + ".build");
+  if (!p.error.empty()) return p;
+  p = MographCli("synth --graph " + Quote(graph) + " --path " + Quote(path) + " --out " + Quote(out) +
+                     " --deadline-ms 5000",
+                 out, name);
+  p.note = "mograph generate + convert --relayout " + spec + " + build + synth";
+  return p;
+}
+
 // Synthetic skeletons with the channel layouts real files use but the CMU sets do not:
 // a static ROOT with 6 channels and a child (Hips) that carries the travel and turns
 // 1.5 times around; 6 channels on non-root joints; position channels listed after or
@@ -408,6 +438,13 @@ const std::vector<Case>& Cases() {
        "mograph convert cmu_max/131_01.bvh --fps 60 (ZYX and ZXY mixed)"},
       {"synth_walk", [] { return SynthesizedWalk("synth_walk"); }, {"blender", "three"},
        "a walk synthesized on the built-in set along 1.25 turns of a 3 m circle"},
+      {"synth_walk_relayout_all",
+       [] {
+         return SynthesizedWalkInLayout("synth_walk_relayout_all",
+                                        "static-root,all-channels,bone-x,z-up,orders=random,rename");
+       },
+       {"blender", "three"},
+       "a walk synthesized on the built-in set re-expressed with every relayout kind (output in that layout)"},
       {"layout_6ch", [] { return SyntheticLayout("layout_6ch", false); }, {"blender", "three"},
        "synthetic: static ROOT, travelling Hips, 6 channels on non-root joints, 6 orders"},
       // Blender 3.4's importer cannot read joints with 1 or 2 rotation channels (KeyError
@@ -421,8 +458,10 @@ const std::vector<Case>& Cases() {
     const std::string every = "static-root,all-channels,bone-x,z-up,scale=2.54,orders=random,rename";
     for (const std::string& spec : {std::string("static-root"), std::string("all-channels"), std::string("bone-x"),
                                     std::string("z-up"), std::string("scale=2.54"), std::string("orders=random"),
-                                    std::string("rename"), every}) {
-      std::string name = "relayout_" + (spec == every ? std::string("all") : spec);
+                                    std::string("rename"), every, std::string("standard"), every + ",standard"}) {
+      std::string name = "relayout_" + (spec == every              ? std::string("all")
+                                          : spec == every + ",standard" ? std::string("all_then_standard")
+                                                                        : spec);
       for (char& c : name)
         if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
       out.push_back({name, [name, spec] { return RelayoutCase(name, spec, "keep"); }, {"blender", "three"},

@@ -78,8 +78,11 @@ TEST_F(HttpServerTest, MetricsCountRequestsByRouteAndStatus) {
   // possibly on another server thread: poll briefly.
   const std::string not_found_line =
       "mograph_http_requests_total{method=\"GET\",route=\"/v1/clips/{id}\",status=\"404\"}";
+  const std::string health_line = "mograph_http_requests_total{method=\"GET\",route=\"/healthz\",status=\"200\"}";
   auto r = c->Get("/metrics");
-  for (int i = 0; i < 100 && r && r->body.find(not_found_line) == std::string::npos; ++i) {
+  for (int i = 0; i < 300 && r &&
+                  (r->body.find(not_found_line) == std::string::npos || r->body.find(health_line) == std::string::npos);
+       ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     r = c->Get("/metrics");
   }
