@@ -337,37 +337,9 @@ Result<bool> Standard(Layout& L, const Motion& like) {
   if (!analysis.ok()) return MakeError(ErrorCode::kInvalidArgument, "relayout standard: " + analysis.error().message);
   auto canonical = ToCanonical(current.value(), analysis.value());
   if (!canonical.ok()) return MakeError(ErrorCode::kInvalidArgument, "relayout standard: " + canonical.error().message);
-  const Motion& c = canonical->motion;
-  Layout out = FromMotion(c);
+  Layout out = FromMotion(canonical->motion);
   for (int j = 0; j < out.num_joints(); ++j) out.source[j] = L.source[canonical->layout.source_of[j]];
-  // A rest pose that stands: every joint's frame aligned with the world's at a typical
-  // frame of the clip (the one whose height is the median one), turned about +Y so that
-  // the body faces +Z there. The all-zero pose is then that frame's pose, facing +Z, and
-  // OFFSETs are its bones in world axes, as in cmu/-like files.
-  if (c.num_frames() > 0) {
-    std::vector<Eigen::Quaterniond> orient;
-    const std::vector<Eigen::Vector3d> pos = GlobalPositions(c, &orient);
-    const int nj = c.num_joints();
-    std::vector<std::pair<double, int>> height;
-    for (int f = 0; f < c.num_frames(); ++f) {
-      double lo = INFINITY, hi = -INFINITY;
-      for (int j = 0; j < nj; ++j) {
-        lo = std::min(lo, pos[static_cast<size_t>(f) * nj + j].y());
-        hi = std::max(hi, pos[static_cast<size_t>(f) * nj + j].y());
-      }
-      height.emplace_back(hi - lo, f);
-    }
-    std::nth_element(height.begin(), height.begin() + height.size() / 2, height.end());
-    const int f0 = height[height.size() / 2].second;
-    const BodyFacts* body = c.skeleton().body();
-    Eigen::Vector3d forward = orient[static_cast<size_t>(f0) * nj] * (body ? body->forward_local : Eigen::Vector3d::UnitZ());
-    forward.y() = 0;
-    const double heading = forward.norm() > 1e-9 ? std::atan2(forward.x(), forward.z()) : 0.0;
-    const Eigen::Quaterniond face(Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitY()));
-    std::vector<Eigen::Quaterniond> C(nj);
-    for (int j = 0; j < nj; ++j) C[j] = (orient[static_cast<size_t>(f0) * nj + j].conjugate() * face).normalized();
-    ChangeJointFrames(out, C);
-  }
+
   out.world_rotation = canonical->layout.to_y_up.toRotationMatrix() * L.world_rotation;
   out.world_scale = L.world_scale;
   L = std::move(out);

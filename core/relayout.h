@@ -40,7 +40,10 @@
 //                  world turned by the detected up axis), the travel joint as ROOT with 6
 //                  channels, static joints above it folded away, constant position
 //                  channels made OFFSETs (the bone), varying ones kept as translation.
-//                  Fails when the body analysis does (no joint moves).
+//                  Each joint keeps its local frame, so the rest pose stands only when
+//                  the input's did (a per-clip frame change would make clips of one
+//                  actor disagree in joint twist). Fails when the body analysis does
+//                  (no joint moves).
 // Joints whose new layout cannot hold their motion with their current channels gain
 // channels: 1 or 2 rotation channels (or none) become 3 where the rotation changes
 // (bone-x, z-up on the root, orders=random for 2), and position channels on only some

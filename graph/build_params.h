@@ -47,8 +47,9 @@ struct BuildParams {
   bool trim_hygiene = true;
   // Clips whose skeleton has the same joints (names, parents) as the reference but other
   // offsets - another actor of the same rig, as CMU's subjects - are played on the
-  // reference skeleton: rotations kept, translations scaled by the ratio of leg lengths
-  // (rest-pose root height above the lowest point). Off = such clips are rejected.
+  // reference skeleton: bones aligned joint by joint (build_stages.cc JointAlignment),
+  // translations scaled by the ratio of leg lengths (bone paths from the root to the
+  // feet). Off = such clips are rejected.
   bool merge_subjects = true;
   // The clips' up axis: read from the frames (kAuto) or stated (+Y / +Z). Inside the
   // graph every clip is Y-up (core/source_layout.h); the output goes back to it.

@@ -33,7 +33,8 @@
 
 namespace mg::graph {
 
-inline constexpr uint32_t kBuildPartVersion = 1;
+// 2: minima distances in body lengths^2 (were file units^2).
+inline constexpr uint32_t kBuildPartVersion = 2;
 
 struct BuildPart {
   BuildParams params;

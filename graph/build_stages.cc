@@ -2,6 +2,8 @@
 
 #include "graph/canonical_clips.h"
 
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -173,21 +175,82 @@ Result<core::SkeletonPtr> MergedSkeleton(const core::SkeletonPtr& reference,
   return core::SkeletonPtr(std::make_shared<const core::Skeleton>(std::move(sk).value()));
 }
 
-// The same motion on `target` (same joints): rotations copied, every translation slot
-// of `target` filled with the source's local translation of that joint times `scale`.
+// Per joint j, the constant rotation D_j from `target`'s local frame of j to `source`'s
+// that makes j's bones point the same way: D_j t ~ s for each child bone (the child's
+// OFFSET, or its End Site) t of the target and s of the source, fitted over j's bones
+// (Kabsch on the unit directions, weighted by length) or, for a single bone or bones
+// in a line, the smallest rotation taking one onto the other. Identity where the bones
+// already point the same way (the same actor, or clips whose joint frames agree) and
+// where j has no bone. Layouts whose joint frames differ from clip to clip (joint
+// orients baked into the rotations, bones along local X) thus retarget the same as
+// layouts whose frames agree: the bones are matched, not the rotation values.
+std::vector<Eigen::Quaterniond> JointAlignment(const core::Skeleton& source, const core::Skeleton& target) {
+  const int nj = target.num_joints();
+  std::vector<Eigen::Quaterniond> d(nj, Eigen::Quaterniond::Identity());
+  const double tiny = 1e-9 * std::max(source.CharacteristicLength(), target.CharacteristicLength());
+  std::vector<std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>> bones(nj);  // (target, source)
+  for (int c = 1; c < nj; ++c)
+    if (target.translation_slot(c) < 0 && source.translation_slot(c) < 0)
+      bones[target.parent(c)].emplace_back(target.joint(c).offset, source.joint(c).offset);
+  for (int j = 0; j < nj; ++j)
+    if (target.joint(j).end_site && source.joint(j).end_site)
+      bones[j].emplace_back(*target.joint(j).end_site, *source.joint(j).end_site);
+  for (int j = 0; j < nj; ++j) {
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    bool differ = false;
+    std::pair<Eigen::Vector3d, Eigen::Vector3d> longest{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    for (const auto& [t, s] : bones[j]) {
+      if (t.norm() <= tiny || s.norm() <= tiny) continue;
+      const Eigen::Vector3d tu = t.normalized(), su = s.normalized();
+      differ = differ || (tu - su).norm() > 1e-9;
+      h += t.norm() * tu * su.transpose();
+      if (t.norm() > longest.first.norm()) longest = {t, s};
+    }
+    if (!differ) continue;
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Vector3d sv = svd.singularValues();
+    if (sv(1) > 1e-6 * sv(0)) {
+      Eigen::Matrix3d fix = Eigen::Matrix3d::Identity();
+      fix(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+      d[j] = Eigen::Quaterniond(Eigen::Matrix3d(svd.matrixV() * fix * svd.matrixU().transpose())).normalized();
+    } else {
+      d[j] = Eigen::Quaterniond::FromTwoVectors(longest.first, longest.second).normalized();
+    }
+  }
+  return d;
+}
+
+// The same motion on `target` (same joints): each joint's rotation re-expressed through
+// JointAlignment (so the target's bones point where the source's do; rotations copied
+// when the frames agree), every translation slot of `target` filled with the source's
+// local translation of that joint (in the target parent's frame) times `scale`.
 core::Motion Rebase(const core::Motion& m, const core::SkeletonPtr& target, double scale) {
   if (m.skeleton_ptr() == target && scale == 1) return m;
   core::Motion out(target, m.frame_time(), m.num_frames());
   out.set_name(m.name());
   const int num_joints = m.num_joints();
+  const std::vector<Eigen::Quaterniond> d = JointAlignment(m.skeleton(), *target);
+  auto parent_inv = [&](int j) {
+    const int p = target->parent(j);
+    return p < 0 ? Eigen::Quaterniond::Identity() : d[p].conjugate();
+  };
+  std::vector<uint8_t> aligned(num_joints, 0);  // D_j or D_parent is not the identity
+  for (int j = 0; j < num_joints; ++j) {
+    const int p = target->parent(j);
+    aligned[j] = d[j].coeffs() != Eigen::Quaterniond::Identity().coeffs() ||
+                 (p >= 0 && d[p].coeffs() != Eigen::Quaterniond::Identity().coeffs());
+  }
   const auto& target_slots = target->translated_joints();
   for (int f = 0; f < m.num_frames(); ++f) {
-    for (int j = 0; j < num_joints; ++j) out.rotation(f, j) = m.rotation(f, j);
+    // R'_j = D_parent^-1 R_j D_j: world frames O'_j = O_j D_j.
+    for (int j = 0; j < num_joints; ++j)
+      out.rotation(f, j) = aligned[j] ? (parent_inv(j) * m.rotation(f, j) * d[j]).normalized() : m.rotation(f, j);
     for (size_t s = 0; s < target_slots.size(); ++s) {
       // A joint without position channels in the source keeps the target's offset.
       const int joint = target_slots[s];
       const bool has = m.skeleton().translation_slot(joint) >= 0;
-      out.translation(f, static_cast<int>(s)) = has ? Eigen::Vector3d(scale * m.LocalTranslation(f, joint))
+      const Eigen::Vector3d t = scale * m.LocalTranslation(f, joint);
+      out.translation(f, static_cast<int>(s)) = has ? (aligned[joint] ? Eigen::Vector3d(parent_inv(joint) * t) : t)
                                                     : target->joint(joint).offset;
     }
   }
@@ -207,8 +270,9 @@ bool SameStructure(const core::Skeleton& a, const core::Skeleton& b) {
 // the longer leg to its lowest foot joint (and its toe End Site when that touches the
 // floor), whatever the pose. Feet from the skeleton's BodyFacts (read from the frames);
 // without them, the rest-pose height of the root above its lowest point.
-double LegLength(const core::Skeleton& s) {
-  if (const core::BodyFacts* body = s.body(); body && body->feet) {
+// `feet_of` gives the feet (same joint structure), default `s` itself.
+double LegLength(const core::Skeleton& s, const core::Skeleton* feet_of = nullptr) {
+  if (const core::BodyFacts* body = (feet_of ? feet_of : &s)->body(); body && body->feet) {
     double longest = 0;
     for (const core::Foot& foot : body->feet->feet) {
       double sum = 0;
@@ -262,6 +326,23 @@ struct SkeletonChoice {
   int reference = 0;                  // clip giving the reference skeleton
 };
 
+// One actor: the same structure and the same bone lengths (OFFSET lengths of joints
+// without position channels, End Site lengths) within 1e-6 body lengths. Lengths, not
+// OFFSET vectors: files that orient their joint frames differently (joint orients
+// baked into the rotations, or a rest pose taken from another frame) are still one
+// actor; JointAlignment then maps between their frames exactly.
+bool SameBoneLengths(const core::Skeleton& a, const core::Skeleton& b) {
+  if (!SameStructure(a, b)) return false;
+  const double tol = 1e-6 * std::max(a.CharacteristicLength(), b.CharacteristicLength());
+  for (int j = 0; j < a.num_joints(); ++j) {
+    const bool translated = a.translation_slot(j) >= 0 || b.translation_slot(j) >= 0;
+    if (!translated && std::abs(a.joint(j).offset.norm() - b.joint(j).offset.norm()) > tol) return false;
+    if (a.joint(j).end_site.has_value() != b.joint(j).end_site.has_value()) return false;
+    if (a.joint(j).end_site && std::abs(a.joint(j).end_site->norm() - b.joint(j).end_site->norm()) > tol) return false;
+  }
+  return true;
+}
+
 SkeletonChoice ChooseSkeleton(const std::vector<core::Motion>& clips) {
   const size_t n = clips.size();
   SkeletonChoice ch;
@@ -270,9 +351,7 @@ SkeletonChoice ChooseSkeleton(const std::vector<core::Motion>& clips) {
       GroupBy(clips, SameStructure, std::vector<uint8_t>(n, 1), &structure).first;
   ch.in_structure.resize(n);
   for (size_t c = 0; c < n; ++c) ch.in_structure[c] = structure[c] == best_structure;
-  const auto [best_subject, subject_rep] = GroupBy(
-      clips, [](const core::Skeleton& a, const core::Skeleton& b) { return a.SameTopology(b); }, ch.in_structure,
-      &ch.subject);
+  const auto [best_subject, subject_rep] = GroupBy(clips, SameBoneLengths, ch.in_structure, &ch.subject);
   ch.best_subject = best_subject;
   ch.reference = subject_rep;
   return ch;
@@ -317,7 +396,7 @@ void FillDatabase(ClipSet& in, const SkeletonChoice& ch, const BuildParams& para
     rep->notes.push_back("retargeted " + std::to_string(retargeted) + " clips of other actors (" +
                          std::to_string(other_subjects.size()) +
                          " other skeletons with the same joints) onto the skeleton of '" + ref_name +
-                         "': rotations kept, translations scaled by " + Fmt(scale_min, 3) + ".." + Fmt(scale_max, 3));
+                         "': bones aligned (graph/build_stages.cc JointAlignment), translations scaled by " + Fmt(scale_min, 3) + ".." + Fmt(scale_max, 3));
 }
 
 TransitionFinderParams::Mode FinderMode(BuildMode m) {
@@ -330,6 +409,13 @@ TransitionFinderParams::Mode FinderMode(BuildMode m) {
 }
 
 }  // namespace
+
+core::Motion RetargetOnto(const core::Motion& m, const core::SkeletonPtr& target) {
+  if (m.skeleton_ptr() == target) return m;
+  const double ref_leg = LegLength(*target), leg = LegLength(m.skeleton(), target.get());
+  const double scale = leg > 0 && ref_leg > 0 ? ref_leg / leg : 1.0;
+  return Rebase(m, target, scale);
+}
 
 const char* BuildStageName(BuildStage stage) {
   for (const BuildStageInfo& s : kBuildStages)

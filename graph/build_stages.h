@@ -64,6 +64,13 @@ inline constexpr std::array<BuildStageInfo, 8> kBuildStages = {{
     {BuildStage::kSave, "save", 0},
 }};
 
+// A clip of another actor with the same joints as `target` played on `target`, as the
+// Database stage retargets other actors' clips: each joint's rotation re-expressed so
+// that target's bones point where the clip's do, the root translation scaled by the
+// ratio of leg lengths (feet from target's body facts). Used for poses given as frames
+// of files (graph/pose_match.h). The same motion when it is already on `target`.
+core::Motion RetargetOnto(const core::Motion& m, const core::SkeletonPtr& target);
+
 const char* BuildStageName(BuildStage stage);
 
 // Progress and cancellation of one stage (see the contract above).
@@ -115,8 +122,8 @@ Result<ClipSet> ResampleStage(ClipSet pieces, const BuildParams& params, BuildRe
 // params.fps; sources may be empty (names taken from the clips). Clips are grouped by structure (joint names and parents); the structure
 // holding the most frames wins, the others are rejected by name. Inside it the subject
 // (exact offsets) with the most frames gives the reference skeleton; other subjects
-// are retargeted onto it (params.merge_subjects: rotations kept, translations scaled
-// by the ratio of leg lengths) or rejected. Channel layouts may differ (merged).
+// are retargeted onto it (params.merge_subjects: bones aligned joint by joint,
+// translations scaled by the ratio of leg lengths) or rejected. Channel layouts may differ (merged).
 // report: rejected_clips, notes, pieces, frames_in, fps, window_frames, num_joints,
 // body_length. Fails with kInvalidArgument when no clip is left.
 Result<std::shared_ptr<MotionDatabase>> DatabaseStage(ClipSet clips, const BuildParams& params,

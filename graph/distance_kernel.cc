@@ -37,10 +37,17 @@ Result<DistanceKernel> DistanceKernel::Create(const PoseCloud& cloud, int window
   kern.vq_ = RowMatrix::Zero(n + k - 1, np);
   std::vector<double> cx(n), cz(n), cy(n), u2(n), v2(n);
   const std::vector<double>& w = cloud.points.weight;
+  // Coordinates in body lengths from here on: the float products then see the same
+  // numbers whatever the file's unit, so a clip in cm and the same clip in inches give
+  // the same distances (and the same transitions), not merely close ones.
+  const double inv_length = cloud.characteristic_length > 0 ? 1.0 / cloud.characteristic_length : 1.0;
+  std::vector<double> frame(3 * static_cast<size_t>(np));
   for (int f = 0; f < n; ++f) {
     double sx = 0, sy = 0, sz = 0;
     for (int p = 0; p < np; ++p) {
-      const double* q = cloud.point(f, p);
+      const double* in = cloud.point(f, p);
+      double* q = frame.data() + 3 * p;
+      for (int c = 0; c < 3; ++c) q[c] = in[c] * inv_length;
       sx += w[p] * q[0];
       sy += w[p] * q[1];
       sz += w[p] * q[2];
@@ -50,7 +57,7 @@ Result<DistanceKernel> DistanceKernel::Create(const PoseCloud& cloud, int window
     cz[f] = sz;
     double su = 0, sv = 0;
     for (int p = 0; p < np; ++p) {
-      const double* q = cloud.point(f, p);
+      const double* q = frame.data() + 3 * p;
       const double ux = q[0] - sx, uz = q[2] - sz, v = q[1] - sy, sw = std::sqrt(w[p]);
       kern.hq_(f, p) = static_cast<float>(sw * ux);
       kern.hq_(f, np + p) = static_cast<float>(sw * uz);

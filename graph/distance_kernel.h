@@ -20,8 +20,8 @@
 // and the window-pair products sum_t d.d', d x d', e e' (GEMMs over window starts,
 // inner dims 2k, 2k, k). The window sums of S are sums along diagonals.
 //
-// Precision. Every float quantity is a coordinate relative to its own frame or
-// window (body-sized, never "metres from the origin"), so nothing cancels except
+// Precision. Every float quantity is a coordinate in body lengths relative to its own
+// frame or window (never "metres from the origin", never in the file's unit), so nothing cancels except
 // the final H_a + H_b - 2 sqrt(...), which is inherent. The per-frame and per-window
 // centring is done in double. Measured against ReferenceWindowDistance on real CMU
 // clips: see tests/graph/distance_kernel_test.cc (relative cost error ~1e-4 or
@@ -63,7 +63,8 @@ class DistanceKernel {
   // Window starting at global frame a lies inside one clip.
   bool valid(int a) const { return a >= 0 && a < n_ && valid_[a] != 0; }
 
-  // D(a, b) (file units^2) for a in [r0, r1), b in [c0, c1), written to
+  // D(a, b) (body lengths^2: coordinates are divided by the cloud's characteristic
+  // length before anything is rounded to float) for a in [r0, r1), b in [c0, c1), written to
   // out[(a - r0) * stride + (b - c0)]; +inf where either window is not valid().
   // 0 <= r0 <= r1 <= num_frames(), same for columns. Thread-safe for distinct
   // workspaces.

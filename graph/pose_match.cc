@@ -7,6 +7,7 @@
 
 #include "core/kinematics.h"
 #include "core/source_layout.h"
+#include "graph/build_stages.h"
 #include "graph/pose_cloud.h"
 #include "graph/window_distance.h"
 
@@ -48,6 +49,12 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
     auto c = core::ToCanonicalWithLayout(source_pose.Slice(source_frame, source_frame + 1), db.layout, db.skeleton);
     if (!c.ok()) return MakeError(ErrorCode::kInvalidArgument, "pose: " + c.error().message);
     canonical = std::move(c).value();
+    posep = &canonical;
+    pose_frame = 0;
+  }
+  // Another actor of the graph's rig: retargeted as the build retargets its clips.
+  if (posep->skeleton_ptr() != db.skeleton) {
+    canonical = RetargetOnto(posep->Slice(pose_frame, pose_frame + 1), db.skeleton);
     posep = &canonical;
     pose_frame = 0;
   }

@@ -29,7 +29,7 @@ struct Context {
   PoseCloud cloud;
   int n = 0, k = 1, exclude = 1;
   double length = 1;
-  float cap_d = kInf;  // collect minima with D below this (squared, file units)
+  float cap_d = kInf;  // collect minima with D below this (squared, body lengths: DistanceKernel)
 
   bool Trivial(int a, int b) const {
     return cloud.frame_clip[a] == cloud.frame_clip[b] && std::abs(a - b) < exclude;
@@ -527,7 +527,7 @@ Result<Context> MakeContext(const MotionDatabase& db, const TransitionFinderPara
   ctx.exclude = std::max(1, params.exclude_diagonal_frames < 0 ? params.window_frames : params.exclude_diagonal_frames);
   ctx.length = ctx.cloud.characteristic_length;
   const double cap_rel = params.threshold ? *params.threshold : kAutoThresholdMax;
-  ctx.cap_d = static_cast<float>(cap_rel * cap_rel * ctx.length * ctx.length);
+  ctx.cap_d = static_cast<float>(cap_rel * cap_rel);
   return ctx;
 }
 
@@ -575,7 +575,7 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   // Image: squared distances -> relative cost, then symmetric.
   if (result.image.width > 0) {
     const int side = result.image.width;
-    for (float& v : result.image.values) v = std::isfinite(v) ? static_cast<float>(std::sqrt(v) / ctx.length) : kInf;
+    for (float& v : result.image.values) v = std::isfinite(v) ? static_cast<float>(std::sqrt(v)) : kInf;
     for (int r = 0; r < side; ++r)
       for (int c = r + 1; c < side; ++c) {
         float& x = result.image.values[static_cast<size_t>(r) * side + c];
@@ -586,7 +586,7 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
 
   // Threshold.
   std::vector<float> costs(minima.size());
-  for (size_t i = 0; i < minima.size(); ++i) costs[i] = static_cast<float>(std::sqrt(minima[i].d) / ctx.length);
+  for (size_t i = 0; i < minima.size(); ++i) costs[i] = static_cast<float>(std::sqrt(minima[i].d));
   result.local_minima = static_cast<int>(minima.size());
   const bool refine = !params.threshold && params.refine_auto_threshold;
   if (params.threshold) {

@@ -144,7 +144,7 @@ struct TransitionFinderResult {
 // is below the collection cap (the fixed threshold, or kAutoThresholdMax when automatic).
 struct TransitionMinimum {
   int a = 0, b = 0;
-  float d = 0;  // D(a, b), file units^2 (float kernel)
+  float d = 0;  // D(a, b), body lengths^2 (float kernel, DistanceKernel)
 };
 
 // Dense mode: tiles of 128 rows (window starts a), tile t belonging to shard t mod
@@ -161,7 +161,7 @@ struct TransitionMinima {
   std::vector<TransitionMinimum> minima;  // sorted by (a, b)
   long long pairs_evaluated = 0;
   FeatureNormalisation feature_normalisation;  // candidate mode only
-  DistanceImage image;                 // squared distances (file units^2), min-pooled, upper triangle; may be empty
+  DistanceImage image;                 // costs (RMS distance / body length), min-pooled, upper triangle; may be empty
 };
 
 // Errors: as FindTransitions; kInvalidArgument for a shard outside 0 <= index < count,

@@ -165,8 +165,8 @@ TEST(BuildPartFile, RoundTripAndDamage) {
   flipped[bytes.size() - 5] ^= 1;
   expect_error(flipped, "checksum mismatch");
   std::string version = bytes;
-  version[8] = 2;
-  expect_error(version, "version 2, expected 1");
+  version[8] = 3;
+  expect_error(version, "version 3, expected 2");
   // Past the checksums: a minimum outside the frames, an unsorted list, a bad shard.
   std::string far = bytes;
   far[far.size() - 12 + 4] = static_cast<char>(200);  // last minimum's b = 200 > 100 frames

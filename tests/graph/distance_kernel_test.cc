@@ -43,7 +43,7 @@ class DistanceKernelTest : public ::testing::Test {
     delete cloud_;
     delete db_;
   }
-  static double Cost(float d) { return std::sqrt(static_cast<double>(d)) / cloud_->characteristic_length; }
+  static double Cost(float d) { return std::sqrt(static_cast<double>(d)); }  // D is in body lengths^2
   static MotionDatabase* db_;
   static PoseCloud* cloud_;
   static DistanceKernel* kernel_;

@@ -1,9 +1,10 @@
 // Path search stall recovery (path_search.h PathSearchOptions::stall_recovery) on
-// a real case: the shared cmu/ set built with default parameters, a 90-degree left
-// turn after 5 m. Without recovery the walk overshoots the corner, turns inside
-// the playground-climbing clip 01_06 and stays there (a 1.4 s loop of in-place
-// motion whose exits lie beyond the 3 s horizon) until the frame cap; with it the
-// search goes back before the stall and walks the second leg.
+// real cases: the shared cmu/ set built with default parameters, a sharp turn after
+// 5 m. Without recovery the walk overshoots the corner and settles in a loop of
+// in-place motion whose exits lie beyond the search horizon until the frame cap;
+// with it the search goes back before the stall and walks the second leg. The
+// cases depend on the graph: when a change to the build makes one stop stalling, the
+// test says so and a new case must be found (scan corners of 60-150 degrees).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -44,7 +45,9 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   const double bl = g.database().skeleton->CharacteristicLength();
   const double m = 17.73;  // CMU skeleton units per metre (data README)
   SynthesisRequest rq;
-  rq.path = {{0, 0}, {0, 5 * m}, {-5 * m, 5 * m}};
+  // 5 m, then a 120-degree turn to the left (heading -120 deg), 5 m.
+  const double turn = -120 * M_PI / 180;
+  rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(turn), 5 * m + 5 * m * std::cos(turn)}};
   rq.deadline_ms = 60000;  // far from binding: the expansion budget decides, the same walk on any machine
   SynthesisOptions so;
   so.render = false;
@@ -70,21 +73,20 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   EXPECT_LT(b.frames, 20 * 30);  // 10 m at a walk ~ 8 s; 20 s is generous
 }
 
-// A walk that keeps stalling: started in the brisk walk 07_12, a 120-degree
-// right turn after 5 m. Past the corner the walk settles in the walking
-// basketball dribbles (06_10 .. 06_12) and edges along the path facing away from
-// it: little deviation, since its reference point edges along too, and each
-// recovery's doubled horizon alone finds nothing better. The escalating time
-// weight of repeated recoveries makes the creep dearer than the way out.
-// DISABLED: since the body length is read from the frames (issue 10; ~1 % shorter on
-// cmu/, so every unit-free threshold moved), this start no longer creeps without the
-// escalation (flat: 8.7 s, progress 1.0): the case needs replacing by one that does.
-TEST_F(StallRecoveryTest, DISABLED_RepeatedStallsWeighTimeMore) {
+// A walk that keeps stalling: past the corner it edges along the path in in-place
+// motion, and each recovery's doubled horizon alone finds nothing better. The
+// escalating time weight of repeated recoveries makes the creep dearer than the way
+// out.
+// The case: 5 m, then a 135-degree turn to the right (heading +135 deg), 5 m, from the
+// default start. Without the escalation (every recovery with the same time weight)
+// the walk creeps for 19.2 s; with it, 7.6 s (measured when the case was chosen, with
+// the retargeting that aligns bones).
+TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
   const MotionGraph& g = **graph_;
   const double m = 17.73;  // CMU skeleton units per metre (data README)
   SynthesisRequest rq;
-  rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(2.094), 5 * m + 5 * m * std::cos(2.094)}};
-  rq.start = StartSpec{"07_12", 18};
+  const double turn = 135 * M_PI / 180;
+  rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(turn), 5 * m + 5 * m * std::cos(turn)}};
   rq.deadline_ms = 60000;
   SynthesisOptions so;
   so.render = false;
@@ -100,10 +102,11 @@ TEST_F(StallRecoveryTest, DISABLED_RepeatedStallsWeighTimeMore) {
   std::printf("[ info ] flat: %.1f s, progress %.3f, mean deviation %.3f bl; escalated: %.1f s, progress %.3f, "
               "mean deviation %.3f bl\n",
               a.duration_s, a.progress, a.path_error_mean_bh, b.duration_s, b.progress, b.path_error_mean_bh);
-  // Without the escalation the walk creeps (if not, the case no longer tests anything).
-  EXPECT_GT(a.duration_s, 30);
+  // Without the escalation the walk creeps, at least twice as long (if not, the case no
+  // longer tests anything).
+  EXPECT_GT(a.duration_s, 2 * b.duration_s);
   // With it, 10 m take a walking time and the path is covered.
-  EXPECT_LT(b.duration_s, 20);
+  EXPECT_LT(b.duration_s, 12);
   EXPECT_GE(b.progress, 0.98);
   EXPECT_LT(b.path_error_mean_bh, 0.15);
 }

@@ -161,7 +161,8 @@ TEST_F(SynthesisSetTest, RealClipsFollowTurn) {
 
 // A pose given as a frame of an original cmu/ file (07_01 at 120 fps, frame 240,
 // the actor's own bone lengths) is found in the cmu/ graph (30 fps, retargeted
-// onto 05_01's skeleton) as clip 07_01 frame 60, and a walk passes through it.
+// onto 05_01's skeleton, graph/build_stages.h RetargetOnto) as clip 07_01 frame 60,
+// and a walk passes through it.
 TEST_F(SynthesisSetTest, RealClipsPoseGivenAsAFrameOfAFile) {
   const Fixture* fx = Cmu();
   if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
@@ -171,7 +172,11 @@ TEST_F(SynthesisSetTest, RealClipsPoseGivenAsAFrameOfAFile) {
   ASSERT_TRUE(m.ok()) << m.error().message;
   EXPECT_EQ(fx->graph->database().sources[m->clip].name, "07_01");
   EXPECT_NEAR(m->frame, 60, 1);
-  EXPECT_LT(m->cost, 0.05);  // bone lengths differ (retargeting), the pose is the same
+  // The pose is retargeted as the build retargets 07_01 (bones aligned, translation
+  // scaled): the same frame up to the 30 fps resampling (0.0066 bl measured). Without
+  // retargeting the query, the other actor's bone lengths alone cost 0.022 bl and
+  // 07_05 frame 73 wins.
+  EXPECT_LT(m->cost, 0.01);
   SynthesisRequest r = Along(Straight(fx->bl));
   PoseConstraint pc;
   pc.pose = std::make_shared<const core::Motion>(std::move(file.value()));

@@ -128,8 +128,7 @@ TEST_F(TransitionFinderTest, DenseMinimaMatchABruteForceScanOfTheFullMatrix) {
   std::vector<float> m(static_cast<size_t>(n) * n);
   DistanceKernel::Workspace ws;
   kernel->ComputeBlock(0, n, 0, n, m.data(), n, &ws);
-  const double L = cloud->characteristic_length;
-  const float cap = static_cast<float>(0.05 * 0.05 * L * L);
+  const float cap = static_cast<float>(0.05 * 0.05);  // D in body lengths^2
   std::set<std::pair<int, int>> brute;
   auto clip = [&](int g) { return cloud->frame_clip[g]; };
   for (int a = 0; a < n; ++a)
