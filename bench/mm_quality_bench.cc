@@ -27,6 +27,7 @@
 #include "graph/graph_file.h"
 #include "graph/motion_quality.h"
 #include "graph/synthesis.h"
+#include "path_suite.h"
 
 namespace mg {
 namespace {
@@ -34,38 +35,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Eigen::Vector2d;
 
-// The arcs of bench/synth_quality_bench.cc: radius r from the last point at heading
-// h (atan2(dx, dz)), turning by `turn` (positive towards +X), a point every `step`.
-void AppendArc(std::vector<Vector2d>* pts, double r, double heading, double turn, double step) {
-  const Vector2d from = pts->back();
-  const double sign = turn > 0 ? 1.0 : -1.0;
-  const Vector2d centre = from + sign * r * Vector2d(std::cos(heading), -std::sin(heading));
-  const int n = std::max(2, static_cast<int>(std::ceil(std::abs(turn) * r / step)));
-  for (int i = 1; i <= n; ++i) {
-    const double h = heading + turn * i / n;
-    pts->push_back(centre - sign * r * Vector2d(std::cos(h), -std::sin(h)));
-  }
-}
-
-struct NamedPath {
-  std::string name;
-  std::vector<Vector2d> points;
-};
-
-std::vector<NamedPath> Paths(double upm) {
-  std::vector<NamedPath> out;
-  const double step = 0.1 * upm;
-  out.push_back({"straight 10 m", {{0, 0}, {0, 10 * upm}}});
-  out.push_back({"90-degree turn", {{0, 0}, {0, 5 * upm}, {5 * upm, 5 * upm}}});
-  std::vector<Vector2d> s{{0, 0}};
-  AppendArc(&s, 3 * upm, 0.0, std::numbers::pi / 2, step);
-  AppendArc(&s, 3 * upm, std::numbers::pi / 2, -std::numbers::pi / 2, step);
-  out.push_back({"S curve", s});
-  std::vector<Vector2d> c{{0, 0}};
-  AppendArc(&c, 3 * upm, 0.0, 2 * std::numbers::pi, step);
-  out.push_back({"circle r = 3 m", c});
-  return out;
-}
+using bench::NamedPath;
 
 int Run(int argc, char** argv) {
   std::string graph_file;
@@ -112,7 +82,7 @@ int Run(int argc, char** argv) {
               "progress | skate mean u/s | max accel u/s^2 | max floor step u |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   int failures = 0;
-  for (const NamedPath& p : Paths(upm)) {
+  for (const NamedPath& p : bench::NamedPaths(upm)) {
     for (int method = 0; method < 3; ++method) {
       graph::SynthesisRequest r;
       r.path = p.points;

@@ -46,7 +46,8 @@ struct BodyFacts {
   // moving joints and their End Sites. The "body length" (bl) every unit-free
   // threshold and figure is relative to.
   double body_length = 0;
-  // Estimated file units per metre: body_length / kNominalBodyLengthM.
+  // Estimated file units per metre (core/body_analysis.h says how): the leg bones over
+  // kNominalLegChainM when feet are found, else body_length / kNominalBodyLengthM.
   double units_per_metre = 0;
   // The source file's up axis as detected or stated: "+Y", "+Z", "-X", ...
   std::string up_axis = "+Y";

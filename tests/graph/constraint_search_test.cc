@@ -142,15 +142,15 @@ TEST_F(ConstraintTest, LocationWithKnownAnswer) {
 // A path and a location off it that pull apart: the first search weighs the
 // path more and misses the location; the retries with a higher location weight
 // meet it, and the walk still covers the path.
-// DISABLED: since the body length is read from the frames (issue 10; the generated set's
-// is 5 % shorter than its T-pose extent) the retries come 49 units from this location
-// (tolerance 41.7): the case needs a new location the retries can reach.
-TEST_F(ConstraintTest, DISABLED_LocationOffThePathIsMetByRetries) {
+// The location was re-chosen when the body length came to be read from the frames
+// (issue 10): at (0.4, 1.4) bl the first search misses it and the retries meet it 0.19 bl
+// away (tolerance 0.25 bl), progress 0.996.
+TEST_F(ConstraintTest, LocationOffThePathIsMetByRetries) {
   const double bl = G().database().skeleton->CharacteristicLength();
   SynthesisRequest r;
   r.path = {{0, 0}, {0, 20 * bl}};
   LocationConstraint lc;
-  lc.position = {0.6 * bl, 1.3 * bl};  // within 3 s of walking (about 1.4 bl)
+  lc.position = {0.4 * bl, 1.4 * bl};  // within 3 s of walking (about 1.4 bl)
   lc.time_s = 3.0;
   lc.tolerance = 0.25 * bl;
   r.locations.push_back(lc);
