@@ -619,28 +619,57 @@ TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDat
   return tp;
 }
 
-Result<TransitionFinderResult> TransitionsStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
-                                                const BuildParams& params, BuildReport* report,
-                                                const StageContext& ctx) {
-  BuildReport local;
-  BuildReport* rep = Sink(report, &local);
-  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
-  auto found = FindTransitions(*db, tp, ctx.progress ? [&](double f) { ctx.Progress(f); } : std::function<void(double)>(),
-                               ctx.cancel);
+namespace {
+
+// The report's transition fields; errors prefixed (cancellation excepted).
+Result<TransitionFinderResult> Reported(Result<TransitionFinderResult> found, BuildReport* report) {
   if (!found.ok()) {
     if (found.error().code == ErrorCode::kCancelled) return found.error();
     return MakeError(found.error().code, "build: transitions: " + found.error().message);
   }
+  if (!report) return found;
   const TransitionFinderResult& tr = found.value();
-  rep->mode_used = tr.mode_used;
-  rep->pairs_evaluated = tr.pairs_evaluated;
-  rep->threshold = tr.threshold_used;
-  rep->threshold_units = tr.threshold_used_units;
-  rep->threshold_mode = tr.threshold_mode;
-  rep->local_minima = tr.local_minima;
-  rep->dropped_by_contacts = tr.dropped_by_contacts;
-  rep->candidate_transitions = static_cast<int>(tr.candidates.size());
+  report->mode_used = tr.mode_used;
+  report->pairs_evaluated = tr.pairs_evaluated;
+  report->threshold = tr.threshold_used;
+  report->threshold_units = tr.threshold_used_units;
+  report->threshold_mode = tr.threshold_mode;
+  report->local_minima = tr.local_minima;
+  report->dropped_by_contacts = tr.dropped_by_contacts;
+  report->candidate_transitions = static_cast<int>(tr.candidates.size());
   return found;
+}
+
+std::function<void(double)> ProgressOf(const StageContext& ctx) {
+  if (!ctx.progress) return nullptr;
+  return [&ctx](double f) { ctx.Progress(f); };
+}
+
+}  // namespace
+
+Result<TransitionMinima> TransitionBlockStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
+                                              const BuildParams& params, const MinimaShard& shard,
+                                              const StageContext& ctx) {
+  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
+  auto block = FindTransitionMinima(*db, tp, shard, ProgressOf(ctx), ctx.cancel);
+  if (!block.ok() && block.error().code != ErrorCode::kCancelled)
+    return MakeError(block.error().code, "build: transitions: " + block.error().message);
+  return block;
+}
+
+Result<TransitionFinderResult> MergeTransitionsStage(const std::shared_ptr<const MotionDatabase>& db,
+                                                     ContactMask contacts, const BuildParams& params,
+                                                     std::vector<TransitionMinima> blocks, BuildReport* report,
+                                                     const StageContext& ctx) {
+  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
+  return Reported(SelectTransitions(*db, tp, std::move(blocks), ProgressOf(ctx)), report);
+}
+
+Result<TransitionFinderResult> TransitionsStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
+                                                const BuildParams& params, BuildReport* report,
+                                                const StageContext& ctx) {
+  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
+  return Reported(FindTransitions(*db, tp, ProgressOf(ctx), ctx.cancel), report);
 }
 
 Result<MotionGraphPtr> GraphStage(const std::shared_ptr<const MotionDatabase>& db, std::vector<Transition> candidates,

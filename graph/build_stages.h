@@ -143,7 +143,22 @@ Result<ContactMask> ContactsStage(const MotionDatabase& db, const BuildParams& p
 Result<TransitionFinderResult> TransitionsStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
                                                 const BuildParams& params, BuildReport* report = nullptr,
                                                 const StageContext& ctx = {});
-// The transition finder's parameters for a build (used by TransitionsStage).
+// Transitions in blocks (a sharded build, sharded_build.h): TransitionBlockStage finds
+// the local minima of shard I of N of the frame-pair space (FindTransitionMinima; the
+// shards are independent, so they may run on other machines); MergeTransitionsStage
+// selects the transitions from every shard's minima (SelectTransitions: threshold,
+// contact rule, reference costs) and sets the same report fields as TransitionsStage.
+// Together they give TransitionsStage's result whatever the shard count (stage
+// timings excepted). Only the dense mode splits (kInvalidArgument for a candidate-mode
+// shard count > 1). Errors are prefixed "build: transitions: " (cancellation excepted).
+Result<TransitionMinima> TransitionBlockStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
+                                              const BuildParams& params, const MinimaShard& shard,
+                                              const StageContext& ctx = {});
+Result<TransitionFinderResult> MergeTransitionsStage(const std::shared_ptr<const MotionDatabase>& db,
+                                                     ContactMask contacts, const BuildParams& params,
+                                                     std::vector<TransitionMinima> blocks,
+                                                     BuildReport* report = nullptr, const StageContext& ctx = {});
+// The transition finder's parameters for a build (used by the stages above).
 TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
                                            const BuildParams& params);
 

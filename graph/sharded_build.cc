@@ -104,18 +104,13 @@ Result<BuildPart> BuildShard(const std::vector<std::filesystem::path>& files_or_
   auto prepared = Prepare(std::move(loaded).value(), params, stages, &rep);
   if (!prepared.ok()) return prepared.error();
   part.database_fingerprint = DatabaseFingerprint(*prepared->db, prepared->contacts);
-  TransitionFinderParams tp = TransitionParamsFor(prepared->db, std::move(prepared->contacts), params);
-  tp.image_size = 0;  // parts do not carry the picture
+  BuildParams block_params = params;
+  block_params.image_size = 0;  // parts do not carry the picture (TransitionParamsFor copies it unchecked)
   const Clock::time_point t0 = Clock::now();
   auto minima = stages.Run(BuildStage::kTransitions, [&](const StageContext& ctx) {
-    return FindTransitionMinima(*prepared->db, tp, shard,
-                                ctx.progress ? [&](double f) { ctx.Progress(f); } : std::function<void(double)>(),
-                                ctx.cancel);
+    return TransitionBlockStage(prepared->db, std::move(prepared->contacts), block_params, shard, ctx);
   });
-  if (!minima.ok()) {
-    if (minima.error().code == ErrorCode::kCancelled) return minima.error();
-    return MakeError(minima.error().code, "build: " + minima.error().message);  // "transitions: ..."
-  }
+  if (!minima.ok()) return minima.error();
   part.seconds = Since(t0);
   part.minima = std::move(minima).value();
   return part;
@@ -148,24 +143,12 @@ Result<BuildOutput> MergeShards(std::vector<BuildPart> parts, const std::vector<
     return MakeError(ErrorCode::kInvalidArgument,
                      "build --merge: the database built here differs from the one the shards searched (same files "
                      "and params: another mograph version?)");
-  const TransitionFinderParams tp = TransitionParamsFor(prepared->db, std::move(prepared->contacts), params);
   std::vector<TransitionMinima> minima;
   for (BuildPart& p : parts) minima.push_back(std::move(p.minima));
   auto found = stages.Run(BuildStage::kTransitions, [&](const StageContext& ctx) {
-    return SelectTransitions(*prepared->db, tp, std::move(minima),
-                             ctx.progress ? [&](double f) { ctx.Progress(f); } : std::function<void(double)>());
+    return MergeTransitionsStage(prepared->db, std::move(prepared->contacts), params, std::move(minima), &rep, ctx);
   });
-  if (!found.ok()) return MakeError(found.error().code, "build: transitions: " + found.error().message);
-  // The fields TransitionsStage reports.
-  const TransitionFinderResult& tr = found.value();
-  rep.mode_used = tr.mode_used;
-  rep.pairs_evaluated = tr.pairs_evaluated;
-  rep.threshold = tr.threshold_used;
-  rep.threshold_units = tr.threshold_used_units;
-  rep.threshold_mode = tr.threshold_mode;
-  rep.local_minima = tr.local_minima;
-  rep.dropped_by_contacts = tr.dropped_by_contacts;
-  rep.candidate_transitions = static_cast<int>(tr.candidates.size());
+  if (!found.ok()) return found.error();
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "build: cancelled");
   auto graph = stages.Run(BuildStage::kGraph, [&](const StageContext&) {
     return GraphStage(prepared->db, std::move(found->candidates), params, &rep);

@@ -75,6 +75,57 @@ TEST(BuildStagesTest, StagesComposedByHandEqualBuildGraph) {
   EXPECT_EQ(quiet->candidates.size(), found->candidates.size());
 }
 
+TEST(BuildStagesTest, TransitionsInBlocksEqualTheWholeStage) {
+  BuildParams params;
+  params.mode = BuildMode::kDense;
+  auto db = DatabaseFromClips(ClipSet{core::GenerateLocomotionSet(), {}}, params);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  const std::shared_ptr<const MotionDatabase> database = db.value();
+  auto contacts = ContactsStage(*database, params);
+  ASSERT_TRUE(contacts.ok());
+  BuildReport whole_report;
+  auto whole = TransitionsStage(database, contacts.value(), params, &whole_report);
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  for (int shards : {1, 3, 7}) {
+    std::vector<TransitionMinima> blocks;
+    for (int s = shards - 1; s >= 0; --s) {  // any order
+      auto b = TransitionBlockStage(database, contacts.value(), params, MinimaShard{s, shards});
+      ASSERT_TRUE(b.ok()) << b.error().message;
+      blocks.push_back(std::move(b).value());
+    }
+    // Each block holds its own minima only; together they hold all of them.
+    size_t minima = 0;
+    for (const TransitionMinima& b : blocks) minima += b.minima.size();
+    EXPECT_EQ(static_cast<int>(minima), whole->local_minima);
+    BuildReport rep;
+    auto merged = MergeTransitionsStage(database, contacts.value(), params, blocks, &rep);
+    ASSERT_TRUE(merged.ok()) << merged.error().message;
+    ExpectSameReport(rep, whole_report);
+    ASSERT_EQ(merged->candidates.size(), whole->candidates.size()) << shards << " shards";
+    for (size_t i = 0; i < merged->candidates.size(); ++i) {
+      EXPECT_EQ(merged->candidates[i].from_frame, whole->candidates[i].from_frame);
+      EXPECT_EQ(merged->candidates[i].to_frame, whole->candidates[i].to_frame);
+      EXPECT_EQ(merged->candidates[i].cost, whole->candidates[i].cost);
+    }
+    EXPECT_EQ(merged->image.values, whole->image.values);
+    if (shards > 1) {
+      blocks.pop_back();  // shard 0
+      auto missing = MergeTransitionsStage(database, contacts.value(), params, blocks);
+      ASSERT_FALSE(missing.ok());
+      EXPECT_NE(missing.error().message.find("build: transitions: transitions: shard 0/" + std::to_string(shards) +
+                                             " missing"),
+                std::string::npos)
+          << missing.error().message;
+    }
+  }
+  auto outside = TransitionBlockStage(database, contacts.value(), params, MinimaShard{3, 3});
+  ASSERT_FALSE(outside.ok());
+  EXPECT_EQ(outside.error().code, ErrorCode::kInvalidArgument);
+  BuildParams knn = params;
+  knn.mode = BuildMode::kCandidates;
+  EXPECT_FALSE(TransitionBlockStage(database, contacts.value(), knn, MinimaShard{0, 2}).ok());
+}
+
 TEST(BuildStagesTest, ReportedStagesFollowTheStageList) {
   std::vector<std::string> seen;
   auto built = BuildGraph(core::GenerateLocomotionSet(), {}, BuildParams{}, [&](std::string_view s, double) {
