@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 
+#include "api/report_json.h"
+
 namespace mg::api {
 namespace {
 
@@ -79,10 +81,7 @@ constexpr const char* kDocument = R"json(
           "stage": {"type": "string"}, "error": {"type": "string"},
           "clips": {"type": "array", "items": {"type": "string"}}, "origin": {"type": "string"},
           "params": {"$ref": "#/components/schemas/BuildParams"},
-          "stats": {"type": "object", "description": "build report: clips_in, frames_in, frames_kept, nodes, edges, transitions, scc_share, threshold, threshold_units, body_length, units_per_metre, up_axis, stages, total_seconds, ...", "properties": {
-            "body_length": {"type": "number", "description": "body size, file units"},
-            "units_per_metre": {"type": "number", "description": "file units per metre, estimated from the frames: the leg bones from the travel joint to the ankle over 0.95 m, or without feet the standing height over 1.50 m (0 = not estimated)"},
-            "up_axis": {"type": "string", "description": "the clips' up axis as used by the build: +Y, +Z, ... (empty = not determined)", "example": "+Y"}}},
+          "stats": {"$ref": "#/components/schemas/BuildReport"},
           "created_at": {"type": "string"}, "finished_at": {"type": "string"}
         }
       },
@@ -231,7 +230,11 @@ constexpr const char* kDocument = R"json(
 }  // namespace
 
 const Json& OpenApiDocument() {
-  static const Json document = Json::parse(kDocument);
+  static const Json document = [] {
+    Json d = Json::parse(kDocument);
+    d["components"]["schemas"]["BuildReport"] = BuildReportSchema();
+    return d;
+  }();
   return document;
 }
 

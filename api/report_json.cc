@@ -1,6 +1,7 @@
 #include "api/report_json.h"
 
 #include <cstdio>
+#include <type_traits>
 
 namespace mg::api {
 namespace {
@@ -22,40 +23,47 @@ const char* kHeaderNames[] = {
 }  // namespace
 
 Json BuildReportToJson(const graph::BuildReport& r) {
-  Json j;
-  j["clips_in"] = r.clips_in;
-  j["source_frames_in"] = r.source_frames_in;
-  j["hygiene_clips_flagged"] = r.hygiene_clips_flagged;
-  j["hygiene_frames_dropped"] = r.hygiene_frames_dropped;
-  j["hygiene_findings"] = r.hygiene_findings;
-  j["rejected_clips"] = r.rejected_clips;
-  j["pieces"] = r.pieces;
-  j["frames_in"] = r.frames_in;
-  j["fps"] = r.fps;
-  j["window_frames"] = r.window_frames;
-  j["num_joints"] = r.num_joints;
-  j["body_length"] = r.body_length;
-  j["units_per_metre"] = r.units_per_metre;
-  j["up_axis"] = r.up_axis;
-  j["mode_used"] = r.mode_used;
-  j["pairs_evaluated"] = r.pairs_evaluated;
-  j["threshold"] = r.threshold;
-  j["threshold_units"] = r.threshold_units;
-  j["threshold_mode"] = r.threshold_mode;
-  j["candidate_transitions"] = r.candidate_transitions;
-  j["transitions"] = r.transitions;
-  j["nodes"] = r.nodes;
-  j["edges"] = r.edges;
-  j["frames_kept"] = r.frames_kept;
-  j["clips_kept"] = r.clips_kept;
-  j["scc_share"] = r.scc_share;
-  j["frames_discarded"] = r.frames_discarded;
-  j["clips_discarded"] = r.clips_discarded;
-  Json stages = Json::array();
-  for (const auto& s : r.stages) stages.push_back({{"stage", s.stage}, {"seconds", s.seconds}});
-  j["stages"] = std::move(stages);
-  j["total_seconds"] = r.total_seconds;
+  Json j = Json::object();
+  graph::VisitBuildReport(r, [&j](const char* name, const auto& value, const char*) {
+    using T = std::decay_t<decltype(value)>;
+    if constexpr (std::is_same_v<T, std::vector<graph::StageTime>>) {
+      Json stages = Json::array();
+      for (const auto& s : value) stages.push_back({{"stage", s.stage}, {"seconds", s.seconds}});
+      j[name] = std::move(stages);
+    } else {
+      j[name] = value;
+    }
+  });
   return j;
+}
+
+Json BuildReportSchema() {
+  Json properties = Json::object();
+  const graph::BuildReport defaults;
+  graph::VisitBuildReport(defaults, [&properties](const char* name, const auto& value,
+                                                              const char* description) {
+    using T = std::decay_t<decltype(value)>;
+    Json p;
+    if constexpr (std::is_same_v<T, std::vector<graph::StageTime>>) {
+      Json item = {{"type", "object"}};
+      item["properties"] = {{"stage", {{"type", "string"}}}, {"seconds", {{"type", "number"}}}};
+      p = {{"type", "array"}};
+      p["items"] = std::move(item);
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      p = {{"type", "array"}};
+      p["items"] = {{"type", "string"}};
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      p = {{"type", "string"}};
+    } else if constexpr (std::is_integral_v<T>) {
+      p = {{"type", "integer"}};
+    } else {
+      p = {{"type", "number"}};
+    }
+    p["description"] = description;
+    properties[name] = std::move(p);
+  });
+  return {{"type", "object"}, {"description", "what the build did (the graph file stores the same fields)"},
+          {"properties", std::move(properties)}};
 }
 
 Json SynthesisReportToJson(const graph::SynthesisReport& r) {

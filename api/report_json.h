@@ -15,7 +15,11 @@
 
 namespace mg::api {
 
+// One key per graph::VisitBuildReport field (the graph file's report records; stages
+// as [{"stage", "seconds"}]).
 Json BuildReportToJson(const graph::BuildReport& report);
+// Its OpenAPI schema (components/schemas/BuildReport), from the same field list.
+Json BuildReportSchema();
 Json SynthesisReportToJson(const graph::SynthesisReport& report);
 
 // Headline figures, in this order:

@@ -1,5 +1,9 @@
 // BuildReport: what a graph build did, for people (CLI table / JSON, `mograph info`)
 // and for the graph file (graph_file.h stores it next to the graph).
+//
+// The fields are listed once, in VisitBuildReport below: the graph file's report
+// section, the API's JSON (api/report_json.h) and its OpenAPI schema are written
+// from that list. A new field goes in the struct and in the list.
 #pragma once
 
 #include <string>
@@ -8,7 +12,7 @@
 namespace mg::graph {
 
 struct StageTime {
-  std::string stage;   // "hygiene", "resample", "database", "contacts", "transitions", "graph"
+  std::string stage;   // a name of kBuildStages (build_stages.h): "load", "hygiene", ... "graph"
   double seconds = 0;  // wall time
 };
 
@@ -53,5 +57,46 @@ struct BuildReport {
   std::vector<StageTime> stages;
   double total_seconds = 0;
 };
+
+// Calls v(name, field, description) for every field of `r` (a BuildReport, const or
+// not), in the order of the graph file's report section. name: the key in the file
+// and the JSON. Field types: int, long long, double, std::string,
+// std::vector<std::string> and std::vector<StageTime> (stages).
+template <class Report, class Visitor>
+void VisitBuildReport(Report& r, Visitor&& v) {
+  v("clips_in", r.clips_in, "clips handed to the build");
+  v("source_frames_in", r.source_frames_in, "their frames, at their own frame rates");
+  v("hygiene_clips_flagged", r.hygiene_clips_flagged, "clips with at least one hygiene finding");
+  v("hygiene_frames_dropped", r.hygiene_frames_dropped, "source frames removed by hygiene trimming");
+  v("hygiene_findings", r.hygiene_findings, "one line per finding: \"clip: kind: frames ...\"");
+  v("rejected_clips", r.rejected_clips, "\"name: reason\" per clip or piece not used");
+  v("notes", r.notes, "other warnings");
+  v("pieces", r.pieces, "clean pieces in the database");
+  v("frames_in", r.frames_in, "working-rate frames in the database");
+  v("fps", r.fps, "working frame rate (Hz)");
+  v("window_frames", r.window_frames, "window / blend length k (frames)");
+  v("num_joints", r.num_joints, "joints of the database skeleton");
+  v("body_length", r.body_length, "Skeleton::CharacteristicLength (file units)");
+  v("units_per_metre", r.units_per_metre, "file units per metre, estimated from the frames: the leg bones from the travel joint to the ankle over 0.95 m, or without feet the standing height over 1.50 m (0 = not estimated)");
+  v("up_axis", r.up_axis, "the clips' up axis as used by the build: +Y, +Z, ... (detected or stated; empty = not determined)");
+  v("mode_used", r.mode_used, "transition search: dense or candidates");
+  v("pairs_evaluated", r.pairs_evaluated, "distance-matrix entries computed");
+  v("threshold", r.threshold, "transition threshold, relative (RMS distance / body length)");
+  v("threshold_units", r.threshold_units, "the same threshold in file units");
+  v("threshold_mode", r.threshold_mode, "fixed, or auto: the rule and what it resolved to");
+  v("local_minima", r.local_minima, "local minima before the threshold and contact filter");
+  v("dropped_by_contacts", r.dropped_by_contacts, "minima dropped because the foot contacts differ");
+  v("candidate_transitions", r.candidate_transitions, "transitions below the threshold");
+  v("transitions", r.transitions, "transitions kept in the largest strongly connected component");
+  v("nodes", r.nodes, "graph nodes");
+  v("edges", r.edges, "graph edges (clip pieces and transitions)");
+  v("frames_kept", r.frames_kept, "frames on kept clip edges");
+  v("clips_kept", r.clips_kept, "database pieces with kept frames");
+  v("scc_share", r.scc_share, "frames_kept / frames_in");
+  v("frames_discarded", r.frames_discarded, "frames_in - frames_kept");
+  v("clips_discarded", r.clips_discarded, "pieces - clips_kept");
+  v("stages", r.stages, "wall time per build stage (seconds)");
+  v("total_seconds", r.total_seconds, "wall time of the whole build (seconds)");
+}
 
 }  // namespace mg::graph

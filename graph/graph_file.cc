@@ -324,48 +324,44 @@ Result<BuildParams> DecodeParams(Reader& r) {
   return p;
 }
 
+// The report section: one record per VisitBuildReport field (stages as two lists,
+// stage_names and stage_seconds).
+struct ReportEncoder {
+  KvWriter* kv;
+  void operator()(const char* k, int v, const char*) const { kv->I64(k, v); }
+  void operator()(const char* k, long long v, const char*) const { kv->I64(k, v); }
+  void operator()(const char* k, double v, const char*) const { kv->F64(k, v); }
+  void operator()(const char* k, const std::string& v, const char*) const { kv->Str(k, v); }
+  void operator()(const char* k, const std::vector<std::string>& v, const char*) const { kv->StrList(k, v); }
+  void operator()(const char*, const std::vector<StageTime>& stages, const char*) const {
+    std::vector<std::string> names;
+    std::vector<double> secs;
+    for (const auto& s : stages) {
+      names.push_back(s.stage);
+      secs.push_back(s.seconds);
+    }
+    kv->StrList("stage_names", names);
+    kv->F64List("stage_seconds", secs);
+  }
+};
+
+struct ReportDecoder {
+  KvMap* kv;
+  std::vector<std::string>* stage_names;
+  std::vector<double>* stage_seconds;
+  template <class T>
+  void operator()(const char* k, T& v, const char*) const {
+    kv->Get(k, &v);
+  }
+  void operator()(const char*, std::vector<StageTime>&, const char*) const {
+    kv->Get("stage_names", stage_names);
+    kv->Get("stage_seconds", stage_seconds);
+  }
+};
+
 Writer EncodeReport(const BuildReport& r) {
   KvWriter kv;
-  kv.I64("clips_in", r.clips_in);
-  kv.I64("source_frames_in", r.source_frames_in);
-  kv.I64("hygiene_clips_flagged", r.hygiene_clips_flagged);
-  kv.I64("hygiene_frames_dropped", r.hygiene_frames_dropped);
-  kv.StrList("hygiene_findings", r.hygiene_findings);
-  kv.StrList("rejected_clips", r.rejected_clips);
-  kv.StrList("notes", r.notes);
-  kv.I64("pieces", r.pieces);
-  kv.I64("frames_in", r.frames_in);
-  kv.F64("fps", r.fps);
-  kv.I64("window_frames", r.window_frames);
-  kv.I64("num_joints", r.num_joints);
-  kv.F64("body_length", r.body_length);
-  kv.F64("units_per_metre", r.units_per_metre);
-  kv.Str("up_axis", r.up_axis);
-  kv.Str("mode_used", r.mode_used);
-  kv.I64("pairs_evaluated", r.pairs_evaluated);
-  kv.F64("threshold", r.threshold);
-  kv.F64("threshold_units", r.threshold_units);
-  kv.Str("threshold_mode", r.threshold_mode);
-  kv.I64("local_minima", r.local_minima);
-  kv.I64("dropped_by_contacts", r.dropped_by_contacts);
-  kv.I64("candidate_transitions", r.candidate_transitions);
-  kv.I64("transitions", r.transitions);
-  kv.I64("nodes", r.nodes);
-  kv.I64("edges", r.edges);
-  kv.I64("frames_kept", r.frames_kept);
-  kv.I64("clips_kept", r.clips_kept);
-  kv.F64("scc_share", r.scc_share);
-  kv.I64("frames_discarded", r.frames_discarded);
-  kv.I64("clips_discarded", r.clips_discarded);
-  std::vector<std::string> names;
-  std::vector<double> secs;
-  for (const auto& s : r.stages) {
-    names.push_back(s.stage);
-    secs.push_back(s.seconds);
-  }
-  kv.StrList("stage_names", names);
-  kv.F64List("stage_seconds", secs);
-  kv.F64("total_seconds", r.total_seconds);
+  VisitBuildReport(r, ReportEncoder{&kv});
   return kv.Finish();
 }
 
@@ -373,42 +369,9 @@ Result<BuildReport> DecodeReport(Reader& rd) {
   auto kv = KvMap::Parse(rd);
   if (!kv) return MakeError(ErrorCode::kCorrupt, rd.error());
   BuildReport r;
-  kv->Get("clips_in", &r.clips_in);
-  kv->Get("source_frames_in", &r.source_frames_in);
-  kv->Get("hygiene_clips_flagged", &r.hygiene_clips_flagged);
-  kv->Get("hygiene_frames_dropped", &r.hygiene_frames_dropped);
-  kv->Get("hygiene_findings", &r.hygiene_findings);
-  kv->Get("rejected_clips", &r.rejected_clips);
-  kv->Get("notes", &r.notes);
-  kv->Get("pieces", &r.pieces);
-  kv->Get("frames_in", &r.frames_in);
-  kv->Get("fps", &r.fps);
-  kv->Get("window_frames", &r.window_frames);
-  kv->Get("num_joints", &r.num_joints);
-  kv->Get("body_length", &r.body_length);
-  kv->Get("units_per_metre", &r.units_per_metre);
-  kv->Get("up_axis", &r.up_axis);
-  kv->Get("mode_used", &r.mode_used);
-  kv->Get("pairs_evaluated", &r.pairs_evaluated);
-  kv->Get("threshold", &r.threshold);
-  kv->Get("threshold_units", &r.threshold_units);
-  kv->Get("threshold_mode", &r.threshold_mode);
-  kv->Get("local_minima", &r.local_minima);
-  kv->Get("dropped_by_contacts", &r.dropped_by_contacts);
-  kv->Get("candidate_transitions", &r.candidate_transitions);
-  kv->Get("transitions", &r.transitions);
-  kv->Get("nodes", &r.nodes);
-  kv->Get("edges", &r.edges);
-  kv->Get("frames_kept", &r.frames_kept);
-  kv->Get("clips_kept", &r.clips_kept);
-  kv->Get("scc_share", &r.scc_share);
-  kv->Get("frames_discarded", &r.frames_discarded);
-  kv->Get("clips_discarded", &r.clips_discarded);
   std::vector<std::string> names;
   std::vector<double> secs;
-  kv->Get("stage_names", &names);
-  kv->Get("stage_seconds", &secs);
-  kv->Get("total_seconds", &r.total_seconds);
+  VisitBuildReport(r, ReportDecoder{&*kv, &names, &secs});
   if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
   if (names.size() != secs.size())
     return MakeError(ErrorCode::kCorrupt, "stage_names: " + std::to_string(names.size()) +
