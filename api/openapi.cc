@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cctype>
 
+#include "api/build_params_json.h"
 #include "api/report_json.h"
+#include "api/synthesize_request_json.h"
 
 namespace mg::api {
 namespace {
@@ -46,23 +48,6 @@ constexpr const char* kDocument = R"json(
           "checksum": {"type": "string", "description": "FNV-1a 64 of the BVH bytes, hex"}, "bytes": {"type": "integer"}, "created_at": {"type": "string"}
         }
       },
-      "BuildParams": {
-        "type": "object",
-        "additionalProperties": false,
-        "properties": {
-          "fps": {"type": "number", "default": 30, "description": "working frame rate, 1..240"},
-          "window_s": {"type": "number", "default": 0.3333333333333333, "description": "window / blend length, seconds"},
-          "threshold": {"oneOf": [{"type": "number"}, {"type": "string", "enum": ["auto"]}], "nullable": true, "default": "auto", "description": "unit-free: RMS aligned point distance / body length; auto or null picks it from the data"},
-          "contacts": {"type": "boolean", "default": true, "description": "require equal foot contacts at both ends of a transition"},
-          "mode": {"type": "string", "enum": ["auto", "dense", "candidates"], "default": "auto"},
-          "dense_limit_frames": {"type": "integer", "default": 40000},
-          "knn": {"type": "integer", "default": 128},
-          "min_clip_frames": {"type": "integer", "default": 0},
-          "trim_hygiene": {"type": "boolean", "default": true},
-          "image_size": {"type": "integer", "default": 1024},
-          "up_axis": {"type": "string", "enum": ["auto", "y", "z"], "default": "auto", "description": "which axis of the clips' world is up: auto reads it from the animated frames; y or z states it (mograph build / serve --up)"}
-        }
-      },
       "GraphCreate": {
         "type": "object",
         "additionalProperties": false,
@@ -94,37 +79,20 @@ constexpr const char* kDocument = R"json(
           "start": {"type": "object", "additionalProperties": false, "required": ["clip"], "properties": {"clip": {"type": "string"}, "frame": {"type": "integer", "default": -1}}},
           "start_position": {"$ref": "#/components/schemas/Point"},
           "start_heading_rad": {"type": "number"},
-          "seed": {"type": "integer", "minimum": 0, "default": 0},
+          "seed": {"minimum": 0},
           "constraints": {"type": "object", "additionalProperties": false, "properties": {
             "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["time_s"], "description": "pass through clip + frame, or through the graph frame nearest the pose in bvh (frame: which of its frames, default 0)", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "bvh": {"type": "string", "description": "BVH text on the graph skeleton's joints"}, "time_s": {"type": "number"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
             "locations": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["position", "time_s"], "properties": {"position": {"$ref": "#/components/schemas/Point"}, "time_s": {"type": "number"}, "tolerance": {"type": "number", "default": -1}, "facing_rad": {"type": "number"}, "facing_tolerance_rad": {"type": "number", "default": 0.5}}}},
             "duration_s": {"type": "number"}}},
-          "fps": {"type": "number", "default": 0, "description": "output frame rate; 0 = the graph's"},
-          "deadline_ms": {"type": "integer", "default": 2000, "description": "search deadline, capped by --deadline-cap-ms"},
-          "max_expansions": {"type": "integer", "default": 2000000},
-          "horizon_s": {"type": "number", "default": 3},
-          "commit_s": {"type": "number", "default": 1},
-          "foot_cleanup": {"type": "boolean", "default": true},
-          "path_fitting": {"type": "boolean", "default": true, "description": "after the search, bend the walk toward the path with smooth displacement maps (speed change and extra turning limited); false keeps the searched walk"},
+          "fps": {},
+          "deadline_ms": {"minimum": 1},
+          "max_expansions": {"minimum": 1},
+          "horizon_s": {},
+          "commit_s": {},
+          "foot_cleanup": {},
+          "path_fitting": {},
           "format": {"type": "string", "enum": ["bvh", "json"], "default": "bvh"},
-          "precision": {"type": "integer", "minimum": 1, "maximum": 17, "default": 6}
-        }
-      },
-      "SynthesisReport": {
-        "type": "object",
-        "properties": {
-          "segments": {"type": "array", "items": {"type": "object", "properties": {"clip": {"type": "string"}, "begin": {"type": "integer"}, "end": {"type": "integer"}, "transition": {"type": "boolean"}}}},
-          "transitions_used": {"type": "integer"}, "frames": {"type": "integer"}, "duration_s": {"type": "number"}, "fps": {"type": "number"},
-          "path_error_mean": {"type": "number"}, "path_error_max": {"type": "number"}, "final_distance": {"type": "number"},
-          "path_error_mean_bh": {"type": "number"}, "path_error_max_bh": {"type": "number"}, "progress": {"type": "number"},
-          "arc_error_mean": {"type": "number", "description": "Kovar's arc-length error: mean distance to the path point at the walk's own travelled distance, file units"},
-          "arc_error_max": {"type": "number"}, "arc_error_sum_sq": {"type": "number", "description": "sum over frames of the squared arc-length error (the search objective's path term), file units squared"},
-          "arc_error_mean_bh": {"type": "number"}, "arc_error_max_bh": {"type": "number"},
-          "search": {"type": "object", "properties": {"expanded": {"type": "integer"}, "seconds": {"type": "number"}, "deadline_hit": {"type": "boolean"}, "budget_hit": {"type": "boolean"}, "rounds": {"type": "integer"}}},
-          "fitting": {"type": "object", "description": "what path fitting changed", "properties": {"applied": {"type": "boolean"}, "max_offset": {"type": "number", "description": "largest position offset, file units"}, "max_offset_bh": {"type": "number"}, "max_heading_deg": {"type": "number"}, "max_speed_change": {"type": "number", "description": "largest relative change of a frame's floor step"}, "max_extra_turn_deg_s": {"type": "number"}, "mean_error_before_bh": {"type": "number"}, "mean_error_after_bh": {"type": "number"}}},
-          "constraints": {"type": "array", "items": {"type": "object", "properties": {"kind": {"type": "string"}, "index": {"type": "integer"}, "error": {"type": "number"}, "satisfied": {"type": "boolean"}, "detail": {"type": "string"}}}},
-          "warnings": {"type": "array", "items": {"type": "string"}},
-          "deadline_ms": {"type": "integer", "description": "the deadline used (after the server cap)"}
+          "precision": {"minimum": 1, "maximum": 17}
         }
       }
     },
@@ -232,7 +200,16 @@ constexpr const char* kDocument = R"json(
 const Json& OpenApiDocument() {
   static const Json document = [] {
     Json d = Json::parse(kDocument);
+    // Written from the field lists (graph/build_params.h, build_report.h,
+    // synthesis_report_fields.h), so they are the JSON's keys.
+    d["components"]["schemas"]["BuildParams"] = BuildParamsSchema();
     d["components"]["schemas"]["BuildReport"] = BuildReportSchema();
+    d["components"]["schemas"]["SynthesisReport"] = SynthesisReportSchema();
+    // The request's scalar knobs: type, default and description from
+    // VisitSynthesizeScalars (ranges stay above).
+    const Json scalars = SynthesizeScalarSchemas();
+    Json& request = d["components"]["schemas"]["SynthesizeRequest"]["properties"];
+    for (auto it = scalars.begin(); it != scalars.end(); ++it) request[it.key()].update(it.value());
     return d;
   }();
   return document;

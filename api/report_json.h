@@ -16,11 +16,18 @@
 namespace mg::api {
 
 // One key per graph::VisitBuildReport field (the graph file's report records; stages
-// as [{"stage", "seconds"}]).
+// as [{"stage", "seconds"}]). `mograph build --json` / `info --json` print the same.
 Json BuildReportToJson(const graph::BuildReport& report);
 // Its OpenAPI schema (components/schemas/BuildReport), from the same field list.
 Json BuildReportSchema();
+// One key per field of graph/synthesis_report_fields.h's lists (nested for segments,
+// search and constraints).
 Json SynthesisReportToJson(const graph::SynthesisReport& report);
+// The report as the API returns it (format "json") and `mograph synth --report` writes
+// it: SynthesisReportToJson plus "deadline_ms", the deadline used.
+Json SynthesisResponseReport(const graph::SynthesisReport& report, int deadline_ms);
+// Its OpenAPI schema (components/schemas/SynthesisReport), from the same lists.
+Json SynthesisReportSchema();
 
 // Headline figures, in this order:
 //   X-Mograph-Frames, X-Mograph-Duration-S, X-Mograph-Fps, X-Mograph-Progress,

@@ -4,7 +4,9 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <type_traits>
 
+#include "api/fields_json.h"
 #include "api/names.h"
 #include "core/bvh_reader.h"
 
@@ -152,6 +154,18 @@ Status ReadMatching(const Json& value, graph::MotionMatchingOptions* out) {
 }
 
 }  // namespace
+
+Json SynthesizeScalarSchemas() {
+  Json out = Json::object();
+  const SynthesizeCall defaults;
+  VisitSynthesizeScalars(defaults, [&out](const char* name, const auto& value, const char* description) {
+    Json p = FieldsSchema<std::decay_t<decltype(value)>>();
+    p["default"] = value;
+    p["description"] = description;
+    out[name] = std::move(p);
+  });
+  return out;
+}
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits) {
   auto json = ParseJson(body, "body", limits.json);

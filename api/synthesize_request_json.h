@@ -49,6 +49,28 @@ struct SynthesizeCall {
   bool deadline_capped = false;            // deadline_ms asked for more than the cap (or was absent and the default exceeded it)
 };
 
+// The request's scalar knobs, listed once: v(name, member, description) for each
+// top-level field that sets one member of a SynthesizeCall (seed, fps, deadline_ms,
+// max_expansions, horizon_s, commit_s, foot_cleanup, path_fitting, precision). The
+// OpenAPI schema SynthesizeRequest takes their types, defaults (SynthesisRequest's own
+// member initialisers) and descriptions from here (SynthesizeScalarSchemas).
+template <class Call, class V>
+void VisitSynthesizeScalars(Call& c, V&& v) {
+  v("seed", c.request.seed, "breaks exact ties in the search reproducibly");
+  v("fps", c.request.fps, "output frame rate (Hz), 1..240; 0 = the graph's");
+  v("deadline_ms", c.request.deadline_ms, "search deadline, wall clock (ms); capped by --deadline-cap-ms");
+  v("max_expansions", c.request.max_expansions, "search node-expansion budget; capped by the server");
+  v("horizon_s", c.request.horizon_s, "optimisation horizon: how deep each search round looks (seconds), (0, 30]");
+  v("commit_s", c.request.commit_s, "how much of each round's best walk is kept before the next (seconds), (0, horizon_s]");
+  v("foot_cleanup", c.request.foot_cleanup, "foot-skate cleanup in the renderer");
+  v("path_fitting", c.request.path_fitting,
+    "after the search, bend the walk toward the path with smooth displacement maps (speed change and extra turning "
+    "limited); false keeps the searched walk");
+  v("precision", c.precision, "BVH significant digits, 1..17");
+}
+// {name: {"type", "default", "description"}} for every VisitSynthesizeScalars field.
+Json SynthesizeScalarSchemas();
+
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits = {});
 // Same, from an already parsed document.
 Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const SynthesizeLimits& limits = {});

@@ -19,8 +19,16 @@ enum class BuildMode : unsigned char {
   kCandidates,  // k-nearest-neighbour candidates, exact distance on those only
 };
 
+// Every BuildMode, in declaration order.
+inline constexpr BuildMode kBuildModes[] = {BuildMode::kAuto, BuildMode::kDense, BuildMode::kCandidates};
+
 const char* BuildModeName(BuildMode mode);                     // "auto", "dense", "candidates"
 std::optional<BuildMode> ParseBuildMode(std::string_view name);  // inverse; nullopt when unknown
+
+// Defaults the transition finder shares (TransitionFinderParams starts from them).
+inline constexpr int kDefaultDenseLimitFrames = 40000;
+inline constexpr int kDefaultKnn = 128;
+inline constexpr int kDefaultImageSize = 1024;
 
 struct BuildParams {
   // Working frame rate: every clip is resampled to it before distances are taken (Hz).
@@ -36,9 +44,9 @@ struct BuildParams {
   bool contacts = true;
   BuildMode mode = BuildMode::kAuto;
   // kAuto switches from dense to candidates above this many working-rate frames.
-  int dense_limit_frames = 40000;
+  int dense_limit_frames = kDefaultDenseLimitFrames;
   // kCandidates: neighbours per frame.
-  int knn = 128;
+  int knn = kDefaultKnn;
   // Clean pieces shorter than this (working-rate frames) are dropped. 0 = automatic:
   // 2 * window_frames + 1 (a piece must hold a leaving and an arriving window).
   int min_clip_frames = 0;
@@ -55,11 +63,38 @@ struct BuildParams {
   // graph every clip is Y-up (core/source_layout.h); the output goes back to it.
   core::UpAxis up_axis = core::UpAxis::kAuto;
   // Longest side of the distance picture (pixels); the matrix is min-pooled to fit.
-  int image_size = 1024;
+  int image_size = kDefaultImageSize;
 
   int window_frames() const;      // round(window_s * fps), >= 1
   int min_clip_frames_used() const;  // min_clip_frames, or its automatic value
 };
+
+// Calls v(name, field, description) for every field of `p` (a BuildParams, const or
+// not), in the order of the graph file's params section. name: the key in the file,
+// the API's JSON ("params"), the CLI's `build --json` / `info --json` and the OpenAPI
+// schema BuildParams, which are all written from this list. Field types: double, int,
+// bool, std::optional<double> (threshold: absent / "auto" = automatic), BuildMode and
+// core::UpAxis (by name).
+template <class Params, class Visitor>
+void VisitBuildParams(Params& p, Visitor&& v) {
+  v("fps", p.fps, "working frame rate (Hz), 1..240: every clip is resampled to it");
+  v("window_s", p.window_s, "window / blend length (seconds), (0, 5]; window_frames = round(window_s * fps)");
+  v("threshold", p.threshold,
+    "transition threshold, unit-free: RMS aligned point distance / body length, (0, 10]; auto (or null) = "
+    "picked from the data (the report's threshold_mode says how)");
+  v("contacts", p.contacts, "require equal foot contacts at both ends of a transition");
+  v("mode", p.mode, "transition search: dense (every pair), candidates (k nearest neighbours), auto (dense up to "
+                    "dense_limit_frames)");
+  v("dense_limit_frames", p.dense_limit_frames, "mode auto: dense up to this many working-rate frames, 2..10000000");
+  v("knn", p.knn, "mode candidates: neighbours per window, 1..1024");
+  v("min_clip_frames", p.min_clip_frames,
+    "clean pieces shorter than this (working-rate frames) are dropped; 0 = 2 * window_frames + 1");
+  v("trim_hygiene", p.trim_hygiene, "cut bad frames (T-pose, all-zero, root jumps, frozen runs) and split at them");
+  v("merge_subjects", p.merge_subjects,
+    "play clips of the same joints with other offsets (another actor) on the reference skeleton; false = reject them");
+  v("image_size", p.image_size, "longest side of the distance picture (pixels), 16..16384");
+  v("up_axis", p.up_axis, "the clips' up axis: auto reads it from the animated frames; y or z states it");
+}
 
 // Every field in range; the error names the field, the range and the value:
 // "params.fps: expected 1..240, got 0".

@@ -6,7 +6,9 @@
 // from that list. A new field goes in the struct and in the list.
 #pragma once
 
+#include <concepts>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace mg::graph {
@@ -97,6 +99,19 @@ void VisitBuildReport(Report& r, Visitor&& v) {
   v("clips_discarded", r.clips_discarded, "pieces - clips_kept");
   v("stages", r.stages, "wall time per build stage (seconds)");
   v("total_seconds", r.total_seconds, "wall time of the whole build (seconds)");
+}
+
+// The same lists under the name generic writers use (api/fields_json.h).
+template <class S, class V>
+  requires std::same_as<std::remove_const_t<S>, StageTime>
+void VisitFields(S& s, V&& v) {
+  v("stage", s.stage, "stage name (build_stages.h kBuildStages)");
+  v("seconds", s.seconds, "its wall time (seconds)");
+}
+template <class S, class V>
+  requires std::same_as<std::remove_const_t<S>, BuildReport>
+void VisitFields(S& r, V&& v) {
+  VisitBuildReport(r, v);
 }
 
 }  // namespace mg::graph

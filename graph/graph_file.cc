@@ -275,20 +275,49 @@ class KvMap {
 
 // ---------------------------------------------------------------- sections
 
+// The params section: one record per VisitBuildParams field (threshold absent when
+// automatic; bools as 0/1; mode and up_axis by name).
+struct ParamsEncoder {
+  KvWriter* kv;
+  void operator()(const char* k, double v, const char*) const { kv->F64(k, v); }
+  void operator()(const char* k, int v, const char*) const { kv->I64(k, v); }
+  void operator()(const char* k, bool v, const char*) const { kv->I64(k, v); }
+  void operator()(const char* k, const std::optional<double>& v, const char*) const {
+    if (v) kv->F64(k, *v);
+  }
+  void operator()(const char* k, BuildMode v, const char*) const { kv->Str(k, BuildModeName(v)); }
+  void operator()(const char* k, core::UpAxis v, const char*) const { kv->Str(k, core::UpAxisName(v)); }
+};
+
+struct ParamsDecoder {
+  KvMap* kv;
+  std::string* error;  // the first unknown name
+  template <class T>
+  void operator()(const char* k, T& v, const char*) const {
+    kv->Get(k, &v);
+  }
+  void operator()(const char* k, std::optional<double>& v, const char*) const {
+    if (!kv->Has(k)) return;
+    double t = 0;
+    kv->Get(k, &t);
+    v = t;
+  }
+  template <class E>
+  void Named(const char* k, E& v, const char* (*name)(E), std::optional<E> (*parse)(std::string_view)) const {
+    std::string s = name(v);
+    kv->Get(k, &s);
+    if (auto e = parse(s)) v = *e;
+    else if (error->empty()) *error = std::string(k) + ": unknown '" + s + "'";
+  }
+  void operator()(const char* k, BuildMode& v, const char*) const { Named(k, v, BuildModeName, ParseBuildMode); }
+  void operator()(const char* k, core::UpAxis& v, const char*) const {
+    Named<core::UpAxis>(k, v, core::UpAxisName, [](std::string_view s) { return core::ParseUpAxis(s); });
+  }
+};
+
 Writer EncodeParams(const BuildParams& p) {
   KvWriter kv;
-  kv.F64("fps", p.fps);
-  kv.F64("window_s", p.window_s);
-  if (p.threshold) kv.F64("threshold", *p.threshold);
-  kv.I64("contacts", p.contacts);
-  kv.Str("mode", BuildModeName(p.mode));
-  kv.I64("dense_limit_frames", p.dense_limit_frames);
-  kv.I64("knn", p.knn);
-  kv.I64("min_clip_frames", p.min_clip_frames);
-  kv.I64("trim_hygiene", p.trim_hygiene);
-  kv.I64("merge_subjects", p.merge_subjects);
-  kv.I64("image_size", p.image_size);
-  kv.Str("up_axis", core::UpAxisName(p.up_axis));
+  VisitBuildParams(p, ParamsEncoder{&kv});
   return kv.Finish();
 }
 
@@ -296,30 +325,10 @@ Result<BuildParams> DecodeParams(Reader& r) {
   auto kv = KvMap::Parse(r);
   if (!kv) return MakeError(ErrorCode::kCorrupt, r.error());
   BuildParams p;
-  kv->Get("fps", &p.fps);
-  kv->Get("window_s", &p.window_s);
-  if (kv->Has("threshold")) {
-    double t = 0;
-    kv->Get("threshold", &t);
-    p.threshold = t;
-  }
-  kv->Get("contacts", &p.contacts);
-  std::string mode = BuildModeName(p.mode);
-  kv->Get("mode", &mode);
-  kv->Get("dense_limit_frames", &p.dense_limit_frames);
-  kv->Get("knn", &p.knn);
-  kv->Get("min_clip_frames", &p.min_clip_frames);
-  kv->Get("trim_hygiene", &p.trim_hygiene);
-  kv->Get("merge_subjects", &p.merge_subjects);
-  kv->Get("image_size", &p.image_size);
-  std::string up = core::UpAxisName(p.up_axis);
-  kv->Get("up_axis", &up);
+  std::string unknown;
+  VisitBuildParams(p, ParamsDecoder{&*kv, &unknown});
   if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
-  if (auto u = core::ParseUpAxis(up)) p.up_axis = *u;
-  else return MakeError(ErrorCode::kCorrupt, "up_axis: unknown '" + up + "'");
-  auto m = ParseBuildMode(mode);
-  if (!m) return MakeError(ErrorCode::kCorrupt, "mode: unknown '" + mode + "'");
-  p.mode = *m;
+  if (!unknown.empty()) return MakeError(ErrorCode::kCorrupt, unknown);
   if (Status s = ValidateBuildParams(p); !s.ok()) return MakeError(ErrorCode::kCorrupt, s.error().message);
   return p;
 }

@@ -57,6 +57,7 @@
 #include <vector>
 
 #include "core/result.h"
+#include "graph/build_params.h"
 #include "graph/motion_database.h"
 #include "graph/pose_cloud.h"
 #include "graph/transition.h"
@@ -78,10 +79,10 @@ struct TransitionFinderParams {
   bool require_contact_match = true;   // Lee et al. 2002: same foot-contact state where the windows are blended
   std::vector<uint8_t> contact_mask;   // per global frame, bit f = foot f in contact (empty = no check)
   enum class Mode { kAuto, kDense, kCandidates } mode = Mode::kAuto;
-  int dense_limit_frames = 40000;      // kAuto uses dense below this many frames, FLANN candidates above
-  int knn = 128;                       // FLANN neighbours per window in candidate mode (trivial ones not counted)
+  int dense_limit_frames = kDefaultDenseLimitFrames;  // kAuto uses dense below this many frames, FLANN candidates above
+  int knn = kDefaultKnn;               // FLANN neighbours per window in candidate mode (trivial ones not counted)
   int exclude_diagonal_frames = -1;    // same-clip pairs with |a - b| < this are trivial (a = i, b = j - k + 1); -1 = window_frames
-  int image_size = 1024;               // down-sampled distance image side (0 = none)
+  int image_size = kDefaultImageSize;  // down-sampled distance image side (0 = none)
   int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
   // Automatic mode only (threshold == nullopt): a second stage of the rule. Called once
   // with every transition whose minimum costs less than kAutoThresholdMax (contact rule

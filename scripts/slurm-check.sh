@@ -185,7 +185,7 @@ def sections(path):
 
 def info(path):
     j = json.loads(subprocess.run([mograph, "info", path, "--json"], check=True, capture_output=True).stdout)
-    for k in ("file", "seconds"):
+    for k in ("file", "stages", "total_seconds"):
         j.pop(k, None)
     return j
 

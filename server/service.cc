@@ -618,8 +618,7 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   write.precision = call->precision;
   std::string bvh = core::FormatBvh(result->motion, write);
   if (call->format == api::OutputFormat::kJson) {
-    Json report = api::SynthesisReportToJson(result->report);
-    report["deadline_ms"] = deadline_ms;
+    Json report = api::SynthesisResponseReport(result->report, deadline_ms);
     if (call->deadline_capped)
       report["warnings"].push_back("deadline_ms lowered to the server's cap of " + std::to_string(deadline_ms) + " ms");
     return JsonResponse(200, {{"bvh", std::move(bvh)}, {"report", std::move(report)}});

@@ -285,8 +285,7 @@ Outcome RunJob(const Context& c, const Job& j) {
   if (const Status s = core::WriteBvhFile(result->motion, BvhPath(c, j), write); !s.ok())
     return fail(where + s.error().message);
   const graph::SynthesisReport& rep = result->report;
-  Json report = api::SynthesisReportToJson(rep);
-  report["deadline_ms"] = req.deadline_ms;
+  Json report = api::SynthesisResponseReport(rep, req.deadline_ms);
   report["job"] = {{"id", j.id},
                    {"line", j.line},
                    {"request_fnv1a64", Hex(j.checksum)},

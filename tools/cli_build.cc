@@ -17,10 +17,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/locomotion_generator.h"
+#include "api/build_params_json.h"
+#include "api/report_json.h"
 #include "core/up_axis.h"
+#include "graph/build_stages.h"
 #include "graph/distance_image.h"
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
@@ -36,8 +40,8 @@ using nlohmann::json;
 struct BuildArgs {
   std::vector<std::string> bvh;
   std::string out;
-  double fps = 30;
-  double window_s = 1.0 / 3;
+  double fps = graph::BuildParams{}.fps;
+  double window_s = graph::BuildParams{}.window_s;
   std::string threshold = "auto";
   bool no_contacts = false;
   std::string mode = "auto";
@@ -49,71 +53,38 @@ struct BuildArgs {
   std::vector<std::string> merge;     // --merge PART_OR_DIR...
 };
 
+// The report and params with the API's names (graph "stats" and "params" of
+// GET /v1/graphs/{id}): both are written from their one field list
+// (graph::VisitBuildReport, graph::VisitBuildParams).
 json ReportJson(const graph::BuildReport& r, const graph::BuildParams& p) {
-  json stages = json::object();
-  for (const auto& s : r.stages) stages[s.stage] = s.seconds;
-  json params = {{"fps", p.fps},
-                 {"window_s", p.window_s},
-                 {"threshold", p.threshold ? json(*p.threshold) : json("auto")},
-                 {"contacts", p.contacts},
-                 {"mode", graph::BuildModeName(p.mode)},
-                 {"min_clip_frames", p.min_clip_frames_used()},
-                 {"trim_hygiene", p.trim_hygiene},
-                 {"up_axis", core::UpAxisName(p.up_axis)}};
-  return {
-      {"clips", {{"in", r.clips_in}, {"pieces", r.pieces}, {"kept", r.clips_kept}, {"discarded", r.clips_discarded}}},
-      {"frames",
-       {{"source_in", r.source_frames_in},
-        {"in", r.frames_in},
-        {"kept", r.frames_kept},
-        {"discarded", r.frames_discarded},
-        {"hygiene_dropped_source", r.hygiene_frames_dropped}}},
-      {"fps", r.fps},
-      {"window_frames", r.window_frames},
-      {"joints", r.num_joints},
-      {"body_length", r.body_length},
-      {"units_per_metre", r.units_per_metre},
-      {"up_axis", r.up_axis},
-      {"nodes", r.nodes},
-      {"edges", r.edges},
-      {"transitions", {{"candidates", r.candidate_transitions}, {"kept", r.transitions}, {"local_minima", r.local_minima},
-                       {"dropped_by_contacts", r.dropped_by_contacts}}},
-      {"scc_share", r.scc_share},
-      {"threshold", {{"relative", r.threshold}, {"units", r.threshold_units}, {"mode", r.threshold_mode}}},
-      {"mode", r.mode_used},
-      {"pairs_evaluated", r.pairs_evaluated},
-      {"hygiene", {{"clips_flagged", r.hygiene_clips_flagged}, {"findings", r.hygiene_findings}}},
-      {"rejected_clips", r.rejected_clips},
-      {"notes", r.notes},
-      {"seconds", {{"total", r.total_seconds}, {"stages", stages}}},
-      {"params", params},
-  };
+  json j = api::BuildReportToJson(r);
+  j["params"] = api::BuildParamsToJson(p);
+  return j;
 }
 
+// The report as text: one row per VisitBuildReport field, named as in the JSON; lists
+// show their length and first lines (--json has all of them).
 void PrintReportTable(const graph::BuildReport& r) {
+  constexpr size_t kListLines = 5;
   auto row = [](const char* key, const std::string& value) { std::cout << Printf("  %-22s %s\n", key, value.c_str()); };
-  row("clips", Printf("%d in, %d clean pieces, %d kept, %d discarded", r.clips_in, r.pieces, r.clips_kept,
-                      r.clips_discarded));
-  row("frames", Printf("%d at %.6g fps (%lld source), %d kept, %d discarded", r.frames_in, r.fps, r.source_frames_in,
-                       r.frames_kept, r.frames_discarded));
-  row("hygiene", Printf("%d clips flagged, %lld source frames dropped", r.hygiene_clips_flagged,
-                        r.hygiene_frames_dropped));
-  row("window", Printf("%d frames", r.window_frames));
-  row("body", Printf("length %.4g units, %s units per metre, up %s", r.body_length,
-                     r.units_per_metre > 0 ? Printf("%.4g", r.units_per_metre).c_str() : "(not estimated)",
-                     r.up_axis.empty() ? "(not determined)" : r.up_axis.c_str()));
-  row("threshold", Printf("%.4g relative (%.4g units, body length %.4g) - %s", r.threshold, r.threshold_units,
-                          r.body_length, r.threshold_mode.c_str()));
-  row("mode", Printf("%s, %lld pairs evaluated", r.mode_used.c_str(), r.pairs_evaluated));
-  row("transitions", Printf("%d kept of %d candidates (%d local minima, %d dropped by contacts)", r.transitions,
-                            r.candidate_transitions, r.local_minima, r.dropped_by_contacts));
-  row("nodes / edges", Printf("%d / %d", r.nodes, r.edges));
-  row("SCC share", Printf("%.1f %% of frames", 100 * r.scc_share));
-  std::string times;
-  for (const auto& s : r.stages) times += Printf("%s%s %.2f", times.empty() ? "" : ", ", s.stage.c_str(), s.seconds);
-  row("seconds", Printf("%.2f total (%s)", r.total_seconds, times.c_str()));
-  for (const auto& c : r.rejected_clips) row("rejected", c);
-  for (const auto& n : r.notes) row("note", n);
+  graph::VisitBuildReport(r, [&row](const char* name, const auto& value, const char*) {
+    using T = std::decay_t<decltype(value)>;
+    if constexpr (std::is_same_v<T, std::vector<graph::StageTime>>) {
+      std::string times;
+      for (const auto& s : value) times += Printf("%s%s %.2f", times.empty() ? "" : ", ", s.stage.c_str(), s.seconds);
+      row(name, times.empty() ? "-" : times);
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      row(name, std::to_string(value.size()));
+      for (size_t i = 0; i < value.size() && i < kListLines; ++i) std::cout << "      " << value[i] << "\n";
+      if (value.size() > kListLines) std::cout << Printf("      ... %zu more (--json lists all)\n", value.size() - kListLines);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      row(name, value.empty() ? "-" : value);
+    } else if constexpr (std::is_integral_v<T>) {
+      row(name, std::to_string(value));
+    } else {
+      row(name, Printf("%.6g", value));
+    }
+  });
 }
 
 // Progress: a redrawn bar (stage, percent, ETA of the stage) on a terminal, plain lines
@@ -249,7 +220,7 @@ void BuildMain(const BuildArgs& a) {
   if (a.json) {
     json j = ReportJson(out.report, params);
     j["graph_file"] = a.out;
-    j["seconds"]["save"] = save_s;
+    j["stages"].push_back({{"stage", graph::BuildStageName(graph::BuildStage::kSave)}, {"seconds", save_s}});
     if (!a.image.empty()) j["image_file"] = a.image;
     PrintJson(j);
   } else {

@@ -15,7 +15,7 @@
 //              path comes from PATH.json).
 // --seed, --fps, --deadline-ms, --start and --no-path-fitting override the same fields of a request body.
 // REPORT.json is the report the HTTP API returns with format "json"
-// (api/report_json.h SynthesisReportToJson, plus "deadline_ms").
+// (api/report_json.h SynthesisResponseReport: the report plus "deadline_ms").
 // Both outputs are written atomically (core/file_io.h); on any error nothing is
 // written and the command exits 1 with one line naming the file and field.
 #include <cmath>
@@ -161,8 +161,7 @@ void SynthMain(const SynthArgs& a) {
   if (const Status s = core::WriteBvhFile(result->motion, a.out, write); !s.ok())
     Fail("synth: --out: " + s.error().message);
   if (!a.report.empty()) {
-    Json report = api::SynthesisReportToJson(rep);
-    report["deadline_ms"] = req.deadline_ms;
+    Json report = api::SynthesisResponseReport(rep, req.deadline_ms);
     if (const Status s = core::WriteFileAtomic(a.report, api::DumpJson(report, 2) + "\n"); !s.ok())
       Fail("synth: --report: " + s.error().message);
   }

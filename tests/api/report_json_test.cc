@@ -1,5 +1,7 @@
-// The build report's one field list: the JSON keys are the graph file's report
-// records, every field survives the file, and the OpenAPI schema lists the same keys.
+// One field list per field set: the build report's and the build params' JSON keys
+// are the graph file's records and the OpenAPI schema's properties, the synthesis
+// report's JSON has its schema's keys at every level, and every list names every
+// member of its struct.
 #include "api/report_json.h"
 
 #include <gtest/gtest.h>
@@ -9,9 +11,12 @@
 #include <string>
 #include <type_traits>
 
+#include "api/build_params_json.h"
 #include "api/openapi.h"
+#include "api/synthesize_request_json.h"
 #include "graph/generated_graph.h"
 #include "graph/graph_file.h"
+#include "graph/synthesis_report_fields.h"
 
 namespace mg::api {
 namespace {
@@ -46,16 +51,17 @@ uint32_t U32(const std::string& b, size_t at) {
 }
 uint64_t U64(const std::string& b, size_t at) { return U32(b, at) | uint64_t(U32(b, at + 4)) << 32; }
 
-// The record keys of the file's report section ("STAT"), read from the bytes
-// (graph_file.h's layout: sections of tag, u64 size, payload; key/value records).
-std::set<std::string> ReportRecordKeys(const std::string& file) {
+// The record keys of one key/value section of the file ("STAT": the report, "PARM":
+// the params), read from the bytes (graph_file.h's layout: sections of tag, u64 size,
+// payload; key/value records).
+std::set<std::string> SectionRecordKeys(const std::string& file, const std::string& wanted) {
   std::set<std::string> keys;
   for (size_t at = graph::kGraphFileHeaderSize; at + 12 <= file.size();) {
     const std::string tag = file.substr(at, 4);
     const size_t size = U64(file, at + 4);
     const size_t begin = at + 12;
     at = begin + size;
-    if (tag != "STAT") continue;
+    if (tag != wanted) continue;
     size_t p = begin + 4;
     for (uint32_t n = U32(file, begin), q = 0; q < n; ++q) {
       const uint32_t len = U32(file, p);
@@ -82,7 +88,7 @@ TEST(BuildReportFields, JsonKeysAreTheGraphFilesRecords) {
   ASSERT_NE(test::GeneratedGraph(), nullptr);
   const graph::BuildReport report = DistinctReport();
   const std::string file = graph::SerializeGraph(*test::GeneratedGraph(), graph::BuildParams{}, report);
-  std::set<std::string> records = ReportRecordKeys(file);
+  std::set<std::string> records = SectionRecordKeys(file, "STAT");
   ASSERT_FALSE(records.empty());
   // The file keeps the stage times as two parallel lists.
   ASSERT_EQ(records.erase("stage_names"), 1u);
@@ -115,6 +121,124 @@ TEST(BuildReportFields, OpenApiSchemaListsTheSameKeys) {
   EXPECT_EQ(schema["properties"]["nodes"]["type"], "integer");
   EXPECT_EQ(schema["properties"]["scc_share"]["type"], "number");
   EXPECT_EQ(doc["components"]["schemas"]["Graph"]["properties"]["stats"]["$ref"], "#/components/schemas/BuildReport");
+}
+
+// Counts the members of an aggregate (brace-initialisable from that many values).
+struct AnyValue {
+  template <class T>
+  operator T() const;
+};
+template <class T, class... A>
+constexpr int CountMembers() {
+  if constexpr (requires { T{A{}..., AnyValue{}}; }) return CountMembers<T, A..., AnyValue>();
+  else return sizeof...(A);
+}
+template <class T, class Visit>
+int CountVisited(Visit visit) {
+  T value{};
+  int n = 0;
+  visit(value, [&n](const char*, const auto&, const char*) { ++n; });
+  return n;
+}
+
+// A member added to a struct and not to its field list (or the other way round) fails here.
+TEST(FieldLists, ListEveryMemberOfTheirStruct) {
+  auto report = [](auto& r, auto v) { graph::VisitBuildReport(r, v); };
+  auto params = [](auto& p, auto v) { graph::VisitBuildParams(p, v); };
+  auto fields = [](auto& x, auto v) { graph::VisitFields(x, v); };
+  // On a failure: add the new member to its list (graph/build_report.h, build_params.h,
+  // synthesis_report_fields.h), which writes the JSON, the file and the schema.
+  EXPECT_EQ(CountVisited<graph::BuildReport>(report), CountMembers<graph::BuildReport>());
+  EXPECT_EQ(CountVisited<graph::BuildParams>(params), CountMembers<graph::BuildParams>());
+  EXPECT_EQ(CountVisited<graph::StageTime>(fields), CountMembers<graph::StageTime>());
+  EXPECT_EQ(CountVisited<graph::SynthesisReport>(fields), CountMembers<graph::SynthesisReport>());
+  EXPECT_EQ(CountVisited<graph::SegmentInfo>(fields), CountMembers<graph::SegmentInfo>());
+  EXPECT_EQ(CountVisited<graph::SearchStats>(fields), CountMembers<graph::SearchStats>());
+  EXPECT_EQ(CountVisited<graph::ConstraintError>(fields), CountMembers<graph::ConstraintError>());
+  EXPECT_EQ(CountVisited<graph::PathFittingReport>(fields), CountMembers<graph::PathFittingReport>());
+}
+
+std::set<std::string> KeysOf(const Json& object) {
+  std::set<std::string> keys;
+  for (const auto& [key, value] : object.items()) keys.insert(key);
+  return keys;
+}
+
+TEST(BuildParamsFields, JsonKeysAreTheGraphFilesRecordsAndTheSchemasProperties) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  graph::BuildParams params;
+  params.threshold = 0.05;  // an automatic threshold has no record
+  const std::string file = graph::SerializeGraph(*test::GeneratedGraph(), params, graph::BuildReport{});
+  const std::set<std::string> records = SectionRecordKeys(file, "PARM");
+  ASSERT_FALSE(records.empty());
+  EXPECT_EQ(KeysOf(BuildParamsToJson(params)), records);
+  const Json& schema = OpenApiDocument()["components"]["schemas"]["BuildParams"];
+  EXPECT_EQ(KeysOf(schema["properties"]), records);
+  EXPECT_EQ(schema["additionalProperties"], false);
+  // The schema's defaults are BuildParams' own: read back, they give the defaults.
+  Json defaults = Json::object();
+  for (const auto& [key, value] : schema["properties"].items()) {
+    EXPECT_FALSE(value.value("description", "").empty()) << key;
+    ASSERT_TRUE(value.contains("default")) << key;
+    defaults[key] = value["default"];
+  }
+  auto read = BuildParamsFromJson(defaults);
+  ASSERT_TRUE(read.ok()) << read.error().message;
+  EXPECT_EQ(graph::SerializeBuildParams(*read), graph::SerializeBuildParams(graph::BuildParams{}));
+  EXPECT_EQ(schema["properties"]["mode"]["enum"], Json::parse(R"(["auto", "dense", "candidates"])"));
+  EXPECT_EQ(schema["properties"]["min_clip_frames"]["default"], 0);
+}
+
+// Keys of `value` (objects, arrays of objects, nested) equal the schema's properties.
+void ExpectSameShape(const Json& value, const Json& schema, const std::string& where) {
+  if (schema.value("type", "") == "object") {
+    ASSERT_TRUE(value.is_object()) << where;
+    EXPECT_EQ(KeysOf(value), KeysOf(schema["properties"])) << where;
+    for (const auto& [key, sub] : schema["properties"].items())
+      if (value.contains(key)) ExpectSameShape(value[key], sub, where + "." + key);
+  } else if (schema.value("type", "") == "array") {
+    ASSERT_TRUE(value.is_array()) << where;
+    for (const Json& item : value) ExpectSameShape(item, schema["items"], where + "[]");
+  }
+}
+
+TEST(SynthesisReportFields, JsonKeysAreTheSchemasProperties) {
+  graph::SynthesisReport r;
+  r.segments.push_back({"walk", 0, 30, false});
+  r.constraints.push_back({"path", 0, 0.1, true, "progress 0.9"});
+  r.warnings.push_back("stopped short");
+  const Json json = SynthesisResponseReport(r, 2000);
+  EXPECT_EQ(json["deadline_ms"], 2000);
+  EXPECT_EQ(json["segments"][0]["end"], 30);
+  EXPECT_EQ(json["search"]["expanded"], 0);
+  EXPECT_TRUE(json["fitting"].contains("max_offset_bh")) << json.dump();
+  ExpectSameShape(json, OpenApiDocument()["components"]["schemas"]["SynthesisReport"], "report");
+}
+
+// The request's scalar knobs: the schema's types, defaults and descriptions come from
+// one list, and the parser reads every name on it back to the same values.
+TEST(SynthesizeRequestFields, SchemaDefaultsAreTheRequestsAndParseBack) {
+  const Json& properties = OpenApiDocument()["components"]["schemas"]["SynthesizeRequest"]["properties"];
+  Json body = Json::object();
+  const SynthesizeCall defaults;
+  int fields = 0;
+  VisitSynthesizeScalars(defaults, [&](const char* name, const auto& value, const char*) {
+    ++fields;
+    ASSERT_TRUE(properties.contains(name)) << name;
+    const Json& p = properties[name];
+    EXPECT_EQ(p["default"], Json(value)) << name;
+    EXPECT_TRUE(p.contains("type")) << name;
+    EXPECT_FALSE(p.value("description", "").empty()) << name;
+    body[name] = p["default"];
+  });
+  EXPECT_EQ(fields, 9);
+  EXPECT_EQ(properties["deadline_ms"]["default"], 2000);
+  EXPECT_EQ(properties["precision"]["maximum"], 17);  // the hand-written range stays
+  auto parsed = SynthesizeCallFromJson(body);
+  ASSERT_TRUE(parsed.ok()) << parsed.error().message;
+  VisitSynthesizeScalars(parsed.value(), [&](const char* name, const auto& value, const char*) {
+    EXPECT_EQ(Json(value), properties[name]["default"]) << name;
+  });
 }
 
 }  // namespace

@@ -3,7 +3,7 @@
 add_executable(mograph_tools_tests ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/cli_batch_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/cli_shard_build_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/../test_data.cc)
 target_include_directories(mograph_tools_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(mograph_tools_tests PRIVATE mograph::core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_link_libraries(mograph_tools_tests PRIVATE mograph::api nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(mograph_tools_tests PRIVATE MOGRAPH_DEFAULT_DATA="${MOGRAPH_DEFAULT_DATA}"
   MOGRAPH_EXE="$<TARGET_FILE:mograph>")
 add_dependencies(mograph_tools_tests mograph)

@@ -47,7 +47,8 @@ json InfoWithoutTimings(const std::string& graph) {
   EXPECT_EQ(r.status, 0) << r.err;
   json j = json::parse(r.out);
   j.erase("file");
-  j.erase("seconds");
+  j.erase("stages");
+  j.erase("total_seconds");
   return j;
 }
 

@@ -12,11 +12,13 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
 #include <vector>
 
+#include "api/openapi.h"
 #include "core/bvh_reader.h"
 #include "core/relayout.h"
 #include "core/travel.h"
@@ -129,8 +131,24 @@ TEST_F(CliTest, BuildJsonAndInfo) {
   const json& b = *build_json_;
   EXPECT_EQ(b["graph_file"], Graph());
   EXPECT_GT(b["nodes"].get<int>(), 0);
-  EXPECT_GT(b["transitions"]["kept"].get<int>(), 0);
-  EXPECT_EQ(b["clips"]["in"].get<int>(), static_cast<int>(Listing(Dir() / "gen").size()));
+  EXPECT_GT(b["transitions"].get<int>(), 0);
+  EXPECT_EQ(b["clips_in"].get<int>(), static_cast<int>(Listing(Dir() / "gen").size()));
+  // The API's names (graph "stats" and "params", OpenAPI BuildReport / BuildParams):
+  // the report's keys plus params, graph_file; params with the stored min_clip_frames.
+  const json& schemas = api::OpenApiDocument()["components"]["schemas"];
+  std::set<std::string> keys, expected = {"params", "graph_file"};
+  for (const auto& [key, value] : b.items()) keys.insert(key);
+  for (const auto& [key, value] : schemas["BuildReport"]["properties"].items()) expected.insert(key);
+  EXPECT_EQ(keys, expected);
+  std::set<std::string> param_keys, expected_params;
+  for (const auto& [key, value] : b["params"].items()) param_keys.insert(key);
+  for (const auto& [key, value] : schemas["BuildParams"]["properties"].items()) expected_params.insert(key);
+  EXPECT_EQ(param_keys, expected_params);
+  EXPECT_EQ(b["params"]["min_clip_frames"], 0);
+  EXPECT_TRUE(b["frames_kept"].is_number() && b["threshold"].is_number() && b["total_seconds"].is_number() &&
+              b["mode_used"].is_string() && b["num_joints"].is_number())
+      << b.dump();
+  EXPECT_EQ(b["stages"].back()["stage"], "save");
   // The body facts the build read from the frames are reported, and the --up it was given.
   EXPECT_TRUE(b.contains("units_per_metre") && b["units_per_metre"].is_number()) << b.dump();
   EXPECT_TRUE(b.contains("up_axis") && b["up_axis"].is_string()) << b.dump();
@@ -141,6 +159,8 @@ TEST_F(CliTest, BuildJsonAndInfo) {
   const json i = json::parse(info.out);
   EXPECT_EQ(i["nodes"], b["nodes"]);
   EXPECT_EQ(i["loaded"]["nodes"], b["nodes"]);
+  EXPECT_EQ(i["params"], b["params"]);
+  EXPECT_EQ(i["local_minima"], b["local_minima"]);
 
   const std::string bvh = (Dir() / "gen" / Listing(Dir() / "gen").front()).string();
   const Proc clip = Mograph({"info", bvh});
