@@ -3,14 +3,14 @@
 # package `three`, into a cache directory outside the repository), builds the `mograph`
 # CLI and the interop tests, and runs them: our BVH files as Blender's importer and
 # three.js's BVHLoader read them, against our own forward kinematics.
-# Idempotent: installs only what is missing. Not part of scripts/test.sh (Blender is
-# ~190 Debian packages); there the interop tests skip themselves when the tools are absent.
+# Idempotent: installs only what is missing. scripts/test.sh installs the same tools
+# (three.js pinned by tests/interop/package-lock.json) and runs these tests with the rest;
+# this script runs the interop tests alone.
 #
 # Environment:
 #   MOGRAPH_BUILD_DIR   build directory (default build-release, the one scripts/test.sh uses)
 #   MOGRAPH_THREE_DIR   where `three` is installed (default $XDG_CACHE_HOME/mograph-interop,
 #                       i.e. ~/.cache/mograph-interop); the tests look there too
-#   MOGRAPH_THREE_VERSION  npm version of three (default 0.160.0)
 #   MOGRAPH_INTEROP_OUT keep the written BVH files and the tools' JSON in this directory
 # Exits with ctest's status.
 set -euo pipefail
@@ -18,7 +18,6 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 build_dir="${MOGRAPH_BUILD_DIR:-build-release}"
 three_dir="${MOGRAPH_THREE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/mograph-interop}"
-three_version="${MOGRAPH_THREE_VERSION:-0.160.0}"
 export MOGRAPH_THREE_DIR="$three_dir"
 
 sudo_cmd=()
@@ -34,18 +33,14 @@ if [ "${#missing[@]}" -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y "${missing[@]}"
 fi
 
-installed=""
-pkg="$three_dir/node_modules/three/package.json"
-if [ -f "$pkg" ]; then
-  installed="$(node -e 'console.log(require(process.argv[1]).version)' "$pkg")"
-fi
-if [ "$installed" != "$three_version" ]; then
-  echo "interop: npm install three@$three_version into $three_dir"
+lock=tests/interop/package-lock.json
+if ! [ -f "$three_dir/node_modules/three/examples/jsm/loaders/BVHLoader.js" ] || ! cmp -s "$lock" "$three_dir/package-lock.json"; then
+  echo "interop: npm ci (three.js pinned by $lock) into $three_dir"
   mkdir -p "$three_dir"
-  [ -f "$three_dir/package.json" ] || echo '{"private": true}' > "$three_dir/package.json"
-  npm install --prefix "$three_dir" --no-audit --no-fund --silent "three@$three_version"
+  cp tests/interop/package.json "$lock" "$three_dir/"
+  npm ci --prefix "$three_dir" --no-audit --no-fund --loglevel=error
 fi
-
+three_version="$(node -p "require('$three_dir/node_modules/three/package.json').version")"
 echo "interop: $(blender --version 2> /dev/null | head -1), node $(node --version), three $three_version"
 
 bash scripts/setup.sh

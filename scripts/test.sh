@@ -1,13 +1,111 @@
 #!/usr/bin/env bash
-# Sets up, builds Release with warnings as errors (build-release/), runs every test.
-# Exits with ctest's status.
+# Everything CI runs (.ci/run calls this and nothing else), in timed parts:
+#   1. setup: build packages + test tools (scripts/setup.sh --test: curl, Blender, Node.js);
+#      three.js from tests/interop/package-lock.json (npm ci, into the cache dir the interop
+#      tests read). Without network the tools that could not be installed are reported and
+#      their tests skip, saying why; everything else still runs.
+#   2. Release build, warnings as errors (build-release/), and every ctest test:
+#      unit, real data, CLI, docs examples, interop, hostile, deploy.
+#   3. The unit test programs again under ASan + UBSan (build-asan/), without the real-data
+#      and the end-to-end tests (see SANITIZE_TARGETS below).
+# Real data is required: MOGRAPH_REQUIRE_DATA=1 (default here) makes a test whose clips
+# are missing ($MOGRAPH_DATA, default ../shared/data/bvh) fail instead of skip; run
+# `MOGRAPH_REQUIRE_DATA=0 bash scripts/test.sh` where the data is not available.
+# MOGRAPH_SANITIZE_PASS=0 leaves out part 3. Exits non-zero if any part failed; prints
+# each part's wall time at the end.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
-bash scripts/setup.sh
-cmake -S . -B build-release -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOGRAPH_WERROR=ON
-cmake --build build-release -j"$(nproc)"
-
+export MOGRAPH_REQUIRE_DATA="${MOGRAPH_REQUIRE_DATA:-1}"
+ncpu="$(nproc)"
+times=()
 status=0
-ctest --test-dir build-release --output-on-failure -j2 || status=$?
+
+part() {  # part NAME COMMAND...: runs, times, records a failure without stopping
+  local name="$1" start rc=0
+  shift
+  start="$(date +%s)"
+  echo "== test.sh: $name"
+  "$@" || rc=$?
+  local took=$(($(date +%s) - start))
+  times+=("$(printf '%-34s %5d s%s' "$name" "$took" "$([ "$rc" -eq 0 ] || echo "  (FAILED, status $rc)")")")
+  [ "$rc" -eq 0 ] || status=1
+  return 0
+}
+
+# three.js, pinned by tests/interop/package-lock.json, into $MOGRAPH_THREE_DIR (default
+# ~/.cache/mograph-interop, where tests/interop/interop_test.cc looks). Reinstalled only
+# when the lock changed. Registry unreachable: a warning; the three.js tests then skip
+# (they are not listed in MOGRAPH_REQUIRE_INTEROP).
+three_dir="${MOGRAPH_THREE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/mograph-interop}"
+export MOGRAPH_THREE_DIR="$three_dir"
+install_three() {
+  if ! command -v npm > /dev/null; then
+    echo "test.sh: warning: npm missing: the three.js interop tests will skip" >&2
+    return 0
+  fi
+  local loader="$three_dir/node_modules/three/examples/jsm/loaders/BVHLoader.js"
+  if [ -f "$loader" ] && cmp -s tests/interop/package-lock.json "$three_dir/package-lock.json"; then
+    echo "test.sh: three.js $(node -p "require('$three_dir/node_modules/three/package.json').version") installed"
+    return 0
+  fi
+  mkdir -p "$three_dir"
+  cp tests/interop/package.json tests/interop/package-lock.json "$three_dir/"
+  if ! timeout 600 npm ci --prefix "$three_dir" --no-audit --no-fund --loglevel=error; then
+    echo "test.sh: warning: npm ci failed (registry unreachable?): the three.js interop tests will skip" >&2
+  fi
+  return 0
+}
+
+# The interop tools that are there: their tests must run (fail, not skip, if they cannot).
+require_interop() {
+  local req=()
+  command -v blender > /dev/null && req+=(blender)
+  command -v node > /dev/null && [ -f "$three_dir/node_modules/three/examples/jsm/loaders/BVHLoader.js" ] && req+=(three)
+  MOGRAPH_REQUIRE_INTEROP="$(IFS=,; echo "${req[*]:-}")"
+  export MOGRAPH_REQUIRE_INTEROP
+  echo "test.sh: interop tools required to run: ${MOGRAPH_REQUIRE_INTEROP:-none}"
+}
+
+release() {
+  cmake -S . -B build-release -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOGRAPH_WERROR=ON > /dev/null &&
+    cmake --build build-release -j"$ncpu"
+}
+
+# Under the sanitizers: the four unit test programs (tests/core, graph, api, server), on
+# the generated and synthetic fixtures they build themselves. Left out: the real-data tests
+# (MOGRAPH_DATA points at an empty directory, so they skip: they read the same code paths
+# as the fixtures, over minutes of data) and the CLI, docs, interop, hostile and deploy
+# tests (other processes or long timeouts; the Release pass runs them).
+SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests mograph_server_tests)
+sanitized_build() {
+  # -O1: the usual level for ASan (clear reports), and a shorter compile than -O3.
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
+    -DMOGRAPH_SANITIZE=ON > /dev/null &&
+    cmake --build build-asan -j"$ncpu" --target "${SANITIZE_TARGETS[@]}"
+}
+sanitized_tests() {
+  local empty rc=0
+  empty="$(mktemp -d)"
+  # Only the unit programs are built there: -E drops the placeholders ctest lists for the
+  # programs not built (NAME_NOT_BUILT), -LE the tests of other labels.
+  (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 MOGRAPH_DATA="$empty" MOGRAPH_REQUIRE_DATA=0 \
+    ctest --output-on-failure -j2 -LE 'interop|hostile|cli|docs|deploy' -E '_NOT_BUILT') || rc=$?
+  rmdir "$empty"
+  return "$rc"
+}
+
+part "setup (packages, test tools)" bash scripts/setup.sh --test
+part "three.js (npm ci)" install_three
+require_interop
+part "release build" release
+part "release tests (ctest -j2)" ctest --test-dir build-release --output-on-failure -j2
+if [ "${MOGRAPH_SANITIZE_PASS:-1}" = "1" ]; then
+  part "asan+ubsan build (unit tests)" sanitized_build
+  part "asan+ubsan unit tests" sanitized_tests
+fi
+
+echo "== test.sh: wall time per part"
+printf '  %s\n' "${times[@]}"
 exit "$status"

@@ -14,6 +14,11 @@ std::filesystem::path DataDir() {
   return MOGRAPH_DEFAULT_DATA;
 }
 
+bool RequireData() {
+  const char* env = std::getenv("MOGRAPH_REQUIRE_DATA");
+  return env && std::string(env) == "1";
+}
+
 std::vector<std::filesystem::path> BvhFiles(const std::string& sub) {
   std::vector<std::filesystem::path> out;
   std::error_code ec;

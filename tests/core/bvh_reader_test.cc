@@ -615,7 +615,7 @@ class BvhRealData : public ::testing::Test {
   }
   void SetUp() override {
     if (test::BvhFiles("cmu").empty())
-      GTEST_SKIP() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
+      MOGRAPH_DATA_MISSING() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
   }
   static const std::vector<Loaded>& Folder(const std::string& sub) { return (*loaded_)[sub]; }
   static const Motion* Find(const std::string& sub, const std::string& stem) {

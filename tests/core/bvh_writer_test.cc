@@ -501,7 +501,7 @@ TEST(BvhWriterFile, RejectsMotionsThatWouldNotReadBack) {
 // ------------------------------------------------------------ real clips
 
 TEST(BvhWriterRealData, EveryFileRoundTrips) {
-  if (test::BvhFiles("cmu").empty()) GTEST_SKIP() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
+  if (test::BvhFiles("cmu").empty()) MOGRAPH_DATA_MISSING() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
   double worst_rel = 0, worst_abs = 0;
   std::string worst_file;
   int files = 0;

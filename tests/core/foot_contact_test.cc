@@ -232,7 +232,7 @@ void CheckWalkContacts(const Motion& walk, const std::string& label) {
 
 TEST(DetectContactsRealTest, CmuWalk) {
   const Result<Motion>& walk = LoadWalk("cmu", "07_01.bvh", true);  // frame 0 is the T-pose
-  if (!walk.ok() && walk.error().code == ErrorCode::kNotFound) GTEST_SKIP() << walk.error().message;
+  if (!walk.ok() && walk.error().code == ErrorCode::kNotFound) MOGRAPH_DATA_MISSING() << walk.error().message;
   ASSERT_TRUE(walk.ok()) << walk.error().message;
   CheckWalkContacts(*walk, "cmu/07_01");
   // Frame-rate independence: the same walk at 30 fps gives nearly the same contact share.
@@ -246,7 +246,7 @@ TEST(DetectContactsRealTest, CmuWalk) {
 
 TEST(DetectContactsRealTest, DazWalkOtherSkeletonAndUnits) {
   const Result<Motion>& walk = LoadWalk("cmu_daz", "07_01.bvh", false);
-  if (!walk.ok() && walk.error().code == ErrorCode::kNotFound) GTEST_SKIP() << walk.error().message;
+  if (!walk.ok() && walk.error().code == ErrorCode::kNotFound) MOGRAPH_DATA_MISSING() << walk.error().message;
   ASSERT_TRUE(walk.ok()) << walk.error().message;
   CheckWalkContacts(*walk, "cmu_daz/07_01");
 }

@@ -173,7 +173,7 @@ class CmuHygieneTest : public ::testing::Test {
     }
   }
   void SetUp() override {
-    if (reports_->empty()) GTEST_SKIP() << "no cmu/ data under " << mg::test::DataDir();
+    if (reports_->empty()) MOGRAPH_DATA_MISSING() << "no cmu/ data under " << mg::test::DataDir();
   }
   static const HygieneReport& Report(const std::string& name) { return reports_->at(name); }
   static inline std::map<std::string, HygieneReport>* reports_ = new std::map<std::string, HygieneReport>;
@@ -250,7 +250,7 @@ TEST(OtherConversionsHygieneTest, CleanLocomotionHasNoTPose) {
       ++checked;
     }
   }
-  if (checked == 0) GTEST_SKIP() << "no cmu_daz/ or cmu_max/ data under " << mg::test::DataDir();
+  if (checked == 0) MOGRAPH_DATA_MISSING() << "no cmu_daz/ or cmu_max/ data under " << mg::test::DataDir();
 }
 
 }  // namespace

@@ -307,7 +307,7 @@ TEST(LimbIkTest, RejectsInvalidInput) {
 TEST(LimbIkRealTest, LiftsFeetOnWalk) {
   const auto files = mg::test::BvhFiles("cmu");
   auto it = std::find_if(files.begin(), files.end(), [](const auto& p) { return p.filename() == "07_01.bvh"; });
-  if (it == files.end()) GTEST_SKIP() << "07_01.bvh not in the data set";
+  if (it == files.end()) MOGRAPH_DATA_MISSING() << "07_01.bvh not in the data set";
   auto walk = ReadBvhFile(*it);
   ASSERT_TRUE(walk.ok()) << walk.error().message;
   const Skeleton& sk = walk->skeleton();
@@ -364,7 +364,7 @@ TEST(LimbIkRealTest, FootChainsByTopologyOnTwoSkeletons) {
     }
     ++tested;
   }
-  if (tested == 0) GTEST_SKIP() << "no 07_01.bvh in cmu/ or cmu_daz/";
+  if (tested == 0) MOGRAPH_DATA_MISSING() << "no 07_01.bvh in cmu/ or cmu_daz/";
 }
 
 }  // namespace

@@ -135,7 +135,7 @@ TEST(ApplyDisplacementTest, AddsWeightedDifference) {
 TEST(MotionWarpRealTest, WarpWithLimbIkOnWalk) {
   const auto files = mg::test::BvhFiles("cmu");
   auto it = std::find_if(files.begin(), files.end(), [](const auto& p) { return p.filename() == "07_01.bvh"; });
-  if (it == files.end()) GTEST_SKIP() << "07_01.bvh not in the data set";
+  if (it == files.end()) MOGRAPH_DATA_MISSING() << "07_01.bvh not in the data set";
   auto read = ReadBvhFile(*it);
   ASSERT_TRUE(read.ok()) << read.error().message;
   const Motion walk = read->Slice(1, read->num_frames());

@@ -146,7 +146,7 @@ TEST_P(RelayoutKindTest, KeepsEveryWorldPositionOnOddLayouts) {
 // body lengths (bench/relayout_bench: all 86 cmu clips, largest 2.1e-7 at 8 digits).
 TEST_P(RelayoutKindTest, RealClipsSurviveTheFileWithin1e5BodyLengths) {
   const auto files = test::BvhFiles("cmu");
-  if (files.empty()) GTEST_SKIP() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
+  if (files.empty()) MOGRAPH_DATA_MISSING() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
   for (const auto& path : {files.front(), files[files.size() / 2], files.back()}) {
     auto read = ReadBvhFile(path);
     ASSERT_TRUE(read.ok()) << read.error().message;

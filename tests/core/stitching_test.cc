@@ -169,7 +169,7 @@ TEST(StitchTest, RejectsInvalidInput) {
 TEST(StitchRealTest, WalkSeamIsSmooth) {
   const auto files = mg::test::BvhFiles("cmu");
   auto it = std::find_if(files.begin(), files.end(), [](const auto& p) { return p.filename() == "07_01.bvh"; });
-  if (it == files.end()) GTEST_SKIP() << "07_01.bvh not in the data set";
+  if (it == files.end()) MOGRAPH_DATA_MISSING() << "07_01.bvh not in the data set";
   auto walk = ReadBvhFile(*it);
   ASSERT_TRUE(walk.ok()) << walk.error().message;
   const Motion m1 = walk->Slice(1, 150), m2 = walk->Slice(200, walk->num_frames());

@@ -71,7 +71,7 @@ const Result<Motion>& Walk() {
 
 #define REQUIRE_WALK()                                                                  \
   const Result<Motion>& walk_ = Walk();                                                 \
-  if (!walk_.ok() && walk_.error().code == ErrorCode::kNotFound) GTEST_SKIP() << walk_.error().message; \
+  if (!walk_.ok() && walk_.error().code == ErrorCode::kNotFound) MOGRAPH_DATA_MISSING() << walk_.error().message; \
   ASSERT_TRUE(walk_.ok()) << walk_.error().message;                                     \
   const Motion& walk = *walk_
 

@@ -181,7 +181,7 @@ TEST(TravelTest, CmuWalksTravelOnTheHipsFacingForward) {
   const auto dir = mg::test::DataDir() / "cmu";
   std::vector<Motion> clips;
   for (const char* name : {"07_01.bvh", "08_01.bvh", "09_01.bvh"}) {
-    if (!std::filesystem::exists(dir / name)) GTEST_SKIP() << "data missing: " << (dir / name);
+    if (!std::filesystem::exists(dir / name)) MOGRAPH_DATA_MISSING() << "data missing: " << (dir / name);
     auto m = ReadBvhFile(dir / name);
     ASSERT_TRUE(m.ok()) << m.error().message;
     clips.push_back(std::move(m).value());

@@ -245,7 +245,7 @@ TEST(BuildStagesTest, ContactsOffGivesNoMaskAndCancelledStagesSaySo) {
 
 TEST(BuildStagesTest, LoadFindsTheClipsABuildReads) {
   const auto files = test::BvhFiles("cmu_max");
-  if (files.empty()) GTEST_SKIP() << "cmu_max/ not found under " << test::DataDir();
+  if (files.empty()) MOGRAPH_DATA_MISSING() << "cmu_max/ not found under " << test::DataDir();
   auto loaded = LoadStage({test::DataDir() / "cmu_max"});
   ASSERT_TRUE(loaded.ok()) << loaded.error().message;
   EXPECT_EQ(loaded->clips.size(), files.size());

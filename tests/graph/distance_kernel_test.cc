@@ -24,6 +24,7 @@ class DistanceKernelTest : public ::testing::Test {
  protected:
   static constexpr int kK = 10;
   static void SetUpTestSuite() {
+    if (!std::filesystem::is_directory(test::DataDir() / "cmu")) return;  // SetUp says so
     const auto dir = test::DataDir() / "cmu";
     // Long wandering clips (uneven terrain 38 s, jumps and turns, walking in all
     // directions) next to short straight walks and a run: far from the origin.
@@ -44,6 +45,9 @@ class DistanceKernelTest : public ::testing::Test {
     delete db_;
   }
   static double Cost(float d) { return std::sqrt(static_cast<double>(d)); }  // D is in body lengths^2
+  void SetUp() override {
+    if (!db_) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
+  }
   static MotionDatabase* db_;
   static PoseCloud* cloud_;
   static DistanceKernel* kernel_;

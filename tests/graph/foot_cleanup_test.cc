@@ -165,7 +165,7 @@ TEST(FootCleanupTest, RealClipsGetNoLegPop) {
   for (const auto& f : test::BvhFiles("cmu"))
     for (const char* name : {"07_01", "08_01", "09_01", "02_01", "16_15", "35_01"})
       if (f.stem() == name) files.push_back(f);
-  if (files.size() < 4) GTEST_SKIP() << "shared clips not found under " << test::DataDir();
+  if (files.size() < 4) MOGRAPH_DATA_MISSING() << "shared clips not found under " << test::DataDir();
   for (const auto& file : files) {
     SCOPED_TRACE(file.string());
     auto read = core::ReadBvhFile(file);

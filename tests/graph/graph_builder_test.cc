@@ -102,7 +102,7 @@ class CmuWalkBuild : public ::testing::Test {
     files_ = nullptr;
   }
   void SetUp() override {
-    if (!result_) GTEST_SKIP() << "cmu walks not found under " << test::DataDir();
+    if (!result_) MOGRAPH_DATA_MISSING() << "cmu walks not found under " << test::DataDir();
     ASSERT_TRUE(result_->ok()) << result_->error().message;
   }
   static const BuildOutput& out() { return result_->value(); }
@@ -235,7 +235,7 @@ TEST(GraphBuilderTest, GeneratedLocomotionSetBuilds) {
 
 TEST(GraphBuilderTest, OtherSkeletonIsRejectedByName) {
   const auto walks = CmuWalks();
-  if (walks.size() < 10) GTEST_SKIP() << "cmu walks not found";
+  if (walks.size() < 10) MOGRAPH_DATA_MISSING() << "cmu walks not found";
   std::vector<ClipSource> sources;
   auto clips = LoadClips({walks[0], walks[1], walks[2], walks[6]}, &sources);
   ASSERT_TRUE(clips.ok()) << clips.error().message;
@@ -272,7 +272,7 @@ TEST(GraphBuilderTest, OtherSkeletonIsRejectedByName) {
 
 TEST(GraphBuilderTest, SameTopologyWithOtherChannelLayoutIsMerged) {
   const auto walks = CmuWalks();
-  if (walks.size() < 10) GTEST_SKIP() << "cmu walks not found";
+  if (walks.size() < 10) MOGRAPH_DATA_MISSING() << "cmu walks not found";
   std::vector<ClipSource> sources;
   auto loaded = LoadClips({walks[0], walks[1], walks[2]}, &sources);
   ASSERT_TRUE(loaded.ok());
@@ -308,7 +308,7 @@ TEST(GraphBuilderTest, SameTopologyWithOtherChannelLayoutIsMerged) {
 
 TEST(GraphBuilderTest, TinyThresholdGivesNoUsableComponent) {
   const auto walks = CmuWalks();
-  if (walks.size() < 10) GTEST_SKIP() << "cmu walks not found";
+  if (walks.size() < 10) MOGRAPH_DATA_MISSING() << "cmu walks not found";
   BuildParams p;
   p.threshold = 0.001;
   auto out = BuildGraphFromFiles({walks[0], walks[1]}, p);
@@ -325,7 +325,7 @@ TEST(GraphBuilderTest, TinyThresholdGivesNoUsableComponent) {
 // level that puts half of the frames on it - and no smaller level would.
 TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
   const auto dir = test::DataDir() / "cmu";
-  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no " << dir;
+  if (!std::filesystem::is_directory(dir)) MOGRAPH_DATA_MISSING() << "no " << dir;
   std::vector<ClipSource> sources;
   auto clips = LoadClips({dir}, &sources);
   ASSERT_TRUE(clips.ok()) << clips.error().message;
@@ -354,7 +354,7 @@ TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
 // much as the cap does.
 TEST(GraphBuilderTest, AutoThresholdTakesTheCheapestMostConnectedGraphWhenHalfIsOutOfReach) {
   const auto dir = test::DataDir() / "cmu_daz";
-  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no " << dir;
+  if (!std::filesystem::is_directory(dir)) MOGRAPH_DATA_MISSING() << "no " << dir;
   std::vector<ClipSource> sources;
   auto clips = LoadClips({dir}, &sources);
   ASSERT_TRUE(clips.ok()) << clips.error().message;
@@ -447,7 +447,7 @@ TEST(LoadClipsTest, DirectoriesAreSortedAndMissingPathsFail) {
   const auto dir = test::TempDir() / "load_clips";
   std::filesystem::create_directories(dir);
   const auto walks = CmuWalks();
-  if (walks.size() < 10) GTEST_SKIP() << "cmu walks not found";
+  if (walks.size() < 10) MOGRAPH_DATA_MISSING() << "cmu walks not found";
   std::filesystem::copy_file(walks[1], dir / "b.bvh", std::filesystem::copy_options::overwrite_existing);
   std::filesystem::copy_file(walks[0], dir / "a.BVH", std::filesystem::copy_options::overwrite_existing);
   std::ofstream(dir / "notes.txt") << "not a clip";

@@ -14,6 +14,7 @@ namespace {
 class PoseCloudTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    if (!std::filesystem::is_directory(test::DataDir() / "cmu")) return;  // SetUp says so
     const auto dir = test::DataDir() / "cmu";
     auto db = DatabaseFromFiles({dir / "07_01.bvh", dir / "07_02.bvh"}, BuildParams{});
     ASSERT_TRUE(db.ok()) << db.error().message;
@@ -22,6 +23,9 @@ class PoseCloudTest : public ::testing::Test {
   static void TearDownTestSuite() {
     delete db_;
     db_ = nullptr;
+  }
+  void SetUp() override {
+    if (!db_) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
   }
   static MotionDatabase* db_;
 };

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "graph/graph_builder.h"
@@ -27,18 +28,28 @@ class StallRecoveryTest : public ::testing::Test {
     const auto dir = test::DataDir() / "cmu";
     if (!std::filesystem::is_directory(dir)) return;
     auto out = BuildGraphFromFiles({dir}, BuildParams{});
-    if (out.ok()) graph_ = new MotionGraphPtr(out->graph);
+    if (out.ok()) {
+      graph_ = new MotionGraphPtr(out->graph);
+    } else {
+      error_ = new std::string(out.error().message);
+    }
   }
   static void TearDownTestSuite() {
     delete graph_;
+    delete error_;
     graph_ = nullptr;
+    error_ = nullptr;
   }
   void SetUp() override {
-    if (!graph_) GTEST_SKIP() << "cmu/ not found under " << test::DataDir() << " (or its build failed)";
+    // The data is there but its build failed: a failure, never a skip.
+    if (error_) FAIL() << "building cmu/ failed: " << *error_;
+    if (!graph_) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
   }
   static MotionGraphPtr* graph_;
+  static std::string* error_;
 };
 MotionGraphPtr* StallRecoveryTest::graph_ = nullptr;
+std::string* StallRecoveryTest::error_ = nullptr;
 
 TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   const MotionGraph& g = **graph_;

@@ -155,7 +155,7 @@ TEST_F(SynthesisSetTest, GeneratedSetFollowsLineAndTurn) {
 // prefixes in the search.
 TEST_F(SynthesisSetTest, RealClipsFollowTurn) {
   const Fixture* fx = Cmu();
-  if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
+  if (!fx) MOGRAPH_DATA_MISSING() << "cmu/ clips not found under " << test::DataDir();
   ExpectFollows(*fx, Turn90(fx->bl));
 }
 
@@ -165,7 +165,7 @@ TEST_F(SynthesisSetTest, RealClipsFollowTurn) {
 // and a walk passes through it.
 TEST_F(SynthesisSetTest, RealClipsPoseGivenAsAFrameOfAFile) {
   const Fixture* fx = Cmu();
-  if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
+  if (!fx) MOGRAPH_DATA_MISSING() << "cmu/ clips not found under " << test::DataDir();
   auto file = core::ReadBvhFile(test::DataDir() / "cmu" / "07_01.bvh");
   ASSERT_TRUE(file.ok()) << file.error().message;
   auto m = NearestKeptFrame(*fx->graph, *file, 240);
@@ -196,7 +196,7 @@ TEST_F(SynthesisSetTest, RealClipsPoseGivenAsAFrameOfAFile) {
 // One test for both (one cmu/ build per test process).
 TEST_F(SynthesisSetTest, RealClipsFollowLineAndSearchBeatsGreedy) {
   const Fixture* fx = Cmu();
-  if (!fx) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
+  if (!fx) MOGRAPH_DATA_MISSING() << "cmu/ clips not found under " << test::DataDir();
   ExpectFollows(*fx, Straight(fx->bl));
   for (const auto& path : {Turn90(fx->bl), Straight(fx->bl)}) {
     SynthesisOptions search, greedy;

@@ -65,6 +65,7 @@ std::pair<int, int> Canonical(const MotionDatabase& db, const Transition& t, int
 class TransitionFinderTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    if (test::BvhFiles("cmu").empty() || test::BvhFiles("cmu_daz").empty()) return;  // SetUp says so
     walks_ = LoadOrDie(CmuFiles({"07_01", "07_02", "07_03", "07_04", "07_05", "07_06", "08_01", "08_02"}));
     std::vector<std::filesystem::path> daz = test::BvhFiles("cmu_daz");
     daz_ = LoadOrDie(daz);
@@ -72,6 +73,9 @@ class TransitionFinderTest : public ::testing::Test {
   static void TearDownTestSuite() {
     delete walks_;
     delete daz_;
+  }
+  void SetUp() override {
+    if (!walks_ && !daz_) MOGRAPH_DATA_MISSING() << "cmu/ or cmu_daz/ not found under " << test::DataDir();
   }
   static MotionDatabase* walks_;
   static MotionDatabase* daz_;
@@ -386,6 +390,7 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
   for (int i = 1; i <= 12; ++i) names.push_back((i < 10 ? "07_0" : "07_") + std::to_string(i));
   for (int i = 1; i <= 11; ++i) names.push_back((i < 10 ? "09_0" : "09_") + std::to_string(i));
   for (int i = 1; i <= 11; ++i) names.push_back((i < 10 ? "08_0" : "08_") + std::to_string(i));
+  if (test::BvhFiles("cmu").empty()) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
   std::unique_ptr<MotionDatabase> db(LoadOrDie(CmuFiles(names)));
   ASSERT_TRUE(db);
   auto mask = ContactMaskOf(*db);
@@ -445,6 +450,7 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
   const auto dir = test::DataDir() / "cmu";
+  if (!std::filesystem::exists(dir / "07_01.bvh")) MOGRAPH_DATA_MISSING() << dir / "07_01.bvh" << " not found";
   std::unique_ptr<MotionDatabase> base(LoadOrDie({dir / "07_01.bvh"}));
   ASSERT_TRUE(base);
   std::vector<core::Motion> clips = {base->clips[0], MoveOnFloor(base->clips[0], {-1.3, 55.0, 210.0})};

@@ -414,7 +414,7 @@ class CmuWalkRender : public ::testing::Test {
   }
   void SetUp() override {
     if (error_) FAIL() << *error_;
-    if (!graph_) GTEST_SKIP() << "cmu walks not found under " << test::DataDir();
+    if (!graph_) MOGRAPH_DATA_MISSING() << "cmu walks not found under " << test::DataDir();
   }
   static const MotionGraph& graph() { return **graph_; }
   static MotionGraphPtr* graph_;

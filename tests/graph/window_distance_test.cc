@@ -37,6 +37,7 @@ class WindowDistanceTest : public ::testing::Test {
  protected:
   static constexpr int kK = 10;
   static void SetUpTestSuite() {
+    if (!std::filesystem::is_directory(test::DataDir() / "cmu")) return;  // SetUp says so
     const auto dir = test::DataDir() / "cmu";
     // 09_12 walks forward, back, sideways.
     auto loaded = DatabaseFromFiles({dir / "07_01.bvh", dir / "09_12.bvh"}, BuildParams{});
@@ -60,6 +61,9 @@ class WindowDistanceTest : public ::testing::Test {
   }
   static int Global(int clip, int frame) { return db_->clip_offset[clip] + frame; }
   static inline const core::FloorTransform moved_{-2.4, 310.0, -145.0};
+  void SetUp() override {
+    if (!db_) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
+  }
   static MotionDatabase* db_;
   static PoseCloud* cloud_;
 };

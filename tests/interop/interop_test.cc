@@ -135,6 +135,25 @@ struct Tool {
   std::function<std::string(const fs::path& bvh, const fs::path& json_out, const fs::path& log)> run;
 };
 
+// $MOGRAPH_REQUIRE_INTEROP: the tools scripts/test.sh installed, comma-separated
+// ("blender,three"). A test whose tool is listed fails, instead of skipping, when the tool
+// cannot be found or run.
+bool Required(const std::string& tool) {
+  std::stringstream list(Env("MOGRAPH_REQUIRE_INTEROP"));
+  std::string t;
+  while (std::getline(list, t, ','))
+    if (t == tool) return true;
+  return false;
+}
+
+// Skips (or, for a required tool, fails) the test when `tool` is missing.
+#define MOGRAPH_REQUIRE_TOOL(tool)                                                                  \
+  if (!(tool).missing.empty())                                                                      \
+  return GTEST_MESSAGE_AT_(__FILE__, __LINE__, Required((tool).name) ? "required tool missing" : "Skipped", \
+                           Required((tool).name) ? ::testing::TestPartResult::kFatalFailure                \
+                                                 : ::testing::TestPartResult::kSkip)                       \
+      << (tool).missing
+
 Tool Blender() {
   Tool t{"blender", "", nullptr};
   const auto blender = FindProgram("MOGRAPH_BLENDER", "blender");
@@ -324,8 +343,27 @@ std::vector<Channel> ParseChannels(const std::string& s) {
   return out;
 }
 
-Prepared SyntheticLayout(const std::string& name, bool partial) {
-  std::vector<JointSpec> spec = {
+// `orders`: every joint lists its rotation channels before its position channels or
+// interleaved with them, positions in the orders Z X Y / Y Z X / X Z Y (not X Y Z), on
+// the root, the travelling joint and non-root limbs; rotation orders ZXY, YXZ, XZY, ZYX.
+std::vector<JointSpec> OrdersSpec() {
+  return {
+      {"Root", -1, {10, 0, -5}, "Zr Xr Yr Zp Xp Yp", std::nullopt},
+      {"Hips", 0, {0, 90, 0}, "Yr Xr Zr Yp Zp Xp", std::nullopt},
+      {"Spine", 1, {0, 10, 0}, "Xr Zp Zr Xp Yr Yp", std::nullopt},
+      {"Chest", 2, {0, 15, 1}, "Zr Yr Xr", std::nullopt},
+      {"Head", 3, {0, 20, 1}, "Yp Zr Zp Xr Xp Yr", Eigen::Vector3d(0, 10, 0)},
+      {"LeftArm", 3, {15, 8, 0}, "Xr Zr Yr Xp Zp Yp", Eigen::Vector3d(20, 0, 0)},
+      {"LeftLeg", 1, {9, -5, 0}, "Zr Xr Yr", std::nullopt},
+      {"LeftFoot", 6, {0, -80, 0}, "Yr Xr Zr Zp Yp Xp", Eigen::Vector3d(0, -5, 15)},
+      {"RightLeg", 1, {-9, -5, 0}, "Xr Zr Yr", std::nullopt},
+      {"RightFoot", 8, {0, -80, 0}, "Zp Xp Yp Yr Xr Zr", Eigen::Vector3d(0, -5, 15)},
+  };
+}
+
+// `partial` adds what only some loaders accept (see above).
+std::vector<JointSpec> SixChannelSpec(bool partial) {
+  return {
       {"Root", -1, {10, 0, -5}, "Xp Yp Zp Zr Yr Xr", std::nullopt},
       {"Hips", 0, {0, 90, 0}, "Xp Yp Zp Xr Yr Zr", std::nullopt},
       {"Spine", 1, {0, 10, 0}, partial ? "Yr" : "Yr Zr Xr", std::nullopt},
@@ -339,6 +377,11 @@ Prepared SyntheticLayout(const std::string& name, bool partial) {
       {"RightLeg", 1, {-9, -5, 0}, "Zr Yr Xr", std::nullopt},
       {"RightFoot", 10, {0, -80, 0}, "Zr Xr Yr", Eigen::Vector3d(0, -5, 15)},
   };
+}
+
+Prepared SyntheticLayout(const std::string& name, const std::vector<JointSpec>& spec) {
+  // Written as given: the writer keeps each joint's channel list (bvh_writer_test.cc
+  // ChannelsInAnyOrderGoToTheirOwnColumns checks the columns on the text).
   std::vector<core::Joint> joints;
   for (const JointSpec& s : spec) {
     core::Joint j;
@@ -445,13 +488,16 @@ const std::vector<Case>& Cases() {
        },
        {"blender", "three"},
        "a walk synthesized on the built-in set re-expressed with every relayout kind (output in that layout)"},
-      {"layout_6ch", [] { return SyntheticLayout("layout_6ch", false); }, {"blender", "three"},
+      {"layout_6ch", [] { return SyntheticLayout("layout_6ch", SixChannelSpec(false)); }, {"blender", "three"},
        "synthetic: static ROOT, travelling Hips, 6 channels on non-root joints, 6 orders"},
       // Blender 3.4's importer cannot read joints with 1 or 2 rotation channels (KeyError
       // in its rotation-order table) and gives axes without a position channel 0 instead
       // of OFFSET: see docs/interop.md. three.js reads both.
-      {"layout_partial", [] { return SyntheticLayout("layout_partial", true); }, {"three"},
+      {"layout_partial", [] { return SyntheticLayout("layout_partial", SixChannelSpec(true)); }, {"three"},
        "synthetic: 1 and 2 rotation channels, position channels on some axes"},
+      {"layout_orders", [] { return SyntheticLayout("layout_orders", OrdersSpec()); }, {"blender", "three"},
+       "synthetic: rotations before or between positions, positions in Z X Y / Y Z X / X Z Y order, on non-root "
+       "joints, rotation orders ZXY, YXZ, XZY, ZYX"},
   };
   static const std::vector<Case> all = [] {
     std::vector<Case> out = cases;
@@ -744,13 +790,13 @@ class InteropTest : public testing::TestWithParam<Param> {};
 TEST_P(InteropTest, ToolSeesOurJointPositions) {
   const Param& p = GetParam();
   const Tool tool = p.tool == "blender" ? Blender() : Three();
-  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  MOGRAPH_REQUIRE_TOOL(tool);
   const Case* c = nullptr;
   for (const Case& k : Cases())
     if (k.name == p.case_name) c = &k;
   ASSERT_NE(c, nullptr);
   const Prepared prep = c->prepare();
-  if (!prep.skip.empty()) GTEST_SKIP() << prep.skip;
+  if (!prep.skip.empty()) MOGRAPH_DATA_MISSING() << prep.skip;
   ASSERT_TRUE(prep.error.empty()) << prep.error;
 
   auto cmp = Compare(tool, prep.bvh, p.case_name, prep.identity.get());
@@ -828,7 +874,7 @@ Result<Comparison> CompareText(const Tool& tool, const std::string& label, const
 
 TEST(InteropControlTest, ThreeAddsOffsetToPositionChannels) {
   const Tool tool = Three();
-  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  MOGRAPH_REQUIRE_TOOL(tool);
   auto c = CompareText(tool, "control_offset_on_position_axes", kOffsetOnPositionAxes);
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_NEAR(c->joint_max, 5.0, 1e-5);  // joint b, moved by R_a * (0, 5, 0)
@@ -837,7 +883,7 @@ TEST(InteropControlTest, ThreeAddsOffsetToPositionChannels) {
 
 TEST(InteropControlTest, BlenderReplacesOffsetWithPositionChannels) {
   const Tool tool = Blender();
-  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  MOGRAPH_REQUIRE_TOOL(tool);
   auto c = CompareText(tool, "control_offset_on_position_axes", kOffsetOnPositionAxes);
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_LT(c->joint_max, 1e-5);
@@ -846,7 +892,7 @@ TEST(InteropControlTest, BlenderReplacesOffsetWithPositionChannels) {
 
 TEST(InteropControlTest, ThreeKeepsOffsetOnAxesWithoutPositionChannel) {
   const Tool tool = Three();
-  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  MOGRAPH_REQUIRE_TOOL(tool);
   auto c = CompareText(tool, "control_partial_position_axes", kPartialPositionAxes);
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_LT(c->joint_max, 1e-5);
@@ -858,7 +904,7 @@ TEST(InteropControlTest, ThreeKeepsOffsetOnAxesWithoutPositionChannel) {
 // is not animated (it keeps its rest pose). Our writer keeps names as they are.
 TEST(InteropControlTest, ThreeLeavesJointsNamedWithColonUnanimated) {
   const Tool tool = Three();
-  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  MOGRAPH_REQUIRE_TOOL(tool);
   std::string text = kPartialPositionAxes;
   text.replace(text.find("JOINT b"), 7, "JOINT rig:b");
   auto c = CompareText(tool, "control_colon_name", text.c_str());
@@ -869,7 +915,7 @@ TEST(InteropControlTest, ThreeLeavesJointsNamedWithColonUnanimated) {
 
 TEST(InteropControlTest, BlenderZeroesAxesWithoutPositionChannel) {
   const Tool tool = Blender();
-  if (!tool.missing.empty()) GTEST_SKIP() << tool.missing;
+  MOGRAPH_REQUIRE_TOOL(tool);
   auto c = CompareText(tool, "control_partial_position_axes", kPartialPositionAxes);
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_NEAR(c->joint_max, 1.0, 1e-5);  // joint b, moved by R_a * (0, 0, -1)

@@ -121,7 +121,7 @@ TEST_F(ShardBuildTest, MergedEqualsOneMachineOnTheGeneratedSet) {
 
 TEST_F(ShardBuildTest, MergedEqualsOneMachineOnRealClips) {
   const fs::path daz = test::DataDir() / "cmu_daz";
-  if (!fs::is_directory(daz)) GTEST_SKIP() << "no " << daz;
+  if (!fs::is_directory(daz)) MOGRAPH_DATA_MISSING() << "no " << daz;
   WholeAndSharded(daz.string(), "daz", 4, {});
 }
 
