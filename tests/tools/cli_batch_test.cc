@@ -221,6 +221,35 @@ TEST_F(BatchTest, ShardsTogetherGiveTheWholeRun) {
   EXPECT_EQ(json::parse(k.out)["skipped"], 2);
 }
 
+// Determinism across thread counts: the same jobs with --threads 1, 2 and 3 give byte-equal
+// BVH files and the same reports (search time aside).
+TEST_F(BatchTest, OutputsDoNotDependOnTheThreadCount) {
+  std::vector<std::string> lines;
+  for (int i = 0; i < 4; ++i)
+    lines.push_back(R"({"path": [[0, 0], [)" + std::to_string(150 * i) + R"(, 400], [0, 700]], "deadline_ms": 60000, "seed": )" +
+                    std::to_string(i) + "}");
+  const std::string jobs = Jobs("threads.jsonl", lines);
+  std::map<std::string, std::map<std::string, std::string>> outputs;  // threads -> file -> content
+  for (const char* threads : {"1", "2", "3"}) {
+    const fs::path out = Dir() / (std::string("threads_") + threads);
+    const Proc r = RunMograph({"batch", "--graph", Graph(), "--jobs", jobs, "--out", out.string(), "--threads", threads});
+    ASSERT_EQ(r.status, 0) << r.err;
+    for (const std::string& name : Names(out)) {
+      if (name.rfind("log.", 0) == 0) continue;
+      std::string text = SlurpFile(out / name);
+      if (name.size() > 5 && name.substr(name.size() - 5) == ".json") {
+        json rep = json::parse(text);
+        rep["search"].erase("seconds");
+        text = rep.dump();
+      }
+      outputs[threads][name] = text;
+    }
+  }
+  ASSERT_EQ(outputs["1"].size(), 8u);  // 4 jobs x (BVH + report)
+  EXPECT_EQ(outputs["1"], outputs["2"]);
+  EXPECT_EQ(outputs["1"], outputs["3"]);
+}
+
 TEST_F(BatchTest, FatalErrorsOneLine) {
   const std::string jobs = Jobs("one.jsonl", {R"({"path": [[0, 0], [0, 600]]})"});
   const std::string out = (Dir() / "fatal").string();
