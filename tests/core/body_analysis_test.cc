@@ -199,7 +199,7 @@ TEST(BodyAnalysisTest, UnitsPerMetreOnRealClipsWithinTenPercent) {
       ++checked;
     }
   }
-  if (checked == 0) GTEST_SKIP() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
+  if (checked == 0) MOGRAPH_DATA_MISSING() << "no BVH data under " << test::DataDir() << " (set MOGRAPH_DATA)";
 }
 
 }  // namespace

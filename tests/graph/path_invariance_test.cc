@@ -116,7 +116,7 @@ TEST(PathInvarianceTest, GeneratedSetWalkMovesWithThePath) {
 // On cmu/ the world-heading beam sectors made one 5 m + 5 m corner measure
 // 0.200 bl at 0/90/180 degrees and 0.327 bl at 30 degrees (issue 11).
 TEST(PathInvarianceTest, RealClipsWalkMovesWithThePath) {
-  if (test::BvhFiles("cmu").empty()) GTEST_SKIP() << "cmu/ clips not found under " << test::DataDir();
+  if (test::BvhFiles("cmu").empty()) MOGRAPH_DATA_MISSING() << "cmu/ clips not found under " << test::DataDir();
   auto built = BuildGraphFromFiles({test::DataDir() / "cmu"}, BuildParams{});
   ASSERT_TRUE(built.ok()) << built.error().message;
   const MotionGraph& g = *built->graph;

@@ -34,6 +34,14 @@ using testing::TestServer;
 
 constexpr const char* kToken = "route-coverage-token";
 
+// A fresh store under the test's scratch directory; `default` only when asked.
+ServerOptions StoreOptions(const std::string& dir, bool default_graph) {
+  ServerOptions options;
+  options.service.data_dir = test::TempDir() / dir;
+  options.service.default_graph = default_graph;
+  return options;
+}
+
 // "/v1/graphs/{id}/synthesize" -> "/v1/graphs/no0such0id00/synthesize".
 std::string Concrete(std::string pattern) {
   for (size_t open; (open = pattern.find('{')) != std::string::npos;)
@@ -67,9 +75,7 @@ bool OpenApiNeedsBearer(const Json& doc, const std::string& method, const std::s
 // 401 and reads are not; with it no route is 401; the OpenAPI operation of each route
 // asks for the bearer scheme exactly when the route answered 401.
 TEST(RouteCoverage, TokenOnEveryWriteRouteAndOpenApiSecurityAgrees) {
-  ServerOptions options;
-  options.service.data_dir = test::TempDir() / "route_coverage_auth";
-  options.service.default_graph = false;
+  ServerOptions options = StoreOptions("route_coverage_auth", false);
   options.token = kToken;
   auto t = TestServer::Start(options, /*start_default=*/false);
   ASSERT_NE(t, nullptr);
@@ -102,10 +108,7 @@ TEST(RouteCoverage, TokenOnEveryWriteRouteAndOpenApiSecurityAgrees) {
 
 // Without a token every route is open (the same table, no 401 anywhere).
 TEST(RouteCoverage, WithoutATokenNoRouteAsksForOne) {
-  ServerOptions options;
-  options.service.data_dir = test::TempDir() / "route_coverage_open";
-  options.service.default_graph = false;
-  auto t = TestServer::Start(options, /*start_default=*/false);
+  auto t = TestServer::Start(StoreOptions("route_coverage_open", false), /*start_default=*/false);
   ASSERT_NE(t, nullptr);
   for (const RouteInfo& r : RegisteredRoutes()) {
     auto c = t->Client();
@@ -150,12 +153,6 @@ class StageGate {
     std::lock_guard<std::mutex> lock(mu_);
     open_ = true;
     cv_.notify_all();
-  }
-  bool Logged(const std::string& a, const std::string& b) const {
-    std::lock_guard<std::mutex> lock(lines_mu_);
-    for (const auto& l : lines_)
-      if (l.find(a) != std::string::npos && l.find(b) != std::string::npos) return true;
-    return false;
   }
   std::string Lines() const {
     std::lock_guard<std::mutex> lock(lines_mu_);
@@ -222,9 +219,7 @@ bool BuildsIdle(const GatedServer& s, double seconds) {
 
 TEST(RouteCoverage, DeleteDuringEachBuildStage) {
   StageGate gate;
-  ServerOptions options;
-  options.service.data_dir = test::TempDir() / "route_coverage_stages";
-  options.service.default_graph = false;
+  ServerOptions options = StoreOptions("route_coverage_stages", false);
   // "queued": the build has not started; held before it starts.
   std::atomic<bool> hold_start{false};
   std::atomic<bool> start_held{false};
@@ -305,10 +300,7 @@ TEST(RouteCoverage, DeleteDuringEachBuildStage) {
 // running when the DELETE is answered, completes on its snapshot of the (immutable)
 // graph; afterwards the graph is gone.
 TEST(RouteCoverage, DeleteDuringASynthesisOnTheGraph) {
-  ServerOptions options;
-  options.service.data_dir = test::TempDir() / "route_coverage_synth";
-  options.service.default_graph = true;
-  auto t = TestServer::Start(options, /*start_default=*/true);
+  auto t = TestServer::Start(StoreOptions("route_coverage_synth", true), /*start_default=*/true);
   ASSERT_NE(t, nullptr);
   // A long spiral (about 270 m, some 200 s of walking): searched and rendered for well over
   // the time the DELETE takes.

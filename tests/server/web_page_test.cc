@@ -51,11 +51,11 @@ TEST_F(WebPageTest, IndexHtmlIsTheSamePage) {
 }
 
 TEST_F(WebPageTest, EmbeddedBytesAreTheSourceFile) {
-  // The source tree's page, found next to this test file; the embed must be byte-exact
-  // (UTF-8 in the title, no lost trailing newline).
-  const std::filesystem::path page =
-      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "clients" / "web" / "index.html";
-  if (!std::filesystem::exists(page)) GTEST_SKIP() << page << " not found (built outside the source tree)";
+  // The source tree's page (MOGRAPH_SOURCE_DIR: __FILE__ is relative under ccache, which
+  // made this test skip); the embed must be byte-exact (UTF-8 in the title, no lost
+  // trailing newline).
+  const std::filesystem::path page = std::filesystem::path(MOGRAPH_SOURCE_DIR) / "clients" / "web" / "index.html";
+  ASSERT_TRUE(std::filesystem::exists(page)) << page << " not found";
   auto bytes = core::ReadFileToString(page);
   ASSERT_TRUE(bytes.ok()) << bytes.error().message;
   EXPECT_EQ(std::string(WebPageHtml()), bytes.value());
