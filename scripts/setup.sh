@@ -33,8 +33,12 @@ fi
 # The test tools: installed when missing, never fatal (tests say what is missing).
 if [ "${#TEST_PACKAGES[@]}" -gt 0 ]; then
   test_missing=()
+  # By command, not by package: node and npm may come from elsewhere (NodeSource's nodejs
+  # carries npm, and conflicts with Debian's npm package).
   for p in "${TEST_PACKAGES[@]}"; do
-    dpkg -s "$p" 2>/dev/null | grep -q '^Status: install ok installed' || test_missing+=("$p")
+    cmd="$p"
+    [ "$p" = nodejs ] && cmd=node
+    command -v "$cmd" >/dev/null 2>&1 || test_missing+=("$p")
   done
   if [ "${#test_missing[@]}" -gt 0 ]; then
     sudo_test=()
