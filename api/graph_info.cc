@@ -3,6 +3,7 @@
 #include "api/build_params_json.h"
 #include "api/names.h"
 #include "api/report_json.h"
+#include "graph/relative_threshold.h"
 
 namespace mg::api {
 
@@ -36,6 +37,25 @@ Json GraphInfoToJson(const GraphInfo& info) {
   j["stats"] = info.report ? BuildReportToJson(*info.report) : Json::object();
   j["created_at"] = info.created_at;
   if (!info.finished_at.empty()) j["finished_at"] = info.finished_at;
+  return j;
+}
+
+Json GraphSummaryToJson(const GraphInfo& info) {
+  Json j = GraphInfoToJson(info);
+  j.erase("params");
+  const size_t clips = info.clips.size();
+  j.erase("clips");
+  j["num_clips"] = clips;
+  Json& stats = j["stats"];
+  // The per-clip and per-stage lists are what make a record large (a cmu/ graph:
+  // ~18 KB, mostly hygiene findings); their counts stay.
+  if (info.report) {
+    stats.erase("hygiene_findings");
+    stats.erase("rejected_clips");
+    stats.erase("stages");
+    stats["hygiene_findings_count"] = info.report->hygiene_findings.size();
+    stats["rejected_clips_count"] = info.report->rejected_clips.size();
+  }
   return j;
 }
 
@@ -116,6 +136,8 @@ Result<GraphCreateRequest> ParseGraphCreateRequest(std::string_view body, const 
     auto p = BuildParamsFromJson(*params, "params", defaults);
     if (!p.ok()) return p.error();
     req.params = p.value();
+    if (req.params.threshold)  // before queueing; stored metadata is read without it
+      MG_RETURN_IF_ERROR(graph::CheckRelativeThreshold(*req.params.threshold, "params.threshold"));
     if (req.params.image_size > limits.max_image_size)
       return FieldError("params.image_size", "expected at most " + std::to_string(limits.max_image_size) +
                                                  " (--max-image-size), got " + std::to_string(req.params.image_size));

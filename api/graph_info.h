@@ -36,6 +36,11 @@ struct GraphInfo {
 // {"id","name","status","progress","stage"?, "error"?, "clips","origin","params",
 //  "stats": {...BuildReport...} (ready) or {}, "created_at","finished_at"?}
 Json GraphInfoToJson(const GraphInfo& info);
+// The list form (GET /v1/graphs; ?view=full gives GraphInfoToJson): the same record
+// without "params" and the clip id list ("num_clips" instead), its "stats" without
+// the lists hygiene_findings, rejected_clips and stages (hygiene_findings_count and
+// rejected_clips_count instead).
+Json GraphSummaryToJson(const GraphInfo& info);
 // Reads a document written by GraphInfoToJson (metadata files). "stats" is not read
 // back: a ready graph's report comes from its graph file.
 Result<GraphInfo> GraphInfoFromJson(const Json& value, std::string_view what);

@@ -24,8 +24,8 @@ constexpr const char* kDocument = R"json(
   "components": {
     "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer"}},
     "parameters": {
-      "ClipId": {"name": "id", "in": "path", "required": true, "description": "Clip id ([a-z0-9]{12})", "schema": {"type": "string", "pattern": "^[a-z0-9]{12}$"}},
-      "GraphRef": {"name": "id", "in": "path", "required": true, "description": "Graph id ([a-z0-9]{12}) or graph name", "schema": {"type": "string"}}
+      "ClipRef": {"name": "id", "in": "path", "required": true, "description": "Clip id ([a-z0-9]{12}) or clip name ([A-Za-z0-9._-], 1..64 characters, not starting with '.')", "schema": {"type": "string", "pattern": "^[A-Za-z0-9_-][A-Za-z0-9._-]{0,63}$"}},
+      "GraphRef": {"name": "id", "in": "path", "required": true, "description": "Graph id ([a-z0-9]{12}) or graph name ([A-Za-z0-9._-], 1..64 characters, not starting with '.')", "schema": {"type": "string", "pattern": "^[A-Za-z0-9_-][A-Za-z0-9._-]{0,63}$"}}
     },
     "schemas": {
       "Error": {
@@ -76,17 +76,17 @@ constexpr const char* kDocument = R"json(
         "additionalProperties": false,
         "properties": {
           "path": {"type": "array", "items": {"$ref": "#/components/schemas/Point"}, "description": "floor polyline, at least 2 points unless constraints drive the walk"},
-          "start": {"type": "object", "additionalProperties": false, "required": ["clip"], "properties": {"clip": {"type": "string"}, "frame": {"type": "integer", "default": -1}}},
+          "start": {"type": "object", "additionalProperties": false, "required": ["clip"], "description": "at most one of frame (graph frames: the graph's fps, after hygiene trimming), source_frame (the source file's frames at its own fps, as GET /v1/clips/{id} counts them), source_time_s (seconds into the source file)", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer", "default": -1, "description": "graph frame; -1 = the clip's first node"}, "source_frame": {"type": "integer", "minimum": 0}, "source_time_s": {"type": "number", "minimum": 0}}},
           "start_position": {"$ref": "#/components/schemas/Point"},
           "start_heading_rad": {"type": "number"},
           "seed": {"minimum": 0},
           "constraints": {"type": "object", "additionalProperties": false, "properties": {
-            "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["time_s"], "description": "pass through clip + frame, or through the graph frame nearest the pose in bvh (frame: which of its frames, default 0)", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "bvh": {"type": "string", "description": "BVH text on the graph skeleton's joints"}, "time_s": {"type": "number"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
+            "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["time_s"], "description": "pass through clip + one of frame (graph frames) / source_frame (the source file's frames) / source_time_s (seconds into the source file), or through the graph frame nearest the pose in bvh (frame: which of its frames, default 0); at time_s (required, seconds from the walk's start) +- tolerance_s", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "source_frame": {"type": "integer", "minimum": 0}, "source_time_s": {"type": "number", "minimum": 0}, "bvh": {"type": "string", "description": "BVH text on the graph skeleton's joints"}, "time_s": {"type": "number", "description": "required: when the walk plays the pose, seconds from its start"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
             "locations": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["position", "time_s"], "properties": {"position": {"$ref": "#/components/schemas/Point"}, "time_s": {"type": "number"}, "tolerance": {"type": "number", "default": -1}, "facing_rad": {"type": "number"}, "facing_tolerance_rad": {"type": "number", "default": 0.5}}}},
             "duration_s": {"type": "number"}}},
           "fps": {},
           "deadline_ms": {"minimum": 1},
-          "max_expansions": {"minimum": 1},
+          "max_expansions": {"minimum": 1, "description": "hard budget of best-first search expansions (report search.expanded); greedy steps are counted apart"},
           "horizon_s": {},
           "commit_s": {},
           "foot_cleanup": {},
@@ -101,7 +101,7 @@ constexpr const char* kDocument = R"json(
       "Unauthorized": {"description": "missing or wrong bearer token", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "NotFound": {"description": "no such clip or graph", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "Conflict": {"description": "graph still building (code building), failed, or name already used", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
-      "TooLarge": {"description": "request body larger than --max-body-mb", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+      "TooLarge": {"description": "request body larger than --max-body-mib (MiB)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
     }
   },
   "paths": {
@@ -133,12 +133,12 @@ constexpr const char* kDocument = R"json(
       "get": {"summary": "List clips", "responses": {"200": {"description": "clips", "content": {"application/json": {"schema": {"type": "object", "properties": {"clips": {"type": "array", "items": {"$ref": "#/components/schemas/Clip"}}}}}}}}}
     },
     "/v1/clips/{id}": {
-      "parameters": [{"$ref": "#/components/parameters/ClipId"}],
+      "parameters": [{"$ref": "#/components/parameters/ClipRef"}],
       "get": {"summary": "One clip", "responses": {"200": {"description": "clip", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Clip"}}}}, "404": {"$ref": "#/components/responses/NotFound"}}},
       "delete": {"summary": "Delete a clip (graphs built from it keep working: graph files are self-contained)", "security": [{"bearer": []}], "responses": {"200": {"description": "{\"id\",\"deleted\":true}"}, "401": {"$ref": "#/components/responses/Unauthorized"}, "404": {"$ref": "#/components/responses/NotFound"}}}
     },
     "/v1/clips/{id}/bvh": {
-      "parameters": [{"$ref": "#/components/parameters/ClipId"}],
+      "parameters": [{"$ref": "#/components/parameters/ClipRef"}],
       "get": {"summary": "The clip's BVH text as uploaded", "responses": {"200": {"description": "BVH", "content": {"text/plain": {"schema": {"type": "string"}}}}, "404": {"$ref": "#/components/responses/NotFound"}}}
     },
     "/v1/graphs": {
@@ -150,7 +150,9 @@ constexpr const char* kDocument = R"json(
           "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
           "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"}}
       },
-      "get": {"summary": "List graphs (every status)", "responses": {"200": {"description": "graphs", "content": {"application/json": {"schema": {"type": "object", "properties": {"graphs": {"type": "array", "items": {"$ref": "#/components/schemas/Graph"}}}}}}}}}
+      "get": {"summary": "List graphs (every status): small records by default (no params, clip ids or hygiene lists); view=full: the records of GET /v1/graphs/{id}",
+        "parameters": [{"name": "view", "in": "query", "required": false, "schema": {"type": "string", "enum": ["summary", "full"], "default": "summary"}}],
+        "responses": {"400": {"$ref": "#/components/responses/BadRequest"}, "200": {"description": "graphs", "content": {"application/json": {"schema": {"type": "object", "properties": {"graphs": {"type": "array", "items": {"$ref": "#/components/schemas/Graph"}}}}}}}}}
     },
     "/v1/graphs/{id}": {
       "parameters": [{"$ref": "#/components/parameters/GraphRef"}],
@@ -173,10 +175,12 @@ constexpr const char* kDocument = R"json(
               "X-Mograph-Frames": {"schema": {"type": "integer"}}, "X-Mograph-Duration-S": {"schema": {"type": "number"}},
               "X-Mograph-Fps": {"schema": {"type": "number"}}, "X-Mograph-Progress": {"schema": {"type": "number"}},
               "X-Mograph-Path-Error-Mean": {"schema": {"type": "number"}}, "X-Mograph-Path-Error-Max": {"schema": {"type": "number"}},
-              "X-Mograph-Final-Distance": {"schema": {"type": "number"}}, "X-Mograph-Path-Error-Mean-Bh": {"schema": {"type": "number"}},
+              "X-Mograph-Final-Distance": {"schema": {"type": "number"}}, "X-Mograph-Path-Error-Mean-Bl": {"schema": {"type": "number"}},
               "X-Mograph-Transitions": {"schema": {"type": "integer"}}, "X-Mograph-Expanded": {"schema": {"type": "integer"}},
               "X-Mograph-Search-Ms": {"schema": {"type": "number"}}, "X-Mograph-Deadline-Hit": {"schema": {"type": "boolean"}},
               "X-Mograph-Budget-Hit": {"schema": {"type": "boolean"}}, "X-Mograph-Constraints-Satisfied": {"schema": {"type": "boolean"}},
+              "X-Mograph-Warnings": {"schema": {"type": "integer"}, "description": "number of report warnings"},
+              "X-Mograph-Warning": {"schema": {"type": "string"}, "description": "one header per report warning (e.g. a walk that stops short of the path's end)"},
               "X-Mograph-Deadline-Ms": {"schema": {"type": "integer"}}
             },
             "content": {

@@ -17,10 +17,21 @@ std::string G(double v) {
 const char* kHeaderNames[] = {
     "X-Mograph-Frames",          "X-Mograph-Duration-S",      "X-Mograph-Fps",
     "X-Mograph-Progress",        "X-Mograph-Path-Error-Mean", "X-Mograph-Path-Error-Max",
-    "X-Mograph-Final-Distance",  "X-Mograph-Path-Error-Mean-Bh", "X-Mograph-Transitions",
+    "X-Mograph-Final-Distance",  "X-Mograph-Path-Error-Mean-Bl", "X-Mograph-Transitions",
     "X-Mograph-Expanded",        "X-Mograph-Search-Ms",       "X-Mograph-Deadline-Hit",
-    "X-Mograph-Budget-Hit",      "X-Mograph-Constraints-Satisfied",
+    "X-Mograph-Budget-Hit",      "X-Mograph-Constraints-Satisfied", "X-Mograph-Warnings",
 };
+
+// A warning as a header value: printable ASCII only (no CR / LF), at most 512 bytes.
+std::string HeaderText(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (out.size() >= 512) break;
+    const unsigned char u = static_cast<unsigned char>(c);
+    out += u >= 0x20 && u < 0x7f ? c : '?';
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -59,24 +70,26 @@ std::vector<std::pair<std::string, std::string>> ReportHeaders(const graph::Synt
       G(r.path_error_mean),
       G(r.path_error_max),
       G(r.final_distance),
-      G(r.path_error_mean_bh),
+      G(r.path_error_mean_bl),
       std::to_string(r.transitions_used),
       std::to_string(r.search.expanded),
       G(r.search.seconds * 1000.0),
       r.search.deadline_hit ? "true" : "false",
       r.search.budget_hit ? "true" : "false",
       satisfied ? "true" : "false",
+      std::to_string(r.warnings.size()),
   };
   static_assert(sizeof(values) / sizeof(values[0]) == sizeof(kHeaderNames) / sizeof(kHeaderNames[0]));
   std::vector<std::pair<std::string, std::string>> out;
   for (size_t i = 0; i < std::size(kHeaderNames); ++i) out.emplace_back(kHeaderNames[i], values[i]);
+  for (const std::string& w : r.warnings) out.emplace_back("X-Mograph-Warning", HeaderText(w));
   return out;
 }
 
 std::string ReportHeaderNames() {
   std::string out;
   for (const char* n : kHeaderNames) out += (out.empty() ? "" : ", ") + std::string(n);
-  return out;
+  return out + ", X-Mograph-Warning";
 }
 
 }  // namespace mg::api

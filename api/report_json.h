@@ -2,7 +2,7 @@
 // the synthesis report (format "json" of POST /v1/graphs/{id}/synthesize), plus the
 // synthesis report's headline figures as HTTP response headers (format "bvh").
 // Field names mirror the C++ structs; units as documented there (file units,
-// seconds, body lengths for *_bh).
+// seconds, body lengths (bl, core/body_analysis.h) for *_bl).
 #pragma once
 
 #include <string>
@@ -32,13 +32,16 @@ Json SynthesisReportSchema();
 // Headline figures, in this order:
 //   X-Mograph-Frames, X-Mograph-Duration-S, X-Mograph-Fps, X-Mograph-Progress,
 //   X-Mograph-Path-Error-Mean, X-Mograph-Path-Error-Max, X-Mograph-Final-Distance
-//   (file units), X-Mograph-Path-Error-Mean-Bh (body lengths), X-Mograph-Transitions,
+//   (file units), X-Mograph-Path-Error-Mean-Bl (body lengths), X-Mograph-Transitions,
 //   X-Mograph-Expanded, X-Mograph-Search-Ms, X-Mograph-Deadline-Hit ("true"/"false"),
 //   X-Mograph-Budget-Hit, X-Mograph-Constraints-Satisfied ("true" when every
-//   reported constraint is met).
+//   reported constraint is met, the path's within its tolerance:
+//   graph/path_constraint.h), X-Mograph-Warnings (how many warnings); then one
+//   X-Mograph-Warning header per report warning, in order (printable ASCII, at
+//   most 512 bytes each).
 std::vector<std::pair<std::string, std::string>> ReportHeaders(const graph::SynthesisReport& report);
 
-// The header names above, comma-separated (for Access-Control-Expose-Headers).
+// The header names above (X-Mograph-Warning included), comma-separated (for Access-Control-Expose-Headers).
 std::string ReportHeaderNames();
 
 }  // namespace mg::api

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <type_traits>
 
@@ -36,6 +37,34 @@ Status ReadPath(const Json& value, const SynthesizeLimits& limits, std::vector<E
   return Status::Ok();
 }
 
+// A position in a clip: at most one of "frame" (graph frames, `frame_min` and
+// up), "source_frame" (the source file's frames, as GET /v1/clips/{id} counts
+// them), "source_time_s" (seconds into the source file); graph/source_frames.h.
+Status ReadClipPosition(ObjectReader& r, int frame_min, int* frame, std::optional<int>* source_frame,
+                        std::optional<double>* source_time_s, bool* given) {
+  const Json* f = r.Find("frame");
+  const Json* sf = r.Find("source_frame");
+  const Json* st = r.Find("source_time_s");
+  if ((f != nullptr) + (sf != nullptr) + (st != nullptr) > 1)
+    return FieldError(r.FieldPath(f ? "frame" : "source_frame"),
+                      "give one of frame (graph frames), source_frame (the source file's frames) or source_time_s "
+                      "(seconds into the source file)");
+  if (f) MG_RETURN_IF_ERROR(ReadInt(*f, r.FieldPath("frame"), frame_min, kIntMax, frame));
+  if (sf) {
+    int v = 0;
+    MG_RETURN_IF_ERROR(ReadInt(*sf, r.FieldPath("source_frame"), 0, kIntMax, &v));
+    *source_frame = v;
+  }
+  if (st) {
+    double v = 0;
+    MG_RETURN_IF_ERROR(ReadNumber(*st, r.FieldPath("source_time_s"), &v));
+    if (v < 0) return FieldError(r.FieldPath("source_time_s"), "expected a time >= 0 s, got " + Num(v));
+    *source_time_s = v;
+  }
+  *given = f || sf || st;
+  return Status::Ok();
+}
+
 Status ReadStart(const Json& value, graph::StartSpec* out) {
   auto r_or = ObjectReader::Make(value, "start");
   if (!r_or.ok()) return r_or.error();
@@ -43,7 +72,8 @@ Status ReadStart(const Json& value, graph::StartSpec* out) {
   const Json* clip = r.Find("clip");
   if (!clip) return FieldError("start.clip", "required (the clip to start in)");
   MG_RETURN_IF_ERROR(ReadString(*clip, "start.clip", &out->clip));
-  MG_RETURN_IF_ERROR(r.Int("frame", -1, kIntMax, &out->frame));
+  bool given = false;
+  MG_RETURN_IF_ERROR(ReadClipPosition(r, -1, &out->frame, &out->source_frame, &out->source_time_s, &given));
   return r.Finish();
 }
 
@@ -58,6 +88,9 @@ Status ReadPose(const Json& value, const std::string& path, graph::PoseConstrain
     // A pose as BVH text on the graph's skeleton: the walk passes through the
     // graph frame nearest it (graph/pose_match.h); "frame" picks the BVH's frame.
     if (clip) return FieldError(r.FieldPath("clip"), "give either clip (and frame) or bvh, not both");
+    if (r.Find("source_frame") || r.Find("source_time_s"))
+      return FieldError(r.FieldPath(r.Find("source_frame") ? "source_frame" : "source_time_s"),
+                        "a bvh pose has no source clip; frame picks the bvh's own frame");
     std::string text;
     MG_RETURN_IF_ERROR(ReadString(*bvh, r.FieldPath("bvh"), &text));
     core::BvhReadOptions read;  // frames at most 4x the text (plus 1 MiB), as for uploads
@@ -72,11 +105,17 @@ Status ReadPose(const Json& value, const std::string& path, graph::PoseConstrain
   } else {
     if (!clip) return FieldError(r.FieldPath("clip"), "required (or bvh: a pose as BVH text)");
     MG_RETURN_IF_ERROR(ReadString(*clip, r.FieldPath("clip"), &out->clip));
-    if (!frame) return FieldError(r.FieldPath("frame"), "required");
-    MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->frame));
+    bool given = false;
+    MG_RETURN_IF_ERROR(ReadClipPosition(r, 0, &out->frame, &out->source_frame, &out->source_time_s, &given));
+    if (!given)
+      return FieldError(r.FieldPath("frame"),
+                        "required: frame (graph frames), source_frame (the source file's frames) or source_time_s");
   }
   const Json* time = r.Find("time_s");
-  if (!time) return FieldError(r.FieldPath("time_s"), "required");
+  if (!time)
+    return FieldError(r.FieldPath("time_s"),
+                      "required: when the walk plays the pose, seconds from its start (tolerance_s widens it, "
+                      "default 0.2 s)");
   MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));
   MG_RETURN_IF_ERROR(r.Number("tolerance_s", &out->tolerance_s));
   return r.Finish();
@@ -92,7 +131,7 @@ Status ReadLocation(const Json& value, const std::string& path, graph::LocationC
   MG_RETURN_IF_ERROR(ReadPoint2(*position, r.FieldPath("position"), &x, &z));
   out->position = {x, z};
   const Json* time = r.Find("time_s");
-  if (!time) return FieldError(r.FieldPath("time_s"), "required");
+  if (!time) return FieldError(r.FieldPath("time_s"), "required: when the walk is to be there, seconds from its start");
   MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));
   MG_RETURN_IF_ERROR(r.Number("tolerance", &out->tolerance));
   MG_RETURN_IF_ERROR(r.OptionalNumber("facing_rad", &out->facing_rad));

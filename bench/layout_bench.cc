@@ -95,7 +95,7 @@ Walks Synthesize(const graph::MotionGraph& g, const std::vector<std::vector<Vect
     q.path = p;
     q.deadline_ms = 60000;
     auto r = graph::Synthesize(g, q);
-    w.mean_bl.push_back(r.ok() ? r->report.path_error_mean_bh : NAN);
+    w.mean_bl.push_back(r.ok() ? r->report.path_error_mean_bl : NAN);
     w.progress.push_back(r.ok() ? r->report.progress : NAN);
     w.frames.push_back(r.ok() ? r->motion.num_frames() : -1);
     if (!r.ok()) std::fprintf(stderr, "synthesis failed: %s\n", r.error().message.c_str());

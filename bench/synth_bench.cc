@@ -171,7 +171,7 @@ void BM_Synth(benchmark::State& state, const std::string& shape) {
   state.counters["expanded"] = static_cast<double>(rep.search.expanded);
   state.counters["rounds"] = rep.search.rounds;
   state.counters["progress"] = rep.progress;
-  state.counters["dev_bl"] = rep.path_error_mean_bh;
+  state.counters["dev_bl"] = rep.path_error_mean_bl;
   state.counters["deadline_hit"] = rep.search.deadline_hit;
 }
 

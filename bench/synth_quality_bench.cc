@@ -370,7 +370,7 @@ int Run(int argc, char** argv) {
         std::fprintf(stderr, "%s: floor start (%.2f, %.2f) heading %.2f, end (%.2f, %.2f); report: progress %.3f, "
                      "arc error mean %.3f bl (here: progress %.3f, arc mean %.3f bl), %zu warnings%s%s\n",
                      p.name.c_str(), tr.position.front().x(), tr.position.front().y(), tr.heading.front(),
-                     tr.position.back().x(), tr.position.back().y(), res->report.progress, res->report.path_error_mean_bh, q.path.progress, q.path.arc_mean / bl,
+                     tr.position.back().x(), tr.position.back().y(), res->report.progress, res->report.path_error_mean_bl, q.path.progress, q.path.arc_mean / bl,
                      res->report.warnings.size(), res->report.warnings.empty() ? "" : ": ",
                      res->report.warnings.empty() ? "" : res->report.warnings.front().c_str());
       const graph::Acceleration& a = q.acceleration;

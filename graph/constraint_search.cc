@@ -24,7 +24,7 @@ Result<std::vector<PoseTarget>> ResolvePoseTargets(const MotionGraph& graph, con
   std::vector<PoseTarget> out;
   for (size_t i = 0; i < poses.size(); ++i) {
     const PoseConstraint& pc = poses[i];
-    const std::string at = "poses[" + std::to_string(i) + "]";
+    const std::string at = "constraints.poses[" + std::to_string(i) + "]";
     const int clip = db.FindClip(pc.clip);
     if (clip < 0) return MakeError(ErrorCode::kNotFound, at + ".clip: unknown clip '" + pc.clip + "'");
     const int n = db.clips[clip].num_frames();
@@ -86,7 +86,7 @@ Result<std::unique_ptr<PoseSchedule>> PoseSchedule::Build(const MotionGraph& gra
   }
   if (bytes > max_bytes)
     return MakeError(ErrorCode::kInvalidArgument,
-                     "poses: the time-expanded search needs " + std::to_string(bytes >> 20) + " MB (" +
+                     "constraints.poses: the time-expanded search needs " + std::to_string(bytes >> 20) + " MB (" +
                          std::to_string(K) + " poses, " + std::to_string(N) + " nodes), more than the limit of " +
                          std::to_string(max_bytes >> 20) + " MB; use earlier times or fewer poses");
   ps->bits_.resize(K);

@@ -12,7 +12,9 @@
 #include "core/time_warp.h"
 #include "graph/foot_cleanup.h"
 #include "graph/motion_quality.h"
+#include "graph/path_constraint.h"
 #include "graph/polyline.h"
+#include "graph/source_frames.h"
 #include "graph/synthesis.h"
 
 namespace mg::graph {
@@ -188,9 +190,9 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
     return MakeError(ErrorCode::kInvalidArgument,
                      "method: motion_matching follows a path only; " + what + " need \"method\": \"graph_search\"");
   };
-  if (!r.poses.empty()) return unsupported("poses");
-  if (!r.locations.empty()) return unsupported("locations");
-  if (r.duration_s) return unsupported("duration_s");
+  if (!r.poses.empty()) return unsupported("constraints.poses");
+  if (!r.locations.empty()) return unsupported("constraints.locations");
+  if (r.duration_s) return unsupported("constraints.duration_s");
   const MotionDatabase& db = graph.database();
   const double dt = db.frame_time;
   const double bl = db.skeleton->CharacteristicLength();
@@ -272,6 +274,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
     }
     rep.segments.push_back(SegmentInfo{db.sources[c].name, fr, fr + 1, false});
   }
+  AddSourceFrames(db, &rep.segments);
 
   // Foot locking from the played clips' contact labels, then the limb IK (foot_cleanup.h).
   if (r.foot_cleanup) {
@@ -309,25 +312,20 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
   const PathDeviation pd = MeasurePathDeviation(tr.position, r.path, bl);
   rep.path_error_mean = pd.mean;
   rep.path_error_max = pd.max;
-  rep.path_error_mean_bh = pd.mean / bl;
-  rep.path_error_max_bh = pd.max / bl;
+  rep.path_error_mean_bl = pd.mean / bl;
+  rep.path_error_max_bl = pd.max / bl;
   rep.final_distance = pd.final_distance;
   rep.progress = pd.progress;
   rep.arc_error_mean = pd.arc_mean;
   rep.arc_error_max = pd.arc_max;
   rep.arc_error_sum_sq = pd.arc_sum_sq;
-  rep.arc_error_mean_bh = pd.arc_mean / bl;
-  rep.arc_error_max_bh = pd.arc_max / bl;
-  ConstraintError ce;
-  ce.kind = "path";
-  ce.error = 1 - pd.progress;
-  ce.satisfied = covered;
-  ce.detail = "motion matching: " + std::to_string(m.switches()) + " switches in " + std::to_string(m.searches()) +
-              " searches; progress " + Fixed(pd.progress) + ", mean deviation " + Fixed(pd.mean / bl) +
-              " body lengths, final distance " + Fixed(pd.final_distance, 2) + " units";
+  rep.arc_error_mean_bl = pd.arc_mean / bl;
+  rep.arc_error_max_bl = pd.arc_max / bl;
+  const ConstraintError ce = CheckPathConstraint(
+      pd, bl, "motion matching: " + std::to_string(m.switches()) + " switches in " + std::to_string(m.searches()) + " searches; ");
   rep.constraints.push_back(ce);
-  if (!covered)
-    rep.warnings.push_back("path: not covered within " + Fixed(cap * dt, 1) + " s of motion; progress " + Fixed(pd.progress));
+  if (auto w = PathStopsShortWarning(ce, pd, bl, covered ? "" : "not covered within " + Fixed(cap * dt, 1) + " s of motion"))
+    rep.warnings.push_back(*w);
   return res;
 }
 

@@ -435,6 +435,7 @@ class Searcher {
     out.capped = cur.capped;
     out.covered = !cx_.has_path || cur.la >= cx_.L;
     out.stats.expanded = expanded_;
+    out.stats.greedy_steps = greedy_steps_;
     out.stats.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     return out;
   }
@@ -704,7 +705,7 @@ class Searcher {
     std::vector<Child> kids;
     size_t i = 0;
     for (;;) {
-      ++expanded_;
+      ++greedy_steps_;  // not an expansion: max_expansions bounds the best-first search only
       Children(s, g, kInf, false, &kids);
       if (kids.empty()) return;
       const Child* pick = &kids[0];
@@ -852,6 +853,7 @@ class Searcher {
   Context& cx_;
   const std::atomic<bool>* cancel_;
   long long expanded_ = 0, round_budget_end_ = LLONG_MAX;
+  long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
   Clock::time_point round_deadline_;
   bool has_round_deadline_ = false;
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;

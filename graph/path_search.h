@@ -68,10 +68,13 @@
 // merging (merge_cell_bl, an approximation) keeps only the cheapest of prefixes
 // that reach the same node at the same frame in the same floor cell. Ties are
 // broken by the seeded child order (seed only matters for exact ties).
-// Bounds: deadline_ms (wall clock) and max_expansions (node expansions, over all
-// rounds) are shared out over the rounds still to come; a round stopped by them
-// keeps its best extension so far, rounds after the budget is spent are greedy,
-// and SearchStats says so. Deterministic for a graph, problem and seed unless
+// Bounds: deadline_ms (wall clock) and max_expansions (node expansions of the
+// best-first / exhaustive search, over all rounds: a hard bound, expanded <=
+// max_expansions) are shared out over the rounds still to come; a round stopped
+// by them keeps its best extension so far, rounds after the budget is spent are
+// greedy, and SearchStats says so. The greedy descents (each round's incumbent,
+// and the rounds after the budget) are counted apart, in greedy_steps: they
+// take one step per edge of the walk, at most two descents per round. Deterministic for a graph, problem and seed unless
 // the deadline stops a round.
 //
 // Frame invariance: SearchWalk runs the search in the request's own frame

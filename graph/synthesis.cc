@@ -11,7 +11,9 @@
 
 #include "graph/constraint_search.h"
 #include "graph/motion_quality.h"
+#include "graph/path_constraint.h"
 #include "graph/pose_match.h"
+#include "graph/source_frames.h"
 #include "graph/walk_renderer.h"
 
 namespace mg::graph {
@@ -40,11 +42,11 @@ constexpr double kMaxAngle = 1e6;        // radians
 bool InRange(const Eigen::Vector2d& v) { return std::abs(v.x()) <= kMaxCoordinate && std::abs(v.y()) <= kMaxCoordinate; }
 std::string RangeText() { return "beyond +-1e12 file units"; }
 
-// pose_match.h's "pose: ..." error as the request field's: "poses[i].pose: ...".
+// pose_match.h's "pose: ..." error as the request field's: "constraints.poses[i].bvh: ...".
 Error PoseError(size_t i, const Error& e) {
   std::string msg = e.message;
   if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
-  return MakeError(e.code, "poses[" + std::to_string(i) + "].pose: " + msg);
+  return MakeError(e.code, "constraints.poses[" + std::to_string(i) + "].bvh: " + msg);
 }
 
 // "07_01 (0..95)" check of a clip frame.
@@ -54,8 +56,8 @@ Status CheckClipFrame(const MotionDatabase& db, const std::string& field, const 
   if (c < 0) return MakeError(ErrorCode::kNotFound, field + ".clip: unknown clip '" + clip + "'");
   const int n = db.clips[c].num_frames();
   if (!(allow_minus_one && frame == -1) && (frame < 0 || frame >= n))
-    return Invalid(field + ".frame: " + std::to_string(frame) + " outside clip '" + clip + "' (0.." +
-                   std::to_string(n - 1) + ")");
+    return Invalid(field + ".frame: " + std::to_string(frame) + " outside clip '" + clip + "' (" + DescribeFrames(db, c) +
+                   "; give source_frame or source_time_s for a position in the source file)");
   if (clip_index) *clip_index = c;
   return Status::Ok();
 }
@@ -120,9 +122,45 @@ double EstimateTurnRadius(const MotionGraph& g) {
   return radii[k];
 }
 
+// Start and pose positions given as source frames or seconds (source_frames.h),
+// mapped to graph frames: a copy with clip / frame set and the source fields
+// cleared; nullopt when the request names none.
+Result<std::optional<SynthesisRequest>> ResolveSourcePositions(const MotionGraph& graph, const SynthesisRequest& r) {
+  const MotionDatabase& db = graph.database();
+  std::optional<SynthesisRequest> out;
+  auto resolve = [&](const std::string& field, std::string* clip, int* frame, std::optional<int>* source_frame,
+                     std::optional<double>* source_time_s) -> Status {
+    if (!*source_frame && !*source_time_s) return Status::Ok();
+    auto f = GraphFrameOfSource(db, field, *clip, ClipPosition{std::nullopt, *source_frame, *source_time_s});
+    if (!f.ok()) return f.error();
+    *clip = db.sources[f->clip].name;
+    *frame = f->frame;
+    source_frame->reset();
+    source_time_s->reset();
+    return Status::Ok();
+  };
+  if (r.start && (r.start->source_frame || r.start->source_time_s)) {
+    if (!out) out = r;
+    MG_RETURN_IF_ERROR(resolve("start", &out->start->clip, &out->start->frame, &out->start->source_frame,
+                               &out->start->source_time_s));
+  }
+  for (size_t i = 0; i < r.poses.size(); ++i) {
+    const PoseConstraint& p = r.poses[i];
+    if (p.pose || (!p.source_frame && !p.source_time_s)) continue;
+    if (!out) out = r;
+    PoseConstraint& q = out->poses[i];
+    MG_RETURN_IF_ERROR(resolve("constraints.poses[" + std::to_string(i) + "]", &q.clip, &q.frame, &q.source_frame,
+                               &q.source_time_s));
+  }
+  return out;
+}
+
 }  // namespace
 
-Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
+Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request) {
+  auto resolved = ResolveSourcePositions(graph, request);
+  if (!resolved.ok()) return resolved.error();
+  const SynthesisRequest& r = *resolved ? **resolved : request;
   const MotionDatabase& db = graph.database();
   const bool other = !r.poses.empty() || !r.locations.empty() || r.duration_s.has_value();
   if (r.path.size() == 1 || (r.path.empty() && !other))
@@ -145,14 +183,14 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
   if (r.start_heading_rad && std::abs(*r.start_heading_rad) > kMaxAngle)
     return Invalid("start_heading_rad: beyond +-1e6 radians");
   if (r.duration_s) {
-    if (!Finite(*r.duration_s)) return Invalid("duration_s: not finite");
-    if (*r.duration_s <= 0) return Invalid("duration_s: expected > 0 s, got " + Num(*r.duration_s));
+    if (!Finite(*r.duration_s)) return Invalid("constraints.duration_s: not finite");
+    if (*r.duration_s <= 0) return Invalid("constraints.duration_s: expected > 0 s, got " + Num(*r.duration_s));
     if (*r.duration_s > kMaxSynthesisSeconds)
-      return Invalid("duration_s: expected at most " + Num(kMaxSynthesisSeconds) + " s, got " + Num(*r.duration_s));
+      return Invalid("constraints.duration_s: expected at most " + Num(kMaxSynthesisSeconds) + " s, got " + Num(*r.duration_s));
   }
   for (size_t i = 0; i < r.poses.size(); ++i) {
     const PoseConstraint& p = r.poses[i];
-    const std::string at = "poses[" + std::to_string(i) + "]";
+    const std::string at = "constraints.poses[" + std::to_string(i) + "]";
     if (p.pose) {
       if (Status st = CheckPose(graph, *p.pose, p.pose_frame); !st.ok()) return PoseError(i, st.error());
     } else {
@@ -167,7 +205,7 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& r) {
   }
   for (size_t i = 0; i < r.locations.size(); ++i) {
     const LocationConstraint& l = r.locations[i];
-    const std::string at = "locations[" + std::to_string(i) + "]";
+    const std::string at = "constraints.locations[" + std::to_string(i) + "]";
     if (!Finite(l.position)) return Invalid(at + ".position: not finite");
     if (!InRange(l.position)) return Invalid(at + ".position: " + RangeText());
     MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", l.time_s));
@@ -253,8 +291,11 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
 namespace {
 
 // Synthesize in the graph's canonical frame (Y up; requests and output in it).
-Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const SynthesisRequest& request,
+Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const SynthesisRequest& given,
                                             const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+  auto by_source = ResolveSourcePositions(graph, given);
+  if (!by_source.ok()) return by_source.error();
+  const SynthesisRequest& request = *by_source ? **by_source : given;
   if (request.method == SynthesisMethod::kMotionMatching) return SynthesizeMotionMatching(graph, request, cancel);
   // The search deadline counts from here: pose matching and the pose tables come
   // out of it (rendering after the search is bounded by the output-length limit
@@ -306,10 +347,10 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
                                                   : std::string("the server's limit")) +
                                  ")";
   if (r.duration_s && std::lround(*r.duration_s / dt) + 1 > max_total)
-    return Invalid("duration_s: " + Num(*r.duration_s) + " s is longer than the limit of " + limit_text);
+    return Invalid("constraints.duration_s: " + Num(*r.duration_s) + " s is longer than the limit of " + limit_text);
   for (size_t i = 0; i < r.locations.size(); ++i)
     if (std::lround(r.locations[i].time_s / dt) >= max_total)
-      return Invalid("locations[" + std::to_string(i) + "].time_s: " + Num(r.locations[i].time_s) +
+      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s: " + Num(r.locations[i].time_s) +
                      " s is after the limit of " + limit_text);
 
   auto targets = ResolvePoseTargets(graph, r.poses);
@@ -317,11 +358,11 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
   // Pose windows end at the limit (a tolerance of an hour must not make an hour of motion).
   for (PoseTarget& t : *targets) {
     if (t.earliest > max_total - 1)
-      return Invalid("poses[" + std::to_string(t.index) + "].time_s: " + Num(r.poses[t.index].time_s) +
+      return Invalid("constraints.poses[" + std::to_string(t.index) + "].time_s: " + Num(r.poses[t.index].time_s) +
                      " s is after the limit of " + limit_text);
     t.latest = std::min(t.latest, max_total - 1);
     if (t.latest < t.offset)
-      return MakeError(ErrorCode::kUnsatisfiable, "poses[" + std::to_string(t.index) + "]: clip '" +
+      return MakeError(ErrorCode::kUnsatisfiable, "constraints.poses[" + std::to_string(t.index) + "]: clip '" +
                                                       r.poses[t.index].clip + "' frame " + std::to_string(t.frame) +
                                                       " cannot play within the limit of " + limit_text);
   }
@@ -338,7 +379,7 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
       const int k = std::max(fail.target, 0);
       const PoseTarget& t = schedule->targets()[k];
       const PoseConstraint& pc = r.poses[t.index];
-      std::string m = "poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
+      std::string m = "constraints.poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
                       " cannot be played at " + Fixed(pc.time_s) + " s +- " + Fixed(pc.tolerance_s) + " s";
       if (k > 0) m += " after the earlier poses";
       if (fail.nearest_frame >= 0) {
@@ -400,6 +441,7 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     auto found = SearchWalk(graph, pb, po, cancel);
     if (!found.ok()) return found.error();
     total.expanded += found->stats.expanded;
+    total.greedy_steps += found->stats.greedy_steps;
     total.seconds += found->stats.seconds;
     total.rounds += found->stats.rounds;
     total.deadline_hit = total.deadline_hit || found->stats.deadline_hit;
@@ -455,6 +497,7 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     rep.segments.push_back(si);
   }
 
+  AddSourceFrames(db, &rep.segments);
   rep.constraints = std::move(kept_checks);
   for (ConstraintError& ce : rep.constraints)
     if (ce.kind == "pose" && ce.index >= 0 && ce.index < static_cast<int>(matched.size()) && matched[ce.index])
@@ -513,27 +556,26 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     const PathDeviation pd = MeasurePathDeviation(pos, r.path, bl);
     rep.path_error_mean = pd.mean;
     rep.path_error_max = pd.max;
-    rep.path_error_mean_bh = pd.mean / bl;
-    rep.path_error_max_bh = pd.max / bl;
+    rep.path_error_mean_bl = pd.mean / bl;
+    rep.path_error_max_bl = pd.max / bl;
     rep.final_distance = pd.final_distance;
     rep.progress = pd.progress;
     rep.arc_error_mean = pd.arc_mean;
     rep.arc_error_max = pd.arc_max;
     rep.arc_error_sum_sq = pd.arc_sum_sq;
-    rep.arc_error_mean_bh = pd.arc_mean / bl;
-    rep.arc_error_max_bh = pd.arc_max / bl;
-    ConstraintError ce;
-    ce.kind = "path";
-    ce.error = 1 - pd.progress;
-    ce.satisfied = oc.covered;
-    ce.detail = "progress " + Fixed(pd.progress) + ", mean deviation " + Fixed(pd.mean / bl) + " body lengths, final distance " +
-                Fixed(pd.final_distance, 2) + " units";
+    rep.arc_error_mean_bl = pd.arc_mean / bl;
+    rep.arc_error_max_bl = pd.arc_max / bl;
+    // Satisfied only within the stated tolerance (graph/path_constraint.h), not
+    // when the search's own stop rule (walked length >= path length) fired.
+    const ConstraintError ce = CheckPathConstraint(pd, bl);
     rep.constraints.push_back(ce);
-    if (oc.capped && !oc.covered)
-      rep.warnings.push_back("path: not covered within " + Fixed(pb.max_frames * dt, 1) + " s of motion; progress " +
-                             Fixed(pd.progress));
-    else if (r.duration_s && !oc.covered)
-      rep.warnings.push_back("path: not covered within duration_s " + Num(*r.duration_s) + " s; progress " + Fixed(pd.progress));
+    std::string reason;
+    if (oc.capped && !oc.covered) reason = "not covered within " + Fixed(pb.max_frames * dt, 1) + " s of motion";
+    else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + Num(*r.duration_s) + " s";
+    else if (oc.stats.budget_hit) reason = "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent";
+    else if (oc.stats.deadline_hit) reason = "the search's deadline of " + std::to_string(r.deadline_ms) + " ms was reached";
+    else if (!pb.locations.empty()) reason = "the location constraints pulled it off the path";
+    if (auto w = PathStopsShortWarning(ce, pd, bl, reason)) rep.warnings.push_back(*w);
   }
   if (oc.stats.deadline_hit)
     rep.warnings.push_back("search: deadline of " + std::to_string(r.deadline_ms) + " ms reached; the walk is the best found in time");
@@ -544,9 +586,11 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
   // Hard constraints not met: say which and the best error reached.
   for (const ConstraintError& ce : rep.constraints) {
     if (ce.satisfied || ce.kind == "path") continue;
-    std::string field = ce.kind == "pose" ? "poses" : ce.kind == "duration" ? "duration_s" : "locations";
+    std::string field = ce.kind == "pose"       ? "constraints.poses"
+                        : ce.kind == "duration" ? "constraints.duration_s"
+                                                : "constraints.locations";
     if (ce.kind != "duration") field += "[" + std::to_string(ce.index) + "]";
-    if (ce.kind == "facing") field += ".facing";
+    if (ce.kind == "facing") field += ".facing_rad";
     return MakeError(ErrorCode::kUnsatisfiable, field + ": not met: " + ce.detail + " (best error " + Fixed(ce.error) +
                                                     (ce.kind == "facing" ? " rad)" : ce.kind == "location" ? " units)" : " s)"));
   }

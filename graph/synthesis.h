@@ -47,7 +47,8 @@
 //    is slower or faster than its reference point; it is the figure the quality
 //    targets (docs/quality.md) use.
 //  - progress = s_last / L; final_distance = |x_last - P(L)|.
-// *_bh: the same divided by the body length (Skeleton::CharacteristicLength).
+// *_bl: the same divided by the body length bl (Skeleton::CharacteristicLength: the
+// standing height read from the frames, core/body_analysis.h).
 #pragma once
 
 #include <atomic>

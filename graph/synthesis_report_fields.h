@@ -21,30 +21,35 @@ void VisitFields(S& s, V&& v) {
   v("begin", s.begin, "first frame of the piece (graph frames: the graph's frame rate)");
   v("end", s.end, "one past its last frame (graph frames)");
   v("transition", s.transition, "a blended transition window leaving the clip at begin");
+  v("source_clip", s.source_clip, "the source file's clip name (the piece name without its #2 suffix)");
+  v("source_begin", s.source_begin, "begin in the source file's frames at its own rate (GET /v1/clips/{id} numbering)");
+  v("source_end", s.source_end, "one past the source frame of the piece's last frame");
 }
 
 template <class S, class V>
   requires std::same_as<std::remove_const_t<S>, SearchStats>
 void VisitFields(S& s, V&& v) {
-  v("expanded", s.expanded, "search nodes expanded (all rounds)");
+  v("expanded", s.expanded, "best-first search nodes expanded (all rounds); never over max_expansions");
+  v("greedy_steps", s.greedy_steps,
+    "greedy descent steps (each round's incumbent, the rounds after the budget): not budgeted");
   v("seconds", s.seconds, "wall-clock search time (seconds)");
   v("deadline_hit", s.deadline_hit, "stopped by deadline_ms: the walk is the best found so far");
   v("budget_hit", s.budget_hit, "stopped by max_expansions: the walk is the best found so far");
   v("rounds", s.rounds, "horizon rounds (path following) or search passes (constraints)");
 }
 
-// JSON names in body lengths end in _bh like the rest of the report (the struct's _bl).
+// JSON names in body lengths (bl, core/body_analysis.h) end in _bl, as the structs'.
 template <class S, class V>
   requires std::same_as<std::remove_const_t<S>, PathFittingReport>
 void VisitFields(S& f, V&& v) {
   v("applied", f.applied, "path fitting bent the walk toward the path");
   v("max_offset", f.max_offset, "largest position offset, file units");
-  v("max_offset_bh", f.max_offset_bl, "the same in body lengths");
+  v("max_offset_bl", f.max_offset_bl, "the same in body lengths");
   v("max_heading_deg", f.max_heading_deg, "largest heading change (degrees)");
   v("max_speed_change", f.max_speed_change, "largest relative change of a frame's floor step");
   v("max_extra_turn_deg_s", f.max_extra_turn_deg_s, "largest added turning rate (degrees per second)");
-  v("mean_error_before_bh", f.mean_error_before_bl, "mean distance to the matched path point before fitting (body lengths)");
-  v("mean_error_after_bh", f.mean_error_after_bl, "the same after fitting (body lengths)");
+  v("mean_error_before_bl", f.mean_error_before_bl, "mean distance to the matched path point before fitting (body lengths)");
+  v("mean_error_after_bl", f.mean_error_after_bl, "the same after fitting (body lengths)");
 }
 
 template <class S, class V>
@@ -55,7 +60,9 @@ void VisitFields(S& c, V&& v) {
   v("error", c.error,
     "how far off: seconds off the window (pose, duration), file units (location), radians (facing), progress "
     "shortfall (path)");
-  v("satisfied", c.satisfied, "met within its tolerance");
+  v("satisfied", c.satisfied,
+    "met within its stated tolerance (docs/api.md); path: ends within 0.5 bl of the path's end with at most 0.5 bl "
+    "of it left (graph/path_constraint.h)");
   v("detail", c.detail, "what was measured, in words");
 }
 
@@ -71,15 +78,15 @@ void VisitFields(S& r, V&& v) {
     "mean distance from the character's floor position to the path, per output frame (file units)");
   v("path_error_max", r.path_error_max, "largest of those distances (file units)");
   v("final_distance", r.final_distance, "distance from the last floor position to the last path point (file units)");
-  v("path_error_mean_bh", r.path_error_mean_bh, "path_error_mean in body lengths");
-  v("path_error_max_bh", r.path_error_max_bh, "path_error_max in body lengths");
+  v("path_error_mean_bl", r.path_error_mean_bl, "path_error_mean in body lengths");
+  v("path_error_max_bl", r.path_error_max_bl, "path_error_max in body lengths");
   v("arc_error_mean", r.arc_error_mean,
     "Kovar's arc-length error: mean distance to the path point at the walk's own travelled distance (file units)");
   v("arc_error_max", r.arc_error_max, "largest arc-length error (file units)");
   v("arc_error_sum_sq", r.arc_error_sum_sq,
     "sum over frames of the squared arc-length error (the search objective's path term), file units squared");
-  v("arc_error_mean_bh", r.arc_error_mean_bh, "arc_error_mean in body lengths");
-  v("arc_error_max_bh", r.arc_error_max_bh, "arc_error_max in body lengths");
+  v("arc_error_mean_bl", r.arc_error_mean_bl, "arc_error_mean in body lengths");
+  v("arc_error_max_bl", r.arc_error_max_bl, "arc_error_max in body lengths");
   v("progress", r.progress, "share of the path's arc length covered where the output ends, 0..1 (0 without a path)");
   v("search", r.search, "what the search did");
   v("fitting", r.fitting, "what path fitting changed (zero when off or without a path)");

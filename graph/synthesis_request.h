@@ -28,9 +28,15 @@ namespace mg::graph {
 
 // Where the walk starts: a clip and frame of the graph (the node of that clip
 // nearest that frame; walks start at nodes). frame = -1: the clip's first node.
+// frame counts graph frames (the working rate, after hygiene trimming); with
+// source_frame (a frame of the source file at its own rate) or source_time_s
+// (seconds into the source file) set instead, Synthesize maps that to the piece
+// and graph frame that hold it (source_frames.h) and frame is ignored.
 struct StartSpec {
   std::string clip;
   int frame = -1;
+  std::optional<int> source_frame = std::nullopt;
+  std::optional<double> source_time_s = std::nullopt;
 };
 
 // Pass through frame `frame` of clip `clip` (the graph frame nearest it: the
@@ -40,6 +46,8 @@ struct StartSpec {
 // `pose_frame` of that motion, on the graph skeleton's joints; pose_match.h):
 // Synthesize finds the clip and frame (the report's constraint detail names them
 // and the match's distance); clip and frame are then ignored.
+// frame counts graph frames; source_frame / source_time_s name the position in
+// the source file instead, as for StartSpec.
 struct PoseConstraint {
   std::string clip;
   int frame = 0;
@@ -47,6 +55,8 @@ struct PoseConstraint {
   double tolerance_s = 0.2;
   std::shared_ptr<const core::Motion> pose = nullptr;
   int pose_frame = 0;
+  std::optional<int> source_frame = std::nullopt;
+  std::optional<double> source_time_s = std::nullopt;
 };
 
 // Be at `position` (world floor, file units) at time time_s (the output frame
@@ -98,10 +108,15 @@ struct SynthesisRequest {
 // One piece of the output: frames [begin, end) of clip `clip` in graph frames
 // (the graph's frame rate; consecutive clip edges that continue one clip are one
 // piece); transition = a blended transition window leaving `clip` at `begin`.
+// source_clip, source_begin, source_end: the same piece in the source file's
+// numbering (its name without the "#2" piece suffix; frames at the source rate,
+// source_end the source frame of the last frame played + 1).
 struct SegmentInfo {
   std::string clip;
   int begin = 0, end = 0;
   bool transition = false;
+  std::string source_clip = "";
+  int source_begin = 0, source_end = 0;
 };
 
 // How well one constraint was met. kind: "pose", "location", "facing",
@@ -117,7 +132,8 @@ struct ConstraintError {
 };
 
 struct SearchStats {
-  long long expanded = 0;     // search nodes expanded (all rounds)
+  long long expanded = 0;     // best-first search nodes expanded (all rounds); never over max_expansions
+  long long greedy_steps = 0; // greedy descent steps (round incumbents, rounds after the budget): not budgeted
   double seconds = 0;         // wall-clock search time
   bool deadline_hit = false;  // stopped by deadline_ms: the walk is the best found so far
   bool budget_hit = false;    // stopped by max_expansions: the walk is the best found so far
@@ -136,12 +152,12 @@ struct SynthesisReport {
   // (graph::MeasurePathDeviation's tracked projection); final_distance =
   // |last position - last path point|.
   double path_error_mean = 0, path_error_max = 0, final_distance = 0;
-  double path_error_mean_bh = 0, path_error_max_bh = 0;   // the same in body lengths (Skeleton::CharacteristicLength)
+  double path_error_mean_bl = 0, path_error_max_bl = 0;   // the same in body lengths (Skeleton::CharacteristicLength)
   // Kovar's arc-length error (the search objective's path term): per output
   // frame, the distance to the polyline point at the output's own travelled
   // floor distance; arc_error_sum_sq = the sum of its squares (file units^2).
   double arc_error_mean = 0, arc_error_max = 0, arc_error_sum_sq = 0;
-  double arc_error_mean_bh = 0, arc_error_max_bh = 0;     // in body lengths
+  double arc_error_mean_bl = 0, arc_error_max_bl = 0;     // in body lengths
   double progress = 0;         // covered arc length of the polyline (where the output ends, projected) / its length, 0..1
   SearchStats search;
   PathFittingReport fitting;   // what path fitting changed (path_fitting.h; zero when off or without a path)
@@ -157,7 +173,10 @@ struct SynthesisResult {
 
 // Checks a request against a graph; the error message names the field:
 // "path: expected at least 2 points, got 1", "path[3]: not finite",
-// "start.clip: unknown clip 'x'", "poses[0].frame: 900 outside clip '07_01' (0..95)".
+// "start.clip: unknown clip 'x'", "constraints.poses[0].frame: 900 outside clip '07_01'
+// (0..95 graph frames at 30 fps; source frames 1..381 at 120 fps; ...)". Error
+// paths are the JSON request's field paths (constraints.poses[i], constraints.locations[i],
+// constraints.duration_s).
 Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request);
 
 // Validates, searches a walk (path following and/or constraints), renders it and

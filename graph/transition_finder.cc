@@ -12,6 +12,7 @@
 #include <unordered_map>
 
 #include "graph/distance_kernel.h"
+#include "graph/relative_threshold.h"
 #include "graph/window_distance.h"
 
 namespace mg::graph {
@@ -398,8 +399,8 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
 Status ValidateParams(const MotionDatabase& db, const TransitionFinderParams& p) {
   auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, "transitions: " + m); };
   if (p.window_frames < 1) return bad("window_frames: expected >= 1, got " + std::to_string(p.window_frames));
-  if (p.threshold && !(*p.threshold > 0 && std::isfinite(*p.threshold)))
-    return bad("threshold: expected a finite value > 0 (relative RMS distance), got " + std::to_string(*p.threshold));
+  if (p.threshold)
+    if (Status st = CheckRelativeThreshold(*p.threshold, "threshold"); !st.ok()) return bad(st.error().message);
   if (p.knn < 1) return bad("knn: expected >= 1, got " + std::to_string(p.knn));
   if (p.image_size < 0) return bad("image_size: expected >= 0, got " + std::to_string(p.image_size));
   if (p.num_threads < 1) return bad("num_threads: expected >= 1, got " + std::to_string(p.num_threads));

@@ -298,7 +298,7 @@ Outcome RunJob(const Context& c, const Job& j) {
   o.fields = {{"frames", rep.frames},
               {"duration_s", rep.duration_s},
               {"progress", rep.progress},
-              {"path_error_mean_bh", rep.path_error_mean_bh},
+              {"path_error_mean_bl", rep.path_error_mean_bl},
               {"transitions", rep.transitions_used},
               {"deadline_hit", rep.search.deadline_hit},
               {"warnings", rep.warnings.size()}};

@@ -28,6 +28,7 @@
 #include "graph/distance_image.h"
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
+#include "graph/relative_threshold.h"
 #include "tools/cli.h"
 #include "tools/cli_build_shard.h"
 #include "tools/cli_util.h"
@@ -167,6 +168,8 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
     } catch (const std::exception&) {
       Fail("build: --threshold: expected a relative distance (e.g. 0.04) or 'auto', got '" + a.threshold + "'");
     }
+    if (Status st = graph::CheckRelativeThreshold(*p.threshold, "--threshold"); !st.ok())
+      Fail("build: " + st.error().message);
   }
   p.contacts = !a.no_contacts;
   auto mode = graph::ParseBuildMode(a.mode);
@@ -267,7 +270,7 @@ void AddBuildCommand(CLI::App& app) {
   cmd->add_option("--fps", a->fps, "Working frame rate (Hz), 1..240")->capture_default_str();
   cmd->add_option("--window-s", a->window_s, "Window / blend length (seconds)")->capture_default_str();
   cmd->add_option("--threshold", a->threshold,
-                  "Transition threshold: RMS point distance relative to body size (e.g. 0.04), or 'auto'")
+                  "Transition threshold: RMS point distance in body lengths (bl), (0, 0.5], e.g. 0.04; or 'auto'")
       ->capture_default_str();
   cmd->add_flag("--no-contacts", a->no_contacts, "Do not require matching foot contacts at transitions");
   cmd->add_option("--mode", a->mode, "Transition search: auto, dense or candidates (k-NN)")->capture_default_str();

@@ -1,4 +1,4 @@
-// mograph synth --graph GRAPH --path PATH.json --out OUT.bvh [--report REPORT.json]
+// mograph synth --graph GRAPH [--path PATH.json] --out OUT.bvh [--report REPORT.json]
 //   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS] [--start CLIP[:FRAME]]
 //   [--method graph_search|motion_matching] [--transitions blend|inertialize]
 // Synthesizes a walk along a floor path on a saved graph (graph/synthesis.h) and
@@ -9,10 +9,9 @@
 //   PATH.json  [[x, z], ...] or {"path": [[x, z], ...]}: the floor polyline, the
 //              graph's file units (Y up, floor = XZ plane).
 //   C.json     the request's "constraints" object ({"poses": [...], "locations":
-//              [...], "duration_s": T}), or a whole request body with a
-//              "constraints" field (then also "start", "start_position",
-//              "horizon_s", "foot_cleanup", ...; its "path" must be absent: the
-//              path comes from PATH.json).
+//              [...], "duration_s": T}), or a whole request body (any field of
+//              the HTTP request: "path", "constraints", "start", "horizon_s",
+//              ...); a body's "path" replaces --path (both at once is refused).
 // --seed, --fps, --deadline-ms, --start and --no-path-fitting override the same fields of a request body.
 // REPORT.json is the report the HTTP API returns with format "json"
 // (api/report_json.h SynthesisResponseReport: the report plus "deadline_ms").
@@ -68,7 +67,7 @@ Json ReadJsonFile(const std::string& file) {
 // the constraints file for the rest (the parser's and ValidateRequest's field
 // paths start with the field's name).
 std::string Attribute(const std::string& message, const SynthArgs& a, bool constraints_object) {
-  if (StartsWith(message, "path")) return "synth: " + a.path + ": " + message;
+  if (StartsWith(message, "path") && !a.path.empty()) return "synth: " + a.path + ": " + message;
   if (!a.start.empty() && StartsWith(message, "start")) return "synth: --start " + a.start + ": " + message;
   if (a.constraints.empty()) return "synth: " + message;
   std::string m = message;
@@ -85,9 +84,16 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
   if (!a.constraints.empty()) {
     Json c = ReadJsonFile(a.constraints);
     if (!c.is_object()) Fail("synth: " + a.constraints + ": expected object, got " + api::JsonTypeName(c));
-    if (c.contains("constraints")) {
-      if (c.contains("path"))
-        Fail("synth: " + a.constraints + ": path: not allowed here; the path comes from --path " + a.path);
+    // A whole request body: any field of POST /v1/graphs/{id}/synthesize
+    // ("path" included, then --path is not needed); otherwise the "constraints" object.
+    static const char* kBodyFields[] = {"path", "constraints", "start", "start_position", "start_heading_rad", "seed",
+                                        "fps", "deadline_ms", "max_expansions", "horizon_s", "commit_s",
+                                        "foot_cleanup", "path_fitting", "method", "matching", "transitions", "format", "precision"};
+    bool whole = false;
+    for (const char* f : kBodyFields) whole = whole || c.contains(f);
+    if (whole) {
+      if (c.contains("path") && !a.path.empty())
+        Fail("synth: " + a.constraints + ": path: given twice (here and --path " + a.path + "); give one of them");
       body = std::move(c);
     } else {
       body["constraints"] = std::move(c);
@@ -119,6 +125,11 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
   }
   if (!a.method.empty()) body["method"] = a.method;
   if (!a.transitions.empty()) body["transitions"] = a.transitions;
+  if (a.path.empty()) {
+    if (!body.contains("path") && !body.contains("constraints"))
+      Fail("synth: --path: required (or a request body with \"path\" or \"constraints\" in --constraints)");
+    return body;
+  }
   Json p = ReadJsonFile(a.path);
   if (p.is_object()) {
     for (auto it = p.begin(); it != p.end(); ++it)
@@ -173,16 +184,21 @@ void SynthMain(const SynthArgs& a) {
   if (!req.path.empty())
     row("path", Printf("progress %.3f, mean deviation %.3f bl (max %.3f), arc-length error %.3f bl, final distance "
                        "%.3g units (body length %.4g units)",
-                       rep.progress, rep.path_error_mean_bh, rep.path_error_max_bh, rep.arc_error_mean_bh,
+                       rep.progress, rep.path_error_mean_bl, rep.path_error_max_bl, rep.arc_error_mean_bl,
                        rep.final_distance, bl));
   row("walk", Printf("%zu segments, %d transitions", rep.segments.size(), rep.transitions_used));
-  row("search", Printf("%lld nodes expanded in %.3f s, %d rounds%s%s", rep.search.expanded, rep.search.seconds,
-                       rep.search.rounds, rep.search.deadline_hit ? ", deadline hit" : "",
+  row("search", Printf("%lld nodes expanded (+ %lld greedy steps) in %.3f s, %d rounds%s%s", rep.search.expanded,
+                       rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, rep.search.deadline_hit ? ", deadline hit" : "",
                        rep.search.budget_hit ? ", expansion budget hit" : ""));
   for (const graph::ConstraintError& c : rep.constraints)
     if (c.kind != "path") row("constraint", Printf("%s[%d] %s: %s", c.kind.c_str(), c.index,
                                                    c.satisfied ? "met" : "NOT met", c.detail.c_str()));
-  for (const std::string& w : rep.warnings) row("warning", w);
+  // Warnings (a walk that stops short, a deadline or budget reached) also go to
+  // stderr: a script that keeps only the BVH must still hear about them.
+  for (const std::string& w : rep.warnings) {
+    row("warning", w);
+    std::cerr << "synth: warning: " << w << "\n";
+  }
   if (!a.report.empty()) row("report", a.report);
 }
 
@@ -193,14 +209,17 @@ void AddSynthCommand(CLI::App& app) {
       "synth", "Synthesize a walk along a floor path on a graph file and write it as BVH (plus a JSON report)");
   auto a = std::make_shared<SynthArgs>();
   cmd->add_option("--graph", a->graph, "Graph file (from 'mograph build')")->required();
-  cmd->add_option("--path", a->path, "Floor path, JSON: [[x, z], ...] or {\"path\": [...]}, file units")->required();
+  cmd->add_option("--path", a->path,
+                  "Floor path, JSON: [[x, z], ...] or {\"path\": [...]}, file units (optional when --constraints is a "
+                  "request body with a path)");
   cmd->add_option("--out", a->out, "BVH file to write (atomically)")->required();
   cmd->add_option("--report", a->report, "Also write the synthesis report (the HTTP API's JSON report)");
   cmd->add_option("--seed", a->seed, "Seed breaking exact ties in the search (default 0)");
   cmd->add_option("--start", a->start,
                   "Start clip, CLIP or CLIP:FRAME (its node nearest FRAME; default: the graph's default start)");
   cmd->add_option("--constraints", a->constraints,
-                  "Constraints, JSON: the request's \"constraints\" object, or a whole request body");
+                  "Constraints, JSON: the request's \"constraints\" object, or a whole request body of POST "
+                  "/v1/graphs/{id}/synthesize (its \"path\" then replaces --path)");
   cmd->add_option("--fps", a->fps, "Output frame rate (Hz), 1..240; default: the graph's")
       ->check(CLI::Range(1.0, 240.0));
   cmd->add_option("--deadline-ms", a->deadline_ms, "Search deadline, wall clock (default 2000)")

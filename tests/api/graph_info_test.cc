@@ -67,6 +67,23 @@ TEST(ParseGraphCreateRequest, EmptyBodyAndFields) {
   EXPECT_EQ(full->params.fps, 24);
 }
 
+// A relative threshold over 0.5 bl (a value meant in file units, "4") is refused
+// before the build is queued, saying what the number is relative to; 0.5 is the
+// largest taken, auto and null are the automatic one.
+TEST(ParseGraphCreateRequest, ThresholdOverHalfABodyLengthIsRefused) {
+  auto big = ParseGraphCreateRequest(R"({"params": {"threshold": 4}})");
+  ASSERT_FALSE(big.ok());
+  EXPECT_EQ(big.error().message.rfind("params.threshold: 4 is relative to the body length (bl)", 0), 0u)
+      << big.error().message;
+  EXPECT_NE(big.error().message.find("expected (0, 0.5]"), std::string::npos);
+  EXPECT_FALSE(ParseGraphCreateRequest(R"({"params": {"threshold": 0.5000001}})").ok());
+  EXPECT_FALSE(ParseGraphCreateRequest(R"({"params": {"threshold": 0}})").ok());
+  EXPECT_FALSE(ParseGraphCreateRequest(R"({"params": {"threshold": -0.1}})").ok());
+  for (const char* ok : {R"({"params": {"threshold": 0.5}})", R"({"params": {"threshold": 0.04}})",
+                         R"({"params": {"threshold": "auto"}})", R"({"params": {"threshold": null}})"})
+    EXPECT_TRUE(ParseGraphCreateRequest(ok).ok()) << ok;
+}
+
 // The server's build defaults (mograph serve --up z) fill what the body leaves out.
 TEST(ParseGraphCreateRequest, ServerDefaultsFillAbsentParams) {
   graph::BuildParams defaults;

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <regex>
 #include <set>
 #include <string>
+#include <vector>
 
+#include "api/names.h"
 #include "api/report_json.h"
 
 namespace mg::api {
@@ -62,6 +65,31 @@ TEST(OpenApi, EveryPathParameterDeclared) {
     if (it.key().find('{') == std::string::npos) continue;
     EXPECT_TRUE(it.value().contains("parameters")) << it.key();
   }
+}
+
+}  // namespace
+}  // namespace mg::api
+
+namespace mg::api {
+namespace {
+
+// The path parameters' patterns accept what the server accepts (ids and names,
+// the docs' "07_01" and "walks" among them) and refuse what it refuses.
+TEST(OpenApi, ClipAndGraphRefPatternsAgreeWithTheServersNames) {
+  const Json& params = OpenApiDocument()["components"]["parameters"];
+  for (const char* ref : {"ClipRef", "GraphRef"}) {
+    SCOPED_TRACE(ref);
+    ASSERT_TRUE(params.contains(ref));
+    const std::regex pattern(params[ref]["schema"]["pattern"].get<std::string>(), std::regex::ECMAScript);
+    const std::vector<std::string> samples = {"07_01", "walks", "default", "791u42s5x2v7", "a", "A.b-c_d",
+                                              std::string(64, 'x'), "", ".hidden", "a b", "x/y",
+                                              std::string(65, 'x'), "caf\xc3\xa9"};
+    for (const std::string& s : samples) {
+      const bool server = IsValidId(s) || ValidateName(s, "name").ok();
+      EXPECT_EQ(std::regex_search(s, pattern), server) << "'" << s << "'";
+    }
+  }
+  EXPECT_FALSE(params.contains("ClipId"));
 }
 
 }  // namespace

@@ -211,7 +211,7 @@ TEST(SynthesisReportFields, JsonKeysAreTheSchemasProperties) {
   EXPECT_EQ(json["deadline_ms"], 2000);
   EXPECT_EQ(json["segments"][0]["end"], 30);
   EXPECT_EQ(json["search"]["expanded"], 0);
-  EXPECT_TRUE(json["fitting"].contains("max_offset_bh")) << json.dump();
+  EXPECT_TRUE(json["fitting"].contains("max_offset_bl")) << json.dump();
   ExpectSameShape(json, OpenApiDocument()["components"]["schemas"]["SynthesisReport"], "report");
 }
 

@@ -165,7 +165,7 @@ TEST_F(ConstraintTest, LocationOffThePathIsMetByRetries) {
   auto a = Synthesize(G(), r, once);
   ASSERT_FALSE(a.ok()) << "the case no longer needs the retries: make the location pull harder";
   EXPECT_EQ(a.error().code, ErrorCode::kUnsatisfiable);
-  EXPECT_NE(a.error().message.find("locations[0]: not met"), std::string::npos) << a.error().message;
+  EXPECT_NE(a.error().message.find("constraints.locations[0]: not met"), std::string::npos) << a.error().message;
 
   SynthesisOptions retried = once;
   retried.location_retries = 2;  // weights 10 and 100
@@ -314,7 +314,7 @@ TEST_F(ConstraintTest, FeasibilityMatchesBruteForce) {
 TEST_F(ConstraintTest, ResolvePoseTargetsErrors) {
   auto bad = ResolvePoseTargets(G(), {{"nope", 0, 1, 0.1}});
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.error().message, "poses[0].clip: unknown clip 'nope'");
+  EXPECT_EQ(bad.error().message, "constraints.poses[0].clip: unknown clip 'nope'");
   const int n = G().database().clips[0].num_frames();
   auto out = ResolvePoseTargets(G(), {{G().database().sources[0].name, n + 5, 1, 0.1}});
   ASSERT_FALSE(out.ok());

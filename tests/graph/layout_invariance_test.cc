@@ -81,7 +81,7 @@ TEST(LayoutInvarianceTest, SameGraphAndSameWalkInAnotherLayout) {
   ASSERT_TRUE(wb.ok()) << wb.error().message;
   EXPECT_EQ(wb->motion.num_frames(), wa->motion.num_frames());
   EXPECT_EQ(wb->report.transitions_used, wa->report.transitions_used);
-  EXPECT_NEAR(wb->report.path_error_mean_bh, wa->report.path_error_mean_bh, 1e-9);
+  EXPECT_NEAR(wb->report.path_error_mean_bl, wa->report.path_error_mean_bl, 1e-9);
   EXPECT_NEAR(wb->report.progress, wa->report.progress, 1e-9);
   // Output in the variant's layout: its skeleton (static ROOT first), Z up, and every
   // joint where the original walk has it, turned Z-up.

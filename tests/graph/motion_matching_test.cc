@@ -37,7 +37,7 @@ TEST(MotionMatching, FollowsPathDeterministically) {
   }
   const SynthesisReport& rep = a->report;
   EXPECT_GT(rep.progress, 0.95);
-  EXPECT_LT(rep.path_error_mean_bh, 0.25);
+  EXPECT_LT(rep.path_error_mean_bl, 0.25);
   EXPECT_GT(rep.transitions_used, 0);
   EXPECT_EQ(rep.transitions_used + 1, static_cast<int>(rep.segments.size()));
   EXPECT_GT(rep.search.rounds, 0);

@@ -92,8 +92,8 @@ void ExpectInvariant(const MotionGraph& g, const std::vector<Case>& cases, int t
       EXPECT_NEAR(res->walk.start.tz, want.tz, 1e-5 * bl);
       const SynthesisReport& a = res->report;
       const SynthesisReport& b = ref->report;
-      EXPECT_NEAR(a.path_error_mean_bh, b.path_error_mean_bh, 0.002);
-      EXPECT_NEAR(a.path_error_max_bh, b.path_error_max_bh, 0.002);
+      EXPECT_NEAR(a.path_error_mean_bl, b.path_error_mean_bl, 0.002);
+      EXPECT_NEAR(a.path_error_max_bl, b.path_error_max_bl, 0.002);
       EXPECT_NEAR(a.progress, b.progress, 0.002);
       // Every output frame is the reference frame moved by T.
       const core::FloorTrajectory tr = core::ComputeFloorTrajectory(res->motion, db.travel);

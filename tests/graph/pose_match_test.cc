@@ -131,7 +131,7 @@ TEST(PoseMatchTest, SynthesisPassesThroughTheNearestFrame) {
   r.poses[0].pose_frame = 3;
   const Status st = ValidateRequest(G(), r);
   ASSERT_FALSE(st.ok());
-  EXPECT_NE(st.error().message.find("poses[0].pose: frame 3 outside"), std::string::npos) << st.error().message;
+  EXPECT_NE(st.error().message.find("constraints.poses[0].bvh: frame 3 outside"), std::string::npos) << st.error().message;
 }
 
 }  // namespace

@@ -61,7 +61,7 @@ TEST(SearchTablesTest, LongHorizonUsesItsOwnReach) {
   auto res = Synthesize(g, r, so);
   ASSERT_TRUE(res.ok()) << res.error().message;
   EXPECT_GE(res->report.progress, 0.95);
-  EXPECT_LT(res->report.path_error_mean_bh, 0.1);
+  EXPECT_LT(res->report.path_error_mean_bl, 0.1);
 }
 
 }  // namespace

@@ -112,14 +112,14 @@ TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
   const SynthesisReport& b = escalated->report;
   std::printf("[ info ] flat: %.1f s, progress %.3f, mean deviation %.3f bl; escalated: %.1f s, progress %.3f, "
               "mean deviation %.3f bl\n",
-              a.duration_s, a.progress, a.path_error_mean_bh, b.duration_s, b.progress, b.path_error_mean_bh);
+              a.duration_s, a.progress, a.path_error_mean_bl, b.duration_s, b.progress, b.path_error_mean_bl);
   // Without the escalation the walk creeps, at least twice as long (if not, the case no
   // longer tests anything).
   EXPECT_GT(a.duration_s, 2 * b.duration_s);
   // With it, 10 m take a walking time and the path is covered.
   EXPECT_LT(b.duration_s, 12);
   EXPECT_GE(b.progress, 0.98);
-  EXPECT_LT(b.path_error_mean_bh, 0.15);
+  EXPECT_LT(b.path_error_mean_bl, 0.15);
 }
 
 }  // namespace

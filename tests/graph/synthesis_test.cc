@@ -104,7 +104,7 @@ void ExpectFollows(const Fixture& fx, const std::vector<Vector2d>& path) {
   EXPECT_GE(rep.progress, 0.98);
   // 0.1 bl target; 0.105 since the body length is read from the frames (standing height,
   // ~1 % shorter than the rest-pose extent on cmu/): the cmu/ 90-degree turn measures 0.1003.
-  EXPECT_LE(rep.path_error_mean_bh, 0.105);
+  EXPECT_LE(rep.path_error_mean_bl, 0.105);
   // The walk ends within end_extra (1 bl) of travel past the path's length.
   EXPECT_LE(rep.final_distance, 1.0 * fx.bl);
   EXPECT_GT(rep.segments.size(), 0u);
@@ -113,10 +113,10 @@ void ExpectFollows(const Fixture& fx, const std::vector<Vector2d>& path) {
   const core::FloorTrajectory tr = core::ComputeFloorTrajectory(res->motion, db.travel);
   const PathDeviation pd = MeasurePathDeviation(tr.position, path, fx.bl);
   EXPECT_DOUBLE_EQ(rep.path_error_mean, pd.mean);
-  EXPECT_DOUBLE_EQ(rep.path_error_max_bh, pd.max / fx.bl);
+  EXPECT_DOUBLE_EQ(rep.path_error_max_bl, pd.max / fx.bl);
   EXPECT_NEAR(rep.arc_error_mean, pd.arc_mean, 1e-9 * fx.bl);
   EXPECT_NEAR(rep.arc_error_max, pd.arc_max, 1e-9 * fx.bl);
-  EXPECT_NEAR(rep.arc_error_mean_bh * fx.bl, rep.arc_error_mean, 1e-12 * fx.bl);
+  EXPECT_NEAR(rep.arc_error_mean_bl * fx.bl, rep.arc_error_mean, 1e-12 * fx.bl);
   // The objective on the output: sum of squared distances to the point at
   // the output's own travelled distance.
   const Polyline line(path);
@@ -288,30 +288,30 @@ TEST_F(SynthesisSetTest, ValidateRequestNamesTheField) {
       {[](SynthesisRequest& r) { r.path = {{1, 1}, {1, 1}}; }, "path: all 2 points coincide (length 0)"},
       {[](SynthesisRequest& r) { r.start = StartSpec{"no_such_clip", -1}; }, "start.clip: unknown clip 'no_such_clip'"},
       {[&](SynthesisRequest& r) { r.start = StartSpec{clip, n}; },
-       "start.frame: " + std::to_string(n) + " outside clip '" + clip + "' (0.." + std::to_string(n - 1) + ")"},
+       "start.frame: " + std::to_string(n) + " outside clip '" + clip + "' (0.." + std::to_string(n - 1) + " graph frames at"},
       {[&](SynthesisRequest& r) { r.start_position = Vector2d(nan, 0); }, "start_position: not finite"},
       {[&](SynthesisRequest& r) { r.start_heading_rad = INFINITY; }, "start_heading_rad: not finite"},
-      {[](SynthesisRequest& r) { r.duration_s = 0; }, "duration_s: expected > 0 s, got 0"},
-      {[](SynthesisRequest& r) { r.duration_s = 1e4; }, "duration_s: expected at most 600 s, got 10000"},
+      {[](SynthesisRequest& r) { r.duration_s = 0; }, "constraints.duration_s: expected > 0 s, got 0"},
+      {[](SynthesisRequest& r) { r.duration_s = 1e4; }, "constraints.duration_s: expected at most 600 s, got 10000"},
       {[&](SynthesisRequest& r) { r.poses = {{clip, n + 5, 1.0, 0.2}}; },
-       "poses[0].frame: " + std::to_string(n + 5) + " outside clip '" + clip + "'"},
-      {[](SynthesisRequest& r) { r.poses = {{"nope", 0, 1.0, 0.2}}; }, "poses[0].clip: unknown clip 'nope'"},
-      {[&](SynthesisRequest& r) { r.poses = {{clip, 0, -1.0, 0.2}}; }, "poses[0].time_s: expected >= 0 s, got -1"},
-      {[&](SynthesisRequest& r) { r.poses = {{clip, 0, 1.0, -0.1}}; }, "poses[0].tolerance_s: expected a finite value >= 0"},
+       "constraints.poses[0].frame: " + std::to_string(n + 5) + " outside clip '" + clip + "'"},
+      {[](SynthesisRequest& r) { r.poses = {{"nope", 0, 1.0, 0.2}}; }, "constraints.poses[0].clip: unknown clip 'nope'"},
+      {[&](SynthesisRequest& r) { r.poses = {{clip, 0, -1.0, 0.2}}; }, "constraints.poses[0].time_s: expected >= 0 s, got -1"},
+      {[&](SynthesisRequest& r) { r.poses = {{clip, 0, 1.0, -0.1}}; }, "constraints.poses[0].tolerance_s: expected a finite value >= 0"},
       {[&](SynthesisRequest& r) {
          r.duration_s = 2;
          r.poses = {{clip, 0, 3.0, 0.2}};
        },
-       "poses[0].time_s: 3 s is after the end of the walk (duration_s 2 s)"},
-      {[&](SynthesisRequest& r) { r.locations = {location({nan, 0}, 1.0)}; }, "locations[0].position: not finite"},
+       "constraints.poses[0].time_s: 3 s is after the end of the walk (duration_s 2 s)"},
+      {[&](SynthesisRequest& r) { r.locations = {location({nan, 0}, 1.0)}; }, "constraints.locations[0].position: not finite"},
       {[&](SynthesisRequest& r) { r.locations = {location({0, 0}, 700.0)}; },
-       "locations[0].time_s: expected at most 600 s, got 700"},
+       "constraints.locations[0].time_s: expected at most 600 s, got 700"},
       {[&](SynthesisRequest& r) {
          LocationConstraint l = location({0, 0}, 1.0);
          l.facing_rad = nan;
          r.locations = {l};
        },
-       "locations[0].facing_rad: not finite"},
+       "constraints.locations[0].facing_rad: not finite"},
       {[](SynthesisRequest& r) { r.fps = -1; }, "fps: expected 0 (the graph's) or 1..240, got -1"},
       {[](SynthesisRequest& r) { r.deadline_ms = 0; }, "deadline_ms: expected > 0, got 0"},
       {[](SynthesisRequest& r) { r.max_expansions = 0; }, "max_expansions: expected > 0, got 0"},
@@ -370,7 +370,7 @@ TEST_F(SynthesisSetTest, OutputLengthIsCappedWhateverTheConstraints) {
   auto refused = Synthesize(g, timed, small);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.error().code, ErrorCode::kInvalidArgument);
-  EXPECT_EQ(refused.error().message.rfind("duration_s: 60 s is longer than the limit of", 0), 0u)
+  EXPECT_EQ(refused.error().message.rfind("constraints.duration_s: 60 s is longer than the limit of", 0), 0u)
       << refused.error().message;
   // A location beyond the limit is refused by name, not searched for.
   SynthesisRequest late;
@@ -379,7 +379,7 @@ TEST_F(SynthesisSetTest, OutputLengthIsCappedWhateverTheConstraints) {
   so.max_seconds = 10;
   auto loc = Synthesize(g, late, so);
   ASSERT_FALSE(loc.ok());
-  EXPECT_EQ(loc.error().message.rfind("locations[0].time_s: 30 s is after the limit of 10.0 s", 0), 0u)
+  EXPECT_EQ(loc.error().message.rfind("constraints.locations[0].time_s: 30 s is after the limit of 10.0 s", 0), 0u)
       << loc.error().message;
 }
 

@@ -104,13 +104,13 @@ try {
     const report = Object.fromEntries(await page.$$eval("#report tr", (rows) => rows.map((r) => [r.cells[0].textContent, r.cells[1].textContent])));
     const frames = Number(report["frames"]);
     if (!(frames > 0)) fail(`${label}: report frames ${report["frames"]}`);
-    const meanErr = Number(report["mean path error (body)"]);
-    if (!Number.isFinite(meanErr) || meanErr < 0) fail(`${label}: mean path error ${report["mean path error (body)"]}`);
+    const meanErr = Number(report["mean path error (bl)"]);
+    if (!Number.isFinite(meanErr) || meanErr < 0) fail(`${label}: mean path error ${report["mean path error (bl)"]}`);
     const timelineMax = Number(await page.$eval("#frame", (f) => f.max));
     if (timelineMax !== frames - 1) fail(`${label}: timeline has ${timelineMax + 1} frames, report ${frames}`);
     if (await page.$eval("#download", (b) => b.disabled)) fail(`${label}: Download BVH still disabled`);
     console.log(`${label}: frames ${frames}, duration ${report["duration s"]} s, transitions ${report["transitions"]}, ` +
-      `mean path error ${meanErr} body heights, max ${report["max path error (body)"]}`);
+      `mean path error ${meanErr} bl, max ${report["max path error (bl)"]}`);
     return report;
   }
 
