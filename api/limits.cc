@@ -30,9 +30,9 @@ std::vector<LimitInfo> DescribeLimits(const Limits& l) {
       {"write_timeout_s", "--write-timeout-s", Int(l.write_timeout_s), "-",
        "longest pause while a response is written (a client that stops reading is dropped), seconds"},
       {"max_header_bytes", "--max-header-kb", Int(static_cast<long long>(l.max_header_bytes >> 10)), "431",
-       "request line + headers, KB"},
-      {"max_body_bytes", "--max-body-mb", Real(static_cast<double>(l.max_body_bytes) / (1 << 20)), "413",
-       "request body, MB, whatever its framing (Content-Length or chunked; Content-Encoding is refused with 415, "
+       "request line + headers, KiB (2^10 bytes)"},
+      {"max_body_bytes", "--max-body-mib", Real(static_cast<double>(l.max_body_bytes) / (1 << 20)), "413",
+       "request body, MiB (2^20 bytes; --max-body-mb is the deprecated old name), whatever its framing (Content-Length or chunked; Content-Encoding is refused with 415, "
        "Transfer-Encoding other than chunked with 411)"},
       {"json_max_depth", "--json-max-depth", Int(l.json_max_depth), "400",
        "nesting depth of a JSON body, checked before the document is built"},

@@ -32,9 +32,9 @@ struct Limits {
   int body_timeout_s = 120;           // --body-timeout-s: whole body received within (408)
   int keep_alive_timeout_s = 5;       // --keep-alive-timeout-s: idle keep-alive connection closed after
   int write_timeout_s = 10;           // --write-timeout-s: longest pause while a response is written
-  size_t max_header_bytes = 64 << 10; // --max-header-kb: request line + headers (431)
+  size_t max_header_bytes = 64 << 10; // --max-header-kb (KiB): request line + headers (431)
   // ---- request bodies ----
-  size_t max_body_bytes = size_t{64} << 20;  // --max-body-mb: any body, chunked included (413)
+  size_t max_body_bytes = size_t{64} << 20;  // --max-body-mib (MiB; old name --max-body-mb): any body, chunked included (413)
   int json_max_depth = 64;                   // --json-max-depth: nesting of arrays / objects (400)
   size_t json_max_elements = 2'000'000;      // --json-max-elements: values in one document (400)
   // ---- synthesis ----
@@ -60,7 +60,7 @@ struct Limits {
 
 struct LimitInfo {
   std::string name;     // "max_body_bytes"
-  std::string flag;     // "--max-body-mb"
+  std::string flag;     // "--max-body-mib"
   std::string value;    // the value in the flag's unit: "64"
   std::string status;   // HTTP status when exceeded: "413", or "-" (lowered / queued / closed)
   std::string what;     // one line

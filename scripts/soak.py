@@ -85,7 +85,7 @@ class Server:
         self.proc = subprocess.Popen(
             [self.exe, "serve", "--port", "0", "--data-dir", self.data_dir, "--quiet",
              "--header-timeout-s", "3", "--read-timeout-s", "2", "--body-timeout-s", "10",
-             "--max-body-mb", "8", "--max-queued-builds", "4", "--deadline-cap-ms", "3000"],
+             "--max-body-mib", "8", "--max-queued-builds", "4", "--deadline-cap-ms", "3000"],
             stdout=log, stderr=subprocess.STDOUT)
         deadline = time.time() + 120
         while time.time() < deadline:

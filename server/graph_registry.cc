@@ -216,6 +216,17 @@ Result<GraphSnapshot> GraphRegistry::Remove(std::string_view id_or_name) {
   return GraphSnapshot{entry->info, entry->graph, entry->png};
 }
 
+Result<GraphSnapshot> GraphRegistry::Unload(std::string_view id) {
+  std::unique_lock<std::shared_mutex> lock(mu_);
+  auto it = graphs_.find(std::string(id));
+  if (it == graphs_.end()) return MakeError(ErrorCode::kNotFound, "graph '" + api::Printable(id) + "' not found");
+  const GraphSnapshot snap = Snapshot(*it->second);
+  if (snap.info.status == api::GraphStatus::kBuilding)
+    return MakeError(ErrorCode::kFailedPrecondition, "graph " + snap.info.id + " is building");
+  graphs_.erase(it);
+  return snap;
+}
+
 Status GraphRegistry::Requeue(GraphEntry& entry) {
   std::lock_guard<std::mutex> lock(entry.mu);
   if (entry.deleted) return MakeError(ErrorCode::kNotFound, "graph " + entry.id + " was deleted");

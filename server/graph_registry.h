@@ -73,6 +73,10 @@ class GraphRegistry {
 
   // Forgets the graph, cancels its build if running, deletes its files. kNotFound.
   Result<GraphSnapshot> Remove(std::string_view id_or_name);
+  // Forgets a graph that is not building and keeps its files (served again after
+  // a restart that loads it): `serve --no-default` hides a stored `default` this
+  // way. kNotFound; kFailedPrecondition while it builds.
+  Result<GraphSnapshot> Unload(std::string_view id);
 
   // A failed entry (a graph file of an older format version) back to building /
   // queued, metadata rewritten; the caller then runs its build.

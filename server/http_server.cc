@@ -9,6 +9,7 @@
 #include <cctype>
 #include <chrono>
 #include <optional>
+#include <regex>
 #include <cstdio>
 #include <exception>
 #include <thread>
@@ -185,7 +186,7 @@ std::string Trim(std::string_view s) {
 }
 
 std::string SizeText(size_t bytes) {
-  return bytes >= (size_t{1} << 20) && bytes % (size_t{1} << 20) == 0 ? std::to_string(bytes >> 20) + " MB"
+  return bytes >= (size_t{1} << 20) && bytes % (size_t{1} << 20) == 0 ? std::to_string(bytes >> 20) + " MiB"
                                                                         : std::to_string(bytes) + " bytes";
 }
 
@@ -238,12 +239,52 @@ std::optional<api::ApiError> CheckBodyFraming(const httplib::Request& req, size_
   if (length > max_body)
     return api::MakeApiError(413, "payload_too_large",
                              "request body of " + std::to_string(length) + " bytes is larger than the limit of " +
-                                 SizeText(max_body) + " (--max-body-mb)");
+                                 SizeText(max_body) + " (--max-body-mib)");
   *budget = length;
   return std::nullopt;
 }
 
 constexpr int kListenBacklog = 1024;
+
+// The route table's patterns as whole-path regexes, compiled once: for requests
+// no handler took (a wrong method: 405 with Allow; a body refused before routing:
+// its route in the log and metrics).
+struct RouteMatcher {
+  std::vector<std::pair<const RouteDef*, std::regex>> routes;
+  RouteMatcher() {
+    for (const RouteDef& r : kRoutes) routes.emplace_back(&r, std::regex(PatternToRegex(r.pattern)));
+  }
+  // The pattern of the route with this method and path; else of any route with
+  // this path; nullptr when no route has the path.
+  const char* Pattern(const std::string& method, const std::string& path) const {
+    const char* any = nullptr;
+    for (const auto& [r, re] : routes) {
+      if (!std::regex_match(path, re)) continue;
+      if (method == r->method || (method == "HEAD" && std::string_view(r->method) == "GET")) return r->pattern;
+      if (!any) any = r->pattern;
+    }
+    return any;
+  }
+  // "GET, DELETE, OPTIONS": the methods of the routes matching the path (HEAD with
+  // GET, as httplib answers it); empty when none does.
+  std::string Allow(const std::string& path) const {
+    std::vector<std::string> methods;
+    for (const auto& [r, re] : routes)
+      if (std::regex_match(path, re) && std::find(methods.begin(), methods.end(), r->method) == methods.end())
+        methods.push_back(r->method);
+    if (methods.empty()) return "";
+    if (std::find(methods.begin(), methods.end(), "GET") != methods.end()) methods.push_back("HEAD");
+    methods.push_back("OPTIONS");
+    std::string out;
+    for (const std::string& m : methods) out += (out.empty() ? "" : ", ") + m;
+    return out;
+  }
+};
+
+const RouteMatcher& Routes() {
+  static const RouteMatcher m;
+  return m;
+}
 
 }  // namespace
 
@@ -275,7 +316,7 @@ void HttpServer::Impl::Dispatch(const RouteDef& route, const httplib::Request& r
     WriteError(res, api::MakeApiError(413, "payload_too_large",
                                       "request body of " + std::to_string(req.body.size()) +
                                           " bytes is larger than the limit of " + SizeText(max_body) +
-                                          " (--max-body-mb)"));
+                                          " (--max-body-mib)"));
     return;
   }
   const std::string_view method = route.method;
@@ -450,7 +491,7 @@ void HttpServer::Impl::Configure() {
         res.status = 431;
         e = api::MakeApiError(431, "headers_too_large",
                               "request line and headers larger than the limit of " +
-                                  std::to_string(lim.max_header_bytes >> 10) + " KB (--max-header-kb)");
+                                  std::to_string(lim.max_header_bytes >> 10) + " KiB (--max-header-kb)");
         break;
       case DeadlineStream::Failure::kBodyTimeout:
         res.status = 408;
@@ -463,7 +504,7 @@ void HttpServer::Impl::Configure() {
         res.status = 413;
         e = api::MakeApiError(413, "payload_too_large",
                               "request body larger than the limit of " + SizeText(lim.max_body_bytes) +
-                                  " (--max-body-mb)");
+                                  " (--max-body-mib)");
         break;
       case DeadlineStream::Failure::kStopping:
         res.status = 503;
@@ -477,13 +518,23 @@ void HttpServer::Impl::Configure() {
     }
     switch (res.status) {
       case 404:
+        if (const std::string allow = Routes().Allow(req.path); !allow.empty()) {
+          // The path exists, the method does not (RFC 9110: 405 with Allow).
+          res.status = 405;
+          res.set_header("Allow", allow);
+          t_request.route = Routes().Pattern(req.method, req.path);
+          e = api::MakeApiError(405, "method_not_allowed",
+                                api::Printable(req.method) + " is not allowed on " + api::Printable(req.path) +
+                                    "; allowed: " + allow + " (see GET /openapi.json)");
+          break;
+        }
         e = api::MakeApiError(404, "not_found", "no route for " + api::Printable(req.method) + " " + api::Printable(req.path) +
                                                     " (see GET /openapi.json)");
         break;
       case 413:
         e = api::MakeApiError(413, "payload_too_large",
                               "request body larger than the server's limit of " +
-                                  SizeText(options.service.limits.max_body_bytes) + " (--max-body-mb)");
+                                  SizeText(options.service.limits.max_body_bytes) + " (--max-body-mib)");
         break;
       case 414:
         CloseAfterResponse(req);  // what follows on the connection cannot be trusted
@@ -514,7 +565,10 @@ void HttpServer::Impl::Configure() {
   });
 
   http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    const char* route = t_request.route ? t_request.route : "unmatched";
+    // A request refused before its handler ran (413, 408, 415, ...) is logged with
+    // the route its path names; "unmatched" only when no route has that path.
+    const char* route = t_request.route ? t_request.route : Routes().Pattern(req.method, req.path);
+    if (!route) route = "unmatched";
     const double seconds =
         t_request.started ? std::chrono::duration<double>(std::chrono::steady_clock::now() - t_request.start).count() : 0;
     const char* method = MethodLabel(req.method);

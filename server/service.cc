@@ -262,7 +262,24 @@ bool Service::QueueBuild(const std::shared_ptr<GraphEntry>& e, ClipLoader loader
 }
 
 Status Service::StartDefaultGraph(bool wait) {
-  if (!options_.default_graph) return Status::Ok();
+  if (!options_.default_graph) {
+    // --no-default: a `default` an earlier `serve` built (origin generated: / bvh:)
+    // is not served; its files stay for a later `serve` without the flag. One
+    // created through the API is the user's own graph and stays served.
+    auto existing = graphs_->Find(kDefaultGraphName);
+    if (!existing) return Status::Ok();
+    const GraphSnapshot snap = GraphRegistry::Snapshot(*existing);
+    if (snap.info.origin.rfind("generated:", 0) != 0 && snap.info.origin.rfind("bvh:", 0) != 0) return Status::Ok();
+    auto hidden = graphs_->Unload(snap.info.id);
+    if (!hidden.ok()) return hidden.error();
+    {
+      std::lock_guard<std::mutex> lock(hidden_mu_);
+      hidden_default_id_ = snap.info.id;
+    }
+    options_.log("default: --no-default: not serving stored graph " + snap.info.id + " ('default', built by an earlier "
+                 "serve; its files stay in the store)");
+    return Status::Ok();
+  }
   DefaultSource source;
   if (options_.bvh_dir) {
     auto src = BvhDirSource(*options_.bvh_dir);
@@ -482,6 +499,14 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
     busy.headers.emplace_back("Retry-After", "30");
     return busy;
   }
+  if (parsed->name && *parsed->name == kDefaultGraphName) {
+    std::lock_guard<std::mutex> lock(hidden_mu_);
+    if (!hidden_default_id_.empty())
+      return ErrorResponse(api::MakeApiError(
+          409, "failed_precondition",
+          "name: 'default' is taken by the stored graph " + hidden_default_id_ +
+              ", which this server does not serve (--no-default); pick another name"));
+  }
   api::GraphInfo info;
   if (parsed->name) info.name = *parsed->name;
   info.origin = "clips";
@@ -498,9 +523,15 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
   return r;
 }
 
-HttpResponse Service::ListGraphs(const HttpRequest&) {
+HttpResponse Service::ListGraphs(const HttpRequest& req) {
+  // ?view=summary (default): small records; ?view=full: what GET /v1/graphs/{id} gives.
+  const std::string view = req.Query("view").value_or("summary");
+  if (view != "summary" && view != "full")
+    return ErrorResponse(api::MakeApiError(400, "invalid_argument",
+                                           "view: expected summary or full, got '" + api::Printable(view) + "'"));
   Json list = Json::array();
-  for (const GraphSnapshot& g : graphs_->List()) list.push_back(api::GraphInfoToJson(g.info));
+  for (const GraphSnapshot& g : graphs_->List())
+    list.push_back(view == "full" ? api::GraphInfoToJson(g.info) : api::GraphSummaryToJson(g.info));
   return JsonResponse(200, {{"graphs", std::move(list)}});
 }
 
@@ -617,10 +648,10 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   core::BvhWriteOptions write;
   write.precision = call->precision;
   std::string bvh = core::FormatBvh(result->motion, write);
+  if (call->deadline_capped)
+    result->report.warnings.push_back("deadline_ms lowered to the server's cap of " + std::to_string(deadline_ms) + " ms");
   if (call->format == api::OutputFormat::kJson) {
     Json report = api::SynthesisResponseReport(result->report, deadline_ms);
-    if (call->deadline_capped)
-      report["warnings"].push_back("deadline_ms lowered to the server's cap of " + std::to_string(deadline_ms) + " ms");
     return JsonResponse(200, {{"bvh", std::move(bvh)}, {"report", std::move(report)}});
   }
   HttpResponse r;

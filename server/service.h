@@ -12,6 +12,8 @@
 // ready graph named `default` built from exactly the same input (same files and
 // checksums / same generated clips) is reused instead of rebuilt; a stale one is
 // replaced. A `default` graph created through the API (origin "clips") is left alone.
+// With default_graph false (serve --no-default) a stored `default` built by an
+// earlier serve is not served (its files stay) and the name stays taken.
 #pragma once
 
 #include <atomic>
@@ -143,6 +145,8 @@ class Service {
   std::condition_variable synth_cv_;
   int synth_running_ = 0, synth_waiting_ = 0;
   std::unique_ptr<RequestWatchdog> watchdog_;  // hard deadlines and stops of syntheses in flight
+  std::mutex hidden_mu_;
+  std::string hidden_default_id_;  // the stored `default` that --no-default does not serve
 };
 
 }  // namespace mg::server

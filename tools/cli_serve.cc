@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "api/limits.h"
@@ -36,7 +37,8 @@ struct ServeArgs {
   std::string token_file;
   bool allow_unauthenticated = false;
   std::string cors = "auto";
-  double max_body_mb = 64;
+  double max_body_mib = 64;
+  std::optional<double> max_body_mb_deprecated;  // --max-body-mb: the old name of --max-body-mib
   int max_header_kb = 64;
   api::Limits limits;
   bool no_default = false;
@@ -60,6 +62,41 @@ std::string ReadToken(const ServeArgs& a) {
     if (const char* env = std::getenv("MOGRAPH_TOKEN")) token = env;
   }
   return token;
+}
+
+// The "try:" line: a curl that fails loudly (--fail-with-body: exit 22 and the
+// error JSON in walk.bvh instead of exit 0), with the token header when writes need
+// one (never the token itself), on a graph this server has: `default`, or with
+// --no-default the first ready stored graph (its path scaled to its body length);
+// none when there is nothing to try yet.
+std::string TryLine(const ServeArgs& a, const server::Service& service, const std::string& where, bool token) {
+  std::string graph = "default";
+  std::string path = "[[0,0],[400,0],[400,400]]";
+  if (a.no_default) {
+    graph.clear();
+    for (const server::GraphSnapshot& g : service.graphs().List()) {
+      if (g.info.status != api::GraphStatus::kReady) continue;
+      graph = g.info.name;
+      const double bl = g.info.report ? g.info.report->body_length : 0;
+      if (bl > 0) {
+        const std::string d = Printf("%.4g", 3 * bl);
+        path = "[[0,0],[" + d + ",0],[" + d + "," + d + "]]";
+      }
+      break;
+    }
+    if (graph.empty())
+      return "serve: no graph to try yet (--no-default, no ready graph in " + a.data_dir +
+             "): upload clips with POST /v1/clips, then build one with POST /v1/graphs (docs/api.md)";
+  }
+  std::string header;
+  if (token) {
+    const std::string value = !a.token_file.empty() ? "$(head -n1 " + a.token_file + ")"
+                              : a.token.empty()     ? "$MOGRAPH_TOKEN"
+                                                    : "<token>";
+    header = " -H \"Authorization: Bearer " + value + "\"";
+  }
+  return "serve: try: curl -sS --fail-with-body -X POST " + where + "/v1/graphs/" + graph + "/synthesize" + header +
+         " -d '{\"path\":" + path + "}' -o walk.bvh";
 }
 
 void ServeMain(const ServeArgs& a) {
@@ -87,7 +124,12 @@ void ServeMain(const ServeArgs& a) {
   if (!a.bvh.empty()) options.service.bvh_dir = a.bvh;
   options.service.default_graph = !a.no_default;
   options.service.limits = a.limits;
-  options.service.limits.max_body_bytes = static_cast<size_t>(a.max_body_mb * 1024 * 1024);
+  double body_mib = a.max_body_mib;
+  if (a.max_body_mb_deprecated) {
+    server::StderrLog("serve: --max-body-mb is deprecated: it is MiB (2^20 bytes) and now spelled --max-body-mib");
+    body_mib = *a.max_body_mb_deprecated;
+  }
+  options.service.limits.max_body_bytes = static_cast<size_t>(body_mib * 1024 * 1024);
   options.service.limits.max_header_bytes = static_cast<size_t>(a.max_header_kb) << 10;
   auto up = core::ParseUpAxis(a.up);
   if (!up) Fail("serve: --up: expected y, z or auto, got '" + a.up + "'");
@@ -108,8 +150,7 @@ void ServeMain(const ServeArgs& a) {
                     " connections, data in " + a.data_dir +
                     (options.token.empty() ? ", no token: writes are open" : ", writes need the token") +
                     (options.cors_origin.empty() ? ", no CORS" : ", CORS " + options.cors_origin) + ")");
-  server::StderrLog("serve: try: curl -s -X POST " + a.host + ":" + std::to_string(port) +
-                    "/v1/graphs/default/synthesize -d '{\"path\":[[0,0],[400,0],[400,400]]}' -o walk.bvh");
+  server::StderrLog(TryLine(a, http->service(), a.host + ":" + std::to_string(port), !options.token.empty()));
   Check(http->Run());
   server::StderrLog("serve: stopped");
 }
@@ -134,10 +175,13 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_option("--cors", a->cors,
                   "Access-Control-Allow-Origin value: an origin, '*' or 'none'; auto = '*' on loopback, none elsewhere")
       ->capture_default_str();
-  cmd->add_option("--max-body-mb", a->max_body_mb, "Largest request body, MB, chunked included (413 beyond)")
+  cmd->add_option("--max-body-mib", a->max_body_mib, "Largest request body, MiB (2^20 bytes), chunked included (413 beyond)")
       ->check(CLI::Range(0.001, 4096.0))
       ->capture_default_str();
-  cmd->add_option("--max-header-kb", a->max_header_kb, "Largest request line + headers, KB (431 beyond)")
+  // The old name: the same MiB (it always was), kept working with a note.
+  cmd->add_option("--max-body-mb", a->max_body_mb_deprecated, "Deprecated: the same as --max-body-mib (MiB)")
+      ->check(CLI::Range(0.001, 4096.0));
+  cmd->add_option("--max-header-kb", a->max_header_kb, "Largest request line + headers, KiB (431 beyond)")
       ->check(CLI::Range(1, 1024))
       ->capture_default_str();
   auto int_opt = [&](const char* flag, int* v, int lo, int hi, const char* help) {

@@ -412,7 +412,7 @@ TEST_F(HostileTest, OpenApiListsEveryLimitWithThisServersValue) {
   // This suite runs with a 1 MB body limit and a 2 s header timeout.
   bool body = false, header = false;
   for (const Json& l : listed) {
-    body = body || (l["flag"] == "--max-body-mb" && l["value"] == "1");
+    body = body || (l["flag"] == "--max-body-mib" && l["value"] == "1");
     header = header || (l["flag"] == "--header-timeout-s" && l["value"] == "2");
   }
   EXPECT_TRUE(body && header) << listed.dump();

@@ -202,7 +202,7 @@ TEST_F(HttpServerTest, OversizedBodyIs413) {
   const std::string big(kMaxBody + 1024, 'x');
   const std::string msg =
       ExpectError(server_->Client()->Post("/v1/clips?name=big", big, "text/plain"), 413, "payload_too_large");
-  EXPECT_NE(msg.find("2 MB"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("2 MiB"), std::string::npos) << msg;
   const std::string msg2 = ExpectError(
       server_->Client()->Post("/v1/graphs/default/synthesize", big, "application/json"), 413, "payload_too_large");
   EXPECT_FALSE(msg2.empty());
@@ -267,6 +267,32 @@ TEST_F(HttpServerTest, SynthesizeBvhWithReportHeaders) {
     EXPECT_TRUE(r->has_header(h)) << h;
   EXPECT_GT(std::stod(r->get_header_value("X-Mograph-Progress")), 0.5);
   EXPECT_NE(r->get_header_value("Access-Control-Expose-Headers").find("X-Mograph-Progress"), std::string::npos);
+}
+
+// A walk that stops short of the path's end (1 s of motion for a 6 m path) is
+// not `satisfied`, and says so in the headers a BVH-only client gets.
+TEST_F(HttpServerTest, SynthesizeStopsShortWarnsInHeaders) {
+  auto r = server_->Client()->Post("/v1/graphs/default/synthesize",
+                                   R"({"path":[[0,0],[0,600]],"constraints":{"duration_s":1},"deadline_ms":60000})",
+                                   "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(r->get_header_value("X-Mograph-Constraints-Satisfied"), "false");
+  EXPECT_GE(std::stoi(r->get_header_value("X-Mograph-Warnings")), 1);
+  bool short_warning = false;
+  for (size_t i = 0; i < r->get_header_value_count("X-Mograph-Warning"); ++i)
+    short_warning = short_warning ||
+                    r->get_header_value("X-Mograph-Warning", i).find("path: the walk stops short") != std::string::npos;
+  EXPECT_TRUE(short_warning);
+  EXPECT_NE(r->get_header_value("Access-Control-Expose-Headers").find("X-Mograph-Warning"), std::string::npos);
+  // A walk that reaches the end: no warning header, satisfied.
+  auto ok = server_->Client()->Post("/v1/graphs/default/synthesize", R"({"path":[[0,0],[0,600]],"deadline_ms":60000})",
+                                    "application/json");
+  ASSERT_TRUE(ok);
+  ASSERT_EQ(ok->status, 200);
+  EXPECT_EQ(ok->get_header_value("X-Mograph-Warnings"), "0");
+  EXPECT_FALSE(ok->has_header("X-Mograph-Warning"));
+  EXPECT_EQ(ok->get_header_value("X-Mograph-Constraints-Satisfied"), "true");
 }
 
 TEST_F(HttpServerTest, SynthesizeJsonFormat) {

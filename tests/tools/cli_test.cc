@@ -172,6 +172,10 @@ TEST_F(CliTest, BuildJsonAndInfo) {
                          "--threshold", "abc"}),
                 "--threshold", "build with a bad threshold");
   EXPECT_FALSE(fs::exists(Dir() / "x.graph"));
+  ExpectFailure(Mograph({"build", "--bvh", (Dir() / "gen").string(), "--out", (Dir() / "x.graph").string(),
+                         "--threshold", "4"}),
+                "--threshold: 4 is relative to the body length (bl)", "build with a threshold meant in file units");
+  EXPECT_FALSE(fs::exists(Dir() / "x.graph"));
   ExpectFailure(Mograph({"build", "--out", (Dir() / "x.graph").string(), "--up", "x"}), "--up",
                 "build with a bad --up");
   ExpectFailure(Mograph({"serve", "--up", "sideways", "--port", "0"}), "--up", "serve with a bad --up");
@@ -289,8 +293,8 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
   EXPECT_NEAR(rep["fps"].get<double>(), m->fps(), 1e-6);  // Frame Time is written with 9 digits
   EXPECT_NEAR(rep["duration_s"].get<double>(), m->duration(), 1e-6);
   EXPECT_GE(rep["progress"].get<double>(), 0.98);
-  EXPECT_LE(rep["path_error_mean_bh"].get<double>(), 0.1);
-  EXPECT_LE(rep["path_error_mean_bh"].get<double>(), rep["path_error_max_bh"].get<double>());
+  EXPECT_LE(rep["path_error_mean_bl"].get<double>(), 0.1);
+  EXPECT_LE(rep["path_error_mean_bl"].get<double>(), rep["path_error_max_bl"].get<double>());
   EXPECT_GE(rep["arc_error_max"].get<double>(), rep["arc_error_mean"].get<double>());
   EXPECT_GT(rep["arc_error_sum_sq"].get<double>(), 0);
   EXPECT_GT(rep["segments"].size(), 0u);
@@ -320,6 +324,11 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
   const Proc r3 = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out2, "--deadline-ms", "60000"});
   ASSERT_EQ(r3.status, 0) << r3.err;
   EXPECT_EQ(Slurp(out2), Slurp(out));
+  // A whole request body with its path, as the help says, without --path: the same walk.
+  const std::string whole = File("whole.json", R"({"path": [[0, 0], [0, 600]], "deadline_ms": 60000, "seed": 0})");
+  const Proc r5 = Mograph({"synth", "--graph", Graph(), "--constraints", whole, "--out", out2});
+  ASSERT_EQ(r5.status, 0) << r5.err;
+  EXPECT_EQ(Slurp(out2), Slurp(out));
   // --start: the walk's first segment is in that clip.
   const std::string report4 = (Dir() / "walk4.json").string();
   const Proc r4 = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out2, "--report", report4,
@@ -337,6 +346,89 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
   EXPECT_FALSE(rep5["fitting"]["applied"].get<bool>());
   EXPECT_EQ(rep5["frames"].get<int>(), rep["frames"].get<int>());  // the same walk, not bent
   EXPECT_NE(Slurp(out2), Slurp(out));
+}
+
+// A walk that stops short of the path's end (1 s of motion for 6 m): exit 0, the
+// BVH written, and the warning on stderr as well as in the report.
+TEST_F(CliTest, SynthWarnsOnStderrWhenTheWalkStopsShort) {
+  const std::string out = (Dir() / "short.bvh").string(), report = (Dir() / "short.json").string();
+  const std::string timed = File("short_c.json", R"({"duration_s": 1})");
+  const Proc r = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out, "--report", report,
+                          "--deadline-ms", "60000", "--constraints", timed});
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("synth: warning: path: the walk stops short: progress"), std::string::npos) << r.err;
+  const json rep = json::parse(Slurp(report));
+  bool path_met = true;
+  for (const json& c : rep["constraints"])
+    if (c["kind"] == "path") path_met = c["satisfied"].get<bool>();
+  EXPECT_FALSE(path_met);
+  // A walk that reaches the end warns about nothing.
+  const Proc full = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", out, "--deadline-ms", "60000"});
+  ASSERT_EQ(full.status, 0) << full.err;
+  EXPECT_EQ(full.err.find("warning"), std::string::npos) << full.err;
+}
+
+// `mograph serve` as started from a shell until its first lines are out, then
+// SIGTERM; returns its stderr. `env` is prefixed to the command ("NAME=value ").
+std::string ServeLines(const std::string& env, const std::vector<std::string>& args) {
+  static int n = 0;
+  std::string name = "serve";
+  name += std::to_string(n++);
+  name += ".err";
+  const fs::path err = test::TempDir() / name;
+  std::string cmd = env;
+  cmd += Quote(MOGRAPH_EXE);
+  cmd += " serve --port 0";
+  for (const std::string& a : args) {
+    cmd += ' ';
+    cmd += Quote(a);
+  }
+  const std::string log = Quote(err.string());
+  cmd += " 2>";
+  cmd += log;
+  cmd += " </dev/null & pid=$!; i=0; while [ $i -lt 600 ] && ! grep -q 'serve: try:\\|no graph to try' ";
+  cmd += log;
+  cmd += "; do sleep 0.1; i=$((i+1)); done; kill -TERM $pid; wait $pid";
+  std::string shell = "sh -c ";
+  shell += Quote(cmd);
+  const int raw = std::system(shell.c_str());
+  EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << Slurp(err);
+  return Slurp(err);
+}
+
+// The server's "try:" line: a curl that fails loudly on an HTTP error, with the
+// token header (never the token) when writes need one, and none at all when the
+// store has no graph to try.
+TEST_F(CliTest, ServeTryLine) {
+  const std::string plain = ServeLines("", {"--data-dir", (Dir() / "serve_plain").string(), "--quiet"});
+  EXPECT_NE(plain.find("serve: try: curl -sS --fail-with-body -X POST 127.0.0.1:"), std::string::npos) << plain;
+  EXPECT_NE(plain.find("/v1/graphs/default/synthesize -d '{\"path\":[[0,0],[400,0],[400,400]]}' -o walk.bvh"),
+            std::string::npos)
+      << plain;
+  EXPECT_EQ(plain.find("Authorization"), std::string::npos) << plain;
+
+  const std::string token = ServeLines("MOGRAPH_TOKEN=s3cr3t-value ", {"--data-dir", (Dir() / "serve_token").string()});
+  EXPECT_NE(token.find("-H \"Authorization: Bearer $MOGRAPH_TOKEN\""), std::string::npos) << token;
+  EXPECT_EQ(token.find("s3cr3t-value"), std::string::npos) << token;
+
+  const std::string file = (Dir() / "token.txt").string();
+  Write(file, "another-secret\n");
+  const std::string from_file = ServeLines("", {"--data-dir", (Dir() / "serve_token").string(), "--token-file", file});
+  EXPECT_NE(from_file.find("-H \"Authorization: Bearer $(head -n1 " + file + ")\""), std::string::npos) << from_file;
+  EXPECT_EQ(from_file.find("another-secret"), std::string::npos) << from_file;
+
+  const std::string empty = ServeLines("", {"--data-dir", (Dir() / "serve_empty").string(), "--no-default"});
+  EXPECT_EQ(empty.find("try:"), std::string::npos) << empty;
+  EXPECT_NE(empty.find("serve: no graph to try yet (--no-default"), std::string::npos) << empty;
+  // --no-default on a store that holds the `default` an earlier serve built: not served, no try line for it.
+  const std::string hidden = ServeLines("", {"--data-dir", (Dir() / "serve_plain").string(), "--no-default"});
+  EXPECT_NE(hidden.find("--no-default: not serving stored graph"), std::string::npos) << hidden;
+  EXPECT_EQ(hidden.find("try:"), std::string::npos) << hidden;
+
+  // --max-body-mb still works, as the MiB it always was, with a note.
+  const std::string old_flag =
+      ServeLines("", {"--data-dir", (Dir() / "serve_empty").string(), "--no-default", "--max-body-mb", "8"});
+  EXPECT_NE(old_flag.find("--max-body-mb is deprecated"), std::string::npos) << old_flag;
 }
 
 TEST_F(CliTest, SynthBadInput) {
@@ -381,7 +473,11 @@ TEST_F(CliTest, SynthBadInput) {
   ExpectFailure(synth(Graph(), path, {"--start", "walk_straight:x"}),
                 "--start: expected CLIP or CLIP:FRAME (FRAME a frame number >= 0), got 'walk_straight:x'", "bad --start frame");
   const std::string body = File("body.json", R"({"path": [[0, 0], [1, 1]], "constraints": {}})");
-  ExpectFailure(synth(Graph(), path, {"--constraints", body}), "body.json: path: not allowed here", "two paths");
+  ExpectFailure(synth(Graph(), path, {"--constraints", body}), "body.json: path: given twice (here and --path", "two paths");
+  const std::string bad_body = File("bad_body.json", R"({"path": [[0, 0]], "seed": 1})");
+  ExpectFailure(Mograph({"synth", "--graph", Graph(), "--constraints", bad_body, "--out", out}),
+                "bad_body.json: path: expected at least 2 points, got 1", "a request body's own path, attributed to it");
+  ExpectFailure(Mograph({"synth", "--graph", Graph(), "--out", out}), "--path: required", "no path at all");
 
   const std::string garbage = File("garbage.graph", "this is not a graph file at all, just some text");
   ExpectFailure(synth(garbage, path), "garbage.graph", "corrupt graph");
