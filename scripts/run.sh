@@ -22,7 +22,9 @@ run() {
   done
   echo "mograph: starting the service on http://127.0.0.1:${port} (Ctrl-C stops it)"
   echo "  web page: http://127.0.0.1:${port}/ (served by the service)"
-  echo "  try:      curl -s -X POST localhost:${port}/v1/graphs/default/synthesize -d '{\"path\":[[0,0],[400,0],[400,400]]}' -o walk.bvh"
+  # The server prints its own "serve: try: curl ..." line once it answers: with the token
+  # header when one is set, and none when there is no graph to try (--no-default).
+  echo "  try:      the 'serve: try:' line below, once the service is up"
   exec "$MOGRAPH" serve "$@"
 }
 run "$@"

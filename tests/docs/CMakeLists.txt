@@ -10,10 +10,8 @@ add_test(NAME docs_examples_api COMMAND ${MOGRAPH_DOC_EXAMPLES} --doc ${PROJECT_
 # The runner catches a 404, a failing pipeline, a sample key the answer lacks, an
 # expected failure that passes, and a flag that does not exist.
 add_test(NAME docs_examples_self_test COMMAND ${MOGRAPH_DOC_EXAMPLES} --self-test)
-# The server's own "serve: try:" line against a server with a token. Known to fail today
-# (issue 15: it has no token header, gets 401 and writes the error into walk.bvh):
-# --expect-failure, so the test fails once the line works, saying to remove it.
-add_test(NAME docs_try_line_with_token COMMAND ${MOGRAPH_DOC_EXAMPLES} --try-line-with-token
-         --expect-failure "the try line has no Authorization header (issue 15)")
+# The server's own "serve: try:" line against a server with a token: it names
+# $MOGRAPH_TOKEN in its Authorization header (issue 15), so it works as printed.
+add_test(NAME docs_try_line_with_token COMMAND ${MOGRAPH_DOC_EXAMPLES} --try-line-with-token)
 set_tests_properties(docs_examples_readme docs_examples_api docs_examples_self_test docs_try_line_with_token
                      PROPERTIES LABELS docs TIMEOUT 600)
