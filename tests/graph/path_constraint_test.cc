@@ -92,7 +92,9 @@ TEST(PathConstraint, ExpansionBudgetIsHardAndAShortWalkSaysSo) {
                       (1 - rep.progress) * 800 <= kPathEndToleranceBl * bl;
     EXPECT_EQ(path->satisfied, near) << path->detail;
     EXPECT_EQ(Warned(rep, "stops short"), !near);
-    if (!near) EXPECT_TRUE(Warned(rep, "max_expansions " + std::to_string(budget)));
+    if (!near) {
+      EXPECT_TRUE(Warned(rep, "max_expansions " + std::to_string(budget)));
+    }
   }
   // The budget of 100 is the case: it does stop short.
   r.max_expansions = 100;
