@@ -450,6 +450,14 @@ HttpResponse Service::DeleteClip(const HttpRequest& req) {
 HttpResponse Service::CreateGraph(const HttpRequest& req) {
   auto parsed = api::ParseGraphCreateRequest(req.body, options_.limits, options_.build_defaults);
   if (!parsed.ok()) return ErrorResponse(api::ToApiError(parsed.error()));
+  if (parsed->name && *parsed->name == kDefaultGraphName) {
+    std::lock_guard<std::mutex> lock(hidden_mu_);
+    if (!hidden_default_id_.empty())
+      return ErrorResponse(api::MakeApiError(
+          409, "failed_precondition",
+          "name: 'default' is taken by the stored graph " + hidden_default_id_ +
+              ", which this server does not serve (--no-default); pick another name"));
+  }
   std::vector<api::ClipInfo> chosen;
   if (parsed->clips) {
     for (size_t i = 0; i < parsed->clips->size(); ++i) {
@@ -498,14 +506,6 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
             std::to_string(lim.max_queued_builds) + "); retry when one has finished"));
     busy.headers.emplace_back("Retry-After", "30");
     return busy;
-  }
-  if (parsed->name && *parsed->name == kDefaultGraphName) {
-    std::lock_guard<std::mutex> lock(hidden_mu_);
-    if (!hidden_default_id_.empty())
-      return ErrorResponse(api::MakeApiError(
-          409, "failed_precondition",
-          "name: 'default' is taken by the stored graph " + hidden_default_id_ +
-              ", which this server does not serve (--no-default); pick another name"));
   }
   api::GraphInfo info;
   if (parsed->name) info.name = *parsed->name;
