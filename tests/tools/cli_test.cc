@@ -326,8 +326,8 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
   EXPECT_EQ(Slurp(out2), Slurp(out));
   // A whole request body with its path, as the help says, without --path: the same walk.
   const std::string whole = File("whole.json", R"({"path": [[0, 0], [0, 600]], "deadline_ms": 60000, "seed": 0})");
-  const Proc r5 = Mograph({"synth", "--graph", Graph(), "--constraints", whole, "--out", out2});
-  ASSERT_EQ(r5.status, 0) << r5.err;
+  const Proc by_body = Mograph({"synth", "--graph", Graph(), "--constraints", whole, "--out", out2});
+  ASSERT_EQ(by_body.status, 0) << by_body.err;
   EXPECT_EQ(Slurp(out2), Slurp(out));
   // --start: the walk's first segment is in that clip.
   const std::string report4 = (Dir() / "walk4.json").string();
