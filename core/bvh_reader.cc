@@ -217,6 +217,18 @@ class Parser {
   std::optional<Error> ParseChannels(size_t line, int j);
   std::optional<Error> ParseEndSite(size_t line, int j);
   std::optional<Error> ParseHierarchy();
+  // The MOTION section: Frames:, Frame Time:, the declared count checked against the
+  // limits and the text left, then the rows.
+  struct FrameCount {
+    uint64_t declared = 0;
+    size_t line = 0;
+    std::string text;  // as written, cut at 40 characters (for messages)
+  };
+  std::optional<Error> ParseFrameCount(FrameCount* out);
+  std::optional<Error> ParseFrameTime(double* frame_time);
+  std::optional<Error> CheckFrameCount(const Skeleton& skeleton, const FrameCount& count) const;
+  // One row of row->size() values on the current line; *row_start = where it began.
+  std::optional<Error> ReadRow(std::vector<double>* row, const char** row_start);
   Result<Motion> ParseMotion(SkeletonPtr skeleton);
 
   struct Open {
@@ -401,10 +413,55 @@ std::optional<Error> Parser::ParseHierarchy() {
   return std::nullopt;
 }
 
-Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
+// Column layout per joint: which values of a motion row feed its rotation and position.
+std::vector<JointLayout> ColumnLayout(const Skeleton& sk) {
+  std::vector<JointLayout> layout(sk.num_joints());
+  int col = 0;
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    JointLayout& L = layout[j];
+    for (Channel c : sk.joint(j).channels) {
+      if (IsRotation(c)) {
+        L.rot_axis[L.num_rot] = ChannelAxis(c);
+        L.rot_col[L.num_rot++] = col++;
+      } else {
+        L.pos_axis[L.num_pos] = ChannelAxis(c);
+        L.pos_col[L.num_pos++] = col++;
+      }
+    }
+    L.slot = sk.translation_slot(j);
+    if (L.num_rot == 3) L.order.axes = L.rot_axis;
+  }
+  return layout;
+}
+
+// One row's values (degrees, file units) as the pose's local rotations and translations.
+void RowToPose(const Skeleton& sk, const std::vector<JointLayout>& layout, const std::vector<double>& row, Pose* pose) {
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    const JointLayout& L = layout[j];
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    if (L.num_rot == 3) {
+      q = EulerToQuaternion(Eigen::Vector3d(row[L.rot_col[0]] * kDegToRad, row[L.rot_col[1]] * kDegToRad,
+                                            row[L.rot_col[2]] * kDegToRad),
+                            L.order);
+    } else {
+      for (int k = 0; k < L.num_rot; ++k)
+        q = q * Eigen::Quaterniond(Eigen::AngleAxisd(row[L.rot_col[k]] * kDegToRad,
+                                                     Eigen::Vector3d::Unit(L.rot_axis[k])));
+    }
+    pose->rotations[j] = q;
+    if (L.slot >= 0) {
+      Eigen::Vector3d& t = pose->translations[L.slot];
+      t = sk.joint(j).offset;  // an axis without a position channel keeps OFFSET
+      for (int k = 0; k < L.num_pos; ++k) t[L.pos_axis[k]] = row[L.pos_col[k]];
+    }
+  }
+}
+
+std::optional<Error> Parser::ParseFrameCount(FrameCount* out) {
   // Frames: n
   std::string_view tok = cur_.Token();
   const size_t frames_line = cur_.line();
+  out->line = frames_line;
   std::string_view value;
   if (IEq(tok, "Frames:")) {
     value = cur_.TokenOnLine();
@@ -414,7 +471,7 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
     return Fail(frames_line, "expected 'Frames:', found " + (tok.empty() ? "end of file" : Quote(tok)));
   }
   if (value.empty()) return Fail(frames_line, "Frames: expected the number of frames, found end of line");
-  const std::string frames_text = value.size() <= 40 ? std::string(value) : std::string(value.substr(0, 40)) + "...";
+  out->text = value.size() <= 40 ? std::string(value) : std::string(value.substr(0, 40)) + "...";
   uint64_t declared = 0;
   {
     const char* b = value.data();
@@ -428,13 +485,18 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
   }
   if (std::string_view extra = cur_.TokenOnLine(); !extra.empty())
     return Fail(frames_line, "Frames: expected one number, found an extra " + Quote(extra));
+  out->declared = declared;
+  return std::nullopt;
+}
 
+std::optional<Error> Parser::ParseFrameTime(double* frame_time) {
   // Frame Time: t
-  tok = cur_.Token();
+  std::string_view tok = cur_.Token();
   const size_t time_line = cur_.line();
   if (!IEq(tok, "Frame"))
     return Fail(time_line, "expected 'Frame Time:', found " + (tok.empty() ? "end of file" : Quote(tok)));
   tok = cur_.TokenOnLine();
+  std::string_view value;
   if (IEq(tok, "Time:")) {
     value = cur_.TokenOnLine();
   } else if (IStartsWith(tok, "Time:")) {
@@ -442,15 +504,20 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
   } else {
     return Fail(time_line, "expected 'Frame Time:', found 'Frame' followed by " + Found(tok));
   }
-  double frame_time = 0;
   if (value.empty()) return Fail(time_line, "Frame Time: expected seconds per frame, found end of line");
-  if (!ParseDouble(value, &frame_time) || !std::isfinite(frame_time) || frame_time <= 0)
+  if (!ParseDouble(value, frame_time) || !std::isfinite(*frame_time) || *frame_time <= 0)
     return Fail(time_line, "Frame Time: expected a positive finite number of seconds, got " + Quote(value));
   if (std::string_view extra = cur_.TokenOnLine(); !extra.empty())
     return Fail(time_line, "Frame Time: expected one number, found an extra " + Quote(extra));
+  return std::nullopt;
+}
 
+std::optional<Error> Parser::CheckFrameCount(const Skeleton& skeleton, const FrameCount& count) const {
   // Bounds on the declared count before anything is allocated from it.
-  const int num_channels = skeleton->num_channels();
+  const uint64_t declared = count.declared;
+  const size_t frames_line = count.line;
+  const std::string& frames_text = count.text;
+  const int num_channels = skeleton.num_channels();
   const uint64_t remaining = cur_.remaining();
   if (declared > static_cast<uint64_t>(std::max(0, options_.max_frames)))
     return Fail(frames_line,
@@ -469,32 +536,56 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
   // per channel, or 2^20 such joint-frames in all (a rule on the skeleton and Frames:
   // only, so that whatever FormatBvh writes reads back).
   uint64_t unbacked = 0;
-  for (int j = 0; j < skeleton->num_joints(); ++j) unbacked += skeleton->joint(j).channels.empty();
+  for (int j = 0; j < skeleton.num_joints(); ++j) unbacked += skeleton.joint(j).channels.empty();
   if (unbacked > 4 * static_cast<uint64_t>(num_channels) && declared * unbacked > (uint64_t{1} << 20))
     return Fail(frames_line, "Frames: " + frames_text + " frames x " + std::to_string(unbacked) +
                                  " joints without channels is more than the limit of 2^20 joint-frames "
                                  "(allowed when a skeleton has at most 4 channel-less joints per channel)",
                 ErrorCode::kInvalidArgument);
-  const int frames = static_cast<int>(declared);
+  return std::nullopt;
+}
 
-  // Column layout per joint.
-  const Skeleton& sk = *skeleton;  // `skeleton` stays alive until the Motion holds it
-  std::vector<JointLayout> layout(sk.num_joints());
-  int col = 0;
-  for (int j = 0; j < sk.num_joints(); ++j) {
-    JointLayout& L = layout[j];
-    for (Channel c : sk.joint(j).channels) {
-      if (IsRotation(c)) {
-        L.rot_axis[L.num_rot] = ChannelAxis(c);
-        L.rot_col[L.num_rot++] = col++;
-      } else {
-        L.pos_axis[L.num_pos] = ChannelAxis(c);
-        L.pos_col[L.num_pos++] = col++;
-      }
+std::optional<Error> Parser::ReadRow(std::vector<double>* row, const char** row_start) {
+  const int num_channels = static_cast<int>(row->size());
+  const size_t row_line = cur_.line();
+  const char* const end = cur_.end();
+  const char*& p = cur_.pos();
+  *row_start = p;
+  int count = 0;
+  for (;;) {
+    while (p != end && IsBlank(*p)) ++p;
+    if (p == end || IsEol(*p)) break;
+    const char* b = p;
+    while (p != end && !IsSpace(*p)) ++p;
+    if (count < num_channels) {
+      const std::string_view tok(b, static_cast<size_t>(p - b));
+      double v;
+      if (!ParseDouble(tok, &v))
+        return Fail(row_line, "value " + std::to_string(count + 1) + ": expected a number, found " + Quote(tok));
+      if (!std::isfinite(v))
+        return Fail(row_line, "value " + std::to_string(count + 1) + ": expected a finite number, found " + Quote(tok));
+      (*row)[count] = v;
     }
-    L.slot = sk.translation_slot(j);
-    if (L.num_rot == 3) L.order.axes = L.rot_axis;
+    ++count;
   }
+  if (count != num_channels)
+    return Fail(row_line, "expected " + std::to_string(num_channels) + " values, got " + std::to_string(count));
+  return std::nullopt;
+}
+
+Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
+  FrameCount count;
+  if (auto err = ParseFrameCount(&count)) return *err;
+  double frame_time = 0;
+  if (auto err = ParseFrameTime(&frame_time)) return *err;
+  if (auto err = CheckFrameCount(*skeleton, count)) return *err;
+  const int frames = static_cast<int>(count.declared);
+  const size_t frames_line = count.line;
+  const std::string& frames_text = count.text;
+  const int num_channels = skeleton->num_channels();
+
+  const Skeleton& sk = *skeleton;  // `skeleton` stays alive until the Motion holds it
+  const std::vector<JointLayout> layout = ColumnLayout(sk);
 
   // The frame array grows as rows arrive (never from Frames: alone): reserved
   // from the first row's length for the text that is left, grown by half when a
@@ -536,29 +627,9 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
                                    " rows (Frames: on line " + std::to_string(frames_line) + "), got " +
                                    std::to_string(f));
     const size_t row_line = cur_.line();
-    const char*& p = cur_.pos();
-    const char* const row_start = p;
-    int count = 0;
-    for (;;) {
-      while (p != end && IsBlank(*p)) ++p;
-      if (p == end || IsEol(*p)) break;
-      const char* b = p;
-      while (p != end && !IsSpace(*p)) ++p;
-      if (count < num_channels) {
-        const std::string_view tok(b, static_cast<size_t>(p - b));
-        double v;
-        if (!ParseDouble(tok, &v))
-          return Fail(row_line, "value " + std::to_string(count + 1) + ": expected a number, found " + Quote(tok));
-        if (!std::isfinite(v))
-          return Fail(row_line,
-                      "value " + std::to_string(count + 1) + ": expected a finite number, found " + Quote(tok));
-        row[count] = v;
-      }
-      ++count;
-    }
-    if (count != num_channels)
-      return Fail(row_line, "expected " + std::to_string(num_channels) + " values, got " + std::to_string(count));
-
+    const char* row_start = nullptr;
+    if (auto err = ReadRow(&row, &row_start)) return *err;
+    const char* const p = cur_.pos();
     if (f == 0) row_bytes = static_cast<uint64_t>(p - row_start) + 1;
     if (f == reserved) {
       const uint64_t left = static_cast<uint64_t>(end - p) / row_bytes + 1;
@@ -579,25 +650,7 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
       motion.Reserve(reserved);
     }
 
-    for (int j = 0; j < nj; ++j) {
-      const JointLayout& L = layout[j];
-      Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-      if (L.num_rot == 3) {
-        q = EulerToQuaternion(Eigen::Vector3d(row[L.rot_col[0]] * kDegToRad, row[L.rot_col[1]] * kDegToRad,
-                                              row[L.rot_col[2]] * kDegToRad),
-                              L.order);
-      } else {
-        for (int k = 0; k < L.num_rot; ++k)
-          q = q * Eigen::Quaterniond(Eigen::AngleAxisd(row[L.rot_col[k]] * kDegToRad,
-                                                       Eigen::Vector3d::Unit(L.rot_axis[k])));
-      }
-      pose.rotations[j] = q;
-      if (L.slot >= 0) {
-        Eigen::Vector3d& t = pose.translations[L.slot];
-        t = sk.joint(j).offset;  // an axis without a position channel keeps OFFSET
-        for (int k = 0; k < L.num_pos; ++k) t[L.pos_axis[k]] = row[L.pos_col[k]];
-      }
-    }
+    RowToPose(sk, layout, row, &pose);
     motion.AppendPose(pose);
   }
   cur_.SkipSpace();

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "core/floor_transform.h"
 #include "core/kinematics.h"
@@ -142,157 +144,185 @@ Status CheckInputs(const core::Motion* motion, const core::FootJoints& feet, con
   return Status::Ok();
 }
 
-}  // namespace
-
-Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::FootJoints& feet,
-                                           const core::FootContacts& contacts, const FootCleanupOptions& options) {
-  MG_RETURN_IF_ERROR(CheckInputs(motion, feet, contacts, options));
-  FootCleanupReport report;
-  const core::Skeleton& sk = motion->skeleton();
-  const int nf = motion->num_frames(), nj = motion->num_joints();
-  const double L = sk.CharacteristicLength();
-  const double sigma = options.pivot_height * L;
-  const int ramp = static_cast<int>(std::lround(options.blend_s / motion->frame_time()));
+// The frames' world positions and orientations before any edit.
+struct WorldPose {
   std::vector<Eigen::Quaterniond> ori;
-  const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(*motion, &ori);
-  auto P = [&](int f, int j) -> const Eigen::Vector3d& { return pos[static_cast<size_t>(f) * nj + j]; };
+  std::vector<Eigen::Vector3d> pos;
+  int nj = 0;
+  const Eigen::Vector3d& P(int f, int j) const { return pos[static_cast<size_t>(f) * nj + j]; }
+};
 
-  std::vector<FootPlan> plans;
-  for (int k = 0; k < 2; ++k) {
-    const core::Foot& foot = feet.feet[k];
-    Result<core::LimbChain> chain = core::FindLimbChain(sk, foot.ankle());
-    if (!chain.ok()) continue;
-    ++report.feet;
-    FootPlan plan;
-    plan.chain = chain.value();
-    if (foot.joints.size() > 1) plan.toe = foot.toe();
-    else plan.toe_end_site = foot.toe_end_site;
-    plan.weight.assign(nf, 0.0);
-    plan.goal.assign(nf, Eigen::Vector3d::Zero());
-    // Contact points per frame (joints, then the toe End Site).
-    const int np = static_cast<int>(foot.joints.size()) + (foot.toe_end_site ? 1 : 0);
-    std::vector<Eigen::Vector3d> pts(static_cast<size_t>(np) * nf);
-    for (int f = 0; f < nf; ++f) {
-      for (int i = 0; i < static_cast<int>(foot.joints.size()); ++i) pts[static_cast<size_t>(i) * nf + f] = P(f, foot.joints[i]);
-      if (foot.toe_end_site) {
-        const int t = foot.toe();
-        pts[static_cast<size_t>(np - 1) * nf + f] =
-            P(f, t) + ori[static_cast<size_t>(f) * nj + t] * *sk.joint(t).end_site;
-      }
+// Contact points of a foot per frame, point-major (pts[i * nf + f]): its joints, then
+// the toe End Site.
+std::vector<Eigen::Vector3d> ContactPoints(const core::Skeleton& sk, const core::Foot& foot, const WorldPose& w,
+                                           int nf, int np) {
+  std::vector<Eigen::Vector3d> pts(static_cast<size_t>(np) * nf);
+  for (int f = 0; f < nf; ++f) {
+    for (int i = 0; i < static_cast<int>(foot.joints.size()); ++i) pts[static_cast<size_t>(i) * nf + f] = w.P(f, foot.joints[i]);
+    if (foot.toe_end_site) {
+      const int t = foot.toe();
+      pts[static_cast<size_t>(np - 1) * nf + f] = w.P(f, t) + w.ori[static_cast<size_t>(f) * w.nj + t] * *sk.joint(t).end_site;
     }
-    std::vector<double> floor(np);
-    {
-      std::vector<double> h(nf);
-      for (int i = 0; i < np; ++i) {
-        for (int f = 0; f < nf; ++f) h[f] = pts[static_cast<size_t>(i) * nf + f].y();
-        floor[i] = LowQuantile(h, kFloorQuantile);
-      }
+  }
+  return pts;
+}
+
+// Pivot weights w_i(f) of the contact points, normalised per frame: the lowest point
+// above its own floor (a low quantile of its heights) weighs most, falling off with
+// exp(-height above the lowest / sigma).
+std::vector<double> PivotWeights(const std::vector<Eigen::Vector3d>& pts, int np, int nf, double sigma) {
+  std::vector<double> floor(np);
+  {
+    std::vector<double> h(nf);
+    for (int i = 0; i < np; ++i) {
+      for (int f = 0; f < nf; ++f) h[f] = pts[static_cast<size_t>(i) * nf + f].y();
+      floor[i] = LowQuantile(h, kFloorQuantile);
     }
-    // Pivot weights w_i(f), normalised.
-    std::vector<double> w(static_cast<size_t>(np) * nf);
-    for (int f = 0; f < nf; ++f) {
-      double low = INFINITY;
-      for (int i = 0; i < np; ++i) low = std::min(low, pts[static_cast<size_t>(i) * nf + f].y() - floor[i]);
-      double sum = 0;
-      for (int i = 0; i < np; ++i) {
-        const double h = pts[static_cast<size_t>(i) * nf + f].y() - floor[i];
-        const double v = sigma > 0 ? std::exp(-(h - low) / sigma) : 1.0;
-        w[static_cast<size_t>(i) * nf + f] = v;
-        sum += v;
-      }
-      for (int i = 0; i < np; ++i) w[static_cast<size_t>(i) * nf + f] /= sum;
+  }
+  std::vector<double> w(static_cast<size_t>(np) * nf);
+  for (int f = 0; f < nf; ++f) {
+    double low = INFINITY;
+    for (int i = 0; i < np; ++i) low = std::min(low, pts[static_cast<size_t>(i) * nf + f].y() - floor[i]);
+    double sum = 0;
+    for (int i = 0; i < np; ++i) {
+      const double h = pts[static_cast<size_t>(i) * nf + f].y() - floor[i];
+      const double v = sigma > 0 ? std::exp(-(h - low) / sigma) : 1.0;
+      w[static_cast<size_t>(i) * nf + f] = v;
+      sum += v;
     }
-    auto xz = [](const Eigen::Vector3d& p) { return Eigen::Vector2d(p.x(), p.z()); };
-    const std::vector<Phase> phases = PhasesOf(contacts.contact[k], ramp);
-    report.phases += static_cast<int>(phases.size());
-    std::vector<Eigen::Vector2d> targets(np);
-    std::vector<Eigen::Vector2d> d(nf, Eigen::Vector2d::Zero());
-    for (const Phase& ph : phases) {
-      for (int i = 0; i < np; ++i) {
-        Eigen::Vector2d acc = Eigen::Vector2d::Zero();
-        double wsum = 0;
-        for (int f = ph.begin; f < ph.end; ++f) {
-          const double wi = w[static_cast<size_t>(i) * nf + f];
-          acc += wi * xz(pts[static_cast<size_t>(i) * nf + f]);
-          wsum += wi;
-        }
-        targets[i] = wsum > 0 ? Eigen::Vector2d(acc / wsum) : xz(pts[static_cast<size_t>(i) * nf + ph.begin]);
-      }
+    for (int i = 0; i < np; ++i) w[static_cast<size_t>(i) * nf + f] /= sum;
+  }
+  return w;
+}
+
+// The horizontal correction d(f) (x, z) and the IK weight per frame of one foot: in
+// each contact phase every point is held at its weighted mean position, d the weighted
+// sum of the points' offsets to their targets; ramps continue d linearly and weigh it
+// down to 0. Returns d; sets plan->weight and raises *max_correction.
+std::vector<Eigen::Vector2d> PhaseCorrections(const std::vector<Phase>& phases, const std::vector<Eigen::Vector3d>& pts,
+                                              const std::vector<double>& w, int np, int nf, FootPlan* plan,
+                                              double* max_correction) {
+  auto xz = [](const Eigen::Vector3d& p) { return Eigen::Vector2d(p.x(), p.z()); };
+  std::vector<Eigen::Vector2d> targets(np);
+  std::vector<Eigen::Vector2d> d(nf, Eigen::Vector2d::Zero());
+  for (const Phase& ph : phases) {
+    for (int i = 0; i < np; ++i) {
+      Eigen::Vector2d acc = Eigen::Vector2d::Zero();
+      double wsum = 0;
       for (int f = ph.begin; f < ph.end; ++f) {
-        Eigen::Vector2d df = Eigen::Vector2d::Zero();
-        for (int i = 0; i < np; ++i)
-          df += w[static_cast<size_t>(i) * nf + f] * (targets[i] - xz(pts[static_cast<size_t>(i) * nf + f]));
-        d[f] = df;
-        plan.weight[f] = 1.0;
-        report.max_correction = std::max(report.max_correction, df.norm());
+        const double wi = w[static_cast<size_t>(i) * nf + f];
+        acc += wi * xz(pts[static_cast<size_t>(i) * nf + f]);
+        wsum += wi;
       }
-      // Ramps: d continues linearly with its slope at the phase end (so the
-      // corrected foot's velocity has no jump there: held = 0, then easing out),
-      // weighted down to 0 by 1 - smoothstep.
-      const bool sloped = ph.end - ph.begin >= 2;
-      const Eigen::Vector2d slope_in = sloped ? Eigen::Vector2d(d[ph.begin + 1] - d[ph.begin]) : Eigen::Vector2d::Zero();
-      const Eigen::Vector2d slope_out = sloped ? Eigen::Vector2d(d[ph.end - 1] - d[ph.end - 2]) : Eigen::Vector2d::Zero();
-      for (int m = 1; m <= ph.ramp_before; ++m) {
-        const int f = ph.begin - m;
-        d[f] = d[ph.begin] - m * slope_in;
-        plan.weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_before + 1));
-      }
-      for (int m = 1; m <= ph.ramp_after; ++m) {
-        const int f = ph.end - 1 + m;
-        d[f] = d[ph.end - 1] + m * slope_out;
-        plan.weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_after + 1));
-      }
+      targets[i] = wsum > 0 ? Eigen::Vector2d(acc / wsum) : xz(pts[static_cast<size_t>(i) * nf + ph.begin]);
     }
-    for (int f = 0; f < nf; ++f) plan.goal[f] = P(f, foot.ankle()) + Eigen::Vector3d(d[f].x(), 0, d[f].y());
-    plans.push_back(std::move(plan));
-  }
-
-  // Root height: lower the carrier where a goal is out of reach.
-  const int carrier = core::CarrierJoint(sk);
-  if (options.adjust_root_height && carrier >= 0 && options.max_root_drop > 0 && !plans.empty()) {
-    const double cap = options.max_root_drop * L;
-    std::vector<double> raw(nf, 0.0);
-    for (const FootPlan& plan : plans)
-      for (int f = 0; f < nf; ++f) {
-        const double wf = plan.weight[f];
-        if (wf <= 0) continue;
-        const Eigen::Vector3d& a = P(f, plan.chain.a);
-        const Eigen::Vector3d& b = P(f, plan.chain.b);
-        const Eigen::Vector3d& c = P(f, plan.chain.c);
-        const double reach = kReachSlack * ((b - a).norm() + (c - b).norm());
-        const Eigen::Vector3d g = c + wf * (plan.goal[f] - c);
-        const Eigen::Vector3d ag = g - a;
-        const double horizontal2 = ag.x() * ag.x() + ag.z() * ag.z();
-        const double vertical = -ag.y();  // hip above goal: positive
-        if (ag.squaredNorm() <= reach * reach) continue;
-        const double need = vertical - std::sqrt(std::max(reach * reach - horizontal2, 0.0));
-        raw[f] = std::max(raw[f], std::clamp(need, 0.0, cap));
-      }
-    // Widen (running max) then smooth (moving average) over the ramp length.
-    const int r = std::max(ramp, 1);
-    std::vector<double> widened(nf, 0.0), drop(nf, 0.0);
-    for (int f = 0; f < nf; ++f)
-      for (int g = std::max(0, f - r); g <= std::min(nf - 1, f + r); ++g) widened[f] = std::max(widened[f], raw[g]);
-    for (int f = 0; f < nf; ++f) {
-      double sum = 0;
-      int count = 0;
-      for (int g = f - r; g <= f + r; ++g) {
-        sum += widened[std::clamp(g, 0, nf - 1)];
-        ++count;
-      }
-      drop[f] = sum / count;
+    for (int f = ph.begin; f < ph.end; ++f) {
+      Eigen::Vector2d df = Eigen::Vector2d::Zero();
+      for (int i = 0; i < np; ++i)
+        df += w[static_cast<size_t>(i) * nf + f] * (targets[i] - xz(pts[static_cast<size_t>(i) * nf + f]));
+      d[f] = df;
+      plan->weight[f] = 1.0;
+      *max_correction = std::max(*max_correction, df.norm());
     }
-    const int slot = sk.translation_slot(carrier);
-    const int parent = sk.parent(carrier);
-    for (int f = 0; f < nf; ++f) {
-      if (drop[f] <= 0) continue;
-      const Eigen::Quaterniond qp = parent >= 0 ? ori[static_cast<size_t>(f) * nj + parent] : Eigen::Quaterniond::Identity();
-      motion->translation(f, slot) += qp.conjugate() * Eigen::Vector3d(0, -drop[f], 0);
-      report.max_root_drop = std::max(report.max_root_drop, drop[f]);
+    // Ramps: d continues linearly with its slope at the phase end (so the
+    // corrected foot's velocity has no jump there: held = 0, then easing out),
+    // weighted down to 0 by 1 - smoothstep.
+    const bool sloped = ph.end - ph.begin >= 2;
+    const Eigen::Vector2d slope_in = sloped ? Eigen::Vector2d(d[ph.begin + 1] - d[ph.begin]) : Eigen::Vector2d::Zero();
+    const Eigen::Vector2d slope_out = sloped ? Eigen::Vector2d(d[ph.end - 1] - d[ph.end - 2]) : Eigen::Vector2d::Zero();
+    for (int m = 1; m <= ph.ramp_before; ++m) {
+      const int f = ph.begin - m;
+      d[f] = d[ph.begin] - m * slope_in;
+      plan->weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_before + 1));
+    }
+    for (int m = 1; m <= ph.ramp_after; ++m) {
+      const int f = ph.end - 1 + m;
+      d[f] = d[ph.end - 1] + m * slope_out;
+      plan->weight[f] = core::TransitionSmoothstep(static_cast<double>(m) / (ph.ramp_after + 1));
     }
   }
+  return d;
+}
 
-  // IK, blended in and out.
+// The plan of foot k (nullopt when its ankle has no limb chain): IK weight and ankle
+// goal per frame. report: phases, max_correction.
+std::optional<FootPlan> PlanFoot(const core::Skeleton& sk, const core::Foot& foot, const std::vector<uint8_t>& contact,
+                                 const WorldPose& wp, int nf, double sigma, int ramp, FootCleanupReport* report) {
+  Result<core::LimbChain> chain = core::FindLimbChain(sk, foot.ankle());
+  if (!chain.ok()) return std::nullopt;
+  FootPlan plan;
+  plan.chain = chain.value();
+  if (foot.joints.size() > 1) plan.toe = foot.toe();
+  else plan.toe_end_site = foot.toe_end_site;
+  plan.weight.assign(nf, 0.0);
+  plan.goal.assign(nf, Eigen::Vector3d::Zero());
+  const int np = static_cast<int>(foot.joints.size()) + (foot.toe_end_site ? 1 : 0);
+  const std::vector<Eigen::Vector3d> pts = ContactPoints(sk, foot, wp, nf, np);
+  const std::vector<double> w = PivotWeights(pts, np, nf, sigma);
+  const std::vector<Phase> phases = PhasesOf(contact, ramp);
+  report->phases += static_cast<int>(phases.size());
+  const std::vector<Eigen::Vector2d> d = PhaseCorrections(phases, pts, w, np, nf, &plan, &report->max_correction);
+  for (int f = 0; f < nf; ++f) plan.goal[f] = wp.P(f, foot.ankle()) + Eigen::Vector3d(d[f].x(), 0, d[f].y());
+  return plan;
+}
+
+// Root height: lowers the carrier joint where a goal is out of the leg's reach, by at
+// most `cap` (file units), widened and smoothed over the ramp length. Returns the
+// largest drop.
+double LowerRoot(core::Motion* motion, int carrier, const std::vector<FootPlan>& plans, const WorldPose& wp, int ramp,
+                 double cap) {
+  const core::Skeleton& sk = motion->skeleton();
+  const int nf = motion->num_frames();
+  std::vector<double> raw(nf, 0.0);
+  for (const FootPlan& plan : plans)
+    for (int f = 0; f < nf; ++f) {
+      const double wf = plan.weight[f];
+      if (wf <= 0) continue;
+      const Eigen::Vector3d& a = wp.P(f, plan.chain.a);
+      const Eigen::Vector3d& b = wp.P(f, plan.chain.b);
+      const Eigen::Vector3d& c = wp.P(f, plan.chain.c);
+      const double reach = kReachSlack * ((b - a).norm() + (c - b).norm());
+      const Eigen::Vector3d g = c + wf * (plan.goal[f] - c);
+      const Eigen::Vector3d ag = g - a;
+      const double horizontal2 = ag.x() * ag.x() + ag.z() * ag.z();
+      const double vertical = -ag.y();  // hip above goal: positive
+      if (ag.squaredNorm() <= reach * reach) continue;
+      const double need = vertical - std::sqrt(std::max(reach * reach - horizontal2, 0.0));
+      raw[f] = std::max(raw[f], std::clamp(need, 0.0, cap));
+    }
+  // Widen (running max) then smooth (moving average) over the ramp length.
+  const int r = std::max(ramp, 1);
+  std::vector<double> widened(nf, 0.0), drop(nf, 0.0);
+  for (int f = 0; f < nf; ++f)
+    for (int g = std::max(0, f - r); g <= std::min(nf - 1, f + r); ++g) widened[f] = std::max(widened[f], raw[g]);
+  for (int f = 0; f < nf; ++f) {
+    double sum = 0;
+    int count = 0;
+    for (int g = f - r; g <= f + r; ++g) {
+      sum += widened[std::clamp(g, 0, nf - 1)];
+      ++count;
+    }
+    drop[f] = sum / count;
+  }
+  const int slot = sk.translation_slot(carrier);
+  const int parent = sk.parent(carrier);
+  double max_drop = 0;
+  for (int f = 0; f < nf; ++f) {
+    if (drop[f] <= 0) continue;
+    const Eigen::Quaterniond qp =
+        parent >= 0 ? wp.ori[static_cast<size_t>(f) * wp.nj + parent] : Eigen::Quaterniond::Identity();
+    motion->translation(f, slot) += qp.conjugate() * Eigen::Vector3d(0, -drop[f], 0);
+    max_drop = std::max(max_drop, drop[f]);
+  }
+  return max_drop;
+}
+
+// IK of every planned foot, blended in and out by its weight. report:
+// frames_corrected, max_residual.
+Status SolveFeet(core::Motion* motion, const std::vector<FootPlan>& plans, const WorldPose& wp,
+                 FootCleanupReport* report) {
+  const core::Skeleton& sk = motion->skeleton();
+  const int nf = motion->num_frames();
   for (const FootPlan& plan : plans) {
     core::LimbIkOptions ik;
     ik.keep_end_orientation = true;
@@ -300,23 +330,52 @@ Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::Foo
     for (int f = 0; f < nf; ++f) {
       const double wf = plan.weight[f];
       if (wf <= 0) continue;
-      ++report.frames_corrected;
+      ++report->frames_corrected;
       Eigen::Quaterniond* rot = &motion->rotation(f, 0);
       const Eigen::Vector3d* trans = motion->num_slots() > 0 ? &motion->translation(f, 0) : nullptr;
       Eigen::Quaterniond before[3];
       for (int n = 0; n < 3; ++n) before[n] = rot[joints[n]];
       ik.pole.reset();
-      StraightenBackwardKnee(sk, plan, f, pos, ori, rot, &ik);
+      StraightenBackwardKnee(sk, plan, f, wp.pos, wp.ori, rot, &ik);
       Result<core::LimbIkResult> solved = core::LimbIk(sk, plan.chain, plan.goal[f], rot, trans, ik);
       if (!solved.ok()) return solved.error();
       if (solved->bend_axis_b.squaredNorm() > 0) ik.previous_bend_axis_b = solved->bend_axis_b;
       if (wf >= 1.0) {
-        report.max_residual = std::max(report.max_residual, solved->residual);
+        report->max_residual = std::max(report->max_residual, solved->residual);
         continue;
       }
       for (int n = 0; n < 3; ++n) rot[joints[n]] = core::Slerp(before[n], rot[joints[n]], wf);
     }
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::FootJoints& feet,
+                                           const core::FootContacts& contacts, const FootCleanupOptions& options) {
+  MG_RETURN_IF_ERROR(CheckInputs(motion, feet, contacts, options));
+  FootCleanupReport report;
+  const core::Skeleton& sk = motion->skeleton();
+  const int nf = motion->num_frames();
+  const double L = sk.CharacteristicLength();
+  const double sigma = options.pivot_height * L;
+  const int ramp = static_cast<int>(std::lround(options.blend_s / motion->frame_time()));
+  WorldPose wp;
+  wp.nj = motion->num_joints();
+  wp.pos = core::GlobalPositions(*motion, &wp.ori);
+
+  std::vector<FootPlan> plans;
+  for (int k = 0; k < 2; ++k) {
+    std::optional<FootPlan> plan = PlanFoot(sk, feet.feet[k], contacts.contact[k], wp, nf, sigma, ramp, &report);
+    if (!plan) continue;
+    ++report.feet;
+    plans.push_back(std::move(*plan));
+  }
+  const int carrier = core::CarrierJoint(sk);
+  if (options.adjust_root_height && carrier >= 0 && options.max_root_drop > 0 && !plans.empty())
+    report.max_root_drop = LowerRoot(motion, carrier, plans, wp, ramp, options.max_root_drop * L);
+  MG_RETURN_IF_ERROR(SolveFeet(motion, plans, wp, &report));
   return report;
 }
 

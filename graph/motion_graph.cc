@@ -53,18 +53,9 @@ Layout MakeLayout(const MotionDatabase& db, const std::vector<Transition>& ts) {
   return l;
 }
 
-}  // namespace
-
-Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<const MotionDatabase> database,
-                                                              std::vector<Transition> candidates,
-                                                              const GraphAssemblyOptions& options) {
-  if (!database || database->num_clips() == 0)
-    return MakeError(ErrorCode::kInvalidArgument, "graph: empty database");
-  const MotionDatabase& db = *database;
-  if (db.floor.size() != db.clips.size())
-    return MakeError(ErrorCode::kFailedPrecondition, "graph: database not finalized");
-  const int k = options.window_frames;
-  if (k < 1) return MakeError(ErrorCode::kInvalidArgument, "graph: window_frames must be >= 1, got " + std::to_string(k));
+// Every candidate names existing clips and leaves room for its windows; costs and
+// alignments are finite (frames come from files, graph_file.h, and may be anything).
+Status CheckCandidates(const MotionDatabase& db, const std::vector<Transition>& candidates, int k) {
   for (size_t n = 0; n < candidates.size(); ++n) {
     const Transition& t = candidates[n];
     auto bad = [&](const std::string& what) {
@@ -83,100 +74,100 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
         !std::isfinite(t.align.tz))
       return bad("non-finite cost or alignment");
   }
-  const int candidate_count = static_cast<int>(candidates.size());
+  return Status::Ok();
+}
 
-  // Prune to the largest strongly connected component; repeat until stable (a
-  // second pass only merges split points of dropped transitions).
+// One pass of the pruning: the transitions of the largest strongly connected
+// component (size = frames covered by its clip edges and transition windows) among
+// those holding a transition; *all_in when that component is the whole graph.
+// kUnsatisfiable when no transition lies on a cycle.
+Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const std::vector<Transition>& kept, int k,
+                                                 int candidate_count, bool* all_in) {
   using BGraph = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
-  std::vector<Transition> kept = std::move(candidates);
-  for (int pass = 0; pass < 4; ++pass) {
-    Layout l = MakeLayout(db, kept);
-    BGraph g(l.num_nodes);
-    std::vector<int> node_clip(l.num_nodes), node_frame(l.num_nodes);
-    for (int c = 0; c < db.num_clips(); ++c)
-      for (size_t q = 0; q < l.frames[c].size(); ++q) {
-        const int n = l.first_node[c] + static_cast<int>(q);
-        node_clip[n] = c;
-        node_frame[n] = l.frames[c][q];
-        if (q + 1 < l.frames[c].size()) boost::add_edge(n, n + 1, g);
-      }
-    for (const Transition& t : kept)
-      boost::add_edge(l.NodeOf(t.from_clip, t.from_frame), l.NodeOf(t.to_clip, t.to_frame + 1), g);
-    std::vector<int> comp(l.num_nodes);
-    const int num_comp = l.num_nodes ? boost::strong_components(g, comp.data()) : 0;
-    // Size of a component = frames covered by its clip edges (both ends inside).
-    std::vector<long> frames_in(num_comp, 0);
-    std::vector<int> has_transition(num_comp, 0);
-    for (int n = 0; n + 1 < l.num_nodes; ++n)
-      if (node_clip[n] == node_clip[n + 1] && comp[n] == comp[n + 1]) frames_in[comp[n]] += node_frame[n + 1] - node_frame[n];
-    for (const Transition& t : kept) {
-      const int a = l.NodeOf(t.from_clip, t.from_frame), b = l.NodeOf(t.to_clip, t.to_frame + 1);
-      if (comp[a] == comp[b]) {
-        has_transition[comp[a]] = 1;
-        frames_in[comp[a]] += k;
-      }
-    }
-    int best = -1;
-    for (int c = 0; c < num_comp; ++c)
-      if (has_transition[c] && (best < 0 || frames_in[c] > frames_in[best])) best = c;
-    if (best < 0)
-      return MakeError(ErrorCode::kUnsatisfiable,
-                       "graph: no usable strongly connected component: " + std::to_string(candidate_count) +
-                           " candidate transitions, none on a cycle; try a larger threshold");
-    std::vector<Transition> next;
-    for (const Transition& t : kept)
-      if (comp[l.NodeOf(t.from_clip, t.from_frame)] == best && comp[l.NodeOf(t.to_clip, t.to_frame + 1)] == best)
-        next.push_back(t);
-    bool all_in = next.size() == kept.size();
-    if (all_in)
-      for (int n = 0; n < l.num_nodes; ++n) all_in = all_in && comp[n] == best;
-    kept = std::move(next);
-    if (all_in) break;
-  }
-
-  // Freeze into CSR arrays.
-  auto graph = std::shared_ptr<MotionGraph>(new MotionGraph());
-  MotionGraph& mg = *graph;
-  mg.database_ = database;
-  mg.window_frames_ = k;
-  std::sort(kept.begin(), kept.end(), [](const Transition& a, const Transition& b) {
-    return std::tie(a.from_clip, a.from_frame, a.to_clip, a.to_frame) < std::tie(b.from_clip, b.from_frame, b.to_clip, b.to_frame);
-  });
-  mg.transitions_ = kept;
   Layout l = MakeLayout(db, kept);
+  BGraph g(l.num_nodes);
+  std::vector<int> node_clip(l.num_nodes), node_frame(l.num_nodes);
   for (int c = 0; c < db.num_clips(); ++c)
-    for (int f : l.frames[c]) mg.nodes_.push_back({c, f});
+    for (size_t q = 0; q < l.frames[c].size(); ++q) {
+      const int n = l.first_node[c] + static_cast<int>(q);
+      node_clip[n] = c;
+      node_frame[n] = l.frames[c][q];
+      if (q + 1 < l.frames[c].size()) boost::add_edge(n, n + 1, g);
+    }
+  for (const Transition& t : kept)
+    boost::add_edge(l.NodeOf(t.from_clip, t.from_frame), l.NodeOf(t.to_clip, t.to_frame + 1), g);
+  std::vector<int> comp(l.num_nodes);
+  const int num_comp = l.num_nodes ? boost::strong_components(g, comp.data()) : 0;
+  // Size of a component = frames covered by its clip edges (both ends inside).
+  std::vector<long> frames_in(num_comp, 0);
+  std::vector<int> has_transition(num_comp, 0);
+  for (int n = 0; n + 1 < l.num_nodes; ++n)
+    if (node_clip[n] == node_clip[n + 1] && comp[n] == comp[n + 1]) frames_in[comp[n]] += node_frame[n + 1] - node_frame[n];
+  for (const Transition& t : kept) {
+    const int a = l.NodeOf(t.from_clip, t.from_frame), b = l.NodeOf(t.to_clip, t.to_frame + 1);
+    if (comp[a] == comp[b]) {
+      has_transition[comp[a]] = 1;
+      frames_in[comp[a]] += k;
+    }
+  }
+  int best = -1;
+  for (int c = 0; c < num_comp; ++c)
+    if (has_transition[c] && (best < 0 || frames_in[c] > frames_in[best])) best = c;
+  if (best < 0)
+    return MakeError(ErrorCode::kUnsatisfiable,
+                     "graph: no usable strongly connected component: " + std::to_string(candidate_count) +
+                         " candidate transitions, none on a cycle; try a larger threshold");
+  std::vector<Transition> next;
+  for (const Transition& t : kept)
+    if (comp[l.NodeOf(t.from_clip, t.from_frame)] == best && comp[l.NodeOf(t.to_clip, t.to_frame + 1)] == best)
+      next.push_back(t);
+  *all_in = next.size() == kept.size();
+  if (*all_in)
+    for (int n = 0; n < l.num_nodes; ++n) *all_in = *all_in && comp[n] == best;
+  return next;
+}
 
-  auto add_samples = [&](Edge& e, const std::vector<FloorSample>& s, const FloorSample& next) {
-    e.samples_offset = static_cast<int>(mg.samples_.size());
+// The edges' floor samples, flat: edge e's frames at samples[e.samples_offset ...], the
+// floor sample after its last frame at next_samples[e].
+struct EdgeArrays {
+  std::vector<Edge> edges;
+  std::vector<FloorSample> samples, next_samples;
+
+  void Add(Edge e, const std::vector<FloorSample>& s, const FloorSample& next) {
+    e.samples_offset = static_cast<int>(samples.size());
     e.num_frames = static_cast<int>(s.size());
     double len = 0;
     for (size_t q = 0; q < s.size(); ++q)
       len += ((q + 1 < s.size() ? s[q + 1].position : next.position) - s[q].position).norm();
     e.length = len;
-    mg.samples_.insert(mg.samples_.end(), s.begin(), s.end());
-    mg.next_samples_.push_back(next);
-  };
+    samples.insert(samples.end(), s.begin(), s.end());
+    next_samples.push_back(next);
+    edges.push_back(e);
+  }
+};
 
-  // Out-edges grouped by source node: clip edge first, then transitions in sorted order.
+// Out-edges grouped by source node: clip edge first, then transitions in sorted order.
+// A transition edge's floor samples blend both clips' floor paths with Kovar's weights.
+EdgeArrays MakeEdges(const MotionDatabase& db, const std::vector<Transition>& kept, const std::vector<Node>& nodes,
+                     const Layout& l, int k) {
+  EdgeArrays out;
   std::vector<std::vector<int>> trans_from(l.num_nodes);
   for (size_t t = 0; t < kept.size(); ++t) trans_from[l.NodeOf(kept[t].from_clip, kept[t].from_frame)].push_back(int(t));
   std::vector<FloorSample> buf;
   for (int n = 0; n < l.num_nodes; ++n) {
-    const Node nd = mg.nodes_[n];
+    const Node nd = nodes[n];
     const auto& fl = db.floor[nd.clip];
-    if (n + 1 < l.num_nodes && mg.nodes_[n + 1].clip == nd.clip) {
+    if (n + 1 < l.num_nodes && nodes[n + 1].clip == nd.clip) {
       Edge e;
       e.source = n;
       e.target = n + 1;
       e.kind = EdgeKind::kClip;
       e.clip = nd.clip;
       e.begin = nd.frame;
-      e.end = mg.nodes_[n + 1].frame;
+      e.end = nodes[n + 1].frame;
       buf.clear();
       for (int f = e.begin; f < e.end; ++f) buf.push_back(SampleOf(fl, f));
-      add_samples(e, buf, SampleOf(fl, e.end));
-      mg.edges_.push_back(e);
+      out.Add(e, buf, SampleOf(fl, e.end));
     }
     for (int ti : trans_from[n]) {
       const Transition& t = kept[ti];
@@ -199,30 +190,80 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
         buf.push_back({a * sa.position + (1 - a) * sb.position,
                        sa.heading + (1 - a) * core::WrapAngle(sb.heading - sa.heading)});
       }
-      add_samples(e, buf, Transform(t.align, SampleOf(fb, t.to_frame + 1)));
-      mg.edges_.push_back(e);
+      out.Add(e, buf, Transform(t.align, SampleOf(fb, t.to_frame + 1)));
     }
   }
-  // CSR (edges are already grouped by source in order).
-  const int nn = l.num_nodes, ne = static_cast<int>(mg.edges_.size());
-  mg.out_offsets_.assign(nn + 1, 0);
-  mg.in_offsets_.assign(nn + 1, 0);
-  for (const Edge& e : mg.edges_) {
-    ++mg.out_offsets_[e.source + 1];
-    ++mg.in_offsets_[e.target + 1];
+  return out;
+}
+
+// CSR offsets and edge ids by source and by target (edges already grouped by source).
+void MakeAdjacency(const std::vector<Edge>& edges, int num_nodes, std::vector<int>* out_offsets,
+                   std::vector<int>* out_ids, std::vector<int>* in_offsets, std::vector<int>* in_ids) {
+  const int ne = static_cast<int>(edges.size());
+  out_offsets->assign(num_nodes + 1, 0);
+  in_offsets->assign(num_nodes + 1, 0);
+  for (const Edge& e : edges) {
+    ++(*out_offsets)[e.source + 1];
+    ++(*in_offsets)[e.target + 1];
   }
-  for (int n = 0; n < nn; ++n) {
-    mg.out_offsets_[n + 1] += mg.out_offsets_[n];
-    mg.in_offsets_[n + 1] += mg.in_offsets_[n];
+  for (int n = 0; n < num_nodes; ++n) {
+    (*out_offsets)[n + 1] += (*out_offsets)[n];
+    (*in_offsets)[n + 1] += (*in_offsets)[n];
   }
-  mg.out_ids_.resize(ne);
-  mg.in_ids_.resize(ne);
-  std::vector<int> out_fill(mg.out_offsets_.begin(), mg.out_offsets_.end() - 1);
-  std::vector<int> in_fill(mg.in_offsets_.begin(), mg.in_offsets_.end() - 1);
+  out_ids->resize(ne);
+  in_ids->resize(ne);
+  std::vector<int> out_fill(out_offsets->begin(), out_offsets->end() - 1);
+  std::vector<int> in_fill(in_offsets->begin(), in_offsets->end() - 1);
   for (int e = 0; e < ne; ++e) {
-    mg.out_ids_[out_fill[mg.edges_[e].source]++] = e;
-    mg.in_ids_[in_fill[mg.edges_[e].target]++] = e;
+    (*out_ids)[out_fill[edges[e].source]++] = e;
+    (*in_ids)[in_fill[edges[e].target]++] = e;
   }
+}
+
+}  // namespace
+
+Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<const MotionDatabase> database,
+                                                              std::vector<Transition> candidates,
+                                                              const GraphAssemblyOptions& options) {
+  if (!database || database->num_clips() == 0)
+    return MakeError(ErrorCode::kInvalidArgument, "graph: empty database");
+  const MotionDatabase& db = *database;
+  if (db.floor.size() != db.clips.size())
+    return MakeError(ErrorCode::kFailedPrecondition, "graph: database not finalized");
+  const int k = options.window_frames;
+  if (k < 1) return MakeError(ErrorCode::kInvalidArgument, "graph: window_frames must be >= 1, got " + std::to_string(k));
+  MG_RETURN_IF_ERROR(CheckCandidates(db, candidates, k));
+  const int candidate_count = static_cast<int>(candidates.size());
+
+  // Prune to the largest strongly connected component; repeat until stable (a
+  // second pass only merges split points of dropped transitions).
+  std::vector<Transition> kept = std::move(candidates);
+  for (int pass = 0; pass < 4; ++pass) {
+    bool all_in = false;
+    auto next = LargestComponent(db, kept, k, candidate_count, &all_in);
+    if (!next.ok()) return next.error();
+    kept = std::move(next).value();
+    if (all_in) break;
+  }
+
+  // Freeze into CSR arrays.
+  auto graph = std::shared_ptr<MotionGraph>(new MotionGraph());
+  MotionGraph& mg = *graph;
+  mg.database_ = database;
+  mg.window_frames_ = k;
+  std::sort(kept.begin(), kept.end(), [](const Transition& a, const Transition& b) {
+    return std::tie(a.from_clip, a.from_frame, a.to_clip, a.to_frame) < std::tie(b.from_clip, b.from_frame, b.to_clip, b.to_frame);
+  });
+  mg.transitions_ = kept;
+  Layout l = MakeLayout(db, kept);
+  for (int c = 0; c < db.num_clips(); ++c)
+    for (int f : l.frames[c]) mg.nodes_.push_back({c, f});
+  EdgeArrays edges = MakeEdges(db, kept, mg.nodes_, l, k);
+  mg.edges_ = std::move(edges.edges);
+  mg.samples_ = std::move(edges.samples);
+  mg.next_samples_ = std::move(edges.next_samples);
+  const int nn = l.num_nodes, ne = static_cast<int>(mg.edges_.size());
+  MakeAdjacency(mg.edges_, nn, &mg.out_offsets_, &mg.out_ids_, &mg.in_offsets_, &mg.in_ids_);
 
   // Stats and default start.
   GraphStats& st = mg.stats_;
