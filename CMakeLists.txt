@@ -29,8 +29,15 @@ else()
   endif()
 endif()
 if(MOGRAPH_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # ASan + UBSan, every UBSan check but GCC's pointer checks (null, alignment, vptr): with
+  # any of them on, GCC instruments every member access and the compile takes 2x as long
+  # (tests/graph/synthesis_test.cc at -O1: 25-34 s vs 12-15 s). ASan reports a null
+  # dereference itself (SEGV on unknown address); x86 loads have no alignment fault.
+  # Any UBSan finding stops the test (-fno-sanitize-recover).
+  set(MOGRAPH_SANITIZERS -fsanitize=address,undefined -fno-sanitize=null,alignment,vptr
+      -fno-sanitize-recover=undefined)
+  add_compile_options(${MOGRAPH_SANITIZERS} -fno-omit-frame-pointer)
+  add_link_options(${MOGRAPH_SANITIZERS})
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
