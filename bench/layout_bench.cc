@@ -13,7 +13,7 @@
 //   build     BuildGraph with default params on the variant set vs the original set:
 //             transitions, nodes, edges, SCC share;
 //   walks     the four quality paths and the first --random N (default all 40) paths of
-//             the random path suite (bench/path_suite.h, seed 11, as synth_quality_bench
+//             the random path suite (tests/path_suite.h, seed 11, as synth_quality_bench
 //             runs it), each given in the variant's own floor
 //             coordinates: mean path deviation (bl) and progress against the original.
 // Prints one Markdown table row per kind and exits 1 when a figure is off target.
@@ -57,7 +57,7 @@ struct Options {
 };
 
 // The four quality paths and the first `suite_paths` of the random path suite
-// (bench/path_suite.h, seed 11, the same as synth_quality_bench's), canonical floor
+// (tests/path_suite.h, seed 11, the same as synth_quality_bench's), canonical floor
 // (x, z) of the original, file units.
 std::vector<std::vector<Vector2d>> Paths(double upm, int suite_paths) {
   std::vector<std::vector<Vector2d>> out;

@@ -36,6 +36,9 @@ gtest_discover_tests(mograph_hostile_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEO
 # CLI tests (tests/tools): the `mograph` binary run as real processes.
 add_subdirectory(tools)
 
+# The quality targets of docs/quality.md on the real data (tests/quality).
+add_subdirectory(quality)
+
 # deploy/ (tests/deploy): the Kubernetes manifests' wiring.
 add_subdirectory(deploy)
 

@@ -1,6 +1,8 @@
-// The benchmarks' floor paths (issue 11): the four named quality paths and the random
+// The quality floor paths (issue 11): the four named quality paths and the random
 // path suite, in the floor plane (x, z) of a Y-up world, file units = metres x upm.
-// Shared by synth_quality_bench and layout_bench so both measure the same paths.
+// Shared by the benches (synth_quality_bench, layout_bench, mm_quality_bench: tests/ is
+// on their include path) and tests/quality/quality_targets_test.cc, so all of them
+// measure the same paths.
 #pragma once
 
 #include <Eigen/Core>
