@@ -56,15 +56,13 @@ std::string TagName(uint32_t tag) {
 
 // ---------------------------------------------------------------- encoding
 
+// Little-endian, whatever the host: on a little-endian host a value is appended
+// with one memcpy (the cmu/ graph's 21 MB took 0.4-0.5 s byte by byte).
 class Writer {
  public:
   void U8(uint8_t v) { buf_.push_back(static_cast<char>(v)); }
-  void U32(uint32_t v) {
-    for (int b = 0; b < 4; ++b) buf_.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
-  }
-  void U64(uint64_t v) {
-    for (int b = 0; b < 8; ++b) buf_.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
-  }
+  void U32(uint32_t v) { Put(v); }
+  void U64(uint64_t v) { Put(v); }
   void I32(int32_t v) { U32(static_cast<uint32_t>(v)); }
   void I64(int64_t v) { U64(static_cast<uint64_t>(v)); }
   void F32(float v) { U32(std::bit_cast<uint32_t>(v)); }
@@ -74,16 +72,41 @@ class Writer {
     buf_.append(s.data(), s.size());
   }
   void Bytes(std::string_view s) { buf_.append(s.data(), s.size()); }
+  void Reserve(size_t more) { buf_.reserve(buf_.size() + more); }
   void Section(uint32_t tag, const Writer& content) {
     U32(tag);
     U64(content.buf_.size());
     buf_.append(content.buf_);
+  }
+  // A section encoded in place (no copy of a large body): encode(*this) appends the body.
+  template <class Encode>
+  void SectionInPlace(uint32_t tag, const Encode& encode) {
+    U32(tag);
+    const size_t at = buf_.size();
+    U64(0);
+    encode(*this);
+    PatchU64(at, buf_.size() - at - 8);
+  }
+  void PatchU64(size_t at, uint64_t v) {
+    Writer w;
+    w.U64(v);
+    buf_.replace(at, 8, w.buf_);
   }
   size_t size() const { return buf_.size(); }
   std::string& str() { return buf_; }
   const std::string& str() const { return buf_; }
 
  private:
+  template <class T>
+  void Put(T v) {
+    char bytes[sizeof(T)];
+    if constexpr (std::endian::native == std::endian::little) {
+      std::memcpy(bytes, &v, sizeof(T));
+    } else {
+      for (size_t b = 0; b < sizeof(T); ++b) bytes[b] = static_cast<char>((v >> (8 * b)) & 0xff);
+    }
+    buf_.append(bytes, sizeof(T));
+  }
   std::string buf_;
 };
 
@@ -567,8 +590,13 @@ Result<core::SkeletonPtr> DecodeLayout(Reader& r, const core::SkeletonPtr& sk, c
   return out;
 }
 
-Writer EncodeClips(const MotionDatabase& db) {
-  Writer w;
+// Appends to w (the largest section: written in place).
+void EncodeClips(const MotionDatabase& db, Writer& w) {
+  size_t bytes = 12;
+  for (size_t c = 0; c < db.clips.size(); ++c)
+    bytes += 32 + db.sources[c].name.size() + db.sources[c].path.size() +
+             static_cast<size_t>(db.clips[c].num_frames()) * (32 * db.clips[c].num_joints() + 24 * db.clips[c].num_slots());
+  w.Reserve(bytes);
   w.F64(db.frame_time);
   w.U32(static_cast<uint32_t>(db.clips.size()));
   for (size_t c = 0; c < db.clips.size(); ++c) {
@@ -593,7 +621,6 @@ Writer EncodeClips(const MotionDatabase& db) {
     for (size_t k = 0; k < nt; ++k)
       for (int a = 0; a < 3; ++a) w.F64(t[k][a]);
   }
-  return w;
 }
 
 Status DecodeClips(Reader& r, const core::SkeletonPtr& sk, MotionDatabase* db) {
@@ -728,8 +755,9 @@ Status DecodeTransitions(Reader& r, const MotionDatabase& db, size_t payload_byt
 // "FEAT": u32 section version, f64 frame time, i32 future frames x3, i32 feet x2,
 // u32 frames, u32 dims, f32 mean x dims, u32 groups, f32 scale x groups, f64
 // default weight x groups, u8 candidate x frames, f32 raw x frames x dims.
-Writer EncodeFeatures(const FeatureDatabase& fd) {
-  Writer w;
+// Appends to w (written in place).
+void EncodeFeatures(const FeatureDatabase& fd, Writer& w) {
+  w.Reserve(64 + fd.mean.size() * 4 + fd.candidate.size() + fd.raw.size() * 4);
   w.U32(kFeaturesVersion);
   w.F64(fd.frame_time);
   for (int f : fd.future_frames) w.I32(f);
@@ -742,7 +770,6 @@ Writer EncodeFeatures(const FeatureDatabase& fd) {
   for (double d : fd.default_weights.w) w.F64(d);
   for (uint8_t c : fd.candidate) w.U8(c);
   for (float v : fd.raw) w.F32(v);
-  return w;
 }
 
 // Null tables (built on first use instead) for a section version this reader
@@ -822,25 +849,31 @@ bool LooksLikeGraphFile(std::string_view first_bytes) {
 }
 
 std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report) {
-  Writer payload;
-  payload.Section(kTagParams, EncodeParams(params));
-  payload.Section(kTagSkeleton, EncodeSkeleton(*graph.database().skeleton));
-  payload.Section(kTagClips, EncodeClips(graph.database()));
-  payload.Section(kTagTransitions, EncodeTransitions(graph));
-  payload.Section(kTagStats, EncodeReport(report));
-  if (const MatchingTables* mt = graph.matching()) payload.Section(kTagFeatures, EncodeFeatures(mt->features));
-  payload.Section(kTagLayout, EncodeLayout(*graph.database().skeleton, graph.database().layout));
+  // One buffer: the header's place, then the sections (the two large ones encoded in
+  // place), then the header filled in. Fresh pages are costly here (page faults), so
+  // the 21 MB of the cmu/ graph are written once, not copied from section to payload
+  // to file image.
+  Writer out;
+  out.Bytes(std::string(kGraphFileHeaderSize, '\0'));
+  out.Section(kTagParams, EncodeParams(params));
+  out.Section(kTagSkeleton, EncodeSkeleton(*graph.database().skeleton));
+  out.SectionInPlace(kTagClips, [&](Writer& w) { EncodeClips(graph.database(), w); });
+  out.Section(kTagTransitions, EncodeTransitions(graph));
+  out.Section(kTagStats, EncodeReport(report));
+  if (const MatchingTables* mt = graph.matching())
+    out.SectionInPlace(kTagFeatures, [&](Writer& w) { EncodeFeatures(mt->features, w); });
+  out.Section(kTagLayout, EncodeLayout(*graph.database().skeleton, graph.database().layout));
+  const std::string_view payload = std::string_view(out.str()).substr(kGraphFileHeaderSize);
 
   Writer header;
   header.Bytes(std::string_view(kMagic, sizeof(kMagic)));
   header.U32(kGraphFileVersion);
   header.U32(static_cast<uint32_t>(kGraphFileHeaderSize));
   header.U64(payload.size());
-  header.U64(Fnv1a64(payload.str()));
+  header.U64(Fnv1a64(payload));
   header.U64(Fnv1a64(header.str()));
-  std::string out = std::move(header.str());
-  out += payload.str();
-  return out;
+  out.str().replace(0, kGraphFileHeaderSize, header.str());
+  return std::move(out.str());
 }
 
 Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name) {
