@@ -180,34 +180,60 @@ Status RunDense(const Context& ctx, const DistanceKernel& kernel, const MinimaSh
 
 uint64_t Key(int a, int b, int n) { return static_cast<uint64_t>(a) * static_cast<uint64_t>(n) + b; }
 
-// Memoised exact distances of a sparse set of pairs (symmetric).
+// Memoised exact distances of a sparse set of pairs (symmetric): the candidate
+// pairs in sorted arrays (12 bytes a pair, found by a binary search inside their row:
+// the 10 h set has ~10^8 of them, which a node-based hash map held in ~16 GB and
+// reached with a cache miss per look-up), plus a hash map of the pairs the descents
+// evaluate on the way.
 class SparseDistances {
  public:
-  SparseDistances(const DistanceKernel& kernel, int n) : kernel_(kernel), n_(n) {}
+  // keys: sorted, unique canonical keys (Key(a, b, n), a < b); values: D of each.
+  SparseDistances(const DistanceKernel& kernel, int n, std::vector<uint64_t> keys, std::vector<float> values)
+      : kernel_(kernel), n_(n), keys_(std::move(keys)), values_(std::move(values)), row_start_(n + 1, 0) {
+    for (uint64_t key : keys_) ++row_start_[key / n_ + 1];
+    for (int a = 0; a < n_; ++a) row_start_[a + 1] += row_start_[a];
+  }
   float Get(int a, int b) {
     if (a > b) std::swap(a, b);
+    if (const float* v = Candidate(a, b)) return *v;
     const uint64_t key = Key(a, b, n_);
-    auto it = memo_.find(key);
-    if (it != memo_.end()) return it->second;
+    auto it = extra_.find(key);
+    if (it != extra_.end()) return it->second;
     const float d = kernel_.PairDistance(a, b);
-    memo_.emplace(key, d);
+    extra_.emplace(key, d);
     return d;
   }
   // Known value or NaN.
   float Peek(int a, int b) const {
     if (a > b) std::swap(a, b);
-    auto it = memo_.find(Key(a, b, n_));
-    return it == memo_.end() ? std::numeric_limits<float>::quiet_NaN() : it->second;
+    if (const float* v = Candidate(a, b)) return *v;
+    auto it = extra_.find(Key(a, b, n_));
+    return it == extra_.end() ? std::numeric_limits<float>::quiet_NaN() : it->second;
   }
-  void Put(int a, int b, float d) { memo_.emplace(Key(std::min(a, b), std::max(a, b), n_), d); }
-  size_t size() const { return memo_.size(); }
-  const std::unordered_map<uint64_t, float>& memo() const { return memo_; }
-  void Reserve(size_t n) { memo_.reserve(n); }
+  size_t size() const { return keys_.size() + extra_.size(); }
+  // f(a, b, D) for every known pair (a < b).
+  template <class F>
+  void ForEach(const F& f) const {
+    for (size_t i = 0; i < keys_.size(); ++i) f(static_cast<int>(keys_[i] / n_), static_cast<int>(keys_[i] % n_), values_[i]);
+    for (const auto& [key, d] : extra_) f(static_cast<int>(key / n_), static_cast<int>(key % n_), d);
+  }
+  const std::vector<uint64_t>& keys() const { return keys_; }
+  const std::vector<float>& values() const { return values_; }
 
  private:
+  const float* Candidate(int a, int b) const {
+    if (a < 0 || a >= n_) return nullptr;
+    const uint64_t key = Key(a, b, n_);
+    const auto first = keys_.begin() + row_start_[a], last = keys_.begin() + row_start_[a + 1];
+    const auto it = std::lower_bound(first, last, key);
+    return it != last && *it == key ? &values_[static_cast<size_t>(it - keys_.begin())] : nullptr;
+  }
   const DistanceKernel& kernel_;
   int n_;
-  std::unordered_map<uint64_t, float> memo_;
+  std::vector<uint64_t> keys_;
+  std::vector<float> values_;
+  std::vector<size_t> row_start_;  // candidates of row a: [row_start_[a], row_start_[a + 1])
+  std::unordered_map<uint64_t, float> extra_;
 };
 
 // Principal components of the (centred) window features: the k-d trees of FLANN
@@ -251,6 +277,101 @@ FeatureMatrix ReduceFeatures(const FeatureMatrix& data, FeatureNormalisation* no
   return out;
 }
 
+// One neighbour search of candidate mode: for every window (queries[r] = features
+// row r, window start windows[r]) its knn nearest non-trivial windows among `indexed`
+// (window starts, a subset of `windows` in the same order), skipping those whose clip is
+// in the window's own family when `family` is given (family[clip] = its
+// representative). Appends the canonical keys of the pairs to *keys; when `hits` is
+// given, counts per thread, for every window of clip X and every other clip Y among its
+// neighbours, hits[(X, Y)] += 1. Rows are searched in chunks (the neighbour lists of
+// every row at once took rows x want x 8 bytes); a query's neighbours do not depend on
+// its chunk, so the keys (once sorted) do not depend on the thread count.
+Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std::vector<int>& windows,
+                     const std::vector<int>& indexed, const std::vector<int>* family,
+                     const std::function<void(double)>& progress, double progress_from, double progress_to,
+                     const std::atomic<bool>* cancel, std::vector<uint64_t>* keys,
+                     std::vector<std::unordered_map<uint64_t, int>>* hits) {
+  const int rows = static_cast<int>(windows.size()), dims = static_cast<int>(queries.cols());
+  const int n = ctx.n, num_clips = ctx.cloud.num_clips();
+  const int num_indexed = static_cast<int>(indexed.size());
+  if (num_indexed < 1) return Status::Ok();
+  // The indexed rows' features (all of them in pass 1: no copy).
+  FeatureMatrix subset;
+  const float* data = queries.data();
+  if (num_indexed != rows) {
+    subset.resize(num_indexed, dims);
+    size_t r = 0;
+    for (int i = 0; i < num_indexed; ++i) {
+      while (windows[r] != indexed[i]) ++r;
+      subset.row(i) = queries.row(static_cast<Eigen::Index>(r));
+    }
+    data = subset.data();
+  }
+  // The trivial ones (same clip, near the diagonal; in pass 2 the window's own family)
+  // are the closest of all and do not count, so ask for enough extra.
+  const int want = std::max(1, std::min(num_indexed - 1, ctx.params->knn + 2 * ctx.exclude + 1));
+  flann::Matrix<float> dataset(const_cast<float*>(data), num_indexed, dims);
+  flann::Index<flann::L2<float>> index(dataset, flann::KDTreeSingleIndexParams(kFlannLeafSize, /*reorder=*/false));
+  index.buildIndex();
+  constexpr int kChunkRows = 4096;
+  const int num_chunks = (rows + kChunkRows - 1) / kChunkRows;
+  const int num_threads = std::max(1, std::min(ctx.params->num_threads, num_chunks));
+  std::vector<std::vector<uint64_t>> thread_keys(num_threads);
+  std::atomic<int> next_chunk{0}, chunks_done{0};
+  std::atomic<bool> stopped{false};
+  auto search = [&](int id) {
+    std::vector<int> nn_index(static_cast<size_t>(kChunkRows) * want);
+    std::vector<float> nn_dist(static_cast<size_t>(kChunkRows) * want);
+    std::vector<int> clips;  // distinct other clips among one window's neighbours
+    for (;;) {
+      if (cancel && cancel->load()) {
+        stopped = true;
+        return;
+      }
+      const int lo = next_chunk.fetch_add(1) * kChunkRows;
+      if (lo >= rows) return;
+      const int hi = std::min(rows, lo + kChunkRows);
+      flann::Matrix<float> q(const_cast<float*>(queries.data()) + static_cast<size_t>(lo) * dims, hi - lo, dims);
+      flann::Matrix<int> idx(nn_index.data(), hi - lo, want);
+      flann::Matrix<float> dst(nn_dist.data(), hi - lo, want);
+      index.knnSearch(q, idx, dst, want, flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, kFlannEps));
+      for (int r = lo; r < hi; ++r) {
+        const int a = windows[r];
+        const int ca = ctx.cloud.frame_clip[a];
+        int kept = 0;
+        clips.clear();
+        for (int j = 0; j < want && kept < ctx.params->knn; ++j) {
+          const int nb = nn_index[static_cast<size_t>(r - lo) * want + j];
+          if (nb < 0 || nb >= num_indexed) continue;
+          const int b = indexed[nb];
+          if (b == a || ctx.Trivial(a, b)) continue;
+          const int cb = ctx.cloud.frame_clip[b];
+          if (family && (*family)[cb] == (*family)[ca]) continue;
+          ++kept;
+          thread_keys[id].push_back(Key(std::min(a, b), std::max(a, b), n));
+          if (hits && cb != ca && std::find(clips.begin(), clips.end(), cb) == clips.end()) clips.push_back(cb);
+        }
+        for (int cb : clips) ++(*hits)[id][static_cast<uint64_t>(ca) * num_clips + cb];
+      }
+      const int done = chunks_done.fetch_add(1) + 1;
+      if (id == 0 && progress) progress(progress_from + (progress_to - progress_from) * done / num_chunks);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int id = 1; id < num_threads; ++id) threads.emplace_back(search, id);
+  search(0);
+  for (auto& th : threads) th.join();
+  if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+  size_t total = keys->size();
+  for (const auto& tk : thread_keys) total += tk.size();
+  keys->reserve(total);
+  for (auto& tk : thread_keys) {
+    keys->insert(keys->end(), tk.begin(), tk.end());
+    std::vector<uint64_t>().swap(tk);
+  }
+  return Status::Ok();
+}
+
 Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
                      const std::atomic<bool>* cancel, std::vector<Minimum>* minima, DistanceImage* image,
                      long long* pairs_evaluated, FeatureNormalisation* normalisation) {
@@ -261,81 +382,87 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
   const int rows = static_cast<int>(features.data.rows());
   if (rows < 2) return Status::Ok();
   FeatureMatrix reduced = ReduceFeatures(features.data, &features.normalisation);
+  features.data.resize(0, 0);  // 6 P floats a window; only the projection is searched
   *normalisation = features.normalisation;
-  const int dims = static_cast<int>(reduced.cols());
   if (progress) progress(0.05);
 
-  // k nearest neighbours; the trivial ones (same clip, near the diagonal) are the
-  // closest of all and do not count, so ask for enough extra.
-  const int want = std::min(rows - 1, ctx.params->knn + 2 * ctx.exclude + 1);
-  flann::Matrix<float> dataset(reduced.data(), rows, dims);
-  flann::Index<flann::L2<float>> index(dataset, flann::KDTreeSingleIndexParams(kFlannLeafSize, /*reorder=*/false));
-  index.buildIndex();
-  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-  std::vector<int> nn_index(static_cast<size_t>(rows) * want);
-  std::vector<float> nn_dist(static_cast<size_t>(rows) * want);
-  {
-    const int num_threads = std::max(1, std::min(ctx.params->num_threads, rows));
-    std::vector<std::thread> threads;
-    auto search = [&](int id) {
-      const int lo = static_cast<int>(static_cast<long long>(rows) * id / num_threads);
-      const int hi = static_cast<int>(static_cast<long long>(rows) * (id + 1) / num_threads);
-      if (hi <= lo) return;
-      flann::Matrix<float> queries(reduced.data() + static_cast<size_t>(lo) * dims, hi - lo, dims);
-      flann::Matrix<int> idx(nn_index.data() + static_cast<size_t>(lo) * want, hi - lo, want);
-      flann::Matrix<float> dst(nn_dist.data() + static_cast<size_t>(lo) * want, hi - lo, want);
-      index.knnSearch(queries, idx, dst, want, flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, kFlannEps));
-    };
-    for (int id = 1; id < num_threads; ++id) threads.emplace_back(search, id);
-    search(0);
-    for (auto& th : threads) th.join();
-  }
-  if (progress) progress(0.3);
-  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-
-  // Canonical candidate pairs.
+  // Candidate pairs: the knn nearest non-trivial neighbours of every window (pass 1),
+  // and, when some takes are near-duplicates of others, the knn nearest among one
+  // representative take of every other family (pass 2, below).
   std::vector<uint64_t> keys;
-  keys.reserve(static_cast<size_t>(rows) * ctx.params->knn);
-  for (int r = 0; r < rows; ++r) {
-    const int a = features.windows[r];
-    int kept = 0;
-    for (int q = 0; q < want && kept < ctx.params->knn; ++q) {
-      const int idx = nn_index[static_cast<size_t>(r) * want + q];
-      if (idx < 0 || idx >= rows) continue;
-      const int b = features.windows[idx];
-      if (b == a || ctx.Trivial(a, b)) continue;
-      ++kept;
-      keys.push_back(Key(std::min(a, b), std::max(a, b), n));
-    }
+  const std::vector<int>& clip_of = ctx.cloud.frame_clip;
+  const int num_clips = ctx.cloud.num_clips();
+  std::vector<int> clip_windows(num_clips, 0);  // feature rows per clip
+  for (int a : features.windows) ++clip_windows[clip_of[a]];
+  // hits[(X, Y)] = windows of clip X with a pass-1 neighbour in clip Y (X != Y).
+  std::vector<std::unordered_map<uint64_t, int>> thread_hits(std::max(1, ctx.params->num_threads));
+  MG_RETURN_IF_ERROR(CandidatePass(ctx, reduced, features.windows, features.windows, nullptr, progress, 0.05, 0.25,
+                                   cancel, &keys, &thread_hits));
+  std::unordered_map<uint64_t, int> hits;
+  for (auto& th : thread_hits) {
+    for (const auto& [pair, count] : th) hits[pair] += count;
+    std::unordered_map<uint64_t, int>().swap(th);
   }
+  // Families of near-duplicate takes (many takes of one walk; the benchmark set's
+  // resampled copies): clips X and Y are near-duplicates when at least half of the
+  // windows of each have a pass-1 neighbour in the other. Then a window's k nearest
+  // are mostly copies of itself in the other takes of its family, and cross-family
+  // transitions are never evaluated (measured: SCC share 12 % at 10 h against 50 % at
+  // 10 min). Pass 2 searches the windows of one representative take per family (the
+  // lowest clip index), skipping the window's own family.
+  std::vector<int> family(num_clips);
+  for (int c = 0; c < num_clips; ++c) family[c] = c;
+  auto root = [&](int c) {
+    while (family[c] != c) c = family[c] = family[family[c]];
+    return c;
+  };
+  int merged = 0;
+  for (const auto& [pair, count] : hits) {
+    const int x = static_cast<int>(pair / static_cast<uint64_t>(num_clips)), y = static_cast<int>(pair % num_clips);
+    if (x >= y || 2 * count < clip_windows[x]) continue;
+    auto back = hits.find(static_cast<uint64_t>(y) * num_clips + x);
+    if (back == hits.end() || 2 * back->second < clip_windows[y]) continue;
+    const int rx = root(x), ry = root(y);
+    if (rx == ry) continue;
+    family[std::max(rx, ry)] = std::min(rx, ry);  // the root stays the lowest clip index
+    ++merged;
+  }
+  std::unordered_map<uint64_t, int>().swap(hits);
+  if (merged > 0) {
+    for (int c = 0; c < num_clips; ++c) family[c] = root(c);
+    std::vector<int> rep_windows;
+    for (int a : features.windows)
+      if (family[clip_of[a]] == clip_of[a]) rep_windows.push_back(a);
+    MG_RETURN_IF_ERROR(CandidatePass(ctx, reduced, features.windows, rep_windows, &family, progress, 0.25, 0.35, cancel,
+                                     &keys, nullptr));
+  }
+  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  keys.shrink_to_fit();
   // Exact distances of the candidates, in parallel (each value is independent).
   std::vector<float> values(keys.size());
   {
-    const int num_threads = std::max(1, ctx.params->num_threads);
     std::vector<std::thread> threads;
+    const int eval_threads = std::max(1, ctx.params->num_threads);
     auto eval = [&](int id) {
-      const size_t lo = keys.size() * id / num_threads, hi = keys.size() * (id + 1) / num_threads;
+      const size_t lo = keys.size() * id / eval_threads, hi = keys.size() * (id + 1) / eval_threads;
       for (size_t i = lo; i < hi; ++i)
         values[i] = kernel.PairDistance(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n));
     };
-    for (int id = 1; id < num_threads; ++id) threads.emplace_back(eval, id);
+    for (int id = 1; id < eval_threads; ++id) threads.emplace_back(eval, id);
     eval(0);
     for (auto& th : threads) th.join();
   }
   if (progress) progress(0.6);
-  SparseDistances dist(kernel, n);
-  dist.Reserve(keys.size() * 3);
-  for (size_t i = 0; i < keys.size(); ++i)
-    dist.Put(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n), values[i]);
+  SparseDistances dist(kernel, n, std::move(keys), std::move(values));
 
   // Seeds: evaluated pairs below the cap that are minima among the evaluated pairs.
   std::vector<Minimum> found;
-  for (size_t i = 0; i < keys.size(); ++i) {
+  for (size_t i = 0; i < dist.keys().size(); ++i) {
     if ((i & 4095) == 0 && cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-    const int a0 = static_cast<int>(keys[i] / n), b0 = static_cast<int>(keys[i] % n);
-    const float d0 = values[i];
+    const int a0 = static_cast<int>(dist.keys()[i] / n), b0 = static_cast<int>(dist.keys()[i] % n);
+    const float d0 = dist.values()[i];
     if (!(d0 < ctx.cap_d)) continue;
     auto peek = [&](int a2, int b2) {
       const float v = dist.Peek(a2, b2);
@@ -386,11 +513,10 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
     image->width = image->height = im.side;
     image->frames_per_pixel = static_cast<double>(n) / im.side;
     image->values.assign(static_cast<size_t>(im.side) * im.side, kInf);
-    for (const auto& [key, d] : dist.memo()) {
-      const int a = static_cast<int>(key / n), b = static_cast<int>(key % n);
+    dist.ForEach([&](int a, int b, float d) {
       float& v1 = image->values[static_cast<size_t>(im.pixel[a]) * im.side + im.pixel[b]];
       v1 = std::min(v1, d);
-    }
+    });
   }
   if (progress) progress(0.9);
   return Status::Ok();
@@ -470,10 +596,9 @@ Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseC
       scale[3 * p + c] = std::sqrt(cloud.points.weight[p]) / cloud.characteristic_length;
       scale[3 * np + 3 * p + c] = scale[3 * p + c] * cv;
     }
-  std::vector<double> sum(dims, 0.0);
-  // First pass: raw local coordinates (file units), kept in double until the offset is known.
-  std::vector<double> all(static_cast<size_t>(wf.windows.size()) * dims);
-  for (size_t r = 0; r < wf.windows.size(); ++r) {
+  // Raw local coordinates (file units) of row r, in double. Computed twice (for the
+  // mean, then for the rows) rather than stored: 6 P doubles a window were 1.5 GB at 10 h.
+  auto raw_row = [&](size_t r, double* out) {
     const int a = wf.windows[r];
     const int m = a + (k - 1) / 2;
     const int c = cloud.frame_clip[m];
@@ -486,7 +611,6 @@ Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseC
       *lx = ch * x - sh * z;
       *lz = sh * x + ch * z;
     };
-    double* out = all.data() + r * dims;
     for (int p = 0; p < np; ++p) {
       const double* q = cloud.point(m, p);
       to_local(q[0] - fp.x(), q[2] - fp.y(), &out[3 * p], &out[3 * p + 2]);
@@ -496,7 +620,11 @@ Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseC
       to_local(q1[0] - q0[0], q1[2] - q0[2], &out[3 * np + 3 * p], &out[3 * np + 3 * p + 2]);
       out[3 * np + 3 * p + 1] = q1[1] - q0[1];
     }
-    for (int d = 0; d < dims; ++d) sum[d] += out[d];
+  };
+  std::vector<double> sum(dims, 0.0);
+  for (size_t r = 0; r < wf.windows.size(); ++r) {
+    raw_row(r, raw.data());
+    for (int d = 0; d < dims; ++d) sum[d] += raw[d];
   }
   wf.normalisation.offset.resize(dims);
   wf.normalisation.scale.resize(dims);
@@ -505,9 +633,11 @@ Result<WindowFeatures> BuildWindowFeatures(const MotionDatabase& db, const PoseC
     wf.normalisation.offset[d] = static_cast<float>(sum[d] * inv_rows);
     wf.normalisation.scale[d] = static_cast<float>(scale[d]);
   }
-  for (size_t r = 0; r < wf.windows.size(); ++r)
+  for (size_t r = 0; r < wf.windows.size(); ++r) {
+    raw_row(r, raw.data());
     for (int d = 0; d < dims; ++d)
-      wf.data(static_cast<Eigen::Index>(r), d) = static_cast<float>((all[r * dims + d] - sum[d] * inv_rows) * scale[d]);
+      wf.data(static_cast<Eigen::Index>(r), d) = static_cast<float>((raw[d] - sum[d] * inv_rows) * scale[d]);
+  }
   return wf;
 }
 

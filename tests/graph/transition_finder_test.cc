@@ -10,6 +10,7 @@
 
 #include "core/floor_transform.h"
 #include "core/kinematics.h"
+#include "core/locomotion_generator.h"
 #include "core/rotation.h"
 #include "graph/build_stages.h"
 #include "graph/distance_kernel.h"
@@ -446,6 +447,65 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
     EXPECT_EQ(again->candidates[i].from_frame, cand->candidates[i].from_frame);
     EXPECT_EQ(again->candidates[i].to_frame, cand->candidates[i].to_frame);
   }
+}
+
+// Many near-duplicate takes (issue 16: at 10 h of resampled copies the k nearest
+// neighbours of a window were all copies of itself, so candidate mode never evaluated
+// a transition between different motions and the SCC share fell from 50 % to 12 %).
+// Two different walks, 12 copies of each (moved and turned on the floor: the same
+// features), searched with knn = 8: every window's 8 nearest are copies of itself.
+// The candidates must still hold the transitions between the two walks that the dense
+// search finds, at least those that arrive in or leave the first copy of either walk
+// (the representative take of its family, see RunCandidates).
+TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMotions) {
+  core::WalkSpec straight{"straight", 0, false, 4.0};
+  core::WalkSpec turn{"turn", 60, false, 4.0};
+  const core::Motion walks[2] = {core::GenerateWalk(straight), core::GenerateWalk(turn)};
+  constexpr int kCopies = 12;
+  std::vector<core::Motion> clips;
+  for (int w = 0; w < 2; ++w)
+    for (int c = 0; c < kCopies; ++c) {
+      core::Motion m = MoveOnFloor(walks[w], {0.4 * c, 30.0 * c, -20.0 * c});
+      m.set_name(std::string(w == 0 ? "straight_" : "turn_") + std::to_string(c));
+      clips.push_back(std::move(m));
+    }
+  auto db = DatabaseOf(std::move(clips));
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  ASSERT_EQ(db->num_clips(), 2 * kCopies);
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = kDefaultRelativeThreshold;
+  p.require_contact_match = false;
+  p.knn = 8;
+  auto motion_of = [&](int clip) { return clip / kCopies; };
+  auto cross = [&](const Transition& t) { return motion_of(t.from_clip) != motion_of(t.to_clip); };
+  p.mode = Mode::kDense;
+  auto dense = FindTransitions(*db, p);
+  ASSERT_TRUE(dense.ok()) << dense.error().message;
+  p.mode = Mode::kCandidates;
+  auto cand = FindTransitions(*db, p);
+  ASSERT_TRUE(cand.ok()) << cand.error().message;
+  using Key = std::tuple<int, int, int, int>;
+  std::set<Key> found;
+  int cand_cross = 0;
+  for (const Transition& t : cand->candidates) {
+    found.insert({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+    cand_cross += cross(t);
+  }
+  int dense_cross = 0, rep_cross = 0, rep_hit = 0;
+  for (const Transition& t : dense->candidates) {
+    if (!cross(t)) continue;
+    ++dense_cross;
+    if (t.from_clip % kCopies != 0 && t.to_clip % kCopies != 0) continue;  // neither end in a first copy
+    ++rep_cross;
+    rep_hit += found.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+  }
+  std::printf("[ info ] dense %zu transitions (%d between the walks, %d of them at a first copy), candidates %zu "
+              "(%d between the walks): %d of the %d found\n",
+              dense->candidates.size(), dense_cross, rep_cross, cand->candidates.size(), cand_cross, rep_hit,
+              rep_cross);
+  ASSERT_GT(rep_cross, 20);  // the set has transitions between the walks to find
+  EXPECT_GE(rep_hit, 0.9 * rep_cross);
 }
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
