@@ -1,5 +1,5 @@
 // mograph synth --graph GRAPH [--path PATH.json] --out OUT.bvh [--report REPORT.json]
-//   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS] [--start CLIP[:FRAME]]
+//   [--seed N] [--constraints C.json] [--fps F] [--deadline-ms MS] [--start CLIP[:FRAME|:source_frame=N|:source_time_s=S]]
 //   [--method graph_search|motion_matching] [--transitions blend|inertialize]
 // Synthesizes a walk along a floor path on a saved graph (graph/synthesis.h) and
 // writes it as BVH, with the synthesis report as JSON beside it.
@@ -101,25 +101,37 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
     }
   }
   if (!a.start.empty()) {
-    // CLIP or CLIP:FRAME (the clip's node nearest FRAME); overrides a request body's "start".
+    // CLIP, CLIP:FRAME (a graph frame), CLIP:source_frame=N or CLIP:source_time_s=S (the
+    // request's "start" fields: the source file's own frames or seconds, as GET
+    // /v1/clips/{id} and `mograph info` count them); the clip's node nearest that frame.
+    // Overrides a request body's "start"; the API's parser checks the values.
+    const char* kUsage = "synth: --start: expected CLIP, CLIP:FRAME, CLIP:source_frame=N or CLIP:source_time_s=S "
+                         "(FRAME, N whole numbers >= 0, S seconds >= 0), got '";
     Json st = Json::object();
     const size_t colon = a.start.rfind(':');
     std::string clip = a.start;
     if (colon != std::string::npos) {
       clip = a.start.substr(0, colon);
-      const std::string f = a.start.substr(colon + 1);
+      std::string f = a.start.substr(colon + 1), key = "frame";
+      for (const char* k : {"source_frame", "source_time_s", "frame"})
+        if (StartsWith(f, std::string(k) + "=")) {
+          key = k;
+          f = f.substr(key.size() + 1);
+          break;
+        }
       size_t used = 0;
-      long long frame = -1;
+      double value = -1;
       try {
-        frame = std::stoll(f, &used);
+        value = key == "source_time_s" ? std::stod(f, &used) : static_cast<double>(std::stoll(f, &used));
       } catch (const std::exception&) {
         used = 0;
       }
-      if (f.empty() || used != f.size() || frame < 0 || frame > std::numeric_limits<int>::max())
-        Fail("synth: --start: expected CLIP or CLIP:FRAME (FRAME a frame number >= 0), got '" + a.start + "'");
-      st["frame"] = frame;
+      if (f.empty() || used != f.size() || !(value >= 0) || value > std::numeric_limits<int>::max())
+        Fail(kUsage + a.start + "'");
+      if (key == "source_time_s") st[key] = value;
+      else st[key] = static_cast<long long>(value);
     }
-    if (clip.empty()) Fail("synth: --start: expected CLIP or CLIP:FRAME, got '" + a.start + "'");
+    if (clip.empty()) Fail(kUsage + a.start + "'");
     st["clip"] = clip;
     body["start"] = std::move(st);
   }
@@ -216,7 +228,9 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--report", a->report, "Also write the synthesis report (the HTTP API's JSON report)");
   cmd->add_option("--seed", a->seed, "Seed breaking exact ties in the search (default 0)");
   cmd->add_option("--start", a->start,
-                  "Start clip, CLIP or CLIP:FRAME (its node nearest FRAME; default: the graph's default start)");
+                  "Start clip and frame: CLIP, CLIP:FRAME (a graph frame), CLIP:source_frame=N (a frame of the "
+                  "source file, as 'mograph info' counts them) or CLIP:source_time_s=S (seconds into it); the "
+                  "clip's node nearest that frame (default: the graph's default start)");
   cmd->add_option("--constraints", a->constraints,
                   "Constraints, JSON: the request's \"constraints\" object, or a whole request body of POST "
                   "/v1/graphs/{id}/synthesize (its \"path\" then replaces --path)");

@@ -335,6 +335,26 @@ TEST_F(CliTest, SynthWritesBvhAndReport) {
                           "--deadline-ms", "60000", "--start", "walk_left_30:0"});
   ASSERT_EQ(r4.status, 0) << r4.err;
   EXPECT_EQ(json::parse(Slurp(report4))["segments"][0]["clip"].get<std::string>(), "walk_left_30");
+  // --start in the source file's own frames or seconds, as the HTTP API's "start" takes them: the
+  // same walk as the request body that says so, and not the walk from frame 0.
+  const std::string by_frame_bvh = (Dir() / "walk_src_frame.bvh").string(), by_time_bvh = (Dir() / "walk_src_s.bvh").string();
+  const std::string by_frame_json = (Dir() / "walk_src_frame.json").string();
+  const Proc src_frame = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", by_frame_bvh, "--report",
+                                  by_frame_json, "--deadline-ms", "60000", "--start", "walk_left_30:source_frame=60"});
+  ASSERT_EQ(src_frame.status, 0) << src_frame.err;
+  const Proc src_time = Mograph({"synth", "--graph", Graph(), "--path", StraightPath(), "--out", by_time_bvh,
+                                 "--deadline-ms", "60000", "--start", "walk_left_30:source_time_s=2"});
+  ASSERT_EQ(src_time.status, 0) << src_time.err;
+  const std::string src_body = File("start_src.json", R"({"path": [[0, 0], [0, 600]], "deadline_ms": 60000,
+                                                          "start": {"clip": "walk_left_30", "source_frame": 60}})");
+  const Proc by_api_body = Mograph({"synth", "--graph", Graph(), "--constraints", src_body, "--out", out2});
+  ASSERT_EQ(by_api_body.status, 0) << by_api_body.err;
+  EXPECT_EQ(Slurp(by_frame_bvh), Slurp(out2));
+  EXPECT_EQ(Slurp(by_time_bvh), Slurp(out2));  // 2 s at the clips' 30 fps is source frame 60
+  EXPECT_NE(Slurp(by_frame_bvh), Slurp(out));  // the walk from the default start
+  const json first = json::parse(Slurp(by_frame_json))["segments"][0];
+  EXPECT_EQ(first["clip"].get<std::string>(), "walk_left_30");
+  EXPECT_GT(first["source_begin"].get<int>(), 30);  // the node nearest source frame 60, not the clip's start
   // Path fitting is on by default (the report says what it changed); --no-path-fitting keeps the searched walk.
   EXPECT_TRUE(rep["fitting"]["applied"].get<bool>());
   EXPECT_LE(rep["fitting"]["max_speed_change"].get<double>(), 0.15 + 1e-9);
@@ -471,7 +491,16 @@ TEST_F(CliTest, SynthBadInput) {
   ExpectFailure(synth(Graph(), path, {"--start", "nope:3"}), "--start nope:3: start.clip: unknown clip 'nope'",
                 "unknown --start clip");
   ExpectFailure(synth(Graph(), path, {"--start", "walk_straight:x"}),
-                "--start: expected CLIP or CLIP:FRAME (FRAME a frame number >= 0), got 'walk_straight:x'", "bad --start frame");
+                "--start: expected CLIP, CLIP:FRAME, CLIP:source_frame=N or CLIP:source_time_s=S (FRAME, N whole "
+                "numbers >= 0, S seconds >= 0), got 'walk_straight:x'",
+                "bad --start frame");
+  for (const char* bad : {"walk_straight:source_frame=", "walk_straight:source_frame=1.5", "walk_straight:source_time_s=-1",
+                          "walk_straight:source_time_s=nan", "walk_straight:seconds=2"})
+    ExpectFailure(synth(Graph(), path, {"--start", bad}), std::string("got '") + bad + "'", bad);
+  ExpectFailure(synth(Graph(), path, {"--start", "walk_straight:source_frame=100000"}),
+                "--start walk_straight:source_frame=100000: start.source_frame: 100000 of clip 'walk_straight' is not in "
+                "the graph",
+                "--start source frame past the clip");
   const std::string body = File("body.json", R"({"path": [[0, 0], [1, 1]], "constraints": {}})");
   ExpectFailure(synth(Graph(), path, {"--constraints", body}), "body.json: path: given twice (here and --path", "two paths");
   const std::string bad_body = File("bad_body.json", R"({"path": [[0, 0]], "seed": 1})");
