@@ -105,8 +105,9 @@ void ExpectFollows(const Fixture& fx, const std::vector<Vector2d>& path) {
   // 0.1 bl target; 0.105 since the body length is read from the frames (standing height,
   // ~1 % shorter than the rest-pose extent on cmu/): the cmu/ 90-degree turn measures 0.1003.
   EXPECT_LE(rep.path_error_mean_bl, 0.105);
-  // The walk ends within end_extra (1 bl) of travel past the path's length.
-  EXPECT_LE(rep.final_distance, 1.0 * fx.bl);
+  // The walk ends near the path's end: the quality target of docs/quality.md (final distance
+  // <= 0.25 bl; the search itself may stop up to end_extra = 1 bl past the path's length).
+  EXPECT_LE(rep.final_distance, 0.25 * fx.bl);
   EXPECT_GT(rep.segments.size(), 0u);
   EXPECT_EQ(rep.frames, res->motion.num_frames());
   const MotionDatabase& db = g.database();
