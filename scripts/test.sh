@@ -6,15 +6,14 @@
 #      their tests skip, saying why; everything else still runs.
 #   2. Release build, warnings as errors (build-release/), and every ctest test:
 #      unit, real data, CLI, docs examples, interop, hostile, deploy.
-#   3. The unit test programs again under ASan + UBSan (build-asan/), without the real-data
-#      and the end-to-end tests (see SANITIZE_TARGETS below).
+#   3. The unit test programs of core, graph and api again under ASan + UBSan
+#      (build-asan/, -O1, no debug info), without the real-data and the end-to-end tests
+#      (see SANITIZE_TARGETS below). MOGRAPH_SANITIZE_PASS=0 skips it.
 # Real data is required: MOGRAPH_REQUIRE_DATA=1 (default here) makes a test whose clips
 # are missing ($MOGRAPH_DATA, default ../shared/data/bvh) fail instead of skip; run
 # `MOGRAPH_REQUIRE_DATA=0 bash scripts/test.sh` where the data is not available.
-# Part 3 runs with MOGRAPH_SANITIZE_PASS=1. It is off by default until it has been run to
-# its end once (it never finished on the loaded development machine, 2026-12-17), so that
-# CI does not fail on an unverified pass. Exits non-zero if any part failed; prints
-# each part's wall time at the end.
+# Exits non-zero if any part failed; prints each part's wall time at the end (README.md
+# gives the measured figures).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -74,14 +73,18 @@ release() {
     cmake --build build-release -j"$ncpu"
 }
 
-# Under the sanitizers: the four unit test programs (tests/core, graph, api, server), on
-# the generated and synthetic fixtures they build themselves. Left out: the real-data tests
-# (MOGRAPH_DATA points at an empty directory, so they skip: they read the same code paths
-# as the fixtures, over minutes of data) and the CLI, docs, interop, hostile and deploy
-# tests (other processes or long timeouts; the Release pass runs them).
-SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests mograph_server_tests)
+# Under the sanitizers: the unit test programs of core, graph and api (tests/core, graph,
+# api), on the generated and synthetic fixtures they build themselves. Left out, to keep the
+# whole CI run under 30 minutes on 2 cores: the real-data tests (MOGRAPH_DATA points at an
+# empty directory, so they skip: they run the same code paths as the fixtures, over
+# minutes of data), the server's unit tests (cpp-httplib makes its sources the slowest to
+# compile; the hostile and HTTP tests run in the Release pass) and the CLI, docs, interop,
+# hostile, quality and deploy tests (other processes, long timeouts).
+SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests)
 sanitized_build() {
-  # -O1: the usual level for ASan (clear reports), and a shorter compile than -O3.
+  # -O1 (the usual level for ASan: clear reports, and about the compile time of -O3 with
+  # the sanitizers), no debug info (-g costs compile and link time; reports name the
+  # functions from the symbol table). The checks: CMakeLists.txt MOGRAPH_SANITIZE.
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
     -DMOGRAPH_SANITIZE=ON > /dev/null &&
     cmake --build build-asan -j"$ncpu" --target "${SANITIZE_TARGETS[@]}"
@@ -93,7 +96,7 @@ sanitized_tests() {
   # programs not built (NAME_NOT_BUILT), -LE the tests of other labels.
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 MOGRAPH_DATA="$empty" MOGRAPH_REQUIRE_DATA=0 \
-    ctest --output-on-failure -j2 -LE 'interop|hostile|cli|docs|deploy' -E '_NOT_BUILT') || rc=$?
+    ctest --output-on-failure -j"$ncpu" -LE 'interop|hostile|cli|docs|deploy|quality' -E '_NOT_BUILT') || rc=$?
   rmdir "$empty"
   return "$rc"
 }
@@ -103,7 +106,7 @@ part "three.js (npm ci)" install_three
 require_interop
 part "release build" release
 part "release tests (ctest -j2)" ctest --test-dir build-release --output-on-failure -j2
-if [ "${MOGRAPH_SANITIZE_PASS:-0}" = "1" ]; then
+if [ "${MOGRAPH_SANITIZE_PASS:-1}" = "1" ]; then
   part "asan+ubsan build (unit tests)" sanitized_build
   part "asan+ubsan unit tests" sanitized_tests
 fi
