@@ -312,6 +312,16 @@ int Run(int argc, char** argv) {
               "%d transitions, window %d frames; body length (CharacteristicLength) %.2f units = %.2f m\n\n",
               graph_origin.c_str(), graph_s, db.num_clips(), db.num_frames(), 1.0 / db.frame_time, source_seconds,
               g->num_nodes(), g->num_edges(), g->stats().transitions, g->window_frames(), bl, bl / upm);
+  {
+    // Kept transitions' costs (RMS aligned window distance / body length): how close
+    // to invisible the connectivity is bought.
+    std::vector<double> cost;
+    for (const graph::Transition& t : g->transitions()) cost.push_back(t.cost);
+    std::sort(cost.begin(), cost.end());
+    auto q = [&](double p) { return cost.empty() ? 0.0 : cost[static_cast<size_t>(p * (cost.size() - 1))]; };
+    std::printf("Kept transitions: %zu, cost (bl) p10 %.4f, median %.4f, p90 %.4f, max %.4f; SCC share %.4f\n\n",
+                cost.size(), q(0.1), q(0.5), q(0.9), q(1.0), g->stats().scc_share);
+  }
   std::printf("Source clips (all %d database clips): foot skate mean %.2f u/s (p95 %.2f, contact share %.2f), "
               "largest joint acceleration %.0f u/s^2 (p99.9 %.0f; clip %s frame %d joint %s), "
               "largest floor step %.3f u (clip %s frame %d)\n\n",

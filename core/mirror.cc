@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <string>
+#include <utility>
+
+#include "core/bone_alignment.h"
 
 namespace mg::core {
 namespace {
@@ -28,6 +30,28 @@ std::vector<std::string> Shapes(const Skeleton& sk) {
 
 Vector3d Reflect(const Vector3d& v, const Vector3d& n) { return v - 2 * v.dot(n) * n; }
 
+// Bone length of joint j's OFFSET (0 for a joint with position channels: its offset
+// is not a bone) and of its End Site.
+double BoneLength(const Skeleton& sk, int j) { return sk.translation_slot(j) >= 0 ? 0 : sk.joint(j).offset.norm(); }
+double EndLength(const Skeleton& sk, int j) { return sk.joint(j).end_site ? sk.joint(j).end_site->norm() : 0; }
+
+// Same shape and every bone of the two subtrees of the same length within tol, the
+// children matched in order of their shapes and lengths (a necessary condition for a
+// pairing; the pairing itself is made top down).
+bool SameSubtree(const Skeleton& sk, const std::vector<std::string>& shape, int a, int b, double tol) {
+  if (shape[a] != shape[b]) return false;
+  if (std::abs(BoneLength(sk, a) - BoneLength(sk, b)) > tol) return false;
+  if (std::abs(EndLength(sk, a) - EndLength(sk, b)) > tol) return false;
+  auto key = [&](int c) { return std::make_pair(shape[c], BoneLength(sk, c)); };
+  std::vector<int> ka = sk.children(a), kb = sk.children(b);
+  auto by_key = [&](int x, int y) { return key(x) < key(y); };
+  std::sort(ka.begin(), ka.end(), by_key);
+  std::sort(kb.begin(), kb.end(), by_key);
+  for (size_t i = 0; i < ka.size(); ++i)
+    if (!SameSubtree(sk, shape, ka[i], kb[i], tol)) return false;
+  return true;
+}
+
 }  // namespace
 
 Result<MirrorMap> FindMirror(const Skeleton& sk, const Vector3d& up_in, double tolerance) {
@@ -38,9 +62,8 @@ Result<MirrorMap> FindMirror(const Skeleton& sk, const Vector3d& up_in, double t
   const std::vector<std::string> shape = Shapes(sk);
   std::vector<int> size(n, 1);
   for (int j = n - 1; j > 0; --j) size[sk.parent(j)] += size[j];
-  // Subtree centroids of the rest pose, relative to the root (the plane passes
-  // through it): limbs whose first joint sits at its parent (offset 0, as CMU's
-  // hip joints) still differ by where the rest of the limb is.
+  // Subtree centroids of the rest pose, relative to the root: used only to take the
+  // rest pose's own symmetry plane and to break ties between alike candidates.
   const std::vector<Vector3d> rest = sk.RestPositions();
   std::vector<Vector3d> centroid(n, Vector3d::Zero());
   for (int j = n - 1; j >= 0; --j) {
@@ -49,79 +72,92 @@ Result<MirrorMap> FindMirror(const Skeleton& sk, const Vector3d& up_in, double t
   }
   for (int j = 0; j < n; ++j) centroid[j] /= size[j];
 
-  // The plane's normal from pairs of same-shape sibling subtrees whose offsets
-  // differ (each pair's offset difference, horizontal part, sign-aligned).
+  // The rest pose's plane, when it has one: from pairs of alike sibling subtrees whose
+  // rest centroids differ horizontally (sign-aligned, weighted by subtree size).
+  bool any_pair = false;
   Vector3d normal = Vector3d::Zero();
-  Vector3d ref = Vector3d::Zero();
-  double best_w = 0;
-  std::vector<std::pair<Vector3d, double>> diffs;
-  for (int j = 0; j < n; ++j) {
-    const auto& kids = sk.children(j);
-    for (size_t a = 0; a < kids.size(); ++a)
-      for (size_t b = a + 1; b < kids.size(); ++b) {
-        const int ca = kids[a], cb = kids[b];
-        if (shape[ca] != shape[cb]) continue;
-        const Vector3d oa = sk.joint(ca).offset, ob = sk.joint(cb).offset;
-        if (std::abs(oa.norm() - ob.norm()) > tol) continue;
-        Vector3d d = centroid[ca] - centroid[cb];
-        d -= d.dot(up) * up;
-        if (d.norm() < tol) continue;
-        const double w = size[ca];
-        diffs.push_back({d.normalized(), w});
-        if (w > best_w) {
-          best_w = w;
-          ref = d.normalized();
+  {
+    Vector3d ref = Vector3d::Zero();
+    double best_w = 0;
+    std::vector<std::pair<Vector3d, double>> diffs;
+    for (int j = 0; j < n; ++j) {
+      const auto& kids = sk.children(j);
+      for (size_t a = 0; a < kids.size(); ++a)
+        for (size_t b = a + 1; b < kids.size(); ++b) {
+          if (!SameSubtree(sk, shape, kids[a], kids[b], tol)) continue;
+          any_pair = true;
+          Vector3d d = centroid[kids[a]] - centroid[kids[b]];
+          d -= d.dot(up) * up;
+          if (d.norm() < tol) continue;
+          const double w = size[kids[a]];
+          diffs.push_back({d.normalized(), w});
+          if (w > best_w) {
+            best_w = w;
+            ref = d.normalized();
+          }
         }
-      }
+    }
+    if (!any_pair)
+      return MakeError(ErrorCode::kFailedPrecondition,
+                       "mirror: no pair of sibling limbs of the same shape and bone lengths in the skeleton: nothing "
+                       "to mirror");
+    for (const auto& [d, w] : diffs) normal += (d.dot(ref) >= 0 ? 1.0 : -1.0) * w * d;
+    // The rest pose's plane only when it is clearly vertical; else any vertical plane.
+    if (normal.norm() < 1e-12 || std::abs(normal.normalized().dot(up)) > 0.1) {
+      normal = up.cross(Vector3d::UnitZ());
+      if (normal.norm() < 0.5) normal = up.cross(Vector3d::UnitX());
+    }
+    normal.normalize();
   }
-  if (diffs.empty())
-    return MakeError(ErrorCode::kFailedPrecondition,
-                     "mirror: no pair of matching sibling limbs in the skeleton to take a left-right mirror plane from");
-  for (const auto& [d, w] : diffs) normal += (d.dot(ref) >= 0 ? 1.0 : -1.0) * w * d;
-  normal.normalize();
-  if (std::abs(normal.dot(up)) > 0.1)
-    return MakeError(ErrorCode::kFailedPrecondition, "mirror: the skeleton's symmetry plane is not vertical");
 
   // Pair children of j with children of partner(j), top down.
   MirrorMap map;
   map.normal = normal;
   map.partner.assign(n, -1);
   map.partner[0] = 0;
+  auto mirror_error = [&](int c, int q) { return (Reflect(centroid[c], normal) - centroid[q]).norm(); };
   for (int j = 0; j < n; ++j) {
     const int p = map.partner[j];
     if (p < 0 || p < j) continue;  // pairs handled from the smaller index; p < 0 cannot happen (parents first)
     const auto& kj = sk.children(j);
     const auto& kp = sk.children(p);
     std::vector<char> used(kp.size(), 0);
-    for (int c : kj) {
+    for (size_t ic = 0; ic < kj.size(); ++ic) {
+      const int c = kj[ic];
       if (map.partner[c] >= 0) continue;  // paired already (j is its own partner)
-      int best = -1;
-      double best_e = tol, best_c = 2 * tol;
-      for (size_t i = 0; i < kp.size(); ++i) {
-        if (used[i] || shape[kp[i]] != shape[c]) continue;
-        // The offsets must mirror (within tolerance); the subtree centroids decide
-        // between candidates (a limb whose offset is 0 mirrors onto itself too).
-        const double e = (Reflect(sk.joint(c).offset, normal) - sk.joint(kp[i]).offset).norm();
-        if (e > tol) continue;
-        const double ec = (Reflect(centroid[c], normal) - centroid[kp[i]]).norm();
-        if (ec <= best_c) {
-          best_c = ec;
-          best_e = e;
-          best = static_cast<int>(i);
-        }
+      // Candidates: p's unused children of c's shape (c itself under a self-paired j).
+      std::vector<int> cand;  // indices into kp
+      for (size_t i = 0; i < kp.size(); ++i)
+        if (!used[i] && shape[kp[i]] == shape[c]) cand.push_back(static_cast<int>(i));
+      if (j == p && cand.size() == 2) {
+        // c and one alike sibling: they are each other's image.
+        cand = {kp[cand[0]] == c ? cand[1] : cand[0]};
+      } else if (cand.size() > 1) {
+        // Three or more alike (or several under a pair): those of the same bone
+        // lengths, the rest pose deciding between them below.
+        std::vector<int> same;
+        for (int i : cand)
+          if (SameSubtree(sk, shape, c, kp[i], tol)) same.push_back(i);
+        cand = same;
       }
-      if (best < 0)
+      // One candidate left (a lone shape under a self-paired joint is its own image):
+      // its bones must match c's.
+      if (cand.size() == 1 && !SameSubtree(sk, shape, c, kp[cand[0]], tol)) cand.clear();
+      if (cand.empty())
         return MakeError(ErrorCode::kFailedPrecondition,
                          "mirror: joint '" + sk.joint(c).name + "' has no mirror image under '" + sk.joint(p).name +
-                             "' (the skeleton is not left-right symmetric within " + std::to_string(tolerance) +
-                             " body lengths)");
+                             "' (no child of the same shape and bone lengths within " + std::to_string(tolerance) +
+                             " body lengths: the skeleton is not left-right symmetric)");
+      int best = cand.front();
+      for (int i : cand)
+        if (mirror_error(c, kp[i]) < mirror_error(c, kp[best]) - 1e-9 * bl) best = i;
       used[best] = 1;
       const int q = kp[best];
       map.partner[c] = q;
       map.partner[q] = c;
-      map.max_error = std::max(map.max_error, best_e);
-      if (sk.joint(c).end_site && sk.joint(q).end_site)
-        map.max_error = std::max(map.max_error, (Reflect(*sk.joint(c).end_site, normal) - *sk.joint(q).end_site).norm());
+      if (j == p && q != c)  // the sibling's slot under j is taken too
+        for (size_t i = 0; i < kp.size(); ++i)
+          if (kp[i] == c) used[i] = 1;
     }
   }
   for (int j = 0; j < n; ++j) {
@@ -130,28 +166,55 @@ Result<MirrorMap> FindMirror(const Skeleton& sk, const Vector3d& up_in, double t
     if (map.partner[j] != j) ++map.pairs;
   }
   map.pairs /= 2;
+  if (map.pairs == 0)
+    return MakeError(ErrorCode::kFailedPrecondition, "mirror: every joint is its own mirror image: nothing to mirror");
+
+  // A_j: j's bones onto S times its partner's bones.
+  map.align.assign(n, Eigen::Quaterniond::Identity());
+  std::vector<std::vector<std::pair<Vector3d, Vector3d>>> bones(n);
+  for (int c = 1; c < n; ++c)
+    if (sk.translation_slot(c) < 0)
+      bones[sk.parent(c)].emplace_back(sk.joint(c).offset, Reflect(sk.joint(map.partner[c]).offset, normal));
+  for (int j = 0; j < n; ++j)
+    if (sk.joint(j).end_site && sk.joint(map.partner[j]).end_site)
+      bones[j].emplace_back(*sk.joint(j).end_site, Reflect(*sk.joint(map.partner[j]).end_site, normal));
+  for (int j = 0; j < n; ++j) {
+    map.align[j] = AlignBones(bones[j], 1e-9 * bl);
+    for (const auto& [a, b] : bones[j]) map.max_error = std::max(map.max_error, (map.align[j] * a - b).norm());
+  }
   return map;
 }
 
 Result<Motion> MirrorMotion(const Motion& m, const MirrorMap& map, const std::string& suffix) {
   const Skeleton& sk = m.skeleton();
   const int n = sk.num_joints();
-  if (static_cast<int>(map.partner.size()) != n)
+  if (static_cast<int>(map.partner.size()) != n || static_cast<int>(map.align.size()) != n)
     return MakeError(ErrorCode::kInvalidArgument, "mirror: the mirror map is for another skeleton");
   for (int j : sk.translated_joints())
     if (sk.translation_slot(map.partner[j]) < 0)
       return MakeError(ErrorCode::kInvalidArgument, "mirror: joint '" + sk.joint(j).name +
                                                         "' has position channels but its mirror image does not");
   const Vector3d nv = map.normal;
+  std::vector<Eigen::Quaterniond> parent_inv(n, Eigen::Quaterniond::Identity());
+  std::vector<uint8_t> aligned(n, 0);
+  for (int j = 0; j < n; ++j) {
+    const int par = sk.parent(j);
+    if (par >= 0) parent_inv[j] = map.align[par].conjugate();
+    const auto identity = Eigen::Quaterniond::Identity().coeffs();
+    aligned[j] = map.align[j].coeffs() != identity || parent_inv[j].coeffs() != identity;
+  }
   Motion out(m.skeleton_ptr(), m.frame_time(), m.num_frames());
   for (int f = 0; f < m.num_frames(); ++f) {
     for (int j = 0; j < n; ++j) {
       const Eigen::Quaterniond& q = m.rotation(f, map.partner[j]);
       const Vector3d v = -Reflect(q.vec(), nv);
-      out.rotation(f, j) = Eigen::Quaterniond(q.w(), v.x(), v.y(), v.z());
+      const Eigen::Quaterniond sqs(q.w(), v.x(), v.y(), v.z());
+      out.rotation(f, j) = aligned[j] ? (parent_inv[j] * sqs * map.align[j]).normalized() : sqs;
     }
-    for (int j : sk.translated_joints())
-      out.translation(f, sk.translation_slot(j)) = Reflect(m.translation(f, sk.translation_slot(map.partner[j])), nv);
+    for (int j : sk.translated_joints()) {
+      const Vector3d t = Reflect(m.translation(f, sk.translation_slot(map.partner[j])), nv);
+      out.translation(f, sk.translation_slot(j)) = aligned[j] ? Vector3d(parent_inv[j] * t) : t;
+    }
   }
   out.set_name(m.name() + suffix);
   return out;

@@ -1,30 +1,36 @@
-// Left-right mirroring of clips, from the skeleton's own symmetry (no joint names,
-// no assumption about the rest pose beyond being left-right symmetric).
+// Left-right mirroring of clips, from the skeleton's own symmetry (no joint names, no
+// assumption that the rest pose stands up or is itself symmetric).
 //
-// Symmetry. In the rest pose every joint frame is aligned with the root's parent
-// frame (BVH), so all offsets live in one frame. A mirror is a reflection
-// S = I - 2 n n^T (n a unit vector) and a pairing partner(j) of the joints with
-//   partner(partner(j)) = j, partner(root) = root, parent(partner(j)) = partner(parent(j)),
-//   S offset(j) = offset(partner(j))   (and the same for End Sites)
-// within `tolerance` x the skeleton's CharacteristicLength. FindMirror takes n
-// from pairs of sibling subtrees of the same shape (sign-aligned and averaged,
-// weighted by subtree size: legs and arms)
-// (the differences of their rest-pose subtree centroids, so limbs whose first
-// joint has offset 0 count), then pairs every joint's children with its
-// partner's children of the same subtree shape whose offsets mirror within
-// tolerance, by the smallest |S centroid(c) - centroid(c')| (2 x tolerance at
-// most; a spine child pairs with itself). n must be horizontal (at most 0.1 off) in the up
-// axis given, so the mirror plane is vertical.
+// Pairing. A mirror pairs every joint j with a partner p(j): p(p(j)) = j, p(root) =
+// root, parent(p(j)) = p(parent(j)). Joints pair when their subtrees have the same
+// shape (the tree below them) and their bones the same lengths (OFFSET and End Site
+// lengths within `tolerance` x the skeleton's CharacteristicLength): lengths, not
+// OFFSET vectors, so layouts whose joint frames are not aligned with the world in the
+// rest pose (bones along local X, joint orients baked in) pair the same. Under a
+// self-paired joint (root, spine) two same-shape, same-length children pair with each
+// other and a lone one pairs with itself. Where several candidates remain (three or
+// more alike, as fingers), the rest pose decides: the candidate whose subtree centroid
+// is nearest the mirror image (across the rest pose's own symmetry plane, when it has
+// one) wins, then sibling order.
 //
-// Mirroring a clip (every frame, every joint, j' = partner(j)):
-//   rotation'(j)    = S rotation(j') S      (quaternion (w, v) -> (w, -S v))
-//   translation'(j) = S translation(j')     (root: the world position reflected)
-// Then every joint's world position in the mirrored clip is S applied to its
-// partner's world position in the original (the reflection across the vertical
-// plane through the origin with normal n): a left turn becomes a right turn.
+// The mirror. S = I - 2 n n^T, a reflection across the vertical plane through the
+// origin with unit normal n (the rest pose's own plane when it has one and it is
+// vertical for `up`, else the horizontal axis up x Z, or up x X). Any vertical plane
+// gives the same mirrored motion up to a rotation about up. Per joint a constant
+// rotation A_j (core/bone_alignment.h) makes j's bones point where S puts its
+// partner's: A_j offset(c) ~ S offset(p(c)) over j's children c and End Site (the
+// identity when the rest pose is symmetric about n). Mirroring a clip, every frame:
+//   rotation'(j)    = A_parent(j)^-1 (S rotation(p(j)) S) A_j      (A_parent(root) = I)
+//   translation'(j) = A_parent(j)^-1 S translation(p(j))           (root: world, reflected)
+// where S q S for a quaternion (w, v) is (w, -S v). Every joint's world position in
+// the mirrored clip is then S applied to its partner's world position in the original
+// (exactly for a symmetric skeleton; within its bone-length asymmetry otherwise): a
+// left turn becomes a right turn.
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 #include "core/motion.h"
@@ -34,16 +40,16 @@
 namespace mg::core {
 
 struct MirrorMap {
-  Eigen::Vector3d normal{1, 0, 0};  // n, unit, rest frame
+  Eigen::Vector3d normal{1, 0, 0};  // n, unit, world frame of the clips (= rest frame of the root's parent)
   std::vector<int> partner;         // per joint
-  double max_error = 0;             // largest |S offset(j) - offset(partner(j))|, file units
+  std::vector<Eigen::Quaterniond> align;  // A_j per joint (identity for a skeleton symmetric about n)
+  double max_error = 0;             // largest |A_j offset(c) - S offset(p(c))| over bones, file units
   int pairs = 0;                    // joints whose partner is another joint
 };
 
-// Errors (kFailedPrecondition): no pair of sibling subtrees to take the mirror
-// plane from, a plane that is not vertical for `up` (unit, the rest frame's up
-// axis), or a joint whose children cannot be paired within tolerance (the
-// message names the joint).
+// `up`: unit, the clips' up axis in the world frame. Errors (kFailedPrecondition): no
+// pair of sibling subtrees of the same shape and bone lengths (nothing to mirror), or a
+// joint whose children cannot be paired within tolerance (the message names the joint).
 Result<MirrorMap> FindMirror(const Skeleton& skeleton, const Eigen::Vector3d& up, double tolerance = 0.03);
 
 // The mirrored clip (same skeleton, frame time; name + suffix). Errors

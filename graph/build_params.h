@@ -29,6 +29,8 @@ std::optional<BuildMode> ParseBuildMode(std::string_view name);  // inverse; nul
 inline constexpr int kDefaultDenseLimitFrames = 40000;
 inline constexpr int kDefaultKnn = 128;
 inline constexpr int kDefaultImageSize = 1024;
+// The automatic threshold's connectivity target (BuildParams::connectivity).
+inline constexpr double kDefaultConnectivity = 0.5;
 
 struct BuildParams {
   // Working frame rate: every clip is resampled to it before distances are taken (Hz).
@@ -40,6 +42,11 @@ struct BuildParams {
   // height). nullopt = automatic (the distance kernel picks it from the data and the
   // report says what it resolved to).
   std::optional<double> threshold;
+  // Automatic threshold only: raised (up to kAutoThresholdMax) until the largest
+  // strongly connected component holds this share of the frames, in (0, 1]
+  // (build_stages.h ConnectivityThreshold). Higher = more of the data playable, at the
+  // price of costlier (but still capped) transitions.
+  double connectivity = kDefaultConnectivity;
   // Require equal foot-contact states at both ends of a transition (Lee et al. 2002).
   bool contacts = true;
   BuildMode mode = BuildMode::kAuto;
@@ -59,6 +66,10 @@ struct BuildParams {
   // translations scaled by the ratio of leg lengths (bone paths from the root to the
   // feet). Off = such clips are rejected.
   bool merge_subjects = true;
+  // Add a left-right mirrored copy of every piece (core/mirror.h: joints paired by the
+  // skeleton's geometry, any layout), named "<piece>_mirror": turns to either side
+  // then find data. Off when the skeleton has no left-right symmetry (report: notes).
+  bool mirror = false;
   // The clips' up axis: read from the frames (kAuto) or stated (+Y / +Z). Inside the
   // graph every clip is Y-up (core/source_layout.h); the output goes back to it.
   core::UpAxis up_axis = core::UpAxis::kAuto;
@@ -82,6 +93,9 @@ void VisitBuildParams(Params& p, Visitor&& v) {
   v("threshold", p.threshold,
     "transition threshold, unit-free: RMS aligned point distance / body length, (0, 10]; auto (or null) = "
     "picked from the data (the report's threshold_mode says how)");
+  v("connectivity", p.connectivity,
+    "automatic threshold: raised until the largest strongly connected component holds this share of the frames, "
+    "(0, 1]");
   v("contacts", p.contacts, "require equal foot contacts at both ends of a transition");
   v("mode", p.mode, "transition search: dense (every pair), candidates (k nearest neighbours), auto (dense up to "
                     "dense_limit_frames)");
@@ -92,6 +106,7 @@ void VisitBuildParams(Params& p, Visitor&& v) {
   v("trim_hygiene", p.trim_hygiene, "cut bad frames (T-pose, all-zero, root jumps, frozen runs) and split at them");
   v("merge_subjects", p.merge_subjects,
     "play clips of the same joints with other offsets (another actor) on the reference skeleton; false = reject them");
+  v("mirror", p.mirror, "add a left-right mirrored copy of every piece (joints paired by the skeleton's geometry)");
   v("image_size", p.image_size, "longest side of the distance picture (pixels), 16..16384");
   v("up_axis", p.up_axis, "the clips' up axis: auto reads it from the animated frames; y or z states it");
 }

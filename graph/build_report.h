@@ -38,6 +38,7 @@ struct BuildReport {
   double body_length = 0;             // standing height read from the frames (BodyFacts), file units
   double units_per_metre = 0;         // estimated from the legs (core/body_analysis.h), 0 = not estimated
   std::string up_axis;                // the clips' up axis: "+Y", "+Z", ... (detected or stated)
+  int mirrored_clips = 0;             // left-right mirrored pieces added (BuildParams::mirror); the last ones
   // Transitions.
   std::string mode_used;              // "dense" / "candidates"
   long long pairs_evaluated = 0;
@@ -55,6 +56,7 @@ struct BuildReport {
   double scc_share = 0;               // frames_kept / frames_in
   int frames_discarded = 0;           // frames_in - frames_kept
   int clips_discarded = 0;            // pieces - clips_kept
+  int mirror_transitions = 0;         // kept transitions with an end in a mirrored piece
   // Time.
   std::vector<StageTime> stages;
   double total_seconds = 0;
@@ -81,6 +83,7 @@ void VisitBuildReport(Report& r, Visitor&& v) {
   v("body_length", r.body_length, "Skeleton::CharacteristicLength (file units)");
   v("units_per_metre", r.units_per_metre, "file units per metre, estimated from the frames: the leg bones from the travel joint to the ankle over 0.95 m, or without feet the standing height over 1.50 m (0 = not estimated)");
   v("up_axis", r.up_axis, "the clips' up axis as used by the build: +Y, +Z, ... (detected or stated; empty = not determined)");
+  v("mirrored_clips", r.mirrored_clips, "left-right mirrored copies of the pieces added by the mirror option (counted in pieces)");
   v("mode_used", r.mode_used, "transition search: dense or candidates");
   v("pairs_evaluated", r.pairs_evaluated, "distance-matrix entries computed");
   v("threshold", r.threshold, "transition threshold, relative (RMS distance / body length)");
@@ -97,6 +100,7 @@ void VisitBuildReport(Report& r, Visitor&& v) {
   v("scc_share", r.scc_share, "frames_kept / frames_in");
   v("frames_discarded", r.frames_discarded, "frames_in - frames_kept");
   v("clips_discarded", r.clips_discarded, "pieces - clips_kept");
+  v("mirror_transitions", r.mirror_transitions, "kept transitions with an end in a mirrored piece");
   v("stages", r.stages, "wall time per build stage (seconds)");
   v("total_seconds", r.total_seconds, "wall time of the whole build (seconds)");
 }

@@ -14,12 +14,14 @@
 #include <thread>
 #include <utility>
 
+#include "core/bone_alignment.h"
 #include "core/bvh_reader.h"
 #include "core/file_io.h"
 #include "core/foot_contact.h"
 #include "core/hygiene.h"
 #include "core/time_warp.h"
 #include "graph/graph_file.h"
+#include "graph/mirrored_clips.h"
 
 namespace mg::graph {
 namespace {
@@ -195,28 +197,8 @@ std::vector<Eigen::Quaterniond> JointAlignment(const core::Skeleton& source, con
   for (int j = 0; j < nj; ++j)
     if (target.joint(j).end_site && source.joint(j).end_site)
       bones[j].emplace_back(*target.joint(j).end_site, *source.joint(j).end_site);
-  for (int j = 0; j < nj; ++j) {
-    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
-    bool differ = false;
-    std::pair<Eigen::Vector3d, Eigen::Vector3d> longest{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-    for (const auto& [t, s] : bones[j]) {
-      if (t.norm() <= tiny || s.norm() <= tiny) continue;
-      const Eigen::Vector3d tu = t.normalized(), su = s.normalized();
-      differ = differ || (tu - su).norm() > 1e-9;
-      h += t.norm() * tu * su.transpose();
-      if (t.norm() > longest.first.norm()) longest = {t, s};
-    }
-    if (!differ) continue;
-    Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Eigen::Vector3d sv = svd.singularValues();
-    if (sv(1) > 1e-6 * sv(0)) {
-      Eigen::Matrix3d fix = Eigen::Matrix3d::Identity();
-      fix(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-      d[j] = Eigen::Quaterniond(Eigen::Matrix3d(svd.matrixV() * fix * svd.matrixU().transpose())).normalized();
-    } else {
-      d[j] = Eigen::Quaterniond::FromTwoVectors(longest.first, longest.second).normalized();
-    }
-  }
+  // D_j t = s for each (target, source) bone of j.
+  for (int j = 0; j < nj; ++j) d[j] = core::AlignBones(bones[j], tiny);
   return d;
 }
 
@@ -561,6 +543,7 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseStage(ClipSet in, const BuildPar
     db->skeleton = merged.value();
   }
   FillDatabase(in, choice, params, ref_skeleton, ref_name, db.get(), rep);
+  if (params.mirror) AddMirroredClips(db.get(), rep);
   db->layout = OutputLayout(db->skeleton);
   MG_RETURN_IF_ERROR(db->Finalize());
   rep->pieces = db->num_clips();
@@ -612,9 +595,10 @@ TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDat
   tp.knn = params.knn;
   tp.image_size = params.image_size;
   tp.num_threads = HardwareThreads();
-  tp.refine_auto_threshold = [db, k](const std::vector<Transition>& below_cap, const std::vector<float>& minimum_cost,
-                                     double first_stage) {
-    return ConnectivityThreshold(db, below_cap, minimum_cost, first_stage, k);
+  tp.refine_auto_threshold = [db, k, share = params.connectivity](const std::vector<Transition>& below_cap,
+                                                                  const std::vector<float>& minimum_cost,
+                                                                  double first_stage) {
+    return ConnectivityThreshold(db, below_cap, minimum_cost, first_stage, k, share);
   };
   return tp;
 }
@@ -697,6 +681,7 @@ Result<MotionGraphPtr> GraphStage(const std::shared_ptr<const MotionDatabase>& d
   rep->frames_kept = st.frames_kept;
   rep->clips_kept = st.clips_kept;
   rep->scc_share = st.scc_share;
+  rep->mirror_transitions = CountMirrorTransitions(*graph.value(), rep->mirrored_clips);
   rep->frames_discarded = db->num_frames() - st.frames_kept;
   rep->clips_discarded = db->num_clips() - st.clips_kept;
   return graph;
@@ -726,7 +711,7 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 
 AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
                                     const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
-                                    double first_stage, int window_frames) {
+                                    double first_stage, int window_frames, double share) {
   // Thresholds worth trying: just above each distinct minimum cost >= first_stage
   // (the set kept at c is {minimum_cost < c}), in increasing order.
   std::vector<float> levels;
@@ -748,18 +733,18 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   };
   AutoThreshold out;
   const double s0 = share_at(first_stage);
-  if (s0 >= kAutoSccShare) {
+  if (s0 >= share) {
     out.threshold = first_stage;
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames >= " + Fmt(100 * kAutoSccShare, 3) +
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames >= " + Fmt(100 * share, 3) +
                       " %: kept";
     return out;
   }
   const double s_max = levels.empty() ? s0 : share_at(above(levels.back()));
-  // The share to reach: kAutoSccShare, or when even every transition below the cap
+  // The share to reach: share, or when even every transition below the cap
   // does not give that, the most the cap gives (with as few costly transitions as
   // give it).
-  const bool reachable = s_max >= kAutoSccShare;
-  const double target = reachable ? kAutoSccShare : s_max;
+  const bool reachable = s_max >= share;
+  const double target = reachable ? share : s_max;
   if (levels.empty() || s0 >= target) {
     out.threshold = first_stage;
     out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames, no larger with more transitions: kept";
@@ -780,12 +765,12 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   }
   out.threshold = above(levels[hi]);
   if (reachable) {
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * kAutoSccShare, 3) +
-                      " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * kAutoSccShare, 3) +
+    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * share, 3) +
+                      " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * share, 3) +
                       " %: " + Fmt(100 * s_hi, 3) + " %; " + std::to_string(builds) + " trial graphs)";
   } else {
     out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames; at most " + Fmt(100 * s_max, 3) +
-                      " % (< " + Fmt(100 * kAutoSccShare, 3) + " %) with every transition below the cap " +
+                      " % (< " + Fmt(100 * share, 3) + " %) with every transition below the cap " +
                       Fmt(kAutoThresholdMax) + ": raised to " + Fmt(out.threshold) + ", the smallest that gives it (" +
                       std::to_string(builds) + " trial graphs)";
   }

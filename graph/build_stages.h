@@ -188,8 +188,8 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 // the density rule alone (ResolveAutoThreshold) can leave most of a database outside
 // the largest strongly connected component, i.e. unreachable by any search. So the
 // threshold is raised, if needed, to the smallest one at which the largest SCC holds
-// kAutoSccShare of the frames:
-//   t = min { c >= first_stage : scc_share(transitions costing < c) >= kAutoSccShare },
+// `share` of the frames (BuildParams::connectivity, default kAutoSccShare):
+//   t = min { c >= first_stage : scc_share(transitions costing < c) >= share },
 // searched over the candidates' own costs (bisection: the largest SCC only grows as
 // transitions are added). When even every candidate below kAutoThresholdMax gives a
 // smaller share, the target becomes the share that all of them give: the smallest
@@ -197,9 +197,9 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 // the first stage; the description says what it found. candidates / minimum_cost: as
 // refine_auto_threshold receives them (a transition is in at threshold c when its
 // minimum_cost < c).
-inline constexpr double kAutoSccShare = 0.5;
+inline constexpr double kAutoSccShare = kDefaultConnectivity;
 AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
                                     const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
-                                    double first_stage, int window_frames);
+                                    double first_stage, int window_frames, double share = kAutoSccShare);
 
 }  // namespace mg::graph

@@ -1,5 +1,5 @@
 // mograph build --bvh DIR_OR_FILES... --out GRAPH [--fps 30] [--window-s S]
-//   [--threshold T|auto] [--no-contacts] [--mode auto|dense|candidates] [--image FILE.png] [--json]
+//   [--threshold T|auto] [--connectivity S] [--no-contacts] [--mirror] [--mode auto|dense|candidates] [--image FILE.png] [--json]
 // Builds a motion graph (graph/graph_builder.h) and saves it (graph/graph_file.h).
 // Without --bvh it builds from the built-in generated locomotion set.
 // Sharded (graph/sharded_build.h, tools/cli_build_shard.h):
@@ -45,6 +45,8 @@ struct BuildArgs {
   double window_s = graph::BuildParams{}.window_s;
   std::string threshold = "auto";
   bool no_contacts = false;
+  bool mirror = false;
+  double connectivity = graph::kDefaultConnectivity;
   std::string mode = "auto";
   std::string up = "auto";
   std::string image;
@@ -172,6 +174,8 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
       Fail("build: " + st.error().message);
   }
   p.contacts = !a.no_contacts;
+  p.mirror = a.mirror;
+  p.connectivity = a.connectivity;
   auto mode = graph::ParseBuildMode(a.mode);
   if (!mode) Fail("build: --mode: expected auto, dense or candidates, got '" + a.mode + "'");
   p.mode = *mode;
@@ -273,6 +277,13 @@ void AddBuildCommand(CLI::App& app) {
                   "Transition threshold: RMS point distance in body lengths (bl), (0, 0.5], e.g. 0.04; or 'auto'")
       ->capture_default_str();
   cmd->add_flag("--no-contacts", a->no_contacts, "Do not require matching foot contacts at transitions");
+  cmd->add_option("--connectivity", a->connectivity,
+                  "Automatic threshold: raise it until the largest strongly connected component holds this share of "
+                  "the frames, (0, 1]")
+      ->capture_default_str();
+  cmd->add_flag("--mirror", a->mirror,
+                "Add a left-right mirrored copy of every clip (joints paired by the skeleton's geometry): turns to "
+                "either side find data");
   cmd->add_option("--mode", a->mode, "Transition search: auto, dense or candidates (k-NN)")->capture_default_str();
   cmd->add_option("--up", a->up, "Up axis of the clips: y, z, or auto (read from the animated frames)")
       ->check(CLI::IsMember({"y", "z", "auto"}))

@@ -2,8 +2,9 @@
 // come from the skeleton's geometry (renamed joints and a rest layout turned by
 // 90 degrees give the same pairing), every joint of a mirrored clip is where the
 // reflection puts its partner, mirroring twice gives the clip back, a left turn
-// becomes a right turn, an asymmetric skeleton is refused, and the real cmu/
-// skeleton is paired.
+// becomes a right turn, an asymmetric skeleton is refused, the real cmu/
+// skeleton is paired, and a layout whose rest pose is not a standing figure (bones
+// along each joint's local X) mirrors to the same world motion.
 #include "core/mirror.h"
 
 #include <gtest/gtest.h>
@@ -20,6 +21,7 @@
 #include "core/locomotion_generator.h"
 #include "core/travel.h"
 #include "test_data.h"
+#include "tests/core/layout_variants.h"
 
 namespace mg::core {
 namespace {
@@ -155,6 +157,54 @@ TEST(MirrorTest, RealSkeletonsArePaired) {
     std::printf("[ info ] %s: %d pairs, largest offset asymmetry %.3f units\n", set, map->pairs, map->max_error);
     ExpectMirrored(m->Slice(0, 60), *map, 10 * map->max_error);
   }
+}
+
+// Bones along local X: the all-zero pose is no standing figure and left and right
+// legs have the same OFFSETs, so the pairing comes from shapes and bone lengths and
+// the A_j alignment. The mirrored clip's world positions equal those of the same clip
+// mirrored in its standing layout (up to the choice of the vertical plane: compared
+// after the plane's own reflection), and the left turn becomes a right turn.
+TEST(MirrorTest, BonesAlongLocalXMirrorTheSameWorldMotion) {
+  const Motion walk = GenerateWalk({"walk_left", 30, false, 3.0});
+  const Motion bx = test::BoneX(walk);
+  auto ref = FindMirror(walk.skeleton(), kUp);
+  auto map = FindMirror(bx.skeleton(), kUp);
+  ASSERT_TRUE(ref.ok()) << ref.error().message;
+  ASSERT_TRUE(map.ok()) << map.error().message;
+  EXPECT_EQ(map->partner, ref->partner);
+  EXPECT_NEAR(std::abs(map->normal.dot(kUp)), 0.0, 1e-9);
+  ExpectMirrored(bx, *map);
+  auto a = MirrorMotion(walk, *ref);
+  auto b = MirrorMotion(bx, *map);
+  ASSERT_TRUE(a.ok() && b.ok());
+  // Both are mirror images of one motion: a reflected across ref's plane, b across
+  // map's. Reflecting both back gives the same positions, so a == R b with R the
+  // rotation S_ref S_map about up.
+  const Vector3d n1 = ref->normal, n2 = map->normal;
+  const std::vector<Vector3d> pa = GlobalPositions(*a), pb = GlobalPositions(*b);
+  double worst = 0;
+  for (size_t i = 0; i < pa.size(); ++i) {
+    Vector3d v = pb[i];
+    v = v - 2 * v.dot(n2) * n2;
+    v = v - 2 * v.dot(n1) * n1;
+    worst = std::max(worst, (pa[i] - v).norm());
+  }
+  EXPECT_LT(worst, 1e-9 * walk.skeleton().CharacteristicLength());
+  EXPECT_NEAR(Turn(*b), -Turn(bx), 1e-6);
+}
+
+TEST(MirrorTest, RealClipInBonesAlongXLayoutIsMirrored) {
+  const auto files = test::BvhFiles("cmu");
+  if (files.empty()) MOGRAPH_DATA_MISSING() << "cmu/ clips";
+  auto m = ReadBvhFile(files.front());
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  const Motion bx = test::BoneX(m->Slice(0, 60));
+  auto map = FindMirror(bx.skeleton(), kUp);
+  ASSERT_TRUE(map.ok()) << map.error().message;
+  auto std_map = FindMirror(m->skeleton(), kUp);
+  ASSERT_TRUE(std_map.ok());
+  EXPECT_EQ(map->partner, std_map->partner);
+  ExpectMirrored(bx, *map, 10 * map->max_error);
 }
 
 }  // namespace
