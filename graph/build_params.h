@@ -29,8 +29,10 @@ std::optional<BuildMode> ParseBuildMode(std::string_view name);  // inverse; nul
 inline constexpr int kDefaultDenseLimitFrames = 40000;
 inline constexpr int kDefaultKnn = 128;
 inline constexpr int kDefaultImageSize = 1024;
-// The automatic threshold's connectivity target (BuildParams::connectivity).
-inline constexpr double kDefaultConnectivity = 0.5;
+// The automatic threshold's connectivity target (BuildParams::connectivity): 80 % of
+// the frames playable (docs/quality.md "Connectivity and mirroring" has the figures
+// that chose it; 0.5 before 2026-12-17).
+inline constexpr double kDefaultConnectivity = 0.8;
 
 struct BuildParams {
   // Working frame rate: every clip is resampled to it before distances are taken (Hz).

@@ -320,23 +320,28 @@ TEST(GraphBuilderTest, TinyThresholdGivesNoUsableComponent) {
 }
 
 // The automatic threshold's second stage on the whole shared cmu/ set (87 clips of
-// 8 actors: walks, runs, dance, climbing): the density rule alone leaves most frames
-// outside the largest SCC, so the threshold is raised to the smallest candidate
-// level that puts half of the frames on it - and no smaller level would.
+// 8 actors: walks, runs, dance, climbing) with a connectivity target the set reaches
+// below the cap (0.5; the default 0.8 is not reached on cmu/ without mirrored clips:
+// the quality test covers that build): the density rule alone leaves most frames
+// outside the largest SCC, so the threshold is raised to the smallest candidate level
+// that puts half of the frames on it - and no smaller level would.
 TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
   const auto dir = test::DataDir() / "cmu";
   if (!std::filesystem::is_directory(dir)) MOGRAPH_DATA_MISSING() << "no " << dir;
   std::vector<ClipSource> sources;
   auto clips = LoadClips({dir}, &sources);
   ASSERT_TRUE(clips.ok()) << clips.error().message;
-  auto out = BuildGraph(clips.value(), sources, BuildParams{});
+  BuildParams half;
+  half.connectivity = 0.5;
+  auto out = BuildGraph(clips.value(), sources, half);
   ASSERT_TRUE(out.ok()) << out.error().message;
   const BuildReport& r = out->report;
   std::printf("[ info ] cmu/ auto: %s; SCC share %.3f, %d transitions\n", r.threshold_mode.c_str(), r.scc_share,
               r.transitions);
   EXPECT_EQ(r.threshold_mode.rfind("auto:", 0), 0u) << r.threshold_mode;
   ASSERT_NE(r.threshold_mode.find("raised to"), std::string::npos) << r.threshold_mode;
-  EXPECT_GE(r.scc_share, kAutoSccShare);
+  ASSERT_NE(r.threshold_mode.find(">= 50 %"), std::string::npos) << r.threshold_mode;
+  EXPECT_GE(r.scc_share, half.connectivity);
   EXPECT_GT(r.threshold, kAutoThresholdMin);
   EXPECT_LT(r.threshold, kAutoThresholdMax);
   for (const Transition& t : out->graph->transitions()) EXPECT_LE(t.cost, r.threshold * 1.001);
@@ -345,7 +350,7 @@ TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
   below.threshold = r.threshold * 0.995;
   auto smaller = BuildGraph(std::move(clips).value(), sources, below);
   ASSERT_TRUE(smaller.ok()) << smaller.error().message;
-  EXPECT_LT(smaller->report.scc_share, kAutoSccShare);
+  EXPECT_LT(smaller->report.scc_share, half.connectivity);
   EXPECT_LT(smaller->report.transitions, r.transitions);
 }
 

@@ -27,7 +27,12 @@ class StallRecoveryTest : public ::testing::Test {
   static void SetUpTestSuite() {
     const auto dir = test::DataDir() / "cmu";
     if (!std::filesystem::is_directory(dir)) return;
-    auto out = BuildGraphFromFiles({dir}, BuildParams{});
+    // A sparsely connected graph, where searches do stall: the automatic threshold's
+    // old connectivity target (half of the frames; the default 0.8 connects cmu/ so
+    // well that these corners no longer stall).
+    BuildParams params;
+    params.connectivity = 0.5;
+    auto out = BuildGraphFromFiles({dir}, params);
     if (out.ok()) {
       graph_ = new MotionGraphPtr(out->graph);
     } else {
