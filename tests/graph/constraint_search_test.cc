@@ -149,6 +149,9 @@ TEST_F(ConstraintTest, LocationOffThePathIsMetByRetries) {
   const double bl = G().database().skeleton->CharacteristicLength();
   SynthesisRequest r;
   r.path = {{0, 0}, {0, 20 * bl}};
+  // The retries share the request's deadline: one no search reaches, so the result does not
+  // depend on the machine's speed (under ASan the default 2000 ms ran out before the retries).
+  r.deadline_ms = 60000;
   LocationConstraint lc;
   lc.position = {0.4 * bl, 1.4 * bl};  // within 3 s of walking (about 1.4 bl)
   lc.time_s = 3.0;
