@@ -254,8 +254,9 @@ TEST_F(HttpServerTest, DistancePng) {
 }
 
 TEST_F(HttpServerTest, SynthesizeBvhWithReportHeaders) {
-  auto r = server_->Client()->Post("/v1/graphs/default/synthesize", R"({"path":[[0,0],[400,0],[400,400]]})",
-                                   "application/json");
+  // A deadline no search reaches, so the walk does not depend on the machine's load.
+  auto r = server_->Client()->Post("/v1/graphs/default/synthesize",
+                                   R"({"path":[[0,0],[400,0],[400,400]],"deadline_ms":60000})", "application/json");
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 200) << r->body;
   auto motion = core::ParseBvh(r->body, "walk");
@@ -265,7 +266,11 @@ TEST_F(HttpServerTest, SynthesizeBvhWithReportHeaders) {
   for (const char* h : {"X-Mograph-Path-Error-Mean", "X-Mograph-Progress", "X-Mograph-Duration-S",
                         "X-Mograph-Deadline-Hit", "X-Mograph-Search-Ms", "X-Mograph-Deadline-Ms"})
     EXPECT_TRUE(r->has_header(h)) << h;
-  EXPECT_GT(std::stod(r->get_header_value("X-Mograph-Progress")), 0.5);
+  // The walk reaches the path's end (docs/quality.md's progress target), and says so.
+  EXPECT_GE(std::stod(r->get_header_value("X-Mograph-Progress")), 0.98);
+  EXPECT_EQ(r->get_header_value("X-Mograph-Deadline-Hit"), "false");
+  EXPECT_EQ(r->get_header_value("X-Mograph-Constraints-Satisfied"), "true");
+  EXPECT_EQ(r->get_header_value("X-Mograph-Warnings"), "0");
   EXPECT_NE(r->get_header_value("Access-Control-Expose-Headers").find("X-Mograph-Progress"), std::string::npos);
 }
 
