@@ -18,14 +18,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "bench_graph.h"
 #include "graph/feature_search.h"
-#include "graph/graph_builder.h"
-#include "graph/graph_file.h"
 
 namespace mg {
 namespace {
@@ -56,27 +54,12 @@ std::vector<std::vector<float>> MakeQueries(const graph::FeatureIndex& ix, int n
 
 const Set* Cmu() {
   static const Set* set = [] () -> const Set* {
-    graph::MotionGraphPtr g;
-    std::string file = g_graph_file;
-    if (file.empty())
-      if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) file = env;
-    if (!file.empty()) {
-      auto loaded = graph::LoadGraph(file);
-      if (!loaded.ok()) {
-        std::fprintf(stderr, "%s\n", loaded.error().message.c_str());
-        return nullptr;
-      }
-      g = loaded->graph;
-    } else {
-      const char* env = std::getenv("MOGRAPH_DATA");
-      const std::filesystem::path data = env && *env ? env : MOGRAPH_DEFAULT_DATA;
-      auto built = graph::BuildGraphFromFiles({data / "cmu"}, graph::BuildParams{});
-      if (!built.ok()) {
-        std::fprintf(stderr, "%s\n", built.error().message.c_str());
-        return nullptr;
-      }
-      g = built->graph;
+    auto loaded = bench::LoadOrBuildBenchGraph(g_graph_file);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "%s\n", loaded.error().message.c_str());
+      return nullptr;
     }
+    const graph::MotionGraphPtr g = loaded.value();
     std::string err;
     const graph::MatchingTables* mt = g->matching(&err);
     if (!mt) {

@@ -18,13 +18,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <numbers>
 #include <string>
 #include <vector>
 
-#include "graph/graph_builder.h"
-#include "graph/graph_file.h"
+#include "bench_graph.h"
 #include "graph/motion_quality.h"
 #include "graph/synthesis.h"
 #include "path_suite.h"
@@ -48,26 +46,12 @@ int Run(int argc, char** argv) {
       return 2;
     }
   }
-  if (graph_file.empty())
-    if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) graph_file = env;
-  graph::MotionGraphPtr g;
-  if (!graph_file.empty()) {
-    auto loaded = graph::LoadGraph(graph_file);
-    if (!loaded.ok()) {
-      std::fprintf(stderr, "mm_quality_bench: %s\n", loaded.error().message.c_str());
-      return 1;
-    }
-    g = loaded->graph;
-  } else {
-    const char* env = std::getenv("MOGRAPH_DATA");
-    const std::filesystem::path data = env && *env ? env : MOGRAPH_DEFAULT_DATA;
-    auto built = graph::BuildGraphFromFiles({data / "cmu"}, graph::BuildParams{});
-    if (!built.ok()) {
-      std::fprintf(stderr, "mm_quality_bench: %s\n", built.error().message.c_str());
-      return 1;
-    }
-    g = built->graph;
+  auto loaded = bench::LoadOrBuildBenchGraph(graph_file);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "mm_quality_bench: %s\n", loaded.error().message.c_str());
+    return 1;
   }
+  const graph::MotionGraphPtr g = loaded.value();
   const graph::MotionDatabase& db = g->database();
   const double bl = db.skeleton->CharacteristicLength();
   std::string err;

@@ -31,13 +31,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <numbers>
 #include <string>
 #include <vector>
 
-#include "graph/graph_builder.h"
-#include "graph/graph_file.h"
+#include "bench_graph.h"
 #include "graph/synthesis.h"
 
 namespace mg {
@@ -74,28 +72,14 @@ Result<double> WalkingSpeed(const graph::MotionGraph& g) {
 const Setup& GetSetup() {
   static const Setup setup = [] {
     Setup s;
-    std::string file = g_graph_file;
-    if (file.empty())
-      if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) file = env;
+    std::string file;
     const auto t0 = Clock::now();
-    if (!file.empty()) {
-      auto loaded = graph::LoadGraph(file);
-      if (!loaded.ok()) {
-        s.error = loaded.error().message;
-        return s;
-      }
-      s.graph = loaded->graph;
-    } else {
-      const char* env = std::getenv("MOGRAPH_DATA");
-      const std::filesystem::path data = env && *env ? std::filesystem::path(env) : std::filesystem::path(MOGRAPH_DEFAULT_DATA);
-      auto built = graph::BuildGraphFromFiles({data / "cmu"}, graph::BuildParams{});
-      if (!built.ok()) {
-        s.error = built.error().message + " (set MOGRAPH_DATA, --graph or MOGRAPH_GRAPH)";
-        return s;
-      }
-      s.graph = built->graph;
-      file = (data / "cmu").string() + " (built, default BuildParams)";
+    auto loaded = bench::LoadOrBuildBenchGraph(g_graph_file, &file);
+    if (!loaded.ok()) {
+      s.error = loaded.error().message + " (set MOGRAPH_DATA, --graph or MOGRAPH_GRAPH)";
+      return s;
     }
+    s.graph = loaded.value();
     auto speed = WalkingSpeed(*s.graph);
     if (!speed.ok()) {
       s.error = "walking speed: " + speed.error().message;

@@ -605,12 +605,17 @@ TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDat
 
 namespace {
 
-// The report's transition fields; errors prefixed (cancellation excepted).
+// A transition finder error as the Transitions stage's: "build: transitions: ..."
+// (the finder's own messages already start with "transitions: "); cancellation as it is.
+Error TransitionsError(const Error& e) {
+  if (e.code == ErrorCode::kCancelled) return e;
+  const bool named = e.message.rfind("transitions: ", 0) == 0;
+  return MakeError(e.code, (named ? "build: " : "build: transitions: ") + e.message);
+}
+
+// The report's transition fields; errors as TransitionsError.
 Result<TransitionFinderResult> Reported(Result<TransitionFinderResult> found, BuildReport* report) {
-  if (!found.ok()) {
-    if (found.error().code == ErrorCode::kCancelled) return found.error();
-    return MakeError(found.error().code, "build: transitions: " + found.error().message);
-  }
+  if (!found.ok()) return TransitionsError(found.error());
   if (!report) return found;
   const TransitionFinderResult& tr = found.value();
   report->mode_used = tr.mode_used;
@@ -636,8 +641,7 @@ Result<TransitionMinima> TransitionBlockStage(const std::shared_ptr<const Motion
                                               const StageContext& ctx) {
   const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
   auto block = FindTransitionMinima(*db, tp, shard, ProgressOf(ctx), ctx.cancel);
-  if (!block.ok() && block.error().code != ErrorCode::kCancelled)
-    return MakeError(block.error().code, "build: transitions: " + block.error().message);
+  if (!block.ok()) return TransitionsError(block.error());
   return block;
 }
 

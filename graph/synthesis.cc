@@ -14,6 +14,7 @@
 #include "graph/path_constraint.h"
 #include "graph/pose_match.h"
 #include "graph/source_frames.h"
+#include "graph/synthesis_stages.h"
 #include "graph/walk_renderer.h"
 
 namespace mg::graph {
@@ -288,22 +289,18 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   return Synthesize(graph, request, SynthesisOptions{}, cancel);
 }
 
-namespace {
-
-// Synthesize in the graph's canonical frame (Y up; requests and output in it).
-Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const SynthesisRequest& given,
-                                            const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& given) {
   auto by_source = ResolveSourcePositions(graph, given);
   if (!by_source.ok()) return by_source.error();
   const SynthesisRequest& request = *by_source ? **by_source : given;
-  if (request.method == SynthesisMethod::kMotionMatching) return SynthesizeMotionMatching(graph, request, cancel);
+  ValidatedRequest out;
   // The search deadline counts from here: pose matching and the pose tables come
   // out of it (rendering after the search is bounded by the output-length limit
   // and polls `cancel`).
-  const auto t_request = std::chrono::steady_clock::now();
+  out.start = std::chrono::steady_clock::now();
   const MotionDatabase& db = graph.database();
   // Pose constraints given as poses: their nearest graph frames stand in for them.
-  std::vector<std::optional<PoseMatch>> matched(request.poses.size());
+  out.matched.resize(request.poses.size());
   std::optional<SynthesisRequest> resolved;
   for (size_t i = 0; i < request.poses.size(); ++i) {
     const PoseConstraint& pc = request.poses[i];
@@ -311,26 +308,29 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     auto m = NearestKeptFrame(graph, *pc.pose, pc.pose_frame);
     if (!m.ok()) return PoseError(i, m.error());
     if (!resolved) resolved = request;
-    PoseConstraint& out = resolved->poses[i];
-    out.clip = db.sources[m->clip].name;
-    out.frame = m->frame;
-    out.pose.reset();
-    matched[i] = *m;
+    PoseConstraint& q = resolved->poses[i];
+    q.clip = db.sources[m->clip].name;
+    q.frame = m->frame;
+    q.pose.reset();
+    out.matched[i] = *m;
   }
-  const SynthesisRequest& r = resolved ? *resolved : request;
-  MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
+  out.request = resolved ? std::move(*resolved) : request;
+  MG_RETURN_IF_ERROR(ValidateRequest(graph, out.request));
+  return out;
+}
+
+namespace {
+
+// The output's length limit: at most max_s seconds of motion, max_total graph frames.
+struct OutputLimit {
+  double max_s = 0;
+  int max_total = 0;
+  std::string text;  // for messages: "12.0 s of motion (the server's limit)"
+};
+
+OutputLimit LimitOf(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so) {
+  const MotionDatabase& db = graph.database();
   const double dt = db.frame_time;
-  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
-  auto start = ResolveStart(graph, r);
-  if (!start.ok()) return start.error();
-
-  SearchProblem pb;
-  pb.start_node = start->node;
-  pb.start = start->transform;
-  if (r.path.size() >= 2) pb.path = Polyline(RoundCorners(r.path, EstimateTurnRadius(graph)));
-  const bool has_path = pb.path.valid();
-
-  // Poses: placed on the graph, tabulated over the time-expanded graph.
   // The output's length limit, in graph frames, before anything is tabulated,
   // searched or rendered: max_seconds of motion, and output frames x joints at most
   // max_joint_frames at the output frame rate.
@@ -339,60 +339,110 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
   const double joints = std::max(1, db.skeleton ? db.skeleton->num_joints() : 1);
   const double out_frames_cap = std::max(2.0, static_cast<double>(so.max_joint_frames) / joints);
   const double limit_by_frames_s = (out_frames_cap - 1) / out_fps;
-  const double max_s = std::min(limit_s, limit_by_frames_s);
-  const int max_total = static_cast<int>(std::floor(max_s / dt + 1e-9)) + 1;
-  const std::string limit_text = Fixed(max_s, 1) + " s of motion (" +
-                                 (max_s < limit_s ? "at most " + std::to_string(so.max_joint_frames) +
-                                                        " output frames x joints at " + Num(out_fps) + " fps"
-                                                  : std::string("the server's limit")) +
-                                 ")";
-  if (r.duration_s && std::lround(*r.duration_s / dt) + 1 > max_total)
-    return Invalid("constraints.duration_s: " + Num(*r.duration_s) + " s is longer than the limit of " + limit_text);
-  for (size_t i = 0; i < r.locations.size(); ++i)
-    if (std::lround(r.locations[i].time_s / dt) >= max_total)
-      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s: " + Num(r.locations[i].time_s) +
-                     " s is after the limit of " + limit_text);
+  OutputLimit lim;
+  lim.max_s = std::min(limit_s, limit_by_frames_s);
+  lim.max_total = static_cast<int>(std::floor(lim.max_s / dt + 1e-9)) + 1;
+  lim.text = Fixed(lim.max_s, 1) + " s of motion (" +
+             (lim.max_s < limit_s ? "at most " + std::to_string(so.max_joint_frames) + " output frames x joints at " +
+                                        Num(out_fps) + " fps"
+                                  : std::string("the server's limit")) +
+             ")";
+  return lim;
+}
 
-  auto targets = ResolvePoseTargets(graph, r.poses);
-  if (!targets.ok()) return targets.error();
+// The pose schedule of the pose targets (windows cut at the limit); kUnsatisfiable,
+// naming the pose and the nearest reachable time, when the start cannot reach them.
+Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const OutputLimit& lim,
+                     const std::atomic<bool>* cancel, ResolvedSynthesis* out, int* last_constrained) {
+  const double dt = graph.database().frame_time;
+  const int max_total = lim.max_total;
   // Pose windows end at the limit (a tolerance of an hour must not make an hour of motion).
-  for (PoseTarget& t : *targets) {
+  for (PoseTarget& t : out->targets) {
     if (t.earliest > max_total - 1)
       return Invalid("constraints.poses[" + std::to_string(t.index) + "].time_s: " + Num(r.poses[t.index].time_s) +
-                     " s is after the limit of " + limit_text);
+                     " s is after the limit of " + lim.text);
     t.latest = std::min(t.latest, max_total - 1);
     if (t.latest < t.offset)
       return MakeError(ErrorCode::kUnsatisfiable, "constraints.poses[" + std::to_string(t.index) + "]: clip '" +
                                                       r.poses[t.index].clip + "' frame " + std::to_string(t.frame) +
-                                                      " cannot play within the limit of " + limit_text);
+                                                      " cannot play within the limit of " + lim.text);
   }
-  std::unique_ptr<PoseSchedule> schedule;
+  if (out->targets.empty()) return Status::Ok();
+  SearchProblem& pb = out->problem;
+  auto s = PoseSchedule::Build(graph, out->targets, size_t(512) << 20, cancel);
+  if (!s.ok()) return s.error();
+  out->schedule = std::move(s.value());
+  pb.stages = out->schedule.get();
+  for (const PoseTarget& t : out->schedule->targets()) *last_constrained = std::max(*last_constrained, t.latest);
+  if (out->schedule->Feasible(0, 0, pb.start_node)) return Status::Ok();
+  const auto fail = out->schedule->Diagnose(pb.start_node, static_cast<int>(std::lround(10.0 / dt)));
+  const int k = std::max(fail.target, 0);
+  const PoseTarget& t = out->schedule->targets()[k];
+  const PoseConstraint& pc = r.poses[t.index];
+  std::string m = "constraints.poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
+                  " cannot be played at " + Fixed(pc.time_s) + " s +- " + Fixed(pc.tolerance_s) + " s";
+  if (k > 0) m += " after the earlier poses";
+  if (fail.nearest_frame >= 0) {
+    const double tn = fail.nearest_frame * dt;
+    const double err = tn < pc.time_s - pc.tolerance_s ? pc.time_s - pc.tolerance_s - tn : tn - pc.time_s - pc.tolerance_s;
+    m += "; nearest reachable time " + Fixed(tn) + " s (best error " + Fixed(err) + " s outside the window)";
+  } else {
+    m += "; it cannot be reached at all in that time";
+  }
+  return MakeError(ErrorCode::kUnsatisfiable, m);
+}
+
+// When the walk ends (synthesis.h "When the walk ends"): end_frame, min_frames, max_frames.
+void SetWalkEnd(const MotionGraph& graph, const SynthesisRequest& r, int max_total, int last_constrained,
+                SearchProblem* pb) {
+  const double dt = graph.database().frame_time;
+  if (r.duration_s) {
+    pb->end_frame = static_cast<int>(std::lround(*r.duration_s / dt)) + 1;
+    pb->max_frames = pb->end_frame;
+  } else if (pb->path.valid()) {
+    int max_loc = -1;
+    for (const LocationTarget& t : pb->locations) max_loc = std::max(max_loc, t.frame);
+    pb->min_frames = max_loc + 1;
+    const double v = MeanClipStep(graph);
+    const double cap = v > 0 ? 3 * pb->path.length() / v + 10.0 / dt + pb->min_frames : max_total;
+    pb->max_frames = static_cast<int>(std::min<double>(max_total, std::max<double>(cap, last_constrained + 2)));
+  } else {
+    pb->end_frame = std::min(last_constrained + 1, max_total);
+    pb->max_frames = pb->end_frame;
+  }
+}
+
+}  // namespace
+
+Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
+                                       const std::atomic<bool>* cancel) {
+  const MotionDatabase& db = graph.database();
+  const double dt = db.frame_time;
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  auto start = ResolveStart(graph, r);
+  if (!start.ok()) return start.error();
+
+  ResolvedSynthesis out;
+  SearchProblem& pb = out.problem;
+  pb.start_node = start->node;
+  pb.start = start->transform;
+  if (r.path.size() >= 2) pb.path = Polyline(RoundCorners(r.path, EstimateTurnRadius(graph)));
+
+  // Poses: placed on the graph, tabulated over the time-expanded graph.
+  const OutputLimit lim = LimitOf(graph, r, so);
+  const int max_total = lim.max_total;
+  if (r.duration_s && std::lround(*r.duration_s / dt) + 1 > max_total)
+    return Invalid("constraints.duration_s: " + Num(*r.duration_s) + " s is longer than the limit of " + lim.text);
+  for (size_t i = 0; i < r.locations.size(); ++i)
+    if (std::lround(r.locations[i].time_s / dt) >= max_total)
+      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s: " + Num(r.locations[i].time_s) +
+                     " s is after the limit of " + lim.text);
+
+  auto targets = ResolvePoseTargets(graph, r.poses);
+  if (!targets.ok()) return targets.error();
+  out.targets = std::move(targets).value();
   int last_constrained = -1;
-  if (!targets->empty()) {
-    auto s = PoseSchedule::Build(graph, *targets, size_t(512) << 20, cancel);
-    if (!s.ok()) return s.error();
-    schedule = std::move(s.value());
-    pb.stages = schedule.get();
-    for (const PoseTarget& t : schedule->targets()) last_constrained = std::max(last_constrained, t.latest);
-    if (!schedule->Feasible(0, 0, pb.start_node)) {
-      const auto fail = schedule->Diagnose(pb.start_node, static_cast<int>(std::lround(10.0 / dt)));
-      const int k = std::max(fail.target, 0);
-      const PoseTarget& t = schedule->targets()[k];
-      const PoseConstraint& pc = r.poses[t.index];
-      std::string m = "constraints.poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
-                      " cannot be played at " + Fixed(pc.time_s) + " s +- " + Fixed(pc.tolerance_s) + " s";
-      if (k > 0) m += " after the earlier poses";
-      if (fail.nearest_frame >= 0) {
-        const double tn = fail.nearest_frame * dt;
-        const double err = tn < pc.time_s - pc.tolerance_s ? pc.time_s - pc.tolerance_s - tn : tn - pc.time_s - pc.tolerance_s;
-        m += "; nearest reachable time " + Fixed(tn) + " s (best error " + Fixed(err) + " s outside the window)";
-      } else {
-        m += "; it cannot be reached at all in that time";
-      }
-      return MakeError(ErrorCode::kUnsatisfiable, m);
-    }
-  }
-  std::vector<double> loc_tol;
+  MG_RETURN_IF_ERROR(SchedulePoses(graph, r, lim, cancel, &out, &last_constrained));
   for (const LocationConstraint& l : r.locations) {
     LocationTarget t;
     t.frame = static_cast<int>(std::lround(l.time_s / dt));
@@ -400,24 +450,18 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     t.facing = l.facing_rad;
     pb.locations.push_back(t);
     last_constrained = std::max(last_constrained, t.frame);
-    loc_tol.push_back(l.tolerance < 0 ? 0.25 * bl : l.tolerance);
+    out.location_tolerance.push_back(l.tolerance < 0 ? 0.25 * bl : l.tolerance);
   }
-  if (r.duration_s) {
-    pb.end_frame = static_cast<int>(std::lround(*r.duration_s / dt)) + 1;
-    pb.max_frames = pb.end_frame;
-  } else if (has_path) {
-    int max_loc = -1;
-    for (const LocationTarget& t : pb.locations) max_loc = std::max(max_loc, t.frame);
-    pb.min_frames = max_loc + 1;
-    const double v = MeanClipStep(graph);
-    const double cap = v > 0 ? 3 * pb.path.length() / v + 10.0 / dt + pb.min_frames : max_total;
-    pb.max_frames = static_cast<int>(std::min<double>(max_total, std::max<double>(cap, last_constrained + 2)));
-  } else {
-    pb.end_frame = std::min(last_constrained + 1, max_total);
-    pb.max_frames = pb.end_frame;
-  }
+  SetWalkEnd(graph, r, max_total, last_constrained, &pb);
+  return out;
+}
 
+Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisRequest& r, const ResolvedSynthesis& resolved,
+                                 const SynthesisOptions& so, std::chrono::steady_clock::time_point t_request,
+                                 const std::atomic<bool>* cancel) {
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
+  const SearchProblem& pb = resolved.problem;
+  const bool has_path = pb.path.valid();
   PathSearchOptions po = so.search;
   po.horizon_s = r.horizon_s;
   po.commit_s = r.commit_s;
@@ -446,7 +490,8 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     total.rounds += found->stats.rounds;
     total.deadline_hit = total.deadline_hit || found->stats.deadline_hit;
     total.budget_hit = total.budget_hit || found->stats.budget_hit;
-    auto checks = CheckConstraints(graph, found->walk, found->frames, *targets, r.poses, r.locations, loc_tol, r.duration_s);
+    auto checks = CheckConstraints(graph, found->walk, found->frames, resolved.targets, r.poses, r.locations,
+                                   resolved.location_tolerance, r.duration_s);
     double miss = 0;  // location and facing errors beyond their tolerances
     for (const ConstraintError& ce : checks)
       if (!ce.satisfied && (ce.kind == "location" || ce.kind == "facing")) miss += std::max(ce.error, 1e-9);
@@ -467,14 +512,62 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     }
     po.location_weight *= 10;
   }
-  const SearchOutcome& oc = *kept;
+  return SearchedWalk{std::move(*kept), std::move(kept_checks), total};
+}
 
-  SynthesisResult res;
-  res.walk = oc.walk;
-  SynthesisReport& rep = res.report;
-  rep.search = total;
+namespace {
 
-  // Segments, cut at the walk's end.
+RenderOptions RenderOptionsFor(const SynthesisRequest& r, int frames, const std::atomic<bool>* cancel) {
+  RenderOptions ro;
+  ro.cancel = cancel;
+  ro.fps = r.fps;
+  ro.foot_cleanup = r.foot_cleanup;
+  ro.max_frames = frames;
+  ro.transitions = r.transitions;
+  return ro;
+}
+
+}  // namespace
+
+Result<RenderedWalk> RenderStage(const MotionGraph& graph, const SynthesisRequest& r, const SearchedWalk& searched,
+                                 const std::atomic<bool>* cancel) {
+  return RenderStitched(graph, searched.outcome.walk, RenderOptionsFor(r, searched.outcome.frames, cancel));
+}
+
+Result<std::optional<PathFitting>> FitStage(const MotionGraph& graph, const SynthesisRequest& r,
+                                            const ResolvedSynthesis& resolved, const SearchedWalk& searched,
+                                            const SynthesisOptions& so, RenderedWalk* rendered) {
+  // Path fitting: per-frame corrections bending the walk toward the path.
+  if (!resolved.problem.path.valid() || !r.path_fitting) return std::optional<PathFitting>();
+  const MotionDatabase& db = graph.database();
+  const SearchOutcome& oc = searched.outcome;
+  std::vector<FloorSample> samples = WalkFloorSamples(graph, oc.walk);
+  if (static_cast<int>(samples.size()) > oc.frames) samples.resize(oc.frames);
+  PathFittingOptions fo = so.fitting;
+  // No output floor step beyond the largest of the graph's clip edges (the sources' steps).
+  // (1e-6 below it, so rounding in the renderer or the resampler cannot push a step over it).
+  if (fo.max_step <= 0) fo.max_step = LargestClipStep(graph) * (1 - 1e-6);
+  std::vector<int> pinned;  // location constraints stay where the search met them
+  for (const LocationTarget& t : resolved.problem.locations) pinned.push_back(t.frame);
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  auto fr = FitPath(samples, r.path, db.frame_time, bl, fo, pinned);
+  if (!fr.ok()) return fr.error();
+  if (rendered) MG_RETURN_IF_ERROR(ApplyFloorCorrections(fr->corrections, &rendered->motion));
+  return std::optional<PathFitting>(std::move(fr).value());
+}
+
+Status CleanupStage(const MotionGraph& graph, const SynthesisRequest& r, RenderedWalk* rendered,
+                    const std::atomic<bool>* cancel) {
+  // RenderOptionsFor's max_frames is not used by FinishRender.
+  return FinishRender(graph, RenderOptionsFor(r, -1, cancel), rendered);
+}
+
+namespace {
+
+// The walk's segments, cut at its end; consecutive clip edges that continue the same
+// clip are one piece of it (dense graphs have a node on nearly every frame).
+void AddSegments(const MotionGraph& graph, const SearchOutcome& oc, SynthesisReport* rep) {
+  const MotionDatabase& db = graph.database();
   int f = 0;
   for (int e : oc.walk.edges) {
     if (f >= oc.frames) break;
@@ -485,55 +578,84 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     si.begin = ed.begin;
     si.end = ed.begin + used;
     si.transition = ed.kind == EdgeKind::kTransition;
-    rep.transitions_used += si.transition;
+    rep->transitions_used += si.transition;
     f += ed.num_frames;
-    // Consecutive clip edges that continue the same clip are one piece of it
-    // (dense graphs have a node on nearly every frame).
-    SegmentInfo* last = rep.segments.empty() ? nullptr : &rep.segments.back();
+    SegmentInfo* last = rep->segments.empty() ? nullptr : &rep->segments.back();
     if (!si.transition && last && !last->transition && last->clip == si.clip && last->end == si.begin) {
       last->end = si.end;
       continue;
     }
-    rep.segments.push_back(si);
+    rep->segments.push_back(si);
   }
+  AddSourceFrames(db, &rep->segments);
+}
 
-  AddSourceFrames(db, &rep.segments);
-  rep.constraints = std::move(kept_checks);
+// The path figures of the output (or of the fitted walk samples when not rendered),
+// the path constraint and its warning.
+void MeasurePath(const MotionGraph& graph, const SynthesisRequest& r, const ResolvedSynthesis& resolved,
+                 const SearchOutcome& oc, const std::optional<PathFitting>& fit, const core::Motion* motion,
+                 SynthesisReport* rep) {
+  const MotionDatabase& db = graph.database();
+  const double dt = db.frame_time;
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  const SearchProblem& pb = resolved.problem;
+  std::vector<Eigen::Vector2d> pos;
+  if (motion) {
+    const core::FloorTrajectory tr = core::ComputeFloorTrajectory(*motion, db.travel);
+    pos = tr.position;
+  } else {
+    const auto s = WalkFloorSamples(graph, oc.walk);
+    for (int i = 0; i < oc.frames && i < static_cast<int>(s.size()); ++i)
+      pos.push_back(fit ? core::Apply(fit->corrections[i], s[i].position) : s[i].position);
+  }
+  const PathDeviation pd = MeasurePathDeviation(pos, r.path, bl);
+  rep->path_error_mean = pd.mean;
+  rep->path_error_max = pd.max;
+  rep->path_error_mean_bl = pd.mean / bl;
+  rep->path_error_max_bl = pd.max / bl;
+  rep->final_distance = pd.final_distance;
+  rep->progress = pd.progress;
+  rep->arc_error_mean = pd.arc_mean;
+  rep->arc_error_max = pd.arc_max;
+  rep->arc_error_sum_sq = pd.arc_sum_sq;
+  rep->arc_error_mean_bl = pd.arc_mean / bl;
+  rep->arc_error_max_bl = pd.arc_max / bl;
+  // Satisfied only within the stated tolerance (graph/path_constraint.h), not
+  // when the search's own stop rule (walked length >= path length) fired.
+  const ConstraintError ce = CheckPathConstraint(pd, bl);
+  rep->constraints.push_back(ce);
+  std::string reason;
+  if (oc.capped && !oc.covered) reason = "not covered within " + Fixed(pb.max_frames * dt, 1) + " s of motion";
+  else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + Num(*r.duration_s) + " s";
+  else if (oc.stats.budget_hit) reason = "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent";
+  else if (oc.stats.deadline_hit) reason = "the search's deadline of " + std::to_string(r.deadline_ms) + " ms was reached";
+  else if (!pb.locations.empty()) reason = "the location constraints pulled it off the path";
+  if (auto w = PathStopsShortWarning(ce, pd, bl, reason)) rep->warnings.push_back(*w);
+}
+
+}  // namespace
+
+Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRequest& validated,
+                                     const ResolvedSynthesis& resolved, SearchedWalk searched,
+                                     const std::optional<PathFitting>& fit, RenderedWalk* rendered) {
+  const SynthesisRequest& r = validated.request;
+  const double dt = graph.database().frame_time;
+  const SearchOutcome& oc = searched.outcome;
+  SynthesisResult res;
+  res.walk = oc.walk;
+  SynthesisReport& rep = res.report;
+  rep.search = searched.stats;
+  AddSegments(graph, oc, &rep);
+  rep.constraints = std::move(searched.checks);
   for (ConstraintError& ce : rep.constraints)
-    if (ce.kind == "pose" && ce.index >= 0 && ce.index < static_cast<int>(matched.size()) && matched[ce.index])
+    if (ce.kind == "pose" && ce.index >= 0 && ce.index < static_cast<int>(validated.matched.size()) &&
+        validated.matched[ce.index])
       ce.detail = "nearest graph frame to the given pose: clip '" + r.poses[ce.index].clip + "' frame " +
-                  std::to_string(r.poses[ce.index].frame) + " (RMS distance " + Fixed(matched[ce.index]->cost) +
+                  std::to_string(r.poses[ce.index].frame) + " (RMS distance " + Fixed(validated.matched[ce.index]->cost) +
                   " body lengths); " + ce.detail;
-  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
-
-  // Path fitting: per-frame corrections bending the walk toward the path.
-  std::optional<PathFitting> fit;
-  if (has_path && r.path_fitting) {
-    std::vector<FloorSample> samples = WalkFloorSamples(graph, oc.walk);
-    if (static_cast<int>(samples.size()) > oc.frames) samples.resize(oc.frames);
-    PathFittingOptions fo = so.fitting;
-    // No output floor step beyond the largest of the graph's clip edges (the sources' steps).
-    // (1e-6 below it, so rounding in the renderer or the resampler cannot push a step over it).
-    if (fo.max_step <= 0) fo.max_step = LargestClipStep(graph) * (1 - 1e-6);
-    std::vector<int> pinned;  // location constraints stay where the search met them
-    for (const LocationTarget& t : pb.locations) pinned.push_back(t.frame);
-    auto fr = FitPath(samples, r.path, dt, bl, fo, pinned);
-    if (!fr.ok()) return fr.error();
-    fit = std::move(fr.value());
-    rep.fitting = fit->report;
-  }
-
-  if (so.render) {
-    RenderOptions ro;
-    ro.cancel = cancel;
-    ro.fps = r.fps;
-    ro.foot_cleanup = r.foot_cleanup;
-    ro.max_frames = oc.frames;
-    ro.transitions = r.transitions;
-    if (fit) ro.corrections = &fit->corrections;
-    auto m = RenderWalk(graph, oc.walk, ro);
-    if (!m.ok()) return m.error();
-    res.motion = std::move(m.value());
+  if (fit) rep.fitting = fit->report;
+  if (rendered) {
+    res.motion = std::move(rendered->motion);
     rep.frames = res.motion.num_frames();
     rep.fps = res.motion.fps();
     rep.duration_s = res.motion.duration();
@@ -542,41 +664,8 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     rep.fps = 1.0 / dt;
     rep.duration_s = (oc.frames - 1) * dt;
   }
-
-  if (has_path) {
-    std::vector<Eigen::Vector2d> pos;
-    if (so.render) {
-      const core::FloorTrajectory tr = core::ComputeFloorTrajectory(res.motion, db.travel);
-      pos = tr.position;
-    } else {
-      const auto s = WalkFloorSamples(graph, oc.walk);
-      for (int i = 0; i < oc.frames && i < static_cast<int>(s.size()); ++i)
-        pos.push_back(fit ? core::Apply(fit->corrections[i], s[i].position) : s[i].position);
-    }
-    const PathDeviation pd = MeasurePathDeviation(pos, r.path, bl);
-    rep.path_error_mean = pd.mean;
-    rep.path_error_max = pd.max;
-    rep.path_error_mean_bl = pd.mean / bl;
-    rep.path_error_max_bl = pd.max / bl;
-    rep.final_distance = pd.final_distance;
-    rep.progress = pd.progress;
-    rep.arc_error_mean = pd.arc_mean;
-    rep.arc_error_max = pd.arc_max;
-    rep.arc_error_sum_sq = pd.arc_sum_sq;
-    rep.arc_error_mean_bl = pd.arc_mean / bl;
-    rep.arc_error_max_bl = pd.arc_max / bl;
-    // Satisfied only within the stated tolerance (graph/path_constraint.h), not
-    // when the search's own stop rule (walked length >= path length) fired.
-    const ConstraintError ce = CheckPathConstraint(pd, bl);
-    rep.constraints.push_back(ce);
-    std::string reason;
-    if (oc.capped && !oc.covered) reason = "not covered within " + Fixed(pb.max_frames * dt, 1) + " s of motion";
-    else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + Num(*r.duration_s) + " s";
-    else if (oc.stats.budget_hit) reason = "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent";
-    else if (oc.stats.deadline_hit) reason = "the search's deadline of " + std::to_string(r.deadline_ms) + " ms was reached";
-    else if (!pb.locations.empty()) reason = "the location constraints pulled it off the path";
-    if (auto w = PathStopsShortWarning(ce, pd, bl, reason)) rep.warnings.push_back(*w);
-  }
+  if (resolved.problem.path.valid())
+    MeasurePath(graph, r, resolved, oc, fit, rendered ? &res.motion : nullptr, &rep);
   if (oc.stats.deadline_hit)
     rep.warnings.push_back("search: deadline of " + std::to_string(r.deadline_ms) + " ms reached; the walk is the best found in time");
   if (oc.stats.budget_hit)
@@ -595,6 +684,37 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
                                                     (ce.kind == "facing" ? " rad)" : ce.kind == "location" ? " units)" : " s)"));
   }
   return res;
+}
+
+namespace {
+
+// Synthesize in the graph's canonical frame (Y up; requests and output in it):
+// motion matching, or the stages of synthesis_stages.h.
+Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const SynthesisRequest& given,
+                                            const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+  if (given.method == SynthesisMethod::kMotionMatching) {
+    auto by_source = ResolveSourcePositions(graph, given);
+    if (!by_source.ok()) return by_source.error();
+    return SynthesizeMotionMatching(graph, *by_source ? **by_source : given, cancel);
+  }
+  auto valid = ValidateStage(graph, given);
+  if (!valid.ok()) return valid.error();
+  const SynthesisRequest& r = valid->request;
+  auto resolved = ResolveStage(graph, r, so, cancel);
+  if (!resolved.ok()) return resolved.error();
+  auto searched = SearchStage(graph, r, *resolved, so, valid->start, cancel);
+  if (!searched.ok()) return searched.error();
+  if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
+  std::optional<RenderedWalk> rendered;
+  if (so.render) {
+    auto stitched = RenderStage(graph, r, *searched, cancel);
+    if (!stitched.ok()) return stitched.error();
+    rendered = std::move(stitched).value();
+  }
+  auto fit = FitStage(graph, r, *resolved, *searched, so, rendered ? &*rendered : nullptr);
+  if (!fit.ok()) return fit.error();
+  if (rendered) MG_RETURN_IF_ERROR(CleanupStage(graph, r, &*rendered, cancel));
+  return MeasureStage(graph, *valid, *resolved, std::move(searched).value(), *fit, rendered ? &*rendered : nullptr);
 }
 
 }  // namespace

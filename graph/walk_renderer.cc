@@ -13,6 +13,7 @@
 #include "core/rotation.h"
 #include "core/time_warp.h"
 #include "core/travel.h"
+#include "graph/render_steps.h"
 #include "graph/transition.h"
 
 namespace mg::graph {
@@ -130,7 +131,7 @@ Result<core::FootContacts> CarryContacts(const MotionDatabase& db, const core::F
 
 }  // namespace
 
-Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& walk, const RenderOptions& options) {
+Result<RenderedWalk> RenderStitched(const MotionGraph& graph, const Walk& walk, const RenderOptions& options) {
   MG_RETURN_IF_ERROR(CheckOptions(options));
   MG_RETURN_IF_ERROR(ValidateWalk(graph, walk));
   const MotionDatabase& db = graph.database();
@@ -229,14 +230,27 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
   }
 
   if (cancelled()) return MakeError(ErrorCode::kCancelled, "render: cancelled");
-  if (options.corrections) {
-    const int nc = std::min(out.motion.num_frames(), static_cast<int>(options.corrections->size()));
-    for (int f = 0; f < nc; ++f) {
-      a = out.motion.GetPose(f);
-      MG_RETURN_IF_ERROR(core::ApplyFloorTransform(a, sk, (*options.corrections)[f]));
-      out.motion.SetPose(f, a);
-    }
+  return out;
+}
+
+Status ApplyFloorCorrections(const std::vector<core::FloorTransform>& corrections, core::Motion* motion) {
+  const core::Skeleton& sk = motion->skeleton();
+  const int nc = std::min(motion->num_frames(), static_cast<int>(corrections.size()));
+  core::Pose a;
+  for (int f = 0; f < nc; ++f) {
+    a = motion->GetPose(f);
+    MG_RETURN_IF_ERROR(core::ApplyFloorTransform(a, sk, corrections[f]));
+    motion->SetPose(f, a);
   }
+  return Status::Ok();
+}
+
+Status FinishRender(const MotionGraph& graph, const RenderOptions& options, RenderedWalk* rendered) {
+  const MotionDatabase& db = graph.database();
+  if (!db.skeleton) return MakeError(ErrorCode::kFailedPrecondition, "render: graph database has no skeleton");
+  const core::Skeleton& sk = *db.skeleton;
+  RenderedWalk& out = *rendered;
+  auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
   if (options.foot_cleanup && out.motion.num_frames() > 0) {
     Result<core::FootJoints> feet = core::DetectFootJoints(sk);
     if (feet.ok()) {
@@ -256,6 +270,14 @@ Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& wa
     out.motion = std::move(resampled).value();
   }
   out.motion.set_name("synthesized");
+  return Status::Ok();
+}
+
+Result<RenderedWalk> RenderWalkDetailed(const MotionGraph& graph, const Walk& walk, const RenderOptions& options) {
+  auto out = RenderStitched(graph, walk, options);
+  if (!out.ok()) return out;
+  if (options.corrections) MG_RETURN_IF_ERROR(ApplyFloorCorrections(*options.corrections, &out->motion));
+  MG_RETURN_IF_ERROR(FinishRender(graph, options, &out.value()));
   return out;
 }
 

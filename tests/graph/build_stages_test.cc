@@ -112,15 +112,19 @@ TEST(BuildStagesTest, TransitionsInBlocksEqualTheWholeStage) {
       blocks.pop_back();  // shard 0
       auto missing = MergeTransitionsStage(database, contacts.value(), params, blocks);
       ASSERT_FALSE(missing.ok());
-      EXPECT_NE(missing.error().message.find("build: transitions: transitions: shard 0/" + std::to_string(shards) +
-                                             " missing"),
-                std::string::npos)
+      // The stage's prefix once: "build: transitions: shard 0/N missing ...".
+      EXPECT_EQ(missing.error().message.rfind("build: transitions: shard 0/" + std::to_string(shards) + " missing", 0), 0u)
           << missing.error().message;
     }
   }
   auto outside = TransitionBlockStage(database, contacts.value(), params, MinimaShard{3, 3});
   ASSERT_FALSE(outside.ok());
   EXPECT_EQ(outside.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(outside.error().message, "build: transitions: shard: expected 0 <= index < count, got 3/3");
+  // The merge stage too names the stage once.
+  auto none = MergeTransitionsStage(database, contacts.value(), params, {});
+  ASSERT_FALSE(none.ok());
+  EXPECT_EQ(none.error().message, "build: transitions: no minima shards");
   BuildParams knn = params;
   knn.mode = BuildMode::kCandidates;
   EXPECT_FALSE(TransitionBlockStage(database, contacts.value(), knn, MinimaShard{0, 2}).ok());
