@@ -48,6 +48,101 @@ double RotationChange(const Motion& m, const std::vector<int>& rotating, int a, 
   return sum / static_cast<double>(rotating.size());
 }
 
+// Joints whose rotation changes at all in the clip: dead joints (uncaptured
+// fingers) would only dilute the mean rotation change.
+std::vector<int> RotatingJoints(const Motion& m) {
+  const Skeleton& sk = m.skeleton();
+  const int nf = m.num_frames();
+  std::vector<int> rotating;
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    if (!std::any_of(sk.joint(j).channels.begin(), sk.joint(j).channels.end(), IsRotation)) continue;
+    for (int f = 1; f < nf; ++f)
+      if ((m.rotation(f, j).coeffs() - m.rotation(0, j).coeffs()).cwiseAbs().maxCoeff() > 1e-9) {
+        rotating.push_back(j);
+        break;
+      }
+  }
+  return rotating;
+}
+
+// Runs of repeated frames (repeat[f]: frame f equals frame f - 1).
+void AddFrozenRuns(const std::vector<char>& repeat, std::vector<HygieneFinding>* findings) {
+  const int nf = static_cast<int>(repeat.size());
+  for (int f = 1; f < nf;) {
+    if (!repeat[f]) {
+      ++f;
+      continue;
+    }
+    int g = f;
+    while (g + 1 < nf && repeat[g + 1]) ++g;
+    findings->push_back({HygieneKind::kFrozen, f - 1, g,
+                         FrameSpan(f - 1, g) + ": " + std::to_string(g - f + 2) + " identical frames (frozen capture)"});
+    f = g + 1;
+  }
+}
+
+// Runs of zero frames (the travel joint, named `joint`, at the world origin).
+void AddZeroRuns(const std::vector<char>& zero, const std::string& joint, std::vector<HygieneFinding>* findings) {
+  const int nf = static_cast<int>(zero.size());
+  for (int f = 0; f < nf;) {
+    if (!zero[f]) {
+      ++f;
+      continue;
+    }
+    int g = f;
+    while (g + 1 < nf && zero[g + 1]) ++g;
+    findings->push_back({HygieneKind::kZeroFrames, f, g,
+                         FrameSpan(f, g) + ": " + joint + " exactly at the world origin (frames written as zeros)"});
+    f = g + 1;
+  }
+}
+
+// The travel joint's world positions: frame f of GlobalPositions (frames x joints).
+struct TravelPath {
+  const std::vector<Eigen::Vector3d>& pos;
+  int num_joints;
+  int joint;
+  const Eigen::Vector3d& at(int f) const { return pos[static_cast<size_t>(f) * num_joints + joint]; }
+};
+
+// Jumps of the travel joint: steps above the speed floor that stand out against the
+// ordinary steps around them. Sets report->median_step.
+void AddJumps(const Motion& m, const TravelPath& travel, const std::vector<char>& zero, const std::vector<char>& repeat,
+              bool rest_pose, const HygieneOptions& opt, HygieneReport* report, std::vector<HygieneFinding>* findings) {
+  const int nf = m.num_frames();
+  if (nf < 2) return;
+  const double body = m.skeleton().CharacteristicLength();
+  auto step = [&](int f) { return (travel.at(f) - travel.at(f - 1)).norm(); };
+  auto ordinary = [&](int f) { return !zero[f] && !zero[f - 1] && !(rest_pose && f == 1); };
+  std::vector<double> steps;
+  for (int f = 1; f < nf; ++f)
+    if (ordinary(f) && !repeat[f]) steps.push_back(step(f));
+  report->median_step = Median(steps);
+  if (steps.size() < 3) return;
+  const double min_step = opt.jump_body_lengths_per_s * body * m.frame_time();
+  std::vector<double> near;
+  for (int f = 1; f < nf; ++f) {
+    if (!ordinary(f)) continue;
+    const double s = step(f);
+    if (s <= min_step) continue;
+    // Typical step around f (the ordinary steps up to 3 frames either side):
+    // a discontinuity stands out against its neighbours, while fast but
+    // smooth motion (a leap) does not.
+    near.clear();
+    for (int g = std::max(1, f - 3); g <= std::min(nf - 1, f + 3); ++g)
+      if (g != f && ordinary(g) && !repeat[g]) near.push_back(step(g));
+    const double typical = near.empty() ? report->median_step : Median(near);
+    if (s > opt.jump_factor * typical) {
+      const double ratio = typical > 0 ? s / typical : 0.0;
+      findings->push_back(
+          {HygieneKind::kJump, f - 1, f,
+           FrameSpan(f - 1, f) + ": " + m.skeleton().joint(travel.joint).name +
+               Format(" jumps %.3g units in one frame (%.0fx the typical step %.3g; %.1f body lengths/s)", s, ratio,
+                      typical, s / m.frame_time() / body)});
+    }
+  }
+}
+
 }  // namespace
 
 const char* HygieneKindName(HygieneKind kind) {
@@ -69,17 +164,7 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
   const double body = sk.CharacteristicLength();
   const double tol = 1e-9 * body;
 
-  // Joints whose rotation changes at all in the clip: dead joints (uncaptured
-  // fingers) would only dilute the mean rotation change.
-  std::vector<int> rotating;
-  for (int j = 0; j < sk.num_joints(); ++j) {
-    if (!std::any_of(sk.joint(j).channels.begin(), sk.joint(j).channels.end(), IsRotation)) continue;
-    for (int f = 1; f < nf; ++f)
-      if ((m.rotation(f, j).coeffs() - m.rotation(0, j).coeffs()).cwiseAbs().maxCoeff() > 1e-9) {
-        rotating.push_back(j);
-        break;
-      }
-  }
+  const std::vector<int> rotating = RotatingJoints(m);
 
   // Zero frames: the travel joint exactly at the world origin. That is what a frame
   // written as all zeros is in world terms, and unlike "every channel is 0" it reads the
@@ -90,23 +175,14 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
   report.travel_joint = travel.joint;
   const std::vector<Eigen::Vector3d> pos = GlobalPositions(m);
   const int nj = m.num_joints();
-  auto travel_at = [&](int f) -> const Eigen::Vector3d& { return pos[static_cast<size_t>(f) * nj + travel.joint]; };
+  const TravelPath path{pos, nj, travel.joint};
+  auto travel_at = [&](int f) -> const Eigen::Vector3d& { return path.at(f); };
   std::vector<char> zero(nf, 0), repeat(nf, 0);
   for (int f = 0; f < nf; ++f) zero[f] = travel_at(f).norm() <= tol;
   for (int f = 1; f < nf; ++f) repeat[f] = !zero[f] && !zero[f - 1] && SameFrame(m, f - 1, f, tol);
 
   std::vector<HygieneFinding> findings;
-  for (int f = 1; f < nf;) {
-    if (!repeat[f]) {
-      ++f;
-      continue;
-    }
-    int g = f;
-    while (g + 1 < nf && repeat[g + 1]) ++g;
-    findings.push_back({HygieneKind::kFrozen, f - 1, g,
-                        FrameSpan(f - 1, g) + ": " + std::to_string(g - f + 2) + " identical frames (frozen capture)"});
-    f = g + 1;
-  }
+  AddFrozenRuns(repeat, &findings);
 
   // Typical frame-to-frame rotation change, over transitions between good frames.
   std::vector<double> changes;
@@ -136,52 +212,8 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
     }
   }
 
-  for (int f = 0; f < nf;) {
-    if (!zero[f]) {
-      ++f;
-      continue;
-    }
-    int g = f;
-    while (g + 1 < nf && zero[g + 1]) ++g;
-    findings.push_back({HygieneKind::kZeroFrames, f, g,
-                        FrameSpan(f, g) + ": " + sk.joint(travel.joint).name +
-                            " exactly at the world origin (frames written as zeros)"});
-    f = g + 1;
-  }
-
-  // Jumps of the travel joint.
-  if (nf >= 2) {
-    auto step = [&](int f) { return (travel_at(f) - travel_at(f - 1)).norm(); };
-    auto ordinary = [&](int f) { return !zero[f] && !zero[f - 1] && !(rest_pose && f == 1); };
-    std::vector<double> steps;
-    for (int f = 1; f < nf; ++f)
-      if (ordinary(f) && !repeat[f]) steps.push_back(step(f));
-    report.median_step = Median(steps);
-    if (steps.size() >= 3) {
-      const double min_step = opt.jump_body_lengths_per_s * body * m.frame_time();
-      std::vector<double> near;
-      for (int f = 1; f < nf; ++f) {
-        if (!ordinary(f)) continue;
-        const double s = step(f);
-        if (s <= min_step) continue;
-        // Typical step around f (the ordinary steps up to 3 frames either side):
-        // a discontinuity stands out against its neighbours, while fast but
-        // smooth motion (a leap) does not.
-        near.clear();
-        for (int g = std::max(1, f - 3); g <= std::min(nf - 1, f + 3); ++g)
-          if (g != f && ordinary(g) && !repeat[g]) near.push_back(step(g));
-        const double typical = near.empty() ? report.median_step : Median(near);
-        if (s > opt.jump_factor * typical) {
-          const double ratio = typical > 0 ? s / typical : 0.0;
-          findings.push_back(
-              {HygieneKind::kJump, f - 1, f,
-               FrameSpan(f - 1, f) + ": " + sk.joint(travel.joint).name +
-                   Format(" jumps %.3g units in one frame (%.0fx the typical step %.3g; %.1f body lengths/s)", s,
-                          ratio, typical, s / m.frame_time() / body)});
-        }
-      }
-    }
-  }
+  AddZeroRuns(zero, sk.joint(travel.joint).name, &findings);
+  AddJumps(m, path, zero, repeat, rest_pose, opt, &report, &findings);
 
   std::stable_sort(findings.begin(), findings.end(), [](const HygieneFinding& a, const HygieneFinding& b) {
     return a.first_frame != b.first_frame ? a.first_frame < b.first_frame : a.last_frame < b.last_frame;

@@ -876,8 +876,11 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
   return std::move(out.str());
 }
 
-Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name) {
-  const std::string prefix = source_name.empty() ? "graph file: " : "graph file: " + std::string(source_name) + ": ";
+namespace {
+
+// The payload, after the header's checks in order: magic, version, header size, header
+// checksum, payload size against the file size, payload checksum.
+Result<std::string_view> CheckedPayload(std::string_view bytes, const std::string& prefix) {
   auto corrupt = [&](const std::string& m) { return MakeError(ErrorCode::kCorrupt, prefix + m); };
   if (bytes.empty()) return corrupt("empty file");
   if (std::memcmp(bytes.data(), kMagic, std::min(bytes.size(), sizeof(kMagic))) != 0)
@@ -903,8 +906,13 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
   }
   const std::string_view payload = bytes.substr(header_size);
   if (Fnv1a64(payload) != ReadU64(bytes, 24)) return corrupt("checksum mismatch");
+  return payload;
+}
 
-  // Sections by tag.
+// The payload's sections by tag: each at most once, within the payload, the required
+// ones present.
+Result<std::map<uint32_t, std::string_view>> SectionTable(std::string_view payload, const std::string& prefix) {
+  auto corrupt = [&](const std::string& m) { return MakeError(ErrorCode::kCorrupt, prefix + m); };
   std::map<uint32_t, std::string_view> sections;
   Reader top(payload);
   while (top.ok() && top.remaining() > 0) {
@@ -920,6 +928,20 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
   if (!top.ok()) return corrupt("sections: " + top.error());
   for (uint32_t tag : {kTagParams, kTagSkeleton, kTagClips, kTagTransitions, kTagStats})
     if (!sections.count(tag)) return corrupt("section " + TagName(tag) + " missing");
+  return sections;
+}
+
+}  // namespace
+
+Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name) {
+  const std::string prefix = source_name.empty() ? "graph file: " : "graph file: " + std::string(source_name) + ": ";
+  auto corrupt = [&](const std::string& m) { return MakeError(ErrorCode::kCorrupt, prefix + m); };
+  auto checked = CheckedPayload(bytes, prefix);
+  if (!checked.ok()) return checked.error();
+  const std::string_view payload = checked.value();
+  auto table = SectionTable(payload, prefix);
+  if (!table.ok()) return table.error();
+  std::map<uint32_t, std::string_view>& sections = table.value();
 
   auto section_error = [&](uint32_t tag, const std::string& m) { return corrupt("section " + TagName(tag) + ": " + m); };
   auto finish = [&](uint32_t tag, Reader& r) -> Status {

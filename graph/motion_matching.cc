@@ -16,6 +16,7 @@
 #include "graph/polyline.h"
 #include "graph/source_frames.h"
 #include "graph/synthesis.h"
+#include "graph/synthesis_stages.h"
 
 namespace mg::graph {
 namespace {
@@ -183,6 +184,87 @@ core::Pose MotionMatcher::Step(const DesiredTrajectory& desired) {
   return inertializer_.Apply(p, options_.halflife_s, dt);
 }
 
+namespace {
+
+// v_ref: mean floor speed of the moving candidate frames (file units / s).
+double ReferenceSpeed(const FeatureDatabase& fd, double bl) {
+  double vsum = 0;
+  long long vn = 0;
+  for (int g = 0; g < fd.num_frames; ++g) {
+    if (!fd.candidate[g]) continue;
+    const float* v = fd.row(g) + GroupInfo(kTravelVelocity).begin;
+    const double s = std::hypot(v[0], v[2]);
+    if (s > 0.1 * bl) {
+      vsum += s;
+      ++vn;
+    }
+  }
+  return vn > 0 ? vsum / vn : bl;
+}
+
+// The trajectory asked of the matcher at arc length s along the path, at speed v
+// (file units / s): the path's points at the feature database's future frames.
+DesiredTrajectory Want(const Polyline& pl, double s, double v, double dt, double bl, const FeatureDatabase& fd,
+                       double heading) {
+  const double L = pl.length();
+  DesiredTrajectory want;
+  int seg = 0;
+  Eigen::Vector2d prev = pl.At(s, &seg);
+  double prev_heading = heading;
+  for (int k = 0; k < kTrajectorySamples; ++k) {
+    const Eigen::Vector2d p = pl.At(std::min(L, s + v * fd.future_frames[k] * dt), &seg);
+    const Eigen::Vector2d d = p - prev;
+    want.position[k] = p;
+    // Facing along the chord from the previous sample (rounds the corners); near the end, unchanged.
+    want.heading[k] = d.norm() > 0.05 * bl ? std::atan2(d.x(), d.y()) : prev_heading;
+    // Keep headings continuous with the character's (no 2 pi jumps).
+    want.heading[k] = heading + core::WrapAngle(want.heading[k] - heading);
+    prev = p;
+    prev_heading = want.heading[k];
+  }
+  return want;
+}
+
+// The played (clip, frame) per output frame as report segments (runs of one clip).
+std::vector<SegmentInfo> Segments(const MotionDatabase& db, const std::vector<std::pair<int, int>>& origin) {
+  std::vector<SegmentInfo> segments;
+  for (size_t f = 0; f < origin.size(); ++f) {
+    const auto [c, fr] = origin[f];
+    SegmentInfo* last = segments.empty() ? nullptr : &segments.back();
+    if (last && last->clip == db.sources[c].name && last->end == fr) {
+      last->end = fr + 1;
+      continue;
+    }
+    segments.push_back(SegmentInfo{db.sources[c].name, fr, fr + 1, false});
+  }
+  AddSourceFrames(db, &segments);
+  return segments;
+}
+
+// Foot locking from the played clips' contact labels, then the limb IK (foot_cleanup.h).
+Status CleanFeet(const MotionDatabase& db, const std::vector<std::pair<int, int>>& origin, core::Motion* out) {
+  auto feet = core::DetectFootJoints(*db.skeleton);
+  if (!feet.ok()) return Status::Ok();
+  std::vector<std::optional<core::FootContacts>> per_clip(db.num_clips());
+  core::FootContacts labels;
+  labels.num_frames = out->num_frames();
+  for (auto& c : labels.contact) c.assign(out->num_frames(), 0);
+  for (size_t f = 0; f < origin.size(); ++f) {
+    const int c = origin[f].first;
+    if (!per_clip[c]) {
+      auto d = core::DetectContacts(db.clips[c], *feet);
+      if (!d.ok()) return d.error();
+      per_clip[c] = std::move(d).value();
+    }
+    for (int k = 0; k < 2; ++k) labels.contact[k][f] = per_clip[c]->contact[k][origin[f].second];
+  }
+  auto cleaned = CleanupFootSkate(out, *feet, labels);
+  if (!cleaned.ok()) return cleaned.error();
+  return Status::Ok();
+}
+
+}  // namespace
+
 Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const SynthesisRequest& r,
                                                  const std::atomic<bool>* cancel) {
   MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
@@ -204,19 +286,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
   MotionMatcher& m = mm.value();
   const FeatureDatabase& fd = m.tables().features;
 
-  // v_ref: mean floor speed of the moving candidate frames.
-  double vsum = 0;
-  long long vn = 0;
-  for (int g = 0; g < fd.num_frames; ++g) {
-    if (!fd.candidate[g]) continue;
-    const float* v = fd.row(g) + GroupInfo(kTravelVelocity).begin;
-    const double s = std::hypot(v[0], v[2]);
-    if (s > 0.1 * bl) {
-      vsum += s;
-      ++vn;
-    }
-  }
-  const double v_ref = vn > 0 ? vsum / vn : bl;
+  const double v_ref = ReferenceSpeed(fd, bl);
 
   const Polyline pl(r.path);
   const double L = pl.length();
@@ -243,60 +313,15 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
       covered = true;
       break;
     }
-    DesiredTrajectory want;
-    int seg = 0;
-    Eigen::Vector2d prev = pl.At(s, &seg);
-    double prev_heading = m.heading();
-    for (int k = 0; k < kTrajectorySamples; ++k) {
-      const Eigen::Vector2d p = pl.At(std::min(L, s + v * fd.future_frames[k] * dt), &seg);
-      const Eigen::Vector2d d = p - prev;
-      want.position[k] = p;
-      // Facing along the chord from the previous sample (rounds the corners); near the end, unchanged.
-      want.heading[k] = d.norm() > 0.05 * bl ? std::atan2(d.x(), d.y()) : prev_heading;
-      // Keep headings continuous with the character's (no 2 pi jumps).
-      want.heading[k] = m.heading() + core::WrapAngle(want.heading[k] - m.heading());
-      prev = p;
-      prev_heading = want.heading[k];
-    }
-    out.AppendPose(m.Step(want));
+    out.AppendPose(m.Step(Want(pl, s, v, dt, bl, fd, m.heading())));
     origin.push_back({m.clip(), m.frame()});
   }
   rep.search.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   rep.search.rounds = m.searches();
   rep.search.expanded = m.searches();
   rep.transitions_used = m.switches();
-  for (size_t f = 0; f < origin.size(); ++f) {
-    const auto [c, fr] = origin[f];
-    SegmentInfo* last = rep.segments.empty() ? nullptr : &rep.segments.back();
-    if (last && last->clip == db.sources[c].name && last->end == fr) {
-      last->end = fr + 1;
-      continue;
-    }
-    rep.segments.push_back(SegmentInfo{db.sources[c].name, fr, fr + 1, false});
-  }
-  AddSourceFrames(db, &rep.segments);
-
-  // Foot locking from the played clips' contact labels, then the limb IK (foot_cleanup.h).
-  if (r.foot_cleanup) {
-    auto feet = core::DetectFootJoints(*db.skeleton);
-    if (feet.ok()) {
-      std::vector<std::optional<core::FootContacts>> per_clip(db.num_clips());
-      core::FootContacts labels;
-      labels.num_frames = out.num_frames();
-      for (auto& c : labels.contact) c.assign(out.num_frames(), 0);
-      for (size_t f = 0; f < origin.size(); ++f) {
-        const int c = origin[f].first;
-        if (!per_clip[c]) {
-          auto d = core::DetectContacts(db.clips[c], *feet);
-          if (!d.ok()) return d.error();
-          per_clip[c] = std::move(d).value();
-        }
-        for (int k = 0; k < 2; ++k) labels.contact[k][f] = per_clip[c]->contact[k][origin[f].second];
-      }
-      auto cleaned = CleanupFootSkate(&out, *feet, labels);
-      if (!cleaned.ok()) return cleaned.error();
-    }
-  }
+  rep.segments = Segments(db, origin);
+  if (r.foot_cleanup) MG_RETURN_IF_ERROR(CleanFeet(db, origin, &out));
   if (r.fps > 0 && std::abs(r.fps * dt - 1.0) > 1e-9) {
     auto rs = core::Resample(out, r.fps);
     if (!rs.ok()) return rs.error();
@@ -310,17 +335,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
 
   const core::FloorTrajectory tr = core::ComputeFloorTrajectory(res.motion, db.travel);
   const PathDeviation pd = MeasurePathDeviation(tr.position, r.path, bl);
-  rep.path_error_mean = pd.mean;
-  rep.path_error_max = pd.max;
-  rep.path_error_mean_bl = pd.mean / bl;
-  rep.path_error_max_bl = pd.max / bl;
-  rep.final_distance = pd.final_distance;
-  rep.progress = pd.progress;
-  rep.arc_error_mean = pd.arc_mean;
-  rep.arc_error_max = pd.arc_max;
-  rep.arc_error_sum_sq = pd.arc_sum_sq;
-  rep.arc_error_mean_bl = pd.arc_mean / bl;
-  rep.arc_error_max_bl = pd.arc_max / bl;
+  SetPathFigures(pd, bl, &rep);
   const ConstraintError ce = CheckPathConstraint(
       pd, bl, "motion matching: " + std::to_string(m.switches()) + " switches in " + std::to_string(m.searches()) + " searches; ");
   rep.constraints.push_back(ce);

@@ -590,6 +590,24 @@ void AddSegments(const MotionGraph& graph, const SearchOutcome& oc, SynthesisRep
   AddSourceFrames(db, &rep->segments);
 }
 
+}  // namespace
+
+void SetPathFigures(const PathDeviation& pd, double bl, SynthesisReport* rep) {
+  rep->path_error_mean = pd.mean;
+  rep->path_error_max = pd.max;
+  rep->path_error_mean_bl = pd.mean / bl;
+  rep->path_error_max_bl = pd.max / bl;
+  rep->final_distance = pd.final_distance;
+  rep->progress = pd.progress;
+  rep->arc_error_mean = pd.arc_mean;
+  rep->arc_error_max = pd.arc_max;
+  rep->arc_error_sum_sq = pd.arc_sum_sq;
+  rep->arc_error_mean_bl = pd.arc_mean / bl;
+  rep->arc_error_max_bl = pd.arc_max / bl;
+}
+
+namespace {
+
 // The path figures of the output (or of the fitted walk samples when not rendered),
 // the path constraint and its warning.
 void MeasurePath(const MotionGraph& graph, const SynthesisRequest& r, const ResolvedSynthesis& resolved,
@@ -609,17 +627,7 @@ void MeasurePath(const MotionGraph& graph, const SynthesisRequest& r, const Reso
       pos.push_back(fit ? core::Apply(fit->corrections[i], s[i].position) : s[i].position);
   }
   const PathDeviation pd = MeasurePathDeviation(pos, r.path, bl);
-  rep->path_error_mean = pd.mean;
-  rep->path_error_max = pd.max;
-  rep->path_error_mean_bl = pd.mean / bl;
-  rep->path_error_max_bl = pd.max / bl;
-  rep->final_distance = pd.final_distance;
-  rep->progress = pd.progress;
-  rep->arc_error_mean = pd.arc_mean;
-  rep->arc_error_max = pd.arc_max;
-  rep->arc_error_sum_sq = pd.arc_sum_sq;
-  rep->arc_error_mean_bl = pd.arc_mean / bl;
-  rep->arc_error_max_bl = pd.arc_max / bl;
+  SetPathFigures(pd, bl, rep);
   // Satisfied only within the stated tolerance (graph/path_constraint.h), not
   // when the search's own stop rule (walked length >= path length) fired.
   const ConstraintError ce = CheckPathConstraint(pd, bl);

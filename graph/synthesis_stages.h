@@ -17,6 +17,7 @@
 #include "core/result.h"
 #include "graph/constraint_search.h"
 #include "graph/motion_graph.h"
+#include "graph/motion_quality.h"
 #include "graph/path_fitting.h"
 #include "graph/path_search.h"
 #include "graph/pose_match.h"
@@ -88,5 +89,10 @@ Status CleanupStage(const MotionGraph& graph, const SynthesisRequest& request, R
 Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRequest& validated,
                                      const ResolvedSynthesis& resolved, SearchedWalk searched,
                                      const std::optional<PathFitting>& fit, RenderedWalk* rendered);
+
+// The report's path figures (path_error_*, final_distance, progress, arc_error_*) from
+// a path deviation (motion_quality.h) and the body length bl; Measure's and motion
+// matching's.
+void SetPathFigures(const PathDeviation& pd, double bl, SynthesisReport* report);
 
 }  // namespace mg::graph

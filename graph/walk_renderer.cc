@@ -129,12 +129,9 @@ Result<core::FootContacts> CarryContacts(const MotionDatabase& db, const core::F
   return out;
 }
 
-}  // namespace
-
-Result<RenderedWalk> RenderStitched(const MotionGraph& graph, const Walk& walk, const RenderOptions& options) {
-  MG_RETURN_IF_ERROR(CheckOptions(options));
-  MG_RETURN_IF_ERROR(ValidateWalk(graph, walk));
-  const MotionDatabase& db = graph.database();
+// The database can be rendered: a skeleton with a joint that has position channels,
+// every clip in its channel layout.
+Status CheckRenderable(const MotionDatabase& db) {
   if (!db.skeleton) return MakeError(ErrorCode::kFailedPrecondition, "render: graph database has no skeleton");
   const core::Skeleton& sk = *db.skeleton;
   if (core::CarrierJoint(sk) < 0)
@@ -145,6 +142,17 @@ Result<RenderedWalk> RenderStitched(const MotionGraph& graph, const Walk& walk, 
     if (!core::SameLayout(m.skeleton(), sk))
       return MakeError(ErrorCode::kFailedPrecondition,
                        "render: clip '" + m.name() + "' has a different channel layout than the database skeleton");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<RenderedWalk> RenderStitched(const MotionGraph& graph, const Walk& walk, const RenderOptions& options) {
+  MG_RETURN_IF_ERROR(CheckOptions(options));
+  MG_RETURN_IF_ERROR(ValidateWalk(graph, walk));
+  const MotionDatabase& db = graph.database();
+  MG_RETURN_IF_ERROR(CheckRenderable(db));
+  const core::Skeleton& sk = *db.skeleton;
 
   const int travel_joint = db.travel.joint >= 0 && db.travel.joint < sk.num_joints() ? db.travel.joint : 0;
   const TravelSampler sampler{ChainFk(sk, travel_joint), db.travel.forward_local};

@@ -6,7 +6,7 @@
 # default ../shared/data/bvh next to the repository) both binaries run `mograph build`;
 # every graph-file section must be byte-equal, the report (STAT) equal but for its wall
 # times (scripts/graph_sections.py diff). On the cmu/ graph both binaries then run
-# `mograph synth` on the four named quality paths (bench/path_suite.h: straight, turn,
+# `mograph synth` on the four named quality paths (tests/path_suite.h: straight, turn,
 # S curve, circle), graph search and motion matching, with a deadline long enough never
 # to cut the search: the BVH must be byte-identical. Exit 0 when everything matched.
 set -euo pipefail

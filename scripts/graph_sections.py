@@ -7,7 +7,7 @@
       times (stage_seconds, total_seconds). Prints one line per section; exit 1 on a
       difference.
   graph_sections.py paths GRAPH OUTDIR
-      Writes the four named quality paths of bench/path_suite.h (straight 10 m,
+      Writes the four named quality paths of tests/path_suite.h (straight 10 m,
       90-degree turn, S curve, circle r = 3 m) as OUTDIR/NAME.json, in the file units
       of GRAPH (its report's units_per_metre).
 """
@@ -105,7 +105,7 @@ def diff(a, b):
 
 
 def arc(pts, r, heading, turn, step):
-    """bench/path_suite.h AppendArc, same arithmetic."""
+    """tests/path_suite.h AppendArc, same arithmetic."""
     fx, fz = pts[-1]
     sign = 1.0 if turn > 0 else -1.0
     nx, nz = math.cos(heading), -math.sin(heading)

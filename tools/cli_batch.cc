@@ -319,6 +319,31 @@ int RemoveStaleTemps(const fs::path& dir, const std::unordered_set<std::string>&
   return removed;
 }
 
+// SIGINT / SIGTERM: running jobs finish, the others are logged as cancelled.
+void InstallStopHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+// The log's first record: the inputs, the shard and its jobs.
+Json StartRecord(const Context& c, const ShardSpec& shard, size_t jobs_in_file, size_t jobs, int threads, int removed) {
+  const BatchArgs& a = *c.args;
+  return {{"event", "start"},
+          {"time", NowIso()},
+          {"graph", a.graph},
+          {"graph_fnv1a64", Hex(c.graph_checksum)},
+          {"jobs_file", a.jobs},
+          {"jobs_in_file", jobs_in_file},
+          {"shard", shard.ToString()},
+          {"shard_from", shard.source},
+          {"jobs", jobs},
+          {"threads", threads},
+          {"stale_temps_removed", removed}};
+}
+
 void BatchMain(const BatchArgs& a) {
   const ShardSpec shard = ResolveShard("batch", a.shard, a.shard_count);
   const int threads = a.threads > 0 ? a.threads : UsableCores();
@@ -353,23 +378,8 @@ void BatchMain(const BatchArgs& a) {
   for (const Job* j : mine) ids.insert(j->id);
   const int removed = RemoveStaleTemps(c.dir, ids);
 
-  struct sigaction sa {};
-  sa.sa_handler = OnStopSignal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-
-  log.Write({{"event", "start"},
-             {"time", NowIso()},
-             {"graph", a.graph},
-             {"graph_fnv1a64", Hex(c.graph_checksum)},
-             {"jobs_file", a.jobs},
-             {"jobs_in_file", all.size()},
-             {"shard", shard.ToString()},
-             {"shard_from", shard.source},
-             {"jobs", mine.size()},
-             {"threads", threads},
-             {"stale_temps_removed", removed}});
+  InstallStopHandlers();
+  log.Write(StartRecord(c, shard, all.size(), mine.size(), threads, removed));
   Progress(Printf("batch: shard %s (%s): %zu of %zu jobs, %d threads, graph %s", shard.ToString().c_str(),
                   shard.source.c_str(), mine.size(), all.size(), threads, a.graph.c_str()));
 
