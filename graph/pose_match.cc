@@ -37,8 +37,11 @@ Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_fr
   return Status::Ok();
 }
 
-Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& source_pose, int source_frame) {
+Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& source_pose, int source_frame,
+                                   const std::atomic<bool>* cancel) {
   MG_RETURN_IF_ERROR(CheckPose(graph, source_pose, source_frame));
+  const auto cancelled = [cancel] { return cancel && cancel->load(std::memory_order_relaxed); };
+  const Error cancelled_error = MakeError(ErrorCode::kCancelled, "pose: cancelled");
   const MotionDatabase& db = graph.database();
   const core::Skeleton& sk = *db.skeleton;
   // The pose in the graph's canonical form (core/source_layout.h).
@@ -68,7 +71,9 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
   }
   PoseMatch best;
   double best_d = std::numeric_limits<double>::infinity();
+  int compared = 0;
   for (int c = 0; c < db.num_clips(); ++c) {
+    if (cancelled()) return cancelled_error;
     // Frames of this clip on clip edges (the frames a walk can pass through).
     std::vector<uint8_t> kept(db.clips[c].num_frames(), 0);
     bool any = false;
@@ -82,6 +87,7 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
     const std::vector<Eigen::Vector3d> pos = core::GlobalPositions(m, &ori);
     for (int f = 0; f < m.num_frames(); ++f) {
       if (!kept[f]) continue;
+      if (++compared % 256 == 0 && cancelled()) return cancelled_error;
       FramePoints(m, points, pos, ori, f, cand.data());
       const double d = ClosedFormWindowDistance(query.data(), cand.data(), points.weight, 1);
       if (d < best_d) {

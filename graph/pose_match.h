@@ -13,6 +13,8 @@
 // Ties go to the lower (clip, frame).
 #pragma once
 
+#include <atomic>
+
 #include "core/motion.h"
 #include "core/result.h"
 #include "graph/motion_graph.h"
@@ -27,8 +29,12 @@ struct PoseMatch {
 
 // Errors (kInvalidArgument): an empty motion, pose_frame outside it, a skeleton
 // whose joints differ from the graph's ("joint 3 is 'LeftUpLeg', expected
-// 'LHipJoint'"); kUnsatisfiable when the graph keeps no frame.
-Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& pose, int pose_frame);
+// 'LHipJoint'"); kUnsatisfiable when the graph keeps no frame; kCancelled
+// ("pose: cancelled") once *cancel is true (may be null; polled before each clip
+// and every 256 compared frames, so a stop is seen within a few milliseconds
+// whatever the database's size).
+Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& pose, int pose_frame,
+                                   const std::atomic<bool>* cancel = nullptr);
 // The input checks of NearestKeptFrame alone (same errors, "pose: ..."), cheap.
 Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_frame);
 

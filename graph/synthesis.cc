@@ -305,7 +305,7 @@ Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const Synthesis
   for (size_t i = 0; i < request.poses.size(); ++i) {
     const PoseConstraint& pc = request.poses[i];
     if (!pc.pose) continue;
-    auto m = NearestKeptFrame(graph, *pc.pose, pc.pose_frame);
+    auto m = NearestKeptFrame(graph, *pc.pose, pc.pose_frame, cancel);
     if (!m.ok()) return PoseError(i, m.error());
     if (!resolved) resolved = request;
     PoseConstraint& q = resolved->poses[i];

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <atomic>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -85,6 +86,39 @@ TEST(PoseMatchTest, RejectsAnotherSkeletonAndFramesOutside) {
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
   EXPECT_NE(bad.error().message.find("joint 1 is 'Elsewhere'"), std::string::npos) << bad.error().message;
+}
+
+// Pose matching compares the pose with every kept frame of the database: it polls
+// the cancel flag (a server stopping, a request past its deadline), and a
+// synthesis hands its flag to it (the error names the pose constraint).
+TEST(PoseMatchTest, StopsWhenCancelled) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  int c = -1, f = -1;
+  KeptFrame(&c, &f);
+  auto pose = PlacedPose(c, f, 0.5, 10, 20);
+  std::atomic<bool> cancel{false};
+  auto ok = NearestKeptFrame(G(), *pose, 0, &cancel);
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_EQ(ok->clip, c);
+  cancel.store(true);
+  auto stopped = NearestKeptFrame(G(), *pose, 0, &cancel);
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.error().code, ErrorCode::kCancelled);
+  EXPECT_EQ(stopped.error().message, "pose: cancelled");
+
+  SynthesisRequest r;
+  r.duration_s = 6;
+  PoseConstraint pc;
+  pc.pose = pose;
+  pc.time_s = 3.0;
+  pc.tolerance_s = 1.0;
+  r.poses.push_back(pc);
+  SynthesisOptions so;
+  so.render = false;
+  auto res = Synthesize(G(), r, so, &cancel);
+  ASSERT_FALSE(res.ok());
+  EXPECT_EQ(res.error().code, ErrorCode::kCancelled);
+  EXPECT_EQ(res.error().message, "poses[0].pose: cancelled");
 }
 
 // A pose constraint given as a pose: the walk passes through the frame it was
