@@ -7,10 +7,12 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/result.h"
@@ -23,18 +25,55 @@ using Json = nlohmann::json;
 // malformed text ("body: malformed JSON at line 1, column 2: ..."), overflowing
 // numbers and objects that repeat a field ("body: duplicate field 'path'").
 // `what` names the document in messages ("body", "clips/x.json").
-// Size and nesting are checked on the text before the document tree is built
-// (CheckJsonShape), so a body of a million '[' costs no tree and no deep recursion.
+// Size, nesting and the memory of the document tree are checked on the text
+// before the tree is built (CheckJsonShape), so a body of a million '[' costs no
+// tree and no deep recursion, and no body makes a tree of more than
+// max_tree_ratio x its size (+ tree_allowance_bytes).
 struct JsonShapeLimits {
   int max_depth = 64;               // nested arrays / objects
   size_t max_elements = 2'000'000;  // values of any kind (an array counts, and each of its items)
+  // The parse's peak memory (nlohmann's tree, the parser's buffers, the
+  // duplicate-field sets), estimated from the text by JsonTreeBytes, at most this
+  // many times the text's size plus the allowance.
+  double max_tree_ratio = 4;
+  size_t tree_allowance_bytes = size_t{1} << 20;
 };
-Result<Json> ParseJson(std::string_view text, std::string_view what = "body", const JsonShapeLimits& shape = {});
+// `skip_top_level` (may be empty): a field of the top-level object left out of the
+// tree (its value is still checked for syntax; a repeat of the field is still
+// refused); the caller reads it from the text (TopLevelFieldText). Its bytes do
+// not count towards the tree budget.
+Result<Json> ParseJson(std::string_view text, std::string_view what = "body", const JsonShapeLimits& shape = {},
+                       std::string_view skip_top_level = {});
 
 // One pass over the text (strings skipped with their escapes): "body: JSON nested
 // deeper than 64 levels at byte 129 (--json-max-depth)", "body: more than 2000000
-// JSON values (--json-max-elements)". Malformed text is left to the parser.
-Status CheckJsonShape(std::string_view text, std::string_view what, const JsonShapeLimits& shape);
+// JSON values (--json-max-elements)", "body: its JSON document would take about
+// 41 MB in memory, more than 4 x its 2 MB (+ 1 MB) ...". Malformed text is left to
+// the parser. Bytes in [skip_begin, skip_end) count for depth and values but not
+// for the tree estimate.
+Status CheckJsonShape(std::string_view text, std::string_view what, const JsonShapeLimits& shape,
+                      size_t skip_begin = 0, size_t skip_end = 0);
+
+// An upper estimate of the bytes parsing `text` allocates at its peak (glibc
+// malloc chunks of nlohmann's values, containers, object members and strings, the
+// lexer's token buffer, the duplicate-field sets), outside [skip_begin, skip_end).
+size_t JsonTreeBytes(std::string_view text, size_t skip_begin = 0, size_t skip_end = 0);
+
+// The text of the value of field `key` of the top-level object (the first one if
+// repeated), as offsets [begin, end) into `text`; nullopt when the document is
+// not an object, has no such field (keys are compared as written, escapes
+// included) or is malformed before it.
+std::optional<std::pair<size_t, size_t>> TopLevelFieldText(std::string_view text, std::string_view key);
+
+// A JSON array of [x, z] number pairs read straight from its text (no tree):
+// reserve(n) once with the number of pairs, then emit(x, z) for each. False when
+// the text is anything else (another shape, malformed, a number that overflows;
+// what was emitted is to be dropped), for the caller to read it through the tree
+// with its usual messages; more than max_points pairs -> the error
+// "<path>: expected at most N points, got M".
+Result<bool> ReadPointPairsText(std::string_view text, std::string_view path, size_t max_points,
+                                const std::function<void(size_t)>& reserve,
+                                const std::function<void(double, double)>& emit);
 
 // Serialises compactly (indent < 0) or pretty; invalid UTF-8 in strings (echoed user
 // input) is replaced by U+FFFD instead of throwing.

@@ -6,8 +6,8 @@
 //     read, while it is read);
 //   - the body limit before the body is read (Content-Length) or while it is read
 //     (chunked: wire bytes counted as they arrive); compressed bodies are refused;
-//   - JSON size and nesting before the document tree is built (api/json_fields.h
-//     CheckJsonShape);
+//   - JSON size, nesting and the tree's memory (at most 4 x the body + 1 MiB) before
+//     the document tree is built (api/json_fields.h CheckJsonShape);
 //   - request contents (path points, constraints, build clips / frames / image
 //     size) by the parsers and the Service before any search or build starts;
 //   - synthesis length before the search (graph::SynthesisOptions), build time by

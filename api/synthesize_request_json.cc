@@ -207,19 +207,37 @@ Json SynthesizeScalarSchemas() {
 }
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits) {
-  auto json = ParseJson(body, "body", limits.json);
+  // The path, the one field that may be long, read from the text into flat points
+  // when it has the plain shape [[x, z], ...]; otherwise through the tree (same
+  // messages). Either way the tree's memory is bounded by ParseJson.
+  std::vector<Eigen::Vector2d> points;
+  bool from_text = false;
+  if (const auto span = TopLevelFieldText(body, "path")) {
+    auto read = ReadPointPairsText(
+        body.substr(span->first, span->second - span->first), "path", limits.max_path_points,
+        [&points](size_t n) { points.reserve(n); }, [&points](double x, double z) { points.emplace_back(x, z); });
+    if (!read.ok()) return read.error();
+    from_text = read.value();
+    if (!from_text) points = {};
+  }
+  auto json = ParseJson(body, "body", limits.json, from_text ? "path" : "");
   if (!json.ok()) return json.error();
-  return SynthesizeCallFromJson(json.value(), limits);
+  return SynthesizeCallFromJson(json.value(), limits, from_text ? &points : nullptr);
 }
 
-Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const SynthesizeLimits& limits) {
+Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const SynthesizeLimits& limits,
+                                              std::vector<Eigen::Vector2d>* path_points) {
   SynthesizeCall call;
   graph::SynthesisRequest& req = call.request;
   auto r_or = ObjectReader::Make(body, "");
   if (!r_or.ok()) return r_or.error();
   ObjectReader& r = r_or.value();
 
-  if (const Json* path = r.Find("path")) MG_RETURN_IF_ERROR(ReadPath(*path, limits, &req.path));
+  if (path_points) {
+    req.path = std::move(*path_points);
+  } else if (const Json* path = r.Find("path")) {
+    MG_RETURN_IF_ERROR(ReadPath(*path, limits, &req.path));
+  }
   if (const Json* start = r.Find("start")) {
     graph::StartSpec spec;
     MG_RETURN_IF_ERROR(ReadStart(*start, &spec));

@@ -72,7 +72,11 @@ void VisitSynthesizeScalars(Call& c, V&& v) {
 Json SynthesizeScalarSchemas();
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits = {});
-// Same, from an already parsed document.
-Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const SynthesizeLimits& limits = {});
+// Same, from an already parsed document. `path_points` (may be null): the path,
+// read from the text by ParseSynthesizeRequest (a long path as a tree would take
+// about 11 x its text), moved into the request in place of the document's absent
+// "path".
+Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const SynthesizeLimits& limits = {},
+                                              std::vector<Eigen::Vector2d>* path_points = nullptr);
 
 }  // namespace mg::api

@@ -2,6 +2,8 @@
 // (api::ParseSynthesizeRequest, with the server's default limits), including the
 // BVH text of pose constraints. Any input must give a request or an error with a
 // message - never a crash, a hang or unbounded memory (run with -rss_limit_mb).
+// The path read straight from the text (api/json_fields.h ReadPointPairsText) is
+// cross-checked against the tree reader on the same body: same points.
 // Seeds: fuzz/corpus_synthesize/. Run: bash fuzz/run_json_fuzz.sh synthesize 600
 #include <cstddef>
 #include <cstdint>
@@ -24,6 +26,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (call->request.path.size() > limits.max_path_points) __builtin_trap();
     if (call->request.poses.size() + call->request.locations.size() > limits.max_constraints) __builtin_trap();
     if (call->request.deadline_ms > limits.deadline_cap_ms) __builtin_trap();
+    mg::api::JsonShapeLimits unbounded = limits.json;
+    unbounded.max_tree_ratio = 1e9;
+    auto tree = mg::api::ParseJson(body, "body", unbounded);
+    if (!tree.ok()) __builtin_trap();  // accepted by the fast path, refused by the reference
+    auto reference = mg::api::SynthesizeCallFromJson(*tree, limits);
+    if (!reference.ok() || reference->request.path != call->request.path) __builtin_trap();
   } else if (call.error().message.empty()) {
     __builtin_trap();
   }

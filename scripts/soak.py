@@ -15,8 +15,15 @@ deletes of clips and graphs, bad requests (malformed JSON, unknown routes,
 oversized and chunked bodies), and slow clients (slowloris headers, stalled
 bodies) that the server must cut off.
 
+Steady state (--max-graphs, --max-clips): before a build (upload) when that many
+acknowledged graphs (clips) are live, the oldest is deleted first, so the store
+stops growing and the RSS trend after warm-up shows what the server itself keeps.
+The server's heap (bytes malloc has handed out and not got back, from /metrics
+mograph_heap_in_use_bytes) is sampled beside the RSS: a leak grows both, memory
+the allocator keeps without using grows only the RSS.
+
 Usage: python3 scripts/soak.py --mograph build/tools/mograph [--minutes 10]
-       [--workers 6] [--data-dir DIR] [--json OUT.json]
+       [--workers 6] [--max-graphs N] [--max-clips N] [--data-dir DIR] [--json OUT.json]
 Exit status 0 when all three checks pass. Prints a summary (and writes it as JSON).
 """
 import argparse
@@ -106,6 +113,15 @@ class Server:
         code = self.proc.wait(timeout=30)
         return code, time.time() - t0
 
+    def sample_heap(self):
+        """mograph_heap_in_use_bytes from /metrics, MB (None when absent)."""
+        try:
+            st, body = request(self.port, "GET", "/metrics", timeout=5)
+        except (OSError, http.client.HTTPException):
+            return None
+        m = re.search(rb"^mograph_heap_in_use_bytes ([0-9.e+]+)$", body, re.M) if st == 200 else None
+        return float(m.group(1)) / (1 << 20) if m else None
+
     def sample_rss(self):
         try:
             with open("/proc/%d/status" % self.proc.pid) as f:
@@ -134,9 +150,9 @@ class Soak:
         self.lock = threading.Lock()
         self.counts = {}        # (kind, status) -> n
         self.unexpected = []    # (kind, status, body)
-        self.clips = {}         # id -> checksum (acknowledged 201)
+        self.clips = {}         # id -> checksum (acknowledged 201), in upload order
         self.deleted_clips = set()
-        self.graphs = set()     # ids acknowledged 202
+        self.graphs = {}        # ids acknowledged 202 -> None, in build order
         self.deleted_graphs = set()
         self.stop = threading.Event()
         self.paused = threading.Event()
@@ -154,7 +170,23 @@ class Soak:
             self.seq += 1
             return self.seq
 
+    def delete_oldest(self, kind):
+        """Steady state: deletes the oldest live clip / graph when at the cap."""
+        cap = self.args.max_clips if kind == "clips" else self.args.max_graphs
+        if not cap:
+            return
+        with self.lock:
+            known, deleted = (self.clips, self.deleted_clips) if kind == "clips" else (self.graphs, self.deleted_graphs)
+            live = [i for i in known if i not in deleted]
+            if len(live) < cap:
+                return
+            victim = live[0]
+            deleted.add(victim)
+        st, body = request(self.port, "DELETE", "/v1/%s/%s" % (kind, victim))
+        self.record("delete", st, body)
+
     def op_upload(self, rnd):
+        self.delete_oldest("clips")
         n = self.next_seq()
         text = generated_bvh(rnd.randint(60, 240), rnd.choice([0, 15, 30, -20]), n)
         if rnd.random() < 0.15:
@@ -183,13 +215,17 @@ class Soak:
             st, body = request(self.port, "POST", "/v1/graphs", json.dumps(bad))
             self.record("build_bad", st, body)
             return
+        self.delete_oldest("graphs")
+        clips = self.live_clips()
+        if len(clips) < 3:
+            return
         pick = rnd.sample(clips, rnd.randint(2, 3))
         st, body = request(self.port, "POST", "/v1/graphs",
                            json.dumps({"name": "g%d" % self.next_seq(), "clips": pick, "params": {"image_size": 64}}))
         self.record("build", st, body)
         if st == 202:
             with self.lock:
-                self.graphs.add(json.loads(body)["id"])
+                self.graphs[json.loads(body)["id"]] = None
 
     def ready_graphs(self):
         st, body = request(self.port, "GET", "/v1/graphs")
@@ -325,6 +361,8 @@ def main():
     ap.add_argument("--mograph", required=True)
     ap.add_argument("--minutes", type=float, default=10)
     ap.add_argument("--workers", type=int, default=6)
+    ap.add_argument("--max-graphs", type=int, default=0, help="steady state: live graphs kept at most (0: no cap)")
+    ap.add_argument("--max-clips", type=int, default=0, help="steady state: live clips kept at most (0: no cap)")
     ap.add_argument("--data-dir")
     ap.add_argument("--json")
     args = ap.parse_args()
@@ -336,6 +374,7 @@ def main():
     soak = Soak(args)
     soak.port = srv.port
     runs = [[]]
+    heaps = [[]]
     threads = [threading.Thread(target=soak.worker, args=(i,), daemon=True) for i in range(args.workers)]
     t_start = time.time()
     for t in threads:
@@ -349,6 +388,9 @@ def main():
         m = srv.sample_rss()
         if m is not None:
             runs[-1].append((time.time() - t_start, m))
+        h = srv.sample_heap() if srv.port else None
+        if h is not None:
+            heaps[-1].append((time.time() - t_start, h))
         if not restarted and time.time() - t_start > total / 2:
             restarted = True
             soak.paused.set()
@@ -367,6 +409,7 @@ def main():
             restart_info = {"exit_code": code, "stop_seconds": round(secs, 2),
                             "clips": len(before_clips), "ready_graphs": sum(1 for s in before_graphs.values() if s == "ready")}
             runs.append([])
+            heaps.append([])
             soak.paused.clear()
     soak.stop.set()
     for t in threads:
@@ -390,6 +433,11 @@ def main():
         "rss_start_mb": [round(r[0][1], 1) if r else None for r in runs],
         "rss_end_mb": [round(r[-1][1], 1) if r else None for r in runs],
         "rss_trend_mb_per_min": [round(slope_mb_per_min(r), 2) for r in runs],
+        "rss_second_half_mb": [[round(min(m for _, m in r[len(r) // 2:]), 1), round(max(m for _, m in r[len(r) // 2:]), 1)]
+                               if r else None for r in runs],
+        "heap_in_use_start_end_mb": [[round(h[0][1], 1), round(h[-1][1], 1)] if h else None for h in heaps],
+        "heap_trend_mb_per_min": [round(slope_mb_per_min(h), 2) if h else None for h in heaps],
+        "rss_samples": [[[round(t), round(m, 1)] for t, m in r[::10]] for r in runs],
         "restart": restart_info,
         "final_exit_code": code,
         "final_stop_seconds": round(secs, 2),

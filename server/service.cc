@@ -155,6 +155,7 @@ Result<std::unique_ptr<Service>> Service::Create(ServiceOptions options) {
   s->graphs_ = std::move(graphs.value());
   s->builds_ = std::make_unique<BuildQueue>(std::max(1, s->options_.limits.max_builds));
   s->watchdog_ = std::make_unique<RequestWatchdog>(&s->stopping_);
+  s->trimmer_ = std::make_unique<MemoryTrimmer>();
   s->RebuildOlderFormats();
   const auto counts = s->graphs_->counts();
   s->options_.log("store: " + s->options_.data_dir.string() + ": " + std::to_string(s->clips_->size()) + " clips, " +
@@ -231,7 +232,8 @@ bool Service::QueueBuild(const std::shared_ptr<GraphEntry>& e, ClipLoader loader
   const LogSink log = options_.log;
   const auto hook = options_.before_build;
   const int deadline_s = std::max(1, options_.limits.build_deadline_s);
-  const bool queued = builds_->Submit([registry, e, loader = std::move(loader), log, hook, deadline_s] {
+  MemoryTrimmer* trimmer = trimmer_.get();
+  const bool queued = builds_->Submit([registry, e, loader = std::move(loader), log, hook, deadline_s, trimmer] {
     if (hook) hook(e->id);
     // The build's deadline: a watcher cancels it when it runs longer.
     std::mutex mu;
@@ -256,6 +258,7 @@ bool Service::QueueBuild(const std::shared_ptr<GraphEntry>& e, ClipLoader loader
       log("build '" + e->name + "' (" + e->id + "): failed: " + m);
       registry->Fail(*e, m);
     }
+    trimmer->NoteRelease();  // the build's working memory
   });
   if (!queued) graphs_->Fail(*e, "interrupted by shutdown");
   return queued;
@@ -372,6 +375,19 @@ HttpResponse Service::MetricsText(const HttpRequest&) {
        static_cast<double>(counts.failed)},
       {"mograph_clips_stored", "Clips in the store.", "", static_cast<double>(clips_->size())},
   };
+  // Memory (server/memory_trim.h): a leak grows the heap in use; memory malloc keeps
+  // unused grows only the resident set.
+  const MemoryStats mem = ReadMemoryStats();
+  if (mem.resident_bytes >= 0)
+    gauges.push_back({"mograph_process_resident_bytes", "Resident set of the server process.", "", mem.resident_bytes});
+  if (mem.heap_in_use_bytes >= 0) {
+    gauges.push_back({"mograph_heap_in_use_bytes", "Bytes malloc has handed out and not got back.", "",
+                      mem.heap_in_use_bytes});
+    gauges.push_back({"mograph_heap_free_bytes", "Free bytes inside malloc's arenas (resident or given back).", "",
+                      mem.heap_free_bytes});
+  }
+  gauges.push_back({"mograph_malloc_trims", "Times free heap pages were given back to the system.", "",
+                    static_cast<double>(trimmer_->trims())});
   HttpResponse r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
   r.body = metrics_.Render(gauges);
@@ -444,6 +460,7 @@ HttpResponse Service::DeleteClip(const HttpRequest& req) {
   Status st = clips_->Remove(info->id);
   if (!st.ok()) return ErrorResponse(api::ToApiError(st.error()));
   options_.log("store: clip " + info->id + " ('" + info->name + "') deleted");
+  trimmer_->NoteRelease();
   return JsonResponse(200, {{"id", info->id}, {"name", info->name}, {"deleted", true}});
 }
 
@@ -545,6 +562,7 @@ HttpResponse Service::DeleteGraph(const HttpRequest& req) {
   auto removed = graphs_->Remove(req.params.at(0));
   if (!removed.ok()) return ErrorResponse(api::ToApiError(removed.error()));
   const bool was_building = removed->info.status == api::GraphStatus::kBuilding;
+  trimmer_->NoteRelease();  // the graph, once no synthesis holds it
   options_.log("store: graph " + removed->info.id + " ('" + removed->info.name + "') deleted" +
                (was_building ? " (build cancelled)" : ""));
   return JsonResponse(200, {{"id", removed->info.id},
@@ -621,6 +639,7 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
         --s->synth_running_;
       }
       s->synth_cv_.notify_one();
+      s->trimmer_->NoteRelease();  // the synthesis's tables
     }
   } release{this};
   graph::SynthesisOptions so;

@@ -38,6 +38,7 @@
 #include "server/clip_store.h"
 #include "server/graph_registry.h"
 #include "server/log.h"
+#include "server/memory_trim.h"
 #include "server/metrics.h"
 #include "server/request_watchdog.h"
 
@@ -147,6 +148,8 @@ class Service {
   std::unique_ptr<RequestWatchdog> watchdog_;  // hard deadlines and stops of syntheses in flight
   std::mutex hidden_mu_;
   std::string hidden_default_id_;  // the stored `default` that --no-default does not serve
+  // Gives malloc's free pages back after syntheses, builds and deletes (memory_trim.h).
+  std::unique_ptr<MemoryTrimmer> trimmer_;
 };
 
 }  // namespace mg::server

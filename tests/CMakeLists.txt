@@ -48,3 +48,29 @@ add_subdirectory(deploy)
 
 # README.md and docs/api.md examples against a live server (tests/docs).
 add_subdirectory(docs)
+
+# The libFuzzer targets' own checks on their committed seeds, in every test pass and
+# with gcc (fuzz/corpus_driver.cc supplies main); label `fuzz`. Fuzzing proper needs
+# clang: fuzz/run_*_fuzz.sh.
+set(MOGRAPH_FUZZ_DIR ${PROJECT_SOURCE_DIR}/fuzz)
+foreach(spec bvh_reader,core,corpus synthesize_request,api,corpus_synthesize graph_request,api,corpus_graph_request
+             graph_file,graph,-)
+  string(REPLACE "," ";" parts ${spec})
+  list(GET parts 0 name)
+  list(GET parts 1 lib)
+  list(GET parts 2 seeds)
+  add_executable(${name}_corpus ${MOGRAPH_FUZZ_DIR}/${name}_fuzz.cc ${MOGRAPH_FUZZ_DIR}/corpus_driver.cc)
+  target_link_libraries(${name}_corpus PRIVATE mograph::${lib})
+  if(NOT seeds STREQUAL "-")
+    add_test(NAME fuzz_corpus_${name} COMMAND ${name}_corpus ${MOGRAPH_FUZZ_DIR}/${seeds})
+    set_tests_properties(fuzz_corpus_${name} PROPERTIES LABELS fuzz TIMEOUT 120)
+  endif()
+endforeach()
+# Graph-file seeds are written by a program (a real build), then run.
+add_executable(graph_file_seeds_corpus ${MOGRAPH_FUZZ_DIR}/graph_file_seeds.cc)
+target_link_libraries(graph_file_seeds_corpus PRIVATE mograph::graph)
+add_test(NAME fuzz_corpus_graph_file
+         COMMAND sh -c "rm -rf \"$0\" && \"$1\" \"$0\" && \"$2\" \"$0\""
+                 ${CMAKE_CURRENT_BINARY_DIR}/graph_file_seeds $<TARGET_FILE:graph_file_seeds_corpus>
+                 $<TARGET_FILE:graph_file_corpus>)
+set_tests_properties(fuzz_corpus_graph_file PROPERTIES LABELS fuzz TIMEOUT 300)

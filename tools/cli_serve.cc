@@ -21,6 +21,7 @@
 #include "api/limits.h"
 #include "core/up_axis.h"
 #include "server/http_server.h"
+#include "server/memory_trim.h"
 #include "server/signal_watcher.h"
 #include "tools/cli.h"
 #include "tools/cli_util.h"
@@ -103,6 +104,8 @@ void ServeMain(const ServeArgs& a) {
   // Before any thread exists, so every server thread inherits the blocked mask and
   // only the watcher thread receives SIGINT / SIGTERM.
   server::BlockShutdownSignals();
+  // Also before any thread: malloc arenas bounded (server/memory_trim.h).
+  server::LimitMallocArenas();
 
   server::ServerOptions options;
   options.host = a.host;
