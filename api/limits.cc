@@ -65,6 +65,16 @@ std::vector<LimitInfo> DescribeLimits(const Limits& l) {
        "builds waiting for a build worker; more are answered 429 with Retry-After"},
       {"build_deadline_s", "--build-deadline-s", Int(l.build_deadline_s), "-",
        "a build running longer is cancelled and recorded failed, seconds"},
+      {"max_stored_clips", "--max-stored-clips", Int(l.max_stored_clips), "429",
+       "clips in the store; POST /v1/clips beyond it is answered 429 store_full before the upload is parsed "
+       "(delete a clip first)"},
+      {"max_stored_graphs", "--max-stored-graphs", Int(l.max_stored_graphs), "429",
+       "graphs in the store whatever their status (ready graphs stay in memory); POST /v1/graphs beyond it is answered "
+       "429 store_full before anything is queued (delete a graph first); the server's own `default` is never refused"},
+      {"max_stored_joint_frames", "--max-stored-joint-frames", Int(l.max_stored_joint_frames), "429",
+       "frames x skeleton joints of the graphs held in memory (ready ones, and builds by their clips' frames at "
+       "params.fps): a build that would pass it is answered 429 store_full before it is queued; about 90 bytes "
+       "resident each"},
       {"min_frame_time_s", "--min-frame-time-s", Real(l.min_frame_time_s), "400",
        "smallest Frame Time of an uploaded clip, seconds"},
       {"max_frame_time_s", "--max-frame-time-s", Real(l.max_frame_time_s), "400",

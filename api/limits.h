@@ -8,6 +8,8 @@
 //     (chunked: wire bytes counted as they arrive); compressed bodies are refused;
 //   - JSON size, nesting and the tree's memory (at most 4 x the body + 1 MiB) before
 //     the document tree is built (api/json_fields.h CheckJsonShape);
+//   - the store's size (clips, graphs) before an upload is parsed or a build is
+//     registered (server/store_quota.h);
 //   - request contents (path points, constraints, build clips / frames / image
 //     size) by the parsers and the Service before any search or build starts;
 //   - synthesis length before the search (graph::SynthesisOptions), build time by
@@ -53,6 +55,10 @@ struct Limits {
   int max_builds = 1;                        // --max-builds: builds running at once
   int max_queued_builds = 16;                // --max-queued-builds: builds waiting; more get 429
   int build_deadline_s = 3600;               // --build-deadline-s: a build running longer fails ("deadline")
+  // ---- the store (--data-dir) ----
+  int max_stored_clips = 10000;              // --max-stored-clips: clips in the store; an upload beyond gets 429
+  int max_stored_graphs = 64;                // --max-stored-graphs: graphs in the store, any status; a build beyond gets 429
+  long long max_stored_joint_frames = 100'000'000;  // --max-stored-joint-frames: frames x joints of the graphs held in memory (429)
   // ---- uploads ----
   double min_frame_time_s = 1e-4;            // --min-frame-time-s: Frame Time of an uploaded clip at least (400)
   double max_frame_time_s = 1.0;             // --max-frame-time-s: and at most (400)

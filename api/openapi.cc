@@ -32,7 +32,7 @@ constexpr const char* kDocument = R"json(
         "type": "object",
         "required": ["error"],
         "properties": {"error": {"type": "object", "required": ["code", "message"], "properties": {
-          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, request_timeout (408), length_required (411), payload_too_large (413), unsupported_media_type (415), too_many_requests (429), headers_too_large (431), building, failed_precondition, unsatisfiable, cancelled, unavailable (503), io_error, corrupt, internal. Every limit with its flag and status: info.x-mograph-limits"},
+          "code": {"type": "string", "description": "invalid_argument, parse_error, not_found, unauthenticated, request_timeout (408), length_required (411), payload_too_large (413), unsupported_media_type (415), too_many_requests (429), store_full (429), headers_too_large (431), building, failed_precondition, unsatisfiable, cancelled, unavailable (503), io_error, corrupt, internal. Every limit with its flag and status: info.x-mograph-limits"},
           "message": {"type": "string", "example": "path: expected at least 2 points, got 1"}}}}
       },
       "Hygiene": {
@@ -101,7 +101,8 @@ constexpr const char* kDocument = R"json(
       "Unauthorized": {"description": "missing or wrong bearer token", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "NotFound": {"description": "no such clip or graph", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "Conflict": {"description": "graph still building (code building), failed, or name already used", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
-      "TooLarge": {"description": "request body larger than --max-body-mib (MiB)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+      "TooLarge": {"description": "request body larger than --max-body-mib (MiB)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "StoreFull": {"description": "code store_full: the store is at --max-stored-clips / --max-stored-graphs, or a build would pass --max-stored-joint-frames (delete one first; no Retry-After); for builds also code too_many_requests: the build queue is full (--max-queued-builds, Retry-After)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
     }
   },
   "paths": {
@@ -128,7 +129,8 @@ constexpr const char* kDocument = R"json(
         "responses": {
           "201": {"description": "stored", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Clip"}}}},
           "400": {"description": "BVH parse error (message carries the line number) or bad name", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
-          "401": {"$ref": "#/components/responses/Unauthorized"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"}}
+          "401": {"$ref": "#/components/responses/Unauthorized"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"},
+          "429": {"$ref": "#/components/responses/StoreFull"}}
       },
       "get": {"summary": "List clips", "responses": {"200": {"description": "clips", "content": {"application/json": {"schema": {"type": "object", "properties": {"clips": {"type": "array", "items": {"$ref": "#/components/schemas/Clip"}}}}}}}}}
     },
@@ -148,7 +150,8 @@ constexpr const char* kDocument = R"json(
         "responses": {
           "202": {"description": "{\"id\",\"name\",\"status\":\"building\"}", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Graph"}}}},
           "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"}}
+          "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"}, "413": {"$ref": "#/components/responses/TooLarge"},
+          "429": {"$ref": "#/components/responses/StoreFull"}}
       },
       "get": {"summary": "List graphs (every status): small records by default (no params, clip ids or hygiene lists); view=full: the records of GET /v1/graphs/{id}",
         "parameters": [{"name": "view", "in": "query", "required": false, "schema": {"type": "string", "enum": ["summary", "full"], "default": "summary"}}],

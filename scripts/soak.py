@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """Soak test of `mograph serve` (issue 12): mixed traffic for a while, a restart in
-the middle, and three checks:
+the middle, and four checks:
   - resident memory stays bounded (peak and trend of the server's RSS, sampled
     every second from /proc; the trend is the slope of a least-squares line over
     the second half of each server run, MB per minute);
   - no response outside the codes expected for each kind of request;
   - nothing stored is lost: every clip and ready graph acknowledged before the
-    restart is there after it (and at the end), byte for byte for clips.
+    restart is there after it (and at the end), byte for byte for clips;
+  - the store never lists more clips or graphs than the server's limits.
 
 Traffic (N worker threads, each picking at random): uploads of generated BVH
 clips (some malformed), graph builds from 2-3 stored clips (some with bad
@@ -15,16 +16,20 @@ deletes of clips and graphs, bad requests (malformed JSON, unknown routes,
 oversized and chunked bodies), and slow clients (slowloris headers, stalled
 bodies) that the server must cut off.
 
-Steady state (--max-graphs, --max-clips): before a build (upload) when that many
-acknowledged graphs (clips) are live, the oldest is deleted first, so the store
-stops growing and the RSS trend after warm-up shows what the server itself keeps.
+The server's own store limits (--max-stored-graphs, --max-stored-clips, read from
+its /openapi.json) bound the store: uploads and builds beyond them are answered
+429 store_full, and a fourth check fails the run when GET /v1/clips or /v1/graphs
+ever lists more than the limit (graphs: + 1, the server's own `default`).
+Steady state on the client side (--max-graphs, --max-clips): before a build
+(upload) when that many acknowledged graphs (clips) are live, the oldest is
+deleted first, so the store stops growing below the server's limits.
 The server's heap (bytes malloc has handed out and not got back, from /metrics
 mograph_heap_in_use_bytes) is sampled beside the RSS: a leak grows both, memory
 the allocator keeps without using grows only the RSS.
 
 Usage: python3 scripts/soak.py --mograph build/tools/mograph [--minutes 10]
        [--workers 6] [--max-graphs N] [--max-clips N] [--data-dir DIR] [--json OUT.json]
-Exit status 0 when all three checks pass. Prints a summary (and writes it as JSON).
+Exit status 0 when all four checks pass. Prints a summary (and writes it as JSON).
 """
 import argparse
 import http.client
@@ -41,10 +46,10 @@ import threading
 import time
 
 EXPECTED = {
-    "upload": {201},
-    "upload_bad": {400},
-    "build": {202, 429},
-    "build_bad": {400, 404},
+    "upload": {201, 429},  # 429 store_full at --max-stored-clips
+    "upload_bad": {400, 429},  # 429 store_full: the count is checked before the BVH is parsed
+    "build": {202, 429},  # 429: build queue full, or store_full at --max-stored-graphs
+    "build_bad": {400, 404, 429},  # 429 store_full: checked after the body parses, before its clips
     "synth": {200, 409, 404, 422, 503},
     "synth_bad": {400, 404, 409},
     "delete": {200, 404},
@@ -158,12 +163,26 @@ class Soak:
         self.paused = threading.Event()
         self.port = None
         self.seq = 0
+        self.limits = {}        # x-mograph-limits name -> value, from /openapi.json
+        self.peak_listed = {"clips": 0, "graphs": 0}
+        self.store_full = 0     # 429 store_full answers
+
+    def read_limits(self):
+        st, body = request(self.port, "GET", "/openapi.json")
+        if st == 200:
+            self.limits = {l["name"]: l["value"] for l in json.loads(body)["info"]["x-mograph-limits"]}
+
+    def note_listed(self, kind, n):
+        with self.lock:
+            self.peak_listed[kind] = max(self.peak_listed[kind], n)
 
     def record(self, kind, status, body=b""):
         with self.lock:
             self.counts[(kind, status)] = self.counts.get((kind, status), 0) + 1
             if status not in EXPECTED[kind] and len(self.unexpected) < 50:
                 self.unexpected.append((kind, status, body[:300].decode("utf-8", "replace")))
+            if status == 429 and b'"store_full"' in body:
+                self.store_full += 1
 
     def next_seq(self):
         with self.lock:
@@ -202,6 +221,11 @@ class Soak:
                 self.clips[info["id"]] = info["checksum"]
 
     def live_clips(self):
+        if random.random() < 0.05:
+            st, body = request(self.port, "GET", "/v1/clips")
+            self.record("get", st, body)
+            if st == 200:
+                self.note_listed("clips", len(json.loads(body)["clips"]))
         with self.lock:
             return [c for c in self.clips if c not in self.deleted_clips]
 
@@ -232,7 +256,9 @@ class Soak:
         self.record("get", st, body)
         if st != 200:
             return []
-        return [g["id"] for g in json.loads(body)["graphs"] if g["status"] == "ready"]
+        listed = json.loads(body)["graphs"]
+        self.note_listed("graphs", len(listed))
+        return [g["id"] for g in listed if g["status"] == "ready"]
 
     def op_synth(self, rnd):
         graphs = self.ready_graphs()
@@ -373,6 +399,7 @@ def main():
     srv.start()
     soak = Soak(args)
     soak.port = srv.port
+    soak.read_limits()
     runs = [[]]
     heaps = [[]]
     threads = [threading.Thread(target=soak.worker, args=(i,), daemon=True) for i in range(args.workers)]
@@ -424,6 +451,11 @@ def main():
                 lost.append("graph %s acknowledged (202) and never deleted, missing at the end" % gid)
     code, secs = srv.stop()
     peak = max((m for r in runs for _, m in r), default=0)
+    over = []
+    for kind, limit, extra in (("clips", "max_stored_clips", 0), ("graphs", "max_stored_graphs", 1)):
+        if limit in soak.limits and soak.peak_listed[kind] > int(soak.limits[limit]) + extra:
+            over.append("%s: %d listed, over --%s %s" % (kind, soak.peak_listed[kind], limit.replace("_", "-"),
+                                                         soak.limits[limit]))
     summary = {
         "minutes": args.minutes,
         "requests": sum(n for (k, s), n in soak.counts.items() if k != "connection_error"),
@@ -444,13 +476,17 @@ def main():
         "final_clips": len(final_clips),
         "final_graphs": len(final_graphs),
         "lost": lost,
+        "store_limits": {k: soak.limits.get(k) for k in ("max_stored_clips", "max_stored_graphs")},
+        "peak_listed": soak.peak_listed,
+        "store_full_429": soak.store_full,
+        "over_store_limits": over,
     }
     text = json.dumps(summary, indent=2)
     print(text)
     if args.json:
         with open(args.json, "w") as f:
             f.write(text + "\n")
-    ok = not soak.unexpected and not lost and code == 0 and restart_info.get("exit_code") == 0
+    ok = not soak.unexpected and not lost and not over and code == 0 and restart_info.get("exit_code") == 0
     if not args.data_dir:
         shutil.rmtree(data_dir, ignore_errors=True)
     sys.exit(0 if ok else 1)

@@ -132,7 +132,7 @@ Status GraphRegistry::WriteInfo(const api::GraphInfo& info) const {
   return core::WriteFileAtomic(PathFor(info.id, ".json"), api::DumpJson(api::GraphInfoToJson(info), 2) + "\n");
 }
 
-Result<std::shared_ptr<GraphEntry>> GraphRegistry::Create(api::GraphInfo info) {
+Result<std::shared_ptr<GraphEntry>> GraphRegistry::Create(api::GraphInfo info, long long joint_frames) {
   std::unique_lock<std::shared_mutex> lock(mu_);
   for (const auto& [id, e] : graphs_)
     if (e->name == info.name)
@@ -153,6 +153,7 @@ Result<std::shared_ptr<GraphEntry>> GraphRegistry::Create(api::GraphInfo info) {
   entry->id = info.id;
   entry->name = info.name;
   entry->info = std::move(info);
+  entry->build_joint_frames = joint_frames;
   graphs_.emplace(entry->id, entry);
   return entry;
 }
@@ -302,6 +303,26 @@ void GraphRegistry::Fail(GraphEntry& entry, std::string message) {
   entry.info.finished_at = NowIso8601();
   Status st = WriteInfo(entry.info);
   if (!st.ok()) log_("store: " + st.error().message);
+}
+
+size_t GraphRegistry::size() const {
+  std::shared_lock<std::shared_mutex> lock(mu_);
+  return graphs_.size();
+}
+
+long long GraphRegistry::StoredJointFrames() const {
+  long long total = 0;
+  std::shared_lock<std::shared_mutex> lock(mu_);
+  for (const auto& [id, e] : graphs_) {
+    std::lock_guard<std::mutex> el(e->mu);
+    if (e->graph) {
+      const graph::MotionDatabase& db = e->graph->database();
+      total += static_cast<long long>(db.num_frames()) * (db.skeleton ? db.skeleton->num_joints() : 0);
+    } else if (e->info.status == api::GraphStatus::kBuilding) {
+      total += e->build_joint_frames;
+    }
+  }
+  return total;
 }
 
 GraphRegistry::Counts GraphRegistry::counts() const {

@@ -48,6 +48,7 @@ struct GraphEntry {
   bool deleted = false;                      // guarded by mu; set by Remove, the build then discards its result
   std::atomic<bool> cancel{false};           // polled by the build
   bool older_format = false;                 // guarded by mu; failed at Open: a graph file of another format version
+  long long build_joint_frames = 0;          // guarded by mu; while building: the build's estimate (frames x joints)
 };
 
 // A consistent copy of an entry's state.
@@ -63,8 +64,9 @@ class GraphRegistry {
 
   // Registers a graph about to be built: status building, stage "queued", metadata
   // written. info.id must be empty (a new id is generated). kFailedPrecondition when
-  // another graph has the same name.
-  Result<std::shared_ptr<GraphEntry>> Create(api::GraphInfo info);
+  // another graph has the same name. joint_frames: the build's estimated size
+  // (StoredJointFrames counts it while the graph builds).
+  Result<std::shared_ptr<GraphEntry>> Create(api::GraphInfo info, long long joint_frames = 0);
 
   // By id, then by name; nullptr when unknown.
   std::shared_ptr<GraphEntry> Find(std::string_view id_or_name) const;
@@ -92,6 +94,10 @@ class GraphRegistry {
     int building = 0, ready = 0, failed = 0;
   };
   Counts counts() const;
+  size_t size() const;  // graphs registered, any status
+  // Frames x joints of the graphs held: a ready graph's own, a building one's
+  // estimate, 0 for a failed one (api::Limits::max_stored_joint_frames).
+  long long StoredJointFrames() const;
 
  private:
   GraphRegistry(std::filesystem::path dir, LogSink log) : dir_(std::move(dir)), log_(std::move(log)) {}

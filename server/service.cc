@@ -42,6 +42,16 @@ api::ApiError NotFound(std::string_view what, std::string_view id) {
   return api::MakeApiError(404, "not_found", std::string(what) + " '" + api::Printable(id) + "' not found");
 }
 
+// 429 store_full: the store is at its --max-stored-* size. No Retry-After: only a
+// delete makes room.
+HttpResponse StoreFull(const StoreQuota& quota, std::string_view what, std::string_view flag) {
+  return ErrorResponse(api::MakeApiError(
+      429, "store_full",
+      "the store holds " + std::to_string(quota.stored()) + " " + std::string(what) + "s, its limit (" +
+          std::string(flag) + " " + std::to_string(quota.capacity()) + "); delete one (DELETE /v1/" +
+          std::string(what) + "s/{id}) first"));
+}
+
 // What `default` is built from, and a fingerprint of exactly that input.
 struct DefaultSource {
   std::string origin;
@@ -156,6 +166,15 @@ Result<std::unique_ptr<Service>> Service::Create(ServiceOptions options) {
   s->builds_ = std::make_unique<BuildQueue>(std::max(1, s->options_.limits.max_builds));
   s->watchdog_ = std::make_unique<RequestWatchdog>(&s->stopping_);
   s->trimmer_ = std::make_unique<MemoryTrimmer>();
+  const api::Limits& lim = s->options_.limits;
+  ClipStore* clip_store = s->clips_.get();
+  GraphRegistry* registry = s->graphs_.get();
+  s->clip_quota_ = std::make_unique<StoreQuota>(lim.max_stored_clips,
+                                                [clip_store] { return static_cast<long long>(clip_store->size()); });
+  s->graph_quota_ = std::make_unique<StoreQuota>(lim.max_stored_graphs,
+                                                 [registry] { return static_cast<long long>(registry->size()); });
+  s->joint_frame_quota_ = std::make_unique<StoreQuota>(lim.max_stored_joint_frames,
+                                                       [registry] { return registry->StoredJointFrames(); });
   s->RebuildOlderFormats();
   const auto counts = s->graphs_->counts();
   s->options_.log("store: " + s->options_.data_dir.string() + ": " + std::to_string(s->clips_->size()) + " clips, " +
@@ -218,9 +237,10 @@ void Service::RebuildOlderFormats() {
   }
 }
 
-Result<std::shared_ptr<GraphEntry>> Service::StartBuild(api::GraphInfo info, ClipLoader loader) {
+Result<std::shared_ptr<GraphEntry>> Service::StartBuild(api::GraphInfo info, ClipLoader loader,
+                                                         long long joint_frames) {
   if (stopping_.load()) return MakeError(ErrorCode::kCancelled, "the server is shutting down");
-  auto entry = graphs_->Create(std::move(info));
+  auto entry = graphs_->Create(std::move(info), joint_frames);
   if (!entry.ok()) return entry.error();
   std::shared_ptr<GraphEntry> e = entry.value();
   if (!QueueBuild(e, std::move(loader))) return MakeError(ErrorCode::kCancelled, "the server is shutting down");
@@ -420,6 +440,8 @@ HttpResponse Service::CreateClip(const HttpRequest& req) {
   const std::string name = req.Query("name").value_or("");
   if (req.body.empty())
     return ErrorResponse(api::MakeApiError(400, "invalid_argument", "body: expected BVH text, got an empty body"));
+  const StoreQuota::Slot slot = clip_quota_->TryTake();  // held until the clip is stored
+  if (!slot) return StoreFull(*clip_quota_, "clip", "--max-stored-clips");
   auto info = clips_->Add(name, req.body,
                           ClipStore::UploadLimits{options_.limits.min_frame_time_s, options_.limits.max_frame_time_s});
   if (!info.ok()) return ErrorResponse(api::ToApiError(info.error()));
@@ -465,8 +487,12 @@ HttpResponse Service::DeleteClip(const HttpRequest& req) {
 }
 
 HttpResponse Service::CreateGraph(const HttpRequest& req) {
+  // The body first (bounded by the JSON limits): a malformed one is told so even
+  // when the store is full.
   auto parsed = api::ParseGraphCreateRequest(req.body, options_.limits, options_.build_defaults);
   if (!parsed.ok()) return ErrorResponse(api::ToApiError(parsed.error()));
+  const StoreQuota::Slot slot = graph_quota_->TryTake();  // held until the graph is registered
+  if (!slot) return StoreFull(*graph_quota_, "graph", "--max-stored-graphs");
   if (parsed->name && *parsed->name == kDefaultGraphName) {
     std::lock_guard<std::mutex> lock(hidden_mu_);
     if (!hidden_default_id_.empty())
@@ -500,7 +526,7 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
                                            "clips: the build would use " + std::to_string(chosen.size()) +
                                                " clips, more than the limit of " + std::to_string(lim.max_build_clips) +
                                                " (--max-build-clips); list the clips to use"));
-  double frames = 0;
+  double frames = 0, joint_frames = 0;
   for (size_t i = 0; i < chosen.size(); ++i) {
     for (size_t k = 0; k < i; ++k)
       if (chosen[k].id == chosen[i].id)
@@ -509,6 +535,7 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
                                                    chosen[i].name + "') is listed twice (also clips[" +
                                                    std::to_string(k) + "])"));
     frames += chosen[i].duration_s * parsed->params.fps + 1;
+    joint_frames += (chosen[i].duration_s * parsed->params.fps + 1) * chosen[i].joints;
   }
   if (frames > static_cast<double>(lim.max_build_frames))
     return ErrorResponse(api::MakeApiError(
@@ -516,6 +543,17 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
         "clips: " + std::to_string(static_cast<long long>(frames)) + " frames at params.fps " +
             api::Printable(std::to_string(parsed->params.fps)) + " is more than the limit of " +
             std::to_string(lim.max_build_frames) + " frames (--max-build-frames)"));
+  // The memory the stored graphs take (held until the graph is registered with
+  // this estimate).
+  const long long weight = static_cast<long long>(std::min(joint_frames, 1e18));
+  const StoreQuota::Slot memory_slot = joint_frame_quota_->TryTake(weight);
+  if (!memory_slot)
+    return ErrorResponse(api::MakeApiError(
+        429, "store_full",
+        "the stored graphs hold " + std::to_string(joint_frame_quota_->stored()) +
+            " joint-frames (frames x joints) and this build would add about " + std::to_string(weight) +
+            ", over the limit (--max-stored-joint-frames " + std::to_string(joint_frame_quota_->capacity()) +
+            "); delete a graph (DELETE /v1/graphs/{id}) first, or build from fewer clips"));
   if (builds_->queued() >= lim.max_queued_builds) {
     HttpResponse busy = ErrorResponse(api::MakeApiError(
         429, "too_many_requests",
@@ -531,7 +569,7 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
   for (const auto& c : chosen) info.clips.push_back(c.id);
   const ClipStore* store = clips_.get();
   ClipLoader loader = StoredClipLoader(store, chosen);
-  auto entry = StartBuild(std::move(info), std::move(loader));
+  auto entry = StartBuild(std::move(info), std::move(loader), weight);
   if (!entry.ok()) return ErrorResponse(api::ToApiError(entry.error()));
   const std::shared_ptr<GraphEntry>& e = entry.value();
   options_.log("build '" + e->name + "' (" + e->id + "): queued, " + std::to_string(chosen.size()) + " clips");

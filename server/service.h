@@ -41,6 +41,7 @@
 #include "server/memory_trim.h"
 #include "server/metrics.h"
 #include "server/request_watchdog.h"
+#include "server/store_quota.h"
 
 namespace mg::server {
 
@@ -125,7 +126,8 @@ class Service {
  private:
   explicit Service(ServiceOptions options);
   // Registers and queues a build; the response body of POST /v1/graphs.
-  Result<std::shared_ptr<GraphEntry>> StartBuild(api::GraphInfo info, ClipLoader loader);
+  // joint_frames: the build's estimated size (GraphRegistry::Create).
+  Result<std::shared_ptr<GraphEntry>> StartBuild(api::GraphInfo info, ClipLoader loader, long long joint_frames = 0);
   // Queues the build of a registered entry (false: shutting down, entry failed).
   bool QueueBuild(const std::shared_ptr<GraphEntry>& entry, ClipLoader loader);
   // Graphs whose file has an older format version: rebuilt from their stored clips.
@@ -148,6 +150,9 @@ class Service {
   std::unique_ptr<RequestWatchdog> watchdog_;  // hard deadlines and stops of syntheses in flight
   std::mutex hidden_mu_;
   std::string hidden_default_id_;  // the stored `default` that --no-default does not serve
+  // --max-stored-clips / --max-stored-graphs: a slot is taken before an upload is
+  // parsed or a build registered.
+  std::unique_ptr<StoreQuota> clip_quota_, graph_quota_, joint_frame_quota_;
   // Gives malloc's free pages back after syntheses, builds and deletes (memory_trim.h).
   std::unique_ptr<MemoryTrimmer> trimmer_;
 };

@@ -29,7 +29,8 @@ gtest_discover_tests(mograph_interop_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEO
 # loopback port, raw sockets, short timeouts. Label `hostile` (ctest -L hostile).
 # serve_sigterm_test.cc runs the `mograph` binary (MOGRAPH_EXE) and stops it with SIGTERM.
 add_executable(mograph_hostile_tests ${CMAKE_CURRENT_SOURCE_DIR}/hostile/http_hostile_test.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/hostile/serve_sigterm_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/test_data.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/hostile/serve_sigterm_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/hostile/hostile_requests_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/test_data.cc)
 target_include_directories(mograph_hostile_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mograph_hostile_tests PRIVATE mograph::server GTest::gtest GTest::gtest_main)
 target_compile_definitions(mograph_hostile_tests PRIVATE MOGRAPH_DEFAULT_DATA="${MOGRAPH_DEFAULT_DATA}"

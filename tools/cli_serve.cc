@@ -226,6 +226,13 @@ void AddServeCommand(CLI::App& app) {
   int_opt("--max-builds", &l.max_builds, 1, 64, "Graph builds running at once (the rest queue)");
   int_opt("--max-queued-builds", &l.max_queued_builds, 0, 100000, "Builds waiting (more get 429)");
   int_opt("--build-deadline-s", &l.build_deadline_s, 1, 604800, "A build running longer fails");
+  int_opt("--max-stored-clips", &l.max_stored_clips, 1, 10000000, "Clips in the store (uploads beyond get 429)");
+  int_opt("--max-stored-graphs", &l.max_stored_graphs, 1, 100000,
+          "Graphs in the store, any status (builds beyond get 429)");
+  cmd->add_option("--max-stored-joint-frames", l.max_stored_joint_frames,
+                  "Frames x joints of the graphs held in memory (builds beyond get 429)")
+      ->check(CLI::Range(1LL, 1LL << 50))
+      ->capture_default_str();
   cmd->add_option("--min-frame-time-s", l.min_frame_time_s, "Smallest Frame Time of an uploaded clip (400 below)")
       ->check(CLI::Range(1e-9, 1e9))
       ->capture_default_str();

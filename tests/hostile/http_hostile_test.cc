@@ -659,5 +659,152 @@ TEST(HostileStoreTest, OlderGraphFileIsRebuiltFromItsClips) {
   EXPECT_EQ(r->status, 200) << r->body.substr(0, 200);
 }
 
+// --max-stored-clips / --max-stored-graphs: the store cannot grow past them. 429
+// store_full once full, checked before the upload is parsed, before a build's
+// clips are looked at or anything is queued; graphs count whatever their status; a delete makes room; after a restart the limit
+// still holds for what is on disk.
+TEST(HostileStoreTest, StoreSizeLimitsAre429AndHold) {
+  ServerOptions options = HostileOptions("hostile_store_limits");
+  options.service.limits.max_stored_clips = 3;
+  options.service.limits.max_stored_graphs = 2;
+  const auto dir = options.service.data_dir;
+  auto count = [](const std::filesystem::path& d, const std::string& ext) {
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(d)) n += e.path().extension() == ext;
+    return n;
+  };
+  {
+    auto t = TestServer::Start(options, /*start_default=*/false);
+    ASSERT_NE(t, nullptr);
+    for (const char* name : {"la", "lb", "lc"}) {
+      auto r = t->Client()->Post((std::string("/v1/clips?name=") + name).c_str(), GeneratedBvh(name, 25), "text/plain");
+      ASSERT_TRUE(r && r->status == 201) << (r ? r->body : "no answer");
+    }
+    auto full = t->Client()->Post("/v1/clips?name=ld", GeneratedBvh("ld", 25), "text/plain");
+    std::string m = ExpectError(full, 429, "store_full");
+    EXPECT_NE(m.find("--max-stored-clips 3"), std::string::npos) << m;
+    EXPECT_FALSE(full->has_header("Retry-After"));  // waiting does not help, a delete does
+    // Refused before the upload is parsed: a body that is not BVH gets 429 too, not 400.
+    ExpectError(t->Client()->Post("/v1/clips", "not a bvh", "text/plain"), 429, "store_full");
+    EXPECT_EQ(count(dir / "clips", ".json"), 3);
+    auto del = t->Client()->Delete("/v1/clips/lc");
+    ASSERT_TRUE(del && del->status == 200);
+    auto again = t->Client()->Post("/v1/clips?name=ld", GeneratedBvh("ld", 25), "text/plain");
+    ASSERT_TRUE(again && again->status == 201) << (again ? again->body : "no answer");
+
+    // Graphs: still building or ready, they count.
+    auto g1 = t->Client()->Post("/v1/graphs", R"({"name":"g1","params":{"image_size":64}})", "application/json");
+    ASSERT_TRUE(g1 && g1->status == 202) << (g1 ? g1->body : "no answer");
+    auto g2 = t->Client()->Post("/v1/graphs", R"({"name":"g2","params":{"image_size":64}})", "application/json");
+    ASSERT_TRUE(g2 && g2->status == 202) << (g2 ? g2->body : "no answer");
+    m = ExpectError(t->Client()->Post("/v1/graphs", R"({"name":"g3"})", "application/json"), 429, "store_full");
+    EXPECT_NE(m.find("--max-stored-graphs 2"), std::string::npos) << m;
+    ASSERT_TRUE(t->server().service().WaitForGraph("g1", 120).ok());
+    ASSERT_TRUE(t->server().service().WaitForGraph("g2", 120).ok());
+    ExpectError(t->Client()->Post("/v1/graphs", R"({"name":"g3"})", "application/json"), 429, "store_full");
+    // Checked before the clips are looked at; a malformed body is still told so.
+    ExpectError(t->Client()->Post("/v1/graphs", R"({"clips":["nosuchclip"]})", "application/json"), 429, "store_full");
+    ExpectError(t->Client()->Post("/v1/graphs", "{not json", "application/json"), 400, "invalid_argument");
+    EXPECT_EQ(count(dir / "graphs", ".json"), 2);
+    ASSERT_TRUE(t->Client()->Delete("/v1/graphs/g2"));
+    auto g4 = t->Client()->Post("/v1/graphs", R"({"name":"g4","params":{"image_size":64}})", "application/json");
+    ASSERT_TRUE(g4 && g4->status == 202) << (g4 ? g4->body : "no answer");
+    ASSERT_TRUE(t->server().service().WaitForGraph("g4", 120).ok());
+  }
+  // A restart with what is on disk: still full.
+  auto t = TestServer::Start(options, /*start_default=*/false);
+  ASSERT_NE(t, nullptr);
+  ExpectError(t->Client()->Post("/v1/clips?name=le", GeneratedBvh("le", 25), "text/plain"), 429, "store_full");
+  ExpectError(t->Client()->Post("/v1/graphs", R"({"name":"g5"})", "application/json"), 429, "store_full");
+}
+
+// Concurrent uploads cannot pass the limit together: 12 at once into a store with
+// room for 5 give exactly 5 clips.
+TEST(HostileStoreTest, ConcurrentUploadsStopAtTheStoreLimit) {
+  ServerOptions options = HostileOptions("hostile_store_race");
+  options.service.limits.max_stored_clips = 5;
+  options.service.limits.max_stored_graphs = 3;
+  auto t = TestServer::Start(options, /*start_default=*/false);
+  ASSERT_NE(t, nullptr);
+  const std::string bvh = GeneratedBvh("race", 25, 20);  // 20 s: parsing takes a while
+  std::atomic<int> created{0}, full{0}, other{0};
+  std::vector<std::thread> clients;
+  for (int i = 0; i < 12; ++i)
+    clients.emplace_back([&] {
+      auto r = t->Client()->Post("/v1/clips", bvh, "text/plain");
+      const int s = r ? r->status : -1;
+      (s == 201 ? created : s == 429 ? full : other)++;
+    });
+  for (auto& c : clients) c.join();
+  EXPECT_EQ(created.load(), 5);
+  EXPECT_EQ(full.load(), 7);
+  EXPECT_EQ(other.load(), 0);
+  EXPECT_EQ(t->server().service().clips().size(), 5u);
+  // Graphs the same way (registration is quick; the builds queue behind each other).
+  created = full = other = 0;
+  clients.clear();
+  for (int i = 0; i < 8; ++i)
+    clients.emplace_back([&] {
+      auto r = t->Client()->Post("/v1/graphs", R"({"params":{"image_size":64}})", "application/json");
+      const int s = r ? r->status : -1;
+      (s == 202 ? created : s == 429 ? full : other)++;
+    });
+  for (auto& c : clients) c.join();
+  EXPECT_EQ(created.load(), 3);
+  EXPECT_EQ(full.load(), 5);
+  EXPECT_EQ(other.load(), 0);
+  EXPECT_EQ(t->server().service().graphs().size(), 3u);
+}
+
+// --max-stored-joint-frames: the memory of the graphs held, as frames x joints
+// (a ready graph's own, a build's estimate from its clips). Room for two
+// one-clip graphs and three quarters: the third build is 429 before it is queued, and
+// fits once one is deleted; half the frames (15 fps) fit beside two.
+TEST(HostileStoreTest, StoredGraphMemoryLimitIs429) {
+  ServerOptions options = HostileOptions("hostile_store_memory");
+  long long weight = 0;
+  {
+    auto t = TestServer::Start(options, /*start_default=*/false);
+    ASSERT_NE(t, nullptr);
+    auto r = t->Client()->Post("/v1/clips?name=ma", GeneratedBvh("ma", 25), "text/plain");
+    ASSERT_TRUE(r && r->status == 201);
+    const Json clip = JsonOf(r);
+    weight = clip["frames"].get<long long>() * clip["joints"].get<long long>();  // at the clip's own 30 fps
+    ASSERT_GT(weight, 0);
+  }
+  options.service.limits.max_stored_joint_frames = weight * 11 / 4;
+  auto t = TestServer::Start(options, /*start_default=*/false);
+  ASSERT_NE(t, nullptr);
+  for (const char* name : {"m1", "m2"}) {
+    auto b = t->Client()->Post("/v1/graphs", std::string(R"({"clips":["ma"],"params":{"fps":30,"image_size":64},"name":")") +
+                                                 name + "\"}",
+                               "application/json");
+    ASSERT_TRUE(b && b->status == 202) << (b ? b->body : "no answer");
+  }
+  auto third = t->Client()->Post("/v1/graphs", R"({"clips":["ma"],"params":{"fps":30,"image_size":64},"name":"m3"})",
+                                 "application/json");
+  const std::string m = ExpectError(third, 429, "store_full");
+  EXPECT_NE(m.find("--max-stored-joint-frames"), std::string::npos) << m;
+  EXPECT_FALSE(t->server().service().graphs().Find("m3"));
+  for (const char* name : {"m1", "m2"}) {
+    auto done = t->server().service().WaitForGraph(name, 120);
+    ASSERT_TRUE(done.ok() && done->status == api::GraphStatus::kReady) << name;
+  }
+  EXPECT_LE(t->server().service().graphs().StoredJointFrames(), 2 * weight);
+  EXPECT_GT(t->server().service().graphs().StoredJointFrames(), weight);
+  ExpectError(t->Client()->Post("/v1/graphs", R"({"clips":["ma"],"params":{"fps":30,"image_size":64},"name":"m3"})",
+                                "application/json"),
+              429, "store_full");
+  // At 15 fps the clip is half the frames: it fits beside the two.
+  auto half = t->Client()->Post("/v1/graphs", R"({"clips":["ma"],"params":{"fps":15,"image_size":64},"name":"m4"})",
+                                "application/json");
+  ASSERT_TRUE(half && half->status == 202) << (half ? half->body : "no answer");
+  ASSERT_TRUE(t->server().service().WaitForGraph("m4", 120).ok());
+  ASSERT_TRUE(t->Client()->Delete("/v1/graphs/m1"));
+  auto again = t->Client()->Post("/v1/graphs", R"({"clips":["ma"],"params":{"fps":30,"image_size":64},"name":"m3"})",
+                                 "application/json");
+  ASSERT_TRUE(again && again->status == 202) << (again ? again->body : "no answer");
+}
+
 }  // namespace
 }  // namespace mg::server
