@@ -42,6 +42,13 @@ api::ApiError NotFound(std::string_view what, std::string_view id) {
   return api::MakeApiError(404, "not_found", std::string(what) + " '" + api::Printable(id) + "' not found");
 }
 
+// Serialises POST /v1/graphs from the store-size checks to the registration (one
+// for the process: holding it across servers in one process costs nothing).
+std::mutex& GraphAdmissionMutex() {
+  static std::mutex mu;
+  return mu;
+}
+
 // 429 store_full: the store is at its --max-stored-* size. No Retry-After: only a
 // delete makes room.
 HttpResponse StoreFull(const StoreQuota& quota, std::string_view what, std::string_view flag) {
@@ -440,10 +447,14 @@ HttpResponse Service::CreateClip(const HttpRequest& req) {
   const std::string name = req.Query("name").value_or("");
   if (req.body.empty())
     return ErrorResponse(api::MakeApiError(400, "invalid_argument", "body: expected BVH text, got an empty body"));
-  const StoreQuota::Slot slot = clip_quota_->TryTake();  // held until the clip is stored
-  if (!slot) return StoreFull(*clip_quota_, "clip", "--max-stored-clips");
-  auto info = clips_->Add(name, req.body,
-                          ClipStore::UploadLimits{options_.limits.min_frame_time_s, options_.limits.max_frame_time_s});
+  std::optional<Result<api::ClipInfo>> added;
+  {
+    const StoreQuota::Slot slot = clip_quota_->TryTake();  // held until the clip is stored
+    if (!slot) return StoreFull(*clip_quota_, "clip", "--max-stored-clips");
+    added.emplace(clips_->Add(name, req.body, ClipStore::UploadLimits{options_.limits.min_frame_time_s,
+                                                                      options_.limits.max_frame_time_s}));
+  }  // given back as soon as the clip counts in the store
+  Result<api::ClipInfo>& info = *added;
   if (!info.ok()) return ErrorResponse(api::ToApiError(info.error()));
   HttpResponse r = JsonResponse(201, api::ClipInfoToJson(info.value()));
   r.headers.emplace_back("Location", "/v1/clips/" + info->id);
@@ -491,6 +502,10 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
   // when the store is full.
   auto parsed = api::ParseGraphCreateRequest(req.body, options_.limits, options_.build_defaults);
   if (!parsed.ok()) return ErrorResponse(api::ToApiError(parsed.error()));
+  // Admission and registration one request at a time (both are quick: metadata and
+  // one small file), so a slot is given back only once its graph counts in the
+  // store and concurrent builds are never refused while there is room.
+  std::lock_guard<std::mutex> admission(GraphAdmissionMutex());
   const StoreQuota::Slot slot = graph_quota_->TryTake();  // held until the graph is registered
   if (!slot) return StoreFull(*graph_quota_, "graph", "--max-stored-graphs");
   if (parsed->name && *parsed->name == kDefaultGraphName) {

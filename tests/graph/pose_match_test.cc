@@ -118,7 +118,7 @@ TEST(PoseMatchTest, StopsWhenCancelled) {
   auto res = Synthesize(G(), r, so, &cancel);
   ASSERT_FALSE(res.ok());
   EXPECT_EQ(res.error().code, ErrorCode::kCancelled);
-  EXPECT_EQ(res.error().message, "poses[0].pose: cancelled");
+  EXPECT_EQ(res.error().message, "constraints.poses[0].bvh: cancelled");  // the request field that carried the pose
 }
 
 // A pose constraint given as a pose: the walk passes through the frame it was

@@ -56,8 +56,7 @@ TEST(HostileBuildTest, BuildRequestsOverTheLimitsAre400BeforeAnythingIsQueued) {
   api::Limits& l = options.service.limits;
   l.max_build_clips = 2;
   l.max_build_frames = 300;  // a 4 s clip is 121 frames at 30 fps, 481 at 120
-  l.max_image_size = 256;
-  l.max_dense_limit_frames = 1000;
+  // image_size and dense_limit_frames: the default limits (4096, 100000).
   auto t = TestServer::Start(options, /*start_default=*/false);
   ASSERT_NE(t, nullptr);
   for (const char* name : {"ba", "bb", "bc"}) Upload(*t, name);
