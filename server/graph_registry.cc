@@ -296,7 +296,10 @@ Status GraphRegistry::Complete(GraphEntry& entry, graph::BuildOutput output, std
 
 void GraphRegistry::Fail(GraphEntry& entry, std::string message) {
   std::lock_guard<std::mutex> lock(entry.mu);
-  if (entry.deleted) return;
+  // Only a build in progress fails: the first reason given stays (a build past its
+  // deadline is failed with that reason before it is cancelled, and its own
+  // "cancelled" then changes nothing).
+  if (entry.deleted || entry.info.status != api::GraphStatus::kBuilding) return;
   entry.info.status = api::GraphStatus::kFailed;
   entry.info.error = std::move(message);
   entry.info.stage.clear();

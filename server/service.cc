@@ -265,11 +265,14 @@ bool Service::QueueBuild(const std::shared_ptr<GraphEntry>& e, ClipLoader loader
     // The build's deadline: a watcher cancels it when it runs longer.
     std::mutex mu;
     std::condition_variable cv;
-    bool done = false, expired = false;
+    bool done = false;
     std::thread watcher([&] {
       std::unique_lock<std::mutex> lock(mu);
       if (!cv.wait_for(lock, std::chrono::seconds(deadline_s), [&] { return done; })) {
-        expired = true;
+        // Failed with the reason first, so no client sees a bare "cancelled".
+        const std::string m = "build deadline of " + std::to_string(deadline_s) + " s passed (--build-deadline-s)";
+        log("build '" + e->name + "' (" + e->id + "): failed: " + m);
+        registry->Fail(*e, m);
         e->cancel.store(true);
       }
     });
@@ -280,11 +283,6 @@ bool Service::QueueBuild(const std::shared_ptr<GraphEntry>& e, ClipLoader loader
     }
     cv.notify_all();
     watcher.join();
-    if (expired && GraphRegistry::Snapshot(*e).info.status != api::GraphStatus::kReady) {
-      const std::string m = "build deadline of " + std::to_string(deadline_s) + " s passed (--build-deadline-s)";
-      log("build '" + e->name + "' (" + e->id + "): failed: " + m);
-      registry->Fail(*e, m);
-    }
     trimmer->NoteRelease();  // the build's working memory
   });
   if (!queued) graphs_->Fail(*e, "interrupted by shutdown");
