@@ -289,7 +289,8 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
   return Synthesize(graph, request, SynthesisOptions{}, cancel);
 }
 
-Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& given) {
+Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& given,
+                                       const std::atomic<bool>* cancel) {
   auto by_source = ResolveSourcePositions(graph, given);
   if (!by_source.ok()) return by_source.error();
   const SynthesisRequest& request = *by_source ? **by_source : given;
@@ -705,7 +706,7 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
     if (!by_source.ok()) return by_source.error();
     return SynthesizeMotionMatching(graph, *by_source ? **by_source : given, cancel);
   }
-  auto valid = ValidateStage(graph, given);
+  auto valid = ValidateStage(graph, given, cancel);
   if (!valid.ok()) return valid.error();
   const SynthesisRequest& r = valid->request;
   auto resolved = ResolveStage(graph, r, so, cancel);

@@ -29,13 +29,15 @@ namespace mg::graph {
 
 // Validate: the request in clip / frame form (start and pose positions given as source
 // frames or seconds mapped to graph frames; poses given as motions replaced by their
-// nearest kept graph frame, pose_match.h), then checked by ValidateRequest.
+// nearest kept graph frame, pose_match.h; kCancelled once *cancel is true), then
+// checked by ValidateRequest.
 struct ValidatedRequest {
   SynthesisRequest request;                       // clip / frame form
   std::vector<std::optional<PoseMatch>> matched;  // per pose constraint: its match when given as a pose
   std::chrono::steady_clock::time_point start;    // the search deadline counts from here
 };
-Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& request);
+Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& request,
+                                       const std::atomic<bool>* cancel = nullptr);
 
 // Resolve: the start (ResolveStart) and the search problem: the path with corners
 // rounded to the graph's turning radius, the output's length limit (options.max_seconds,

@@ -547,8 +547,10 @@ HttpResponse Service::CreateGraph(const HttpRequest& req) {
                                                "clips[" + std::to_string(i) + "]: clip " + chosen[i].id + " ('" +
                                                    chosen[i].name + "') is listed twice (also clips[" +
                                                    std::to_string(k) + "])"));
-    frames += chosen[i].duration_s * parsed->params.fps + 1;
-    joint_frames += (chosen[i].duration_s * parsed->params.fps + 1) * chosen[i].joints;
+    // params.mirror adds a mirrored copy of every piece: twice the frames.
+    const double copies = parsed->params.mirror ? 2 : 1;
+    frames += copies * (chosen[i].duration_s * parsed->params.fps + 1);
+    joint_frames += copies * (chosen[i].duration_s * parsed->params.fps + 1) * chosen[i].joints;
   }
   if (frames > static_cast<double>(lim.max_build_frames))
     return ErrorResponse(api::MakeApiError(
