@@ -79,8 +79,11 @@ release() {
 # empty directory, so they skip: they run the same code paths as the fixtures, over
 # minutes of data), the server's unit tests (cpp-httplib makes its sources the slowest to
 # compile; the hostile and HTTP tests run in the Release pass) and the CLI, docs, interop,
-# hostile, quality and deploy tests (other processes, long timeouts).
-SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests)
+# hostile, quality and deploy tests (other processes, long timeouts). The fuzz targets'
+# seed runs (label fuzz: the BVH, graph-file and both request parsers on their corpora)
+# run here too: they are small, and the sanitizers are what make them worth running.
+SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests bvh_reader_corpus
+  synthesize_request_corpus graph_request_corpus graph_file_corpus graph_file_seeds_corpus)
 sanitized_build() {
   # -O1 (the usual level for ASan: clear reports, and about the compile time of -O3 with
   # the sanitizers), no debug info (-g costs compile and link time; reports name the
