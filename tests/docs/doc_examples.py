@@ -173,7 +173,9 @@ class Server:
         while time.time() < deadline:
             text = open(self.log_path).read()
             m = re.search(r'listening on http://[^:]+:(\d+)', text)
-            if m:
+            # The "serve: try:" line (or "serve: no graph to try") is a second write after
+            # "listening on": under load it can be a moment behind, so wait for one of them.
+            if m and (re.search(r'serve: try: .*\n', text) or 'serve: no graph to try' in text):
                 self.port = int(m.group(1))
                 t = re.search(r'serve: try: (.*)', text)
                 self.try_line = t.group(1).strip() if t else None
