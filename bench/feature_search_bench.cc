@@ -2,13 +2,14 @@
 // at a time on one thread (docs/quality.md, "Motion matching"):
 //
 //   Nearest/cmu, BruteForce/cmu   the features of the cmu/ graph's database
+//   Nearest/{cmu,1h}/near         queries near what the motion does (below)
 //   Nearest/1h,  BruteForce/1h    the same rows replicated to one hour of motion
 //                                 (each copy's raw features moved by 1% of the
 //                                 group scale of noise, so copies are not identical)
 //
 // Queries (fixed seed): the pose part of a random candidate frame and the
 // trajectory part of another (what a controller asks: "from this pose, go
-// there"), the default weights. Counters: candidates, us_per_query.
+// there"), the default weights. Counter: candidates.
 //
 // Graph: --graph FILE or $MOGRAPH_GRAPH, else built from $MOGRAPH_DATA/cmu.
 // Run:  build/bench/feature_search_bench [--graph FILE] --benchmark_counters_tabular=true
@@ -33,20 +34,25 @@ std::string g_graph_file;
 struct Set {
   graph::FeatureDatabase features;
   graph::FeatureIndex index;
-  std::vector<std::vector<float>> queries;
+  std::vector<std::vector<float>> queries, near_queries;
 };
 
-std::vector<std::vector<float>> MakeQueries(const graph::FeatureIndex& ix, int n) {
+// near = false: the pose of one random candidate, the future of another (a sudden
+// change of command). near = true: one candidate's row with its trajectory part
+// moved by normal noise of 0.3 (normalised units: 0.3 of the group's spread), a
+// command close to what the motion does anyway, as most of a controller's are.
+std::vector<std::vector<float>> MakeQueries(const graph::FeatureIndex& ix, int n, bool near) {
   std::mt19937 rng(11);
+  std::normal_distribution<float> noise(0, 0.3f);
   std::uniform_int_distribution<int> pick(0, ix.size() - 1);
   std::vector<std::vector<float>> qs;
   const int traj = graph::GroupInfo(graph::kTrajectoryPosition).begin;
   for (int i = 0; i < n; ++i) {
-    std::vector<float> q;
-    const float* pose = ix.row(pick(rng));
-    const float* future = ix.row(pick(rng));
-    q.assign(pose, pose + graph::kFeatureDims);
-    for (int d = traj; d < graph::kFeatureDims; ++d) q[d] = future[d];
+    std::vector<float> q(graph::kFeatureDims);
+    float future[graph::kFeatureDims];
+    ix.CopyRow(pick(rng), q.data());
+    ix.CopyRow(pick(rng), future);
+    for (int d = traj; d < graph::kFeatureDims; ++d) q[d] = near ? q[d] + noise(rng) : future[d];
     qs.push_back(std::move(q));
   }
   return qs;
@@ -66,8 +72,9 @@ const Set* Cmu() {
       std::fprintf(stderr, "%s\n", err.c_str());
       return nullptr;
     }
-    auto* s = new Set{mt->features, mt->index, {}};
-    s->queries = MakeQueries(s->index, 1024);
+    auto* s = new Set{mt->features, mt->index, {}, {}};
+    s->queries = MakeQueries(s->index, 1024, false);
+    s->near_queries = MakeQueries(s->index, 1024, true);
     std::fprintf(stderr, "cmu: %d frames (%.1f s), %d candidates\n", s->features.num_frames,
                  s->features.num_frames * s->features.frame_time, s->index.size());
     return s;
@@ -92,8 +99,9 @@ const Set* Hour() {
         fd.raw.push_back(src.raw[i] + (k == 0 ? 0.f : noise(rng) * src.scale[graph::GroupOfDim(static_cast<int>(i % graph::kFeatureDims))]));
       fd.candidate.insert(fd.candidate.end(), src.candidate.begin(), src.candidate.end());
     }
-    auto* s = new Set{fd, graph::FeatureIndex(fd), {}};
+    auto* s = new Set{fd, graph::FeatureIndex(fd), {}, {}};
     s->queries = c->queries;
+    s->near_queries = c->near_queries;
     std::fprintf(stderr, "1 h: %d copies, %d frames (%.1f s), %d candidates\n", copies, fd.num_frames,
                  fd.num_frames * fd.frame_time, s->index.size());
     return s;
@@ -101,7 +109,7 @@ const Set* Hour() {
   return set;
 }
 
-void Run(benchmark::State& state, const Set* s, bool brute) {
+void Run(benchmark::State& state, const Set* s, bool brute, bool near = false) {
   if (!s) {
     state.SkipWithError("no feature set (see stderr)");
     return;
@@ -110,20 +118,24 @@ void Run(benchmark::State& state, const Set* s, bool brute) {
   size_t q = 0;
   long long sum = 0;
   for (auto _ : state) {
-    const float* query = s->queries[q++ % s->queries.size()].data();
+    const auto& qs = near ? s->near_queries : s->queries;
+    const float* query = qs[q++ % qs.size()].data();
     const graph::FeatureMatch m = brute ? s->index.NearestBruteForce(query, w2) : s->index.Nearest(query, w2);
     sum += m.frame;
     benchmark::DoNotOptimize(sum);
   }
   state.counters["candidates"] = s->index.size();
-  state.counters["us_per_query"] = benchmark::Counter(static_cast<double>(state.iterations()) * 1e-6,
-                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+
 }
 
 void BM_NearestCmu(benchmark::State& st) { Run(st, Cmu(), false); }
 void BM_BruteForceCmu(benchmark::State& st) { Run(st, Cmu(), true); }
 void BM_NearestHour(benchmark::State& st) { Run(st, Hour(), false); }
 void BM_BruteForceHour(benchmark::State& st) { Run(st, Hour(), true); }
+void BM_NearCmu(benchmark::State& st) { Run(st, Cmu(), false, true); }
+void BM_NearHour(benchmark::State& st) { Run(st, Hour(), false, true); }
+BENCHMARK(BM_NearCmu)->Name("Nearest/cmu/near")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NearHour)->Name("Nearest/1h/near")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NearestCmu)->Name("Nearest/cmu")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BruteForceCmu)->Name("BruteForce/cmu")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NearestHour)->Name("Nearest/1h")->Unit(benchmark::kMicrosecond);

@@ -62,9 +62,9 @@ int Run(int argc, char** argv) {
   }
   std::printf("graph: %d clips, %d frames; features ready in %.3f s (stored in the file or built now)\n\n",
               db.num_clips(), db.num_frames(), std::chrono::duration<double>(Clock::now() - t_feat).count());
-  std::printf("| path | method | frames | s | transitions / switches | ms per output s | mean dev bl | max dev bl | "
+  std::printf("| path | method | frames | s | transitions / switches | ms per output s | search us per query | mean dev bl | max dev bl | "
               "progress | skate mean u/s | max accel u/s^2 | max floor step u |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   int failures = 0;
   for (const NamedPath& p : bench::NamedPaths(upm)) {
     for (int method = 0; method < 3; ++method) {
@@ -90,8 +90,11 @@ int Run(int argc, char** argv) {
       const graph::FootSkate skate = graph::MeasureFootSkate(res->motion);
       const graph::Acceleration acc = graph::MeasureJointAcceleration(res->motion);
       const graph::FloorJump jump = graph::MeasureFloorJump({&res->motion}, db.travel);
-      std::printf("| %s | %s | %d | %.1f | %d | %.1f | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f |\n", p.name.c_str(), name,
-                  rep.frames, rep.duration_s, rep.transitions_used, 1000 * secs / std::max(rep.duration_s, 1e-9),
+      const std::string per_query = method == 2 && rep.search.rounds > 0
+                                        ? std::to_string(static_cast<int>(std::lround(1e6 * rep.search.seconds / rep.search.rounds)))
+                                        : std::string("-");
+      std::printf("| %s | %s | %d | %.1f | %d | %.1f | %s | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f |\n", p.name.c_str(), name,
+                  rep.frames, rep.duration_s, rep.transitions_used, 1000 * secs / std::max(rep.duration_s, 1e-9), per_query.c_str(),
                   rep.path_error_mean / bl, rep.path_error_max / bl, rep.progress, skate.mean, acc.max, jump.max);
     }
   }

@@ -145,14 +145,15 @@ core::Pose MotionMatcher::Step(const DesiredTrajectory& desired) {
     }
     float z[kFeatureDims];
     fd.Normalize(q, z);
-    const FeatureMatch best = tables_->index.Nearest(z, w2_);
-    ++searches_;
+    // Carrying on costs C(next); only a cheaper candidate can win (the search's bound).
     float continue_cost = std::numeric_limits<float>::infinity();
     if (next_ok) {
       float zn[kFeatureDims];
       fd.Normalize(fd.row(g_next), zn);
       continue_cost = FeatureCost(zn, z, w2_);
     }
+    const FeatureMatch best = tables_->index.Nearest(z, w2_, continue_cost);
+    ++searches_;
     search_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const int bc = best.frame >= 0 ? db.ClipOfGlobalFrame(best.frame) : -1;
     const int bf = bc >= 0 ? best.frame - db.clip_offset[bc] : -1;
@@ -303,7 +304,6 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
   origin.push_back({m.clip(), m.frame()});
   double s = 0;
   bool covered = false;
-  const auto t0 = std::chrono::steady_clock::now();
   while (out.num_frames() < cap) {
     if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
     const Eigen::Vector2d x = m.position();
@@ -316,7 +316,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
     out.AppendPose(m.Step(Want(pl, s, v, dt, bl, fd, m.heading())));
     origin.push_back({m.clip(), m.frame()});
   }
-  rep.search.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rep.search.seconds = m.search_seconds();  // time in the feature searches
   rep.search.rounds = m.searches();
   rep.search.expanded = m.searches();
   rep.transitions_used = m.switches();

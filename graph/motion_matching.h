@@ -113,7 +113,8 @@ struct SynthesisResult;
 // is within 0.25 body length of the path's end after passing 0.5 body length
 // before it, or at the graph search's safety cap. Foot cleanup (foot_cleanup.h)
 // with the played clips' contact labels, then the same report figures as the
-// graph search; transitions_used = switches, one segment per played piece.
+// graph search; transitions_used = switches, one segment per played piece,
+// search.rounds = search.expanded = feature searches, search.seconds = their time.
 Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const SynthesisRequest& request,
                                                  const std::atomic<bool>* cancel);
 

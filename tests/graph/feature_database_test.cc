@@ -173,18 +173,30 @@ TEST(FeatureSearch, EqualsBruteForceOnRandomQueries) {
     if (q % 4 == 1)
       for (double& x : w.w) x = std::uniform_real_distribution<double>(0, 2)(rng);
     const auto w2 = FeatureIndex::SquaredWeights(w);
-    float query[kFeatureDims];
+    float query[kFeatureDims], base[kFeatureDims];
     // Half near a database row (the realistic case), half anywhere.
-    const float* base = ix.row(pick(rng));
+    ix.CopyRow(pick(rng), base);
     for (int d = 0; d < kFeatureDims; ++d) query[d] = (q % 2 ? base[d] + 0.1f * n(rng) : 2 * n(rng));
     const FeatureMatch a = ix.Nearest(query, w2), b = ix.NearestBruteForce(query, w2);
     ASSERT_EQ(a.frame, b.frame) << "query " << q;
     ASSERT_EQ(a.cost, b.cost) << "query " << q;
+    // With a bound: the same answer when it is below the bound, else none.
+    const float bound = q % 3 == 0 ? 0.5f * b.cost : 2 * b.cost + 1;
+    const FeatureMatch c = ix.Nearest(query, w2, bound), d = ix.NearestBruteForce(query, w2, bound);
+    ASSERT_EQ(c.frame, d.frame) << "query " << q;
+    ASSERT_EQ(c.frame, q % 3 == 0 ? -1 : b.frame) << "query " << q;
   }
   // A row of the index is its own nearest neighbour at cost 0.
   const int i = ix.size() / 2;
-  const FeatureMatch m = ix.Nearest(ix.row(i), FeatureIndex::SquaredWeights({}));
+  float own[kFeatureDims];
+  ix.CopyRow(i, own);
+  const FeatureMatch m = ix.Nearest(own, FeatureIndex::SquaredWeights({}));
   EXPECT_EQ(m.cost, 0.f);
+  // The index's cost of a row is the plain sum up to rounding.
+  float other[kFeatureDims];
+  ix.CopyRow(i + 1, other);
+  const auto w2 = FeatureIndex::SquaredWeights({});
+  EXPECT_NEAR(ix.Cost(i + 1, own, w2), FeatureCost(other, own, w2), 1e-4 * FeatureCost(other, own, w2));
 }
 
 // Removes one section from a graph file and fixes the checksums (an older writer's file).
