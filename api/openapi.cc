@@ -71,6 +71,15 @@ constexpr const char* kDocument = R"json(
         }
       },
       "Point": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, z], file units"},
+      "MatchingOptions": {
+        "type": "object", "additionalProperties": false, "description": "motion matching's knobs",
+        "properties": {
+          "weights": {"type": "object", "additionalProperties": false, "description": "per feature group, >= 0", "properties": {
+            "foot_position": {"type": "number", "default": 0.75}, "foot_velocity": {"type": "number", "default": 1.0}, "travel_velocity": {"type": "number", "default": 1.0},
+            "trajectory_position": {"type": "number", "default": 1.0}, "trajectory_facing": {"type": "number", "default": 1.5}}},
+          "search_interval_s": {"type": "number", "default": 0.1}, "halflife_s": {"type": "number", "default": 0.1, "description": "inertialization half-life; 0 = none"}
+        }
+      },
       "SynthesizeRequest": {
         "type": "object",
         "additionalProperties": false,
@@ -91,6 +100,9 @@ constexpr const char* kDocument = R"json(
           "commit_s": {},
           "foot_cleanup": {},
           "path_fitting": {},
+          "method": {"type": "string", "enum": ["graph_search", "motion_matching"], "default": "graph_search", "description": "graph_search: the motion graph's search; motion_matching: path following by motion matching on the same clips (paths only)"},
+          "matching": {"$ref": "#/components/schemas/MatchingOptions"},
+          "transitions": {"type": "string", "enum": ["blend", "inertialize"], "default": "blend", "description": "graph search: how transitions are rendered (Kovar's blend, or inertialized offsets)"},
           "format": {"type": "string", "enum": ["bvh", "json"], "default": "bvh"},
           "precision": {"minimum": 1, "maximum": 17}
         }
@@ -197,6 +209,42 @@ constexpr const char* kDocument = R"json(
           "503": {"description": "cancelled by shutdown", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
         }
       }
+    },
+    "/v1/graphs/{id}/sessions": {
+      "parameters": [{"$ref": "#/components/parameters/GraphRef"}],
+      "post": {
+        "summary": "Start an interactive motion-matching session (one character); sessions expire when idle and are bounded in number", "security": [{"bearer": []}],
+        "requestBody": {"required": false, "content": {"application/json": {"schema": {"type": "object", "additionalProperties": false, "properties": {
+          "start": {"type": "object", "additionalProperties": false, "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}}, "description": "start pose: a clip frame (default: the graph's default start)"},
+          "position": {"$ref": "#/components/schemas/Point"}, "heading_rad": {"type": "number"},
+          "matching": {"$ref": "#/components/schemas/MatchingOptions"}}}}}},
+        "responses": {
+          "201": {"description": "{\"id\", \"joints\", \"parents\", \"graph\", \"frame_time_s\", \"idle_timeout_s\", \"max_frames_per_step\", \"frame\": SessionFrame}", "content": {"application/json": {"schema": {"type": "object"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"},
+          "429": {"description": "too many live sessions", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+        }
+      }
+    },
+    "/v1/graphs/{id}/sessions/{sid}/step": {
+      "parameters": [{"$ref": "#/components/parameters/GraphRef"}, {"name": "sid", "in": "path", "required": true, "schema": {"type": "string"}}],
+      "post": {
+        "summary": "Advance a session: controller input in, the next frames out", "security": [{"bearer": []}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"type": "object", "additionalProperties": false, "properties": {
+          "velocity": {"$ref": "#/components/schemas/Point", "description": "desired floor velocity [vx, vz], file units per second, world"},
+          "facing_rad": {"type": "number", "description": "desired heading (default: along the velocity)"},
+          "trajectory": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}, "description": "instead of velocity: [x, z, heading_rad] at +1/3, +2/3, +1 s, world"},
+          "frames": {"type": "integer", "minimum": 1, "default": 1}}}}}},
+        "responses": {
+          "200": {"description": "{\"frames\": [{\"rotations\": [[w,x,y,z] per joint, local], \"translations\": [[x,y,z] per translation slot], \"positions\": [[x,y,z] per joint, world], \"root\": {\"position\", \"rotation\"}, \"floor\": {\"position\": [x, z], \"heading_rad\"}, \"clip\", \"frame\"}], \"switches\", \"frame_time_s\"}", "content": {"application/json": {"schema": {"type": "object"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"}
+        }
+      }
+    },
+    "/v1/graphs/{id}/sessions/{sid}": {
+      "parameters": [{"$ref": "#/components/parameters/GraphRef"}, {"name": "sid", "in": "path", "required": true, "schema": {"type": "string"}}],
+      "delete": {"summary": "End a session", "security": [{"bearer": []}], "responses": {"200": {"description": "{\"id\", \"deleted\": true}"}, "401": {"$ref": "#/components/responses/Unauthorized"}, "404": {"$ref": "#/components/responses/NotFound"}}}
     }
   }
 }

@@ -169,8 +169,10 @@ Status ReadConstraints(const Json& value, const SynthesizeLimits& limits, graph:
   return r.Finish();
 }
 
+}  // namespace
+
 // "matching": {"weights": {"foot_position": 0.75, ...}, "search_interval_s", "halflife_s"}.
-Status ReadMatching(const Json& value, graph::MotionMatchingOptions* out) {
+Status ReadMatchingOptions(const Json& value, graph::MotionMatchingOptions* out) {
   auto r_or = ObjectReader::Make(value, "matching");
   if (!r_or.ok()) return r_or.error();
   ObjectReader& r = r_or.value();
@@ -191,8 +193,6 @@ Status ReadMatching(const Json& value, graph::MotionMatchingOptions* out) {
     return FieldError("matching", st.error().message);
   return Status::Ok();
 }
-
-}  // namespace
 
 Json SynthesizeScalarSchemas() {
   Json out = Json::object();
@@ -287,7 +287,7 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
       return FieldError("method", "expected \"graph_search\" or \"motion_matching\", got '" + Printable(name) + "'");
     }
   }
-  if (const Json* m = r.Find("matching")) MG_RETURN_IF_ERROR(ReadMatching(*m, &req.matching));
+  if (const Json* m = r.Find("matching")) MG_RETURN_IF_ERROR(ReadMatchingOptions(*m, &req.matching));
   if (const Json* t = r.Find("transitions")) {
     std::string name;
     MG_RETURN_IF_ERROR(ReadString(*t, "transitions", &name));

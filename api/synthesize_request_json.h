@@ -72,6 +72,8 @@ void VisitSynthesizeScalars(Call& c, V&& v) {
 Json SynthesizeScalarSchemas();
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits = {});
+// The "matching" object (motion matching's weights and knobs), also used by the session routes.
+Status ReadMatchingOptions(const Json& value, graph::MotionMatchingOptions* out);
 // Same, from an already parsed document. `path_points` (may be null): the path,
 // read from the text by ParseSynthesizeRequest (a long path as a tree would take
 // about 11 x its text), moved into the request in place of the document's absent

@@ -13,3 +13,4 @@ foreach(src ${MOGRAPH_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE mograph::graph benchmark::benchmark Threads::Threads)
   target_compile_definitions(${name} PRIVATE MOGRAPH_DEFAULT_DATA="${MOGRAPH_BENCH_DATA}")
 endforeach()
+target_link_libraries(session_bench PRIVATE mograph::server)  # server/session_store.h

@@ -48,6 +48,9 @@ const RouteDef kRoutes[] = {
     {"DELETE", "/v1/graphs/{id}", &Service::DeleteGraph},
     {"GET", "/v1/graphs/{id}/distance.png", &Service::GetDistancePng},
     {"POST", "/v1/graphs/{id}/synthesize", &Service::Synthesize},
+    {"POST", "/v1/graphs/{id}/sessions", &Service::CreateSession},
+    {"POST", "/v1/graphs/{id}/sessions/{sid}/step", &Service::StepSession},
+    {"DELETE", "/v1/graphs/{id}/sessions/{sid}", &Service::DeleteSession},
 };
 
 // "/v1/graphs/{id}/distance.png" -> "/v1/graphs/([^/]+)/distance\.png" (httplib matches the whole path).

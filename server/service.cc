@@ -158,7 +158,7 @@ HttpResponse ErrorResponse(const api::ApiError& error) {
   return r;
 }
 
-Service::Service(ServiceOptions options) : options_(std::move(options)) {
+Service::Service(ServiceOptions options) : options_(std::move(options)), sessions_(options_.sessions) {
   if (!options_.log) options_.log = StderrLog;
 }
 
@@ -615,6 +615,7 @@ HttpResponse Service::DeleteGraph(const HttpRequest& req) {
   auto removed = graphs_->Remove(req.params.at(0));
   if (!removed.ok()) return ErrorResponse(api::ToApiError(removed.error()));
   const bool was_building = removed->info.status == api::GraphStatus::kBuilding;
+  sessions_.RemoveGraph(removed->info.id);  // its sessions hold the graph too
   trimmer_->NoteRelease();  // the graph, once no synthesis holds it
   options_.log("store: graph " + removed->info.id + " ('" + removed->info.name + "') deleted" +
                (was_building ? " (build cancelled)" : ""));

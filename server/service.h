@@ -41,6 +41,7 @@
 #include "server/memory_trim.h"
 #include "server/metrics.h"
 #include "server/request_watchdog.h"
+#include "server/session_store.h"
 #include "server/store_quota.h"
 
 namespace mg::server {
@@ -50,6 +51,7 @@ struct ServiceOptions {
   std::optional<std::filesystem::path> bvh_dir;  // build `default` from these *.bvh files
   bool default_graph = true;                     // StartDefaultGraph does something
   api::Limits limits;                            // every limit (api/limits.h); the HTTP layer's too
+  SessionLimits sessions;                        // motion-matching sessions (server/session_store.h)
   // Build parameters a POST /v1/graphs body does not set, and those of `default`
   // (mograph serve --up sets up_axis).
   graph::BuildParams build_defaults;
@@ -116,6 +118,11 @@ class Service {
   HttpResponse DeleteGraph(const HttpRequest& req);
   HttpResponse GetDistancePng(const HttpRequest& req);
   HttpResponse Synthesize(const HttpRequest& req);
+  // Motion-matching sessions (server/session_routes.cc, server/session_store.h).
+  HttpResponse CreateSession(const HttpRequest& req);
+  HttpResponse StepSession(const HttpRequest& req);
+  HttpResponse DeleteSession(const HttpRequest& req);
+  SessionStore& sessions() { return sessions_; }
 
   Metrics& metrics() { return metrics_; }
   const ClipStore& clips() const { return *clips_; }
@@ -141,6 +148,7 @@ class Service {
   std::unique_ptr<ClipStore> clips_;
   std::unique_ptr<GraphRegistry> graphs_;
   std::unique_ptr<BuildQueue> builds_;
+  SessionStore sessions_;
   std::atomic<bool> stopping_{false};
   std::atomic<bool> shut_down_{false};
   // Synthesis slots (Limits::max_syntheses running, max_queued_syntheses waiting).

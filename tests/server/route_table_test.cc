@@ -17,7 +17,7 @@ TEST(RouteTable, OpenApiListsExactlyTheRegisteredRoutes) {
   EXPECT_EQ(registered, documented);
   // No duplicates in the table.
   EXPECT_EQ(std::adjacent_find(registered.begin(), registered.end()), registered.end());
-  EXPECT_EQ(registered.size(), 16u);
+  EXPECT_EQ(registered.size(), 19u);
 }
 
 }  // namespace
