@@ -32,6 +32,19 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOGRAPH_BUILD_TES
  && ninja -C /build mograph \
  && install -m 0755 /build/tools/mograph /usr/local/bin/mograph
 
+# The web page's browser test (clients/web/e2e), not part of the service image (only built
+# when asked for): Debian's chromium, Node.js and npm, playwright-core from the committed lock
+# (never `npx playwright install`).
+#   podman build --isolation=chroot --pull=never --target e2e -t mograph-e2e . && podman run --rm mograph-e2e
+FROM build AS e2e
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends chromium nodejs npm \
+ && rm -rf /var/lib/apt/lists/*
+COPY clients/web/e2e clients/web/e2e
+WORKDIR /src/clients/web/e2e
+RUN npm ci --no-audit --no-fund --loglevel=error
+CMD ["node", "synthesize.mjs", "--mograph", "/usr/local/bin/mograph", "--screenshot", "/tmp/mograph-e2e.png"]
+
 FROM debian:bookworm
 ENV DEBIAN_FRONTEND=noninteractive
 # Boost.Graph, Eigen and FLANN are used header-only; the binary links lz4, libpng and

@@ -6,14 +6,16 @@
 #
 # --test (scripts/test.sh): also the tools the tests drive from outside: curl (the docs
 # examples, tests/docs), Blender and Node.js + npm (the interop tests, tests/interop;
-# Blender is ~190 packages, a few minutes on a fresh machine). If those cannot be
-# installed (no network), setup says so and continues: the tests that need them skip
-# and say why; the build packages above are still required.
+# Blender is ~190 packages, a few minutes on a fresh machine), Chromium (the web page's
+# browser test, clients/web/e2e: Debian's /usr/bin/chromium driven by playwright-core).
+# If those cannot be installed (no network), setup says so and continues: the tests that
+# need them skip and say why (the browser test fails instead: scripts/test.sh requires
+# it unless MOGRAPH_REQUIRE_E2E=0); the build packages above are still required.
 set -euo pipefail
 
 TEST_PACKAGES=()
 if [ "${1:-}" = "--test" ]; then
-  TEST_PACKAGES=(curl blender nodejs npm)
+  TEST_PACKAGES=(curl blender nodejs npm chromium)
 fi
 
 PACKAGES=(

@@ -9,6 +9,9 @@
 #   3. The unit test programs of core, graph and api again under ASan + UBSan
 #      (build-asan/, -O1, no debug info), without the real-data and the end-to-end tests
 #      (see SANITIZE_TARGETS below). MOGRAPH_SANITIZE_PASS=0 skips it.
+#   4. The web page's browser test (clients/web/e2e/synthesize.mjs, headless Chromium through
+#      playwright-core from clients/web/e2e/package-lock.json): required, it fails when
+#      Chromium, Node.js or playwright-core is missing (MOGRAPH_REQUIRE_E2E=0 skips it, loudly).
 # Real data is required: MOGRAPH_REQUIRE_DATA=1 (default here) makes a test whose clips
 # are missing ($MOGRAPH_DATA, default ../shared/data/bvh) fail instead of skip; run
 # `MOGRAPH_REQUIRE_DATA=0 bash scripts/test.sh` where the data is not available.
@@ -68,6 +71,47 @@ require_interop() {
   echo "test.sh: interop tools required to run: ${MOGRAPH_REQUIRE_INTEROP:-none}"
 }
 
+# playwright-core, pinned by clients/web/e2e/package-lock.json, into $MOGRAPH_E2E_DIR (default
+# ~/.cache/mograph-e2e, where the browser test is run from), the same way as three.js. The
+# browser is Debian's chromium (setup.sh --test), never `npx playwright install`.
+export MOGRAPH_REQUIRE_E2E="${MOGRAPH_REQUIRE_E2E:-1}"
+e2e_dir="${MOGRAPH_E2E_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/mograph-e2e}"
+e2e_missing() {  # prints what the browser test lacks, nothing when it can run
+  command -v node > /dev/null || echo -n "node "
+  [ -x "${CHROMIUM:-/usr/bin/chromium}" ] || echo -n "${CHROMIUM:-/usr/bin/chromium} "
+  [ -f "$e2e_dir/node_modules/playwright-core/package.json" ] || echo -n "playwright-core (in $e2e_dir) "
+}
+install_playwright() {
+  if [ -f "$e2e_dir/node_modules/playwright-core/package.json" ] &&
+     cmp -s clients/web/e2e/package-lock.json "$e2e_dir/package-lock.json"; then
+    echo "test.sh: playwright-core $(node -p "require('$e2e_dir/node_modules/playwright-core/package.json').version") installed"
+    return 0
+  fi
+  mkdir -p "$e2e_dir"
+  cp clients/web/e2e/package.json clients/web/e2e/package-lock.json "$e2e_dir/"
+  if ! command -v npm > /dev/null || ! timeout 600 npm ci --prefix "$e2e_dir" --no-audit --no-fund --loglevel=error; then
+    echo "test.sh: error: playwright-core not installed (npm missing or npm ci failed): the browser test cannot run" >&2
+    [ "$MOGRAPH_REQUIRE_E2E" = 1 ] && return 1
+  fi
+  return 0
+}
+browser_e2e() {
+  local missing repo
+  missing="$(e2e_missing)"
+  if [ -n "$missing" ]; then
+    if [ "$MOGRAPH_REQUIRE_E2E" = 1 ]; then
+      echo "test.sh: error: the browser test cannot run, missing: $missing(scripts/setup.sh --test installs chromium and Node.js; MOGRAPH_REQUIRE_E2E=0 skips the test)" >&2
+      return 1
+    fi
+    echo "test.sh: WARNING: browser test SKIPPED (MOGRAPH_REQUIRE_E2E=0), missing: $missing" >&2
+    return 0
+  fi
+  repo="$(pwd)"
+  # playwright-core resolves from the current directory: run from where it is installed.
+  (cd "$e2e_dir" && CHROMIUM="${CHROMIUM:-/usr/bin/chromium}" timeout 600 node "$repo/clients/web/e2e/synthesize.mjs" \
+    --mograph "$repo/build-release/tools/mograph" --screenshot "$repo/build-release/mograph-e2e.png")
+}
+
 release() {
   cmake -S . -B build-release -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOGRAPH_WERROR=ON > /dev/null &&
     cmake --build build-release -j"$ncpu"
@@ -106,9 +150,11 @@ sanitized_tests() {
 
 part "setup (packages, test tools)" bash scripts/setup.sh --test
 part "three.js (npm ci)" install_three
+part "playwright-core (npm ci)" install_playwright
 require_interop
 part "release build" release
 part "release tests (ctest -j2)" ctest --test-dir build-release --output-on-failure -j2
+part "browser e2e (clients/web/e2e)" browser_e2e
 if [ "${MOGRAPH_SANITIZE_PASS:-1}" = "1" ]; then
   part "asan+ubsan build (unit tests)" sanitized_build
   part "asan+ubsan unit tests" sanitized_tests

@@ -13,8 +13,12 @@
 //      table (frames > 0, transitions, path error) and the timeline (frames - 1);
 //   4. synthesis 2: Clear, then a path drawn by clicking three points on the floor view;
 //      same checks;
-//   5. an error path: Clear, Synthesize with no path -> the page's own error message;
-//   6. screenshot of the page after synthesis 2, then stops the server (SIGTERM, exit 0).
+//   5. synthesis 3: the same drawn path with Method = motion matching; same checks;
+//   6. drive mode: Drive starts a motion-matching session, "w" held for 3 s (W = +Z,
+//      up on the floor view), then "d" for 3 s (+X): the character must have moved
+//      at least 1 m along the commanded axis each time, more than across it;
+//   7. an error path: Clear, Synthesize with no path -> the page's own error message;
+//   8. screenshot of the page after synthesis 2, then stops the server (SIGTERM, exit 0).
 import { spawn } from "node:child_process";
 import { mkdtempSync, rmSync } from "node:fs";
 import { createServer } from "node:net";
@@ -134,7 +138,31 @@ try {
   await page.screenshot({ path: screenshot });
   console.log("screenshot: " + screenshot);
 
-  // 5. the page's own validation message.
+  // 5. the same path by motion matching.
+  await page.evaluate(() => { state.playing = true; });
+  await page.selectOption("#method", "motion_matching");
+  const mm = await synthesizeAndCheck("drawn 3-point path, motion matching");
+  if (!(Number(mm["transitions"]) > 0)) fail("motion matching: no switches: " + JSON.stringify(mm));
+  await page.selectOption("#method", "graph_search");
+
+  // 6. drive mode: a session steered by held keys.
+  await page.click("#drive");
+  await page.waitForFunction(() => document.getElementById("drivestatus").dataset.x !== undefined, null, { timeout: 10000 });
+  const where = () => page.$eval("#drivestatus", (d) => [Number(d.dataset.x), Number(d.dataset.z)]);
+  const drivePhase = async (key, axis, label) => {
+    const a = await where();
+    await page.keyboard.down(key); await sleep(3000); await page.keyboard.up(key);
+    await sleep(300);
+    const b = await where();
+    const along = b[axis] - a[axis], across = Math.abs(b[1 - axis] - a[1 - axis]);
+    console.log(`drive ${label}: moved ${along.toFixed(1)} units along, ${across.toFixed(1)} across`);
+    if (!(along > 100 && along > across)) fail(`drive ${label}: moved ${along.toFixed(1)} along, ${across.toFixed(1)} across (from ${a} to ${b})`);
+  };
+  await drivePhase("w", 1, "W (+Z) 3 s");
+  await drivePhase("d", 0, "D (+X) 3 s");
+  await page.click("#drive");  // stops and deletes the session
+
+  // 7. the page's own validation message.
   await page.click("#clear");
   await page.click("#go");
   const err = await page.$eval("#status", (s) => ({ kind: s.className, text: s.textContent }));
