@@ -42,6 +42,7 @@ struct ServeArgs {
   std::optional<double> max_body_mb_deprecated;  // --max-body-mb: the old name of --max-body-mib
   int max_header_kb = 64;
   api::Limits limits;
+  server::SessionLimits sessions;
   bool no_default = false;
   std::string up = "auto";
   bool quiet = false;
@@ -127,6 +128,7 @@ void ServeMain(const ServeArgs& a) {
   if (!a.bvh.empty()) options.service.bvh_dir = a.bvh;
   options.service.default_graph = !a.no_default;
   options.service.limits = a.limits;
+  options.service.sessions = a.sessions;
   double body_mib = a.max_body_mib;
   if (a.max_body_mb_deprecated) {
     server::StderrLog("serve: --max-body-mb is deprecated: it is MiB (2^20 bytes) and now spelled --max-body-mib");
@@ -217,6 +219,12 @@ void AddServeCommand(CLI::App& app) {
   int_opt("--deadline-cap-ms", &l.deadline_cap_ms, 1, 3600000, "Upper limit for a request's deadline_ms");
   int_opt("--max-syntheses", &l.max_syntheses, 0, 1024, "Syntheses running at once (0 = hardware threads)");
   int_opt("--max-queued-syntheses", &l.max_queued_syntheses, 0, 100000, "Syntheses waiting for a slot (more get 503)");
+  int_opt("--max-sessions", &a->sessions.max_sessions, 1, 100000,
+          "Live motion-matching sessions, all graphs (creates beyond get 429)");
+  cmd->add_option("--session-idle-s", a->sessions.idle_timeout_s, "A session without a request this long ends")
+      ->check(CLI::Range(1.0, 86400.0))
+      ->capture_default_str();
+  int_opt("--max-session-frames", &a->sessions.max_frames_per_step, 1, 100000, "Frames one session step may ask for (400 beyond)");
   int_opt("--max-build-clips", &l.max_build_clips, 1, 1000000, "Clips in one build (400 beyond)");
   cmd->add_option("--max-build-frames", l.max_build_frames, "Frames of a build after resampling (400 beyond)")
       ->check(CLI::Range(1LL, 1LL << 40))
