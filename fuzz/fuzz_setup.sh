@@ -20,6 +20,12 @@ if ((${#packages[@]})); then
 fi
 
 mkdir -p "$build"
+# -O1 -gline-tables-only (libFuzzer's own recommendation): ASan + UBSan at -O2 -g took
+# over a minute per object on the shared 2-core machine and the build never finished in
+# a session; line tables are all the sanitizers' reports need. ccache when installed.
+launcher=()
+if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" "${launcher[@]}" \
   -DMOGRAPH_BUILD_FUZZ=ON -DMOGRAPH_BUILD_TESTS=OFF >"$build/configure.log" 2>&1 ||
   { cat "$build/configure.log"; exit 1; }

@@ -6,7 +6,8 @@
 # Builds in $MOGRAPH_FUZZ_BUILD (default <repo>/build-fuzz) with clang++; installs clang and
 # libclang-rt-14-dev (libFuzzer runtime) with apt-get when missing. Seeds are written at
 # fuzz time by graph_file_seeds into <build>/graph_seeds (a real build of a shortened
-# generated set, and a tiny hand-made graph); new inputs go to <build>/graph_corpus,
+# generated set, and a tiny hand-made graph), beside the committed inputs of
+# fuzz/corpus_graph_file/ (regressions); new inputs go to <build>/graph_corpus,
 # crashes to <build>/graph_artifacts/.
 # Exit status: 0 when nothing was found, non-zero when the fuzzer reported a failure.
 set -euo pipefail
@@ -46,4 +47,4 @@ mkdir -p "$build/graph_corpus" "$build/graph_artifacts"
 # input may need more than a small multiple of its size (inputs are <= 64 KiB).
 exec "$build/fuzz/graph_file_fuzz" -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=512 -timeout=10 \
   -max_len=65536 -print_final_stats=1 -dict="$build/graph.dict" -artifact_prefix="$build/graph_artifacts/" \
-  "$build/graph_corpus" "$build/graph_seeds"
+  "$build/graph_corpus" "$build/graph_seeds" "$root/fuzz/corpus_graph_file"

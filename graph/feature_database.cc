@@ -140,6 +140,13 @@ Result<FeatureDatabase> BuildFeatureDatabase(const MotionDatabase& db) {
     s /= kGroups[gr].size;
     fd.scale[gr] = s > 1e-9 ? static_cast<float>(s) : 1.f;
   }
+  // What is built passes the graph file reader's own check: clips whose coordinates
+  // or frame time drive a feature past 1e12 or to infinity (a graph file read with
+  // extreme but finite values) cannot be matched, rather than give features that no
+  // reader takes back (fuzz/graph_file_fuzz.cc found it; fuzz/corpus_graph_file/).
+  if (Status ok = CheckFeatureDatabase(fd, db); !ok.ok())
+    return MakeError(ErrorCode::kFailedPrecondition,
+                     ok.error().message + " (the clips are out of range for motion matching)");
   return fd;
 }
 

@@ -67,11 +67,12 @@ foreach(spec bvh_reader,core,corpus synthesize_request,api,corpus_synthesize gra
     set_tests_properties(fuzz_corpus_${name} PROPERTIES LABELS fuzz TIMEOUT 120)
   endif()
 endforeach()
-# Graph-file seeds are written by a program (a real build), then run.
+# Graph-file seeds are written by a program (a real build), then run, with the
+# committed regression inputs (fuzz/corpus_graph_file/).
 add_executable(graph_file_seeds_corpus ${MOGRAPH_FUZZ_DIR}/graph_file_seeds.cc)
 target_link_libraries(graph_file_seeds_corpus PRIVATE mograph::graph)
 add_test(NAME fuzz_corpus_graph_file
-         COMMAND sh -c "rm -rf \"$0\" && \"$1\" \"$0\" && \"$2\" \"$0\""
+         COMMAND sh -c "rm -rf \"$0\" && \"$1\" \"$0\" && \"$2\" \"$0\" \"$3\""
                  ${CMAKE_CURRENT_BINARY_DIR}/graph_file_seeds $<TARGET_FILE:graph_file_seeds_corpus>
-                 $<TARGET_FILE:graph_file_corpus>)
+                 $<TARGET_FILE:graph_file_corpus> ${MOGRAPH_FUZZ_DIR}/corpus_graph_file)
 set_tests_properties(fuzz_corpus_graph_file PROPERTIES LABELS fuzz TIMEOUT 300)
