@@ -46,9 +46,15 @@ std::vector<LimitInfo> DescribeLimits(const Limits& l) {
        "seconds of synthesized motion whatever the constraints ask (pose windows are cut there; at most 600)"},
       {"max_synth_joint_frames", "--max-synth-joint-frames", Int(l.max_synth_joint_frames), "400",
        "output frames x skeleton joints of one synthesis (bounds the output's memory at high fps)"},
+      {"max_output_fps", "--max-output-fps", Real(l.max_output_fps), "400",
+       "a synthesize request's fps, Hz (at most 240); fps 0 (the graph's own rate) on a graph built at a higher rate "
+       "is rendered at this rate (the report warns)"},
+      {"max_expansions_cap", "--max-expansions-cap", Int(l.max_expansions_cap), "-",
+       "a synthesize request's max_expansions (search node expansions, the search's CPU) is lowered to this"},
       {"deadline_cap_ms", "--deadline-cap-ms", Int(l.deadline_cap_ms), "-",
        "a request's deadline_ms is lowered to this (the report warns); the deadline counts from the start of the "
-       "synthesis, and a synthesis still running at 2 x deadline_ms + 1 s is stopped (503 deadline_exceeded)"},
+       "synthesis, and a synthesis still running at 2 x deadline_ms + 1 s (writing its BVH text included) is stopped (503 "
+       "deadline_exceeded)"},
       {"max_syntheses", "--max-syntheses", Int(l.max_syntheses), "-",
        "syntheses running at once (0 = hardware threads); the rest wait, within their deadline"},
       {"max_queued_syntheses", "--max-queued-syntheses", Int(l.max_queued_syntheses), "503",

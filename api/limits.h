@@ -44,6 +44,8 @@ struct Limits {
   size_t max_constraints = 1000;             // --max-constraints: poses + locations (400)
   double max_synth_seconds = 600;            // --max-synth-seconds: walk length whatever the constraints (400)
   long long max_synth_joint_frames = 16'000'000;  // --max-synth-joint-frames: output frames x joints (400)
+  double max_output_fps = 240;               // --max-output-fps: a request's fps at most (400; <= graph::kMaxOutputFps)
+  long long max_expansions_cap = 50'000'000; // --max-expansions-cap: a request's max_expansions is lowered to it
   int deadline_cap_ms = 10000;               // --deadline-cap-ms: a request's deadline_ms is lowered to it
   int max_syntheses = 0;                     // --max-syntheses: running at once; 0 = hardware threads
   int max_queued_syntheses = 32;             // --max-queued-syntheses: waiting for a slot; more get 503

@@ -252,8 +252,9 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
   MG_RETURN_IF_ERROR(r.Uint64("seed", &req.seed));
   if (const Json* c = r.Find("constraints")) MG_RETURN_IF_ERROR(ReadConstraints(*c, limits, &req));
   MG_RETURN_IF_ERROR(r.Number("fps", &req.fps));
-  if (req.fps != 0 && !(req.fps >= 1 && req.fps <= graph::kMaxOutputFps))
-    return FieldError("fps", "expected 0 (the graph's) or 1.." + Num(graph::kMaxOutputFps) + ", got " + Num(req.fps));
+  const double max_fps = std::clamp(limits.max_fps, 1.0, graph::kMaxOutputFps);
+  if (req.fps != 0 && !(req.fps >= 1 && req.fps <= max_fps))
+    return FieldError("fps", "expected 0 (the graph's) or 1.." + Num(max_fps) + ", got " + Num(req.fps));
 
   const int cap = std::max(1, limits.deadline_cap_ms);
   if (const Json* d = r.Find("deadline_ms")) {

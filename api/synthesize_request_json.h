@@ -36,7 +36,8 @@ enum class OutputFormat { kBvh, kJson };
 
 struct SynthesizeLimits {
   int deadline_cap_ms = 10000;             // deadline_ms above this is lowered to it
-  long long max_expansions_cap = 50'000'000;
+  long long max_expansions_cap = 50'000'000;  // max_expansions above this is lowered to it
+  double max_fps = graph::kMaxOutputFps;     // fps above this is refused (0 = the graph's is always accepted)
   size_t max_path_points = 100000;
   size_t max_constraints = 1000;           // poses + locations
   JsonShapeLimits json;                    // checked before the document is built
@@ -57,9 +58,9 @@ struct SynthesizeCall {
 template <class Call, class V>
 void VisitSynthesizeScalars(Call& c, V&& v) {
   v("seed", c.request.seed, "breaks exact ties in the search reproducibly");
-  v("fps", c.request.fps, "output frame rate (Hz), 1..240; 0 = the graph's");
+  v("fps", c.request.fps, "output frame rate (Hz), 1..240 (--max-output-fps); 0 = the graph's");
   v("deadline_ms", c.request.deadline_ms, "search deadline, wall clock (ms); capped by --deadline-cap-ms");
-  v("max_expansions", c.request.max_expansions, "search node-expansion budget; capped by the server");
+  v("max_expansions", c.request.max_expansions, "search node-expansion budget; capped by --max-expansions-cap");
   v("horizon_s", c.request.horizon_s, "optimisation horizon: how deep each search round looks (seconds), (0, 30]");
   v("commit_s", c.request.commit_s, "how much of each round's best walk is kept before the next (seconds), (0, horizon_s]");
   v("foot_cleanup", c.request.foot_cleanup, "foot-skate cleanup in the renderer");

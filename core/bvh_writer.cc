@@ -187,13 +187,16 @@ std::string FormatBvh(const Motion& motion, const BvhWriteOptions& options) {
   }
   // Pass 1: continuous angle curves (radians), frames x rotation columns.
   const size_t frames = static_cast<size_t>(motion.num_frames());
+  const auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
   std::vector<double> angles(frames * num_rot_cols);
-  for (size_t f = 0; f < frames; ++f)
+  for (size_t f = 0; f < frames; ++f) {
+    if (cancelled()) return {};
     for (int j : order) {
       if (rot[j].num_rot == 0) continue;
       const Eigen::Vector3d a = rot[j].Angles(motion.rotation(static_cast<int>(f), j));
       for (int k = 0; k < rot[j].num_rot; ++k) angles[f * num_rot_cols + rot_col[j] + k] = a[k];
     }
+  }
   // Shift each curve by whole turns so that its range is centred on 0: same rotations,
   // same continuity, but fewer digits before the decimal point, hence more after it
   // (unwrapped curves can drift by +-360 degrees; with %.6g that costs precision).
@@ -210,6 +213,7 @@ std::string FormatBvh(const Motion& motion, const BvhWriteOptions& options) {
   }
   // Pass 2: text rows.
   for (size_t f = 0; f < frames; ++f) {
+    if (cancelled()) return {};
     bool first_value = true;
     for (int j : order) {
       const Joint& jt = sk.joint(j);

@@ -49,6 +49,7 @@
 // channels but not all three); three.js reads both.
 #pragma once
 
+#include <atomic>
 #include <filesystem>
 #include <string>
 
@@ -65,10 +66,14 @@ struct BvhWriteOptions {
   // layout whose OFFSETs repeat the first frame's positions, as some studios' files do
   // (core/relayout.h all-channels); three.js then reads those joints displaced by OFFSET.
   bool keep_position_offsets = false;
+  // Polled once per frame (both passes) when not null: once it is set, FormatBvh stops
+  // and returns "" (a long walk's text takes seconds; the server's request deadline and
+  // shutdown cancel it through this). The caller tells a cancelled "" by the flag.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // The BVH text of `motion`. Values must be finite (WriteBvhFile checks); a Motion
-// without a skeleton gives "".
+// without a skeleton gives "", and so does a cancelled call (options.cancel).
 std::string FormatBvh(const Motion& motion, const BvhWriteOptions& options = {});
 
 // Validates the motion (skeleton present, Frame Time finite > 0, finite values, joint

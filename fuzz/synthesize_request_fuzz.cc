@@ -1,7 +1,8 @@
 // libFuzzer target: the JSON body of POST /v1/graphs/{id}/synthesize
 // (api::ParseSynthesizeRequest, with the server's default limits), including the
 // BVH text of pose constraints. Any input must give a request or an error with a
-// message - never a crash, a hang or unbounded memory (run with -rss_limit_mb).
+// message - never a crash, a hang or unbounded memory (run with -rss_limit_mb);
+// an accepted request is within the limits (sizes, deadline, expansions, fps).
 // The path read straight from the text (api/json_fields.h ReadPointPairsText) is
 // cross-checked against the tree reader on the same body: same points.
 // Seeds: fuzz/corpus_synthesize/. Run: bash fuzz/run_json_fuzz.sh synthesize 600
@@ -17,6 +18,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const mg::api::Limits server;
   mg::api::SynthesizeLimits limits;
   limits.deadline_cap_ms = server.deadline_cap_ms;
+  limits.max_expansions_cap = server.max_expansions_cap;
+  limits.max_fps = server.max_output_fps;
   limits.max_path_points = server.max_path_points;
   limits.max_constraints = server.max_constraints;
   limits.json = mg::api::JsonShapeLimits{server.json_max_depth, server.json_max_elements};
@@ -26,6 +29,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (call->request.path.size() > limits.max_path_points) __builtin_trap();
     if (call->request.poses.size() + call->request.locations.size() > limits.max_constraints) __builtin_trap();
     if (call->request.deadline_ms > limits.deadline_cap_ms) __builtin_trap();
+    if (call->request.max_expansions > limits.max_expansions_cap) __builtin_trap();
+    if (!(call->request.fps == 0 || (call->request.fps >= 1 && call->request.fps <= limits.max_fps))) __builtin_trap();
     mg::api::JsonShapeLimits unbounded = limits.json;
     unbounded.max_tree_ratio = 1e9;
     auto tree = mg::api::ParseJson(body, "body", unbounded);

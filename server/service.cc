@@ -38,6 +38,12 @@ std::string Percent(double p) {
   return buf;
 }
 
+std::string Hz(double fps) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g Hz", fps);
+  return buf;
+}
+
 api::ApiError NotFound(std::string_view what, std::string_view id) {
   return api::MakeApiError(404, "not_found", std::string(what) + " '" + api::Printable(id) + "' not found");
 }
@@ -641,6 +647,8 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   const api::Limits& lim = options_.limits;
   api::SynthesizeLimits limits;
   limits.deadline_cap_ms = lim.deadline_cap_ms;
+  limits.max_expansions_cap = lim.max_expansions_cap;
+  limits.max_fps = lim.max_output_fps;
   limits.max_path_points = lim.max_path_points;
   limits.max_constraints = lim.max_constraints;
   limits.json = api::JsonShapeLimits{lim.json_max_depth, lim.json_max_elements};
@@ -651,6 +659,10 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   if (!ReadyGraph(req.params.at(0), &g, &error)) return ErrorResponse(error);
   if (stopping_.load())
     return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+  // fps 0 is the graph's own rate; above --max-output-fps it is rendered at the cap.
+  const double graph_fps = 1.0 / g.graph->database().frame_time;
+  const bool fps_lowered = call->request.fps == 0 && graph_fps > lim.max_output_fps + 1e-9;
+  if (fps_lowered) call->request.fps = lim.max_output_fps;
   // A slot: at most max_syntheses run at once; a request waits for one within its
   // own deadline, behind at most max_queued_syntheses others.
   const int slots = lim.max_syntheses > 0 ? lim.max_syntheses
@@ -706,21 +718,34 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   const int deadline_ms = call->request.deadline_ms;
   ticket.deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(2LL * deadline_ms + 1000);
   watchdog_->Add(&ticket);
-  auto result = graph::Synthesize(*g.graph, call->request, so, &ticket.cancel);
-  watchdog_->Remove(&ticket);
-  if (!result.ok()) {
-    if (result.error().code == ErrorCode::kCancelled && ticket.expired.load())
+  // The ticket stays registered until the text is written: formatting a long walk
+  // takes seconds and is inside the same bound (FormatBvh polls the flag per frame).
+  struct TicketRemove {
+    RequestWatchdog* w;
+    RequestWatchdog::Ticket* t;
+    ~TicketRemove() { w->Remove(t); }
+  } remove{watchdog_.get(), &ticket};
+  const auto cancelled = [&] {
+    if (ticket.expired.load())
       return ErrorResponse(api::MakeApiError(
           503, "deadline_exceeded",
           "synthesis stopped: not finished within twice its deadline_ms of " + std::to_string(deadline_ms) +
               " ms plus 1 s; ask for a shorter walk or a longer deadline_ms (capped by --deadline-cap-ms)"));
-    if (result.error().code == ErrorCode::kCancelled)
-      return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+    return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+  };
+  auto result = graph::Synthesize(*g.graph, call->request, so, &ticket.cancel);
+  if (!result.ok()) {
+    if (result.error().code == ErrorCode::kCancelled) return cancelled();
     return ErrorResponse(api::ToApiError(result.error()));
   }
   core::BvhWriteOptions write;
   write.precision = call->precision;
+  write.cancel = &ticket.cancel;
   std::string bvh = core::FormatBvh(result->motion, write);
+  if (ticket.cancel.load()) return cancelled();
+  if (fps_lowered)
+    result->report.warnings.push_back("fps 0 (the graph's " + Hz(graph_fps) + ") lowered to the server's --max-output-fps of " +
+                                      Hz(lim.max_output_fps));
   if (call->deadline_capped)
     result->report.warnings.push_back("deadline_ms lowered to the server's cap of " + std::to_string(deadline_ms) + " ms");
   if (call->format == api::OutputFormat::kJson) {

@@ -216,6 +216,14 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_option("--max-synth-joint-frames", l.max_synth_joint_frames, "Output frames x joints of one synthesis")
       ->check(CLI::Range(1000LL, 1LL << 40))
       ->capture_default_str();
+  cmd->add_option("--max-output-fps", l.max_output_fps,
+                  "Largest fps of a synthesize request, Hz (<= 240; 400 beyond; fps 0 on a faster graph renders at it)")
+      ->check(CLI::Range(1.0, 240.0))
+      ->capture_default_str();
+  cmd->add_option("--max-expansions-cap", l.max_expansions_cap,
+                  "Upper limit for a request's max_expansions (search node expansions)")
+      ->check(CLI::Range(1LL, 1LL << 62))
+      ->capture_default_str();
   int_opt("--deadline-cap-ms", &l.deadline_cap_ms, 1, 3600000, "Upper limit for a request's deadline_ms");
   int_opt("--max-syntheses", &l.max_syntheses, 0, 1024, "Syntheses running at once (0 = hardware threads)");
   int_opt("--max-queued-syntheses", &l.max_queued_syntheses, 0, 100000, "Syntheses waiting for a slot (more get 503)");

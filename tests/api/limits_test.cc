@@ -24,7 +24,7 @@ std::string ReadDoc(const std::filesystem::path& p) {
 TEST(LimitsTest, EveryLimitHasAFlagAStatusAndIsDocumented) {
   const std::vector<LimitInfo> all = DescribeLimits(Limits{});
   // One entry per field: sizeof changes when a field is added without an entry.
-  EXPECT_EQ(all.size(), 30u) << "a field of Limits was added or removed: describe it in DescribeLimits";
+  EXPECT_EQ(all.size(), 32u) << "a field of Limits was added or removed: describe it in DescribeLimits";
   std::set<std::string> flags, names;
   const std::string doc =
       ReadDoc(std::filesystem::path(MOGRAPH_SOURCE_DIR) / "docs" / "api.md");  // __FILE__ may be relative (ccache)

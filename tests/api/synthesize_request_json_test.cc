@@ -139,6 +139,13 @@ TEST(ParseSynthesizeRequest, LimitsApplied) {
   EXPECT_TRUE(r->deadline_capped);
   EXPECT_EQ(r->request.max_expansions, 50);
   EXPECT_EQ(ErrorOf(R"({"path": [[0,0],[1,0],[2,0],[3,0]]})", limits), "path: expected at most 3 points, got 4");
+  // --max-output-fps: a lower cap is the range; above graph::kMaxOutputFps it stays 240.
+  limits.max_fps = 50;
+  EXPECT_EQ(ErrorOf(R"({"fps": 60})", limits), "fps: expected 0 (the graph's) or 1..50, got 60");
+  EXPECT_TRUE(ParseSynthesizeRequest(R"({"fps": 50})", limits).ok());
+  EXPECT_TRUE(ParseSynthesizeRequest(R"({"fps": 0})", limits).ok());
+  limits.max_fps = 1000;
+  EXPECT_EQ(ErrorOf(R"({"fps": 300})", limits), "fps: expected 0 (the graph's) or 1..240, got 300");
 }
 
 }  // namespace

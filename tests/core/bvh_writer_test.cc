@@ -7,12 +7,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/bvh_reader.h"
@@ -194,6 +197,49 @@ TEST(BvhWriter, PrecisionIsClampedAndAlwaysParses) {
     previous = err;
   }
   EXPECT_LT(previous, 1e-13);  // 17 digits: exact up to the Euler round trip
+}
+
+// The server's deadline covers writing the text: with options.cancel set, FormatBvh
+// returns "" (at once when set before; within a frame when set while it writes).
+TEST(BvhWriter, CancelFlagStopsTheWriter) {
+  std::mt19937 rng(11);
+  std::vector<Joint> joints = {J("r", -1, {0, 0, 0}, "Xposition Yposition Zposition Zrotation Yrotation Xrotation")};
+  for (int j = 1; j < 30; ++j) {
+    std::string name = std::to_string(j);
+    name.insert(name.begin(), 'j');  // not "j" + to_string(j): gcc 12's -Wrestrict false positive
+    joints.push_back(J(name, j - 1, {0, 1, 0}, "Zrotation Xrotation Yrotation"));
+  }
+  auto sk = MakeSkeleton(joints);
+  const int frames = 20000;  // a 600 s walk at 33 fps: about 26 MB of text at 17 digits
+  Motion m(sk, 0.03, frames);
+  for (int f = 0; f < frames; ++f)
+    for (int j = 0; j < 30; ++j) m.rotation(f, j) = RandomRotation(rng);
+  BvhWriteOptions o;
+  o.precision = 17;
+  std::atomic<bool> cancel{false};
+  o.cancel = &cancel;
+  auto t0 = std::chrono::steady_clock::now();
+  const std::string whole = FormatBvh(m, o);  // not set: the whole text, same as without a flag
+  const double whole_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.cancel = nullptr;
+  EXPECT_EQ(whole, FormatBvh(m, o));
+  o.cancel = &cancel;
+  cancel = true;
+  t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(FormatBvh(m, o), "");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), whole_s / 4);
+  // Set from another thread while the text is written.
+  cancel = false;
+  t0 = std::chrono::steady_clock::now();
+  std::thread setter([&] {
+    std::this_thread::sleep_for(std::chrono::duration<double>(whole_s / 10));
+    cancel = true;
+  });
+  const std::string part = FormatBvh(m, o);
+  const double part_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  setter.join();
+  EXPECT_EQ(part, "");
+  EXPECT_LT(part_s, whole_s * 0.6) << "whole text " << whole_s << " s";
 }
 
 // ------------------------------------------------------------ round trips

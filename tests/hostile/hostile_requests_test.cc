@@ -164,6 +164,40 @@ TEST(HostileBuildTest, BuildPastItsDeadlineIsCancelled) {
   EXPECT_EQ(ready->status, api::GraphStatus::kReady) << ready->error;
 }
 
+// Issue 12: every limit has a flag. --max-output-fps: a request's fps above it is
+// 400; fps 0 on a graph built at a higher rate is rendered at the cap (a warning
+// says so). --max-expansions-cap: a request asking for a million expansions gets
+// the cap (the search stops there: the budget is reported hit).
+TEST(HostileBuildTest, OutputFpsAndSearchExpansionsAreCapped) {
+  ServerOptions options = Options("hostile_synth_caps");
+  options.service.limits.max_output_fps = 20;
+  options.service.limits.max_expansions_cap = 20;
+  auto t = TestServer::Start(options, /*start_default=*/false);
+  ASSERT_NE(t, nullptr);
+  Upload(*t, "fa", 6);
+  auto b = t->Client()->Post("/v1/graphs", R"({"name":"caps","params":{"fps":30,"image_size":64}})", "application/json");
+  ASSERT_TRUE(b && b->status == 202) << (b ? b->body : "no answer");
+  auto ready = t->server().service().WaitForGraph("caps", 120);
+  ASSERT_TRUE(ready.ok()) << ready.error().message;
+  ASSERT_EQ(ready->status, api::GraphStatus::kReady) << ready->error;
+  const std::string path = R"("path":[[0,0],[150,0],[300,60]])";
+  const std::string m = ExpectError(
+      t->Client()->Post("/v1/graphs/caps/synthesize", "{" + path + R"(,"fps":24})", "application/json"), 400,
+      "invalid_argument");
+  EXPECT_NE(m.find("fps: expected 0 (the graph's) or 1..20, got 24"), std::string::npos) << m;
+  auto r = t->Client()->Post("/v1/graphs/caps/synthesize", "{" + path + R"(,"max_expansions":1000000})",
+                             "application/json");
+  ASSERT_TRUE(r && r->status == 200) << (r ? r->body.substr(0, 300) : "no answer");
+  EXPECT_EQ(r->get_header_value("X-Mograph-Fps"), "20");
+  EXPECT_EQ(r->get_header_value("X-Mograph-Budget-Hit"), "true");
+  EXPECT_LE(std::stoll(r->get_header_value("X-Mograph-Expanded")), 20);
+  bool warned = false;
+  for (size_t i = 0; i < r->get_header_value_count("X-Mograph-Warning"); ++i)
+    warned = warned || r->get_header_value("X-Mograph-Warning", i).find("--max-output-fps of 20 Hz") != std::string::npos;
+  EXPECT_TRUE(warned) << "no warning that fps 0 (the graph's 30 Hz) was lowered";
+  EXPECT_NE(r->body.find("\nFrame Time: 0.05\n"), std::string::npos) << r->body.substr(0, 2000);
+}
+
 // Issue 12: 500 messages carried e.what() with file paths. The store's clips
 // folder replaced by a file: the upload's write fails; the client gets a generic
 // message, the log the details.
