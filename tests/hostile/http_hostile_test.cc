@@ -11,6 +11,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -144,35 +145,63 @@ class HostileTest : public testing::SuiteServerTest<HostileTest> {
   static ServerOptions Options() { return HostileOptions("hostile_main"); }
 
  protected:
-  static void ExpectHealthyFast(double max_ms) {
-    for (int i = 0; i < 5; ++i) {
+  // Times GET /healthz `n` times on fresh connections (each must answer 200), in ms.
+  static std::vector<double> HealthzTimes(int n) {
+    std::vector<double> ms;
+    for (int i = 0; i < n; ++i) {
       const auto t0 = Clock::now();
       auto c = server_->Client();
       auto r = c->Get("/healthz");
-      const double ms = MsSince(t0);
-      ASSERT_TRUE(r) << "GET /healthz: no answer";
-      EXPECT_EQ(r->status, 200);
-      EXPECT_LT(ms, max_ms) << "GET /healthz took " << ms << " ms";
+      ms.push_back(MsSince(t0));
+      EXPECT_TRUE(r) << "GET /healthz: no answer";
+      if (r) {
+        EXPECT_EQ(r->status, 200);
+      }
     }
+    return ms;
+  }
+  // The server is healthy and fast: 5 requests, the median under max_ms and none
+  // over 1 s (one request on the loaded shared machine can lose its time slice).
+  static void ExpectHealthyFast(double max_ms) { ExpectFastTimes(HealthzTimes(5), max_ms); }
+  static void ExpectFastTimes(std::vector<double> ms, double max_ms) {
+    ASSERT_FALSE(ms.empty());
+    std::string all;
+    for (double t : ms) all += std::to_string(static_cast<int>(t)) + " ";
+    std::sort(ms.begin(), ms.end());
+    EXPECT_LT(ms[ms.size() / 2], max_ms) << "median GET /healthz; all (ms): " << all;
+    EXPECT_LT(ms.back(), 1000) << "slowest GET /healthz; all (ms): " << all;
   }
 };
 
 // Issue 12: 20 connections sending their headers slowly held every worker and
 // GET /healthz took 20 s. With 200 such connections it answers in < 100 ms, and
 // the slow connections are cut at the header deadline (2 s here) with 408.
+// The < 100 ms is the median of the requests made while all 200 stay open: on the
+// shared 2-core machine (load ~14) one request can lose its time slice for longer
+// than that whatever the server does; a starved server fails every request, so each
+// must still answer within 1 s (20 x faster than before the fix).
 TEST_F(HostileTest, SlowlorisConnectionsDoNotStarveTheServer) {
   std::vector<std::unique_ptr<Raw>> slow;
+  const auto opened = Clock::now();
   for (int i = 0; i < 200; ++i) {
     slow.push_back(std::make_unique<Raw>(server_->port()));
     ASSERT_TRUE(slow.back()->ok()) << "connection " << i;
     ASSERT_TRUE(slow.back()->Send("GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: "));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  // Each keeps trickling a byte (under the read timeout, never finishing).
-  for (auto& s : slow) s->Send("a");
-  ExpectHealthyFast(100);
-  for (auto& s : slow) s->Send("b");
-  ExpectHealthyFast(100);
+  // Each keeps trickling a byte (under the 1 s read timeout, never finishing), with
+  // healthz requests after each round, until 1.5 s after the first connection opened
+  // (its header deadline is at 2 s).
+  std::vector<double> ms;
+  for (int round = 0; round < 6 && (round == 0 || MsSince(opened) < 1500); ++round) {
+    for (auto& s : slow) s->Send(std::string(1, static_cast<char>('a' + round)));
+    for (double t : HealthzTimes(round == 0 ? 3 : 2)) ms.push_back(t);
+  }
+  // Every slow connection was still open and unanswered after the last request.
+  int answered = 0;
+  for (auto& s : slow) answered += s->Readable(0) ? 1 : 0;
+  EXPECT_EQ(answered, 0) << "slow connections were already cut: the requests above did not run beside all 200";
+  ExpectFastTimes(ms, 100);
   // The header deadline (2 s from the start) ends them: 408 with the envelope.
   const std::string r = slow[0]->ReadAll(4000);
   EXPECT_EQ(StatusOf(r), 408) << r;
