@@ -11,6 +11,10 @@
 #include <thread>
 #include <vector>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace mg::server {
 namespace {
 
@@ -19,6 +23,11 @@ TEST(MemoryTrimTest, GivesFreedHeapPagesBackAfterARelease) {
   // 1,600 blocks of 64 KB (below malloc's mmap threshold: they come from the heap),
   // touched, then a small block after them that pins the top of the heap, then the
   // 100 MB freed: it stays resident (free can only shrink the heap from the top).
+  // free's own trimming of the top is switched off for this process (M_TRIM_THRESHOLD):
+  // after other tests the 64-byte pin can come from a hole lower in the heap, the freed
+  // blocks then merge into the top chunk and free gave them back itself (seen once in
+  // the whole binary: 45 MB resident before the trim, the test passed alone).
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   std::vector<void*> blocks;
   for (int i = 0; i < 1600; ++i) {
     void* p = std::malloc(64 << 10);
