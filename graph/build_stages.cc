@@ -136,6 +136,7 @@ void CleanOneClip(const core::Motion& m, const ClipSource& src, const core::Hygi
     ClipSource ps = src;
     ps.name = r == 0 ? src.name : src.name + "#" + std::to_string(r + 1);
     ps.source_first_frame = src.source_first_frame + ranges[r].begin;
+    ps.source_frames = ranges[r].end - ranges[r].begin;
     core::Motion piece = m.Slice(ranges[r].begin, ranges[r].end);
     piece.set_name(ps.name);
     kept += piece.num_frames();

@@ -32,6 +32,7 @@ constexpr uint32_t kTagStats = Tag("STAT");
 constexpr uint32_t kTagFeatures = Tag("FEAT");  // motion-matching features, optional (feature_database.h)
 constexpr uint32_t kFeaturesVersion = 1;
 constexpr uint32_t kTagLayout = Tag("LAYO");  // optional: body facts + source layout
+constexpr uint32_t kTagSourceFrames = Tag("SRCF");  // optional: each piece's length in source frames
 
 // Plausibility bounds on stored numbers, far beyond any real data, so that sums and
 // products derived from them (FK, path lengths, blends) stay finite.
@@ -512,6 +513,32 @@ Writer EncodeLayout(const core::Skeleton& sk, const core::SourceLayout& layout) 
   return w;
 }
 
+// "SRCF": u32 clip count, then per clip (the CLIP section's order) i32 ClipSource::
+// source_frames, the piece's length in its source file's frames. Absent in files written
+// before it: 0 (source_frames.h then estimates a piece's last source frame).
+Writer EncodeSourceFrames(const MotionDatabase& db) {
+  Writer w;
+  w.U32(static_cast<uint32_t>(db.sources.size()));
+  for (const ClipSource& s : db.sources) w.I32(s.source_frames);
+  return w;
+}
+
+Status DecodeSourceFrames(Reader& r, MotionDatabase* db) {
+  const size_t n = r.Count("clips", 4);
+  if (r.ok() && n != db->sources.size())
+    return MakeError(ErrorCode::kCorrupt, std::to_string(n) + " clips, the CLIP section has " +
+                                              std::to_string(db->sources.size()));
+  for (size_t c = 0; c < n && r.ok(); ++c) {
+    const int v = r.I32();
+    if (r.ok() && (v < 0 || v > (1 << 30)))
+      return MakeError(ErrorCode::kCorrupt, "clip '" + db->sources[c].name + "': " + std::to_string(v) +
+                                                " source frames, expected 0..2^30");
+    db->sources[c].source_frames = v;
+  }
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  return Status::Ok();
+}
+
 // Decodes "LAYO" for the canonical skeleton `sk`: returns it carrying the facts, and
 // fills *layout (identity when the section has none). Every index is checked against
 // the skeletons, every number for finiteness.
@@ -863,6 +890,7 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
   if (const MatchingTables* mt = graph.matching())
     out.SectionInPlace(kTagFeatures, [&](Writer& w) { EncodeFeatures(mt->features, w); });
   out.Section(kTagLayout, EncodeLayout(*graph.database().skeleton, graph.database().layout));
+  out.Section(kTagSourceFrames, EncodeSourceFrames(graph.database()));
   const std::string_view payload = std::string_view(out.str()).substr(kGraphFileHeaderSize);
 
   Writer header;
@@ -990,6 +1018,11 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
     Reader r(sections[kTagClips]);
     if (Status s = DecodeClips(r, skeleton, db.get()); !s.ok()) return section_error(kTagClips, s.error().message);
     MG_RETURN_IF_ERROR(finish(kTagClips, r));
+  }
+  if (auto it = sections.find(kTagSourceFrames); it != sections.end()) {
+    Reader r(it->second);
+    if (Status s = DecodeSourceFrames(r, db.get()); !s.ok()) return section_error(kTagSourceFrames, s.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagSourceFrames, r));
   }
   int window_frames = 0;
   std::vector<Transition> transitions;

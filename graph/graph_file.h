@@ -22,6 +22,9 @@
 //     "FEAT" (optional) motion-matching features (feature_database.h): its own u32
 //            section version (1), then the FeatureDatabase fields; a file without
 //            it (or with an unknown section version) builds them on first use
+//     "LAYO" (optional) body facts and the source layout
+//     "SRCF" (optional) per clip, i32: the piece's length in source frames
+//            (ClipSource::source_frames; absent in older files: 0)
 //   Strings: u32 length + bytes. Key/value records: u32 count, then per record a
 //   string key, a u8 type (0 i64, 1 f64, 2 string, 3 string list, 4 f64 list) and the
 //   value. Unknown keys are ignored, missing keys keep their defaults, so fields can

@@ -20,10 +20,15 @@ double SourceFps(const MotionDatabase& db, int c) {
   return fps > 0 ? fps : 1.0 / db.frame_time;
 }
 
-// Seconds into the source file of piece c's first frame, and of its last.
+// Seconds into the source file of piece c's first frame, and of its last graph frame.
+// The resampled piece has round(duration x fps) + 1 frames, so its last frame may lie
+// up to half a graph frame past the source's last frame; core::Resample clamps the
+// sample there, so that frame plays the source's last frame (source_frames known).
 double FirstSourceTime(const MotionDatabase& db, int c) { return db.sources[c].source_first_frame / SourceFps(db, c); }
 double LastSourceTime(const MotionDatabase& db, int c) {
-  return FirstSourceTime(db, c) + (db.clips[c].num_frames() - 1) * db.frame_time;
+  const double t = FirstSourceTime(db, c) + (db.clips[c].num_frames() - 1) * db.frame_time;
+  const int n = db.sources[c].source_frames;
+  return n > 0 ? std::min(t, (db.sources[c].source_first_frame + n - 1) / SourceFps(db, c)) : t;
 }
 
 }  // namespace
@@ -37,11 +42,8 @@ std::string SourceClipName(const std::string& piece_name) {
 }
 
 int SourceFrameOf(const MotionDatabase& db, int clip, int frame) {
-  const double t = FirstSourceTime(db, clip) + frame * db.frame_time;
-  // Exact except at a piece's last frame: the resampled piece has round(duration x
-  // fps) + 1 frames, so its last frame may lie up to half a graph frame past (or
-  // before) the source's last one, which the graph does not record (core::Resample
-  // clamps the sample there): up to fps_source / (2 fps) source frames off.
+  // Past the source's last frame only at a piece's last frame (LastSourceTime).
+  const double t = std::min(FirstSourceTime(db, clip) + frame * db.frame_time, LastSourceTime(db, clip));
   return static_cast<int>(std::lround(t * SourceFps(db, clip)));
 }
 
@@ -71,7 +73,11 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
     t = *where.source_time_s;
     if (!std::isfinite(t) || t < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected a time >= 0 s, got " + G(t));
   }
-  const double half = 0.5 * db.frame_time + 1e-9;
+  // A piece holds source times [FirstSourceTime, LastSourceTime]; a position within
+  // half a source frame of it (rounding) is in it. When the piece's source length was
+  // not recorded (older graph files) its end is only known to half a graph frame.
+  const bool lengths_known = db.sources[named].source_frames > 0;
+  const double half = 0.5 * (lengths_known ? 1.0 / fps : db.frame_time) + 1e-9;
   int best = -1;
   double best_gap = std::numeric_limits<double>::infinity();
   std::string kept;

@@ -48,9 +48,12 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
                                       const ClipPosition& where);
 
 // The source frame (at the source file's rate, rounded) that graph frame `frame`
-// of piece `clip` plays. At a piece's last frame it can be off by up to half a
-// graph frame (2 source frames for 120 fps clips in a 30 fps graph): the
-// resampled piece's length is rounded to whole graph frames.
+// of piece `clip` plays. A piece's last graph frame may lie up to half a graph frame
+// past the source's last frame (the resampled length is rounded to whole graph
+// frames); it then plays the source's last frame, which is what this returns. Graph
+// files saved before pieces recorded their source length (ClipSource::source_frames
+// == 0) give the unclamped estimate there: up to 2 source frames past the end for
+// 120 fps clips in a 30 fps graph.
 int SourceFrameOf(const MotionDatabase& db, int clip, int frame);
 
 // "0..79 graph frames at 30 fps; source frames 1..316 at 120 fps": the two
