@@ -93,6 +93,17 @@ TEST(SourceFrames, APiecesLastFramePlaysTheSourcesLastFrame) {
   EXPECT_GT(short_of, 0);
 }
 
+ClipPosition SourceFrame(int f) {
+  ClipPosition p;
+  p.source_frame = f;
+  return p;
+}
+ClipPosition SourceTime(double t) {
+  ClipPosition p;
+  p.source_time_s = t;
+  return p;
+}
+
 TEST(SourceFrames, RequestsNameOnlyFramesThePieceHolds) {
   const Fixture& fx = Built();
   ASSERT_TRUE(fx.graph);
@@ -101,19 +112,19 @@ TEST(SourceFrames, RequestsNameOnlyFramesThePieceHolds) {
     const std::string& name = db.sources[c].name;
     SCOPED_TRACE(name);
     const int length = fx.source_length.at(name), n = db.clips[c].num_frames();
-    auto last = GraphFrameOfSource(db, "start", name, ClipPosition{.source_frame = length - 1});
+    auto last = GraphFrameOfSource(db, "start", name, SourceFrame(length - 1));
     ASSERT_TRUE(last.ok()) << last.error().message;
     EXPECT_EQ(last->clip, c);
     EXPECT_EQ(last->frame, n - 1);
-    auto mid = GraphFrameOfSource(db, "start", name, ClipPosition{.source_frame = 40});
+    auto mid = GraphFrameOfSource(db, "start", name, SourceFrame(40));
     ASSERT_TRUE(mid.ok()) << mid.error().message;
     EXPECT_EQ(mid->frame, 10);
-    auto by_time = GraphFrameOfSource(db, "start", name, ClipPosition{.source_time_s = 1.0});
+    auto by_time = GraphFrameOfSource(db, "start", name, SourceTime(1.0));
     ASSERT_TRUE(by_time.ok()) << by_time.error().message;
     EXPECT_EQ(by_time->frame, 30);
     // One past the file's last frame is not in the graph (it was accepted while the
     // piece's end was only estimated).
-    auto past = GraphFrameOfSource(db, "start", name, ClipPosition{.source_frame = length});
+    auto past = GraphFrameOfSource(db, "start", name, SourceFrame(length));
     ASSERT_FALSE(past.ok());
     EXPECT_NE(past.error().message.find("start.source_frame: " + std::to_string(length) + " of clip '" + name +
                                         "' is not in the graph: its pieces keep source frames 0.." +
