@@ -19,9 +19,11 @@ struct ClipSource {
   std::string path;             // where it came from (file path or upload id); informational
   uint64_t source_checksum = 0; // FNV-1a 64 of the source file bytes (0 when unknown)
   int source_first_frame = 0;   // first frame of this piece in the source file (source frame rate)
-  int source_frames = 0;        // frames of this piece in the source file (source rate); 0 = not recorded
-                                // (graph files saved before it: source_frames.h then estimates the last)
   double source_fps = 0;        // frame rate of the source file
+  // Frames of this piece in the source file (source rate); 0 = not recorded (graph files
+  // saved before it: source_frames.h then estimates the last). Last, so that the
+  // positional initialisers {name, path, checksum, first frame, fps} keep their meaning.
+  int source_frames = 0;
 };
 
 struct MotionDatabase {
