@@ -31,6 +31,13 @@ double LastSourceTime(const MotionDatabase& db, int c) {
   return n > 0 ? std::min(t, (db.sources[c].source_first_frame + n - 1) / SourceFps(db, c)) : t;
 }
 
+// Seconds into the source file of the last source frame piece c was cut from (a
+// request may name it); LastSourceTime when the piece's source length is not recorded.
+double EndSourceTime(const MotionDatabase& db, int c) {
+  const int n = db.sources[c].source_frames;
+  return n > 0 ? (db.sources[c].source_first_frame + n - 1) / SourceFps(db, c) : LastSourceTime(db, c);
+}
+
 }  // namespace
 
 std::string SourceClipName(const std::string& piece_name) {
@@ -73,9 +80,10 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
     t = *where.source_time_s;
     if (!std::isfinite(t) || t < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected a time >= 0 s, got " + G(t));
   }
-  // A piece holds source times [FirstSourceTime, LastSourceTime]; a position within
-  // half a source frame of it (rounding) is in it. When the piece's source length was
-  // not recorded (older graph files) its end is only known to half a graph frame.
+  // A piece holds source times [FirstSourceTime, EndSourceTime] (its last source frame
+  // maps to its nearest graph frame, the last); a position within half a source frame of
+  // it (rounding) is in it. When the piece's source length was not recorded (older graph
+  // files) its end is only known to half a graph frame.
   const bool lengths_known = db.sources[named].source_frames > 0;
   const double half = 0.5 * (lengths_known ? 1.0 / fps : db.frame_time) + 1e-9;
   int best = -1;
@@ -83,9 +91,9 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
   std::string kept;
   for (int c = 0; c < db.num_clips(); ++c) {
     if (SourceClipName(db.sources[c].name) != source) continue;
+    const double a = FirstSourceTime(db, c), b = EndSourceTime(db, c);
     kept += (kept.empty() ? "" : ", ") + std::to_string(SourceFrameOf(db, c, 0)) + ".." +
-            std::to_string(SourceFrameOf(db, c, db.clips[c].num_frames() - 1));
-    const double a = FirstSourceTime(db, c), b = LastSourceTime(db, c);
+            std::to_string(static_cast<int>(std::lround(b * SourceFps(db, c))));
     const double gap = t < a ? a - t : t > b ? t - b : 0;
     if (gap < best_gap) {
       best_gap = gap;

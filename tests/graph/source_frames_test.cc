@@ -11,14 +11,20 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
 
+#include "core/bvh_reader.h"
 #include "core/locomotion_generator.h"
+#include "graph/build_stages.h"
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
+#include "test_data.h"
 
 namespace mg::graph {
 namespace {
@@ -123,15 +129,60 @@ TEST(SourceFrames, RequestsNameOnlyFramesThePieceHolds) {
     ASSERT_TRUE(by_time.ok()) << by_time.error().message;
     EXPECT_EQ(by_time->frame, 30);
     // One past the file's last frame is not in the graph (it was accepted while the
-    // piece's end was only estimated).
+    // piece's end was only estimated); the message names the frames a request may name.
     auto past = GraphFrameOfSource(db, "start", name, SourceFrame(length));
     ASSERT_FALSE(past.ok());
     EXPECT_NE(past.error().message.find("start.source_frame: " + std::to_string(length) + " of clip '" + name +
                                         "' is not in the graph: its pieces keep source frames 0.." +
-                                        std::to_string(SourceFrameOf(db, c, n - 1))),
+                                        std::to_string(length - 1)),
               std::string::npos)
         << past.error().message;
   }
+}
+
+// On real data (cmu/: files at their own rates, pieces cut by hygiene, resampled to the
+// graph's 30 fps), checked against the files themselves: every piece's frames map into
+// its file, and a piece that runs to its file's end plays the file's last frame last.
+TEST(SourceFrames, RealPiecesEndOnTheirFilesLastFrames) {
+  const auto files = test::BvhFiles("cmu");
+  if (files.empty()) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
+  auto db = DatabaseFromFiles({test::DataDir() / "cmu"}, BuildParams{});
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  std::map<std::string, int> file_frames;  // by file name
+  for (const auto& f : files) {
+    auto m = core::ReadBvhFile(f);
+    ASSERT_TRUE(m.ok()) << m.error().message;
+    file_frames[f.filename().string()] = m->num_frames();
+  }
+  int at_end = 0, estimate_past = 0;
+  for (int c = 0; c < (*db)->num_clips(); ++c) {
+    const ClipSource& s = (*db)->sources[c];
+    SCOPED_TRACE(s.name + " (" + s.path + ")");
+    const std::string file = std::filesystem::path(s.path).filename().string();
+    ASSERT_EQ(file_frames.count(file), 1u);
+    const int frames = file_frames.at(file), n = (*db)->clips[c].num_frames();
+    ASSERT_GT(s.source_frames, 0);
+    ASSERT_LE(s.source_first_frame + s.source_frames, frames);
+    const int last = SourceFrameOf(**db, c, n - 1);
+    EXPECT_EQ(SourceFrameOf(**db, c, 0), s.source_first_frame);
+    EXPECT_LE(last, s.source_first_frame + s.source_frames - 1);
+    // Short of the piece's end by less than one graph frame (in source frames).
+    EXPECT_GT(last, s.source_first_frame + s.source_frames - 1 - s.source_fps * (*db)->frame_time);
+    if (s.source_first_frame + s.source_frames == frames) {
+      ++at_end;
+      // The resampled length rounds: the last frame lies at most half a graph frame
+      // past the file's end, and plays its last frame.
+      const double unclamped = (s.source_first_frame / s.source_fps + (n - 1) * (*db)->frame_time) * s.source_fps;
+      if (std::lround(unclamped) > frames - 1) {
+        ++estimate_past;
+        EXPECT_EQ(last, frames - 1);
+      }
+    }
+  }
+  std::printf("[ info ] cmu/: %d pieces, %d end at their file's end, %d of them where the unclamped estimate "
+              "lies past it\n",
+              (*db)->num_clips(), at_end, estimate_past);
+  EXPECT_GT(at_end, 0);
 }
 
 // Offset of a section's content in a graph file (header, then tag u32 + size u64 + bytes).
