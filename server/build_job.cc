@@ -44,6 +44,7 @@ void RunBuildJob(GraphRegistry& registry, const std::shared_ptr<GraphEntry>& ent
   const std::string label = "build '" + entry->name + "' (" + entry->id + ")";
   try {
     if (entry->cancel.load()) {
+      log(label + ": failed: cancelled before it started");
       registry.Fail(*entry, "cancelled");
       return;
     }

@@ -255,16 +255,42 @@ Status GraphRegistry::Complete(GraphEntry& entry, graph::BuildOutput output, std
   api::GraphInfo info;
   {
     std::lock_guard<std::mutex> lock(entry.mu);
-    if (entry.deleted) return Status::Ok();
+    if (entry.deleted) return MakeError(ErrorCode::kCancelled, "cancelled");
     info = entry.info;
   }
   const std::string& id = info.id;
-  // Write outside the entry lock (a large graph takes a while); the graph file is
-  // complete before the metadata says ready.
+  // The graph file and picture outside the entry lock (a large graph takes a while);
+  // without their metadata nothing refers to them (Open removes them).
   Status saved = graph::SaveGraph(*output.graph, info.params, output.report, PathFor(id, ".graph"));
   if (saved.ok() && !png.empty()) saved = core::WriteFileAtomic(PathFor(id, ".png"), png);
+  if (saved.ok()) {
+    std::error_code ec;
+    const auto bytes = fs::file_size(PathFor(id, ".graph"), ec);
+    log_("build '" + entry.name + "' (" + id + "): saving: graph file written (" +
+         (ec ? std::string("size unknown") : std::to_string(bytes) + " bytes") + "), metadata next");
+  }
   info.finished_at = NowIso8601();
   info.stage.clear();
+  // The metadata (the store's record that the graph exists) under the entry lock, which
+  // Remove takes to mark the entry deleted before it removes the files: a DELETE either
+  // comes first, and no metadata is written, or after, and removes it. Written before
+  // taking the lock, it could land after the DELETE had been answered, and a restart
+  // before the cleanup brought the deleted graph back.
+  std::lock_guard<std::mutex> lock(entry.mu);
+  if (entry.deleted) {  // deleted while we were writing: do not leave files behind
+    for (const char* ext : {".json", ".graph", ".png"}) {
+      std::error_code ec;
+      fs::remove(PathFor(id, ext), ec);
+    }
+    return MakeError(ErrorCode::kCancelled, "cancelled (deleted while saving)");
+  }
+  if (entry.info.status != api::GraphStatus::kBuilding) {  // failed meanwhile (its deadline): that stays
+    for (const char* ext : {".graph", ".png"}) {
+      std::error_code ec;
+      fs::remove(PathFor(id, ext), ec);
+    }
+    return MakeError(ErrorCode::kCancelled, "cancelled (" + entry.info.error + ")");
+  }
   if (saved.ok()) {
     info.status = api::GraphStatus::kReady;
     info.progress = 1;
@@ -277,14 +303,6 @@ Status GraphRegistry::Complete(GraphEntry& entry, graph::BuildOutput output, std
     info.error = "saving the graph failed: " + saved.error().message;
     Status st = WriteInfo(info);
     if (!st.ok()) log_("store: " + st.error().message);
-  }
-  std::lock_guard<std::mutex> lock(entry.mu);
-  if (entry.deleted) {  // deleted while we were writing: do not leave files behind
-    for (const char* ext : {".json", ".graph", ".png"}) {
-      std::error_code ec;
-      fs::remove(PathFor(id, ext), ec);
-    }
-    return Status::Ok();
   }
   entry.info = std::move(info);
   if (saved.ok()) {

@@ -16,7 +16,9 @@
 //
 // Thread safety: the registry map is guarded by a shared_mutex; each entry's
 // mutable state by the entry's own mutex. Lock order: map, then entry - never an
-// entry lock while waiting for the map. File writes happen outside both locks.
+// entry lock while waiting for the map. File writes happen outside both locks, but
+// for the metadata a build's end writes (Complete) and Fail's: under the entry's lock,
+// so that a concurrent Remove either precedes them or removes what they wrote.
 // Served graphs are shared_ptr<const MotionGraph>: immutable, shared by request
 // threads.
 #pragma once
@@ -86,7 +88,8 @@ class GraphRegistry {
   // Build bookkeeping (no effect on a deleted entry). progress in [0, 1].
   void SetProgress(GraphEntry& entry, std::string_view stage, double progress);
   // Saves graph file, picture and metadata, then serves the graph. A failing save
-  // marks the graph failed and returns the error.
+  // marks the graph failed and returns the error; a graph deleted before or while it
+  // saves: kCancelled, nothing of it left on disk.
   Status Complete(GraphEntry& entry, graph::BuildOutput output, std::string png);
   void Fail(GraphEntry& entry, std::string message);
 

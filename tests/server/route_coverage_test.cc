@@ -3,12 +3,15 @@
 // document's `security` says the same; and DELETE of a graph while its build is in each
 // stage (and while a synthesis runs on it).
 #include <gtest/gtest.h>
+#include <sys/inotify.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <condition_variable>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -120,7 +123,8 @@ TEST(RouteCoverage, WithoutATokenNoRouteAsksForOne) {
 
 // ---------------------------------------------------------------------------------------
 // DELETE during each build stage. The build worker reports each stage through the
-// service's log ("build 'NAME' (ID): STAGE N% ..."); the test's log sink holds the worker
+// service's log ("build 'NAME' (ID): STAGE N% ..."; "saving: graph file written" once the
+// graph file is on disk and its metadata not yet); the test's log sink holds the worker
 // there, on the line of the stage under test, while the DELETE is sent.
 
 class StageGate {
@@ -205,6 +209,38 @@ std::unique_ptr<GatedServer> StartGated(ServerOptions options, StageGate* gate) 
   return g;
 }
 
+// Files created or renamed into `dir` while it is watched (inotify: a file written and
+// removed again between two looks at the directory is seen too).
+class DirWatch {
+ public:
+  explicit DirWatch(const std::filesystem::path& dir) : fd_(inotify_init1(IN_NONBLOCK | IN_CLOEXEC)) {
+    if (fd_ >= 0) wd_ = inotify_add_watch(fd_, dir.c_str(), IN_CREATE | IN_MOVED_TO | IN_CLOSE_WRITE);
+  }
+  ~DirWatch() {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool ok() const { return fd_ >= 0 && wd_ >= 0; }
+  // The names of the files written so far whose names start with `prefix`.
+  std::vector<std::string> Written(const std::string& prefix) {
+    alignas(inotify_event) char buf[8192];
+    for (ssize_t n; (n = read(fd_, buf, sizeof buf)) > 0;) {
+      for (ssize_t off = 0; off < n;) {
+        const auto* ev = reinterpret_cast<const inotify_event*>(buf + off);
+        if (ev->len > 0) names_.emplace_back(ev->name);
+        off += static_cast<ssize_t>(sizeof(inotify_event) + ev->len);
+      }
+    }
+    std::vector<std::string> out;
+    for (const std::string& name : names_)
+      if (name.rfind(prefix, 0) == 0) out.push_back(name);
+    return out;
+  }
+
+ private:
+  int fd_ = -1, wd_ = -1;
+  std::vector<std::string> names_;
+};
+
 bool BuildsIdle(const GatedServer& s, double seconds) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (std::chrono::steady_clock::now() < end) {
@@ -238,14 +274,18 @@ TEST(RouteCoverage, DeleteDuringEachBuildStage) {
   std::vector<std::string> stages = {"queued", "loading"};
   for (const auto& st : graph::kBuildStages)
     if (st.weight > 0) stages.emplace_back(st.name);
-  ASSERT_GE(stages.size(), 8u);
+  stages.emplace_back("saving");  // the registry writes the graph file, then its metadata
+  ASSERT_GE(stages.size(), 9u);
+  const std::filesystem::path graphs_dir = options.service.data_dir / "graphs";
   for (const std::string& stage : stages) {
     SCOPED_TRACE("stage " + stage);
     const std::string name = "doomed_" + stage;
     if (stage == "queued") {
       hold_start = true;
     } else {
-      gate.Arm(name, stage == "loading" ? std::string("): loading clips") : "): " + stage + " ");
+      gate.Arm(name, stage == "loading"  ? std::string("): loading clips")
+                     : stage == "saving" ? std::string("): saving: graph file written")
+                                         : "): " + stage + " ");
     }
     auto b = s->Client()->Post("/v1/graphs", "{\"name\":\"" + name + "\"}", "application/json");
     ASSERT_TRUE(b && b->status == 202) << (b ? b->body : "no response");
@@ -269,6 +309,11 @@ TEST(RouteCoverage, DeleteDuringEachBuildStage) {
     ASSERT_TRUE(d);
     EXPECT_EQ(d->status, 200) << d->body;
     EXPECT_EQ(JsonOf(d)["cancelled"], true) << d->body;
+    // From the DELETE's answer on, the build writes nothing of the graph's: metadata
+    // written after it (and removed only later) would bring the graph back if the server
+    // stopped in between.
+    DirWatch watch(graphs_dir);
+    ASSERT_TRUE(watch.ok()) << "inotify: " << std::strerror(errno);
     if (stage == "queued") {
       hold_start = false;
       start_held = false;
@@ -282,8 +327,12 @@ TEST(RouteCoverage, DeleteDuringEachBuildStage) {
     auto list = s->Client()->Get("/v1/graphs");
     ASSERT_TRUE(list);
     EXPECT_EQ(list->body.find(id), std::string::npos) << list->body;
-    for (const char* ext : {".json", ".graph", ".png"})
-      EXPECT_FALSE(std::filesystem::exists(options.service.data_dir / "graphs" / (id + ext))) << ext;
+    for (const std::string& written : watch.Written(id)) ADD_FAILURE() << "written after the DELETE: " << written;
+    const std::string label = "build '" + name + "' (" + id + "): ";
+    EXPECT_EQ(gate.Lines().find(label + "ready"), std::string::npos) << gate.Lines();
+    EXPECT_NE(gate.Lines().find(label + "failed: cancelled"), std::string::npos) << gate.Lines();
+    for (const auto& f : std::filesystem::directory_iterator(graphs_dir))
+      EXPECT_NE(f.path().filename().string().rfind(id, 0), 0u) << "left behind: " << f.path();
   }
   // The worker is free and the store sound: a build after all that is ready and serves.
   auto b = s->Client()->Post("/v1/graphs", R"({"name":"survivor"})", "application/json");
@@ -294,6 +343,24 @@ TEST(RouteCoverage, DeleteDuringEachBuildStage) {
   auto synth = s->Client()->Post("/v1/graphs/survivor/synthesize", R"({"path":[[0,0],[300,0]]})", "application/json");
   ASSERT_TRUE(synth);
   EXPECT_EQ(synth->status, 200) << synth->body;
+
+  // A restart on the same store brings back none of the deleted graphs and keeps the
+  // survivor, ready and served.
+  const std::string survivor_id = ready->id;
+  s.reset();
+  auto again = TestServer::Start(StoreOptions("route_coverage_stages", false), /*start_default=*/false);
+  ASSERT_NE(again, nullptr);
+  auto list = again->Client()->Get("/v1/graphs");
+  ASSERT_TRUE(list && list->status == 200);
+  const Json graphs = JsonOf(list)["graphs"];
+  ASSERT_EQ(graphs.size(), 1u) << list->body;
+  EXPECT_EQ(graphs[0]["id"], survivor_id);
+  EXPECT_EQ(graphs[0]["status"], "ready");
+  EXPECT_FALSE(again->LogContains("removed graphs/")) << again->Log();
+  auto served = again->Client()->Post("/v1/graphs/survivor/synthesize", R"({"path":[[0,0],[300,0]]})",
+                                      "application/json");
+  ASSERT_TRUE(served);
+  EXPECT_EQ(served->status, 200) << served->body.substr(0, 300);
 }
 
 // DELETE while a synthesis runs on the graph: the synthesis, started first and still
