@@ -25,7 +25,9 @@
 //
 // Run:  build/bench/synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N]
 //                                       [--units-per-metre U] [--save FILE] [--verbose]
-// (--verbose: where each output's acceleration peak is, and the walk around it, on stderr)
+//                                       [--horizon-s S] [--commit-s S]
+// (--horizon-s / --commit-s: the request's search horizon and commit, to compare settings;
+// --verbose: where each output's acceleration peak is, and the walk around it, on stderr)
 // Prints a Markdown table (the one in docs/quality.md) and exits 0 when every
 // path was synthesized (targets are reported, not enforced).
 #include <algorithm>
@@ -117,7 +119,8 @@ SuiteResult RunOne(const graph::MotionGraph& g, const graph::SynthesisRequest& r
 
 // Runs the suite; prints the per-path table, the summary and the targets.
 // Returns the number of failed syntheses.
-int RunSuite(const graph::MotionGraph& g, const std::vector<SuitePath>& paths, uint64_t seed, double upm, int deadline_ms,
+int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, const std::vector<SuitePath>& paths,
+             uint64_t seed, double upm, int deadline_ms,
              const graph::FootSkate& src_skate, const graph::Acceleration& src_acc) {
   std::printf("\n## Random path suite (seed %llu, %zu paths)\n\n", static_cast<unsigned long long>(seed), paths.size());
   std::printf("Deadline %d ms. Path fitting on (the default); in parentheses the same walk rendered without it "
@@ -133,7 +136,7 @@ int RunSuite(const graph::MotionGraph& g, const std::vector<SuitePath>& paths, u
   int failures = 0, deadline_hits = 0;
   for (size_t i = 0; i < paths.size(); ++i) {
     const SuitePath& p = paths[i];
-    graph::SynthesisRequest req;
+    graph::SynthesisRequest req = base;
     req.path = p.points;
     req.deadline_ms = deadline_ms;
     const SuiteResult r = RunOne(g, req);
@@ -232,6 +235,7 @@ int Run(int argc, char** argv) {
   double upm = 17.73;
   bool verbose = false, named = true, suite = true;
   uint64_t suite_seed = 11;
+  graph::SynthesisRequest base;  // the request's search settings (defaults unless given)
   if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) graph_file = env;
   if (const char* env = std::getenv("MOGRAPH_DATA"); env && *env) data = env;
   else data = MOGRAPH_DEFAULT_DATA;
@@ -254,10 +258,12 @@ int Run(int argc, char** argv) {
     else if (a == "--no-named") named = false;
     else if (a == "--no-suite") suite = false;
     else if (a == "--suite-seed") suite_seed = std::strtoull(next().c_str(), nullptr, 10);
+    else if (a == "--horizon-s") base.horizon_s = std::atof(next().c_str());
+    else if (a == "--commit-s") base.commit_s = std::atof(next().c_str());
     else {
       std::fprintf(stderr,
                    "usage: synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N] "
-                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--suite-seed S]\n");
+                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--suite-seed S] [--horizon-s S] [--commit-s S]\n");
       return 2;
     }
   }
@@ -342,7 +348,7 @@ int Run(int argc, char** argv) {
   std::vector<Verdict> verdicts;
   int failures = 0;
   for (const NamedPath& p : named ? NamedPaths(upm) : std::vector<NamedPath>{}) {
-    graph::SynthesisRequest req;
+    graph::SynthesisRequest req = base;
     req.path = p.points;
     if (deadline_ms >= 0) req.deadline_ms = deadline_ms;
     const auto s0 = Clock::now();
@@ -411,7 +417,7 @@ int Run(int argc, char** argv) {
   // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
   // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
   if (suite)
-    failures += RunSuite(*g, Suite(upm, suite_seed), suite_seed, upm, deadline_ms >= 0 ? deadline_ms : 60000, src_skate,
+    failures += RunSuite(*g, base, Suite(upm, suite_seed), suite_seed, upm, deadline_ms >= 0 ? deadline_ms : 60000, src_skate,
                          src_acc);
   return failures == 0 ? 0 : 1;
 }

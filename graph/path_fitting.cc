@@ -18,7 +18,8 @@ constexpr double kDeg = std::numbers::pi / 180;
 
 // t_f: the nearest point of the polyline to x_f within the tracked arc window
 // (path_fitting.h); *err gets the mean distance.
-std::vector<Vector2d> MatchPath(const std::vector<Vector2d>& x, const Polyline& pl, double bl, double* err) {
+std::vector<Vector2d> MatchPath(const std::vector<Vector2d>& x, const Polyline& pl, double bl, double* err,
+                                double* last_s = nullptr) {
   const std::vector<Vector2d>& pts = pl.points();
   const std::vector<double>& cum = pl.arc_lengths();
   const double L = pl.length();
@@ -51,6 +52,7 @@ std::vector<Vector2d> MatchPath(const std::vector<Vector2d>& x, const Polyline& 
     sum += std::sqrt(best);
   }
   *err = x.empty() ? 0.0 : sum / x.size();
+  if (last_s) *last_s = s;
   return t;
 }
 
@@ -126,6 +128,15 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
   for (int f : pinned)
     if (f >= 0 && f < n) pin[f] = 1;
   constexpr double kPin = 1e8;
+  // The end (path_fitting.h): a walk whose last frame is matched within
+  // max_offset_bl of the path's length ends on the path's last point.
+  bool to_end = false;
+  if (o.end_at_path_end && !pin[n - 1]) {
+    double e = 0, last_s = 0;
+    MatchPath(x, pl, bl, &e, &last_s);
+    to_end = last_s >= pl.length() - o.max_offset_bl * bl;
+  }
+  const Vector2d end_point = pl.points().back();
 
   // The displacement map: (I + mu D2^T D2) d = t - x per coordinate, re-matched.
   const double span = o.smooth_s / dt;
@@ -134,7 +145,7 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
   {
     std::vector<Eigen::Triplet<double>> tr;
     tr.reserve(9 * n);
-    for (int f = 0; f < n; ++f) tr.emplace_back(f, f, pin[f] ? kPin : 1.0);
+    for (int f = 0; f < n; ++f) tr.emplace_back(f, f, pin[f] || (to_end && f == n - 1) ? kPin : 1.0);
     for (int f = 1; f + 1 < n; ++f) {
       const int idx[3] = {f - 1, f, f + 1};
       const double w[3] = {1, -2, 1};
@@ -155,6 +166,10 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
     for (int f = 0; f < n; ++f) {
       rx[f] = pin[f] ? 0.0 : t[f].x() - x[f].x();
       rz[f] = pin[f] ? 0.0 : t[f].y() - x[f].y();
+    }
+    if (to_end) {
+      rx[n - 1] = kPin * (end_point.x() - x[n - 1].x());
+      rz[n - 1] = kPin * (end_point.y() - x[n - 1].y());
     }
     const Eigen::VectorXd dx = solver.solve(rx), dz = solver.solve(rz);
     for (int f = 0; f < n; ++f) {

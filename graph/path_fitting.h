@@ -30,6 +30,13 @@
 //             turning (forward and backward passes)
 //  C_f        the correction: rotate by phi_f about x_f, then translate by d_f:
 //             the travel joint goes to x_f + d_f, the heading to h_f + phi_f.
+//  end        when the walk's last frame is matched within max_offset_bl of the
+//             path's length (the walk ended at the path's end, as the search's end
+//             rule lets it: within end_tolerance_bl of the last point, or past it),
+//             its data term is replaced by a weight of 1e8 on |x_{F-1} + d_{F-1} -
+//             P(L)|^2: the walk ends on the path's last point, the offset spread
+//             over the frames before by the smoothing (and the limits below still
+//             hold). Off with end_at_path_end = false, or when the last frame is pinned
 //  pinned     frames where C_f is the identity (d_f = 0, phi_f = 0): location
 //             constraints the search met stay met. The data term there is
 //             replaced by a weight of 1e8 on |d_f|^2, and |phi| is first capped to
@@ -58,6 +65,7 @@ struct PathFittingOptions {
   // units per frame (the graph's largest clip step keeps the output's steps
   // within the sources'); <= 0: no such limit.
   double max_step = 0;
+  bool end_at_path_end = true;      // the walk's end goes to the path's last point (above)
 };
 
 // What the fitting changed (all zero when it did nothing).

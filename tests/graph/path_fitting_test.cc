@@ -111,6 +111,36 @@ TEST(PathFittingTest, PinnedFramesStay) {
   EXPECT_LT(std::abs(core::Apply(fit->corrections[299], s[299].position).x()), 0.05 * kBl);
 }
 
+// A walk that ends beside and short of the path's last point (as the search's end
+// rule allows: within end_tolerance_bl) ends on it after the fitting; the offset is
+// spread over the frames before within the limits. A walk that stops far short is
+// not dragged to the end, and end_at_path_end = false keeps the plain fitting.
+TEST(PathFittingTest, TheWalkEndsOnThePathsLastPoint) {
+  const double speed = 0.035 * kBl;
+  std::vector<FloorSample> s(240);
+  for (int f = 0; f < 240; ++f) s[f].position = Vector2d(0.06 * kBl * f / 239.0, f * speed);  // drifts 0.06 bl aside
+  const Vector2d end(0, 239 * speed + 0.07 * kBl);                                           // 0.07 bl further on
+  const std::vector<Vector2d> path{{0, 0}, end};
+  const PathFittingOptions o;
+  auto fit = FitPath(s, path, kDt, kBl, o);
+  ASSERT_TRUE(fit.ok()) << fit.error().message;
+  ExpectWithinLimits(s, *fit, o);
+  const std::vector<Vector2d> y = Corrected(s, *fit);
+  EXPECT_LT((y.back() - end).norm(), 1e-3 * kBl) << y.back().transpose();
+
+  PathFittingOptions plain = o;
+  plain.end_at_path_end = false;
+  auto fit0 = FitPath(s, path, kDt, kBl, plain);
+  ASSERT_TRUE(fit0.ok());
+  EXPECT_GT((Corrected(s, *fit0).back() - end).norm(), 0.05 * kBl);  // lateral pull only: still short
+
+  // Stopping halfway: the end is not pulled along the path.
+  const std::vector<Vector2d> longer{{0, 0}, {0, 2 * 239 * speed}};
+  auto half = FitPath(s, longer, kDt, kBl, o);
+  ASSERT_TRUE(half.ok());
+  EXPECT_LT(std::abs(Corrected(s, *half).back().y() - s.back().position.y()), 0.01 * kBl);
+}
+
 TEST(PathFittingTest, RefusesBadInput) {
   const std::vector<FloorSample> s = Walk(30, 1, 0);
   EXPECT_FALSE(FitPath(s, {{0, 0}}, kDt, kBl).ok());
