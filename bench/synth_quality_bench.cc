@@ -32,6 +32,7 @@
 // path was synthesized (targets are reported, not enforced).
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -78,12 +79,22 @@ double PolylineLength(const std::vector<Vector2d>& p) {
 
 const char* Check(bool ok) { return ok ? "yes" : "**no**"; }
 
+// CPU time of the calling thread, seconds (on a loaded machine it counts the
+// synthesis's own work, not the time it waited for a core).
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
 // One synthesis of a suite path: the figures the suite reports.
 struct SuiteResult {
   bool ok = false;
   std::string error;
   int frames = 0;
   double seconds = 0, wall_s = 0, search_s = 0;
+  double cpu_s = 0;            // this thread's CPU time for the Synthesize call (less load-dependent than wall_s)
+  long long expanded = 0;      // search expansions (load-independent work)
   bool deadline_hit = false;
   int transitions = 0;
   graph::PathFittingReport fitting;
@@ -94,7 +105,9 @@ struct SuiteResult {
 SuiteResult RunOne(const graph::MotionGraph& g, const graph::SynthesisRequest& req) {
   SuiteResult r;
   const auto s0 = Clock::now();
+  const double c0 = ThreadCpuSeconds();
   auto res = graph::Synthesize(g, req, graph::SynthesisOptions{});
+  r.cpu_s = ThreadCpuSeconds() - c0;
   r.wall_s = Seconds(s0, Clock::now());  // server-side: validation, search, render, foot cleanup, report
   if (!res.ok()) {
     r.error = res.error().message;
@@ -104,6 +117,7 @@ SuiteResult RunOne(const graph::MotionGraph& g, const graph::SynthesisRequest& r
   r.frames = res->motion.num_frames();
   r.seconds = res->motion.duration();
   r.search_s = res->report.search.seconds;
+  r.expanded = res->report.search.expanded;
   r.deadline_hit = res->report.search.deadline_hit;
   r.transitions = res->report.transitions_used;
   r.fitting = res->report.fitting;
@@ -128,9 +142,11 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
               "Synthesize call (validation, search, fitting, render with foot cleanup, report).\n\n",
               deadline_ms);
   std::printf("| # | kind | path | length m | frames | s | transitions | deadline hit | synth ms | realtime x | "
-              "mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  std::vector<double> means, maxes, progress, skate, accel, rt;
+              "cpu ms | expanded | mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::vector<double> means, maxes, progress, skate, accel, rt, rt_cpu;
+  long long expanded = 0;
+  double output_s = 0;
   std::vector<double> means0, maxes0, progress0, skate0, accel0;
   std::vector<std::string> done_kinds;
   int failures = 0, deadline_hits = 0;
@@ -148,10 +164,10 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
     }
     const double realtime = r.seconds / std::max(r.wall_s, 1e-9);
     const graph::MotionQuality& q0 = r.q_unfitted;
-    std::printf("| %zu | %s | %s | %.1f | %d | %.1f | %d | %s | %.0f | %.0f | %.3f (%.3f) | %.3f (%.3f) | %.3f (%.3f) | "
-                "%.2f (%.2f) | %.0f (%.0f) | %.3f | %.3f |\n",
+    std::printf("| %zu | %s | %s | %.1f | %d | %.1f | %d | %s | %.0f | %.0f | %.0f | %lld | %.3f (%.3f) | %.3f (%.3f) | "
+                "%.3f (%.3f) | %.2f (%.2f) | %.0f (%.0f) | %.3f | %.3f |\n",
                 i, p.kind.c_str(), p.what.c_str(), PolylineLength(p.points) / upm, r.frames, r.seconds, r.transitions,
-                r.deadline_hit ? "**yes**" : "no", 1000 * r.wall_s, realtime, r.q.path.mean_bl,
+                r.deadline_hit ? "**yes**" : "no", 1000 * r.wall_s, realtime, 1000 * r.cpu_s, r.expanded, r.q.path.mean_bl,
                 q0.path.mean_bl, r.q.path.max_bl, q0.path.max_bl, r.q.path.progress, q0.path.progress, r.q.skate.mean,
                 q0.skate.mean, r.q.acceleration.max, q0.acceleration.max, r.fitting.max_offset_bl,
                 r.fitting.max_speed_change);
@@ -168,6 +184,9 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
     skate.push_back(r.q.skate.mean);
     accel.push_back(r.q.acceleration.max);
     rt.push_back(realtime);
+    rt_cpu.push_back(r.seconds / std::max(r.cpu_s, 1e-9));
+    expanded += r.expanded;
+    output_s += r.seconds;
     deadline_hits += r.deadline_hit;
   }
   if (means.empty()) return failures;
@@ -215,6 +234,9 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
               "(median %.0f); %d deadline hits\n\n",
               means.size(), mean_of_means, p90, worst, over, Quantile(maxes, 1.0), min_progress, max_skate,
               Quantile(skate, 0.5), max_acc, min_rt, Quantile(rt, 0.5), deadline_hits);
+  std::printf("Search work (load-independent): %lld expansions over %.1f s of output (%.0f per output second); "
+              "realtime x by the thread's CPU time: min %.0f (median %.0f)\n\n",
+              expanded, output_s, expanded / std::max(output_s, 1e-9), Quantile(rt_cpu, 0.0), Quantile(rt_cpu, 0.5));
   std::printf("| target | value | met |\n|---|---|---|\n");
   std::printf("| mean deviation <= 0.05 bl | %.3f | %s |\n", mean_of_means, Check(mean_of_means <= 0.05));
   std::printf("| p90 deviation <= 0.08 bl | %.3f | %s |\n", p90, Check(p90 <= 0.08));

@@ -169,8 +169,11 @@ struct PathSearchOptions {
   // round's optimum (0 = exact: the same walk as kExhaustive).
   double tolerance_bl = 0.01;
   // Relative pruning slack: also cut when the bound exceeds (1 - relative_tolerance)
-  // times the best score (each round within that fraction of its optimum).
-  double relative_tolerance = 0.0;
+  // times the best score (each round within that fraction of its optimum). 0.1 by
+  // default since 2026-12-17: on the cmu/ suite the same deviations (mean / p90 /
+  // max 0.015 / 0.025 / 0.049 bl against 0.016 / 0.026 / 0.057 with 0), 17 % fewer
+  // expansions and the slowest path 1.7x faster (docs/quality.md, "Search speed").
+  double relative_tolerance = 0.1;
   // State merging (kBranchAndBound only): two walk prefixes that reach the same
   // node at the same frame (same pose stage) with their next frame's floor
   // position, heading and arc length in the same cell (merge_cell_bl body
