@@ -128,14 +128,13 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
   for (int f : pinned)
     if (f >= 0 && f < n) pin[f] = 1;
   constexpr double kPin = 1e8;
-  // The end (path_fitting.h): a walk whose last frame is matched within
-  // max_offset_bl of the path's length ends on the path's last point.
-  bool to_end = false;
-  if (o.end_at_path_end && !pin[n - 1]) {
-    double e = 0, last_s = 0;
-    MatchPath(x, pl, bl, &e, &last_s);
-    to_end = last_s >= pl.length() - o.max_offset_bl * bl;
-  }
+  // The walk as it is matched to the path: the first iteration's targets, the
+  // error before, and where along the path the last frame is. The end
+  // (path_fitting.h): a walk whose last frame is matched within max_offset_bl of
+  // the path's length ends on the path's last point.
+  double before = 0, last_s = 0;
+  std::vector<Vector2d> t = MatchPath(x, pl, bl, &before, &last_s);
+  const bool to_end = o.end_at_path_end && !pin[n - 1] && last_s >= pl.length() - o.max_offset_bl * bl;
   const Vector2d end_point = pl.points().back();
 
   // The displacement map: (I + mu D2^T D2) d = t - x per coordinate, re-matched.
@@ -157,11 +156,11 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
   if (solver.info() != Eigen::Success) return MakeError(ErrorCode::kInternal, "path fitting: factorisation failed");
   std::vector<Vector2d> d(n, Vector2d::Zero()), y = x;
-  double before = 0;
   for (int it = 0; it < o.iterations; ++it) {
-    double e = 0;
-    const std::vector<Vector2d> t = MatchPath(y, pl, bl, &e);
-    if (it == 0) before = e;
+    if (it > 0) {
+      double e = 0;
+      t = MatchPath(y, pl, bl, &e);  // re-matched to the displaced walk
+    }
     Eigen::VectorXd rx(n), rz(n);
     for (int f = 0; f < n; ++f) {
       rx[f] = pin[f] ? 0.0 : t[f].x() - x[f].x();
