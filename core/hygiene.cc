@@ -7,6 +7,7 @@
 
 #include "core/kinematics.h"
 #include "core/rotation.h"
+#include "core/runs.h"
 #include "core/travel.h"
 
 namespace mg::core {
@@ -65,36 +66,22 @@ std::vector<int> RotatingJoints(const Motion& m) {
   return rotating;
 }
 
-// Runs of repeated frames (repeat[f]: frame f equals frame f - 1).
+// Runs of repeated frames (repeat[f]: frame f equals frame f - 1; repeat[0] is 0).
 void AddFrozenRuns(const std::vector<char>& repeat, std::vector<HygieneFinding>* findings) {
-  const int nf = static_cast<int>(repeat.size());
-  for (int f = 1; f < nf;) {
-    if (!repeat[f]) {
-      ++f;
-      continue;
-    }
-    int g = f;
-    while (g + 1 < nf && repeat[g + 1]) ++g;
-    findings->push_back({HygieneKind::kFrozen, f - 1, g,
-                         FrameSpan(f - 1, g) + ": " + std::to_string(g - f + 2) + " identical frames (frozen capture)"});
-    f = g + 1;
+  for (const Run& r : RunsOfSet(repeat)) {
+    const int first = r.begin - 1, last = r.end - 1;
+    findings->push_back({HygieneKind::kFrozen, first, last,
+                         FrameSpan(first, last) + ": " + std::to_string(last - first + 1) +
+                             " identical frames (frozen capture)"});
   }
 }
 
 // Runs of zero frames (the travel joint, named `joint`, at the world origin).
 void AddZeroRuns(const std::vector<char>& zero, const std::string& joint, std::vector<HygieneFinding>* findings) {
-  const int nf = static_cast<int>(zero.size());
-  for (int f = 0; f < nf;) {
-    if (!zero[f]) {
-      ++f;
-      continue;
-    }
-    int g = f;
-    while (g + 1 < nf && zero[g + 1]) ++g;
-    findings->push_back({HygieneKind::kZeroFrames, f, g,
-                         FrameSpan(f, g) + ": " + joint + " exactly at the world origin (frames written as zeros)"});
-    f = g + 1;
-  }
+  for (const Run& r : RunsOfSet(zero))
+    findings->push_back({HygieneKind::kZeroFrames, r.begin, r.end - 1,
+                         FrameSpan(r.begin, r.end - 1) + ": " + joint +
+                             " exactly at the world origin (frames written as zeros)"});
 }
 
 // The travel joint's world positions: frame f of GlobalPositions (frames x joints).

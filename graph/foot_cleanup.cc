@@ -10,6 +10,7 @@
 #include "core/kinematics.h"
 #include "core/limb_ik.h"
 #include "core/rotation.h"
+#include "core/runs.h"
 #include "core/stitching.h"
 
 namespace mg::graph {
@@ -35,16 +36,7 @@ struct Phase {
 std::vector<Phase> PhasesOf(const std::vector<uint8_t>& contact, int ramp) {
   std::vector<Phase> phases;
   const int n = static_cast<int>(contact.size());
-  for (int f = 0; f < n;) {
-    if (!contact[f]) {
-      ++f;
-      continue;
-    }
-    int e = f;
-    while (e < n && contact[e]) ++e;
-    phases.push_back(Phase{f, e, 0, 0});
-    f = e;
-  }
+  for (const core::Run& r : core::RunsOfSet(contact)) phases.push_back(Phase{r.begin, r.end, 0, 0});
   for (size_t p = 0; p < phases.size(); ++p) {
     const int free_before = p == 0 ? phases[p].begin : phases[p].begin - phases[p - 1].end;
     const int free_after = p + 1 == phases.size() ? n - phases[p].end : phases[p + 1].begin - phases[p].end;

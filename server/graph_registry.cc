@@ -186,6 +186,14 @@ std::vector<GraphSnapshot> GraphRegistry::List() const {
   return out;
 }
 
+void GraphRegistry::RemoveFiles(const std::string& id, std::initializer_list<const char*> exts) const {
+  for (const char* ext : exts) {
+    std::error_code ec;
+    fs::remove(PathFor(id, ext), ec);
+    if (ec) log_("store: cannot remove graphs/" + id + ext + ": " + ec.message());
+  }
+}
+
 Result<GraphSnapshot> GraphRegistry::Remove(std::string_view id_or_name) {
   std::shared_ptr<GraphEntry> entry;
   {
@@ -209,11 +217,7 @@ Result<GraphSnapshot> GraphRegistry::Remove(std::string_view id_or_name) {
   std::lock_guard<std::mutex> el(entry->mu);
   entry->deleted = true;
   const std::string& id = entry->id;
-  for (const char* ext : {".json", ".graph", ".png"}) {
-    std::error_code ec;
-    fs::remove(PathFor(id, ext), ec);
-    if (ec) log_("store: cannot remove graphs/" + id + ext + ": " + ec.message());
-  }
+  RemoveFiles(id, {".json", ".graph", ".png"});
   return GraphSnapshot{entry->info, entry->graph, entry->png};
 }
 
@@ -278,17 +282,11 @@ Status GraphRegistry::Complete(GraphEntry& entry, graph::BuildOutput output, std
   // before the cleanup brought the deleted graph back.
   std::lock_guard<std::mutex> lock(entry.mu);
   if (entry.deleted) {  // deleted while we were writing: do not leave files behind
-    for (const char* ext : {".json", ".graph", ".png"}) {
-      std::error_code ec;
-      fs::remove(PathFor(id, ext), ec);
-    }
+    RemoveFiles(id, {".json", ".graph", ".png"});
     return MakeError(ErrorCode::kCancelled, "cancelled (deleted while saving)");
   }
   if (entry.info.status != api::GraphStatus::kBuilding) {  // failed meanwhile (its deadline): that stays
-    for (const char* ext : {".graph", ".png"}) {
-      std::error_code ec;
-      fs::remove(PathFor(id, ext), ec);
-    }
+    RemoveFiles(id, {".graph", ".png"});
     return MakeError(ErrorCode::kCancelled, "cancelled (" + entry.info.error + ")");
   }
   if (saved.ok()) {

@@ -25,6 +25,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -106,6 +107,8 @@ class GraphRegistry {
   GraphRegistry(std::filesystem::path dir, LogSink log) : dir_(std::move(dir)), log_(std::move(log)) {}
   std::filesystem::path PathFor(const std::string& id, const char* ext) const { return dir_ / (id + ext); }
   Status WriteInfo(const api::GraphInfo& info) const;
+  // Removes graphs/<id><ext> for each ext (a missing file is fine); a failure is logged.
+  void RemoveFiles(const std::string& id, std::initializer_list<const char*> exts) const;
 
   std::filesystem::path dir_;
   LogSink log_;
