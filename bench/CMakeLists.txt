@@ -14,3 +14,7 @@ foreach(src ${MOGRAPH_BENCH_SOURCES})
   target_compile_definitions(${name} PRIVATE MOGRAPH_DEFAULT_DATA="${MOGRAPH_BENCH_DATA}")
 endforeach()
 target_link_libraries(session_bench PRIVATE mograph::server)  # server/session_store.h
+# relayout_bench --tools blender,three: Blender and three.js through the interop scripts
+# (tests/interop/interop_tools.h).
+target_link_libraries(relayout_bench PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(relayout_bench PRIVATE MOGRAPH_INTEROP_SCRIPTS="${PROJECT_SOURCE_DIR}/tests/interop")

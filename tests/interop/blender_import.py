@@ -1,6 +1,13 @@
 # Imports a BVH file with Blender's own importer and dumps what Blender shows, per frame,
 # as JSON. Run headless:
 #   blender -b --factory-startup --python tests/interop/blender_import.py -- IN.bvh OUT.json
+# or, for many files in one Blender process (Blender's start-up costs seconds; each import
+# gets an empty scene: the previous file's objects, armatures and actions are removed):
+#   blender -b --factory-startup --python tests/interop/blender_import.py -- --batch LIST
+# LIST: one "IN.bvh<TAB>OUT.json" per line. In batch mode the positions go to OUT.json's
+# side file OUT.json.f32 (raw little-endian float32, Blender's own precision: the heads of
+# every frame, then the tails of every frame, each frame bones x 3) and OUT.json names it
+# ("positions_file") instead of holding "heads" / "tails".
 #
 # Import settings: the operator's defaults (bpy.ops.import_anim.bvh(filepath=...)) except
 # update_scene_fps / update_scene_duration, which only set the scene's frame rate and end
@@ -26,6 +33,7 @@
 #    "tails": [[...], ...] same layout (a bone's tail is its End Site when it has one)}
 import json
 import sys
+from array import array
 
 import bpy
 
@@ -49,13 +57,7 @@ def patch_universal_newline_mode():
     return False
 
 
-def main(argv):
-    if len(argv) != 2:
-        raise SystemExit("usage: blender -b --factory-startup --python blender_import.py -- IN.bvh OUT.json")
-    bvh_path, out_path = argv
-
-    patched = patch_universal_newline_mode()
-
+def import_and_dump(bvh_path, out_path, binary):
     # Defaults of the operator (stated explicitly so a changed default shows up here).
     op_args = dict(filepath=bvh_path, axis_forward='-Z', axis_up='Y', global_scale=1.0,
                    rotate_mode='NATIVE', frame_start=1, use_fps_scale=False,
@@ -78,16 +80,6 @@ def main(argv):
     pose_bones = [arm.pose.bones[b.name] for b in bones]
     mw = arm.matrix_world.copy()
 
-    heads, tails = [], []
-    for f in range(num_frames):
-        scene.frame_set(1 + f)
-        h, t = [], []
-        for pb in pose_bones:
-            h.extend(mw @ pb.head)
-            t.extend(mw @ pb.tail)
-        heads.append(h)
-        tails.append(t)
-
     out = {
         "tool": "blender",
         "version": bpy.app.version_string,
@@ -97,14 +89,82 @@ def main(argv):
         "axis_forward": op_args["axis_forward"],
         "axis_up": op_args["axis_up"],
         "global_scale": op_args["global_scale"],
-        "patched_open_mode_rU": patched,
+        "patched_open_mode_rU": PATCHED,
         "matrix_world": [list(r) for r in mw],
         "bones": [{"name": b.name, "parent": b.parent.name if b.parent else None} for b in bones],
-        "heads": heads,
-        "tails": tails,
     }
+    if binary:
+        # Pose bone heads and tails (armature space) after frame_set: Blender's own
+        # evaluation, read in bulk. The importer bakes its axis change into the armature,
+        # so armature space is world space; anything else is refused rather than guessed.
+        if any(abs(mw[r][c] - (1.0 if r == c else 0.0)) > 0 for r in range(4) for c in range(4)):
+            raise SystemExit("blender: %s: armature matrix_world is not the identity" % bvh_path)
+        ordered = [pb.name for pb in arm.pose.bones] == [pb.name for pb in pose_bones]
+        if not ordered:
+            raise SystemExit("blender: %s: pose bones are not in file order" % bvh_path)
+        buf = array('f', [0.0]) * (3 * len(pose_bones))
+        heads, tails = array('f'), array('f')
+        for f in range(num_frames):
+            scene.frame_set(1 + f)
+            arm.pose.bones.foreach_get('head', buf)
+            heads.extend(buf)
+            arm.pose.bones.foreach_get('tail', buf)
+            tails.extend(buf)
+        if sys.byteorder != 'little':
+            heads.byteswap()
+            tails.byteswap()
+        with open(out_path + ".f32", "wb") as fh:
+            heads.tofile(fh)
+            tails.tofile(fh)
+        out["positions_file"] = out_path + ".f32"
+        out["positions_layout"] = "float32 heads[frames][bones][3] then tails[frames][bones][3]"
+    else:
+        heads, tails = [], []
+        for f in range(num_frames):
+            scene.frame_set(1 + f)
+            h, t = [], []
+            for pb in pose_bones:
+                h.extend(mw @ pb.head)
+                t.extend(mw @ pb.tail)
+            heads.append(h)
+            tails.append(t)
+        out["heads"] = heads
+        out["tails"] = tails
     with open(out_path, "w") as fh:
         json.dump(out, fh)
+
+
+def clear_scene():
+    """Removes what an import made, so the next file is evaluated alone."""
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
+    for a in list(bpy.data.actions):
+        bpy.data.actions.remove(a)
+    for a in list(bpy.data.armatures):
+        bpy.data.armatures.remove(a)
+
+
+PATCHED = False
+
+
+def main(argv):
+    global PATCHED
+    usage = ("usage: blender -b --factory-startup --python blender_import.py -- IN.bvh OUT.json\n"
+             "       blender -b --factory-startup --python blender_import.py -- --batch LIST")
+    if len(argv) != 2:
+        raise SystemExit(usage)
+    PATCHED = patch_universal_newline_mode()
+    if argv[0] != "--batch":
+        import_and_dump(argv[0], argv[1], binary=False)
+        return
+    with open(argv[1]) as fh:
+        pairs = [line.rstrip("\n").split("\t") for line in fh if line.strip()]
+    for pair in pairs:
+        if len(pair) != 2:
+            raise SystemExit("blender: %s: expected IN<TAB>OUT per line, got %r" % (argv[1], pair))
+    for bvh_path, out_path in pairs:
+        clear_scene()
+        import_and_dump(bvh_path, out_path, binary=True)
 
 
 if __name__ == "__main__":

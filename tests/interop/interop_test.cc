@@ -57,6 +57,7 @@
 #include "core/rotation.h"
 #include "graph/graph_builder.h"
 #include "graph/synthesis.h"
+#include "interop/interop_tools.h"
 #include "test_data.h"
 
 namespace mg::test {
@@ -64,56 +65,16 @@ namespace {
 
 namespace fs = std::filesystem;
 using core::Channel;
+using interop::Env;
+using interop::Quote;
+using interop::ReadText;
+using interop::Run;
+using interop::ReadTool;
+using interop::Reading;
 using nlohmann::json;
 
 constexpr double kTolerance = 1e-4;  // x CharacteristicLength, per joint and frame
 constexpr double kPi = 3.14159265358979323846;
-
-// ---------------------------------------------------------------------------------------
-// Running external programs.
-
-std::string Env(const char* name) {
-  const char* v = std::getenv(name);
-  return v && *v ? std::string(v) : std::string();
-}
-
-std::optional<fs::path> FindProgram(const std::string& env_name, const std::string& program) {
-  const std::string env = Env(env_name.c_str());
-  if (!env.empty()) return fs::exists(env) ? std::optional<fs::path>(env) : std::nullopt;
-  std::stringstream path(Env("PATH"));
-  std::string dir;
-  while (std::getline(path, dir, ':')) {
-    if (dir.empty()) continue;
-    const fs::path p = fs::path(dir) / program;
-    std::error_code ec;
-    if (fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0) return p;
-  }
-  return std::nullopt;
-}
-
-std::string Quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-std::string ReadText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Runs `command` under sh with a time limit, output to `log`; returns "" or a message
-// with the end of the log.
-std::string Run(const std::string& command, const fs::path& log, int timeout_s = 600) {
-  const std::string full = "timeout " + std::to_string(timeout_s) + " " + command + " > " + Quote(log) + " 2>&1";
-  const int rc = std::system(full.c_str());
-  if (rc == 0) return "";
-  std::string text = ReadText(log);
-  if (text.size() > 3000) text = "..." + text.substr(text.size() - 3000);
-  return "command failed (status " + std::to_string(rc) + "): " + full + "\n" + text;
-}
 
 // One directory per test (ctest runs them in parallel processes; they must not share
 // files), under $MOGRAPH_INTEROP_OUT or the process's temporary directory.
@@ -154,48 +115,18 @@ bool Required(const std::string& tool) {
                                                  : ::testing::TestPartResult::kSkip)                       \
       << (tool).missing
 
-Tool Blender() {
-  Tool t{"blender", "", nullptr};
-  const auto blender = FindProgram("MOGRAPH_BLENDER", "blender");
-  if (!blender) {
-    t.missing = "blender not found (set MOGRAPH_BLENDER or put blender on PATH; scripts/interop.sh installs it)";
-    return t;
-  }
-  const fs::path script = fs::path(MOGRAPH_INTEROP_SCRIPTS) / "blender_import.py";
-  t.run = [blender = *blender, script](const fs::path& bvh, const fs::path& out, const fs::path& log) {
-    return Run(Quote(blender) + " -b --factory-startup --python-exit-code 3 --python " + Quote(script) + " -- " +
-                   Quote(bvh) + " " + Quote(out),
-               log);
-  };
+// A located tool, run on one file.
+Tool MakeTool(const std::string& name) {
+  const interop::ToolCommand c = interop::LocateTool(name, MOGRAPH_INTEROP_SCRIPTS);
+  Tool t{name, c.missing, nullptr};
+  if (c.missing.empty())
+    t.run = [prefix = c.prefix](const fs::path& bvh, const fs::path& out, const fs::path& log) {
+      return Run(prefix + " " + Quote(bvh) + " " + Quote(out), log);
+    };
   return t;
 }
-
-Tool Three() {
-  Tool t{"three", "", nullptr};
-  const auto node = FindProgram("MOGRAPH_NODE", "node");
-  if (!node) {
-    t.missing = "node not found (set MOGRAPH_NODE or put node on PATH; scripts/interop.sh installs nodejs)";
-    return t;
-  }
-  fs::path dir = Env("MOGRAPH_THREE_DIR");
-  if (dir.empty()) {
-    const std::string cache = Env("XDG_CACHE_HOME");
-    dir = (cache.empty() ? fs::path(Env("HOME")) / ".cache" : fs::path(cache)) / "mograph-interop";
-  }
-  const fs::path modules = dir.filename() == "node_modules" ? dir : dir / "node_modules";
-  if (!fs::exists(modules / "three" / "examples" / "jsm" / "loaders" / "BVHLoader.js")) {
-    t.missing = "three.js not found in " + modules.string() +
-                " (run scripts/interop.sh, which npm-installs `three` there, or set MOGRAPH_THREE_DIR)";
-    return t;
-  }
-  const fs::path script = fs::path(MOGRAPH_INTEROP_SCRIPTS) / "threejs_load.mjs";
-  t.run = [node = *node, modules, script](const fs::path& bvh, const fs::path& out, const fs::path& log) {
-    return Run("env NODE_PATH=" + Quote(modules) + " " + Quote(node) + " " + Quote(script) + " " + Quote(bvh) + " " +
-                   Quote(out),
-               log);
-  };
-  return t;
-}
+Tool Blender() { return MakeTool("blender"); }
+Tool Three() { return MakeTool("three"); }
 
 // ---------------------------------------------------------------------------------------
 // The cases: each writes one BVH file with our writer and returns its path.
@@ -519,133 +450,6 @@ const std::vector<Case>& Cases() {
     return out;
   }();
   return all;
-}
-
-// ---------------------------------------------------------------------------------------
-// Reading the tools' JSON into our joints' order.
-
-struct Reading {
-  std::string version;
-  int frames = 0;
-  double frame_time = 0;
-  std::vector<std::vector<Eigen::Vector3d>> joints;                    // [frame][our joint]
-  std::vector<std::vector<std::optional<Eigen::Vector3d>>> end_sites;  // [frame][our joint]
-};
-
-// Blender joins the words of a name with '_' and keeps at most 63 bytes.
-std::string BlenderName(const std::string& name) {
-  std::stringstream ss(name);
-  std::string w, out;
-  while (ss >> w) out += (out.empty() ? "" : "_") + w;
-  return out.substr(0, 63);
-}
-
-// three.js BVHLoader keeps the first word of a name.
-std::string ThreeName(const std::string& name) {
-  std::stringstream ss(name);
-  std::string w;
-  ss >> w;
-  return w;
-}
-
-Eigen::Vector3d At(const json& flat, size_t i) {
-  return {flat.at(3 * i).get<double>(), flat.at(3 * i + 1).get<double>(), flat.at(3 * i + 2).get<double>()};
-}
-
-Result<json> LoadJson(const fs::path& p) {
-  try {
-    return json::parse(ReadText(p));
-  } catch (const std::exception& e) {
-    return MakeError(ErrorCode::kParse, p.string() + ": " + e.what());
-  }
-}
-
-// The index in `bones` (the tool's list) of each of our joints, found by the name the
-// tool gives it; End Site entries are not candidates.
-Result<std::vector<size_t>> JointBones(const json& bones, const core::Skeleton& sk, const std::string& tool,
-                                       std::string (*tool_name)(const std::string&)) {
-  std::map<std::string, size_t> bone;
-  for (size_t b = 0; b < bones.size(); ++b)
-    if (!bones[b].value("end_site", false)) bone[bones[b].at("name").get<std::string>()] = b;
-  std::vector<size_t> index(sk.num_joints());
-  for (int k = 0; k < sk.num_joints(); ++k) {
-    auto it = bone.find(tool_name(sk.joint(k).name));
-    if (it == bone.end()) return MakeError(ErrorCode::kNotFound, tool + " has no bone for joint '" + sk.joint(k).name + "'");
-    index[k] = it->second;
-  }
-  return index;
-}
-
-Reading Header(const json& j) {
-  Reading r;
-  r.version = j.at("version").get<std::string>();
-  r.frames = j.at("frames").get<int>();
-  r.frame_time = j.at("frame_time").is_null() ? 0.0 : j.at("frame_time").get<double>();
-  return r;
-}
-
-Result<Reading> ReadBlender(const json& j, const core::Skeleton& sk) {
-  Reading r = Header(j);
-  auto index = JointBones(j.at("bones"), sk, "blender", BlenderName);
-  if (!index.ok()) return index.error();
-  // Blender world (Z up) back to the file's axes: file (x, y, z) = Blender (x, -z, y).
-  auto to_file = [](const Eigen::Vector3d& b) { return Eigen::Vector3d(b.x(), b.z(), -b.y()); };
-  const json& heads = j.at("heads");
-  const json& tails = j.at("tails");
-  for (size_t f = 0; f < heads.size(); ++f) {
-    std::vector<Eigen::Vector3d> row(sk.num_joints());
-    std::vector<std::optional<Eigen::Vector3d>> ends(sk.num_joints());
-    for (int k = 0; k < sk.num_joints(); ++k) {
-      row[k] = to_file(At(heads[f], (*index)[k]));
-      // A bone's tail is its End Site, unless Blender lengthened a zero-length bone
-      // (End Site offsets up to 0.001 units; 0.002 keeps clear of that rule).
-      if (sk.joint(k).end_site && sk.joint(k).end_site->norm() > 0.002) ends[k] = to_file(At(tails[f], (*index)[k]));
-    }
-    r.joints.push_back(std::move(row));
-    r.end_sites.push_back(std::move(ends));
-  }
-  return r;
-}
-
-Result<Reading> ReadThree(const json& j, const core::Skeleton& sk) {
-  Reading r = Header(j);
-  const json& bones = j.at("bones");
-  auto index = JointBones(bones, sk, "three", ThreeName);
-  if (!index.ok()) return index.error();
-  // End Sites are bones named ENDSITE; their parent says whose.
-  std::vector<std::optional<size_t>> end_bone(sk.num_joints());
-  for (size_t b = 0; b < bones.size(); ++b) {
-    if (!bones[b].at("end_site").get<bool>()) continue;
-    const int parent = bones[b].at("parent").get<int>();
-    for (int k = 0; k < sk.num_joints(); ++k)
-      if (parent >= 0 && (*index)[k] == static_cast<size_t>(parent)) end_bone[k] = b;
-  }
-  for (int k = 0; k < sk.num_joints(); ++k)
-    if (sk.joint(k).end_site.has_value() != end_bone[k].has_value())
-      return MakeError(ErrorCode::kInvalidArgument, "three: End Site of joint '" + sk.joint(k).name + "' " +
-                                                        (end_bone[k] ? "not in the file" : "missing"));
-  for (const json& row_json : j.at("positions")) {
-    std::vector<Eigen::Vector3d> row(sk.num_joints());
-    std::vector<std::optional<Eigen::Vector3d>> ends(sk.num_joints());
-    for (int k = 0; k < sk.num_joints(); ++k) {
-      row[k] = At(row_json, (*index)[k]);
-      if (end_bone[k]) ends[k] = At(row_json, *end_bone[k]);
-    }
-    r.joints.push_back(std::move(row));
-    r.end_sites.push_back(std::move(ends));
-  }
-  return r;
-}
-
-// Reads a tool's JSON; a missing or mistyped field is an error, not an exception.
-Result<Reading> ReadTool(const std::string& tool, const fs::path& p, const core::Skeleton& sk) {
-  auto j = LoadJson(p);
-  if (!j.ok()) return j.error();
-  try {
-    return tool == "blender" ? ReadBlender(*j, sk) : ReadThree(*j, sk);
-  } catch (const std::exception& e) {
-    return MakeError(ErrorCode::kParse, p.string() + ": " + e.what());
-  }
 }
 
 // ---------------------------------------------------------------------------------------
