@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -50,6 +51,32 @@ bool SameSubtree(const Skeleton& sk, const std::vector<std::string>& shape, int 
   for (size_t i = 0; i < ka.size(); ++i)
     if (!SameSubtree(sk, shape, ka[i], kb[i], tol)) return false;
   return true;
+}
+
+// Where child c sits among its siblings, independent of the parent's joint frame: the
+// sorted distances from c's OFFSET to the parent's origin, to its siblings' OFFSETs
+// and to the parent's End Site (bones only: a translated child's OFFSET is no bone).
+// Invariant under any rotation or reflection of the parent's frame, so it tells alike
+// limbs apart (fingers) in any layout, where rest-pose positions do not (bones along
+// local X: the all-zero pose is not the body's shape).
+std::vector<double> SiblingSignature(const Skeleton& sk, int c) {
+  const int j = sk.parent(c);
+  std::vector<Vector3d> points = {Vector3d::Zero()};
+  for (int s : sk.children(j))
+    if (s != c && sk.translation_slot(s) < 0) points.push_back(sk.joint(s).offset);
+  if (sk.joint(j).end_site) points.push_back(*sk.joint(j).end_site);
+  const Vector3d o = sk.translation_slot(c) < 0 ? sk.joint(c).offset : Vector3d::Zero();
+  std::vector<double> d;
+  for (const Vector3d& p : points) d.push_back((p - o).norm());
+  std::sort(d.begin(), d.end());
+  return d;
+}
+
+double SignatureDistance(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return std::numeric_limits<double>::infinity();
+  double e = 0;
+  for (size_t i = 0; i < a.size(); ++i) e += std::abs(a[i] - b[i]);
+  return e;
 }
 
 }  // namespace
@@ -148,9 +175,20 @@ Result<MirrorMap> FindMirror(const Skeleton& sk, const Vector3d& up_in, double t
                          "mirror: joint '" + sk.joint(c).name + "' has no mirror image under '" + sk.joint(p).name +
                              "' (no child of the same shape and bone lengths within " + std::to_string(tolerance) +
                              " body lengths: the skeleton is not left-right symmetric)");
+      // Several alike under a pair of joints: the candidate that sits among its
+      // siblings as c does among its own (any layout), then the rest pose's mirror
+      // image, then sibling order. (Under a self-paired joint c's own signature is its
+      // image's too: the rest pose decides there.)
       int best = cand.front();
-      for (int i : cand)
-        if (mirror_error(c, kp[i]) < mirror_error(c, kp[best]) - 1e-9 * bl) best = i;
+      if (cand.size() > 1 && j != p) {
+        const std::vector<double> sig = SiblingSignature(sk, c);
+        auto sig_error = [&](int i) { return SignatureDistance(sig, SiblingSignature(sk, kp[i])); };
+        for (int i : cand) {
+          const double a = sig_error(i), b = sig_error(best);
+          if (a < b - 1e-6 * bl || (a <= b + 1e-6 * bl && mirror_error(c, kp[i]) < mirror_error(c, kp[best]) - 1e-9 * bl))
+            best = i;
+        }
+      }
       used[best] = 1;
       const int q = kp[best];
       map.partner[c] = q;

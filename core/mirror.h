@@ -9,9 +9,12 @@
 // rest pose (bones along local X, joint orients baked in) pair the same. Under a
 // self-paired joint (root, spine) two same-shape, same-length children pair with each
 // other and a lone one pairs with itself. Where several candidates remain (three or
-// more alike, as fingers), the rest pose decides: the candidate whose subtree centroid
-// is nearest the mirror image (across the rest pose's own symmetry plane, when it has
-// one) wins, then sibling order.
+// more alike, as fingers), the candidate that sits among its siblings as the limb does
+// among its own wins (the sorted distances between the parent's child OFFSETs: the same
+// in every joint frame, so bones along local X pair the fingers as a standing layout
+// does); where that ties (and under a self-paired joint) the rest pose decides: the
+// candidate whose subtree centroid is nearest the mirror image (across the rest pose's
+// own symmetry plane, when it has one) wins, then sibling order.
 //
 // The mirror. S = I - 2 n n^T, a reflection across the vertical plane through the
 // origin with unit normal n (the rest pose's own plane when it has one and it is
