@@ -22,9 +22,14 @@
 // reader shows another frame count or frame time, 2 when something cannot run.
 //
 //   relayout_bench [--set cmu] [--precision 8] [--seed 1] [--tools blender,three]
-//                  [--clips N] [--work DIR] [--keep] [--benchmark_...]
+//                  [--clips N] [--clip NAME]... [--kinds SPEC]... [--work DIR] [--keep]
+//                  [--blender-rotate-mode NATIVE|QUATERNION] [--benchmark_...]
 // The set is $MOGRAPH_DATA/<set> (default ../shared/data/bvh/cmu); --clips N takes the
-// first N clips (sorted by name). Files and the tools' dumps go to DIR (default: a new
+// first N clips (sorted by name), --clip NAME (file stem, repeatable) only those, --kinds
+// SPEC (repeatable) only those kinds instead of the ten above. --blender-rotate-mode
+// QUATERNION imports quaternion keys into Blender instead of its default native Euler
+// orders (which it re-derives in single precision in each bone's rest frame, losing up to
+// ~1e-3 rad near that Euler's gimbal lock): to tell that loss from a file's error. Files and the tools' dumps go to DIR (default: a new
 // directory under $TMPDIR or /tmp), one kinds at a time, removed after it unless --keep.
 // Tools are found as the interop tests find them (tests/interop/interop_tools.h). Google
 // Benchmark then times Relayout + FormatBvh of one clip (run with --benchmark_filter=. ;
@@ -210,7 +215,8 @@ int main(int argc, char** argv) {
   core::RelayoutOptions options;
   bool timing = false, keep_files = false;
   size_t max_clips = 0;
-  std::vector<std::string> tool_names;
+  std::vector<std::string> tool_names, only_clips, specs;
+  std::string blender_mode = "NATIVE";
   fs::path work;
   std::vector<char*> rest = {argv[0]};
   for (int i = 1; i < argc; ++i) {
@@ -225,6 +231,14 @@ int main(int argc, char** argv) {
       max_clips = std::strtoul(argv[++i], nullptr, 10);
     } else if (a == "--work" && i + 1 < argc) {
       work = argv[++i];
+    } else if (a == "--clip" && i + 1 < argc) {
+      only_clips.push_back(argv[++i]);
+    } else if (a == "--kinds" && i + 1 < argc) {
+      specs.push_back(argv[++i]);
+    } else if (a == "--blender-rotate-mode" && i + 1 < argc) {
+      blender_mode = argv[++i];
+      if (blender_mode != "NATIVE" && blender_mode != "QUATERNION")
+        return std::fprintf(stderr, "relayout_bench: --blender-rotate-mode NATIVE or QUATERNION\n"), 2;
     } else if (a == "--keep") {
       keep_files = true;
     } else if (a == "--tools" && i + 1 < argc) {
@@ -242,12 +256,20 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "relayout_bench: no .bvh files in %s (set MOGRAPH_DATA)\n", (DataDir() / set).c_str());
     return 2;
   }
+  if (!only_clips.empty())
+    std::erase_if(clips, [&](const fs::path& p) {
+      return std::find(only_clips.begin(), only_clips.end(), p.stem().string()) == only_clips.end();
+    });
   if (max_clips > 0 && clips.size() > max_clips) clips.resize(max_clips);
+  if (clips.empty()) return std::fprintf(stderr, "relayout_bench: no clip left after --clip / --clips\n"), 2;
+  if (specs.empty()) specs = Specs();
   std::vector<interop::ToolCommand> tools;
   for (const std::string& t : tool_names) {
     tools.push_back(interop::LocateTool(t, MOGRAPH_INTEROP_SCRIPTS));
     if (!tools.back().missing.empty())
       return std::fprintf(stderr, "relayout_bench: %s\n", tools.back().missing.c_str()), 2;
+    if (t == "blender" && blender_mode != "NATIVE")
+      tools.back().prefix = "env MOGRAPH_BLENDER_ROTATE_MODE=" + blender_mode + " " + tools.back().prefix;
   }
   if (work.empty()) {
     const std::string tmp = interop::Env("TMPDIR");
@@ -273,9 +295,12 @@ int main(int argc, char** argv) {
               "readers: fk",
               clips.size(), (DataDir() / set).c_str(), total_frames, write.precision,
               static_cast<unsigned long long>(options.seed));
-  for (const auto& t : tools) std::printf(", %s", t.name.c_str());
+  auto reader_name = [&](const interop::ToolCommand& t) {
+    return t.name == "blender" && blender_mode != "NATIVE" ? "blender-" + blender_mode : t.name;
+  };
+  for (const auto& t : tools) std::printf(", %s", reader_name(t).c_str());
   std::printf("; every frame; errors in body lengths (AnalyzeBody's median standing height)\n");
-  std::printf("%-76s %-7s %-9s %5s %7s %10s  %s\n", "kinds", "reader", "offsets", "files", "frames", "max (bl)",
+  std::printf("%-76s %-18s %-9s %5s %7s %10s  %s\n", "kinds", "reader", "offsets", "files", "frames", "max (bl)",
               "where (clip, joint, frame)");
 
   std::vector<Row> rows;
@@ -284,14 +309,14 @@ int main(int argc, char** argv) {
   auto emit = [&](Row row) {
     const bool pass = row.worst.error <= kTolerance && row.worst.failures.empty();
     ok = ok && pass;
-    std::printf("%-76s %-7s %-9s %5d %7ld %10.3g  %s%s\n", row.spec.c_str(), row.reader.c_str(), row.variant.c_str(),
+    std::printf("%-76s %-18s %-9s %5d %7ld %10.3g  %s%s\n", row.spec.c_str(), row.reader.c_str(), row.variant.c_str(),
                 row.worst.files, row.worst.frames, row.worst.error, Where(row.worst).c_str(), pass ? "" : "  FAIL");
     for (const std::string& f : row.worst.failures) std::printf("    %s\n", f.c_str());
     std::fflush(stdout);
     rows.push_back(std::move(row));
   };
-  for (size_t si = 0; si < Specs().size(); ++si) {
-    const std::string& spec = Specs()[si];
+  for (size_t si = 0; si < specs.size(); ++si) {
+    const std::string& spec = specs[si];
     auto steps = core::ParseRelayoutSpec(spec);
     if (!steps.ok()) return std::fprintf(stderr, "%s\n", steps.error().message.c_str()), 2;
     const fs::path dir = work / ("kinds" + std::to_string(si));
@@ -371,8 +396,8 @@ int main(int argc, char** argv) {
         }
         Compare(*reading, *w, originals[w->clip], into);
       }
-      if (keep.files > 0) emit({spec, tool.name, label(true), keep});
-      if (zero.files > 0) emit({spec, tool.name, label(false), zero});
+      if (keep.files > 0) emit({spec, reader_name(tool), label(true), keep});
+      if (zero.files > 0) emit({spec, reader_name(tool), label(false), zero});
     }
     if (!keep_files) fs::remove_all(dir, ec);
   }

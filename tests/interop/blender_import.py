@@ -18,7 +18,11 @@
 #     (x, -z, y). The rotation is baked into the armature (transform_apply), so the armature
 #     object's matrix_world is the identity afterwards.
 #   global_scale=1: Blender units = file units (no cm -> m conversion).
-#   rotate_mode='NATIVE': each pose bone keeps its joint's Euler order.
+#   rotate_mode='NATIVE': each pose bone keeps its joint's Euler order. (The importer
+#     re-expresses each key in the bone's rest frame and converts it back to Euler in
+#     single precision; near that Euler's gimbal lock this loses up to ~1e-3 rad. For
+#     measuring that, $MOGRAPH_BLENDER_ROTATE_MODE=QUATERNION imports quaternion keys
+#     instead; the dump records the mode.)
 #   frame_start=1, use_fps_scale=False: BVH frame f (0-based) is Blender frame 1 + f, one
 #     Blender frame per BVH frame whatever the scene's frame rate.
 #
@@ -32,6 +36,7 @@
 #    "heads": [[x, y, z, ...3 per bone], ...one list per frame],
 #    "tails": [[...], ...] same layout (a bone's tail is its End Site when it has one)}
 import json
+import os
 import sys
 from array import array
 
@@ -57,10 +62,17 @@ def patch_universal_newline_mode():
     return False
 
 
+def rotate_mode():
+    mode = os.environ.get("MOGRAPH_BLENDER_ROTATE_MODE", "NATIVE")
+    if mode not in ("NATIVE", "QUATERNION"):
+        raise SystemExit("blender: MOGRAPH_BLENDER_ROTATE_MODE=%s: expected NATIVE or QUATERNION" % mode)
+    return mode
+
+
 def import_and_dump(bvh_path, out_path, binary):
     # Defaults of the operator (stated explicitly so a changed default shows up here).
     op_args = dict(filepath=bvh_path, axis_forward='-Z', axis_up='Y', global_scale=1.0,
-                   rotate_mode='NATIVE', frame_start=1, use_fps_scale=False,
+                   rotate_mode=rotate_mode(), frame_start=1, use_fps_scale=False,
                    update_scene_fps=True, update_scene_duration=True)
     result = bpy.ops.import_anim.bvh(**op_args)
     if result != {'FINISHED'}:
@@ -89,6 +101,7 @@ def import_and_dump(bvh_path, out_path, binary):
         "axis_forward": op_args["axis_forward"],
         "axis_up": op_args["axis_up"],
         "global_scale": op_args["global_scale"],
+        "rotate_mode": op_args["rotate_mode"],
         "patched_open_mode_rU": PATCHED,
         "matrix_world": [list(r) for r in mw],
         "bones": [{"name": b.name, "parent": b.parent.name if b.parent else None} for b in bones],
