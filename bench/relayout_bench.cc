@@ -17,9 +17,10 @@
 // OFFSETs on position axes (`zero`, and `keep` where it has none).
 // Errors are in body lengths: the original clip's core::AnalyzeBody body length (median
 // standing height), times world_scale for the scaled files. Prints, per kinds, reader and
-// OFFSET variant, the largest error and where (clip, joint or End Site, frame), then a
-// Markdown table of the same. Exit status 1 when any error exceeds 1e-5 body lengths or a
-// reader shows another frame count or frame time, 2 when something cannot run.
+// OFFSET variant, the largest error and where (clip, joint or End Site, frame) and how
+// many files exceed 1e-5, then a Markdown table of the same. Exit status 1 when any
+// error exceeds 1e-5 body lengths or a reader shows another frame count or frame time,
+// 2 when something cannot run.
 //
 //   relayout_bench [--set cmu] [--precision 8] [--seed 1] [--tools blender,three]
 //                  [--clips N] [--clip NAME]... [--kinds SPEC]... [--work DIR] [--keep]
@@ -127,6 +128,7 @@ struct Worst {
   std::string clip, joint;
   int frame = -1;
   int files = 0;
+  int over = 0;  // files with an error above kTolerance
   long frames = 0;
   std::vector<std::string> failures;  // frame count / frame time / reading errors
 };
@@ -173,12 +175,14 @@ void Compare(const interop::Reading& r, const Written& w, const Original& o, Wor
   const core::Skeleton& sk = m.skeleton();
   const core::Skeleton& os = o.motion.skeleton();
   const double unit = w.scale * o.body_length;
+  double file_max = 0;
   for (int f = 0; f < m.num_frames(); ++f) {
     const core::GlobalPose g = core::ForwardKinematics(o.motion, f);
     for (int k = 0; k < sk.num_joints(); ++k) {
       const int s = w.source[k];
       if (s < 0) continue;
       auto note = [&](double e, bool end_site) {
+        file_max = std::max(file_max, e / unit);
         if (e / unit <= worst->error) return;
         worst->error = e / unit;
         worst->clip = o.name;
@@ -190,6 +194,7 @@ void Compare(const interop::Reading& r, const Written& w, const Original& o, Wor
         note((*r.end_sites[f][k] - w.A * core::EndSitePosition(os, s, g)).norm(), true);
     }
   }
+  worst->over += file_max > kTolerance;
 }
 
 std::string Where(const Worst& w) {
@@ -300,8 +305,8 @@ int main(int argc, char** argv) {
   };
   for (const auto& t : tools) std::printf(", %s", reader_name(t).c_str());
   std::printf("; every frame; errors in body lengths (AnalyzeBody's median standing height)\n");
-  std::printf("%-76s %-18s %-9s %5s %7s %10s  %s\n", "kinds", "reader", "offsets", "files", "frames", "max (bl)",
-              "where (clip, joint, frame)");
+  std::printf("%-76s %-18s %-9s %5s %5s %7s %10s  %s\n", "kinds", "reader", "offsets", "files", "over", "frames",
+              "max (bl)", "where (clip, joint, frame)");
 
   std::vector<Row> rows;
   std::map<std::string, double> tool_seconds;
@@ -309,8 +314,9 @@ int main(int argc, char** argv) {
   auto emit = [&](Row row) {
     const bool pass = row.worst.error <= kTolerance && row.worst.failures.empty();
     ok = ok && pass;
-    std::printf("%-76s %-18s %-9s %5d %7ld %10.3g  %s%s\n", row.spec.c_str(), row.reader.c_str(), row.variant.c_str(),
-                row.worst.files, row.worst.frames, row.worst.error, Where(row.worst).c_str(), pass ? "" : "  FAIL");
+    std::printf("%-76s %-18s %-9s %5d %5d %7ld %10.3g  %s%s\n", row.spec.c_str(), row.reader.c_str(),
+                row.variant.c_str(), row.worst.files, row.worst.over, row.worst.frames, row.worst.error,
+                Where(row.worst).c_str(), pass ? "" : "  FAIL");
     for (const std::string& f : row.worst.failures) std::printf("    %s\n", f.c_str());
     std::fflush(stdout);
     rows.push_back(std::move(row));
@@ -403,11 +409,11 @@ int main(int argc, char** argv) {
   }
   if (!keep_files) fs::remove(work, ec);  // only when empty (a given --work keeps other files)
 
-  std::printf("\n| kinds | reader | OFFSETs | files | frames | max error (bl) | where (clip, joint, frame) |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf("\n| kinds | reader | OFFSETs | files | over 1e-5 | frames | max error (bl) | where (clip, joint, frame) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const Row& r : rows)
-    std::printf("| %s | %s | %s | %d | %ld | %.2g | %s |\n", r.spec.c_str(), r.reader.c_str(), r.variant.c_str(),
-                r.worst.files, r.worst.frames, r.worst.error, Where(r.worst).c_str());
+    std::printf("| %s | %s | %s | %d | %d | %ld | %.2g | %s |\n", r.spec.c_str(), r.reader.c_str(), r.variant.c_str(),
+                r.worst.files, r.worst.over, r.worst.frames, r.worst.error, Where(r.worst).c_str());
   std::printf("\nwall clock %.0f s", Seconds(t_start));
   for (const auto& [name, s] : tool_seconds) std::printf(", %s %.0f s", name.c_str(), s);
   std::printf("; %s\n", ok ? "every error within 1e-5 body lengths" : "FAILED (rows marked FAIL)");
