@@ -1,7 +1,7 @@
 // JSON and OpenAPI schemas written from a field list: any struct with a
 // graph::VisitFields overload (build_report.h, synthesis_report_fields.h) becomes an
 // object with one key per field; vectors become arrays; numbers, bools and strings
-// stay themselves. The schema of such a struct lists the same keys with their types
+// stay themselves; an enum becomes its FieldText(value) string. The schema of such a struct lists the same keys with their types
 // and the list's descriptions, so the JSON and its schema cannot drift apart.
 #pragma once
 
@@ -27,6 +27,8 @@ Json FieldsToJson(const T& value) {
     Json j = Json::object();
     VisitFields(value, [&j](const char* name, const auto& field, const char*) { j[name] = FieldsToJson(field); });
     return j;
+  } else if constexpr (std::is_enum_v<T>) {
+    return Json(FieldText(value));  // the enum's own to-text, next to its field list
   } else if constexpr (IsVector<T>::value) {
     Json a = Json::array();
     for (const auto& item : value) a.push_back(FieldsToJson(item));
@@ -50,6 +52,8 @@ Json FieldsSchema() {
     return {{"type", "object"}, {"properties", std::move(properties)}};
   } else if constexpr (IsVector<T>::value) {
     return {{"type", "array"}, {"items", FieldsSchema<typename T::value_type>()}};
+  } else if constexpr (std::is_enum_v<T>) {
+    return {{"type", "string"}};
   } else if constexpr (std::is_same_v<T, bool>) {
     return {{"type", "boolean"}};
   } else if constexpr (std::is_integral_v<T>) {

@@ -206,7 +206,7 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
   for (const PoseTarget& t : poses) {
     const PoseConstraint& pc = pose_requests[t.index];
     ConstraintError ce;
-    ce.kind = "pose";
+    ce.kind = ConstraintKind::kPose;
     ce.index = t.index;
     double best = INFINITY;
     int best_frame = -1;
@@ -239,7 +239,7 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
       const LocationConstraint& lc = locations[i];
       const int fr = static_cast<int>(std::lround(lc.time_s / dt));
       ConstraintError ce;
-      ce.kind = "location";
+      ce.kind = ConstraintKind::kLocation;
       ce.index = static_cast<int>(i);
       if (fr < 0 || fr >= frames || fr >= static_cast<int>(s.size())) {
         ce.error = -1;
@@ -255,7 +255,7 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
       out.push_back(ce);
       if (lc.facing_rad) {
         ConstraintError fe;
-        fe.kind = "facing";
+        fe.kind = ConstraintKind::kFacing;
         fe.index = static_cast<int>(i);
         fe.error = std::abs(core::WrapAngle(s[fr].heading - *lc.facing_rad));
         fe.satisfied = fe.error <= lc.facing_tolerance_rad;
@@ -267,7 +267,7 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
   }
   if (duration_s) {
     ConstraintError ce;
-    ce.kind = "duration";
+    ce.kind = ConstraintKind::kDuration;
     const double d = (frames - 1) * dt;
     ce.error = std::abs(d - *duration_s);
     ce.satisfied = ce.error <= dt * (1 + 1e-6);

@@ -7,6 +7,8 @@
 #include <limits>
 
 #include "core/file_io.h"
+#include "graph/motion_database.h"
+#include "graph/motion_graph.h"
 
 namespace mg::graph {
 namespace {

@@ -1,6 +1,6 @@
 // The distance-matrix picture (Kovar et al. 2002, fig. 2) as a PNG, via libpng.
 //
-// Geometry (see DistanceImage in transition_finder.h): the matrix of relative window
+// Geometry (DistanceImage below; the transition finder fills it): the matrix of relative window
 // costs D(a, b) over window starts (global frames), min-pooled into width x height
 // pixels; global frame g falls in column floor(g * width / N) and row
 // floor(g * height / N), N = database.num_frames(). Transition A_i -> B_j sits at row
@@ -27,11 +27,22 @@
 #include <vector>
 
 #include "core/result.h"
-#include "graph/motion_database.h"
-#include "graph/motion_graph.h"
-#include "graph/transition_finder.h"
 
 namespace mg::graph {
+
+struct MotionDatabase;
+class MotionGraph;
+
+// Min-pooled relative cost over window starts: pixel (r, c) covers rows
+// a in [r * frames_per_pixel, (r + 1) * frames_per_pixel) and columns b likewise
+// (pixel of global frame g: floor(g * width / num_frames)). A transition
+// A_i -> B_j sits at row global(i), column global(j) - k + 1. Symmetric.
+// Candidate mode only knows the evaluated pairs; the rest is +inf.
+struct DistanceImage {
+  int width = 0, height = 0;
+  std::vector<float> values;  // row-major, relative cost, +inf where undefined
+  double frames_per_pixel = 1;
+};
 
 inline constexpr std::array<uint8_t, 3> kUndefinedGrey{128, 128, 128};
 inline constexpr std::array<uint8_t, 3> kBoundaryColour{255, 255, 255};

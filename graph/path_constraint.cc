@@ -19,7 +19,7 @@ ConstraintError CheckPathConstraint(const PathDeviation& pd, double body_length,
   const double tol = kPathEndToleranceBl * bl;
   const double left = std::max(0.0, 1 - pd.progress) * pd.path_length;
   ConstraintError ce;
-  ce.kind = "path";
+  ce.kind = ConstraintKind::kPath;
   ce.error = 1 - pd.progress;
   ce.satisfied = pd.final_distance <= tol && left <= tol;
   ce.detail = prefix + "progress " + Fixed(pd.progress, 3) + " (" + Fixed(left, 2) + " units of the path left), mean deviation " +

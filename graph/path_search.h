@@ -102,7 +102,7 @@
 #include "core/result.h"
 #include "graph/motion_graph.h"
 #include "graph/polyline.h"
-#include "graph/synthesis_request.h"
+#include "graph/search_stats.h"
 #include "graph/walk.h"
 
 namespace mg::graph {

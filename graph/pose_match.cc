@@ -15,24 +15,24 @@ namespace mg::graph {
 
 Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_frame) {
   const MotionDatabase& db = graph.database();
-  if (!db.skeleton) return MakeError(ErrorCode::kFailedPrecondition, "pose: the graph has no skeleton");
+  if (!db.skeleton) return MakeError(ErrorCode::kFailedPrecondition, "the graph has no skeleton");
   // Poses come in the layout of the graph's source files.
   const bool source_layout = db.layout.source && !db.layout.identity;
   const core::Skeleton& sk = source_layout ? *db.layout.source : *db.skeleton;
-  if (pose.num_frames() == 0 || pose.num_joints() == 0) return MakeError(ErrorCode::kInvalidArgument, "pose: no frames");
+  if (pose.num_frames() == 0 || pose.num_joints() == 0) return MakeError(ErrorCode::kInvalidArgument, "no frames");
   if (pose_frame < 0 || pose_frame >= pose.num_frames())
-    return MakeError(ErrorCode::kInvalidArgument, "pose: frame " + std::to_string(pose_frame) + " outside the pose's motion (0.." +
+    return MakeError(ErrorCode::kInvalidArgument, "frame " + std::to_string(pose_frame) + " outside the pose's motion (0.." +
                                                       std::to_string(pose.num_frames() - 1) + ")");
   const core::Skeleton& ps = pose.skeleton();
   if (ps.num_joints() != sk.num_joints())
-    return MakeError(ErrorCode::kInvalidArgument, "pose: the skeleton has " + std::to_string(ps.num_joints()) +
+    return MakeError(ErrorCode::kInvalidArgument, "the skeleton has " + std::to_string(ps.num_joints()) +
                                                       " joints, the graph's has " + std::to_string(sk.num_joints()));
   for (int j = 0; j < sk.num_joints(); ++j) {
     if (ps.joint(j).name != sk.joint(j).name)
-      return MakeError(ErrorCode::kInvalidArgument, "pose: joint " + std::to_string(j) + " is '" + ps.joint(j).name +
+      return MakeError(ErrorCode::kInvalidArgument, "joint " + std::to_string(j) + " is '" + ps.joint(j).name +
                                                         "', the graph's skeleton has '" + sk.joint(j).name + "'");
     if (ps.parent(j) != sk.parent(j))
-      return MakeError(ErrorCode::kInvalidArgument, "pose: joint '" + ps.joint(j).name + "' has another parent than in the graph's skeleton");
+      return MakeError(ErrorCode::kInvalidArgument, "joint '" + ps.joint(j).name + "' has another parent than in the graph's skeleton");
   }
   return Status::Ok();
 }
@@ -41,7 +41,7 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
                                    const std::atomic<bool>* cancel) {
   MG_RETURN_IF_ERROR(CheckPose(graph, source_pose, source_frame));
   const auto cancelled = [cancel] { return cancel && cancel->load(std::memory_order_relaxed); };
-  const Error cancelled_error = MakeError(ErrorCode::kCancelled, "pose: cancelled");
+  const Error cancelled_error = MakeError(ErrorCode::kCancelled, "cancelled");
   const MotionDatabase& db = graph.database();
   const core::Skeleton& sk = *db.skeleton;
   // The pose in the graph's canonical form (core/source_layout.h).
@@ -50,7 +50,7 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
   int pose_frame = source_frame;
   if (db.layout.source && !db.layout.identity) {
     auto c = core::ToCanonicalWithLayout(source_pose.Slice(source_frame, source_frame + 1), db.layout, db.skeleton);
-    if (!c.ok()) return MakeError(ErrorCode::kInvalidArgument, "pose: " + c.error().message);
+    if (!c.ok()) return MakeError(ErrorCode::kInvalidArgument, c.error().message);
     canonical = std::move(c).value();
     posep = &canonical;
     pose_frame = 0;
@@ -96,7 +96,7 @@ Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion&
       }
     }
   }
-  if (best.clip < 0) return MakeError(ErrorCode::kUnsatisfiable, "pose: the graph keeps no frame");
+  if (best.clip < 0) return MakeError(ErrorCode::kUnsatisfiable, "the graph keeps no frame");
   best.cost = std::sqrt(best_d) / sk.CharacteristicLength();
   return best;
 }

@@ -30,12 +30,13 @@ struct PoseMatch {
 // Errors (kInvalidArgument): an empty motion, pose_frame outside it, a skeleton
 // whose joints differ from the graph's ("joint 3 is 'LeftUpLeg', expected
 // 'LHipJoint'"); kUnsatisfiable when the graph keeps no frame; kCancelled
-// ("pose: cancelled") once *cancel is true (may be null; polled before each clip
+// ("cancelled") once *cancel is true (may be null; polled before each clip
 // and every 256 compared frames, so a stop is seen within a few milliseconds
-// whatever the database's size).
+// whatever the database's size). Messages name no field: the caller puts its own
+// in front (synthesis: "constraints.poses[i].bvh: ...").
 Result<PoseMatch> NearestKeptFrame(const MotionGraph& graph, const core::Motion& pose, int pose_frame,
                                    const std::atomic<bool>* cancel = nullptr);
-// The input checks of NearestKeptFrame alone (same errors, "pose: ..."), cheap.
+// The input checks of NearestKeptFrame alone (same errors), cheap.
 Status CheckPose(const MotionGraph& graph, const core::Motion& pose, int pose_frame);
 
 }  // namespace mg::graph

@@ -43,11 +43,9 @@ constexpr double kMaxAngle = 1e6;        // radians
 bool InRange(const Eigen::Vector2d& v) { return std::abs(v.x()) <= kMaxCoordinate && std::abs(v.y()) <= kMaxCoordinate; }
 std::string RangeText() { return "beyond +-1e12 file units"; }
 
-// pose_match.h's "pose: ..." error as the request field's: "constraints.poses[i].bvh: ...".
+// A pose_match.h error as the request field's: "constraints.poses[i].bvh: ...".
 Error PoseError(size_t i, const Error& e) {
-  std::string msg = e.message;
-  if (msg.rfind("pose: ", 0) == 0) msg = msg.substr(6);
-  return MakeError(e.code, "constraints.poses[" + std::to_string(i) + "].bvh: " + msg);
+  return MakeError(e.code, "constraints.poses[" + std::to_string(i) + "].bvh: " + e.message);
 }
 
 // "07_01 (0..95)" check of a clip frame.
@@ -495,7 +493,7 @@ Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisReques
                                    resolved.location_tolerance, r.duration_s);
     double miss = 0;  // location and facing errors beyond their tolerances
     for (const ConstraintError& ce : checks)
-      if (!ce.satisfied && (ce.kind == "location" || ce.kind == "facing")) miss += std::max(ce.error, 1e-9);
+      if (!ce.satisfied && (ce.kind == ConstraintKind::kLocation || ce.kind == ConstraintKind::kFacing)) miss += std::max(ce.error, 1e-9);
     if (miss < kept_miss) {
       kept = std::move(found.value());
       kept_checks = std::move(checks);
@@ -657,7 +655,7 @@ Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRe
   AddSegments(graph, oc, &rep);
   rep.constraints = std::move(searched.checks);
   for (ConstraintError& ce : rep.constraints)
-    if (ce.kind == "pose" && ce.index >= 0 && ce.index < static_cast<int>(validated.matched.size()) &&
+    if (ce.kind == ConstraintKind::kPose && ce.index >= 0 && ce.index < static_cast<int>(validated.matched.size()) &&
         validated.matched[ce.index])
       ce.detail = "nearest graph frame to the given pose: clip '" + r.poses[ce.index].clip + "' frame " +
                   std::to_string(r.poses[ce.index].frame) + " (RMS distance " + Fixed(validated.matched[ce.index]->cost) +
@@ -683,14 +681,14 @@ Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRe
 
   // Hard constraints not met: say which and the best error reached.
   for (const ConstraintError& ce : rep.constraints) {
-    if (ce.satisfied || ce.kind == "path") continue;
-    std::string field = ce.kind == "pose"       ? "constraints.poses"
-                        : ce.kind == "duration" ? "constraints.duration_s"
-                                                : "constraints.locations";
-    if (ce.kind != "duration") field += "[" + std::to_string(ce.index) + "]";
-    if (ce.kind == "facing") field += ".facing_rad";
+    if (ce.satisfied || ce.kind == ConstraintKind::kPath) continue;
+    const bool pose = ce.kind == ConstraintKind::kPose, duration = ce.kind == ConstraintKind::kDuration;
+    const bool facing = ce.kind == ConstraintKind::kFacing, location = ce.kind == ConstraintKind::kLocation;
+    std::string field = pose ? "constraints.poses" : duration ? "constraints.duration_s" : "constraints.locations";
+    if (!duration) field += "[" + std::to_string(ce.index) + "]";
+    if (facing) field += ".facing_rad";
     return MakeError(ErrorCode::kUnsatisfiable, field + ": not met: " + ce.detail + " (best error " + Fixed(ce.error) +
-                                                    (ce.kind == "facing" ? " rad)" : ce.kind == "location" ? " units)" : " s)"));
+                                                    (facing ? " rad)" : location ? " units)" : " s)"));
   }
   return res;
 }

@@ -52,6 +52,10 @@ void VisitFields(S& f, V&& v) {
   v("mean_error_after_bl", f.mean_error_after_bl, "the same after fitting (body lengths)");
 }
 
+// The text of an enum field in the JSON and the schema (api/fields_json.h finds it by
+// argument-dependent lookup).
+inline const char* FieldText(ConstraintKind kind) { return ConstraintKindName(kind); }
+
 template <class S, class V>
   requires std::same_as<std::remove_const_t<S>, ConstraintError>
 void VisitFields(S& c, V&& v) {

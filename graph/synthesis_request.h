@@ -22,6 +22,7 @@
 #include "graph/motion_matching.h"
 #include "graph/walk_renderer.h"
 #include "graph/path_fitting.h"
+#include "graph/search_stats.h"
 #include "graph/walk.h"
 
 namespace mg::graph {
@@ -119,25 +120,32 @@ struct SegmentInfo {
   int source_begin = 0, source_end = 0;
 };
 
-// How well one constraint was met. kind: "pose", "location", "facing",
-// "duration", "path"; index into the request's list of that kind. error: seconds
-// off the window (pose), file units (location), radians (facing), seconds
-// (duration), progress shortfall (path).
+// Which constraint a ConstraintError reports on. The report's JSON and the CLI write it
+// as ConstraintKindName's text.
+enum class ConstraintKind : unsigned char { kPose, kLocation, kFacing, kDuration, kPath };
+
+// "pose", "location", "facing", "duration", "path".
+constexpr const char* ConstraintKindName(ConstraintKind kind) {
+  switch (kind) {
+    case ConstraintKind::kPose: return "pose";
+    case ConstraintKind::kLocation: return "location";
+    case ConstraintKind::kFacing: return "facing";
+    case ConstraintKind::kDuration: return "duration";
+    case ConstraintKind::kPath: return "path";
+  }
+  return "?";
+}
+
+// How well one constraint was met. index: into the request's list of that kind
+// (poses, locations; a facing shares its location's index; 0 for duration and path).
+// error: seconds off the window (pose), file units (location), radians (facing),
+// seconds (duration), progress shortfall (path).
 struct ConstraintError {
-  std::string kind;
+  ConstraintKind kind = ConstraintKind::kPose;
   int index = 0;
   double error = 0;
   bool satisfied = false;
   std::string detail;
-};
-
-struct SearchStats {
-  long long expanded = 0;     // best-first search nodes expanded (all rounds); never over max_expansions
-  long long greedy_steps = 0; // greedy descent steps (round incumbents, rounds after the budget): not budgeted
-  double seconds = 0;         // wall-clock search time
-  bool deadline_hit = false;  // stopped by deadline_ms: the walk is the best found so far
-  bool budget_hit = false;    // stopped by max_expansions: the walk is the best found so far
-  int rounds = 0;             // horizon rounds (path following) / search passes (constraints)
 };
 
 struct SynthesisReport {

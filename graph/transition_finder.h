@@ -58,6 +58,7 @@
 
 #include "core/result.h"
 #include "graph/build_params.h"
+#include "graph/distance_image.h"
 #include "graph/motion_database.h"
 #include "graph/pose_cloud.h"
 #include "graph/transition.h"
@@ -95,17 +96,6 @@ struct TransitionFinderParams {
   std::function<AutoThreshold(const std::vector<Transition>& below_cap, const std::vector<float>& minimum_cost,
                               double first_stage)>
       refine_auto_threshold;
-};
-
-// Min-pooled relative cost over window starts: pixel (r, c) covers rows
-// a in [r * frames_per_pixel, (r + 1) * frames_per_pixel) and columns b likewise
-// (pixel of global frame g: floor(g * width / num_frames)). A transition
-// A_i -> B_j sits at row global(i), column global(j) - k + 1. Symmetric.
-// Candidate mode only knows the evaluated pairs; the rest is +inf.
-struct DistanceImage {
-  int width = 0, height = 0;
-  std::vector<float> values;  // row-major, relative cost, +inf where undefined
-  double frames_per_pixel = 1;
 };
 
 // How candidate-mode features were normalised (stored so the same mapping can be

@@ -101,9 +101,10 @@ HttpResponse Service::CreateSession(const HttpRequest& req) {
   if (Status s = r.Finish(); !s.ok()) return BadRequest(s);
   const core::FloorTransform placement =
       core::AlignFloor(db.floor[clip].position[frame], db.floor[clip].heading[frame], position, heading);
-  auto id = sessions_.Create(g.info.id, g.graph, clip, frame, placement, options);
+  bool at_limit = false;
+  auto id = sessions_.Create(g.info.id, g.graph, clip, frame, placement, options, &at_limit);
   if (!id.ok()) {
-    if (id.error().code == ErrorCode::kFailedPrecondition && id.error().message.rfind("sessions:", 0) == 0)
+    if (at_limit)
       return ErrorResponse(api::MakeApiError(429, "too_many_sessions", id.error().message));
     return ErrorResponse(api::ToApiError(id.error()));
   }

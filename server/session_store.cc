@@ -39,7 +39,8 @@ int SessionStore::size() const {
 
 Result<std::string> SessionStore::Create(const std::string& graph_id, graph::MotionGraphPtr graph, int clip, int frame,
                                          const core::FloorTransform& placement,
-                                         const graph::MotionMatchingOptions& options) {
+                                         const graph::MotionMatchingOptions& options, bool* at_limit) {
+  if (at_limit) *at_limit = false;
   if (!graph) return MakeError(ErrorCode::kNotFound, "graph '" + graph_id + "' not found");
   auto matcher = graph::MotionMatcher::Create(*graph, clip, frame, placement, options);
   if (!matcher.ok()) return matcher.error();
@@ -51,11 +52,13 @@ Result<std::string> SessionStore::Create(const std::string& graph_id, graph::Mot
   const auto now = now_();
   s->last_used = now;
   ExpireLocked(now);
-  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions)
+  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
+    if (at_limit) *at_limit = true;
     return MakeError(ErrorCode::kFailedPrecondition,
                      "sessions: " + std::to_string(sessions_.size()) + " live sessions, the limit is " +
                          std::to_string(limits_.max_sessions) + "; DELETE one or wait for idle ones to expire (" +
                          std::to_string(static_cast<int>(limits_.idle_timeout_s)) + " s)");
+  }
   std::string id;
   do id = NewId();
   while (sessions_.count(id));

@@ -60,10 +60,11 @@ class SessionStore {
   explicit SessionStore(SessionLimits limits = {}, std::function<Clock::time_point()> now = Clock::now);
 
   // A new session on `graph` (kept alive by the session) at clip/frame placed by
-  // `placement`. kUnavailable-like kFailedPrecondition when the limit is reached
-  // (after removing expired sessions); the matcher's errors otherwise.
+  // `placement`. kFailedPrecondition when the limit is reached (after removing expired
+  // sessions), and then *at_limit (when given) is set true; the matcher's errors otherwise.
   Result<std::string> Create(const std::string& graph_id, graph::MotionGraphPtr graph, int clip, int frame,
-                             const core::FloorTransform& placement, const graph::MotionMatchingOptions& options);
+                             const core::FloorTransform& placement, const graph::MotionMatchingOptions& options,
+                             bool* at_limit = nullptr);
   // kNotFound for an unknown (or expired) session or one of another graph.
   Result<StepResult> Step(const std::string& graph_id, const std::string& session_id, const StepInput& input);
   // The session's current state without stepping (frames = the current frame).

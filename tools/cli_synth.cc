@@ -203,7 +203,7 @@ void SynthMain(const SynthArgs& a) {
                        rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, rep.search.deadline_hit ? ", deadline hit" : "",
                        rep.search.budget_hit ? ", expansion budget hit" : ""));
   for (const graph::ConstraintError& c : rep.constraints)
-    if (c.kind != "path") row("constraint", Printf("%s[%d] %s: %s", c.kind.c_str(), c.index,
+    if (c.kind != graph::ConstraintKind::kPath) row("constraint", Printf("%s[%d] %s: %s", graph::ConstraintKindName(c.kind), c.index,
                                                    c.satisfied ? "met" : "NOT met", c.detail.c_str()));
   // Warnings (a walk that stops short, a deadline or budget reached) also go to
   // stderr: a script that keeps only the BVH must still hear about them.

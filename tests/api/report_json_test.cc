@@ -205,11 +205,12 @@ void ExpectSameShape(const Json& value, const Json& schema, const std::string& w
 TEST(SynthesisReportFields, JsonKeysAreTheSchemasProperties) {
   graph::SynthesisReport r;
   r.segments.push_back({"walk", 0, 30, false});
-  r.constraints.push_back({"path", 0, 0.1, true, "progress 0.9"});
+  r.constraints.push_back({graph::ConstraintKind::kPath, 0, 0.1, true, "progress 0.9"});
   r.warnings.push_back("stopped short");
   const Json json = SynthesisResponseReport(r, 2000);
   EXPECT_EQ(json["deadline_ms"], 2000);
   EXPECT_EQ(json["segments"][0]["end"], 30);
+  EXPECT_EQ(json["constraints"][0]["kind"], "path");  // the enum as its name
   EXPECT_EQ(json["search"]["expanded"], 0);
   EXPECT_TRUE(json["fitting"].contains("max_offset_bl")) << json.dump();
   ExpectSameShape(json, OpenApiDocument()["components"]["schemas"]["SynthesisReport"], "report");

@@ -78,7 +78,7 @@ TEST_F(ConstraintTest, PosesAreMetInOrder) {
   EXPECT_EQ(rep.frames, static_cast<int>(std::floor((6.2 + 1e-9) / Dt())) + 1);
   ASSERT_EQ(rep.constraints.size(), 2u);
   for (const auto& c : rep.constraints) {
-    EXPECT_EQ(c.kind, "pose");
+    EXPECT_EQ(c.kind, ConstraintKind::kPose);
     EXPECT_TRUE(c.satisfied) << c.detail;
     EXPECT_LE(c.error, 0.2 + 1e-9);
   }
@@ -126,12 +126,12 @@ TEST_F(ConstraintTest, LocationWithKnownAnswer) {
   EXPECT_LE(err, 0.25 * bl);
   bool loc = false, face = false;
   for (const auto& ce : res->report.constraints) {
-    if (ce.kind == "location") {
+    if (ce.kind == ConstraintKind::kLocation) {
       loc = true;
       EXPECT_TRUE(ce.satisfied);
       EXPECT_NEAR(ce.error, err, 1e-9);
     }
-    if (ce.kind == "facing") {
+    if (ce.kind == ConstraintKind::kFacing) {
       face = true;
       EXPECT_TRUE(ce.satisfied) << ce.detail;
     }
@@ -159,7 +159,7 @@ TEST_F(ConstraintTest, LocationOffThePathIsMetByRetries) {
   r.locations.push_back(lc);
   const auto location_check = [](const SynthesisReport& rep) {
     for (const auto& ce : rep.constraints)
-      if (ce.kind == "location") return ce;
+      if (ce.kind == ConstraintKind::kLocation) return ce;
     return ConstraintError{};
   };
   SynthesisOptions once = Fast();
@@ -175,7 +175,7 @@ TEST_F(ConstraintTest, LocationOffThePathIsMetByRetries) {
   auto b = Synthesize(G(), r, retried);
   ASSERT_TRUE(b.ok()) << b.error().message;
   const ConstraintError ce = location_check(b->report);
-  EXPECT_EQ(ce.kind, "location");
+  EXPECT_EQ(ce.kind, ConstraintKind::kLocation);
   EXPECT_TRUE(ce.satisfied) << ce.detail;
   EXPECT_LE(ce.error, 0.25 * bl);
   EXPECT_GE(b->report.progress, 0.95);
@@ -210,7 +210,7 @@ TEST_F(ConstraintTest, DurationIsExact) {
     EXPECT_GT(b->report.progress, 0.07 * T);
     bool dur = false;
     for (const auto& ce : b->report.constraints)
-      if (ce.kind == "duration") {
+      if (ce.kind == ConstraintKind::kDuration) {
         dur = true;
         EXPECT_TRUE(ce.satisfied);
         EXPECT_LE(ce.error, Dt());

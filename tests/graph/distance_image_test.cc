@@ -9,6 +9,8 @@
 #include <memory>
 
 #include "core/file_io.h"
+#include "graph/motion_database.h"
+#include "graph/motion_graph.h"
 #include "test_data.h"
 
 namespace mg::graph {

@@ -39,7 +39,7 @@ TEST(PathConstraint, SatisfiedOnlyWhenTheEndIsNearAndThePathCovered) {
   // The case: progress 0.87, 291 units away.
   const ConstraintError ce = CheckPathConstraint(Measured(0.87, 291, 1200), bl);
   EXPECT_FALSE(ce.satisfied);
-  EXPECT_EQ(ce.kind, "path");
+  EXPECT_EQ(ce.kind, ConstraintKind::kPath);
   EXPECT_NEAR(ce.error, 0.13, 1e-12);
   EXPECT_NE(ce.detail.find("tolerance 0.50 bl"), std::string::npos) << ce.detail;
   auto w = PathStopsShortWarning(ce, Measured(0.87, 291, 1200), bl, "the budget");
@@ -60,7 +60,7 @@ const MotionGraph& Generated() {
 
 const ConstraintError* PathOf(const SynthesisReport& rep) {
   for (const ConstraintError& c : rep.constraints)
-    if (c.kind == "path") return &c;
+    if (c.kind == ConstraintKind::kPath) return &c;
   return nullptr;
 }
 

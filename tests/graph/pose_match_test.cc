@@ -104,7 +104,7 @@ TEST(PoseMatchTest, StopsWhenCancelled) {
   auto stopped = NearestKeptFrame(G(), *pose, 0, &cancel);
   ASSERT_FALSE(stopped.ok());
   EXPECT_EQ(stopped.error().code, ErrorCode::kCancelled);
-  EXPECT_EQ(stopped.error().message, "pose: cancelled");
+  EXPECT_EQ(stopped.error().message, "cancelled");
 
   SynthesisRequest r;
   r.duration_s = 6;
@@ -141,7 +141,7 @@ TEST(PoseMatchTest, SynthesisPassesThroughTheNearestFrame) {
   ASSERT_TRUE(res.ok()) << res.error().message;
   bool seen = false;
   for (const auto& ce : res->report.constraints)
-    if (ce.kind == "pose") {
+    if (ce.kind == ConstraintKind::kPose) {
       seen = true;
       EXPECT_TRUE(ce.satisfied) << ce.detail;
       const std::string want = "nearest graph frame to the given pose: clip '" + G().database().sources[c].name +

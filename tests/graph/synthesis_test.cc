@@ -189,7 +189,7 @@ TEST_F(SynthesisSetTest, RealClipsPoseGivenAsAFrameOfAFile) {
   ASSERT_TRUE(res.ok()) << res.error().message;
   bool met = false;
   for (const auto& ce : res->report.constraints)
-    if (ce.kind == "pose") met = ce.satisfied && ce.detail.find("clip '07_01' frame") != std::string::npos;
+    if (ce.kind == ConstraintKind::kPose) met = ce.satisfied && ce.detail.find("clip '07_01' frame") != std::string::npos;
   EXPECT_TRUE(met);
   EXPECT_GE(res->report.progress, 0.98);
 }

@@ -68,8 +68,10 @@ TEST(SessionStore, ExpiresIdleSessionsAndBoundsTheCount) {
     ids.push_back(*id);
     if (i < 2) *clock.ms += 4000;  // created at 0, 4 and 8 s
   }
-  auto over = store.Create("g", g, 0, 5, {}, {});
+  bool at_limit = false;
+  auto over = store.Create("g", g, 0, 5, {}, {}, &at_limit);
   ASSERT_FALSE(over.ok());
+  EXPECT_TRUE(at_limit);
   EXPECT_NE(over.error().message.find("limit is 3"), std::string::npos) << over.error().message;
   // Frames per step are bounded; another graph's id does not reach the session.
   StepInput big;
