@@ -22,6 +22,7 @@
 #include "core/time_warp.h"
 #include "graph/graph_file.h"
 #include "graph/mirrored_clips.h"
+#include "graph/parallel.h"
 
 namespace mg::graph {
 namespace {
@@ -41,24 +42,19 @@ int HardwareThreads() {
 }
 
 // Runs f(i) for i in [0, n) on up to HardwareThreads() threads (the caller's among
-// them); progress(fraction) is only called from the calling thread. Items are
-// independent, so results (stored by index) do not depend on the thread count.
-// Stops handing out items once ctx is cancelled.
+// them, graph/parallel.h); progress(fraction) is only called from the calling thread.
+// Items are independent, so results (stored by index) do not depend on the thread
+// count. Skips the items left once ctx is cancelled.
 template <class F>
-void ParallelFor(size_t n, const StageContext& ctx, const F& f, const std::function<void(double)>& progress) {
-  std::atomic<size_t> next{0}, done{0};
-  auto work = [&](bool caller) {
-    for (size_t i; !ctx.cancelled() && (i = next.fetch_add(1)) < n;) {
+void ForEachItem(size_t n, const StageContext& ctx, const F& f, const std::function<void(double)>& progress) {
+  std::atomic<size_t> done{0};
+  ParallelFor(HardwareThreads(), n, 1, [&](const ParallelChunk& chunk) {
+    for (size_t i = chunk.begin; i < chunk.end && !ctx.cancelled(); ++i) {
       f(i);
       const size_t d = done.fetch_add(1) + 1;
-      if (caller && progress) progress(static_cast<double>(d) / n);
+      if (chunk.on_caller && progress) progress(static_cast<double>(d) / n);
     }
-  };
-  const int nt = static_cast<int>(std::min<size_t>(HardwareThreads(), n));
-  std::vector<std::thread> threads;
-  for (int t = 1; t < nt; ++t) threads.emplace_back(work, false);
-  work(true);
-  for (auto& t : threads) t.join();
+  });
 }
 
 // Report sink for stages called without one.
@@ -418,7 +414,7 @@ Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dir
   // Parse on a few threads (files are independent); results keep the input order.
   std::vector<Result<core::Motion>> parsed(files.size(), Error{ErrorCode::kInternal, "not read"});
   std::vector<uint64_t> checksums(files.size(), 0);
-  ParallelFor(
+  ForEachItem(
       files.size(), StageContext{},
       [&](size_t i) {
         auto text = core::ReadFileToString(files[i]);
@@ -463,7 +459,7 @@ Result<ClipSet> CleanStage(ClipSet input, const BuildParams& params, BuildReport
   if (!canonical.ok()) return canonical.error();
   for (const std::string& note : canonical->notes) rep->notes.push_back(note);
   std::vector<core::HygieneReport> hygiene(clips.size());
-  ParallelFor(
+  ForEachItem(
       clips.size(), ctx, [&](size_t c) { if (Usable(clips[c])) hygiene[c] = core::AnalyzeClip(clips[c]); },
       [&](double f) { ctx.Progress(0.9 * f); });
   ClipSet pieces;
@@ -481,7 +477,7 @@ Result<ClipSet> ResampleStage(ClipSet pieces, const BuildParams& params, BuildRe
   BuildReport* rep = Sink(report, &local);
   const int min_frames = params.min_clip_frames_used();
   std::vector<Status> status(pieces.clips.size());
-  ParallelFor(
+  ForEachItem(
       pieces.clips.size(), ctx,
       [&](size_t p) {
         core::Motion& m = pieces.clips[p];

@@ -8,10 +8,10 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <thread>
 #include <unordered_map>
 
 #include "graph/distance_kernel.h"
+#include "graph/parallel.h"
 #include "graph/relative_threshold.h"
 #include "graph/window_distance.h"
 
@@ -135,34 +135,24 @@ Status RunDense(const Context& ctx, const DistanceKernel& kernel, const MinimaSh
   std::vector<DenseWorker> workers(num_threads);
   for (auto& w : workers) w.image.assign(static_cast<size_t>(im.side) * im.side, kInf);
   std::vector<long long> worker_pairs(num_threads, 0);
-  std::atomic<int> next_tile{0};
   std::atomic<long long> work_done{0};
   std::atomic<bool> stopped{false};
   double total_work = 0;
   for (int i = 0; i < num_tiles; ++i)
     for (int a = tile_of(i) * kTileRows, e = std::min(n, a + kTileRows); a < e; ++a) total_work += n - a;
   total_work = std::max(total_work, 1.0);
-  auto run = [&](int id) {
-    for (;;) {
-      if (cancel && cancel->load()) {
-        stopped = true;
-        return;
-      }
+  ParallelFor(num_threads, num_tiles, 1, [&](const ParallelChunk& chunk) {
+    for (size_t t = chunk.begin; t < chunk.end; ++t) {
+      if (cancel && cancel->load()) stopped = true;
       if (stopped.load()) return;
-      const int t = next_tile.fetch_add(1);
-      if (t >= num_tiles) return;
-      const int r0 = tile_of(t) * kTileRows, r1 = std::min(n, r0 + kTileRows);
-      RunDenseTile(ctx, kernel, im, r0, r1, &workers[id], &tile_minima[t], &worker_pairs[id]);
+      const int r0 = tile_of(static_cast<int>(t)) * kTileRows, r1 = std::min(n, r0 + kTileRows);
+      RunDenseTile(ctx, kernel, im, r0, r1, &workers[chunk.slot], &tile_minima[t], &worker_pairs[chunk.slot]);
       long long work = 0;
       for (int a = r0; a < r1; ++a) work += n - a;
       work_done += work;
-      if (id == 0 && progress) progress(std::min(1.0, static_cast<double>(work_done.load()) / total_work));
+      if (chunk.on_caller && progress) progress(std::min(1.0, static_cast<double>(work_done.load()) / total_work));
     }
-  };
-  std::vector<std::thread> threads;
-  for (int id = 1; id < num_threads; ++id) threads.emplace_back(run, id);
-  run(0);
-  for (auto& th : threads) th.join();
+  });
   if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
   for (auto& tm : tile_minima) minima->insert(minima->end(), tm.begin(), tm.end());
   for (long long p : worker_pairs) *pairs_evaluated += p;
@@ -317,19 +307,25 @@ Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std
   const int num_chunks = (rows + kChunkRows - 1) / kChunkRows;
   const int num_threads = std::max(1, std::min(ctx.params->num_threads, num_chunks));
   std::vector<std::vector<uint64_t>> thread_keys(num_threads);
-  std::atomic<int> next_chunk{0}, chunks_done{0};
-  std::atomic<bool> stopped{false};
-  auto search = [&](int id) {
-    std::vector<int> nn_index(static_cast<size_t>(kChunkRows) * want);
-    std::vector<float> nn_dist(static_cast<size_t>(kChunkRows) * want);
+  struct Scratch {
+    std::vector<int> nn_index;
+    std::vector<float> nn_dist;
     std::vector<int> clips;  // distinct other clips among one window's neighbours
-    for (;;) {
-      if (cancel && cancel->load()) {
-        stopped = true;
-        return;
-      }
-      const int lo = next_chunk.fetch_add(1) * kChunkRows;
-      if (lo >= rows) return;
+  };
+  std::vector<Scratch> scratch(num_threads);
+  std::atomic<int> chunks_done{0};
+  std::atomic<bool> stopped{false};
+  ParallelFor(num_threads, num_chunks, 1, [&](const ParallelChunk& chunk) {
+    const int id = chunk.slot;
+    std::vector<int>& nn_index = scratch[id].nn_index;
+    std::vector<float>& nn_dist = scratch[id].nn_dist;
+    std::vector<int>& clips = scratch[id].clips;
+    nn_index.resize(static_cast<size_t>(kChunkRows) * want);
+    nn_dist.resize(static_cast<size_t>(kChunkRows) * want);
+    for (size_t c = chunk.begin; c < chunk.end; ++c) {
+      if (cancel && cancel->load()) stopped = true;
+      if (stopped.load()) return;
+      const int lo = static_cast<int>(c) * kChunkRows;
       const int hi = std::min(rows, lo + kChunkRows);
       flann::Matrix<float> q(const_cast<float*>(queries.data()) + static_cast<size_t>(lo) * dims, hi - lo, dims);
       flann::Matrix<int> idx(nn_index.data(), hi - lo, want);
@@ -354,13 +350,9 @@ Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std
         for (int cb : clips) ++(*hits)[id][static_cast<uint64_t>(ca) * num_clips + cb];
       }
       const int done = chunks_done.fetch_add(1) + 1;
-      if (id == 0 && progress) progress(progress_from + (progress_to - progress_from) * done / num_chunks);
+      if (chunk.on_caller && progress) progress(progress_from + (progress_to - progress_from) * done / num_chunks);
     }
-  };
-  std::vector<std::thread> threads;
-  for (int id = 1; id < num_threads; ++id) threads.emplace_back(search, id);
-  search(0);
-  for (auto& th : threads) th.join();
+  });
   if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
   size_t total = keys->size();
   for (const auto& tk : thread_keys) total += tk.size();
@@ -442,18 +434,10 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
   keys.shrink_to_fit();
   // Exact distances of the candidates, in parallel (each value is independent).
   std::vector<float> values(keys.size());
-  {
-    std::vector<std::thread> threads;
-    const int eval_threads = std::max(1, ctx.params->num_threads);
-    auto eval = [&](int id) {
-      const size_t lo = keys.size() * id / eval_threads, hi = keys.size() * (id + 1) / eval_threads;
-      for (size_t i = lo; i < hi; ++i)
-        values[i] = kernel.PairDistance(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n));
-    };
-    for (int id = 1; id < eval_threads; ++id) threads.emplace_back(eval, id);
-    eval(0);
-    for (auto& th : threads) th.join();
-  }
+  ParallelFor(ctx.params->num_threads, keys.size(), 4096, [&](const ParallelChunk& chunk) {
+    for (size_t i = chunk.begin; i < chunk.end; ++i)
+      values[i] = kernel.PairDistance(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n));
+  });
   if (progress) progress(0.6);
   SparseDistances dist(kernel, n, std::move(keys), std::move(values));
 

@@ -53,7 +53,6 @@
 #include <string>
 #include <string_view>
 #include <system_error>
-#include <thread>
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>
@@ -64,6 +63,7 @@
 #include "core/bvh_writer.h"
 #include "core/file_io.h"
 #include "graph/graph_file.h"
+#include "graph/parallel.h"
 #include "graph/synthesis.h"
 #include "tools/cli.h"
 #include "tools/cli_shard.h"
@@ -384,47 +384,43 @@ void BatchMain(const BatchArgs& a) {
                   shard.source.c_str(), mine.size(), all.size(), threads, a.graph.c_str()));
 
   const auto t0 = std::chrono::steady_clock::now();
-  std::atomic<size_t> next{0};
   std::atomic<int> ok{0}, skipped{0}, failed{0}, cancelled{0}, done{0};
-  auto worker = [&] {
-    for (;;) {
-      const size_t k = next.fetch_add(1);
-      if (k >= mine.size()) return;
-      const Job& j = *mine[k];
-      const auto start = std::chrono::steady_clock::now();
-      Outcome o;
-      if (g_stop.load()) {
-        o.status = "cancelled";
-        o.error = "not started: stopped by a signal";
-      } else if (j.error.empty() && Complete(c, j)) {
-        o.status = "skipped";
-      } else {
-        o = RunJob(c, j);
-      }
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      Json rec = {{"event", "job"}, {"id", j.id}, {"line", j.line}, {"status", o.status}, {"seconds", seconds}};
-      if (!o.error.empty()) rec["error"] = o.error;
-      if (o.status == "ok") {
-        rec.update(o.fields);
-        rec["bvh"] = BvhPath(c, j).string();
-        rec["report"] = ReportPath(c, j).string();
-      }
-      log.Write(rec);
-      std::atomic<int>& counter = o.status == "ok"        ? ok
-                                  : o.status == "skipped" ? skipped
-                                  : o.status == "failed"  ? failed
-                                                          : cancelled;
-      ++counter;
-      const int n = ++done;
-      if (o.status != "skipped" || n == static_cast<int>(mine.size()))
-        Progress(Printf("batch: [%d/%zu] %s %s (%.2f s)%s%s", n, mine.size(), j.id.c_str(), o.status.c_str(), seconds,
-                        o.error.empty() ? "" : ": ", o.error.c_str()));
+  auto run_job = [&](size_t k) {
+    const Job& j = *mine[k];
+    const auto start = std::chrono::steady_clock::now();
+    Outcome o;
+    if (g_stop.load()) {
+      o.status = "cancelled";
+      o.error = "not started: stopped by a signal";
+    } else if (j.error.empty() && Complete(c, j)) {
+      o.status = "skipped";
+    } else {
+      o = RunJob(c, j);
     }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    Json rec = {{"event", "job"}, {"id", j.id}, {"line", j.line}, {"status", o.status}, {"seconds", seconds}};
+    if (!o.error.empty()) rec["error"] = o.error;
+    if (o.status == "ok") {
+      rec.update(o.fields);
+      rec["bvh"] = BvhPath(c, j).string();
+      rec["report"] = ReportPath(c, j).string();
+    }
+    log.Write(rec);
+    std::atomic<int>& counter = o.status == "ok"        ? ok
+                                : o.status == "skipped" ? skipped
+                                : o.status == "failed"  ? failed
+                                                        : cancelled;
+    ++counter;
+    const int n = ++done;
+    if (o.status != "skipped" || n == static_cast<int>(mine.size()))
+      Progress(Printf("batch: [%d/%zu] %s %s (%.2f s)%s%s", n, mine.size(), j.id.c_str(), o.status.c_str(), seconds,
+                      o.error.empty() ? "" : ": ", o.error.c_str()));
   };
-  std::vector<std::thread> pool;
+  // Jobs are handed out one at a time as threads free up (graph/parallel.h).
   const int n_threads = std::max(1, std::min<int>(threads, static_cast<int>(std::max<size_t>(mine.size(), 1))));
-  for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
-  for (std::thread& t : pool) t.join();
+  graph::ParallelFor(n_threads, mine.size(), 1, [&](const graph::ParallelChunk& chunk) {
+    for (size_t k = chunk.begin; k < chunk.end; ++k) run_job(k);
+  });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   Json summary = {{"event", "summary"},  {"time", NowIso()},         {"shard", shard.ToString()},

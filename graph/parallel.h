@@ -1,0 +1,51 @@
+// Parallel loops over independent items, on oneTBB (one arena per loop, so a
+// thread-count option is a hard cap). Every loop of the library that splits work over
+// threads goes through here; results that must not depend on the thread count are
+// stored by item or combined order-free (min, sums, sorted afterwards) by the caller.
+#pragma once
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <thread>
+
+namespace mg::graph {
+
+// One piece of a ParallelFor: items [begin, end), run by the thread in `slot`.
+struct ParallelChunk {
+  size_t begin = 0, end = 0;
+  // The running thread's index in the loop's arena, in [0, max_threads): two chunks
+  // running at the same time never share it, so per-slot scratch and partial results
+  // (arrays of max_threads entries) need no lock.
+  int slot = 0;
+  // The thread that called ParallelFor runs this chunk (progress callbacks that are
+  // only safe on the caller's thread).
+  bool on_caller = false;
+};
+
+// Calls body(chunk) for chunks covering [0, n) exactly once each, on at most
+// max_threads threads (the caller's among them; < 1 counts as 1). Chunks hold at most
+// `grain` items (>= 1); they are handed out as threads free up, so which thread runs
+// which item varies from run to run. Returns when every chunk has run; a body that
+// wants to stop early (cancellation) returns at once from the chunks left.
+template <class Body>
+void ParallelFor(int max_threads, size_t n, size_t grain, const Body& body) {
+  if (n == 0) return;
+  const std::thread::id caller = std::this_thread::get_id();
+  tbb::task_arena arena(std::max(1, max_threads));
+  arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, n, std::max<size_t>(grain, 1)),
+        [&](const tbb::blocked_range<size_t>& r) {
+          body(ParallelChunk{r.begin(), r.end(), tbb::this_task_arena::current_thread_index(),
+                             std::this_thread::get_id() == caller});
+        },
+        tbb::simple_partitioner());
+  });
+}
+
+}  // namespace mg::graph
