@@ -163,13 +163,9 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
   p.fps = a.fps;
   p.window_s = a.window_s;
   if (a.threshold != "auto") {
-    try {
-      size_t used = 0;
-      p.threshold = std::stod(a.threshold, &used);
-      if (used != a.threshold.size()) throw std::invalid_argument("trailing");
-    } catch (const std::exception&) {
+    p.threshold = ParseWhole<double>(a.threshold);
+    if (!p.threshold)
       Fail("build: --threshold: expected a relative distance (e.g. 0.04) or 'auto', got '" + a.threshold + "'");
-    }
     if (Status st = graph::CheckRelativeThreshold(*p.threshold, "--threshold"); !st.ok())
       Fail("build: " + st.error().message);
   }

@@ -19,9 +19,8 @@ constexpr int kMaxShards = 1'000'000;
 
 // A whole decimal integer in [lo, hi], or nullopt.
 std::optional<long long> ParseInt(std::string_view s, long long lo, long long hi) {
-  long long v = 0;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (s.empty() || ec != std::errc() || end != s.data() + s.size() || v < lo || v > hi) return std::nullopt;
+  const std::optional<long long> v = ParseWhole<long long>(s);
+  if (!v || *v < lo || *v > hi) return std::nullopt;
   return v;
 }
 

@@ -119,17 +119,13 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
           f = f.substr(key.size() + 1);
           break;
         }
-      size_t used = 0;
-      double value = -1;
-      try {
-        value = key == "source_time_s" ? std::stod(f, &used) : static_cast<double>(std::stoll(f, &used));
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (f.empty() || used != f.size() || !(value >= 0) || value > std::numeric_limits<int>::max())
+      std::optional<double> value;
+      if (key == "source_time_s") value = ParseWhole<double>(f);
+      else if (const auto whole = ParseWhole<long long>(f)) value = static_cast<double>(*whole);
+      if (!value || !(*value >= 0) || *value > std::numeric_limits<int>::max())
         Fail(kUsage + a.start + "'");
-      if (key == "source_time_s") st[key] = value;
-      else st[key] = static_cast<long long>(value);
+      if (key == "source_time_s") st[key] = *value;
+      else st[key] = static_cast<long long>(*value);
     }
     if (clip.empty()) Fail(kUsage + a.start + "'");
     st["clip"] = clip;

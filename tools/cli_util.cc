@@ -36,12 +36,7 @@ std::string OneLine(const std::string& message) {
 CLI::Validator PositiveNumber() {
   return CLI::Validator(
       [](std::string& text) -> std::string {
-        try {
-          size_t used = 0;
-          const double v = std::stod(text, &used);
-          if (used == text.size() && std::isfinite(v) && v > 0) return {};
-        } catch (const std::exception&) {
-        }
+        if (const auto v = ParseWhole<double>(text); v && std::isfinite(*v) && *v > 0) return {};
         return "must be a positive number, got '" + text + "'";
       },
       "POSITIVE");

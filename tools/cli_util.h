@@ -3,9 +3,13 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <charconv>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <system_error>
 #include <utility>
 
 #include "core/result.h"
@@ -45,6 +49,17 @@ void PrintJson(const nlohmann::json& value);
 
 // printf-style formatting into a std::string.
 std::string Printf(const char* format, ...) __attribute__((format(printf, 1, 2)));
+
+// The whole of `text` as a T (double or an integer) via std::from_chars: no leading
+// spaces, no '+', nothing after the number; nullopt otherwise (also when out of T's
+// range). A double may be inf or nan: callers that need a finite one check.
+template <class T>
+std::optional<T> ParseWhole(std::string_view text) {
+  T v{};
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return v;
+}
 
 // CLI11 check: a finite number > 0 ("must be a positive number, got '0'").
 CLI::Validator PositiveNumber();
