@@ -38,6 +38,29 @@ double EndSourceTime(const MotionDatabase& db, int c) {
   return n > 0 ? (db.sources[c].source_first_frame + n - 1) / SourceFps(db, c) : LastSourceTime(db, c);
 }
 
+// The source times a request may name in piece c, seconds into the source file:
+// [FirstSourceTime, EndSourceTime] widened by the rounding of a position to it, half a
+// source frame (its last source frame maps to its nearest graph frame, the last). When
+// the piece's source length was not recorded (older graph files) its end is only known
+// to half a graph frame, so the end is widened by that.
+struct SourceSpan {
+  double begin = 0, end = 0;  // seconds into the source file
+};
+SourceSpan AcceptedSourceTimes(const MotionDatabase& db, int c) {
+  const double half_source = 0.5 / SourceFps(db, c) + 1e-9;
+  const double half_end = db.sources[c].source_frames > 0 ? half_source : 0.5 * db.frame_time + 1e-9;
+  return {FirstSourceTime(db, c) - half_source, EndSourceTime(db, c) + half_end};
+}
+
+// The source frames (the source file's rate) a request may name in piece c: the
+// frames whose times lie in AcceptedSourceTimes. Error messages name these.
+std::string AcceptedSourceFrames(const MotionDatabase& db, int c) {
+  const SourceSpan s = AcceptedSourceTimes(db, c);
+  const double fps = SourceFps(db, c);
+  return std::to_string(static_cast<int>(std::ceil(s.begin * fps))) + ".." +
+         std::to_string(static_cast<int>(std::floor(s.end * fps)));
+}
+
 }  // namespace
 
 std::string SourceClipName(const std::string& piece_name) {
@@ -57,8 +80,7 @@ int SourceFrameOf(const MotionDatabase& db, int clip, int frame) {
 std::string DescribeFrames(const MotionDatabase& db, int c) {
   const int n = db.clips[c].num_frames();
   return "0.." + std::to_string(n - 1) + " graph frames at " + G(1.0 / db.frame_time) + " fps; source frames " +
-         std::to_string(SourceFrameOf(db, c, 0)) + ".." + std::to_string(SourceFrameOf(db, c, n - 1)) + " at " +
-         G(SourceFps(db, c)) + " fps";
+         AcceptedSourceFrames(db, c) + " at " + G(SourceFps(db, c)) + " fps";
 }
 
 Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::string& field, const std::string& clip,
@@ -80,21 +102,15 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
     t = *where.source_time_s;
     if (!std::isfinite(t) || t < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected a time >= 0 s, got " + G(t));
   }
-  // A piece holds source times [FirstSourceTime, EndSourceTime] (its last source frame
-  // maps to its nearest graph frame, the last); a position within half a source frame of
-  // it (rounding) is in it. When the piece's source length was not recorded (older graph
-  // files) its end is only known to half a graph frame.
-  const bool lengths_known = db.sources[named].source_frames > 0;
-  const double half = 0.5 * (lengths_known ? 1.0 / fps : db.frame_time) + 1e-9;
+  // The piece that holds t (AcceptedSourceTimes); none: the nearest one names the frames.
   int best = -1;
   double best_gap = std::numeric_limits<double>::infinity();
   std::string kept;
   for (int c = 0; c < db.num_clips(); ++c) {
     if (SourceClipName(db.sources[c].name) != source) continue;
-    const double a = FirstSourceTime(db, c), b = EndSourceTime(db, c);
-    kept += (kept.empty() ? "" : ", ") + std::to_string(SourceFrameOf(db, c, 0)) + ".." +
-            std::to_string(static_cast<int>(std::lround(b * SourceFps(db, c))));
-    const double gap = t < a ? a - t : t > b ? t - b : 0;
+    const SourceSpan s = AcceptedSourceTimes(db, c);
+    kept += (kept.empty() ? "" : ", ") + AcceptedSourceFrames(db, c);
+    const double gap = t < s.begin ? s.begin - t : t > s.end ? t - s.end : 0;
     if (gap < best_gap) {
       best_gap = gap;
       best = c;
@@ -102,7 +118,7 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
   }
   const std::string what = (where.source_frame ? std::to_string(*where.source_frame) : G(t) + " s") + " of clip '" +
                            source + "'";
-  if (best < 0 || best_gap > half)
+  if (best < 0 || best_gap > 0)
     return MakeError(ErrorCode::kInvalidArgument,
                      key + ": " + what + " is not in the graph: its pieces keep source frames " + kept + " (" + G(fps) +
                          " fps; hygiene trimming drops the rest)");

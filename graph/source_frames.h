@@ -57,7 +57,10 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
 int SourceFrameOf(const MotionDatabase& db, int clip, int frame);
 
 // "0..79 graph frames at 30 fps; source frames 1..316 at 120 fps": the two
-// numberings of a piece, for error messages.
+// numberings of a piece, for error messages. The source frames are the ones a request
+// may name (GraphFrameOfSource accepts exactly these): up to the source's last frame
+// even when the piece's last graph frame plays an earlier one (its resampled length
+// rounded down).
 std::string DescribeFrames(const MotionDatabase& db, int clip);
 
 // Fills the segments' source_clip / source_begin / source_end from their clip

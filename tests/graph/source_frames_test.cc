@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <regex>
 #include <memory>
 #include <string>
 
@@ -83,9 +84,6 @@ TEST(SourceFrames, APiecesLastFramePlaysTheSourcesLastFrame) {
       EXPECT_EQ(SourceFrameOf(db, c, n - 1), length - 2);
       ++short_of;
     }
-    EXPECT_NE(DescribeFrames(db, c).find("source frames 0.." + std::to_string(SourceFrameOf(db, c, n - 1)) + " at 120 fps"),
-              std::string::npos)
-        << DescribeFrames(db, c);
     // A segment that plays the whole piece ends at most one past the file's last frame.
     std::vector<SegmentInfo> seg(1);
     seg[0].clip = db.sources[c].name;
@@ -252,6 +250,69 @@ TEST(SourceFrames, SurviveTheGraphFileAndOlderFilesLoadWithout) {
   auto refused2 = ParseGraph(negative);
   ASSERT_FALSE(refused2.ok());
   EXPECT_NE(refused2.error().message.find("-5 source frames"), std::string::npos) << refused2.error().message;
+}
+
+// The "source frames A..B" of DescribeFrames (the "outside clip" message of a graph
+// frame out of range) are exactly the source frames a request may name in that piece:
+// A and B are accepted and land in the piece, A - 1 and B + 1 are refused. Pieces whose
+// resampled length rounds down (4k + 2) play source frame length - 2 last, yet name
+// length - 1 (the file's last frame); a graph file without the pieces' source lengths
+// (older) accepts up to half a graph frame past the estimated end, and says so too.
+void ExpectDescribedFramesAccepted(const MotionDatabase& db, const std::map<std::string, int>* source_length) {
+  const std::regex range("source frames (-?[0-9]+)\\.\\.(-?[0-9]+) at ");
+  int rounded_down = 0;
+  for (int c = 0; c < db.num_clips(); ++c) {
+    const std::string& name = db.sources[c].name;
+    const std::string described = DescribeFrames(db, c);
+    SCOPED_TRACE(name + ": " + described);
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(described, m, range));
+    const int first = std::stoi(m[1]), last = std::stoi(m[2]), n = db.clips[c].num_frames();
+    auto at_first = GraphFrameOfSource(db, "start", name, SourceFrame(first));
+    ASSERT_TRUE(at_first.ok()) << at_first.error().message;
+    EXPECT_EQ(at_first->clip, c);
+    EXPECT_EQ(at_first->frame, 0);
+    auto at_last = GraphFrameOfSource(db, "start", name, SourceFrame(last));
+    ASSERT_TRUE(at_last.ok()) << at_last.error().message;
+    EXPECT_EQ(at_last->clip, c);
+    EXPECT_EQ(at_last->frame, n - 1);
+    EXPECT_FALSE(GraphFrameOfSource(db, "start", name, SourceFrame(first - 1)).ok());
+    auto past = GraphFrameOfSource(db, "start", name, SourceFrame(last + 1));
+    ASSERT_FALSE(past.ok());
+    // The refusal names the same range.
+    EXPECT_NE(past.error().message.find("keep source frames " + std::to_string(first) + ".." + std::to_string(last) + " "),
+              std::string::npos)
+        << past.error().message;
+    if (source_length) {
+      const int length = source_length->at(name);
+      EXPECT_EQ(first, 0);
+      EXPECT_EQ(last, length - 1);
+      if (length % 4 == 2) {
+        EXPECT_EQ(SourceFrameOf(db, c, n - 1), length - 2);
+        ++rounded_down;
+      }
+    }
+  }
+  if (source_length) {
+    EXPECT_GT(rounded_down, 0);
+  }
+}
+
+TEST(SourceFrames, TheOutsideClipMessageNamesTheSourceFramesRequestsMayName) {
+  const Fixture& fx = Built();
+  ASSERT_TRUE(fx.graph);
+  ExpectDescribedFramesAccepted(fx.graph->database(), &fx.source_length);
+  // Without the pieces' source lengths (a graph file written before them).
+  const std::string bytes = SerializeGraph(*fx.graph, BuildParams{}, BuildReport{});
+  const size_t at = SectionContent(bytes, "SRCF");
+  ASSERT_NE(at, std::string::npos);
+  std::string older = bytes;
+  std::memcpy(older.data() + at - 12, "XXXX", 4);
+  Reseal(&older);
+  auto loaded = ParseGraph(older);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  ASSERT_EQ(loaded->graph->database().sources[0].source_frames, 0);
+  ExpectDescribedFramesAccepted(loaded->graph->database(), nullptr);
 }
 
 }  // namespace
