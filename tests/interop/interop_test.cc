@@ -726,6 +726,52 @@ TEST(InteropControlTest, BlenderZeroesAxesWithoutPositionChannel) {
   EXPECT_NEAR(c->end_max, 1.0, 1e-5);
 }
 
+// The scripts' batch mode (many files in one process, positions in binary side files, as
+// relayout_bench --tools uses it) shows exactly what the one-file mode shows, file by
+// file: each import starts from an empty scene / a fresh loader.
+void ExpectBatchEqualsSingle(const Tool& tool) {
+  const interop::ToolCommand cmd = interop::LocateTool(tool.name, MOGRAPH_INTEROP_SCRIPTS);
+  std::vector<Prepared> files = {Generated("batch_generated"), SyntheticLayout("batch_6ch", SixChannelSpec(false))};
+  const fs::path list = OutDir() / "batch.list";
+  {
+    std::ofstream out(list);
+    for (const Prepared& p : files) {
+      ASSERT_TRUE(p.error.empty()) << p.error;
+      out << p.bvh.string() << "\t" << p.bvh.string() << ".batch.json\n";
+    }
+  }
+  ASSERT_EQ(Run(cmd.prefix + " --batch " + Quote(list), OutDir() / "batch.log"), "");
+  for (const Prepared& p : files) {
+    ASSERT_EQ(tool.run(p.bvh, p.bvh.string() + ".single.json", OutDir() / "single.log"), "");
+    auto m = core::ReadBvhFile(p.bvh);
+    ASSERT_TRUE(m.ok()) << m.error().message;
+    auto single = ReadTool(tool.name, p.bvh.string() + ".single.json", m->skeleton());
+    auto batch = ReadTool(tool.name, p.bvh.string() + ".batch.json", m->skeleton());
+    ASSERT_TRUE(single.ok()) << single.error().message;
+    ASSERT_TRUE(batch.ok()) << batch.error().message;
+    EXPECT_EQ(batch->frames, m->num_frames()) << p.bvh;
+    EXPECT_EQ(batch->frames, single->frames) << p.bvh;
+    EXPECT_EQ(batch->frame_time, single->frame_time) << p.bvh;
+    ASSERT_EQ(batch->joints.size(), single->joints.size()) << p.bvh;
+    for (size_t f = 0; f < batch->joints.size(); ++f) {
+      ASSERT_EQ(batch->joints[f], single->joints[f]) << p.bvh << " frame " << f;
+      ASSERT_EQ(batch->end_sites[f], single->end_sites[f]) << p.bvh << " frame " << f;
+    }
+  }
+}
+
+TEST(InteropBatchTest, BlenderBatchEqualsOneFileMode) {
+  const Tool tool = Blender();
+  MOGRAPH_REQUIRE_TOOL(tool);
+  ExpectBatchEqualsSingle(tool);
+}
+
+TEST(InteropBatchTest, ThreeBatchEqualsOneFileMode) {
+  const Tool tool = Three();
+  MOGRAPH_REQUIRE_TOOL(tool);
+  ExpectBatchEqualsSingle(tool);
+}
+
 INSTANTIATE_TEST_SUITE_P(Interop, InteropTest, testing::ValuesIn(AllParams()), ParamName);
 
 }  // namespace
