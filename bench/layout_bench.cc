@@ -230,6 +230,10 @@ int Run(int argc, char** argv) {
     double dev = 0, prog = 0;
     bool frames_equal = true;
     for (size_t i = 0; i < paths.size(); ++i) {
+      if (wv.frames[i] != wb.frames[i] || std::abs(wv.mean_bl[i] - wb.mean_bl[i]) > 1e-6)
+        std::fprintf(stderr, "%s: path %zu: mean deviation %.6f -> %.6f bl, progress %.6f -> %.6f, frames %d -> %d\n",
+                     spec.c_str(), i, wb.mean_bl[i], wv.mean_bl[i], wb.progress[i], wv.progress[i], wb.frames[i],
+                     wv.frames[i]);
       dev = std::max(dev, std::abs(wv.mean_bl[i] - wb.mean_bl[i]));
       prog = std::max(prog, std::abs(wv.progress[i] - wb.progress[i]));
       frames_equal = frames_equal && wv.frames[i] == wb.frames[i];

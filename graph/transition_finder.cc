@@ -40,17 +40,33 @@ struct Context {
     return a2 >= 0 && b2 >= 0 && a2 < n && b2 < n && cloud.frame_clip[a2] == cloud.frame_clip[a] &&
            cloud.frame_clip[b2] == cloud.frame_clip[b];
   }
-  // The local-minimum test of the header; value(a2, b2) gives a neighbour's D.
+  // D(a, b) in double (the closed form), in the kernel's unit (body lengths^2).
+  double Exact(int a, int b) const {
+    auto e = ClosedFormWindowDistance(cloud, a, b, k);
+    return e.ok() ? e.value() / (length * length) : kInf;
+  }
+  // Whether neighbour (a2, b2) of float value v beats entry (a, b) of float value d (the
+  // header's order): by the float values when they differ by more than kFloatTieD, else
+  // by the double closed form (*exact_d caches D(a, b) there, NaN until needed), equal
+  // ones (within kExactTieD) by position: the neighbour wins when it comes first.
+  bool Beats(int a, int b, float d, int a2, int b2, float v, double* exact_d) const {
+    if (v < d - kFloatTieD) return true;
+    if (!(v <= d + kFloatTieD)) return false;  // clearly larger, or undefined (+inf)
+    if (std::isnan(*exact_d)) *exact_d = Exact(a, b);
+    const double e = Exact(a2, b2);
+    if (std::abs(e - *exact_d) <= kExactTieD) return a2 < a || (a2 == a && b2 < b);
+    return e < *exact_d;
+  }
+  // The local-minimum test of the header; value(a2, b2) gives a neighbour's float D.
   template <class Value>
   bool IsLocalMin(int a, int b, float d, const Value& value) const {
+    double exact_d = std::numeric_limits<double>::quiet_NaN();
     for (int da = -1; da <= 1; ++da)
       for (int dbb = -1; dbb <= 1; ++dbb) {
         if (da == 0 && dbb == 0) continue;
         const int a2 = a + da, b2 = b + dbb;
         if (!SameBlock(a, b, a2, b2)) continue;
-        const float v = value(a2, b2);
-        const bool before = da < 0 || (da == 0 && dbb < 0);
-        if (before ? !(d < v) : !(d <= v)) return false;
+        if (Beats(a, b, d, a2, b2, value(a2, b2), &exact_d)) return false;
       }
     return true;
   }
@@ -111,9 +127,9 @@ void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageM
     for (int b = a + 1; b < n; ++b) {
       const float d = row[b];
       if (!(d < ctx.cap_d)) continue;
-      // Cheap same-row rejection before the full 8-neighbour test.
-      if (clip[b - 1] == clip[b] && !(d < row[b - 1])) continue;
-      if (b + 1 < n && clip[b + 1] == clip[b] && !(d <= row[b + 1])) continue;
+      // Cheap same-row rejection (a neighbour clearly smaller) before the full test.
+      if (clip[b - 1] == clip[b] && row[b - 1] < d - kFloatTieD) continue;
+      if (b + 1 < n && clip[b + 1] == clip[b] && row[b + 1] < d - kFloatTieD) continue;
       if (ctx.Trivial(a, b)) continue;
       if (ctx.IsLocalMin(a, b, d, value)) out->push_back({a, b, d});
     }
@@ -462,13 +478,17 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
         if (d < ctx.cap_d && !ctx.Trivial(a, b)) found.push_back({a, b, d});
         break;
       }
+      // To the smallest neighbour that beats this entry (the first in row-major order
+      // among equals).
       int best_a = a, best_b = b;
-      float best = d;
+      float best = kInf;
+      double exact_d = std::numeric_limits<double>::quiet_NaN();
       for (int da = -1; da <= 1; ++da)
         for (int dbb = -1; dbb <= 1; ++dbb) {
           const int a2 = a + da, b2 = b + dbb;
           if ((da == 0 && dbb == 0) || !ctx.SameBlock(a, b, a2, b2)) continue;
           const float v = dist.Get(a2, b2);
+          if (!ctx.Beats(a, b, d, a2, b2, v, &exact_d)) continue;
           if (v < best || (v == best && (a2 < best_a || (a2 == best_a && b2 < best_b)))) {
             best = v;
             best_a = a2;
@@ -543,6 +563,41 @@ std::string Format(double v) {
 
 }  // namespace
 
+double ThresholdInWidestGap(const std::vector<float>& levels, double t, int first, int last, double ceiling) {
+  const long n = static_cast<long>(levels.size());
+  // Gap j lies between levels[j] (0 for j = -1) and levels[j + 1] (ceiling for j = n - 1).
+  auto below = [&](long j) { return j >= 0 ? static_cast<double>(levels[j]) : 0.0; };
+  auto above = [&](long j) { return j + 1 < n ? static_cast<double>(levels[j + 1]) : ceiling; };
+  auto width = [&](long j) { return above(j) * above(j) - below(j) * below(j); };  // in D
+  const long j0 = static_cast<long>(std::lower_bound(levels.begin(), levels.end(), t) - levels.begin()) - 1;
+  // t stays where it is when it is clear of both costs of its gap.
+  if ((j0 < 0 || t * t - below(j0) * below(j0) > kFloatTieD) &&
+      (j0 + 1 >= n || above(j0) * above(j0) - t * t > kFloatTieD))
+    return t;
+  // The gaps allowed: j0 and outwards from it, up to `first` / `last` places and only
+  // across costs within kThresholdMaxShift of t; the nearest wide enough one
+  // (2 kFloatTieD: the threshold then has kFloatTieD on both sides), else the widest.
+  std::vector<long> order{j0};
+  const long up_end = std::min<long>(j0 + last, n - 1), down_end = std::max<long>(j0 + first, -1);
+  bool up_ok = true, down_ok = true;
+  for (long up = j0 + 1, down = j0 - 1;;) {
+    up_ok = up_ok && up <= up_end && levels[up] <= (1 + kThresholdMaxShift) * t;
+    down_ok = down_ok && down >= down_end && levels[down + 1] >= (1 - kThresholdMaxShift) * t;
+    if (!up_ok && !down_ok) break;
+    if (up_ok) order.push_back(up++);
+    if (down_ok) order.push_back(down--);
+  }
+  long best = j0;
+  for (long j : order) {
+    if (width(j) >= 2 * kFloatTieD) {
+      best = j;
+      break;
+    }
+    if (width(j) > width(best)) best = j;
+  }
+  return std::sqrt(below(best) * below(best) + std::min(0.5 * width(best), static_cast<double>(kFloatTieD)));
+}
+
 AutoThreshold ResolveAutoThreshold(std::vector<float> costs, int num_frames) {
   const long long m = static_cast<long long>(std::ceil(kAutoTransitionsPerFrame * std::max(num_frames, 0)));
   double cm = kAutoThresholdMax;
@@ -552,12 +607,23 @@ AutoThreshold ResolveAutoThreshold(std::vector<float> costs, int num_frames) {
     cm = costs[m - 1];
     enough = true;
   }
+  const double t = std::clamp(cm, kAutoThresholdMin, kAutoThresholdMax);
+  // The distinct costs below the cap.
+  std::vector<float> levels;
+  for (float c : costs)
+    if (c < kAutoThresholdMax) levels.push_back(c);
+  std::sort(levels.begin(), levels.end());
+  levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
   AutoThreshold out;
-  out.threshold = std::clamp(cm, kAutoThresholdMin, kAutoThresholdMax);
+  // Clamped: only towards the inside of [min, max].
+  const int first = t == kAutoThresholdMin ? 0 : -kThresholdGapWindow / 2;
+  const int last = t == kAutoThresholdMax ? 0 : kThresholdGapWindow / 2;
+  out.threshold = ThresholdInWidestGap(levels, t, first, last, kAutoThresholdMax);
   out.description = "auto: cost of the " + std::to_string(m) + "-th best of " + std::to_string(costs.size()) +
                     " local minima (" + Format(kAutoTransitionsPerFrame) + " per frame) = " +
                     (enough ? Format(cm) : std::string("n/a")) + ", clamped to [" + Format(kAutoThresholdMin) + ", " +
-                    Format(kAutoThresholdMax) + "] -> " + Format(out.threshold);
+                    Format(kAutoThresholdMax) + "] -> " + Format(t) + ", between minimum costs -> " +
+                    Format(out.threshold);
   return out;
 }
 

@@ -11,9 +11,13 @@
 // always evaluated; only half of the matrix is computed.
 // Entries are undefined (+inf) when a window crosses a clip boundary.
 //
-// Local minimum: a defined entry, below the threshold, not trivial, and no larger
-// than any of its 8 neighbours in the same clip pair (strictly smaller than the
-// neighbours before it in row-major order, so a plateau yields one minimum).
+// Local minimum: a defined entry, below the threshold, not trivial, and no larger than
+// any of its 8 neighbours in the same clip pair; equal ones go to the first in
+// row-major order, so a plateau yields one minimum. The comparison is that of the
+// exact D: the float kernel's values decide where they differ by more than its
+// rounding (kFloatTieD), the double closed form (window_distance.h) where they do not.
+// So the same motion in another layout, unit or up axis, whose float values carry
+// other rounding, gives the same minima.
 // Trivial: a and b in the same clip with |a - b| < exclude_diagonal_frames, i.e.
 // the transition would skip (forward or back) fewer frames than that. Trivial
 // entries still serve as neighbours, so the sides of the zero-cost diagonal valley
@@ -180,11 +184,34 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
 // minima up to kAutoThresholdMax (any order) and the number of frames N. Rule:
 //   t = clamp(c_m, kAutoThresholdMin, kAutoThresholdMax), c_m = the m-th smallest
 //   minimum cost, m = ceil(kAutoTransitionsPerFrame * N)
-// (c_m = kAutoThresholdMax when there are fewer minima). In words: aim at one
+// (c_m = kAutoThresholdMax when there are fewer minima), then moved clear of the
+// minimum costs next to it (ThresholdInWidestGap; a clamped t moves across no cost
+// outwards, so no cost below kAutoThresholdMin is refused and none above
+// kAutoThresholdMax is kept, though the value may sit just outside the clamps). In words: aim at one
 // minimum - i.e. two transitions - per 1/kAutoTransitionsPerFrame frames, but never
 // refuse a transition whose cost is below the "certainly invisible" level and never
 // accept one above the "visibly bad" level. Nothing in it depends on units or joints.
 inline constexpr double kAutoThresholdMin = 0.02;
+// Ties (body lengths^2, the unit of D). The float kernel's D carries rounding of about
+// 1e-7 of the windows' second moments: up to 7.7e-8 apart on the minima of cmu/ read in
+// another layout, unit or up axis (bench/layout_bench's kinds). Float values closer
+// than kFloatTieD are compared in double instead; double values closer than
+// kExactTieD are equal (exact ties of generated data, under double rounding).
+inline constexpr float kFloatTieD = 1e-6f;
+inline constexpr double kExactTieD = 1e-12;
+// An automatic threshold t is never left right next to a minimum cost, where that
+// rounding would decide which side the cost falls. ThresholdInWidestGap keeps t when it
+// is more than kFloatTieD (in D = cost^2) from the costs on both sides. Otherwise it
+// moves t into the nearest gap between consecutive distinct costs at least
+// 2 kFloatTieD wide (in D), kFloatTieD above its lower cost, or, when there is none, into
+// the middle of the widest gap. Gaps tried: t's own, then outwards from it, from `first`
+// to `last` places around it (kThresholdGapWindow in all), taking no cost more than
+// kThresholdMaxShift (relative) from t to the other side. levels: distinct minimum
+// costs, ascending; the gap above the last ends at `ceiling`, the one below the first
+// starts at 0. So the set kept ({c < t'}) is the one of t, give or take costs next to t.
+inline constexpr int kThresholdGapWindow = 16;
+inline constexpr double kThresholdMaxShift = 0.01;
+double ThresholdInWidestGap(const std::vector<float>& levels, double t, int first, int last, double ceiling);
 inline constexpr double kAutoThresholdMax = 0.06;
 inline constexpr double kAutoTransitionsPerFrame = 0.1;
 AutoThreshold ResolveAutoThreshold(std::vector<float> minima_costs, int num_frames);

@@ -347,7 +347,7 @@ TEST(GraphBuilderTest, AutoThresholdPutsHalfOfTheFramesOnTheLargestCycle) {
   for (const Transition& t : out->graph->transitions()) EXPECT_LE(t.cost, r.threshold * 1.001);
   // Minimal: a fixed threshold just below the chosen one connects less than half.
   BuildParams below;
-  below.threshold = r.threshold * 0.995;
+  below.threshold = r.threshold / (1 + kThresholdMaxShift) * 0.999;
   auto smaller = BuildGraph(std::move(clips).value(), sources, below);
   ASSERT_TRUE(smaller.ok()) << smaller.error().message;
   EXPECT_LT(smaller->report.scc_share, half.connectivity);
@@ -378,7 +378,8 @@ TEST(GraphBuilderTest, AutoThresholdTakesTheCheapestMostConnectedGraphWhenHalfIs
   EXPECT_NEAR(a.scc_share, cap.scc_share, 1e-12);
   EXPECT_LE(a.threshold, kAutoThresholdMax);
   EXPECT_LE(a.transitions, cap.transitions);
-  const BuildReport below = build(a.threshold * 0.995);
+  // The threshold is at most kThresholdMaxShift above the smallest that gives it.
+  const BuildReport below = build(a.threshold / (1 + kThresholdMaxShift) * 0.999);
   EXPECT_LT(below.scc_share, a.scc_share);
 }
 
@@ -403,12 +404,25 @@ TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStage) {
   EXPECT_DOUBLE_EQ(kept.threshold, largest * 1.01);
   EXPECT_NE(kept.description.find("kept"), std::string::npos) << kept.description;
   // From a first stage that keeps nothing, the answer is the smallest level reaching the share.
+  // It then moves up into the widest gap of the next costs, taking in none more than
+  // kThresholdMaxShift above the smallest level reaching the share: so without every
+  // kept cost above the largest kept one / (1 + shift), the share is not reached.
   AutoThreshold raised = ConnectivityThreshold(db, g.transitions(), costs, 0, g.window_frames());
-  EXPECT_LE(raised.threshold, largest * 1.0001);
+  float kept_max = 0;
+  for (float c : costs)
+    if (c < raised.threshold) kept_max = std::max(kept_max, c);
+  // Between two costs, as far above the lower one (in D) as ThresholdInWidestGap puts it.
+  float next = kAutoThresholdMax;
+  for (float c : costs)
+    if (c >= raised.threshold) next = std::min(next, c);
+  const double lo2 = static_cast<double>(kept_max) * kept_max, hi2 = static_cast<double>(next) * next;
+  EXPECT_NEAR(raised.threshold * raised.threshold - lo2, std::min(0.5 * (hi2 - lo2), static_cast<double>(kFloatTieD)),
+              1e-12);
+  const double cut = kept_max / (1 + kThresholdMaxShift) * (1 - 1e-6);
   std::vector<Transition> at, below;
   for (size_t i = 0; i < costs.size(); ++i) {
     if (costs[i] < raised.threshold) at.push_back(g.transitions()[i]);
-    if (costs[i] < std::nextafter(static_cast<float>(raised.threshold), 0.0f) - 1e-7f) below.push_back(g.transitions()[i]);
+    if (costs[i] < cut) below.push_back(g.transitions()[i]);
   }
   GraphAssemblyOptions go;
   go.window_frames = g.window_frames();

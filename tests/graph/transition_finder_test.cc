@@ -238,7 +238,9 @@ TEST_F(TransitionFinderTest, AutoThresholdGivesSensibleCountsOnTwoSkeletons) {
                 r->threshold_mode.c_str(), r->candidates.size(), per_frame, r->local_minima, r->dropped_by_contacts,
                 r->seconds);
     EXPECT_EQ(r->threshold_mode.rfind("auto:", 0), 0u);
-    EXPECT_GE(r->threshold_used, kAutoThresholdMin);
+    // Within the clamps, give or take the step clear of the costs next to them
+    // (ThresholdInWidestGap: a threshold clamped to one never crosses a cost outwards).
+    EXPECT_GE(r->threshold_used, kAutoThresholdMin * (1 - kThresholdMaxShift));
     EXPECT_LE(r->threshold_used, kAutoThresholdMax);
     EXPECT_NEAR(r->threshold_used_units, r->threshold_used * db->skeleton->CharacteristicLength(), 1e-9);
     // Sensible: a handful of transitions per second of motion, not one per frame.
@@ -252,12 +254,58 @@ TEST(AutoThreshold, QuantileRuleAndClamps) {
   std::vector<float> costs;
   for (int i = 0; i < 1000; ++i) costs.push_back(0.0001f * i);  // 0 .. 0.0999
   // m = 0.1 * 3000 = 300 -> 300th smallest = 0.0299.
+  // m = 0.1 * 3000 = 300 -> 300th smallest = 0.0299, a cost itself: the threshold goes
+  // kFloatTieD (in D = cost^2) above the cost below it, keeping the same 299 costs.
   AutoThreshold a = ResolveAutoThreshold(costs, 3000);
-  EXPECT_NEAR(a.threshold, 0.0299, 1e-6);
+  const double c298 = 0.0001f * 298;
+  EXPECT_GT(a.threshold, c298);
+  EXPECT_LT(a.threshold, 0.0299);
+  EXPECT_NEAR(a.threshold * a.threshold - c298 * c298, kFloatTieD, 1e-12);
   EXPECT_NE(a.description.find("300-th"), std::string::npos) << a.description;
-  EXPECT_NEAR(ResolveAutoThreshold(costs, 100).threshold, kAutoThresholdMin, 1e-12);      // m = 10 -> 0.0009
-  EXPECT_NEAR(ResolveAutoThreshold(costs, 100000).threshold, kAutoThresholdMax, 1e-12);   // too few minima
+  // m = 10 -> 0.0009, clamped to the minimum 0.02 (a cost too): moved by less than 1 %.
+  const double low = ResolveAutoThreshold(costs, 100).threshold;
+  EXPECT_NEAR(low, kAutoThresholdMin, kThresholdMaxShift * kAutoThresholdMin);
+  EXPECT_GT(std::abs(std::round(low / 0.0001) * 0.0001 - low), 1e-5) << low;  // between costs
+  // Too few minima: the cap (0.0001f * 600 rounds to just below it: moved down, by less
+  // than 1 %).
+  const double high = ResolveAutoThreshold(costs, 100000).threshold;
+  EXPECT_LE(high, kAutoThresholdMax);
+  EXPECT_NEAR(high, kAutoThresholdMax, kThresholdMaxShift * kAutoThresholdMax);
   EXPECT_NEAR(ResolveAutoThreshold({}, 100).threshold, kAutoThresholdMax, 1e-12);
+}
+
+TEST(AutoThreshold, ThresholdGoesClearOfTheCostsNextToIt) {
+  auto sq = [](double c) { return c * c; };
+  // Costs 0.0300 .. 0.0310 every 1e-4 (D steps of 6e-6), and one 2e-9 above 0.0305:
+  // a threshold at 0.0305 would leave that pair to rounding.
+  std::vector<float> levels;
+  for (int i = 0; i <= 10; ++i) levels.push_back(0.030f + 0.0001f * i);
+  levels.push_back(0.0305f + 2e-9f);
+  std::sort(levels.begin(), levels.end());
+  levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+  ASSERT_EQ(levels.size(), 12u);
+  const double t = ThresholdInWidestGap(levels, 0.0305, -8, 8, 0.06);
+  EXPECT_NEAR(t, 0.0305, kThresholdMaxShift * 0.0305);
+  EXPECT_EQ(levels[5] < t, levels[6] < t) << "the pair near 0.0305 split";
+  for (float c : levels) EXPECT_GE(std::abs(sq(c) - sq(t)), 0.999 * kFloatTieD) << c;
+  // A threshold already clear of both costs of its gap stays where it is.
+  EXPECT_DOUBLE_EQ(ThresholdInWidestGap(levels, 0.03025, 0, 0, 0.06), 0.03025);
+
+  // Dense costs (D steps of 1e-8, none 2 kFloatTieD wide) with one wider step of 5e-8
+  // between the 20th and 21st: from the 17th, eight places up reach it: its middle.
+  std::vector<float> dense;
+  for (int i = 0; i < 40; ++i) dense.push_back(static_cast<float>(std::sqrt(0.0009 + 1e-8 * i + (i > 20 ? 4e-8 : 0))));
+  const double td = ThresholdInWidestGap(dense, std::nextafter(dense[17], 1.0f), 0, 8, 0.06);
+  EXPECT_GT(td, dense[20]);
+  EXPECT_LT(td, dense[21]);
+  EXPECT_NEAR(sq(td), 0.5 * (sq(dense[20]) + sq(dense[21])), 1e-12);
+  // Two places are not enough to reach it: the widest of those (all alike), never the 21st.
+  EXPECT_LT(ThresholdInWidestGap(dense, std::nextafter(dense[17], 1.0f), 0, 2, 0.06), dense[20]);
+  // Only costs within kThresholdMaxShift change side: a wide gap further up is not taken.
+  std::vector<float> far = {0.0300f, 0.03000001f, 0.0400f};
+  const double tf = ThresholdInWidestGap(far, 0.03000001, 0, 8, 0.06);
+  EXPECT_GT(tf, far[1]);
+  EXPECT_LT(tf, far[2]);
 }
 
 TEST_F(TransitionFinderTest, ContactRuleComparesBothEndsOfTheBlend) {
