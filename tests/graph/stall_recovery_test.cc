@@ -93,15 +93,17 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
 // motion, and each recovery's doubled horizon alone finds nothing better. The
 // escalating time weight of repeated recoveries makes the creep dearer than the way
 // out.
-// The case: 5 m, then a 135-degree turn to the right (heading +135 deg), 5 m, from the
+// The case: 5 m, then a 150-degree turn to the left (heading -150 deg), 5 m, from the
 // default start. Without the escalation (every recovery with the same time weight)
-// the walk creeps for 19.2 s; with it, 7.6 s (measured when the case was chosen, with
-// the retargeting that aligns bones).
+// the walk creeps for 40.8 s; with it, 8.9 s (measured when the case was chosen, on the
+// graph whose threshold is put clear of the costs next to it: 15588 transitions. The
+// earlier case, a 135-degree turn to the right, no longer stalls on that graph: 8.8 s
+// both ways; a probe of 60..175 degrees either side, 4-6 m legs, found this one).
 TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
   const MotionGraph& g = **graph_;
   const double m = 17.73;  // CMU skeleton units per metre (data README)
   SynthesisRequest rq;
-  const double turn = 135 * M_PI / 180;
+  const double turn = -150 * M_PI / 180;
   rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(turn), 5 * m + 5 * m * std::cos(turn)}};
   rq.deadline_ms = 60000;
   SynthesisOptions so;
