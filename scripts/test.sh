@@ -6,7 +6,7 @@
 #      their tests skip, saying why; everything else still runs.
 #   2. Release build, warnings as errors (build-release/), and every ctest test:
 #      unit, real data, CLI, docs examples, interop, hostile, deploy.
-#   3. The unit test programs of core, graph and api again under ASan + UBSan
+#   3. The unit test programs of core, graph, api and server again under ASan + UBSan
 #      (build-asan/, -O1, no debug info), without the real-data and the end-to-end tests
 #      (see SANITIZE_TARGETS below). MOGRAPH_SANITIZE_PASS=0 skips it.
 #   4. The web page's browser test (clients/web/e2e/synthesize.mjs, headless Chromium through
@@ -117,23 +117,25 @@ release() {
     cmake --build build-release -j"$ncpu"
 }
 
-# Under the sanitizers: the unit test programs of core, graph and api (tests/core, graph,
-# api), on the generated and synthetic fixtures they build themselves. Left out, to keep the
-# whole CI run under 30 minutes on 2 cores: the real-data tests (MOGRAPH_DATA points at an
-# empty directory, so they skip: they run the same code paths as the fixtures, over
-# minutes of data), the server's unit tests (cpp-httplib makes its sources the slowest to
-# compile; the hostile and HTTP tests run in the Release pass) and the CLI, docs, interop,
-# hostile, quality and deploy tests (other processes, long timeouts). The fuzz targets'
-# seed runs (label fuzz: the BVH, graph-file and both request parsers on their corpora)
-# run here too: they are small, and the sanitizers are what make them worth running.
-SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests bvh_reader_corpus
+# Under the sanitizers: the unit test programs of core, graph, api and server (tests/core,
+# graph, api, server: the server's in-process HTTP tests included), on the generated and
+# synthetic fixtures they build themselves. Left out, to keep the whole CI run under 30
+# minutes on 2 cores: the real-data tests (MOGRAPH_DATA points at an empty directory, so
+# they skip: they run the same code paths as the fixtures, over minutes of data) and the
+# CLI, docs, interop, hostile, quality and deploy tests (other processes, long timeouts;
+# they run in the Release pass). The fuzz targets' seed runs (label fuzz: the BVH,
+# graph-file and both request parsers on their corpora) run here too: they are small, and
+# the sanitizers are what make them worth running. Precompiled headers (CMakeLists.txt
+# MOGRAPH_PCH) pay for most of the server's programs' compile time.
+SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests mograph_server_tests bvh_reader_corpus
   synthesize_request_corpus graph_request_corpus graph_file_corpus graph_file_seeds_corpus)
 sanitized_build() {
   # -O1 (the usual level for ASan: clear reports, and about the compile time of -O3 with
   # the sanitizers), no debug info (-g costs compile and link time; reports name the
-  # functions from the symbol table). The checks: CMakeLists.txt MOGRAPH_SANITIZE.
+  # functions from the symbol table), precompiled headers (MOGRAPH_PCH). The checks:
+  # CMakeLists.txt MOGRAPH_SANITIZE.
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
-    -DMOGRAPH_SANITIZE=ON > /dev/null &&
+    -DMOGRAPH_SANITIZE=ON -DMOGRAPH_PCH=ON > /dev/null &&
     cmake --build build-asan -j"$ncpu" --target "${SANITIZE_TARGETS[@]}"
 }
 sanitized_tests() {

@@ -19,7 +19,19 @@ namespace mg::server {
 namespace {
 
 #if defined(__GLIBC__)
+// Under AddressSanitizer (scripts/test.sh's sanitizer pass) malloc is ASan's allocator,
+// not glibc's: mallinfo2 reports no heap and malloc_trim has nothing to give back, so
+// these tests have nothing to measure there (the Release pass runs them).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsanAllocator = true;
+#elif defined(__has_feature)
+constexpr bool kAsanAllocator = __has_feature(address_sanitizer);
+#else
+constexpr bool kAsanAllocator = false;
+#endif
+
 TEST(MemoryTrimTest, GivesFreedHeapPagesBackAfterARelease) {
+  if (kAsanAllocator) GTEST_SKIP() << "ASan's allocator replaces glibc malloc: no glibc heap to trim";
   // 1,600 blocks of 64 KB (below malloc's mmap threshold: they come from the heap),
   // touched, then a small block after them that pins the top of the heap, then the
   // 100 MB freed: it stays resident (free can only shrink the heap from the top).
@@ -55,6 +67,7 @@ TEST(MemoryTrimTest, GivesFreedHeapPagesBackAfterARelease) {
 }
 
 TEST(MemoryTrimTest, ReadsTheProcessAndHeapFigures) {
+  if (kAsanAllocator) GTEST_SKIP() << "ASan's allocator replaces glibc malloc: mallinfo2 reports no heap";
   const MemoryStats s = ReadMemoryStats();
   EXPECT_GT(s.resident_bytes, 1e6);
   EXPECT_GT(s.heap_in_use_bytes, 0);
