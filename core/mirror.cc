@@ -179,14 +179,17 @@ Result<MirrorMap> FindMirror(const Skeleton& sk, const Vector3d& up_in, double t
       // siblings as c does among its own (any layout), then the rest pose's mirror
       // image, then sibling order. (Under a self-paired joint c's own signature is its
       // image's too: the rest pose decides there.)
+      const bool by_signature = cand.size() > 1 && j != p;
+      const std::vector<double> sig = by_signature ? SiblingSignature(sk, c) : std::vector<double>{};
+      auto sig_error = [&](int i) { return by_signature ? SignatureDistance(sig, SiblingSignature(sk, kp[i])) : 0.0; };
       int best = cand.front();
-      if (cand.size() > 1 && j != p) {
-        const std::vector<double> sig = SiblingSignature(sk, c);
-        auto sig_error = [&](int i) { return SignatureDistance(sig, SiblingSignature(sk, kp[i])); };
-        for (int i : cand) {
-          const double a = sig_error(i), b = sig_error(best);
-          if (a < b - 1e-6 * bl || (a <= b + 1e-6 * bl && mirror_error(c, kp[i]) < mirror_error(c, kp[best]) - 1e-9 * bl))
-            best = i;
+      double best_sig = sig_error(best);
+      for (int i : cand) {
+        const double a = sig_error(i);
+        if (a < best_sig - 1e-6 * bl ||
+            (a <= best_sig + 1e-6 * bl && mirror_error(c, kp[i]) < mirror_error(c, kp[best]) - 1e-9 * bl)) {
+          best = i;
+          best_sig = a;
         }
       }
       used[best] = 1;

@@ -47,7 +47,7 @@ struct MirrorMap {
   std::vector<int> partner;         // per joint
   std::vector<Eigen::Quaterniond> align;  // A_j per joint (identity for a skeleton symmetric about n)
   double max_error = 0;             // largest |A_j offset(c) - S offset(p(c))| over bones, file units
-  int pairs = 0;                    // joints whose partner is another joint
+  int pairs = 0;                    // pairs of joints that are each other's partner (self-paired ones excepted)
 };
 
 // `up`: unit, the clips' up axis in the world frame. Errors (kFailedPrecondition): no

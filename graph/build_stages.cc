@@ -765,19 +765,19 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
     }
   }
   // Just above levels[hi] would leave the next costs on a knife edge of the kernel's
-  // rounding: into the widest gap of the next few (transition_finder.h).
-  out.threshold = ThresholdInWidestGap(levels, above(levels[hi]), 0, kThresholdGapWindow, kAutoThresholdMax);
+  // rounding: clear of them, among the next few (transition_finder.h).
+  out.threshold = ThresholdClearOfCosts(levels, above(levels[hi]), 0, kThresholdGapWindow, kAutoThresholdMax);
   const long added = std::lower_bound(levels.begin(), levels.end(), out.threshold) - levels.begin() - 1 - static_cast<long>(hi);
   if (reachable) {
     out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * share, 3) +
                       " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * share, 3) +
                       " %: " + Fmt(100 * s_hi, 3) + " %, and the next " + std::to_string(added) +
-                      " costs up to the widest gap; " + std::to_string(builds) + " trial graphs)";
+                      " costs up to a gap clear of them; " + std::to_string(builds) + " trial graphs)";
   } else {
     out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames; at most " + Fmt(100 * s_max, 3) +
                       " % (< " + Fmt(100 * share, 3) + " %) with every transition below the cap " +
                       Fmt(kAutoThresholdMax) + ": raised to " + Fmt(out.threshold) + ", the smallest that gives it, and the next " +
-                      std::to_string(added) + " costs up to the widest gap (" +
+                      std::to_string(added) + " costs up to a gap clear of them (" +
                       std::to_string(builds) + " trial graphs)";
   }
   return out;

@@ -473,13 +473,8 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
     int a = a0, b = b0;
     float d = d0;
     for (int step = 0; step < 10000; ++step) {
-      auto get = [&](int a2, int b2) { return dist.Get(a2, b2); };
-      if (ctx.IsLocalMin(a, b, d, get)) {
-        if (d < ctx.cap_d && !ctx.Trivial(a, b)) found.push_back({a, b, d});
-        break;
-      }
-      // To the smallest neighbour that beats this entry (the first in row-major order
-      // among equals).
+      // The neighbour that beats this entry (Context::Beats), the smallest one (the
+      // first in row-major order among equals); none beats a local minimum.
       int best_a = a, best_b = b;
       float best = kInf;
       double exact_d = std::numeric_limits<double>::quiet_NaN();
@@ -495,7 +490,10 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
             best_b = b2;
           }
         }
-      if (best_a == a && best_b == b) break;  // cannot happen after a failed IsLocalMin; be safe
+      if (best_a == a && best_b == b) {  // a local minimum
+        if (d < ctx.cap_d && !ctx.Trivial(a, b)) found.push_back({a, b, d});
+        break;
+      }
       a = best_a;
       b = best_b;
       d = best;
@@ -563,7 +561,7 @@ std::string Format(double v) {
 
 }  // namespace
 
-double ThresholdInWidestGap(const std::vector<float>& levels, double t, int first, int last, double ceiling) {
+double ThresholdClearOfCosts(const std::vector<float>& levels, double t, int first, int last, double ceiling) {
   const long n = static_cast<long>(levels.size());
   // Gap j lies between levels[j] (0 for j = -1) and levels[j + 1] (ceiling for j = n - 1).
   auto below = [&](long j) { return j >= 0 ? static_cast<double>(levels[j]) : 0.0; };
@@ -602,23 +600,20 @@ AutoThreshold ResolveAutoThreshold(std::vector<float> costs, int num_frames) {
   const long long m = static_cast<long long>(std::ceil(kAutoTransitionsPerFrame * std::max(num_frames, 0)));
   double cm = kAutoThresholdMax;
   bool enough = false;
+  std::sort(costs.begin(), costs.end());
   if (m >= 1 && static_cast<long long>(costs.size()) >= m) {
-    std::nth_element(costs.begin(), costs.begin() + (m - 1), costs.end());
     cm = costs[m - 1];
     enough = true;
   }
   const double t = std::clamp(cm, kAutoThresholdMin, kAutoThresholdMax);
   // The distinct costs below the cap.
-  std::vector<float> levels;
-  for (float c : costs)
-    if (c < kAutoThresholdMax) levels.push_back(c);
-  std::sort(levels.begin(), levels.end());
+  std::vector<float> levels(costs.begin(), std::lower_bound(costs.begin(), costs.end(), kAutoThresholdMax));
   levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
   AutoThreshold out;
   // Clamped: only towards the inside of [min, max].
   const int first = t == kAutoThresholdMin ? 0 : -kThresholdGapWindow / 2;
   const int last = t == kAutoThresholdMax ? 0 : kThresholdGapWindow / 2;
-  out.threshold = ThresholdInWidestGap(levels, t, first, last, kAutoThresholdMax);
+  out.threshold = ThresholdClearOfCosts(levels, t, first, last, kAutoThresholdMax);
   out.description = "auto: cost of the " + std::to_string(m) + "-th best of " + std::to_string(costs.size()) +
                     " local minima (" + Format(kAutoTransitionsPerFrame) + " per frame) = " +
                     (enough ? Format(cm) : std::string("n/a")) + ", clamped to [" + Format(kAutoThresholdMin) + ", " +

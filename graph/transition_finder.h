@@ -185,7 +185,7 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
 //   t = clamp(c_m, kAutoThresholdMin, kAutoThresholdMax), c_m = the m-th smallest
 //   minimum cost, m = ceil(kAutoTransitionsPerFrame * N)
 // (c_m = kAutoThresholdMax when there are fewer minima), then moved clear of the
-// minimum costs next to it (ThresholdInWidestGap; a clamped t moves across no cost
+// minimum costs next to it (ThresholdClearOfCosts; a clamped t moves across no cost
 // outwards, so no cost below kAutoThresholdMin is refused and none above
 // kAutoThresholdMax is kept, though the value may sit just outside the clamps). In words: aim at one
 // minimum - i.e. two transitions - per 1/kAutoTransitionsPerFrame frames, but never
@@ -200,7 +200,7 @@ inline constexpr double kAutoThresholdMin = 0.02;
 inline constexpr float kFloatTieD = 1e-6f;
 inline constexpr double kExactTieD = 1e-12;
 // An automatic threshold t is never left right next to a minimum cost, where that
-// rounding would decide which side the cost falls. ThresholdInWidestGap keeps t when it
+// rounding would decide which side the cost falls. ThresholdClearOfCosts keeps t when it
 // is more than kFloatTieD (in D = cost^2) from the costs on both sides. Otherwise it
 // moves t into the nearest gap between consecutive distinct costs at least
 // 2 kFloatTieD wide (in D), kFloatTieD above its lower cost, or, when there is none, into
@@ -211,7 +211,7 @@ inline constexpr double kExactTieD = 1e-12;
 // starts at 0. So the set kept ({c < t'}) is the one of t, give or take costs next to t.
 inline constexpr int kThresholdGapWindow = 16;
 inline constexpr double kThresholdMaxShift = 0.01;
-double ThresholdInWidestGap(const std::vector<float>& levels, double t, int first, int last, double ceiling);
+double ThresholdClearOfCosts(const std::vector<float>& levels, double t, int first, int last, double ceiling);
 inline constexpr double kAutoThresholdMax = 0.06;
 inline constexpr double kAutoTransitionsPerFrame = 0.1;
 AutoThreshold ResolveAutoThreshold(std::vector<float> minima_costs, int num_frames);

@@ -118,6 +118,38 @@ TEST(MirrorTest, NamesAndRestLayoutDoNotMatter) {
   ExpectMirrored(turned, *map);
 }
 
+// Three alike limbs under a joint that is its own image (a middle one on the plane,
+// one to each side): the rest pose decides which is whose image. The left limb, listed
+// first, must pair with the right one, not with itself.
+TEST(MirrorTest, ThreeAlikeLimbsUnderAMidlineJointArePairedByTheRestPose) {
+  std::string limbs;
+  for (const char* l : {"l -10 -10 0", "m 0 -10 10", "r 10 -10 0"}) {
+    const std::string name(1, l[0]);
+    limbs += "  JOINT " + name + "\n  {\n    OFFSET " + std::string(l + 2) +
+             "\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT " + name +
+             "2\n    {\n      OFFSET 0 -20 0\n      CHANNELS 3 Zrotation Xrotation Yrotation\n"
+             "      End Site\n      {\n        OFFSET 0 -5 0\n      }\n    }\n  }\n";
+  }
+  std::string zeros = "0";
+  for (int i = 1; i < 6 + 6 * 3; ++i) zeros += " 0";
+  auto m = ParseBvh("HIERARCHY\nROOT a\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation "
+                    "Xrotation Yrotation\n" + limbs + "}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n" + zeros + "\n",
+                    "three_limbs");
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  const Skeleton& sk = m->skeleton();
+  auto joint = [&](const std::string& name) {
+    for (int j = 0; j < sk.num_joints(); ++j)
+      if (sk.joint(j).name == name) return j;
+    return -1;
+  };
+  auto map = FindMirror(sk, kUp);
+  ASSERT_TRUE(map.ok()) << map.error().message;
+  EXPECT_EQ(map->partner[joint("l")], joint("r"));
+  EXPECT_EQ(map->partner[joint("l2")], joint("r2"));
+  EXPECT_EQ(map->partner[joint("m")], joint("m"));
+  EXPECT_EQ(map->pairs, 2);  // l-r and l2-r2
+}
+
 TEST(MirrorTest, AsymmetricSkeletonIsRefused) {
   const Motion walk = GenerateWalk({"walk", 0, false, 1.0});
   auto map = FindMirror(walk.skeleton(), kUp);

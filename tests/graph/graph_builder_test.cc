@@ -404,14 +404,14 @@ TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStage) {
   EXPECT_DOUBLE_EQ(kept.threshold, largest * 1.01);
   EXPECT_NE(kept.description.find("kept"), std::string::npos) << kept.description;
   // From a first stage that keeps nothing, the answer is the smallest level reaching the share.
-  // It then moves up into the widest gap of the next costs, taking in none more than
+  // It then moves up clear of the next costs (ThresholdClearOfCosts), taking in none more than
   // kThresholdMaxShift above the smallest level reaching the share: so without every
   // kept cost above the largest kept one / (1 + shift), the share is not reached.
   AutoThreshold raised = ConnectivityThreshold(db, g.transitions(), costs, 0, g.window_frames());
   float kept_max = 0;
   for (float c : costs)
     if (c < raised.threshold) kept_max = std::max(kept_max, c);
-  // Between two costs, as far above the lower one (in D) as ThresholdInWidestGap puts it.
+  // Between two costs, as far above the lower one (in D) as ThresholdClearOfCosts puts it.
   float next = kAutoThresholdMax;
   for (float c : costs)
     if (c >= raised.threshold) next = std::min(next, c);

@@ -239,7 +239,7 @@ TEST_F(TransitionFinderTest, AutoThresholdGivesSensibleCountsOnTwoSkeletons) {
                 r->seconds);
     EXPECT_EQ(r->threshold_mode.rfind("auto:", 0), 0u);
     // Within the clamps, give or take the step clear of the costs next to them
-    // (ThresholdInWidestGap: a threshold clamped to one never crosses a cost outwards).
+    // (ThresholdClearOfCosts: a threshold clamped to one never crosses a cost outwards).
     EXPECT_GE(r->threshold_used, kAutoThresholdMin * (1 - kThresholdMaxShift));
     EXPECT_LE(r->threshold_used, kAutoThresholdMax);
     EXPECT_NEAR(r->threshold_used_units, r->threshold_used * db->skeleton->CharacteristicLength(), 1e-9);
@@ -284,26 +284,26 @@ TEST(AutoThreshold, ThresholdGoesClearOfTheCostsNextToIt) {
   std::sort(levels.begin(), levels.end());
   levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
   ASSERT_EQ(levels.size(), 12u);
-  const double t = ThresholdInWidestGap(levels, 0.0305, -8, 8, 0.06);
+  const double t = ThresholdClearOfCosts(levels, 0.0305, -8, 8, 0.06);
   EXPECT_NEAR(t, 0.0305, kThresholdMaxShift * 0.0305);
   EXPECT_EQ(levels[5] < t, levels[6] < t) << "the pair near 0.0305 split";
   for (float c : levels) EXPECT_GE(std::abs(sq(c) - sq(t)), 0.999 * kFloatTieD) << c;
   // A threshold already clear of both costs of its gap stays where it is.
-  EXPECT_DOUBLE_EQ(ThresholdInWidestGap(levels, 0.03025, 0, 0, 0.06), 0.03025);
+  EXPECT_DOUBLE_EQ(ThresholdClearOfCosts(levels, 0.03025, 0, 0, 0.06), 0.03025);
 
   // Dense costs (D steps of 1e-8, none 2 kFloatTieD wide) with one wider step of 5e-8
   // between the 20th and 21st: from the 17th, eight places up reach it: its middle.
   std::vector<float> dense;
   for (int i = 0; i < 40; ++i) dense.push_back(static_cast<float>(std::sqrt(0.0009 + 1e-8 * i + (i > 20 ? 4e-8 : 0))));
-  const double td = ThresholdInWidestGap(dense, std::nextafter(dense[17], 1.0f), 0, 8, 0.06);
+  const double td = ThresholdClearOfCosts(dense, std::nextafter(dense[17], 1.0f), 0, 8, 0.06);
   EXPECT_GT(td, dense[20]);
   EXPECT_LT(td, dense[21]);
   EXPECT_NEAR(sq(td), 0.5 * (sq(dense[20]) + sq(dense[21])), 1e-12);
   // Two places are not enough to reach it: the widest of those (all alike), never the 21st.
-  EXPECT_LT(ThresholdInWidestGap(dense, std::nextafter(dense[17], 1.0f), 0, 2, 0.06), dense[20]);
+  EXPECT_LT(ThresholdClearOfCosts(dense, std::nextafter(dense[17], 1.0f), 0, 2, 0.06), dense[20]);
   // Only costs within kThresholdMaxShift change side: a wide gap further up is not taken.
   std::vector<float> far = {0.0300f, 0.03000001f, 0.0400f};
-  const double tf = ThresholdInWidestGap(far, 0.03000001, 0, 8, 0.06);
+  const double tf = ThresholdClearOfCosts(far, 0.03000001, 0, 8, 0.06);
   EXPECT_GT(tf, far[1]);
   EXPECT_LT(tf, far[2]);
 }
