@@ -209,6 +209,7 @@ struct Child {
   State st;
   double g = 0, key = 0, bound = 0;
   uint64_t tie = 0;
+  uint64_t merge_key = 0;  // MergeKey(st), for an incomplete child of the merging best-first search
   bool complete = false;
 };
 
@@ -231,21 +232,29 @@ class StateTable {
       if (s.key == key) return s.g;
     }
   }
+  // Brings the first slot `key` probes into the cache (a hint: no effect on results).
+  void Prefetch(uint64_t key) const {
+    if (!slots_.empty()) __builtin_prefetch(&slots_[key & (slots_.size() - 1)]);
+  }
   // True when `key` was recorded with a cost <= g (the new visit is dominated);
-  // otherwise records g.
-  bool Dominated(uint64_t key, double g) {
+  // otherwise records g for the visit `id`, and *superseded is the id of the
+  // visit recorded before it (-1: none).
+  bool Dominated(uint64_t key, double g, int id, int* superseded) {
     if (2 * (used_ + 1) > slots_.size()) Grow();
     const size_t mask = slots_.size() - 1;
+    *superseded = -1;
     for (size_t i = key & mask;; i = (i + 1) & mask) {
       Slot& s = slots_[i];
       if (s.stamp != stamp_) {
-        s = {key, g, stamp_};
+        s = {key, g, stamp_, id};
         ++used_;
         return false;
       }
       if (s.key == key) {
         if (s.g <= g) return true;
         s.g = g;
+        *superseded = s.id;
+        s.id = id;
         return false;
       }
     }
@@ -256,6 +265,7 @@ class StateTable {
     uint64_t key = 0;
     double g = 0;
     uint32_t stamp = 0;
+    int id = -1;  // the visit that recorded g
   };
   void Grow() {
     std::vector<Slot> old = std::move(slots_);
@@ -335,6 +345,9 @@ class Searcher {
       ++out.stats.rounds;
       const bool recovering = cur.frame < long_until;
       const int Hr = recovering ? H_long : H;
+      // Frames committed per round: C, and in a recovery round (twice the
+      // horizon) twice that, the same share of its horizon.
+      const int Cr = recovering ? std::min(2 * C, Hr) : C;
       H_ = Hr;
       // The k-th recovery in a row (k = streak) weighs time 1 + step (k - 1) times more.
       const double scale = recovering ? 1 + scale_step * (streak - 1) : 1.0;
@@ -363,7 +376,7 @@ class Searcher {
         if (pb.end_frame > 0) frames_left = pb.end_frame - cur.frame;
         else if (cx_.has_path) frames_left = std::max((cx_.L - cur.a) / cx_.v_ref, double(pb.min_frames - cur.frame));
         else frames_left = H;
-        const double rounds_left = std::max(1.0, std::ceil(frames_left / C));
+        const double rounds_left = std::max(1.0, std::ceil(frames_left / Cr));
         const long long left = budget - expanded_;
         round_budget_end_ = budget == LLONG_MAX ? LLONG_MAX : expanded_ + std::max(1LL, static_cast<long long>(2.0 * left / rounds_left));
         round_budget_end_ = std::min(round_budget_end_, budget);
@@ -385,12 +398,12 @@ class Searcher {
         if (expanded_ >= budget) out.stats.budget_hit = true;
         else out.stats.deadline_hit = true;
       }
-      // Commit the first C frames' worth of edges; a best extension that ends
+      // Commit the first Cr frames' worth of edges; a best extension that ends
       // the walk is kept whole.
       const bool ends = EndsWithin(cur, 0);
       int committed = 0;
       size_t used = 0;
-      while (used < best_edges_.size() && !cur.ended && (ends || committed < C)) {
+      while (used < best_edges_.size() && !cur.ended && (ends || committed < Cr)) {
         State next;
         double g = total;
         const Play r = PlayEdge(cx_, cur, best_edges_[used], INT_MAX, kInf, &next, &g);
@@ -669,28 +682,62 @@ class Searcher {
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
 
   // Children of s in visiting order (score estimate, then the seeded tie-break).
+  // A child whose cost exceeds `bound` while its edge plays is left out.
   // with_bound (the best-first search): incomplete children get their bound and,
   // as their estimate, the bound too (the search orders them by bound only; the
-  // Tail estimate is only needed to score complete extensions).
+  // Tail estimate is only needed to score complete extensions); with merging,
+  // an incomplete child that the state table already dominates is left out
+  // before its bound is computed (the search would drop it: the table's costs
+  // only go down), and the others carry their merge key.
   void Children(const State& s, double g, double bound, bool with_bound, std::vector<Child>* kids) {
     kids->clear();
     const bool beam_filter = with_bound && beam_ > 0;
+    // Two passes: the edges are played first and the memory the second pass
+    // reads (the state table's slot, the reach table's row) is requested for
+    // every child at once, so that the cache misses overlap; the edges' samples
+    // are requested before the first is played.
+    for (int e : cx_.g.out_edges(s.node)) {
+      const Edge& ed = cx_.g.edge(e);
+      __builtin_prefetch(cx_.g.samples(ed).data());
+      __builtin_prefetch(cx_.cum.data() + ed.samples_offset);
+    }
     for (int e : cx_.g.out_edges(s.node)) {
       if (beam_filter && BeamFull(s, e)) continue;
-      Child c;
+      Child& c = kids->emplace_back();
       c.edge = e;
       c.g = g;
-      if (PlayEdge(cx_, s, e, round_end_, bound, &c.st, &c.g) != Play::kOk) continue;
+      if (PlayEdge(cx_, s, e, round_end_, bound, &c.st, &c.g) != Play::kOk) {
+        kids->pop_back();
+        continue;
+      }
       c.complete = c.st.ended || c.st.lf >= round_end_;
       if (with_bound && !c.complete) {
+        if (merge_) {
+          c.merge_key = MergeKey(c.st);
+          table_.Prefetch(c.merge_key);
+        }
+        // Bound reads R[M] and R[m] for the round's frames left (16 floats a line).
+        const float* R = reach_ + static_cast<size_t>(c.st.node) * (M_ + 1);
+        const int rows = std::min(M_, round_end_ - c.st.frame + 1);
+        for (int m = 0; m <= rows; m += 16) __builtin_prefetch(R + m);
+        __builtin_prefetch(R + M_);
+      }
+    }
+    size_t n = 0;
+    for (size_t i = 0; i < kids->size(); ++i) {
+      Child& c = (*kids)[i];
+      if (with_bound && !c.complete) {
+        if (merge_ && table_.Get(c.merge_key) <= c.g) continue;
         c.bound = c.key = c.g + Bound(c.st);
       } else {
         c.key = c.g + Tail(c.st);
         c.bound = c.key;
       }
-      c.tie = Tie(e);
-      kids->push_back(c);
+      c.tie = Tie(c.edge);
+      if (n != i) (*kids)[n] = c;
+      ++n;
     }
+    kids->resize(n);
     std::sort(kids->begin(), kids->end(), [](const Child& a, const Child& b) {
       return a.key < b.key || (a.key == b.key && (a.tie < b.tie || (a.tie == b.tie && a.edge < b.edge)));
     });
@@ -742,14 +789,13 @@ class Searcher {
     double g;
     int parent, edge;
   };
-  // The fields the pop needs (bound, g, merge key, frame) are copied here so that
+  // The fields the pop needs (bound, g, frame, sector) are copied here so that
   // prefixes skipped at the pop (merged, over the beam) never touch the arena.
   struct QItem {
     double bound, g;
     uint64_t tie;
     int id;
     int frame;     // the prefix's next output frame
-    uint64_t key;  // its merge key
     int sector;    // heading sector of its next frame (beam diversity)
     bool operator<(const QItem& o) const {  // std heap: max-heap, so "less" = worse
       if (bound != o.bound) return bound > o.bound;
@@ -764,18 +810,24 @@ class Searcher {
     per_frame_.assign(round_end_ - round_start_ + 2, 0);
     if (beam_ > 0 && sectors_ > 1) per_sector_.assign(per_frame_.size() * sectors_, 0);
     arena_.clear();
+    superseded_.clear();
+    superseded_.push_back(0);
     heap_.clear();
     arena_.push_back({root, 0, -1, -1});
-    heap_.push_back({0, 0, 0, 0, root.frame, 0, 0});
+    heap_.push_back({0, 0, 0, 0, root.frame, 0});
     std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
     while (!heap_.empty()) {
       // Proof of optimality: the heap pops in bound order, so its top is the
       // smallest bound still open.
       if (heap_.front().bound > Threshold()) break;
+      {  // the top's prefix is read below: request it before the heap is reordered
+        const char* a = reinterpret_cast<const char*>(&arena_[heap_.front().id]);
+        for (size_t b = 0; b < sizeof(Open); b += 64) __builtin_prefetch(a + b);
+      }
       std::pop_heap(heap_.begin(), heap_.end());
       const QItem it = heap_.back();
       heap_.pop_back();
-      if (merge_ && it.id > 0 && table_.Get(it.key) < it.g) continue;  // beaten since pushed
+      if (merge_ && superseded_[it.id]) continue;  // beaten since pushed
       if (beam_ > 0) {
         // At most beam_ expansions per output frame: the best-bounded prefixes that reach it.
         // At most sector_cap_ of them in one heading sector.
@@ -794,7 +846,9 @@ class Searcher {
       if (stop_) break;
       const State st = arena_[it.id].st;
       const double g = arena_[it.id].g;
-      Children(st, g, best_, true, &kids);
+      // Children whose cost passes the cut while their edge plays are not
+      // played further (their bound could only be higher).
+      Children(st, g, std::min(best_, Threshold()), true, &kids);
       for (const Child& c : kids) {
         if (c.bound > Threshold()) continue;
         if (c.complete) {
@@ -807,18 +861,20 @@ class Searcher {
           }
           continue;
         }
-        uint64_t key = 0;
+        const uint64_t key = c.merge_key;
+        const int id = static_cast<int>(arena_.size());
         if (merge_) {
-          key = MergeKey(c.st);
-          if (table_.Dominated(key, c.g)) continue;
+          int superseded = -1;
+          if (table_.Dominated(key, c.g, id, &superseded)) continue;
+          if (superseded >= 0) superseded_[superseded] = 1;  // beaten: skipped when popped
         }
         if (arena_.size() >= kMaxOpen) {
           stop_ = stop_by_budget_ = true;
           break;
         }
-        const int id = static_cast<int>(arena_.size());
         arena_.push_back({c.st, c.g, it.id, c.edge});
-        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, key, sectors_ > 1 && beam_ > 0 ? Sector(c.st) : 0});
+        superseded_.push_back(0);
+        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, sectors_ > 1 && beam_ > 0 ? Sector(c.st) : 0});
         std::push_heap(heap_.begin(), heap_.end());
       }
       if (stop_) break;
@@ -863,6 +919,9 @@ class Searcher {
   std::deque<std::vector<Child>> kids_;  // per depth; a deque keeps references stable while it grows
   static constexpr size_t kMaxOpen = size_t(1) << 20;  // prefixes kept per round (~160 MB at most)
   std::vector<Open> arena_;
+  // Per arena entry: a cheaper prefix with the same merge key was recorded after
+  // it (the state table's cost for its key went below its g), so its pop is skipped.
+  std::vector<char> superseded_;
   std::vector<QItem> heap_;  // open prefixes by bound (then the deeper, then the seeded tie-break)
   int round_start_ = 0;
   int beam_ = 0;
