@@ -62,6 +62,7 @@ find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)  # oneTBB (libtbb-dev): graph/parallel.h
+find_package(fmt REQUIRED)  # libfmt-dev: core/format.h and every message's numbers
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 

@@ -17,7 +17,7 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends build-essential cmake ninja-build pkg-config \
       libeigen3-dev libboost-graph-dev libflann-dev liblz4-dev nlohmann-json3-dev libcpp-httplib-dev \
-      libcli11-dev libpng-dev libtbb-dev \
+      libcli11-dev libpng-dev libtbb-dev libfmt-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY CMakeLists.txt ./
@@ -47,11 +47,11 @@ CMD ["node", "synthesize.mjs", "--mograph", "/usr/local/bin/mograph", "--screens
 
 FROM debian:bookworm
 ENV DEBIAN_FRONTEND=noninteractive
-# Boost.Graph, Eigen and FLANN are used header-only; the binary links lz4, libpng, oneTBB and
+# Boost.Graph, Eigen and FLANN are used header-only; the binary links lz4, libpng, oneTBB, fmt and
 # cpp-httplib (which brings OpenSSL, zlib, brotli). The ldd check below fails the build
 # when a library is missing.
 RUN apt-get update \
- && apt-get install -y --no-install-recommends liblz4-1 libcpp-httplib0.11 libpng16-16 libtbb12 \
+ && apt-get install -y --no-install-recommends liblz4-1 libcpp-httplib0.11 libpng16-16 libtbb12 libfmt9 \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 mograph \
  && useradd --system --uid 10001 --gid 10001 --create-home --home-dir /home/mograph mograph \

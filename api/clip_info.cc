@@ -1,9 +1,7 @@
 #include "api/clip_info.h"
 
-#include <cinttypes>
-#include <cstdio>
-
 #include "api/names.h"
+#include "core/format.h"
 
 namespace mg::api {
 
@@ -32,9 +30,7 @@ Json ClipInfoToJson(const ClipInfo& info) {
                        {"last_frame", h.last_frame},
                        {"description", h.description}});
   j["hygiene"] = std::move(hygiene);
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016" PRIx64, info.checksum);
-  j["checksum"] = hex;
+  j["checksum"] = core::Hex64(info.checksum);
   j["bytes"] = info.bytes;
   j["created_at"] = info.created_at;
   return j;

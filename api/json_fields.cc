@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <set>
-#include <sstream>
 #include <stdexcept>
+
+#include "core/format.h"
 
 namespace mg::api {
 namespace {
@@ -22,13 +22,6 @@ std::string StripExceptionPrefix(const char* what) {
     if (close != std::string::npos) s = s.substr(close + 2);
   }
   return s;
-}
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
 }
 
 std::string Quote(std::string_view s) {
@@ -140,11 +133,7 @@ JsonScan ScanJson(std::string_view text, size_t skip_begin, size_t skip_end, con
   return out;
 }
 
-std::string Megabytes(double bytes) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, bytes >= (1 << 20) ? "%.0f MB" : "%.2f MB", bytes / (1 << 20));
-  return buf;
-}
+std::string Megabytes(double bytes) { return core::Fixed(bytes / (1 << 20), bytes >= (1 << 20) ? 0 : 2) + " MB"; }
 
 }  // namespace
 
@@ -169,7 +158,7 @@ Status CheckJsonShape(std::string_view text, std::string_view what, const JsonSh
   if (static_cast<double>(scan.tree_bytes) > budget)
     return MakeError(ErrorCode::kInvalidArgument,
                      std::string(what) + ": its JSON document would take about " +
-                         Megabytes(static_cast<double>(scan.tree_bytes)) + " in memory, more than " + Num(shape.max_tree_ratio) +
+                         Megabytes(static_cast<double>(scan.tree_bytes)) + " in memory, more than " + core::General(shape.max_tree_ratio, 10) +
                          " x its " + Megabytes(static_cast<double>(text.size())) +
                          " (+ " + Megabytes(static_cast<double>(shape.tree_allowance_bytes)) +
                          "): too many small values or fields; send fewer");
@@ -386,9 +375,9 @@ Status ReadInt64(const Json& value, std::string_view path, long long min, long l
     v = value.get<long long>();
   } else {
     const double d = value.get<double>();
-    if (!std::isfinite(d) || d != std::floor(d)) return FieldError(path, "expected integer, got " + Num(d));
+    if (!std::isfinite(d) || d != std::floor(d)) return FieldError(path, "expected integer, got " + core::General(d, 10));
     if (d < static_cast<double>(min) || d > static_cast<double>(max))
-      return FieldError(path, "expected " + std::to_string(min) + ".." + std::to_string(max) + ", got " + Num(d));
+      return FieldError(path, "expected " + std::to_string(min) + ".." + std::to_string(max) + ", got " + core::General(d, 10));
     v = static_cast<long long>(d);
   }
   if (v < min || v > max)
@@ -419,7 +408,7 @@ Status ReadUint64(const Json& value, std::string_view path, uint64_t* out) {
   }
   const double d = value.get<double>();
   if (!(d >= 0) || d != std::floor(d) || d >= 18446744073709551616.0)
-    return FieldError(path, "expected non-negative integer, got " + Num(d));
+    return FieldError(path, "expected non-negative integer, got " + core::General(d, 10));
   *out = static_cast<uint64_t>(d);
   return Status::Ok();
 }

@@ -1,16 +1,12 @@
 #include "api/limits.h"
 
-#include <cstdio>
+#include "core/format.h"
 
 namespace mg::api {
 namespace {
 
 std::string Int(long long v) { return std::to_string(v); }
-std::string Real(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+std::string Real(double v) { return core::General(v); }
 
 }  // namespace
 

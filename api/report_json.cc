@@ -1,18 +1,12 @@
 #include "api/report_json.h"
 
 #include "api/fields_json.h"
+#include "core/format.h"
 #include "graph/synthesis_report_fields.h"
 
-#include <cstdio>
 
 namespace mg::api {
 namespace {
-
-std::string G(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 const char* kHeaderNames[] = {
     "X-Mograph-Frames",          "X-Mograph-Duration-S",      "X-Mograph-Fps",
@@ -64,16 +58,16 @@ std::vector<std::pair<std::string, std::string>> ReportHeaders(const graph::Synt
   for (const auto& c : r.constraints) satisfied = satisfied && c.satisfied;
   const std::string values[] = {
       std::to_string(r.frames),
-      G(r.duration_s),
-      G(r.fps),
-      G(r.progress),
-      G(r.path_error_mean),
-      G(r.path_error_max),
-      G(r.final_distance),
-      G(r.path_error_mean_bl),
+      core::General(r.duration_s),
+      core::General(r.fps),
+      core::General(r.progress),
+      core::General(r.path_error_mean),
+      core::General(r.path_error_max),
+      core::General(r.final_distance),
+      core::General(r.path_error_mean_bl),
       std::to_string(r.transitions_used),
       std::to_string(r.search.expanded),
-      G(r.search.seconds * 1000.0),
+      core::General(r.search.seconds * 1000.0),
       r.search.deadline_hit ? "true" : "false",
       r.search.budget_hit ? "true" : "false",
       satisfied ? "true" : "false",

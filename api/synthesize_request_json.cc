@@ -4,23 +4,17 @@
 #include <limits>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <type_traits>
 
 #include "api/fields_json.h"
 #include "api/names.h"
 #include "core/bvh_reader.h"
+#include "core/format.h"
 
 namespace mg::api {
 namespace {
 
 constexpr int kIntMax = std::numeric_limits<int>::max();
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
 
 Status ReadPath(const Json& value, const SynthesizeLimits& limits, std::vector<Eigen::Vector2d>* out) {
   if (!value.is_array()) return TypeError("path", "array of [x, z] points", value);
@@ -58,7 +52,7 @@ Status ReadClipPosition(ObjectReader& r, int frame_min, int* frame, std::optiona
   if (st) {
     double v = 0;
     MG_RETURN_IF_ERROR(ReadNumber(*st, r.FieldPath("source_time_s"), &v));
-    if (v < 0) return FieldError(r.FieldPath("source_time_s"), "expected a time >= 0 s, got " + Num(v));
+    if (v < 0) return FieldError(r.FieldPath("source_time_s"), "expected a time >= 0 s, got " + core::General(v));
     *source_time_s = v;
   }
   *given = f || sf || st;
@@ -254,7 +248,7 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
   MG_RETURN_IF_ERROR(r.Number("fps", &req.fps));
   const double max_fps = std::clamp(limits.max_fps, 1.0, graph::kMaxOutputFps);
   if (req.fps != 0 && !(req.fps >= 1 && req.fps <= max_fps))
-    return FieldError("fps", "expected 0 (the graph's) or 1.." + Num(max_fps) + ", got " + Num(req.fps));
+    return FieldError("fps", "expected 0 (the graph's) or 1.." + core::General(max_fps) + ", got " + core::General(req.fps));
 
   const int cap = std::max(1, limits.deadline_cap_ms);
   if (const Json* d = r.Find("deadline_ms")) {
@@ -271,11 +265,11 @@ Result<SynthesizeCall> SynthesizeCallFromJson(const Json& body, const Synthesize
   MG_RETURN_IF_ERROR(r.Number("horizon_s", &req.horizon_s));
   MG_RETURN_IF_ERROR(r.Number("commit_s", &req.commit_s));
   if (!(req.horizon_s > 0 && req.horizon_s <= graph::kMaxHorizonS))
-    return FieldError("horizon_s", "expected a duration in (0, " + Num(graph::kMaxHorizonS) + "] seconds, got " +
-                                       Num(req.horizon_s));
+    return FieldError("horizon_s", "expected a duration in (0, " + core::General(graph::kMaxHorizonS) + "] seconds, got " +
+                                       core::General(req.horizon_s));
   if (!(req.commit_s > 0 && req.commit_s <= req.horizon_s))
-    return FieldError("commit_s", "expected a duration in (0, horizon_s = " + Num(req.horizon_s) + "] seconds, got " +
-                                      Num(req.commit_s));
+    return FieldError("commit_s", "expected a duration in (0, horizon_s = " + core::General(req.horizon_s) + "] seconds, got " +
+                                      core::General(req.commit_s));
   MG_RETURN_IF_ERROR(r.Bool("foot_cleanup", &req.foot_cleanup));
   if (const Json* m = r.Find("method")) {
     std::string name;

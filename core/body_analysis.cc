@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fmt/format.h>
 #include <numeric>
 
 #include "core/foot_contact.h"
@@ -330,13 +331,11 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
     double next = 0;
     for (int a = 0; a < 3; ++a)
       if (a != axis) next = std::max(next, extent[a]);
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "auto: %s (body %.2fx longer along it than across; sign from %s: trunk side %+.3f body lengths, "
-                  "floor-side evidence %+.2f)",
-                  AxisLabel(axis, sign).c_str(), next > 0 ? extent[axis] / next : 0.0,
-                  by_build ? "the build" : "the floor", upper / extent[axis], score);
-    out.up_reason = buf;
+    out.up_reason = fmt::format(
+        "auto: {} (body {:.2f}x longer along it than across; sign from {}: trunk side {:+.3f} body lengths, "
+        "floor-side evidence {:+.2f})",
+        AxisLabel(axis, sign), next > 0 ? extent[axis] / next : 0.0, by_build ? "the build" : "the floor",
+        upper / extent[axis], score);
   }
   out.to_y_up = RotationToYUp(axis, sign);
   out.body.up_axis = AxisLabel(axis, sign);

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 #include <numbers>
 
 #include "core/kinematics.h"
@@ -20,12 +20,6 @@ double Median(std::vector<double> v) {
   const size_t mid = v.size() / 2;
   std::nth_element(v.begin(), v.begin() + mid, v.end());
   return v[mid];
-}
-
-std::string Format(const char* fmt, double a = 0, double b = 0, double c = 0, double d = 0, double e = 0) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, fmt, a, b, c, d, e);
-  return buf;
 }
 
 std::string FrameSpan(int first, int last) {
@@ -124,8 +118,8 @@ void AddJumps(const Motion& m, const TravelPath& travel, const std::vector<char>
       findings->push_back(
           {HygieneKind::kJump, f - 1, f,
            FrameSpan(f - 1, f) + ": " + m.skeleton().joint(travel.joint).name +
-               Format(" jumps %.3g units in one frame (%.0fx the typical step %.3g; %.1f body lengths/s)", s, ratio,
-                      typical, s / m.frame_time() / body)});
+               fmt::format(" jumps {:.3g} units in one frame ({:.0f}x the typical step {:.3g}; {:.1f} body lengths/s)", s,
+                           ratio, typical, s / m.frame_time() / body)});
     }
   }
 }
@@ -194,7 +188,8 @@ HygieneReport AnalyzeClip(const Motion& m, const HygieneOptions& opt) {
         findings.push_back(
             {HygieneKind::kRestPose, 0, 0,
              "frame 0: synthetic rest/T-pose (mean joint rotation change to frame " + std::to_string(g) + ": " +
-                 Format("%.1f deg, %.0fx the clip's median %.2f deg)", d * kRadToDeg, ratio, median_change * kRadToDeg)});
+                 fmt::format("{:.1f} deg, {:.0f}x the clip's median {:.2f} deg)", d * kRadToDeg, ratio,
+                             median_change * kRadToDeg)});
       }
     }
   }

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 
+#include "core/format.h"
 #include "core/rotation.h"
 
 namespace mg::core {
@@ -246,14 +246,7 @@ std::vector<double> SmoothUpperEnvelope(const std::vector<double>& v, int w) {
   return out;
 }
 
-std::string RateName(double r) {
-  char buf[32];
-  if (std::abs(r - std::round(r)) < 1e-9)
-    std::snprintf(buf, sizeof buf, "%.0f", r);
-  else
-    std::snprintf(buf, sizeof buf, "%g", r);
-  return buf;
-}
+std::string RateName(double r) { return std::abs(r - std::round(r)) < 1e-9 ? Fixed(r, 0) : General(r); }
 
 }  // namespace
 

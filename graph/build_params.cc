@@ -1,20 +1,15 @@
 #include "graph/build_params.h"
 
 #include <cmath>
-#include <sstream>
+
+#include "core/format.h"
 
 namespace mg::graph {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 Error OutOfRange(const char* field, const std::string& range, double got) {
   return MakeError(ErrorCode::kInvalidArgument,
-                   std::string("params.") + field + ": expected " + range + ", got " + Num(got));
+                   std::string("params.") + field + ": expected " + range + ", got " + core::General(got));
 }
 
 }  // namespace
@@ -50,8 +45,8 @@ Status ValidateBuildParams(const BuildParams& p) {
   if (!(p.window_s > 0 && p.window_s <= 5)) return OutOfRange("window_s", "a duration in (0, 5] seconds", p.window_s);
   if (std::round(p.window_s * p.fps) < 1)
     return MakeError(ErrorCode::kInvalidArgument,
-                     "params.window_s: expected at least one frame at " + Num(p.fps) + " fps (>= " +
-                         Num(0.5 / p.fps) + " s), got " + Num(p.window_s));
+                     "params.window_s: expected at least one frame at " + core::General(p.fps) + " fps (>= " +
+                         core::General(0.5 / p.fps) + " s), got " + core::General(p.window_s));
   if (p.threshold && !(*p.threshold > 0 && *p.threshold <= 10))
     return OutOfRange("threshold", "a relative distance in (0, 10] or auto", *p.threshold);
   if (!(p.connectivity > 0 && p.connectivity <= 1))

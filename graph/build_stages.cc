@@ -1,5 +1,6 @@
 #include "graph/build_stages.h"
 
+#include "core/format.h"
 #include "graph/canonical_clips.h"
 
 #include <Eigen/Geometry>
@@ -9,7 +10,6 @@
 #include <limits>
 #include <memory>
 #include <set>
-#include <sstream>
 #include <system_error>
 #include <thread>
 #include <utility>
@@ -26,13 +26,6 @@
 
 namespace mg::graph {
 namespace {
-
-std::string Fmt(double v, int precision = 4) {
-  std::ostringstream s;
-  s.precision(precision);
-  s << v;
-  return s.str();
-}
 
 Error CancelledError() { return MakeError(ErrorCode::kCancelled, "build: cancelled"); }
 
@@ -375,7 +368,7 @@ void FillDatabase(ClipSet& in, const SkeletonChoice& ch, const BuildParams& para
     rep->notes.push_back("retargeted " + std::to_string(retargeted) + " clips of other actors (" +
                          std::to_string(other_subjects.size()) +
                          " other skeletons with the same joints) onto the skeleton of '" + ref_name +
-                         "': bones aligned (graph/build_stages.cc JointAlignment), translations scaled by " + Fmt(scale_min, 3) + ".." + Fmt(scale_max, 3));
+                         "': bones aligned (graph/build_stages.cc JointAlignment), translations scaled by " + core::General(scale_min, 3) + ".." + core::General(scale_max, 3));
 }
 
 TransitionFinderParams::Mode FinderMode(BuildMode m) {
@@ -501,7 +494,7 @@ Result<ClipSet> ResampleStage(ClipSet pieces, const BuildParams& params, BuildRe
                        "build: clip '" + pieces.sources[p].name + "': " + status[p].error().message);
     if (m.num_frames() < min_frames) {
       rep->rejected_clips.push_back(pieces.sources[p].name + ": " + std::to_string(m.num_frames()) + " frames at " +
-                                    Fmt(params.fps) + " fps, expected at least " + std::to_string(min_frames));
+                                    core::General(params.fps, 4) + " fps, expected at least " + std::to_string(min_frames));
       continue;
     }
     out.clips.push_back(std::move(m));
@@ -671,9 +664,9 @@ Result<MotionGraphPtr> GraphStage(const std::shared_ptr<const MotionDatabase>& d
     return MakeError(ErrorCode::kUnsatisfiable,
                      "build: no usable strongly connected component: " + std::to_string(num_candidates) +
                          " candidate transitions between " + std::to_string(db->num_clips()) + " clips (" +
-                         std::to_string(db->num_frames()) + " frames) at threshold " + Fmt(rep->threshold) + " (" +
+                         std::to_string(db->num_frames()) + " frames) at threshold " + core::General(rep->threshold, 4) + " (" +
                          rep->threshold_mode + "), none on a cycle; try a larger threshold, e.g. --threshold " +
-                         Fmt(larger, 3) + (params.contacts ? ", or --no-contacts" : "") + ", or more clips");
+                         core::General(larger, 3) + (params.contacts ? ", or --no-contacts" : "") + ", or more clips");
   }
   const GraphStats& st = graph.value()->stats();
   rep->transitions = st.transitions;
@@ -736,7 +729,7 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   const double s0 = share_at(first_stage);
   if (s0 >= share) {
     out.threshold = first_stage;
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames >= " + Fmt(100 * share, 3) +
+    out.description = "largest SCC " + core::General(100 * s0, 3) + " % of the frames >= " + core::General(100 * share, 3) +
                       " %: kept";
     return out;
   }
@@ -748,7 +741,7 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   const double target = reachable ? share : s_max;
   if (levels.empty() || s0 >= target) {
     out.threshold = first_stage;
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames, no larger with more transitions: kept";
+    out.description = "largest SCC " + core::General(100 * s0, 3) + " % of the frames, no larger with more transitions: kept";
     return out;
   }
   // Bisection for the first level whose share reaches the target (share grows with the level).
@@ -769,14 +762,14 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   out.threshold = ThresholdClearOfCosts(levels, above(levels[hi]), 0, kThresholdGapWindow, kAutoThresholdMax);
   const long added = std::lower_bound(levels.begin(), levels.end(), out.threshold) - levels.begin() - 1 - static_cast<long>(hi);
   if (reachable) {
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames < " + Fmt(100 * share, 3) +
-                      " %: raised to " + Fmt(out.threshold) + " (smallest with >= " + Fmt(100 * share, 3) +
-                      " %: " + Fmt(100 * s_hi, 3) + " %, and the next " + std::to_string(added) +
+    out.description = "largest SCC " + core::General(100 * s0, 3) + " % of the frames < " + core::General(100 * share, 3) +
+                      " %: raised to " + core::General(out.threshold, 4) + " (smallest with >= " + core::General(100 * share, 3) +
+                      " %: " + core::General(100 * s_hi, 3) + " %, and the next " + std::to_string(added) +
                       " costs up to a gap clear of them; " + std::to_string(builds) + " trial graphs)";
   } else {
-    out.description = "largest SCC " + Fmt(100 * s0, 3) + " % of the frames; at most " + Fmt(100 * s_max, 3) +
-                      " % (< " + Fmt(100 * share, 3) + " %) with every transition below the cap " +
-                      Fmt(kAutoThresholdMax) + ": raised to " + Fmt(out.threshold) + ", the smallest that gives it, and the next " +
+    out.description = "largest SCC " + core::General(100 * s0, 3) + " % of the frames; at most " + core::General(100 * s_max, 3) +
+                      " % (< " + core::General(100 * share, 3) + " %) with every transition below the cap " +
+                      core::General(kAutoThresholdMax, 4) + ": raised to " + core::General(out.threshold, 4) + ", the smallest that gives it, and the next " +
                       std::to_string(added) + " costs up to a gap clear of them (" +
                       std::to_string(builds) + " trial graphs)";
   }

@@ -1,6 +1,6 @@
 #include "graph/canonical_clips.h"
 
-#include <cstdio>
+#include <fmt/format.h>
 #include <map>
 
 #include "core/body_analysis.h"
@@ -26,11 +26,9 @@ std::string JointName(const core::Skeleton& sk, int j) {
 
 std::string Describe(const core::Skeleton& sk, const core::BodyAnalysis& a, size_t clips) {
   const core::BodyFacts& b = a.body;
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "%d joints (root '%s', %zu clips): up %s (%s), travel joint %s, body length %.4g units (%.4g units/m)",
-                sk.num_joints(), sk.joint(0).name.c_str(), clips, b.up_axis.c_str(), a.up_reason.c_str(),
-                JointName(sk, b.travel_joint).c_str(), b.body_length, b.units_per_metre);
-  std::string s = buf;
+  std::string s = fmt::format("{} joints (root '{}', {} clips): up {} ({}), travel joint {}, body length {:.4g} units ({:.4g} units/m)",
+                              sk.num_joints(), sk.joint(0).name, clips, b.up_axis, a.up_reason,
+                              JointName(sk, b.travel_joint), b.body_length, b.units_per_metre);
   if (b.feet)
     s += ", feet " + JointName(sk, b.feet->feet[0].ankle()) + " (left) and " + JointName(sk, b.feet->feet[1].ankle()) +
          " (right)";

@@ -3,21 +3,11 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
-#include <cstdio>
 
+#include "core/format.h"
 #include "core/rotation.h"
 
 namespace mg::graph {
-namespace {
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
-}  // namespace
-
 Result<std::vector<PoseTarget>> ResolvePoseTargets(const MotionGraph& graph, const std::vector<PoseConstraint>& poses) {
   const MotionDatabase& db = graph.database();
   const double dt = db.frame_time;
@@ -58,7 +48,7 @@ Result<std::vector<PoseTarget>> ResolvePoseTargets(const MotionGraph& graph, con
     if (t.latest < t.offset)
       return MakeError(ErrorCode::kUnsatisfiable,
                        at + ": clip '" + pc.clip + "' frame " + std::to_string(t.frame) + " cannot play by " +
-                           Fmt("%.3f", pc.time_s + pc.tolerance_s) + " s: the walk starts at a node and the frame is " +
+                           core::Fixed(pc.time_s + pc.tolerance_s, 3) + " s: the walk starts at a node and the frame is " +
                            std::to_string(t.offset) + " frames into its edge");
     out.push_back(t);
   }
@@ -224,8 +214,8 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
     ce.satisfied = best_frame >= 0 && best == 0;
     ce.error = best_frame >= 0 ? std::abs(best_frame * dt - pc.time_s) : INFINITY;
     const std::string name = "clip '" + pc.clip + "' frame " + std::to_string(t.frame);
-    ce.detail = best_frame >= 0 ? name + " plays at " + Fmt("%.3f", best_frame * dt) + " s (wanted " +
-                                      Fmt("%.3f", pc.time_s) + " +- " + Fmt("%.3f", pc.tolerance_s) + " s)"
+    ce.detail = best_frame >= 0 ? name + " plays at " + core::Fixed(best_frame * dt, 3) + " s (wanted " +
+                                      core::Fixed(pc.time_s, 3) + " +- " + core::Fixed(pc.tolerance_s, 3) + " s)"
                                 : name + " is never played";
     if (ce.satisfied) after = best_frame;
     if (!std::isfinite(ce.error)) ce.error = -1;
@@ -243,15 +233,15 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
       ce.index = static_cast<int>(i);
       if (fr < 0 || fr >= frames || fr >= static_cast<int>(s.size())) {
         ce.error = -1;
-        ce.detail = "time " + Fmt("%.3f", lc.time_s) + " s is outside the output";
+        ce.detail = "time " + core::Fixed(lc.time_s, 3) + " s is outside the output";
         out.push_back(ce);
         continue;
       }
       ce.error = (s[fr].position - lc.position).norm();
       ce.satisfied = ce.error <= location_tolerance[i];
-      ce.detail = "at " + Fmt("%.3f", fr * dt) + " s the character is at (" + Fmt("%.2f", s[fr].position.x()) + ", " +
-                  Fmt("%.2f", s[fr].position.y()) + "), " + Fmt("%.2f", ce.error) + " units from the target (tolerance " +
-                  Fmt("%.2f", location_tolerance[i]) + ")";
+      ce.detail = "at " + core::Fixed(fr * dt, 3) + " s the character is at (" + core::Fixed(s[fr].position.x(), 2) + ", " +
+                  core::Fixed(s[fr].position.y(), 2) + "), " + core::Fixed(ce.error, 2) + " units from the target (tolerance " +
+                  core::Fixed(location_tolerance[i], 2) + ")";
       out.push_back(ce);
       if (lc.facing_rad) {
         ConstraintError fe;
@@ -259,8 +249,8 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
         fe.index = static_cast<int>(i);
         fe.error = std::abs(core::WrapAngle(s[fr].heading - *lc.facing_rad));
         fe.satisfied = fe.error <= lc.facing_tolerance_rad;
-        fe.detail = "heading " + Fmt("%.3f", core::WrapAngle(s[fr].heading)) + " rad, wanted " +
-                    Fmt("%.3f", *lc.facing_rad) + " +- " + Fmt("%.3f", lc.facing_tolerance_rad) + " rad";
+        fe.detail = "heading " + core::Fixed(core::WrapAngle(s[fr].heading), 3) + " rad, wanted " +
+                    core::Fixed(*lc.facing_rad, 3) + " +- " + core::Fixed(lc.facing_tolerance_rad, 3) + " rad";
         out.push_back(fe);
       }
     }
@@ -271,7 +261,7 @@ std::vector<ConstraintError> CheckConstraints(const MotionGraph& graph, const Wa
     const double d = (frames - 1) * dt;
     ce.error = std::abs(d - *duration_s);
     ce.satisfied = ce.error <= dt * (1 + 1e-6);
-    ce.detail = "duration " + Fmt("%.4f", d) + " s, wanted " + Fmt("%.4f", *duration_s) + " s";
+    ce.detail = "duration " + core::Fixed(d, 4) + " s, wanted " + core::Fixed(*duration_s, 4) + " s";
     out.push_back(ce);
   }
   return out;

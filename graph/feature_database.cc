@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include "core/foot_contact.h"
+#include "core/format.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
 
@@ -19,12 +19,6 @@ constexpr FeatureGroupInfo kGroups[kNumFeatureGroups] = {
     {"trajectory_facing", 21, 6},
 };
 static_assert(21 + 6 == kFeatureDims);
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 // Central difference of a per-frame 3-vector sequence (one-sided at the ends), per second.
 Eigen::Vector3d Velocity(const std::vector<Eigen::Vector3d>& pos, int J, int j, int f, int n, double dt) {
@@ -49,7 +43,7 @@ Status ValidateWeights(const FeatureWeights& weights, const std::string& field) 
     const double w = weights.w[g];
     if (!std::isfinite(w) || w < 0 || w > 1e6)
       return MakeError(ErrorCode::kInvalidArgument, field + "." + kGroups[g].name +
-                                                        ": expected a finite value in [0, 1e6], got " + Num(w));
+                                                        ": expected a finite value in [0, 1e6], got " + core::General(w));
     any = any || w > 0;
   }
   if (!any) return MakeError(ErrorCode::kInvalidArgument, field + ": at least one weight must be > 0");
@@ -120,7 +114,7 @@ Result<FeatureDatabase> BuildFeatureDatabase(const MotionDatabase& db) {
   if (nc == 0)
     return MakeError(ErrorCode::kFailedPrecondition,
                      "features: no clip is long enough for motion matching (each needs more than " +
-                         Num((F3 + F1 + 1) * dt) + " s)");
+                         core::General((F3 + F1 + 1) * dt) + " s)");
   // Normalisation over the candidates (double sums).
   std::array<double, kFeatureDims> sum{}, sum2{};
   for (int g = 0; g < fd.num_frames; ++g) {
@@ -157,7 +151,7 @@ Status CheckFeatureDatabase(const FeatureDatabase& fd, const MotionDatabase& db)
   if (fd.raw.size() != static_cast<size_t>(fd.num_frames) * kFeatureDims || fd.candidate.size() != static_cast<size_t>(fd.num_frames))
     return bad("row count does not match the frame count");
   if (std::abs(fd.frame_time - db.frame_time) > 1e-9 * std::max(1.0, db.frame_time))
-    return bad("frame time " + Num(fd.frame_time) + " s, the clips have " + Num(db.frame_time) + " s");
+    return bad("frame time " + core::General(fd.frame_time) + " s, the clips have " + core::General(db.frame_time) + " s");
   const int J = db.skeleton ? db.skeleton->num_joints() : 0;
   for (int s = 0; s < 2; ++s)
     if (fd.feet[s] < 0 || fd.feet[s] >= J) return bad("foot joint " + std::to_string(fd.feet[s]) + " outside the skeleton");

@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 
 #include "core/foot_contact.h"
+#include "core/format.h"
 #include "core/rotation.h"
 #include "core/time_warp.h"
 #include "graph/foot_cleanup.h"
@@ -20,18 +20,6 @@
 
 namespace mg::graph {
 namespace {
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-std::string Fixed(double v, int digits = 3) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 // Arc length of the point of `pl` nearest x among the segments overlapping
 // [lo, hi] (arc lengths), tracked: the caller passes a window around the last one.
@@ -60,11 +48,11 @@ Status ValidateMotionMatchingOptions(const MotionMatchingOptions& o) {
   auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); };
   if (o.weights) MG_RETURN_IF_ERROR(ValidateWeights(*o.weights));
   if (!std::isfinite(o.search_interval_s) || o.search_interval_s <= 0 || o.search_interval_s > 10)
-    return bad("search_interval_s: expected (0, 10] s, got " + Num(o.search_interval_s));
+    return bad("search_interval_s: expected (0, 10] s, got " + core::General(o.search_interval_s));
   if (!std::isfinite(o.halflife_s) || o.halflife_s < 0 || o.halflife_s > 10)
-    return bad("halflife_s: expected [0, 10] s, got " + Num(o.halflife_s));
+    return bad("halflife_s: expected [0, 10] s, got " + core::General(o.halflife_s));
   if (!std::isfinite(o.ignore_near_s) || o.ignore_near_s < 0 || o.ignore_near_s > 10)
-    return bad("ignore_near_s: expected [0, 10] s, got " + Num(o.ignore_near_s));
+    return bad("ignore_near_s: expected [0, 10] s, got " + core::General(o.ignore_near_s));
   return Status::Ok();
 }
 
@@ -339,7 +327,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
   const ConstraintError ce = CheckPathConstraint(
       pd, bl, "motion matching: " + std::to_string(m.switches()) + " switches in " + std::to_string(m.searches()) + " searches; ");
   rep.constraints.push_back(ce);
-  if (auto w = PathStopsShortWarning(ce, pd, bl, covered ? "" : "not covered within " + Fixed(cap * dt, 1) + " s of motion"))
+  if (auto w = PathStopsShortWarning(ce, pd, bl, covered ? "" : "not covered within " + core::Fixed(cap * dt, 1) + " s of motion"))
     rep.warnings.push_back(*w);
   return res;
 }

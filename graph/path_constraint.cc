@@ -1,19 +1,10 @@
 #include "graph/path_constraint.h"
 
 #include <algorithm>
-#include <cstdio>
+
+#include "core/format.h"
 
 namespace mg::graph {
-namespace {
-
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
-}  // namespace
-
 ConstraintError CheckPathConstraint(const PathDeviation& pd, double body_length, const std::string& prefix) {
   const double bl = body_length > 0 ? body_length : 1.0;
   const double tol = kPathEndToleranceBl * bl;
@@ -22,10 +13,10 @@ ConstraintError CheckPathConstraint(const PathDeviation& pd, double body_length,
   ce.kind = ConstraintKind::kPath;
   ce.error = 1 - pd.progress;
   ce.satisfied = pd.final_distance <= tol && left <= tol;
-  ce.detail = prefix + "progress " + Fixed(pd.progress, 3) + " (" + Fixed(left, 2) + " units of the path left), mean deviation " +
-              Fixed(pd.mean / bl, 3) + " bl, final distance " + Fixed(pd.final_distance, 2) + " units (" +
-              Fixed(pd.final_distance / bl, 2) + " bl; tolerance " + Fixed(kPathEndToleranceBl, 2) + " bl = " +
-              Fixed(tol, 2) + " units for both)";
+  ce.detail = prefix + "progress " + core::Fixed(pd.progress, 3) + " (" + core::Fixed(left, 2) + " units of the path left), mean deviation " +
+              core::Fixed(pd.mean / bl, 3) + " bl, final distance " + core::Fixed(pd.final_distance, 2) + " units (" +
+              core::Fixed(pd.final_distance / bl, 2) + " bl; tolerance " + core::Fixed(kPathEndToleranceBl, 2) + " bl = " +
+              core::Fixed(tol, 2) + " units for both)";
   return ce;
 }
 
@@ -33,9 +24,9 @@ std::optional<std::string> PathStopsShortWarning(const ConstraintError& path, co
                                                  double body_length, const std::string& reason) {
   if (path.satisfied) return std::nullopt;
   const double bl = body_length > 0 ? body_length : 1.0;
-  std::string w = "path: the walk stops short: progress " + Fixed(pd.progress, 3) + ", it ends " +
-                  Fixed(pd.final_distance, 2) + " units (" + Fixed(pd.final_distance / bl, 2) +
-                  " bl) from the path's end (tolerance " + Fixed(kPathEndToleranceBl, 2) + " bl)";
+  std::string w = "path: the walk stops short: progress " + core::Fixed(pd.progress, 3) + ", it ends " +
+                  core::Fixed(pd.final_distance, 2) + " units (" + core::Fixed(pd.final_distance / bl, 2) +
+                  " bl) from the path's end (tolerance " + core::Fixed(kPathEndToleranceBl, 2) + " bl)";
   if (!reason.empty()) w += "; " + reason;
   return w;
 }

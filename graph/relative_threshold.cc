@@ -1,14 +1,14 @@
 #include "graph/relative_threshold.h"
 
 #include <cmath>
-#include <cstdio>
 #include <string>
+
+#include "core/format.h"
 
 namespace mg::graph {
 
 Status CheckRelativeThreshold(double value, std::string_view field) {
-  char v[64];
-  std::snprintf(v, sizeof v, "%g", value);
+  const std::string v = core::General(value);
   if (!std::isfinite(value) || value <= 0)
     return MakeError(ErrorCode::kInvalidArgument,
                      std::string(field) + ": expected a finite value > 0 (relative RMS distance, bl), got " + v);

@@ -2,17 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
+
+#include "core/format.h"
 
 namespace mg::graph {
 namespace {
-
-std::string G(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 // The piece's source fps (its own clip rate when the source did not record one).
 double SourceFps(const MotionDatabase& db, int c) {
@@ -79,8 +74,8 @@ int SourceFrameOf(const MotionDatabase& db, int clip, int frame) {
 
 std::string DescribeFrames(const MotionDatabase& db, int c) {
   const int n = db.clips[c].num_frames();
-  return "0.." + std::to_string(n - 1) + " graph frames at " + G(1.0 / db.frame_time) + " fps; source frames " +
-         AcceptedSourceFrames(db, c) + " at " + G(SourceFps(db, c)) + " fps";
+  return "0.." + std::to_string(n - 1) + " graph frames at " + core::General(1.0 / db.frame_time) + " fps; source frames " +
+         AcceptedSourceFrames(db, c) + " at " + core::General(SourceFps(db, c)) + " fps";
 }
 
 Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::string& field, const std::string& clip,
@@ -100,7 +95,7 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
   } else {
     key = field + ".source_time_s";
     t = *where.source_time_s;
-    if (!std::isfinite(t) || t < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected a time >= 0 s, got " + G(t));
+    if (!std::isfinite(t) || t < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected a time >= 0 s, got " + core::General(t));
   }
   // The piece that holds t (AcceptedSourceTimes); none: the nearest one names the frames.
   int best = -1;
@@ -116,11 +111,11 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
       best = c;
     }
   }
-  const std::string what = (where.source_frame ? std::to_string(*where.source_frame) : G(t) + " s") + " of clip '" +
+  const std::string what = (where.source_frame ? std::to_string(*where.source_frame) : core::General(t) + " s") + " of clip '" +
                            source + "'";
   if (best < 0 || best_gap > 0)
     return MakeError(ErrorCode::kInvalidArgument,
-                     key + ": " + what + " is not in the graph: its pieces keep source frames " + kept + " (" + G(fps) +
+                     key + ": " + what + " is not in the graph: its pieces keep source frames " + kept + " (" + core::General(fps) +
                          " fps; hygiene trimming drops the rest)");
   const int n = db.clips[best].num_frames();
   const int f = static_cast<int>(std::lround((t - FirstSourceTime(db, best)) / db.frame_time));

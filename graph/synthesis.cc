@@ -4,11 +4,11 @@
 #include <chrono>
 #include <climits>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <optional>
 #include <string>
 
+#include "core/format.h"
 #include "graph/constraint_search.h"
 #include "graph/motion_quality.h"
 #include "graph/path_constraint.h"
@@ -19,18 +19,6 @@
 
 namespace mg::graph {
 namespace {
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-std::string Fixed(double v, int digits = 3) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 Error Invalid(const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); }
 
@@ -63,9 +51,9 @@ Status CheckClipFrame(const MotionDatabase& db, const std::string& field, const 
 
 Status CheckTime(const std::string& field, double t) {
   if (!Finite(t)) return Invalid(field + ": not finite");
-  if (t < 0) return Invalid(field + ": expected >= 0 s, got " + Num(t));
+  if (t < 0) return Invalid(field + ": expected >= 0 s, got " + core::General(t));
   if (t > kMaxSynthesisSeconds)
-    return Invalid(field + ": expected at most " + Num(kMaxSynthesisSeconds) + " s, got " + Num(t));
+    return Invalid(field + ": expected at most " + core::General(kMaxSynthesisSeconds) + " s, got " + core::General(t));
   return Status::Ok();
 }
 
@@ -183,9 +171,9 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request
     return Invalid("start_heading_rad: beyond +-1e6 radians");
   if (r.duration_s) {
     if (!Finite(*r.duration_s)) return Invalid("constraints.duration_s: not finite");
-    if (*r.duration_s <= 0) return Invalid("constraints.duration_s: expected > 0 s, got " + Num(*r.duration_s));
+    if (*r.duration_s <= 0) return Invalid("constraints.duration_s: expected > 0 s, got " + core::General(*r.duration_s));
     if (*r.duration_s > kMaxSynthesisSeconds)
-      return Invalid("constraints.duration_s: expected at most " + Num(kMaxSynthesisSeconds) + " s, got " + Num(*r.duration_s));
+      return Invalid("constraints.duration_s: expected at most " + core::General(kMaxSynthesisSeconds) + " s, got " + core::General(*r.duration_s));
   }
   for (size_t i = 0; i < r.poses.size(); ++i) {
     const PoseConstraint& p = r.poses[i];
@@ -197,10 +185,10 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request
     }
     MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", p.time_s));
     if (!Finite(p.tolerance_s) || p.tolerance_s < 0)
-      return Invalid(at + ".tolerance_s: expected a finite value >= 0, got " + Num(p.tolerance_s));
+      return Invalid(at + ".tolerance_s: expected a finite value >= 0, got " + core::General(p.tolerance_s));
     if (r.duration_s && p.time_s - p.tolerance_s > *r.duration_s)
-      return Invalid(at + ".time_s: " + Num(p.time_s) + " s is after the end of the walk (duration_s " +
-                     Num(*r.duration_s) + " s)");
+      return Invalid(at + ".time_s: " + core::General(p.time_s) + " s is after the end of the walk (duration_s " +
+                     core::General(*r.duration_s) + " s)");
   }
   for (size_t i = 0; i < r.locations.size(); ++i) {
     const LocationConstraint& l = r.locations[i];
@@ -213,19 +201,19 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request
     if (l.facing_rad && !Finite(*l.facing_rad)) return Invalid(at + ".facing_rad: not finite");
     if (l.facing_rad && std::abs(*l.facing_rad) > kMaxAngle) return Invalid(at + ".facing_rad: beyond +-1e6 radians");
     if (!Finite(l.facing_tolerance_rad) || l.facing_tolerance_rad < 0 || l.facing_tolerance_rad > kMaxAngle)
-      return Invalid(at + ".facing_tolerance_rad: expected a finite value >= 0, got " + Num(l.facing_tolerance_rad));
+      return Invalid(at + ".facing_tolerance_rad: expected a finite value >= 0, got " + core::General(l.facing_tolerance_rad));
     if (r.duration_s && l.time_s > *r.duration_s + 1e-9)
-      return Invalid(at + ".time_s: " + Num(l.time_s) + " s is after the end of the walk (duration_s " +
-                     Num(*r.duration_s) + " s)");
+      return Invalid(at + ".time_s: " + core::General(l.time_s) + " s is after the end of the walk (duration_s " +
+                     core::General(*r.duration_s) + " s)");
   }
   if (!Finite(r.fps) || (r.fps != 0 && !(r.fps >= 1 && r.fps <= kMaxOutputFps)))
-    return Invalid("fps: expected 0 (the graph's) or 1.." + Num(kMaxOutputFps) + ", got " + Num(r.fps));
+    return Invalid("fps: expected 0 (the graph's) or 1.." + core::General(kMaxOutputFps) + ", got " + core::General(r.fps));
   if (r.deadline_ms <= 0) return Invalid("deadline_ms: expected > 0, got " + std::to_string(r.deadline_ms));
   if (r.max_expansions <= 0) return Invalid("max_expansions: expected > 0, got " + std::to_string(r.max_expansions));
   if (!Finite(r.horizon_s) || r.horizon_s <= 0 || r.horizon_s > kMaxHorizonS)
-    return Invalid("horizon_s: expected a duration in (0, " + Num(kMaxHorizonS) + "] seconds, got " + Num(r.horizon_s));
+    return Invalid("horizon_s: expected a duration in (0, " + core::General(kMaxHorizonS) + "] seconds, got " + core::General(r.horizon_s));
   if (!Finite(r.commit_s) || r.commit_s <= 0 || r.commit_s > r.horizon_s)
-    return Invalid("commit_s: expected 0..horizon_s (" + Num(r.horizon_s) + ") s, got " + Num(r.commit_s));
+    return Invalid("commit_s: expected 0..horizon_s (" + core::General(r.horizon_s) + ") s, got " + core::General(r.commit_s));
   if (graph.num_nodes() == 0) return MakeError(ErrorCode::kFailedPrecondition, "graph: no nodes");
   (void)db;
   return Status::Ok();
@@ -341,9 +329,9 @@ OutputLimit LimitOf(const MotionGraph& graph, const SynthesisRequest& r, const S
   OutputLimit lim;
   lim.max_s = std::min(limit_s, limit_by_frames_s);
   lim.max_total = static_cast<int>(std::floor(lim.max_s / dt + 1e-9)) + 1;
-  lim.text = Fixed(lim.max_s, 1) + " s of motion (" +
+  lim.text = core::Fixed(lim.max_s, 1) + " s of motion (" +
              (lim.max_s < limit_s ? "at most " + std::to_string(so.max_joint_frames) + " output frames x joints at " +
-                                        Num(out_fps) + " fps"
+                                        core::General(out_fps) + " fps"
                                   : std::string("the server's limit")) +
              ")";
   return lim;
@@ -358,7 +346,7 @@ Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const 
   // Pose windows end at the limit (a tolerance of an hour must not make an hour of motion).
   for (PoseTarget& t : out->targets) {
     if (t.earliest > max_total - 1)
-      return Invalid("constraints.poses[" + std::to_string(t.index) + "].time_s: " + Num(r.poses[t.index].time_s) +
+      return Invalid("constraints.poses[" + std::to_string(t.index) + "].time_s: " + core::General(r.poses[t.index].time_s) +
                      " s is after the limit of " + lim.text);
     t.latest = std::min(t.latest, max_total - 1);
     if (t.latest < t.offset)
@@ -379,12 +367,12 @@ Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const 
   const PoseTarget& t = out->schedule->targets()[k];
   const PoseConstraint& pc = r.poses[t.index];
   std::string m = "constraints.poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
-                  " cannot be played at " + Fixed(pc.time_s) + " s +- " + Fixed(pc.tolerance_s) + " s";
+                  " cannot be played at " + core::Fixed(pc.time_s, 3) + " s +- " + core::Fixed(pc.tolerance_s, 3) + " s";
   if (k > 0) m += " after the earlier poses";
   if (fail.nearest_frame >= 0) {
     const double tn = fail.nearest_frame * dt;
     const double err = tn < pc.time_s - pc.tolerance_s ? pc.time_s - pc.tolerance_s - tn : tn - pc.time_s - pc.tolerance_s;
-    m += "; nearest reachable time " + Fixed(tn) + " s (best error " + Fixed(err) + " s outside the window)";
+    m += "; nearest reachable time " + core::Fixed(tn, 3) + " s (best error " + core::Fixed(err, 3) + " s outside the window)";
   } else {
     m += "; it cannot be reached at all in that time";
   }
@@ -431,10 +419,10 @@ Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const Synthesis
   const OutputLimit lim = LimitOf(graph, r, so);
   const int max_total = lim.max_total;
   if (r.duration_s && std::lround(*r.duration_s / dt) + 1 > max_total)
-    return Invalid("constraints.duration_s: " + Num(*r.duration_s) + " s is longer than the limit of " + lim.text);
+    return Invalid("constraints.duration_s: " + core::General(*r.duration_s) + " s is longer than the limit of " + lim.text);
   for (size_t i = 0; i < r.locations.size(); ++i)
     if (std::lround(r.locations[i].time_s / dt) >= max_total)
-      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s: " + Num(r.locations[i].time_s) +
+      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s: " + core::General(r.locations[i].time_s) +
                      " s is after the limit of " + lim.text);
 
   auto targets = ResolvePoseTargets(graph, r.poses);
@@ -632,8 +620,8 @@ void MeasurePath(const MotionGraph& graph, const SynthesisRequest& r, const Reso
   const ConstraintError ce = CheckPathConstraint(pd, bl);
   rep->constraints.push_back(ce);
   std::string reason;
-  if (oc.capped && !oc.covered) reason = "not covered within " + Fixed(pb.max_frames * dt, 1) + " s of motion";
-  else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + Num(*r.duration_s) + " s";
+  if (oc.capped && !oc.covered) reason = "not covered within " + core::Fixed(pb.max_frames * dt, 1) + " s of motion";
+  else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + core::General(*r.duration_s) + " s";
   else if (oc.stats.budget_hit) reason = "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent";
   else if (oc.stats.deadline_hit) reason = "the search's deadline of " + std::to_string(r.deadline_ms) + " ms was reached";
   else if (!pb.locations.empty()) reason = "the location constraints pulled it off the path";
@@ -658,7 +646,7 @@ Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRe
     if (ce.kind == ConstraintKind::kPose && ce.index >= 0 && ce.index < static_cast<int>(validated.matched.size()) &&
         validated.matched[ce.index])
       ce.detail = "nearest graph frame to the given pose: clip '" + r.poses[ce.index].clip + "' frame " +
-                  std::to_string(r.poses[ce.index].frame) + " (RMS distance " + Fixed(validated.matched[ce.index]->cost) +
+                  std::to_string(r.poses[ce.index].frame) + " (RMS distance " + core::Fixed(validated.matched[ce.index]->cost, 3) +
                   " body lengths); " + ce.detail;
   if (fit) rep.fitting = fit->report;
   if (rendered) {
@@ -687,7 +675,7 @@ Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRe
     std::string field = pose ? "constraints.poses" : duration ? "constraints.duration_s" : "constraints.locations";
     if (!duration) field += "[" + std::to_string(ce.index) + "]";
     if (facing) field += ".facing_rad";
-    return MakeError(ErrorCode::kUnsatisfiable, field + ": not met: " + ce.detail + " (best error " + Fixed(ce.error) +
+    return MakeError(ErrorCode::kUnsatisfiable, field + ": not met: " + ce.detail + " (best error " + core::Fixed(ce.error, 3) +
                                                     (facing ? " rad)" : location ? " units)" : " s)"));
   }
   return res;

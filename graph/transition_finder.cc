@@ -6,10 +6,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <unordered_map>
 
+#include "core/format.h"
 #include "graph/distance_kernel.h"
 #include "graph/parallel.h"
 #include "graph/relative_threshold.h"
@@ -553,12 +553,6 @@ bool TransitionLess(const Transition& x, const Transition& y) {
   return x.to_frame < y.to_frame;
 }
 
-std::string Format(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return buf;
-}
-
 }  // namespace
 
 double ThresholdClearOfCosts(const std::vector<float>& levels, double t, int first, int last, double ceiling) {
@@ -615,10 +609,10 @@ AutoThreshold ResolveAutoThreshold(std::vector<float> costs, int num_frames) {
   const int last = t == kAutoThresholdMax ? 0 : kThresholdGapWindow / 2;
   out.threshold = ThresholdClearOfCosts(levels, t, first, last, kAutoThresholdMax);
   out.description = "auto: cost of the " + std::to_string(m) + "-th best of " + std::to_string(costs.size()) +
-                    " local minima (" + Format(kAutoTransitionsPerFrame) + " per frame) = " +
-                    (enough ? Format(cm) : std::string("n/a")) + ", clamped to [" + Format(kAutoThresholdMin) + ", " +
-                    Format(kAutoThresholdMax) + "] -> " + Format(t) + ", between minimum costs -> " +
-                    Format(out.threshold);
+                    " local minima (" + core::General(kAutoTransitionsPerFrame, 4) + " per frame) = " +
+                    (enough ? core::General(cm, 4) : std::string("n/a")) + ", clamped to [" + core::General(kAutoThresholdMin, 4) + ", " +
+                    core::General(kAutoThresholdMax, 4) + "] -> " + core::General(t, 4) + ", between minimum costs -> " +
+                    core::General(out.threshold, 4);
   return out;
 }
 

@@ -23,7 +23,7 @@ PACKAGES=(
   libeigen3-dev libboost-graph-dev libflann-dev liblz4-dev
   nlohmann-json3-dev libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libpng-dev libtbb-dev
+  libcli11-dev libpng-dev libtbb-dev libfmt-dev
   python3 python3-yaml
 )
 

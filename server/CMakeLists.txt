@@ -13,4 +13,4 @@ add_custom_command(
 
 add_library(mograph_server ${MOGRAPH_SERVER_SOURCES} ${MOGRAPH_WEB_PAGE_CC})
 add_library(mograph::server ALIAS mograph_server)
-target_link_libraries(mograph_server PUBLIC mograph::api PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(mograph_server PUBLIC mograph::api PkgConfig::HTTPLIB Threads::Threads PRIVATE fmt::fmt)

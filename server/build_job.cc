@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <exception>
+#include <fmt/format.h>
 #include <mutex>
 
+#include "core/format.h"
 #include "graph/build_stages.h"
 #include "graph/distance_image.h"
 #include "graph/graph_builder.h"
@@ -18,12 +19,6 @@ namespace {
 // service's loader, not the Load stage, and saved by the registry.
 constexpr const char* kLoadingState = "loading";
 constexpr const char* kSavingState = "saving";
-
-std::string Percent(double p) {
-  char buf[16];
-  std::snprintf(buf, sizeof buf, "%.0f%%", 100 * p);
-  return buf;
-}
 
 }  // namespace
 
@@ -73,8 +68,8 @@ void RunBuildJob(GraphRegistry& registry, const std::shared_ptr<GraphEntry>& ent
       if (decile > last_logged_decile || stage != last_stage) {
         last_logged_decile = decile;
         last_stage = std::string(stage);
-        log(label + ": " + std::string(stage) + " " + Percent(std::clamp(fraction, 0.0, 1.0)) + " (overall " +
-            Percent(p) + ")");
+        log(label + ": " + std::string(stage) + " " + core::Percent(std::clamp(fraction, 0.0, 1.0)) + " (overall " +
+            core::Percent(p) + ")");
       }
     };
     auto built = graph::BuildGraph(std::move(clips->clips), std::move(clips->sources), info.params, progress,
@@ -103,13 +98,10 @@ void RunBuildJob(GraphRegistry& registry, const std::shared_ptr<GraphEntry>& ent
       log(label + ": failed: " + saved.error().message);
       return;
     }
-    char summary[256];
-    std::snprintf(summary, sizeof summary,
-                  ": ready in %.2f s: %d clips, %d frames kept of %d, %d nodes, %d edges, %d transitions, "
-                  "threshold %.4g",
-                  seconds, report.clips_kept, report.frames_kept, report.frames_in, report.nodes, report.edges,
-                  report.transitions, report.threshold);
-    log(label + summary);
+    log(label + fmt::format(": ready in {:.2f} s: {} clips, {} frames kept of {}, {} nodes, {} edges, {} transitions, "
+                            "threshold {:.4g}",
+                            seconds, report.clips_kept, report.frames_kept, report.frames_in, report.nodes,
+                            report.edges, report.transitions, report.threshold));
   } catch (const std::exception& e) {
     log(label + ": failed: internal error: " + e.what());
     registry.Fail(*entry, std::string("internal error: ") + e.what());

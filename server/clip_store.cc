@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <fmt/format.h>
 
 #include "api/names.h"
 #include "core/bvh_reader.h"
@@ -86,11 +87,10 @@ Result<api::ClipInfo> ClipStore::Add(std::string_view name, std::string_view bvh
   if (!motion.ok()) return motion.error();
   const double ft = motion->frame_time();
   if (!(ft >= limits.min_frame_time_s && ft <= limits.max_frame_time_s)) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "bvh: %s: Frame Time %g s is outside the accepted %g..%g s", api::Printable(source).c_str(),
-                  ft, limits.min_frame_time_s, limits.max_frame_time_s);
     return MakeError(ErrorCode::kInvalidArgument,
-                     std::string(buf) + " (--min-frame-time-s / --max-frame-time-s)");
+                     fmt::format("bvh: {}: Frame Time {:g} s is outside the accepted {:g}..{:g} s "
+                                 "(--min-frame-time-s / --max-frame-time-s)",
+                                 api::Printable(source), ft, limits.min_frame_time_s, limits.max_frame_time_s));
   }
   const core::HygieneReport hygiene = core::AnalyzeClip(motion.value());
 

@@ -1,5 +1,6 @@
 #include "server/http_server.h"
 
+#include <fmt/format.h>
 #include <httplib.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -10,7 +11,6 @@
 #include <chrono>
 #include <optional>
 #include <regex>
-#include <cstdio>
 #include <exception>
 #include <thread>
 
@@ -577,9 +577,7 @@ void HttpServer::Impl::Configure() {
     const char* method = MethodLabel(req.method);
     service->metrics().Record(method, route, res.status, seconds);
     if (options.access_log) {
-      char line[256];
-      std::snprintf(line, sizeof line, "http %s %s %d %.2fms", method, route, res.status, seconds * 1000);
-      service->log()(line);
+      service->log()(fmt::format("http {} {} {} {:.2f}ms", method, route, res.status, seconds * 1000));
     }
     t_request = RequestContext{};
   });

@@ -1,6 +1,6 @@
 #include "server/metrics.h"
 
-#include <cstdio>
+#include "core/format.h"
 
 namespace mg::server {
 namespace {
@@ -21,11 +21,7 @@ std::string Escape(std::string_view s) {
   return out;
 }
 
-std::string Number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+std::string Number(double v) { return core::General(v, 10); }
 
 }  // namespace
 

@@ -1,7 +1,6 @@
 #include "server/service.h"
 
 #include <chrono>
-#include <cinttypes>
 #include <cstdio>
 #include <thread>
 
@@ -11,6 +10,7 @@
 #include "api/report_json.h"
 #include "core/bvh_writer.h"
 #include "core/file_io.h"
+#include "core/format.h"
 #include "core/locomotion_generator.h"
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
@@ -26,23 +26,7 @@ namespace {
 
 constexpr const char* kDefaultGraphName = "default";
 
-std::string Hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
-  return buf;
-}
-
-std::string Percent(double p) {
-  char buf[16];
-  std::snprintf(buf, sizeof buf, "%.0f%%", 100 * p);
-  return buf;
-}
-
-std::string Hz(double fps) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g Hz", fps);
-  return buf;
-}
+std::string Hz(double fps) { return core::General(fps) + " Hz"; }
 
 api::ApiError NotFound(std::string_view what, std::string_view id) {
   return api::MakeApiError(404, "not_found", std::string(what) + " '" + api::Printable(id) + "' not found");
@@ -86,10 +70,10 @@ Result<DefaultSource> BvhDirSource(const fs::path& dir) {
   for (const fs::path& f : files) {
     auto bytes = core::ReadFileToString(f);
     if (!bytes.ok()) return bytes.error();
-    h = graph::Fnv1a64(f.filename().string() + '\n' + Hex64(graph::Fnv1a64(bytes.value())) + '\n', h);
+    h = graph::Fnv1a64(f.filename().string() + '\n' + core::Hex64(graph::Fnv1a64(bytes.value())) + '\n', h);
   }
   DefaultSource src;
-  src.origin = "bvh:" + shown.string() + ":" + Hex64(h);
+  src.origin = "bvh:" + shown.string() + ":" + core::Hex64(h);
   src.loader = [dir](const std::atomic<bool>*) -> Result<LoadedClips> {
     LoadedClips out;
     auto clips = graph::LoadClips({dir}, &out.sources);
@@ -111,11 +95,11 @@ DefaultSource GeneratedSource() {
     s.path = "generated:" + m.name();
     s.source_checksum = graph::Fnv1a64(text);
     s.source_fps = m.fps();
-    h = graph::Fnv1a64(m.name() + '\n' + Hex64(s.source_checksum) + '\n', h);
+    h = graph::Fnv1a64(m.name() + '\n' + core::Hex64(s.source_checksum) + '\n', h);
     sources->push_back(std::move(s));
   }
   DefaultSource src;
-  src.origin = "generated:" + Hex64(h);
+  src.origin = "generated:" + core::Hex64(h);
   src.loader = [clips, sources](const std::atomic<bool>*) -> Result<LoadedClips> {
     return LoadedClips{*clips, *sources};
   };
@@ -378,7 +362,7 @@ bool Service::ReadyGraph(std::string_view id_or_name, GraphSnapshot* out, api::A
     *error = api::MakeApiError(409, "building",
                                "graph '" + info.name + "' is still building (" +
                                    (info.stage.empty() ? std::string("queued") : info.stage) + ", " +
-                                   Percent(info.progress) + "); poll GET /v1/graphs/" + info.id);
+                                   core::Percent(info.progress) + "); poll GET /v1/graphs/" + info.id);
     return false;
   }
   if (info.status == api::GraphStatus::kFailed || !out->graph) {

@@ -43,6 +43,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <fmt/format.h>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -62,6 +63,7 @@
 #include "api/synthesize_request_json.h"
 #include "core/bvh_writer.h"
 #include "core/file_io.h"
+#include "core/format.h"
 #include "graph/graph_file.h"
 #include "graph/parallel.h"
 #include "graph/synthesis.h"
@@ -95,9 +97,7 @@ struct Job {
   std::string error;        // set when the line is unusable (bad JSON or id, repeated id)
 };
 
-std::string Hex(uint64_t v) { return Printf("%016llx", static_cast<unsigned long long>(v)); }
-
-std::string DefaultId(int line) { return Printf("line_%06d", line); }
+std::string DefaultId(int line) { return fmt::format("line_{:06}", line); }
 
 // "" when `id` may name files, else what is wrong with it.
 std::string IdProblem(const std::string& id) {
@@ -235,13 +235,13 @@ bool Complete(const Context& c, const Job& j) {
   auto str = [&job](const char* key) {
     return job.contains(key) && job[key].is_string() ? job[key].get<std::string>() : std::string();
   };
-  if (str("id") != j.id || str("request_fnv1a64") != Hex(j.checksum) || str("graph_fnv1a64") != Hex(c.graph_checksum))
+  if (str("id") != j.id || str("request_fnv1a64") != core::Hex64(j.checksum) || str("graph_fnv1a64") != core::Hex64(c.graph_checksum))
     return false;
   if (!job.contains("bvh_bytes") || !job["bvh_bytes"].is_number_unsigned()) return false;
   const uint64_t bytes = job["bvh_bytes"].get<uint64_t>();
   if (fs::file_size(BvhPath(c, j), ec) != bytes || ec) return false;
   auto bvh = core::ReadFileToString(BvhPath(c, j), bytes + 1);
-  return bvh.ok() && str("bvh_fnv1a64") == Hex(graph::Fnv1a64(bvh.value()));
+  return bvh.ok() && str("bvh_fnv1a64") == core::Hex64(graph::Fnv1a64(bvh.value()));
 }
 
 struct Outcome {
@@ -288,10 +288,10 @@ Outcome RunJob(const Context& c, const Job& j) {
   Json report = api::SynthesisResponseReport(rep, req.deadline_ms);
   report["job"] = {{"id", j.id},
                    {"line", j.line},
-                   {"request_fnv1a64", Hex(j.checksum)},
-                   {"graph_fnv1a64", Hex(c.graph_checksum)},
+                   {"request_fnv1a64", core::Hex64(j.checksum)},
+                   {"graph_fnv1a64", core::Hex64(c.graph_checksum)},
                    {"bvh_bytes", static_cast<uint64_t>(bvh.size())},
-                   {"bvh_fnv1a64", Hex(graph::Fnv1a64(bvh))}};
+                   {"bvh_fnv1a64", core::Hex64(graph::Fnv1a64(bvh))}};
   if (const Status s = core::WriteFileAtomic(ReportPath(c, j), api::DumpJson(report, 2) + "\n"); !s.ok())
     return fail(where + s.error().message);
   o.status = "ok";
@@ -334,7 +334,7 @@ Json StartRecord(const Context& c, const ShardSpec& shard, size_t jobs_in_file, 
   return {{"event", "start"},
           {"time", NowIso()},
           {"graph", a.graph},
-          {"graph_fnv1a64", Hex(c.graph_checksum)},
+          {"graph_fnv1a64", core::Hex64(c.graph_checksum)},
           {"jobs_file", a.jobs},
           {"jobs_in_file", jobs_in_file},
           {"shard", shard.ToString()},
@@ -371,7 +371,7 @@ void BatchMain(const BatchArgs& a) {
   if (ec || !fs::is_directory(c.dir)) Fail("batch: --out " + a.out + ": cannot create directory: " + ec.message());
 
   const std::string log_path =
-      a.log.empty() ? (c.dir / Printf("log.shard-%d-of-%d.jsonl", shard.index, shard.count)).string() : a.log;
+      a.log.empty() ? (c.dir / fmt::format("log.shard-{}-of-{}.jsonl", shard.index, shard.count)).string() : a.log;
   JsonLinesLog log(log_path);
 
   std::unordered_set<std::string> ids;
@@ -380,8 +380,8 @@ void BatchMain(const BatchArgs& a) {
 
   InstallStopHandlers();
   log.Write(StartRecord(c, shard, all.size(), mine.size(), threads, removed));
-  Progress(Printf("batch: shard %s (%s): %zu of %zu jobs, %d threads, graph %s", shard.ToString().c_str(),
-                  shard.source.c_str(), mine.size(), all.size(), threads, a.graph.c_str()));
+  Progress(fmt::format("batch: shard {} ({}): {} of {} jobs, {} threads, graph {}", shard.ToString(),
+                  shard.source, mine.size(), all.size(), threads, a.graph));
 
   const auto t0 = std::chrono::steady_clock::now();
   std::atomic<int> ok{0}, skipped{0}, failed{0}, cancelled{0}, done{0};
@@ -413,8 +413,8 @@ void BatchMain(const BatchArgs& a) {
     ++counter;
     const int n = ++done;
     if (o.status != "skipped" || n == static_cast<int>(mine.size()))
-      Progress(Printf("batch: [%d/%zu] %s %s (%.2f s)%s%s", n, mine.size(), j.id.c_str(), o.status.c_str(), seconds,
-                      o.error.empty() ? "" : ": ", o.error.c_str()));
+      Progress(fmt::format("batch: [{}/{}] {} {} ({:.2f} s){}{}", n, mine.size(), j.id, o.status, seconds,
+                      o.error.empty() ? "" : ": ", o.error));
   };
   // Jobs are handed out one at a time as threads free up (graph/parallel.h).
   const int n_threads = std::max(1, std::min<int>(threads, static_cast<int>(std::max<size_t>(mine.size(), 1))));

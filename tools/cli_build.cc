@@ -6,6 +6,7 @@
 //   mograph build --bvh ... [params] --shard I/N|env [--shard-count N] --out PART.mgpart
 //   mograph build --merge PART_OR_DIR... --out GRAPH   (params and inputs from the parts)
 // Also registers `mograph info GRAPH` for graph files (".graph", ".mgg").
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -69,23 +70,23 @@ json ReportJson(const graph::BuildReport& r, const graph::BuildParams& p) {
 // show their length and first lines (--json has all of them).
 void PrintReportTable(const graph::BuildReport& r) {
   constexpr size_t kListLines = 5;
-  auto row = [](const char* key, const std::string& value) { std::cout << Printf("  %-22s %s\n", key, value.c_str()); };
+  auto row = [](const char* key, const std::string& value) { std::cout << fmt::format("  {:<22} {}\n", key, value); };
   graph::VisitBuildReport(r, [&row](const char* name, const auto& value, const char*) {
     using T = std::decay_t<decltype(value)>;
     if constexpr (std::is_same_v<T, std::vector<graph::StageTime>>) {
       std::string times;
-      for (const auto& s : value) times += Printf("%s%s %.2f", times.empty() ? "" : ", ", s.stage.c_str(), s.seconds);
+      for (const auto& s : value) times += fmt::format("{}{} {:.2f}", times.empty() ? "" : ", ", s.stage, s.seconds);
       row(name, times.empty() ? "-" : times);
     } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
       row(name, std::to_string(value.size()));
       for (size_t i = 0; i < value.size() && i < kListLines; ++i) std::cout << "      " << value[i] << "\n";
-      if (value.size() > kListLines) std::cout << Printf("      ... %zu more (--json lists all)\n", value.size() - kListLines);
+      if (value.size() > kListLines) std::cout << fmt::format("      ... {} more (--json lists all)\n", value.size() - kListLines);
     } else if constexpr (std::is_same_v<T, std::string>) {
       row(name, value.empty() ? "-" : value);
     } else if constexpr (std::is_integral_v<T>) {
       row(name, std::to_string(value));
     } else {
-      row(name, Printf("%.6g", value));
+      row(name, fmt::format("{:.6g}", value));
     }
   });
 }
@@ -103,13 +104,13 @@ class ProgressReporter {
         Draw(1.0);
         std::fputc('\n', stderr);
       } else if (!stage_.empty()) {
-        Progress(Printf("%s done", stage_.c_str()));
+        Progress(fmt::format("{} done", stage_));
       }
       stage_ = std::string(stage);
       drawn_ = -1;
       next_quarter_ = 1;
       stage_start_ = now;
-      if (!tty_) Progress(Printf("%s ...", stage_.c_str()));
+      if (!tty_) Progress(fmt::format("{} ...", stage_));
     }
     if (tty_) {
       const int pct = static_cast<int>(std::floor(100 * fraction));
@@ -121,7 +122,7 @@ class ProgressReporter {
     } else if (fraction < 1 && fraction >= 0.25 * next_quarter_ && now - stage_start_ > std::chrono::seconds(1)) {
       // Plain lines: quarters, and only for stages that take a while.
       const int q = static_cast<int>(fraction * 4);
-      Progress(Printf("%s %d%%", stage_.c_str(), 25 * q));
+      Progress(fmt::format("{} {}%", stage_, 25 * q));
       next_quarter_ = q + 1;
     }
   }
@@ -131,7 +132,7 @@ class ProgressReporter {
       Draw(1.0);
       std::fputc('\n', stderr);
     } else {
-      Progress(Printf("%s done", stage_.c_str()));
+      Progress(fmt::format("{} done", stage_));
     }
     stage_.clear();
   }
@@ -143,8 +144,8 @@ class ProgressReporter {
     // ETA of the stage from its own rate so far, once there is something to go on.
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count();
     std::string eta = "          ";
-    if (f >= 1) eta = Printf("%7.1f s ", elapsed);
-    else if (f > 0.02 && elapsed > 0.5) eta = Printf("ETA %4.0f s", elapsed * (1 - f) / f);
+    if (f >= 1) eta = fmt::format("{:7.1f} s ", elapsed);
+    else if (f > 0.02 && elapsed > 0.5) eta = fmt::format("ETA {:4.0f} s", elapsed * (1 - f) / f);
     std::fprintf(stderr, "\rmograph: %-12s [%s%s] %3d%% %s", stage_.c_str(), std::string(n, '#').c_str(),
                  std::string(kWidth - n, ' ').c_str(), static_cast<int>(std::lround(100 * std::clamp(f, 0.0, 1.0))),
                  eta.c_str());
@@ -214,10 +215,10 @@ void BuildMain(const BuildArgs& a) {
   const auto t_save = std::chrono::steady_clock::now();
   Check(graph::SaveGraph(*out.graph, params, out.report, a.out));
   const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_save).count();
-  Progress(Printf("wrote %s (%.2f s)", a.out.c_str(), save_s));
+  Progress(fmt::format("wrote {} ({:.2f} s)", a.out, save_s));
   if (!a.image.empty()) {
     Check(graph::WriteDistancePng(out.image, out.graph.get(), out.graph->database(), a.image));
-    Progress(Printf("wrote %s (%d x %d pixels, %.3g frames per pixel)", a.image.c_str(), out.image.width,
+    Progress(fmt::format("wrote {} ({} x {} pixels, {:.3g} frames per pixel)", a.image, out.image.width,
                     out.image.height, out.image.frames_per_pixel));
   }
   if (a.json) {
@@ -251,9 +252,9 @@ int GraphInfo(const std::string& path, bool as_json) {
   } else {
     std::cout << path << "  (mograph graph, format version " << graph::kGraphFileVersion << ")\n";
     PrintReportTable(g.report);
-    std::cout << Printf("  %-22s %d clips, %d frames, %d joints, travel joint %s\n", "loaded",
+    std::cout << fmt::format("  {:<22} {} clips, {} frames, {} joints, travel joint {}\n", "loaded",
                         mg.database().num_clips(), mg.database().num_frames(), mg.database().skeleton->num_joints(),
-                        mg.database().skeleton->joint(mg.database().travel.joint).name.c_str());
+                        mg.database().skeleton->joint(mg.database().travel.joint).name);
   }
   return 0;
 }

@@ -1,6 +1,7 @@
 #include "tools/cli_build_shard.h"
 
 #include <algorithm>
+#include <fmt/format.h>
 #include <iostream>
 #include <system_error>
 
@@ -39,10 +40,10 @@ void BuildShardPart(const std::vector<fs::path>& bvh, const graph::BuildParams& 
                {"seconds", part.seconds}});
   } else {
     std::cout << out << "\n"
-              << Printf("  %-22s %s (%s)\n", "shard", spec.ToString().c_str(), spec.source.c_str())
-              << Printf("  %-22s %zu files, %d frames, %s mode\n", "inputs", part.inputs.size(), m.num_frames,
-                        m.mode_used.c_str())
-              << Printf("  %-22s %zu local minima, %lld pairs evaluated in %.2f s\n", "block", m.minima.size(),
+              << fmt::format("  {:<22} {} ({})\n", "shard", spec.ToString(), spec.source)
+              << fmt::format("  {:<22} {} files, {} frames, {} mode\n", "inputs", part.inputs.size(), m.num_frames,
+                        m.mode_used)
+              << fmt::format("  {:<22} {} local minima, {} pairs evaluated in {:.2f} s\n", "block", m.minima.size(),
                         m.pairs_evaluated, part.seconds);
   }
 }
@@ -71,7 +72,7 @@ graph::BuildOutput MergeBuildParts(const std::vector<std::string>& parts, graph:
     names.push_back(f.string());
   }
   *params = loaded.front().params;
-  Progress(Printf("merging %zu parts (shards of %d)", loaded.size(), loaded.front().minima.shard.count));
+  Progress(fmt::format("merging {} parts (shards of {})", loaded.size(), loaded.front().minima.shard.count));
   return Unwrap(graph::MergeShards(std::move(loaded), names, progress));
 }
 

@@ -2,6 +2,7 @@
 // resample and/or re-express a clip in another skeleton layout (core/relayout.h).
 #include <algorithm>
 #include <cstdint>
+#include <fmt/format.h>
 #include <memory>
 
 #include "core/bvh_reader.h"
@@ -25,7 +26,7 @@ struct ConvertArgs {
   std::string offsets;   // "zero" | "keep"; "" = keep with --relayout, else zero
 };
 
-std::string Range(const core::FrameRange& r) { return Printf("frames %d-%d", r.begin, r.end - 1); }
+std::string Range(const core::FrameRange& r) { return fmt::format("frames {}-{}", r.begin, r.end - 1); }
 
 void ConvertMain(const ConvertArgs& a) {
   core::Motion m = Unwrap(core::ReadBvhFile(a.in));
@@ -38,13 +39,13 @@ void ConvertMain(const ConvertArgs& a) {
       return x.size() < y.size();
     });
     if (pieces.size() == 1) {
-      Progress(Printf("trim: kept %s of %d", Range(*longest).c_str(), m.num_frames()));
+      Progress(fmt::format("trim: kept {} of {}", Range(*longest), m.num_frames()));
     } else {
       std::string others;
       for (const auto& p : pieces)
         if (&p != &*longest) others += (others.empty() ? "" : ", ") + Range(p);
-      Progress(Printf("trim: the clip splits into %zu clean pieces; writing the longest, %s of %d (not written: %s)",
-                      pieces.size(), Range(*longest).c_str(), m.num_frames(), others.c_str()));
+      Progress(fmt::format("trim: the clip splits into {} clean pieces; writing the longest, {} of {} (not written: {})",
+                      pieces.size(), Range(*longest), m.num_frames(), others));
     }
     core::Motion piece = m.Slice(longest->begin, longest->end);
     piece.set_name(m.name());
@@ -53,7 +54,7 @@ void ConvertMain(const ConvertArgs& a) {
   if (a.fps > 0) {
     const double from = m.fps();
     m = Unwrap(core::Resample(m, a.fps));
-    Progress(Printf("resample: %.6g -> %.6g fps, %d frames", from, a.fps, m.num_frames()));
+    Progress(fmt::format("resample: {:.6g} -> {:.6g} fps, {} frames", from, a.fps, m.num_frames()));
   }
   core::BvhWriteOptions write;
   write.precision = a.precision > 0 ? a.precision : a.relayout.empty() ? 6 : 8;
@@ -72,12 +73,12 @@ void ConvertMain(const ConvertArgs& a) {
     const double err = Unwrap(core::MaxRelayoutError(m, r, back));
     std::string world;
     if (!r.world_rotation.isIdentity(0)) world += ", world rotated so +Y is +Z";
-    if (r.world_scale != 1) world += Printf(", lengths x %.9g", r.world_scale);
-    Progress(Printf("relayout %s: %d joints, %d channels%s; re-read world positions within %.3g body lengths (%.3g units)",
-                    core::RelayoutSpecName(steps).c_str(), back.num_joints(), back.skeleton().num_channels(),
-                    world.c_str(), err / core::MaxFrameExtent(m), err));
+    if (r.world_scale != 1) world += fmt::format(", lengths x {:.9g}", r.world_scale);
+    Progress(fmt::format("relayout {}: {} joints, {} channels{}; re-read world positions within {:.3g} body lengths ({:.3g} units)",
+                    core::RelayoutSpecName(steps), back.num_joints(), back.skeleton().num_channels(),
+                    world, err / core::MaxFrameExtent(m), err));
   }
-  Progress(Printf("wrote %s (%d frames at %.6g fps, %.3f s)", a.out.c_str(), m.num_frames(), m.fps(), m.duration()));
+  Progress(fmt::format("wrote {} ({} frames at {:.6g} fps, {:.3f} s)", a.out, m.num_frames(), m.fps(), m.duration()));
 }
 
 }  // namespace

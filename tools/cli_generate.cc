@@ -1,6 +1,7 @@
 // mograph generate --out DIR [--fps F]: writes the built-in procedural locomotion
 // set (core/locomotion_generator.h) as BVH files, one per clip.
 #include <filesystem>
+#include <fmt/format.h>
 #include <iostream>
 #include <memory>
 #include <system_error>
@@ -28,10 +29,10 @@ void GenerateMain(const GenerateArgs& a) {
   for (const core::Motion& m : set) {
     const std::filesystem::path path = std::filesystem::path(a.out) / (m.name() + ".bvh");
     Check(core::WriteBvhFile(m, path));
-    std::cout << Printf("%s  %d frames at %.6g fps, %.2f s\n", path.string().c_str(), m.num_frames(), m.fps(),
+    std::cout << fmt::format("{}  {} frames at {:.6g} fps, {:.2f} s\n", path.string(), m.num_frames(), m.fps(),
                         m.duration());
   }
-  Progress(Printf("wrote %zu clips to %s (centimetres, Y up)", set.size(), a.out.c_str()));
+  Progress(fmt::format("wrote {} clips to {} (centimetres, Y up)", set.size(), a.out));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fmt/format.h>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -56,7 +57,7 @@ std::string Shown(std::string_view head) {
     if (c >= 0x20 && c < 0x7f) {
       out += static_cast<char>(c);
     } else {
-      out += Printf("\\x%02x", c);
+      out += fmt::format("\\x{:02x}", c);
     }
   }
   return out;
@@ -154,26 +155,26 @@ json DescribeBvh(const std::string& path, core::UpAxis up) {
 
 void PrintBvhText(const json& d) {
   std::cout << d["file"].get<std::string>() << "\n";
-  std::cout << Printf("  skeleton  %d joints (%d End Sites), %d channels, root %s, body length %.4g units\n",
+  std::cout << fmt::format("  skeleton  {} joints ({} End Sites), {} channels, root {}, body length {:.4g} units\n",
                       d["joints"].get<int>(), d["end_sites"].get<int>(), d["channels"].get<int>(),
-                      d["root"].get<std::string>().c_str(), d["body_length"].get<double>());
-  std::cout << Printf("  units     %.4g units per metre (from the %s), up axis %s (%s)\n",
+                      d["root"].get<std::string>(), d["body_length"].get<double>());
+  std::cout << fmt::format("  units     {:.4g} units per metre (from the {}), up axis {} ({})\n",
                       d["units_per_metre"].get<double>(),
                       d["units_per_metre_from"] == "legs" ? "leg bones, 0.95 m" : "standing height, 1.50 m",
-                      d["up_axis"].get<std::string>().c_str(),
-                      d["up_axis_reason"].get<std::string>().c_str());
+                      d["up_axis"].get<std::string>(),
+                      d["up_axis_reason"].get<std::string>());
   if (!d["static_joints"].empty()) {
     std::cout << "  static   ";
     for (const json& n : d["static_joints"]) std::cout << " " << n.get<std::string>();
     std::cout << " (never move: left out of the body)\n";
   }
-  std::cout << Printf("  frames    %d at %.6g fps (frame time %.6g s), %.3f s\n", d["frames"].get<int>(),
+  std::cout << fmt::format("  frames    {} at {:.6g} fps (frame time {:.6g} s), {:.3f} s\n", d["frames"].get<int>(),
                       d["fps"].get<double>(), d["frame_time_s"].get<double>(), d["duration_s"].get<double>());
   const json& t = d["travel"];
-  std::cout << Printf(
-      "  travel    %s (local forward %+.2f %+.2f %+.2f), frames %d-%d: path %.4g units, start->end %.4g units, "
-      "%.4g units/s, heading change %+.1f deg\n",
-      t["joint"].get<std::string>().c_str(), t["forward_local"][0].get<double>(), t["forward_local"][1].get<double>(),
+  std::cout << fmt::format(
+      "  travel    {} (local forward {:+.2f} {:+.2f} {:+.2f}), frames {}-{}: path {:.4g} units, start->end {:.4g} units, "
+      "{:.4g} units/s, heading change {:+.1f} deg\n",
+      t["joint"].get<std::string>(), t["forward_local"][0].get<double>(), t["forward_local"][1].get<double>(),
       t["forward_local"][2].get<double>(), t["first_frame"].get<int>(), t["last_frame"].get<int>(),
       t["path_length"].get<double>(), t["net_distance"].get<double>(), t["mean_speed"].get<double>(),
       t["heading_change_deg"].get<double>());
@@ -187,7 +188,7 @@ void PrintBvhText(const json& d) {
       first = false;
       std::cout << f["side"].get<std::string>() << " " << f["ankle"].get<std::string>();
       if (f["toe"] != f["ankle"]) std::cout << ".." << f["toe"].get<std::string>();
-      if (f.contains("contact_share")) std::cout << Printf(" (contact %.0f%%)", 100.0 * f["contact_share"].get<double>());
+      if (f.contains("contact_share")) std::cout << fmt::format(" (contact {:.0f}%)", 100.0 * f["contact_share"].get<double>());
     }
   }
   if (d.contains("feet_error")) std::cout << " (" << d["feet_error"].get<std::string>() << ")";
@@ -196,14 +197,14 @@ void PrintBvhText(const json& d) {
   if (h.empty()) {
     std::cout << "  hygiene   clean\n";
   } else {
-    std::cout << Printf("  hygiene   %zu finding%s\n", h.size(), h.size() == 1 ? "" : "s");
+    std::cout << fmt::format("  hygiene   {} finding{}\n", h.size(), h.size() == 1 ? "" : "s");
     for (const json& f : h) std::cout << "    " << f["description"].get<std::string>() << "\n";
   }
   const json& p = d["clean_pieces"];
-  std::cout << Printf("  clean     %zu piece%s", p.size(), p.size() == 1 ? "" : "s");
+  std::cout << fmt::format("  clean     {} piece{}", p.size(), p.size() == 1 ? "" : "s");
   const char* sep = ": ";
   for (const json& r : p) {
-    std::cout << Printf("%sframes %d-%d", sep, r["begin"].get<int>(), r["end"].get<int>() - 1);
+    std::cout << fmt::format("{}frames {}-{}", sep, r["begin"].get<int>(), r["end"].get<int>() - 1);
     sep = ", ";
   }
   std::cout << "\n";

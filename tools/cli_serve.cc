@@ -13,6 +13,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <fmt/format.h>
 #include <fstream>
 #include <memory>
 #include <optional>
@@ -81,7 +82,7 @@ std::string TryLine(const ServeArgs& a, const server::Service& service, const st
       graph = g.info.name;
       const double bl = g.info.report ? g.info.report->body_length : 0;
       if (bl > 0) {
-        const std::string d = Printf("%.4g", 3 * bl);
+        const std::string d = fmt::format("{:.4g}", 3 * bl);
         path = "[[0,0],[" + d + ",0],[" + d + "," + d + "]]";
       }
       break;

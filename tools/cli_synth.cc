@@ -19,6 +19,7 @@
 // written and the command exits 1 with one line naming the file and field.
 #include <cmath>
 #include <filesystem>
+#include <fmt/format.h>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -186,21 +187,21 @@ void SynthMain(const SynthArgs& a) {
   }
 
   const double bl = mg.database().skeleton->CharacteristicLength();
-  auto row = [](const char* key, const std::string& value) { std::cout << Printf("  %-12s %s\n", key, value.c_str()); };
+  auto row = [](const char* key, const std::string& value) { std::cout << fmt::format("  {:<12} {}\n", key, value); };
   std::cout << a.out << "\n";
-  row("frames", Printf("%d at %.6g fps (%.2f s of motion)", rep.frames, rep.fps, rep.duration_s));
+  row("frames", fmt::format("{} at {:.6g} fps ({:.2f} s of motion)", rep.frames, rep.fps, rep.duration_s));
   if (!req.path.empty())
-    row("path", Printf("progress %.3f, mean deviation %.3f bl (max %.3f), arc-length error %.3f bl, final distance "
-                       "%.3g units (body length %.4g units)",
+    row("path", fmt::format("progress {:.3f}, mean deviation {:.3f} bl (max {:.3f}), arc-length error {:.3f} bl, final distance "
+                       "{:.3g} units (body length {:.4g} units)",
                        rep.progress, rep.path_error_mean_bl, rep.path_error_max_bl, rep.arc_error_mean_bl,
                        rep.final_distance, bl));
-  row("walk", Printf("%zu segments, %d transitions", rep.segments.size(), rep.transitions_used));
-  row("search", Printf("%lld nodes expanded (+ %lld greedy steps) in %.3f s, %d rounds%s%s", rep.search.expanded,
+  row("walk", fmt::format("{} segments, {} transitions", rep.segments.size(), rep.transitions_used));
+  row("search", fmt::format("{} nodes expanded (+ {} greedy steps) in {:.3f} s, {} rounds{}{}", rep.search.expanded,
                        rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, rep.search.deadline_hit ? ", deadline hit" : "",
                        rep.search.budget_hit ? ", expansion budget hit" : ""));
   for (const graph::ConstraintError& c : rep.constraints)
-    if (c.kind != graph::ConstraintKind::kPath) row("constraint", Printf("%s[%d] %s: %s", graph::ConstraintKindName(c.kind), c.index,
-                                                   c.satisfied ? "met" : "NOT met", c.detail.c_str()));
+    if (c.kind != graph::ConstraintKind::kPath) row("constraint", fmt::format("{}[{}] {}: {}", graph::ConstraintKindName(c.kind), c.index,
+                                                   c.satisfied ? "met" : "NOT met", c.detail));
   // Warnings (a walk that stops short, a deadline or budget reached) also go to
   // stderr: a script that keeps only the BVH must still hear about them.
   for (const std::string& w : rep.warnings) {

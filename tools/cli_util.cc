@@ -1,7 +1,6 @@
 #include "tools/cli_util.h"
 
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -67,19 +66,6 @@ void Progress(const std::string& line) {
 void PrintJson(const nlohmann::json& value) {
   std::cout << value.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
   std::cout.flush();
-}
-
-std::string Printf(const char* format, ...) {
-  va_list args;
-  va_start(args, format);
-  va_list copy;
-  va_copy(copy, args);
-  const int n = std::vsnprintf(nullptr, 0, format, copy);
-  va_end(copy);
-  std::string out(n > 0 ? static_cast<size_t>(n) : 0, '\0');
-  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, format, args);
-  va_end(args);
-  return out;
 }
 
 }  // namespace mg::cli

@@ -47,9 +47,6 @@ void Progress(const std::string& line);
 // A JSON document on stdout, indented by 2, newline-terminated.
 void PrintJson(const nlohmann::json& value);
 
-// printf-style formatting into a std::string.
-std::string Printf(const char* format, ...) __attribute__((format(printf, 1, 2)));
-
 // The whole of `text` as a T (double or an integer) via std::from_chars: no leading
 // spaces, no '+', nothing after the number; nullopt otherwise (also when out of T's
 // range). A double may be inf or nan: callers that need a finite one check.
