@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/rotation.h"
+#include "graph/path_matching.h"
 #include "graph/polyline.h"
 
 namespace mg::graph {
@@ -16,44 +17,17 @@ namespace {
 using Eigen::Vector2d;
 constexpr double kDeg = std::numbers::pi / 180;
 
-// t_f: the nearest point of the polyline to x_f within the tracked arc window
-// (path_fitting.h); *err gets the mean distance.
+// t_f: the point of the path x_f is matched to (path_matching.h: the monotone
+// matching the path measures use); *err gets the mean distance, *last_s the last
+// frame's arc length.
 std::vector<Vector2d> MatchPath(const std::vector<Vector2d>& x, const Polyline& pl, double bl, double* err,
                                 double* last_s = nullptr) {
-  const std::vector<Vector2d>& pts = pl.points();
-  const std::vector<double>& cum = pl.arc_lengths();
-  const double L = pl.length();
-  const int nseg = static_cast<int>(pts.size()) - 1;
-  std::vector<Vector2d> t(x.size());
-  double s = 0, sum = 0;
-  for (size_t f = 0; f < x.size(); ++f) {
-    const double step = f > 0 ? (x[f] - x[f - 1]).norm() : 0.0;
-    const double lo = f > 0 ? std::max(0.0, s - 0.25 * bl) : 0.0;
-    const double hi = std::min(L, (f > 0 ? s + step : 0.0) + 0.5 * bl);
-    int i = static_cast<int>(std::upper_bound(cum.begin(), cum.end(), lo) - cum.begin()) - 1;
-    i = std::clamp(i, 0, nseg - 1);
-    double best = std::numeric_limits<double>::infinity(), best_s = lo;
-    Vector2d best_p = pts[i];
-    for (; i < nseg && cum[i] <= hi; ++i) {
-      const double a = std::max(lo, cum[i]), b = std::min(hi, cum[i + 1]);
-      if (b < a) continue;
-      const Vector2d dir = pl.Direction(i);
-      const double u = std::clamp(cum[i] + (x[f] - pts[i]).dot(dir), a, b);
-      const Vector2d p = pts[i] + (u - cum[i]) * dir;
-      const double d = (x[f] - p).squaredNorm();
-      if (d < best) {
-        best = d;
-        best_s = u;
-        best_p = p;
-      }
-    }
-    s = best_s;
-    t[f] = best_p;
-    sum += std::sqrt(best);
-  }
+  PathMatch m = MatchPathMonotone(x, pl, bl);
+  double sum = 0;
+  for (double d : m.distance) sum += d;
   *err = x.empty() ? 0.0 : sum / x.size();
-  if (last_s) *last_s = s;
-  return t;
+  if (last_s) *last_s = m.arc.empty() ? 0.0 : m.arc.back();
+  return std::move(m.point);
 }
 
 // Running minimum over +-w, then a moving average over +-w.

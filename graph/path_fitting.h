@@ -7,11 +7,10 @@
 //
 // Definitions (graph-rate frames f = 0 .. F-1, world floor, file units):
 //  x_f, h_f   the walk's travel-joint floor position and heading (WalkFloorSamples)
-//  t_f        the point of the path x_f is matched to: the nearest point of the
-//             polyline, tracked forward along it (the search window moves with the
-//             walk: from s_{f-1} - 0.25 bl to s_{f-1} + |x_f - x_{f-1}| + 0.5 bl), so
-//             a walk that cuts a corner of a path turning back is pulled to the leg
-//             it is on
+//  t_f        the point of the path x_f is matched to: the monotone matching the
+//             path measures use (path_matching.h: never going back along the path,
+//             the summed distances least), so a walk that cuts a corner of a path
+//             turning back is pulled to the leg it is on
 //  d_f        the position displacement: the minimiser of
 //               sum_f |x_f + d_f - t_f|^2 + mu sum_f |d_{f+1} - 2 d_f + d_{f-1}|^2,
 //             mu = (smooth_s / dt)^4 (a low pass with a time constant ~ smooth_s),

@@ -1,7 +1,9 @@
 // Path fitting (graph/path_fitting.h): a walk beside its path is bent onto it
 // within the stated limits (speed change per frame, offset, heading offset and
 // extra turning rate); a character standing still is never slid; the result
-// moves with the request (rigid invariance); bad input is refused.
+// moves with the request (rigid invariance); bad input is refused; the walk is
+// matched to the path as the path measures match it (path_matching.h), so at a
+// corner that turns back it is pulled to the leg it is on.
 #include "graph/path_fitting.h"
 
 #include <gtest/gtest.h>
@@ -11,6 +13,8 @@
 #include <vector>
 
 #include "core/rotation.h"
+#include "graph/motion_quality.h"
+#include "graph/polyline.h"
 
 namespace mg::graph {
 namespace {
@@ -139,6 +143,43 @@ TEST(PathFittingTest, TheWalkEndsOnThePathsLastPoint) {
   auto half = FitPath(s, longer, kDt, kBl, o);
   ASSERT_TRUE(half.ok());
   EXPECT_LT(std::abs(Corrected(s, *half).back().y() - s.back().position.y()), 0.01 * kBl);
+}
+
+// A corner that turns back by 149 degrees, walked the way a graph walk takes it: the
+// corner cut by a wide turn (the path's corner rounded at 1 bl), ending 0.05 bl short
+// of the last point. Near the corner the second leg passes close to the first, and a
+// nearest point tracked along the path (the fitting's matching before) slid back down
+// the first leg: here a mean matched distance of 0.68 bl against the measure's 0.038,
+// the end not recognised, the fitted walk 0.33 bl from the end and further from the
+// path than before (0.088 bl); on the suite's seed-12 corner of 149 degrees progress
+// fell from 0.991 to 0.973. The
+// fitting's matching is the measure's: its error before is the measured deviation,
+// the fitted walk ends on the last point and is closer to the path than before.
+TEST(PathFittingTest, ACornerThatTurnsBackIsMatchedToTheLegTheWalkIsOn) {
+  const double turn = 149 * std::numbers::pi / 180;
+  const Vector2d apex(0, 10 * kBl);
+  const std::vector<Vector2d> path{{0, 0}, apex, apex + 6 * kBl * Vector2d(std::sin(turn), std::cos(turn))};
+  const Polyline rounded(RoundCorners(path, kBl));
+  const double speed = 0.035 * kBl;
+  std::vector<FloorSample> s;
+  int cursor = 0;
+  for (double a = 0; a <= rounded.length() - 0.05 * kBl; a += speed) s.push_back({rounded.At(a, &cursor), 0});
+  std::vector<Vector2d> x;
+  for (const FloorSample& f : s) x.push_back(f.position);
+  const PathDeviation measured = MeasurePathDeviation(x, path, kBl);
+  ASSERT_GT(measured.mean_bl, 0.02);  // the cut corner is off the path
+
+  const PathFittingOptions o;
+  auto fit = FitPath(s, path, kDt, kBl, o);
+  ASSERT_TRUE(fit.ok()) << fit.error().message;
+  EXPECT_NEAR(fit->report.mean_error_before_bl, measured.mean_bl, 1e-9);
+  ExpectWithinLimits(s, *fit, o);
+  const std::vector<Vector2d> y = Corrected(s, *fit);
+  EXPECT_LT((y.back() - path.back()).norm(), 1e-3 * kBl) << y.back().transpose();
+  const PathDeviation after = MeasurePathDeviation(y, path, kBl);
+  EXPECT_NEAR(fit->report.mean_error_after_bl, after.mean_bl, 1e-9);
+  EXPECT_LT(after.mean_bl, measured.mean_bl);
+  EXPECT_GT(after.progress, 0.999);
 }
 
 TEST(PathFittingTest, RefusesBadInput) {
