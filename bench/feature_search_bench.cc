@@ -6,6 +6,8 @@
 //   Nearest/1h,  BruteForce/1h    the same rows replicated to one hour of motion
 //                                 (each copy's raw features moved by 1% of the
 //                                 group scale of noise, so copies are not identical)
+//   Nearest/{cmu,1h}/sse          the x86-64 baseline kernel (SearchKernel::kSse) instead
+//                                 of the CPU's widest (the others, kAuto; stderr names it)
 //
 // Queries (fixed seed): the pose part of a random candidate frame and the
 // trajectory part of another (what a controller asks: "from this pose, go
@@ -33,9 +35,18 @@ std::string g_graph_file;
 
 struct Set {
   graph::FeatureDatabase features;
-  graph::FeatureIndex index;
+  graph::FeatureIndex index, sse;  // kAuto, kSse
   std::vector<std::vector<float>> queries, near_queries;
 };
+
+const char* KernelName(graph::SearchKernel k) {
+  switch (k) {
+    case graph::SearchKernel::kAvx2: return "avx2";
+    case graph::SearchKernel::kSse: return "sse";
+    case graph::SearchKernel::kPortable: return "portable";
+    default: return "auto";
+  }
+}
 
 // near = false: the pose of one random candidate, the future of another (a sudden
 // change of command). near = true: one candidate's row with its trajectory part
@@ -72,11 +83,11 @@ const Set* Cmu() {
       std::fprintf(stderr, "%s\n", err.c_str());
       return nullptr;
     }
-    auto* s = new Set{mt->features, mt->index, {}, {}};
+    auto* s = new Set{mt->features, mt->index, graph::FeatureIndex(mt->features, graph::SearchKernel::kSse), {}, {}};
     s->queries = MakeQueries(s->index, 1024, false);
     s->near_queries = MakeQueries(s->index, 1024, true);
-    std::fprintf(stderr, "cmu: %d frames (%.1f s), %d candidates\n", s->features.num_frames,
-                 s->features.num_frames * s->features.frame_time, s->index.size());
+    std::fprintf(stderr, "cmu: %d frames (%.1f s), %d candidates, kernel %s\n", s->features.num_frames,
+                 s->features.num_frames * s->features.frame_time, s->index.size(), KernelName(s->index.kernel()));
     return s;
   }();
   return set;
@@ -99,7 +110,7 @@ const Set* Hour() {
         fd.raw.push_back(src.raw[i] + (k == 0 ? 0.f : noise(rng) * src.scale[graph::GroupOfDim(static_cast<int>(i % graph::kFeatureDims))]));
       fd.candidate.insert(fd.candidate.end(), src.candidate.begin(), src.candidate.end());
     }
-    auto* s = new Set{fd, graph::FeatureIndex(fd), {}, {}};
+    auto* s = new Set{fd, graph::FeatureIndex(fd), graph::FeatureIndex(fd, graph::SearchKernel::kSse), {}, {}};
     s->queries = c->queries;
     s->near_queries = c->near_queries;
     std::fprintf(stderr, "1 h: %d copies, %d frames (%.1f s), %d candidates\n", copies, fd.num_frames,
@@ -109,7 +120,7 @@ const Set* Hour() {
   return set;
 }
 
-void Run(benchmark::State& state, const Set* s, bool brute, bool near = false) {
+void Run(benchmark::State& state, const Set* s, bool brute, bool near = false, bool sse = false) {
   if (!s) {
     state.SkipWithError("no feature set (see stderr)");
     return;
@@ -120,7 +131,8 @@ void Run(benchmark::State& state, const Set* s, bool brute, bool near = false) {
   for (auto _ : state) {
     const auto& qs = near ? s->near_queries : s->queries;
     const float* query = qs[q++ % qs.size()].data();
-    const graph::FeatureMatch m = brute ? s->index.NearestBruteForce(query, w2) : s->index.Nearest(query, w2);
+    const graph::FeatureIndex& ix = sse ? s->sse : s->index;
+    const graph::FeatureMatch m = brute ? ix.NearestBruteForce(query, w2) : ix.Nearest(query, w2);
     sum += m.frame;
     benchmark::DoNotOptimize(sum);
   }
@@ -134,12 +146,16 @@ void BM_NearestHour(benchmark::State& st) { Run(st, Hour(), false); }
 void BM_BruteForceHour(benchmark::State& st) { Run(st, Hour(), true); }
 void BM_NearCmu(benchmark::State& st) { Run(st, Cmu(), false, true); }
 void BM_NearHour(benchmark::State& st) { Run(st, Hour(), false, true); }
+void BM_NearestCmuSse(benchmark::State& st) { Run(st, Cmu(), false, false, true); }
+void BM_NearestHourSse(benchmark::State& st) { Run(st, Hour(), false, false, true); }
 BENCHMARK(BM_NearCmu)->Name("Nearest/cmu/near")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NearHour)->Name("Nearest/1h/near")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NearestCmu)->Name("Nearest/cmu")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BruteForceCmu)->Name("BruteForce/cmu")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NearestHour)->Name("Nearest/1h")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BruteForceHour)->Name("BruteForce/1h")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NearestCmuSse)->Name("Nearest/cmu/sse")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NearestHourSse)->Name("Nearest/1h/sse")->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace mg

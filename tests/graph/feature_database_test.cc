@@ -199,6 +199,86 @@ TEST(FeatureSearch, EqualsBruteForceOnRandomQueries) {
   EXPECT_NEAR(ix.Cost(i + 1, own, w2), FeatureCost(other, own, w2), 1e-4 * FeatureCost(other, own, w2));
 }
 
+// A hand-made database that stresses the fast path's pruning margin: correlated
+// dimensions of very different spreads, exact duplicate rows (ties: the first
+// wins), rows a few float ulps apart (near ties the rotated arithmetic cannot tell
+// apart), frames that are not candidates, weights constant per group and not.
+// Every search kernel must give NearestBruteForce's frame and cost exactly.
+FeatureDatabase TieDatabase() {
+  std::mt19937 rng(3);
+  std::normal_distribution<float> n(0, 1);
+  FeatureDatabase fd;
+  fd.num_frames = 1500;
+  fd.raw.resize(static_cast<size_t>(fd.num_frames) * kFeatureDims);
+  fd.candidate.assign(fd.num_frames, 1);
+  for (int f = 0; f < fd.num_frames; ++f) {
+    float* r = &fd.raw[static_cast<size_t>(f) * kFeatureDims];
+    if (f >= 100 && f % 5 == 0) {  // an exact copy of an earlier row
+      std::memcpy(r, fd.row(f / 5), kFeatureDims * sizeof(float));
+    } else if (f >= 100 && f % 5 == 1) {  // an earlier row moved by a few ulps
+      std::memcpy(r, fd.row(f - 100), kFeatureDims * sizeof(float));
+      for (int d = 0; d < kFeatureDims; d += 3) r[d] = std::nextafter(r[d], f % 2 ? 1e9f : -1e9f);
+    } else {
+      const float a = n(rng), b = n(rng);
+      for (int d = 0; d < kFeatureDims; ++d) r[d] = (d % 3 == 0 ? 40 : 1) * a + (d % 4) * b + 0.3f * n(rng);
+    }
+    if (f % 97 == 3) fd.candidate[f] = 0;
+  }
+  for (int d = 0; d < kFeatureDims; ++d) fd.mean[d] = 0.5f;
+  fd.scale = {2, 1, 0.5, 3, 1};
+  return fd;
+}
+
+TEST(FeatureSearch, EveryKernelEqualsBruteForceOnTiesAndNearTies) {
+  const FeatureDatabase fd = TieDatabase();
+  std::mt19937 rng(9);
+  std::normal_distribution<float> n(0, 1);
+  int kernels = 0;
+  for (const SearchKernel k : {SearchKernel::kPortable, SearchKernel::kSse, SearchKernel::kAvx2}) {
+    if (!FeatureIndex::Supported(k)) continue;
+    ++kernels;
+    const FeatureIndex ix(fd, k);
+    ASSERT_EQ(ix.kernel(), k);
+    std::uniform_int_distribution<int> pick(0, ix.size() - 1);
+    for (int q = 0; q < 300; ++q) {
+      std::array<float, kFeatureDims> w2 = FeatureIndex::SquaredWeights({});
+      if (q % 3 == 1)  // per dimension, not constant within a group
+        for (float& x : w2) x = std::uniform_real_distribution<float>(0, 3)(rng);
+      float query[kFeatureDims];
+      ix.CopyRow(pick(rng), query);
+      if (q % 4 == 1)  // a few ulps off a row, or far away
+        for (float& x : query) x = std::nextafter(x, 1e9f);
+      if (q % 4 == 2)
+        for (float& x : query) x += 1e-4f * n(rng);
+      if (q % 4 == 3)
+        for (float& x : query) x = 30 * n(rng);
+      const FeatureMatch a = ix.Nearest(query, w2), b = ix.NearestBruteForce(query, w2);
+      ASSERT_EQ(a.frame, b.frame) << "query " << q;
+      ASSERT_EQ(a.cost, b.cost) << "query " << q;
+      // The bound is the best cost itself (none is strictly below) or just above it.
+      const float bounds[] = {b.cost, std::nextafter(b.cost, 1e30f)};
+      for (const float bound : bounds) {
+        const FeatureMatch c = ix.Nearest(query, w2, bound), d = ix.NearestBruteForce(query, w2, bound);
+        ASSERT_EQ(c.frame, d.frame) << "query " << q << " bound " << bound;
+        ASSERT_EQ(c.cost, d.cost) << "query " << q << " bound " << bound;
+      }
+    }
+    // Exact ties: a duplicated row's query finds the first copy, at cost 0.
+    float dup[kFeatureDims];
+    fd.Normalize(fd.row(7), dup);
+    const FeatureMatch m = ix.Nearest(dup, FeatureIndex::SquaredWeights({}));
+    EXPECT_EQ(m.frame, 7);
+    EXPECT_EQ(m.cost, 0.f);
+    // Not finite: the same answer as the reference (none: every cost is NaN or inf).
+    float bad[kFeatureDims];
+    std::memcpy(bad, dup, sizeof bad);
+    bad[4] = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_EQ(ix.Nearest(bad, FeatureIndex::SquaredWeights({})).frame,
+              ix.NearestBruteForce(bad, FeatureIndex::SquaredWeights({})).frame);
+  }
+  EXPECT_GE(kernels, 2);  // the portable one and at least the target's baseline
+}
+
 // Removes one section from a graph file and fixes the checksums (an older writer's file).
 std::string WithoutSection(const std::string& file, const char* tag) {
   std::string payload;
