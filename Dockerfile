@@ -33,16 +33,24 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOGRAPH_BUILD_TES
  && install -m 0755 /build/tools/mograph /usr/local/bin/mograph
 
 # The web page's browser test (clients/web/e2e), not part of the service image (only built
-# when asked for): Debian's chromium, Node.js and npm, playwright-core from the committed lock
-# (never `npx playwright install`).
+# when asked for): Debian's chromium, Node.js 18 and npm, playwright-core from the committed
+# lock (1.61.1, the newest that runs on Node.js 18; never `npx playwright install`).
 #   podman build --isolation=chroot --pull=never --target e2e -t mograph-e2e . && podman run --rm mograph-e2e
+# Where `podman run` is refused (this sandbox), with buildah:
+#   c=$(buildah from --pull-never mograph-e2e); buildah run --isolation chroot "$c" -- \
+#     node synthesize.mjs --mograph /usr/local/bin/mograph --screenshot /tmp/mograph-e2e.png; buildah rm "$c"
 FROM build AS e2e
 RUN apt-get update \
  && apt-get install -y --no-install-recommends chromium nodejs npm \
  && rm -rf /var/lib/apt/lists/*
 COPY clients/web/e2e clients/web/e2e
 WORKDIR /src/clients/web/e2e
-RUN npm ci --no-audit --no-fund --loglevel=error
+# A network whose proxy re-signs TLS needs its CA bundle for npm: pass it as a build secret,
+#   podman build ... --secret id=ca_bundle,src=/etc/ssl/certs/ca-certificates.crt --target e2e .
+# (nothing of it stays in the image; without the secret npm uses the image's own CAs).
+RUN --mount=type=secret,id=ca_bundle \
+    if [ -s /run/secrets/ca_bundle ]; then export NODE_EXTRA_CA_CERTS=/run/secrets/ca_bundle; fi \
+ && npm ci --no-audit --no-fund --loglevel=error
 CMD ["node", "synthesize.mjs", "--mograph", "/usr/local/bin/mograph", "--screenshot", "/tmp/mograph-e2e.png"]
 
 FROM debian:bookworm
