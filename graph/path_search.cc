@@ -300,12 +300,12 @@ class Searcher {
     const long long budget = opt.max_expansions > 0 ? opt.max_expansions : LLONG_MAX;
 
     H_ = H;
+    H_plain_ = H;
     BuildReach(H);
     tolerance_ = H * (opt.tolerance_bl * cx_.bl) * (opt.tolerance_bl * cx_.bl);
     relative_tolerance_ = std::clamp(opt.relative_tolerance, 0.0, 0.5);
     beam_ = opt.mode == SearchMode::kBranchAndBound ? std::max(0, opt.beam_width) : 0;
     sectors_ = std::clamp(opt.beam_heading_sectors, 1, 360);
-    sector_cap_ = (beam_ + 1) / 2;
     merge_ = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
     cell_ = std::max(opt.merge_cell_bl, 1e-9) * cx_.bl;
     angle_cell_ = std::max(opt.merge_angle_rad, 1e-9);
@@ -672,13 +672,18 @@ class Searcher {
     if (last >= cx_.pb.max_frames - 1) return false;                        // may be capped
     if (cx_.has_path && s.a + cx_.cum[ed.samples_offset + n - 1] >= cx_.L) return false;  // may cover the path
     const int fi = last + 1 - round_start_;
-    if (per_frame_[fi] >= beam_) return true;
+    if (per_frame_[fi] >= BeamAt(fi)) return true;
     if (sectors_ <= 1) return false;
     // Compose(W, frame_change).theta, as PlayEdge computes it.
     const double theta = ed.kind == EdgeKind::kTransition ? s.W.theta + ed.frame_change.theta : s.W.theta;
-    return per_sector_[static_cast<size_t>(fi) * sectors_ + SectorOf(ed.target, theta)] >= sector_cap_;
+    return per_sector_[static_cast<size_t>(fi) * sectors_ + SectorOf(ed.target, theta)] >= (BeamAt(fi) + 1) / 2;
   }
 
+  // The beam of the round's frame fi (frames from the round's start): beam_, and
+  // in a stall-recovery round (horizon H_ beyond the plain H_plain_) half of it past
+  // the plain horizon: that stretch is there to see the way out of the stall, not
+  // to choose among near-equal walks.
+  int BeamAt(int fi) const { return (H_ > H_plain_ && fi >= H_plain_) ? std::max(1, (beam_ + 1) / 2) : beam_; }
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
 
   // Children of s in visiting order (score estimate, then the seeded tie-break).
@@ -830,13 +835,13 @@ class Searcher {
       if (merge_ && superseded_[it.id]) continue;  // beaten since pushed
       if (beam_ > 0) {
         // At most beam_ expansions per output frame: the best-bounded prefixes that reach it.
-        // At most sector_cap_ of them in one heading sector.
+        // At most half of them (rounded up) in one heading sector.
         const int fi = std::clamp(it.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1);
         int& n = per_frame_[fi];
-        if (n >= beam_) continue;
+        if (n >= BeamAt(fi)) continue;
         if (sectors_ > 1) {
           int& ns = per_sector_[static_cast<size_t>(fi) * sectors_ + it.sector];
-          if (ns >= sector_cap_) continue;
+          if (ns >= (BeamAt(fi) + 1) / 2) continue;
           ++ns;
         }
         ++n;
@@ -926,11 +931,11 @@ class Searcher {
   int round_start_ = 0;
   int beam_ = 0;
   std::vector<int> per_frame_;
-  int sectors_ = 0, sector_cap_ = 0;  // beam diversity: heading sectors, expansions per (frame, sector)
+  int sectors_ = 0;  // beam diversity: heading sectors (expansions per (frame, sector): half the frame's beam)
   std::vector<int> per_sector_;        // per (frame, sector) of the round
   const float* reach_ = nullptr;  // (M_ + 1) per node: the graph's shared table or own_reach_
   std::vector<float> own_reach_;
-  int M_ = 0, H_ = 1;
+  int M_ = 0, H_ = 1, H_plain_ = 1;
   static constexpr int kMaxBacktracks = 4;
   double v_sustained_ = 1;
   double tolerance_ = 0;   // absolute pruning slack of a round's score

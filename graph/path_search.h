@@ -202,7 +202,8 @@ struct PathSearchOptions {
   // over the last 2 H frames while the path is not covered, the search goes back
   // H frames before that stretch and searches it again with a 2 H horizon
   // (capped at the 8 s reach table) committing 2 C frames per round (the same
-  // share of the horizon as a plain round), at most 4 times per walk. When the walk
+  // share of the horizon as a plain round) and with half the beam on the frames
+  // past H, at most 4 times per walk. When the walk
   // stalls again in the same stretch (detected within 2 H frames of the last
   // stall), the k-th recovery in a row also weighs time more: time_weight x
   // (1 + stall_time_weight_step (k - 1)), lambda x its square. A walk that

@@ -93,18 +93,21 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
 // motion, and each recovery's doubled horizon alone finds nothing better. The
 // escalating time weight of repeated recoveries makes the creep dearer than the way
 // out.
-// The case: 5 m, then a 150-degree turn to the left (heading -150 deg), 5 m, from the
+// The case: 5 m, then a 145-degree turn to the left (heading -145 deg), 6 m, from the
 // default start. Without the escalation (every recovery with the same time weight)
-// the walk creeps for 40.8 s; with it, 8.9 s (measured when the case was chosen, on the
-// graph whose threshold is put clear of the costs next to it: 15588 transitions. The
-// earlier case, a 135-degree turn to the right, no longer stalls on that graph: 8.8 s
-// both ways; a probe of 60..175 degrees either side, 4-6 m legs, found this one).
+// the walk creeps for 42.9 s; with it, 9.3 s (measured when the case was chosen, in
+// session 9, on the cmu/ default graph of 15588 transitions, with recovery rounds that
+// commit 2C and halve the beam past H). Earlier cases stopped stalling as the graph and
+// the recovery improved: a 135-degree right turn (8.8 s both ways on the 15588-transition
+// graph), then 5 m + 5 m at -150 degrees (9.2 s both ways with the halved beam). A probe
+// of 60..175 degrees either side with second legs of 4, 5 and 6 m (144 cases) found two
+// that still creep without the escalation: this one, and +145 degrees with 6 m.
 TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
   const MotionGraph& g = **graph_;
   const double m = 17.73;  // CMU skeleton units per metre (data README)
   SynthesisRequest rq;
-  const double turn = -150 * M_PI / 180;
-  rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(turn), 5 * m + 5 * m * std::cos(turn)}};
+  const double turn = -145 * M_PI / 180;
+  rq.path = {{0, 0}, {0, 5 * m}, {6 * m * std::sin(turn), 5 * m + 6 * m * std::cos(turn)}};
   rq.deadline_ms = 60000;
   SynthesisOptions so;
   so.render = false;
