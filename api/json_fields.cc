@@ -342,12 +342,12 @@ const char* JsonTypeName(const Json& value) {
 }
 
 Error TypeError(std::string_view path, std::string_view expected, const Json& value) {
-  return MakeError(ErrorCode::kInvalidArgument,
-                   std::string(path) + ": expected " + std::string(expected) + ", got " + JsonTypeName(value));
+  return MakeFieldError(ErrorCode::kInvalidArgument, std::string(path),
+                        "expected " + std::string(expected) + ", got " + JsonTypeName(value));
 }
 
 Error FieldError(std::string_view path, std::string_view message) {
-  return MakeError(ErrorCode::kInvalidArgument, std::string(path) + ": " + std::string(message));
+  return MakeFieldError(ErrorCode::kInvalidArgument, std::string(path), std::string(message));
 }
 
 std::string IndexPath(std::string_view base, size_t index) {

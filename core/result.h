@@ -25,10 +25,20 @@ const char* ErrorCodeName(ErrorCode code);  // "invalid_argument", "parse", ...
 
 struct Error {
   ErrorCode code = ErrorCode::kInternal;
-  std::string message;
+  std::string message;  // what a user reads: the whole error, field first when there is one
+  // An error about one input field: the field's path in its document ("path[3]",
+  // "start.clip", "constraints.poses[0].time_s"; empty when the error is about no one
+  // field) and what is wrong with it; message is then field + ": " + detail. Callers
+  // that name the field differently (the CLI's constraints file) compose from these.
+  std::string field;
+  std::string detail;
 };
 
-inline Error MakeError(ErrorCode code, std::string message) { return Error{code, std::move(message)}; }
+inline Error MakeError(ErrorCode code, std::string message) { return Error{code, std::move(message), {}, {}}; }
+inline Error MakeFieldError(ErrorCode code, std::string field, std::string detail) {
+  std::string message = field + ": " + detail;
+  return Error{code, std::move(message), std::move(field), std::move(detail)};
+}
 
 // Result<T>: either a T or an Error. Check ok() before value().
 template <class T>

@@ -405,7 +405,7 @@ Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dir
   const std::vector<std::filesystem::path>& files = listed.value();
 
   // Parse on a few threads (files are independent); results keep the input order.
-  std::vector<Result<core::Motion>> parsed(files.size(), Error{ErrorCode::kInternal, "not read"});
+  std::vector<Result<core::Motion>> parsed(files.size(), MakeError(ErrorCode::kInternal, "not read"));
   std::vector<uint64_t> checksums(files.size(), 0);
   ForEachItem(
       files.size(), StageContext{},
@@ -595,12 +595,11 @@ TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDat
 
 namespace {
 
-// A transition finder error as the Transitions stage's: "build: transitions: ..."
-// (the finder's own messages already start with "transitions: "); cancellation as it is.
+// A transition finder error as the Transitions stage's: "build: " before the finder's
+// "transitions: ..." (every finder error reads so); cancellation as it is.
 Error TransitionsError(const Error& e) {
   if (e.code == ErrorCode::kCancelled) return e;
-  const bool named = e.message.rfind("transitions: ", 0) == 0;
-  return MakeError(e.code, (named ? "build: " : "build: transitions: ") + e.message);
+  return MakeError(e.code, "build: " + e.message);
 }
 
 // The report's transition fields; errors as TransitionsError.

@@ -16,10 +16,10 @@ Result<std::vector<PoseTarget>> ResolvePoseTargets(const MotionGraph& graph, con
     const PoseConstraint& pc = poses[i];
     const std::string at = "constraints.poses[" + std::to_string(i) + "]";
     const int clip = db.FindClip(pc.clip);
-    if (clip < 0) return MakeError(ErrorCode::kNotFound, at + ".clip: unknown clip '" + pc.clip + "'");
+    if (clip < 0) return MakeFieldError(ErrorCode::kNotFound, at + ".clip", "unknown clip '" + pc.clip + "'");
     const int n = db.clips[clip].num_frames();
     if (pc.frame < 0 || pc.frame >= n)
-      return MakeError(ErrorCode::kInvalidArgument, at + ".frame: " + std::to_string(pc.frame) + " outside clip '" +
+      return MakeFieldError(ErrorCode::kInvalidArgument, at + ".frame", std::to_string(pc.frame) + " outside clip '" +
                                                         pc.clip + "' (0.." + std::to_string(n - 1) + ")");
     // The nearest frame of the clip that a clip edge plays.
     PoseTarget t;
@@ -39,15 +39,15 @@ Result<std::vector<PoseTarget>> ResolvePoseTargets(const MotionGraph& graph, con
       }
     }
     if (t.edge < 0)
-      return MakeError(ErrorCode::kUnsatisfiable, at + ": clip '" + pc.clip + "' has no frame kept in the graph");
+      return MakeFieldError(ErrorCode::kUnsatisfiable, at, "clip '" + pc.clip + "' has no frame kept in the graph");
     const double lo = (pc.time_s - pc.tolerance_s) / dt, hi = (pc.time_s + pc.tolerance_s) / dt;
     t.earliest = static_cast<int>(std::ceil(lo - 1e-9));
     t.latest = static_cast<int>(std::floor(hi + 1e-9));
     if (t.earliest > t.latest) t.earliest = t.latest = static_cast<int>(std::lround(pc.time_s / dt));
     t.earliest = std::max(t.earliest, 0);
     if (t.latest < t.offset)
-      return MakeError(ErrorCode::kUnsatisfiable,
-                       at + ": clip '" + pc.clip + "' frame " + std::to_string(t.frame) + " cannot play by " +
+      return MakeFieldError(ErrorCode::kUnsatisfiable,
+                       at, "clip '" + pc.clip + "' frame " + std::to_string(t.frame) + " cannot play by " +
                            core::Fixed(pc.time_s + pc.tolerance_s, 3) + " s: the walk starts at a node and the frame is " +
                            std::to_string(t.offset) + " frames into its edge");
     out.push_back(t);
@@ -75,8 +75,8 @@ Result<std::unique_ptr<PoseSchedule>> PoseSchedule::Build(const MotionGraph& gra
     if (ps->last_start_[k] >= 0) bytes += (static_cast<size_t>(ps->last_start_[k]) + 1) * ps->words_ * 8;
   }
   if (bytes > max_bytes)
-    return MakeError(ErrorCode::kInvalidArgument,
-                     "constraints.poses: the time-expanded search needs " + std::to_string(bytes >> 20) + " MB (" +
+    return MakeFieldError(ErrorCode::kInvalidArgument,
+                     "constraints.poses", "the time-expanded search needs " + std::to_string(bytes >> 20) + " MB (" +
                          std::to_string(K) + " poses, " + std::to_string(N) + " nodes), more than the limit of " +
                          std::to_string(max_bytes >> 20) + " MB; use earlier times or fewer poses");
   ps->bits_.resize(K);

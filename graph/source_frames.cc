@@ -81,7 +81,7 @@ std::string DescribeFrames(const MotionDatabase& db, int c) {
 Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::string& field, const std::string& clip,
                                       const ClipPosition& where) {
   const int named = db.FindClip(clip);
-  if (named < 0) return MakeError(ErrorCode::kNotFound, field + ".clip: unknown clip '" + clip + "'");
+  if (named < 0) return MakeFieldError(ErrorCode::kNotFound, field + ".clip", "unknown clip '" + clip + "'");
   if (where.frame || (!where.source_frame && !where.source_time_s)) return GraphFrame{named, where.frame.value_or(0)};
   // Every piece of the same source file (the named one first: a piece name picks its own file).
   const std::string source = SourceClipName(db.sources[named].name);
@@ -90,12 +90,12 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
   double t = 0;
   if (where.source_frame) {
     key = field + ".source_frame";
-    if (*where.source_frame < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected >= 0, got " + std::to_string(*where.source_frame));
+    if (*where.source_frame < 0) return MakeFieldError(ErrorCode::kInvalidArgument, key, "expected >= 0, got " + std::to_string(*where.source_frame));
     t = *where.source_frame / fps;
   } else {
     key = field + ".source_time_s";
     t = *where.source_time_s;
-    if (!std::isfinite(t) || t < 0) return MakeError(ErrorCode::kInvalidArgument, key + ": expected a time >= 0 s, got " + core::General(t));
+    if (!std::isfinite(t) || t < 0) return MakeFieldError(ErrorCode::kInvalidArgument, key, "expected a time >= 0 s, got " + core::General(t));
   }
   // The piece that holds t (AcceptedSourceTimes); none: the nearest one names the frames.
   int best = -1;
@@ -114,8 +114,8 @@ Result<GraphFrame> GraphFrameOfSource(const MotionDatabase& db, const std::strin
   const std::string what = (where.source_frame ? std::to_string(*where.source_frame) : core::General(t) + " s") + " of clip '" +
                            source + "'";
   if (best < 0 || best_gap > 0)
-    return MakeError(ErrorCode::kInvalidArgument,
-                     key + ": " + what + " is not in the graph: its pieces keep source frames " + kept + " (" + core::General(fps) +
+    return MakeFieldError(ErrorCode::kInvalidArgument,
+                     key, what + " is not in the graph: its pieces keep source frames " + kept + " (" + core::General(fps) +
                          " fps; hygiene trimming drops the rest)");
   const int n = db.clips[best].num_frames();
   const int f = static_cast<int>(std::lround((t - FirstSourceTime(db, best)) / db.frame_time));

@@ -20,7 +20,10 @@
 namespace mg::graph {
 namespace {
 
-Error Invalid(const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); }
+// An invalid request field: "<field>: <detail>".
+Error Invalid(const std::string& field, const std::string& detail) {
+  return MakeFieldError(ErrorCode::kInvalidArgument, field, detail);
+}
 
 bool Finite(double v) { return std::isfinite(v); }
 bool Finite(const Eigen::Vector2d& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
@@ -33,27 +36,27 @@ std::string RangeText() { return "beyond +-1e12 file units"; }
 
 // A pose_match.h error as the request field's: "constraints.poses[i].bvh: ...".
 Error PoseError(size_t i, const Error& e) {
-  return MakeError(e.code, "constraints.poses[" + std::to_string(i) + "].bvh: " + e.message);
+  return MakeFieldError(e.code, "constraints.poses[" + std::to_string(i) + "].bvh", e.message);
 }
 
 // "07_01 (0..95)" check of a clip frame.
 Status CheckClipFrame(const MotionDatabase& db, const std::string& field, const std::string& clip, int frame,
                       bool allow_minus_one, int* clip_index) {
   const int c = db.FindClip(clip);
-  if (c < 0) return MakeError(ErrorCode::kNotFound, field + ".clip: unknown clip '" + clip + "'");
+  if (c < 0) return MakeFieldError(ErrorCode::kNotFound, field + ".clip", "unknown clip '" + clip + "'");
   const int n = db.clips[c].num_frames();
   if (!(allow_minus_one && frame == -1) && (frame < 0 || frame >= n))
-    return Invalid(field + ".frame: " + std::to_string(frame) + " outside clip '" + clip + "' (" + DescribeFrames(db, c) +
+    return Invalid(field + ".frame", std::to_string(frame) + " outside clip '" + clip + "' (" + DescribeFrames(db, c) +
                    "; give source_frame or source_time_s for a position in the source file)");
   if (clip_index) *clip_index = c;
   return Status::Ok();
 }
 
 Status CheckTime(const std::string& field, double t) {
-  if (!Finite(t)) return Invalid(field + ": not finite");
-  if (t < 0) return Invalid(field + ": expected >= 0 s, got " + core::General(t));
+  if (!Finite(t)) return Invalid(field, "not finite");
+  if (t < 0) return Invalid(field, "expected >= 0 s, got " + core::General(t));
   if (t > kMaxSynthesisSeconds)
-    return Invalid(field + ": expected at most " + core::General(kMaxSynthesisSeconds) + " s, got " + core::General(t));
+    return Invalid(field, "expected at most " + core::General(kMaxSynthesisSeconds) + " s, got " + core::General(t));
   return Status::Ok();
 }
 
@@ -151,29 +154,29 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request
   const MotionDatabase& db = graph.database();
   const bool other = !r.poses.empty() || !r.locations.empty() || r.duration_s.has_value();
   if (r.path.size() == 1 || (r.path.empty() && !other))
-    return Invalid("path: expected at least 2 points, got " + std::to_string(r.path.size()));
+    return Invalid("path", "expected at least 2 points, got " + std::to_string(r.path.size()));
   for (size_t i = 0; i < r.path.size(); ++i) {
-    if (!Finite(r.path[i])) return Invalid("path[" + std::to_string(i) + "]: not finite");
-    if (!InRange(r.path[i])) return Invalid("path[" + std::to_string(i) + "]: " + RangeText());
+    if (!Finite(r.path[i])) return Invalid("path[" + std::to_string(i) + "]", "not finite");
+    if (!InRange(r.path[i])) return Invalid("path[" + std::to_string(i) + "]", RangeText());
   }
   if (!r.path.empty() && !Polyline(r.path).valid())
-    return Invalid("path: all " + std::to_string(r.path.size()) + " points coincide (length 0)");
+    return Invalid("path", "all " + std::to_string(r.path.size()) + " points coincide (length 0)");
   if (r.start) {
     int c = -1;
     MG_RETURN_IF_ERROR(CheckClipFrame(db, "start", r.start->clip, r.start->frame, true, &c));
     if (graph.NodeAtOrBefore(c, INT_MAX) < 0)
-      return MakeError(ErrorCode::kUnsatisfiable, "start.clip: clip '" + r.start->clip + "' has no frame kept in the graph");
+      return MakeFieldError(ErrorCode::kUnsatisfiable, "start.clip", "clip '" + r.start->clip + "' has no frame kept in the graph");
   }
-  if (r.start_position && !Finite(*r.start_position)) return Invalid("start_position: not finite");
-  if (r.start_position && !InRange(*r.start_position)) return Invalid("start_position: " + RangeText());
-  if (r.start_heading_rad && !Finite(*r.start_heading_rad)) return Invalid("start_heading_rad: not finite");
+  if (r.start_position && !Finite(*r.start_position)) return Invalid("start_position", "not finite");
+  if (r.start_position && !InRange(*r.start_position)) return Invalid("start_position", RangeText());
+  if (r.start_heading_rad && !Finite(*r.start_heading_rad)) return Invalid("start_heading_rad", "not finite");
   if (r.start_heading_rad && std::abs(*r.start_heading_rad) > kMaxAngle)
-    return Invalid("start_heading_rad: beyond +-1e6 radians");
+    return Invalid("start_heading_rad", "beyond +-1e6 radians");
   if (r.duration_s) {
-    if (!Finite(*r.duration_s)) return Invalid("constraints.duration_s: not finite");
-    if (*r.duration_s <= 0) return Invalid("constraints.duration_s: expected > 0 s, got " + core::General(*r.duration_s));
+    if (!Finite(*r.duration_s)) return Invalid("constraints.duration_s", "not finite");
+    if (*r.duration_s <= 0) return Invalid("constraints.duration_s", "expected > 0 s, got " + core::General(*r.duration_s));
     if (*r.duration_s > kMaxSynthesisSeconds)
-      return Invalid("constraints.duration_s: expected at most " + core::General(kMaxSynthesisSeconds) + " s, got " + core::General(*r.duration_s));
+      return Invalid("constraints.duration_s", "expected at most " + core::General(kMaxSynthesisSeconds) + " s, got " + core::General(*r.duration_s));
   }
   for (size_t i = 0; i < r.poses.size(); ++i) {
     const PoseConstraint& p = r.poses[i];
@@ -185,35 +188,35 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request
     }
     MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", p.time_s));
     if (!Finite(p.tolerance_s) || p.tolerance_s < 0)
-      return Invalid(at + ".tolerance_s: expected a finite value >= 0, got " + core::General(p.tolerance_s));
+      return Invalid(at + ".tolerance_s", "expected a finite value >= 0, got " + core::General(p.tolerance_s));
     if (r.duration_s && p.time_s - p.tolerance_s > *r.duration_s)
-      return Invalid(at + ".time_s: " + core::General(p.time_s) + " s is after the end of the walk (duration_s " +
+      return Invalid(at + ".time_s", core::General(p.time_s) + " s is after the end of the walk (duration_s " +
                      core::General(*r.duration_s) + " s)");
   }
   for (size_t i = 0; i < r.locations.size(); ++i) {
     const LocationConstraint& l = r.locations[i];
     const std::string at = "constraints.locations[" + std::to_string(i) + "]";
-    if (!Finite(l.position)) return Invalid(at + ".position: not finite");
-    if (!InRange(l.position)) return Invalid(at + ".position: " + RangeText());
+    if (!Finite(l.position)) return Invalid(at + ".position", "not finite");
+    if (!InRange(l.position)) return Invalid(at + ".position", RangeText());
     MG_RETURN_IF_ERROR(CheckTime(at + ".time_s", l.time_s));
-    if (!Finite(l.tolerance)) return Invalid(at + ".tolerance: not finite");
-    if (std::abs(l.tolerance) > kMaxCoordinate) return Invalid(at + ".tolerance: " + RangeText());
-    if (l.facing_rad && !Finite(*l.facing_rad)) return Invalid(at + ".facing_rad: not finite");
-    if (l.facing_rad && std::abs(*l.facing_rad) > kMaxAngle) return Invalid(at + ".facing_rad: beyond +-1e6 radians");
+    if (!Finite(l.tolerance)) return Invalid(at + ".tolerance", "not finite");
+    if (std::abs(l.tolerance) > kMaxCoordinate) return Invalid(at + ".tolerance", RangeText());
+    if (l.facing_rad && !Finite(*l.facing_rad)) return Invalid(at + ".facing_rad", "not finite");
+    if (l.facing_rad && std::abs(*l.facing_rad) > kMaxAngle) return Invalid(at + ".facing_rad", "beyond +-1e6 radians");
     if (!Finite(l.facing_tolerance_rad) || l.facing_tolerance_rad < 0 || l.facing_tolerance_rad > kMaxAngle)
-      return Invalid(at + ".facing_tolerance_rad: expected a finite value >= 0, got " + core::General(l.facing_tolerance_rad));
+      return Invalid(at + ".facing_tolerance_rad", "expected a finite value >= 0, got " + core::General(l.facing_tolerance_rad));
     if (r.duration_s && l.time_s > *r.duration_s + 1e-9)
-      return Invalid(at + ".time_s: " + core::General(l.time_s) + " s is after the end of the walk (duration_s " +
+      return Invalid(at + ".time_s", core::General(l.time_s) + " s is after the end of the walk (duration_s " +
                      core::General(*r.duration_s) + " s)");
   }
   if (!Finite(r.fps) || (r.fps != 0 && !(r.fps >= 1 && r.fps <= kMaxOutputFps)))
-    return Invalid("fps: expected 0 (the graph's) or 1.." + core::General(kMaxOutputFps) + ", got " + core::General(r.fps));
-  if (r.deadline_ms <= 0) return Invalid("deadline_ms: expected > 0, got " + std::to_string(r.deadline_ms));
-  if (r.max_expansions <= 0) return Invalid("max_expansions: expected > 0, got " + std::to_string(r.max_expansions));
+    return Invalid("fps", "expected 0 (the graph's) or 1.." + core::General(kMaxOutputFps) + ", got " + core::General(r.fps));
+  if (r.deadline_ms <= 0) return Invalid("deadline_ms", "expected > 0, got " + std::to_string(r.deadline_ms));
+  if (r.max_expansions <= 0) return Invalid("max_expansions", "expected > 0, got " + std::to_string(r.max_expansions));
   if (!Finite(r.horizon_s) || r.horizon_s <= 0 || r.horizon_s > kMaxHorizonS)
-    return Invalid("horizon_s: expected a duration in (0, " + core::General(kMaxHorizonS) + "] seconds, got " + core::General(r.horizon_s));
+    return Invalid("horizon_s", "expected a duration in (0, " + core::General(kMaxHorizonS) + "] seconds, got " + core::General(r.horizon_s));
   if (!Finite(r.commit_s) || r.commit_s <= 0 || r.commit_s > r.horizon_s)
-    return Invalid("commit_s: expected 0..horizon_s (" + core::General(r.horizon_s) + ") s, got " + core::General(r.commit_s));
+    return Invalid("commit_s", "expected 0..horizon_s (" + core::General(r.horizon_s) + ") s, got " + core::General(r.commit_s));
   if (graph.num_nodes() == 0) return MakeError(ErrorCode::kFailedPrecondition, "graph: no nodes");
   (void)db;
   return Status::Ok();
@@ -225,10 +228,10 @@ Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest
   sp.node = g.default_start_node();
   if (r.start) {
     const int c = db.FindClip(r.start->clip);
-    if (c < 0) return MakeError(ErrorCode::kNotFound, "start.clip: unknown clip '" + r.start->clip + "'");
+    if (c < 0) return MakeFieldError(ErrorCode::kNotFound, "start.clip", "unknown clip '" + r.start->clip + "'");
     // Nodes are sorted by (clip, frame): the clip's nodes are a contiguous run.
     const int last = g.NodeAtOrBefore(c, INT_MAX);
-    if (last < 0) return MakeError(ErrorCode::kUnsatisfiable, "start.clip: clip '" + r.start->clip + "' has no frame kept in the graph");
+    if (last < 0) return MakeFieldError(ErrorCode::kUnsatisfiable, "start.clip", "clip '" + r.start->clip + "' has no frame kept in the graph");
     int first = last;
     while (first > 0 && g.node(first - 1).clip == c) --first;
     sp.node = first;
@@ -346,11 +349,11 @@ Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const 
   // Pose windows end at the limit (a tolerance of an hour must not make an hour of motion).
   for (PoseTarget& t : out->targets) {
     if (t.earliest > max_total - 1)
-      return Invalid("constraints.poses[" + std::to_string(t.index) + "].time_s: " + core::General(r.poses[t.index].time_s) +
+      return Invalid("constraints.poses[" + std::to_string(t.index) + "].time_s", core::General(r.poses[t.index].time_s) +
                      " s is after the limit of " + lim.text);
     t.latest = std::min(t.latest, max_total - 1);
     if (t.latest < t.offset)
-      return MakeError(ErrorCode::kUnsatisfiable, "constraints.poses[" + std::to_string(t.index) + "]: clip '" +
+      return MakeFieldError(ErrorCode::kUnsatisfiable, "constraints.poses[" + std::to_string(t.index) + "]", "clip '" +
                                                       r.poses[t.index].clip + "' frame " + std::to_string(t.frame) +
                                                       " cannot play within the limit of " + lim.text);
   }
@@ -366,7 +369,7 @@ Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const 
   const int k = std::max(fail.target, 0);
   const PoseTarget& t = out->schedule->targets()[k];
   const PoseConstraint& pc = r.poses[t.index];
-  std::string m = "constraints.poses[" + std::to_string(t.index) + "]: clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
+  std::string m = "clip '" + pc.clip + "' frame " + std::to_string(t.frame) +
                   " cannot be played at " + core::Fixed(pc.time_s, 3) + " s +- " + core::Fixed(pc.tolerance_s, 3) + " s";
   if (k > 0) m += " after the earlier poses";
   if (fail.nearest_frame >= 0) {
@@ -376,7 +379,7 @@ Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const 
   } else {
     m += "; it cannot be reached at all in that time";
   }
-  return MakeError(ErrorCode::kUnsatisfiable, m);
+  return MakeFieldError(ErrorCode::kUnsatisfiable, "constraints.poses[" + std::to_string(t.index) + "]", m);
 }
 
 // When the walk ends (synthesis.h "When the walk ends"): end_frame, min_frames, max_frames.
@@ -419,10 +422,10 @@ Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const Synthesis
   const OutputLimit lim = LimitOf(graph, r, so);
   const int max_total = lim.max_total;
   if (r.duration_s && std::lround(*r.duration_s / dt) + 1 > max_total)
-    return Invalid("constraints.duration_s: " + core::General(*r.duration_s) + " s is longer than the limit of " + lim.text);
+    return Invalid("constraints.duration_s", core::General(*r.duration_s) + " s is longer than the limit of " + lim.text);
   for (size_t i = 0; i < r.locations.size(); ++i)
     if (std::lround(r.locations[i].time_s / dt) >= max_total)
-      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s: " + core::General(r.locations[i].time_s) +
+      return Invalid("constraints.locations[" + std::to_string(i) + "].time_s", core::General(r.locations[i].time_s) +
                      " s is after the limit of " + lim.text);
 
   auto targets = ResolvePoseTargets(graph, r.poses);
@@ -675,7 +678,7 @@ Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRe
     std::string field = pose ? "constraints.poses" : duration ? "constraints.duration_s" : "constraints.locations";
     if (!duration) field += "[" + std::to_string(ce.index) + "]";
     if (facing) field += ".facing_rad";
-    return MakeError(ErrorCode::kUnsatisfiable, field + ": not met: " + ce.detail + " (best error " + core::Fixed(ce.error, 3) +
+    return MakeFieldError(ErrorCode::kUnsatisfiable, field, "not met: " + ce.detail + " (best error " + core::Fixed(ce.error, 3) +
                                                     (facing ? " rad)" : location ? " units)" : " s)"));
   }
   return res;

@@ -380,12 +380,16 @@ Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std
   return Status::Ok();
 }
 
+// An error of a step the finder calls (features, pose cloud, distance kernel) as the
+// finder's own: "transitions: <its message>", as the finder's errors all read.
+Error FinderError(const Error& e) { return MakeError(e.code, "transitions: " + e.message); }
+
 Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
                      const std::atomic<bool>* cancel, std::vector<Minimum>* minima, DistanceImage* image,
                      long long* pairs_evaluated, FeatureNormalisation* normalisation) {
   const int n = ctx.n;
   auto features_or = BuildWindowFeatures(*ctx.db, ctx.cloud, ctx.k);
-  if (!features_or.ok()) return features_or.error();
+  if (!features_or.ok()) return FinderError(features_or.error());
   WindowFeatures& features = features_or.value();
   const int rows = static_cast<int>(features.data.rows());
   if (rows < 2) return Status::Ok();
@@ -689,7 +693,7 @@ Result<Context> MakeContext(const MotionDatabase& db, const TransitionFinderPara
   ctx.db = &db;
   ctx.params = &params;
   auto cloud = BuildPoseCloud(db);
-  if (!cloud.ok()) return cloud.error();
+  if (!cloud.ok()) return FinderError(cloud.error());
   ctx.cloud = std::move(cloud.value());
   ctx.n = ctx.cloud.num_frames;
   ctx.k = params.window_frames;
@@ -712,7 +716,7 @@ Result<TransitionMinima> MinimaIn(const Context& ctx, const MinimaShard& shard,
     return MakeError(ErrorCode::kInvalidArgument, "transitions: shard: expected 0 <= index < count, got " +
                                                       std::to_string(shard.index) + "/" + std::to_string(shard.count));
   auto kernel = DistanceKernel::Create(ctx.cloud, ctx.k);
-  if (!kernel.ok()) return kernel.error();
+  if (!kernel.ok()) return FinderError(kernel.error());
   TransitionMinima out;
   out.num_frames = ctx.n;
   out.shard = shard;
@@ -794,7 +798,7 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
       const int j_local = to - ctx.cloud.clip_offset[to_clip] + k - 1;
       if (i_local + k > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
       auto ref = ReferenceWindowDistance(ctx.cloud, from, to, k);
-      if (!ref.ok()) return ref.error();
+      if (!ref.ok()) return FinderError(ref.error());
       Transition t;
       t.from_clip = from_clip;
       t.from_frame = i_local;

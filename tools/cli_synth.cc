@@ -64,18 +64,24 @@ Json ReadJsonFile(const std::string& file) {
   return std::move(json.value());
 }
 
-// Which input a request field came from, for messages: the path file for "path",
-// the constraints file for the rest (the parser's and ValidateRequest's field
-// paths start with the field's name).
-std::string Attribute(const std::string& message, const SynthArgs& a, bool constraints_object) {
-  if (StartsWith(message, "path") && !a.path.empty()) return "synth: " + a.path + ": " + message;
-  if (!a.start.empty() && StartsWith(message, "start")) return "synth: --start " + a.start + ": " + message;
-  if (a.constraints.empty()) return "synth: " + message;
-  std::string m = message;
-  // In the constraints-object form the file's fields are the object's own.
-  if (constraints_object && StartsWith(m, "constraints.")) m = m.substr(12);
-  else if (constraints_object && StartsWith(m, "constraints: ")) m = m.substr(13);
-  return "synth: " + a.constraints + ": " + m;
+// The request field's top-level member: "constraints" of "constraints.poses[0].time_s",
+// "path" of "path[3]"; empty for an error about no one field.
+std::string_view TopLevelField(std::string_view field) { return field.substr(0, field.find_first_of(".[")); }
+
+// An error as the input it came from: the path file for "path" fields, --start for
+// "start" ones, the constraints file for the rest (Error::field says which field).
+// In the constraints-object form the file's fields are the object's own:
+// "constraints.poses[0].time_s" is that file's "poses[0].time_s".
+std::string Attribute(const Error& e, const SynthArgs& a, bool constraints_object) {
+  const std::string_view top = TopLevelField(e.field);
+  if (top == "path" && !a.path.empty()) return "synth: " + a.path + ": " + e.message;
+  if (top == "start" && !a.start.empty()) return "synth: --start " + a.start + ": " + e.message;
+  if (a.constraints.empty()) return "synth: " + e.message;
+  if (constraints_object && top == "constraints") {
+    const std::string own = e.field.size() > top.size() + 1 ? e.field.substr(top.size() + 1) : "";
+    return "synth: " + a.constraints + ": " + (own.empty() ? e.detail : own + ": " + e.detail);
+  }
+  return "synth: " + a.constraints + ": " + e.message;
 }
 
 // PATH.json and C.json -> one request body for the API's parser.
@@ -160,7 +166,7 @@ void SynthMain(const SynthArgs& a) {
   limits.deadline_cap_ms = std::numeric_limits<int>::max();  // no server to protect: the request's own deadline
   limits.max_expansions_cap = std::numeric_limits<long long>::max();
   auto call_or = api::SynthesizeCallFromJson(body, limits);
-  if (!call_or.ok()) Fail(Attribute(call_or.error().message, a, constraints_object));
+  if (!call_or.ok()) Fail(Attribute(call_or.error(), a, constraints_object));
   api::SynthesizeCall call = std::move(call_or.value());
   graph::SynthesisRequest& req = call.request;
   if (a.seed) req.seed = *a.seed;
@@ -171,9 +177,9 @@ void SynthMain(const SynthArgs& a) {
   const graph::LoadedGraph g = Unwrap(graph::LoadGraph(a.graph));
   const graph::MotionGraph& mg = *g.graph;
   if (const Status s = graph::ValidateRequest(mg, req); !s.ok())
-    Fail(Attribute(s.error().message, a, constraints_object));
+    Fail(Attribute(s.error(), a, constraints_object));
   auto result = graph::Synthesize(mg, req, graph::SynthesisOptions{});
-  if (!result.ok()) Fail(Attribute(result.error().message, a, constraints_object));
+  if (!result.ok()) Fail(Attribute(result.error(), a, constraints_object));
   const graph::SynthesisReport& rep = result->report;
 
   core::BvhWriteOptions write;

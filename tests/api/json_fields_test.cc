@@ -47,6 +47,15 @@ TEST(ReadNumber, NamesFieldAndType) {
   EXPECT_EQ(s.error().message, "path[1][0]: expected number, got null");
   ASSERT_TRUE(ReadNumber(v["ok"], "ok", &d).ok());
   EXPECT_EQ(d, 2);
+  // The field and what is wrong with it are the error's own members (the CLI names
+  // the constraints file's fields from them).
+  EXPECT_EQ(s.error().field, "path[1][0]");
+  EXPECT_EQ(s.error().detail, "expected number, got null");
+  const Error e = FieldError("constraints.poses[0].time_s", "expected >= 0 s, got -1");
+  EXPECT_EQ(e.message, "constraints.poses[0].time_s: expected >= 0 s, got -1");
+  EXPECT_EQ(e.field, "constraints.poses[0].time_s");
+  EXPECT_EQ(e.detail, "expected >= 0 s, got -1");
+  EXPECT_TRUE(MakeError(ErrorCode::kInvalidArgument, "path fitting: options out of range").field.empty());
 }
 
 TEST(ReadInt64, IntegralAndRange) {

@@ -324,10 +324,15 @@ TEST_F(SynthesisSetTest, ValidateRequestNamesTheField) {
     c.edit(r);
     const std::string m = message(r);
     EXPECT_EQ(m.rfind(c.expected, 0), 0u) << "expected '" << c.expected << "', got '" << m << "'";
+    // The field is a member of the error, not only the message's first words.
+    const Error e = ValidateRequest(g, r).error();
+    EXPECT_EQ(e.field, c.expected.substr(0, c.expected.find(": "))) << m;
+    EXPECT_EQ(e.field + ": " + e.detail, m);
     // Synthesize refuses the same request with the same message.
     auto s = Synthesize(g, r);
     ASSERT_FALSE(s.ok());
     EXPECT_EQ(s.error().message, m);
+    EXPECT_EQ(s.error().field, e.field);
   }
   // Constraint-only requests need no path.
   SynthesisRequest timed;
