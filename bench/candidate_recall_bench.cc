@@ -68,14 +68,17 @@ int Run(int argc, char** argv) {
   p.contact_mask = mask.value();
   p.num_threads = 2;
   p.threshold = threshold;
-  p.refine_auto_threshold = [&](const std::vector<graph::Transition>& c, const std::vector<float>& cost, double first) {
-    return graph::ConnectivityThreshold(db, c, cost, first, p.window_frames);
-  };
+  p.keep_below_cap = true;
   p.mode = graph::TransitionFinderParams::Mode::kDense;
   auto dense = graph::FindTransitions(*db, p);
   if (!dense.ok()) {
     std::fprintf(stderr, "candidate_recall_bench: dense: %s\n", dense.error().message.c_str());
     return 1;
+  }
+  if (dense->below_cap) {  // the automatic threshold's second stage, as the builder's
+    const graph::BelowCapTransitions& pool = *dense->below_cap;
+    graph::ApplySecondThreshold(&dense.value(), graph::ConnectivityThreshold(db, pool.transitions, pool.minimum_cost,
+                                                                             dense->threshold_used, p.window_frames));
   }
   p.threshold = dense->threshold_used;
   p.mode = graph::TransitionFinderParams::Mode::kCandidates;

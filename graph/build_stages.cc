@@ -572,8 +572,15 @@ Result<ContactMask> ContactsStage(const MotionDatabase& db, const BuildParams& p
   return mask;
 }
 
-TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
-                                           const BuildParams& params) {
+void ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
+                       TransitionFinderResult* found) {
+  if (!found->below_cap) return;
+  const BelowCapTransitions& pool = *found->below_cap;
+  ApplySecondThreshold(found, ConnectivityThreshold(db, pool.transitions, pool.minimum_cost, found->threshold_used,
+                                                    params.window_frames(), params.connectivity));
+}
+
+TransitionFinderParams TransitionParamsFor(ContactMask contacts, const BuildParams& params) {
   const int k = params.window_frames();
   TransitionFinderParams tp;
   tp.window_frames = k;
@@ -585,11 +592,7 @@ TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDat
   tp.knn = params.knn;
   tp.image_size = params.image_size;
   tp.num_threads = HardwareThreads();
-  tp.refine_auto_threshold = [db, k, share = params.connectivity](const std::vector<Transition>& below_cap,
-                                                                  const std::vector<float>& minimum_cost,
-                                                                  double first_stage) {
-    return ConnectivityThreshold(db, below_cap, minimum_cost, first_stage, k, share);
-  };
+  tp.keep_below_cap = true;  // for ConnectivityStage
   return tp;
 }
 
@@ -602,11 +605,9 @@ Error TransitionsError(const Error& e) {
   return MakeError(e.code, "build: " + e.message);
 }
 
-// The report's transition fields; errors as TransitionsError.
-Result<TransitionFinderResult> Reported(Result<TransitionFinderResult> found, BuildReport* report) {
-  if (!found.ok()) return TransitionsError(found.error());
-  if (!report) return found;
-  const TransitionFinderResult& tr = found.value();
+// The report's transition fields.
+void ReportTransitions(const TransitionFinderResult& tr, BuildReport* report) {
+  if (!report) return;
   report->mode_used = tr.mode_used;
   report->pairs_evaluated = tr.pairs_evaluated;
   report->threshold = tr.threshold_used;
@@ -615,6 +616,15 @@ Result<TransitionFinderResult> Reported(Result<TransitionFinderResult> found, Bu
   report->local_minima = tr.local_minima;
   report->dropped_by_contacts = tr.dropped_by_contacts;
   report->candidate_transitions = static_cast<int>(tr.candidates.size());
+}
+
+// The finder's result (errors as TransitionsError), its automatic threshold's second
+// stage (ConnectivityStage), the report.
+Result<TransitionFinderResult> Finished(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
+                                        Result<TransitionFinderResult> found, BuildReport* report) {
+  if (!found.ok()) return TransitionsError(found.error());
+  ConnectivityStage(db, params, &found.value());
+  ReportTransitions(found.value(), report);
   return found;
 }
 
@@ -628,7 +638,7 @@ std::function<void(double)> ProgressOf(const StageContext& ctx) {
 Result<TransitionMinima> TransitionBlockStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
                                               const BuildParams& params, const MinimaShard& shard,
                                               const StageContext& ctx) {
-  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
+  const TransitionFinderParams tp = TransitionParamsFor(std::move(contacts), params);
   auto block = FindTransitionMinima(*db, tp, shard, ProgressOf(ctx), ctx.cancel);
   if (!block.ok()) return TransitionsError(block.error());
   return block;
@@ -638,15 +648,15 @@ Result<TransitionFinderResult> MergeTransitionsStage(const std::shared_ptr<const
                                                      ContactMask contacts, const BuildParams& params,
                                                      std::vector<TransitionMinima> blocks, BuildReport* report,
                                                      const StageContext& ctx) {
-  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
-  return Reported(SelectTransitions(*db, tp, std::move(blocks), ProgressOf(ctx)), report);
+  const TransitionFinderParams tp = TransitionParamsFor(std::move(contacts), params);
+  return Finished(db, params, SelectTransitions(*db, tp, std::move(blocks), ProgressOf(ctx)), report);
 }
 
 Result<TransitionFinderResult> TransitionsStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
                                                 const BuildParams& params, BuildReport* report,
                                                 const StageContext& ctx) {
-  const TransitionFinderParams tp = TransitionParamsFor(db, std::move(contacts), params);
-  return Reported(FindTransitions(*db, tp, ProgressOf(ctx), ctx.cancel), report);
+  const TransitionFinderParams tp = TransitionParamsFor(std::move(contacts), params);
+  return Finished(db, params, FindTransitions(*db, tp, ProgressOf(ctx), ctx.cancel), report);
 }
 
 Result<MotionGraphPtr> GraphStage(const std::shared_ptr<const MotionDatabase>& db, std::vector<Transition> candidates,

@@ -158,9 +158,14 @@ Result<TransitionFinderResult> MergeTransitionsStage(const std::shared_ptr<const
                                                      ContactMask contacts, const BuildParams& params,
                                                      std::vector<TransitionMinima> blocks,
                                                      BuildReport* report = nullptr, const StageContext& ctx = {});
-// The transition finder's parameters for a build (used by the stages above).
-TransitionFinderParams TransitionParamsFor(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
-                                           const BuildParams& params);
+// The transition finder's parameters for a build (used by the stages above; an
+// automatic threshold keeps the transitions below the cap for ConnectivityStage).
+TransitionFinderParams TransitionParamsFor(ContactMask contacts, const BuildParams& params);
+// The automatic threshold's second stage, after the finder (TransitionsStage and
+// MergeTransitionsStage call it): ConnectivityThreshold on `found`'s below_cap, then
+// ApplySecondThreshold. A fixed threshold (no below_cap) leaves `found` as it is.
+void ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
+                       TransitionFinderResult* found);
 
 // Graph: MotionGraph::Build (largest SCC, frozen CSR). report: transitions, nodes,
 // edges, frames_kept, clips_kept, scc_share, frames_discarded, clips_discarded; reads
@@ -184,7 +189,7 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 
 // ---------------------------------------------------------------- auto threshold
 
-// The automatic threshold's second stage (TransitionFinderParams::refine_auto_threshold):
+// The automatic threshold's second stage (ConnectivityStage):
 // the density rule alone (ResolveAutoThreshold) can leave most of a database outside
 // the largest strongly connected component, i.e. unreachable by any search. So the
 // threshold is raised, if needed, to the smallest one at which the largest SCC holds
@@ -195,7 +200,7 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 // smaller share, the target becomes the share that all of them give: the smallest
 // threshold with the most connectivity the cap allows. Unit- and skeleton-free like
 // the first stage; the description says what it found. candidates / minimum_cost: as
-// refine_auto_threshold receives them (a transition is in at threshold c when its
+// BelowCapTransitions holds them (a transition is in at threshold c when its
 // minimum_cost < c).
 inline constexpr double kAutoSccShare = kDefaultConnectivity;
 AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,

@@ -380,6 +380,19 @@ Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std
   return Status::Ok();
 }
 
+// `result`'s candidates, counts and threshold in units at threshold t, from `pool`.
+void SelectBelow(const BelowCapTransitions& pool, double t, TransitionFinderResult* result) {
+  result->threshold_used = t;
+  result->candidates.clear();
+  for (size_t i = 0; i < pool.transitions.size(); ++i)
+    if (pool.minimum_cost[i] < t) result->candidates.push_back(pool.transitions[i]);
+  result->minima_below_threshold = 0;
+  for (float c : pool.minima_cost) result->minima_below_threshold += c < t;
+  result->dropped_by_contacts = 0;
+  for (float c : pool.dropped_cost) result->dropped_by_contacts += c < t;
+  result->threshold_used_units = t * pool.length;
+}
+
 // An error of a step the finder calls (features, pose cloud, distance kernel) as the
 // finder's own: "transitions: <its message>", as the finder's errors all read.
 Error FinderError(const Error& e) { return MakeError(e.code, "transitions: " + e.message); }
@@ -762,7 +775,7 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   std::vector<float> costs(minima.size());
   for (size_t i = 0; i < minima.size(); ++i) costs[i] = static_cast<float>(std::sqrt(minima[i].d));
   result.local_minima = static_cast<int>(minima.size());
-  const bool refine = !params.threshold && params.refine_auto_threshold;
+  const bool keep = !params.threshold && params.keep_below_cap;
   if (params.threshold) {
     result.threshold_used = *params.threshold;
     result.threshold_mode = "fixed";
@@ -773,8 +786,8 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   }
 
   // Filter (contact rule), both directions, exact cost and alignment from the
-  // reference. With a second auto stage, everything below the cap first.
-  const double select_below = refine ? std::max(result.threshold_used, kAutoThresholdMax) : result.threshold_used;
+  // reference. For a second auto stage (keep_below_cap), everything below the cap.
+  const double select_below = keep ? std::max(result.threshold_used, kAutoThresholdMax) : result.threshold_used;
   const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
   const int k = ctx.k;
   auto clip_frames = [&](int c) { return ctx.cloud.clip_offset[c + 1] - ctx.cloud.clip_offset[c]; };
@@ -816,28 +829,29 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return TransitionLess(selected[x], selected[y]); });
   std::vector<Transition> sorted;
   std::vector<float> sorted_cost;
+  sorted.reserve(order.size());
+  sorted_cost.reserve(order.size());
   for (size_t i : order) {
     sorted.push_back(selected[i]);
     sorted_cost.push_back(selected_minimum_cost[i]);
   }
-  selected.swap(sorted);
-  selected_minimum_cost.swap(sorted_cost);
-  if (refine) {
-    AutoThreshold second = params.refine_auto_threshold(selected, selected_minimum_cost, result.threshold_used);
-    const double t = std::clamp(second.threshold, result.threshold_used, std::max(result.threshold_used, kAutoThresholdMax));
-    result.threshold_mode += "; " + second.description;
-    result.threshold_used = t;
-  }
-  for (size_t i = 0; i < selected.size(); ++i)
-    if (selected_minimum_cost[i] < result.threshold_used) result.candidates.push_back(selected[i]);
-  for (float c : costs) result.minima_below_threshold += c < result.threshold_used;
-  for (float c : dropped_costs) result.dropped_by_contacts += c < result.threshold_used;
-  result.threshold_used_units = result.threshold_used * ctx.length;
+  BelowCapTransitions pool{std::move(sorted), std::move(sorted_cost), std::move(costs), std::move(dropped_costs),
+                           ctx.length};
+  SelectBelow(pool, result.threshold_used, &result);
+  if (keep) result.below_cap = std::move(pool);
   if (progress) progress(1.0);
   return result;
 }
 
 }  // namespace
+
+void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second) {
+  if (!result->below_cap) return;
+  const double first = result->threshold_used;
+  result->threshold_mode += "; " + second.description;
+  SelectBelow(*result->below_cap, std::clamp(second.threshold, first, std::max(first, kAutoThresholdMax)), result);
+  result->below_cap.reset();
+}
 
 Result<TransitionMinima> FindTransitionMinima(const MotionDatabase& db, const TransitionFinderParams& params,
                                               const MinimaShard& shard, const std::function<void(double)>& progress,

@@ -89,17 +89,21 @@ struct TransitionFinderParams {
   int exclude_diagonal_frames = -1;    // same-clip pairs with |a - b| < this are trivial (a = i, b = j - k + 1); -1 = window_frames
   int image_size = kDefaultImageSize;  // down-sampled distance image side (0 = none)
   int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
-  // Automatic mode only (threshold == nullopt): a second stage of the rule. Called once
-  // with every transition whose minimum costs less than kAutoThresholdMax (contact rule
-  // applied, sorted like TransitionFinderResult::candidates), the cost of each one's
-  // local minimum (what the threshold is compared with: a transition is kept when
-  // minimum_cost < threshold) and the first stage's threshold (ResolveAutoThreshold);
-  // returns the threshold to use (clamped to [first stage, kAutoThresholdMax]) and a
-  // sentence saying why. The graph builder uses it to look at the connectivity of the
-  // graph each threshold would give.
-  std::function<AutoThreshold(const std::vector<Transition>& below_cap, const std::vector<float>& minimum_cost,
-                              double first_stage)>
-      refine_auto_threshold;
+  // Automatic mode only (threshold == nullopt): also return every transition below
+  // kAutoThresholdMax (TransitionFinderResult::below_cap), so that a second threshold
+  // stage can choose again among them (ApplySecondThreshold). The result is otherwise
+  // the first stage's.
+  bool keep_below_cap = false;
+};
+
+// What a second automatic threshold stage chooses among (keep_below_cap): a transition
+// is in at threshold t when its minimum_cost < t.
+struct BelowCapTransitions {
+  std::vector<Transition> transitions;  // minimum cost < kAutoThresholdMax, contact rule applied, sorted like candidates
+  std::vector<float> minimum_cost;      // per transition: the cost of its local minimum
+  std::vector<float> minima_cost;       // every canonical minimum below the cap (for minima_below_threshold)
+  std::vector<float> dropped_cost;      // the minima the contact rule dropped (for dropped_by_contacts)
+  double length = 0;                    // the pose cloud's characteristic length (threshold_used_units)
 };
 
 // How candidate-mode features were normalised (stored so the same mapping can be
@@ -126,7 +130,16 @@ struct TransitionFinderResult {
   int dropped_by_contacts = 0;         // canonical minima dropped by the contact rule
   FeatureNormalisation feature_normalisation;  // candidate mode only
   DistanceImage image;
+  std::optional<BelowCapTransitions> below_cap;  // automatic mode with keep_below_cap only
 };
+
+// The second stage of the automatic threshold: `result` (of FindTransitions or
+// SelectTransitions with keep_below_cap, automatic mode) chosen again from its
+// below_cap at second.threshold, clamped to [the first stage's threshold_used,
+// kAutoThresholdMax]; candidates, threshold_used(_units), minima_below_threshold and
+// dropped_by_contacts follow it, threshold_mode gets "; " + second.description, and
+// below_cap is released. A result without below_cap is left as it is.
+void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second);
 
 // ---- The search in two halves, for sharded builds (mograph build --shard / --merge).
 // FindTransitions = FindTransitionMinima (the distance matrix and its local minima:

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 #include <string>
 #include <vector>
@@ -128,6 +129,62 @@ TEST(BuildStagesTest, TransitionsInBlocksEqualTheWholeStage) {
   BuildParams knn = params;
   knn.mode = BuildMode::kCandidates;
   EXPECT_FALSE(TransitionBlockStage(database, contacts.value(), knn, MinimaShard{0, 2}).ok());
+}
+
+// The automatic threshold's two stages, one after the other: the finder gives the
+// first stage's result and every transition below the cap; ConnectivityStage chooses
+// again among those. TransitionsStage is exactly the two.
+TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
+  const BuildParams params;  // automatic threshold
+  auto db = DatabaseFromClips(ClipSet{core::GenerateLocomotionSet(), {}}, params);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  const std::shared_ptr<const MotionDatabase> database = db.value();
+  auto contacts = ContactsStage(*database, params);
+  ASSERT_TRUE(contacts.ok());
+  const TransitionFinderParams tp = TransitionParamsFor(contacts.value(), params);
+  auto first = FindTransitions(*database, tp);
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  ASSERT_TRUE(first->below_cap.has_value());
+  const BelowCapTransitions& pool = *first->below_cap;
+  ASSERT_EQ(pool.transitions.size(), pool.minimum_cost.size());
+  EXPECT_GE(pool.transitions.size(), first->candidates.size());
+  size_t below_first = 0;
+  for (size_t i = 0; i < pool.transitions.size(); ++i) {
+    EXPECT_LT(pool.minimum_cost[i], kAutoThresholdMax);
+    below_first += pool.minimum_cost[i] < first->threshold_used;
+  }
+  EXPECT_EQ(below_first, first->candidates.size());
+  EXPECT_EQ(first->threshold_mode.find("; "), std::string::npos) << first->threshold_mode;
+
+  const AutoThreshold second = ConnectivityThreshold(database, pool.transitions, pool.minimum_cost,
+                                                     first->threshold_used, params.window_frames(), params.connectivity);
+  TransitionFinderResult refined = first.value();
+  ConnectivityStage(database, params, &refined);
+  EXPECT_FALSE(refined.below_cap.has_value());
+  EXPECT_EQ(refined.threshold_mode, first->threshold_mode + "; " + second.description);
+  EXPECT_EQ(refined.threshold_used,
+            std::clamp(second.threshold, first->threshold_used, std::max(first->threshold_used, kAutoThresholdMax)));
+  auto whole = TransitionsStage(database, contacts.value(), params);
+  ASSERT_TRUE(whole.ok());
+  EXPECT_EQ(whole->threshold_used, refined.threshold_used);
+  EXPECT_EQ(whole->threshold_mode, refined.threshold_mode);
+  EXPECT_EQ(whole->minima_below_threshold, refined.minima_below_threshold);
+  EXPECT_EQ(whole->dropped_by_contacts, refined.dropped_by_contacts);
+  ASSERT_EQ(whole->candidates.size(), refined.candidates.size());
+  for (size_t i = 0; i < refined.candidates.size(); ++i) EXPECT_EQ(whole->candidates[i].cost, refined.candidates[i].cost);
+
+  // A second threshold below the first stage's is clamped to it: the first stage's choice.
+  TransitionFinderResult lower = first.value();
+  ApplySecondThreshold(&lower, AutoThreshold{0.0, "lower"});
+  EXPECT_EQ(lower.threshold_used, first->threshold_used);
+  EXPECT_EQ(lower.candidates.size(), first->candidates.size());
+  EXPECT_EQ(lower.threshold_mode, first->threshold_mode + "; lower");
+  // A fixed threshold has no second stage.
+  BuildParams fixed = params;
+  fixed.threshold = 0.05;
+  auto f = FindTransitions(*database, TransitionParamsFor(contacts.value(), fixed));
+  ASSERT_TRUE(f.ok());
+  EXPECT_FALSE(f->below_cap.has_value());
 }
 
 TEST(BuildStagesTest, ReportedStagesFollowTheStageList) {
