@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <numeric>
+#include <optional>
 
 #include "core/foot_contact.h"
 #include "core/kinematics.h"
@@ -283,6 +284,164 @@ std::string AxisLabel(int axis, int sign) {
   return std::string(sign > 0 ? "+" : "-") + static_cast<char>('X' + axis);
 }
 
+namespace {
+
+// The up axis (stated, or the longest median extent with its sign from the body's
+// build, else from the floor side): sets out's to_y_up, body.up_axis and up_reason;
+// returns the axis (0, 1, 2).
+int ChooseUpAxis(const Skeleton& sk, const Samples& s, const std::vector<int>& moving, const double extent[3],
+                 UpAxis up, BodyAnalysis* out) {
+  int axis = 1, sign = 1;
+  if (up == UpAxis::kY) {
+    out->up_reason = "stated: +Y";
+  } else if (up == UpAxis::kZ) {
+    axis = 2;
+    out->up_reason = "stated: +Z";
+  } else {
+    axis = static_cast<int>(std::max_element(extent, extent + 3) - extent);
+    // Sign, first from the body's build: the travel joint is found on the floor plane
+    // (the same for either sign); at the first joint at or below it that branches, the
+    // child subtree holding clearly the most moving joints (a trunk: spine, arms, head
+    // over two legs) lies on the up side.
+    const Eigen::Quaterniond provisional = RotationToYUp(axis, 1);
+    std::vector<Eigen::Vector3d> rotated(s.points.size());
+    for (size_t i = 0; i < rotated.size(); ++i) rotated[i] = provisional * s.points[i];
+    const double upper = UpperBodySide(sk, s, rotated, out->static_joint,
+                                       TravelJoint(sk, s, rotated, out->static_joint, extent[axis]));
+    const double score = FloorSideScore(s, moving, axis, extent[axis]);
+    const bool by_build = std::abs(upper) > 0.01 * extent[axis];
+    sign = by_build ? (upper > 0 ? 1 : -1) : (score >= 0 ? 1 : -1);
+    double next = 0;
+    for (int a = 0; a < 3; ++a)
+      if (a != axis) next = std::max(next, extent[a]);
+    out->up_reason = fmt::format(
+        "auto: {} (body {:.2f}x longer along it than across; sign from {}: trunk side {:+.3f} body lengths, "
+        "floor-side evidence {:+.2f})",
+        AxisLabel(axis, sign), next > 0 ? extent[axis] / next : 0.0, by_build ? "the build" : "the floor",
+        upper / extent[axis], score);
+  }
+  out->to_y_up = RotationToYUp(axis, sign);
+  out->body.up_axis = AxisLabel(axis, sign);
+  return axis;
+}
+
+// The first joint from the root down to the travel joint that moves (the travel joint
+// when all above it are static).
+int CanonicalRoot(const Skeleton& sk, int travel, const std::vector<uint8_t>& static_joint) {
+  std::vector<int> chain;
+  for (int k = travel; k >= 0; k = sk.parent(k)) chain.push_back(k);
+  std::reverse(chain.begin(), chain.end());
+  for (int k : chain)
+    if (!static_joint[k]) return k;
+  return travel;
+}
+
+// Typical heights above each sample's floor (the lowest moving point): per joint and
+// per joint's End Site; INFINITY for static points.
+struct PointHeights {
+  std::vector<double> joint, end_site;
+};
+PointHeights TypicalHeights(const Samples& s, const std::vector<int>& moving, const std::vector<Eigen::Vector3d>& y_up,
+                            int nj) {
+  PointHeights out{std::vector<double>(nj, INFINITY), std::vector<double>(nj, INFINITY)};
+  std::vector<double> floor(s.size(), INFINITY);
+  for (int k = 0; k < s.size(); ++k)
+    for (int i : moving) floor[k] = std::min(floor[k], y_up[static_cast<size_t>(k) * s.num_points + i].y());
+  std::vector<double> h(s.size());
+  for (int i : moving) {
+    for (int k = 0; k < s.size(); ++k) h[k] = y_up[static_cast<size_t>(k) * s.num_points + i].y() - floor[k];
+    const double typical = Quantile(h, kFeetQuantile);
+    if (i < nj) out.joint[i] = typical;
+    else out.end_site[s.end_site_joint[i - nj]] = typical;
+  }
+  return out;
+}
+
+// Facing, in the travel joint's local frame: its mean floor travel direction, else the
+// ankle-to-toe direction of the legs; nullopt when neither says.
+std::optional<Eigen::Vector3d> ForwardLocal(const Samples& s, const std::vector<Eigen::Vector3d>& y_up,
+                                            const Eigen::Quaterniond& to_y_up, int travel, double body,
+                                            const Result<FootJoints>& legs, int nj) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double total = 0;
+  for (int k = 0; k + 1 < s.size(); ++k) {
+    if (s.dt[k] <= 0) continue;
+    Eigen::Vector3d d = y_up[static_cast<size_t>(k + 1) * s.num_points + travel] -
+                        y_up[static_cast<size_t>(k) * s.num_points + travel];
+    d.y() = 0;
+    if (d.norm() > kGlitchSpeedBodyLengths * body * s.dt[k]) continue;
+    sum += (to_y_up * s.q(k, travel)).conjugate() * d;
+    total += d.norm();
+  }
+  if (total >= 0.25 * body && sum.norm() >= 0.1 * total) return sum.normalized();
+  if (!legs.ok()) return std::nullopt;
+  Eigen::Vector3d toes = Eigen::Vector3d::Zero();
+  for (const Foot& foot : legs->feet) {
+    const int toe_point = foot.toe_end_site
+                              ? nj + static_cast<int>(std::find(s.end_site_joint.begin(), s.end_site_joint.end(),
+                                                                foot.toe()) -
+                                                      s.end_site_joint.begin())
+                              : foot.toe();
+    for (int k = 0; k < s.size(); ++k) {
+      Eigen::Vector3d d = y_up[static_cast<size_t>(k) * s.num_points + toe_point] -
+                          y_up[static_cast<size_t>(k) * s.num_points + foot.ankle()];
+      d.y() = 0;
+      toes += (to_y_up * s.q(k, travel)).conjugate() * d;
+    }
+  }
+  if (toes.norm() > 1e-9 * body) return toes.normalized();
+  return std::nullopt;
+}
+
+// The legs as left (feet[0]) and right: the leg whose joints lie further to the
+// character's left of the travel joint (facing forward_local, +Y up) is the left one.
+FootJoints LeftAndRight(const Skeleton& sk, const Samples& s, const std::vector<Eigen::Vector3d>& y_up,
+                        const BodyAnalysis& out, int travel, FootJoints feet) {
+  const int nj = sk.num_joints();
+  double lateral[2] = {0, 0};
+  for (int foot = 0; foot < 2; ++foot) {
+    std::vector<int> leg;
+    const int root = feet.feet[foot].leg_root;
+    std::vector<uint8_t> in(nj, 0);
+    for (int j = root; j < nj; ++j) {
+      in[j] = j == root || (sk.parent(j) >= 0 && in[sk.parent(j)]);
+      if (in[j]) leg.push_back(j);
+    }
+    for (int k = 0; k < s.size(); ++k) {
+      const Eigen::Quaterniond q = out.to_y_up * s.q(k, travel);
+      Eigen::Vector3d f = q * out.body.forward_local;
+      f.y() = 0;
+      if (f.norm() < 1e-9) continue;
+      f.normalize();
+      const Eigen::Vector3d left(f.z(), 0, -f.x());  // +Y x f
+      const Eigen::Vector3d& base = y_up[static_cast<size_t>(k) * s.num_points + travel];
+      for (int j : leg) lateral[foot] += left.dot(y_up[static_cast<size_t>(k) * s.num_points + j] - base);
+    }
+    lateral[foot] /= static_cast<double>(std::max<size_t>(1, leg.size()));
+  }
+  if (lateral[1] > lateral[0]) std::swap(feet.feet[0], feet.feet[1]);
+  return feet;
+}
+
+// Per joint: 1 when its position channels move by more than `tol` in some clip (a real
+// translation), 0 when they hold one offset (a bone).
+std::vector<uint8_t> VaryingTranslation(const Skeleton& sk, const std::vector<const Motion*>& clips, double tol) {
+  std::vector<uint8_t> varying(sk.num_joints(), 0);
+  for (int j : sk.translated_joints()) {
+    for (const Motion* m : clips) {
+      const int slot = m->skeleton().translation_slot(j);
+      if (slot < 0) continue;
+      const Eigen::Vector3d first = m->translation(0, slot);
+      for (int f = 1; f < m->num_frames() && !varying[j]; ++f)
+        if ((m->translation(f, slot) - first).norm() > tol) varying[j] = 1;
+      if (varying[j]) break;
+    }
+  }
+  return varying;
+}
+
+}  // namespace
+
 Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis up) {
   std::vector<const Motion*> clips;
   for (const Motion* m : input)
@@ -305,40 +464,9 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
                      "body analysis: no joint moves in " + std::to_string(clips.size()) + " clip(s) ('" +
                          clips.front()->name() + "' first): nothing to measure");
 
-  // Up axis.
   double extent[3];
   for (int a = 0; a < 3; ++a) extent[a] = MedianExtent(s, moving, a);
-  int axis = 1, sign = 1;
-  if (up == UpAxis::kY) {
-    out.up_reason = "stated: +Y";
-  } else if (up == UpAxis::kZ) {
-    axis = 2;
-    out.up_reason = "stated: +Z";
-  } else {
-    axis = static_cast<int>(std::max_element(extent, extent + 3) - extent);
-    // Sign, first from the body's build: the travel joint is found on the floor plane
-    // (the same for either sign); at the first joint at or below it that branches, the
-    // child subtree holding clearly the most moving joints (a trunk: spine, arms, head
-    // over two legs) lies on the up side.
-    const Eigen::Quaterniond provisional = RotationToYUp(axis, 1);
-    std::vector<Eigen::Vector3d> rotated(s.points.size());
-    for (size_t i = 0; i < rotated.size(); ++i) rotated[i] = provisional * s.points[i];
-    const double upper = UpperBodySide(sk, s, rotated, out.static_joint,
-                                       TravelJoint(sk, s, rotated, out.static_joint, extent[axis]));
-    const double score = FloorSideScore(s, moving, axis, extent[axis]);
-    const bool by_build = std::abs(upper) > 0.01 * extent[axis];
-    sign = by_build ? (upper > 0 ? 1 : -1) : (score >= 0 ? 1 : -1);
-    double next = 0;
-    for (int a = 0; a < 3; ++a)
-      if (a != axis) next = std::max(next, extent[a]);
-    out.up_reason = fmt::format(
-        "auto: {} (body {:.2f}x longer along it than across; sign from {}: trunk side {:+.3f} body lengths, "
-        "floor-side evidence {:+.2f})",
-        AxisLabel(axis, sign), next > 0 ? extent[axis] / next : 0.0, by_build ? "the build" : "the floor",
-        upper / extent[axis], score);
-  }
-  out.to_y_up = RotationToYUp(axis, sign);
-  out.body.up_axis = AxisLabel(axis, sign);
+  const int axis = ChooseUpAxis(sk, s, moving, extent, up, &out);
 
   // Points in the analysis world.
   std::vector<Eigen::Vector3d> y_up(s.points.size());
@@ -348,96 +476,17 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
   out.body.units_per_metre = body / kNominalBodyLengthM;  // replaced from the legs below when found
   out.units_reason = "body length";
 
-  // Travel joint and canonical root.
   const int travel = TravelJoint(sk, s, y_up, out.static_joint, body);
   out.body.travel_joint = travel;
-  {
-    std::vector<int> chain;
-    for (int k = travel; k >= 0; k = sk.parent(k)) chain.push_back(k);
-    std::reverse(chain.begin(), chain.end());
-    out.canonical_root = travel;
-    for (int k : chain)
-      if (!out.static_joint[k]) {
-        out.canonical_root = k;
-        break;
-      }
-  }
+  out.canonical_root = CanonicalRoot(sk, travel, out.static_joint);
 
-  // Feet: typical heights above each sample's floor.
-  std::vector<double> joint_height(nj, INFINITY), end_site_height(nj, INFINITY);
-  {
-    std::vector<double> floor(s.size(), INFINITY);
-    for (int k = 0; k < s.size(); ++k)
-      for (int i : moving) floor[k] = std::min(floor[k], y_up[static_cast<size_t>(k) * s.num_points + i].y());
-    std::vector<double> h(s.size());
-    for (int i : moving) {
-      for (int k = 0; k < s.size(); ++k) h[k] = y_up[static_cast<size_t>(k) * s.num_points + i].y() - floor[k];
-      const double typical = Quantile(h, kFeetQuantile);
-      if (i < nj) joint_height[i] = typical;
-      else end_site_height[s.end_site_joint[i - nj]] = typical;
-    }
-  }
-  auto legs = FindLegs(sk, joint_height, end_site_height, out.canonical_root, kFeetTolerance * body);
+  const PointHeights height = TypicalHeights(s, moving, y_up, nj);
+  auto legs = FindLegs(sk, height.joint, height.end_site, out.canonical_root, kFeetTolerance * body);
+  if (const auto forward = ForwardLocal(s, y_up, out.to_y_up, travel, body, legs, nj)) out.body.forward_local = *forward;
 
-  // Facing, in the travel joint's local frame.
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  double total = 0;
-  for (int k = 0; k + 1 < s.size(); ++k) {
-    if (s.dt[k] <= 0) continue;
-    Eigen::Vector3d d = y_up[static_cast<size_t>(k + 1) * s.num_points + travel] -
-                        y_up[static_cast<size_t>(k) * s.num_points + travel];
-    d.y() = 0;
-    if (d.norm() > kGlitchSpeedBodyLengths * body * s.dt[k]) continue;
-    sum += (out.to_y_up * s.q(k, travel)).conjugate() * d;
-    total += d.norm();
-  }
-  if (total >= 0.25 * body && sum.norm() >= 0.1 * total) {
-    out.body.forward_local = sum.normalized();
-  } else if (legs.ok()) {
-    Eigen::Vector3d toes = Eigen::Vector3d::Zero();
-    for (const Foot& foot : legs->feet) {
-      const int toe_point = foot.toe_end_site
-                                ? nj + static_cast<int>(std::find(s.end_site_joint.begin(), s.end_site_joint.end(),
-                                                                  foot.toe()) -
-                                                        s.end_site_joint.begin())
-                                : foot.toe();
-      for (int k = 0; k < s.size(); ++k) {
-        Eigen::Vector3d d = y_up[static_cast<size_t>(k) * s.num_points + toe_point] -
-                            y_up[static_cast<size_t>(k) * s.num_points + foot.ankle()];
-        d.y() = 0;
-        toes += (out.to_y_up * s.q(k, travel)).conjugate() * d;
-      }
-    }
-    if (toes.norm() > 1e-9 * body) out.body.forward_local = toes.normalized();
-  }
-
-  // Left and right.
   if (legs.ok()) {
-    double lateral[2] = {0, 0};
-    for (int foot = 0; foot < 2; ++foot) {
-      std::vector<int> leg;
-      const int root = legs->feet[foot].leg_root;
-      std::vector<uint8_t> in(nj, 0);
-      for (int j = root; j < nj; ++j) {
-        in[j] = j == root || (sk.parent(j) >= 0 && in[sk.parent(j)]);
-        if (in[j]) leg.push_back(j);
-      }
-      for (int k = 0; k < s.size(); ++k) {
-        const Eigen::Quaterniond q = out.to_y_up * s.q(k, travel);
-        Eigen::Vector3d f = q * out.body.forward_local;
-        f.y() = 0;
-        if (f.norm() < 1e-9) continue;
-        f.normalize();
-        const Eigen::Vector3d left(f.z(), 0, -f.x());  // +Y x f
-        const Eigen::Vector3d& base = y_up[static_cast<size_t>(k) * s.num_points + travel];
-        for (int j : leg) lateral[foot] += left.dot(y_up[static_cast<size_t>(k) * s.num_points + j] - base);
-      }
-      lateral[foot] /= static_cast<double>(std::max<size_t>(1, leg.size()));
-    }
-    FootJoints feet = legs.value();
-    if (lateral[1] > lateral[0]) std::swap(feet.feet[0], feet.feet[1]);
+    const FootJoints feet = LeftAndRight(sk, s, y_up, out, travel, legs.value());
     out.body.feet = feet;
-
     // Units per metre from the legs: the bone path from the travel joint down to the
     // ankle (world distances, so any layout, pose or rest orientation reads the same),
     // median over samples, the longer leg. Unlike the vertical extent it does not
@@ -449,19 +498,7 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
     }
   }
 
-  // Position channels: bones or real translation.
-  out.varying_translation.assign(nj, 0);
-  const double tol = kStaticTolerance * body;
-  for (int j : sk.translated_joints()) {
-    for (const Motion* m : clips) {
-      const int slot = m->skeleton().translation_slot(j);
-      if (slot < 0) continue;
-      const Eigen::Vector3d first = m->translation(0, slot);
-      for (int f = 1; f < m->num_frames() && !out.varying_translation[j]; ++f)
-        if ((m->translation(f, slot) - first).norm() > tol) out.varying_translation[j] = 1;
-      if (out.varying_translation[j]) break;
-    }
-  }
+  out.varying_translation = VaryingTranslation(sk, clips, kStaticTolerance * body);
   return out;
 }
 

@@ -75,62 +75,45 @@ std::vector<double> LimitFactors(const std::vector<Vector2d>& x, const std::vect
   return c;
 }
 
-}  // namespace
+constexpr double kPin = 1e8;  // the weight that holds a pinned frame (and a walk's end on the path's end)
 
-Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::vector<Vector2d>& path, double dt,
-                            double bl, const PathFittingOptions& o, const std::vector<int>& pinned) {
-  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, "path fitting: " + m); };
-  if (!(dt > 0) || !(bl > 0) || !std::isfinite(dt) || !std::isfinite(bl)) return bad("frame time and body length must be > 0");
-  if (!(o.smooth_s > 0) || !(o.max_speed_change >= 0) || !(o.max_offset_bl > 0) || !(o.heading_window_s > 0) ||
-      !(o.max_heading_deg >= 0) || !(o.max_turn_rate_deg_s >= 0) || o.iterations < 1 || o.iterations > 100 ||
-      !std::isfinite(o.smooth_s + o.max_speed_change + o.max_offset_bl + o.heading_window_s + o.max_heading_deg +
-                     o.max_turn_rate_deg_s + o.max_step))
-    return bad("options out of range");
-  const Polyline pl(path);
-  if (!pl.valid()) return bad("expected a path of at least 2 distinct points");
-  const int n = static_cast<int>(samples.size());
-  std::vector<Vector2d> x(n);
-  for (int f = 0; f < n; ++f) {
-    x[f] = samples[f].position;
-    if (!std::isfinite(x[f].x()) || !std::isfinite(x[f].y()) || !std::isfinite(samples[f].heading))
-      return bad("frame " + std::to_string(f) + ": not finite");
-  }
-  PathFitting out;
-  out.corrections.assign(n, core::FloorTransform{});
-  if (n < 3) return out;
-  std::vector<char> pin(n, 0);
-  for (int f : pinned)
-    if (f >= 0 && f < n) pin[f] = 1;
-  constexpr double kPin = 1e8;
-  // The walk as it is matched to the path: the first iteration's targets, the
-  // error before, and where along the path the last frame is. The end
-  // (path_fitting.h): a walk whose last frame is matched within max_offset_bl of
-  // the path's length ends on the path's last point.
-  double before = 0, last_s = 0;
-  std::vector<Vector2d> t = MatchPath(x, pl, bl, &before, &last_s);
-  const bool to_end = o.end_at_path_end && !pin[n - 1] && last_s >= pl.length() - o.max_offset_bl * bl;
-  const Vector2d end_point = pl.points().back();
+bool ValidOptions(const PathFittingOptions& o) {
+  return o.smooth_s > 0 && o.max_speed_change >= 0 && o.max_offset_bl > 0 && o.heading_window_s > 0 &&
+         o.max_heading_deg >= 0 && o.max_turn_rate_deg_s >= 0 && o.iterations >= 1 && o.iterations <= 100 &&
+         std::isfinite(o.smooth_s + o.max_speed_change + o.max_offset_bl + o.heading_window_s + o.max_heading_deg +
+                       o.max_turn_rate_deg_s + o.max_step);
+}
 
-  // The displacement map: (I + mu D2^T D2) d = t - x per coordinate, re-matched.
-  const double span = o.smooth_s / dt;
-  const double mu = span * span * span * span;
+// I + mu D2^T D2 (D2: second differences over frames), with kPin on the diagonal of
+// pinned frames and of the last one when the walk ends on the path's end.
+Eigen::SparseMatrix<double> SmoothingMatrix(int n, double mu, const std::vector<char>& pin, bool to_end) {
   Eigen::SparseMatrix<double> A(n, n);
-  {
-    std::vector<Eigen::Triplet<double>> tr;
-    tr.reserve(9 * n);
-    for (int f = 0; f < n; ++f) tr.emplace_back(f, f, pin[f] || (to_end && f == n - 1) ? kPin : 1.0);
-    for (int f = 1; f + 1 < n; ++f) {
-      const int idx[3] = {f - 1, f, f + 1};
-      const double w[3] = {1, -2, 1};
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) tr.emplace_back(idx[a], idx[b], mu * w[a] * w[b]);
-    }
-    A.setFromTriplets(tr.begin(), tr.end());
+  std::vector<Eigen::Triplet<double>> tr;
+  tr.reserve(9 * n);
+  for (int f = 0; f < n; ++f) tr.emplace_back(f, f, pin[f] || (to_end && f == n - 1) ? kPin : 1.0);
+  for (int f = 1; f + 1 < n; ++f) {
+    const int idx[3] = {f - 1, f, f + 1};
+    const double w[3] = {1, -2, 1};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) tr.emplace_back(idx[a], idx[b], mu * w[a] * w[b]);
   }
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  A.setFromTriplets(tr.begin(), tr.end());
+  return A;
+}
+
+// The displacement map d (file units per frame): (I + mu D2^T D2) d = t - x per
+// coordinate, t the walk's match on the path (first_match for the first iteration),
+// re-matched to the displaced walk each iteration; 0 at pinned frames.
+Result<std::vector<Vector2d>> Displacement(const std::vector<Vector2d>& x, const Polyline& pl, double bl, double mu,
+                                           const std::vector<char>& pin, bool to_end, int iterations,
+                                           std::vector<Vector2d> first_match) {
+  const int n = static_cast<int>(x.size());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(SmoothingMatrix(n, mu, pin, to_end));
   if (solver.info() != Eigen::Success) return MakeError(ErrorCode::kInternal, "path fitting: factorisation failed");
+  const Vector2d end_point = pl.points().back();
+  std::vector<Vector2d> t = std::move(first_match);
   std::vector<Vector2d> d(n, Vector2d::Zero()), y = x;
-  for (int it = 0; it < o.iterations; ++it) {
+  for (int it = 0; it < iterations; ++it) {
     if (it > 0) {
       double e = 0;
       t = MatchPath(y, pl, bl, &e);  // re-matched to the displaced walk
@@ -150,29 +133,37 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
       y[f] = x[f] + d[f];
     }
   }
-
   for (int f = 0; f < n; ++f)
     if (pin[f]) d[f] = Vector2d::Zero();
+  return d;
+}
 
-  // Limits: shrink d smoothly where a frame breaks them, then exactly (a
-  // uniform factor) if the smooth passes leave any excess.
-  const double max_offset = o.max_offset_bl * bl;
-  const int w = std::max(1, static_cast<int>(std::lround(span)));
+// Limits: shrink d smoothly (over w frames) where a frame breaks them, then exactly (a
+// uniform factor) if the smooth passes leave any excess.
+void LimitDisplacement(const std::vector<Vector2d>& x, const PathFittingOptions& o, double max_offset, int w,
+                       std::vector<Vector2d>* d) {
+  const int n = static_cast<int>(x.size());
   double worst = 0;
   for (int pass = 0; pass < 20; ++pass) {
-    const std::vector<double> c = LimitFactors(x, d, o.max_speed_change, max_offset, o.max_step, &worst);
+    const std::vector<double> c = LimitFactors(x, *d, o.max_speed_change, max_offset, o.max_step, &worst);
     if (worst <= 1) break;
     const std::vector<double> s = SmoothMin(c, w);
-    for (int f = 0; f < n; ++f) d[f] *= s[f];
+    for (int f = 0; f < n; ++f) (*d)[f] *= s[f];
   }
-  LimitFactors(x, d, o.max_speed_change, max_offset, o.max_step, &worst);
+  LimitFactors(x, *d, o.max_speed_change, max_offset, o.max_step, &worst);
   if (worst > 1) {
     const double k = std::isfinite(worst) ? 1 / worst : 0.0;
-    for (Vector2d& v : d) v *= k;
+    for (Vector2d& v : *d) v *= k;
   }
-  for (int f = 0; f < n; ++f) y[f] = x[f] + d[f];
+}
 
-  // Heading offsets: the change of the direction of travel, clamped and rate-limited.
+// Heading offsets (radians per frame): the change of the direction of travel from x to
+// y over heading_window_s, clamped to max_heading_deg and rate-limited to
+// max_turn_rate_deg_s (and to 0 at pinned frames, when there are any).
+std::vector<double> HeadingOffsets(const std::vector<Vector2d>& x, const std::vector<Vector2d>& y, double dt,
+                                   double bl, const PathFittingOptions& o, const std::vector<char>& pin,
+                                   bool any_pinned) {
+  const int n = static_cast<int>(x.size());
   const int hw = std::max(1, static_cast<int>(std::lround(o.heading_window_s / dt)));
   std::vector<double> phi(n, 0.0);
   const double max_phi = o.max_heading_deg * kDeg, rate = o.max_turn_rate_deg_s * kDeg * dt;
@@ -182,7 +173,7 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
     if (u.norm() < 0.1 * bl || v.norm() < 0.1 * bl) continue;
     phi[f] = std::clamp(core::WrapAngle(std::atan2(v.x(), v.y()) - std::atan2(u.x(), u.y())), -max_phi, max_phi);
   }
-  if (!pinned.empty()) {
+  if (any_pinned) {
     // |phi_f| <= rate x (frames to the nearest pinned frame): 0 there, and the passes below keep it.
     std::vector<double> reach(n, std::numeric_limits<double>::infinity());
     for (int f = 0; f < n; ++f) reach[f] = pin[f] ? 0.0 : (f > 0 ? reach[f - 1] + 1 : reach[f]);
@@ -191,16 +182,21 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
   }
   for (int f = 1; f < n; ++f) phi[f] = std::clamp(phi[f], phi[f - 1] - rate, phi[f - 1] + rate);
   for (int f = n - 2; f >= 0; --f) phi[f] = std::clamp(phi[f], phi[f + 1] - rate, phi[f + 1] + rate);
+  return phi;
+}
 
-  // Corrections and the report.
-  PathFittingReport& rep = out.report;
+// out's corrections (x -> y, turned by phi) and the report's maxima.
+void Corrections(const std::vector<Vector2d>& x, const std::vector<Vector2d>& y, const std::vector<Vector2d>& d,
+                 const std::vector<double>& phi, double dt, double bl, PathFitting* out) {
+  const int n = static_cast<int>(x.size());
+  PathFittingReport& rep = out->report;
   for (int f = 0; f < n; ++f) {
     core::FloorTransform c;
     c.theta = phi[f];
     const Vector2d rx = core::Apply(core::FloorTransform{phi[f], 0, 0}, x[f]);
     c.tx = y[f].x() - rx.x();
     c.tz = y[f].y() - rx.y();
-    out.corrections[f] = c;
+    out->corrections[f] = c;
     rep.max_offset = std::max(rep.max_offset, d[f].norm());
     rep.max_heading_deg = std::max(rep.max_heading_deg, std::abs(phi[f]) / kDeg);
     if (f + 1 < n) {
@@ -209,6 +205,50 @@ Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::
       if (s0 > 1e-3 * bl) rep.max_speed_change = std::max(rep.max_speed_change, std::abs((y[f + 1] - y[f]).norm() / s0 - 1));
     }
   }
+}
+
+}  // namespace
+
+Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::vector<Vector2d>& path, double dt,
+                            double bl, const PathFittingOptions& o, const std::vector<int>& pinned) {
+  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, "path fitting: " + m); };
+  if (!(dt > 0) || !(bl > 0) || !std::isfinite(dt) || !std::isfinite(bl)) return bad("frame time and body length must be > 0");
+  if (!ValidOptions(o)) return bad("options out of range");
+  const Polyline pl(path);
+  if (!pl.valid()) return bad("expected a path of at least 2 distinct points");
+  const int n = static_cast<int>(samples.size());
+  std::vector<Vector2d> x(n);
+  for (int f = 0; f < n; ++f) {
+    x[f] = samples[f].position;
+    if (!std::isfinite(x[f].x()) || !std::isfinite(x[f].y()) || !std::isfinite(samples[f].heading))
+      return bad("frame " + std::to_string(f) + ": not finite");
+  }
+  PathFitting out;
+  out.corrections.assign(n, core::FloorTransform{});
+  if (n < 3) return out;
+  std::vector<char> pin(n, 0);
+  for (int f : pinned)
+    if (f >= 0 && f < n) pin[f] = 1;
+  // The walk as it is matched to the path: the first iteration's targets, the
+  // error before, and where along the path the last frame is. The end
+  // (path_fitting.h): a walk whose last frame is matched within max_offset_bl of
+  // the path's length ends on the path's last point.
+  double before = 0, last_s = 0;
+  std::vector<Vector2d> t = MatchPath(x, pl, bl, &before, &last_s);
+  const bool to_end = o.end_at_path_end && !pin[n - 1] && last_s >= pl.length() - o.max_offset_bl * bl;
+
+  const double span = o.smooth_s / dt;
+  const double mu = span * span * span * span;
+  auto displaced = Displacement(x, pl, bl, mu, pin, to_end, o.iterations, std::move(t));
+  if (!displaced.ok()) return displaced.error();
+  std::vector<Vector2d> d = std::move(displaced).value();
+  LimitDisplacement(x, o, o.max_offset_bl * bl, std::max(1, static_cast<int>(std::lround(span))), &d);
+  std::vector<Vector2d> y(n);
+  for (int f = 0; f < n; ++f) y[f] = x[f] + d[f];
+
+  const std::vector<double> phi = HeadingOffsets(x, y, dt, bl, o, pin, !pinned.empty());
+  Corrections(x, y, d, phi, dt, bl, &out);
+  PathFittingReport& rep = out.report;
   double after = 0;
   MatchPath(y, pl, bl, &after);
   rep.applied = true;

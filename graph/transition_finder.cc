@@ -397,6 +397,112 @@ void SelectBelow(const BelowCapTransitions& pool, double t, TransitionFinderResu
 // finder's own: "transitions: <its message>", as the finder's errors all read.
 Error FinderError(const Error& e) { return MakeError(e.code, "transitions: " + e.message); }
 
+// Families of near-duplicate takes (many takes of one walk; the benchmark set's
+// resampled copies), from the pass-1 hits (hits[X * clips + Y] = windows of clip X with
+// a neighbour in clip Y, X != Y; clip_windows: feature rows per clip): clips X and Y
+// are near-duplicates when at least half of the windows of each have a pass-1
+// neighbour in the other. Then a window's k nearest are mostly copies of itself in the
+// other takes of its family, and cross-family transitions are never evaluated
+// (measured: SCC share 12 % at 10 h against 50 % at 10 min). Per clip, its family's
+// lowest clip index; empty when no two clips are near-duplicates.
+std::vector<int> TakeFamilies(const std::unordered_map<uint64_t, int>& hits, const std::vector<int>& clip_windows) {
+  const int num_clips = static_cast<int>(clip_windows.size());
+  std::vector<int> family(num_clips);
+  for (int c = 0; c < num_clips; ++c) family[c] = c;
+  auto root = [&](int c) {
+    while (family[c] != c) c = family[c] = family[family[c]];
+    return c;
+  };
+  int merged = 0;
+  for (const auto& [pair, count] : hits) {
+    const int x = static_cast<int>(pair / static_cast<uint64_t>(num_clips)), y = static_cast<int>(pair % num_clips);
+    if (x >= y || 2 * count < clip_windows[x]) continue;
+    auto back = hits.find(static_cast<uint64_t>(y) * num_clips + x);
+    if (back == hits.end() || 2 * back->second < clip_windows[y]) continue;
+    const int rx = root(x), ry = root(y);
+    if (rx == ry) continue;
+    family[std::max(rx, ry)] = std::min(rx, ry);  // the root stays the lowest clip index
+    ++merged;
+  }
+  if (merged == 0) return {};
+  for (int c = 0; c < num_clips; ++c) family[c] = root(c);
+  return family;
+}
+
+// Steepest descent on the exact distance from (a, b) (cost d) until a true local
+// minimum: that minimum when it is below the cap and not trivial, else nullopt (the
+// descent slid into the diagonal valley).
+std::optional<Minimum> Descend(const Context& ctx, SparseDistances& dist, int a, int b, float d) {
+  for (int step = 0; step < 10000; ++step) {
+    // The neighbour that beats this entry (Context::Beats), the smallest one (the
+    // first in row-major order among equals); none beats a local minimum.
+    int best_a = a, best_b = b;
+    float best = kInf;
+    double exact_d = std::numeric_limits<double>::quiet_NaN();
+    for (int da = -1; da <= 1; ++da)
+      for (int dbb = -1; dbb <= 1; ++dbb) {
+        const int a2 = a + da, b2 = b + dbb;
+        if ((da == 0 && dbb == 0) || !ctx.SameBlock(a, b, a2, b2)) continue;
+        const float v = dist.Get(a2, b2);
+        if (!ctx.Beats(a, b, d, a2, b2, v, &exact_d)) continue;
+        if (v < best || (v == best && (a2 < best_a || (a2 == best_a && b2 < best_b)))) {
+          best = v;
+          best_a = a2;
+          best_b = b2;
+        }
+      }
+    if (best_a == a && best_b == b) {  // a local minimum
+      if (d < ctx.cap_d && !ctx.Trivial(a, b)) return Minimum{a, b, d};
+      return std::nullopt;
+    }
+    a = best_a;
+    b = best_b;
+    d = best;
+    if (a > b) std::swap(a, b);  // symmetric: continue in the canonical half
+    if (a == b || ctx.Trivial(a, b)) return std::nullopt;  // slid into the diagonal valley: no transition here
+  }
+  return std::nullopt;
+}
+
+// The local minima reached from the seeds (evaluated pairs below the cap that are
+// minima among the evaluated pairs) by Descend, sorted by (a, b), each once.
+Result<std::vector<Minimum>> SparseMinima(const Context& ctx, SparseDistances& dist, const std::atomic<bool>* cancel) {
+  const int n = ctx.n;
+  std::vector<Minimum> found;
+  for (size_t i = 0; i < dist.keys().size(); ++i) {
+    if ((i & 4095) == 0 && cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+    const int a0 = static_cast<int>(dist.keys()[i] / n), b0 = static_cast<int>(dist.keys()[i] % n);
+    const float d0 = dist.values()[i];
+    if (!(d0 < ctx.cap_d)) continue;
+    auto peek = [&](int a2, int b2) {
+      const float v = dist.Peek(a2, b2);
+      return std::isnan(v) ? kInf : v;
+    };
+    if (!ctx.IsLocalMin(a0, b0, d0, peek)) continue;
+    if (const auto m = Descend(ctx, dist, a0, b0, d0)) found.push_back(*m);
+  }
+  std::sort(found.begin(), found.end(), [](const Minimum& x, const Minimum& y) {
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  });
+  found.erase(std::unique(found.begin(), found.end(),
+                          [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
+              found.end());
+  return found;
+}
+
+// The distance image of the evaluated pairs (min-pooled; unevaluated pixels kInf).
+void DrawSparseImage(int n, int image_size, const SparseDistances& dist, DistanceImage* image) {
+  const ImageMap im = MakeImageMap(n, image_size);
+  if (im.side <= 0) return;
+  image->width = image->height = im.side;
+  image->frames_per_pixel = static_cast<double>(n) / im.side;
+  image->values.assign(static_cast<size_t>(im.side) * im.side, kInf);
+  dist.ForEach([&](int a, int b, float d) {
+    float& v1 = image->values[static_cast<size_t>(im.pixel[a]) * im.side + im.pixel[b]];
+    v1 = std::min(v1, d);
+  });
+}
+
 Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
                      const std::atomic<bool>* cancel, std::vector<Minimum>* minima, DistanceImage* image,
                      long long* pairs_evaluated, FeatureNormalisation* normalisation) {
@@ -428,33 +534,11 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
     for (const auto& [pair, count] : th) hits[pair] += count;
     std::unordered_map<uint64_t, int>().swap(th);
   }
-  // Families of near-duplicate takes (many takes of one walk; the benchmark set's
-  // resampled copies): clips X and Y are near-duplicates when at least half of the
-  // windows of each have a pass-1 neighbour in the other. Then a window's k nearest
-  // are mostly copies of itself in the other takes of its family, and cross-family
-  // transitions are never evaluated (measured: SCC share 12 % at 10 h against 50 % at
-  // 10 min). Pass 2 searches the windows of one representative take per family (the
-  // lowest clip index), skipping the window's own family.
-  std::vector<int> family(num_clips);
-  for (int c = 0; c < num_clips; ++c) family[c] = c;
-  auto root = [&](int c) {
-    while (family[c] != c) c = family[c] = family[family[c]];
-    return c;
-  };
-  int merged = 0;
-  for (const auto& [pair, count] : hits) {
-    const int x = static_cast<int>(pair / static_cast<uint64_t>(num_clips)), y = static_cast<int>(pair % num_clips);
-    if (x >= y || 2 * count < clip_windows[x]) continue;
-    auto back = hits.find(static_cast<uint64_t>(y) * num_clips + x);
-    if (back == hits.end() || 2 * back->second < clip_windows[y]) continue;
-    const int rx = root(x), ry = root(y);
-    if (rx == ry) continue;
-    family[std::max(rx, ry)] = std::min(rx, ry);  // the root stays the lowest clip index
-    ++merged;
-  }
+  // Pass 2 searches the windows of one representative take per family (the lowest
+  // clip index), skipping the window's own family.
+  std::vector<int> family = TakeFamilies(hits, clip_windows);
   std::unordered_map<uint64_t, int>().swap(hits);
-  if (merged > 0) {
-    for (int c = 0; c < num_clips; ++c) family[c] = root(c);
+  if (!family.empty()) {
     std::vector<int> rep_windows;
     for (int a : features.windows)
       if (family[clip_of[a]] == clip_of[a]) rep_windows.push_back(a);
@@ -474,69 +558,11 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
   if (progress) progress(0.6);
   SparseDistances dist(kernel, n, std::move(keys), std::move(values));
 
-  // Seeds: evaluated pairs below the cap that are minima among the evaluated pairs.
-  std::vector<Minimum> found;
-  for (size_t i = 0; i < dist.keys().size(); ++i) {
-    if ((i & 4095) == 0 && cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-    const int a0 = static_cast<int>(dist.keys()[i] / n), b0 = static_cast<int>(dist.keys()[i] % n);
-    const float d0 = dist.values()[i];
-    if (!(d0 < ctx.cap_d)) continue;
-    auto peek = [&](int a2, int b2) {
-      const float v = dist.Peek(a2, b2);
-      return std::isnan(v) ? kInf : v;
-    };
-    if (!ctx.IsLocalMin(a0, b0, d0, peek)) continue;
-    // Steepest descent on the exact distance until a true local minimum.
-    int a = a0, b = b0;
-    float d = d0;
-    for (int step = 0; step < 10000; ++step) {
-      // The neighbour that beats this entry (Context::Beats), the smallest one (the
-      // first in row-major order among equals); none beats a local minimum.
-      int best_a = a, best_b = b;
-      float best = kInf;
-      double exact_d = std::numeric_limits<double>::quiet_NaN();
-      for (int da = -1; da <= 1; ++da)
-        for (int dbb = -1; dbb <= 1; ++dbb) {
-          const int a2 = a + da, b2 = b + dbb;
-          if ((da == 0 && dbb == 0) || !ctx.SameBlock(a, b, a2, b2)) continue;
-          const float v = dist.Get(a2, b2);
-          if (!ctx.Beats(a, b, d, a2, b2, v, &exact_d)) continue;
-          if (v < best || (v == best && (a2 < best_a || (a2 == best_a && b2 < best_b)))) {
-            best = v;
-            best_a = a2;
-            best_b = b2;
-          }
-        }
-      if (best_a == a && best_b == b) {  // a local minimum
-        if (d < ctx.cap_d && !ctx.Trivial(a, b)) found.push_back({a, b, d});
-        break;
-      }
-      a = best_a;
-      b = best_b;
-      d = best;
-      if (a > b) std::swap(a, b);  // symmetric: continue in the canonical half
-      if (a == b || ctx.Trivial(a, b)) break;  // slid into the diagonal valley: no transition here
-    }
-  }
-  std::sort(found.begin(), found.end(), [](const Minimum& x, const Minimum& y) {
-    return x.a != y.a ? x.a < y.a : x.b < y.b;
-  });
-  found.erase(std::unique(found.begin(), found.end(),
-                          [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
-              found.end());
-  *minima = std::move(found);
+  auto found = SparseMinima(ctx, dist, cancel);
+  if (!found.ok()) return found.error();
+  *minima = std::move(found).value();
   *pairs_evaluated = static_cast<long long>(dist.size());
-
-  const ImageMap im = MakeImageMap(n, ctx.params->image_size);
-  if (im.side > 0) {
-    image->width = image->height = im.side;
-    image->frames_per_pixel = static_cast<double>(n) / im.side;
-    image->values.assign(static_cast<size_t>(im.side) * im.side, kInf);
-    dist.ForEach([&](int a, int b, float d) {
-      float& v1 = image->values[static_cast<size_t>(im.pixel[a]) * im.side + im.pixel[b]];
-      v1 = std::min(v1, d);
-    });
-  }
+  DrawSparseImage(n, ctx.params->image_size, dist, image);
   if (progress) progress(0.9);
   return Status::Ok();
 }

@@ -307,7 +307,16 @@ struct HttpServer::Impl {
   std::mutex pool_mu;
 
   void Dispatch(const RouteDef& route, const httplib::Request& req, httplib::Response& res);
+  // Configure's steps: connection limits, timeouts and CORS headers; the pre-routing
+  // check of each request's body framing; the routes; error envelopes; the access log.
   void Configure();
+  void ConfigureConnections();
+  void ConfigurePreRouting();
+  void ConfigureRoutes();
+  void ConfigureErrors();
+  void ConfigureLogger();
+  // The envelope of an error response no handler described (Configure's error handler).
+  httplib::Server::HandlerResponse DescribeError(const httplib::Request& req, httplib::Response& res);
 };
 
 void HttpServer::Impl::Dispatch(const RouteDef& route, const httplib::Request& req, httplib::Response& res) {
@@ -377,6 +386,14 @@ void HttpServer::Impl::Dispatch(const RouteDef& route, const httplib::Request& r
 }
 
 void HttpServer::Impl::Configure() {
+  ConfigureConnections();
+  ConfigurePreRouting();
+  ConfigureRoutes();
+  ConfigureErrors();
+  ConfigureLogger();
+}
+
+void HttpServer::Impl::ConfigureConnections() {
   const api::Limits& limits = options.service.limits;
   http.limits = &options.service.limits;
   http.stopping = &stop_requested;
@@ -419,7 +436,9 @@ void HttpServer::Impl::Configure() {
     if (options.cors_origin != "*") headers.emplace("Vary", "Origin");
     http.set_default_headers(headers);
   }
+}
 
+void HttpServer::Impl::ConfigurePreRouting() {
   http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_request.route = nullptr;
     t_request.started = true;
@@ -446,7 +465,9 @@ void HttpServer::Impl::Configure() {
     if (Connection* c = CurrentConnection()) c->stream->StartBody(budget);
     return httplib::Server::HandlerResponse::Unhandled;
   });
+}
 
+void HttpServer::Impl::ConfigureRoutes() {
   for (const RouteDef& route : kRoutes) {
     const std::string regex = PatternToRegex(route.pattern);
     auto handler = [this, &route](const httplib::Request& req, httplib::Response& res) { Dispatch(route, req, res); };
@@ -470,92 +491,97 @@ void HttpServer::Impl::Configure() {
       res.set_header("Access-Control-Max-Age", "600");
     }
   });
+}
 
-  // Envelope for every error response our handlers did not already describe:
-  // httplib's own 404 (no route), 413 (body over the limit), 400 (bad request line).
-  httplib::Server::HandlerWithResponse error_handler = [this](const httplib::Request& req,
-                                                                      httplib::Response& res) {
-    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    api::ApiError e;
-    // A read our stream refused: say why (httplib reports every failed read as 400).
-    const Connection* conn = CurrentConnection();
-    const auto failure = conn ? conn->stream->failure() : DeadlineStream::Failure::kNone;
-    if (failure != DeadlineStream::Failure::kNone) CloseAfterResponse(req);
-    const api::Limits& lim = options.service.limits;
-    switch (failure) {
-      case DeadlineStream::Failure::kHeaderTimeout:
-        res.status = 408;
-        e = api::MakeApiError(408, "request_timeout",
-                              "request headers not received within " + std::to_string(lim.header_timeout_s) +
-                                  " s (--header-timeout-s) or a pause longer than " +
-                                  std::to_string(lim.read_timeout_s) + " s (--read-timeout-s)");
-        break;
-      case DeadlineStream::Failure::kHeaderTooLarge:
-        res.status = 431;
-        e = api::MakeApiError(431, "headers_too_large",
-                              "request line and headers larger than the limit of " +
-                                  std::to_string(lim.max_header_bytes >> 10) + " KiB (--max-header-kb)");
-        break;
-      case DeadlineStream::Failure::kBodyTimeout:
-        res.status = 408;
-        e = api::MakeApiError(408, "request_timeout",
-                              "request body not received within " + std::to_string(lim.body_timeout_s) +
-                                  " s (--body-timeout-s) or a pause longer than " +
-                                  std::to_string(lim.read_timeout_s) + " s (--read-timeout-s)");
-        break;
-      case DeadlineStream::Failure::kBodyTooLarge:
-        res.status = 413;
-        e = api::MakeApiError(413, "payload_too_large",
-                              "request body larger than the limit of " + SizeText(lim.max_body_bytes) +
-                                  " (--max-body-mib)");
-        break;
-      case DeadlineStream::Failure::kStopping:
-        res.status = 503;
-        e = api::MakeApiError(503, "unavailable", "the server is shutting down");
-        break;
-      case DeadlineStream::Failure::kNone: break;
-    }
-    if (failure != DeadlineStream::Failure::kNone) {
-      res.set_content(api::ErrorEnvelope(e), "application/json");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    switch (res.status) {
-      case 404:
-        if (const std::string allow = Routes().Allow(req.path); !allow.empty()) {
-          // The path exists, the method does not (RFC 9110: 405 with Allow).
-          res.status = 405;
-          res.set_header("Allow", allow);
-          t_request.route = Routes().Pattern(req.method, req.path);
-          e = api::MakeApiError(405, "method_not_allowed",
-                                api::Printable(req.method) + " is not allowed on " + api::Printable(req.path) +
-                                    "; allowed: " + allow + " (see GET /openapi.json)");
-          break;
-        }
-        e = api::MakeApiError(404, "not_found", "no route for " + api::Printable(req.method) + " " + api::Printable(req.path) +
-                                                    " (see GET /openapi.json)");
-        break;
-      case 413:
-        e = api::MakeApiError(413, "payload_too_large",
-                              "request body larger than the server's limit of " +
-                                  SizeText(options.service.limits.max_body_bytes) + " (--max-body-mib)");
-        break;
-      case 414:
-        CloseAfterResponse(req);  // what follows on the connection cannot be trusted
-        e = api::MakeApiError(414, "uri_too_long", "request URI too long");
-        break;
-      case 400:
-        CloseAfterResponse(req);
-        e = api::MakeApiError(400, "invalid_argument", "malformed HTTP request");
-        break;
-      case 500: e = api::MakeApiError(500, "internal", "internal error"); break;
-      default:
-        e = api::MakeApiError(res.status, "http_" + std::to_string(res.status), "HTTP error " + std::to_string(res.status));
-    }
-    e.status = res.status;
+// Envelope for every error response our handlers did not already describe:
+// httplib's own 404 (no route), 413 (body over the limit), 400 (bad request line).
+httplib::Server::HandlerResponse HttpServer::Impl::DescribeError(const httplib::Request& req, httplib::Response& res) {
+  if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+  api::ApiError e;
+  // A read our stream refused: say why (httplib reports every failed read as 400).
+  const Connection* conn = CurrentConnection();
+  const auto failure = conn ? conn->stream->failure() : DeadlineStream::Failure::kNone;
+  if (failure != DeadlineStream::Failure::kNone) CloseAfterResponse(req);
+  const api::Limits& lim = options.service.limits;
+  switch (failure) {
+    case DeadlineStream::Failure::kHeaderTimeout:
+      res.status = 408;
+      e = api::MakeApiError(408, "request_timeout",
+                            "request headers not received within " + std::to_string(lim.header_timeout_s) +
+                                " s (--header-timeout-s) or a pause longer than " +
+                                std::to_string(lim.read_timeout_s) + " s (--read-timeout-s)");
+      break;
+    case DeadlineStream::Failure::kHeaderTooLarge:
+      res.status = 431;
+      e = api::MakeApiError(431, "headers_too_large",
+                            "request line and headers larger than the limit of " +
+                                std::to_string(lim.max_header_bytes >> 10) + " KiB (--max-header-kb)");
+      break;
+    case DeadlineStream::Failure::kBodyTimeout:
+      res.status = 408;
+      e = api::MakeApiError(408, "request_timeout",
+                            "request body not received within " + std::to_string(lim.body_timeout_s) +
+                                " s (--body-timeout-s) or a pause longer than " +
+                                std::to_string(lim.read_timeout_s) + " s (--read-timeout-s)");
+      break;
+    case DeadlineStream::Failure::kBodyTooLarge:
+      res.status = 413;
+      e = api::MakeApiError(413, "payload_too_large",
+                            "request body larger than the limit of " + SizeText(lim.max_body_bytes) +
+                                " (--max-body-mib)");
+      break;
+    case DeadlineStream::Failure::kStopping:
+      res.status = 503;
+      e = api::MakeApiError(503, "unavailable", "the server is shutting down");
+      break;
+    case DeadlineStream::Failure::kNone: break;
+  }
+  if (failure != DeadlineStream::Failure::kNone) {
     res.set_content(api::ErrorEnvelope(e), "application/json");
     return httplib::Server::HandlerResponse::Handled;
+  }
+  switch (res.status) {
+    case 404:
+      if (const std::string allow = Routes().Allow(req.path); !allow.empty()) {
+        // The path exists, the method does not (RFC 9110: 405 with Allow).
+        res.status = 405;
+        res.set_header("Allow", allow);
+        t_request.route = Routes().Pattern(req.method, req.path);
+        e = api::MakeApiError(405, "method_not_allowed",
+                              api::Printable(req.method) + " is not allowed on " + api::Printable(req.path) +
+                                  "; allowed: " + allow + " (see GET /openapi.json)");
+        break;
+      }
+      e = api::MakeApiError(404, "not_found", "no route for " + api::Printable(req.method) + " " + api::Printable(req.path) +
+                                                  " (see GET /openapi.json)");
+      break;
+    case 413:
+      e = api::MakeApiError(413, "payload_too_large",
+                            "request body larger than the server's limit of " +
+                                SizeText(options.service.limits.max_body_bytes) + " (--max-body-mib)");
+      break;
+    case 414:
+      CloseAfterResponse(req);  // what follows on the connection cannot be trusted
+      e = api::MakeApiError(414, "uri_too_long", "request URI too long");
+      break;
+    case 400:
+      CloseAfterResponse(req);
+      e = api::MakeApiError(400, "invalid_argument", "malformed HTTP request");
+      break;
+    case 500: e = api::MakeApiError(500, "internal", "internal error"); break;
+    default:
+      e = api::MakeApiError(res.status, "http_" + std::to_string(res.status), "HTTP error " + std::to_string(res.status));
+  }
+  e.status = res.status;
+  res.set_content(api::ErrorEnvelope(e), "application/json");
+  return httplib::Server::HandlerResponse::Handled;
+}
+
+void HttpServer::Impl::ConfigureErrors() {
+  httplib::Server::HandlerWithResponse describe = [this](const httplib::Request& req, httplib::Response& res) {
+    return DescribeError(req, res);
   };
-  http.set_error_handler(std::move(error_handler));
+  http.set_error_handler(std::move(describe));
   // Backstop: Dispatch already catches, so this only sees exceptions thrown by httplib itself.
   http.set_exception_handler([this](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
     try {
@@ -566,7 +592,9 @@ void HttpServer::Impl::Configure() {
     }
     WriteError(res, api::MakeApiError(500, "internal", "internal error (the server log has the details)"));
   });
+}
 
+void HttpServer::Impl::ConfigureLogger() {
   http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
     // A request refused before its handler ran (413, 408, 415, ...) is logged with
     // the route its path names; "unmatched" only when no route has that path.

@@ -627,6 +627,49 @@ HttpResponse Service::GetDistancePng(const HttpRequest& req) {
   return r;
 }
 
+std::optional<HttpResponse> Service::AcquireSynthesisSlot(int deadline_ms) {
+  const api::Limits& lim = options_.limits;
+  const int slots = lim.max_syntheses > 0 ? lim.max_syntheses
+                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::unique_lock<std::mutex> lock(synth_mu_);
+  if (synth_running_ >= slots) {
+    if (synth_waiting_ >= lim.max_queued_syntheses) {
+      HttpResponse busy = ErrorResponse(api::MakeApiError(
+          503, "unavailable",
+          std::to_string(synth_running_) + " syntheses are running and " + std::to_string(synth_waiting_) +
+              " waiting (--max-syntheses, --max-queued-syntheses); retry shortly"));
+      busy.headers.emplace_back("Retry-After", "1");
+      return busy;
+    }
+    ++synth_waiting_;
+    const bool got = synth_cv_.wait_for(lock, std::chrono::milliseconds(deadline_ms), [&] {
+      return synth_running_ < slots || stopping_.load();
+    });
+    --synth_waiting_;
+    if (stopping_.load())
+      return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
+    if (!got) {
+      HttpResponse busy = ErrorResponse(api::MakeApiError(
+          503, "unavailable",
+          "no synthesis slot became free within the request's deadline of " + std::to_string(deadline_ms) +
+              " ms (--max-syntheses " + std::to_string(slots) + "); retry shortly"));
+      busy.headers.emplace_back("Retry-After", "1");
+      return busy;
+    }
+  }
+  ++synth_running_;
+  return std::nullopt;
+}
+
+void Service::ReleaseSynthesisSlot() {
+  {
+    std::lock_guard<std::mutex> lock(synth_mu_);
+    --synth_running_;
+  }
+  synth_cv_.notify_one();
+  trimmer_->NoteRelease();  // the synthesis's tables
+}
+
 HttpResponse Service::Synthesize(const HttpRequest& req) {
   const api::Limits& lim = options_.limits;
   api::SynthesizeLimits limits;
@@ -647,50 +690,10 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   const double graph_fps = 1.0 / g.graph->database().frame_time;
   const bool fps_lowered = call->request.fps == 0 && graph_fps > lim.max_output_fps + 1e-9;
   if (fps_lowered) call->request.fps = lim.max_output_fps;
-  // A slot: at most max_syntheses run at once; a request waits for one within its
-  // own deadline, behind at most max_queued_syntheses others.
-  const int slots = lim.max_syntheses > 0 ? lim.max_syntheses
-                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  {
-    std::unique_lock<std::mutex> lock(synth_mu_);
-    if (synth_running_ >= slots) {
-      if (synth_waiting_ >= lim.max_queued_syntheses) {
-        HttpResponse busy = ErrorResponse(api::MakeApiError(
-            503, "unavailable",
-            std::to_string(synth_running_) + " syntheses are running and " + std::to_string(synth_waiting_) +
-                " waiting (--max-syntheses, --max-queued-syntheses); retry shortly"));
-        busy.headers.emplace_back("Retry-After", "1");
-        return busy;
-      }
-      ++synth_waiting_;
-      const bool got = synth_cv_.wait_for(lock, std::chrono::milliseconds(call->request.deadline_ms), [&] {
-        return synth_running_ < slots || stopping_.load();
-      });
-      --synth_waiting_;
-      if (stopping_.load())
-        return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
-      if (!got) {
-        HttpResponse busy = ErrorResponse(api::MakeApiError(
-            503, "unavailable",
-            "no synthesis slot became free within the request's deadline of " +
-                std::to_string(call->request.deadline_ms) + " ms (--max-syntheses " + std::to_string(slots) +
-                "); retry shortly"));
-        busy.headers.emplace_back("Retry-After", "1");
-        return busy;
-      }
-    }
-    ++synth_running_;
-  }
+  if (auto refused = AcquireSynthesisSlot(call->request.deadline_ms)) return std::move(*refused);
   struct SlotRelease {
     Service* s;
-    ~SlotRelease() {
-      {
-        std::lock_guard<std::mutex> lock(s->synth_mu_);
-        --s->synth_running_;
-      }
-      s->synth_cv_.notify_one();
-      s->trimmer_->NoteRelease();  // the synthesis's tables
-    }
+    ~SlotRelease() { s->ReleaseSynthesisSlot(); }
   } release{this};
   graph::SynthesisOptions so;
   so.max_seconds = lim.max_synth_seconds;

@@ -142,6 +142,11 @@ class Service {
   // The graph for a read / synthesize: 404 unknown, 409 building / failed.
   // False (and *error set) when the graph cannot serve.
   bool ReadyGraph(std::string_view id_or_name, GraphSnapshot* out, api::ApiError* error) const;
+  // A synthesis slot (Limits::max_syntheses), waited for within the request's
+  // deadline_ms behind at most max_queued_syntheses others: nullopt when taken (give it
+  // back with ReleaseSynthesisSlot), else the 503 to send (busy, or shutting down).
+  std::optional<HttpResponse> AcquireSynthesisSlot(int deadline_ms);
+  void ReleaseSynthesisSlot();
 
   ServiceOptions options_;
   Metrics metrics_;

@@ -163,10 +163,15 @@ void ServeMain(const ServeArgs& a) {
 
 }  // namespace
 
-void AddServeCommand(CLI::App& app) {
-  CLI::App* cmd = app.add_subcommand("serve", "HTTP JSON service: clips, graph builds, synthesis (see docs/api.md)");
-  auto a = std::make_shared<ServeArgs>();
-  api::Limits& l = a->limits;
+namespace {
+
+// An int option in [lo, hi], its default shown in --help.
+void IntOption(CLI::App* cmd, const char* flag, int* v, int lo, int hi, const char* help) {
+  cmd->add_option(flag, *v, help)->check(CLI::Range(lo, hi))->capture_default_str();
+}
+
+// Where `serve` listens and who may write: host, port, store, token, CORS.
+void AddListenOptions(CLI::App* cmd, ServeArgs* a) {
   cmd->add_option("--host", a->host, "Address to listen on (not loopback: needs a token or --allow-unauthenticated)")
       ->capture_default_str();
   cmd->add_option("--port", a->port, "Port (0 = any free port)")->check(CLI::Range(0, 65535))->capture_default_str();
@@ -181,6 +186,11 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_option("--cors", a->cors,
                   "Access-Control-Allow-Origin value: an origin, '*' or 'none'; auto = '*' on loopback, none elsewhere")
       ->capture_default_str();
+}
+
+// Limits of one connection and request: body and header sizes, connections, timeouts, JSON
+// shape, path points, constraints.
+void AddConnectionOptions(CLI::App* cmd, ServeArgs* a, api::Limits& l) {
   cmd->add_option("--max-body-mib", a->max_body_mib, "Largest request body, MiB (2^20 bytes), chunked included (413 beyond)")
       ->check(CLI::Range(0.001, 4096.0))
       ->capture_default_str();
@@ -190,18 +200,15 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_option("--max-header-kb", a->max_header_kb, "Largest request line + headers, KiB (431 beyond)")
       ->check(CLI::Range(1, 1024))
       ->capture_default_str();
-  auto int_opt = [&](const char* flag, int* v, int lo, int hi, const char* help) {
-    cmd->add_option(flag, *v, help)->check(CLI::Range(lo, hi))->capture_default_str();
-  };
-  int_opt("--max-connections", &l.max_connections, 1, 4096, "Connections served at once, one thread each");
-  int_opt("--max-queued-connections", &l.max_queued_connections, 0, 4096,
-          "Connections waiting beyond --max-connections (more get 503)");
-  int_opt("--header-timeout-s", &l.header_timeout_s, 1, 3600, "Request line + headers must arrive within (408)");
-  int_opt("--read-timeout-s", &l.read_timeout_s, 1, 3600, "Longest pause while a request is received (408)");
-  int_opt("--body-timeout-s", &l.body_timeout_s, 1, 86400, "A request body must arrive within (408)");
-  int_opt("--keep-alive-timeout-s", &l.keep_alive_timeout_s, 1, 3600, "Idle keep-alive connections closed after");
-  int_opt("--write-timeout-s", &l.write_timeout_s, 1, 3600, "Longest pause while a response is written");
-  int_opt("--json-max-depth", &l.json_max_depth, 1, 10000, "Nesting depth of a JSON body (400 beyond)");
+  IntOption(cmd, "--max-connections", &l.max_connections, 1, 4096, "Connections served at once, one thread each");
+  IntOption(cmd, "--max-queued-connections", &l.max_queued_connections, 0, 4096,
+                 "Connections waiting beyond --max-connections (more get 503)");
+  IntOption(cmd, "--header-timeout-s", &l.header_timeout_s, 1, 3600, "Request line + headers must arrive within (408)");
+  IntOption(cmd, "--read-timeout-s", &l.read_timeout_s, 1, 3600, "Longest pause while a request is received (408)");
+  IntOption(cmd, "--body-timeout-s", &l.body_timeout_s, 1, 86400, "A request body must arrive within (408)");
+  IntOption(cmd, "--keep-alive-timeout-s", &l.keep_alive_timeout_s, 1, 3600, "Idle keep-alive connections closed after");
+  IntOption(cmd, "--write-timeout-s", &l.write_timeout_s, 1, 3600, "Longest pause while a response is written");
+  IntOption(cmd, "--json-max-depth", &l.json_max_depth, 1, 10000, "Nesting depth of a JSON body (400 beyond)");
   cmd->add_option("--json-max-elements", l.json_max_elements, "Values in a JSON body (400 beyond)")
       ->check(CLI::Range(size_t{1}, size_t{1} << 40))
       ->capture_default_str();
@@ -211,6 +218,10 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_option("--max-constraints", l.max_constraints, "Pose + location constraints per request (400 beyond)")
       ->check(CLI::Range(size_t{0}, size_t{1} << 30))
       ->capture_default_str();
+}
+
+// Limits of syntheses and motion-matching sessions.
+void AddSynthesisOptions(CLI::App* cmd, ServeArgs* a, api::Limits& l) {
   cmd->add_option("--max-synth-seconds", l.max_synth_seconds, "Seconds of synthesized motion, whatever the constraints (<= 600)")
       ->check(CLI::Range(1.0, 600.0))
       ->capture_default_str();
@@ -225,27 +236,31 @@ void AddServeCommand(CLI::App& app) {
                   "Upper limit for a request's max_expansions (search node expansions)")
       ->check(CLI::Range(1LL, 1LL << 62))
       ->capture_default_str();
-  int_opt("--deadline-cap-ms", &l.deadline_cap_ms, 1, 3600000, "Upper limit for a request's deadline_ms");
-  int_opt("--max-syntheses", &l.max_syntheses, 0, 1024, "Syntheses running at once (0 = hardware threads)");
-  int_opt("--max-queued-syntheses", &l.max_queued_syntheses, 0, 100000, "Syntheses waiting for a slot (more get 503)");
-  int_opt("--max-sessions", &a->sessions.max_sessions, 1, 100000,
-          "Live motion-matching sessions, all graphs (creates beyond get 429)");
+  IntOption(cmd, "--deadline-cap-ms", &l.deadline_cap_ms, 1, 3600000, "Upper limit for a request's deadline_ms");
+  IntOption(cmd, "--max-syntheses", &l.max_syntheses, 0, 1024, "Syntheses running at once (0 = hardware threads)");
+  IntOption(cmd, "--max-queued-syntheses", &l.max_queued_syntheses, 0, 100000, "Syntheses waiting for a slot (more get 503)");
+  IntOption(cmd, "--max-sessions", &a->sessions.max_sessions, 1, 100000,
+                 "Live motion-matching sessions, all graphs (creates beyond get 429)");
   cmd->add_option("--session-idle-s", a->sessions.idle_timeout_s, "A session without a request this long ends")
       ->check(CLI::Range(1.0, 86400.0))
       ->capture_default_str();
-  int_opt("--max-session-frames", &a->sessions.max_frames_per_step, 1, 100000, "Frames one session step may ask for (400 beyond)");
-  int_opt("--max-build-clips", &l.max_build_clips, 1, 1000000, "Clips in one build (400 beyond)");
+  IntOption(cmd, "--max-session-frames", &a->sessions.max_frames_per_step, 1, 100000, "Frames one session step may ask for (400 beyond)");
+}
+
+// Limits of graph builds and of the store; uploaded clips' frame times.
+void AddBuildAndStoreOptions(CLI::App* cmd, api::Limits& l) {
+  IntOption(cmd, "--max-build-clips", &l.max_build_clips, 1, 1000000, "Clips in one build (400 beyond)");
   cmd->add_option("--max-build-frames", l.max_build_frames, "Frames of a build after resampling (400 beyond)")
       ->check(CLI::Range(1LL, 1LL << 40))
       ->capture_default_str();
-  int_opt("--max-image-size", &l.max_image_size, 0, 16384, "Largest params.image_size (400 beyond)");
-  int_opt("--max-dense-limit-frames", &l.max_dense_limit_frames, 0, 10000000, "Largest params.dense_limit_frames (400 beyond)");
-  int_opt("--max-builds", &l.max_builds, 1, 64, "Graph builds running at once (the rest queue)");
-  int_opt("--max-queued-builds", &l.max_queued_builds, 0, 100000, "Builds waiting (more get 429)");
-  int_opt("--build-deadline-s", &l.build_deadline_s, 1, 604800, "A build running longer fails");
-  int_opt("--max-stored-clips", &l.max_stored_clips, 1, 10000000, "Clips in the store (uploads beyond get 429)");
-  int_opt("--max-stored-graphs", &l.max_stored_graphs, 1, 100000,
-          "Graphs in the store, any status (builds beyond get 429)");
+  IntOption(cmd, "--max-image-size", &l.max_image_size, 0, 16384, "Largest params.image_size (400 beyond)");
+  IntOption(cmd, "--max-dense-limit-frames", &l.max_dense_limit_frames, 0, 10000000, "Largest params.dense_limit_frames (400 beyond)");
+  IntOption(cmd, "--max-builds", &l.max_builds, 1, 64, "Graph builds running at once (the rest queue)");
+  IntOption(cmd, "--max-queued-builds", &l.max_queued_builds, 0, 100000, "Builds waiting (more get 429)");
+  IntOption(cmd, "--build-deadline-s", &l.build_deadline_s, 1, 604800, "A build running longer fails");
+  IntOption(cmd, "--max-stored-clips", &l.max_stored_clips, 1, 10000000, "Clips in the store (uploads beyond get 429)");
+  IntOption(cmd, "--max-stored-graphs", &l.max_stored_graphs, 1, 100000,
+                 "Graphs in the store, any status (builds beyond get 429)");
   cmd->add_option("--max-stored-joint-frames", l.max_stored_joint_frames,
                   "Frames x joints of the graphs held in memory (builds beyond get 429)")
       ->check(CLI::Range(1LL, 1LL << 50))
@@ -256,6 +271,18 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_option("--max-frame-time-s", l.max_frame_time_s, "Largest Frame Time of an uploaded clip (400 above)")
       ->check(CLI::Range(1e-9, 1e9))
       ->capture_default_str();
+}
+
+}  // namespace
+
+void AddServeCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("serve", "HTTP JSON service: clips, graph builds, synthesis (see docs/api.md)");
+  auto a = std::make_shared<ServeArgs>();
+  api::Limits& l = a->limits;
+  AddListenOptions(cmd, a.get());
+  AddConnectionOptions(cmd, a.get(), l);
+  AddSynthesisOptions(cmd, a.get(), l);
+  AddBuildAndStoreOptions(cmd, l);
   cmd->add_flag("--no-default", a->no_default, "Do not build or serve the `default` graph");
   cmd->add_option("--up", a->up,
                   "Up axis of the clips for the `default` graph and for builds whose params do not set up_axis: y, z, "
