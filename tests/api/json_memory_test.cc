@@ -42,6 +42,25 @@ void operator delete(void* p) noexcept { Uncounted(p); }
 void operator delete[](void* p) noexcept { Uncounted(p); }
 void operator delete(void* p, size_t) noexcept { Uncounted(p); }
 void operator delete[](void* p, size_t) noexcept { Uncounted(p); }
+// The nothrow forms too (std::stable_sort's temporary buffer takes one and gives it
+// back through the sized delete above): every block this program frees is one of
+// ours (ASan: alloc-dealloc-mismatch otherwise).
+void* operator new(size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return Counted(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return Counted(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept { Uncounted(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { Uncounted(p); }
 
 namespace mg::api {
 namespace {
