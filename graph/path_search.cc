@@ -676,7 +676,7 @@ class Searcher {
     if (sectors_ <= 1) return false;
     // Compose(W, frame_change).theta, as PlayEdge computes it.
     const double theta = ed.kind == EdgeKind::kTransition ? s.W.theta + ed.frame_change.theta : s.W.theta;
-    return per_sector_[static_cast<size_t>(fi) * sectors_ + SectorOf(ed.target, theta)] >= (BeamAt(fi) + 1) / 2;
+    return per_sector_[static_cast<size_t>(fi) * sectors_ + SectorOf(ed.target, theta)] >= SectorCapAt(fi);
   }
 
   // The beam of the round's frame fi (frames from the round's start): beam_, and
@@ -684,6 +684,8 @@ class Searcher {
   // the plain horizon: that stretch is there to see the way out of the stall, not
   // to choose among near-equal walks.
   int BeamAt(int fi) const { return (H_ > H_plain_ && fi >= H_plain_) ? std::max(1, (beam_ + 1) / 2) : beam_; }
+  // Expansions of frame fi allowed in one heading sector: half its beam, rounded up.
+  int SectorCapAt(int fi) const { return (BeamAt(fi) + 1) / 2; }
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
 
   // Children of s in visiting order (score estimate, then the seeded tie-break).
@@ -834,14 +836,14 @@ class Searcher {
       heap_.pop_back();
       if (merge_ && superseded_[it.id]) continue;  // beaten since pushed
       if (beam_ > 0) {
-        // At most beam_ expansions per output frame: the best-bounded prefixes that reach it.
-        // At most half of them (rounded up) in one heading sector.
+        // At most BeamAt(fi) expansions per output frame: the best-bounded prefixes that
+        // reach it; at most SectorCapAt(fi) of them in one heading sector.
         const int fi = std::clamp(it.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1);
         int& n = per_frame_[fi];
         if (n >= BeamAt(fi)) continue;
         if (sectors_ > 1) {
           int& ns = per_sector_[static_cast<size_t>(fi) * sectors_ + it.sector];
-          if (ns >= (BeamAt(fi) + 1) / 2) continue;
+          if (ns >= SectorCapAt(fi)) continue;
           ++ns;
         }
         ++n;
