@@ -25,7 +25,9 @@ uint64_t SplitMix64(uint64_t x) {
   return x ^ (x >> 31);
 }
 
-// Per-request constants and scratch (the graph stays untouched).
+// The objective's per-request constants (path_search.h), from the graph, the
+// problem and the options. Never changed: a stall-recovery round's raised
+// lambda is the Searcher's (Round::lambda), passed to PlayEdge.
 struct Context {
   const MotionGraph& g;
   const SearchProblem& pb;
@@ -98,10 +100,12 @@ struct State {
 enum class Play { kOk, kPruned, kInfeasible };
 
 // Plays edge e from `in`, adding the costs of its frames up to `round_end` (the
-// last output frame this round counts) to *g. Stops when *g exceeds `bound`.
+// last output frame this round counts) to *g, with `lambda` the per-frame time
+// cost in force (cx.lambda, or a stall-recovery round's). Stops when *g exceeds `bound`.
 // `out` is the state after the edge (node-level fields) and at the last counted
 // frame (lf, la, p).
-Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double bound, State* out, double* g) {
+Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int round_end, double bound, State* out,
+              double* g) {
   const Edge& ed = cx.g.edge(e);
   const FloorSample* smp = cx.g.samples(ed).data();
   const float* cum = cx.cum.data() + ed.samples_offset;
@@ -119,7 +123,7 @@ Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double b
     const double x = smp[q].position.x(), z = smp[q].position.y();
     const Eigen::Vector2d p(cw * x + sw * z + tx, -sw * x + cw * z + tz);
     const double a = in.a + cum[q];
-    double fc = cx.lambda;
+    double fc = lambda;
     if (cx.has_path) {
       const Eigen::Vector2d ref = cx.pb.path.At(std::min(a, cx.L), &out->seg);
       const double d2 = (p - ref).squaredNorm();
@@ -154,7 +158,7 @@ Play PlayEdge(const Context& cx, const State& in, int e, int round_end, double b
     }
     if (!ended && f >= cx.pb.max_frames - 1) ended = out->capped = true;
     if (ended) {
-      if (cx.has_path) cost += cx.lambda * Remaining(cx, a, p) / cx.v_ref;
+      if (cx.has_path) cost += lambda * Remaining(cx, a, p) / cx.v_ref;
       out->ended = true;
       *g = cost;
       return Play::kOk;
@@ -191,7 +195,7 @@ WalkCost Replay(const Context& cx, const Walk& walk) {
       break;
     }
     State next;
-    if (PlayEdge(cx, cur, e, INT_MAX, kInf, &next, &g) != Play::kOk) {
+    if (PlayEdge(cx, cx.lambda, cur, e, INT_MAX, kInf, &next, &g) != Play::kOk) {
       wc.feasible = false;
       break;
     }
@@ -283,183 +287,308 @@ class StateTable {
   size_t used_ = 0;
 };
 
-class Searcher {
+// Constants of one search, derived from the options and the graph's search
+// tables before its first round (the objective's constants are in Context).
+// Never changed while the search runs.
+struct SearchSettings {
+  Clock::time_point start;           // when the search began; the deadline counts from here
+  bool timed = false;                // deadline_ms > 0
+  Clock::time_point deadline;        // start + deadline_ms (when timed)
+  long long budget = LLONG_MAX;      // node expansions over all rounds (max_expansions; none: LLONG_MAX)
+  int horizon = 1;                   // H: output frames a plain round looks ahead (horizon_s)
+  int commit = 1;                    // C: output frames a plain round commits (commit_s), 1..H
+  double tolerance = 0;              // absolute pruning slack of a round's score: H (tolerance_bl bl)^2
+  double relative_tolerance = 0;     // relative pruning slack, clamped to 0..0.5
+  int beam = 0;                      // expansions per output frame of a round; 0: no beam
+  int sectors = 1;                   // heading sectors sharing a frame's beam, 1..360 (1: off)
+  bool merge = false;                // state merging (kBranchAndBound with both cells > 0)
+  double cell = 1, angle_cell = 1;   // merge cells: file units (floor position, arc), radians
+  // The reach table (Searcher::Phi): the graph's shared one when the horizon
+  // fits in it, else own_reach computed for this search.
+  int reach_frames = 0;              // M >= H: frames per node row, minus one
+  const float* reach = nullptr;      // (M + 1) per node
+  std::vector<float> own_reach;
+  double v_sustained = 1;            // Tail's extrapolation speed, file units per frame
+  // Stall recovery (PathSearchOptions::stall_recovery).
+  bool recover = false;              // on for this problem
+  int long_horizon = 1;              // a recovery round's horizon: min(M, 2 H)
+  int stall_window = 2;              // S = 2 H frames: a stall is less than v_ref / 4 of travel over them
+  double time_weight_step = 0;       // stall_time_weight_step, >= 0
+
+  SearchSettings() = default;
+  SearchSettings(SearchSettings&&) = default;  // keeps `reach` valid (own_reach's buffer moves)
+  SearchSettings(const SearchSettings&) = delete;
+};
+
+// reach[n * (M + 1) + m]: the longest floor distance any walk from node n
+// travels from its first frame to its m-th frame (m = 0..M, M >= H): the
+// per-node best-case progress (search_tables.h).
+SearchSettings MakeSettings(const Context& cx) {
+  const PathSearchOptions& opt = cx.opt;
+  SearchSettings s;
+  s.start = Clock::now();
+  s.timed = opt.deadline_ms > 0;
+  s.deadline = s.start + std::chrono::milliseconds(s.timed ? opt.deadline_ms : 0);
+  s.budget = opt.max_expansions > 0 ? opt.max_expansions : LLONG_MAX;
+  const double ft = cx.g.database().frame_time;
+  const int H = std::max(1, static_cast<int>(std::lround(opt.horizon_s / ft)));
+  s.horizon = H;
+  s.commit = std::clamp(static_cast<int>(std::lround(opt.commit_s / ft)), 1, H);
+  const SearchTables& t = cx.tables;
+  s.reach_frames = std::max(H, t.M);
+  double sus = t.reach_rate;
+  if (s.reach_frames == t.M) {
+    s.reach = t.reach.data();  // the graph's shared table
+  } else {
+    sus = ComputeReach(cx.g, cx.cum, s.reach_frames, &s.own_reach);  // a horizon beyond 8 s
+    s.reach = s.own_reach.data();
+  }
+  s.v_sustained = std::clamp(sus, cx.v_ref, cx.step_max);
+  s.tolerance = H * (opt.tolerance_bl * cx.bl) * (opt.tolerance_bl * cx.bl);
+  s.relative_tolerance = std::clamp(opt.relative_tolerance, 0.0, 0.5);
+  s.beam = opt.mode == SearchMode::kBranchAndBound ? std::max(0, opt.beam_width) : 0;
+  s.sectors = std::clamp(opt.beam_heading_sectors, 1, 360);
+  s.merge = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
+  s.cell = std::max(opt.merge_cell_bl, 1e-9) * cx.bl;
+  s.angle_cell = std::max(opt.merge_angle_rad, 1e-9);
+  s.recover = opt.stall_recovery && cx.has_path && cx.pb.end_frame <= 0 && !cx.pb.stages &&
+              opt.mode == SearchMode::kBranchAndBound;
+  s.long_horizon = std::min(s.reach_frames, 2 * H);
+  s.stall_window = 2 * H;
+  s.time_weight_step = std::max(0.0, opt.stall_time_weight_step);
+  return s;
+}
+
+// The parameters of the round being searched (Searcher::BeginRound, ShareLimits).
+struct Round {
+  int start = 0;                     // its first output frame: the committed walk's next frame
+  int end = 0;                       // the last output frame it counts: start + horizon - 1
+  int horizon = 1;                   // H, or the long horizon in a stall-recovery round
+  int commit = 1;                    // frames it commits: C, or 2 C (at most its horizon) in recovery
+  double lambda = 0;                 // the per-frame time cost in force (cx.lambda, raised in recovery)
+  long long budget_end = LLONG_MAX;  // stop when the expansions reach it
+  bool has_deadline = false;
+  Clock::time_point deadline;        // stop when the clock passes it (when has_deadline)
+};
+
+// The walk committed so far, as the rounds extend it.
+struct Committed {
+  State cur;                // the state after its last edge
+  double cost = 0;          // its cost, each round's edges at that round's lambda
+  std::vector<int> edges;
+  std::vector<int> warm;    // the last round's best extension past the committed edges
+};
+
+// Stall recovery (PathSearchOptions::stall_recovery): the state at the start
+// of every round, to go back to when the walk stops making headway.
+class StallRecovery {
  public:
-  // cx.lambda is raised during stall-recovery rounds (and restored).
-  Searcher(Context& cx, const std::atomic<bool>* cancel) : cx_(cx), cancel_(cancel) {}
-
-  Result<SearchOutcome> Run() {
-    const auto& pb = cx_.pb;
-    const auto& opt = cx_.opt;
-    const auto t0 = Clock::now();
-    const double ft = cx_.g.database().frame_time;
-    const int H = std::max(1, static_cast<int>(std::lround(opt.horizon_s / ft)));
-    const int C = std::clamp(static_cast<int>(std::lround(opt.commit_s / ft)), 1, H);
-    const bool timed = opt.deadline_ms > 0;
-    const auto deadline = t0 + std::chrono::milliseconds(timed ? opt.deadline_ms : 0);
-    const long long budget = opt.max_expansions > 0 ? opt.max_expansions : LLONG_MAX;
-
-    H_ = H;
-    H_plain_ = H;
-    BuildReach(H);
-    tolerance_ = H * (opt.tolerance_bl * cx_.bl) * (opt.tolerance_bl * cx_.bl);
-    relative_tolerance_ = std::clamp(opt.relative_tolerance, 0.0, 0.5);
-    beam_ = opt.mode == SearchMode::kBranchAndBound ? std::max(0, opt.beam_width) : 0;
-    sectors_ = std::clamp(opt.beam_heading_sectors, 1, 360);
-    merge_ = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
-    cell_ = std::max(opt.merge_cell_bl, 1e-9) * cx_.bl;
-    angle_cell_ = std::max(opt.merge_angle_rad, 1e-9);
-    State cur;
-    cur.node = pb.start_node;
-    cur.W = pb.start;
-    cur.cw = std::cos(pb.start.theta);
-    cur.sw = std::sin(pb.start.theta);
-    if (pb.stages && !pb.stages->Feasible(0, 0, cur.node))
-      return MakeError(ErrorCode::kUnsatisfiable, "search: the pose constraints cannot be met from the start");
-
-    SearchOutcome out;
-    out.walk.start_node = pb.start_node;
-    out.walk.start = pb.start;
-    double total = 0;
-    std::vector<int> warm;  // previous round's best extension, uncommitted part
-    // Stall recovery (path following only): the state at the start of every
-    // committed round, to go back to when the walk stops making headway.
-    struct Mark {
-      State st;
-      double total;
-      size_t walk_size;
-    };
-    std::vector<Mark> marks;
-    const bool recover = opt.stall_recovery && cx_.has_path && pb.end_frame <= 0 && !pb.stages &&
-                         opt.mode == SearchMode::kBranchAndBound;
-    const int H_long = std::min(M_, 2 * H);
-    const int S = 2 * H;       // stall window, frames
-    int long_until = -1;       // rounds starting before this frame look H_long deep
-    int backtracks = 0;
-    int streak = 0;            // stalls in a row at one stretch (each within S frames of the last)
-    int last_stall = INT_MIN / 2;  // frame at which the last stall was detected
-    const double lambda = cx_.lambda;
-    const double scale_step = std::max(0.0, opt.stall_time_weight_step);
-    while (!cur.ended) {
-      if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
-      ++out.stats.rounds;
-      const bool recovering = cur.frame < long_until;
-      const int Hr = recovering ? H_long : H;
-      // Frames committed per round: C, and in a recovery round (twice the
-      // horizon) twice that, the same share of its horizon.
-      const int Cr = recovering ? std::min(2 * C, Hr) : C;
-      H_ = Hr;
-      // The k-th recovery in a row (k = streak) weighs time 1 + step (k - 1) times more.
-      const double scale = recovering ? 1 + scale_step * (streak - 1) : 1.0;
-      cx_.lambda = lambda * scale * scale;
-      if (recover) marks.push_back({cur, total, out.walk.edges.size()});
-      round_end_ = cur.frame + Hr - 1;
-      round_start_ = cur.frame;
-      // Incumbents: greedy descent, and the previous best continued.
-      best_ = kInf;
-      best_edges_.clear();
-      Greedy(cur, 0, {}, &best_, &best_edges_);
-      if (!warm.empty()) {
-        double s = kInf;
-        std::vector<int> edges;
-        Greedy(cur, 0, warm, &s, &edges);
-        if (s < best_) {
-          best_ = s;
-          best_edges_ = edges;
-        }
-      }
-      if (best_edges_.empty()) return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(cur.node));
-      const bool spent = expanded_ >= budget || (timed && Clock::now() >= deadline);
-      if (opt.mode != SearchMode::kGreedy && !spent) {
-        // Share what is left of the limits over the rounds still to come.
-        double frames_left;
-        if (pb.end_frame > 0) frames_left = pb.end_frame - cur.frame;
-        else if (cx_.has_path) frames_left = std::max((cx_.L - cur.a) / cx_.v_ref, double(pb.min_frames - cur.frame));
-        else frames_left = H;
-        const double rounds_left = std::max(1.0, std::ceil(frames_left / Cr));
-        const long long left = budget - expanded_;
-        round_budget_end_ = budget == LLONG_MAX ? LLONG_MAX : expanded_ + std::max(1LL, static_cast<long long>(2.0 * left / rounds_left));
-        round_budget_end_ = std::min(round_budget_end_, budget);
-        has_round_deadline_ = timed;
-        if (timed) {
-          const auto left_t = deadline - Clock::now();
-          round_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(left_t * std::min(1.0, 2.0 / rounds_left));
-        }
-        stop_ = false;
-        path_.clear();
-        if (merge_) table_.Clear();
-        if (opt.mode == SearchMode::kBranchAndBound) AStar(cur);
-        else Exhaustive(cur, 0, 0);
-        if (stop_by_time_) out.stats.deadline_hit = true;
-        if (stop_by_budget_) out.stats.budget_hit = true;
-        stop_by_time_ = stop_by_budget_ = false;
-        if (cancelled_) return MakeError(ErrorCode::kCancelled, "search: cancelled");
-      } else if (opt.mode != SearchMode::kGreedy) {
-        if (expanded_ >= budget) out.stats.budget_hit = true;
-        else out.stats.deadline_hit = true;
-      }
-      // Commit the first Cr frames' worth of edges; a best extension that ends
-      // the walk is kept whole.
-      const bool ends = EndsWithin(cur, 0);
-      int committed = 0;
-      size_t used = 0;
-      while (used < best_edges_.size() && !cur.ended && (ends || committed < Cr)) {
-        State next;
-        double g = total;
-        const Play r = PlayEdge(cx_, cur, best_edges_[used], INT_MAX, kInf, &next, &g);
-        if (r != Play::kOk) return MakeError(ErrorCode::kInternal, "search: committed edge became infeasible");
-        committed += next.frame - cur.frame;
-        total = g;
-        cur = next;
-        out.walk.edges.push_back(best_edges_[used]);
-        ++used;
-      }
-      warm.assign(best_edges_.begin() + used, best_edges_.end());
-      // Stalled: over the last S frames the character moved less than a quarter
-      // of the reference speed would take it, with the path not yet covered (a
-      // walk caught in a slow corner of the graph - in-place motion with no way
-      // out within the horizon - pays deviation every frame but each round's
-      // horizon sees nothing better). Go back one horizon before the stall began
-      // and search that stretch again with twice the horizon.
-      if (recover && !cur.ended && cur.la < cx_.L && backtracks < kMaxBacktracks) {
-        int j = static_cast<int>(marks.size()) - 1;
-        while (j >= 0 && marks[j].st.lf > cur.lf - S) --j;
-        if (j >= 0 && (cur.p - marks[j].st.p).norm() < 0.25 * cx_.v_ref * (cur.lf - marks[j].st.lf)) {
-          const int from = marks[j].st.frame - H;
-          streak = cur.frame < last_stall + S ? streak + 1 : 1;
-          last_stall = cur.frame;
-          int k = j;
-          while (k > 0 && marks[k].st.frame > from) --k;
-          long_until = cur.frame + H;
-          cur = marks[k].st;
-          total = marks[k].total;
-          out.walk.edges.resize(marks[k].walk_size);
-          marks.resize(k);
-          warm.clear();
-          ++backtracks;
-        }
-      }
-    }
-    H_ = H;
-    cx_.lambda = lambda;
-    out.frames = cur.lf + 1;
-    out.cost = total;
-    if (backtracks > 0) out.cost = Replay(cx_, out.walk).cost;  // recovery rounds had a raised lambda
-    out.capped = cur.capped;
-    out.covered = !cx_.has_path || cur.la >= cx_.L;
-    out.stats.expanded = expanded_;
-    out.stats.greedy_steps = greedy_steps_;
-    out.stats.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    return out;
+  static constexpr int kMaxBacktracks = 4;
+  // A round starting at `frame` is a recovery round (long horizon).
+  bool Recovering(int frame) const { return frame < long_until_; }
+  // The time weight's scale of a recovery round: the k-th recovery in a row
+  // (k = streak) weighs time 1 + step (k - 1) times more.
+  double TimeScale(double step) const { return 1 + step * (streak_ - 1); }
+  int backtracks() const { return backtracks_; }
+  // Records the committed walk at the start of a round.
+  void Record(const Committed& w) { marks_.push_back({w.cur, w.cost, w.edges.size()}); }
+  // Stalled: over the last S frames the character moved less than a quarter
+  // of the reference speed would take it, with the path not yet covered (a
+  // walk caught in a slow corner of the graph - in-place motion with no way
+  // out within the horizon - pays deviation every frame but each round's
+  // horizon sees nothing better). Goes back one horizon before the stall began
+  // (rewinding *w) so that the rounds search that stretch again with twice the
+  // horizon, up to one horizon past the stall. True when it rewound.
+  bool Check(const Context& cx, const SearchSettings& s, Committed* w) {
+    const State& cur = w->cur;
+    if (cur.ended || !(cur.la < cx.L) || backtracks_ >= kMaxBacktracks) return false;
+    const int H = s.horizon, S = s.stall_window;
+    int j = static_cast<int>(marks_.size()) - 1;
+    while (j >= 0 && marks_[j].st.lf > cur.lf - S) --j;
+    if (j < 0 || !((cur.p - marks_[j].st.p).norm() < 0.25 * cx.v_ref * (cur.lf - marks_[j].st.lf))) return false;
+    const int from = marks_[j].st.frame - H;
+    streak_ = cur.frame < last_stall_ + S ? streak_ + 1 : 1;
+    last_stall_ = cur.frame;
+    int k = j;
+    while (k > 0 && marks_[k].st.frame > from) --k;
+    long_until_ = cur.frame + H;
+    w->cur = marks_[k].st;
+    w->cost = marks_[k].cost;
+    w->edges.resize(marks_[k].walk_size);
+    marks_.resize(k);
+    w->warm.clear();
+    ++backtracks_;
+    return true;
   }
 
  private:
-  // Does the rest of the best extension (from edge `from`) end the walk?
-  bool EndsWithin(const State& s, size_t from) {
+  struct Mark {
+    State st;
+    double cost;
+    size_t walk_size;
+  };
+  std::vector<Mark> marks_;
+  int long_until_ = -1;           // rounds starting before this frame look long_horizon deep
+  int backtracks_ = 0;
+  int streak_ = 0;                // stalls in a row at one stretch (each within S frames of the last)
+  int last_stall_ = INT_MIN / 2;  // frame at which the last stall was detected
+};
+
+// One search: the rounds of path_search.h over a const Context. Its state is
+// the current round (round_), the expansion counters and stop flags, the
+// round's best extension, and scratch buffers reused from round to round.
+class Searcher {
+ public:
+  Searcher(const Context& cx, const std::atomic<bool>* cancel) : cx_(cx), cancel_(cancel), settings_(MakeSettings(cx)) {}
+
+  Result<SearchOutcome> Run() {
+    const SearchProblem& pb = cx_.pb;
+    Committed w;
+    w.cur.node = pb.start_node;
+    w.cur.W = pb.start;
+    w.cur.cw = std::cos(pb.start.theta);
+    w.cur.sw = std::sin(pb.start.theta);
+    if (pb.stages && !pb.stages->Feasible(0, 0, w.cur.node))
+      return MakeError(ErrorCode::kUnsatisfiable, "search: the pose constraints cannot be met from the start");
+    SearchStats stats;
+    StallRecovery stall;
+    while (!w.cur.ended) {
+      if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
+      ++stats.rounds;
+      BeginRound(w.cur, stall);
+      if (settings_.recover) stall.Record(w);
+      if (!SeedIncumbents(w.cur, w.warm))
+        return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
+      SearchRound(w.cur, &stats);
+      if (cancelled_) return MakeError(ErrorCode::kCancelled, "search: cancelled");
+      if (!Commit(&w)) return MakeError(ErrorCode::kInternal, "search: committed edge became infeasible");
+      if (settings_.recover) stall.Check(cx_, settings_, &w);
+    }
+    return Finish(std::move(w), stall.backtracks(), stats);
+  }
+
+ private:
+  // Sets round_ for a round starting at cur: its frames, horizon, commit and
+  // time weight (raised in a stall-recovery round).
+  void BeginRound(const State& cur, const StallRecovery& stall) {
+    const bool recovering = stall.Recovering(cur.frame);
+    round_.horizon = recovering ? settings_.long_horizon : settings_.horizon;
+    // Frames committed per round: C, and in a recovery round (twice the
+    // horizon) twice that, the same share of its horizon.
+    round_.commit = recovering ? std::min(2 * settings_.commit, round_.horizon) : settings_.commit;
+    const double scale = recovering ? stall.TimeScale(settings_.time_weight_step) : 1.0;
+    round_.lambda = cx_.lambda * scale * scale;
+    round_.end = cur.frame + round_.horizon - 1;
+    round_.start = cur.frame;
+  }
+
+  // The round's incumbents (best_, best_edges_): a greedy descent, and the
+  // previous round's best extension continued. False when no edge leaves cur.
+  bool SeedIncumbents(const State& cur, const std::vector<int>& warm) {
+    best_ = kInf;
+    best_edges_.clear();
+    Greedy(cur, 0, {}, &best_, &best_edges_);
+    if (!warm.empty()) {
+      double s = kInf;
+      std::vector<int> edges;
+      Greedy(cur, 0, warm, &s, &edges);
+      if (s < best_) {
+        best_ = s;
+        best_edges_ = edges;
+      }
+    }
+    return !best_edges_.empty();
+  }
+
+  // The round's best-first (or exhaustive) search from cur, within its share
+  // of the limits; improves best_ / best_edges_. Records in *stats when a limit
+  // stopped it or was already spent (the round then keeps its incumbent).
+  void SearchRound(const State& cur, SearchStats* stats) {
+    const SearchMode mode = cx_.opt.mode;
+    const bool spent = expanded_ >= settings_.budget || (settings_.timed && Clock::now() >= settings_.deadline);
+    if (mode == SearchMode::kGreedy) return;
+    if (spent) {
+      if (expanded_ >= settings_.budget) stats->budget_hit = true;
+      else stats->deadline_hit = true;
+      return;
+    }
+    ShareLimits(cur);
+    stop_ = false;
+    path_.clear();
+    if (settings_.merge) table_.Clear();
+    if (mode == SearchMode::kBranchAndBound) AStar(cur);
+    else Exhaustive(cur, 0, 0);
+    if (stop_by_time_) stats->deadline_hit = true;
+    if (stop_by_budget_) stats->budget_hit = true;
+    stop_by_time_ = stop_by_budget_ = false;
+  }
+
+  // The round's share of what is left of the limits: twice the even share over
+  // the rounds still to come (estimated from the distance or frames left).
+  void ShareLimits(const State& cur) {
+    const SearchProblem& pb = cx_.pb;
+    const long long budget = settings_.budget;
+    double frames_left;
+    if (pb.end_frame > 0) frames_left = pb.end_frame - cur.frame;
+    else if (cx_.has_path) frames_left = std::max((cx_.L - cur.a) / cx_.v_ref, double(pb.min_frames - cur.frame));
+    else frames_left = settings_.horizon;
+    const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
+    const long long left = budget - expanded_;
+    round_.budget_end = budget == LLONG_MAX ? LLONG_MAX : expanded_ + std::max(1LL, static_cast<long long>(2.0 * left / rounds_left));
+    round_.budget_end = std::min(round_.budget_end, budget);
+    round_.has_deadline = settings_.timed;
+    if (settings_.timed) {
+      const auto left_t = settings_.deadline - Clock::now();
+      round_.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(left_t * std::min(1.0, 2.0 / rounds_left));
+    }
+  }
+
+  // Commits the first round_.commit frames' worth of the round's best
+  // extension to *w (all of it when it ends the walk); the rest becomes w->warm.
+  // False when a committed edge no longer plays (an internal error).
+  bool Commit(Committed* w) {
+    const bool ends = EndsWithin(w->cur);
+    int committed = 0;
+    size_t used = 0;
+    while (used < best_edges_.size() && !w->cur.ended && (ends || committed < round_.commit)) {
+      State next;
+      double g = w->cost;
+      if (PlayEdge(cx_, round_.lambda, w->cur, best_edges_[used], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
+      committed += next.frame - w->cur.frame;
+      w->cost = g;
+      w->cur = next;
+      w->edges.push_back(best_edges_[used]);
+      ++used;
+    }
+    w->warm.assign(best_edges_.begin() + used, best_edges_.end());
+    return true;
+  }
+
+  // The outcome of the committed walk. Its cost is J at the plain lambda: with
+  // recovery rounds (raised lambda) the walk is scored again.
+  SearchOutcome Finish(Committed w, int backtracks, const SearchStats& stats) const {
+    SearchOutcome out;
+    out.walk.start_node = cx_.pb.start_node;
+    out.walk.start = cx_.pb.start;
+    out.walk.edges = std::move(w.edges);
+    out.frames = w.cur.lf + 1;
+    out.cost = w.cost;
+    if (backtracks > 0) out.cost = Replay(cx_, out.walk).cost;
+    out.capped = w.cur.capped;
+    out.covered = !cx_.has_path || w.cur.la >= cx_.L;
+    out.stats = stats;
+    out.stats.expanded = expanded_;
+    out.stats.greedy_steps = greedy_steps_;
+    out.stats.seconds = std::chrono::duration<double>(Clock::now() - settings_.start).count();
+    return out;
+  }
+
+  // Does the round's best extension end the walk?
+  bool EndsWithin(const State& s) {
     State st = s, next;
     double g = 0;
-    for (size_t i = from; i < best_edges_.size(); ++i) {
-      if (PlayEdge(cx_, st, best_edges_[i], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
+    for (size_t i = 0; i < best_edges_.size(); ++i) {
+      if (PlayEdge(cx_, round_.lambda, st, best_edges_[i], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
       if (next.ended) return true;
       st = next;
     }
@@ -472,42 +601,26 @@ class Searcher {
   }
 
   void CheckLimits() {
-    if (expanded_ >= round_budget_end_) {
+    if (expanded_ >= round_.budget_end) {
       stop_ = stop_by_budget_ = true;
       return;
     }
     if ((expanded_ & 255) == 0) {
       if (Cancelled()) stop_ = true;
-      if (has_round_deadline_ && Clock::now() >= round_deadline_) stop_ = stop_by_time_ = true;
+      if (round_.has_deadline && Clock::now() >= round_.deadline) stop_ = stop_by_time_ = true;
     }
   }
-
-  // reach_[n * (M + 1) + m]: the longest floor distance any walk from node n
-  // travels from its first frame to its m-th frame (m = 0..M, M >= H): the
-  // per-node best-case progress. Phi(n, x) = the fewest frames after n's first
-  // frame by which a walk from n can have travelled x: from the table up to M,
-  // beyond it extrapolated at `speed`. With speed = the largest per-frame step,
-  // Phi obeys Phi(n, x) <= m + Phi(n', x - y) for any walk reaching n' after m
-  // frames and y travelled, which keeps Bound() admissible; Tail() extrapolates
-  // at the best sustained speed (a realistic estimate, never below Bound's).
-  void BuildReach(int H) {
-    const SearchTables& t = cx_.tables;
-    M_ = std::max(H, t.M);
-    double sus = t.reach_rate;
-    if (M_ == t.M) {
-      reach_ = t.reach.data();  // the graph's shared table
-    } else {
-      sus = ComputeReach(cx_.g, cx_.cum, M_, &own_reach_);  // a horizon beyond 8 s
-      reach_ = own_reach_.data();
-    }
-    v_sustained_ = std::clamp(sus, cx_.v_ref, cx_.step_max);
-  }
-
+  // Phi(n, x) = the fewest frames after node n's first frame by which a walk
+  // from n can have travelled x: from the reach table up to M, beyond it
+  // extrapolated at a speed. With speed = the largest per-frame step, Phi obeys
+  // Phi(n, x) <= m + Phi(n', x - y) for any walk reaching n' after m frames and
+  // y travelled, which keeps Bound() admissible; Tail() extrapolates at the best
+  // sustained speed (a realistic estimate, never below Bound's).
   double Phi(int n, double x, bool admissible) const {
     if (x <= 0) return 0;
-    const float* R = reach_ + static_cast<size_t>(n) * (M_ + 1);
-    if (x <= R[M_]) return static_cast<double>(std::lower_bound(R, R + M_ + 1, static_cast<float>(x)) - R);
-    return M_ + (x - R[M_]) / (admissible ? cx_.step_max : v_sustained_);
+    const float* R = settings_.reach + static_cast<size_t>(n) * (settings_.reach_frames + 1);
+    if (x <= R[settings_.reach_frames]) return static_cast<double>(std::lower_bound(R, R + settings_.reach_frames + 1, static_cast<float>(x)) - R);
+    return settings_.reach_frames + (x - R[settings_.reach_frames]) / (admissible ? cx_.step_max : settings_.v_sustained);
   }
 
   // Scoring estimate of the cost after the last counted frame of `st` (a
@@ -523,16 +636,16 @@ class Searcher {
       double frames_left;
       if (cx_.pb.end_frame > 0) {
         frames_left = cx_.pb.end_frame - 1 - f;
-        t += cx_.lambda * (frames_left + std::max(0.0, rem - frames_left * cx_.v_ref) / cx_.v_ref);
+        t += round_.lambda * (frames_left + std::max(0.0, rem - frames_left * cx_.v_ref) / cx_.v_ref);
       } else {
         frames_left = FramesAfter(st, rem, false);
         frames_left = std::max(frames_left, double(cx_.pb.min_frames - 1 - f));
-        t += cx_.lambda * frames_left;
+        t += round_.lambda * frames_left;
       }
       // Deviation estimate for up to a horizon of frames after the cut: the same
       // disk argument as Bound() at the reference speed.
       int seg = st.seg;
-      const int n = static_cast<int>(std::min<double>(frames_left, H_));
+      const int n = static_cast<int>(std::min<double>(frames_left, round_.horizon));
       const int stride = std::max(1, (n + 15) / 16);
       for (int m0 = 1; m0 <= n; m0 += stride) {
         const int m = std::min(m0 + stride - 1, n);
@@ -571,24 +684,24 @@ class Searcher {
   double Bound(const State& st) const {
     const auto& pb = cx_.pb;
     const int f = st.frame;
-    int last = round_end_;
+    int last = round_.end;
     if (pb.end_frame > 0) last = std::min(last, pb.end_frame - 1);
     last = std::min(last, pb.max_frames - 1);
     const int k = last - f + 1;
     if (k <= 0) return 0;
-    const float* R = reach_ + static_cast<size_t>(st.node) * (M_ + 1);
+    const float* R = settings_.reach + static_cast<size_t>(st.node) * (settings_.reach_frames + 1);
     const double base = st.a - st.la;  // step from the last counted frame into frame f
     double t = 0;
     if (cx_.has_path) {
-      const double lam = cx_.lambda, rem = std::max(0.0, Remaining(cx_, st.la, st.p) - base);
+      const double lam = round_.lambda, rem = std::max(0.0, Remaining(cx_, st.la, st.p) - base);
       int counted = k;  // frames f .. f + counted - 1 are surely output
       if (pb.end_frame > 0) {
         const double far = R[k - 1];
         t += lam * k;
-        if (pb.end_frame - 1 <= round_end_) {
+        if (pb.end_frame - 1 <= round_.end) {
           t += lam * std::max(0.0, rem - far) / cx_.v_ref;
         } else {
-          const double j = pb.end_frame - 1 - round_end_;
+          const double j = pb.end_frame - 1 - round_.end;
           t += lam * j + lam * std::max(0.0, rem - far - j * cx_.v_ref) / cx_.v_ref;
         }
       } else {
@@ -597,7 +710,7 @@ class Searcher {
         // possible end are surely counted.
         const double phi = Phi(st.node, rem, true);
         const double first_end = std::max(phi, double(pb.min_frames - 1 - f));
-        if (last < round_end_) t += lam * std::min<double>(k, first_end + 1);  // capped inside this round
+        if (last < round_.end) t += lam * std::min<double>(k, first_end + 1);  // capped inside this round
         else t += lam * (first_end + 1);
         counted = static_cast<int>(std::min<double>(k, first_end + 1));
       }
@@ -608,7 +721,7 @@ class Searcher {
       // r(m) does not grow with m, so blocks of `stride` frames each count the
       // value at their last frame (at most 16 evaluations; still a lower bound).
       int seg = st.seg;
-      const int n = std::min(counted, M_ + 1);
+      const int n = std::min(counted, settings_.reach_frames + 1);
       const int stride = std::max(1, (n + 15) / 16);
       for (int m0 = 0; m0 < n; m0 += stride) {
         const int m = std::min(m0 + stride, n) - 1;
@@ -622,8 +735,8 @@ class Searcher {
       const LocationTarget& lt = cx_.locs[i];
       if (lt.frame < f) continue;
       const double dist = (st.p - lt.position).norm();
-      const double r = lt.frame <= last ? dist - (base + R[std::min(lt.frame - f, M_)])
-                                        : dist - (base + R[std::min(k - 1, M_)]) - cx_.v_ref * (lt.frame - last);
+      const double r = lt.frame <= last ? dist - (base + R[std::min(lt.frame - f, settings_.reach_frames)])
+                                        : dist - (base + R[std::min(k - 1, settings_.reach_frames)]) - cx_.v_ref * (lt.frame - last);
       if (r > 0) t += cx_.w_location * r * r;
     }
     return t;
@@ -637,15 +750,15 @@ class Searcher {
     const double x = st.cw * s0.position.x() + st.sw * s0.position.y() + st.W.tx;
     const double z = -st.sw * s0.position.x() + st.cw * s0.position.y() + st.W.tz;
     const double h = s0.heading + st.W.theta;
-    const int64_t q[7] = {st.node, st.frame, st.stage * 65536 + st.loc, static_cast<int64_t>(std::floor(x / cell_)),
-                          static_cast<int64_t>(std::floor(z / cell_)), static_cast<int64_t>(std::floor(h / angle_cell_)),
-                          static_cast<int64_t>(std::floor(st.a / cell_))};
+    const int64_t q[7] = {st.node, st.frame, st.stage * 65536 + st.loc, static_cast<int64_t>(std::floor(x / settings_.cell)),
+                          static_cast<int64_t>(std::floor(z / settings_.cell)), static_cast<int64_t>(std::floor(h / settings_.angle_cell)),
+                          static_cast<int64_t>(std::floor(st.a / settings_.cell))};
     uint64_t k = 0x243F6A8885A308D3ull;
     for (int64_t v : q) k = SplitMix64(k ^ static_cast<uint64_t>(v));
     return k;
   }
 
-  // Heading sector (0 .. sectors_ - 1) of the heading, in the request frame
+  // Heading sector (0 .. settings_.sectors - 1) of the heading, in the request frame
   // (SearchWalk: heading 0 = the path's start direction), of a node child's
   // next frame (the first sample of its node's out-edges, which all start at
   // the node's frame).
@@ -653,7 +766,7 @@ class Searcher {
   int SectorOf(int node, double theta) const {
     const double h = cx_.head[node].heading + theta;
     const double u = (h - 2 * M_PI * std::floor(h / (2 * M_PI))) / (2 * M_PI);  // [0, 1]
-    return std::min(sectors_ - 1, static_cast<int>(u * sectors_));
+    return std::min(settings_.sectors - 1, static_cast<int>(u * settings_.sectors));
   }
 
   // Would the child of s over edge e be dropped by the beam when popped? True
@@ -667,23 +780,23 @@ class Searcher {
     const Edge& ed = cx_.g.edge(e);
     const int n = ed.num_frames;
     const int last = s.frame + n - 1;  // the edge's last output frame
-    if (last >= round_end_) return false;                                   // complete: reaches the horizon
+    if (last >= round_.end) return false;                                   // complete: reaches the horizon
     if (cx_.pb.end_frame > 0 && cx_.pb.end_frame - 1 <= last) return false; // may end the walk
     if (last >= cx_.pb.max_frames - 1) return false;                        // may be capped
     if (cx_.has_path && s.a + cx_.cum[ed.samples_offset + n - 1] >= cx_.L) return false;  // may cover the path
-    const int fi = last + 1 - round_start_;
+    const int fi = last + 1 - round_.start;
     if (per_frame_[fi] >= BeamAt(fi)) return true;
-    if (sectors_ <= 1) return false;
+    if (settings_.sectors <= 1) return false;
     // Compose(W, frame_change).theta, as PlayEdge computes it.
     const double theta = ed.kind == EdgeKind::kTransition ? s.W.theta + ed.frame_change.theta : s.W.theta;
-    return per_sector_[static_cast<size_t>(fi) * sectors_ + SectorOf(ed.target, theta)] >= SectorCapAt(fi);
+    return per_sector_[static_cast<size_t>(fi) * settings_.sectors + SectorOf(ed.target, theta)] >= SectorCapAt(fi);
   }
 
-  // The beam of the round's frame fi (frames from the round's start): beam_, and
-  // in a stall-recovery round (horizon H_ beyond the plain H_plain_) half of it past
+  // The beam of the round's frame fi (frames from the round's start): settings_.beam, and
+  // in a stall-recovery round (horizon round_.horizon beyond the plain settings_.horizon) half of it past
   // the plain horizon: that stretch is there to see the way out of the stall, not
   // to choose among near-equal walks.
-  int BeamAt(int fi) const { return (H_ > H_plain_ && fi >= H_plain_) ? std::max(1, (beam_ + 1) / 2) : beam_; }
+  int BeamAt(int fi) const { return (round_.horizon > settings_.horizon && fi >= settings_.horizon) ? std::max(1, (settings_.beam + 1) / 2) : settings_.beam; }
   // Expansions of frame fi allowed in one heading sector: half its beam, rounded up.
   int SectorCapAt(int fi) const { return (BeamAt(fi) + 1) / 2; }
   uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
@@ -698,7 +811,7 @@ class Searcher {
   // only go down), and the others carry their merge key.
   void Children(const State& s, double g, double bound, bool with_bound, std::vector<Child>* kids) {
     kids->clear();
-    const bool beam_filter = with_bound && beam_ > 0;
+    const bool beam_filter = with_bound && settings_.beam > 0;
     // Two passes: the edges are played first and the memory the second pass
     // reads (the state table's slot, the reach table's row) is requested for
     // every child at once, so that the cache misses overlap; the edges' samples
@@ -713,28 +826,28 @@ class Searcher {
       Child& c = kids->emplace_back();
       c.edge = e;
       c.g = g;
-      if (PlayEdge(cx_, s, e, round_end_, bound, &c.st, &c.g) != Play::kOk) {
+      if (PlayEdge(cx_, round_.lambda, s, e, round_.end, bound, &c.st, &c.g) != Play::kOk) {
         kids->pop_back();
         continue;
       }
-      c.complete = c.st.ended || c.st.lf >= round_end_;
+      c.complete = c.st.ended || c.st.lf >= round_.end;
       if (with_bound && !c.complete) {
-        if (merge_) {
+        if (settings_.merge) {
           c.merge_key = MergeKey(c.st);
           table_.Prefetch(c.merge_key);
         }
         // Bound reads R[M] and R[m] for the round's frames left (16 floats a line).
-        const float* R = reach_ + static_cast<size_t>(c.st.node) * (M_ + 1);
-        const int rows = std::min(M_, round_end_ - c.st.frame + 1);
+        const float* R = settings_.reach + static_cast<size_t>(c.st.node) * (settings_.reach_frames + 1);
+        const int rows = std::min(settings_.reach_frames, round_.end - c.st.frame + 1);
         for (int m = 0; m <= rows; m += 16) __builtin_prefetch(R + m);
-        __builtin_prefetch(R + M_);
+        __builtin_prefetch(R + settings_.reach_frames);
       }
     }
     size_t n = 0;
     for (size_t i = 0; i < kids->size(); ++i) {
       Child& c = (*kids)[i];
       if (with_bound && !c.complete) {
-        if (merge_ && table_.Get(c.merge_key) <= c.g) continue;
+        if (settings_.merge && table_.Get(c.merge_key) <= c.g) continue;
         c.bound = c.key = c.g + Bound(c.st);
       } else {
         c.key = c.g + Tail(c.st);
@@ -811,11 +924,11 @@ class Searcher {
     }
   };
 
-  double Threshold() const { return best_ * (1 + 1e-9 - relative_tolerance_) - tolerance_; }
+  double Threshold() const { return best_ * (1 + 1e-9 - settings_.relative_tolerance) - settings_.tolerance; }
 
   void AStar(const State& root) {
-    per_frame_.assign(round_end_ - round_start_ + 2, 0);
-    if (beam_ > 0 && sectors_ > 1) per_sector_.assign(per_frame_.size() * sectors_, 0);
+    per_frame_.assign(round_.end - round_.start + 2, 0);
+    if (settings_.beam > 0 && settings_.sectors > 1) per_sector_.assign(per_frame_.size() * settings_.sectors, 0);
     arena_.clear();
     superseded_.clear();
     superseded_.push_back(0);
@@ -834,15 +947,15 @@ class Searcher {
       std::pop_heap(heap_.begin(), heap_.end());
       const QItem it = heap_.back();
       heap_.pop_back();
-      if (merge_ && superseded_[it.id]) continue;  // beaten since pushed
-      if (beam_ > 0) {
+      if (settings_.merge && superseded_[it.id]) continue;  // beaten since pushed
+      if (settings_.beam > 0) {
         // At most BeamAt(fi) expansions per output frame: the best-bounded prefixes that
         // reach it; at most SectorCapAt(fi) of them in one heading sector.
-        const int fi = std::clamp(it.frame - round_start_, 0, static_cast<int>(per_frame_.size()) - 1);
+        const int fi = std::clamp(it.frame - round_.start, 0, static_cast<int>(per_frame_.size()) - 1);
         int& n = per_frame_[fi];
         if (n >= BeamAt(fi)) continue;
-        if (sectors_ > 1) {
-          int& ns = per_sector_[static_cast<size_t>(fi) * sectors_ + it.sector];
+        if (settings_.sectors > 1) {
+          int& ns = per_sector_[static_cast<size_t>(fi) * settings_.sectors + it.sector];
           if (ns >= SectorCapAt(fi)) continue;
           ++ns;
         }
@@ -870,7 +983,7 @@ class Searcher {
         }
         const uint64_t key = c.merge_key;
         const int id = static_cast<int>(arena_.size());
-        if (merge_) {
+        if (settings_.merge) {
           int superseded = -1;
           if (table_.Dominated(key, c.g, id, &superseded)) continue;
           if (superseded >= 0) superseded_[superseded] = 1;  // beaten: skipped when popped
@@ -881,7 +994,7 @@ class Searcher {
         }
         arena_.push_back({c.st, c.g, it.id, c.edge});
         superseded_.push_back(0);
-        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, sectors_ > 1 && beam_ > 0 ? Sector(c.st) : 0});
+        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, settings_.sectors > 1 && settings_.beam > 0 ? Sector(c.st) : 0});
         std::push_heap(heap_.begin(), heap_.end());
       }
       if (stop_) break;
@@ -913,37 +1026,29 @@ class Searcher {
     }
   }
 
-  Context& cx_;
+
+  const Context& cx_;
   const std::atomic<bool>* cancel_;
-  long long expanded_ = 0, round_budget_end_ = LLONG_MAX;
+  const SearchSettings settings_;
+  Round round_;
+  // Counters and stop flags, over the whole search (the stop flags: per round).
+  long long expanded_ = 0;      // node expansions of the best-first / exhaustive searches
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
-  Clock::time_point round_deadline_;
-  bool has_round_deadline_ = false;
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;
-  int round_end_ = 0;
+  // The round's best complete extension and its score.
   double best_ = kInf;
-  std::vector<int> best_edges_, path_;
+  std::vector<int> best_edges_;
+  // Scratch, reused from round to round.
+  std::vector<int> path_;                // Exhaustive's current prefix
   std::deque<std::vector<Child>> kids_;  // per depth; a deque keeps references stable while it grows
   static constexpr size_t kMaxOpen = size_t(1) << 20;  // prefixes kept per round (~160 MB at most)
   std::vector<Open> arena_;
   // Per arena entry: a cheaper prefix with the same merge key was recorded after
   // it (the state table's cost for its key went below its g), so its pop is skipped.
   std::vector<char> superseded_;
-  std::vector<QItem> heap_;  // open prefixes by bound (then the deeper, then the seeded tie-break)
-  int round_start_ = 0;
-  int beam_ = 0;
-  std::vector<int> per_frame_;
-  int sectors_ = 0;  // beam diversity: heading sectors (expansions per (frame, sector): half the frame's beam)
-  std::vector<int> per_sector_;        // per (frame, sector) of the round
-  const float* reach_ = nullptr;  // (M_ + 1) per node: the graph's shared table or own_reach_
-  std::vector<float> own_reach_;
-  int M_ = 0, H_ = 1, H_plain_ = 1;
-  static constexpr int kMaxBacktracks = 4;
-  double v_sustained_ = 1;
-  double tolerance_ = 0;   // absolute pruning slack of a round's score
-  double relative_tolerance_ = 0;
-  bool merge_ = false;
-  double cell_ = 1, angle_cell_ = 1;
+  std::vector<QItem> heap_;       // open prefixes by bound (then the deeper, then the seeded tie-break)
+  std::vector<int> per_frame_;    // beam: expansions per frame of the round
+  std::vector<int> per_sector_;   // beam diversity: expansions per (frame, heading sector) of the round
   StateTable table_;
 };
 
@@ -965,7 +1070,7 @@ Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& 
   const core::FloorTransform to_world = CanonicalFrame(graph, problem);
   const double bl = graph.database().skeleton ? graph.database().skeleton->CharacteristicLength() : 1.0;
   const SearchProblem local = ToFrame(problem, core::Inverse(to_world), bl);
-  Context cx(graph, local, options);
+  const Context cx(graph, local, options);
   Searcher s(cx, cancel);
   auto out = s.Run();
   if (!out.ok()) return out;
