@@ -12,7 +12,6 @@
 
 #include "core/rotation.h"
 #include "graph/feature_search.h"
-#include "graph/search_tables.h"
 
 namespace mg::graph {
 namespace {
@@ -286,13 +285,29 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
   return std::shared_ptr<const MotionGraph>(graph);
 }
 
+struct MotionGraph::DerivedEntry {
+  const void* key = nullptr;
+  std::once_flag once;
+  std::shared_ptr<const void> object;
+};
+
 MotionGraph::~MotionGraph() = default;
 
-const SearchTables& MotionGraph::search_tables() const {
-  std::call_once(search_tables_once_, [this] {
-    search_tables_ = std::make_unique<const SearchTables>(ComputeSearchTables(*this, DefaultReachFrames(*this)));
-  });
-  return *search_tables_;
+const void* MotionGraph::Derived(const void* key, DeriveFn make) const {
+  DerivedEntry* entry = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(derived_mutex_);
+    for (const auto& e : derived_)
+      if (e->key == key) entry = e.get();
+    if (!entry) {
+      derived_.push_back(std::make_unique<DerivedEntry>());
+      entry = derived_.back().get();
+      entry->key = key;
+    }
+  }
+  // Built outside the list's lock: other keys are not held up by this build.
+  std::call_once(entry->once, [&] { entry->object = make(*this); });
+  return entry->object.get();
 }
 
 int MotionGraph::FindNode(int clip, int frame) const {

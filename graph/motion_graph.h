@@ -74,7 +74,6 @@ struct GraphAssemblyOptions {
   int window_frames = 10;      // k: blend / window length in frames
 };
 
-struct SearchTables;  // search_tables.h
 struct MatchingTables;  // feature_search.h
 
 class MotionGraph {
@@ -115,10 +114,14 @@ class MotionGraph {
   int NodeAtOrBefore(int clip, int frame) const;
   // A deterministic default start: the node of the clip whose kept part is longest, earliest frame.
   int default_start_node() const { return default_start_; }
-  // The path search's graph-only tables (search_tables.h), computed on the first
-  // call (thread-safe: concurrent requests wait for the one computation) and
-  // kept for the graph's lifetime.
-  const SearchTables& search_tables() const;
+  // Read-only data that another module derives from the frozen graph and keeps
+  // with it, e.g. the path search's tables (search_tables.h SearchTablesOf): the
+  // object make(*this) returns on the first call with `key` (the address of a
+  // variable of the module that defines it), kept for the graph's lifetime.
+  // Thread-safe: concurrent first callers wait for the one build. The graph
+  // neither knows the type nor reads the data; the caller casts the result.
+  using DeriveFn = std::shared_ptr<const void> (*)(const MotionGraph& graph);
+  const void* Derived(const void* key, DeriveFn make) const;
   // Motion matching's features and their search index (feature_search.h): the
   // ones installed by InstallMatching (the graph file's stored features), else
   // built from the database on the first call (thread-safe, kept for the graph's
@@ -141,8 +144,9 @@ class MotionGraph {
   std::vector<Transition> transitions_;   // kept transitions only; Edge::transition indexes this
   GraphStats stats_;
   int default_start_ = 0;
-  mutable std::once_flag search_tables_once_;
-  mutable std::unique_ptr<const SearchTables> search_tables_;
+  struct DerivedEntry;  // one Derived() key: its once_flag and object
+  mutable std::mutex derived_mutex_;  // guards derived_'s list (not the builds)
+  mutable std::vector<std::unique_ptr<DerivedEntry>> derived_;
   mutable std::once_flag matching_once_;
   mutable std::unique_ptr<const MatchingTables> matching_;
   mutable std::string matching_error_;

@@ -47,7 +47,7 @@ struct Context {
   std::vector<LocationTarget> locs;             // sorted by frame
 
   Context(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options)
-      : g(graph), pb(problem), opt(options), tables(graph.search_tables()), cum(tables.cum), head(tables.head) {
+      : g(graph), pb(problem), opt(options), tables(SearchTablesOf(graph)), cum(tables.cum), head(tables.head) {
     has_path = pb.path.valid();
     L = has_path ? pb.path.length() : 0;
     const auto& db = g.database();
@@ -1089,7 +1089,7 @@ core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProble
     return f;
   }
   // No path: the start node's first frame as placed by W0.
-  const auto& tables = graph.search_tables();
+  const auto& tables = SearchTablesOf(graph);
   FloorSample s0;
   if (problem.start_node >= 0 && problem.start_node < static_cast<int>(tables.head.size())) s0 = tables.head[problem.start_node];
   const Eigen::Vector2d o = core::Apply(problem.start, s0.position);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 namespace mg::graph {
 
@@ -75,6 +76,14 @@ SearchTables ComputeSearchTables(const MotionGraph& g, int M) {
   t.M = M;
   t.reach_rate = ComputeReach(g, t.cum, M, &t.reach);
   return t;
+}
+
+const SearchTables& SearchTablesOf(const MotionGraph& graph) {
+  static const char key = 0;  // this module's Derived() key
+  const void* tables = graph.Derived(&key, [](const MotionGraph& g) -> std::shared_ptr<const void> {
+    return std::make_shared<const SearchTables>(ComputeSearchTables(g, DefaultReachFrames(g)));
+  });
+  return *static_cast<const SearchTables*>(tables);
 }
 
 }  // namespace mg::graph

@@ -1,7 +1,7 @@
 // Graph-only tables of the path search (path_search.h): per-sample arc offsets,
 // per-node first samples, the per-frame floor-step statistics the bounds use and
 // the per-node reach over 8 s. They depend on nothing in a request, so they are
-// computed once per graph, on the first search (MotionGraph::search_tables,
+// computed once per graph, on the first search (SearchTablesOf, kept with the graph,
 // thread-safe), and shared by every request on it; a request whose horizon is
 // longer than 8 s gets a reach table of its own (ComputeReach).
 //
@@ -32,6 +32,11 @@ struct SearchTables {
   double reach_rate = 0;  // max over nodes of reach[n][M] / M: the best sustained per-frame travel
 };
 
+// The graph's shared tables (the reach for DefaultReachFrames): computed on the
+// first call for `graph` and kept with it (MotionGraph::Derived; thread-safe:
+// concurrent first callers wait for the one computation), then shared by every
+// request on that graph.
+const SearchTables& SearchTablesOf(const MotionGraph& graph);
 // All of it, the reach for M frames.
 SearchTables ComputeSearchTables(const MotionGraph& graph, int M);
 // The reach part alone, for M frames, from the per-sample offsets `cum`:

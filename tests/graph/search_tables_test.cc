@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -21,7 +23,7 @@ TEST(SearchTablesTest, ComputedOnceSharedAndEqualToAFreshComputation) {
   // process, so the tables are not computed yet): one object for all.
   std::vector<const SearchTables*> seen(8, nullptr);
   std::vector<std::thread> threads;
-  for (size_t i = 0; i < seen.size(); ++i) threads.emplace_back([&, i] { seen[i] = &g.search_tables(); });
+  for (size_t i = 0; i < seen.size(); ++i) threads.emplace_back([&, i] { seen[i] = &SearchTablesOf(g); });
   for (auto& t : threads) t.join();
   for (const SearchTables* p : seen) EXPECT_EQ(p, seen[0]);
   // The same numbers as computing them afresh.
@@ -43,6 +45,27 @@ TEST(SearchTablesTest, ComputedOnceSharedAndEqualToAFreshComputation) {
     EXPECT_EQ(R[0], 0.f);
     for (int m = 1; m <= shared.M; ++m) ASSERT_GE(R[m], R[m - 1]) << "node " << n << " m " << m;
   }
+}
+
+// MotionGraph::Derived, which keeps SearchTablesOf's tables with the graph:
+// one object per key, built once, beside the other keys' objects.
+TEST(SearchTablesTest, DerivedKeepsOneObjectPerKey) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const MotionGraph& g = *test::GeneratedGraph();
+  static const char key_a = 0, key_b = 0;
+  static std::atomic<int> builds{0};
+  const MotionGraph::DeriveFn make = [](const MotionGraph& graph) -> std::shared_ptr<const void> {
+    ++builds;
+    return std::make_shared<const int>(graph.num_nodes());
+  };
+  const void* a = g.Derived(&key_a, make);
+  EXPECT_EQ(g.Derived(&key_a, make), a);
+  const void* b = g.Derived(&key_b, make);
+  EXPECT_NE(b, a);
+  EXPECT_EQ(builds.load(), 2);
+  EXPECT_EQ(*static_cast<const int*>(a), g.num_nodes());
+  EXPECT_NE(static_cast<const void*>(&SearchTablesOf(g)), a);
+  EXPECT_EQ(&SearchTablesOf(g), &SearchTablesOf(g));
 }
 
 // A horizon past the shared table's 8 s gets a table of its own and still
