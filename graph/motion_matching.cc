@@ -25,18 +25,18 @@ namespace {
 // [lo, hi] (arc lengths), tracked: the caller passes a window around the last one.
 double ProjectOnWindow(const Polyline& pl, const Eigen::Vector2d& x, double lo, double hi) {
   const auto& pts = pl.points();
-  const auto& cum = pl.arc_lengths();
+  const auto& arc = pl.arc_lengths();
   double best_d = std::numeric_limits<double>::infinity(), best_s = std::clamp(lo, 0.0, pl.length());
   for (size_t i = 0; i + 1 < pts.size(); ++i) {
-    if (cum[i + 1] < lo || cum[i] > hi) continue;
+    if (arc[i + 1] < lo || arc[i] > hi) continue;
     const Eigen::Vector2d d = pts[i + 1] - pts[i];
-    const double len = cum[i + 1] - cum[i];
+    const double len = arc[i + 1] - arc[i];
     double u = len > 0 ? (x - pts[i]).dot(d) / (len * len) : 0;
-    u = std::clamp(u, std::max(0.0, (lo - cum[i]) / std::max(len, 1e-12)), std::min(1.0, (hi - cum[i]) / std::max(len, 1e-12)));
+    u = std::clamp(u, std::max(0.0, (lo - arc[i]) / std::max(len, 1e-12)), std::min(1.0, (hi - arc[i]) / std::max(len, 1e-12)));
     const double dist = (pts[i] + u * d - x).norm();
     if (dist < best_d) {
       best_d = dist;
-      best_s = cum[i] + u * len;
+      best_s = arc[i] + u * len;
     }
   }
   return best_s;

@@ -10,7 +10,7 @@ namespace mg::graph {
 namespace {
 
 // The polyline cut into M pieces [j h, (j + 1) h), each as straight sub-segments
-// [a, b] (arc la..lb): one, or more where a corner falls inside the piece.
+// [a, b] (arc lengths arc_a..arc_b): one, or more where a corner falls inside the piece.
 class PathPieces {
  public:
   PathPieces(const Polyline& line, int M, double h) : first_sub_(M + 1, 0) {
@@ -23,9 +23,9 @@ class PathPieces {
       const double lo = j * h, hi = j + 1 == M ? L : (j + 1) * h;
       while (seg + 2 < num_points && arc[seg + 1] <= lo) ++seg;
       for (int i = seg; i + 1 < num_points && arc[i] < hi; ++i) {
-        const double la = std::max(lo, arc[i]), lb = std::min(hi, arc[i + 1]);
-        if (lb < la) continue;
-        subs_.push_back({line.At(la, &cursor), line.At(lb, &cursor), la, lb});
+        const double arc_a = std::max(lo, arc[i]), arc_b = std::min(hi, arc[i + 1]);
+        if (arc_b < arc_a) continue;
+        subs_.push_back({line.At(arc_a, &cursor), line.At(arc_b, &cursor), arc_a, arc_b});
       }
       if (static_cast<int>(subs_.size()) == first_sub_[j]) {
         const Eigen::Vector2d q = line.At(lo, &cursor);
@@ -52,7 +52,7 @@ class PathPieces {
       const double d = (x - p).squaredNorm();
       if (d < best.d2) {
         best.d2 = d;
-        best.arc = u.la + t * (u.lb - u.la);
+        best.arc = u.arc_a + t * (u.arc_b - u.arc_a);
         best.point = p;
       }
     }
@@ -63,7 +63,7 @@ class PathPieces {
  private:
   struct Sub {
     Eigen::Vector2d a, b;
-    double la, lb;
+    double arc_a, arc_b;
   };
   std::vector<Sub> subs_;
   std::vector<int> first_sub_;

@@ -29,43 +29,44 @@ uint64_t SplitMix64(uint64_t x) {
 // problem and the options. Never changed: a stall-recovery round's raised
 // lambda is the Searcher's (Round::lambda), passed to PlayEdge.
 struct Context {
-  const MotionGraph& g;
-  const SearchProblem& pb;
-  const PathSearchOptions& opt;
-  bool has_path = false;
-  double L = 0;
-  double bl = 1, lambda = 0;
-  double step_max = 1, v_ref = 1, v_fast = 1;  // per-frame floor steps, file units
+  const MotionGraph& graph;
+  const SearchProblem& problem;
+  const PathSearchOptions& options;
+  bool has_path = false;                        // problem.path.valid(): the path terms count
+  double path_length = 0;                       // L, file units (0 without a path)
+  double bl = 1;                                // body length, Skeleton::CharacteristicLength() (file units)
+  double lambda = 0;                            // time cost per output frame: (time_weight bl)^2 with a path, else 0
+  double step_max = 1, v_ref = 1;               // per-frame floor steps, file units (search_tables.h)
   double w_transition = 0;                      // w_t * k * bl^2
-  double w_location = 0, w_facing = 0;
-  int K = 0;                                    // pose stages
-  Eigen::Vector2d end_point{0, 0};              // P(L)
+  double w_location = 0, w_facing = 0;          // w_l; w_l (bl / 2)^2 per squared radian
+  int num_stages = 0;                           // K: pose stages (0 without pose constraints)
+  Eigen::Vector2d end_point{0, 0};              // P(L), the path's last point
   double end_tolerance = 0, end_extra = 0;      // file units
-  const SearchTables& tables;                   // the graph's (search_tables.h)
-  const std::vector<float>& cum;                // per stored sample: arc length from its edge's first sample
-  const std::vector<FloorSample>& head;         // per node: the first sample of its out-edges (its own frame)
-  std::vector<LocationTarget> locs;             // sorted by frame
+  const SearchTables& tables;                   // the graph's (SearchTablesOf)
+  const std::vector<float>& sample_arc;         // tables.sample_arc
+  const std::vector<FloorSample>& node_sample;  // tables.node_sample
+  std::vector<LocationTarget> locations;        // problem.locations sorted by frame
 
   Context(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options)
-      : g(graph), pb(problem), opt(options), tables(SearchTablesOf(graph)), cum(tables.cum), head(tables.head) {
-    has_path = pb.path.valid();
-    L = has_path ? pb.path.length() : 0;
-    const auto& db = g.database();
+      : graph(graph), problem(problem), options(options), tables(SearchTablesOf(graph)),
+        sample_arc(tables.sample_arc), node_sample(tables.node_sample) {
+    has_path = problem.path.valid();
+    path_length = has_path ? problem.path.length() : 0;
+    const auto& db = graph.database();
     bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
-    lambda = has_path ? (opt.time_weight * bl) * (opt.time_weight * bl) : 0.0;
-    w_transition = opt.transition_weight * g.window_frames() * bl * bl;
-    w_location = opt.location_weight;
-    w_facing = opt.location_weight * 0.25 * bl * bl;
-    K = pb.stages ? pb.stages->num_stages() : 0;
-    if (has_path) end_point = pb.path.points().back();
-    end_tolerance = opt.end_tolerance_bl * bl;
-    end_extra = opt.end_extra_bl * bl;
-    locs = pb.locations;
-    std::stable_sort(locs.begin(), locs.end(), [](const LocationTarget& a, const LocationTarget& b) { return a.frame < b.frame; });
-
+    lambda = has_path ? (options.time_weight * bl) * (options.time_weight * bl) : 0.0;
+    w_transition = options.transition_weight * graph.window_frames() * bl * bl;
+    w_location = options.location_weight;
+    w_facing = options.location_weight * 0.25 * bl * bl;
+    num_stages = problem.stages ? problem.stages->num_stages() : 0;
+    if (has_path) end_point = problem.path.points().back();
+    end_tolerance = options.end_tolerance_bl * bl;
+    end_extra = options.end_extra_bl * bl;
+    locations = problem.locations;
+    std::stable_sort(locations.begin(), locations.end(),
+                     [](const LocationTarget& a, const LocationTarget& b) { return a.frame < b.frame; });
     step_max = tables.step_max;
     v_ref = tables.v_ref;
-    v_fast = tables.v_fast;
   }
 };
 
@@ -75,26 +76,26 @@ struct Context {
 // travelled end_extra beyond the length). R shrinks by at most the distance
 // travelled, which keeps the bounds admissible.
 double Remaining(const Context& cx, double a, const Eigen::Vector2d& p) {
-  const double r = std::max(cx.L - a, std::min((p - cx.end_point).norm() - cx.end_tolerance, cx.L + cx.end_extra - a));
+  const double r = std::max(cx.path_length - a, std::min((p - cx.end_point).norm() - cx.end_tolerance, cx.path_length + cx.end_extra - a));
   return std::max(0.0, r);
 }
 
 struct State {
-  int node = 0;
-  core::FloorTransform W;
-  double cw = 1, sw = 0;   // cos, sin of W.theta
-  double a = 0;            // arc length at the next frame to play
-  int frame = 0;           // next output frame
-  int seg = 0;             // polyline cursor
-  int stage = 0;           // pose constraints met
-  int loc = 0;             // next location target
+  int node = 0;                 // the node the walk is at (its next edge leaves it)
+  core::FloorTransform W;       // the node's clip coordinates -> request frame
+  double cos_theta = 1, sin_theta = 0;  // cos, sin of W.theta
+  double arc = 0;               // the walk's arc length at the next frame to play, file units
+  int frame = 0;                // next output frame
+  int path_cursor = 0;          // polyline segment cursor (Polyline::At)
+  int stage = 0;                // pose constraints met
+  int next_location = 0;        // index of the next location target (Context::locations)
   // The last counted frame:
-  int lf = -1;
-  double la = 0;           // its arc length
-  Eigen::Vector2d p{0, 0}; // its world floor position
-  int le = -1, lq = 0;     // its edge and offset in that edge (-1: before the walk)
-  bool ended = false;      // the walk's end was reached (at frame lf)
-  bool capped = false;     // ended by max_frames
+  int last_frame = -1;          // its output frame (-1: none yet)
+  double last_arc = 0;          // its arc length
+  Eigen::Vector2d last_position{0, 0};  // its floor position, request frame
+  int last_edge = -1, last_offset = 0;  // its edge and offset in that edge (-1: before the walk)
+  bool ended = false;           // the walk's end was reached (at frame last_frame)
+  bool capped = false;          // ended by max_frames
 };
 
 enum class Play { kOk, kPruned, kInfeasible };
@@ -103,34 +104,34 @@ enum class Play { kOk, kPruned, kInfeasible };
 // last output frame this round counts) to *g, with `lambda` the per-frame time
 // cost in force (cx.lambda, or a stall-recovery round's). Stops when *g exceeds `bound`.
 // `out` is the state after the edge (node-level fields) and at the last counted
-// frame (lf, la, p).
+// frame (last_frame, last_arc, last_position).
 Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int round_end, double bound, State* out,
               double* g) {
-  const Edge& ed = cx.g.edge(e);
-  const FloorSample* smp = cx.g.samples(ed).data();
-  const float* cum = cx.cum.data() + ed.samples_offset;
+  const Edge& ed = cx.graph.edge(e);
+  const FloorSample* smp = cx.graph.samples(ed).data();
+  const float* edge_arc = cx.sample_arc.data() + ed.samples_offset;
   StageOracle::Advance adv{in.stage, -1};
-  if (cx.pb.stages) adv = cx.pb.stages->Play(in.stage, e, in.frame);
+  if (cx.problem.stages) adv = cx.problem.stages->Play(in.stage, e, in.frame);
   *out = in;
   double cost = *g;
   if (ed.kind == EdgeKind::kTransition && in.frame <= round_end) cost += cx.w_transition * double(ed.cost) * double(ed.cost);
   const int n = ed.num_frames;
-  const int end_frame = cx.pb.end_frame;
+  const int end_frame = cx.problem.end_frame;
   const int last = std::min(n - 1, round_end - in.frame);
-  const double cw = in.cw, sw = in.sw, tx = in.W.tx, tz = in.W.tz;
+  const double cos_theta = in.cos_theta, sin_theta = in.sin_theta, tx = in.W.tx, tz = in.W.tz;
   for (int q = 0; q <= last; ++q) {
     const int f = in.frame + q;
     const double x = smp[q].position.x(), z = smp[q].position.y();
-    const Eigen::Vector2d p(cw * x + sw * z + tx, -sw * x + cw * z + tz);
-    const double a = in.a + cum[q];
+    const Eigen::Vector2d p(cos_theta * x + sin_theta * z + tx, -sin_theta * x + cos_theta * z + tz);
+    const double a = in.arc + edge_arc[q];
     double fc = lambda;
     if (cx.has_path) {
-      const Eigen::Vector2d ref = cx.pb.path.At(std::min(a, cx.L), &out->seg);
+      const Eigen::Vector2d ref = cx.problem.path.At(std::min(a, cx.path_length), &out->path_cursor);
       const double d2 = (p - ref).squaredNorm();
       fc += d2;
     }
-    while (out->loc < static_cast<int>(cx.locs.size()) && cx.locs[out->loc].frame <= f) {
-      const LocationTarget& t = cx.locs[out->loc];
+    while (out->next_location < static_cast<int>(cx.locations.size()) && cx.locations[out->next_location].frame <= f) {
+      const LocationTarget& t = cx.locations[out->next_location];
       if (t.frame == f) {
         fc += cx.w_location * (p - t.position).squaredNorm();
         if (t.facing) {
@@ -138,25 +139,25 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
           fc += cx.w_facing * dh * dh;
         }
       }
-      ++out->loc;
+      ++out->next_location;
     }
     cost += fc;
-    out->lf = f;
-    out->la = a;
-    out->p = p;
-    out->le = e;
-    out->lq = q;
+    out->last_frame = f;
+    out->last_arc = a;
+    out->last_position = p;
+    out->last_edge = e;
+    out->last_offset = q;
     bool ended = false;
     if (end_frame > 0) {
       if (f == end_frame - 1) {
-        if (adv.stage < cx.K || adv.last_event > f) return Play::kInfeasible;
+        if (adv.stage < cx.num_stages || adv.last_event > f) return Play::kInfeasible;
         ended = true;
       }
-    } else if (cx.has_path && a >= cx.L && f >= cx.pb.min_frames - 1 && adv.stage >= cx.K && adv.last_event <= f &&
+    } else if (cx.has_path && a >= cx.path_length && f >= cx.problem.min_frames - 1 && adv.stage >= cx.num_stages && adv.last_event <= f &&
                Remaining(cx, a, p) <= 0) {
       ended = true;
     }
-    if (!ended && f >= cx.pb.max_frames - 1) ended = out->capped = true;
+    if (!ended && f >= cx.problem.max_frames - 1) ended = out->capped = true;
     if (ended) {
       if (cx.has_path) cost += lambda * Remaining(cx, a, p) / cx.v_ref;
       out->ended = true;
@@ -167,15 +168,15 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
   }
   *g = cost;
   out->node = ed.target;
-  out->a = in.a + ed.length;
+  out->arc = in.arc + ed.length;
   out->frame = in.frame + n;
   out->stage = adv.stage;
   if (ed.kind == EdgeKind::kTransition) {
     out->W = core::Compose(in.W, ed.frame_change);
-    out->cw = std::cos(out->W.theta);
-    out->sw = std::sin(out->W.theta);
+    out->cos_theta = std::cos(out->W.theta);
+    out->sin_theta = std::sin(out->W.theta);
   }
-  if (cx.pb.stages && !cx.pb.stages->Feasible(out->stage, out->frame, out->node)) return Play::kInfeasible;
+  if (cx.problem.stages && !cx.problem.stages->Feasible(out->stage, out->frame, out->node)) return Play::kInfeasible;
   return Play::kOk;
 }
 
@@ -185,12 +186,12 @@ WalkCost Replay(const Context& cx, const Walk& walk) {
   State cur;
   cur.node = walk.start_node;
   cur.W = walk.start;
-  cur.cw = std::cos(walk.start.theta);
-  cur.sw = std::sin(walk.start.theta);
-  if (cx.pb.stages && !cx.pb.stages->Feasible(0, 0, cur.node)) wc.feasible = false;
+  cur.cos_theta = std::cos(walk.start.theta);
+  cur.sin_theta = std::sin(walk.start.theta);
+  if (cx.problem.stages && !cx.problem.stages->Feasible(0, 0, cur.node)) wc.feasible = false;
   double g = 0;
   for (int e : walk.edges) {
-    if (e < 0 || e >= cx.g.num_edges() || cx.g.edge(e).source != cur.node) {
+    if (e < 0 || e >= cx.graph.num_edges() || cx.graph.edge(e).source != cur.node) {
       wc.feasible = false;
       break;
     }
@@ -203,7 +204,7 @@ WalkCost Replay(const Context& cx, const Walk& walk) {
     if (cur.ended) break;
   }
   wc.cost = g;
-  wc.frames = cur.lf + 1;
+  wc.frames = cur.last_frame + 1;
   wc.ended = cur.ended;
   return wc;
 }
@@ -303,7 +304,7 @@ struct SearchSettings {
   int sectors = 1;                   // heading sectors sharing a frame's beam, 1..360 (1: off)
   bool merge = false;                // state merging (kBranchAndBound with both cells > 0)
   double cell = 1, angle_cell = 1;   // merge cells: file units (floor position, arc), radians
-  // The reach table (Searcher::Phi): the graph's shared one when the horizon
+  // The reach table (Searcher::FramesToTravel): the graph's shared one when the horizon
   // fits in it, else own_reach computed for this search.
   int reach_frames = 0;              // M >= H: frames per node row, minus one
   const float* reach = nullptr;      // (M + 1) per node
@@ -324,38 +325,38 @@ struct SearchSettings {
 // travels from its first frame to its m-th frame (m = 0..M, M >= H): the
 // per-node best-case progress (search_tables.h).
 SearchSettings MakeSettings(const Context& cx) {
-  const PathSearchOptions& opt = cx.opt;
+  const PathSearchOptions& options = cx.options;
   SearchSettings s;
   s.start = Clock::now();
-  s.timed = opt.deadline_ms > 0;
-  s.deadline = s.start + std::chrono::milliseconds(s.timed ? opt.deadline_ms : 0);
-  s.budget = opt.max_expansions > 0 ? opt.max_expansions : LLONG_MAX;
-  const double ft = cx.g.database().frame_time;
-  const int H = std::max(1, static_cast<int>(std::lround(opt.horizon_s / ft)));
+  s.timed = options.deadline_ms > 0;
+  s.deadline = s.start + std::chrono::milliseconds(s.timed ? options.deadline_ms : 0);
+  s.budget = options.max_expansions > 0 ? options.max_expansions : LLONG_MAX;
+  const double ft = cx.graph.database().frame_time;
+  const int H = std::max(1, static_cast<int>(std::lround(options.horizon_s / ft)));
   s.horizon = H;
-  s.commit = std::clamp(static_cast<int>(std::lround(opt.commit_s / ft)), 1, H);
+  s.commit = std::clamp(static_cast<int>(std::lround(options.commit_s / ft)), 1, H);
   const SearchTables& t = cx.tables;
-  s.reach_frames = std::max(H, t.M);
+  s.reach_frames = std::max(H, t.reach_frames);
   double sus = t.reach_rate;
-  if (s.reach_frames == t.M) {
+  if (s.reach_frames == t.reach_frames) {
     s.reach = t.reach.data();  // the graph's shared table
   } else {
-    sus = ComputeReach(cx.g, cx.cum, s.reach_frames, &s.own_reach);  // a horizon beyond 8 s
+    sus = ComputeReach(cx.graph, cx.sample_arc, s.reach_frames, &s.own_reach);  // a horizon beyond 8 s
     s.reach = s.own_reach.data();
   }
   s.v_sustained = std::clamp(sus, cx.v_ref, cx.step_max);
-  s.tolerance = H * (opt.tolerance_bl * cx.bl) * (opt.tolerance_bl * cx.bl);
-  s.relative_tolerance = std::clamp(opt.relative_tolerance, 0.0, 0.5);
-  s.beam = opt.mode == SearchMode::kBranchAndBound ? std::max(0, opt.beam_width) : 0;
-  s.sectors = std::clamp(opt.beam_heading_sectors, 1, 360);
-  s.merge = opt.merge_cell_bl > 0 && opt.merge_angle_rad > 0 && opt.mode == SearchMode::kBranchAndBound;
-  s.cell = std::max(opt.merge_cell_bl, 1e-9) * cx.bl;
-  s.angle_cell = std::max(opt.merge_angle_rad, 1e-9);
-  s.recover = opt.stall_recovery && cx.has_path && cx.pb.end_frame <= 0 && !cx.pb.stages &&
-              opt.mode == SearchMode::kBranchAndBound;
+  s.tolerance = H * (options.tolerance_bl * cx.bl) * (options.tolerance_bl * cx.bl);
+  s.relative_tolerance = std::clamp(options.relative_tolerance, 0.0, 0.5);
+  s.beam = options.mode == SearchMode::kBranchAndBound ? std::max(0, options.beam_width) : 0;
+  s.sectors = std::clamp(options.beam_heading_sectors, 1, 360);
+  s.merge = options.merge_cell_bl > 0 && options.merge_angle_rad > 0 && options.mode == SearchMode::kBranchAndBound;
+  s.cell = std::max(options.merge_cell_bl, 1e-9) * cx.bl;
+  s.angle_cell = std::max(options.merge_angle_rad, 1e-9);
+  s.recover = options.stall_recovery && cx.has_path && cx.problem.end_frame <= 0 && !cx.problem.stages &&
+              options.mode == SearchMode::kBranchAndBound;
   s.long_horizon = std::min(s.reach_frames, 2 * H);
   s.stall_window = 2 * H;
-  s.time_weight_step = std::max(0.0, opt.stall_time_weight_step);
+  s.time_weight_step = std::max(0.0, options.stall_time_weight_step);
   return s;
 }
 
@@ -401,11 +402,11 @@ class StallRecovery {
   // horizon, up to one horizon past the stall. True when it rewound.
   bool Check(const Context& cx, const SearchSettings& s, Committed* w) {
     const State& cur = w->cur;
-    if (cur.ended || !(cur.la < cx.L) || backtracks_ >= kMaxBacktracks) return false;
+    if (cur.ended || !(cur.last_arc < cx.path_length) || backtracks_ >= kMaxBacktracks) return false;
     const int H = s.horizon, S = s.stall_window;
     int j = static_cast<int>(marks_.size()) - 1;
-    while (j >= 0 && marks_[j].st.lf > cur.lf - S) --j;
-    if (j < 0 || !((cur.p - marks_[j].st.p).norm() < 0.25 * cx.v_ref * (cur.lf - marks_[j].st.lf))) return false;
+    while (j >= 0 && marks_[j].st.last_frame > cur.last_frame - S) --j;
+    if (j < 0 || !((cur.last_position - marks_[j].st.last_position).norm() < 0.25 * cx.v_ref * (cur.last_frame - marks_[j].st.last_frame))) return false;
     const int from = marks_[j].st.frame - H;
     streak_ = cur.frame < last_stall_ + S ? streak_ + 1 : 1;
     last_stall_ = cur.frame;
@@ -442,13 +443,13 @@ class Searcher {
   Searcher(const Context& cx, const std::atomic<bool>* cancel) : cx_(cx), cancel_(cancel), settings_(MakeSettings(cx)) {}
 
   Result<SearchOutcome> Run() {
-    const SearchProblem& pb = cx_.pb;
+    const SearchProblem& problem = cx_.problem;
     Committed w;
-    w.cur.node = pb.start_node;
-    w.cur.W = pb.start;
-    w.cur.cw = std::cos(pb.start.theta);
-    w.cur.sw = std::sin(pb.start.theta);
-    if (pb.stages && !pb.stages->Feasible(0, 0, w.cur.node))
+    w.cur.node = problem.start_node;
+    w.cur.W = problem.start;
+    w.cur.cos_theta = std::cos(problem.start.theta);
+    w.cur.sin_theta = std::sin(problem.start.theta);
+    if (problem.stages && !problem.stages->Feasible(0, 0, w.cur.node))
       return MakeError(ErrorCode::kUnsatisfiable, "search: the pose constraints cannot be met from the start");
     SearchStats stats;
     StallRecovery stall;
@@ -504,7 +505,7 @@ class Searcher {
   // of the limits; improves best_ / best_edges_. Records in *stats when a limit
   // stopped it or was already spent (the round then keeps its incumbent).
   void SearchRound(const State& cur, SearchStats* stats) {
-    const SearchMode mode = cx_.opt.mode;
+    const SearchMode mode = cx_.options.mode;
     const bool spent = expanded_ >= settings_.budget || (settings_.timed && Clock::now() >= settings_.deadline);
     if (mode == SearchMode::kGreedy) return;
     if (spent) {
@@ -526,11 +527,11 @@ class Searcher {
   // The round's share of what is left of the limits: twice the even share over
   // the rounds still to come (estimated from the distance or frames left).
   void ShareLimits(const State& cur) {
-    const SearchProblem& pb = cx_.pb;
+    const SearchProblem& problem = cx_.problem;
     const long long budget = settings_.budget;
     double frames_left;
-    if (pb.end_frame > 0) frames_left = pb.end_frame - cur.frame;
-    else if (cx_.has_path) frames_left = std::max((cx_.L - cur.a) / cx_.v_ref, double(pb.min_frames - cur.frame));
+    if (problem.end_frame > 0) frames_left = problem.end_frame - cur.frame;
+    else if (cx_.has_path) frames_left = std::max((cx_.path_length - cur.arc) / cx_.v_ref, double(problem.min_frames - cur.frame));
     else frames_left = settings_.horizon;
     const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
     const long long left = budget - expanded_;
@@ -568,14 +569,14 @@ class Searcher {
   // recovery rounds (raised lambda) the walk is scored again.
   SearchOutcome Finish(Committed w, int backtracks, const SearchStats& stats) const {
     SearchOutcome out;
-    out.walk.start_node = cx_.pb.start_node;
-    out.walk.start = cx_.pb.start;
+    out.walk.start_node = cx_.problem.start_node;
+    out.walk.start = cx_.problem.start;
     out.walk.edges = std::move(w.edges);
-    out.frames = w.cur.lf + 1;
+    out.frames = w.cur.last_frame + 1;
     out.cost = w.cost;
     if (backtracks > 0) out.cost = Replay(cx_, out.walk).cost;
     out.capped = w.cur.capped;
-    out.covered = !cx_.has_path || w.cur.la >= cx_.L;
+    out.covered = !cx_.has_path || w.cur.last_arc >= cx_.path_length;
     out.stats = stats;
     out.stats.expanded = expanded_;
     out.stats.greedy_steps = greedy_steps_;
@@ -610,13 +611,13 @@ class Searcher {
       if (round_.has_deadline && Clock::now() >= round_.deadline) stop_ = stop_by_time_ = true;
     }
   }
-  // Phi(n, x) = the fewest frames after node n's first frame by which a walk
+  // FramesToTravel(n, x) = the fewest frames after node n's first frame by which a walk
   // from n can have travelled x: from the reach table up to M, beyond it
-  // extrapolated at a speed. With speed = the largest per-frame step, Phi obeys
-  // Phi(n, x) <= m + Phi(n', x - y) for any walk reaching n' after m frames and
+  // extrapolated at a speed. With speed = the largest per-frame step, FramesToTravel obeys
+  // FramesToTravel(n, x) <= m + FramesToTravel(n', x - y) for any walk reaching n' after m frames and
   // y travelled, which keeps Bound() admissible; Tail() extrapolates at the best
   // sustained speed (a realistic estimate, never below Bound's).
-  double Phi(int n, double x, bool admissible) const {
+  double FramesToTravel(int n, double x, bool admissible) const {
     if (x <= 0) return 0;
     const float* R = settings_.reach + static_cast<size_t>(n) * (settings_.reach_frames + 1);
     if (x <= R[settings_.reach_frames]) return static_cast<double>(std::lower_bound(R, R + settings_.reach_frames + 1, static_cast<float>(x)) - R);
@@ -625,38 +626,38 @@ class Searcher {
 
   // Scoring estimate of the cost after the last counted frame of `st` (a
   // horizon's cut, or a node): lambda for the frames the remaining distance
-  // needs at best from there (Phi), a deviation estimate, and the location terms
+  // needs at best from there (FramesToTravel), a deviation estimate, and the location terms
   // still to come at the reference speed.
   double Tail(const State& st) const {
     if (st.ended) return 0;
-    const int f = st.lf;
+    const int f = st.last_frame;
     double t = 0;
     if (cx_.has_path) {
-      const double rem = Remaining(cx_, st.la, st.p);
+      const double rem = Remaining(cx_, st.last_arc, st.last_position);
       double frames_left;
-      if (cx_.pb.end_frame > 0) {
-        frames_left = cx_.pb.end_frame - 1 - f;
+      if (cx_.problem.end_frame > 0) {
+        frames_left = cx_.problem.end_frame - 1 - f;
         t += round_.lambda * (frames_left + std::max(0.0, rem - frames_left * cx_.v_ref) / cx_.v_ref);
       } else {
         frames_left = FramesAfter(st, rem, false);
-        frames_left = std::max(frames_left, double(cx_.pb.min_frames - 1 - f));
+        frames_left = std::max(frames_left, double(cx_.problem.min_frames - 1 - f));
         t += round_.lambda * frames_left;
       }
       // Deviation estimate for up to a horizon of frames after the cut: the same
       // disk argument as Bound() at the reference speed.
-      int seg = st.seg;
+      int cursor = st.path_cursor;
       const int n = static_cast<int>(std::min<double>(frames_left, round_.horizon));
       const int stride = std::max(1, (n + 15) / 16);
       for (int m0 = 1; m0 <= n; m0 += stride) {
         const int m = std::min(m0 + stride - 1, n);
         const double s = cx_.v_ref * m;
-        const double r = (cx_.pb.path.At(std::min(st.la + s, cx_.L), &seg) - st.p).norm() - s;
+        const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s;
         if (r <= 0) break;
         t += (m - m0 + 1) * r * r;
       }
     }
-    for (size_t k = st.loc; k < cx_.locs.size(); ++k) {
-      const double r = std::max(0.0, (st.p - cx_.locs[k].position).norm() - cx_.v_ref * (cx_.locs[k].frame - f));
+    for (size_t k = st.next_location; k < cx_.locations.size(); ++k) {
+      const double r = std::max(0.0, (st.last_position - cx_.locations[k].position).norm() - cx_.v_ref * (cx_.locations[k].frame - f));
       t += cx_.w_location * r * r;
     }
     return t;
@@ -665,51 +666,51 @@ class Searcher {
   // Frames after st's last counted frame until a walk can have travelled x more.
   double FramesAfter(const State& st, double x, bool admissible) const {
     if (x <= 0) return 0;
-    if (st.le < 0) return Phi(st.node, x, admissible);
-    const Edge& ed = cx_.g.edge(st.le);
-    const float* cum = cx_.cum.data() + ed.samples_offset;
-    const double c0 = cum[st.lq];
+    if (st.last_edge < 0) return FramesToTravel(st.node, x, admissible);
+    const Edge& ed = cx_.graph.edge(st.last_edge);
+    const float* edge_arc = cx_.sample_arc.data() + ed.samples_offset;
+    const double c0 = edge_arc[st.last_offset];
     // Within the rest of the edge?
     const double rest = ed.length - c0;
     if (x <= rest) {
-      for (int q = st.lq + 1; q < ed.num_frames; ++q)
-        if (cum[q] - c0 >= x) return q - st.lq;
-      return ed.num_frames - st.lq;
+      for (int q = st.last_offset + 1; q < ed.num_frames; ++q)
+        if (edge_arc[q] - c0 >= x) return q - st.last_offset;
+      return ed.num_frames - st.last_offset;
     }
-    return (ed.num_frames - st.lq) + Phi(ed.target, x - rest, admissible);
+    return (ed.num_frames - st.last_offset) + FramesToTravel(ed.target, x - rest, admissible);
   }
 
   // Admissible bound of the score still to come for a child that stops at a node
-  // (st.frame = the next frame, st.lf = st.frame - 1) inside the round.
+  // (st.frame = the next frame, st.last_frame = st.frame - 1) inside the round.
   double Bound(const State& st) const {
-    const auto& pb = cx_.pb;
+    const auto& problem = cx_.problem;
     const int f = st.frame;
     int last = round_.end;
-    if (pb.end_frame > 0) last = std::min(last, pb.end_frame - 1);
-    last = std::min(last, pb.max_frames - 1);
+    if (problem.end_frame > 0) last = std::min(last, problem.end_frame - 1);
+    last = std::min(last, problem.max_frames - 1);
     const int k = last - f + 1;
     if (k <= 0) return 0;
     const float* R = settings_.reach + static_cast<size_t>(st.node) * (settings_.reach_frames + 1);
-    const double base = st.a - st.la;  // step from the last counted frame into frame f
+    const double base = st.arc - st.last_arc;  // step from the last counted frame into frame f
     double t = 0;
     if (cx_.has_path) {
-      const double lam = round_.lambda, rem = std::max(0.0, Remaining(cx_, st.la, st.p) - base);
+      const double lam = round_.lambda, rem = std::max(0.0, Remaining(cx_, st.last_arc, st.last_position) - base);
       int counted = k;  // frames f .. f + counted - 1 are surely output
-      if (pb.end_frame > 0) {
+      if (problem.end_frame > 0) {
         const double far = R[k - 1];
         t += lam * k;
-        if (pb.end_frame - 1 <= round_.end) {
+        if (problem.end_frame - 1 <= round_.end) {
           t += lam * std::max(0.0, rem - far) / cx_.v_ref;
         } else {
-          const double j = pb.end_frame - 1 - round_.end;
+          const double j = problem.end_frame - 1 - round_.end;
           t += lam * j + lam * std::max(0.0, rem - far - j * cx_.v_ref) / cx_.v_ref;
         }
       } else {
-        // Ends at frame f + j with j >= Phi (j >= min_frames - 1 - f), or is cut
+        // Ends at frame f + j with j >= FramesToTravel (j >= min_frames - 1 - f), or is cut
         // (or capped) and its Tail needs the rest; only frames up to the earliest
         // possible end are surely counted.
-        const double phi = Phi(st.node, rem, true);
-        const double first_end = std::max(phi, double(pb.min_frames - 1 - f));
+        const double phi = FramesToTravel(st.node, rem, true);
+        const double first_end = std::max(phi, double(problem.min_frames - 1 - f));
         if (last < round_.end) t += lam * std::min<double>(k, first_end + 1);  // capped inside this round
         else t += lam * (first_end + 1);
         counted = static_cast<int>(std::min<double>(k, first_end + 1));
@@ -720,21 +721,21 @@ class Searcher {
       // most base + R[m] on frame f + m.
       // r(m) does not grow with m, so blocks of `stride` frames each count the
       // value at their last frame (at most 16 evaluations; still a lower bound).
-      int seg = st.seg;
+      int cursor = st.path_cursor;
       const int n = std::min(counted, settings_.reach_frames + 1);
       const int stride = std::max(1, (n + 15) / 16);
       for (int m0 = 0; m0 < n; m0 += stride) {
         const int m = std::min(m0 + stride, n) - 1;
         const double s = base + R[m];
-        const double r = (cx_.pb.path.At(std::min(st.la + s, cx_.L), &seg) - st.p).norm() - s;
+        const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s;
         if (r <= 0) break;
         t += (m - m0 + 1) * r * r;
       }
     }
-    for (size_t i = st.loc; i < cx_.locs.size(); ++i) {
-      const LocationTarget& lt = cx_.locs[i];
+    for (size_t i = st.next_location; i < cx_.locations.size(); ++i) {
+      const LocationTarget& lt = cx_.locations[i];
       if (lt.frame < f) continue;
-      const double dist = (st.p - lt.position).norm();
+      const double dist = (st.last_position - lt.position).norm();
       const double r = lt.frame <= last ? dist - (base + R[std::min(lt.frame - f, settings_.reach_frames)])
                                         : dist - (base + R[std::min(k - 1, settings_.reach_frames)]) - cx_.v_ref * (lt.frame - last);
       if (r > 0) t += cx_.w_location * r * r;
@@ -746,13 +747,13 @@ class Searcher {
   // index, and cells of its next frame's floor position, heading (both in the
   // request frame, SearchWalk) and arc length. Walks in one cell continue (almost) alike; the cheaper one is kept.
   uint64_t MergeKey(const State& st) const {
-    const FloorSample& s0 = cx_.head[st.node];
-    const double x = st.cw * s0.position.x() + st.sw * s0.position.y() + st.W.tx;
-    const double z = -st.sw * s0.position.x() + st.cw * s0.position.y() + st.W.tz;
+    const FloorSample& s0 = cx_.node_sample[st.node];
+    const double x = st.cos_theta * s0.position.x() + st.sin_theta * s0.position.y() + st.W.tx;
+    const double z = -st.sin_theta * s0.position.x() + st.cos_theta * s0.position.y() + st.W.tz;
     const double h = s0.heading + st.W.theta;
-    const int64_t q[7] = {st.node, st.frame, st.stage * 65536 + st.loc, static_cast<int64_t>(std::floor(x / settings_.cell)),
+    const int64_t q[7] = {st.node, st.frame, st.stage * 65536 + st.next_location, static_cast<int64_t>(std::floor(x / settings_.cell)),
                           static_cast<int64_t>(std::floor(z / settings_.cell)), static_cast<int64_t>(std::floor(h / settings_.angle_cell)),
-                          static_cast<int64_t>(std::floor(st.a / settings_.cell))};
+                          static_cast<int64_t>(std::floor(st.arc / settings_.cell))};
     uint64_t k = 0x243F6A8885A308D3ull;
     for (int64_t v : q) k = SplitMix64(k ^ static_cast<uint64_t>(v));
     return k;
@@ -764,7 +765,7 @@ class Searcher {
   // the node's frame).
   int Sector(const State& st) const { return SectorOf(st.node, st.W.theta); }
   int SectorOf(int node, double theta) const {
-    const double h = cx_.head[node].heading + theta;
+    const double h = cx_.node_sample[node].heading + theta;
     const double u = (h - 2 * M_PI * std::floor(h / (2 * M_PI))) / (2 * M_PI);  // [0, 1]
     return std::min(settings_.sectors - 1, static_cast<int>(u * settings_.sectors));
   }
@@ -777,13 +778,13 @@ class Searcher {
   // either (a prefix the beam drops does not stand in for one in another
   // heading sector of the same merge cell).
   bool BeamFull(const State& s, int e) const {
-    const Edge& ed = cx_.g.edge(e);
+    const Edge& ed = cx_.graph.edge(e);
     const int n = ed.num_frames;
     const int last = s.frame + n - 1;  // the edge's last output frame
     if (last >= round_.end) return false;                                   // complete: reaches the horizon
-    if (cx_.pb.end_frame > 0 && cx_.pb.end_frame - 1 <= last) return false; // may end the walk
-    if (last >= cx_.pb.max_frames - 1) return false;                        // may be capped
-    if (cx_.has_path && s.a + cx_.cum[ed.samples_offset + n - 1] >= cx_.L) return false;  // may cover the path
+    if (cx_.problem.end_frame > 0 && cx_.problem.end_frame - 1 <= last) return false; // may end the walk
+    if (last >= cx_.problem.max_frames - 1) return false;                        // may be capped
+    if (cx_.has_path && s.arc + cx_.sample_arc[ed.samples_offset + n - 1] >= cx_.path_length) return false;  // may cover the path
     const int fi = last + 1 - round_.start;
     if (per_frame_[fi] >= BeamAt(fi)) return true;
     if (settings_.sectors <= 1) return false;
@@ -799,7 +800,7 @@ class Searcher {
   int BeamAt(int fi) const { return (round_.horizon > settings_.horizon && fi >= settings_.horizon) ? std::max(1, (settings_.beam + 1) / 2) : settings_.beam; }
   // Expansions of frame fi allowed in one heading sector: half its beam, rounded up.
   int SectorCapAt(int fi) const { return (BeamAt(fi) + 1) / 2; }
-  uint64_t Tie(int edge) const { return SplitMix64(cx_.opt.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
+  uint64_t Tie(int edge) const { return SplitMix64(cx_.options.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
 
   // Children of s in visiting order (score estimate, then the seeded tie-break).
   // A child whose cost exceeds `bound` while its edge plays is left out.
@@ -816,12 +817,12 @@ class Searcher {
     // reads (the state table's slot, the reach table's row) is requested for
     // every child at once, so that the cache misses overlap; the edges' samples
     // are requested before the first is played.
-    for (int e : cx_.g.out_edges(s.node)) {
-      const Edge& ed = cx_.g.edge(e);
-      __builtin_prefetch(cx_.g.samples(ed).data());
-      __builtin_prefetch(cx_.cum.data() + ed.samples_offset);
+    for (int e : cx_.graph.out_edges(s.node)) {
+      const Edge& ed = cx_.graph.edge(e);
+      __builtin_prefetch(cx_.graph.samples(ed).data());
+      __builtin_prefetch(cx_.sample_arc.data() + ed.samples_offset);
     }
-    for (int e : cx_.g.out_edges(s.node)) {
+    for (int e : cx_.graph.out_edges(s.node)) {
       if (beam_filter && BeamFull(s, e)) continue;
       Child& c = kids->emplace_back();
       c.edge = e;
@@ -830,7 +831,7 @@ class Searcher {
         kids->pop_back();
         continue;
       }
-      c.complete = c.st.ended || c.st.lf >= round_.end;
+      c.complete = c.st.ended || c.st.last_frame >= round_.end;
       if (with_bound && !c.complete) {
         if (settings_.merge) {
           c.merge_key = MergeKey(c.st);
@@ -1091,7 +1092,7 @@ core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProble
   // No path: the start node's first frame as placed by W0.
   const auto& tables = SearchTablesOf(graph);
   FloorSample s0;
-  if (problem.start_node >= 0 && problem.start_node < static_cast<int>(tables.head.size())) s0 = tables.head[problem.start_node];
+  if (problem.start_node >= 0 && problem.start_node < static_cast<int>(tables.node_sample.size())) s0 = tables.node_sample[problem.start_node];
   const Eigen::Vector2d o = core::Apply(problem.start, s0.position);
   f.theta = core::WrapAngle(s0.heading + problem.start.theta);
   f.tx = o.x();

@@ -1,9 +1,7 @@
-// Graph-only tables of the path search (path_search.h): per-sample arc offsets,
-// per-node first samples, the per-frame floor-step statistics the bounds use and
-// the per-node reach over 8 s. They depend on nothing in a request, so they are
-// computed once per graph, on the first search (SearchTablesOf, kept with the graph,
-// thread-safe), and shared by every request on it; a request whose horizon is
-// longer than 8 s gets a reach table of its own (ComputeReach).
+// Graph-only tables of the path search (path_search.h): per-sample arc
+// offsets, per-node floor samples, per-frame floor-step statistics and the
+// per-node reach over 8 s. They depend on nothing in a request: SearchTablesOf
+// computes them once per graph and every request on it shares them.
 //
 // Units: file units (floor distances), graph frames.
 #pragma once
@@ -15,34 +13,41 @@
 namespace mg::graph {
 
 struct SearchTables {
-  // Per stored floor sample: arc length from its edge's first sample (float;
-  // steps summed in double). The step after an edge's last sample goes into the
-  // next edge's first one (Edge::length sums the same steps).
-  std::vector<float> cum;
-  std::vector<FloorSample> head;  // per node: the first sample of its out-edges (the node's own frame)
-  // Per-frame floor steps: the largest (widened by 1e-5 relative, for the float
-  // offsets), the mean over clip edges, and the 95th percentile of clip steps,
-  // clamped to [1e-6 bl, step_max] and [v_ref, step_max].
-  double step_max = 1, v_ref = 1, v_fast = 1;
-  // reach[n * (M + 1) + m]: the longest floor distance any walk from node n
-  // travels from its first frame to its m-th frame (m = 0..M), widened by 1e-5
-  // relative so the bounds stay below the truth. M = round(8 s / frame time).
-  int M = 0;
+  // Per stored floor sample (indexed like MotionGraph's samples, by
+  // Edge::samples_offset + q): the floor distance travelled from its edge's
+  // first sample to it, file units (float; steps summed in double). The step
+  // after an edge's last sample goes into the next edge's first one.
+  std::vector<float> sample_arc;
+  // Per node: the floor sample of the node's own frame (the first sample of
+  // each of its out-edges), in its clip's coordinates.
+  std::vector<FloorSample> node_sample;
+  // Largest per-frame floor step over all edges, file units, widened by 1e-5
+  // relative (and 1e-9 bl) so that bounds built on it stay admissible.
+  double step_max = 1;
+  // Mean per-frame floor step over clip edges (the objective's v_ref), file
+  // units, clamped to [1e-6 bl, step_max].
+  double v_ref = 1;
+  // Frames M of the reach table: round(8 s / frame time) for the shared tables.
+  int reach_frames = 0;
+  // reach[n * (M + 1) + m], m = 0..M: the longest floor distance any walk from
+  // node n travels from its first frame to its m-th, file units; widened by
+  // 1e-5 relative so that it stays an upper bound.
   std::vector<float> reach;
-  double reach_rate = 0;  // max over nodes of reach[n][M] / M: the best sustained per-frame travel
+  // max over nodes of reach[n][M] / M: the best sustained travel per frame.
+  double reach_rate = 0;
 };
 
-// The graph's shared tables (the reach for DefaultReachFrames): computed on the
-// first call for `graph` and kept with it (MotionGraph::Derived; thread-safe:
-// concurrent first callers wait for the one computation), then shared by every
-// request on that graph.
+// The graph's shared tables (reach over DefaultReachFrames): computed on the
+// first call for `graph`, kept with it (MotionGraph::Derived) and shared.
+// Thread-safe: concurrent first callers wait for the one computation.
 const SearchTables& SearchTablesOf(const MotionGraph& graph);
-// All of it, the reach for M frames.
-SearchTables ComputeSearchTables(const MotionGraph& graph, int M);
-// The reach part alone, for M frames, from the per-sample offsets `cum`:
-// fills *reach and returns reach_rate.
-double ComputeReach(const MotionGraph& graph, const std::vector<float>& cum, int M, std::vector<float>* reach);
-// M of the shared tables: round(8 s / the graph's frame time).
+// All of the tables, the reach over `reach_frames` frames.
+SearchTables ComputeSearchTables(const MotionGraph& graph, int reach_frames);
+// The reach alone over `reach_frames` frames, from `sample_arc`
+// (SearchTables::sample_arc): fills *reach, returns reach_rate.
+double ComputeReach(const MotionGraph& graph, const std::vector<float>& sample_arc, int reach_frames,
+                    std::vector<float>* reach);
+// Frames of the shared tables' reach: round(8 s / the graph's frame time).
 int DefaultReachFrames(const MotionGraph& graph);
 
 }  // namespace mg::graph

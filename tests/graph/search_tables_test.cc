@@ -29,21 +29,20 @@ TEST(SearchTablesTest, ComputedOnceSharedAndEqualToAFreshComputation) {
   // The same numbers as computing them afresh.
   const SearchTables& shared = *seen[0];
   const SearchTables fresh = ComputeSearchTables(g, DefaultReachFrames(g));
-  EXPECT_EQ(shared.M, static_cast<int>(std::lround(8.0 / g.database().frame_time)));
-  EXPECT_EQ(shared.cum, fresh.cum);
+  EXPECT_EQ(shared.reach_frames, static_cast<int>(std::lround(8.0 / g.database().frame_time)));
+  EXPECT_EQ(shared.sample_arc, fresh.sample_arc);
   EXPECT_EQ(shared.reach, fresh.reach);
   EXPECT_EQ(shared.step_max, fresh.step_max);
   EXPECT_EQ(shared.v_ref, fresh.v_ref);
-  EXPECT_EQ(shared.v_fast, fresh.v_fast);
   EXPECT_EQ(shared.reach_rate, fresh.reach_rate);
-  ASSERT_EQ(static_cast<int>(shared.head.size()), g.num_nodes());
+  ASSERT_EQ(static_cast<int>(shared.node_sample.size()), g.num_nodes());
   // Sanity of the reach: 0 at m = 0, never decreasing in m, at least the node's
   // own clip edge's travel.
-  const int W = shared.M + 1;
+  const int W = shared.reach_frames + 1;
   for (int n = 0; n < g.num_nodes(); ++n) {
     const float* R = shared.reach.data() + static_cast<size_t>(n) * W;
     EXPECT_EQ(R[0], 0.f);
-    for (int m = 1; m <= shared.M; ++m) ASSERT_GE(R[m], R[m - 1]) << "node " << n << " m " << m;
+    for (int m = 1; m <= shared.reach_frames; ++m) ASSERT_GE(R[m], R[m - 1]) << "node " << n << " m " << m;
   }
 }
 
