@@ -102,6 +102,7 @@
 #include "core/result.h"
 #include "graph/motion_graph.h"
 #include "graph/polyline.h"
+#include "graph/search_controls.h"
 #include "graph/search_stats.h"
 #include "graph/walk.h"
 
@@ -150,13 +151,9 @@ enum class SearchMode {
   kGreedy,          // baseline: each step takes the edge with the best immediate score estimate
 };
 
-struct PathSearchOptions {
+// horizon_s, commit_s, deadline_ms, max_expansions and seed: SearchControls.
+struct PathSearchOptions : SearchControls {
   SearchMode mode = SearchMode::kBranchAndBound;
-  double horizon_s = 3.0;
-  double commit_s = 1.0;
-  int deadline_ms = 2000;               // <= 0: none
-  long long max_expansions = 2'000'000; // <= 0: none
-  uint64_t seed = 0;
   double time_weight = 0.05;            // lambda = (time_weight * bl)^2 per frame, with a path
   double transition_weight = 1.0;       // w_t
   double location_weight = 100.0;       // w_l

@@ -453,13 +453,10 @@ Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisReques
   const SearchProblem& pb = resolved.problem;
   const bool has_path = pb.path.valid();
   PathSearchOptions po = so.search;
-  po.horizon_s = r.horizon_s;
-  po.commit_s = r.commit_s;
+  static_cast<SearchControls&>(po) = r;  // the request's search controls
   const long long before_search_ms =
       std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t_request).count();
   po.deadline_ms = static_cast<int>(std::max<long long>(1, r.deadline_ms - before_search_ms));
-  po.max_expansions = r.max_expansions;
-  po.seed = r.seed;
   // Location constraints are hard, but the search weighs them against the path
   // (w_l * squared distance, path_search.h). When a walk misses one while a path
   // pulls elsewhere, the search runs again with w_l ten times higher (at most

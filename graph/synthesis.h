@@ -66,8 +66,8 @@ inline constexpr double kMaxSynthesisSeconds = 600;
 // Knobs beyond the request, for tests and benchmarks.
 struct SynthesisOptions {
   // Search knobs (path_search.h): mode (kGreedy = the one-edge-at-a-time
-  // baseline), weights, tolerances. horizon_s, commit_s, deadline_ms,
-  // max_expansions and seed are taken from the request.
+  // baseline), weights, tolerances. Its SearchControls (horizon_s, commit_s,
+  // deadline_ms, max_expansions, seed) are taken from the request.
   PathSearchOptions search;
   bool render = true;   // false: search and report only (motion left empty)
   // With a path and location constraints: searches again with the location

@@ -22,6 +22,7 @@
 #include "graph/motion_matching.h"
 #include "graph/walk_renderer.h"
 #include "graph/path_fitting.h"
+#include "graph/search_controls.h"
 #include "graph/search_stats.h"
 #include "graph/walk.h"
 
@@ -80,7 +81,9 @@ inline constexpr double kMaxHorizonS = 30;      // search horizon, seconds
 // motion matching on the same database (motion_matching.h; paths only).
 enum class SynthesisMethod { kGraphSearch, kMotionMatching };
 
-struct SynthesisRequest {
+// The search controls (SearchControls: seed, deadline_ms, max_expansions,
+// horizon_s, commit_s) are the request's own fields, passed on to the search.
+struct SynthesisRequest : SearchControls {
   SynthesisMethod method = SynthesisMethod::kGraphSearch;
   MotionMatchingOptions matching;                 // kMotionMatching: weights, search interval, half-life
   TransitionStyle transitions = TransitionStyle::kBlend;  // kGraphSearch: how transitions are rendered
@@ -93,15 +96,10 @@ struct SynthesisRequest {
   // segment; without a path the start clip's own placement.
   std::optional<Eigen::Vector2d> start_position;
   std::optional<double> start_heading_rad;
-  uint64_t seed = 0;                              // breaks exact ties reproducibly
   std::vector<PoseConstraint> poses;
   std::vector<LocationConstraint> locations;
   std::optional<double> duration_s;               // total duration exactly T (+- one output frame)
   double fps = 0;                                 // output frame rate; 0 = the graph's
-  int deadline_ms = 2000;                         // search deadline, wall clock (the server caps it)
-  long long max_expansions = 2'000'000;           // search node-expansion budget
-  double horizon_s = 3.0;                         // optimisation horizon: how deep each search round looks
-  double commit_s = 1.0;                          // keep this much of each round's best walk, then repeat
   bool foot_cleanup = true;                       // foot-skate cleanup in the renderer
   bool path_fitting = true;                       // bend the walk toward the path after the search (path_fitting.h)
 };

@@ -148,6 +148,31 @@ TEST_F(SynthesisSetTest, GeneratedSetFollowsLineAndTurn) {
 }
 
 
+// The request's search controls (SearchControls, one definition with
+// PathSearchOptions) reach the search: its expansion budget stops it, and a
+// shorter commit makes more rounds.
+TEST_F(SynthesisSetTest, RequestSearchControlsReachTheSearch) {
+  const Fixture* fx = Generated();
+  ASSERT_TRUE(fx && fx->graph);
+  SynthesisOptions so;
+  so.render = false;
+  SynthesisRequest r = Along(Straight(fx->bl));
+  auto plain = Synthesize(*fx->graph, r, so);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  EXPECT_FALSE(plain->report.search.budget_hit);
+  r.max_expansions = 50;
+  auto budget = Synthesize(*fx->graph, r, so);
+  ASSERT_TRUE(budget.ok()) << budget.error().message;
+  EXPECT_TRUE(budget->report.search.budget_hit);
+  EXPECT_LE(budget->report.search.expanded, 50);
+  r.max_expansions = SearchControls{}.max_expansions;
+  r.commit_s = 0.25;
+  auto short_commit = Synthesize(*fx->graph, r, so);
+  ASSERT_TRUE(short_commit.ok()) << short_commit.error().message;
+  EXPECT_GT(short_commit->report.search.rounds, plain->report.search.rounds);
+}
+
+
 // The sharp corner on the cmu/ graph built with default BuildParams (auto
 // threshold 0.0405, 3800 nodes). With the plain per-frame beam (every expansion
 // slot taken by near-identical prefixes still going straight) the walk
