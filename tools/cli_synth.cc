@@ -35,6 +35,7 @@
 #include "graph/graph_file.h"
 #include "graph/synthesis.h"
 #include "tools/cli.h"
+#include "tools/cli_attribute.h"
 #include "tools/cli_util.h"
 
 namespace mg::cli {
@@ -64,24 +65,9 @@ Json ReadJsonFile(const std::string& file) {
   return std::move(json.value());
 }
 
-// The request field's top-level member: "constraints" of "constraints.poses[0].time_s",
-// "path" of "path[3]"; empty for an error about no one field.
-std::string_view TopLevelField(std::string_view field) { return field.substr(0, field.find_first_of(".[")); }
-
-// An error as the input it came from: the path file for "path" fields, --start for
-// "start" ones, the constraints file for the rest (Error::field says which field).
-// In the constraints-object form the file's fields are the object's own:
-// "constraints.poses[0].time_s" is that file's "poses[0].time_s".
+// The error as the input it came from (cli_attribute.h).
 std::string Attribute(const Error& e, const SynthArgs& a, bool constraints_object) {
-  const std::string_view top = TopLevelField(e.field);
-  if (top == "path" && !a.path.empty()) return "synth: " + a.path + ": " + e.message;
-  if (top == "start" && !a.start.empty()) return "synth: --start " + a.start + ": " + e.message;
-  if (a.constraints.empty()) return "synth: " + e.message;
-  if (constraints_object && top == "constraints") {
-    const std::string own = e.field.size() > top.size() + 1 ? e.field.substr(top.size() + 1) : "";
-    return "synth: " + a.constraints + ": " + (own.empty() ? e.detail : own + ": " + e.detail);
-  }
-  return "synth: " + a.constraints + ": " + e.message;
+  return AttributeError(e, SynthInputs{a.path, a.start, a.constraints, constraints_object});
 }
 
 // PATH.json and C.json -> one request body for the API's parser.

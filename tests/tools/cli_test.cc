@@ -23,6 +23,7 @@
 #include "core/relayout.h"
 #include "core/travel.h"
 #include "test_data.h"
+#include "tools/cli_attribute.h"
 
 namespace mg {
 namespace {
@@ -451,6 +452,31 @@ TEST_F(CliTest, ServeTryLine) {
   EXPECT_NE(old_flag.find("--max-body-mb is deprecated"), std::string::npos) << old_flag;
 }
 
+// synth's messages name the input an error came from by the error's field,
+// never by its text: "path fitting: ..." (no field) is not the path file's,
+// "start_position" is not --start's (tools/cli_attribute.h).
+TEST(CliAttributeTest, ByFieldNotByMessageText) {
+  const cli::SynthInputs paths_only{"p.json", "", "", false};
+  EXPECT_EQ(cli::AttributeError(MakeError(ErrorCode::kInternal, "path fitting: factorisation failed"), paths_only),
+            "synth: path fitting: factorisation failed");
+  EXPECT_EQ(cli::AttributeError(MakeFieldError(ErrorCode::kInvalidArgument, "path[3]", "not finite"), paths_only),
+            "synth: p.json: path[3]: not finite");
+  const cli::SynthInputs all{"p.json", "walk:3", "c.json", false};
+  EXPECT_EQ(cli::AttributeError(MakeFieldError(ErrorCode::kInvalidArgument, "start.clip", "unknown clip 'x'"), all),
+            "synth: --start walk:3: start.clip: unknown clip 'x'");
+  EXPECT_EQ(cli::AttributeError(MakeFieldError(ErrorCode::kInvalidArgument, "start_position", "not finite"), all),
+            "synth: c.json: start_position: not finite");
+  EXPECT_EQ(cli::AttributeError(MakeError(ErrorCode::kInternal, "path fitting: factorisation failed"), all),
+            "synth: c.json: path fitting: factorisation failed");
+  // The constraints-object form: the file's fields are the object's own.
+  const cli::SynthInputs object{"p.json", "", "c.json", true};
+  EXPECT_EQ(cli::AttributeError(MakeFieldError(ErrorCode::kInvalidArgument, "constraints.poses[0].time_s", "negative"),
+                                object),
+            "synth: c.json: poses[0].time_s: negative");
+  EXPECT_EQ(cli::AttributeError(MakeFieldError(ErrorCode::kInvalidArgument, "constraints", "expected object"), object),
+            "synth: c.json: expected object");
+}
+
 TEST_F(CliTest, SynthBadInput) {
   const std::string out = (Dir() / "bad_out.bvh").string();
   Write(out, "previous content");
@@ -501,6 +527,11 @@ TEST_F(CliTest, SynthBadInput) {
                 "--start walk_straight:source_frame=100000: start.source_frame: 100000 of clip 'walk_straight' is not in "
                 "the graph",
                 "--start source frame past the clip");
+  // A body's start_heading_rad is the body's, not --start's (the field is not "start").
+  const std::string heading = File("heading.json", R"({"constraints": {}, "start_heading_rad": "north"})");
+  ExpectFailure(synth(Graph(), path, {"--constraints", heading, "--start", "walk_straight"}),
+                "synth: " + heading + ": start_heading_rad: expected number, got string",
+                "start_heading_rad with --start given");
   const std::string body = File("body.json", R"({"path": [[0, 0], [1, 1]], "constraints": {}})");
   ExpectFailure(synth(Graph(), path, {"--constraints", body}), "body.json: path: given twice (here and --path", "two paths");
   const std::string bad_body = File("bad_body.json", R"({"path": [[0, 0]], "seed": 1})");
