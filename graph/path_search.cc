@@ -25,7 +25,7 @@ uint64_t SplitMix64(uint64_t x) {
   return x ^ (x >> 31);
 }
 
-// The objective's per-request constants (path_search.h), from the graph, the
+// The objective's per-request constants (docs/path_search.md), from the graph, the
 // problem and the options. Never changed: a stall-recovery round's raised
 // lambda is the Searcher's (Round::lambda), passed to PlayEdge.
 struct Context {

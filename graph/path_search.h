@@ -1,95 +1,21 @@
-// Path search: finds a graph walk that follows a floor polyline (Kovar, Gleicher,
-// Pighin 2002, section 5) and meets timed constraints, by branch-and-bound over
-// walks with an optimisation horizon.
+// Path search: a graph walk that follows a floor polyline (Kovar, Gleicher,
+// Pighin 2002, section 5) and meets timed constraints, by rounds of
+// branch-and-bound over walk extensions within an optimisation horizon.
+// SearchWalk minimises the cost J of docs/path_search.md (path deviation at the
+// walk's own arc length, time, transitions, location targets; pose constraints
+// are hard), each round optimal within the tolerances. That page also has the
+// bounds, the beam, state merging, stall recovery and the measurements behind
+// the defaults.
 //
-// ---- The objective (exact definition) ---------------------------------------
-// A walk from the start state plays output frames f = 0, 1, ... (graph frames,
-// the database's frame time). Frame f has a world floor position p_f and heading
-// h_f: the edge's stored floor sample mapped by the floor transform W in force
-// (WalkFloorSamples). Its arc length a_f is the walk's own travelled floor
-// distance: a_0 = 0, a_{f+1} = a_f + |p_{f+1} - p_f| (across an edge boundary
-// the step goes into the next edge's first frame; Edge::length sums these steps).
-// P(s) is the polyline point at arc length s, L the polyline length. The
-// distance still to go is
-//   R_f = max(0, L - a_f, min(|p_f - P(L)| - end_tolerance, L + end_extra - a_f))
-// (end_tolerance = end_tolerance_bl body lengths, end_extra = end_extra_bl):
-// the length must be covered, and the character be near the path's end or have
-// travelled end_extra beyond the length. R shrinks by at most the distance
-// travelled.
+// Frames and units: floor positions (x, z) in file units, headings in radians
+// (core/floor_transform.h), output frames at the graph's frame time; bl =
+// Skeleton::CharacteristicLength(). The search runs in the request's own frame
+// (CanonicalFrame), so that a request moved by a rigid floor transform gives
+// the same walk, moved by it.
 //
-// The walk ends at output frame F-1 (F output frames), the first frame that is
-//  - end_frame - 1 when the problem fixes the length (duration constraint, or a
-//    constraint-only walk: F = end_frame exactly; the last edge is cut), else
-//  - a frame with R_f = 0 (the path is covered), f >= min_frames - 1, and every
-//    pose constraint already met; else
-//  - frame max_frames - 1 (a safety cap: the path was not covered).
-// The cost of a walk is
-//   J = sum_{f < F} ( |p_f - P(min(a_f, L))|^2 + lambda )          [path term, Kovar]
-//     + lambda * R_{F-1} / v_ref                                    [distance not covered]
-//     + sum_{transition edges starting before F} w_t * k * (cost * bl)^2
-//     + sum_{locations} w_l * ( |p_i - x|^2 + (0.5 * bl * wrap(h_i - facing))^2 )
-// with bl = Skeleton::CharacteristicLength() (file units), lambda =
-// (time_weight * bl)^2 per frame (without a path: 0 and no path terms), k the
-// window frames, cost the transition's unit-free cost, v_ref the graph's mean
-// per-frame floor step on clip edges, i the location's frame. The first sum is
-// Kovar's error; lambda makes lingering cost something (pure Kovar gives a
-// standing character zero error: its arc length, hence its reference point,
-// does not move). Pose constraints are hard: only walks that meet them are
-// considered (constraint_search.h, StageOracle).
-//
-// ---- The search ---------------------------------------------------------------
-// Rounds. From the current state (node, W, a, frame, pose stage), the search
-// considers every walk extension over the next H = horizon_s frames and scores
-// it by
-//   score = (J's terms for the extension's frames inside the horizon) + Tail,
-// Tail = an estimate of the cost after the horizon from the state at the last
-// counted frame: lambda times the fewest frames in which the graph can travel
-// the remaining distance from there (a per-node table of the longest distance
-// any walk travels in m frames, m up to 8 s, computed once per graph and
-// shared: search_tables.h), a deviation estimate, and the location terms still
-// to come at the reference speed. An
-// extension is complete when it reaches the horizon or the walk's end. The best
-// extension's first commit_s worth of edges (at least one edge) is kept and the
-// next round starts where they end; a best extension that ends the walk is kept
-// whole.
-// Each round is an A* (best-first branch and bound) over extension prefixes,
-// ordered by g + Bound: g = the prefix's cost so far (a lower bound of every
-// extension of it, all terms being >= 0), Bound = an admissible bound of the
-// rest: lambda times the fewest frames the remaining distance needs from the
-// prefix's node (same table), a deviation bound (after travelling s the
-// character is within s of where it was while the reference point is at
-// P(a + s), so d >= |P(a + s) - p| - s, at most the table's distance), and the
-// location terms' bounds. The incumbent (best complete extension) is seeded by
-// a greedy descent and by the previous round's best extension continued; a
-// prefix whose g + Bound exceeds it is cut; the search stops when the smallest
-// g + Bound left does, or is within tolerance_bl / relative_tolerance of it, so
-// each round's result is optimal within that tolerance (tolerance 0 and no
-// merging: exactly the minimum-score extension, as kExhaustive finds). State
-// merging (merge_cell_bl, an approximation) keeps only the cheapest of prefixes
-// that reach the same node at the same frame in the same floor cell. Ties are
-// broken by the seeded child order (seed only matters for exact ties).
-// Bounds: deadline_ms (wall clock) and max_expansions (node expansions of the
-// best-first / exhaustive search, over all rounds: a hard bound, expanded <=
-// max_expansions) are shared out over the rounds still to come; a round stopped
-// by them keeps its best extension so far, rounds after the budget is spent are
-// greedy, and SearchStats says so. The greedy descents (each round's incumbent,
-// and the rounds after the budget) are counted apart, in greedy_steps: they
-// take one step per edge of the walk, at most two descents per round. Deterministic for a graph, problem and seed unless
-// the deadline stops a round.
-//
-// Frame invariance: SearchWalk runs the search in the request's own frame
-// (CanonicalFrame: the path's first point at the origin, its first segment
-// along +Z; without a path the start node's first frame as W0 places it), with
-// the problem's positions and angles there rounded to a grid (1e-9 body lengths,
-// 1e-12 rad, ToFrame) so that the same request moved by any rigid floor transform
-// gives bit-identical search inputs (barring a value within rounding error of a
-// grid line) and therefore the same walk, its start moved by that transform.
-// Every choice inside (heading sectors, merge cells, float accumulation, ties)
-// then sees the same numbers. A round stopped by the deadline breaks this, as it
-// breaks determinism.
-//
-// Threading: the graph is only read (its search tables, search_tables.h, are
-// computed once on first use, thread-safe); all scratch lives in the call.
+// Threading: the graph and its search tables (search_tables.h) are only read;
+// all scratch lives in the call. Deterministic for a graph, problem and seed
+// unless the deadline stops a round.
 #pragma once
 
 #include <Eigen/Core>
@@ -135,90 +61,96 @@ struct LocationTarget {
 };
 
 struct SearchProblem {
+  // The node the walk starts at, 0..num_nodes - 1.
   int start_node = 0;
-  core::FloorTransform start;          // W0: the start node's clip coordinates -> world
-  Polyline path;                       // !valid(): no path terms
+  // W0: the start node's clip coordinates -> world (where and which way the
+  // walk starts).
+  core::FloorTransform start;
+  // The floor polyline to follow (world, file units); !valid(): no path terms,
+  // and end_frame must end the walk.
+  Polyline path;
+  // Floor positions (and headings) to be at on given output frames: soft terms
+  // weighted by location_weight; any order.
   std::vector<LocationTarget> locations;
-  const StageOracle* stages = nullptr; // null: no pose constraints
-  int end_frame = -1;                  // > 0: exactly this many output frames
-  int min_frames = 1;                  // path: do not end before this many frames
-  int max_frames = 1 << 20;            // safety cap on output frames
+  // The pose constraints (constraint_search.h PoseSchedule), hard: only walks
+  // that meet them all are considered. Null: none. Not owned.
+  const StageOracle* stages = nullptr;
+  // > 0: the walk has exactly this many output frames (duration, or a
+  // constraint-only walk); its last edge is cut. <= 0: the path ends it.
+  int end_frame = -1;
+  // With a path: the walk does not end before this many output frames.
+  int min_frames = 1;
+  // Safety cap on output frames (>= 1): a walk that reaches it ends there,
+  // capped, whether the path is covered or not.
+  int max_frames = 1 << 20;
 };
 
 enum class SearchMode {
-  kBranchAndBound,  // the search described above (best-first branch and bound per round)
+  kBranchAndBound,  // rounds of best-first branch and bound (the default)
   kExhaustive,      // the same rounds, every extension enumerated depth first (reference for tests; exponential)
   kGreedy,          // baseline: each step takes the edge with the best immediate score estimate
 };
 
-// horizon_s, commit_s, deadline_ms, max_expansions and seed: SearchControls.
+// The objective's weights and the search's approximations. horizon_s,
+// commit_s, deadline_ms, max_expansions and seed: SearchControls. Rationale and
+// measurements: docs/path_search.md.
 struct PathSearchOptions : SearchControls {
   SearchMode mode = SearchMode::kBranchAndBound;
-  double time_weight = 0.05;            // lambda = (time_weight * bl)^2 per frame, with a path
-  double transition_weight = 1.0;       // w_t
-  double location_weight = 100.0;       // w_l
-  // The walk's end (see the objective): within end_tolerance_bl body lengths of
-  // the path's last point, or end_extra_bl beyond the path's length.
+  // Time cost per output frame with a path: lambda = (time_weight bl)^2. Makes
+  // lingering cost something (a standing walk has no path error).
+  double time_weight = 0.05;
+  // w_t: a transition edge costs w_t k (cost bl)^2 (k the graph's window
+  // frames, cost the transition's unit-free cost).
+  double transition_weight = 1.0;
+  // w_l: a location target costs w_l |p - x|^2, and w_l (bl / 2)^2 per squared
+  // radian of heading error when it has a facing.
+  double location_weight = 100.0;
+  // The walk's end with a path: within end_tolerance_bl body lengths of the
+  // path's last point once its length is covered, or end_extra_bl beyond the
+  // path's length.
   double end_tolerance_bl = 0.1;
   double end_extra_bl = 1.0;
-  // Pruning slack: a prefix is cut when its bound exceeds the best score minus
-  // H * (tolerance_bl * bl)^2, so each round's score is within that of the
-  // round's optimum (0 = exact: the same walk as kExhaustive).
+  // Absolute pruning slack: a prefix is cut when its bound exceeds the best
+  // score minus H (tolerance_bl bl)^2, so each round's score is within that of
+  // the round's optimum (0: exact).
   double tolerance_bl = 0.01;
-  // Relative pruning slack: also cut when the bound exceeds (1 - relative_tolerance)
-  // times the best score (each round within that fraction of its optimum). 0.1 by
-  // default since 2026-12-17: on the cmu/ suite the same deviations (mean / p90 /
-  // max 0.015 / 0.025 / 0.049 bl against 0.016 / 0.026 / 0.057 with 0), 17 % fewer
-  // expansions and the slowest path 1.7x faster (docs/quality.md, "Search speed").
+  // Relative pruning slack: also cut when the bound exceeds (1 -
+  // relative_tolerance) times the best score, clamped to 0..0.5 (0: exact).
   double relative_tolerance = 0.1;
-  // State merging (kBranchAndBound only): two walk prefixes that reach the same
-  // node at the same frame (same pose stage) with their next frame's floor
+  // State merging (kBranchAndBound): of the prefixes that reach the same node
+  // and frame (same pose stage and next location) with their next frame's
   // position, heading and arc length in the same cell (merge_cell_bl body
-  // lengths, merge_angle_rad) continue alike; only the cheaper is searched on.
-  // An approximation; 0 turns it off (then the search is exact up to tolerance_bl).
+  // lengths, merge_angle_rad), only the cheapest is searched on. 0: off.
   double merge_cell_bl = 0.02;
   double merge_angle_rad = 0.035;
-  // Beam (kBranchAndBound only): at most beam_width prefixes are expanded per
-  // output frame of a round - the best-bounded ones, since the search pops in
-  // bound order. A child whose frame (or frame and heading sector, below) has
-  // had all its expansions already is not even played. Caps a round at
-  // beam_width * H expansions on dense graphs (nodes on nearly every frame),
-  // where the near-optimal band is too wide to prove; an approximation, 0 = off
-  // (exact within the tolerances).
+  // Beam (kBranchAndBound): at most beam_width expansions per output frame of
+  // a round, the best-bounded prefixes; a child whose frame is full is not
+  // played. An approximation; 0: off (exact within the tolerances).
   int beam_width = 64;
-  // Beam diversity: the frame's beam is shared over beam_heading_sectors equal
-  // sectors of heading (of the prefix's next frame, in the request frame: sector
-  // 0 starts at the path's start direction): at most half of
-  // beam_width (rounded up) of a frame's expansions go to prefixes heading into
-  // one sector. At a sharp corner the best-bounded prefixes are near-identical
-  // walks still going straight (their bound has not yet seen the turn); the
-  // rule keeps the ones that turn early in the beam. <= 1: off (the plain beam).
+  // Beam diversity: at most half of a frame's beam (rounded up) goes to
+  // prefixes whose next frame heads into one of beam_heading_sectors equal
+  // heading sectors (request frame; sector 0 starts at the path's start
+  // direction). <= 1: off.
   int beam_heading_sectors = 8;
-  // Stall recovery (kBranchAndBound path following without pose or duration
-  // constraints): when the walk moved less than a quarter of the reference speed
-  // over the last 2 H frames while the path is not covered, the search goes back
-  // H frames before that stretch and searches it again with a 2 H horizon
-  // (capped at the 8 s reach table) committing 2 C frames per round (the same
-  // share of the horizon as a plain round) and with half the beam on the frames
-  // past H, at most 4 times per walk. When the walk
-  // stalls again in the same stretch (detected within 2 H frames of the last
-  // stall), the k-th recovery in a row also weighs time more: time_weight x
-  // (1 + stall_time_weight_step (k - 1)), lambda x its square. A walk that
-  // creeps along the path (in-place clips edging sideways: little deviation,
-  // since its reference point creeps too) then becomes dearer than the detour
-  // out of that corner of the graph, at the price of some deviation there.
-  // SearchOutcome::cost is J with the plain lambda all the same.
+  // Stall recovery (kBranchAndBound, a path, no pose or duration constraints):
+  // when the walk moved less than v_ref / 4 per frame over the last 2 H frames
+  // with the path not covered, it goes back H frames before that stretch and
+  // searches it again with a 2 H horizon (at most the 8 s reach table), 2 C
+  // frames committed per round and half the beam past H; at most 4 times a walk.
   bool stall_recovery = true;
+  // The k-th stall in a row at one stretch (each within 2 H frames of the last)
+  // searches with time_weight x (1 + stall_time_weight_step (k - 1)).
+  // SearchOutcome::cost is J with the plain time weight all the same.
   double stall_time_weight_step = 0.5;
 };
 
 struct SearchOutcome {
-  Walk walk;
+  Walk walk;               // from problem.start_node, placed by problem.start (world)
   int frames = 0;          // output frames F (<= the walk's total edge frames: the last edge may be cut)
-  double cost = 0;         // J of the walk
-  bool covered = false;    // the path's length was reached (true without a path)
-  bool capped = false;     // stopped by max_frames
-  SearchStats stats;
+  double cost = 0;         // J of the walk (docs/path_search.md), in the request frame
+  bool covered = false;    // the walk's arc length reached the path's length (true without a path)
+  bool capped = false;     // ended by max_frames
+  SearchStats stats;       // effort, and whether the deadline or the budget cut a round
 };
 
 // Runs the search. Errors: kInvalidArgument for a bad problem (start node out of
@@ -227,9 +159,10 @@ struct SearchOutcome {
 Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& problem,
                                  const PathSearchOptions& options, const std::atomic<bool>* cancel = nullptr);
 
-// The request frame -> world transform SearchWalk searches in (see "Frame
-// invariance"): origin at the path's first point, +Z along its first segment;
-// without a path, the start node's first floor sample placed by problem.start.
+// The request frame -> world transform SearchWalk searches in: origin at the
+// path's first point, +Z along its first segment; without a path, the start
+// node's first floor sample placed by problem.start (docs/path_search.md,
+// "Frame invariance").
 core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProblem& problem);
 // `problem` with its world positions and headings (start, path, locations)
 // mapped by t and rounded to the grid (1e-9 bl positions, 1e-12 rad angles,

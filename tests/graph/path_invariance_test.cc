@@ -1,4 +1,4 @@
-// Rigid-motion invariance of path following (issue 11, path_search.h "Frame
+// Rigid-motion invariance of path following (issue 11, docs/path_search.md "Frame
 // invariance"): a request whose path is rotated by any angle about any point and
 // translated gives the same walk (same edges, same frame count) with its start
 // moved by that transform, so every rendered frame is the reference frame moved
