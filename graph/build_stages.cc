@@ -726,13 +726,13 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   GraphAssemblyOptions go;
   go.window_frames = window_frames;
   int builds = 0;
+  // A trial graph: only the share its largest SCC keeps (no edges, samples, tables).
   auto share_at = [&](double t) {
     std::vector<Transition> subset;
     for (size_t i = 0; i < candidates.size(); ++i)
       if (minimum_cost[i] < t) subset.push_back(candidates[i]);
     ++builds;
-    auto g = MotionGraph::Build(database, std::move(subset), go);
-    return g.ok() ? g.value()->stats().scc_share : 0.0;
+    return MotionGraph::SccShareOf(*database, std::move(subset), go);
   };
   AutoThreshold out;
   const double s0 = share_at(first_stage);

@@ -126,6 +126,28 @@ Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const
   return next;
 }
 
+// Build's checks of the database and candidates, then its pruning to the largest
+// strongly connected component, repeated until stable (a second pass only merges split
+// points of dropped transitions).
+Result<std::vector<Transition>> PrunedToLargestComponent(const MotionDatabase& db, std::vector<Transition> candidates,
+                                                         int k) {
+  if (db.num_clips() == 0) return MakeError(ErrorCode::kInvalidArgument, "graph: empty database");
+  if (db.floor.size() != db.clips.size())
+    return MakeError(ErrorCode::kFailedPrecondition, "graph: database not finalized");
+  if (k < 1) return MakeError(ErrorCode::kInvalidArgument, "graph: window_frames must be >= 1, got " + std::to_string(k));
+  MG_RETURN_IF_ERROR(CheckCandidates(db, candidates, k));
+  const int candidate_count = static_cast<int>(candidates.size());
+  std::vector<Transition> kept = std::move(candidates);
+  for (int pass = 0; pass < 4; ++pass) {
+    bool all_in = false;
+    auto next = LargestComponent(db, kept, k, candidate_count, &all_in);
+    if (!next.ok()) return next.error();
+    kept = std::move(next).value();
+    if (all_in) break;
+  }
+  return kept;
+}
+
 // The edges' floor samples, flat: edge e's frames at samples[e.samples_offset ...], the
 // floor sample after its last frame at next_samples[e].
 struct EdgeArrays {
@@ -224,26 +246,13 @@ void MakeAdjacency(const std::vector<Edge>& edges, int num_nodes, std::vector<in
 Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<const MotionDatabase> database,
                                                               std::vector<Transition> candidates,
                                                               const GraphAssemblyOptions& options) {
-  if (!database || database->num_clips() == 0)
-    return MakeError(ErrorCode::kInvalidArgument, "graph: empty database");
+  if (!database) return MakeError(ErrorCode::kInvalidArgument, "graph: empty database");
   const MotionDatabase& db = *database;
-  if (db.floor.size() != db.clips.size())
-    return MakeError(ErrorCode::kFailedPrecondition, "graph: database not finalized");
   const int k = options.window_frames;
-  if (k < 1) return MakeError(ErrorCode::kInvalidArgument, "graph: window_frames must be >= 1, got " + std::to_string(k));
-  MG_RETURN_IF_ERROR(CheckCandidates(db, candidates, k));
   const int candidate_count = static_cast<int>(candidates.size());
-
-  // Prune to the largest strongly connected component; repeat until stable (a
-  // second pass only merges split points of dropped transitions).
-  std::vector<Transition> kept = std::move(candidates);
-  for (int pass = 0; pass < 4; ++pass) {
-    bool all_in = false;
-    auto next = LargestComponent(db, kept, k, candidate_count, &all_in);
-    if (!next.ok()) return next.error();
-    kept = std::move(next).value();
-    if (all_in) break;
-  }
+  auto pruned = PrunedToLargestComponent(db, std::move(candidates), k);
+  if (!pruned.ok()) return pruned.error();
+  std::vector<Transition> kept = std::move(pruned).value();
 
   // Freeze into CSR arrays.
   auto graph = std::shared_ptr<MotionGraph>(new MotionGraph());
@@ -283,6 +292,18 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
   const int best_clip = static_cast<int>(std::max_element(clip_frames.begin(), clip_frames.end()) - clip_frames.begin());
   mg.default_start_ = l.frames[best_clip].empty() ? 0 : l.first_node[best_clip];
   return std::shared_ptr<const MotionGraph>(graph);
+}
+
+double MotionGraph::SccShareOf(const MotionDatabase& database, std::vector<Transition> candidates,
+                               const GraphAssemblyOptions& options) {
+  auto kept = PrunedToLargestComponent(database, std::move(candidates), options.window_frames);
+  if (!kept.ok() || database.num_frames() == 0) return 0;
+  // Build's frames_kept: the frames of its clip edges, which join consecutive nodes of a clip.
+  const Layout l = MakeLayout(database, kept.value());
+  long long frames_kept = 0;
+  for (const std::vector<int>& f : l.frames)
+    if (!f.empty()) frames_kept += f.back() - f.front();
+  return static_cast<double>(frames_kept) / database.num_frames();
 }
 
 struct MotionGraph::DerivedEntry {

@@ -85,6 +85,12 @@ class MotionGraph {
   static Result<std::shared_ptr<const MotionGraph>> Build(std::shared_ptr<const MotionDatabase> database,
                                                           std::vector<Transition> candidates,
                                                           const GraphAssemblyOptions& options);
+  // The share of the frames that Build's graph of `candidates` keeps (its
+  // stats().scc_share), from Build's pruning alone: no edges, floor samples or search
+  // tables. 0 where Build fails. The automatic threshold's trial graphs
+  // (ConnectivityThreshold) need only this.
+  static double SccShareOf(const MotionDatabase& database, std::vector<Transition> candidates,
+                           const GraphAssemblyOptions& options);
 
   const MotionDatabase& database() const { return *database_; }
   const std::shared_ptr<const MotionDatabase>& database_ptr() const { return database_; }

@@ -820,6 +820,7 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   std::vector<Transition> selected;
   std::vector<float> selected_minimum_cost;  // per selected transition: its minimum's cost
   std::vector<float> dropped_costs;          // minima dropped by the contact rule
+  std::vector<std::pair<int, int>> windows;  // (from, to) window starts of each selected transition
   for (size_t i = 0; i < minima.size(); ++i) {
     if (!(costs[i] < select_below)) continue;
     const int a = minima[i].a, b = minima[i].b;
@@ -836,19 +837,32 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
       const int i_local = from - ctx.cloud.clip_offset[from_clip];
       const int j_local = to - ctx.cloud.clip_offset[to_clip] + k - 1;
       if (i_local + k > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
-      auto ref = ReferenceWindowDistance(ctx.cloud, from, to, k);
-      if (!ref.ok()) return FinderError(ref.error());
       Transition t;
       t.from_clip = from_clip;
       t.from_frame = i_local;
       t.to_clip = to_clip;
       t.to_frame = j_local;
-      t.cost = static_cast<float>(ref->cost);
-      t.align = ref->align;
       selected.push_back(t);
       selected_minimum_cost.push_back(costs[i]);
+      windows.emplace_back(from, to);
     }
   }
+  // Exact cost and alignment of each, from the reference (independent pairs: in
+  // parallel, stored by index; the first error in order is the one reported).
+  std::vector<Status> ref_status(selected.size());
+  ParallelFor(params.num_threads, selected.size(), 256, [&](const ParallelChunk& chunk) {
+    for (size_t s = chunk.begin; s < chunk.end; ++s) {
+      auto ref = ReferenceWindowDistance(ctx.cloud, windows[s].first, windows[s].second, k);
+      if (!ref.ok()) {
+        ref_status[s] = ref.error();
+        continue;
+      }
+      selected[s].cost = static_cast<float>(ref->cost);
+      selected[s].align = ref->align;
+    }
+  });
+  for (const Status& st : ref_status)
+    if (!st.ok()) return FinderError(st.error());
   // Sorted like the result (the filter below keeps the order).
   std::vector<size_t> order(selected.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;

@@ -11,6 +11,7 @@
 
 #include "core/locomotion_generator.h"
 #include "graph/graph_builder.h"
+#include "graph/motion_graph.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -185,6 +186,52 @@ TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
   auto f = FindTransitions(*database, TransitionParamsFor(contacts.value(), fixed));
   ASSERT_TRUE(f.ok());
   EXPECT_FALSE(f->below_cap.has_value());
+}
+
+// The connectivity stage's trial graphs take only the share of the frames in the
+// largest SCC (MotionGraph::SccShareOf): at every level the bisection may try, that is
+// the share of the full graph Build gives, so it chooses the threshold full graphs
+// would (0 where Build fails, as for the trial graphs before).
+TEST(BuildStagesTest, TrialGraphSharesEqualFullGraphs) {
+  const BuildParams params;
+  auto db = DatabaseFromClips(ClipSet{core::GenerateLocomotionSet(), {}}, params);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  const std::shared_ptr<const MotionDatabase> database = db.value();
+  auto contacts = ContactsStage(*database, params);
+  ASSERT_TRUE(contacts.ok());
+  auto first = FindTransitions(*database, TransitionParamsFor(contacts.value(), params));
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  ASSERT_TRUE(first->below_cap.has_value());
+  const BelowCapTransitions& pool = *first->below_cap;
+  std::vector<float> levels = pool.minimum_cost;
+  std::sort(levels.begin(), levels.end());
+  levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+  ASSERT_GE(levels.size(), 20u);
+  GraphAssemblyOptions go;
+  go.window_frames = params.window_frames();
+  int failed = 0, partial = 0;
+  const size_t step = std::max<size_t>(1, levels.size() / 12);  // ~13 levels, from the lowest up to the cap
+  for (size_t l = 0; l <= levels.size(); l = l < levels.size() ? std::min(l + step, levels.size()) : l + 1) {
+    const double t = l < levels.size() ? levels[l] : kAutoThresholdMax;  // everything below levels[l]
+    std::vector<Transition> subset;
+    for (size_t i = 0; i < pool.transitions.size(); ++i)
+      if (pool.minimum_cost[i] < t) subset.push_back(pool.transitions[i]);
+    auto full = MotionGraph::Build(database, subset, go);
+    const double share = MotionGraph::SccShareOf(*database, subset, go);
+    if (!full.ok()) {
+      ++failed;
+      EXPECT_EQ(share, 0.0) << "level " << l;
+      continue;
+    }
+    partial += full.value()->stats().scc_share < 1;
+    EXPECT_EQ(share, full.value()->stats().scc_share) << "level " << l << " of " << levels.size();
+  }
+  EXPECT_GT(failed, 0);   // the lowest levels have no cycle
+  EXPECT_GT(partial, 5);  // and many levels prune
+  // A database Build refuses (not finalized) gives 0 too.
+  MotionDatabase unfinished = *database;
+  unfinished.floor.clear();
+  EXPECT_EQ(MotionGraph::SccShareOf(unfinished, pool.transitions, go), 0.0);
 }
 
 TEST(BuildStagesTest, ReportedStagesFollowTheStageList) {
