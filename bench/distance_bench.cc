@@ -1,5 +1,6 @@
 // Distance kernel benchmark: pairs of windows per second for
-//   FastPath      DistanceKernel::ComputeBlock (GEMMs + diagonal window sums + closed form)
+//   FastPath      DistanceKernel::ComputeBlock (GEMMs + diagonal window sums + closed form),
+//                 the path it chooses (AVX2 where the CPU has it); FastPathEigen: Eigen's path
 //   GemmOnly      only the six Eigen matrix products ComputeBlock performs (same shapes,
 //                 same float precision): "Eigen's own GEMM rate" for this job
 //   EigenGemmWide the same products as single wide GEMMs (all N columns at once, no
@@ -103,15 +104,16 @@ void SetRate(benchmark::State& state, const Subset& s, double pairs_per_iteratio
       benchmark::Counter(pairs_per_iteration * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
-void BM_FastPath(benchmark::State& state) {
+void FastPath(benchmark::State& state, graph::DistanceBlockPath path) {
   const Subset* s = GetSubset(static_cast<int>(state.range(0)));
   if (!s) return state.SkipWithError("no data");
+  if (!graph::DistanceKernel::Supported(path)) return state.SkipWithError("path not supported here");
   const int n = s->cloud.num_frames;
   graph::DistanceKernel::Workspace ws;
   std::vector<float> out(static_cast<size_t>(64) * n);
   for (auto _ : state) {
     for (int r0 = 0; r0 < kRows; r0 += 64) {
-      s->kernel->ComputeBlock(r0, r0 + 64, 0, n, out.data(), n, &ws);
+      s->kernel->ComputeBlock(r0, r0 + 64, 0, n, out.data(), n, &ws, path);
       benchmark::DoNotOptimize(out.data());
     }
   }
@@ -119,6 +121,9 @@ void BM_FastPath(benchmark::State& state) {
   // Multiply-adds per window pair in the GEMMs: 5 P (frames) + 5 k (windows).
   state.counters["MAC/pair"] = 5.0 * s->cloud.num_points() + 5.0 * kWindow;
 }
+// The path ComputeBlock chooses (AVX2 where the CPU has it), and Eigen's.
+void BM_FastPath(benchmark::State& state) { FastPath(state, graph::DistanceBlockPath::kAuto); }
+void BM_FastPathEigen(benchmark::State& state) { FastPath(state, graph::DistanceBlockPath::kEigen); }
 
 // Tile height: rows per ComputeBlock call (the finder uses 64 + 2 halo rows).
 void BM_FastPathTileRows(benchmark::State& state) {
@@ -246,6 +251,7 @@ void Sizes(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_FastPath)->Apply(Sizes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastPathEigen)->Apply(Sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastPathTileRows)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_GemmOnly)->Apply(Sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EigenGemmWide)->Apply(Sizes)->Unit(benchmark::kMillisecond);

@@ -1,9 +1,19 @@
 #include "graph/distance_kernel.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
+
+// The AVX2 path mirrors Eigen 3.4's SSE code (see DistanceBlockPath): only where that
+// is the code the library's Eigen runs.
+#if defined(__x86_64__) && defined(__SSE2__) && !defined(__AVX__) && !defined(__FMA__) && EIGEN_FAST_MATH && \
+    EIGEN_WORLD_VERSION == 3 && EIGEN_MAJOR_VERSION == 4
+#define MG_DISTANCE_AVX2 1
+#include <immintrin.h>
+#endif
 
 namespace mg::graph {
 namespace {
@@ -128,8 +138,34 @@ void DistanceKernel::GemmOnly(int r0, int r1, int c0, int c1, Workspace* ws) con
   }
 }
 
-void DistanceKernel::ComputeBlock(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride,
-                                  Workspace* ws) const {
+bool DistanceKernel::Supported(DistanceBlockPath path) {
+  if (path != DistanceBlockPath::kAvx2) return true;
+#if defined(MG_DISTANCE_AVX2)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
+
+DistanceBlockPath DistanceKernel::AutoPath() {
+  static const DistanceBlockPath path =
+      Supported(DistanceBlockPath::kAvx2) ? DistanceBlockPath::kAvx2 : DistanceBlockPath::kEigen;
+  return path;
+}
+
+void DistanceKernel::ComputeBlock(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws,
+                                  DistanceBlockPath path) const {
+  if (path == DistanceBlockPath::kAuto) path = AutoPath();
+  if (path == DistanceBlockPath::kAvx2 && Supported(path)) {
+    ComputeBlockAvx2(r0, r1, c0, c1, out, stride, ws);
+    return;
+  }
+  ComputeBlockEigen(r0, r1, c0, c1, out, stride, ws);
+}
+
+void DistanceKernel::ComputeBlockEigen(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride,
+                                       Workspace* ws) const {
   const int rows = r1 - r0;
   if (rows <= 0 || c1 <= c0) return;
   const int k = k_;
@@ -191,6 +227,274 @@ void DistanceKernel::ComputeBlock(int r0, int r1, int c0, int c1, float* out, st
           pen_b;
     }
   }
+}
+
+#if defined(MG_DISTANCE_AVX2)
+namespace {
+
+// ---- Eigen 3.4's SSE GEMM, entry by entry. A row-major C = A B^T (A: rows x depth,
+// B: cols x depth) is Eigen's column-major GEBP with our columns as its rows. It cuts
+// the product into blocks (computeProductBlockingSizes: from the CPU's cache sizes) and
+// each block into micro-kernels of 8 of its rows x 4 of its columns; every entry is
+// then a plain sequential sum 0 + a_0 b_0 + a_1 b_1 + ... (product rounded, then the
+// sum; no FMA), except in a block's last rows (its rows mod 8) against its columns up
+// to a multiple of 4: a group of 4 such rows sums even and odd terms apart (below a
+// multiple of 8 terms), the last rows mod 4 sum the terms mod 4 apart.
+
+enum class SumOrder { kSequential, kEvenOdd, kFourWay };
+
+float EigenOrderDot(const float* a, const float* b, int depth, SumOrder order) {
+  if (order == SumOrder::kEvenOdd) {
+    const int peeled = depth / 8 * 8;
+    float c = 0, d = 0;
+    for (int p = 0; p < peeled; p += 2) {
+      c = c + a[p] * b[p];
+      d = d + a[p + 1] * b[p + 1];
+    }
+    c = c + d;
+    for (int p = peeled; p < depth; ++p) c = c + a[p] * b[p];
+    return c;
+  }
+  if (order == SumOrder::kFourWay) {
+    const int peeled = depth / 4 * 4;
+    float c[4] = {0, 0, 0, 0};
+    for (int p = 0; p < peeled; p += 4)
+      for (int i = 0; i < 4; ++i) c[i] = c[i] + a[p + i] * b[p + i];
+    float r = (c[0] + c[1]) + (c[2] + c[3]);
+    for (int p = peeled; p < depth; ++p) r = r + a[p] * b[p];
+    return r;
+  }
+  float c = 0;
+  for (int p = 0; p < depth; ++p) c = c + a[p] * b[p];
+  return c;
+}
+
+// Whether Eigen computes this product with the GEMM above in one pass over the depth
+// (else: coefficient-wise for tiny ones, GEMV for a single row or column, or depth
+// blocks; those products are left to Eigen).
+bool GemmMirrored(int rows, int cols, int depth, Eigen::Index* mc, Eigen::Index* nc) {
+  if (rows < 2 || cols < 2 || depth < 1 || rows + cols + depth < 20) return false;
+  Eigen::Index kc = depth;
+  *mc = cols;
+  *nc = rows;
+  Eigen::internal::computeProductBlockingSizes<float, float, 1>(kc, *mc, *nc, Eigen::Index(1));
+  return kc >= depth && *mc > 0 && *nc > 0;
+}
+
+// NF rows x NP panels of 8 columns, sequential sums.
+template <int NF, int NP>
+__attribute__((target("avx2"))) inline void GemmTile(const float* a, int lda, const float* panels, int depth,
+                                                     float* c, int ldc) {
+  __m256 acc[NF][NP];
+  for (int i = 0; i < NF; ++i)
+    for (int j = 0; j < NP; ++j) acc[i][j] = _mm256_setzero_ps();
+  for (int p = 0; p < depth; ++p) {
+    __m256 b[NP];
+    for (int j = 0; j < NP; ++j) b[j] = _mm256_loadu_ps(panels + (static_cast<size_t>(j) * depth + p) * 8);
+    for (int i = 0; i < NF; ++i) {
+      const __m256 x = _mm256_broadcast_ss(a + static_cast<size_t>(i) * lda + p);
+      for (int j = 0; j < NP; ++j) acc[i][j] = _mm256_add_ps(acc[i][j], _mm256_mul_ps(x, b[j]));
+    }
+  }
+  for (int i = 0; i < NF; ++i)
+    for (int j = 0; j < NP; ++j) _mm256_storeu_ps(c + static_cast<size_t>(i) * ldc + 8 * j, acc[i][j]);
+}
+
+template <int NF>
+__attribute__((target("avx2"))) void GemmRows(const float* a, int lda, const float* panels, int num_panels, int depth,
+                                              float* c, int ldc) {
+  const size_t panel = static_cast<size_t>(depth) * 8;
+  int q = 0;
+  for (; q + 2 <= num_panels; q += 2) GemmTile<NF, 2>(a, lda, panels + q * panel, depth, c + 8 * q, ldc);
+  for (; q < num_panels; ++q) GemmTile<NF, 1>(a, lda, panels + q * panel, depth, c + 8 * q, ldc);
+}
+
+// C (rows x cols, row stride ldc) = A B^T, each entry as Eigen's SSE GEMM sums it.
+__attribute__((target("avx2"))) void GemmAvx2(const float* a, int lda, const float* b, int ldb, int rows, int cols,
+                                              int depth, Eigen::Index mc, Eigen::Index nc, float* c, int ldc,
+                                              std::vector<float>* pack) {
+  // B's rows in panels of 8, term-major: panel q holds B[8 q + l][p] at [8 p + l].
+  const int num_panels = cols / 8;
+  const size_t panel = static_cast<size_t>(depth) * 8;
+  if (pack->size() < num_panels * panel) pack->resize(num_panels * panel);
+  float* panels = pack->data();
+  for (int q = 0; q < num_panels; ++q)
+    for (int l = 0; l < 8; ++l) {
+      const float* row = b + static_cast<size_t>(8 * q + l) * ldb;
+      float* dst = panels + q * panel + l;
+      for (int p = 0; p < depth; ++p) dst[8 * p] = row[p];
+    }
+  const size_t sa = lda, sb = ldb, sc = ldc;
+  int f = 0;
+  for (; f + 4 <= rows; f += 4) GemmRows<4>(a + f * sa, lda, panels, num_panels, depth, c + f * sc, ldc);
+  for (; f < rows; ++f) GemmRows<1>(a + f * sa, lda, panels, num_panels, depth, c + f * sc, ldc);
+  for (int g = 8 * num_panels; g < cols; ++g)
+    for (int r = 0; r < rows; ++r) c[r * sc + g] = EigenOrderDot(a + r * sa, b + g * sb, depth, SumOrder::kSequential);
+  // The entries Eigen sums in another order: each block's last rows (our columns).
+  for (Eigen::Index i2 = 0; i2 < cols; i2 += mc) {
+    const int am = static_cast<int>(std::min<Eigen::Index>(mc, cols - i2));
+    const int m8 = am / 8 * 8, m4 = m8 + (am - m8) / 4 * 4;
+    for (Eigen::Index j2 = 0; j2 < rows; j2 += nc) {
+      const int an = static_cast<int>(std::min<Eigen::Index>(nc, rows - j2));
+      const int n4 = an / 4 * 4;
+      for (int gl = m8; gl < am; ++gl) {
+        const SumOrder order = gl < m4 ? SumOrder::kEvenOdd : SumOrder::kFourWay;
+        const Eigen::Index g = i2 + gl;
+        for (int fl = 0; fl < n4; ++fl) {
+          const Eigen::Index r = j2 + fl;
+          c[r * ldc + g] = EigenOrderDot(a + r * lda, b + g * ldb, depth, order);
+        }
+      }
+    }
+  }
+}
+
+// Eigen's SSE psqrt under EIGEN_FAST_MATH: the rsqrt estimate, one Newton step,
+// denormals and zero flushed to 0.
+__attribute__((target("avx2"))) inline __m128 EigenFastSqrt(__m128 x) {
+  const __m128 minus_half_x = _mm_mul_ps(x, _mm_set1_ps(-0.5f));
+  const __m128 denormal = _mm_andnot_ps(_mm_cmplt_ps(x, _mm_setzero_ps()), _mm_cmplt_ps(x, _mm_set1_ps(FLT_MIN)));
+  __m128 r = _mm_rsqrt_ps(x);
+  r = _mm_mul_ps(r, _mm_add_ps(_mm_mul_ps(minus_half_x, _mm_mul_ps(r, r)), _mm_set1_ps(1.5f)));
+  return _mm_andnot_ps(denormal, _mm_mul_ps(x, r));
+}
+
+// Eigen's array loop over a row of `size` floats at `dst` runs 4-float packets from the
+// first 16-byte aligned float on ([*begin, *end)), scalars before and after.
+void EigenPacketRange(const float* dst, int size, int* begin, int* end) {
+  const uintptr_t addr = reinterpret_cast<uintptr_t>(dst);
+  int first = size;
+  if (addr % sizeof(float) == 0) first = std::min(size, static_cast<int>((4 - (addr / sizeof(float)) % 4) % 4));
+  *begin = first;
+  *end = first + (size - first) / 4 * 4;
+}
+
+// One row of ComputeBlockEigen's diagonal sums and distance (the same operations per
+// entry), 8 columns at a time.
+struct RowInputs {
+  const float *p1, *p2, *p3;  // s1..s3 at the row's first diagonal
+  const float *t1, *t2, *t3;  // the row of t1..t3
+  const float *hs_b, *vs_b, *m_b, *pen_b;
+  std::ptrdiff_t diag;
+  int k, cw;
+  float base_a, m_a, two_inv_k;
+};
+
+// 8 floats at p, or the lanes of `mask` (0 elsewhere) at a row's end.
+__attribute__((target("avx2"))) inline __m256 Load8(const float* p, bool full, __m256i mask) {
+  return full ? _mm256_loadu_ps(p) : _mm256_maskload_ps(p, mask);
+}
+
+__attribute__((target("avx2"))) void DistanceRowAvx2(const RowInputs& in, float* o) {
+  int packet_begin, packet_end;
+  EigenPacketRange(o, in.cw, &packet_begin, &packet_end);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256 zero = _mm256_setzero_ps();
+  for (int j = 0; j < in.cw; j += 8) {
+    const __m256i idx = _mm256_add_epi32(_mm256_set1_epi32(j), lane);
+    const __m256i mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(in.cw), idx);
+    const bool full = j + 8 <= in.cw;
+    __m256 a1 = _mm256_add_ps(Load8(in.p1 + j, full, mask), Load8(in.t1 + j, full, mask));
+    __m256 a2 = _mm256_add_ps(Load8(in.p2 + j, full, mask), Load8(in.t2 + j, full, mask));
+    __m256 a3 = _mm256_add_ps(Load8(in.p3 + j, full, mask), Load8(in.t3 + j, full, mask));
+    for (int t = 1; t < in.k; ++t) {
+      a1 = _mm256_add_ps(a1, Load8(in.p1 + t * in.diag + j, full, mask));
+      a2 = _mm256_add_ps(a2, Load8(in.p2 + t * in.diag + j, full, mask));
+      a3 = _mm256_add_ps(a3, Load8(in.p3 + t * in.diag + j, full, mask));
+    }
+    const __m256 hs_b = Load8(in.hs_b + j, full, mask), vs_b = Load8(in.vs_b + j, full, mask);
+    const __m256 x = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(in.base_a), hs_b), vs_b);
+    const __m256 sum = _mm256_add_ps(_mm256_mul_ps(a1, a1), _mm256_mul_ps(a2, a2));
+    __m256 root = _mm256_sqrt_ps(sum);
+    if (j + 8 > packet_begin && j < packet_end) {
+      // Lanes in Eigen's packet range take its fast sqrt.
+      const __m256 fast = _mm256_set_m128(EigenFastSqrt(_mm256_extractf128_ps(sum, 1)),
+                                          EigenFastSqrt(_mm256_castps256_ps128(sum)));
+      const __m256i in_packets = _mm256_andnot_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(packet_begin), idx),
+                                                     _mm256_cmpgt_epi32(_mm256_set1_epi32(packet_end), idx));
+      root = _mm256_blendv_ps(root, fast, _mm256_castsi256_ps(in_packets));
+    }
+    const __m256 u = _mm256_mul_ps(_mm256_set1_ps(in.two_inv_k), _mm256_add_ps(root, a3));
+    const __m256 dm = _mm256_sub_ps(Load8(in.m_b + j, full, mask), _mm256_set1_ps(in.m_a));
+    const __m256 z = _mm256_add_ps(_mm256_sub_ps(x, u), _mm256_mul_ps(dm, dm));
+    const __m256 d = _mm256_add_ps(_mm256_max_ps(zero, z), Load8(in.pen_b + j, full, mask));
+    if (full) {
+      _mm256_storeu_ps(o + j, d);
+    } else {
+      _mm256_maskstore_ps(o + j, mask, d);
+    }
+  }
+}
+
+}  // namespace
+#endif
+
+void DistanceKernel::ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride,
+                                      Workspace* ws) const {
+#if defined(MG_DISTANCE_AVX2)
+  const int rows = r1 - r0;
+  if (rows <= 0 || c1 <= c0) return;
+  const int k = k_;
+  const int frame_rows = rows + k - 1;
+  const float inv_k = 1.0f / static_cast<float>(k);
+  const float inf = std::numeric_limits<float>::infinity();
+  // One product, mirrored or (shapes Eigen computes another way) by Eigen.
+  auto product = [&](const RowMatrix& lhs, int l0, const RowMatrix& rhs, int q0, int pr, int pc, MatrixMap dst) {
+    const int depth = static_cast<int>(lhs.cols());
+    Eigen::Index mc = 0, nc = 0;
+    if (GemmMirrored(pr, pc, depth, &mc, &nc)) {
+      GemmAvx2(lhs.data() + static_cast<size_t>(l0) * depth, depth, rhs.data() + static_cast<size_t>(q0) * depth, depth,
+               pr, pc, depth, mc, nc, dst.data(), pc, &ws->pack);
+    } else {
+      dst.noalias() = lhs.middleRows(l0, pr) * rhs.middleRows(q0, pc).transpose();
+    }
+  };
+  for (int cb0 = c0; cb0 < c1; cb0 += kColumnBlock) {
+    const int cw = std::min(kColumnBlock, c1 - cb0);
+    const int frame_cols = cw + k - 1;
+    MatrixMap s1 = View(ws->s1, frame_rows, frame_cols);
+    MatrixMap s2 = View(ws->s2, frame_rows, frame_cols);
+    MatrixMap s3 = View(ws->s3, frame_rows, frame_cols);
+    MatrixMap t1 = View(ws->t1, rows, cw);
+    MatrixMap t2 = View(ws->t2, rows, cw);
+    MatrixMap t3 = View(ws->t3, rows, cw);
+    product(hq_, r0, hq_, cb0, frame_rows, frame_cols, s1);
+    product(hq_, r0, hb_, cb0, frame_rows, frame_cols, s2);
+    product(vq_, r0, vq_, cb0, frame_rows, frame_cols, s3);
+    product(wd_, r0, wd_, cb0, rows, cw, t1);
+    product(wd_, r0, wdb_, cb0, rows, cw, t2);
+    product(we_, r0, we_, cb0, rows, cw, t3);
+    RowInputs in;
+    in.hs_b = hs_.data() + cb0;
+    in.vs_b = vs_.data() + cb0;
+    in.m_b = mh_.data() + cb0;
+    in.pen_b = penalty_.data() + cb0;
+    in.diag = frame_cols + 1;
+    in.k = k;
+    in.cw = cw;
+    in.two_inv_k = 2 * inv_k;
+    for (int i = 0; i < rows; ++i) {
+      const int a = r0 + i;
+      float* o = out + i * stride + (cb0 - c0);
+      if (!valid_[a]) {
+        std::fill(o, o + cw, inf);
+        continue;
+      }
+      in.p1 = s1.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
+      in.p2 = s2.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
+      in.p3 = s3.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
+      const std::ptrdiff_t ti = static_cast<std::ptrdiff_t>(i) * cw;
+      in.t1 = t1.data() + ti;
+      in.t2 = t2.data() + ti;
+      in.t3 = t3.data() + ti;
+      in.base_a = hs_[a] + vs_[a];
+      in.m_a = mh_[a];
+      DistanceRowAvx2(in, o);
+    }
+  }
+#else
+  ComputeBlockEigen(r0, r1, c0, c1, out, stride, ws);
+#endif
 }
 
 float DistanceKernel::PairDistance(int a, int b) const {

@@ -41,6 +41,18 @@
 
 namespace mg::graph {
 
+// Which code ComputeBlock runs. kEigen: Eigen's GEMMs and array expressions, the
+// reference. kAvx2: AVX2 code (x86-64-v3, chosen at run time; FMA is not used) that
+// performs for every entry exactly the float operations Eigen 3.4's SSE code performs,
+// in the same order: Eigen's per-entry summation order of its GEMM blocks (its cache
+// blocking, micro-kernel remainders), and its sqrt (the rsqrt estimate and a Newton
+// step where its array loop runs in packets, the exact sqrt in the scalar head and tail
+// of each row), so the output is bit-for-bit Eigen's (tests/graph/distance_kernel_test.cc)
+// and the graph does not depend on which path ran; about 2x faster. Only built where
+// the library's Eigen is that SSE code (x86-64 without AVX or FMA: the portable
+// x86-64-v2 build, not MOGRAPH_NATIVE). kAuto: kAvx2 where supported, else kEigen.
+enum class DistanceBlockPath { kAuto, kEigen, kAvx2 };
+
 class DistanceKernel {
  public:
   using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -50,7 +62,13 @@ class DistanceKernel {
     RowMatrix s1, s2, s3;   // frame-pair products of one column block
     RowMatrix t1, t2, t3;   // window-pair products of one column block
     Eigen::ArrayXf acc1, acc2, acc3;
+    std::vector<float> pack;  // kAvx2: the column side of one product, in panels of 8
   };
+
+  // Whether this build and CPU can run `path` (kAuto and kEigen always).
+  static bool Supported(DistanceBlockPath path);
+  // The path kAuto runs.
+  static DistanceBlockPath AutoPath();
 
   // Precomputes the centred per-frame and per-window data. Fails (kInvalidArgument)
   // on k < 1 or an empty cloud.
@@ -68,7 +86,9 @@ class DistanceKernel {
   // out[(a - r0) * stride + (b - c0)]; +inf where either window is not valid().
   // 0 <= r0 <= r1 <= num_frames(), same for columns. Thread-safe for distinct
   // workspaces.
-  void ComputeBlock(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws) const;
+  // `path` as above (an unsupported one runs kEigen).
+  void ComputeBlock(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws,
+                    DistanceBlockPath path = DistanceBlockPath::kAuto) const;
 
   // The same maths for one pair (dot products, no GEMM): for sparse pairs
   // (candidate mode). +inf when either window is not valid().
@@ -82,6 +102,9 @@ class DistanceKernel {
   static constexpr int kColumnBlock = 512;
 
  private:
+  void ComputeBlockEigen(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws) const;
+  void ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws) const;
+
   int n_ = 0, k_ = 1, np_ = 0;
   double length_ = 1;
   // Frame data, (n + k - 1) rows: the last k - 1 rows are zero padding so that

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <random>
 
 #include "graph/build_stages.h"
@@ -149,6 +150,44 @@ TEST_F(DistanceKernelTest, BlocksAgreeWithEachOtherAndWithPairs) {
       EXPECT_LT(Cost(whole[e]), kAbs);
     }
   }
+}
+
+// The run-time chosen AVX2 path performs Eigen's operations entry by entry, so it
+// gives Eigen's floats bit for bit: on real data, for blocks of every shape the
+// finder asks for (128-row tiles with their halo, partial last tiles and column
+// blocks, a few rows or columns, rows and columns at every remainder of Eigen's
+// micro-kernels) and outputs at every alignment (Eigen's sqrt differs between its
+// packets and its scalar head and tail). Where the CPU lacks AVX2 it says so.
+TEST_F(DistanceKernelTest, Avx2PathGivesEigensBitsExactly) {
+  if (!DistanceKernel::Supported(DistanceBlockPath::kAvx2)) GTEST_SKIP() << "no AVX2 path on this build or CPU";
+  EXPECT_EQ(DistanceKernel::AutoPath(), DistanceBlockPath::kAvx2);
+  const int n = cloud_->num_frames;
+  struct Shape {
+    int r0, rows, c0, cols, pad;
+  };
+  std::vector<Shape> shapes = {{999, 130, 1000, n - 1000, 0},   // a finder tile: 128 rows + halo, to the end
+                               {n - 70, 70, n - 69, 69, 1},     // the last tile
+                               {10, 2, 5, 3, 3},                // tiny: Eigen's coefficient-wise products
+                               {300, 1, 0, 700, 2},             // one row
+                               {db_->clip_offset[1] - 12, 30, db_->clip_offset[1] - 40, 600, 1}};  // clip ends
+  for (int rows = 2; rows <= 13; ++rows)
+    for (int cols : {5, 8, 9, 13, 17, 28, 515, 521, 530}) shapes.push_back({400 + rows, rows, 700, cols, rows % 4});
+  DistanceKernel::Workspace ws_eigen, ws_avx2;
+  long long finite = 0;
+  for (const Shape& sh : shapes) {
+    const std::ptrdiff_t stride = sh.cols + sh.pad;
+    std::vector<float> eigen(static_cast<size_t>(sh.rows) * stride + 4, -1.0f), avx2 = eigen;
+    for (int offset = 0; offset < 4; ++offset) {  // every alignment of the output within 16 bytes
+      kernel_->ComputeBlock(sh.r0, sh.r0 + sh.rows, sh.c0, sh.c0 + sh.cols, eigen.data() + offset, stride, &ws_eigen,
+                            DistanceBlockPath::kEigen);
+      kernel_->ComputeBlock(sh.r0, sh.r0 + sh.rows, sh.c0, sh.c0 + sh.cols, avx2.data() + offset, stride, &ws_avx2,
+                            DistanceBlockPath::kAvx2);
+      ASSERT_EQ(std::memcmp(eigen.data(), avx2.data(), eigen.size() * sizeof(float)), 0)
+          << "block rows " << sh.r0 << "+" << sh.rows << " cols " << sh.c0 << "+" << sh.cols << " offset " << offset;
+      for (float v : eigen) finite += std::isfinite(v) && v != -1.0f;
+    }
+  }
+  EXPECT_GT(finite, 1000000);
 }
 
 TEST_F(DistanceKernelTest, InvalidWindowsAreInfinite) {
