@@ -51,7 +51,19 @@ void Motion::Reserve(int frames) {
   translations_.reserve(static_cast<size_t>(frames) * num_slots());
 }
 
-Motion Motion::Slice(int begin, int end) const {
+Motion Motion::Slice(int begin, int end) && {
+  begin = std::clamp(begin, 0, num_frames_);
+  end = std::clamp(end, begin, num_frames_);
+  const size_t nj = num_joints(), ns = num_slots();
+  rotations_.erase(rotations_.begin() + end * nj, rotations_.end());
+  rotations_.erase(rotations_.begin(), rotations_.begin() + begin * nj);
+  translations_.erase(translations_.begin() + end * ns, translations_.end());
+  translations_.erase(translations_.begin(), translations_.begin() + begin * ns);
+  num_frames_ = end - begin;
+  return std::move(*this);
+}
+
+Motion Motion::Slice(int begin, int end) const& {
   begin = std::clamp(begin, 0, num_frames_);
   end = std::clamp(end, begin, num_frames_);
   Motion m;

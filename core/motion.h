@@ -70,7 +70,9 @@ class Motion {
   bool ReplaceSkeleton(SkeletonPtr skeleton);
 
   // Frames [begin, end) as a new clip sharing the skeleton. Clamped to the clip.
-  Motion Slice(int begin, int end) const;
+  Motion Slice(int begin, int end) const&;
+  // The same from a clip no longer needed: its frames are cut in place (no copy).
+  Motion Slice(int begin, int end) &&;
 
   // Name of the clip (file stem), used in reports and errors.
   const std::string& name() const { return name_; }

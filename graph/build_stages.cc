@@ -99,8 +99,9 @@ Status CompleteSources(const std::vector<core::Motion>& clips, std::vector<ClipS
   return Status::Ok();
 }
 
-// The clean pieces of one clip (appended to `out`), its findings in `rep`.
-void CleanOneClip(const core::Motion& m, const ClipSource& src, const core::HygieneReport& hy,
+// The clean pieces of one clip (appended to `out`; the last one takes m's frames), its
+// findings in `rep`.
+void CleanOneClip(core::Motion&& m, const ClipSource& src, const core::HygieneReport& hy,
                   const BuildParams& params, BuildReport* rep, ClipSet* out) {
   rep->source_frames_in += m.num_frames();
   if (!Usable(m)) {
@@ -120,22 +121,24 @@ void CleanOneClip(const core::Motion& m, const ClipSource& src, const core::Hygi
   } else if (m.num_frames() >= min_source_frames) {
     ranges.push_back({0, m.num_frames()});
   }
+  const int num_frames = m.num_frames();
   int kept = 0;
   for (size_t r = 0; r < ranges.size(); ++r) {
     ClipSource ps = src;
     ps.name = r == 0 ? src.name : src.name + "#" + std::to_string(r + 1);
     ps.source_first_frame = src.source_first_frame + ranges[r].begin;
     ps.source_frames = ranges[r].end - ranges[r].begin;
-    core::Motion piece = m.Slice(ranges[r].begin, ranges[r].end);
+    core::Motion piece = r + 1 < ranges.size() ? m.Slice(ranges[r].begin, ranges[r].end)
+                                               : std::move(m).Slice(ranges[r].begin, ranges[r].end);
     piece.set_name(ps.name);
     kept += piece.num_frames();
     out->clips.push_back(std::move(piece));
     out->sources.push_back(std::move(ps));
   }
-  rep->hygiene_frames_dropped += m.num_frames() - kept;
+  rep->hygiene_frames_dropped += num_frames - kept;
   if (ranges.empty())
     rep->rejected_clips.push_back(src.name + ": no clean piece of at least " + std::to_string(min_source_frames) +
-                                  " frames (" + std::to_string(m.num_frames()) + " frames, " +
+                                  " frames (" + std::to_string(num_frames) + " frames, " +
                                   std::to_string(hy.findings.size()) + " hygiene findings)");
 }
 
@@ -458,8 +461,8 @@ Result<ClipSet> CleanStage(ClipSet input, const BuildParams& params, BuildReport
   ClipSet pieces;
   for (size_t c = 0; c < clips.size(); ++c) {
     if (ctx.cancelled()) return CancelledError();
-    CleanOneClip(clips[c], input.sources[c], hygiene[c], params, rep, &pieces);
-    clips[c] = core::Motion();  // the pieces hold copies: keep peak memory near one copy of the input
+    CleanOneClip(std::move(clips[c]), input.sources[c], hygiene[c], params, rep, &pieces);
+    clips[c] = core::Motion();  // the pieces hold its frames: keep peak memory near one copy of the input
   }
   return pieces;
 }

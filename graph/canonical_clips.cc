@@ -1,9 +1,13 @@
 #include "graph/canonical_clips.h"
 
 #include <fmt/format.h>
+
+#include <algorithm>
 #include <map>
+#include <thread>
 
 #include "core/body_analysis.h"
+#include "graph/parallel.h"
 
 namespace mg::graph {
 namespace {
@@ -63,12 +67,22 @@ Result<CanonicalClips> CanonicalizeClips(std::vector<core::Motion>* clips, core:
       return MakeError(analysis.error().code,
                        "build: clip '" + (*clips)[members.front()].name() + "': " + analysis.error().message);
     out.notes.push_back("layout: " + Describe((*clips)[members.front()].skeleton(), analysis.value(), members.size()));
-    for (size_t c : members) {
-      auto canonical = core::ToCanonical((*clips)[c], analysis.value());
-      if (!canonical.ok())
-        return MakeError(canonical.error().code, "build: clip '" + (*clips)[c].name() + "': " + canonical.error().message);
-      (*clips)[c] = std::move(canonical->motion);
-    }
+    // Clips are independent: in parallel, stored by index, the first error in order.
+    std::vector<Status> status(members.size());
+    const int threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+    ParallelFor(threads, members.size(), 1, [&](const ParallelChunk& chunk) {
+      for (size_t i = chunk.begin; i < chunk.end; ++i) {
+        core::Motion& m = (*clips)[members[i]];
+        auto canonical = core::ToCanonical(m, analysis.value());
+        if (!canonical.ok()) {
+          status[i] = MakeError(canonical.error().code, "build: clip '" + m.name() + "': " + canonical.error().message);
+          continue;
+        }
+        m = std::move(canonical->motion);
+      }
+    });
+    for (const Status& st : status)
+      if (!st.ok()) return st.error();
   }
   return out;
 }

@@ -99,6 +99,14 @@ ImageMap MakeImageMap(int n, int image_size) {
   return m;
 }
 
+// Whether none of p[0..15] is below cap (NaN and +inf are not), branch-free so that it
+// vectorises.
+bool NoneBelow16(const float* p, float cap) {
+  int below = 0;
+  for (int i = 0; i < 16; ++i) below |= p[i] < cap;
+  return below == 0;
+}
+
 // One tile: canonical rows [r0, r1), i.e. entries (a, b) with a in the tile and b > a.
 void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageMap& im, int r0, int r1,
                   DenseWorker* w, std::vector<Minimum>* out, long long* pairs) {
@@ -125,6 +133,11 @@ void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageM
     }
     const int* clip = ctx.cloud.frame_clip.data();
     for (int b = a + 1; b < n; ++b) {
+      // Most of the matrix lies above the cap: skip such runs 16 entries at a time.
+      if (b + 16 <= n && NoneBelow16(row + b, ctx.cap_d)) {
+        b += 15;
+        continue;
+      }
       const float d = row[b];
       if (!(d < ctx.cap_d)) continue;
       // Cheap same-row rejection (a neighbour clearly smaller) before the full test.

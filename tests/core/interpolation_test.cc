@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 #include <random>
+#include <utility>
 
 #include "core/kinematics.h"
 #include "core/rotation.h"
@@ -72,6 +73,17 @@ TEST(SampleMotionTest, FramesExactlyBetweenInterpolatedOutsideClamped) {
   // A one-frame clip is constant.
   Motion one = m.Slice(2, 3);
   EXPECT_EQ(PoseDiff(SampleMotion(one, 0.5), m.GetPose(2)), 0.0);
+  // Slicing a clip no longer needed cuts it in place: the same frames as a copy,
+  // clamped alike.
+  for (const auto& [begin, end] : {std::pair{1, 4}, {0, 6}, {3, 99}, {-2, 2}, {4, 4}}) {
+    const Motion copy = m.Slice(begin, end);
+    Motion scratch = m;
+    const Motion cut = std::move(scratch).Slice(begin, end);
+    ASSERT_EQ(cut.num_frames(), copy.num_frames()) << begin << " " << end;
+    for (int f = 0; f < copy.num_frames(); ++f) EXPECT_EQ(PoseDiff(cut.GetPose(f), copy.GetPose(f)), 0.0);
+    EXPECT_EQ(cut.skeleton_ptr(), m.skeleton_ptr());
+    EXPECT_EQ(cut.frame_time(), m.frame_time());
+  }
 }
 
 }  // namespace

@@ -5,11 +5,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "core/body_analysis.h"
 #include "core/locomotion_generator.h"
+#include "core/source_layout.h"
+#include "graph/canonical_clips.h"
 #include "graph/graph_builder.h"
 #include "graph/motion_graph.h"
 #include "test_data.h"
@@ -232,6 +236,36 @@ TEST(BuildStagesTest, TrialGraphSharesEqualFullGraphs) {
   MotionDatabase unfinished = *database;
   unfinished.floor.clear();
   EXPECT_EQ(MotionGraph::SccShareOf(unfinished, pool.transitions, go), 0.0);
+}
+
+// CanonicalizeClips converts the clips of a layout group in parallel: every clip gets
+// exactly what ToCanonical gives it alone (frame data bit for bit, name, skeleton).
+TEST(BuildStagesTest, CanonicalClipsAreEachClipsOwn) {
+  std::vector<core::Motion> clips = core::GenerateLocomotionSet();
+  const std::vector<core::Motion> originals = clips;
+  ASSERT_GT(clips.size(), 2u);
+  auto canonical = CanonicalizeClips(&clips, core::UpAxis::kAuto);
+  ASSERT_TRUE(canonical.ok()) << canonical.error().message;
+  std::vector<const core::Motion*> group;
+  for (const core::Motion& m : originals) group.push_back(&m);
+  auto analysis = core::AnalyzeBody(group, core::UpAxis::kAuto);
+  ASSERT_TRUE(analysis.ok()) << analysis.error().message;
+  ASSERT_EQ(clips.size(), originals.size());
+  for (size_t c = 0; c < clips.size(); ++c) {
+    auto alone = core::ToCanonical(originals[c], analysis.value());
+    ASSERT_TRUE(alone.ok()) << alone.error().message;
+    const core::Motion& a = clips[c];
+    const core::Motion& b = alone->motion;
+    EXPECT_EQ(a.name(), b.name());
+    ASSERT_EQ(a.num_frames(), b.num_frames());
+    ASSERT_EQ(a.num_joints(), b.num_joints());
+    ASSERT_EQ(a.num_slots(), b.num_slots());
+    EXPECT_EQ(std::memcmp(a.rotations_data(), b.rotations_data(),
+                          sizeof(Eigen::Quaterniond) * a.num_frames() * a.num_joints()), 0) << c;
+    EXPECT_EQ(std::memcmp(a.translations_data(), b.translations_data(),
+                          sizeof(Eigen::Vector3d) * a.num_frames() * a.num_slots()), 0) << c;
+    EXPECT_EQ(a.skeleton().CharacteristicLength(), b.skeleton().CharacteristicLength());
+  }
 }
 
 TEST(BuildStagesTest, ReportedStagesFollowTheStageList) {
