@@ -25,9 +25,10 @@
 //
 // Run:  build/bench/synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N]
 //                                       [--units-per-metre U] [--save FILE] [--verbose]
-//                                       [--horizon-s S] [--commit-s S]
+//                                       [--horizon-s S] [--commit-s S] [--blends]
 // (--horizon-s / --commit-s: the request's search horizon and commit, to compare settings;
-// --verbose: where each output's acceleration peak is, and the walk around it, on stderr)
+// --verbose: where each output's acceleration peak is, and the walk around it, on stderr;
+// --blends: every kept transition's blend against its sources, PrintBlendVisibility)
 // Prints a Markdown table (the one in docs/quality.md) and exits 0 when every
 // path was synthesized (targets are reported, not enforced).
 #include <algorithm>
@@ -250,12 +251,91 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
   return failures;
 }
 
+std::string CostText(double c) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f", c);
+  return buf;
+}
+
+// Per kept transition, whether its blend shows: the largest joint acceleration of the
+// rendered blend (Kovar's blend over the transition's window, no foot cleanup; from the
+// frame before it to the frame after) against the largest of the source frames it
+// blends (A's and B's windows, one frame of context each side), as a ratio. A ratio
+// near 1 is a blend no rougher than its sources. By cost band (bl), with the windows'
+// lengths (blend_window.h: longer for costlier transitions).
+void PrintBlendVisibility(const graph::MotionGraph& g) {
+  const graph::MotionDatabase& db = g.database();
+  struct Row {
+    double cost, ratio, blend;
+    int window;
+  };
+  std::vector<Row> rows;
+  int skipped = 0;
+  for (int e = 0; e < g.num_edges(); ++e) {
+    const graph::Edge& te = g.edge(e);
+    if (te.kind != graph::EdgeKind::kTransition) continue;
+    int in = -1, out = -1;
+    for (int id : g.in_edges(te.source))
+      if (g.edge(id).kind == graph::EdgeKind::kClip) in = id;
+    for (int id : g.out_edges(te.target))
+      if (g.edge(id).kind == graph::EdgeKind::kClip) out = id;
+    if (in < 0 || out < 0) {
+      ++skipped;
+      continue;
+    }
+    graph::Walk w;
+    w.start_node = g.edge(in).source;
+    w.edges = {in, e, out};
+    graph::RenderOptions ro;
+    ro.foot_cleanup = false;
+    auto r = graph::RenderWalkDetailed(g, w, ro);
+    if (!r.ok()) {
+      ++skipped;
+      continue;
+    }
+    const graph::Transition& t = g.transitions()[te.transition];
+    const int L = t.window, n_in = g.edge(in).num_frames;
+    const core::Motion& A = db.clips[t.from_clip];
+    const core::Motion& B = db.clips[t.to_clip];
+    const double blend = graph::MeasureJointAcceleration(r->motion.Slice(n_in - 1, n_in + L + 1)).max;
+    const double src = std::max(
+        graph::MeasureJointAcceleration(A.Slice(std::max(0, t.from_frame - 1), std::min(A.num_frames(), t.from_frame + L + 1))).max,
+        graph::MeasureJointAcceleration(B.Slice(std::max(0, t.to_frame - L), std::min(B.num_frames(), t.to_frame + 2))).max);
+    rows.push_back({t.cost, src > 0 ? blend / src : 0.0, blend, L});
+  }
+  std::printf("Blend visibility (every kept transition, rendered alone: largest joint acceleration of the blend "
+              "/ largest of the source frames it blends; %zu transitions, %d without a clip edge on both sides)\n\n",
+              rows.size(), skipped);
+  std::printf("| cost bl | transitions | window frames (min-max) | ratio median | ratio p90 | ratio p99 | ratio max | blend accel p90 u/s^2 |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  const double edges[] = {0, 0.03, 0.045, 0.06, 0.075, 0.09, 1e9};
+  for (int b = 0; b + 1 < 7; ++b) {
+    std::vector<double> ratio, blend;
+    int wmin = 1 << 30, wmax = 0;
+    for (const Row& row : rows)
+      if (row.cost > edges[b] && row.cost <= edges[b + 1]) {
+        ratio.push_back(row.ratio);
+        blend.push_back(row.blend);
+        wmin = std::min(wmin, row.window);
+        wmax = std::max(wmax, row.window);
+      }
+    if (ratio.empty()) continue;
+    std::sort(ratio.begin(), ratio.end());
+    std::sort(blend.begin(), blend.end());
+    auto q = [](const std::vector<double>& v, double p) { return v[static_cast<size_t>(p * (v.size() - 1))]; };
+    std::printf("| %.3f-%s | %zu | %d-%d | %.2f | %.2f | %.2f | %.2f | %.0f |\n", edges[b],
+                edges[b + 1] > 1 ? "" : CostText(edges[b + 1]).c_str(), ratio.size(), wmin, wmax, q(ratio, 0.5),
+                q(ratio, 0.9), q(ratio, 0.99), ratio.back(), q(blend, 0.9));
+  }
+  std::printf("\n");
+}
+
 int Run(int argc, char** argv) {
   std::string graph_file, save_file, set = "cmu";
   std::filesystem::path data;
   int deadline_ms = -1;
   double upm = 17.73;
-  bool verbose = false, named = true, suite = true;
+  bool verbose = false, named = true, suite = true, blends = false;
   uint64_t suite_seed = 11;
   graph::SynthesisRequest base;  // the request's search settings (defaults unless given)
   if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) graph_file = env;
@@ -279,13 +359,14 @@ int Run(int argc, char** argv) {
     else if (a == "--verbose") verbose = true;
     else if (a == "--no-named") named = false;
     else if (a == "--no-suite") suite = false;
+    else if (a == "--blends") blends = true;
     else if (a == "--suite-seed") suite_seed = std::strtoull(next().c_str(), nullptr, 10);
     else if (a == "--horizon-s") base.horizon_s = std::atof(next().c_str());
     else if (a == "--commit-s") base.commit_s = std::atof(next().c_str());
     else {
       std::fprintf(stderr,
                    "usage: synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N] "
-                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--suite-seed S] [--horizon-s S] [--commit-s S]\n");
+                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--blends] [--suite-seed S] [--horizon-s S] [--commit-s S]\n");
       return 2;
     }
   }
@@ -350,6 +431,7 @@ int Run(int argc, char** argv) {
     std::printf("Kept transitions: %zu, cost (bl) p10 %.4f, median %.4f, p90 %.4f, max %.4f; SCC share %.4f\n\n",
                 cost.size(), q(0.1), q(0.5), q(0.9), q(1.0), g->stats().scc_share);
   }
+  if (blends) PrintBlendVisibility(*g);
   std::printf("Source clips (all %d database clips): foot skate mean %.2f u/s (p95 %.2f, contact share %.2f), "
               "largest joint acceleration %.0f u/s^2 (p99.9 %.0f; clip %s frame %d joint %s), "
               "largest floor step %.3f u (clip %s frame %d)\n\n",

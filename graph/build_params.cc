@@ -51,6 +51,8 @@ Status ValidateBuildParams(const BuildParams& p) {
     return OutOfRange("threshold", "a relative distance in (0, 10] or auto", *p.threshold);
   if (!(p.connectivity > 0 && p.connectivity <= 1))
     return OutOfRange("connectivity", "a share of the frames in (0, 1]", p.connectivity);
+  if (!(p.max_blend_scale >= 1 && p.max_blend_scale <= 4))
+    return OutOfRange("max_blend_scale", "a multiple of window_s in [1, 4]", p.max_blend_scale);
   if (!(p.dense_limit_frames >= 2 && p.dense_limit_frames <= 10'000'000))
     return OutOfRange("dense_limit_frames", "2..10000000", p.dense_limit_frames);
   if (!(p.knn >= 1 && p.knn <= 1024)) return OutOfRange("knn", "1..1024", p.knn);

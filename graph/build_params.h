@@ -33,6 +33,10 @@ inline constexpr int kDefaultImageSize = 1024;
 // the frames playable (docs/quality.md "Connectivity and mirroring" has the figures
 // that chose it; 0.5 before 2026-12-17).
 inline constexpr double kDefaultConnectivity = 0.8;
+// Longest blend as a multiple of the window (BuildParams::max_blend_scale,
+// blend_window.h): transitions up to twice the base cost, blended over up to twice
+// window_s.
+inline constexpr double kDefaultMaxBlendScale = 2;
 
 struct BuildParams {
   // Working frame rate: every clip is resampled to it before distances are taken (Hz).
@@ -49,6 +53,12 @@ struct BuildParams {
   // (build_stages.h ConnectivityThreshold). Higher = more of the data playable, at the
   // price of costlier (but still capped) transitions.
   double connectivity = kDefaultConnectivity;
+  // Longest blend, as a multiple of window_s, in [1, 4] (blend_window.h): a transition
+  // costlier than kAutoThresholdMax is blended over window_frames * cost /
+  // kAutoThresholdMax frames, up to this multiple, so the automatic threshold may rise
+  // to kAutoThresholdMax * max_blend_scale. 1 = every blend is window_s long and the
+  // automatic threshold stops at kAutoThresholdMax (Kovar's fixed blend).
+  double max_blend_scale = kDefaultMaxBlendScale;
   // Require equal foot-contact states at both ends of a transition (Lee et al. 2002).
   bool contacts = true;
   BuildMode mode = BuildMode::kAuto;
@@ -98,6 +108,9 @@ void VisitBuildParams(Params& p, Visitor&& v) {
   v("connectivity", p.connectivity,
     "automatic threshold: raised until the largest strongly connected component holds this share of the frames, "
     "(0, 1]");
+  v("max_blend_scale", p.max_blend_scale,
+    "longest blend as a multiple of window_s, 1..4: a transition costlier than the base cost 0.06 is blended over "
+    "window_frames * cost / 0.06 frames, up to this; 1 = every blend is window_s long");
   v("contacts", p.contacts, "require equal foot contacts at both ends of a transition");
   v("mode", p.mode, "transition search: dense (every pair), candidates (k nearest neighbours), auto (dense up to "
                     "dense_limit_frames)");

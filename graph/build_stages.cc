@@ -580,7 +580,7 @@ void ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const Bu
   if (!found->below_cap) return;
   const BelowCapTransitions& pool = *found->below_cap;
   ApplySecondThreshold(found, ConnectivityThreshold(db, pool.transitions, pool.minimum_cost, found->threshold_used,
-                                                    params.window_frames(), params.connectivity));
+                                                    params.window_frames(), params.connectivity, pool.cap));
 }
 
 TransitionFinderParams TransitionParamsFor(ContactMask contacts, const BuildParams& params) {
@@ -594,6 +594,7 @@ TransitionFinderParams TransitionParamsFor(ContactMask contacts, const BuildPara
   tp.dense_limit_frames = params.dense_limit_frames;
   tp.knn = params.knn;
   tp.image_size = params.image_size;
+  tp.max_blend_scale = params.max_blend_scale;
   tp.num_threads = HardwareThreads();
   tp.keep_below_cap = true;  // for ConnectivityStage
   return tp;
@@ -717,12 +718,12 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 
 AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
                                     const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
-                                    double first_stage, int window_frames, double share) {
+                                    double first_stage, int window_frames, double share, double cap) {
   // Thresholds worth trying: just above each distinct minimum cost >= first_stage
   // (the set kept at c is {minimum_cost < c}), in increasing order.
   std::vector<float> levels;
   for (float c : minimum_cost)
-    if (c >= first_stage && c < kAutoThresholdMax) levels.push_back(c);
+    if (c >= first_stage && c < cap) levels.push_back(c);
   std::sort(levels.begin(), levels.end());
   levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
   auto above = [](float c) { return static_cast<double>(std::nextafter(c, std::numeric_limits<float>::infinity())); };
@@ -771,7 +772,7 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   }
   // Just above levels[hi] would leave the next costs on a knife edge of the kernel's
   // rounding: clear of them, among the next few (transition_finder.h).
-  out.threshold = ThresholdClearOfCosts(levels, above(levels[hi]), 0, kThresholdGapWindow, kAutoThresholdMax);
+  out.threshold = ThresholdClearOfCosts(levels, above(levels[hi]), 0, kThresholdGapWindow, cap);
   const long added = std::lower_bound(levels.begin(), levels.end(), out.threshold) - levels.begin() - 1 - static_cast<long>(hi);
   if (reachable) {
     out.description = "largest SCC " + core::General(100 * s0, 3) + " % of the frames < " + core::General(100 * share, 3) +
@@ -781,7 +782,7 @@ AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>&
   } else {
     out.description = "largest SCC " + core::General(100 * s0, 3) + " % of the frames; at most " + core::General(100 * s_max, 3) +
                       " % (< " + core::General(100 * share, 3) + " %) with every transition below the cap " +
-                      core::General(kAutoThresholdMax, 4) + ": raised to " + core::General(out.threshold, 4) + ", the smallest that gives it, and the next " +
+                      core::General(cap, 4) + ": raised to " + core::General(out.threshold, 4) + ", the smallest that gives it, and the next " +
                       std::to_string(added) + " costs up to a gap clear of them (" +
                       std::to_string(builds) + " trial graphs)";
   }

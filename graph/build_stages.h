@@ -196,7 +196,8 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 // `share` of the frames (BuildParams::connectivity, default kAutoSccShare):
 //   t = min { c >= first_stage : scc_share(transitions costing < c) >= share },
 // searched over the candidates' own costs (bisection: the largest SCC only grows as
-// transitions are added). When even every candidate below kAutoThresholdMax gives a
+// transitions are added). When even every candidate below `cap` (the finder's
+// BelowCapTransitions::cap: kAutoThresholdMax scaled to the longest blend) gives a
 // smaller share, the target becomes the share that all of them give: the smallest
 // threshold with the most connectivity the cap allows. Unit- and skeleton-free like
 // the first stage; the description says what it found. candidates / minimum_cost: as
@@ -205,6 +206,7 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 inline constexpr double kAutoSccShare = kDefaultConnectivity;
 AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
                                     const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
-                                    double first_stage, int window_frames, double share = kAutoSccShare);
+                                    double first_stage, int window_frames, double share = kAutoSccShare,
+                                    double cap = kAutoThresholdMax);
 
 }  // namespace mg::graph

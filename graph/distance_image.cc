@@ -100,7 +100,7 @@ Result<std::vector<uint8_t>> RenderDistanceRgb(const DistanceImage& image, const
           t.to_clip + 1 >= static_cast<int>(database.clip_offset.size()))
         continue;
       const int y = row_of(database.clip_offset[t.from_clip] + t.from_frame);
-      const int x = col_of(database.clip_offset[t.to_clip] + t.to_frame - graph->window_frames() + 1);
+      const int x = col_of(database.clip_offset[t.to_clip] + t.to_frame - t.window + 1);
       for (int dy = -r; dy <= r; ++dy)
         for (int dx = -r; dx <= r; ++dx) put(x + dx, y + dy, kTransitionColour);
     }

@@ -33,6 +33,7 @@ constexpr uint32_t kTagFeatures = Tag("FEAT");  // motion-matching features, opt
 constexpr uint32_t kFeaturesVersion = 1;
 constexpr uint32_t kTagLayout = Tag("LAYO");  // optional: body facts + source layout
 constexpr uint32_t kTagSourceFrames = Tag("SRCF");  // optional: each piece's length in source frames
+constexpr uint32_t kTagBlendWindows = Tag("BLEN");  // optional: per-transition blend windows (absent: all k)
 
 // Plausibility bounds on stored numbers, far beyond any real data, so that sums and
 // products derived from them (FK, path lengths, blends) stay finite.
@@ -349,6 +350,8 @@ Result<BuildParams> DecodeParams(Reader& r) {
   auto kv = KvMap::Parse(r);
   if (!kv) return MakeError(ErrorCode::kCorrupt, r.error());
   BuildParams p;
+  // Files written before the field existed blended every transition over window_s.
+  p.max_blend_scale = 1;
   std::string unknown;
   VisitBuildParams(p, ParamsDecoder{&*kv, &unknown});
   if (!kv->error().empty()) return MakeError(ErrorCode::kCorrupt, kv->error());
@@ -779,6 +782,49 @@ Status DecodeTransitions(Reader& r, const MotionDatabase& db, size_t payload_byt
   return Status::Ok();
 }
 
+// "BLEN": u32 count (= transitions), i32 blend window per transition, in the
+// transitions section's order. Written only when some window differs from the graph's
+// window_frames, so graphs with Kovar's fixed blend keep their bytes; files without it
+// (and files of older versions) blend every transition over window_frames.
+bool HasLongerBlends(const MotionGraph& g) {
+  for (const Transition& t : g.transitions())
+    if (t.window != g.window_frames()) return true;
+  return false;
+}
+
+Writer EncodeBlendWindows(const MotionGraph& g) {
+  Writer w;
+  w.U32(static_cast<uint32_t>(g.transitions().size()));
+  for (const Transition& t : g.transitions()) w.I32(t.window);
+  return w;
+}
+
+// Windows of 1..1000000 frames, one per transition; their sum bounded like the
+// transitions section's samples (kMaxSamplesPerByte), since MotionGraph::Build stores
+// one floor sample per blended frame. Room in the clips: MotionGraph::Build checks it.
+Status DecodeBlendWindows(Reader& r, size_t payload_bytes, std::vector<Transition>* transitions) {
+  const uint32_t n = r.U32();
+  if (r.ok() && n != transitions->size())
+    return MakeError(ErrorCode::kCorrupt, std::to_string(n) + " windows for " + std::to_string(transitions->size()) +
+                                              " transitions");
+  size_t total = 0;
+  for (size_t q = 0; q < transitions->size() && r.ok(); ++q) {
+    const int32_t w = r.I32();
+    if (!r.ok()) break;
+    if (!(w >= 1 && w <= 1000000))
+      return MakeError(ErrorCode::kCorrupt,
+                       "transition " + std::to_string(q) + ": window " + std::to_string(w) + ", expected 1..1000000");
+    total += static_cast<size_t>(w);
+    if (total > kMaxSamplesPerByte * payload_bytes)
+      return MakeError(ErrorCode::kCorrupt, "blend windows need more than " + std::to_string(kMaxSamplesPerByte) +
+                                                " samples per byte of a " + std::to_string(payload_bytes) +
+                                                "-byte payload (at transition " + std::to_string(q) + ")");
+    (*transitions)[q].window = w;
+  }
+  if (!r.ok()) return MakeError(ErrorCode::kCorrupt, r.error());
+  return Status::Ok();
+}
+
 // "FEAT": u32 section version, f64 frame time, i32 future frames x3, i32 feet x2,
 // u32 frames, u32 dims, f32 mean x dims, u32 groups, f32 scale x groups, f64
 // default weight x groups, u8 candidate x frames, f32 raw x frames x dims.
@@ -886,6 +932,7 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
   out.Section(kTagSkeleton, EncodeSkeleton(*graph.database().skeleton));
   out.SectionInPlace(kTagClips, [&](Writer& w) { EncodeClips(graph.database(), w); });
   out.Section(kTagTransitions, EncodeTransitions(graph));
+  if (HasLongerBlends(graph)) out.Section(kTagBlendWindows, EncodeBlendWindows(graph));
   out.Section(kTagStats, EncodeReport(report));
   if (const MatchingTables* mt = graph.matching())
     out.SectionInPlace(kTagFeatures, [&](Writer& w) { EncodeFeatures(mt->features, w); });
@@ -1031,6 +1078,12 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
     if (Status s = DecodeTransitions(r, *db, payload.size(), &window_frames, &transitions); !s.ok())
       return section_error(kTagTransitions, s.error().message);
     MG_RETURN_IF_ERROR(finish(kTagTransitions, r));
+  }
+  if (auto it = sections.find(kTagBlendWindows); it != sections.end()) {
+    Reader r(it->second);
+    if (Status s = DecodeBlendWindows(r, payload.size(), &transitions); !s.ok())
+      return section_error(kTagBlendWindows, s.error().message);
+    MG_RETURN_IF_ERROR(finish(kTagBlendWindows, r));
   }
   if (Status s = db->Finalize(); !s.ok()) return corrupt(s.error().message);
   GraphAssemblyOptions options;

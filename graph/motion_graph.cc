@@ -52,21 +52,25 @@ Layout MakeLayout(const MotionDatabase& db, const std::vector<Transition>& ts) {
   return l;
 }
 
-// Every candidate names existing clips and leaves room for its windows; costs and
-// alignments are finite (frames come from files, graph_file.h, and may be anything).
-Status CheckCandidates(const MotionDatabase& db, const std::vector<Transition>& candidates, int k) {
+// Every candidate names existing clips and leaves room for its blend window (a window
+// of 0 becomes k); costs and alignments are finite (frames come from files,
+// graph_file.h, and may be anything).
+Status CheckCandidates(const MotionDatabase& db, std::vector<Transition>& candidates, int k) {
   for (size_t n = 0; n < candidates.size(); ++n) {
-    const Transition& t = candidates[n];
+    Transition& t = candidates[n];
     auto bad = [&](const std::string& what) {
       return MakeError(ErrorCode::kInvalidArgument, "graph: transition " + std::to_string(n) + ": " + what);
     };
     if (t.from_clip < 0 || t.from_clip >= db.num_clips() || t.to_clip < 0 || t.to_clip >= db.num_clips())
       return bad("clip index out of range");
+    if (t.window == 0) t.window = k;
+    if (t.window < 1) return bad("blend window of " + std::to_string(t.window) + " frames, expected >= 1");
+    const int w = t.window;
     // 64-bit: frames come from files (graph_file.h) and may be anything.
-    if (t.from_frame < 0 || int64_t{t.from_frame} + k > db.clips[t.from_clip].num_frames())
-      return bad("leaving frame " + std::to_string(t.from_frame) + " leaves no room for a " + std::to_string(k) +
+    if (t.from_frame < 0 || int64_t{t.from_frame} + w > db.clips[t.from_clip].num_frames())
+      return bad("leaving frame " + std::to_string(t.from_frame) + " leaves no room for a " + std::to_string(w) +
                  "-frame window in clip '" + db.sources[t.from_clip].name + "'");
-    if (int64_t{t.to_frame} - k + 1 < 0 || int64_t{t.to_frame} + 1 >= db.clips[t.to_clip].num_frames())
+    if (int64_t{t.to_frame} - w + 1 < 0 || int64_t{t.to_frame} + 1 >= db.clips[t.to_clip].num_frames())
       return bad("arriving frame " + std::to_string(t.to_frame) + " out of range in clip '" +
                  db.sources[t.to_clip].name + "'");
     if (!std::isfinite(t.cost) || !std::isfinite(t.align.theta) || !std::isfinite(t.align.tx) ||
@@ -80,7 +84,7 @@ Status CheckCandidates(const MotionDatabase& db, const std::vector<Transition>& 
 // component (size = frames covered by its clip edges and transition windows) among
 // those holding a transition; *all_in when that component is the whole graph.
 // kUnsatisfiable when no transition lies on a cycle.
-Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const std::vector<Transition>& kept, int k,
+Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const std::vector<Transition>& kept,
                                                  int candidate_count, bool* all_in) {
   using BGraph = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
   Layout l = MakeLayout(db, kept);
@@ -106,7 +110,7 @@ Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const
     const int a = l.NodeOf(t.from_clip, t.from_frame), b = l.NodeOf(t.to_clip, t.to_frame + 1);
     if (comp[a] == comp[b]) {
       has_transition[comp[a]] = 1;
-      frames_in[comp[a]] += k;
+      frames_in[comp[a]] += t.window;
     }
   }
   int best = -1;
@@ -140,7 +144,7 @@ Result<std::vector<Transition>> PrunedToLargestComponent(const MotionDatabase& d
   std::vector<Transition> kept = std::move(candidates);
   for (int pass = 0; pass < 4; ++pass) {
     bool all_in = false;
-    auto next = LargestComponent(db, kept, k, candidate_count, &all_in);
+    auto next = LargestComponent(db, kept, candidate_count, &all_in);
     if (!next.ok()) return next.error();
     kept = std::move(next).value();
     if (all_in) break;
@@ -168,9 +172,10 @@ struct EdgeArrays {
 };
 
 // Out-edges grouped by source node: clip edge first, then transitions in sorted order.
-// A transition edge's floor samples blend both clips' floor paths with Kovar's weights.
+// A transition edge's floor samples blend both clips' floor paths with Kovar's weights
+// over its blend window.
 EdgeArrays MakeEdges(const MotionDatabase& db, const std::vector<Transition>& kept, const std::vector<Node>& nodes,
-                     const Layout& l, int k) {
+                     const Layout& l) {
   EdgeArrays out;
   std::vector<std::vector<int>> trans_from(l.num_nodes);
   for (size_t t = 0; t < kept.size(); ++t) trans_from[l.NodeOf(kept[t].from_clip, kept[t].from_frame)].push_back(int(t));
@@ -198,6 +203,7 @@ EdgeArrays MakeEdges(const MotionDatabase& db, const std::vector<Transition>& ke
       e.kind = EdgeKind::kTransition;
       e.clip = t.from_clip;
       e.begin = t.from_frame;
+      const int k = t.window;
       e.end = t.from_frame + k;
       e.transition = ti;
       e.cost = t.cost;
@@ -266,7 +272,7 @@ Result<std::shared_ptr<const MotionGraph>> MotionGraph::Build(std::shared_ptr<co
   Layout l = MakeLayout(db, kept);
   for (int c = 0; c < db.num_clips(); ++c)
     for (int f : l.frames[c]) mg.nodes_.push_back({c, f});
-  EdgeArrays edges = MakeEdges(db, kept, mg.nodes_, l, k);
+  EdgeArrays edges = MakeEdges(db, kept, mg.nodes_, l);
   mg.edges_ = std::move(edges.edges);
   mg.samples_ = std::move(edges.samples);
   mg.next_samples_ = std::move(edges.next_samples);

@@ -10,6 +10,7 @@
 #include <unordered_map>
 
 #include "core/format.h"
+#include "graph/blend_window.h"
 #include "graph/distance_kernel.h"
 #include "graph/parallel.h"
 #include "graph/relative_threshold.h"
@@ -646,6 +647,10 @@ double ThresholdClearOfCosts(const std::vector<float>& levels, double t, int fir
   return std::sqrt(below(best) * below(best) + std::min(0.5 * width(best), static_cast<double>(kFloatTieD)));
 }
 
+double AutoThresholdCap(int window_frames, double max_blend_scale) {
+  return MaxBlendedCost(window_frames, kAutoThresholdMax, max_blend_scale);
+}
+
 AutoThreshold ResolveAutoThreshold(std::vector<float> costs, int num_frames) {
   const long long m = static_cast<long long>(std::ceil(kAutoTransitionsPerFrame * std::max(num_frames, 0)));
   double cm = kAutoThresholdMax;
@@ -752,7 +757,7 @@ Result<Context> MakeContext(const MotionDatabase& db, const TransitionFinderPara
   // The diagonal (a == b, zero cost) is always trivial.
   ctx.exclude = std::max(1, params.exclude_diagonal_frames < 0 ? params.window_frames : params.exclude_diagonal_frames);
   ctx.length = ctx.cloud.characteristic_length;
-  const double cap_rel = params.threshold ? *params.threshold : kAutoThresholdMax;
+  const double cap_rel = params.threshold ? *params.threshold : AutoThresholdCap(params.window_frames, params.max_blend_scale);
   ctx.cap_d = static_cast<float>(cap_rel * cap_rel);
   return ctx;
 }
@@ -826,10 +831,12 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
 
   // Filter (contact rule), both directions, exact cost and alignment from the
   // reference. For a second auto stage (keep_below_cap), everything below the cap.
-  const double select_below = keep ? std::max(result.threshold_used, kAutoThresholdMax) : result.threshold_used;
-  const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
   const int k = ctx.k;
-  auto clip_frames = [&](int c) { return ctx.cloud.clip_offset[c + 1] - ctx.cloud.clip_offset[c]; };
+  const double cap = AutoThresholdCap(k, params.max_blend_scale);
+  const double select_below = keep ? std::max(result.threshold_used, cap) : result.threshold_used;
+  const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
+  const PoseCloud& cloud = ctx.cloud;
+  auto clip_frames = [&](int c) { return cloud.clip_offset[c + 1] - cloud.clip_offset[c]; };
   std::vector<Transition> selected;
   std::vector<float> selected_minimum_cost;  // per selected transition: its minimum's cost
   std::vector<float> dropped_costs;          // minima dropped by the contact rule
@@ -837,24 +844,34 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   for (size_t i = 0; i < minima.size(); ++i) {
     if (!(costs[i] < select_below)) continue;
     const int a = minima[i].a, b = minima[i].b;
+    // The blend window (blend_window.h): the matched windows a.., b.. extended on both
+    // clips at once; the ends leave one frame after the window for the arriving side.
+    const int clip_a = cloud.frame_clip[a], clip_b = cloud.frame_clip[b];
+    const int extra = BlendFrames(costs[i], k, kAutoThresholdMax, params.max_blend_scale) - k;
+    const auto ext = ExtendWindow(extra, std::min(a - cloud.clip_offset[clip_a], b - cloud.clip_offset[clip_b]),
+                                  std::min(cloud.clip_offset[clip_a + 1] - (a + k), cloud.clip_offset[clip_b + 1] - (b + k)) - 1);
+    if (!ext) continue;  // no room for a blend long enough for this cost
+    const int wa = a - ext->before, wb = b - ext->before, window = k + ext->before + ext->after;
     if (check_contacts) {
       const auto& mask = params.contact_mask;
-      if (mask[a] != mask[b] || mask[a + k - 1] != mask[b + k - 1]) {
+      if (mask[wa] != mask[wb] || mask[wa + window - 1] != mask[wb + window - 1]) {
         dropped_costs.push_back(costs[i]);
         continue;
       }
     }
     for (int dir = 0; dir < 2; ++dir) {
-      const int from = dir == 0 ? a : b, to = dir == 0 ? b : a;  // window starts
-      const int from_clip = ctx.cloud.frame_clip[from], to_clip = ctx.cloud.frame_clip[to];
-      const int i_local = from - ctx.cloud.clip_offset[from_clip];
-      const int j_local = to - ctx.cloud.clip_offset[to_clip] + k - 1;
-      if (i_local + k > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
+      const int from = dir == 0 ? a : b, to = dir == 0 ? b : a;        // matched window starts
+      const int wfrom = dir == 0 ? wa : wb, wto = dir == 0 ? wb : wa;  // blend window starts
+      const int from_clip = cloud.frame_clip[from], to_clip = cloud.frame_clip[to];
+      const int i_local = wfrom - cloud.clip_offset[from_clip];
+      const int j_local = wto - cloud.clip_offset[to_clip] + window - 1;
+      if (i_local + window > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
       Transition t;
       t.from_clip = from_clip;
       t.from_frame = i_local;
       t.to_clip = to_clip;
       t.to_frame = j_local;
+      t.window = window;
       selected.push_back(t);
       selected_minimum_cost.push_back(costs[i]);
       windows.emplace_back(from, to);
@@ -889,7 +906,7 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
     sorted_cost.push_back(selected_minimum_cost[i]);
   }
   BelowCapTransitions pool{std::move(sorted), std::move(sorted_cost), std::move(costs), std::move(dropped_costs),
-                           ctx.length};
+                           ctx.length, cap};
   SelectBelow(pool, result.threshold_used, &result);
   if (keep) result.below_cap = std::move(pool);
   if (progress) progress(1.0);
@@ -902,7 +919,7 @@ void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& s
   if (!result->below_cap) return;
   const double first = result->threshold_used;
   result->threshold_mode += "; " + second.description;
-  SelectBelow(*result->below_cap, std::clamp(second.threshold, first, std::max(first, kAutoThresholdMax)), result);
+  SelectBelow(*result->below_cap, std::clamp(second.threshold, first, std::max(first, result->below_cap->cap)), result);
   result->below_cap.reset();
 }
 

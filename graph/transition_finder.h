@@ -90,20 +90,26 @@ struct TransitionFinderParams {
   int image_size = kDefaultImageSize;  // down-sampled distance image side (0 = none)
   int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
   // Automatic mode only (threshold == nullopt): also return every transition below
-  // kAutoThresholdMax (TransitionFinderResult::below_cap), so that a second threshold
+  // AutoThresholdCap (TransitionFinderResult::below_cap), so that a second threshold
   // stage can choose again among them (ApplySecondThreshold). The result is otherwise
   // the first stage's.
   bool keep_below_cap = false;
+  // Blend windows from cost (blend_window.h, BuildParams::max_blend_scale): a
+  // transition costlier than kAutoThresholdMax gets a longer window (Transition::window);
+  // the automatic collection cap is kAutoThresholdMax scaled to the longest blend
+  // (AutoThresholdCap). 1 = every window k.
+  double max_blend_scale = 1;
 };
 
 // What a second automatic threshold stage chooses among (keep_below_cap): a transition
 // is in at threshold t when its minimum_cost < t.
 struct BelowCapTransitions {
-  std::vector<Transition> transitions;  // minimum cost < kAutoThresholdMax, contact rule applied, sorted like candidates
+  std::vector<Transition> transitions;  // minimum cost < cap, contact rule applied, sorted like candidates
   std::vector<float> minimum_cost;      // per transition: the cost of its local minimum
   std::vector<float> minima_cost;       // every canonical minimum below the cap (for minima_below_threshold)
   std::vector<float> dropped_cost;      // the minima the contact rule dropped (for dropped_by_contacts)
   double length = 0;                    // the pose cloud's characteristic length (threshold_used_units)
+  double cap = 0;                       // the collection cap: AutoThresholdCap of the finder's params
 };
 
 // How candidate-mode features were normalised (stored so the same mapping can be
@@ -136,7 +142,7 @@ struct TransitionFinderResult {
 // The second stage of the automatic threshold: `result` (of FindTransitions or
 // SelectTransitions with keep_below_cap, automatic mode) chosen again from its
 // below_cap at second.threshold, clamped to [the first stage's threshold_used,
-// kAutoThresholdMax]; candidates, threshold_used(_units), minima_below_threshold and
+// below_cap->cap]; candidates, threshold_used(_units), minima_below_threshold and
 // dropped_by_contacts follow it, threshold_mode gets "; " + second.description, and
 // below_cap is released. A result without below_cap is left as it is.
 void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second);
@@ -149,7 +155,7 @@ void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& s
 // (image included, seconds excepted).
 
 // A canonical local minimum of the symmetric matrix: window starts a < b, whose cost
-// is below the collection cap (the fixed threshold, or kAutoThresholdMax when automatic).
+// is below the collection cap (the fixed threshold, or AutoThresholdCap when automatic).
 struct TransitionMinimum {
   int a = 0, b = 0;
   float d = 0;  // D(a, b), body lengths^2 (float kernel, DistanceKernel)
@@ -226,6 +232,9 @@ inline constexpr int kThresholdGapWindow = 16;
 inline constexpr double kThresholdMaxShift = 0.01;
 double ThresholdClearOfCosts(const std::vector<float>& levels, double t, int first, int last, double ceiling);
 inline constexpr double kAutoThresholdMax = 0.06;
+// The automatic threshold's second stage may rise to this: kAutoThresholdMax over the
+// base window, scaled to the longest blend (blend_window.h MaxBlendedCost).
+double AutoThresholdCap(int window_frames, double max_blend_scale);
 inline constexpr double kAutoTransitionsPerFrame = 0.1;
 AutoThreshold ResolveAutoThreshold(std::vector<float> minima_costs, int num_frames);
 

@@ -157,7 +157,6 @@ Result<RenderedWalk> RenderStitched(const MotionGraph& graph, const Walk& walk, 
   const int travel_joint = db.travel.joint >= 0 && db.travel.joint < sk.num_joints() ? db.travel.joint : 0;
   const TravelSampler sampler{ChainFk(sk, travel_joint), db.travel.forward_local};
   const PoseBlender blender(sk, travel_joint);
-  const int k = graph.window_frames();
 
   std::vector<core::FloorTransform> transforms;
   const std::vector<FloorSample> targets = WalkFloorSamples(graph, walk, &transforms);
@@ -191,6 +190,7 @@ Result<RenderedWalk> RenderStitched(const MotionGraph& graph, const Walk& walk, 
       continue;
     }
     const Transition& t = graph.transitions()[e.transition];
+    const int k = t.window;  // this transition's blend frames (transition.h)
     const core::Motion& A = db.clips[t.from_clip];
     const core::Motion& B = db.clips[t.to_clip];
     const core::FloorTrajectory& fa = db.floor[t.from_clip];

@@ -9,7 +9,8 @@
 // moving hips works like a moving ROOT).
 //
 // Clip edge, frames [begin, end) of clip c: pose c(f) moved by W.
-// Transition edge A_i -> B_j with window k (transition.h): blended frame p (0..k-1)
+// Transition edge A_i -> B_j with blend window k = Transition::window (transition.h;
+// the graph's window_frames, or longer for a costlier transition): blended frame p (0..k-1)
 // mixes a = A_{i+p} (placed by W) and b = B_{j-k+1+p} (placed by W o align) with
 // Kovar's weight alpha = KovarAlpha(p, k) on a:
 //   1. each pose is expressed in its own floor frame: the travel joint

@@ -1,5 +1,5 @@
 // mograph build --bvh DIR_OR_FILES... --out GRAPH [--fps 30] [--window-s S]
-//   [--threshold T|auto] [--connectivity S] [--no-contacts] [--mirror] [--mode auto|dense|candidates] [--image FILE.png] [--json]
+//   [--threshold T|auto] [--connectivity S] [--max-blend-scale X] [--no-contacts] [--mirror] [--mode auto|dense|candidates] [--image FILE.png] [--json]
 // Builds a motion graph (graph/graph_builder.h) and saves it (graph/graph_file.h).
 // Without --bvh it builds from the built-in generated locomotion set.
 // Sharded (graph/sharded_build.h, tools/cli_build_shard.h):
@@ -48,6 +48,7 @@ struct BuildArgs {
   bool no_contacts = false;
   bool mirror = false;
   double connectivity = graph::kDefaultConnectivity;
+  double max_blend_scale = graph::kDefaultMaxBlendScale;
   std::string mode = "auto";
   std::string up = "auto";
   std::string image;
@@ -173,6 +174,7 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
   p.contacts = !a.no_contacts;
   p.mirror = a.mirror;
   p.connectivity = a.connectivity;
+  p.max_blend_scale = a.max_blend_scale;
   auto mode = graph::ParseBuildMode(a.mode);
   if (!mode) Fail("build: --mode: expected auto, dense or candidates, got '" + a.mode + "'");
   p.mode = *mode;
@@ -277,6 +279,11 @@ void AddBuildCommand(CLI::App& app) {
   cmd->add_option("--connectivity", a->connectivity,
                   "Automatic threshold: raise it until the largest strongly connected component holds this share of "
                   "the frames, (0, 1]")
+      ->capture_default_str();
+  cmd->add_option("--max-blend-scale", a->max_blend_scale,
+                  "Longest blend as a multiple of --window-s, [1, 4]: transitions costlier than 0.06 bl are blended "
+                  "over proportionally longer windows, so the automatic threshold may rise to 0.06 x this; 1 = every "
+                  "blend --window-s long")
       ->capture_default_str();
   cmd->add_flag("--mirror", a->mirror,
                 "Add a left-right mirrored copy of every clip (joints paired by the skeleton's geometry): turns to "

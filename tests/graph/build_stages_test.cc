@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
+#include <tuple>
+#include <filesystem>
 #include <set>
 #include <string>
 #include <vector>
@@ -14,8 +17,10 @@
 #include "core/locomotion_generator.h"
 #include "core/source_layout.h"
 #include "graph/canonical_clips.h"
+#include "graph/blend_window.h"
 #include "graph/graph_builder.h"
 #include "graph/motion_graph.h"
+#include "graph/walk_renderer.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -154,21 +159,24 @@ TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
   ASSERT_EQ(pool.transitions.size(), pool.minimum_cost.size());
   EXPECT_GE(pool.transitions.size(), first->candidates.size());
   size_t below_first = 0;
+  EXPECT_EQ(pool.cap, AutoThresholdCap(params.window_frames(), params.max_blend_scale));
+  EXPECT_EQ(pool.cap, 2 * kAutoThresholdMax);  // the longest blend, 2 windows, takes twice the cost
   for (size_t i = 0; i < pool.transitions.size(); ++i) {
-    EXPECT_LT(pool.minimum_cost[i], kAutoThresholdMax);
+    EXPECT_LT(pool.minimum_cost[i], pool.cap);
     below_first += pool.minimum_cost[i] < first->threshold_used;
   }
   EXPECT_EQ(below_first, first->candidates.size());
   EXPECT_EQ(first->threshold_mode.find("; "), std::string::npos) << first->threshold_mode;
 
   const AutoThreshold second = ConnectivityThreshold(database, pool.transitions, pool.minimum_cost,
-                                                     first->threshold_used, params.window_frames(), params.connectivity);
+                                                     first->threshold_used, params.window_frames(), params.connectivity,
+                                                     pool.cap);
   TransitionFinderResult refined = first.value();
   ConnectivityStage(database, params, &refined);
   EXPECT_FALSE(refined.below_cap.has_value());
   EXPECT_EQ(refined.threshold_mode, first->threshold_mode + "; " + second.description);
   EXPECT_EQ(refined.threshold_used,
-            std::clamp(second.threshold, first->threshold_used, std::max(first->threshold_used, kAutoThresholdMax)));
+            std::clamp(second.threshold, first->threshold_used, std::max(first->threshold_used, pool.cap)));
   auto whole = TransitionsStage(database, contacts.value(), params);
   ASSERT_TRUE(whole.ok());
   EXPECT_EQ(whole->threshold_used, refined.threshold_used);
@@ -216,7 +224,7 @@ TEST(BuildStagesTest, TrialGraphSharesEqualFullGraphs) {
   int failed = 0, partial = 0;
   const size_t step = std::max<size_t>(1, levels.size() / 12);  // ~13 levels, from the lowest up to the cap
   for (size_t l = 0; l <= levels.size(); l = l < levels.size() ? std::min(l + step, levels.size()) : l + 1) {
-    const double t = l < levels.size() ? levels[l] : kAutoThresholdMax;  // everything below levels[l]
+    const double t = l < levels.size() ? levels[l] : pool.cap;  // everything below levels[l]
     std::vector<Transition> subset;
     for (size_t i = 0; i < pool.transitions.size(); ++i)
       if (pool.minimum_cost[i] < t) subset.push_back(pool.transitions[i]);
@@ -265,6 +273,89 @@ TEST(BuildStagesTest, CanonicalClipsAreEachClipsOwn) {
     EXPECT_EQ(std::memcmp(a.translations_data(), b.translations_data(),
                           sizeof(Eigen::Vector3d) * a.num_frames() * a.num_slots()), 0) << c;
     EXPECT_EQ(a.skeleton().CharacteristicLength(), b.skeleton().CharacteristicLength());
+  }
+}
+
+// Blend length from cost (blend_window.h), on real walks with a fixed threshold of
+// 0.1 bl: at max_blend_scale 2 the finder keeps the transitions it keeps at 1 (Kovar's
+// fixed blend), each with the same match (clips, cost, alignment, frame
+// correspondence); a transition costlier than kAutoThresholdMax gets the window
+// BlendFrames gives, grown around the matched one, and renders that many blended
+// frames with Kovar's weights over the whole window.
+TEST(BuildStagesTest, CostlierTransitionsAreBlendedLongerAroundTheSameMatch) {
+  std::vector<std::filesystem::path> files;
+  for (const char* n : {"02_01", "02_02", "06_04", "07_01", "07_02", "08_01", "08_02", "09_01"})
+    if (auto f = test::DataDir() / "cmu" / (std::string(n) + ".bvh"); std::filesystem::exists(f)) files.push_back(f);
+  if (files.size() < 4) MOGRAPH_DATA_MISSING() << "cmu walks not found under " << test::DataDir();
+  BuildParams fixed_blend;
+  fixed_blend.threshold = 0.1;
+  fixed_blend.max_blend_scale = 1;
+  fixed_blend.contacts = false;  // the contact rule reads the window's ends, which the longer blend moves
+  BuildParams by_cost = fixed_blend;
+  by_cost.max_blend_scale = 2;
+  auto db = DatabaseFromFiles(files, fixed_blend);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  const std::shared_ptr<const MotionDatabase> database = db.value();
+  auto contacts = ContactsStage(*database, fixed_blend);
+  ASSERT_TRUE(contacts.ok());
+  auto fixed = TransitionsStage(database, contacts.value(), fixed_blend);
+  auto scaled = TransitionsStage(database, contacts.value(), by_cost);
+  ASSERT_TRUE(fixed.ok() && scaled.ok());
+  const int k = fixed_blend.window_frames();
+  using Key = std::tuple<int, int, float, double>;  // clips, cost, alignment angle: the match
+  std::map<Key, Transition> by_match;
+  for (const Transition& t : fixed->candidates) {
+    EXPECT_EQ(t.window, k);
+    by_match[{t.from_clip, t.to_clip, t.cost, t.align.theta}] = t;
+  }
+  int longer = 0;
+  for (const Transition& t : scaled->candidates) {
+    auto it = by_match.find({t.from_clip, t.to_clip, t.cost, t.align.theta});
+    ASSERT_NE(it, by_match.end()) << "a match the fixed blend does not have";
+    const Transition& m = it->second;
+    EXPECT_EQ(t.align.tx, m.align.tx);
+    EXPECT_EQ(t.align.tz, m.align.tz);
+    const int before = m.from_frame - t.from_frame, after = t.to_frame - m.to_frame;
+    EXPECT_GE(before, 0);
+    EXPECT_GE(after, 0);
+    EXPECT_EQ(before + after, t.window - k);  // the same correspondence, grown at both ends
+    // The window from the cost (the finder uses its float minimum, within 1e-3 of this).
+    EXPECT_GE(t.window, BlendFrames(t.cost * (1 - 1e-3), k, kAutoThresholdMax, 2));
+    EXPECT_LE(t.window, BlendFrames(t.cost * (1 + 1e-3), k, kAutoThresholdMax, 2));
+    EXPECT_LE(t.window, 2 * k);
+    longer += t.window > k;
+    by_match.erase(it);
+  }
+  EXPECT_GT(longer, 50);
+  // What the longer blends lose: matches too near a clip's end for their window, all of
+  // them costlier than the base cost.
+  EXPECT_LT(by_match.size(), fixed->candidates.size() / 5);
+  EXPECT_GT(scaled->candidates.size(), 500u);
+  for (const auto& [key, t] : by_match) EXPECT_GT(t.cost, kAutoThresholdMax * (1 - 1e-3));
+
+  // Rendered: a longer transition edge plays its window with Kovar's weights over it.
+  auto graph = GraphStage(database, scaled->candidates, by_cost);
+  ASSERT_TRUE(graph.ok()) << graph.error().message;
+  const MotionGraph& g = *graph.value();
+  int edge = -1;
+  for (int e = 0; e < g.num_edges() && edge < 0; ++e)
+    if (g.edge(e).kind == EdgeKind::kTransition && g.transitions()[g.edge(e).transition].window >= k + 4) edge = e;
+  ASSERT_GE(edge, 0);
+  const Transition& t = g.transitions()[g.edge(edge).transition];
+  EXPECT_EQ(g.edge(edge).num_frames, t.window);
+  Walk walk;
+  walk.start_node = g.edge(edge).source;
+  walk.edges = {edge};
+  RenderOptions ro;
+  ro.foot_cleanup = false;
+  auto rendered = RenderWalkDetailed(g, walk, ro);
+  ASSERT_TRUE(rendered.ok()) << rendered.error().message;
+  ASSERT_EQ(rendered->origins.size(), static_cast<size_t>(t.window));
+  for (int p = 0; p < t.window; ++p) {
+    const FrameOrigin& o = rendered->origins[p];
+    EXPECT_EQ(o.frame_a, t.from_frame + p);
+    EXPECT_EQ(o.frame_b, t.to_frame - t.window + 1 + p);
+    EXPECT_DOUBLE_EQ(o.weight_b, 1 - KovarAlpha(p, t.window));
   }
 }
 

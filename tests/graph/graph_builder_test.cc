@@ -363,24 +363,36 @@ TEST(GraphBuilderTest, AutoThresholdTakesTheCheapestMostConnectedGraphWhenHalfIs
   std::vector<ClipSource> sources;
   auto clips = LoadClips({dir}, &sources);
   ASSERT_TRUE(clips.ok()) << clips.error().message;
-  auto build = [&](std::optional<double> t) {
-    BuildParams p;
-    p.threshold = t;
-    auto out = BuildGraph(clips.value(), sources, p);
-    EXPECT_TRUE(out.ok()) << out.error().message;
-    return out.ok() ? out->report : BuildReport{};
-  };
-  const BuildReport a = build(std::nullopt);
-  std::printf("[ info ] cmu_daz/ auto: %s; SCC share %.3f\n", a.threshold_mode.c_str(), a.scc_share);
-  ASSERT_NE(a.threshold_mode.find("the smallest that gives it"), std::string::npos) << a.threshold_mode;
-  const BuildReport cap = build(kAutoThresholdMax);
-  EXPECT_LT(cap.scc_share, kAutoSccShare);
-  EXPECT_NEAR(a.scc_share, cap.scc_share, 1e-12);
-  EXPECT_LE(a.threshold, kAutoThresholdMax);
-  EXPECT_LE(a.transitions, cap.transitions);
-  // The threshold is at most kThresholdMaxShift above the smallest that gives it.
-  const BuildReport below = build(a.threshold / (1 + kThresholdMaxShift) * 0.999);
-  EXPECT_LT(below.scc_share, a.scc_share);
+  // With Kovar's fixed blend (max_blend_scale 1) the cap is kAutoThresholdMax; with blend
+  // length from cost (the default, 2) it is twice that, and the longer blends reach further.
+  double previous_share = 0;
+  for (double scale : {1.0, 2.0}) {
+    SCOPED_TRACE("max_blend_scale " + std::to_string(scale));
+    auto build = [&](std::optional<double> t) {
+      BuildParams p;
+      p.threshold = t;
+      p.max_blend_scale = scale;
+      auto out = BuildGraph(clips.value(), sources, p);
+      EXPECT_TRUE(out.ok()) << out.error().message;
+      return out.ok() ? out->report : BuildReport{};
+    };
+    const double cap_cost = AutoThresholdCap(BuildParams{}.window_frames(), scale);
+    EXPECT_DOUBLE_EQ(cap_cost, kAutoThresholdMax * scale);
+    const BuildReport a = build(std::nullopt);
+    std::printf("[ info ] cmu_daz/ auto, max_blend_scale %g: %s; SCC share %.3f\n", scale, a.threshold_mode.c_str(),
+                a.scc_share);
+    ASSERT_NE(a.threshold_mode.find("the smallest that gives it"), std::string::npos) << a.threshold_mode;
+    const BuildReport cap = build(cap_cost);
+    EXPECT_LT(cap.scc_share, kAutoSccShare);
+    EXPECT_NEAR(a.scc_share, cap.scc_share, 1e-12);
+    EXPECT_LE(a.threshold, cap_cost);
+    EXPECT_LE(a.transitions, cap.transitions);
+    // The threshold is at most kThresholdMaxShift above the smallest that gives it.
+    const BuildReport below = build(a.threshold / (1 + kThresholdMaxShift) * 0.999);
+    EXPECT_LT(below.scc_share, a.scc_share);
+    EXPECT_GT(a.scc_share, previous_share + 0.2);  // cmu_daz/: 38 % -> 77 % with the longer blends
+    previous_share = a.scc_share;
+  }
 }
 
 TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStage) {

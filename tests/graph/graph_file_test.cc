@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <random>
 
@@ -441,6 +442,81 @@ TEST(GraphFileTest, TransitionWindowBeyondTheFileSizeIsRejected) {
   PutI32(b, SectionContent(b, "TRAN"), 200);
   FixChecksums(b);
   ExpectRejected(b, "no room for a 200-frame window");
+}
+
+// Blend windows from cost (graph/blend_window.h): a transition longer than the graph's
+// window. Its windows go in the optional BLEN section, absent when every window is k.
+std::string BytesWithLongerBlend() {
+  const Fixture& fx = Built();
+  std::vector<Transition> ts = fx.graph->transitions();
+  ts[0].from_frame = 28;  // 8 frames from A_28 to B_10: the 5-frame match extended by 2 before, 1 after
+  ts[0].to_frame = 10;
+  ts[0].window = 8;
+  GraphAssemblyOptions opt;
+  opt.window_frames = fx.graph->window_frames();
+  auto g = MotionGraph::Build(fx.graph->database_ptr(), ts, opt);
+  EXPECT_TRUE(g.ok()) << g.error().message;
+  return g.ok() ? SerializeGraph(*g.value(), fx.params, fx.report) : std::string();
+}
+
+bool HasSection(const std::string& b, const char* tag) {
+  for (size_t p = kGraphFileHeaderSize; p + 12 <= b.size();) {
+    uint64_t size = 0;
+    for (int k = 0; k < 8; ++k) size |= uint64_t(uint8_t(b[p + 4 + k])) << (8 * k);
+    if (b.compare(p, 4, tag) == 0) return true;
+    p += 12 + size;
+  }
+  return false;
+}
+
+TEST(GraphFileTest, BlendWindowsRoundTripAndAreWrittenOnlyWhenOneIsLonger) {
+  EXPECT_FALSE(HasSection(Bytes(), "BLEN"));  // every window k: the bytes of files before the section
+  for (const Transition& t : Built().graph->transitions()) EXPECT_EQ(t.window, 5);
+  const std::string b = BytesWithLongerBlend();
+  ASSERT_TRUE(HasSection(b, "BLEN"));
+  auto loaded = ParseGraph(b);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  const MotionGraph& g = *loaded->graph;
+  std::map<std::pair<int, int>, int> window;  // (from clip, from frame) -> window
+  for (const Transition& t : g.transitions()) window[{t.from_clip, t.from_frame}] = t.window;
+  EXPECT_EQ(window.at({0, 28}), 8);
+  EXPECT_EQ(window.at({1, 40}), 5);
+  EXPECT_EQ(window.at({2, 50}), 5);
+  // The transition edge plays its 8 blended frames.
+  int found = 0;
+  for (int e = 0; e < g.num_edges(); ++e)
+    if (g.edge(e).kind == EdgeKind::kTransition && g.edge(e).begin == 28) {
+      EXPECT_EQ(g.edge(e).num_frames, 8);
+      EXPECT_EQ(g.edge(e).end, 36);
+      ++found;
+    }
+  EXPECT_EQ(found, 1);
+  // Re-serialized, the same bytes.
+  EXPECT_EQ(SerializeGraph(g, loaded->params, loaded->report), b);
+}
+
+TEST(GraphFileTest, CorruptBlendWindowsAreRejected) {
+  const std::string good = BytesWithLongerBlend();
+  ASSERT_FALSE(good.empty());
+  const size_t at = SectionContent(good, "BLEN");
+  std::string b = good;
+  PutI32(b, at, 2);  // count
+  FixChecksums(b);
+  ExpectRejected(b, "section BLEN: 2 windows for 3 transitions");
+  for (int32_t w : {0, -3, 1000001}) {
+    b = good;
+    PutI32(b, at + 4 + 4, w);  // transition 1's window
+    FixChecksums(b);
+    ExpectRejected(b, "section BLEN: transition 1: window " + std::to_string(w) + ", expected 1..1000000");
+  }
+  b = good;
+  PutI32(b, at + 4, 1000000);  // within the range, far beyond the file
+  FixChecksums(b);
+  ExpectRejected(b, "section BLEN: blend windows need more than 2 samples per byte");
+  b = good;
+  PutI32(b, at + 4, 40);  // plausible but no room in the clips
+  FixChecksums(b);
+  ExpectRejected(b, "no room for a 40-frame window");
 }
 
 TEST(GraphFileTest, TranslationBeyondThePlausibleRangeIsRejected) {
