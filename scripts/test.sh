@@ -117,9 +117,11 @@ release() {
     cmake --build build-release -j"$ncpu"
 }
 
-# Under the sanitizers: the unit test programs of core, graph, api and server (tests/core,
-# graph, api, server: the server's in-process HTTP tests included), on the generated and
-# synthetic fixtures they build themselves. Left out, to keep the whole CI run under 30
+# Under the sanitizers: the unit test programs of core, graph and api (tests/core, graph,
+# api), on the generated and synthetic fixtures they build themselves. The server's
+# in-process HTTP tests (tests/server) ran here until 2026-12-17; CI's run reached 1758 s
+# of the 1800 s budget with them (their ASan build is ~200 s), so they run in the Release
+# pass only. Left out, to keep the whole CI run under 30
 # minutes on 2 cores: the real-data tests (MOGRAPH_DATA points at an empty directory, so
 # they skip: they run the same code paths as the fixtures, over minutes of data) and the
 # CLI, docs, interop, hostile, quality and deploy tests (other processes, long timeouts;
@@ -127,7 +129,7 @@ release() {
 # graph-file and both request parsers on their corpora) run here too: they are small, and
 # the sanitizers are what make them worth running. Precompiled headers (CMakeLists.txt
 # MOGRAPH_PCH) pay for most of the server's programs' compile time.
-SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests mograph_server_tests bvh_reader_corpus
+SANITIZE_TARGETS=(mograph_core_tests mograph_graph_tests mograph_api_tests bvh_reader_corpus
   synthesize_request_corpus graph_request_corpus graph_file_corpus graph_file_seeds_corpus)
 sanitized_build() {
   # -O1 (the usual level for ASan: clear reports, and about the compile time of -O3 with
