@@ -39,6 +39,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 #include <numbers>
 #include <random>
 #include <string>
@@ -251,12 +252,6 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
   return failures;
 }
 
-std::string CostText(double c) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3f", c);
-  return buf;
-}
-
 // Per kept transition, whether its blend shows: the largest joint acceleration of the
 // rendered blend (Kovar's blend over the transition's window, no foot cleanup; from the
 // frame before it to the frame after) against the largest of the source frames it
@@ -309,7 +304,7 @@ void PrintBlendVisibility(const graph::MotionGraph& g) {
   std::printf("| cost bl | transitions | window frames (min-max) | ratio median | ratio p90 | ratio p99 | ratio max | blend accel p90 u/s^2 |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   const double edges[] = {0, 0.03, 0.045, 0.06, 0.075, 0.09, 1e9};
-  for (int b = 0; b + 1 < 7; ++b) {
+  for (size_t b = 0; b + 1 < std::size(edges); ++b) {
     std::vector<double> ratio, blend;
     int wmin = 1 << 30, wmax = 0;
     for (const Row& row : rows)
@@ -323,8 +318,9 @@ void PrintBlendVisibility(const graph::MotionGraph& g) {
     std::sort(ratio.begin(), ratio.end());
     std::sort(blend.begin(), blend.end());
     auto q = [](const std::vector<double>& v, double p) { return v[static_cast<size_t>(p * (v.size() - 1))]; };
-    std::printf("| %.3f-%s | %zu | %d-%d | %.2f | %.2f | %.2f | %.2f | %.0f |\n", edges[b],
-                edges[b + 1] > 1 ? "" : CostText(edges[b + 1]).c_str(), ratio.size(), wmin, wmax, q(ratio, 0.5),
+    if (edges[b + 1] > 1) std::printf("| over %.3f ", edges[b]);
+    else std::printf("| %.3f-%.3f ", edges[b], edges[b + 1]);
+    std::printf("| %zu | %d-%d | %.2f | %.2f | %.2f | %.2f | %.0f |\n", ratio.size(), wmin, wmax, q(ratio, 0.5),
                 q(ratio, 0.9), q(ratio, 0.99), ratio.back(), q(blend, 0.9));
   }
   std::printf("\n");

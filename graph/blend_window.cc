@@ -5,16 +5,25 @@
 
 namespace mg::graph {
 
+namespace {
+
+// floor(k * max_scale) frames, at least k (k alone when max_scale <= 1 or NaN).
+int LongestBlendFrames(int k, double max_scale) {
+  return max_scale > 1 ? std::max(k, static_cast<int>(std::floor(k * max_scale + 1e-9))) : k;
+}
+
+}  // namespace
+
 int BlendFrames(double cost, int k, double base_cost, double max_scale) {
-  if (!(cost > base_cost) || !(max_scale > 1) || !(base_cost > 0)) return k;
-  const int longest = std::max(k, static_cast<int>(std::floor(k * max_scale + 1e-9)));
+  const int longest = LongestBlendFrames(k, max_scale);
+  if (!(cost > base_cost) || !(base_cost > 0) || longest == k) return k;
   // 1e-9: a cost exactly at a multiple of base_cost / k gets that multiple, not one more.
   const double wanted = std::ceil(k * cost / base_cost - 1e-9);
   return wanted >= longest ? longest : std::max(k, static_cast<int>(wanted));
 }
 
 double MaxBlendedCost(int k, double base_cost, double max_scale) {
-  return base_cost * BlendFrames(1e300, k, base_cost, max_scale) / k;
+  return base_cost * LongestBlendFrames(k, max_scale) / k;
 }
 
 std::optional<BlendExtension> ExtendWindow(int extra, int room_before, int room_after) {
