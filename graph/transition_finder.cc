@@ -794,6 +794,117 @@ Result<TransitionMinima> MinimaIn(const Context& ctx, const MinimaShard& shard,
   return out;
 }
 
+// The distance image of the minima search (squared distances, min-pooled, upper
+// triangle) as relative costs, made symmetric.
+void FinishImage(DistanceImage* image) {
+  if (image->width <= 0) return;
+  const int side = image->width;
+  for (float& v : image->values) v = std::isfinite(v) ? static_cast<float>(std::sqrt(v)) : kInf;
+  for (int r = 0; r < side; ++r)
+    for (int c = r + 1; c < side; ++c) {
+      float& x = image->values[static_cast<size_t>(r) * side + c];
+      float& y = image->values[static_cast<size_t>(c) * side + r];
+      x = y = std::min(x, y);
+    }
+}
+
+// The transitions of the minima below select_below that the contact rule keeps, both
+// directions, each with its blend window (cost and alignment still to come), and the
+// costs of the minima the contact rule dropped.
+struct Selection {
+  std::vector<Transition> transitions;
+  std::vector<float> minimum_cost;           // per transition: its minimum's cost
+  std::vector<float> dropped_costs;          // minima dropped by the contact rule
+  std::vector<std::pair<int, int>> windows;  // (from, to) matched window starts of each transition
+};
+
+Selection SelectMinima(const Context& ctx, const std::vector<Minimum>& minima, const std::vector<float>& costs,
+                       double select_below) {
+  const TransitionFinderParams& params = *ctx.params;
+  const int k = ctx.k;
+  const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
+  const PoseCloud& cloud = ctx.cloud;
+  auto clip_frames = [&](int c) { return cloud.clip_offset[c + 1] - cloud.clip_offset[c]; };
+  Selection out;
+  for (size_t i = 0; i < minima.size(); ++i) {
+    if (!(costs[i] < select_below)) continue;
+    const int a = minima[i].a, b = minima[i].b;
+    // The blend window (blend_window.h): the matched windows a.., b.. extended on both
+    // clips at once; the ends leave one frame after the window for the arriving side.
+    const int clip_a = cloud.frame_clip[a], clip_b = cloud.frame_clip[b];
+    const int extra = BlendFrames(costs[i], k, kAutoThresholdMax, params.max_blend_scale) - k;
+    const auto ext = ExtendWindow(extra, std::min(a - cloud.clip_offset[clip_a], b - cloud.clip_offset[clip_b]),
+                                  std::min(cloud.clip_offset[clip_a + 1] - (a + k), cloud.clip_offset[clip_b + 1] - (b + k)) - 1);
+    if (!ext) continue;  // no room for a blend long enough for this cost
+    const int wa = a - ext->before, wb = b - ext->before, window = k + ext->before + ext->after;
+    if (check_contacts) {
+      const auto& mask = params.contact_mask;
+      if (mask[wa] != mask[wb] || mask[wa + window - 1] != mask[wb + window - 1]) {
+        out.dropped_costs.push_back(costs[i]);
+        continue;
+      }
+    }
+    for (int dir = 0; dir < 2; ++dir) {
+      const int from = dir == 0 ? a : b, to = dir == 0 ? b : a;        // matched window starts
+      const int wfrom = dir == 0 ? wa : wb, wto = dir == 0 ? wb : wa;  // blend window starts
+      const int from_clip = cloud.frame_clip[from], to_clip = cloud.frame_clip[to];
+      const int i_local = wfrom - cloud.clip_offset[from_clip];
+      const int j_local = wto - cloud.clip_offset[to_clip] + window - 1;
+      if (i_local + window > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
+      Transition t;
+      t.from_clip = from_clip;
+      t.from_frame = i_local;
+      t.to_clip = to_clip;
+      t.to_frame = j_local;
+      t.window = window;
+      out.transitions.push_back(t);
+      out.minimum_cost.push_back(costs[i]);
+      out.windows.emplace_back(from, to);
+    }
+  }
+  return out;
+}
+
+// Exact cost and alignment of each selected transition, from the reference
+// (independent pairs: in parallel, stored by index; the first error in order is the
+// one reported).
+Status ReferenceCosts(const Context& ctx, Selection* sel) {
+  std::vector<Status> ref_status(sel->transitions.size());
+  ParallelFor(ctx.params->num_threads, sel->transitions.size(), 256, [&](const ParallelChunk& chunk) {
+    for (size_t s = chunk.begin; s < chunk.end; ++s) {
+      auto ref = ReferenceWindowDistance(ctx.cloud, sel->windows[s].first, sel->windows[s].second, ctx.k);
+      if (!ref.ok()) {
+        ref_status[s] = ref.error();
+        continue;
+      }
+      sel->transitions[s].cost = static_cast<float>(ref->cost);
+      sel->transitions[s].align = ref->align;
+    }
+  });
+  for (const Status& st : ref_status)
+    if (!st.ok()) return FinderError(st.error());
+  return Status::Ok();
+}
+
+// The selection sorted like the result (SelectBelow's filter keeps the order), with
+// every minimum's cost: what the threshold chooses among.
+BelowCapTransitions SortedPool(Selection sel, std::vector<float> costs, double length, double cap) {
+  std::vector<size_t> order(sel.transitions.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](size_t x, size_t y) { return TransitionLess(sel.transitions[x], sel.transitions[y]); });
+  std::vector<Transition> sorted;
+  std::vector<float> sorted_cost;
+  sorted.reserve(order.size());
+  sorted_cost.reserve(order.size());
+  for (size_t i : order) {
+    sorted.push_back(sel.transitions[i]);
+    sorted_cost.push_back(sel.minimum_cost[i]);
+  }
+  return BelowCapTransitions{std::move(sorted), std::move(sorted_cost), std::move(costs),
+                             std::move(sel.dropped_costs), length, cap};
+}
+
 Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found,
                                       const std::function<void(double)>& progress) {
   const TransitionFinderParams& params = *ctx.params;
@@ -802,18 +913,8 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   result.pairs_evaluated = found.pairs_evaluated;
   result.feature_normalisation = std::move(found.feature_normalisation);
   result.image = std::move(found.image);
-  std::vector<Minimum>& minima = found.minima;
-  // Image: squared distances -> relative cost, then symmetric.
-  if (result.image.width > 0) {
-    const int side = result.image.width;
-    for (float& v : result.image.values) v = std::isfinite(v) ? static_cast<float>(std::sqrt(v)) : kInf;
-    for (int r = 0; r < side; ++r)
-      for (int c = r + 1; c < side; ++c) {
-        float& x = result.image.values[static_cast<size_t>(r) * side + c];
-        float& y = result.image.values[static_cast<size_t>(c) * side + r];
-        x = y = std::min(x, y);
-      }
-  }
+  FinishImage(&result.image);
+  const std::vector<Minimum>& minima = found.minima;
 
   // Threshold.
   std::vector<float> costs(minima.size());
@@ -831,82 +932,10 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
 
   // Filter (contact rule), both directions, exact cost and alignment from the
   // reference. For a second auto stage (keep_below_cap), everything below the cap.
-  const int k = ctx.k;
-  const double cap = AutoThresholdCap(k, params.max_blend_scale);
-  const double select_below = keep ? std::max(result.threshold_used, cap) : result.threshold_used;
-  const bool check_contacts = params.require_contact_match && !params.contact_mask.empty();
-  const PoseCloud& cloud = ctx.cloud;
-  auto clip_frames = [&](int c) { return cloud.clip_offset[c + 1] - cloud.clip_offset[c]; };
-  std::vector<Transition> selected;
-  std::vector<float> selected_minimum_cost;  // per selected transition: its minimum's cost
-  std::vector<float> dropped_costs;          // minima dropped by the contact rule
-  std::vector<std::pair<int, int>> windows;  // (from, to) window starts of each selected transition
-  for (size_t i = 0; i < minima.size(); ++i) {
-    if (!(costs[i] < select_below)) continue;
-    const int a = minima[i].a, b = minima[i].b;
-    // The blend window (blend_window.h): the matched windows a.., b.. extended on both
-    // clips at once; the ends leave one frame after the window for the arriving side.
-    const int clip_a = cloud.frame_clip[a], clip_b = cloud.frame_clip[b];
-    const int extra = BlendFrames(costs[i], k, kAutoThresholdMax, params.max_blend_scale) - k;
-    const auto ext = ExtendWindow(extra, std::min(a - cloud.clip_offset[clip_a], b - cloud.clip_offset[clip_b]),
-                                  std::min(cloud.clip_offset[clip_a + 1] - (a + k), cloud.clip_offset[clip_b + 1] - (b + k)) - 1);
-    if (!ext) continue;  // no room for a blend long enough for this cost
-    const int wa = a - ext->before, wb = b - ext->before, window = k + ext->before + ext->after;
-    if (check_contacts) {
-      const auto& mask = params.contact_mask;
-      if (mask[wa] != mask[wb] || mask[wa + window - 1] != mask[wb + window - 1]) {
-        dropped_costs.push_back(costs[i]);
-        continue;
-      }
-    }
-    for (int dir = 0; dir < 2; ++dir) {
-      const int from = dir == 0 ? a : b, to = dir == 0 ? b : a;        // matched window starts
-      const int wfrom = dir == 0 ? wa : wb, wto = dir == 0 ? wb : wa;  // blend window starts
-      const int from_clip = cloud.frame_clip[from], to_clip = cloud.frame_clip[to];
-      const int i_local = wfrom - cloud.clip_offset[from_clip];
-      const int j_local = wto - cloud.clip_offset[to_clip] + window - 1;
-      if (i_local + window > clip_frames(from_clip) || j_local + 1 >= clip_frames(to_clip)) continue;
-      Transition t;
-      t.from_clip = from_clip;
-      t.from_frame = i_local;
-      t.to_clip = to_clip;
-      t.to_frame = j_local;
-      t.window = window;
-      selected.push_back(t);
-      selected_minimum_cost.push_back(costs[i]);
-      windows.emplace_back(from, to);
-    }
-  }
-  // Exact cost and alignment of each, from the reference (independent pairs: in
-  // parallel, stored by index; the first error in order is the one reported).
-  std::vector<Status> ref_status(selected.size());
-  ParallelFor(params.num_threads, selected.size(), 256, [&](const ParallelChunk& chunk) {
-    for (size_t s = chunk.begin; s < chunk.end; ++s) {
-      auto ref = ReferenceWindowDistance(ctx.cloud, windows[s].first, windows[s].second, k);
-      if (!ref.ok()) {
-        ref_status[s] = ref.error();
-        continue;
-      }
-      selected[s].cost = static_cast<float>(ref->cost);
-      selected[s].align = ref->align;
-    }
-  });
-  for (const Status& st : ref_status)
-    if (!st.ok()) return FinderError(st.error());
-  // Sorted like the result (the filter below keeps the order).
-  std::vector<size_t> order(selected.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return TransitionLess(selected[x], selected[y]); });
-  std::vector<Transition> sorted;
-  std::vector<float> sorted_cost;
-  sorted.reserve(order.size());
-  sorted_cost.reserve(order.size());
-  for (size_t i : order) {
-    sorted.push_back(selected[i]);
-    sorted_cost.push_back(selected_minimum_cost[i]);
-  }
-  BelowCapTransitions pool{std::move(sorted), std::move(sorted_cost), std::move(costs), std::move(dropped_costs),
-                           ctx.length, cap};
+  const double cap = AutoThresholdCap(ctx.k, params.max_blend_scale);
+  Selection sel = SelectMinima(ctx, minima, costs, keep ? std::max(result.threshold_used, cap) : result.threshold_used);
+  MG_RETURN_IF_ERROR(ReferenceCosts(ctx, &sel));
+  BelowCapTransitions pool = SortedPool(std::move(sel), std::move(costs), ctx.length, cap);
   SelectBelow(pool, result.threshold_used, &result);
   if (keep) result.below_cap = std::move(pool);
   if (progress) progress(1.0);
