@@ -312,6 +312,7 @@ struct SearchSettings {
   double v_sustained = 1;            // Tail's extrapolation speed, file units per frame
   // Stall recovery (PathSearchOptions::stall_recovery).
   bool recover = false;              // on for this problem
+  bool replan = false;               // stall_replan: idle plans caught before they are committed
   int long_horizon = 1;              // a recovery round's horizon: min(M, 2 H)
   int stall_window = 2;              // S = 2 H frames: a stall is less than v_ref / 4 of travel over them
   double time_weight_step = 0;       // stall_time_weight_step, >= 0
@@ -354,6 +355,7 @@ SearchSettings MakeSettings(const Context& cx) {
   s.angle_cell = std::max(options.merge_angle_rad, 1e-9);
   s.recover = options.stall_recovery && cx.has_path && cx.problem.end_frame <= 0 && !cx.problem.stages &&
               options.mode == SearchMode::kBranchAndBound;
+  s.replan = s.recover && options.stall_replan;
   s.long_horizon = std::min(s.reach_frames, 2 * H);
   s.stall_window = 2 * H;
   s.time_weight_step = std::max(0.0, options.stall_time_weight_step);
@@ -389,7 +391,7 @@ class StallRecovery {
   bool Recovering(int frame) const { return frame < long_until_; }
   // The time weight's scale of a recovery round: the k-th recovery in a row
   // (k = streak) weighs time 1 + step (k - 1) times more.
-  double TimeScale(double step) const { return 1 + step * (streak_ - 1); }
+  double TimeScale(double step) const { return 1 + step * std::max(0, streak_ - 1); }
   int backtracks() const { return backtracks_; }
   // Records the committed walk at the start of a round.
   void Record(const Committed& w) { marks_.push_back({w.cur, w.cost, w.edges.size()}); }
@@ -407,22 +409,42 @@ class StallRecovery {
     int j = static_cast<int>(marks_.size()) - 1;
     while (j >= 0 && marks_[j].st.last_frame > cur.last_frame - S) --j;
     if (j < 0 || !((cur.last_position - marks_[j].st.last_position).norm() < 0.25 * cx.v_ref * (cur.last_frame - marks_[j].st.last_frame))) return false;
-    const int from = marks_[j].st.frame - H;
     streak_ = cur.frame < last_stall_ + S ? streak_ + 1 : 1;
     last_stall_ = cur.frame;
-    int k = j;
+    RewindTo(marks_[j].st.frame - H, cur.frame + H, w);
+    return true;
+  }
+  // A plain round at `frame` whose plan stands still (Searcher::IdlesInCommit,
+  // stall_replan): it and the rounds starting before frame + H search long,
+  // without going back.
+  void Lengthen(int frame, int H) { long_until_ = std::max(long_until_, frame + H); }
+  // A recovery round whose plan stands still too: a stall, found before it is
+  // walked. Goes back 2 H frames, with the time weight of the next stall in a
+  // row; true when it rewound (false: the backtracks are spent).
+  bool StallAhead(const SearchSettings& s, Committed* w) {
+    if (backtracks_ >= kMaxBacktracks) return false;
+    const int f = w->cur.frame;
+    streak_ = std::max(streak_, 1) + 1;
+    last_stall_ = f;
+    RewindTo(f - 2 * s.horizon, f + s.horizon, w);
+    return true;
+  }
+
+ private:
+  // Goes back to the last mark at or before frame `from` (the first mark when
+  // none is); rounds starting before `long_until` search long.
+  void RewindTo(int from, int long_until, Committed* w) {
+    int k = static_cast<int>(marks_.size()) - 1;
     while (k > 0 && marks_[k].st.frame > from) --k;
-    long_until_ = cur.frame + H;
+    long_until_ = long_until;
     w->cur = marks_[k].st;
     w->cost = marks_[k].cost;
     w->edges.resize(marks_[k].walk_size);
     marks_.resize(k);
     w->warm.clear();
     ++backtracks_;
-    return true;
   }
 
- private:
   struct Mark {
     State st;
     double cost;
@@ -461,6 +483,19 @@ class Searcher {
       if (!SeedIncumbents(w.cur, w.warm))
         return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
       SearchRound(w.cur, &stats);
+      if (settings_.replan && IdlesInCommit(w.cur)) {
+        if (stall.Recovering(w.cur.frame)) {
+          if (stall.StallAhead(settings_, &w)) continue;
+        } else {
+          // Searched again as a recovery round before anything is committed.
+          stall.Lengthen(w.cur.frame, settings_.horizon);
+          ++stats.rounds;
+          BeginRound(w.cur, stall);
+          if (!SeedIncumbents(w.cur, w.warm))
+            return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
+          SearchRound(w.cur, &stats);
+        }
+      }
       if (cancelled_) return MakeError(ErrorCode::kCancelled, "search: cancelled");
       if (!Commit(&w)) return MakeError(ErrorCode::kInternal, "search: committed edge became infeasible");
       if (settings_.recover) stall.Check(cx_, settings_, &w);
@@ -582,6 +617,23 @@ class Searcher {
     out.stats.greedy_steps = greedy_steps_;
     out.stats.seconds = std::chrono::duration<double>(Clock::now() - settings_.start).count();
     return out;
+  }
+
+  // Would what Commit keeps of the round's best extension stand still: a floor
+  // displacement under a quarter of what the reference speed covers in its
+  // frames (StallRecovery's measure), the walk neither starting nor ending there?
+  bool IdlesInCommit(const State& cur) {
+    if (cur.last_frame < 0 || EndsWithin(cur)) return false;
+    State st = cur, next;
+    double g = 0;
+    int committed = 0;
+    for (size_t i = 0; i < best_edges_.size() && committed < round_.commit; ++i) {
+      if (PlayEdge(cx_, round_.lambda, st, best_edges_[i], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
+      committed += next.frame - st.frame;
+      st = next;
+    }
+    if (st.ended || committed <= 0) return false;
+    return (st.last_position - cur.last_position).norm() < 0.25 * cx_.v_ref * committed;
   }
 
   // Does the round's best extension end the walk?

@@ -138,6 +138,12 @@ struct PathSearchOptions : SearchControls {
   // searches it again with a 2 H horizon (at most the 8 s reach table), 2 C
   // frames committed per round and half the beam past H; at most 4 times a walk.
   bool stall_recovery = true;
+  // With stall_recovery: a stall found before it is walked. A plain round whose
+  // committed part would move less than v_ref / 4 per frame (the path not
+  // covered) is searched again as a recovery round before anything is
+  // committed; a recovery round whose committed part would, counts as a stall
+  // (same budget and time weight) and goes back 2 H frames.
+  bool stall_replan = true;
   // The k-th stall in a row at one stretch (each within 2 H frames of the last)
   // searches with time_weight x (1 + stall_time_weight_step (k - 1)).
   // SearchOutcome::cost is J with the plain time weight all the same.

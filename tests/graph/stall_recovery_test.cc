@@ -17,6 +17,7 @@
 #include "graph/graph_builder.h"
 #include "graph/motion_quality.h"
 #include "graph/synthesis.h"
+#include "path_suite.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -130,6 +131,73 @@ TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
   EXPECT_LT(b.duration_s, 12);
   EXPECT_GE(b.progress, 0.98);
   EXPECT_LT(b.path_error_mean_bl, 0.15);
+}
+
+// The default cmu/ graph (default params: longer blends for costlier
+// transitions open cheap ways to stand still near a corner, e.g. the in-place
+// "wash self" clip 02_10).
+class DefaultGraphStallTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto dir = test::DataDir() / "cmu";
+    if (!std::filesystem::is_directory(dir)) return;
+    auto out = BuildGraphFromFiles({dir}, BuildParams{});
+    if (out.ok()) graph_ = new MotionGraphPtr(out->graph);
+    else error_ = new std::string(out.error().message);
+  }
+  static void TearDownTestSuite() {
+    delete graph_;
+    delete error_;
+    graph_ = nullptr;
+    error_ = nullptr;
+  }
+  void SetUp() override {
+    if (error_) FAIL() << "building cmu/ failed: " << *error_;
+    if (!graph_) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
+  }
+  static MotionGraphPtr* graph_;
+  static std::string* error_;
+};
+MotionGraphPtr* DefaultGraphStallTest::graph_ = nullptr;
+std::string* DefaultGraphStallTest::error_ = nullptr;
+
+// stall_replan: a round whose plan would stand still is searched again with the
+// long horizon before anything is committed, and a long round that still would
+// goes back at once, instead of walking 2 H frames of standing still before the
+// stall detector goes back 3 H. Cases from the random suite (tests/path_suite.h,
+// the bench's paths), measured when chosen (session 11, the default graph of
+// 18160 transitions): seed 11 path 25, a 48-degree corner, 43262 -> 21017
+// expansions; seed 11 path 23, a 5-leg zigzag, 138283 -> 48160, mean deviation
+// 0.044 -> 0.017 bl. If a case stops idling (a change to the build or the search),
+// the ratio fails here: find another case (synth_quality_bench seeds 11-15,
+// the paths with the most expansions per frame).
+TEST_F(DefaultGraphStallTest, IdlePlansAreSearchedAgainBeforeTheyAreWalked) {
+  const MotionGraph& g = **graph_;
+  const auto suite = bench::Suite(17.73, 11);  // CMU units per metre (data README)
+  for (const int k : {25, 23}) {
+    SCOPED_TRACE("suite seed 11 path " + std::to_string(k) + ": " + suite[k].what);
+    SynthesisRequest rq;
+    rq.path = suite[k].points;
+    rq.deadline_ms = 60000;  // the expansions decide, the same walk on any machine
+    SynthesisOptions so;
+    so.render = false;
+    so.search.stall_replan = false;
+    auto late = Synthesize(g, rq, so);
+    ASSERT_TRUE(late.ok()) << late.error().message;
+    so.search.stall_replan = true;
+    auto early = Synthesize(g, rq, so);
+    ASSERT_TRUE(early.ok()) << early.error().message;
+    const SynthesisReport& a = late->report;
+    const SynthesisReport& b = early->report;
+    std::printf("[ info ] path %d: stall found when walked: %lld expansions, %d frames, mean deviation %.3f bl; "
+                "before: %lld, %d frames, %.3f bl\n",
+                k, a.search.expanded, a.frames, a.path_error_mean_bl, b.search.expanded, b.frames,
+                b.path_error_mean_bl);
+    EXPECT_LT(b.search.expanded, 0.7 * a.search.expanded);
+    EXPECT_GE(b.progress, 0.98);
+    EXPECT_LE(b.path_error_mean_bl, a.path_error_mean_bl + 0.01);
+    EXPECT_FALSE(b.search.deadline_hit || b.search.budget_hit);
+  }
 }
 
 }  // namespace
