@@ -211,79 +211,232 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+struct Options {
   std::string set = "cmu";
-  core::BvhWriteOptions write;
-  write.precision = 8;
-  core::RelayoutOptions options;
+  core::BvhWriteOptions write{8, false};
+  core::RelayoutOptions relayout;
   bool timing = false, keep_files = false;
   size_t max_clips = 0;
   std::vector<std::string> tool_names, only_clips, specs;
   std::string blender_mode = "NATIVE";
   fs::path work;
-  std::vector<char*> rest = {argv[0]};
+  std::vector<char*> rest;  // argv[0] and the options left for Google Benchmark
+};
+
+// The command line into `o`; 0, or 2 (after a message) on a bad value.
+int ParseOptions(int argc, char** argv, Options* o) {
+  o->rest = {argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--set" && i + 1 < argc) {
-      set = argv[++i];
+      o->set = argv[++i];
     } else if (a == "--precision" && i + 1 < argc) {
-      write.precision = std::atoi(argv[++i]);
+      o->write.precision = std::atoi(argv[++i]);
     } else if (a == "--seed" && i + 1 < argc) {
-      options.seed = std::strtoull(argv[++i], nullptr, 10);
+      o->relayout.seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--clips" && i + 1 < argc) {
-      max_clips = std::strtoul(argv[++i], nullptr, 10);
+      o->max_clips = std::strtoul(argv[++i], nullptr, 10);
     } else if (a == "--work" && i + 1 < argc) {
-      work = argv[++i];
+      o->work = argv[++i];
     } else if (a == "--clip" && i + 1 < argc) {
-      only_clips.push_back(argv[++i]);
+      o->only_clips.push_back(argv[++i]);
     } else if (a == "--kinds" && i + 1 < argc) {
-      specs.push_back(argv[++i]);
+      o->specs.push_back(argv[++i]);
     } else if (a == "--blender-rotate-mode" && i + 1 < argc) {
-      blender_mode = argv[++i];
-      if (blender_mode != "NATIVE" && blender_mode != "QUATERNION")
+      o->blender_mode = argv[++i];
+      if (o->blender_mode != "NATIVE" && o->blender_mode != "QUATERNION")
         return std::fprintf(stderr, "relayout_bench: --blender-rotate-mode NATIVE or QUATERNION\n"), 2;
     } else if (a == "--keep") {
-      keep_files = true;
+      o->keep_files = true;
     } else if (a == "--tools" && i + 1 < argc) {
       std::stringstream list(argv[++i]);
       std::string t;
       while (std::getline(list, t, ','))
-        if (!t.empty()) tool_names.push_back(t);
+        if (!t.empty()) o->tool_names.push_back(t);
     } else {
-      if (a.rfind("--benchmark_filter", 0) == 0) timing = true;
-      rest.push_back(argv[i]);
+      if (a.rfind("--benchmark_filter", 0) == 0) o->timing = true;
+      o->rest.push_back(argv[i]);
     }
   }
-  std::vector<fs::path> clips = Clips(set);
+  if (o->specs.empty()) o->specs = Specs();
+  return 0;
+}
+
+// The clips of the set after --clip / --clips, sorted by name; empty (after a message)
+// when none is left.
+std::vector<fs::path> SelectClips(const Options& o) {
+  std::vector<fs::path> clips = Clips(o.set);
   if (clips.empty()) {
-    std::fprintf(stderr, "relayout_bench: no .bvh files in %s (set MOGRAPH_DATA)\n", (DataDir() / set).c_str());
-    return 2;
+    std::fprintf(stderr, "relayout_bench: no .bvh files in %s (set MOGRAPH_DATA)\n", (DataDir() / o.set).c_str());
+    return clips;
   }
-  if (!only_clips.empty())
+  if (!o.only_clips.empty())
     std::erase_if(clips, [&](const fs::path& p) {
-      return std::find(only_clips.begin(), only_clips.end(), p.stem().string()) == only_clips.end();
+      return std::find(o.only_clips.begin(), o.only_clips.end(), p.stem().string()) == o.only_clips.end();
     });
-  if (max_clips > 0 && clips.size() > max_clips) clips.resize(max_clips);
-  if (clips.empty()) return std::fprintf(stderr, "relayout_bench: no clip left after --clip / --clips\n"), 2;
-  if (specs.empty()) specs = Specs();
-  std::vector<interop::ToolCommand> tools;
-  for (const std::string& t : tool_names) {
-    tools.push_back(interop::LocateTool(t, MOGRAPH_INTEROP_SCRIPTS));
-    if (!tools.back().missing.empty())
-      return std::fprintf(stderr, "relayout_bench: %s\n", tools.back().missing.c_str()), 2;
-    if (t == "blender" && blender_mode != "NATIVE")
-      tools.back().prefix = "env MOGRAPH_BLENDER_ROTATE_MODE=" + blender_mode + " " + tools.back().prefix;
+  if (o.max_clips > 0 && clips.size() > o.max_clips) clips.resize(o.max_clips);
+  if (clips.empty()) std::fprintf(stderr, "relayout_bench: no clip left after --clip / --clips\n");
+  return clips;
+}
+
+// The --tools readers, found as the interop tests find them; 2 (after a message) when one is missing.
+int LocateTools(const Options& o, std::vector<interop::ToolCommand>* tools) {
+  for (const std::string& t : o.tool_names) {
+    tools->push_back(interop::LocateTool(t, MOGRAPH_INTEROP_SCRIPTS));
+    if (!tools->back().missing.empty())
+      return std::fprintf(stderr, "relayout_bench: %s\n", tools->back().missing.c_str()), 2;
+    if (t == "blender" && o.blender_mode != "NATIVE")
+      tools->back().prefix = "env MOGRAPH_BLENDER_ROTATE_MODE=" + o.blender_mode + " " + tools->back().prefix;
   }
-  if (work.empty()) {
+  return 0;
+}
+
+std::string ReaderName(const Options& o, const interop::ToolCommand& t) {
+  return t.name == "blender" && o.blender_mode != "NATIVE" ? "blender-" + o.blender_mode : t.name;
+}
+
+// The written files of one kinds (both OFFSET variants where they differ) under `dir`,
+// each read back by our reader + FK into fk_keep / fk_zero; 2 (after a message) when a
+// clip cannot be relaid out, written or read back.
+int WriteAndReadBack(const Options& o, const std::vector<Original>& originals, const std::vector<core::RelayoutStep>& steps,
+                     const fs::path& dir, std::vector<Written>* written, Worst* fk_keep, Worst* fk_zero) {
+  for (size_t c = 0; c < originals.size(); ++c) {
+    const Original& og = originals[c];
+    auto r = core::Relayout(og.motion, steps, o.relayout);
+    if (!r.ok()) return std::fprintf(stderr, "%s: %s\n", og.name.c_str(), r.error().message.c_str()), 2;
+    std::string previous;
+    for (const bool keep : {true, false}) {
+      core::BvhWriteOptions wo = o.write;
+      wo.keep_position_offsets = keep;
+      const std::string text = core::FormatBvh(r->motion, wo);
+      if (text == previous) {  // no OFFSET on a position axis: one file for both
+        written->back().variant = "keep=zero";
+        continue;
+      }
+      previous = text;
+      const std::string variant = keep ? "keep" : "zero";
+      Written w;
+      w.clip = static_cast<int>(c);
+      w.variant = variant;
+      w.bvh = dir / (og.name + "." + variant + ".bvh");
+      std::ofstream(w.bvh, std::ios::binary) << text;
+      auto back = core::ParseBvh(text, w.bvh.filename().string());
+      if (!back.ok()) return std::fprintf(stderr, "%s\n", back.error().message.c_str()), 2;
+      w.read = std::move(back).value();
+      const core::Skeleton& sk = w.read.skeleton();
+      const core::Skeleton& rs = r->motion.skeleton();
+      w.source.assign(sk.num_joints(), -1);
+      for (int k = 0; k < sk.num_joints(); ++k) {
+        const int j = rs.Find(sk.joint(k).name);
+        if (j < 0)
+          return std::fprintf(stderr, "%s: joint '%s' not in the relayout\n", og.name.c_str(), sk.joint(k).name.c_str()), 2;
+        w.source[k] = r->source_joint[j];
+      }
+      w.A = r->world_scale * r->world_rotation;
+      w.scale = r->world_scale;
+      w.position_offsets = HasOffsetsOnPositionAxes(sk);
+      Compare(OurReading(w.read), w, og, keep ? fk_keep : fk_zero);
+      written->push_back(std::move(w));
+    }
+  }
+  return 0;
+}
+
+// One tool's reading of the written files (three.js only those without OFFSETs on
+// position axes) into keep / zero; `seconds` += the tool's wall time. 2 (after a
+// message) when the tool cannot run.
+int ReadWithTool(const interop::ToolCommand& tool, const std::string& spec, const std::vector<Original>& originals,
+                 const std::vector<Written>& written, const fs::path& dir, Worst* keep, Worst* zero, double* seconds) {
+  std::vector<const Written*> batch;
+  for (const Written& w : written)
+    if (tool.name != "three" || !w.position_offsets) batch.push_back(&w);
+  const fs::path list = dir / (tool.name + ".list");
+  {
+    std::ofstream out(list);
+    for (const Written* w : batch) out << w->bvh.string() << "\t" << w->bvh.string() << "." << tool.name << ".json\n";
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string err =
+      interop::Run(tool.prefix + " --batch " + interop::Quote(list), dir / (tool.name + ".log"), 4 * 3600);
+  *seconds += Seconds(t0);
+  if (!err.empty()) return std::fprintf(stderr, "relayout_bench: %s: %s\n", spec.c_str(), err.c_str()), 2;
+  for (const Written* w : batch) {
+    Worst* into = w->variant == "zero" ? zero : keep;
+    auto reading = interop::ReadTool(tool.name, w->bvh.string() + "." + tool.name + ".json", w->read.skeleton());
+    if (!reading.ok()) {
+      ++into->files;
+      into->failures.push_back(originals[w->clip].name + " (" + w->variant + "): " + reading.error().message);
+      continue;
+    }
+    Compare(*reading, *w, originals[w->clip], into);
+  }
+  return 0;
+}
+
+// The rows, printed as they come and kept for the closing table.
+struct Rows {
+  std::vector<Row> rows;
+  bool ok = true;  // every row within kTolerance and without failures
+
+  void Emit(Row row) {
+    const bool pass = row.worst.error <= kTolerance && row.worst.failures.empty();
+    ok = ok && pass;
+    std::printf("%-76s %-18s %-9s %5d %5d %7ld %10.3g  %s%s\n", row.spec.c_str(), row.reader.c_str(),
+                row.variant.c_str(), row.worst.files, row.worst.over, row.worst.frames, row.worst.error,
+                Where(row.worst).c_str(), pass ? "" : "  FAIL");
+    for (const std::string& f : row.worst.failures) std::printf("    %s\n", f.c_str());
+    std::fflush(stdout);
+    rows.push_back(std::move(row));
+  }
+};
+
+// Every reader on the kinds specs[si]: its rows into `rows`; 2 when something cannot run.
+int RunKinds(const Options& o, const std::vector<Original>& originals, const std::vector<interop::ToolCommand>& tools,
+             size_t si, Rows* rows, std::map<std::string, double>* tool_seconds) {
+  const std::string& spec = o.specs[si];
+  auto steps = core::ParseRelayoutSpec(spec);
+  if (!steps.ok()) return std::fprintf(stderr, "%s\n", steps.error().message.c_str()), 2;
+  std::error_code ec;
+  const fs::path dir = o.work / ("kinds" + std::to_string(si));
+  fs::create_directories(dir, ec);
+  std::vector<Written> written;
+  Worst fk_keep, fk_zero;  // keep: every clip's first file (keep or keep=zero)
+  if (WriteAndReadBack(o, originals, *steps, dir, &written, &fk_keep, &fk_zero) != 0) return 2;
+  // One label per row: "keep=zero" when no clip of these kinds has OFFSETs on position axes.
+  auto label = [&](bool keep) {
+    for (const Written& w : written)
+      if (w.variant != "keep=zero") return std::string(keep ? "keep" : "zero");
+    return std::string("keep=zero");
+  };
+  rows->Emit({spec, "fk", label(true), fk_keep});
+  if (fk_zero.files > 0) rows->Emit({spec, "fk", label(false), fk_zero});
+  for (const interop::ToolCommand& tool : tools) {
+    Worst keep, zero;
+    if (ReadWithTool(tool, spec, originals, written, dir, &keep, &zero, &(*tool_seconds)[tool.name]) != 0) return 2;
+    if (keep.files > 0) rows->Emit({spec, ReaderName(o, tool), label(true), keep});
+    if (zero.files > 0) rows->Emit({spec, ReaderName(o, tool), label(false), zero});
+  }
+  if (!o.keep_files) fs::remove_all(dir, ec);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  if (ParseOptions(argc, argv, &o) != 0) return 2;
+  const std::vector<fs::path> clips = SelectClips(o);
+  if (clips.empty()) return 2;
+  std::vector<interop::ToolCommand> tools;
+  if (LocateTools(o, &tools) != 0) return 2;
+  if (o.work.empty()) {
     const std::string tmp = interop::Env("TMPDIR");
     std::string templ = (fs::path(tmp.empty() ? "/tmp" : tmp) / "relayout_bench.XXXXXX").string();
     if (!::mkdtemp(templ.data())) return std::fprintf(stderr, "relayout_bench: cannot make %s\n", templ.c_str()), 2;
-    work = templ;
+    o.work = templ;
   }
   std::error_code ec;
-  fs::create_directories(work, ec);
+  fs::create_directories(o.work, ec);
 
   const auto t_start = std::chrono::steady_clock::now();
   std::vector<Original> originals;
@@ -298,131 +451,33 @@ int main(int argc, char** argv) {
   }
   std::printf("relayout identity: %zu clips of %s (%ld frames), written with %d significant digits, seed %llu; "
               "readers: fk",
-              clips.size(), (DataDir() / set).c_str(), total_frames, write.precision,
-              static_cast<unsigned long long>(options.seed));
-  auto reader_name = [&](const interop::ToolCommand& t) {
-    return t.name == "blender" && blender_mode != "NATIVE" ? "blender-" + blender_mode : t.name;
-  };
-  for (const auto& t : tools) std::printf(", %s", reader_name(t).c_str());
+              clips.size(), (DataDir() / o.set).c_str(), total_frames, o.write.precision,
+              static_cast<unsigned long long>(o.relayout.seed));
+  for (const auto& t : tools) std::printf(", %s", ReaderName(o, t).c_str());
   std::printf("; every frame; errors in body lengths (AnalyzeBody's median standing height)\n");
   std::printf("%-76s %-18s %-9s %5s %5s %7s %10s  %s\n", "kinds", "reader", "offsets", "files", "over", "frames",
               "max (bl)", "where (clip, joint, frame)");
 
-  std::vector<Row> rows;
+  Rows rows;
   std::map<std::string, double> tool_seconds;
-  bool ok = true;
-  auto emit = [&](Row row) {
-    const bool pass = row.worst.error <= kTolerance && row.worst.failures.empty();
-    ok = ok && pass;
-    std::printf("%-76s %-18s %-9s %5d %5d %7ld %10.3g  %s%s\n", row.spec.c_str(), row.reader.c_str(),
-                row.variant.c_str(), row.worst.files, row.worst.over, row.worst.frames, row.worst.error,
-                Where(row.worst).c_str(), pass ? "" : "  FAIL");
-    for (const std::string& f : row.worst.failures) std::printf("    %s\n", f.c_str());
-    std::fflush(stdout);
-    rows.push_back(std::move(row));
-  };
-  for (size_t si = 0; si < specs.size(); ++si) {
-    const std::string& spec = specs[si];
-    auto steps = core::ParseRelayoutSpec(spec);
-    if (!steps.ok()) return std::fprintf(stderr, "%s\n", steps.error().message.c_str()), 2;
-    const fs::path dir = work / ("kinds" + std::to_string(si));
-    fs::create_directories(dir, ec);
-    std::vector<Written> written;
-    Worst fk_keep, fk_zero;  // keep: every clip's first file (keep or keep=zero)
-    for (size_t c = 0; c < originals.size(); ++c) {
-      const Original& o = originals[c];
-      auto r = core::Relayout(o.motion, *steps, options);
-      if (!r.ok()) return std::fprintf(stderr, "%s: %s\n", o.name.c_str(), r.error().message.c_str()), 2;
-      std::string previous;
-      for (const bool keep : {true, false}) {
-        core::BvhWriteOptions wo = write;
-        wo.keep_position_offsets = keep;
-        const std::string text = core::FormatBvh(r->motion, wo);
-        if (text == previous) {  // no OFFSET on a position axis: one file for both
-          written.back().variant = "keep=zero";
-          continue;
-        }
-        previous = text;
-        const std::string variant = keep ? "keep" : "zero";
-        Written w;
-        w.clip = static_cast<int>(c);
-        w.variant = variant;
-        w.bvh = dir / (o.name + "." + variant + ".bvh");
-        std::ofstream(w.bvh, std::ios::binary) << text;
-        auto back = core::ParseBvh(text, w.bvh.filename().string());
-        if (!back.ok()) return std::fprintf(stderr, "%s\n", back.error().message.c_str()), 2;
-        w.read = std::move(back).value();
-        const core::Skeleton& sk = w.read.skeleton();
-        const core::Skeleton& rs = r->motion.skeleton();
-        w.source.assign(sk.num_joints(), -1);
-        for (int k = 0; k < sk.num_joints(); ++k) {
-          const int j = rs.Find(sk.joint(k).name);
-          if (j < 0) return std::fprintf(stderr, "%s: joint '%s' not in the relayout\n", o.name.c_str(),
-                                         sk.joint(k).name.c_str()), 2;
-          w.source[k] = r->source_joint[j];
-        }
-        w.A = r->world_scale * r->world_rotation;
-        w.scale = r->world_scale;
-        w.position_offsets = HasOffsetsOnPositionAxes(sk);
-        Compare(OurReading(w.read), w, o, keep ? &fk_keep : &fk_zero);
-        written.push_back(std::move(w));
-      }
-    }
-    // One label per row: "keep=zero" when no clip of these kinds has OFFSETs on position axes.
-    auto label = [&](bool keep) {
-      for (const Written& w : written)
-        if (w.variant != "keep=zero") return std::string(keep ? "keep" : "zero");
-      return std::string("keep=zero");
-    };
-    emit({spec, "fk", label(true), fk_keep});
-    if (fk_zero.files > 0) emit({spec, "fk", label(false), fk_zero});
-    for (const interop::ToolCommand& tool : tools) {
-      // three.js adds OFFSET to position channels: it reads the files without OFFSETs there.
-      std::vector<const Written*> batch;
-      for (const Written& w : written)
-        if (tool.name != "three" || !w.position_offsets) batch.push_back(&w);
-      const fs::path list = dir / (tool.name + ".list");
-      {
-        std::ofstream out(list);
-        for (const Written* w : batch) out << w->bvh.string() << "\t" << w->bvh.string() << "." << tool.name << ".json\n";
-      }
-      const auto t0 = std::chrono::steady_clock::now();
-      const std::string err = interop::Run(tool.prefix + " --batch " + interop::Quote(list), dir / (tool.name + ".log"),
-                                           4 * 3600);
-      tool_seconds[tool.name] += Seconds(t0);
-      if (!err.empty()) return std::fprintf(stderr, "relayout_bench: %s: %s\n", spec.c_str(), err.c_str()), 2;
-      Worst keep, zero;
-      for (const Written* w : batch) {
-        Worst* into = w->variant == "zero" ? &zero : &keep;
-        auto reading = interop::ReadTool(tool.name, w->bvh.string() + "." + tool.name + ".json", w->read.skeleton());
-        if (!reading.ok()) {
-          ++into->files;
-          into->failures.push_back(originals[w->clip].name + " (" + w->variant + "): " + reading.error().message);
-          continue;
-        }
-        Compare(*reading, *w, originals[w->clip], into);
-      }
-      if (keep.files > 0) emit({spec, reader_name(tool), label(true), keep});
-      if (zero.files > 0) emit({spec, reader_name(tool), label(false), zero});
-    }
-    if (!keep_files) fs::remove_all(dir, ec);
-  }
-  if (!keep_files) fs::remove(work, ec);  // only when empty (a given --work keeps other files)
+  for (size_t si = 0; si < o.specs.size(); ++si)
+    if (RunKinds(o, originals, tools, si, &rows, &tool_seconds) != 0) return 2;
+  if (!o.keep_files) fs::remove(o.work, ec);  // only when empty (a given --work keeps other files)
 
   std::printf("\n| kinds | reader | OFFSETs | files | over 1e-5 | frames | max error (bl) | where (clip, joint, frame) |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
-  for (const Row& r : rows)
+  for (const Row& r : rows.rows)
     std::printf("| %s | %s | %s | %d | %d | %ld | %.2g | %s |\n", r.spec.c_str(), r.reader.c_str(), r.variant.c_str(),
                 r.worst.files, r.worst.over, r.worst.frames, r.worst.error, Where(r.worst).c_str());
   std::printf("\nwall clock %.0f s", Seconds(t_start));
   for (const auto& [name, s] : tool_seconds) std::printf(", %s %.0f s", name.c_str(), s);
-  std::printf("; %s\n", ok ? "every error within 1e-5 body lengths" : "FAILED (rows marked FAIL)");
+  std::printf("; %s\n", rows.ok ? "every error within 1e-5 body lengths" : "FAILED (rows marked FAIL)");
 
-  if (timing) {
+  if (o.timing) {
     benchmark::RegisterBenchmark("RelayoutAllKindsAndFormat", BM_RelayoutAndFormat, clips.front());
-    int n = static_cast<int>(rest.size());
-    benchmark::Initialize(&n, rest.data());
+    int n = static_cast<int>(o.rest.size());
+    benchmark::Initialize(&n, o.rest.data());
     benchmark::RunSpecifiedBenchmarks();
   }
-  return ok ? 0 : 1;
+  return rows.ok ? 0 : 1;
 }
