@@ -79,33 +79,6 @@ constexpr const char* kDocument = R"json(
             "trajectory_position": {"type": "number", "default": 1.0}, "trajectory_facing": {"type": "number", "default": 1.5}}},
           "search_interval_s": {"type": "number", "default": 0.1}, "halflife_s": {"type": "number", "default": 0.1, "description": "inertialization half-life; 0 = none"}
         }
-      },
-      "SynthesizeRequest": {
-        "type": "object",
-        "additionalProperties": false,
-        "properties": {
-          "path": {"type": "array", "items": {"$ref": "#/components/schemas/Point"}, "description": "floor polyline, at least 2 points unless constraints drive the walk"},
-          "start": {"type": "object", "additionalProperties": false, "required": ["clip"], "description": "at most one of frame (graph frames: the graph's fps, after hygiene trimming), source_frame (the source file's frames at its own fps, as GET /v1/clips/{id} counts them), source_time_s (seconds into the source file)", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer", "default": -1, "description": "graph frame; -1 = the clip's first node"}, "source_frame": {"type": "integer", "minimum": 0}, "source_time_s": {"type": "number", "minimum": 0}}},
-          "start_position": {"$ref": "#/components/schemas/Point"},
-          "start_heading_rad": {"type": "number"},
-          "seed": {"minimum": 0},
-          "constraints": {"type": "object", "additionalProperties": false, "properties": {
-            "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["time_s"], "description": "pass through clip + one of frame (graph frames) / source_frame (the source file's frames) / source_time_s (seconds into the source file), or through the graph frame nearest the pose in bvh (frame: which of its frames, default 0); at time_s (required, seconds from the walk's start) +- tolerance_s", "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}, "source_frame": {"type": "integer", "minimum": 0}, "source_time_s": {"type": "number", "minimum": 0}, "bvh": {"type": "string", "description": "BVH text on the graph skeleton's joints"}, "time_s": {"type": "number", "description": "required: when the walk plays the pose, seconds from its start"}, "tolerance_s": {"type": "number", "default": 0.2}}}},
-            "locations": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["position", "time_s"], "properties": {"position": {"$ref": "#/components/schemas/Point"}, "time_s": {"type": "number"}, "tolerance": {"type": "number", "default": -1}, "facing_rad": {"type": "number"}, "facing_tolerance_rad": {"type": "number", "default": 0.5}}}},
-            "duration_s": {"type": "number"}}},
-          "fps": {},
-          "deadline_ms": {"minimum": 1},
-          "max_expansions": {"minimum": 1, "description": "hard budget of best-first search expansions (report search.expanded); greedy steps are counted apart"},
-          "horizon_s": {},
-          "commit_s": {},
-          "foot_cleanup": {},
-          "path_fitting": {},
-          "method": {"type": "string", "enum": ["graph_search", "motion_matching"], "default": "graph_search", "description": "graph_search: the motion graph's search; motion_matching: path following by motion matching on the same clips (paths only)"},
-          "matching": {"$ref": "#/components/schemas/MatchingOptions"},
-          "transitions": {"type": "string", "enum": ["blend", "inertialize"], "default": "blend", "description": "graph search: how transitions are rendered (Kovar's blend, or inertialized offsets)"},
-          "format": {"type": "string", "enum": ["bvh", "json"], "default": "bvh"},
-          "precision": {"minimum": 1, "maximum": 17}
-        }
       }
     },
     "responses": {
@@ -256,15 +229,11 @@ const Json& OpenApiDocument() {
   static const Json document = [] {
     Json d = Json::parse(kDocument);
     // Written from the field lists (graph/build_params.h, build_report.h,
-    // synthesis_report_fields.h), so they are the JSON's keys.
+    // synthesis_report_fields.h, the request's field table), so they are the JSON's keys.
     d["components"]["schemas"]["BuildParams"] = BuildParamsSchema();
     d["components"]["schemas"]["BuildReport"] = BuildReportSchema();
     d["components"]["schemas"]["SynthesisReport"] = SynthesisReportSchema();
-    // The request's scalar knobs: type, default and description from
-    // VisitSynthesizeScalars (ranges stay above).
-    const Json scalars = SynthesizeScalarSchemas();
-    Json& request = d["components"]["schemas"]["SynthesizeRequest"]["properties"];
-    for (auto it = scalars.begin(); it != scalars.end(); ++it) request[it.key()].update(it.value());
+    d["components"]["schemas"]["SynthesizeRequest"] = SynthesizeRequestSchema();
     return d;
   }();
   return document;

@@ -79,11 +79,8 @@ Json RequestBody(const SynthArgs& a, bool* constraints_object) {
     if (!c.is_object()) Fail("synth: " + a.constraints + ": expected object, got " + api::JsonTypeName(c));
     // A whole request body: any field of POST /v1/graphs/{id}/synthesize
     // ("path" included, then --path is not needed); otherwise the "constraints" object.
-    static const char* kBodyFields[] = {"path", "constraints", "start", "start_position", "start_heading_rad", "seed",
-                                        "fps", "deadline_ms", "max_expansions", "horizon_s", "commit_s",
-                                        "foot_cleanup", "path_fitting", "method", "matching", "transitions", "format", "precision"};
     bool whole = false;
-    for (const char* f : kBodyFields) whole = whole || c.contains(f);
+    for (std::string_view f : api::SynthesizeRequestKeys()) whole = whole || c.contains(std::string(f));
     if (whole) {
       if (c.contains("path") && !a.path.empty())
         Fail("synth: " + a.constraints + ": path: given twice (here and --path " + a.path + "); give one of them");

@@ -216,30 +216,41 @@ TEST(SynthesisReportFields, JsonKeysAreTheSchemasProperties) {
   ExpectSameShape(json, OpenApiDocument()["components"]["schemas"]["SynthesisReport"], "report");
 }
 
-// The request's scalar knobs: the schema's types, defaults and descriptions come from
-// one list, and the parser reads every name on it back to the same values.
+// The request's fields: the schema's properties are the parser's keys, its defaults
+// are the request's own, and the parser reads every value back into its member.
 TEST(SynthesizeRequestFields, SchemaDefaultsAreTheRequestsAndParseBack) {
   const Json& properties = OpenApiDocument()["components"]["schemas"]["SynthesizeRequest"]["properties"];
-  Json body = Json::object();
-  const SynthesizeCall defaults;
-  int fields = 0;
-  VisitSynthesizeScalars(defaults, [&](const char* name, const auto& value, const char*) {
-    ++fields;
-    ASSERT_TRUE(properties.contains(name)) << name;
-    const Json& p = properties[name];
-    EXPECT_EQ(p["default"], Json(value)) << name;
-    EXPECT_TRUE(p.contains("type")) << name;
-    EXPECT_FALSE(p.value("description", "").empty()) << name;
-    body[name] = p["default"];
-  });
-  EXPECT_EQ(fields, 9);
+  std::set<std::string> keys, documented;
+  for (std::string_view k : SynthesizeRequestKeys()) keys.insert(std::string(k));
+  for (auto it = properties.begin(); it != properties.end(); ++it) documented.insert(it.key());
+  EXPECT_EQ(keys, documented);
+  EXPECT_EQ(keys.size(), 18u);
+  const Json defaults = SynthesizeCallValues(SynthesizeCall{});
+  EXPECT_EQ(defaults.size(), 12u) << defaults.dump();
+  for (auto it = defaults.begin(); it != defaults.end(); ++it) {
+    const Json& p = properties[it.key()];
+    EXPECT_EQ(p["default"], it.value()) << it.key();
+    EXPECT_TRUE(p.contains("type")) << it.key();
+    EXPECT_FALSE(p.value("description", "").empty()) << it.key();
+  }
   EXPECT_EQ(properties["deadline_ms"]["default"], 2000);
-  EXPECT_EQ(properties["precision"]["maximum"], 17);  // the hand-written range stays
-  auto parsed = SynthesizeCallFromJson(body);
+  EXPECT_EQ(properties["precision"]["maximum"], 17);
+  EXPECT_EQ(properties["method"]["enum"], Json::array({"graph_search", "motion_matching"}));
+  EXPECT_EQ(properties["format"]["default"], "bvh");
+  auto parsed = SynthesizeCallFromJson(defaults);
   ASSERT_TRUE(parsed.ok()) << parsed.error().message;
-  VisitSynthesizeScalars(parsed.value(), [&](const char* name, const auto& value, const char*) {
-    EXPECT_EQ(Json(value), properties[name]["default"]) << name;
-  });
+  EXPECT_EQ(SynthesizeCallValues(parsed.value()), defaults);
+  // Every value off its default: each reader sets its own member.
+  const Json other = {{"seed", 7},           {"fps", 60},
+                      {"deadline_ms", 500},  {"max_expansions", 1000},
+                      {"horizon_s", 2.0},    {"commit_s", 0.5},
+                      {"foot_cleanup", false}, {"method", "motion_matching"},
+                      {"transitions", "inertialize"}, {"path_fitting", false},
+                      {"format", "json"},    {"precision", 9}};
+  for (auto it = other.begin(); it != other.end(); ++it) EXPECT_NE(it.value(), defaults[it.key()]) << it.key();
+  auto read = SynthesizeCallFromJson(other);
+  ASSERT_TRUE(read.ok()) << read.error().message;
+  EXPECT_EQ(SynthesizeCallValues(read.value()), other);
 }
 
 }  // namespace

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
+
+#include "api/openapi.h"
 
 namespace mg::api {
 namespace {
@@ -79,6 +82,57 @@ TEST(ParseSynthesizeRequest, UnknownFieldsAnywhere) {
   EXPECT_EQ(ErrorOf(R"({"constraints": {"poses": [{"clip": "a", "frame": 1, "time_s": 1, "x": 0}]}})")
                 .rfind("constraints.poses[0].x: unknown field", 0),
             0u);
+}
+
+// The keys an object of the body accepts, as the parser's unknown-field message for
+// "zz" lists them ("...: unknown field (expected one of a, b, c)").
+std::set<std::string> AcceptedKeys(const Result<SynthesizeCall>& r) {
+  EXPECT_FALSE(r.ok());
+  if (r.ok()) return {};
+  const std::string& e = r.error().message;
+  const std::string open = "zz: unknown field (expected one of ";
+  const size_t begin = e.find(open);
+  EXPECT_NE(begin, std::string::npos) << e;
+  if (begin == std::string::npos) return {};
+  std::set<std::string> keys;
+  std::string list = e.substr(begin + open.size());
+  list = list.substr(0, list.rfind(')'));
+  for (size_t p = 0; p <= list.size();) {
+    const size_t comma = std::min(list.find(", ", p), list.size());
+    keys.insert(list.substr(p, comma - p));
+    p = comma + 2;
+  }
+  return keys;
+}
+
+std::set<std::string> Properties(const Json& schema) {
+  std::set<std::string> keys;
+  for (auto it = schema["properties"].begin(); it != schema["properties"].end(); ++it) keys.insert(it.key());
+  return keys;
+}
+
+// What the parser accepts is what the OpenAPI schema documents, at every level of the
+// body: the top level (the path read from the text, and through the tree), start,
+// constraints, a pose, a location, matching and its weights.
+TEST(ParseSynthesizeRequest, AcceptedKeysAreTheSchemasProperties) {
+  const Json& schemas = OpenApiDocument()["components"]["schemas"];
+  const Json& top = schemas["SynthesizeRequest"];
+  const Json& constraints = top["properties"]["constraints"];
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"path": [[0, 0], [1, 0]], "zz": 1})")), Properties(top));
+  EXPECT_EQ(AcceptedKeys(SynthesizeCallFromJson(Json::parse(R"({"path": [[0, 0], [1, 0]], "zz": 1})"))),
+            Properties(top));
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"start": {"clip": "a", "zz": 1}})")),
+            Properties(top["properties"]["start"]));
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"constraints": {"zz": 1}})")), Properties(constraints));
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(
+                R"({"constraints": {"poses": [{"clip": "a", "frame": 0, "time_s": 1, "zz": 1}]}})")),
+            Properties(constraints["properties"]["poses"]["items"]));
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(
+                R"({"constraints": {"locations": [{"position": [0, 0], "time_s": 1, "zz": 1}]}})")),
+            Properties(constraints["properties"]["locations"]["items"]));
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"matching": {"zz": 1}})")), Properties(schemas["MatchingOptions"]));
+  EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"matching": {"weights": {"zz": 1}}})")),
+            Properties(schemas["MatchingOptions"]["properties"]["weights"]));
 }
 
 // A pose constraint given as BVH text (the walk passes through the graph frame
