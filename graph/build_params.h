@@ -1,6 +1,7 @@
 // BuildParams: everything that decides how a motion graph is built from clips
-// (see graph_builder.h). Stored in the graph file, so a saved graph says how it
-// was made. Defaults follow Kovar, Gleicher, Pighin 2002 and the issue text.
+// (graph_builder.h, build_stages.h). Stored in the graph file, so a saved graph says
+// how it was made. Defaults follow Kovar, Gleicher, Pighin 2002 where the paper
+// gives one; ranges are ValidateBuildParams's.
 #pragma once
 
 #include <optional>
@@ -31,7 +32,7 @@ inline constexpr int kDefaultKnn = 128;
 inline constexpr int kDefaultImageSize = 1024;
 // The automatic threshold's connectivity target (BuildParams::connectivity): 80 % of
 // the frames playable (docs/quality.md "Connectivity and mirroring" has the figures
-// that chose it; 0.5 before 2026-12-17).
+// that chose it).
 inline constexpr double kDefaultConnectivity = 0.8;
 // Longest blend as a multiple of the window (BuildParams::max_blend_scale,
 // blend_window.h): transitions up to twice the base cost, blended over up to twice
@@ -39,57 +40,61 @@ inline constexpr double kDefaultConnectivity = 0.8;
 inline constexpr double kDefaultMaxBlendScale = 2;
 
 struct BuildParams {
-  // Working frame rate: every clip is resampled to it before distances are taken (Hz).
+  // Working frame rate, Hz, 1..240: every clip is resampled to it before distances
+  // are taken; graph frames are frames at this rate.
   double fps = 30;
-  // Window / blend length in seconds; window_frames = round(window_s * fps), at least 1.
+  // Window (and shortest blend) length, seconds, (0, 5]; window_frames() =
+  // round(window_s * fps), at least 1.
   double window_s = 1.0 / 3;
-  // Transition threshold, unit-free: RMS aligned point distance over the window divided
-  // by the skeleton's characteristic length (Skeleton::CharacteristicLength, ~ body
-  // height). nullopt = automatic (the distance kernel picks it from the data and the
-  // report says what it resolved to).
+  // Transition threshold, unit-free, (0, 10]: RMS aligned point distance over the
+  // window divided by the body length (Skeleton::CharacteristicLength, ~ standing
+  // height). nullopt = automatic: picked from the data (ResolveAutoThreshold, then
+  // ConnectivityThreshold); the report's threshold_mode says what it resolved to.
   std::optional<double> threshold;
-  // Automatic threshold only: raised (up to kAutoThresholdMax) until the largest
-  // strongly connected component holds this share of the frames, in (0, 1]
-  // (build_stages.h ConnectivityThreshold). Higher = more of the data playable, at the
-  // price of costlier (but still capped) transitions.
+  // Automatic threshold only: the share of the frames, (0, 1], that the largest
+  // strongly connected component must hold; the threshold is raised (up to its cap)
+  // until it does (build_stages.h ConnectivityThreshold).
   double connectivity = kDefaultConnectivity;
-  // Longest blend, as a multiple of window_s, in [1, 4] (blend_window.h): a transition
+  // Longest blend, as a multiple of window_s, [1, 4] (blend_window.h): a transition
   // costlier than kAutoThresholdMax is blended over window_frames * cost /
-  // kAutoThresholdMax frames, up to this multiple, so the automatic threshold may rise
-  // to kAutoThresholdMax * max_blend_scale. 1 = every blend is window_s long and the
-  // automatic threshold stops at kAutoThresholdMax (Kovar's fixed blend).
+  // kAutoThresholdMax frames, up to this multiple; the automatic threshold's cap is
+  // kAutoThresholdMax * max_blend_scale. 1 = Kovar's fixed blend of window_s.
   double max_blend_scale = kDefaultMaxBlendScale;
-  // Require equal foot-contact states at both ends of a transition (Lee et al. 2002).
+  // Require equal foot-contact states (ContactsStage) at both ends of a transition
+  // (Lee et al. 2002).
   bool contacts = true;
+  // How candidate frame pairs are found (BuildMode); the report's mode_used says which ran.
   BuildMode mode = BuildMode::kAuto;
-  // kAuto switches from dense to candidates above this many working-rate frames.
+  // kAuto: dense up to this many working-rate frames (all clips), candidates above;
+  // 2..10000000.
   int dense_limit_frames = kDefaultDenseLimitFrames;
-  // kCandidates: neighbours per frame.
+  // kCandidates: nearest neighbours searched per frame's window, 1..1024.
   int knn = kDefaultKnn;
-  // Clean pieces shorter than this (working-rate frames) are dropped. 0 = automatic:
-  // 2 * window_frames + 1 (a piece must hold a leaving and an arriving window).
+  // Clean pieces shorter than this many working-rate frames are dropped, 0..1000000.
+  // 0 = automatic: 2 * window_frames() + 1 (a leaving and an arriving window).
   int min_clip_frames = 0;
-  // Apply the core's hygiene step (drop synthetic T-pose, all-zero frames, root jumps,
-  // frozen runs; split the clip at bad frames). Off = clips are used as read.
+  // Apply the core's hygiene (core/hygiene.h): drop a synthetic T-pose, all-zero
+  // frames, root jumps and frozen runs, splitting the clip there. Off = clips as read.
   bool trim_hygiene = true;
-  // Clips whose skeleton has the same joints (names, parents) as the reference but other
-  // offsets - another actor of the same rig, as CMU's subjects - are played on the
-  // reference skeleton: bones aligned joint by joint (build_stages.cc JointAlignment),
-  // translations scaled by the ratio of leg lengths (bone paths from the root to the
-  // feet). Off = such clips are rejected.
+  // Clips with the reference skeleton's joints (names, parents) but other offsets
+  // (another actor of the same rig) are played on the reference skeleton: bones
+  // aligned joint by joint, root translations scaled by the ratio of leg lengths
+  // (RetargetOnto). Off = such clips are rejected (report: rejected_clips).
   bool merge_subjects = true;
   // Add a left-right mirrored copy of every piece (core/mirror.h: joints paired by the
-  // skeleton's geometry, any layout), named "<piece>_mirror": turns to either side
-  // then find data. Off when the skeleton has no left-right symmetry (report: notes).
+  // skeleton's geometry, any layout), named "<piece>_mirror". Skipped, with a report
+  // note, when the skeleton has no left-right symmetry.
   bool mirror = false;
-  // The clips' up axis: read from the frames (kAuto) or stated (+Y / +Z). Inside the
-  // graph every clip is Y-up (core/source_layout.h); the output goes back to it.
+  // The clips' up axis: read from the animated frames (kAuto) or stated (+Y / +Z).
+  // Inside the graph every clip is Y up (core/source_layout.h); the output is written
+  // back in the clips' own axes.
   core::UpAxis up_axis = core::UpAxis::kAuto;
-  // Longest side of the distance picture (pixels); the matrix is min-pooled to fit.
+  // Longest side of the distance picture (WriteDistancePng), pixels, 16..16384; the
+  // frame-pair matrix is min-pooled to fit.
   int image_size = kDefaultImageSize;
 
-  int window_frames() const;      // round(window_s * fps), >= 1
-  int min_clip_frames_used() const;  // min_clip_frames, or its automatic value
+  int window_frames() const;         // round(window_s * fps), >= 1 (working-rate frames)
+  int min_clip_frames_used() const;  // min_clip_frames, or its automatic value when 0
 };
 
 // Calls v(name, field, description) for every field of `p` (a BuildParams, const or

@@ -42,12 +42,12 @@ enum class BuildStage : unsigned char { kLoad, kClean, kResample, kDatabase, kCo
 
 struct BuildStageInfo {
   BuildStage stage;
-  // The name progress callbacks and BuildReport::stages use (kept from before the
-  // stages had functions: "hygiene" is the Clean stage, "contacts" the per-frame
-  // features).
+  // The stage's name in progress callbacks, BuildReport::stages, the CLI's progress
+  // lines and the server's job stage ("hygiene" is the Clean stage, "contacts" the
+  // per-frame features).
   const char* name;
-  // Rough share of BuildGraph's wall time (Clean .. Graph sum to 1; the distance
-  // kernel dominates). Load and Save run outside BuildGraph: 0.
+  // The stage's share of BuildGraph's progress, in [0, 1]: Clean .. Graph sum to 1
+  // (roughly their share of the wall time); Load and Save run outside BuildGraph: 0.
   double weight;
 };
 
@@ -75,7 +75,9 @@ const char* BuildStageName(BuildStage stage);
 
 // Progress and cancellation of one stage (see the contract above).
 struct StageContext {
+  // The fraction of this stage done, in [0, 1], from the calling thread; may be empty.
   std::function<void(double)> progress;
+  // Polled between work items; once true the stage fails with kCancelled. May be null.
   const std::atomic<bool>* cancel = nullptr;
 
   bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
@@ -84,12 +86,14 @@ struct StageContext {
 
 // Clips with one source record each (same size, same order).
 struct ClipSet {
-  std::vector<core::Motion> clips;
+  std::vector<core::Motion> clips;  // each with its own skeleton, frame rate and name
+  // Per clip: its name and where it came from (path, checksum, source fps, first
+  // source frame and length of a piece; motion_database.h ClipSource).
   std::vector<ClipSource> sources;
 };
 
-// Per global database frame: bit f set = foot f (0 left, 1 right) planted. Empty =
-// contacts not used.
+// Per global database frame (MotionDatabase order): bit f set = foot f (0 left,
+// 1 right) planted. Empty = contacts not used.
 using ContactMask = std::vector<uint8_t>;
 
 // ---------------------------------------------------------------- stages
@@ -119,11 +123,11 @@ Result<ClipSet> ResampleStage(ClipSet pieces, const BuildParams& params, BuildRe
                               const StageContext& ctx = {});
 
 // Database: one skeleton for all clips, then MotionDatabase::Finalize. Input: clips at
-// params.fps; sources may be empty (names taken from the clips). Clips are grouped by structure (joint names and parents); the structure
-// holding the most frames wins, the others are rejected by name. Inside it the subject
-// (exact offsets) with the most frames gives the reference skeleton; other subjects
-// are retargeted onto it (params.merge_subjects: bones aligned joint by joint,
-// translations scaled by the ratio of leg lengths) or rejected. Channel layouts may differ (merged).
+// params.fps; sources may be empty (names taken from the clips). Clips are grouped by
+// structure (joint names and parents); the structure holding the most frames wins,
+// the others are rejected by name. Inside it the subject (exact offsets) with the
+// most frames gives the reference skeleton; other subjects are retargeted onto it
+// (params.merge_subjects, RetargetOnto) or rejected. Channel layouts may differ (merged).
 // report: rejected_clips, notes, pieces, frames_in, fps, window_frames, num_joints,
 // body_length. Fails with kInvalidArgument when no clip is left.
 Result<std::shared_ptr<MotionDatabase>> DatabaseStage(ClipSet clips, const BuildParams& params,

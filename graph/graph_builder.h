@@ -25,9 +25,11 @@
 namespace mg::graph {
 
 struct BuildOutput {
-  MotionGraphPtr graph;
-  BuildReport report;
-  DistanceImage image;  // min-pooled distance matrix, for WriteDistancePng
+  MotionGraphPtr graph;  // frozen, shareable across threads; never null on success
+  BuildReport report;    // every stage's fields (build_report.h), stage timings included
+  // The window-start relative cost matrix, min-pooled to at most params.image_size
+  // pixels a side (distance_image.h), for WriteDistancePng.
+  DistanceImage image;
 };
 
 // Progress: stage name and the fraction of that stage done, in [0, 1]. Called from the
