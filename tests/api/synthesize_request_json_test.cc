@@ -135,6 +135,39 @@ TEST(ParseSynthesizeRequest, AcceptedKeysAreTheSchemasProperties) {
             Properties(schemas["MatchingOptions"]["properties"]["weights"]));
 }
 
+// The defaults the schema states inside the body's objects are the structs' own, and
+// what the parser leaves in a field that is absent.
+TEST(ParseSynthesizeRequest, NestedSchemaDefaultsAreTheStructs) {
+  const Json& schemas = OpenApiDocument()["components"]["schemas"];
+  const Json& start = schemas["SynthesizeRequest"]["properties"]["start"]["properties"];
+  const Json& c = schemas["SynthesizeRequest"]["properties"]["constraints"]["properties"];
+  const Json& pose = c["poses"]["items"]["properties"];
+  const Json& location = c["locations"]["items"]["properties"];
+  const Json& matching = schemas["MatchingOptions"]["properties"];
+  auto r = ParseSynthesizeRequest(R"({"start": {"clip": "a"}, "matching": {"weights": {}},
+      "constraints": {"poses": [{"clip": "a", "frame": 0, "time_s": 1}], "locations": [{"position": [0, 0], "time_s": 1}]}})");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const graph::SynthesisRequest& q = r->request;
+  EXPECT_EQ(start["frame"]["default"], Json(graph::StartSpec{}.frame));
+  EXPECT_EQ(start["frame"]["default"], Json(q.start->frame));
+  EXPECT_EQ(pose["tolerance_s"]["default"], Json(graph::PoseConstraint{}.tolerance_s));
+  EXPECT_EQ(pose["tolerance_s"]["default"], Json(q.poses[0].tolerance_s));
+  const graph::LocationConstraint l;
+  EXPECT_EQ(location["tolerance"]["default"], Json(l.tolerance));
+  EXPECT_EQ(location["tolerance"]["default"], Json(q.locations[0].tolerance));
+  EXPECT_EQ(location["facing_tolerance_rad"]["default"], Json(l.facing_tolerance_rad));
+  EXPECT_EQ(location["facing_tolerance_rad"]["default"], Json(q.locations[0].facing_tolerance_rad));
+  const graph::MotionMatchingOptions mm;
+  EXPECT_EQ(matching["search_interval_s"]["default"], Json(mm.search_interval_s));
+  EXPECT_EQ(matching["halflife_s"]["default"], Json(mm.halflife_s));
+  ASSERT_TRUE(q.matching.weights.has_value());
+  for (int g = 0; g < graph::kNumFeatureGroups; ++g) {
+    const char* name = graph::GroupInfo(g).name;
+    EXPECT_EQ(matching["weights"]["properties"][name]["default"], Json(graph::FeatureWeights{}.w[g])) << name;
+    EXPECT_EQ(matching["weights"]["properties"][name]["default"], Json(q.matching.weights->w[g])) << name;
+  }
+}
+
 // A pose constraint given as BVH text (the walk passes through the graph frame
 // nearest it, graph/pose_match.h).
 TEST(ParseSynthesizeRequest, PoseGivenAsBvh) {
