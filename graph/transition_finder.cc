@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <unordered_map>
 
@@ -236,6 +237,27 @@ class SparseDistances {
   void ForEach(const F& f) const {
     for (size_t i = 0; i < keys_.size(); ++i) f(static_cast<int>(keys_[i] / n_), static_cast<int>(keys_[i] % n_), values_[i]);
     for (const auto& [key, d] : extra_) f(static_cast<int>(key / n_), static_cast<int>(key % n_), d);
+  }
+  // Adds candidate pairs (sorted, unique, none known yet) with their values: merged in
+  // place from the back (a copy of the arrays was their size again at the peak).
+  void Add(const std::vector<uint64_t>& keys, const std::vector<float>& values) {
+    size_t i = keys_.size(), j = keys.size(), o = keys_.size() + keys.size();
+    keys_.resize(o);
+    values_.resize(o);
+    while (j > 0) {
+      if (i > 0 && keys_[i - 1] > keys[j - 1]) {
+        --i;
+        keys_[--o] = keys_[i];
+        values_[o] = values_[i];
+      } else {
+        --j;
+        keys_[--o] = keys[j];
+        values_[o] = values[j];
+      }
+    }
+    std::fill(row_start_.begin(), row_start_.end(), 0);
+    for (uint64_t key : keys_) ++row_start_[key / n_ + 1];
+    for (int a = 0; a < n_; ++a) row_start_[a + 1] += row_start_[a];
   }
   const std::vector<uint64_t>& keys() const { return keys_; }
   const std::vector<float>& values() const { return values_; }
@@ -478,16 +500,18 @@ std::optional<Minimum> Descend(const Context& ctx, SparseDistances& dist, int a,
   return std::nullopt;
 }
 
-// The local minima reached from the seeds (evaluated pairs below the cap that are
-// minima among the evaluated pairs) by Descend, sorted by (a, b), each once.
-Result<std::vector<Minimum>> SparseMinima(const Context& ctx, SparseDistances& dist, const std::atomic<bool>* cancel) {
+// The local minima reached from the seeds (those of `seeds`, canonical keys of known
+// pairs, that are below seed_below_d (D, at most the cap) and minima among the evaluated
+// pairs) by Descend, sorted by (a, b), each once.
+Result<std::vector<Minimum>> SparseMinima(const Context& ctx, SparseDistances& dist, const std::vector<uint64_t>& seeds,
+                                          float seed_below_d, const std::atomic<bool>* cancel) {
   const int n = ctx.n;
   std::vector<Minimum> found;
-  for (size_t i = 0; i < dist.keys().size(); ++i) {
+  for (size_t i = 0; i < seeds.size(); ++i) {
     if ((i & 4095) == 0 && cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-    const int a0 = static_cast<int>(dist.keys()[i] / n), b0 = static_cast<int>(dist.keys()[i] % n);
-    const float d0 = dist.values()[i];
-    if (!(d0 < ctx.cap_d)) continue;
+    const int a0 = static_cast<int>(seeds[i] / n), b0 = static_cast<int>(seeds[i] % n);
+    const float d0 = dist.Peek(a0, b0);
+    if (!(d0 < seed_below_d)) continue;
     auto peek = [&](int a2, int b2) {
       const float v = dist.Peek(a2, b2);
       return std::isnan(v) ? kInf : v;
@@ -502,6 +526,102 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, SparseDistances& d
                           [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
               found.end());
   return found;
+}
+
+// Matches are transitive: when window x matches window y (a local minimum (x, y)) and a
+// window x2 of the same clip a little later matches z (minimum (x2, z)), then y's
+// window shifted by x2 - x likely matches z. So each found minimum pairs with those
+// whose first window lies up to `reach` frames after its own in the same clip (both
+// orientations of every minimum), giving the pair (y + x2 - x, z): with many takes of one
+// motion, a window's k nearest in feature space are its copies, and the transitions
+// between copies of two different motions are reached this way from the ones found.
+// Only minima below level_d (D) propagate. Returns the canonical keys of such pairs
+// that are not known yet (sorted, unique).
+std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Minimum>& minima,
+                                      const SparseDistances& dist, int reach, float level_d) {
+  const int n = ctx.n;
+  const std::vector<int>& clip = ctx.cloud.frame_clip;
+  std::vector<std::pair<int, int>> match;  // (x, y): window x matches window y
+  match.reserve(2 * minima.size());
+  for (const Minimum& m : minima) {
+    if (!(m.d < level_d)) continue;
+    match.emplace_back(m.a, m.b);
+    match.emplace_back(m.b, m.a);
+  }
+  std::sort(match.begin(), match.end());
+  // In parallel over the matches (Peek only reads), then merged: the result does not
+  // depend on the thread count.
+  const int num_threads = std::max(1, ctx.params->num_threads);
+  std::vector<std::vector<uint64_t>> thread_out(num_threads);
+  ParallelFor(num_threads, match.size(), 4096, [&](const ParallelChunk& chunk) {
+    std::vector<uint64_t>& out = thread_out[chunk.slot];
+    for (size_t i = chunk.begin; i < chunk.end; ++i) {
+      const auto [x, y] = match[i];
+      for (size_t j = i + 1; j < match.size() && match[j].first <= x + reach; ++j) {
+        const auto [x2, z] = match[j];
+        if (clip[x2] != clip[x]) break;
+        const int y2 = y + (x2 - x);
+        if (y2 >= n || clip[y2] != clip[y] || !ctx.cloud.WindowInside(y2, ctx.k) || y2 == z || ctx.Trivial(y2, z))
+          continue;
+        const int a = std::min(y2, z), b = std::max(y2, z);
+        if (!std::isnan(dist.Peek(a, b))) continue;
+        out.push_back(Key(a, b, n));
+      }
+    }
+  });
+  std::vector<uint64_t> out;
+  for (auto& t : thread_out) {
+    out.insert(out.end(), t.begin(), t.end());
+    std::vector<uint64_t>().swap(t);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+// Propagation (PropagatedPairs) after the first descents: rounds of new pairs, their
+// exact distances and the descents from them, until a round finds no new minimum or
+// after kPropagationRounds. Measured on the 1 h benchmark set (6 takes of every cmu/
+// clip, threshold 0.0511): recall of the dense transitions 57.5 % -> 99.1 % with 3 rounds
+// (minima 201,504 -> 348,850 -> 361,910 -> 362,638).
+constexpr int kPropagationRounds = 3;
+constexpr int kPropagationReach = 3;
+
+Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseDistances& dist,
+                       const std::atomic<bool>* cancel, std::vector<Minimum>* minima) {
+  const int n = ctx.n;
+  auto by_position = [](const Minimum& x, const Minimum& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; };
+  // A fixed threshold propagates every minimum (all are below it). The automatic one
+  // collects minima up to AutoThresholdCap (0.12 at the default blend scale) for its
+  // second stage, many times more than the first stage's kAutoThresholdMax (0.06) keeps:
+  // propagating all of them reached 5.2 GB and had not finished after 8 min on the 1 h
+  // set (0.98 GB, 100 s without the propagation), so there only minima below
+  // kAutoThresholdMax propagate, and only the propagated pairs below it start descents.
+  const float level_d = ctx.params->threshold
+                            ? ctx.cap_d
+                            : std::min(ctx.cap_d, static_cast<float>(kAutoThresholdMax * kAutoThresholdMax));
+  for (int round = 0; round < kPropagationRounds; ++round) {
+    const std::vector<uint64_t> more = PropagatedPairs(ctx, *minima, dist, kPropagationReach, level_d);
+    if (more.empty()) break;
+    std::vector<float> values(more.size());
+    ParallelFor(ctx.params->num_threads, more.size(), 4096, [&](const ParallelChunk& chunk) {
+      for (size_t i = chunk.begin; i < chunk.end; ++i)
+        values[i] = kernel.PairDistance(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n));
+    });
+    dist.Add(more, values);
+    auto found = SparseMinima(ctx, dist, more, level_d, cancel);
+    if (!found.ok()) return found.error();
+    std::vector<Minimum> merged;
+    merged.reserve(minima->size() + found->size());
+    std::merge(minima->begin(), minima->end(), found->begin(), found->end(), std::back_inserter(merged), by_position);
+    merged.erase(std::unique(merged.begin(), merged.end(),
+                             [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
+                 merged.end());
+    const bool grew = merged.size() > minima->size();
+    *minima = std::move(merged);
+    if (!grew) break;
+  }
+  return Status::Ok();
 }
 
 // The distance image of the evaluated pairs (min-pooled; unevaluated pixels kInf).
@@ -572,9 +692,11 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
   if (progress) progress(0.6);
   SparseDistances dist(kernel, n, std::move(keys), std::move(values));
 
-  auto found = SparseMinima(ctx, dist, cancel);
+  auto found = SparseMinima(ctx, dist, dist.keys(), ctx.cap_d, cancel);
   if (!found.ok()) return found.error();
   *minima = std::move(found).value();
+  if (progress) progress(0.75);
+  MG_RETURN_IF_ERROR(PropagateMinima(ctx, kernel, dist, cancel, minima));
   *pairs_evaluated = static_cast<long long>(dist.size());
   DrawSparseImage(n, ctx.params->image_size, dist, image);
   if (progress) progress(0.9);

@@ -45,8 +45,13 @@
 // pair below the cap that is no larger than its *evaluated* neighbours starts a
 // steepest descent on the exact distance (evaluating the 8 neighbours of each
 // step), which ends in a true local minimum of the full matrix by the definition
-// above. So candidate mode reports a subset of the dense minima (recall measured
-// in tests/graph/transition_finder_test.cc and the benchmark).
+// above. Then matches are propagated: when minima (x, y) and (x2, z) have x and x2 up
+// to 3 frames apart in one clip, the pair (y + x2 - x, z) is evaluated and descended
+// from too (windows that match one window likely match each other; with many takes of
+// one motion, a window's k nearest are its own copies and most transitions are only
+// reached this way), for up to 3 rounds. So candidate mode reports a subset of the
+// dense minima (recall measured in tests/graph/transition_finder_test.cc and the
+// benchmark).
 //
 // Each returned Transition carries the cost and align of the double-precision
 // reference (ReferenceWindowDistance), not the float kernel's value.

@@ -503,8 +503,8 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
 // Two different walks, 12 copies of each (moved and turned on the floor: the same
 // features), searched with knn = 8: every window's 8 nearest are copies of itself.
 // The candidates must still hold the transitions between the two walks that the dense
-// search finds, at least those that arrive in or leave the first copy of either walk
-// (the representative take of its family, see RunCandidates).
+// search finds, those that arrive in or leave the first copy of either walk (the
+// representative take of its family, see RunCandidates), and nearly all others.
 TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMotions) {
   core::WalkSpec straight{"straight", 0, false, 4.0};
   core::WalkSpec turn{"turn", 60, false, 4.0};
@@ -540,20 +540,29 @@ TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMo
     found.insert({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
     cand_cross += cross(t);
   }
-  int dense_cross = 0, rep_cross = 0, rep_hit = 0;
+  int dense_cross = 0, rep_cross = 0, rep_hit = 0, all_hit = 0, cross_hit = 0;
   for (const Transition& t : dense->candidates) {
+    const bool hit = found.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame}) > 0;
+    all_hit += hit;
     if (!cross(t)) continue;
     ++dense_cross;
+    cross_hit += hit;
     if (t.from_clip % kCopies != 0 && t.to_clip % kCopies != 0) continue;  // neither end in a first copy
     ++rep_cross;
     rep_hit += found.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
   }
   std::printf("[ info ] dense %zu transitions (%d between the walks, %d of them at a first copy), candidates %zu "
-              "(%d between the walks): %d of the %d found\n",
+              "(%d between the walks): %d of the %d found; of all, %d found, of those between the walks %d\n",
               dense->candidates.size(), dense_cross, rep_cross, cand->candidates.size(), cand_cross, rep_hit,
-              rep_cross);
+              rep_cross, all_hit, cross_hit);
   ASSERT_GT(rep_cross, 20);  // the set has transitions between the walks to find
   EXPECT_GE(rep_hit, 0.9 * rep_cross);
+  // And all of them: the transitions between two later copies, and those between the
+  // copies of one walk, are reached by propagating the matches found (RunCandidates).
+  // Measured: 12,066 of the 12,792 (94.3 %), 8,490 of the 9,216 between the walks
+  // (92.1 %); before the propagation 1,736 (13.6 %) and 1,472 (16.0 %).
+  EXPECT_GE(all_hit, 0.9 * dense->candidates.size());
+  EXPECT_GE(cross_hit, 0.9 * dense_cross);
 }
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
