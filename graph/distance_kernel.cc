@@ -28,6 +28,20 @@ MatrixMap View(DistanceKernel::RowMatrix& storage, int rows, int cols) {
   return MatrixMap(storage.data(), rows, cols);
 }
 
+// The six products of one column block, as views into the workspace: s1..s3 over the
+// frames of the block's windows (rows + k - 1 by cw + k - 1), t1..t3 over the windows
+// (rows by cw). Both paths of ComputeBlock fill the same views.
+struct BlockViews {
+  MatrixMap s1, s2, s3, t1, t2, t3;
+};
+
+BlockViews ViewsOf(DistanceKernel::Workspace* ws, int rows, int cw, int k) {
+  const int frame_rows = rows + k - 1, frame_cols = cw + k - 1;
+  return {View(ws->s1, frame_rows, frame_cols), View(ws->s2, frame_rows, frame_cols),
+          View(ws->s3, frame_rows, frame_cols), View(ws->t1, rows, cw),
+          View(ws->t2, rows, cw),               View(ws->t3, rows, cw)};
+}
+
 }  // namespace
 
 Result<DistanceKernel> DistanceKernel::Create(const PoseCloud& cloud, int window_frames) {
@@ -180,12 +194,8 @@ void DistanceKernel::ComputeBlockEigen(int r0, int r1, int c0, int c1, float* ou
   for (int cb0 = c0; cb0 < c1; cb0 += kColumnBlock) {
     const int cw = std::min(kColumnBlock, c1 - cb0);
     const int frame_cols = cw + k - 1;
-    MatrixMap s1 = View(ws->s1, frame_rows, frame_cols);
-    MatrixMap s2 = View(ws->s2, frame_rows, frame_cols);
-    MatrixMap s3 = View(ws->s3, frame_rows, frame_cols);
-    MatrixMap t1 = View(ws->t1, rows, cw);
-    MatrixMap t2 = View(ws->t2, rows, cw);
-    MatrixMap t3 = View(ws->t3, rows, cw);
+    BlockViews v = ViewsOf(ws, rows, cw, k);
+    MatrixMap &s1 = v.s1, &s2 = v.s2, &s3 = v.s3, &t1 = v.t1, &t2 = v.t2, &t3 = v.t3;
     s1.noalias() = hq_.middleRows(r0, frame_rows) * hq_.middleRows(cb0, frame_cols).transpose();
     s2.noalias() = hq_.middleRows(r0, frame_rows) * hb_.middleRows(cb0, frame_cols).transpose();
     s3.noalias() = vq_.middleRows(r0, frame_rows) * vq_.middleRows(cb0, frame_cols).transpose();
@@ -452,12 +462,8 @@ void DistanceKernel::ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out
   for (int cb0 = c0; cb0 < c1; cb0 += kColumnBlock) {
     const int cw = std::min(kColumnBlock, c1 - cb0);
     const int frame_cols = cw + k - 1;
-    MatrixMap s1 = View(ws->s1, frame_rows, frame_cols);
-    MatrixMap s2 = View(ws->s2, frame_rows, frame_cols);
-    MatrixMap s3 = View(ws->s3, frame_rows, frame_cols);
-    MatrixMap t1 = View(ws->t1, rows, cw);
-    MatrixMap t2 = View(ws->t2, rows, cw);
-    MatrixMap t3 = View(ws->t3, rows, cw);
+    BlockViews v = ViewsOf(ws, rows, cw, k);
+    MatrixMap &s1 = v.s1, &s2 = v.s2, &s3 = v.s3, &t1 = v.t1, &t2 = v.t2, &t3 = v.t3;
     product(hq_, r0, hq_, cb0, frame_rows, frame_cols, s1);
     product(hq_, r0, hb_, cb0, frame_rows, frame_cols, s2);
     product(vq_, r0, vq_, cb0, frame_rows, frame_cols, s3);
