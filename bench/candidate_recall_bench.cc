@@ -90,7 +90,8 @@ bool DenseOf(const std::shared_ptr<const graph::MotionDatabase>& db, graph::Tran
   if (found->below_cap) {
     const graph::BelowCapTransitions& pool = *found->below_cap;
     graph::ApplySecondThreshold(&found.value(), graph::ConnectivityThreshold(db, pool.transitions, pool.minimum_cost,
-                                                                             found->threshold_used, p.window_frames));
+                                                                             found->threshold_used, p.window_frames,
+                                                                             graph::kAutoSccShare, pool.cap));
   }
   *dense = {db->num_frames(), found->threshold_used, found->threshold_mode, found->pairs_evaluated, found->seconds,
             std::move(found->candidates), false};

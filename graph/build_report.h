@@ -47,6 +47,7 @@ struct BuildReport {
   std::string threshold_mode;         // "fixed" / "auto: ..." (as the distance kernel reports it)
   int local_minima = 0;               // canonical minima before the threshold and contact filter
   int dropped_by_contacts = 0;        // minima dropped because the foot contacts differ
+  int dropped_no_blend_room = 0;      // minima below the threshold too near a clip end for their blend
   int candidate_transitions = 0;
   // Graph (largest SCC).
   int transitions = 0;                // kept
@@ -91,6 +92,7 @@ void VisitBuildReport(Report& r, Visitor&& v) {
   v("threshold_mode", r.threshold_mode, "fixed, or auto: the rule and what it resolved to");
   v("local_minima", r.local_minima, "local minima before the threshold and contact filter");
   v("dropped_by_contacts", r.dropped_by_contacts, "minima dropped because the foot contacts differ");
+  v("dropped_no_blend_room", r.dropped_no_blend_room, "minima below the threshold dropped because they lie too near a clip end for the blend their cost asks for (max_blend_scale)");
   v("candidate_transitions", r.candidate_transitions, "transitions below the threshold");
   v("transitions", r.transitions, "transitions kept in the largest strongly connected component");
   v("nodes", r.nodes, "graph nodes");

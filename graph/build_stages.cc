@@ -619,6 +619,7 @@ void ReportTransitions(const TransitionFinderResult& tr, BuildReport* report) {
   report->threshold_mode = tr.threshold_mode;
   report->local_minima = tr.local_minima;
   report->dropped_by_contacts = tr.dropped_by_contacts;
+  report->dropped_no_blend_room = tr.dropped_no_blend_room;
   report->candidate_transitions = static_cast<int>(tr.candidates.size());
 }
 

@@ -141,7 +141,7 @@ Result<ContactMask> ContactsStage(const MotionDatabase& db, const BuildParams& p
 
 // Transitions: FindTransitions with the builder's parameters; the automatic threshold
 // is refined by ConnectivityThreshold. report: mode_used, pairs_evaluated, threshold,
-// threshold_units, threshold_mode, local_minima, dropped_by_contacts,
+// threshold_units, threshold_mode, local_minima, dropped_by_contacts, dropped_no_blend_room,
 // candidate_transitions. Errors are prefixed "build: transitions: " (cancellation
 // excepted).
 Result<TransitionFinderResult> TransitionsStage(const std::shared_ptr<const MotionDatabase>& db, ContactMask contacts,
@@ -210,7 +210,6 @@ Result<std::shared_ptr<MotionDatabase>> DatabaseFromFiles(const std::vector<std:
 inline constexpr double kAutoSccShare = kDefaultConnectivity;
 AutoThreshold ConnectivityThreshold(const std::shared_ptr<const MotionDatabase>& database,
                                     const std::vector<Transition>& candidates, const std::vector<float>& minimum_cost,
-                                    double first_stage, int window_frames, double share = kAutoSccShare,
-                                    double cap = kAutoThresholdMax);
+                                    double first_stage, int window_frames, double share, double cap);
 
 }  // namespace mg::graph

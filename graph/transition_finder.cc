@@ -426,6 +426,8 @@ void SelectBelow(const BelowCapTransitions& pool, double t, TransitionFinderResu
   for (float c : pool.minima_cost) result->minima_below_threshold += c < t;
   result->dropped_by_contacts = 0;
   for (float c : pool.dropped_cost) result->dropped_by_contacts += c < t;
+  result->dropped_no_blend_room = 0;
+  for (float c : pool.no_room_cost) result->dropped_no_blend_room += c < t;
   result->threshold_used_units = t * pool.length;
 }
 
@@ -937,6 +939,7 @@ struct Selection {
   std::vector<Transition> transitions;
   std::vector<float> minimum_cost;           // per transition: its minimum's cost
   std::vector<float> dropped_costs;          // minima dropped by the contact rule
+  std::vector<float> no_room_costs;          // minima dropped for want of room for their blend
   std::vector<std::pair<int, int>> windows;  // (from, to) matched window starts of each transition
 };
 
@@ -957,7 +960,10 @@ Selection SelectMinima(const Context& ctx, const std::vector<Minimum>& minima, c
     const int extra = BlendFrames(costs[i], k, kAutoThresholdMax, params.max_blend_scale) - k;
     const auto ext = ExtendWindow(extra, std::min(a - cloud.clip_offset[clip_a], b - cloud.clip_offset[clip_b]),
                                   std::min(cloud.clip_offset[clip_a + 1] - (a + k), cloud.clip_offset[clip_b + 1] - (b + k)) - 1);
-    if (!ext) continue;  // no room for a blend long enough for this cost
+    if (!ext) {  // no room for a blend long enough for this cost
+      out.no_room_costs.push_back(costs[i]);
+      continue;
+    }
     const int wa = a - ext->before, wb = b - ext->before, window = k + ext->before + ext->after;
     if (check_contacts) {
       const auto& mask = params.contact_mask;
@@ -1024,7 +1030,7 @@ BelowCapTransitions SortedPool(Selection sel, std::vector<float> costs, double l
     sorted_cost.push_back(sel.minimum_cost[i]);
   }
   return BelowCapTransitions{std::move(sorted), std::move(sorted_cost), std::move(costs),
-                             std::move(sel.dropped_costs), length, cap};
+                             std::move(sel.dropped_costs), std::move(sel.no_room_costs), length, cap};
 }
 
 Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found,

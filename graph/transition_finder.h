@@ -113,6 +113,7 @@ struct BelowCapTransitions {
   std::vector<float> minimum_cost;      // per transition: the cost of its local minimum
   std::vector<float> minima_cost;       // every canonical minimum below the cap (for minima_below_threshold)
   std::vector<float> dropped_cost;      // the minima the contact rule dropped (for dropped_by_contacts)
+  std::vector<float> no_room_cost;      // the minima too near a clip end for their blend (for dropped_no_blend_room)
   double length = 0;                    // the pose cloud's characteristic length (threshold_used_units)
   double cap = 0;                       // the collection cap: AutoThresholdCap of the finder's params
 };
@@ -139,6 +140,8 @@ struct TransitionFinderResult {
   int local_minima = 0;                // canonical minima (a < b) before threshold and contact filter
   int minima_below_threshold = 0;      // of those, below the threshold
   int dropped_by_contacts = 0;         // canonical minima dropped by the contact rule
+  int dropped_no_blend_room = 0;       // canonical minima below the threshold too near a clip end for the
+                                       // blend their cost asks for (blend_window.h ExtendWindow)
   FeatureNormalisation feature_normalisation;  // candidate mode only
   DistanceImage image;
   std::optional<BelowCapTransitions> below_cap;  // automatic mode with keep_below_cap only
@@ -147,8 +150,8 @@ struct TransitionFinderResult {
 // The second stage of the automatic threshold: `result` (of FindTransitions or
 // SelectTransitions with keep_below_cap, automatic mode) chosen again from its
 // below_cap at second.threshold, clamped to [the first stage's threshold_used,
-// below_cap->cap]; candidates, threshold_used(_units), minima_below_threshold and
-// dropped_by_contacts follow it, threshold_mode gets "; " + second.description, and
+// below_cap->cap]; candidates, threshold_used(_units), minima_below_threshold,
+// dropped_by_contacts and dropped_no_blend_room follow it, threshold_mode gets "; " + second.description, and
 // below_cap is released. A result without below_cap is left as it is.
 void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second);
 

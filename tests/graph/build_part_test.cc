@@ -54,6 +54,7 @@ void ExpectSameResult(const TransitionFinderResult& a, const TransitionFinderRes
   EXPECT_EQ(a.local_minima, b.local_minima) << what;
   EXPECT_EQ(a.minima_below_threshold, b.minima_below_threshold) << what;
   EXPECT_EQ(a.dropped_by_contacts, b.dropped_by_contacts) << what;
+  EXPECT_EQ(a.dropped_no_blend_room, b.dropped_no_blend_room) << what;
   EXPECT_EQ(a.pairs_evaluated, b.pairs_evaluated) << what;
   EXPECT_EQ(a.mode_used, b.mode_used) << what;
   EXPECT_EQ(a.image.values, b.image.values) << what;

@@ -330,6 +330,11 @@ TEST(BuildStagesTest, CostlierTransitionsAreBlendedLongerAroundTheSameMatch) {
   // What the longer blends lose: matches too near a clip's end for their window, all of
   // them costlier than the base cost.
   EXPECT_LT(by_match.size(), fixed->candidates.size() / 5);
+  // ... and counted: each such match gave the fixed blend one transition each way.
+  EXPECT_EQ(fixed->dropped_no_blend_room, 0);
+  EXPECT_GT(scaled->dropped_no_blend_room, 0);
+  EXPECT_GE(by_match.size(), static_cast<size_t>(scaled->dropped_no_blend_room));
+  EXPECT_LE(by_match.size(), 2 * static_cast<size_t>(scaled->dropped_no_blend_room));
   EXPECT_GT(scaled->candidates.size(), 500u);
   for (const auto& [key, t] : by_match) EXPECT_GT(t.cost, kAutoThresholdMax * (1 - 1e-3));
 

@@ -401,7 +401,7 @@ TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStage) {
   const MotionGraph& g = *out->graph;
   const auto db = g.database_ptr();
   // Nothing to connect with: raising would not help, so the first stage stays.
-  AutoThreshold none = ConnectivityThreshold(db, {}, {}, 0.03, g.window_frames());
+  AutoThreshold none = ConnectivityThreshold(db, {}, {}, 0.03, g.window_frames(), kAutoSccShare, kAutoThresholdMax);
   EXPECT_DOUBLE_EQ(none.threshold, 0.03);
   EXPECT_NE(none.description.find("no larger"), std::string::npos) << none.description;
   // The generated set's own transitions already connect it whole at their largest cost.
@@ -412,14 +412,16 @@ TEST(GraphBuilderTest, ConnectivityThresholdKeepsAConnectedFirstStage) {
     largest = std::max(largest, t.cost);
   }
   ASSERT_GE(g.stats().scc_share, kAutoSccShare);
-  AutoThreshold kept = ConnectivityThreshold(db, g.transitions(), costs, largest * 1.01, g.window_frames());
+  AutoThreshold kept =
+      ConnectivityThreshold(db, g.transitions(), costs, largest * 1.01, g.window_frames(), kAutoSccShare, kAutoThresholdMax);
   EXPECT_DOUBLE_EQ(kept.threshold, largest * 1.01);
   EXPECT_NE(kept.description.find("kept"), std::string::npos) << kept.description;
   // From a first stage that keeps nothing, the answer is the smallest level reaching the share.
   // It then moves up clear of the next costs (ThresholdClearOfCosts), taking in none more than
   // kThresholdMaxShift above the smallest level reaching the share: so without every
   // kept cost above the largest kept one / (1 + shift), the share is not reached.
-  AutoThreshold raised = ConnectivityThreshold(db, g.transitions(), costs, 0, g.window_frames());
+  AutoThreshold raised =
+      ConnectivityThreshold(db, g.transitions(), costs, 0, g.window_frames(), kAutoSccShare, kAutoThresholdMax);
   float kept_max = 0;
   for (float c : costs)
     if (c < raised.threshold) kept_max = std::max(kept_max, c);

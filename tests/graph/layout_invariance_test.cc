@@ -76,6 +76,7 @@ TEST(LayoutInvarianceTest, SameGraphAndSameWalkInAnotherLayout) {
   // variant (the same floor points).
   SynthesisRequest qa;
   qa.path = {{0, 0}, {300, 0}, {300, 300}};
+  qa.deadline_ms = 60000;  // far from binding on a loaded machine: the expansions decide
   SynthesisRequest qb = qa;
   for (Eigen::Vector2d& p : qb.path) {
     const Eigen::Vector3d w = kToZUp * Eigen::Vector3d(p.x(), 0, p.y());
@@ -160,6 +161,9 @@ TEST(LayoutInvarianceTest, RealClipsInEveryOtherLayoutGiveTheSameGraphAndWalks) 
   // its Z-up world, scaled): the same walks.
   for (const bench::NamedPath& np : bench::NamedPaths(a->report.units_per_metre)) {
     SynthesisRequest qa, qb;
+    // Far from binding: the expansions decide, so a loaded machine (ctest -j2 beside
+    // other builds) cannot stop a round early in one of the two and not the other.
+    qa.deadline_ms = qb.deadline_ms = 60000;
     qa.path = np.points;
     for (const Eigen::Vector2d& p : np.points) {
       const Eigen::Vector3d w = first.world_scale * (first.world_rotation * Eigen::Vector3d(p.x(), 0, p.y()));
