@@ -133,6 +133,101 @@ SuiteResult RunOne(const graph::MotionGraph& g, const graph::SynthesisRequest& r
   return r;
 }
 
+// The suite's per-path figures, in path order (failed paths left out), with path
+// fitting and (the *0 lists) without it.
+struct SuiteTotals {
+  std::vector<double> means, maxes, progress, skate, accel, rt, rt_cpu;
+  std::vector<double> means0, maxes0, progress0, skate0, accel0;
+  std::vector<std::string> kinds;  // per path: its kind
+  long long expanded = 0;
+  double output_s = 0;
+  int deadline_hits = 0;
+
+  void Add(const std::string& kind, const SuiteResult& r, double realtime) {
+    const graph::MotionQuality& q0 = r.q_unfitted;
+    kinds.push_back(kind);
+    means0.push_back(q0.path.mean_bl);
+    maxes0.push_back(q0.path.max_bl);
+    progress0.push_back(q0.path.progress);
+    skate0.push_back(q0.skate.mean);
+    accel0.push_back(q0.acceleration.max);
+    means.push_back(r.q.path.mean_bl);
+    maxes.push_back(r.q.path.max_bl);
+    progress.push_back(r.q.path.progress);
+    skate.push_back(r.q.skate.mean);
+    accel.push_back(r.q.acceleration.max);
+    rt.push_back(realtime);
+    rt_cpu.push_back(r.seconds / std::max(r.cpu_s, 1e-9));
+    expanded += r.expanded;
+    output_s += r.seconds;
+    deadline_hits += r.deadline_hit;
+  }
+};
+
+double Average(const std::vector<double>& v) {
+  double t = 0;
+  for (double x : v) t += x;
+  return t / v.size();
+}
+
+// Without path fitting: the summary line, and per kind with fitting (without).
+void PrintUnfittedAndKinds(const SuiteTotals& t, const std::vector<SuitePath>& paths) {
+  int over0 = 0;
+  for (double v : t.means0) over0 += v > 0.1;
+  std::printf("\nWithout path fitting: per-path mean deviation mean %.3f bl, p90 %.3f bl, max %.3f bl (%d paths over "
+              "0.1 bl); largest per-frame deviation %.3f bl; min progress %.3f; skate mean largest %.2f u/s (median "
+              "%.2f); largest acceleration %.0f u/s^2\n",
+              Average(t.means0), Quantile(t.means0, 0.9), Quantile(t.means0, 1.0), over0, Quantile(t.maxes0, 1.0),
+              Quantile(t.progress0, 0.0), Quantile(t.skate0, 1.0), Quantile(t.skate0, 0.5), Quantile(t.accel0, 1.0));
+  std::vector<std::string> kinds;
+  for (const SuitePath& p : paths)
+    if (std::find(kinds.begin(), kinds.end(), p.kind) == kinds.end()) kinds.push_back(p.kind);
+  std::printf("\n| kind | paths | mean dev bl | max of mean dev bl | min progress |\n|---|---|---|---|---|\n");
+  for (const std::string& k : kinds) {
+    std::vector<double> m, m0, pr, pr0;
+    for (size_t j = 0; j < t.means.size(); ++j) {
+      if (t.kinds[j] != k) continue;
+      m.push_back(t.means[j]);
+      m0.push_back(t.means0[j]);
+      pr.push_back(t.progress[j]);
+      pr0.push_back(t.progress0[j]);
+    }
+    if (m.empty()) continue;
+    std::printf("| %s | %zu | %.3f (%.3f) | %.3f (%.3f) | %.3f (%.3f) |\n", k.c_str(), m.size(), Average(m), Average(m0),
+                Quantile(m, 1.0), Quantile(m0, 1.0), Quantile(pr, 0.0), Quantile(pr0, 0.0));
+  }
+}
+
+// With path fitting: the summary, the search work and the targets.
+void PrintSuiteSummary(const SuiteTotals& t, const graph::FootSkate& src_skate, const graph::Acceleration& src_acc) {
+  const double mean_of_means = Average(t.means);
+  const double p90 = Quantile(t.means, 0.9), worst = Quantile(t.means, 1.0);
+  const double min_progress = Quantile(t.progress, 0.0), max_skate = Quantile(t.skate, 1.0), max_acc = Quantile(t.accel, 1.0);
+  const double min_rt = Quantile(t.rt, 0.0);
+  int over = 0;
+  for (double v : t.means) over += v > 0.1;
+  std::printf("\nWith path fitting: summary over %zu paths (per-path mean deviation): mean %.3f bl, p90 %.3f bl, max %.3f bl "
+              "(%d paths over 0.1 bl); largest per-frame deviation %.3f bl; min progress %.3f; "
+              "skate mean largest %.2f u/s (median %.2f); largest acceleration %.0f u/s^2; realtime x min %.0f "
+              "(median %.0f); %d deadline hits\n\n",
+              t.means.size(), mean_of_means, p90, worst, over, Quantile(t.maxes, 1.0), min_progress, max_skate,
+              Quantile(t.skate, 0.5), max_acc, min_rt, Quantile(t.rt, 0.5), t.deadline_hits);
+  std::printf("Search work (load-independent): %lld expansions over %.1f s of output (%.0f per output second); "
+              "realtime x by the thread's CPU time: min %.0f (median %.0f)\n\n",
+              t.expanded, t.output_s, t.expanded / std::max(t.output_s, 1e-9), Quantile(t.rt_cpu, 0.0),
+              Quantile(t.rt_cpu, 0.5));
+  std::printf("| target | value | met |\n|---|---|---|\n");
+  std::printf("| mean deviation <= 0.05 bl | %.3f | %s |\n", mean_of_means, Check(mean_of_means <= 0.05));
+  std::printf("| p90 deviation <= 0.08 bl | %.3f | %s |\n", p90, Check(p90 <= 0.08));
+  std::printf("| max deviation <= 0.15 bl | %.3f | %s |\n", worst, Check(worst <= 0.15));
+  std::printf("| progress >= 0.98 on every path | min %.3f | %s |\n", min_progress, Check(min_progress >= 0.98));
+  std::printf("| skate <= sources' mean (%.2f u/s) on every path | max %.2f | %s |\n", src_skate.mean, max_skate,
+              Check(max_skate <= src_skate.mean));
+  std::printf("| acceleration <= sources' max (%.0f u/s^2) | max %.0f | %s |\n", src_acc.max, max_acc,
+              Check(max_acc <= src_acc.max));
+  std::printf("| synthesis >= 100x real time on every path | min %.0f | %s |\n", min_rt, Check(min_rt >= 100));
+}
+
 // Runs the suite; prints the per-path table, the summary and the targets.
 // Returns the number of failed syntheses.
 int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, const std::vector<SuitePath>& paths,
@@ -146,12 +241,8 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
   std::printf("| # | kind | path | length m | frames | s | transitions | deadline hit | synth ms | realtime x | "
               "cpu ms | expanded | mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  std::vector<double> means, maxes, progress, skate, accel, rt, rt_cpu;
-  long long expanded = 0;
-  double output_s = 0;
-  std::vector<double> means0, maxes0, progress0, skate0, accel0;
-  std::vector<std::string> done_kinds;
-  int failures = 0, deadline_hits = 0;
+  SuiteTotals totals;
+  int failures = 0;
   for (size_t i = 0; i < paths.size(); ++i) {
     const SuitePath& p = paths[i];
     graph::SynthesisRequest req = base;
@@ -173,82 +264,12 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
                 q0.path.mean_bl, r.q.path.max_bl, q0.path.max_bl, r.q.path.progress, q0.path.progress, r.q.skate.mean,
                 q0.skate.mean, r.q.acceleration.max, q0.acceleration.max, r.fitting.max_offset_bl,
                 r.fitting.max_speed_change);
-    done_kinds.push_back(p.kind);
-    means0.push_back(q0.path.mean_bl);
-    maxes0.push_back(q0.path.max_bl);
-    progress0.push_back(q0.path.progress);
-    skate0.push_back(q0.skate.mean);
-    accel0.push_back(q0.acceleration.max);
     std::fflush(stdout);
-    means.push_back(r.q.path.mean_bl);
-    maxes.push_back(r.q.path.max_bl);
-    progress.push_back(r.q.path.progress);
-    skate.push_back(r.q.skate.mean);
-    accel.push_back(r.q.acceleration.max);
-    rt.push_back(realtime);
-    rt_cpu.push_back(r.seconds / std::max(r.cpu_s, 1e-9));
-    expanded += r.expanded;
-    output_s += r.seconds;
-    deadline_hits += r.deadline_hit;
+    totals.Add(p.kind, r, realtime);
   }
-  if (means.empty()) return failures;
-  auto average = [](const std::vector<double>& v) {
-    double t = 0;
-    for (double x : v) t += x;
-    return t / v.size();
-  };
-  const double mean_of_means = average(means);
-  {
-    int over0 = 0;
-    for (double v : means0) over0 += v > 0.1;
-    std::printf("\nWithout path fitting: per-path mean deviation mean %.3f bl, p90 %.3f bl, max %.3f bl (%d paths over "
-                "0.1 bl); largest per-frame deviation %.3f bl; min progress %.3f; skate mean largest %.2f u/s (median "
-                "%.2f); largest acceleration %.0f u/s^2\n",
-                average(means0), Quantile(means0, 0.9), Quantile(means0, 1.0), over0, Quantile(maxes0, 1.0),
-                Quantile(progress0, 0.0), Quantile(skate0, 1.0), Quantile(skate0, 0.5), Quantile(accel0, 1.0));
-    // Per kind, with fitting (without).
-    std::vector<std::string> kinds;
-    for (const SuitePath& p : paths)
-      if (std::find(kinds.begin(), kinds.end(), p.kind) == kinds.end()) kinds.push_back(p.kind);
-    std::printf("\n| kind | paths | mean dev bl | max of mean dev bl | min progress |\n|---|---|---|---|---|\n");
-    for (const std::string& k : kinds) {
-      std::vector<double> m, m0, pr, pr0;
-      for (size_t j = 0; j < means.size(); ++j) {
-        if (done_kinds[j] != k) continue;
-        m.push_back(means[j]);
-        m0.push_back(means0[j]);
-        pr.push_back(progress[j]);
-        pr0.push_back(progress0[j]);
-      }
-      if (m.empty()) continue;
-      std::printf("| %s | %zu | %.3f (%.3f) | %.3f (%.3f) | %.3f (%.3f) |\n", k.c_str(), m.size(), average(m), average(m0),
-                  Quantile(m, 1.0), Quantile(m0, 1.0), Quantile(pr, 0.0), Quantile(pr0, 0.0));
-    }
-  }
-  const double p90 = Quantile(means, 0.9), worst = Quantile(means, 1.0);
-  const double min_progress = Quantile(progress, 0.0), max_skate = Quantile(skate, 1.0), max_acc = Quantile(accel, 1.0);
-  const double min_rt = Quantile(rt, 0.0);
-  int over = 0;
-  for (double v : means) over += v > 0.1;
-  std::printf("\nWith path fitting: summary over %zu paths (per-path mean deviation): mean %.3f bl, p90 %.3f bl, max %.3f bl "
-              "(%d paths over 0.1 bl); largest per-frame deviation %.3f bl; min progress %.3f; "
-              "skate mean largest %.2f u/s (median %.2f); largest acceleration %.0f u/s^2; realtime x min %.0f "
-              "(median %.0f); %d deadline hits\n\n",
-              means.size(), mean_of_means, p90, worst, over, Quantile(maxes, 1.0), min_progress, max_skate,
-              Quantile(skate, 0.5), max_acc, min_rt, Quantile(rt, 0.5), deadline_hits);
-  std::printf("Search work (load-independent): %lld expansions over %.1f s of output (%.0f per output second); "
-              "realtime x by the thread's CPU time: min %.0f (median %.0f)\n\n",
-              expanded, output_s, expanded / std::max(output_s, 1e-9), Quantile(rt_cpu, 0.0), Quantile(rt_cpu, 0.5));
-  std::printf("| target | value | met |\n|---|---|---|\n");
-  std::printf("| mean deviation <= 0.05 bl | %.3f | %s |\n", mean_of_means, Check(mean_of_means <= 0.05));
-  std::printf("| p90 deviation <= 0.08 bl | %.3f | %s |\n", p90, Check(p90 <= 0.08));
-  std::printf("| max deviation <= 0.15 bl | %.3f | %s |\n", worst, Check(worst <= 0.15));
-  std::printf("| progress >= 0.98 on every path | min %.3f | %s |\n", min_progress, Check(min_progress >= 0.98));
-  std::printf("| skate <= sources' mean (%.2f u/s) on every path | max %.2f | %s |\n", src_skate.mean, max_skate,
-              Check(max_skate <= src_skate.mean));
-  std::printf("| acceleration <= sources' max (%.0f u/s^2) | max %.0f | %s |\n", src_acc.max, max_acc,
-              Check(max_acc <= src_acc.max));
-  std::printf("| synthesis >= 100x real time on every path | min %.0f | %s |\n", min_rt, Check(min_rt >= 100));
+  if (totals.means.empty()) return failures;
+  PrintUnfittedAndKinds(totals, paths);
+  PrintSuiteSummary(totals, src_skate, src_acc);
   return failures;
 }
 
@@ -326,7 +347,8 @@ void PrintBlendVisibility(const graph::MotionGraph& g) {
   std::printf("\n");
 }
 
-int Run(int argc, char** argv) {
+// The command line (usage in the header comment).
+struct BenchArgs {
   std::string graph_file, save_file, set = "cmu";
   std::filesystem::path data;
   int deadline_ms = -1;
@@ -334,9 +356,14 @@ int Run(int argc, char** argv) {
   bool verbose = false, named = true, suite = true, blends = false;
   uint64_t suite_seed = 11;
   graph::SynthesisRequest base;  // the request's search settings (defaults unless given)
-  if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) graph_file = env;
-  if (const char* env = std::getenv("MOGRAPH_DATA"); env && *env) data = env;
-  else data = MOGRAPH_DEFAULT_DATA;
+};
+
+// Parses argv into *out; false (after printing why) on a bad command line.
+bool ParseArgs(int argc, char** argv, BenchArgs* out) {
+  BenchArgs& b = *out;
+  if (const char* env = std::getenv("MOGRAPH_GRAPH"); env && *env) b.graph_file = env;
+  if (const char* env = std::getenv("MOGRAPH_DATA"); env && *env) b.data = env;
+  else b.data = MOGRAPH_DEFAULT_DATA;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -346,88 +373,107 @@ int Run(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--graph") graph_file = next();
-    else if (a == "--data") data = next();
-    else if (a == "--set") set = next();
-    else if (a == "--save") save_file = next();
-    else if (a == "--deadline-ms") deadline_ms = std::atoi(next().c_str());
-    else if (a == "--units-per-metre") upm = std::atof(next().c_str());
-    else if (a == "--verbose") verbose = true;
-    else if (a == "--no-named") named = false;
-    else if (a == "--no-suite") suite = false;
-    else if (a == "--blends") blends = true;
-    else if (a == "--suite-seed") suite_seed = std::strtoull(next().c_str(), nullptr, 10);
-    else if (a == "--horizon-s") base.horizon_s = std::atof(next().c_str());
-    else if (a == "--commit-s") base.commit_s = std::atof(next().c_str());
+    if (a == "--graph") b.graph_file = next();
+    else if (a == "--data") b.data = next();
+    else if (a == "--set") b.set = next();
+    else if (a == "--save") b.save_file = next();
+    else if (a == "--deadline-ms") b.deadline_ms = std::atoi(next().c_str());
+    else if (a == "--units-per-metre") b.upm = std::atof(next().c_str());
+    else if (a == "--verbose") b.verbose = true;
+    else if (a == "--no-named") b.named = false;
+    else if (a == "--no-suite") b.suite = false;
+    else if (a == "--blends") b.blends = true;
+    else if (a == "--suite-seed") b.suite_seed = std::strtoull(next().c_str(), nullptr, 10);
+    else if (a == "--horizon-s") b.base.horizon_s = std::atof(next().c_str());
+    else if (a == "--commit-s") b.base.commit_s = std::atof(next().c_str());
     else {
       std::fprintf(stderr,
                    "usage: synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N] "
                    "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--blends] [--suite-seed S] [--horizon-s S] [--commit-s S]\n");
-      return 2;
+      return false;
     }
   }
-  if (!(upm > 0)) {
+  if (!(b.upm > 0)) {
     std::fprintf(stderr, "synth_quality_bench: --units-per-metre must be > 0\n");
-    return 2;
+    return false;
   }
+  return true;
+}
 
-  // Graph.
+// The graph: loaded from --graph, else built from the data set with default
+// BuildParams (saved with --save). *origin says which.
+graph::MotionGraphPtr LoadOrBuildGraph(const BenchArgs& b, std::string* origin) {
   graph::MotionGraphPtr g;
-  const auto t0 = Clock::now();
-  std::string graph_origin;
-  if (!graph_file.empty()) {
-    auto loaded = graph::LoadGraph(graph_file);
+  if (!b.graph_file.empty()) {
+    auto loaded = graph::LoadGraph(b.graph_file);
     if (!loaded.ok()) {
       std::fprintf(stderr, "synth_quality_bench: %s\n", loaded.error().message.c_str());
-      return 1;
+      return nullptr;
     }
     g = loaded->graph;
-    graph_origin = "loaded from " + graph_file;
+    *origin = "loaded from " + b.graph_file;
   } else {
     graph::BuildParams params;
-    auto built = graph::BuildGraphFromFiles({data / set}, params);
+    auto built = graph::BuildGraphFromFiles({b.data / b.set}, params);
     if (!built.ok()) {
       std::fprintf(stderr, "synth_quality_bench: %s (set MOGRAPH_DATA or --graph)\n", built.error().message.c_str());
-      return 1;
+      return nullptr;
     }
     g = built->graph;
-    graph_origin = "built from " + (data / set).string() + " with default BuildParams";
-    if (!save_file.empty()) {
-      Status s = graph::SaveGraph(*g, params, built->report, save_file);
+    *origin = "built from " + (b.data / b.set).string() + " with default BuildParams";
+    if (!b.save_file.empty()) {
+      Status s = graph::SaveGraph(*g, params, built->report, b.save_file);
       if (!s.ok()) std::fprintf(stderr, "synth_quality_bench: --save: %s\n", s.error().message.c_str());
     }
   }
-  const double graph_s = Seconds(t0, Clock::now());
-  const graph::MotionDatabase& db = g->database();
-  const double bl = db.skeleton->CharacteristicLength();
+  return g;
+}
 
-  // Source figures, pooled over every database clip (working rate).
+// The source figures, pooled over every database clip (working rate).
+struct SourceFigures {
+  graph::FootSkate skate;
+  graph::Acceleration acc;
+  graph::FloorJump jump;
+  double seconds = 0;
+};
+
+SourceFigures MeasureSources(const graph::MotionDatabase& db) {
+  SourceFigures f;
   std::vector<const core::Motion*> sources;
-  double source_seconds = 0;
   for (const core::Motion& c : db.clips) {
     sources.push_back(&c);
-    source_seconds += c.duration();
+    f.seconds += c.duration();
   }
-  const graph::FootSkate src_skate = graph::MeasureFootSkate(sources);
-  const graph::Acceleration src_acc = graph::MeasureJointAcceleration(sources);
-  const graph::FloorJump src_jump = graph::MeasureFloorJump(sources, db.travel);
+  f.skate = graph::MeasureFootSkate(sources);
+  f.acc = graph::MeasureJointAcceleration(sources);
+  f.jump = graph::MeasureFloorJump(sources, db.travel);
+  return f;
+}
 
+// "## Graph": what the graph holds, its kept transitions' costs and the source figures.
+void PrintGraphSection(const graph::MotionGraph& g, const std::string& graph_origin, double graph_s, double upm,
+                       const SourceFigures& src, bool blends) {
+  const graph::MotionDatabase& db = g.database();
+  const double bl = db.skeleton->CharacteristicLength();
   std::printf("## Graph\n\n");
   std::printf("%s in %.1f s: %d clips, %d frames at %.0f fps (%.1f s of motion), %d nodes, %d edges, "
               "%d transitions, window %d frames; body length (CharacteristicLength) %.2f units = %.2f m\n\n",
-              graph_origin.c_str(), graph_s, db.num_clips(), db.num_frames(), 1.0 / db.frame_time, source_seconds,
-              g->num_nodes(), g->num_edges(), g->stats().transitions, g->window_frames(), bl, bl / upm);
+              graph_origin.c_str(), graph_s, db.num_clips(), db.num_frames(), 1.0 / db.frame_time, src.seconds,
+              g.num_nodes(), g.num_edges(), g.stats().transitions, g.window_frames(), bl, bl / upm);
   {
     // Kept transitions' costs (RMS aligned window distance / body length): how close
     // to invisible the connectivity is bought.
     std::vector<double> cost;
-    for (const graph::Transition& t : g->transitions()) cost.push_back(t.cost);
+    for (const graph::Transition& t : g.transitions()) cost.push_back(t.cost);
     std::sort(cost.begin(), cost.end());
     auto q = [&](double p) { return cost.empty() ? 0.0 : cost[static_cast<size_t>(p * (cost.size() - 1))]; };
     std::printf("Kept transitions: %zu, cost (bl) p10 %.4f, median %.4f, p90 %.4f, max %.4f; SCC share %.4f\n\n",
-                cost.size(), q(0.1), q(0.5), q(0.9), q(1.0), g->stats().scc_share);
+                cost.size(), q(0.1), q(0.5), q(0.9), q(1.0), g.stats().scc_share);
   }
-  if (blends) PrintBlendVisibility(*g);
+  if (blends) PrintBlendVisibility(g);
+  const graph::FootSkate& src_skate = src.skate;
+  const graph::Acceleration& src_acc = src.acc;
+  const graph::FloorJump& src_jump = src.jump;
   std::printf("Source clips (all %d database clips): foot skate mean %.2f u/s (p95 %.2f, contact share %.2f), "
               "largest joint acceleration %.0f u/s^2 (p99.9 %.0f; clip %s frame %d joint %s), "
               "largest floor step %.3f u (clip %s frame %d)\n\n",
@@ -435,7 +481,45 @@ int Run(int argc, char** argv) {
               src_acc.max_clip >= 0 ? db.sources[src_acc.max_clip].name.c_str() : "-", src_acc.max_frame,
               src_acc.max_joint >= 0 ? db.skeleton->joint(src_acc.max_joint).name.c_str() : "-", src_jump.max,
               src_jump.max_clip >= 0 ? db.sources[src_jump.max_clip].name.c_str() : "-", src_jump.max_frame);
+}
 
+// --verbose: where a named path's acceleration peak is, and the walk around it (stderr).
+void PrintPeak(const graph::MotionGraph& g, const NamedPath& p, const graph::SynthesisResult& res,
+               const graph::MotionQuality& q, const graph::Acceleration& plain_acc) {
+  const graph::MotionDatabase& db = g.database();
+  const double bl = db.skeleton->CharacteristicLength();
+  const core::Motion& out = res.motion;
+  const core::FloorTrajectory tr = core::ComputeFloorTrajectory(out, db.travel);
+  if (!tr.position.empty())
+    std::fprintf(stderr, "%s: floor start (%.2f, %.2f) heading %.2f, end (%.2f, %.2f); report: progress %.3f, "
+                 "arc error mean %.3f bl (here: progress %.3f, arc mean %.3f bl), %zu warnings%s%s\n",
+                 p.name.c_str(), tr.position.front().x(), tr.position.front().y(), tr.heading.front(),
+                 tr.position.back().x(), tr.position.back().y(), res.report.progress, res.report.path_error_mean_bl, q.path.progress, q.path.arc_mean / bl,
+                 res.report.warnings.size(), res.report.warnings.empty() ? "" : ": ",
+                 res.report.warnings.empty() ? "" : res.report.warnings.front().c_str());
+  const graph::Acceleration& a = q.acceleration;
+  std::fprintf(stderr, "%s: max accel %.0f at frame %d joint %s; without cleanup %.0f at frame %d joint %s\n",
+               p.name.c_str(), a.max, a.max_frame, a.max_joint >= 0 ? db.skeleton->joint(a.max_joint).name.c_str() : "-",
+               plain_acc.max, plain_acc.max_frame,
+               plain_acc.max_joint >= 0 ? db.skeleton->joint(plain_acc.max_joint).name.c_str() : "-");
+  int f = 0;
+  for (int e : res.walk.edges) {
+    const graph::Edge& ed = g.edge(e);
+    if (f + ed.num_frames > a.max_frame - 15 && f < a.max_frame + 15)
+      std::fprintf(stderr, "  frames %d..%d: %s %s [%d, %d)\n", f, f + ed.num_frames,
+                   ed.kind == graph::EdgeKind::kTransition ? "transition from" : "clip",
+                   db.sources[ed.clip].name.c_str(), ed.begin, ed.end);
+    f += ed.num_frames;
+  }
+}
+
+// The four named paths: "## Paths" and "## Targets". Returns the failed syntheses.
+int RunNamedPaths(const graph::MotionGraph& g, const BenchArgs& b, const SourceFigures& src) {
+  const graph::MotionDatabase& db = g.database();
+  const double bl = db.skeleton->CharacteristicLength();
+  const double upm = b.upm;
+  const graph::FootSkate& src_skate = src.skate;
+  const graph::Acceleration& src_acc = src.acc;
   std::printf("## Paths\n\n");
   std::printf("| path | length m | frames | s | transitions | expanded | deadline hit | search s | total s | "
               "mean dev bl | max dev bl | progress | final dist bl | skate mean u/s (no cleanup) | skate p95 u/s | "
@@ -447,12 +531,12 @@ int Run(int argc, char** argv) {
   };
   std::vector<Verdict> verdicts;
   int failures = 0;
-  for (const NamedPath& p : named ? NamedPaths(upm) : std::vector<NamedPath>{}) {
-    graph::SynthesisRequest req = base;
+  for (const NamedPath& p : b.named ? NamedPaths(upm) : std::vector<NamedPath>{}) {
+    graph::SynthesisRequest req = b.base;
     req.path = p.points;
-    if (deadline_ms >= 0) req.deadline_ms = deadline_ms;
+    if (b.deadline_ms >= 0) req.deadline_ms = b.deadline_ms;
     const auto s0 = Clock::now();
-    auto res = graph::Synthesize(*g, req, graph::SynthesisOptions{});
+    auto res = graph::Synthesize(g, req, graph::SynthesisOptions{});
     const double total_s = Seconds(s0, Clock::now());
     if (!res.ok()) {
       std::printf("| %s | %.1f | failed: %s |\n", p.name.c_str(), PolylineLength(p.points) / upm,
@@ -466,7 +550,7 @@ int Run(int argc, char** argv) {
     graph::RenderOptions raw;
     raw.foot_cleanup = false;
     raw.max_frames = res->report.frames;
-    auto plain = graph::RenderWalk(*g, res->walk, raw);
+    auto plain = graph::RenderWalk(g, res->walk, raw);
     graph::FootSkate plain_skate;
     graph::Acceleration plain_acc;
     if (plain.ok()) {
@@ -480,30 +564,7 @@ int Run(int argc, char** argv) {
                 res->report.search.seconds, total_s, q.path.mean_bl, q.path.max_bl, q.path.progress,
                 q.path.final_distance / bl, q.skate.mean, plain_skate.mean, q.skate.p95, q.acceleration.max,
                 plain_acc.max, q.floor_jump.max);
-    if (verbose) {
-      const core::FloorTrajectory tr = core::ComputeFloorTrajectory(out, db.travel);
-      if (!tr.position.empty())
-        std::fprintf(stderr, "%s: floor start (%.2f, %.2f) heading %.2f, end (%.2f, %.2f); report: progress %.3f, "
-                     "arc error mean %.3f bl (here: progress %.3f, arc mean %.3f bl), %zu warnings%s%s\n",
-                     p.name.c_str(), tr.position.front().x(), tr.position.front().y(), tr.heading.front(),
-                     tr.position.back().x(), tr.position.back().y(), res->report.progress, res->report.path_error_mean_bl, q.path.progress, q.path.arc_mean / bl,
-                     res->report.warnings.size(), res->report.warnings.empty() ? "" : ": ",
-                     res->report.warnings.empty() ? "" : res->report.warnings.front().c_str());
-      const graph::Acceleration& a = q.acceleration;
-      std::fprintf(stderr, "%s: max accel %.0f at frame %d joint %s; without cleanup %.0f at frame %d joint %s\n",
-                   p.name.c_str(), a.max, a.max_frame, a.max_joint >= 0 ? db.skeleton->joint(a.max_joint).name.c_str() : "-",
-                   plain_acc.max, plain_acc.max_frame,
-                   plain_acc.max_joint >= 0 ? db.skeleton->joint(plain_acc.max_joint).name.c_str() : "-");
-      int f = 0;
-      for (int e : res->walk.edges) {
-        const graph::Edge& ed = g->edge(e);
-        if (f + ed.num_frames > a.max_frame - 15 && f < a.max_frame + 15)
-          std::fprintf(stderr, "  frames %d..%d: %s %s [%d, %d)\n", f, f + ed.num_frames,
-                       ed.kind == graph::EdgeKind::kTransition ? "transition from" : "clip",
-                       db.sources[ed.clip].name.c_str(), ed.begin, ed.end);
-        f += ed.num_frames;
-      }
-    }
+    if (b.verbose) PrintPeak(g, p, *res, q, plain_acc);
     verdicts.push_back({p.name, q.path.mean_bl <= 0.1, q.path.progress >= 0.98, q.skate.mean <= src_skate.mean,
                         q.acceleration.max <= src_acc.max});
   }
@@ -514,11 +575,25 @@ int Run(int argc, char** argv) {
   for (const Verdict& v : verdicts)
     std::printf("| %s | %s | %s | %s | %s |\n", v.name.c_str(), Check(v.dev), Check(v.progress), Check(v.skate),
                 Check(v.accel));
+  return failures;
+}
+
+int Run(int argc, char** argv) {
+  BenchArgs b;
+  if (!ParseArgs(argc, argv, &b)) return 2;
+  const auto t0 = Clock::now();
+  std::string graph_origin;
+  const graph::MotionGraphPtr g = LoadOrBuildGraph(b, &graph_origin);
+  if (!g) return 1;
+  const double graph_s = Seconds(t0, Clock::now());
+  const SourceFigures src = MeasureSources(g->database());
+  PrintGraphSection(*g, graph_origin, graph_s, b.upm, src, b.blends);
+  int failures = RunNamedPaths(*g, b, src);
   // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
   // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
-  if (suite)
-    failures += RunSuite(*g, base, Suite(upm, suite_seed), suite_seed, upm, deadline_ms >= 0 ? deadline_ms : 60000, src_skate,
-                         src_acc);
+  if (b.suite)
+    failures += RunSuite(*g, b.base, Suite(b.upm, b.suite_seed), b.suite_seed, b.upm,
+                         b.deadline_ms >= 0 ? b.deadline_ms : 60000, src.skate, src.acc);
   return failures == 0 ? 0 : 1;
 }
 
