@@ -23,22 +23,16 @@
 namespace mg::graph {
 namespace {
 
-class StallRecoveryTest : public ::testing::Test {
+// A graph of the shared cmu/ set, built once per test suite (each suite's
+// SetUpTestSuite says with which params).
+class CmuGraphTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
+  static void BuildCmu(const BuildParams& params) {
     const auto dir = test::DataDir() / "cmu";
     if (!std::filesystem::is_directory(dir)) return;
-    // A sparsely connected graph, where searches do stall: the automatic threshold's
-    // old connectivity target (half of the frames; the default 0.8 connects cmu/ so
-    // well that these corners no longer stall).
-    BuildParams params;
-    params.connectivity = 0.5;
     auto out = BuildGraphFromFiles({dir}, params);
-    if (out.ok()) {
-      graph_ = new MotionGraphPtr(out->graph);
-    } else {
-      error_ = new std::string(out.error().message);
-    }
+    if (out.ok()) graph_ = new MotionGraphPtr(out->graph);
+    else error_ = new std::string(out.error().message);
   }
   static void TearDownTestSuite() {
     delete graph_;
@@ -54,8 +48,20 @@ class StallRecoveryTest : public ::testing::Test {
   static MotionGraphPtr* graph_;
   static std::string* error_;
 };
-MotionGraphPtr* StallRecoveryTest::graph_ = nullptr;
-std::string* StallRecoveryTest::error_ = nullptr;
+MotionGraphPtr* CmuGraphTest::graph_ = nullptr;
+std::string* CmuGraphTest::error_ = nullptr;
+
+class StallRecoveryTest : public CmuGraphTest {
+ protected:
+  static void SetUpTestSuite() {
+    // A sparsely connected graph, where searches do stall: the automatic threshold's
+    // old connectivity target (half of the frames; the default 0.8 connects cmu/ so
+    // well that these corners no longer stall).
+    BuildParams params;
+    params.connectivity = 0.5;
+    BuildCmu(params);
+  }
+};
 
 TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   const MotionGraph& g = **graph_;
@@ -136,30 +142,10 @@ TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
 // The default cmu/ graph (default params: longer blends for costlier
 // transitions open cheap ways to stand still near a corner, e.g. the in-place
 // "wash self" clip 02_10).
-class DefaultGraphStallTest : public ::testing::Test {
+class DefaultGraphStallTest : public CmuGraphTest {
  protected:
-  static void SetUpTestSuite() {
-    const auto dir = test::DataDir() / "cmu";
-    if (!std::filesystem::is_directory(dir)) return;
-    auto out = BuildGraphFromFiles({dir}, BuildParams{});
-    if (out.ok()) graph_ = new MotionGraphPtr(out->graph);
-    else error_ = new std::string(out.error().message);
-  }
-  static void TearDownTestSuite() {
-    delete graph_;
-    delete error_;
-    graph_ = nullptr;
-    error_ = nullptr;
-  }
-  void SetUp() override {
-    if (error_) FAIL() << "building cmu/ failed: " << *error_;
-    if (!graph_) MOGRAPH_DATA_MISSING() << "cmu/ not found under " << test::DataDir();
-  }
-  static MotionGraphPtr* graph_;
-  static std::string* error_;
+  static void SetUpTestSuite() { BuildCmu(BuildParams{}); }
 };
-MotionGraphPtr* DefaultGraphStallTest::graph_ = nullptr;
-std::string* DefaultGraphStallTest::error_ = nullptr;
 
 // stall_replan: a round whose plan would stand still is searched again with the
 // long horizon before anything is committed, and a long round that still would
