@@ -402,13 +402,19 @@ class StallRecovery {
   // horizon sees nothing better). Goes back one horizon before the stall began
   // (rewinding *w) so that the rounds search that stretch again with twice the
   // horizon, up to one horizon past the stall. True when it rewound.
+  // The stall measure: a floor displacement from `from` to `to` under a quarter
+  // of what the reference speed covers in `frames`.
+  static bool StandsStill(const Context& cx, const Eigen::Vector2d& from, const Eigen::Vector2d& to, int frames) {
+    return (to - from).norm() < 0.25 * cx.v_ref * frames;
+  }
   bool Check(const Context& cx, const SearchSettings& s, Committed* w) {
     const State& cur = w->cur;
     if (cur.ended || !(cur.last_arc < cx.path_length) || backtracks_ >= kMaxBacktracks) return false;
     const int H = s.horizon, S = s.stall_window;
     int j = static_cast<int>(marks_.size()) - 1;
     while (j >= 0 && marks_[j].st.last_frame > cur.last_frame - S) --j;
-    if (j < 0 || !((cur.last_position - marks_[j].st.last_position).norm() < 0.25 * cx.v_ref * (cur.last_frame - marks_[j].st.last_frame))) return false;
+    if (j < 0 || !StandsStill(cx, marks_[j].st.last_position, cur.last_position, cur.last_frame - marks_[j].st.last_frame))
+      return false;
     streak_ = cur.frame < last_stall_ + S ? streak_ + 1 : 1;
     last_stall_ = cur.frame;
     RewindTo(marks_[j].st.frame - H, cur.frame + H, w);
@@ -477,23 +483,17 @@ class Searcher {
     StallRecovery stall;
     while (!w.cur.ended) {
       if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
-      ++stats.rounds;
-      BeginRound(w.cur, stall);
       if (settings_.recover) stall.Record(w);
-      if (!SeedIncumbents(w.cur, w.warm))
+      if (!StartRound(w, stall, &stats))
         return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
-      SearchRound(w.cur, &stats);
       if (settings_.replan && IdlesInCommit(w.cur)) {
         if (stall.Recovering(w.cur.frame)) {
           if (stall.StallAhead(settings_, &w)) continue;
         } else {
           // Searched again as a recovery round before anything is committed.
           stall.Lengthen(w.cur.frame, settings_.horizon);
-          ++stats.rounds;
-          BeginRound(w.cur, stall);
-          if (!SeedIncumbents(w.cur, w.warm))
+          if (!StartRound(w, stall, &stats))
             return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
-          SearchRound(w.cur, &stats);
         }
       }
       if (cancelled_) return MakeError(ErrorCode::kCancelled, "search: cancelled");
@@ -504,6 +504,16 @@ class Searcher {
   }
 
  private:
+  // A round from w.cur: its parameters, incumbents and search (counted in
+  // stats->rounds). False when no edge leaves w.cur.
+  bool StartRound(const Committed& w, const StallRecovery& stall, SearchStats* stats) {
+    ++stats->rounds;
+    BeginRound(w.cur, stall);
+    if (!SeedIncumbents(w.cur, w.warm)) return false;
+    SearchRound(w.cur, stats);
+    return true;
+  }
+
   // Sets round_ for a round starting at cur: its frames, horizon, commit and
   // time weight (raised in a stall-recovery round).
   void BeginRound(const State& cur, const StallRecovery& stall) {
@@ -583,20 +593,27 @@ class Searcher {
   // extension to *w (all of it when it ends the walk); the rest becomes w->warm.
   // False when a committed edge no longer plays (an internal error).
   bool Commit(Committed* w) {
-    const bool ends = EndsWithin(w->cur);
-    int committed = 0;
     size_t used = 0;
-    while (used < best_edges_.size() && !w->cur.ended && (ends || committed < round_.commit)) {
-      State next;
-      double g = w->cost;
-      if (PlayEdge(cx_, round_.lambda, w->cur, best_edges_[used], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
-      committed += next.frame - w->cur.frame;
-      w->cost = g;
-      w->cur = next;
-      w->edges.push_back(best_edges_[used]);
-      ++used;
-    }
+    if (!PlayKept(EndsWithin(w->cur), &w->cur, &w->cost, &used)) return false;
+    w->edges.insert(w->edges.end(), best_edges_.begin(), best_edges_.begin() + used);
     w->warm.assign(best_edges_.begin() + used, best_edges_.end());
+    return true;
+  }
+
+  // Plays, from *st, what Commit keeps of the round's best extension: its edges
+  // until round_.commit frames are played (all of them when `ends`: the
+  // extension ends the walk), adding their cost to *g; *used: how many edges.
+  // False when an edge no longer plays.
+  bool PlayKept(bool ends, State* st, double* g, size_t* used) {
+    int committed = 0;
+    *used = 0;
+    while (*used < best_edges_.size() && !st->ended && (ends || committed < round_.commit)) {
+      State next;
+      if (PlayEdge(cx_, round_.lambda, *st, best_edges_[*used], INT_MAX, kInf, &next, g) != Play::kOk) return false;
+      committed += next.frame - st->frame;
+      *st = next;
+      ++*used;
+    }
     return true;
   }
 
@@ -619,21 +636,15 @@ class Searcher {
     return out;
   }
 
-  // Would what Commit keeps of the round's best extension stand still: a floor
-  // displacement under a quarter of what the reference speed covers in its
-  // frames (StallRecovery's measure), the walk neither starting nor ending there?
+  // Would what Commit keeps of the round's best extension stand still
+  // (StallRecovery::StandsStill), the walk neither starting nor ending there?
   bool IdlesInCommit(const State& cur) {
     if (cur.last_frame < 0 || EndsWithin(cur)) return false;
-    State st = cur, next;
+    State st = cur;
     double g = 0;
-    int committed = 0;
-    for (size_t i = 0; i < best_edges_.size() && committed < round_.commit; ++i) {
-      if (PlayEdge(cx_, round_.lambda, st, best_edges_[i], INT_MAX, kInf, &next, &g) != Play::kOk) return false;
-      committed += next.frame - st.frame;
-      st = next;
-    }
-    if (st.ended || committed <= 0) return false;
-    return (st.last_position - cur.last_position).norm() < 0.25 * cx_.v_ref * committed;
+    size_t used = 0;
+    if (!PlayKept(false, &st, &g, &used) || st.ended || st.frame <= cur.frame) return false;
+    return StallRecovery::StandsStill(cx_, cur.last_position, st.last_position, st.frame - cur.frame);
   }
 
   // Does the round's best extension end the walk?
