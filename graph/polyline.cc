@@ -16,22 +16,37 @@ Polyline::Polyline(const std::vector<Eigen::Vector2d>& points) {
     dir_.push_back(d / n);
     cum_.push_back(cum_.back() + n);
   }
+  // Buckets no wider than the shortest segment (so a bucket spans at most two
+  // segments), capped at 16 per segment where a few segments are much shorter.
+  const int segments = static_cast<int>(dir_.size());
+  double shortest = cum_.back();
+  for (int i = 0; i < segments; ++i) shortest = std::min(shortest, cum_[i + 1] - cum_[i]);
+  const double wanted = std::ceil(cum_.back() / shortest);
+  const int buckets = static_cast<int>(std::clamp(wanted, 1.0, 16.0 * segments));
+  inv_bucket_width_ = buckets / cum_.back();
+  last_bucket_ = buckets - 1;
+  segments_ = segments;
+  length_ = cum_.back();
+  bucket_.resize(buckets);
+  for (int b = 0, i = 0; b < buckets; ++b) {
+    const double s = b / inv_bucket_width_;
+    while (i + 1 < segments && s > cum_[i + 1]) ++i;
+    bucket_[b] = i;
+  }
 }
 
 Eigen::Vector2d Polyline::AtSearch(double s, int* segment) const {
   if (points_.empty()) return {0, 0};
   if (points_.size() < 2) return points_[0];
-  const int last = static_cast<int>(dir_.size()) - 1;
-  int i = std::clamp(*segment, 0, last);
-  s = std::clamp(s, 0.0, cum_.back());
-  // A few linear steps from the cursor (the usual case), else a binary search:
-  // the same segment either way (the first one ending at or after s, going
-  // forward; the last one starting at or before s, going back).
-  for (int k = 0; k < 4 && i < last && s > cum_[i + 1]; ++k) ++i;
-  if (i < last && s > cum_[i + 1])
-    i = static_cast<int>(std::lower_bound(cum_.begin() + i + 2, cum_.begin() + last + 1, s) - cum_.begin()) - 1;
-  for (int k = 0; k < 4 && i > 0 && s < cum_[i]; ++k) --i;
-  if (i > 0 && s < cum_[i]) i = static_cast<int>(std::upper_bound(cum_.begin(), cum_.begin() + i, s) - cum_.begin()) - 1;
+  int i = std::clamp(*segment, 0, segments_ - 1);
+  if (s == s) {  // not NaN (a NaN s keeps the cursor and gives NaN)
+    s = std::clamp(s, 0.0, length_);
+    // The first segment ending at or after s: from the bucket of s, whose first
+    // segment ends at or after the bucket's start <= s, step forward.
+    i = bucket_[std::min(static_cast<int>(s * inv_bucket_width_), last_bucket_)];
+    while (i + 1 < segments_ && s > cum_[i + 1]) ++i;
+    while (i > 0 && s <= cum_[i]) --i;  // a bucket start rounded past s
+  }
   *segment = i;
   return points_[i] + (s - cum_[i]) * dir_[i];
 }

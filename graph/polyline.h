@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <vector>
 
 namespace mg::graph {
@@ -15,25 +16,38 @@ class Polyline {
   explicit Polyline(const std::vector<Eigen::Vector2d>& points);
   // At least one segment of positive length.
   bool valid() const { return points_.size() >= 2; }
-  double length() const { return cum_.empty() ? 0.0 : cum_.back(); }
+  double length() const { return length_; }
   const std::vector<Eigen::Vector2d>& points() const { return points_; }
   // Arc length at each point (0 first, length() last).
   const std::vector<double>& arc_lengths() const { return cum_; }
   // P(s), s clamped to [0, L]. `segment` is an in/out cursor (start at 0): the
-  // segment holding s; from a cursor at or before s the lookup is amortised O(1).
+  // segment holding s (off the cursor's segment: the first one ending at or after
+  // s). O(1) for any s, wherever the cursor is: an arc-length bucket table.
   Eigen::Vector2d At(double s, int* segment) const {
-    const int i = *segment;  // fast path: s on the cursor's segment (the same point AtSearch gives)
-    if (i >= 0 && i + 1 < static_cast<int>(cum_.size()) && s >= cum_[i] && s <= cum_[i + 1])
-      return points_[i] + (s - cum_[i]) * dir_[i];
-    return AtSearch(s, segment);
+    int i = *segment;
+    if (!(i >= 0 && i < segments_ && s >= cum_[i] && s <= cum_[i + 1])) {  // off the cursor's segment
+      if (!(s > 0 && s < length_)) return AtSearch(s, segment);           // clamped, NaN, no segment
+      i = bucket_[std::min(static_cast<int>(s * inv_bucket_width_), last_bucket_)];
+      while (s > cum_[i + 1]) ++i;          // stops on the last segment: s < L
+      while (i > 0 && s <= cum_[i]) --i;    // a bucket start rounded past s
+      *segment = i;
+    }
+    return points_[i] + (s - cum_[i]) * dir_[i];
   }
   // Unit direction of segment i.
   Eigen::Vector2d Direction(int i) const { return dir_[i]; }
 
  private:
-  Eigen::Vector2d AtSearch(double s, int* segment) const;  // At() off the cursor's segment
+  Eigen::Vector2d AtSearch(double s, int* segment) const;  // At() for s outside (0, L), NaN, or no segment
   std::vector<Eigen::Vector2d> points_, dir_;
   std::vector<double> cum_;  // arc length at each point
+  // Arc-length buckets of width L / bucket_.size(): bucket_[b] is the first segment
+  // ending at or after b * width (AtSearch's start; a few steps at most from there).
+  std::vector<int> bucket_;
+  double inv_bucket_width_ = 0;  // buckets per file unit of arc length
+  int last_bucket_ = 0;          // bucket_.size() - 1
+  int segments_ = 0;             // dir_.size()
+  double length_ = 0;            // cum_.back(), file units
 };
 
 // The polyline with every corner replaced by a circular arc of `radius` (file

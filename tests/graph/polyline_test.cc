@@ -79,5 +79,47 @@ TEST(PolylineTest, CursorLookupMatchesPlainScan) {
   }
 }
 
+// Off the cursor's segment, At() finds the first segment ending at or after s
+// (its bucket table) from any cursor: the same point, bit for bit, as a scan
+// from the start, on a rounded path whose corner arcs are many short segments
+// next to long legs, at bucket edges, at the points and outside [0, L].
+TEST(PolylineTest, BucketLookupFromAnyCursorEqualsPlainScan) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector2d> corners = {{0, 0}};
+  for (int i = 0; i < 30; ++i) corners.push_back(corners.back() + Eigen::Vector2d(u(rng) * 8 - 4, u(rng) * 8 - 4));
+  const Polyline pl(RoundCorners(corners, 1.5));
+  ASSERT_TRUE(pl.valid());
+  const auto& cum = pl.arc_lengths();
+  const double L = pl.length();
+  const int segments = static_cast<int>(cum.size()) - 1;
+  ASSERT_GT(segments, 200);
+  const auto first_segment = [&](double s) {
+    int i = 0;
+    while (i + 1 < segments && s > cum[i + 1]) ++i;
+    return i;
+  };
+  std::vector<double> queries = {-3, 0, L, L + 2};
+  for (int i = 0; i < 5000; ++i) queries.push_back(u(rng) * L);
+  for (double c : cum) {  // the points and their neighbouring doubles
+    queries.push_back(c);
+    queries.push_back(std::nextafter(c, -1.0));
+    queries.push_back(std::nextafter(c, 2 * L));
+  }
+  for (int b = 0; b <= 64 * segments; ++b) queries.push_back(L * b / (64.0 * segments));
+  for (double s : queries) {
+    const double sc = std::clamp(s, 0.0, L);
+    const int want = first_segment(sc);
+    int seg = static_cast<int>(u(rng) * segments);
+    if (cum[seg] <= sc && sc <= cum[seg + 1]) seg = (seg + segments / 2) % segments;  // off the cursor's segment
+    if (cum[seg] <= sc && sc <= cum[seg + 1]) continue;
+    const Eigen::Vector2d got = pl.At(s, &seg);
+    ASSERT_EQ(seg, want) << "s = " << s;
+    const Eigen::Vector2d plain = pl.points()[want] + (sc - cum[want]) * pl.Direction(want);
+    ASSERT_EQ(got.x(), plain.x()) << "s = " << s;
+    ASSERT_EQ(got.y(), plain.y()) << "s = " << s;
+  }
+}
+
 }  // namespace
 }  // namespace mg::graph
