@@ -58,8 +58,7 @@ Eigen::Quaterniond Apply(const FloorTransform& t, const Eigen::Quaterniond& q) {
 double ApplyToHeading(const FloorTransform& t, double heading) { return heading + t.theta; }
 
 FloorTransform Compose(const FloorTransform& a, const FloorTransform& b) {
-  const Eigen::Vector2d tb = Apply(FloorTransform{a.theta, a.tx, a.tz}, Eigen::Vector2d(b.tx, b.tz));
-  return FloorTransform{a.theta + b.theta, tb.x(), tb.y()};
+  return ComposeWith(a, std::cos(a.theta), std::sin(a.theta), b);
 }
 
 FloorTransform Inverse(const FloorTransform& t) {

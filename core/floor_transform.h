@@ -31,6 +31,12 @@ double ApplyToHeading(const FloorTransform& t, double heading);
 
 // Compose(a, b) = a o b: apply b first, then a.
 FloorTransform Compose(const FloorTransform& a, const FloorTransform& b);
+// Compose(a, b) for callers that carry cos_a = std::cos(a.theta) and sin_a =
+// std::sin(a.theta): the same values bit for bit (Compose is this with them), without
+// the trigonometry.
+inline FloorTransform ComposeWith(const FloorTransform& a, double cos_a, double sin_a, const FloorTransform& b) {
+  return FloorTransform{a.theta + b.theta, cos_a * b.tx + sin_a * b.tz + a.tx, -sin_a * b.tx + cos_a * b.tz + a.tz};
+}
 FloorTransform Inverse(const FloorTransform& t);
 
 // The transform that takes a character standing at floor point `from` (x, z)

@@ -172,7 +172,7 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
   out->frame = in.frame + n;
   out->stage = adv.stage;
   if (ed.kind == EdgeKind::kTransition) {
-    out->W = core::Compose(in.W, ed.frame_change);
+    out->W = core::ComposeWith(in.W, in.cos_theta, in.sin_theta, ed.frame_change);
     out->cos_theta = std::cos(out->W.theta);
     out->sin_theta = std::sin(out->W.theta);
   }
@@ -683,7 +683,7 @@ class Searcher {
   double FramesToTravel(int n, double x, bool admissible) const {
     if (x <= 0) return 0;
     const float* R = settings_.reach + static_cast<size_t>(n) * (settings_.reach_frames + 1);
-    if (x <= R[settings_.reach_frames]) return static_cast<double>(std::lower_bound(R, R + settings_.reach_frames + 1, static_cast<float>(x)) - R);
+    if (x <= R[settings_.reach_frames]) return static_cast<double>(FramesToReach(R, settings_.reach_frames, static_cast<float>(x)));
     return settings_.reach_frames + (x - R[settings_.reach_frames]) / (admissible ? cx_.step_max : settings_.v_sustained);
   }
 

@@ -6,6 +6,7 @@
 // Units: file units (floor distances), graph frames.
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 #include "graph/motion_graph.h"
@@ -49,5 +50,21 @@ double ComputeReach(const MotionGraph& graph, const std::vector<float>& sample_a
                     std::vector<float>* reach);
 // Frames of the shared tables' reach: round(8 s / the graph's frame time).
 int DefaultReachFrames(const MotionGraph& graph);
+
+// The fewest frames m in 0..M by which a walk from a node can have travelled x,
+// read off the node's reach row (row = reach + n * (M + 1), non-decreasing):
+// the first m with row[m] >= x, M + 1 when x > row[M]. std::lower_bound's
+// index, found by branch-free halving (the search asks it millions of times with
+// unpredictable comparisons).
+inline int FramesToReach(const float* row, int reach_frames, float x) {
+  const float* base = row;
+  size_t n = static_cast<size_t>(reach_frames) + 1;
+  while (n > 1) {
+    const size_t half = n / 2;
+    base = base[half - 1] < x ? base + half : base;
+    n -= half;
+  }
+  return static_cast<int>(base - row) + (*base < x);
+}
 
 }  // namespace mg::graph

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <random>
 
 #include "core/kinematics.h"
 #include "core/locomotion_generator.h"
@@ -35,6 +36,24 @@ TEST(FloorTransformTest, ApplyIsYawThenTranslation) {
   const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
   const Eigen::Quaterniond r = Apply(t, q);
   EXPECT_NEAR(*YawOf(r, Eigen::Vector3d::UnitZ()), WrapAngle(*YawOf(q, Eigen::Vector3d::UnitZ()) + 0.7), 1e-12);
+}
+
+// ComposeWith (the path search's, with the cos and sin it carries) gives Compose's
+// values bit for bit, and both are b's translation moved by a, then a's.
+TEST(FloorTransformTest, ComposeWithCarriedTrigonometryEqualsComposeBitForBit) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-40, 40);
+  for (int i = 0; i < 1000; ++i) {
+    const FloorTransform a{u(rng) / 7, u(rng), u(rng)}, b{u(rng) / 7, u(rng), u(rng)};
+    const FloorTransform c = Compose(a, b), w = ComposeWith(a, std::cos(a.theta), std::sin(a.theta), b);
+    const Eigen::Vector2d t = Apply(a, Eigen::Vector2d(b.tx, b.tz));
+    ASSERT_EQ(c.theta, a.theta + b.theta);
+    ASSERT_EQ(c.tx, t.x());
+    ASSERT_EQ(c.tz, t.y());
+    ASSERT_EQ(w.theta, c.theta);
+    ASSERT_EQ(w.tx, c.tx);
+    ASSERT_EQ(w.tz, c.tz);
+  }
 }
 
 TEST(FloorTransformTest, ComposeAppliesTheRightOperandFirst) {

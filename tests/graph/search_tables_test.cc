@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <memory>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -84,6 +86,36 @@ TEST(SearchTablesTest, LongHorizonUsesItsOwnReach) {
   ASSERT_TRUE(res.ok()) << res.error().message;
   EXPECT_GE(res->report.progress, 0.95);
   EXPECT_LT(res->report.path_error_mean_bl, 0.1);
+}
+
+// FramesToReach (branch-free halving) is std::lower_bound's index on every reach
+// row of a graph and on rows with runs of equal values, for x at the values, next
+// to them, between them and beyond both ends.
+TEST(SearchTablesTest, FramesToReachEqualsStdLowerBound) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const SearchTables& t = SearchTablesOf(*test::GeneratedGraph());
+  const int M = t.reach_frames;
+  ASSERT_GT(M, 0);
+  std::mt19937 rng(3);
+  std::vector<std::vector<float>> rows;
+  for (size_t n = 0; n * (M + 1) < t.reach.size(); ++n) rows.emplace_back(t.reach.begin() + n * (M + 1), t.reach.begin() + (n + 1) * (M + 1));
+  for (int k = 0; k < 50; ++k) {  // plateaus: walks that stand still for a while
+    std::vector<float> row(M + 1);
+    float v = 0;
+    for (float& r : row) r = v += (rng() % 3 == 0) ? 0.0f : static_cast<float>(rng() % 100) / 10;
+    rows.push_back(row);
+  }
+  for (const std::vector<float>& row : rows) {
+    std::vector<float> xs = {-1.0f, row.front(), row.back(), std::nextafter(row.back(), 1e30f)};
+    for (int k = 0; k < 40; ++k) {
+      const float r = row[rng() % row.size()];
+      xs.insert(xs.end(), {r, std::nextafter(r, -1e30f), std::nextafter(r, 1e30f), r * 0.999f});
+    }
+    for (float x : xs) {
+      const int want = static_cast<int>(std::lower_bound(row.begin(), row.end(), x) - row.begin());
+      ASSERT_EQ(FramesToReach(row.data(), M, x), want) << "x = " << x;
+    }
+  }
 }
 
 }  // namespace
