@@ -119,6 +119,19 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
   const int end_frame = cx.problem.end_frame;
   const int last = std::min(n - 1, round_end - in.frame);
   const double cos_theta = in.cos_theta, sin_theta = in.sin_theta, tx = in.W.tx, tz = in.W.tz;
+  // The per-frame state lives in locals (out may alias nothing the loop reads, but the
+  // compiler cannot know): written to *out once, at whichever frame the edge stops.
+  int cursor = in.path_cursor, next_location = in.next_location;
+  const int num_locations = static_cast<int>(cx.locations.size());
+  const auto stop_at = [&](int q, double a, const Eigen::Vector2d& p) {
+    out->path_cursor = cursor;
+    out->next_location = next_location;
+    out->last_frame = in.frame + q;
+    out->last_arc = a;
+    out->last_position = p;
+    out->last_edge = e;
+    out->last_offset = q;
+  };
   for (int q = 0; q <= last; ++q) {
     const int f = in.frame + q;
     const double x = smp[q].position.x(), z = smp[q].position.y();
@@ -126,12 +139,12 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
     const double a = in.arc + edge_arc[q];
     double fc = lambda;
     if (cx.has_path) {
-      const Eigen::Vector2d ref = cx.problem.path.At(std::min(a, cx.path_length), &out->path_cursor);
+      const Eigen::Vector2d ref = cx.problem.path.At(std::min(a, cx.path_length), &cursor);
       const double d2 = (p - ref).squaredNorm();
       fc += d2;
     }
-    while (out->next_location < static_cast<int>(cx.locations.size()) && cx.locations[out->next_location].frame <= f) {
-      const LocationTarget& t = cx.locations[out->next_location];
+    while (next_location < num_locations && cx.locations[next_location].frame <= f) {
+      const LocationTarget& t = cx.locations[next_location];
       if (t.frame == f) {
         fc += cx.w_location * (p - t.position).squaredNorm();
         if (t.facing) {
@@ -139,18 +152,16 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
           fc += cx.w_facing * dh * dh;
         }
       }
-      ++out->next_location;
+      ++next_location;
     }
     cost += fc;
-    out->last_frame = f;
-    out->last_arc = a;
-    out->last_position = p;
-    out->last_edge = e;
-    out->last_offset = q;
     bool ended = false;
     if (end_frame > 0) {
       if (f == end_frame - 1) {
-        if (adv.stage < cx.num_stages || adv.last_event > f) return Play::kInfeasible;
+        if (adv.stage < cx.num_stages || adv.last_event > f) {
+          stop_at(q, a, p);
+          return Play::kInfeasible;
+        }
         ended = true;
       }
     } else if (cx.has_path && a >= cx.path_length && f >= cx.problem.min_frames - 1 && adv.stage >= cx.num_stages && adv.last_event <= f &&
@@ -160,11 +171,15 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
     if (!ended && f >= cx.problem.max_frames - 1) ended = out->capped = true;
     if (ended) {
       if (cx.has_path) cost += lambda * Remaining(cx, a, p) / cx.v_ref;
+      stop_at(q, a, p);
       out->ended = true;
       *g = cost;
       return Play::kOk;
     }
-    if (cost > bound) return Play::kPruned;
+    if (cost > bound || q == last) {
+      stop_at(q, a, p);
+      if (cost > bound) return Play::kPruned;
+    }
   }
   *g = cost;
   out->node = ed.target;
