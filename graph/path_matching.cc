@@ -25,11 +25,11 @@ class PathPieces {
       for (int i = seg; i + 1 < num_points && arc[i] < hi; ++i) {
         const double arc_a = std::max(lo, arc[i]), arc_b = std::min(hi, arc[i + 1]);
         if (arc_b < arc_a) continue;
-        subs_.push_back({line.At(arc_a, &cursor), line.At(arc_b, &cursor), arc_a, arc_b});
+        subs_.push_back(MakeSub(line.At(arc_a, &cursor), line.At(arc_b, &cursor), arc_a, arc_b));
       }
       if (static_cast<int>(subs_.size()) == first_sub_[j]) {
         const Eigen::Vector2d q = line.At(lo, &cursor);
-        subs_.push_back({q, q, lo, lo});
+        subs_.push_back(MakeSub(q, q, lo, lo));
       }
     }
     first_sub_[M] = static_cast<int>(subs_.size());
@@ -45,10 +45,8 @@ class PathPieces {
     Near best;
     for (int k = first_sub_[j]; k < first_sub_[j + 1]; ++k) {
       const Sub& u = subs_[k];
-      const Eigen::Vector2d ab = u.b - u.a;
-      const double len2 = ab.squaredNorm();
-      const double t = len2 > 0 ? std::clamp((x - u.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-      const Eigen::Vector2d p = u.a + t * ab;
+      const double t = u.len2 > 0 ? std::clamp((x - u.a).dot(u.ab) / u.len2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector2d p = u.a + t * u.ab;
       const double d = (x - p).squaredNorm();
       if (d < best.d2) {
         best.d2 = d;
@@ -62,9 +60,14 @@ class PathPieces {
 
  private:
   struct Sub {
-    Eigen::Vector2d a, b;
+    Eigen::Vector2d a, ab;  // start, and end - start (file units)
+    double len2;            // |ab|^2
     double arc_a, arc_b;
   };
+  static Sub MakeSub(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double arc_a, double arc_b) {
+    const Eigen::Vector2d ab = b - a;
+    return {a, ab, ab.squaredNorm(), arc_a, arc_b};
+  }
   std::vector<Sub> subs_;
   std::vector<int> first_sub_;
 };
