@@ -48,6 +48,7 @@
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
 #include "graph/motion_quality.h"
+#include "graph/search_tables.h"
 #include "graph/synthesis.h"
 #include "graph/walk_renderer.h"
 #include "path_suite.h"
@@ -588,6 +589,11 @@ int Run(int argc, char** argv) {
   const double graph_s = Seconds(t0, Clock::now());
   const SourceFigures src = MeasureSources(g->database());
   PrintGraphSection(*g, graph_origin, graph_s, b.upm, src, b.blends);
+  // The graph's search tables are built once per graph (by its first request; about
+  // 190 M instructions on cmu/): built here, so that no path's time includes them.
+  const auto t1 = Clock::now();
+  graph::SearchTablesOf(*g);
+  std::printf("Search tables (once per graph, not counted in any path's time): %.0f ms\n\n", 1000 * Seconds(t1, Clock::now()));
   int failures = RunNamedPaths(*g, b, src);
   // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
   // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
