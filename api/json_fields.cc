@@ -447,6 +447,10 @@ const Json* ObjectReader::Find(std::string_view key) {
   bool listed = false;
   for (const std::string& k : known_) listed = listed || k == key;
   if (!listed) known_.emplace_back(key);
+  return Peek(key);
+}
+
+const Json* ObjectReader::Peek(std::string_view key) const {
   const auto it = object_->find(key);
   return it == object_->end() ? nullptr : &*it;
 }

@@ -110,6 +110,8 @@ class ObjectReader {
 
   // The field's value or nullptr when absent; marks it as known either way.
   const Json* Find(std::string_view key);
+  // The field's value or nullptr when absent, without marking it as known.
+  const Json* Peek(std::string_view key) const;
   // Path of a field of this object: "params" + "fps" -> "params.fps"; "" + "fps" -> "fps".
   std::string FieldPath(std::string_view key) const;
   const std::string& path() const { return path_; }

@@ -70,16 +70,7 @@ constexpr const char* kDocument = R"json(
           "created_at": {"type": "string"}, "finished_at": {"type": "string"}
         }
       },
-      "Point": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, z], file units"},
-      "MatchingOptions": {
-        "type": "object", "additionalProperties": false, "description": "motion matching's knobs",
-        "properties": {
-          "weights": {"type": "object", "additionalProperties": false, "description": "per feature group, >= 0", "properties": {
-            "foot_position": {"type": "number", "default": 0.75}, "foot_velocity": {"type": "number", "default": 1.0}, "travel_velocity": {"type": "number", "default": 1.0},
-            "trajectory_position": {"type": "number", "default": 1.0}, "trajectory_facing": {"type": "number", "default": 1.5}}},
-          "search_interval_s": {"type": "number", "default": 0.1}, "halflife_s": {"type": "number", "default": 0.1, "description": "inertialization half-life; 0 = none"}
-        }
-      }
+      "Point": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, z], file units"}
     },
     "responses": {
       "BadRequest": {"description": "malformed JSON, wrong type, unknown field, value out of range", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
@@ -234,6 +225,7 @@ const Json& OpenApiDocument() {
     d["components"]["schemas"]["BuildReport"] = BuildReportSchema();
     d["components"]["schemas"]["SynthesisReport"] = SynthesisReportSchema();
     d["components"]["schemas"]["SynthesizeRequest"] = SynthesizeRequestSchema();
+    d["components"]["schemas"]["MatchingOptions"] = MatchingOptionsSchema();
     return d;
   }();
   return document;

@@ -1,13 +1,16 @@
 #include "api/synthesize_request_json.h"
 
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <type_traits>
+#include <utility>
 
 #include "api/fields_json.h"
 #include "api/names.h"
+#include "api/object_fields.h"
 #include "core/bvh_reader.h"
 #include "core/format.h"
 
@@ -31,137 +34,178 @@ Status ReadPath(const Json& value, const SynthesizeLimits& limits, std::vector<E
   return Status::Ok();
 }
 
-// A position in a clip: at most one of "frame" (graph frames, `frame_min` and
-// up), "source_frame" (the source file's frames, as GET /v1/clips/{id} counts
-// them), "source_time_s" (seconds into the source file); graph/source_frames.h.
-Status ReadClipPosition(ObjectReader& r, int frame_min, int* frame, std::optional<int>* source_frame,
-                        std::optional<double>* source_time_s, bool* given) {
-  const Json* f = r.Find("frame");
-  const Json* sf = r.Find("source_frame");
-  const Json* st = r.Find("source_time_s");
-  if ((f != nullptr) + (sf != nullptr) + (st != nullptr) > 1)
-    return FieldError(r.FieldPath(f ? "frame" : "source_frame"),
+// The request's nested objects, each read and documented from one field list
+// (object_fields.h): start, constraints (poses, locations), matching (weights).
+
+// At most one of frame (graph frames), source_frame (the source file's frames at its
+// own rate) and source_time_s (seconds into the source file) names a position in a
+// clip (graph/source_frames.h): start's, and a pose's by clip.
+Status AtMostOnePosition(const ObjectReader& r) {
+  const int given = (r.Peek("frame") != nullptr) + (r.Peek("source_frame") != nullptr) +
+                    (r.Peek("source_time_s") != nullptr);
+  if (given > 1)
+    return FieldError(r.FieldPath(r.Peek("frame") ? "frame" : "source_frame"),
                       "give one of frame (graph frames), source_frame (the source file's frames) or source_time_s "
                       "(seconds into the source file)");
-  if (f) MG_RETURN_IF_ERROR(ReadInt(*f, r.FieldPath("frame"), frame_min, kIntMax, frame));
-  if (sf) {
-    int v = 0;
-    MG_RETURN_IF_ERROR(ReadInt(*sf, r.FieldPath("source_frame"), 0, kIntMax, &v));
-    *source_frame = v;
-  }
-  if (st) {
-    double v = 0;
-    MG_RETURN_IF_ERROR(ReadNumber(*st, r.FieldPath("source_time_s"), &v));
-    if (v < 0) return FieldError(r.FieldPath("source_time_s"), "expected a time >= 0 s, got " + core::General(v));
-    *source_time_s = v;
-  }
-  *given = f || sf || st;
   return Status::Ok();
 }
 
-Status ReadStart(const Json& value, graph::StartSpec* out) {
-  auto r_or = ObjectReader::Make(value, "start");
-  if (!r_or.ok()) return r_or.error();
-  ObjectReader& r = r_or.value();
-  const Json* clip = r.Find("clip");
-  if (!clip) return FieldError("start.clip", "required (the clip to start in)");
-  MG_RETURN_IF_ERROR(ReadString(*clip, "start.clip", &out->clip));
-  bool given = false;
-  MG_RETURN_IF_ERROR(ReadClipPosition(r, -1, &out->frame, &out->source_frame, &out->source_time_s, &given));
-  return r.Finish();
-}
+const ObjectField<graph::StartSpec> kStartFieldList[] = {
+    {.key = "clip", .value = &graph::StartSpec::clip, .required = "required (the clip to start in)"},
+    {.key = "frame", .value = &graph::StartSpec::frame, .description = "graph frame; -1 = the clip's first node",
+     .minimum = -1},
+    {.key = "source_frame", .value = &graph::StartSpec::source_frame, .minimum = 0},
+    {.key = "source_time_s", .value = &graph::StartSpec::source_time_s, .minimum = 0, .unit = " s"},
+};
+const ObjectFields<graph::StartSpec> kStartFields{
+    .fields = kStartFieldList, .before = [](const ObjectReader& r, const NoContext&) { return AtMostOnePosition(r); }};
+Json StartSchema() { return ObjectSchema(kStartFields); }
 
-Status ReadPose(const Json& value, const std::string& path, graph::PoseConstraint* out) {
-  auto r_or = ObjectReader::Make(value, path);
-  if (!r_or.ok()) return r_or.error();
-  ObjectReader& r = r_or.value();
-  const Json* clip = r.Find("clip");
-  const Json* bvh = r.Find("bvh");
-  const Json* frame = r.Find("frame");
-  if (bvh) {
-    // A pose as BVH text on the graph's skeleton: the walk passes through the
-    // graph frame nearest it (graph/pose_match.h); "frame" picks the BVH's frame.
-    if (clip) return FieldError(r.FieldPath("clip"), "give either clip (and frame) or bvh, not both");
-    if (r.Find("source_frame") || r.Find("source_time_s"))
-      return FieldError(r.FieldPath(r.Find("source_frame") ? "source_frame" : "source_time_s"),
+// A pose is given by clip (clip and one of frame / source_frame / source_time_s) or as
+// BVH text (bvh, and frame: which of its frames).
+Status PoseBefore(const ObjectReader& r, const NoContext&) {
+  if (r.Peek("bvh")) {
+    if (r.Peek("clip")) return FieldError(r.FieldPath("clip"), "give either clip (and frame) or bvh, not both");
+    if (r.Peek("source_frame") || r.Peek("source_time_s"))
+      return FieldError(r.FieldPath(r.Peek("source_frame") ? "source_frame" : "source_time_s"),
                         "a bvh pose has no source clip; frame picks the bvh's own frame");
-    std::string text;
-    MG_RETURN_IF_ERROR(ReadString(*bvh, r.FieldPath("bvh"), &text));
-    core::BvhReadOptions read;  // frames at most 4x the text (plus 1 MiB), as for uploads
-    read.memory_floor_bytes = size_t{1} << 20;
-    auto motion = core::ParseBvh(text, r.FieldPath("bvh"), read);  // "bvh: constraints.poses[0].bvh: line N: ..."
-    if (!motion.ok()) return MakeError(ErrorCode::kInvalidArgument, motion.error().message);
-    out->pose = std::make_shared<const core::Motion>(std::move(motion.value()));
-    if (frame) MG_RETURN_IF_ERROR(ReadInt(*frame, r.FieldPath("frame"), 0, kIntMax, &out->pose_frame));
-    if (out->pose_frame >= out->pose->num_frames())
-      return FieldError(r.FieldPath("frame"), "frame " + std::to_string(out->pose_frame) + " outside the bvh's " +
-                                                  std::to_string(out->pose->num_frames()) + " frames");
-  } else {
-    if (!clip) return FieldError(r.FieldPath("clip"), "required (or bvh: a pose as BVH text)");
-    MG_RETURN_IF_ERROR(ReadString(*clip, r.FieldPath("clip"), &out->clip));
-    bool given = false;
-    MG_RETURN_IF_ERROR(ReadClipPosition(r, 0, &out->frame, &out->source_frame, &out->source_time_s, &given));
-    if (!given)
-      return FieldError(r.FieldPath("frame"),
-                        "required: frame (graph frames), source_frame (the source file's frames) or source_time_s");
+    return Status::Ok();
   }
-  const Json* time = r.Find("time_s");
-  if (!time)
-    return FieldError(r.FieldPath("time_s"),
-                      "required: when the walk plays the pose, seconds from its start (tolerance_s widens it, "
-                      "default 0.2 s)");
-  MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));
-  MG_RETURN_IF_ERROR(r.Number("tolerance_s", &out->tolerance_s));
-  return r.Finish();
+  if (!r.Peek("clip")) return FieldError(r.FieldPath("clip"), "required (or bvh: a pose as BVH text)");
+  MG_RETURN_IF_ERROR(AtMostOnePosition(r));
+  if (!r.Peek("frame") && !r.Peek("source_frame") && !r.Peek("source_time_s"))
+    return FieldError(r.FieldPath("frame"),
+                      "required: frame (graph frames), source_frame (the source file's frames) or source_time_s");
+  return Status::Ok();
 }
 
-Status ReadLocation(const Json& value, const std::string& path, graph::LocationConstraint* out) {
-  auto r_or = ObjectReader::Make(value, path);
-  if (!r_or.ok()) return r_or.error();
-  ObjectReader& r = r_or.value();
-  const Json* position = r.Find("position");
-  if (!position) return FieldError(r.FieldPath("position"), "required ([x, z])");
-  double x = 0, z = 0;
-  MG_RETURN_IF_ERROR(ReadPoint2(*position, r.FieldPath("position"), &x, &z));
-  out->position = {x, z};
-  const Json* time = r.Find("time_s");
-  if (!time) return FieldError(r.FieldPath("time_s"), "required: when the walk is to be there, seconds from its start");
-  MG_RETURN_IF_ERROR(ReadNumber(*time, r.FieldPath("time_s"), &out->time_s));
-  MG_RETURN_IF_ERROR(r.Number("tolerance", &out->tolerance));
-  MG_RETURN_IF_ERROR(r.OptionalNumber("facing_rad", &out->facing_rad));
-  MG_RETURN_IF_ERROR(r.Number("facing_tolerance_rad", &out->facing_tolerance_rad));
-  return r.Finish();
+// A pose as BVH text on the graph's skeleton: the walk passes through the graph frame
+// nearest it (graph/pose_match.h).
+Status ReadPoseBvh(const Json& value, const std::string& path, const NoContext&, graph::PoseConstraint* out) {
+  std::string text;
+  MG_RETURN_IF_ERROR(ReadString(value, path, &text));
+  core::BvhReadOptions read;  // frames at most 4x the text (plus 1 MiB), as for uploads
+  read.memory_floor_bytes = size_t{1} << 20;
+  auto motion = core::ParseBvh(text, path, read);  // "bvh: constraints.poses[0].bvh: line N: ..."
+  if (!motion.ok()) return MakeError(ErrorCode::kInvalidArgument, motion.error().message);
+  out->pose = std::make_shared<const core::Motion>(std::move(motion.value()));
+  return Status::Ok();
 }
 
-Status ReadConstraints(const Json& value, const SynthesizeLimits& limits, graph::SynthesisRequest* request) {
-  auto r_or = ObjectReader::Make(value, "constraints");
-  if (!r_or.ok()) return r_or.error();
-  ObjectReader& r = r_or.value();
+// A bvh pose's frame is a frame of the BVH (pose_frame), not of a clip.
+Status PoseAfter(const ObjectReader& r, graph::PoseConstraint* out) {
+  if (!out->pose) return Status::Ok();
+  out->pose_frame = std::exchange(out->frame, graph::PoseConstraint{}.frame);
+  if (out->pose_frame >= out->pose->num_frames())
+    return FieldError(r.FieldPath("frame"), "frame " + std::to_string(out->pose_frame) + " outside the bvh's " +
+                                                std::to_string(out->pose->num_frames()) + " frames");
+  return Status::Ok();
+}
+
+const ObjectField<graph::PoseConstraint> kPoseFieldList[] = {
+    {.key = "clip", .value = &graph::PoseConstraint::clip},
+    {.key = "bvh",
+     .value = CustomField<graph::PoseConstraint, NoContext>{[] { return Json{{"type", "string"}}; }, ReadPoseBvh},
+     .description = "BVH text on the graph skeleton's joints"},
+    {.key = "frame", .value = &graph::PoseConstraint::frame,
+     .description = "with clip: a graph frame; with bvh: which of its frames (default 0)", .minimum = 0,
+     .states_default = false},
+    {.key = "source_frame", .value = &graph::PoseConstraint::source_frame, .minimum = 0},
+    {.key = "source_time_s", .value = &graph::PoseConstraint::source_time_s, .minimum = 0, .unit = " s"},
+    {.key = "time_s", .value = &graph::PoseConstraint::time_s,
+     .description = "required: when the walk plays the pose, seconds from its start",
+     .required = "required: when the walk plays the pose, seconds from its start (tolerance_s widens it, default 0.2 s)"},
+    {.key = "tolerance_s", .value = &graph::PoseConstraint::tolerance_s},
+};
+const ObjectFields<graph::PoseConstraint> kPoseFields{
+    .fields = kPoseFieldList,
+    .description = "pass through clip + one of frame (graph frames) / source_frame (the source file's frames) / "
+                   "source_time_s (seconds into the source file), or through the graph frame nearest the pose in bvh "
+                   "(frame: which of its frames, default 0); at time_s (required, seconds from the walk's start) +- "
+                   "tolerance_s",
+    .before = PoseBefore,
+    .after = PoseAfter};
+
+const ObjectField<graph::LocationConstraint> kLocationFieldList[] = {
+    {.key = "position", .value = &graph::LocationConstraint::position, .required = "required ([x, z])"},
+    {.key = "time_s", .value = &graph::LocationConstraint::time_s,
+     .required = "required: when the walk is to be there, seconds from its start"},
+    {.key = "tolerance", .value = &graph::LocationConstraint::tolerance},
+    {.key = "facing_rad", .value = &graph::LocationConstraint::facing_rad},
+    {.key = "facing_tolerance_rad", .value = &graph::LocationConstraint::facing_tolerance_rad},
+};
+const ObjectFields<graph::LocationConstraint> kLocationFields{.fields = kLocationFieldList};
+
+// Poses and locations together at most limits.max_constraints, before any is read.
+Status ConstraintsBefore(const ObjectReader& r, const SynthesizeLimits& limits) {
   size_t count = 0;
-  if (const Json* poses = r.Find("poses")) {
-    if (!poses->is_array()) return TypeError("constraints.poses", "array", *poses);
-    count += poses->size();
-    if (count > limits.max_constraints)
-      return FieldError("constraints", "expected at most " + std::to_string(limits.max_constraints) +
-                                           " constraints, got " + std::to_string(count));
-    request->poses.resize(poses->size());
-    for (size_t i = 0; i < poses->size(); ++i)
-      MG_RETURN_IF_ERROR(ReadPose((*poses)[i], IndexPath("constraints.poses", i), &request->poses[i]));
-  }
-  if (const Json* locations = r.Find("locations")) {
-    if (!locations->is_array()) return TypeError("constraints.locations", "array", *locations);
-    count += locations->size();
-    if (count > limits.max_constraints)
-      return FieldError("constraints", "expected at most " + std::to_string(limits.max_constraints) +
-                                           " constraints, got " + std::to_string(count));
-    request->locations.resize(locations->size());
-    for (size_t i = 0; i < locations->size(); ++i)
-      MG_RETURN_IF_ERROR(
-          ReadLocation((*locations)[i], IndexPath("constraints.locations", i), &request->locations[i]));
-  }
-  MG_RETURN_IF_ERROR(r.OptionalNumber("duration_s", &request->duration_s));
-  return r.Finish();
+  for (const char* key : {"poses", "locations"})
+    if (const Json* list = r.Peek(key); list && list->is_array()) count += list->size();
+  if (count > limits.max_constraints)
+    return FieldError(r.path(), "expected at most " + std::to_string(limits.max_constraints) + " constraints, got " +
+                                    std::to_string(count));
+  return Status::Ok();
 }
+
+using ConstraintsField = CustomField<graph::SynthesisRequest, SynthesizeLimits>;
+const ObjectField<graph::SynthesisRequest, SynthesizeLimits> kConstraintsFieldList[] = {
+    {.key = "poses",
+     .value = ConstraintsField{[] { return ObjectArraySchema(kPoseFields); },
+                               [](const Json& v, const std::string& path, const SynthesizeLimits&,
+                                  graph::SynthesisRequest* q) { return ReadObjectArray(kPoseFields, v, path, &q->poses); }}},
+    {.key = "locations",
+     .value = ConstraintsField{[] { return ObjectArraySchema(kLocationFields); },
+                               [](const Json& v, const std::string& path, const SynthesizeLimits&,
+                                  graph::SynthesisRequest* q) {
+                                 return ReadObjectArray(kLocationFields, v, path, &q->locations);
+                               }}},
+    {.key = "duration_s", .value = &graph::SynthesisRequest::duration_s},
+};
+const ObjectFields<graph::SynthesisRequest, SynthesizeLimits> kConstraintsFields{.fields = kConstraintsFieldList,
+                                                                                 .before = ConstraintsBefore};
+Json ConstraintsSchema() { return ObjectSchema(kConstraintsFields); }
+
+// Feature group G's weight, FeatureWeights::w[G], keyed by the group's name.
+template <size_t G>
+ObjectField<graph::FeatureWeights> WeightField() {
+  return {.key = graph::GroupInfo(G).name,
+          .value = CustomField<graph::FeatureWeights, NoContext>{
+              [] { return Json{{"type", "number"}, {"default", graph::FeatureWeights{}.w[G]}}; },
+              [](const Json& v, const std::string& path, const NoContext&, graph::FeatureWeights* out) {
+                return ReadNumber(v, path, &out->w[G]);
+              }}};
+}
+template <size_t... G>
+std::array<ObjectField<graph::FeatureWeights>, sizeof...(G)> WeightFieldList(std::index_sequence<G...>) {
+  return {WeightField<G>()...};
+}
+const std::array kWeightFieldList = WeightFieldList(std::make_index_sequence<graph::kNumFeatureGroups>{});
+const ObjectFields<graph::FeatureWeights> kWeightFields{
+    .fields = kWeightFieldList,
+    .description = "per feature group, >= 0",
+    .after = [](const ObjectReader& r, graph::FeatureWeights* out) { return graph::ValidateWeights(*out, r.path()); }};
+
+const ObjectField<graph::MotionMatchingOptions> kMatchingFieldList[] = {
+    {.key = "weights",
+     .value = CustomField<graph::MotionMatchingOptions, NoContext>{
+         [] { return ObjectSchema(kWeightFields); },
+         [](const Json& v, const std::string& path, const NoContext&, graph::MotionMatchingOptions* out) -> Status {
+           graph::FeatureWeights weights;
+           MG_RETURN_IF_ERROR(ReadObject(kWeightFields, v, path, NoContext{}, &weights));
+           out->weights = weights;
+           return Status::Ok();
+         }}},
+    {.key = "search_interval_s", .value = &graph::MotionMatchingOptions::search_interval_s},
+    {.key = "halflife_s", .value = &graph::MotionMatchingOptions::halflife_s,
+     .description = "inertialization half-life; 0 = none"},
+};
+const ObjectFields<graph::MotionMatchingOptions> kMatchingFields{
+    .fields = kMatchingFieldList,
+    .description = "motion matching's knobs",
+    .after = [](const ObjectReader& r, graph::MotionMatchingOptions* out) -> Status {
+      if (Status st = graph::ValidateMotionMatchingOptions(*out); !st.ok()) return FieldError(r.path(), st.error().message);
+      return Status::Ok();
+    }};
 
 // What a field's reader reads into, and with what limits.
 struct FieldRead {
@@ -170,12 +214,22 @@ struct FieldRead {
   std::vector<Eigen::Vector2d>* path_points;  // the path read from the text, or null
 };
 
+// A field's OpenAPI schema: JSON text, or the function that writes it (a nested
+// object's, from its field list).
+struct SchemaOf {
+  SchemaOf(const char* json_text) : text(json_text) {}
+  SchemaOf(Json (*writer)()) : write(writer) {}
+  Json Get() const { return write ? write() : Json::parse(text); }
+  const char* text = nullptr;
+  Json (*write)() = nullptr;
+};
+
 // One top-level field of the request: its key, its OpenAPI schema and how it is read.
 struct RequestField {
   const char* key;
-  // Its OpenAPI schema, JSON text: type, items, range; "default" and "enum" are added
-  // from `value` and `names`, "description" from `description`.
-  const char* schema;
+  // Its OpenAPI schema: type, items, range; "default" and "enum" are added from
+  // `value` and `names`, "description" from `description`.
+  SchemaOf schema;
   const char* description;  // "" for none (a "$ref" takes no sibling keys in OpenAPI 3.0)
   // Reads the field (`value` null when absent: some fields still apply a cap or a
   // range check to the default then); the message names the field.
@@ -225,17 +279,13 @@ const RequestField kRequestFields[] = {
        }
        return v ? ReadPath(*v, f.limits, &f.call.request.path) : Status::Ok();
      }},
-    {"start",
-     R"({"type": "object", "additionalProperties": false, "required": ["clip"], "properties": {
-       "clip": {"type": "string"},
-       "frame": {"type": "integer", "default": -1, "description": "graph frame; -1 = the clip's first node"},
-       "source_frame": {"type": "integer", "minimum": 0}, "source_time_s": {"type": "number", "minimum": 0}}})",
+    {"start", StartSchema,
      "at most one of frame (graph frames: the graph's fps, after hygiene trimming), source_frame (the source file's "
      "frames at its own fps, as GET /v1/clips/{id} counts them), source_time_s (seconds into the source file)",
      [](const Json* v, FieldRead& f) -> Status {
        if (!v) return Status::Ok();
        graph::StartSpec spec;
-       MG_RETURN_IF_ERROR(ReadStart(*v, &spec));
+       MG_RETURN_IF_ERROR(ReadObject(kStartFields, *v, "start", NoContext{}, &spec));
        f.call.request.start = spec;
        return Status::Ok();
      }},
@@ -260,25 +310,10 @@ const RequestField kRequestFields[] = {
        return v ? ReadUint64(*v, "seed", &f.call.request.seed) : Status::Ok();
      },
      [](const SynthesizeCall& c) { return Json(c.request.seed); }},
-    {"constraints",
-     R"({"type": "object", "additionalProperties": false, "properties": {
-       "poses": {"type": "array", "items": {"type": "object", "additionalProperties": false, "required": ["time_s"],
-         "description": "pass through clip + one of frame (graph frames) / source_frame (the source file's frames) / source_time_s (seconds into the source file), or through the graph frame nearest the pose in bvh (frame: which of its frames, default 0); at time_s (required, seconds from the walk's start) +- tolerance_s",
-         "properties": {
-           "clip": {"type": "string"}, "frame": {"type": "integer"}, "source_frame": {"type": "integer", "minimum": 0},
-           "source_time_s": {"type": "number", "minimum": 0},
-           "bvh": {"type": "string", "description": "BVH text on the graph skeleton's joints"},
-           "time_s": {"type": "number", "description": "required: when the walk plays the pose, seconds from its start"},
-           "tolerance_s": {"type": "number", "default": 0.2}}}},
-       "locations": {"type": "array", "items": {"type": "object", "additionalProperties": false,
-         "required": ["position", "time_s"], "properties": {
-           "position": {"$ref": "#/components/schemas/Point"}, "time_s": {"type": "number"},
-           "tolerance": {"type": "number", "default": -1}, "facing_rad": {"type": "number"},
-           "facing_tolerance_rad": {"type": "number", "default": 0.5}}}},
-       "duration_s": {"type": "number"}}})",
+    {"constraints", ConstraintsSchema,
      "",
      [](const Json* v, FieldRead& f) -> Status {
-       return v ? ReadConstraints(*v, f.limits, &f.call.request) : Status::Ok();
+       return v ? ReadObject(kConstraintsFields, *v, "constraints", f.limits, &f.call.request) : Status::Ok();
      }},
     {"fps", R"({"type": "number"})", "output frame rate (Hz), 1..240 (--max-output-fps); 0 = the graph's",
      [](const Json* v, FieldRead& f) -> Status {
@@ -380,26 +415,10 @@ const RequestField kRequestFields[] = {
 
 // "matching": {"weights": {"foot_position": 0.75, ...}, "search_interval_s", "halflife_s"}.
 Status ReadMatchingOptions(const Json& value, graph::MotionMatchingOptions* out) {
-  auto r_or = ObjectReader::Make(value, "matching");
-  if (!r_or.ok()) return r_or.error();
-  ObjectReader& r = r_or.value();
-  if (const Json* w = r.Find("weights")) {
-    auto w_or = ObjectReader::Make(*w, "matching.weights");
-    if (!w_or.ok()) return w_or.error();
-    graph::FeatureWeights weights;
-    for (int g = 0; g < graph::kNumFeatureGroups; ++g)
-      MG_RETURN_IF_ERROR(w_or->Number(graph::GroupInfo(g).name, &weights.w[g]));
-    MG_RETURN_IF_ERROR(w_or->Finish());
-    if (Status st = graph::ValidateWeights(weights, "matching.weights"); !st.ok()) return st;
-    out->weights = weights;
-  }
-  MG_RETURN_IF_ERROR(r.Number("search_interval_s", &out->search_interval_s));
-  MG_RETURN_IF_ERROR(r.Number("halflife_s", &out->halflife_s));
-  MG_RETURN_IF_ERROR(r.Finish());
-  if (Status st = graph::ValidateMotionMatchingOptions(*out); !st.ok())
-    return FieldError("matching", st.error().message);
-  return Status::Ok();
+  return ReadObject(kMatchingFields, value, "matching", NoContext{}, out);
 }
+
+Json MatchingOptionsSchema() { return ObjectSchema(kMatchingFields); }
 
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits) {
   // The path, the one field that may be long, read from the text into flat points
@@ -449,7 +468,7 @@ Json SynthesizeRequestSchema() {
   Json properties = Json::object();
   const SynthesizeCall defaults;
   for (const RequestField& field : kRequestFields) {
-    Json p = Json::parse(field.schema);
+    Json p = field.schema.Get();
     if (field.names) {
       Json names = Json::array();
       for (const char* const* n = field.names; *n; ++n) names.push_back(*n);

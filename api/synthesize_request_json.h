@@ -3,6 +3,9 @@
 // The fields, their types, ranges and defaults are listed once, in the field table of
 // synthesize_request_json.cc (kRequestFields), which the parser reads in order and the
 // OpenAPI schema SynthesizeRequest is written from (GET /openapi.json; docs/api.md).
+// The nested objects (start, constraints, a pose, a location, matching and its
+// weights) are one field list each in the same file (api/object_fields.h), from which
+// come their readers and their schemas.
 //
 // All fields are optional here; what makes a request complete (e.g. a path of at
 // least 2 points unless constraints drive the walk, clips that exist) is decided
@@ -55,6 +58,8 @@ Json SynthesizeCallValues(const SynthesizeCall& call);
 Result<SynthesizeCall> ParseSynthesizeRequest(std::string_view body, const SynthesizeLimits& limits = {});
 // The "matching" object (motion matching's weights and knobs), also used by the session routes.
 Status ReadMatchingOptions(const Json& value, graph::MotionMatchingOptions* out);
+// components/schemas/MatchingOptions, from the same field list.
+Json MatchingOptionsSchema();
 // Same, from an already parsed document. `path_points` (may be null): the path,
 // read from the text by ParseSynthesizeRequest (a long path as a tree would take
 // about 11 x its text), moved into the request in place of the document's absent

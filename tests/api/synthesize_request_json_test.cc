@@ -2,14 +2,23 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "api/openapi.h"
 
 namespace mg::api {
 namespace {
+
+// A pose as BVH text: one root joint, two frames.
+const char kTwoFrameBvh[] =
+    "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+    " End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.033333\n0 90 0 0 0 0\n1 91 0 0 0 10\n";
 
 std::string ErrorOf(std::string_view body, const SynthesizeLimits& limits = {}) {
   auto r = ParseSynthesizeRequest(body, limits);
@@ -168,12 +177,163 @@ TEST(ParseSynthesizeRequest, NestedSchemaDefaultsAreTheStructs) {
   }
 }
 
+// A property's schema with its "$ref" followed (components/schemas/NAME).
+const Json& Resolved(const Json& schema) {
+  if (!schema.contains("$ref")) return schema;
+  const std::string ref = schema.at("$ref");
+  return OpenApiDocument().at("components").at("schemas").at(ref.substr(ref.rfind('/') + 1));
+}
+
+// Whether `value` is of the type `schema` states (its items' too, and an array's size).
+bool HasSchemaType(const Json& schema_in, const Json& value) {
+  const Json& schema = Resolved(schema_in);
+  const std::string type = schema.value("type", "");
+  if (type == "number") return value.is_number();
+  if (type == "integer")
+    return value.is_number_integer() || (value.is_number_float() && value.get<double>() == std::floor(value.get<double>()));
+  if (type == "string") return value.is_string();
+  if (type == "boolean") return value.is_boolean();
+  if (type == "object") return value.is_object();
+  if (type == "array") {
+    if (!value.is_array() || value.size() < schema.value("minItems", size_t{0}) ||
+        value.size() > schema.value("maxItems", value.size()))
+      return false;
+    for (const Json& item : value)
+      if (!HasSchemaType(schema.at("items"), item)) return false;
+    return true;
+  }
+  ADD_FAILURE() << "no type in the schema " << schema.dump();
+  return false;
+}
+
+// The keys of every object the schema describes, by its place in the schema: "" (the
+// body), "start", "constraints.poses[]" (an item of the array), ...
+void SchemaObjects(const Json& schema_in, const std::string& site, std::map<std::string, std::set<std::string>>* out) {
+  const Json& schema = Resolved(schema_in);
+  if (schema.contains("properties")) {
+    std::set<std::string>& keys = (*out)[site];
+    for (auto it = schema.at("properties").begin(); it != schema.at("properties").end(); ++it) {
+      keys.insert(it.key());
+      SchemaObjects(it.value(), site.empty() ? it.key() : site + "." + it.key(), out);
+    }
+  } else if (schema.contains("items")) {
+    SchemaObjects(schema.at("items"), site + "[]", out);
+  }
+}
+
+// An object of a request body that the schema describes.
+struct BodyObject {
+  std::string site;             // its place in the schema, as SchemaObjects names it
+  std::string path;             // its field path in messages ("constraints.poses[0]"; "" for the body)
+  Json::json_pointer pointer;   // where it is in the body
+  const Json* schema;           // its schema ("$ref" followed)
+};
+
+void FindObjects(const Json& value, const Json& schema_in, const std::string& site, const std::string& path,
+                 const Json::json_pointer& pointer, std::vector<BodyObject>* out) {
+  const Json& schema = Resolved(schema_in);
+  if (value.is_object() && schema.contains("properties")) {
+    out->push_back({site, path, pointer, &schema});
+    for (auto it = value.begin(); it != value.end(); ++it)
+      if (schema.at("properties").contains(it.key()))
+        FindObjects(it.value(), schema.at("properties").at(it.key()), site.empty() ? it.key() : site + "." + it.key(),
+                    path.empty() ? it.key() : path + "." + it.key(), pointer / it.key(), out);
+  } else if (value.is_array() && schema.contains("items")) {
+    for (size_t i = 0; i < value.size(); ++i)
+      FindObjects(value[i], schema.at("items"), site + "[]", IndexPath(path, i), pointer / i, out);
+  }
+}
+
+// "<field>: ...", "<field>[0]: ...", "<field>.x: ...".
+bool NamesField(const std::string& error, const std::string& field) {
+  return error.rfind(field, 0) == 0 && error.size() > field.size() && std::strchr(":[.", error[field.size()]);
+}
+
+// What the schema says of each field's type and range is what the parser accepts, at
+// every level of the body: each sample body is accepted; in it, each field's value is
+// of its schema type; a value of any other JSON type is refused with a message naming
+// the field, a fraction accepted where the schema says number; the schema's minimum and
+// maximum are accepted and one past them refused.
+// The samples give every property of every object the schema describes.
+TEST(ParseSynthesizeRequest, SchemaTypesAreWhatTheParserReads) {
+  const Json& request = OpenApiDocument()["components"]["schemas"]["SynthesizeRequest"];
+  Json weights = Json::object();
+  for (int g = 0; g < graph::kNumFeatureGroups; ++g) weights[graph::GroupInfo(g).name] = 1;
+  const Json samples[] = {
+      {{"path", {{0, 0}, {400, 0}}},
+       {"start", {{"clip", "a"}, {"frame", 3}}},
+       {"start_position", {1, 2}},
+       {"start_heading_rad", 0.5},
+       {"seed", 42},
+       {"constraints",
+        {{"poses", {{{"clip", "a"}, {"frame", 10}, {"time_s", 2}, {"tolerance_s", 0.1}}}},
+         {"locations",
+          {{{"position", {400, 0}}, {"time_s", 3}, {"tolerance", 20}, {"facing_rad", 1.5}, {"facing_tolerance_rad", 0.4}}}},
+         {"duration_s", 8}}},
+       {"fps", 60},
+       {"deadline_ms", 500},
+       {"max_expansions", 1000},
+       {"horizon_s", 2},
+       {"commit_s", 0.5},
+       {"foot_cleanup", false},
+       {"method", "graph_search"},
+       {"matching", {{"weights", weights}, {"search_interval_s", 0.2}, {"halflife_s", 0.05}}},
+       {"transitions", "blend"},
+       {"path_fitting", true},
+       {"format", "json"},
+       {"precision", 9}},
+      {{"start", {{"clip", "a"}, {"source_frame", 3}}},
+       {"constraints", {{"poses", {{{"clip", "a"}, {"source_frame", 3}, {"time_s", 1}}}}}}},
+      {{"start", {{"clip", "a"}, {"source_time_s", 0.5}}},
+       {"constraints", {{"poses", {{{"clip", "a"}, {"source_time_s", 0.5}, {"time_s", 1}}}}}}},
+      {{"constraints", {{"poses", {{{"bvh", kTwoFrameBvh}, {"frame", 1}, {"time_s", 2}}}}}}},
+  };
+  const Json probes = Json::parse(R"([null, true, 7, 1.5, "x", [0, 0], [], {}])");
+  std::map<std::string, std::set<std::string>> documented, sampled;
+  SchemaObjects(request, "", &documented);
+  for (const Json& body : samples) {
+    ASSERT_EQ(ErrorOf(body.dump()), "ok") << body.dump();
+    std::vector<BodyObject> objects;
+    FindObjects(body, request, "", "", Json::json_pointer(), &objects);
+    for (const BodyObject& o : objects) {
+      for (auto it = body.at(o.pointer).begin(); it != body.at(o.pointer).end(); ++it) {
+        const std::string field = o.path.empty() ? it.key() : o.path + "." + it.key();
+        sampled[o.site].insert(it.key());
+        const Json& property = o.schema->at("properties").at(it.key());
+        EXPECT_TRUE(HasSchemaType(property, it.value())) << field << ": " << it.value() << " vs " << property;
+        const auto with = [&](const Json& value) {
+          Json changed = body;
+          changed[o.pointer][it.key()] = value;
+          return ErrorOf(changed.dump());
+        };
+        for (const Json& probe : probes) {
+          if (!HasSchemaType(property, probe)) {
+            EXPECT_TRUE(NamesField(with(probe), field)) << field << " = " << probe;
+          }
+        }
+        const Json& p = Resolved(property);
+        if (p.value("type", "") == "number" && it.value().is_number()) {  // a fraction is a number
+          EXPECT_EQ(with(it.value().get<double>() + 0.5), "ok") << field;
+        }
+        if (p.contains("minimum")) {
+          EXPECT_EQ(with(p["minimum"]), "ok") << field;
+          EXPECT_TRUE(NamesField(with(p["minimum"].get<double>() - 1), field)) << field;
+        }
+        if (p.contains("maximum")) {
+          EXPECT_EQ(with(p["maximum"]), "ok") << field;
+          EXPECT_TRUE(NamesField(with(p["maximum"].get<double>() + 1), field)) << field;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(sampled, documented);
+  EXPECT_EQ(documented.size(), 7u);  // the body, start, constraints, a pose, a location, matching, weights
+}
+
 // A pose constraint given as BVH text (the walk passes through the graph frame
 // nearest it, graph/pose_match.h).
 TEST(ParseSynthesizeRequest, PoseGivenAsBvh) {
-  const std::string bvh =
-      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
-      " End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.033333\n0 90 0 0 0 0\n1 91 0 0 0 10\n";
+  const std::string bvh = kTwoFrameBvh;
   const auto body = [&](const std::string& pose) {
     return R"({"constraints": {"poses": [)" + pose + R"(]}})";
   };

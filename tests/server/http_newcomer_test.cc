@@ -170,7 +170,7 @@ TEST_F(NewcomerTest, SourceFramesAndSecondsMapToGraphFrames) {
                 .rfind("start.frame: give one of frame", 0),
             0u);
   EXPECT_EQ(ExpectError(synth(R"({"clip":"src60","source_time_s":-1})"), 400, "invalid_argument"),
-            "start.source_time_s: expected a time >= 0 s, got -1");
+            "start.source_time_s: expected >= 0 s, got -1");
   // A pose constraint by source frame, and the error path style of the search's
   // own checks (constraints.poses[i], as the parser's).
   auto pose = c->Post("/v1/graphs/g60/synthesize",
