@@ -1,8 +1,5 @@
 #include "graph/motion_graph.h"
 
-#include <boost/graph/adjacency_list.hpp>
-#include <boost/graph/strong_components.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -12,6 +9,7 @@
 
 #include "core/rotation.h"
 #include "graph/feature_search.h"
+#include "graph/strong_components.h"
 
 namespace mg::graph {
 namespace {
@@ -86,31 +84,43 @@ Status CheckCandidates(const MotionDatabase& db, std::vector<Transition>& candid
 // kUnsatisfiable when no transition lies on a cycle.
 Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const std::vector<Transition>& kept,
                                                  int candidate_count, bool* all_in) {
-  using BGraph = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
   Layout l = MakeLayout(db, kept);
-  BGraph g(l.num_nodes);
-  std::vector<int> node_clip(l.num_nodes), node_frame(l.num_nodes);
+  const int nn = l.num_nodes;
+  std::vector<int> node_clip(nn), node_frame(nn);
   for (int c = 0; c < db.num_clips(); ++c)
     for (size_t q = 0; q < l.frames[c].size(); ++q) {
       const int n = l.first_node[c] + static_cast<int>(q);
       node_clip[n] = c;
       node_frame[n] = l.frames[c][q];
-      if (q + 1 < l.frames[c].size()) boost::add_edge(n, n + 1, g);
     }
-  for (const Transition& t : kept)
-    boost::add_edge(l.NodeOf(t.from_clip, t.from_frame), l.NodeOf(t.to_clip, t.to_frame + 1), g);
-  std::vector<int> comp(l.num_nodes);
-  const int num_comp = l.num_nodes ? boost::strong_components(g, comp.data()) : 0;
+  std::vector<int> from(kept.size()), to(kept.size());
+  for (size_t i = 0; i < kept.size(); ++i) {
+    from[i] = l.NodeOf(kept[i].from_clip, kept[i].from_frame);
+    to[i] = l.NodeOf(kept[i].to_clip, kept[i].to_frame + 1);
+  }
+  // Out-edges per node: the clip edge to the next node of its clip first, then the
+  // transitions leaving it in `kept` order (strong_components.h numbers components in
+  // the order a graph built so gives).
+  std::vector<int> offsets(nn + 1, 0), targets;
+  for (int n = 0; n + 1 < nn; ++n) offsets[n + 1] += node_clip[n] == node_clip[n + 1];
+  for (int f : from) ++offsets[f + 1];
+  for (int n = 0; n < nn; ++n) offsets[n + 1] += offsets[n];
+  targets.resize(offsets[nn]);
+  std::vector<int> fill(offsets.begin(), offsets.end() - 1);
+  for (int n = 0; n + 1 < nn; ++n)
+    if (node_clip[n] == node_clip[n + 1]) targets[fill[n]++] = n + 1;
+  for (size_t i = 0; i < kept.size(); ++i) targets[fill[from[i]]++] = to[i];
+  std::vector<int> comp;
+  const int num_comp = nn ? StrongComponents(nn, offsets, targets, &comp) : 0;
   // Size of a component = frames covered by its clip edges (both ends inside).
   std::vector<long> frames_in(num_comp, 0);
   std::vector<int> has_transition(num_comp, 0);
-  for (int n = 0; n + 1 < l.num_nodes; ++n)
+  for (int n = 0; n + 1 < nn; ++n)
     if (node_clip[n] == node_clip[n + 1] && comp[n] == comp[n + 1]) frames_in[comp[n]] += node_frame[n + 1] - node_frame[n];
-  for (const Transition& t : kept) {
-    const int a = l.NodeOf(t.from_clip, t.from_frame), b = l.NodeOf(t.to_clip, t.to_frame + 1);
-    if (comp[a] == comp[b]) {
-      has_transition[comp[a]] = 1;
-      frames_in[comp[a]] += t.window;
+  for (size_t i = 0; i < kept.size(); ++i) {
+    if (comp[from[i]] == comp[to[i]]) {
+      has_transition[comp[from[i]]] = 1;
+      frames_in[comp[from[i]]] += kept[i].window;
     }
   }
   int best = -1;
@@ -121,12 +131,11 @@ Result<std::vector<Transition>> LargestComponent(const MotionDatabase& db, const
                      "graph: no usable strongly connected component: " + std::to_string(candidate_count) +
                          " candidate transitions, none on a cycle; try a larger threshold");
   std::vector<Transition> next;
-  for (const Transition& t : kept)
-    if (comp[l.NodeOf(t.from_clip, t.from_frame)] == best && comp[l.NodeOf(t.to_clip, t.to_frame + 1)] == best)
-      next.push_back(t);
+  for (size_t i = 0; i < kept.size(); ++i)
+    if (comp[from[i]] == best && comp[to[i]] == best) next.push_back(kept[i]);
   *all_in = next.size() == kept.size();
   if (*all_in)
-    for (int n = 0; n < l.num_nodes; ++n) *all_in = *all_in && comp[n] == best;
+    for (int n = 0; n < nn; ++n) *all_in = *all_in && comp[n] == best;
   return next;
 }
 

@@ -2,14 +2,18 @@
 // frames, floor samples and lengths.
 #include "graph/motion_graph.h"
 
+#include <boost/graph/adjacency_list.hpp>
+#include <boost/graph/strong_components.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <random>
 #include <set>
 
 #include "core/rotation.h"
+#include "graph/strong_components.h"
 
 namespace mg::graph {
 namespace {
@@ -98,6 +102,35 @@ void ExpectCsrConsistent(const MotionGraph& g) {
   }
   EXPECT_EQ(out_total, g.num_edges());
   EXPECT_EQ(in_total, g.num_edges());
+}
+
+// The pruning's SCC (strong_components.h) against boost::strong_components on the same
+// graphs, edges in the same order: the same component number for every vertex (the
+// pruning keeps the first of the largest components by number). Chains with random
+// extra edges, like the pruning's clip edges plus transitions; sparse and dense ones.
+TEST(MotionGraphTest, StrongComponentsNumberAsBoostDoes) {
+  std::mt19937 rng(16);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = 1 + static_cast<int>(rng() % 200);
+    const int extra = static_cast<int>(rng() % (trial % 3 == 0 ? 4 * n + 1 : n / 2 + 1));
+    std::vector<std::vector<int>> out(n);
+    for (int v = 0; v + 1 < n; ++v)
+      if (rng() % 8 != 0) out[v].push_back(v + 1);
+    for (int e = 0; e < extra; ++e) out[rng() % n].push_back(static_cast<int>(rng() % n));
+    boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS> g(n);
+    std::vector<int> offsets(n + 1, 0), targets;
+    for (int v = 0; v < n; ++v) {
+      for (int w : out[v]) {
+        boost::add_edge(v, w, g);
+        targets.push_back(w);
+      }
+      offsets[v + 1] = static_cast<int>(targets.size());
+    }
+    std::vector<int> expected(n), comp;
+    const int expected_count = boost::strong_components(g, expected.data());
+    ASSERT_EQ(StrongComponents(n, offsets, targets, &comp), expected_count) << "trial " << trial;
+    ASSERT_EQ(comp, expected) << "trial " << trial << ", " << n << " vertices";
+  }
 }
 
 TEST(MotionGraphTest, TwoClipCycleIsKeptAndDeadEndClipIsPruned) {
