@@ -8,13 +8,20 @@
 // Also registers `mograph info GRAPH` for graph files (".graph", ".mgg").
 #include <fmt/format.h>
 #include <unistd.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#include <sys/mman.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -160,6 +167,37 @@ class ProgressReporter {
   std::chrono::steady_clock::time_point stage_start_{};
 };
 
+// A build is one short process that allocates and frees large buffers stage after stage
+// (BVH text, clips, the kernel's matrices and tiles, the graph file image), and where a
+// page fault is dear (~10 us each on this development VM: 17,280 faults were ~40 % of
+// the 6-clip build's CPU) that is where its time goes. glibc's defaults give every
+// buffer over 128 KB fresh pages from the system (mmap, unmapped on free, the heap top
+// trimmed) and every contending thread an arena of its own, so the same memory is
+// faulted in again and again. So, before any thread starts: buffers up to 32 MB
+// (mallopt's limit) from the heap, freed memory kept for reuse (never trimmed), one
+// arena; and the heap grown once by kHeapReserve of address space and marked for
+// transparent huge pages (MADV_HUGEPAGE: used where the system's THP mode is madvise
+// or always; a fault then brings in 2 MB instead of 4 KB). Pages are only taken as
+// they are touched. The process ends after the save, which gives everything back.
+// Nothing else changes: the same graph, byte for byte. Elsewhere than glibc: nothing.
+void KeepHeapForTheBuild() {
+#if defined(__GLIBC__)
+  constexpr size_t kHeapReserve = size_t{512} << 20;
+  constexpr size_t kHugePage = size_t{2} << 20;
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1) return;  // not glibc's malloc (a sanitizer's)
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  mallopt(M_ARENA_MAX, 1);
+  mallopt(M_TOP_PAD, static_cast<int>(kHeapReserve));
+  const uintptr_t before = reinterpret_cast<uintptr_t>(sbrk(0));
+  void* volatile grow = std::malloc(1 << 20);  // grows the heap by the pad (address space only)
+  std::free(grow);
+  const uintptr_t after = reinterpret_cast<uintptr_t>(sbrk(0));
+  mallopt(M_TOP_PAD, 64 << 20);
+  const uintptr_t lo = (before + kHugePage - 1) / kHugePage * kHugePage, hi = after / kHugePage * kHugePage;
+  if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+#endif
+}
+
 graph::BuildParams ParamsFrom(const BuildArgs& a) {
   graph::BuildParams p;
   p.fps = a.fps;
@@ -186,6 +224,7 @@ graph::BuildParams ParamsFrom(const BuildArgs& a) {
 }
 
 void BuildMain(const BuildArgs& a) {
+  KeepHeapForTheBuild();
   ProgressReporter progress(a.json);
   auto on_progress = [&progress](std::string_view stage, double f) { progress(stage, f); };
   if (a.shard || a.shard_count) {
