@@ -39,16 +39,13 @@ struct ContactOptions {
   // A contact point (foot joint or toe End Site) is planted when its height above its
   // floor estimate is below height_fraction * L and its horizontal (XZ) speed is below
   // speed_fraction * L per second, L = CharacteristicLength() (~ body height). A foot is
-  // in contact when any of its points is planted. Defaults: 4% of L (~7 cm for a 1.7 m
-  // actor) and 30% of L per second (~0.5 m/s): a swinging foot moves at 2-5 m/s, while
-  // planted feet of retargeted clips slide at up to ~0.35 L/s (measured on cmu_daz/07_01),
-  // which a 15% threshold would cut into pieces.
+  // in contact when any of its points is planted. Why 4% and 30%: docs/core.md
+  // ("Foot contacts").
   double height_fraction = 0.04;
   double speed_fraction = 0.30;
   // Horizontal speed is the displacement over [f - k, f + k] (clamped to the clip) divided
-  // by its duration, with
-  // k = max(1, round(speed_window_s / frame_time)): the same time window at any frame
-  // rate, and marker jitter averages out instead of being amplified at high rates.
+  // by its duration, k = max(1, round(speed_window_s / frame_time)): the same time window
+  // at any frame rate, so marker jitter averages out instead of growing with the rate.
   double speed_window_s = 0.025;
   // Floor estimate per contact point: this quantile of the point's height over the clip
   // (robust to a few glitch frames; the feet must touch the floor at times). Per point, so

@@ -17,18 +17,23 @@ struct GlobalPose {
   std::vector<Eigen::Quaterniond> orientations; // per joint, world
 };
 
-// One frame from raw local data (rotations: num_joints, translations: num_slots).
+// One frame from raw local data: local_rotations[num_joints] (each joint's default
+// frame), local_translations[num_slots] (Skeleton::translated_joints' slots, parent
+// frame, file units). Writes num_joints world positions and orientations; neither
+// output may be null.
 void ForwardKinematics(const Skeleton& skeleton, const Eigen::Quaterniond* local_rotations,
                        const Eigen::Vector3d* local_translations, Eigen::Vector3d* positions_out,
                        Eigen::Quaterniond* orientations_out);
 GlobalPose ForwardKinematics(const Skeleton& skeleton, const Pose& pose);
 GlobalPose ForwardKinematics(const Motion& motion, int frame);
 
-// Whole clip, batched: positions[f * num_joints + j]. Orientations optional.
+// Every frame's world joint positions, positions[f * num_joints + j]; the world
+// orientations, same indexing, into *orientations when it is not null.
 std::vector<Eigen::Vector3d> GlobalPositions(const Motion& motion,
                                              std::vector<Eigen::Quaterniond>* orientations = nullptr);
 
-// World position of joint j's End Site (if it has one) given the joint's global pose.
+// World position of joint j's End Site, from the frame's global pose; a joint without
+// an End Site gives its own position.
 Eigen::Vector3d EndSitePosition(const Skeleton& skeleton, int j, const GlobalPose& pose);
 
 }  // namespace mg::core

@@ -4,9 +4,10 @@
 // Frames and units: a joint's OFFSET is its rest translation expressed in the
 // parent joint's frame, in the file's length units (CMU: ~0.0564 m, Daz: cm).
 // Inside the graph pipeline Y is up (clips are canonicalized on load,
-// core/source_layout.h); a skeleton as read from a file may have any up axis. A joint's "default frame" is the parent frame translated by the
-// offset (or by the joint's position channels, when it has them); the joint's
-// local rotation is expressed in that default frame.
+// core/source_layout.h); a skeleton as read from a file may have any up axis.
+// A joint's "default frame" is the parent frame translated by the offset (or by the
+// joint's position channels, when it has them); the joint's local rotation is
+// expressed in that default frame.
 #pragma once
 
 #include <Eigen/Core>
@@ -62,12 +63,10 @@ struct BodyFacts {
   std::shared_ptr<const SourceLayout> source_layout;
 };
 
-// Nominal body length in metres, used only to report units per metre: the median
-// vertical extent of a mocap skeleton's joints and End Sites while it moves, for an
-// adult of about 1.70 m. End Sites stop below the crown and above the soles and moving
-// poses are lower than upright stature, so it is shorter than the stature (docs/layouts.md
-// gives what this makes of the shared sets: cmu/ -4..-8 %, cmu_daz/ -1 %, the generated
-// set, whose head End Site is the crown, +16 %).
+// Nominal body length in metres, used only to report units per metre when no feet
+// are found: the median vertical extent of a mocap skeleton's joints and End Sites
+// while it moves, for an adult of about 1.70 m (shorter than the stature: why, and what
+// it gives on the shared sets, in docs/core.md, "Nominal body length").
 inline constexpr double kNominalBodyLengthM = 1.50;
 
 class Skeleton {

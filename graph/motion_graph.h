@@ -1,24 +1,23 @@
-// MotionGraph: the frozen, immutable graph served to searches, shared across
-// threads as std::shared_ptr<const MotionGraph>. Searches never mutate it; each
-// request owns its scratch state.
+// MotionGraph: the frozen graph the searches walk. Immutable once built, shared across
+// threads as MotionGraphPtr; a search keeps all its state outside it.
 //
-// Nodes are choice points (clip, frame): frames where a kept transition leaves
-// (A, i) or arrives (B, j + 1) - see transition.h. Edges:
-//  - kClip: plays frames [begin, end) of one clip, from node (c, begin) to node (c, end).
-//  - kTransition: plays the k blended frames of a transition, from node (A, i) to
-//    node (B, j + 1); afterwards the character's floor frame is composed with
-//    transition.align.
-// A walk is a sequence of edges, each starting where the previous one ended; its
-// output frames are the concatenation of the edges' frames.
+// Nodes are choice points (clip, frame): the frames where a kept transition leaves
+// (A, i) or arrives (B, j + 1) (transition.h). Edges:
+//  - kClip: plays frames [begin, end) of one clip, from node (c, begin) to node (c, end);
+//  - kTransition: plays the L blended frames of a transition (its window: k or longer,
+//    transition.h), from node (A, i) to node (B, j + 1); after it the character's
+//    floor frame is composed with frame_change.
+// A walk is a sequence of edges, each starting where the previous one ended; its output
+// frames are the edges' frames in order.
 //
-// Floor coordinates. Each edge's floor samples (position (x, z) in file units and
-// heading in radians, of core::TravelFrame's joint) are stored in the coordinates
-// of the edge's *source clip*. A search carries a FloorTransform W (clip -> world):
-// the world sample is W(sample); after a transition edge W := Compose(W, align).
+// Floor coordinates: an edge's floor samples (core::TravelFrame's joint) are in the
+// coordinates of the edge's source clip. A search carries a FloorTransform W (clip ->
+// world); the world sample is W(sample), and after a transition edge
+// W := Compose(W, frame_change).
 //
-// Built by BuildMotionGraph from a MotionDatabase and candidate transitions: the
-// graph is assembled with Boost.Graph, dead ends are pruned by keeping the largest
-// strongly connected component (boost::strong_components), then frozen into CSR arrays.
+// MotionGraph::Build assembles the graph (Boost.Graph) from a MotionDatabase and
+// candidate transitions, keeps its largest strongly connected component (every node
+// reaches every other: no dead ends) and freezes it into CSR arrays.
 #pragma once
 
 #include <Eigen/Core>
@@ -36,42 +35,55 @@ namespace mg::graph {
 
 enum class EdgeKind : unsigned char { kClip, kTransition };
 
+// A choice point: frame `frame` (graph frames) of clip `clip` (an index into
+// database().clips). Nodes are numbered by clip, then frame; every node has at least one
+// edge in and one out (the graph is strongly connected).
 struct Node {
   int clip = 0;
   int frame = 0;
 };
 
+// Where the character stands on the floor at one frame, in the coordinates of the clip
+// the frame comes from (source-clip coordinates; a search maps them to the world).
 struct FloorSample {
-  Eigen::Vector2d position{0, 0};  // (x, z), file units, source-clip coordinates
-  double heading = 0;              // radians, yaw of the forward axis, same coordinates
+  Eigen::Vector2d position{0, 0};  // (x, z), file units
+  double heading = 0;              // yaw of the forward axis, radians, atan2(fx, fz)
 };
 
 struct Edge {
-  int source = 0, target = 0;   // node indices
+  int source = 0, target = 0;   // node indices: where the edge starts and ends
   EdgeKind kind = EdgeKind::kClip;
-  int clip = 0;                 // kClip: the clip; kTransition: the leaving clip A
-  int begin = 0, end = 0;       // kClip: frames [begin, end); kTransition: [i, i + k) of A
-  int transition = -1;          // kTransition: index into transitions()
-  int num_frames = 0;           // output frames this edge contributes
-  float cost = 0;               // kTransition: transition cost; kClip: 0
-  double length = 0;            // floor distance travelled (file units): steps from each output frame to the next, the last one into the frame that follows the edge
-  int samples_offset = 0;       // floor samples of this edge: samples()[samples_offset .. + num_frames)
-  core::FloorTransform frame_change;  // identity for kClip; transition.align for kTransition
+  // kClip: the clip played, frames [begin, end). kTransition: the leaving clip A and
+  // its frames [i, i + L) that the blend starts from (L = the transition's window).
+  int clip = 0;
+  int begin = 0, end = 0;
+  int transition = -1;          // kTransition: index into transitions(); kClip: -1
+  int num_frames = 0;           // output frames the edge plays: end - begin (kTransition: L)
+  float cost = 0;               // kTransition: the transition's distance (transition.h); kClip: 0
+  // Floor distance travelled, file units: the steps from each of its output frames to
+  // the next, the last one into the frame that follows the edge (next_sample).
+  double length = 0;
+  int samples_offset = 0;       // the edge's floor samples: samples()[samples_offset, + num_frames)
+  // Source-clip floor coordinates before the edge -> after it: identity for kClip,
+  // transition.align for kTransition.
+  core::FloorTransform frame_change;
 };
 
 struct GraphStats {
   int clips_in = 0;            // clips in the database
   int frames_in = 0;           // frames in the database
-  int candidate_transitions = 0;
-  int transitions = 0;         // kept (inside the largest SCC)
+  int candidate_transitions = 0;  // transitions Build was given
+  int transitions = 0;         // transitions kept (inside the largest SCC)
   int nodes = 0, edges = 0;
-  int frames_kept = 0;         // frames covered by kept clip edges
+  int frames_kept = 0;         // frames played by kept clip edges
   int clips_kept = 0;          // clips with at least one kept clip edge
   double scc_share = 0;        // frames_kept / frames_in
 };
 
 struct GraphAssemblyOptions {
-  int window_frames = 10;      // k: blend / window length in frames
+  // k, graph frames: the window the transitions were matched with (the build's,
+  // BuildParams), and the blend window of a transition whose own window is 0.
+  int window_frames = 10;
 };
 
 struct MatchingTables;  // feature_search.h
@@ -92,9 +104,10 @@ class MotionGraph {
   static double SccShareOf(const MotionDatabase& database, std::vector<Transition> candidates,
                            const GraphAssemblyOptions& options);
 
+  // The clips the nodes and edges index (all of them, kept or not), shared.
   const MotionDatabase& database() const { return *database_; }
   const std::shared_ptr<const MotionDatabase>& database_ptr() const { return database_; }
-  int window_frames() const { return window_frames_; }
+  int window_frames() const { return window_frames_; }  // k (GraphAssemblyOptions::window_frames)
 
   int num_nodes() const { return static_cast<int>(nodes_.size()); }
   int num_edges() const { return static_cast<int>(edges_.size()); }
@@ -107,18 +120,21 @@ class MotionGraph {
   std::span<const int> in_edges(int n) const {
     return {in_ids_.data() + in_offsets_[n], static_cast<size_t>(in_offsets_[n + 1] - in_offsets_[n])};
   }
+  // The floor samples of e's output frames, one a frame (source-clip coordinates of e).
   std::span<const FloorSample> samples(const Edge& e) const {
     return {samples_.data() + e.samples_offset, static_cast<size_t>(e.num_frames)};
   }
   // The floor sample of the frame that follows edge e (source-clip coordinates of e).
   const FloorSample& next_sample(int e) const { return next_samples_[e]; }
+  // The kept transitions, indexed by Edge::transition.
   const std::vector<Transition>& transitions() const { return transitions_; }
   const GraphStats& stats() const { return stats_; }
-  // Node with the given clip/frame, or -1.
+  // The node at exactly (clip, frame), or -1.
   int FindNode(int clip, int frame) const;
   // The node at or before (clip, frame) on the same clip, or -1 when the clip has none.
   int NodeAtOrBefore(int clip, int frame) const;
-  // A deterministic default start: the node of the clip whose kept part is longest, earliest frame.
+  // The start when a request names none: the first node of the clip with the most
+  // frames kept (the lowest clip index on a tie).
   int default_start_node() const { return default_start_; }
   // Read-only data that another module derives from the frozen graph and keeps
   // with it, e.g. the path search's tables (search_tables.h SearchTablesOf): the

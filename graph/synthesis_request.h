@@ -28,54 +28,49 @@
 
 namespace mg::graph {
 
-// Where the walk starts: a clip and frame of the graph (the node of that clip
-// nearest that frame; walks start at nodes). frame = -1: the clip's first node.
-// frame counts graph frames (the working rate, after hygiene trimming); with
-// source_frame (a frame of the source file at its own rate) or source_time_s
-// (seconds into the source file) set instead, Synthesize maps that to the piece
-// and graph frame that hold it (source_frames.h) and frame is ignored.
+// Where the walk starts: the node of clip `clip` nearest a position in it (walks
+// start at nodes). The position is one of frame, source_frame, source_time_s; the
+// source ones, when set, are mapped to the piece and graph frame that hold them
+// (source_frames.h) and frame is then ignored.
 struct StartSpec {
-  std::string clip;
-  int frame = -1;
-  std::optional<int> source_frame = std::nullopt;
-  std::optional<double> source_time_s = std::nullopt;
+  std::string clip;  // a clip of the graph's database, by name (core::Motion::name)
+  int frame = -1;    // graph frames (the working rate, after hygiene trimming); -1: the clip's first node
+  std::optional<int> source_frame = std::nullopt;       // a frame of the source file, at the file's own rate
+  std::optional<double> source_time_s = std::nullopt;   // seconds into the source file
 };
 
-// Pass through frame `frame` of clip `clip` (the graph frame nearest it: the
-// output frame that plays that clip frame, or the nearest one on that clip) at
-// time time_s +- tolerance_s. Several pose constraints are met in time order.
-// Or, with `pose` set, pass through the graph frame nearest that pose (frame
-// `pose_frame` of that motion, on the graph skeleton's joints; pose_match.h):
-// Synthesize finds the clip and frame (the report's constraint detail names them
-// and the match's distance); clip and frame are then ignored.
-// frame counts graph frames; source_frame / source_time_s name the position in
-// the source file instead, as for StartSpec.
+// Pass through one pose at time time_s +- tolerance_s: the graph frame nearest frame
+// `frame` of clip `clip` (the output frame that plays that clip frame, or the nearest
+// one on that clip), or, with `pose` set, the graph frame nearest that pose. Several
+// pose constraints are met in time order.
 struct PoseConstraint {
-  std::string clip;
-  int frame = 0;
-  double time_s = 0;
-  double tolerance_s = 0.2;
+  std::string clip;  // by name, as StartSpec::clip; ignored when `pose` is set
+  int frame = 0;     // graph frames of `clip`; ignored when source_frame / source_time_s or `pose` is set
+  double time_s = 0;           // when the walk plays the pose, seconds from its first output frame
+  double tolerance_s = 0.2;    // seconds either side of time_s
+  // A pose given as motion on the graph skeleton's joints (e.g. BVH text): frame
+  // `pose_frame` of it. Synthesize finds the clip and frame nearest it (pose_match.h);
+  // the report's constraint detail names them and the match's distance.
   std::shared_ptr<const core::Motion> pose = nullptr;
   int pose_frame = 0;
-  std::optional<int> source_frame = std::nullopt;
+  std::optional<int> source_frame = std::nullopt;       // in the source file of `clip`, as StartSpec's
   std::optional<double> source_time_s = std::nullopt;
 };
 
-// Be at `position` (world floor, file units) at time time_s (the output frame
-// nearest it), within `tolerance` (file units; < 0 means 0.25 body length, the
-// skeleton's CharacteristicLength()), optionally facing facing_rad (world
-// heading) within facing_tolerance_rad.
+// Be at a floor position at a time, optionally facing a heading.
 struct LocationConstraint {
-  Eigen::Vector2d position{0, 0};
-  double time_s = 0;
+  Eigen::Vector2d position{0, 0};  // world floor (x, z), file units
+  double time_s = 0;               // seconds from the first output frame (the output frame nearest it)
+  // How near `position` counts as there, file units; < 0: 0.25 body length (the
+  // skeleton's CharacteristicLength()).
   double tolerance = -1;
-  std::optional<double> facing_rad;
-  double facing_tolerance_rad = 0.5;
+  std::optional<double> facing_rad;  // world heading, radians (atan2(fx, fz)); none: any facing
+  double facing_tolerance_rad = 0.5;  // radians either side of facing_rad
 };
 
 // Limits every front end applies (ValidateRequest and the API's JSON parser).
-inline constexpr double kMaxOutputFps = 240;    // output frame rate, frames per second
-inline constexpr double kMaxHorizonS = 30;      // search horizon, seconds
+inline constexpr double kMaxOutputFps = 240;    // the highest output frame rate, frames per second
+inline constexpr double kMaxHorizonS = 30;      // the longest search horizon (horizon_s), seconds
 
 // How a walk is made: the graph search (path_search.h, constraint_search.h) or
 // motion matching on the same database (motion_matching.h; paths only).
@@ -98,22 +93,21 @@ struct SynthesisRequest : SearchControls {
   std::optional<double> start_heading_rad;
   std::vector<PoseConstraint> poses;
   std::vector<LocationConstraint> locations;
-  std::optional<double> duration_s;               // total duration exactly T (+- one output frame)
-  double fps = 0;                                 // output frame rate; 0 = the graph's
+  std::optional<double> duration_s;               // the walk lasts exactly this, seconds (+- one output frame)
+  double fps = 0;                                 // output frame rate, frames per second; 0 = the graph's
   bool foot_cleanup = true;                       // foot-skate cleanup in the renderer
   bool path_fitting = true;                       // bend the walk toward the path after the search (path_fitting.h)
 };
 
-// One piece of the output: frames [begin, end) of clip `clip` in graph frames
-// (the graph's frame rate; consecutive clip edges that continue one clip are one
-// piece); transition = a blended transition window leaving `clip` at `begin`.
-// source_clip, source_begin, source_end: the same piece in the source file's
-// numbering (its name without the "#2" piece suffix; frames at the source rate,
-// source_end the source frame of the last frame played + 1).
+// One piece of the output, in the order played: consecutive clip edges that continue
+// one clip are one piece, and each transition's blend window is one.
 struct SegmentInfo {
-  std::string clip;
-  int begin = 0, end = 0;
-  bool transition = false;
+  std::string clip;        // the clip played (a transition: the clip it leaves)
+  int begin = 0, end = 0;  // its frames [begin, end), graph frames (the graph's rate)
+  bool transition = false; // a blended transition window leaving `clip` at `begin`
+  // The same piece in the source file's numbering: the file (clip's name without the
+  // "#2" piece suffix) and frames at the file's rate, source_end the source frame of
+  // the last frame played + 1.
   std::string source_clip = "";
   int source_begin = 0, source_end = 0;
 };
