@@ -1,11 +1,10 @@
-// Strongly connected components of a directed graph in compressed rows (CSR), with the
-// component numbers boost::strong_components gives the same graph: its Tarjan variant
-// (root = the vertex of least discover time reached through unfinished vertices),
-// depth-first from vertex 0, 1, ... over each vertex's out-edges in order, a component
-// numbered when its root finishes. So a caller that picks among components by number
-// (the first of the largest) picks the same one. Iterative: no recursion depth limit.
-// Used by the graph's pruning (motion_graph.cc), which runs it for every trial graph of
-// the automatic threshold; boost's adjacency_list allocated a vector per vertex there.
+// Strongly connected components of a directed graph given in compressed rows (CSR):
+// Boost.Graph's strong_components (Tarjan) on a compressed_sparse_row_graph, depth-first
+// from vertex 0, 1, ... over each vertex's out-edges in order, so the component numbers
+// are those boost gives any graph type with the same vertex and edge order (a caller
+// picking among components by number, the first of the largest, picks the same one).
+// Used by the graph's pruning (motion_graph.cc) for every trial graph of the automatic
+// threshold: compressed rows build without the vector per vertex of an adjacency_list.
 #pragma once
 
 #include <vector>
