@@ -224,10 +224,23 @@ WalkCost Replay(const Context& cx, const Walk& walk) {
   return wc;
 }
 
+// What Searcher::Bound's tighter bound adds for a child that cannot finish
+// inside the round: the frames left at the round's cut at the sustained rate,
+// then Tail's deviation there (TailDeviationBound).
+struct Beyond {
+  double time = 0;   // lambda times the frames over Bound's own count, >= 0
+  double reach = 0;  // the most the walk travels from the child's last counted frame to the cut, file units
+  double left = 0;   // a lower bound of Tail's frames left at the cut
+  int k = 0;         // frames from the child's next frame to the cut
+  bool deviation = false;  // Tail's deviation at the cut is to be bounded (the walk is not capped there)
+};
+
 struct Child {
   int edge = 0;
   State st;
   double g = 0, key = 0, bound = 0;
+  double prune = 0;  // the bound that prunes (>= bound): bound plus Beyond::time
+  Beyond beyond;     // Bound's, for the deviation part (added when popped)
   uint64_t tie = 0;
   uint64_t merge_key = 0;  // MergeKey(st), for an incomplete child of the merging best-first search
   bool complete = false;
@@ -325,6 +338,7 @@ struct SearchSettings {
   const float* reach = nullptr;      // (M + 1) per node
   std::vector<float> own_reach;
   double v_sustained = 1;            // Tail's extrapolation speed, file units per frame
+  double sustained_slack = 0;        // SustainedSlack of the reach table at v_sustained, frames
   // Stall recovery (PathSearchOptions::stall_recovery).
   bool recover = false;              // on for this problem
   bool replan = false;               // stall_replan: idle plans caught before they are committed
@@ -353,14 +367,16 @@ SearchSettings MakeSettings(const Context& cx) {
   s.commit = std::clamp(static_cast<int>(std::lround(options.commit_s / ft)), 1, H);
   const SearchTables& t = cx.tables;
   s.reach_frames = std::max(H, t.reach_frames);
-  double sus = t.reach_rate;
   if (s.reach_frames == t.reach_frames) {
     s.reach = t.reach.data();  // the graph's shared table
+    s.v_sustained = t.sustained_rate;
+    s.sustained_slack = t.sustained_slack;
   } else {
-    sus = ComputeReach(cx.graph, cx.sample_arc, s.reach_frames, &s.own_reach);  // a horizon beyond 8 s
+    const double sus = ComputeReach(cx.graph, cx.sample_arc, s.reach_frames, &s.own_reach);  // a horizon beyond 8 s
     s.reach = s.own_reach.data();
+    s.v_sustained = std::clamp(sus, cx.v_ref, cx.step_max);
+    s.sustained_slack = SustainedSlack(cx.graph, cx.sample_arc, s.own_reach, s.reach_frames, s.v_sustained);
   }
-  s.v_sustained = std::clamp(sus, cx.v_ref, cx.step_max);
   s.tolerance = H * (options.tolerance_bl * cx.bl) * (options.tolerance_bl * cx.bl);
   s.relative_tolerance = std::clamp(options.relative_tolerance, 0.0, 0.5);
   s.beam = options.mode == SearchMode::kBranchAndBound ? std::max(0, options.beam_width) : 0;
@@ -696,10 +712,8 @@ class Searcher {
   // y travelled, which keeps Bound() admissible; Tail() extrapolates at the best
   // sustained speed (a realistic estimate, never below Bound's).
   double FramesToTravel(int n, double x, bool admissible) const {
-    if (x <= 0) return 0;
     const float* R = settings_.reach + static_cast<size_t>(n) * (settings_.reach_frames + 1);
-    if (x <= R[settings_.reach_frames]) return static_cast<double>(FramesToReach(R, settings_.reach_frames, static_cast<float>(x)));
-    return settings_.reach_frames + (x - R[settings_.reach_frames]) / (admissible ? cx_.step_max : settings_.v_sustained);
+    return graph::FramesToTravel(R, settings_.reach_frames, x, admissible ? cx_.step_max : settings_.v_sustained);
   }
 
   // Scoring estimate of the cost after the last counted frame of `st` (a
@@ -758,9 +772,50 @@ class Searcher {
     return (ed.num_frames - st.last_offset) + FramesToTravel(ed.target, x - rest, admissible);
   }
 
+  // A lower bound of Tail's deviation estimate at the cut of any completion of
+  // st that travels at most `reach` from its last counted point (st.last_arc,
+  // st.last_position) to the cut and has at least `frames_left` frames left
+  // there. Tail sums r(m)^2 over up to a horizon of frames, r(m) = |P(a' + v m) -
+  // p'| - v m at the cut (a', p'), each block of its stride valued at the block's
+  // last frame; r only falls with m (P is 1-Lipschitz in arc length). With a' =
+  // a + u, |p' - p| <= u <= reach: r(m) >= |P(a + u + v m) - p| - u - v m, which also
+  // only falls with u, so each frame m is worth at least that at u = reach and
+  // m + (the largest stride) - 1. A walk lagging its reference by d on a straight
+  // path pays about d^2 a frame there: this is what keeps such walks' rounds
+  // short on long paths.
+  // Stops once the sum passes `enough` (what it returns is then still a bound).
+  double TailDeviationBound(const State& st, double reach, int k, double frames_left, double enough) const {
+    const int n = static_cast<int>(std::min<double>(std::max(0.0, frames_left), round_.horizon));
+    if (n <= 0) return 0;
+    // Transitions started on the way add their first frame's offset to the
+    // position's reach (SearchTables::transition_jump), not to the arc's.
+    const int tf = cx_.tables.min_transition_frames;
+    const double jumps = ((k + tf - 1) / tf) * cx_.tables.transition_jump;
+    const int widest = std::max(1, (round_.horizon + 15) / 16);  // Tail's largest stride
+    const int stride = std::max(1, (n + 3) / 4);  // four blocks: it is evaluated for every popped prefix
+    int cursor = st.path_cursor;
+    double t = 0;
+    for (int m0 = 1; m0 <= n; m0 += stride) {
+      const int m = std::min(m0 + stride - 1, n);
+      const double s = reach + cx_.v_ref * (m + widest - 1);
+      const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s - jumps;
+      if (r <= 0) break;
+      t += (m - m0 + 1) * r * r;
+      if (t > enough) break;
+    }
+    return t;
+  }
+
   // Admissible bound of the score still to come for a child that stops at a node
   // (st.frame = the next frame, st.last_frame = st.frame - 1) inside the round.
-  double Bound(const State& st) const {
+  // The return value orders the best-first search; *beyond describes what a
+  // tighter bound adds for a child that cannot finish inside the round (Beyond:
+  // the frames left at the round's cut at the sustained rate, then Tail's
+  // deviation there). The sum prunes (it is admissible too) but does not
+  // reorder: ordered by it, the beam's slots went to other prefixes and the
+  // suite's walks got worse at corners (docs/path_search.md, "Bounds on long paths").
+  double Bound(const State& st, Beyond* beyond) const {
+    *beyond = Beyond{};
     const auto& problem = cx_.problem;
     const int f = st.frame;
     int last = round_.end;
@@ -789,8 +844,26 @@ class Searcher {
         // possible end are surely counted.
         const double phi = FramesToTravel(st.node, rem, true);
         const double first_end = std::max(phi, double(problem.min_frames - 1 - f));
-        if (last < round_.end) t += lam * std::min<double>(k, first_end + 1);  // capped inside this round
-        else t += lam * (first_end + 1);
+        if (last < round_.end) {
+          t += lam * std::min<double>(k, first_end + 1);  // capped inside this round
+        } else {
+          double frames = first_end + 1;
+          if (phi >= k) {
+            // It cannot cover the path inside the round (not even at the reach's
+            // pace), so every completion counts the k frames up to the round's end
+            // and, at its cut, Tail's frames for what is left there, which are
+            // >= (left) / v_sustained - slack from any cut (SustainedSlack); what
+            // is left is at least rem less the most it can travel in k - 1
+            // frames. On a long path this is far above phi's step_max pace.
+            const int M = settings_.reach_frames;
+            const double travel = k - 1 <= M ? double(R[k - 1]) : double(R[M]) + (k - 1 - M) * cx_.step_max;
+            const double left = (rem - travel) / settings_.v_sustained - settings_.sustained_slack;
+            beyond->time = lam * std::max(0.0, k + left - frames);
+            // Tail's deviation estimate at that cut, unless the walk may be capped there.
+            if (problem.max_frames - 1 > round_.end) *beyond = {beyond->time, base + travel, left, k, true};
+          }
+          t += lam * frames;
+        }
         counted = static_cast<int>(std::min<double>(k, first_end + 1));
       }
       // Deviation, in-horizon frames: after travelling s from its last counted
@@ -927,10 +1000,11 @@ class Searcher {
       Child& c = (*kids)[i];
       if (with_bound && !c.complete) {
         if (settings_.merge && table_.Get(c.merge_key) <= c.g) continue;
-        c.bound = c.key = c.g + Bound(c.st);
+        c.bound = c.key = c.g + Bound(c.st, &c.beyond);
+        c.prune = c.bound + c.beyond.time;  // the deviation part is added if it is popped
       } else {
         c.key = c.g + Tail(c.st);
-        c.bound = c.key;
+        c.prune = c.bound = c.key;
       }
       c.tie = Tie(c.edge);
       if (n != i) (*kids)[n] = c;
@@ -987,11 +1061,13 @@ class Searcher {
     State st;
     double g;
     int parent, edge;
+    Beyond beyond;  // Child::beyond
   };
   // The fields the pop needs (bound, g, frame, sector) are copied here so that
   // prefixes skipped at the pop (merged, over the beam) never touch the arena.
   struct QItem {
     double bound, g;
+    double prune;  // Child::prune
     uint64_t tie;
     int id;
     int frame;     // the prefix's next output frame
@@ -1013,7 +1089,7 @@ class Searcher {
     superseded_.push_back(0);
     heap_.clear();
     arena_.push_back({root, 0, -1, -1});
-    heap_.push_back({0, 0, 0, 0, root.frame, 0});
+    heap_.push_back({0, 0, 0, 0, 0, root.frame, 0});
     std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
     while (!heap_.empty()) {
       // Proof of optimality: the heap pops in bound order, so its top is the
@@ -1027,6 +1103,13 @@ class Searcher {
       const QItem it = heap_.back();
       heap_.pop_back();
       if (settings_.merge && superseded_[it.id]) continue;  // beaten since pushed
+      if (it.prune > Threshold()) continue;  // cannot beat the incumbent found since it was pushed
+      if (const Beyond& b = arena_[it.id].beyond; b.deviation) {
+        // The deviation part of the pruning bound, computed for the prefixes
+        // popped only (most children are never popped).
+        const double cut = Threshold() - it.prune;
+        if (TailDeviationBound(arena_[it.id].st, b.reach, b.k, b.left, cut) > cut) continue;
+      }
       if (settings_.beam > 0) {
         // At most BeamAt(fi) expansions per output frame: the best-bounded prefixes that
         // reach it; at most SectorCapAt(fi) of them in one heading sector.
@@ -1049,7 +1132,7 @@ class Searcher {
       // played further (their bound could only be higher).
       Children(st, g, std::min(best_, Threshold()), true, &kids);
       for (const Child& c : kids) {
-        if (c.bound > Threshold()) continue;
+        if (c.prune > Threshold()) continue;
         if (c.complete) {
           if (c.key < best_) {
             best_ = c.key;
@@ -1071,9 +1154,9 @@ class Searcher {
           stop_ = stop_by_budget_ = true;
           break;
         }
-        arena_.push_back({c.st, c.g, it.id, c.edge});
+        arena_.push_back({c.st, c.g, it.id, c.edge, c.beyond});
         superseded_.push_back(0);
-        heap_.push_back({c.bound, c.g, c.tie, id, c.st.frame, settings_.sectors > 1 && settings_.beam > 0 ? Sector(c.st) : 0});
+        heap_.push_back({c.bound, c.g, c.prune, c.tie, id, c.st.frame, settings_.sectors > 1 && settings_.beam > 0 ? Sector(c.st) : 0});
         std::push_heap(heap_.begin(), heap_.end());
       }
       if (stop_) break;

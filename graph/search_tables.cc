@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <climits>
 
 namespace mg::graph {
 
@@ -56,6 +57,16 @@ SearchTables ComputeSearchTables(const MotionGraph& g, int reach_frames) {
       clip_frames += ed.num_frames;
     }
   }
+  int min_tf = INT_MAX;
+  for (int e = 0; e < g.num_edges(); ++e) {
+    const Edge& ed = g.edge(e);
+    if (ed.kind != EdgeKind::kTransition) continue;
+    const Eigen::Vector2d& own = db.floor[ed.clip].position[ed.begin];  // the source clip's frame at the node
+    t.transition_jump = std::max(t.transition_jump, (g.samples(ed)[0].position - own).norm());
+    min_tf = std::min(min_tf, ed.num_frames);
+  }
+  if (min_tf != INT_MAX) t.transition_jump += 1e-6 * bl;
+  t.min_transition_frames = min_tf == INT_MAX ? 1 : std::max(1, min_tf);
   t.node_sample.assign(g.num_nodes(), FloorSample{});
   for (int n = 0; n < g.num_nodes(); ++n)
     if (!g.out_edges(n).empty()) t.node_sample[n] = g.samples(g.edge(g.out_edges(n)[0]))[0];
@@ -65,7 +76,35 @@ SearchTables ComputeSearchTables(const MotionGraph& g, int reach_frames) {
   t.v_ref = std::clamp(t.v_ref, 1e-6 * bl, t.step_max);
   t.reach_frames = reach_frames;
   t.reach_rate = ComputeReach(g, t.sample_arc, reach_frames, &t.reach);
+  t.sustained_rate = std::clamp(t.reach_rate, t.v_ref, t.step_max);
+  t.sustained_slack = SustainedSlack(g, t.sample_arc, t.reach, reach_frames, t.sustained_rate);
   return t;
+}
+
+double SustainedSlack(const MotionGraph& g, const std::vector<float>& sample_arc, const std::vector<float>& reach,
+                      int reach_frames, double rate) {
+  const double inv = 1 / rate;
+  double node_slack = 0;  // max over n, m of reach[n][m] / rate - m
+  const size_t row = static_cast<size_t>(reach_frames) + 1;
+  for (int n = 0; n < g.num_nodes(); ++n) {
+    const float* R = reach.data() + static_cast<size_t>(n) * row;
+    for (int m = 1; m <= reach_frames; ++m) node_slack = std::max(node_slack, R[m] * inv - m);
+  }
+  // Over the stretches inside an edge: the largest sum of (step / rate - 1) over
+  // consecutive steps (Kadane), the step after the last sample ending at the
+  // edge's length, as Searcher::FramesAfter reads them.
+  double edge_slack = 0;
+  for (int e = 0; e < g.num_edges(); ++e) {
+    const Edge& ed = g.edge(e);
+    const float* arc = sample_arc.data() + ed.samples_offset;
+    double run = 0;
+    for (int q = 0; q < ed.num_frames; ++q) {
+      const double next = q + 1 < ed.num_frames ? double(arc[q + 1]) : ed.length;
+      run = std::max(0.0, run + (next - arc[q]) * inv - 1);
+      edge_slack = std::max(edge_slack, run);
+    }
+  }
+  return node_slack + edge_slack + 1e-3;
 }
 
 const SearchTables& SearchTablesOf(const MotionGraph& graph) {

@@ -36,6 +36,20 @@ struct SearchTables {
   std::vector<float> reach;
   // max over nodes of reach[n][M] / M: the best sustained travel per frame.
   double reach_rate = 0;
+  // reach_rate clamped to [v_ref, step_max]: the rate at which the search's
+  // estimate of the frames still needed (Searcher::Tail) extrapolates past
+  // the reach table, file units per frame.
+  double sustained_rate = 1;
+  // SustainedSlack(..., sustained_rate) of these tables, frames.
+  double sustained_slack = 0;
+  // A transition's first frame is already blended (Kovar's weight below 1), so
+  // the walk's floor position steps into it up to this much farther than the
+  // arc offsets count (the step to the source clip's own frame): the largest
+  // such offset over the transition edges, file units, widened by 1e-6 bl.
+  double transition_jump = 0;
+  // Fewest frames of a transition edge (1 when there is none): at most
+  // ceil(k / min_transition_frames) transitions start within k frames.
+  int min_transition_frames = 1;
 };
 
 // The graph's shared tables (reach over DefaultReachFrames): computed on the
@@ -50,6 +64,18 @@ double ComputeReach(const MotionGraph& graph, const std::vector<float>& sample_a
                     std::vector<float>* reach);
 // Frames of the shared tables' reach: round(8 s / the graph's frame time).
 int DefaultReachFrames(const MotionGraph& graph);
+// The slack, in frames, of counting a distance at `rate` (file units per
+// frame): for every node n and distance x >= 0,
+//   FramesToTravel(row_n, M, x, rate) >= x / rate - slack,
+// and for every stretch of frames o..q (o < q <= num_frames) inside one edge,
+// its frames q - o >= (its travel) / rate - slack. Hence the frames the search
+// estimates for x from any point of a walk (the rest of the edge it is on,
+// then FramesToTravel from the edge's target) are >= x / rate - slack: a
+// bound that does not depend on where the walk is. Two maxima, each >= 0:
+// over nodes and m <= M of reach[n][m] / rate - m, and over edge stretches of
+// travel / rate - frames; plus 1e-3 frames for float rounding.
+double SustainedSlack(const MotionGraph& graph, const std::vector<float>& sample_arc, const std::vector<float>& reach,
+                      int reach_frames, double rate);
 
 // The fewest frames m in 0..M by which a walk from a node can have travelled x,
 // read off the node's reach row (row = reach + n * (M + 1), non-decreasing):
@@ -65,6 +91,17 @@ inline int FramesToReach(const float* row, int reach_frames, float x) {
     n -= half;
   }
   return static_cast<int>(base - row) + (*base < x);
+}
+
+// The fewest frames after a node's first frame by which a walk from it can
+// have travelled x (file units): from the node's reach row (FramesToReach) up
+// to row[M], beyond it extrapolated at `rate` (file units per frame). With
+// rate = step_max it is a lower bound for every walk; with the sustained rate,
+// an estimate (the search's Tail).
+inline double FramesToTravel(const float* row, int reach_frames, double x, double rate) {
+  if (x <= 0) return 0;
+  if (x <= row[reach_frames]) return static_cast<double>(FramesToReach(row, reach_frames, static_cast<float>(x)));
+  return reach_frames + (x - row[reach_frames]) / rate;
 }
 
 }  // namespace mg::graph

@@ -212,6 +212,33 @@ TEST(PathSearchTest, BranchAndBoundEqualsExhaustiveOnRandomGraphs) {
   }
 }
 
+// The same on paths far longer than a round can see (and than the 8 s reach
+// table): there Bound's count of the frames left at the sustained rate and its
+// bound of Tail's deviation at the round's cut decide most of the pruning
+// (Searcher::Bound, TailDeviationBound), and they must stay below every
+// completion's score or the best-first search would miss the rounds' optima.
+TEST(PathSearchTest, BranchAndBoundEqualsExhaustiveOnLongPaths) {
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    auto g = RandomGraph(seed);
+    ASSERT_TRUE(g);
+    SearchProblem pb = ProblemOn(*g, seed, 800);
+    pb.max_frames = 2000;
+    PathSearchOptions exact = ExactOptions();
+    exact.horizon_s = 0.6;
+    exact.commit_s = 0.3;
+    exact.seed = seed;
+    exact.stall_recovery = false;  // the exhaustive reference has none
+    PathSearchOptions exh = exact;
+    exh.mode = SearchMode::kExhaustive;
+    auto a = SearchWalk(*g, pb, exact);
+    auto b = SearchWalk(*g, pb, exh);
+    ASSERT_TRUE(a.ok() && b.ok());
+    ASSERT_GT(a->frames, 300) << "seed " << seed;  // longer than the reach table's 240 frames
+    EXPECT_EQ(a->walk.edges, b->walk.edges) << "seed " << seed;
+    EXPECT_DOUBLE_EQ(a->cost, b->cost) << "seed " << seed;
+  }
+}
+
 // Beam diversity: at most half of a frame's beam goes to one heading sector. On
 // a graph where every walk keeps one heading, a beam of 2 B with sectors is
 // therefore exactly the plain beam of B (same walk, same expansions), while the

@@ -118,5 +118,73 @@ TEST(SearchTablesTest, FramesToReachEqualsStdLowerBound) {
   }
 }
 
+// SustainedSlack: the frames FramesToTravel gives at the sustained rate from any
+// node, and the frames of any stretch inside an edge, are never fewer than the
+// distance at that rate less the slack; and the slack is no looser than that
+// (each of its two maxima is attained: brute force over every node row and
+// every stretch of every edge, against the Kadane pass).
+TEST(SearchTablesTest, SustainedSlackBoundsEveryNodeAndEdgeStretch) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const MotionGraph& g = *test::GeneratedGraph();
+  const SearchTables& t = SearchTablesOf(g);
+  const int M = t.reach_frames;
+  const double v = t.sustained_rate;
+  ASSERT_GE(v, t.v_ref);
+  ASSERT_LE(v, t.step_max);
+  const double slack = t.sustained_slack;
+  double node_max = 0, edge_max = 0;
+  for (int n = 0; n < g.num_nodes(); ++n) {
+    const float* R = t.reach.data() + static_cast<size_t>(n) * (M + 1);
+    for (int m = 0; m <= M; ++m) node_max = std::max(node_max, R[m] / v - m);
+    for (int k = 0; k <= 60; ++k) {  // distances up to twice the row's reach
+      const double x = 2.0 * R[M] * k / 60;
+      ASSERT_GE(FramesToTravel(R, M, x, v), x / v - slack) << "node " << n << " x " << x;
+    }
+  }
+  for (int e = 0; e < g.num_edges(); ++e) {
+    const Edge& ed = g.edge(e);
+    const float* arc = t.sample_arc.data() + ed.samples_offset;
+    for (int o = 0; o < ed.num_frames; ++o)
+      for (int q = o + 1; q <= ed.num_frames; ++q) {
+        const double travel = (q < ed.num_frames ? double(arc[q]) : ed.length) - arc[o];
+        ASSERT_GE(q - o, travel / v - slack) << "edge " << e << " frames " << o << ".." << q;
+        edge_max = std::max(edge_max, travel / v - (q - o));
+      }
+  }
+  EXPECT_NEAR(slack, node_max + edge_max + 1e-3, 1e-6);
+  EXPECT_GT(node_max + edge_max, 0);  // the generated clips have faster stretches than the sustained rate
+  // Recomputed for another rate: the same brute force agrees.
+  // At step_max nothing outruns the rate: only the rounding margin (and float
+  // rounding of the arcs) is left.
+  EXPECT_GE(SustainedSlack(g, t.sample_arc, t.reach, M, t.step_max), 1e-3);
+  EXPECT_LT(SustainedSlack(g, t.sample_arc, t.reach, M, t.step_max), 2e-3);
+}
+
+// On a long path the search costs about as much per output frame as on a
+// short one: the pruning bound counts the frames left at the sustained rate and
+// the deviation a lagging walk pays after the round's cut (Searcher::Bound's
+// *beyond). Without them a 10x longer straight cost 4x the expansions per frame
+// on cmu/ (docs/path_search.md, "Bounds on long paths").
+TEST(SearchTablesTest, LongPathsCostAboutAsMuchPerFrameAsShortOnes) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const MotionGraph& g = *test::GeneratedGraph();
+  const double bl = g.database().skeleton->CharacteristicLength();
+  double per_frame[2];
+  const double lengths[2] = {8 * bl, 80 * bl};
+  for (int i = 0; i < 2; ++i) {
+    SynthesisRequest r;
+    r.path = {{0, 0}, {0.3 * lengths[i], 0.95 * lengths[i]}};
+    r.deadline_ms = 600000;  // never binds: the expansions are the search's own
+    SynthesisOptions so;
+    so.render = false;
+    auto res = Synthesize(g, r, so);
+    ASSERT_TRUE(res.ok()) << res.error().message;
+    EXPECT_GE(res->report.progress, 0.98);
+    per_frame[i] = double(res->report.search.expanded) / res->report.frames;
+  }
+  // Measured: 16.1 and 9.2 per frame; 41.9 on the long path without *beyond.
+  EXPECT_LT(per_frame[1], 1.5 * per_frame[0]) << "expansions per output frame: " << per_frame[0] << " on 8 bl, " << per_frame[1] << " on 80 bl";
+}
+
 }  // namespace
 }  // namespace mg::graph
