@@ -1088,7 +1088,7 @@ class Searcher {
     superseded_.clear();
     superseded_.push_back(0);
     heap_.clear();
-    arena_.push_back({root, 0, -1, -1});
+    arena_.push_back({root, 0, -1, -1, Beyond{}});
     heap_.push_back({0, 0, 0, 0, 0, root.frame, 0});
     std::vector<Child>& kids = kids_.empty() ? kids_.emplace_back() : kids_[0];
     while (!heap_.empty()) {
