@@ -32,6 +32,14 @@ struct BuildOutput {
   DistanceImage image;
 };
 
+// What a build computes besides the graph and its report.
+struct BuildOutputOptions {
+  // BuildOutput::image. Off: the image stays empty (width 0) and the transition search
+  // skips min-pooling every evaluated pair into it (a pass over the whole matrix and
+  // ~3 x image_size^2 floats); the graph and the report are the same either way.
+  bool distance_image = true;
+};
+
 // Progress: stage name and the fraction of that stage done, in [0, 1]. Called from the
 // calling thread (the distance kernel may call it from its own thread: keep it cheap and
 // thread-safe).
@@ -44,7 +52,7 @@ using BuildProgress = std::function<void(std::string_view stage, double fraction
 // kCancelled when *cancel becomes true.
 Result<BuildOutput> BuildGraph(std::vector<core::Motion> clips, std::vector<ClipSource> sources,
                                const BuildParams& params, const BuildProgress& progress = nullptr,
-                               const std::atomic<bool>* cancel = nullptr);
+                               const std::atomic<bool>* cancel = nullptr, const BuildOutputOptions& outputs = {});
 
 // LoadStage with the clips and their sources apart.
 Result<std::vector<core::Motion>> LoadClips(const std::vector<std::filesystem::path>& files_or_dirs,
@@ -53,6 +61,7 @@ Result<std::vector<core::Motion>> LoadClips(const std::vector<std::filesystem::p
 // LoadClips + BuildGraph.
 Result<BuildOutput> BuildGraphFromFiles(const std::vector<std::filesystem::path>& files_or_dirs,
                                         const BuildParams& params, const BuildProgress& progress = nullptr,
-                                        const std::atomic<bool>* cancel = nullptr);
+                                        const std::atomic<bool>* cancel = nullptr,
+                                        const BuildOutputOptions& outputs = {});
 
 }  // namespace mg::graph

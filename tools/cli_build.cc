@@ -238,6 +238,9 @@ void BuildMain(const BuildArgs& a) {
   if (!a.merge.empty() && !a.image.empty())
     Fail("build --merge: --image is not available (parts do not carry the distance picture)");
   graph::BuildParams params;
+  // The distance picture only when it is written (it costs a pass over every pair).
+  graph::BuildOutputOptions outputs;
+  outputs.distance_image = !a.image.empty();
   Result<graph::BuildOutput> built = [&]() -> Result<graph::BuildOutput> {
     if (!a.merge.empty()) return MergeBuildParts(a.merge, &params, on_progress);
     params = ParamsFrom(a);
@@ -246,10 +249,10 @@ void BuildMain(const BuildArgs& a) {
       std::vector<core::Motion> clips = core::GenerateLocomotionSet();
       std::vector<graph::ClipSource> sources;
       for (const core::Motion& m : clips) sources.push_back({m.name(), "generated:" + m.name(), 0, 0, m.fps()});
-      return graph::BuildGraph(std::move(clips), std::move(sources), params, on_progress);
+      return graph::BuildGraph(std::move(clips), std::move(sources), params, on_progress, nullptr, outputs);
     }
     std::vector<std::filesystem::path> paths(a.bvh.begin(), a.bvh.end());
-    return graph::BuildGraphFromFiles(paths, params, on_progress);
+    return graph::BuildGraphFromFiles(paths, params, on_progress, nullptr, outputs);
   }();
   progress.Finish();
   graph::BuildOutput out = Unwrap(std::move(built));

@@ -198,6 +198,30 @@ TEST_F(CmuWalkBuild, ImageCoversTheDatabase) {
   EXPECT_LE(im.width, BuildParams{}.image_size);
 }
 
+// A build without the distance picture (BuildOutputOptions, `mograph build` without
+// --image) skips the image's pass but is otherwise the same build: the same graph
+// file bytes once the wall times agree, in dense and in candidate mode.
+TEST(GraphBuilderTest, BuildWithoutImageGivesTheSameGraph) {
+  for (const BuildMode mode : {BuildMode::kDense, BuildMode::kCandidates}) {
+    SCOPED_TRACE(BuildModeName(mode));
+    BuildParams p;
+    p.mode = mode;
+    auto with = BuildGraph(core::GenerateLocomotionSet(), {}, p);
+    BuildOutputOptions no_image;
+    no_image.distance_image = false;
+    auto without = BuildGraph(core::GenerateLocomotionSet(), {}, p, nullptr, nullptr, no_image);
+    ASSERT_TRUE(with.ok()) << with.error().message;
+    ASSERT_TRUE(without.ok()) << without.error().message;
+    EXPECT_GT(with->image.width, 0);
+    EXPECT_EQ(without->image.width, 0);
+    EXPECT_TRUE(without->image.values.empty());
+    without->report.stages = with->report.stages;
+    without->report.total_seconds = with->report.total_seconds;
+    EXPECT_GT(with->graph->transitions().size(), 0u);
+    EXPECT_EQ(SerializeGraph(*with->graph, p, with->report), SerializeGraph(*without->graph, p, without->report));
+  }
+}
+
 TEST_F(CmuWalkBuild, SavedGraphLoadsIdentically) {
   const auto path = test::TempDir() / "walks.graph";
   ASSERT_TRUE(SaveGraph(*out().graph, BuildParams{}, out().report, path).ok());
