@@ -53,6 +53,12 @@ Samples Sample(const std::vector<const Motion*>& clips) {
   const int stride = static_cast<int>(std::max<long long>(1, (total + kMaxAnalysisFrames - 1) / kMaxAnalysisFrames));
   std::vector<Eigen::Vector3d> pos(s.num_joints);
   std::vector<Eigen::Quaterniond> ori(s.num_joints);
+  size_t samples = 0;
+  for (const Motion* m : clips) samples += static_cast<size_t>((m->num_frames() + stride - 1) / stride);
+  s.points.reserve(samples * s.num_points);
+  s.orient.reserve(samples * s.num_joints);
+  s.clip.reserve(samples);
+  s.dt.reserve(samples);
   for (size_t c = 0; c < clips.size(); ++c) {
     const Motion& m = *clips[c];
     const int nf = m.num_frames();
@@ -166,22 +172,29 @@ int TravelJoint(const Skeleton& sk, const Samples& s, const std::vector<Eigen::V
                 const std::vector<uint8_t>& is_static, double body) {
   const int nj = sk.num_joints();
   const int n = s.size();
-  std::vector<double> path(nj, 0.0);
-  std::vector<double> steps;
-  for (int j = 0; j < nj; ++j) {
-    if (is_static[j]) continue;
-    steps.clear();
-    std::vector<double> max_step;
-    for (int k = 0; k + 1 < n; ++k) {
-      if (s.dt[k] <= 0) continue;
-      Eigen::Vector3d d = y_up[static_cast<size_t>(k + 1) * s.num_points + j] - y_up[static_cast<size_t>(k) * s.num_points + j];
+  std::vector<int> moving_joints;
+  for (int j = 0; j < nj; ++j)
+    if (!is_static[j]) moving_joints.push_back(j);
+  // Per moving joint, its floor-plane steps between consecutive samples of a clip, in
+  // sample order; one pass over the samples (a sample's points are adjacent in y_up).
+  std::vector<std::vector<double>> steps(nj);
+  std::vector<double> max_step;
+  for (int k = 0; k + 1 < n; ++k) {
+    if (s.dt[k] <= 0) continue;
+    const Eigen::Vector3d* p0 = y_up.data() + static_cast<size_t>(k) * s.num_points;
+    const Eigen::Vector3d* p1 = p0 + s.num_points;
+    for (int j : moving_joints) {
+      Eigen::Vector3d d = p1[j] - p0[j];
       d.y() = 0;
-      steps.push_back(d.norm());
-      max_step.push_back(kGlitchSpeedBodyLengths * body * s.dt[k]);
+      steps[j].push_back(d.norm());
     }
-    const double typical = kGlitchStepFactor * Median(steps);
-    for (size_t i = 0; i < steps.size(); ++i)
-      if (steps[i] <= std::max(typical, max_step[i])) path[j] += steps[i];
+    max_step.push_back(kGlitchSpeedBodyLengths * body * s.dt[k]);
+  }
+  std::vector<double> path(nj, 0.0);
+  for (int j : moving_joints) {
+    const double typical = kGlitchStepFactor * Median(steps[j]);
+    for (size_t i = 0; i < steps[j].size(); ++i)
+      if (steps[j][i] <= std::max(typical, max_step[i])) path[j] += steps[j][i];
   }
   std::vector<int> moving_below(nj, 0);
   int moving = 0;
@@ -286,11 +299,19 @@ std::string AxisLabel(int axis, int sign) {
 
 namespace {
 
+// What the automatic up-axis choice computed on the way: the points turned by
+// RotationToYUp(axis, +1) and the travel joint on them (body length extent[axis]).
+// Empty (travel -1) when the axis was stated.
+struct ProvisionalYUp {
+  std::vector<Eigen::Vector3d> points;
+  int travel = -1;
+};
+
 // The up axis (stated, or the longest median extent with its sign from the body's
 // build, else from the floor side): sets out's to_y_up, body.up_axis and up_reason;
 // returns the axis (0, 1, 2).
 int ChooseUpAxis(const Skeleton& sk, const Samples& s, const std::vector<int>& moving, const double extent[3],
-                 UpAxis up, BodyAnalysis* out) {
+                 UpAxis up, BodyAnalysis* out, ProvisionalYUp* provisional_out) {
   int axis = 1, sign = 1;
   if (up == UpAxis::kY) {
     out->up_reason = "stated: +Y";
@@ -304,10 +325,11 @@ int ChooseUpAxis(const Skeleton& sk, const Samples& s, const std::vector<int>& m
     // child subtree holding clearly the most moving joints (a trunk: spine, arms, head
     // over two legs) lies on the up side.
     const Eigen::Quaterniond provisional = RotationToYUp(axis, 1);
-    std::vector<Eigen::Vector3d> rotated(s.points.size());
+    std::vector<Eigen::Vector3d>& rotated = provisional_out->points;
+    rotated.resize(s.points.size());
     for (size_t i = 0; i < rotated.size(); ++i) rotated[i] = provisional * s.points[i];
-    const double upper = UpperBodySide(sk, s, rotated, out->static_joint,
-                                       TravelJoint(sk, s, rotated, out->static_joint, extent[axis]));
+    provisional_out->travel = TravelJoint(sk, s, rotated, out->static_joint, extent[axis]);
+    const double upper = UpperBodySide(sk, s, rotated, out->static_joint, provisional_out->travel);
     const double score = FloorSideScore(s, moving, axis, extent[axis]);
     const bool by_build = std::abs(upper) > 0.01 * extent[axis];
     sign = by_build ? (upper > 0 ? 1 : -1) : (score >= 0 ? 1 : -1);
@@ -466,17 +488,26 @@ Result<BodyAnalysis> AnalyzeBody(const std::vector<const Motion*>& input, UpAxis
 
   double extent[3];
   for (int a = 0; a < 3; ++a) extent[a] = MedianExtent(s, moving, a);
-  const int axis = ChooseUpAxis(sk, s, moving, extent, up, &out);
+  ProvisionalYUp provisional;
+  const int axis = ChooseUpAxis(sk, s, moving, extent, up, &out, &provisional);
 
-  // Points in the analysis world.
-  std::vector<Eigen::Vector3d> y_up(s.points.size());
-  for (size_t i = 0; i < y_up.size(); ++i) y_up[i] = out.to_y_up * s.points[i];
+  // Points in the analysis world: the provisional ones when the sign came out + (the
+  // same rotation of the same points, so the same values, and the same travel joint).
+  const bool same_turn = !provisional.points.empty() && out.to_y_up.coeffs() == RotationToYUp(axis, 1).coeffs();
+  std::vector<Eigen::Vector3d> y_up;
+  if (same_turn) {
+    y_up = std::move(provisional.points);
+  } else {
+    y_up.resize(s.points.size());
+    for (size_t i = 0; i < y_up.size(); ++i) y_up[i] = out.to_y_up * s.points[i];
+  }
   const double body = extent[axis] > 0 ? extent[axis] : 1.0;
   out.body.body_length = body;
   out.body.units_per_metre = body / kNominalBodyLengthM;  // replaced from the legs below when found
   out.units_reason = "body length";
 
-  const int travel = TravelJoint(sk, s, y_up, out.static_joint, body);
+  const int travel =
+      same_turn && body == extent[axis] ? provisional.travel : TravelJoint(sk, s, y_up, out.static_joint, body);
   out.body.travel_joint = travel;
   out.canonical_root = CanonicalRoot(sk, travel, out.static_joint);
 
