@@ -100,6 +100,43 @@ bool IsValidUtf8(std::string_view s) {
   return true;
 }
 
+// The usual motion value ("-12.345678", "0", "1.5e-05"): an optional '-', at most 19
+// digits with an optional '.', an optional exponent of at most 3 digits. When the digits
+// form an integer m <= 2^53 and the power of ten p has |p| <= 22, m x 10^p is a single
+// correctly rounded IEEE operation on two exact doubles (Clinger 1990), i.e. the double
+// nearest to the decimal: the value from_chars returns, bit for bit. Returns false for
+// anything else (a '+', more digits, a larger power, "inf", not a number at all); the
+// caller then asks from_chars, which also decides what is an error.
+bool ParsePlainDecimal(const char* p, const char* e, double* out) {
+  static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                      1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const bool negative = p != e && *p == '-';
+  if (negative) ++p;
+  uint64_t m = 0;
+  int digits = 0, fraction = 0;
+  for (; p != e && static_cast<unsigned>(*p - '0') < 10; ++p, ++digits) m = 10 * m + static_cast<unsigned>(*p - '0');
+  if (p != e && *p == '.')
+    for (++p; p != e && static_cast<unsigned>(*p - '0') < 10; ++p, ++digits, ++fraction)
+      m = 10 * m + static_cast<unsigned>(*p - '0');
+  if (digits == 0 || digits > 19) return false;
+  int exponent = 0;
+  if (p != e && (*p == 'e' || *p == 'E')) {
+    ++p;
+    const bool minus = p != e && *p == '-';
+    if (p != e && (*p == '-' || *p == '+')) ++p;
+    int n = 0;
+    for (; p != e && static_cast<unsigned>(*p - '0') < 10 && n < 4; ++p, ++n) exponent = 10 * exponent + (*p - '0');
+    if (n == 0 || n > 3) return false;
+    if (minus) exponent = -exponent;
+  }
+  if (p != e) return false;
+  const int p10 = exponent - fraction;
+  if (m > (uint64_t{1} << 53) || p10 < -22 || p10 > 22) return false;
+  const double v = p10 < 0 ? static_cast<double>(m) / kPow10[-p10] : static_cast<double>(m) * kPow10[p10];
+  *out = negative ? -v : v;
+  return true;
+}
+
 // Parses a whole token as a double (from_chars: locale-independent, no allocation).
 // Accepts a leading '+', ".5", "-0", "1e-5"; values that underflow become 0 (or the
 // nearest subnormal). Returns false when the token is not exactly one number.
@@ -107,6 +144,7 @@ bool IsValidUtf8(std::string_view s) {
 bool ParseDouble(std::string_view tok, double* out) {
   const char* b = tok.data();
   const char* e = b + tok.size();
+  if (ParsePlainDecimal(b, e, out)) return true;
   if (b != e && *b == '+') {
     ++b;
     if (b == e || *b == '-') return false;  // "+-5"

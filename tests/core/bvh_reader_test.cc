@@ -6,12 +6,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-
+#include <charconv>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -465,6 +468,55 @@ TEST(BvhReaderAccept, NumberFormats) {
   EXPECT_LT(QuatDistance(m.rotation(1, 0), ParseOk(Join(kSmall)).rotation(1, 0)), 1e-15);
   EXPECT_LT(QuatDistance(m.rotation(1, 1), ParseOk(Join(kSmall)).rotation(1, 1)), 1e-15);
   EXPECT_EQ(m.skeleton().joint(1).end_site->y(), 3.0);
+}
+
+// Motion values take a short path for plain decimals (bvh_reader.cc ParsePlainDecimal:
+// one correctly rounded operation) and from_chars for the rest: either way the value
+// is from_chars's, bit for bit. Random values in the formats exporters write, plus the
+// edges of the short path (19 / 20 digits, 2^53 +- 1, powers of ten 22 / 23, '+',
+// ".5", "5.", exponents), as root positions.
+TEST(BvhReaderAccept, MotionValuesAreFromCharsBitForBit) {
+  std::vector<std::string> tokens = {"-0", "0.", ".5", "5.", "-.5e+3", "1e5", "1E-05", "+2.5", "1e22", "1e23",
+                                     "1e-22", "1e-23", "123e-25", "4.5e+01", "0.000000", "-0.000000",
+                                     "1234567890123456789", "12345678901234567890", "9007199254740992",
+                                     "9007199254740993", "9007199254740991", "0.9007199254740993", "1.7976931348623157e308",
+                                     "2.2250738585072014e-308", "4.9e-324", "000000000000000000001.5", "7e0", "7e-0"};
+  std::mt19937_64 rng(20261218);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  std::uniform_int_distribution<int> pick(0, 5), digits(0, 20), scale(-9, 7);
+  char buf[64];
+  while (tokens.size() < 6000) {
+    const double v = unit(rng) * std::pow(10.0, scale(rng));
+    const int d = digits(rng);
+    switch (pick(rng)) {
+      case 0: std::snprintf(buf, sizeof buf, "%.*f", std::min(d, 9), v); break;
+      case 1: std::snprintf(buf, sizeof buf, "%.*e", d, v); break;
+      case 2: std::snprintf(buf, sizeof buf, "%.17g", v); break;
+      case 3: std::snprintf(buf, sizeof buf, "%.*g", std::max(d, 1), v); break;
+      case 4: std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(v * 1e6)); break;
+      default: std::snprintf(buf, sizeof buf, "%.6f", v * 100); break;
+    }
+    tokens.push_back(buf);
+  }
+  while (tokens.size() % 3) tokens.push_back("0");
+  std::string text = Join(std::vector<std::string>(kSmall.begin(), kSmall.begin() + 16));
+  text += "Frames: " + std::to_string(tokens.size() / 3) + "\nFrame Time: 0.01\n";
+  for (size_t i = 0; i < tokens.size(); i += 3)
+    text += tokens[i] + " " + tokens[i + 1] + " " + tokens[i + 2] + " 0 0 0 0 0 0\n";
+  Motion m = ParseOk(text);
+  ASSERT_EQ(m.num_frames(), static_cast<int>(tokens.size() / 3));
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    const std::string& t = tokens[i];
+    const char* b = t.data() + (t[0] == '+' ? 1 : 0);
+    double expected = 0;
+    const auto [ptr, ec] = std::from_chars(b, t.data() + t.size(), expected);
+    ASSERT_TRUE(ec == std::errc() && ptr == t.data() + t.size()) << t;
+    const double got = m.translation(static_cast<int>(i / 3), 0)[static_cast<int>(i % 3)];
+    uint64_t got_bits, expected_bits;
+    std::memcpy(&got_bits, &got, 8);
+    std::memcpy(&expected_bits, &expected, 8);
+    EXPECT_EQ(got_bits, expected_bits) << "token '" << t << "': " << got << " vs " << expected;
+  }
 }
 
 TEST(BvhReaderAccept, JointNamesWithPunctuationAndSpaces) {
