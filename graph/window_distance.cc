@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 namespace mg::graph {
 namespace {
@@ -25,15 +26,38 @@ struct Moments {
   double vertical = 0;                            // sum w (y - y')^2
 };
 
+// w_p / k per point, divided once per window pair instead of once per frame and point
+// (the same quotients, so the same sums).
+class WeightsOverK {
+ public:
+  WeightsOverK(const std::vector<double>& w, int k) {
+    const size_t np = w.size();
+    if (np > kInline) large_.resize(np);
+    double* out = np > kInline ? large_.data() : inline_;
+    for (size_t p = 0; p < np; ++p) out[p] = w[p] / k;
+    data_ = out;
+  }
+  WeightsOverK(const WeightsOverK&) = delete;  // data_ may point into the object itself
+  WeightsOverK& operator=(const WeightsOverK&) = delete;
+  double operator[](int p) const { return data_[p]; }
+
+ private:
+  static constexpr size_t kInline = 64;
+  double inline_[kInline];
+  std::vector<double> large_;
+  const double* data_ = nullptr;
+};
+
 // Windows as point arrays: frame t, point p at a + 3 (t np + p).
 Moments ComputeMoments(const double* a, const double* b, const std::vector<double>& w, int k) {
   Moments m;
   const int np = static_cast<int>(w.size());
+  const WeightsOverK wk(w, k);
   for (int t = 0; t < k; ++t)
     for (int p = 0; p < np; ++p) {
       const double* pa = a + 3 * (static_cast<size_t>(t) * np + p);
       const double* pb = b + 3 * (static_cast<size_t>(t) * np + p);
-      const double wt = w[p] / k;
+      const double wt = wk[p];
       m.mean_a[0] += wt * pa[0];
       m.mean_a[1] += wt * pa[2];
       m.mean_b[0] += wt * pb[0];
@@ -43,7 +67,7 @@ Moments ComputeMoments(const double* a, const double* b, const std::vector<doubl
     for (int p = 0; p < np; ++p) {
       const double* pa = a + 3 * (static_cast<size_t>(t) * np + p);
       const double* pb = b + 3 * (static_cast<size_t>(t) * np + p);
-      const double wt = w[p] / k;
+      const double wt = wk[p];
       const double xa = pa[0] - m.mean_a[0], za = pa[2] - m.mean_a[1];
       const double xb = pb[0] - m.mean_b[0], zb = pb[2] - m.mean_b[1];
       m.A += wt * (xa * xb + za * zb);
@@ -74,13 +98,14 @@ Result<WindowMatch> ReferenceWindowDistance(const PoseCloud& cloud, int a, int b
   out.align.tx = m.mean_a[0] - moved.x();
   out.align.tz = m.mean_a[1] - moved.y();
   const int np = cloud.num_points();
+  const WeightsOverK wk(cloud.points.weight, k);
   double sum = 0;
   for (int t = 0; t < k; ++t)
     for (int p = 0; p < np; ++p) {
       const double* pa = cloud.point(a + t, p);
       const double* pb = cloud.point(b + t, p);
       const Eigen::Vector3d q = core::Apply(out.align, Eigen::Vector3d(pb[0], pb[1], pb[2]));
-      sum += cloud.points.weight[p] / k * (Eigen::Vector3d(pa[0], pa[1], pa[2]) - q).squaredNorm();
+      sum += wk[p] * (Eigen::Vector3d(pa[0], pa[1], pa[2]) - q).squaredNorm();
     }
   out.distance_sq = sum;
   out.cost = std::sqrt(sum) / cloud.characteristic_length;
