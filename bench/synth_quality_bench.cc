@@ -25,9 +25,10 @@
 //
 // Run:  build/bench/synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N]
 //                                       [--units-per-metre U] [--save FILE] [--verbose]
-//                                       [--horizon-s S] [--commit-s S] [--blends]
+//                                       [--horizon-s S] [--commit-s S] [--blends] [--stroke SPACING:JITTER]
 // (--horizon-s / --commit-s: the request's search horizon and commit, to compare settings;
 // --verbose: where each output's acceleration peak is, and the walk around it, on stderr;
+// --stroke 4:1: the suite's paths resampled every 4 cm with 1 cm of jitter, as a hand draws them;
 // --blends: every kept transition's blend against its sources, PrintBlendVisibility)
 // Prints a Markdown table (the one in docs/quality.md) and exits 0 when every
 // path was synthesized (targets are reported, not enforced).
@@ -356,6 +357,7 @@ struct BenchArgs {
   double upm = 17.73;
   bool verbose = false, named = true, suite = true, blends = false;
   uint64_t suite_seed = 11;
+  double stroke_spacing_cm = 0, stroke_jitter_cm = 0;  // --stroke SPACING:JITTER (cm): the suite drawn as a hand would
   graph::SynthesisRequest base;  // the request's search settings (defaults unless given)
 };
 
@@ -385,6 +387,14 @@ bool ParseArgs(int argc, char** argv, BenchArgs* out) {
     else if (a == "--no-suite") b.suite = false;
     else if (a == "--blends") b.blends = true;
     else if (a == "--suite-seed") b.suite_seed = std::strtoull(next().c_str(), nullptr, 10);
+    else if (a == "--stroke") {
+      const std::string v = next();
+      if (std::sscanf(v.c_str(), "%lf:%lf", &b.stroke_spacing_cm, &b.stroke_jitter_cm) != 2 || !(b.stroke_spacing_cm > 0) ||
+          !(b.stroke_jitter_cm >= 0)) {
+        std::fprintf(stderr, "synth_quality_bench: --stroke expects SPACING:JITTER in cm (spacing > 0, jitter >= 0), got '%s'\n", v.c_str());
+        return false;
+      }
+    }
     else if (a == "--horizon-s") b.base.horizon_s = std::atof(next().c_str());
     else if (a == "--commit-s") b.base.commit_s = std::atof(next().c_str());
     else {
@@ -597,8 +607,13 @@ int Run(int argc, char** argv) {
   int failures = RunNamedPaths(*g, b, src);
   // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
   // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
+  std::vector<SuitePath> suite = b.suite ? Suite(b.upm, b.suite_seed) : std::vector<SuitePath>{};
+  if (b.stroke_spacing_cm > 0) {
+    suite = Stroked(std::move(suite), b.stroke_spacing_cm / 100 * b.upm, b.stroke_jitter_cm / 100 * b.upm, b.suite_seed);
+    std::printf("Suite paths as strokes: resampled every %g cm, jitter %g cm (sd per axis)\n\n", b.stroke_spacing_cm, b.stroke_jitter_cm);
+  }
   if (b.suite)
-    failures += RunSuite(*g, b.base, Suite(b.upm, b.suite_seed), b.suite_seed, b.upm,
+    failures += RunSuite(*g, b.base, suite, b.suite_seed, b.upm,
                          b.deadline_ms >= 0 ? b.deadline_ms : 60000, src.skate, src.acc);
   return failures == 0 ? 0 : 1;
 }

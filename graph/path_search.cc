@@ -717,11 +717,55 @@ class Searcher {
   }
 
   // Scoring estimate of the cost after the last counted frame of `st` (a
-  // horizon's cut, or a node): lambda for the frames the remaining distance
-  // needs at best from there (FramesToTravel), a deviation estimate, and the location terms
-  // still to come at the reference speed.
-  double Tail(const State& st) const {
+  // horizon's cut, or a node). A child cut by the horizon inside its edge is locked into the rest of that
+  // edge (cmu/ has clip edges of hundreds of frames): with a path and no end
+  // frame or location targets, the rest is scored as it plays (ForcedRestTail),
+  // then estimated from the edge's last frame. Without it, a long edge that
+  // leaves the path after the cut looked as cheap as any, and the walk took it
+  // (docs/path_search.md, "The forced rest of an edge"). Stops adding once
+  // the sum passes `enough` (the child is then dropped anyway).
+  double Tail(const State& st, double enough = kInf) const {
     if (st.ended) return 0;
+    if (cx_.has_path && cx_.problem.end_frame <= 0 && cx_.locations.empty() && st.last_edge >= 0) {
+      const Edge& ed = cx_.graph.edge(st.last_edge);
+      if (st.last_offset + 1 < ed.num_frames) return ForcedRestTail(st, ed, enough);
+    }
+    return TailAfter(st);
+  }
+
+  // The rest of st's edge after its cut, frame by frame (lambda plus the squared
+  // deviation from P(arc), the frames placed by the edge's own transform), up to
+  // where the path is covered or the frame cap, then TailAfter from there.
+  double ForcedRestTail(const State& st, const Edge& ed, double enough) const {
+    const FloorSample* smp = cx_.graph.samples(ed).data();
+    const float* edge_arc = cx_.sample_arc.data() + ed.samples_offset;
+    const double theta = ed.kind == EdgeKind::kTransition ? st.W.theta - ed.frame_change.theta : st.W.theta;
+    const double c = std::cos(theta), sn = std::sin(theta);
+    const int q0 = st.last_offset;
+    const Eigen::Vector2d s0 = smp[q0].position;
+    State end = st;
+    double t = 0;
+    int cursor = st.path_cursor;
+    for (int q = q0 + 1; q < ed.num_frames; ++q) {
+      const Eigen::Vector2d d = smp[q].position - s0;
+      const Eigen::Vector2d p = st.last_position + Eigen::Vector2d(c * d.x() + sn * d.y(), -sn * d.x() + c * d.y());
+      const double a = st.last_arc + (edge_arc[q] - edge_arc[q0]);
+      t += round_.lambda + (p - cx_.problem.path.At(std::min(a, cx_.path_length), &cursor)).squaredNorm();
+      end.last_frame = st.last_frame + (q - q0);
+      end.last_arc = a;
+      end.last_position = p;
+      end.last_offset = q;
+      if (a >= cx_.path_length || end.last_frame >= cx_.problem.max_frames - 1) break;
+      if (t > enough) return t;
+    }
+    end.path_cursor = cursor;
+    return t + TailAfter(end);
+  }
+
+  // The estimate from st's last counted frame: lambda for the frames the
+  // remaining distance needs at best from there (FramesAfter), a deviation
+  // estimate, and the location terms still to come at the reference speed.
+  double TailAfter(const State& st) const {
     const int f = st.last_frame;
     double t = 0;
     if (cx_.has_path) {
@@ -772,18 +816,19 @@ class Searcher {
     return (ed.num_frames - st.last_offset) + FramesToTravel(ed.target, x - rest, admissible);
   }
 
-  // A lower bound of Tail's deviation estimate at the cut of any completion of
-  // st that travels at most `reach` from its last counted point (st.last_arc,
-  // st.last_position) to the cut and has at least `frames_left` frames left
-  // there. Tail sums r(m)^2 over up to a horizon of frames, r(m) = |P(a' + v m) -
-  // p'| - v m at the cut (a', p'), each block of its stride valued at the block's
-  // last frame; r only falls with m (P is 1-Lipschitz in arc length). With a' =
-  // a + u, |p' - p| <= u <= reach: r(m) >= |P(a + u + v m) - p| - u - v m, which also
-  // only falls with u, so each frame m is worth at least that at u = reach and
-  // m + (the largest stride) - 1. A walk lagging its reference by d on a straight
+  // A lower bound of the deviation Tail counts after the cut of any completion of
+  // st that travels at most `reach` (arc) from its last counted point (st.last_arc
+  // = a, st.last_position = p) to the cut and has at least `frames_left` frames
+  // left there. Tail counts up to a horizon of frames after the cut (a', p'):
+  // the forced rest of the edge as played, d = |p'' - P(a'')| with a'' - a' at
+  // most step_max a frame, then TailAfter's estimate r(m) = |P(a_e + v_ref m) -
+  // p_e| - v_ref m in blocks valued at their last frame. With P 1-Lipschitz in
+  // arc length and |p'' - p| <= a'' - a (plus the transitions' jumps), every one
+  // of those frames, j frames after the cut, is worth at least
+  // |P(a + x) - p| - x - jumps at x = reach + step_max (j + the largest stride - 1),
+  // which only falls with x. A walk lagging its reference by d on a straight
   // path pays about d^2 a frame there: this is what keeps such walks' rounds
-  // short on long paths.
-  // Stops once the sum passes `enough` (what it returns is then still a bound).
+  // short on long paths. Stops once the sum passes `enough` (still a bound).
   double TailDeviationBound(const State& st, double reach, int k, double frames_left, double enough) const {
     const int n = static_cast<int>(std::min<double>(std::max(0.0, frames_left), round_.horizon));
     if (n <= 0) return 0;
@@ -797,7 +842,7 @@ class Searcher {
     double t = 0;
     for (int m0 = 1; m0 <= n; m0 += stride) {
       const int m = std::min(m0 + stride - 1, n);
-      const double s = reach + cx_.v_ref * (m + widest - 1);
+      const double s = reach + cx_.step_max * (m + widest - 1);
       const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s - jumps;
       if (r <= 0) break;
       t += (m - m0 + 1) * r * r;
@@ -1003,7 +1048,7 @@ class Searcher {
         c.bound = c.key = c.g + Bound(c.st, &c.beyond);
         c.prune = c.bound + c.beyond.time;  // the deviation part is added if it is popped
       } else {
-        c.key = c.g + Tail(c.st);
+        c.key = c.g + Tail(c.st, bound - c.g);
         c.prune = c.bound = c.key;
       }
       c.tie = Tie(c.edge);

@@ -88,4 +88,33 @@ std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& po
   return out;
 }
 
+std::vector<Eigen::Vector2d> SmoothDenseVertices(const std::vector<Eigen::Vector2d>& points, double sigma) {
+  const int n = static_cast<int>(points.size());
+  if (!(sigma > 0) || n < 3) return points;
+  constexpr int kMaxSide = 64;  // neighbours a side: bounds the work on any input
+  std::vector<double> s(n, 0.0);  // arc length at each vertex
+  for (int i = 1; i < n; ++i) s[i] = s[i - 1] + (points[i] - points[i - 1]).norm();
+  const double reach = 3 * sigma, L = s[n - 1];
+  const double inv = 1 / (2 * sigma * sigma);
+  std::vector<Eigen::Vector2d> out(points);
+  for (int i = 1; i + 1 < n; ++i) {
+    Eigen::Vector2d acc = points[i];
+    double wsum = 1;
+    const auto add = [&](const Eigen::Vector2d& q, double d) {
+      const double w = std::exp(-d * d * inv);
+      acc += w * q;
+      wsum += w;
+    };
+    for (int j = i - 1; j >= 0 && i - j <= kMaxSide && s[i] - s[j] <= reach; --j) add(points[j], s[i] - s[j]);
+    for (int j = i + 1; j < n && j - i <= kMaxSide && s[j] - s[i] <= reach; ++j) add(points[j], s[j] - s[i]);
+    // Odd reflection about the ends: vertex j mirrored through points[0] lies at
+    // arc -s[j], through points[n - 1] at 2 L - s[j].
+    for (int j = 1; j < n && j <= kMaxSide && s[i] + s[j] <= reach; ++j) add(2 * points[0] - points[j], s[i] + s[j]);
+    for (int j = n - 2; j >= 0 && n - 1 - j <= kMaxSide && (L - s[j]) + (L - s[i]) <= reach; --j)
+      add(2 * points[n - 1] - points[j], (L - s[j]) + (L - s[i]));
+    out[i] = acc / wsum;
+  }
+  return out;
+}
+
 }  // namespace mg::graph

@@ -58,4 +58,16 @@ class Polyline {
 // saves. radius <= 0 returns the points unchanged.
 std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius);
 
+// The polyline's vertices low-passed along its arc length: each interior vertex
+// goes to the Gaussian-weighted mean (standard deviation `sigma`, file units) of
+// the vertices within 3 sigma of arc length of it (at most 64 a side), the
+// polyline odd-reflected about its end points, which stay. Only vertices closer
+// together than a few sigma move: a sparse polyline (corners whose neighbours
+// are farther than 3 sigma) comes back exactly as it was, while a dense one's
+// jitter (a hand's stroke, a recorded root) goes, and with it the arc length
+// the jitter adds, which the search's arc-length reference would make a walk
+// spend. A densely sampled curve of radius r moves inward by about
+// sigma^2 / (2 r). sigma <= 0 returns the points unchanged.
+std::vector<Eigen::Vector2d> SmoothDenseVertices(const std::vector<Eigen::Vector2d>& points, double sigma);
+
 }  // namespace mg::graph

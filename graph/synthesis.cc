@@ -404,6 +404,16 @@ void SetWalkEnd(const MotionGraph& graph, const SynthesisRequest& r, int max_tot
 
 }  // namespace
 
+// Standard deviation of SmoothDenseVertices on the request's path, body lengths
+// (7 cm on a 1.42 m body). Hand strokes and recorded roots come with jitter at
+// vertex spacings of a few cm; its extra arc length made the walks slow down
+// (a 24 m loop drawn with 2 cm of jitter: 30.9 m of arc, walked 2.4x as long).
+// At 0.05 bl that loop's length is back within 0.7 % of the clean one's, a
+// clean densely sampled curve moves by at most 0.02 bl (r 0.6 m), and the
+// suite's polylines (10 cm arc samples, corners metres apart) by less than
+// 0.002 bl. docs/quality.md, "Jittery paths".
+constexpr double kPathSmoothingBl = 0.05;
+
 Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
                                        const std::atomic<bool>* cancel) {
   const MotionDatabase& db = graph.database();
@@ -416,7 +426,9 @@ Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const Synthesis
   SearchProblem& pb = out.problem;
   pb.start_node = start->node;
   pb.start = start->transform;
-  if (r.path.size() >= 2) pb.path = Polyline(RoundCorners(r.path, EstimateTurnRadius(graph)));
+  // The search follows the request's path with its dense vertices' jitter low-passed
+  // (kPathSmoothingBl) and its corners rounded to the graph's turning radius.
+  if (r.path.size() >= 2) pb.path = Polyline(RoundCorners(SmoothDenseVertices(r.path, kPathSmoothingBl * bl), EstimateTurnRadius(graph)));
 
   // Poses: placed on the graph, tabulated over the time-expanded graph.
   const OutputLimit lim = LimitOf(graph, r, so);

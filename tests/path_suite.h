@@ -173,4 +173,30 @@ inline std::vector<SuitePath> Suite(double upm, uint64_t seed) {
   return out;
 }
 
+// The paths as a hand's stroke or a recorded root gives them: resampled every
+// `spacing` file units of arc length (both ends kept), every point after the
+// first moved by Gaussian noise of standard deviation `jitter` file units on each
+// axis (seeded). Kinds kept; " (stroke)" appended to the descriptions.
+inline std::vector<SuitePath> Stroked(std::vector<SuitePath> paths, double spacing, double jitter, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  for (SuitePath& sp : paths) {
+    const std::vector<Vector2d>& p = sp.points;
+    std::vector<Vector2d> q{p.front()};
+    double carry = 0;  // arc length since the last sample
+    for (size_t i = 0; i + 1 < p.size(); ++i) {
+      const Vector2d d = p[i + 1] - p[i];
+      const double len = d.norm();
+      double t = spacing - carry;
+      for (; t < len; t += spacing) q.push_back(p[i] + d * (t / len));
+      carry = len - (t - spacing);
+    }
+    if ((q.back() - p.back()).norm() > 1e-9 * spacing) q.push_back(p.back());
+    for (size_t i = 1; i < q.size(); ++i) q[i] += jitter * Vector2d(noise(rng), noise(rng));
+    sp.points = std::move(q);
+    sp.what += " (stroke)";
+  }
+  return paths;
+}
+
 }  // namespace mg::bench

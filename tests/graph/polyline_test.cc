@@ -121,5 +121,62 @@ TEST(PolylineTest, BucketLookupFromAnyCursorEqualsPlainScan) {
   }
 }
 
+
+double ArcLength(const std::vector<Eigen::Vector2d>& p) {
+  double l = 0;
+  for (size_t i = 1; i < p.size(); ++i) l += (p[i] - p[i - 1]).norm();
+  return l;
+}
+
+// A sparse polyline (every neighbour farther than 3 sigma) comes back exactly;
+// a dense straight line too (the odd reflection keeps its ends straight), up to
+// rounding.
+TEST(SmoothDenseVerticesTest, SparseCornersAndDenseLinesStay) {
+  const std::vector<Eigen::Vector2d> zigzag = {{0, 0}, {30, 5}, {10, 40}, {50, 42}, {51, 80}};
+  EXPECT_EQ(SmoothDenseVertices(zigzag, 1.0), zigzag);
+  EXPECT_EQ(SmoothDenseVertices(zigzag, 0.0), zigzag);
+  std::vector<Eigen::Vector2d> line;
+  for (int i = 0; i <= 200; ++i) line.emplace_back(0.5 * i, 0.25 * i);
+  const auto out = SmoothDenseVertices(line, 3.0);
+  ASSERT_EQ(out.size(), line.size());
+  for (size_t i = 0; i < line.size(); ++i) EXPECT_LT((out[i] - line[i]).norm(), 1e-9) << i;
+}
+
+// A densely sampled circle with jitter: the jitter's extra arc length goes (the
+// smoothed length is within 1 % of the clean circle's), the points stay within
+// the jitter's reach of the clean curve, the ends stay exactly.
+TEST(SmoothDenseVerticesTest, JitterAndItsArcLengthGo) {
+  const double r = 100, spacing = 2, jitter = 0.5, sigma = 3;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, jitter);
+  std::vector<Eigen::Vector2d> clean, noisy;
+  const int n = static_cast<int>(2 * M_PI * r * 0.9 / spacing);
+  for (int i = 0; i <= n; ++i) {
+    const double t = 0.9 * 2 * M_PI * i / n;
+    clean.emplace_back(r * std::cos(t), r * std::sin(t));
+    noisy.push_back(clean.back() + (i == 0 ? Eigen::Vector2d(0, 0) : Eigen::Vector2d(noise(rng), noise(rng))));
+  }
+  const double L = ArcLength(clean);
+  ASSERT_GT(ArcLength(noisy), 1.05 * L);  // jitter this dense adds > 5 % of arc length
+  const auto out = SmoothDenseVertices(noisy, sigma);
+  EXPECT_LT(std::abs(ArcLength(out) - L), 0.01 * L);
+  EXPECT_EQ(out.front(), noisy.front());
+  EXPECT_EQ(out.back(), noisy.back());
+  for (size_t i = 0; i < out.size(); ++i) EXPECT_LT((out[i] - clean[i]).norm(), 4 * jitter) << i;
+  // Without jitter a circle moves inward by about sigma^2 / (2 r).
+  const auto smooth = SmoothDenseVertices(clean, sigma);
+  for (size_t i = 1; i + 1 < clean.size(); ++i) EXPECT_LT((smooth[i] - clean[i]).norm(), 1.5 * sigma * sigma / (2 * r)) << i;
+}
+
+// Hostile input: a huge run of coincident points costs at most 64 neighbours a
+// side per point (no quadratic blow-up), and comes back unchanged.
+TEST(SmoothDenseVerticesTest, CoincidentPointsAreBoundedWork) {
+  std::vector<Eigen::Vector2d> p(200000, Eigen::Vector2d(3, 4));
+  p.back() = Eigen::Vector2d(10, 4);
+  const auto out = SmoothDenseVertices(p, 1.0);
+  ASSERT_EQ(out.size(), p.size());
+  for (size_t i = 0; i + 1 < p.size(); i += 997) EXPECT_LT((out[i] - p[i]).norm(), 1e-9) << i;
+}
+
 }  // namespace
 }  // namespace mg::graph

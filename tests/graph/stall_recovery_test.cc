@@ -68,9 +68,13 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   const double bl = g.database().skeleton->CharacteristicLength();
   const double m = 17.73;  // CMU skeleton units per metre (data README)
   SynthesisRequest rq;
-  // 5 m, then a 120-degree turn to the left (heading -120 deg), 5 m.
-  const double turn = -120 * M_PI / 180;
-  rq.path = {{0, 0}, {0, 5 * m}, {5 * m * std::sin(turn), 5 * m + 5 * m * std::cos(turn)}};
+  // 5 m, then a 140-degree turn to the left (heading -140 deg), 6 m. (Session 13: the
+  // forced rest of an edge in the search's estimate cured the earlier case, 120 degrees
+  // and 5 m; a scan of 60..175 degrees either side with second legs of 4, 5 and 6 m found
+  // 13 that still stall without recovery; this one: 999 frames, progress 0.574, and with
+  // recovery 273 frames, 0.991.)
+  const double turn = -140 * M_PI / 180;
+  rq.path = {{0, 0}, {0, 5 * m}, {6 * m * std::sin(turn), 5 * m + 6 * m * std::cos(turn)}};
   rq.deadline_ms = 60000;  // far from binding: the expansion budget decides, the same walk on any machine
   SynthesisOptions so;
   so.render = false;
@@ -100,8 +104,11 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
 // motion, and each recovery's doubled horizon alone finds nothing better. The
 // escalating time weight of repeated recoveries makes the creep dearer than the way
 // out.
-// The case: 5 m, then a 145-degree turn to the left (heading -145 deg), 6 m, from the
-// default start. Without the escalation (every recovery with the same time weight)
+// The case: 5 m, then a 145-degree turn to the right (heading +145 deg), 6 m, from the
+// default start: 26.1 s without the escalation, 11.0 s with it (session 13, after the
+// forced rest of an edge entered the search's estimate, which cured the session-9 case
+// below: 5 m + 6 m at -145 degrees; the same scan as above found four that still creep).
+// Session 9's record: Without the escalation (every recovery with the same time weight)
 // the walk creeps for 42.9 s; with it, 9.3 s (measured when the case was chosen, in
 // session 9, on the cmu/ default graph of 15588 transitions, with recovery rounds that
 // commit 2C and halve the beam past H). Earlier cases stopped stalling as the graph and
@@ -113,7 +120,7 @@ TEST_F(StallRecoveryTest, RepeatedStallsWeighTimeMore) {
   const MotionGraph& g = **graph_;
   const double m = 17.73;  // CMU skeleton units per metre (data README)
   SynthesisRequest rq;
-  const double turn = -145 * M_PI / 180;
+  const double turn = 145 * M_PI / 180;
   rq.path = {{0, 0}, {0, 5 * m}, {6 * m * std::sin(turn), 5 * m + 6 * m * std::cos(turn)}};
   rq.deadline_ms = 60000;
   SynthesisOptions so;

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -147,6 +148,44 @@ TEST_F(SynthesisSetTest, GeneratedSetFollowsLineAndTurn) {
   }
 }
 
+
+// A path drawn as a hand draws it (a vertex every 0.03 bl, 0.015 bl of jitter)
+// is walked like the clean one: the jitter's extra arc length (about 20 % here)
+// is not spent walking slower (graph/polyline.h, SmoothDenseVertices). The path:
+// a straight 3 bl, then a quarter circle of radius 4 bl. Measured on the
+// generated set: 413 -> 416 frames, mean deviation 0.011 -> 0.052 bl (measured to the
+// jittery path itself); without the
+// smoothing 737 frames and 0.229 bl.
+TEST_F(SynthesisSetTest, JitteryStrokeIsWalkedLikeTheCleanPath) {
+  const Fixture* fx = Generated();
+  ASSERT_TRUE(fx && fx->graph);
+  const double bl = fx->bl, spacing = 0.03 * bl;
+  std::vector<Vector2d> clean;
+  for (double y = 0; y < 3 * bl; y += spacing) clean.emplace_back(0, y);
+  const int n = static_cast<int>(std::ceil(2 * M_PI * bl / spacing));  // quarter of 4 bl radius
+  for (int k = 0; k <= n; ++k) {
+    const double t = 0.5 * M_PI * k / n;
+    clean.emplace_back(4 * bl * (1 - std::cos(t)), 3 * bl + 4 * bl * std::sin(t));
+  }
+  std::vector<Vector2d> stroke = clean;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.015 * bl);
+  for (size_t i = 1; i < stroke.size(); ++i) stroke[i] += Vector2d(noise(rng), noise(rng));
+  const auto length = [](const std::vector<Vector2d>& p) {
+    double l = 0;
+    for (size_t i = 1; i < p.size(); ++i) l += (p[i] - p[i - 1]).norm();
+    return l;
+  };
+  ASSERT_GT(length(stroke), 1.15 * length(clean));  // the jitter adds arc length
+  SynthesisOptions so;
+  so.render = false;
+  auto a = Synthesize(*fx->graph, Along(clean), so);
+  auto b = Synthesize(*fx->graph, Along(stroke), so);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_GE(b->report.progress, 0.98);
+  EXPECT_LT(b->report.frames, 1.08 * a->report.frames) << "clean " << a->report.frames << " frames";
+  EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + 0.05) << "frames " << a->report.frames << " -> " << b->report.frames;
+}
 
 // The request's search controls (SearchControls, one definition with
 // PathSearchOptions) reach the search: its expansion budget stops it, and a
