@@ -42,13 +42,14 @@ struct Context {
   int num_stages = 0;                           // K: pose stages (0 without pose constraints)
   Eigen::Vector2d end_point{0, 0};              // P(L), the path's last point
   double end_tolerance = 0, end_extra = 0;      // file units
-  const SearchTables& tables;                   // the graph's (SearchTablesOf)
+  const SearchTables& tables;                   // the graph's (SearchWalk's `tables`)
   const std::vector<float>& sample_arc;         // tables.sample_arc
   const std::vector<FloorSample>& node_sample;  // tables.node_sample
   std::vector<LocationTarget> locations;        // problem.locations sorted by frame
 
-  Context(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options)
-      : graph(graph), problem(problem), options(options), tables(SearchTablesOf(graph)),
+  Context(const MotionGraph& graph, const SearchTables& tables, const SearchProblem& problem,
+          const PathSearchOptions& options)
+      : graph(graph), problem(problem), options(options), tables(tables),
         sample_arc(tables.sample_arc), node_sample(tables.node_sample) {
     has_path = problem.path.valid();
     path_length = has_path ? problem.path.length() : 0;
@@ -1261,8 +1262,12 @@ class Searcher {
 
 }  // namespace
 
-Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
-                                 const std::atomic<bool>* cancel) {
+Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchTables& tables, const SearchProblem& problem,
+                                 const PathSearchOptions& options, const std::atomic<bool>* cancel) {
+  if (tables.node_sample.size() != static_cast<size_t>(graph.num_nodes()))
+    return MakeError(ErrorCode::kInvalidArgument, "search: tables of another graph: " +
+                                                      std::to_string(tables.node_sample.size()) + " nodes, the graph has " +
+                                                      std::to_string(graph.num_nodes()));
   if (problem.start_node < 0 || problem.start_node >= graph.num_nodes())
     return MakeError(ErrorCode::kInvalidArgument, "search: start node " + std::to_string(problem.start_node) +
                                                       " out of range (graph has " + std::to_string(graph.num_nodes()) + " nodes)");
@@ -1274,10 +1279,10 @@ Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& 
     return MakeError(ErrorCode::kInvalidArgument, "search: horizon_s and commit_s must be > 0");
   // The search runs in the request's own frame (CanonicalFrame), so that a
   // request moved by a rigid floor transform gives the same walk moved by it.
-  const core::FloorTransform to_world = CanonicalFrame(graph, problem);
+  const core::FloorTransform to_world = CanonicalFrame(tables, problem);
   const double bl = graph.database().skeleton ? graph.database().skeleton->CharacteristicLength() : 1.0;
   const SearchProblem local = ToFrame(problem, core::Inverse(to_world), bl);
-  const Context cx(graph, local, options);
+  const Context cx(graph, tables, local, options);
   Searcher s(cx, cancel);
   auto out = s.Run();
   if (!out.ok()) return out;
@@ -1285,7 +1290,7 @@ Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& 
   return out;
 }
 
-core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProblem& problem) {
+core::FloorTransform CanonicalFrame(const SearchTables& tables, const SearchProblem& problem) {
   core::FloorTransform f;
   if (problem.path.valid()) {
     const Eigen::Vector2d d = problem.path.Direction(0);
@@ -1296,7 +1301,6 @@ core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProble
     return f;
   }
   // No path: the start node's first frame as placed by W0.
-  const auto& tables = SearchTablesOf(graph);
   FloorSample s0;
   if (problem.start_node >= 0 && problem.start_node < static_cast<int>(tables.node_sample.size())) s0 = tables.node_sample[problem.start_node];
   const Eigen::Vector2d o = core::Apply(problem.start, s0.position);
@@ -1340,16 +1344,16 @@ SearchProblem ToFrame(const SearchProblem& problem, const core::FloorTransform& 
   return out;
 }
 
-WalkCost EvaluateWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
-                      const Walk& walk) {
+WalkCost EvaluateWalk(const MotionGraph& graph, const SearchTables& tables, const SearchProblem& problem,
+                      const PathSearchOptions& options, const Walk& walk) {
   // In the frame SearchWalk searches in, so that J agrees with its cost to rounding.
-  const core::FloorTransform to_world = CanonicalFrame(graph, problem);
+  const core::FloorTransform to_world = CanonicalFrame(tables, problem);
   const double bl = graph.database().skeleton ? graph.database().skeleton->CharacteristicLength() : 1.0;
   const core::FloorTransform from_world = core::Inverse(to_world);
   const SearchProblem local = ToFrame(problem, from_world, bl);
   Walk w = walk;
   w.start = SnapTransform(core::Compose(from_world, walk.start), bl);
-  const Context cx(graph, local, options);
+  const Context cx(graph, tables, local, options);
   return Replay(cx, w);
 }
 

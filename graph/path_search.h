@@ -13,9 +13,10 @@
 // (CanonicalFrame), so that a request moved by a rigid floor transform gives
 // the same walk, moved by it.
 //
-// Threading: the graph and its search tables (search_tables.h) are only read;
-// all scratch lives in the call. Deterministic for a graph, problem and seed
-// unless the deadline stops a round.
+// Threading: the graph and its search tables (search_tables.h, built once per
+// graph: ServingGraph::search_tables) are only read; all scratch lives in the
+// call. Deterministic for a graph, problem and seed unless the deadline stops a
+// round.
 #pragma once
 
 #include <Eigen/Core>
@@ -33,6 +34,8 @@
 #include "graph/walk.h"
 
 namespace mg::graph {
+
+struct SearchTables;  // search_tables.h
 
 // Discrete timed constraints that a walk must meet, checked on the time-expanded
 // graph (constraint_search.h PoseSchedule implements it). Stages 0..K: stage s
@@ -159,17 +162,20 @@ struct SearchOutcome {
   SearchStats stats;       // effort, and whether the deadline or the budget cut a round
 };
 
-// Runs the search. Errors: kInvalidArgument for a bad problem (start node out of
-// range, neither a path nor end_frame), kUnsatisfiable when the pose stages are
-// infeasible from the start, kCancelled when *cancel becomes true.
-Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchProblem& problem,
+// Runs the search on `graph` with its tables (`tables`: ComputeSearchTables of
+// this graph, e.g. ServingGraph::search_tables; the search reads them, never
+// builds them). Errors: kInvalidArgument for a bad problem (start node out of
+// range, neither a path nor end_frame) or tables of another graph (node count),
+// kUnsatisfiable when the pose stages are infeasible from the start, kCancelled
+// when *cancel becomes true.
+Result<SearchOutcome> SearchWalk(const MotionGraph& graph, const SearchTables& tables, const SearchProblem& problem,
                                  const PathSearchOptions& options, const std::atomic<bool>* cancel = nullptr);
 
 // The request frame -> world transform SearchWalk searches in: origin at the
 // path's first point, +Z along its first segment; without a path, the start
-// node's first floor sample placed by problem.start (docs/path_search.md,
-// "Frame invariance").
-core::FloorTransform CanonicalFrame(const MotionGraph& graph, const SearchProblem& problem);
+// node's first floor sample (tables.node_sample) placed by problem.start
+// (docs/path_search.md, "Frame invariance").
+core::FloorTransform CanonicalFrame(const SearchTables& tables, const SearchProblem& problem);
 // `problem` with its world positions and headings (start, path, locations)
 // mapped by t and rounded to the grid (1e-9 bl positions, 1e-12 rad angles,
 // angles wrapped to (-pi, pi]).
@@ -185,7 +191,7 @@ struct WalkCost {
   bool ended = false;
   bool feasible = true;    // meets the pose stages (false also when it leaves a Feasible state)
 };
-WalkCost EvaluateWalk(const MotionGraph& graph, const SearchProblem& problem, const PathSearchOptions& options,
-                      const Walk& walk);
+WalkCost EvaluateWalk(const MotionGraph& graph, const SearchTables& tables, const SearchProblem& problem,
+                      const PathSearchOptions& options, const Walk& walk);
 
 }  // namespace mg::graph

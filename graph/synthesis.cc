@@ -13,6 +13,7 @@
 #include "graph/motion_quality.h"
 #include "graph/path_constraint.h"
 #include "graph/pose_match.h"
+#include "graph/search_tables.h"
 #include "graph/source_frames.h"
 #include "graph/synthesis_stages.h"
 #include "graph/walk_renderer.h"
@@ -481,7 +482,7 @@ Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisReques
   double kept_miss = std::numeric_limits<double>::infinity();
   SearchStats total;
   for (int attempt = 0;; ++attempt) {
-    auto found = SearchWalk(graph, pb, po, cancel);
+    auto found = SearchWalk(graph, SearchTablesOf(graph), pb, po, cancel);
     if (!found.ok()) return found.error();
     total.expanded += found->stats.expanded;
     total.greedy_steps += found->stats.greedy_steps;

@@ -14,12 +14,24 @@
 #include "core/rotation.h"
 #include "generated_graph.h"
 #include "graph/graph_builder.h"
+#include "graph/search_tables.h"
 #include "graph/walk.h"
 
 namespace mg::graph {
 namespace {
 
 using core::Channel;
+
+// SearchWalk and EvaluateWalk with the graph's tables built for the call (a
+// server builds them once per graph: ServingGraph).
+SearchTables TablesFor(const MotionGraph& g) { return ComputeSearchTables(g, DefaultReachFrames(g)); }
+Result<SearchOutcome> SearchWalk(const MotionGraph& g, const SearchProblem& pb, const PathSearchOptions& o,
+                                 const std::atomic<bool>* cancel = nullptr) {
+  return graph::SearchWalk(g, TablesFor(g), pb, o, cancel);
+}
+WalkCost EvaluateWalk(const MotionGraph& g, const SearchProblem& pb, const PathSearchOptions& o, const Walk& w) {
+  return graph::EvaluateWalk(g, TablesFor(g), pb, o, w);
+}
 
 core::SkeletonPtr SmallSkeleton() {
   std::vector<core::Joint> j(3);
@@ -429,6 +441,11 @@ TEST_F(GeneratedSetTest, CancelAndBadProblems) {
   bad = pb;
   bad.path = Polyline();
   EXPECT_EQ(SearchWalk(G(), bad, {}).error().code, ErrorCode::kInvalidArgument);  // nothing ends the walk
+  // Tables of another graph (here: of none) are refused, naming the node counts.
+  auto other = graph::SearchWalk(G(), SearchTables{}, pb, {});
+  ASSERT_FALSE(other.ok());
+  EXPECT_EQ(other.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(other.error().message.find("tables of another graph"), std::string::npos) << other.error().message;
 }
 
 // The walk ends where the definition says: the last frame is the first with the
