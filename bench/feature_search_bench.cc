@@ -76,11 +76,10 @@ const Set* Cmu() {
       std::fprintf(stderr, "%s\n", loaded.error().message.c_str());
       return nullptr;
     }
-    const graph::MotionGraphPtr g = loaded.value();
-    std::string err;
-    const graph::MatchingTables* mt = g->matching(&err);
+    const graph::ServingGraphPtr g = loaded.value();
+    const graph::MatchingTables* mt = g->matching();
     if (!mt) {
-      std::fprintf(stderr, "%s\n", err.c_str());
+      std::fprintf(stderr, "%s\n", g->matching_error().c_str());
       return nullptr;
     }
     auto* s = new Set{mt->features, mt->index, graph::FeatureIndex(mt->features, graph::SearchKernel::kSse), {}, {}};

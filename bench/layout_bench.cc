@@ -88,13 +88,14 @@ struct Walks {
   std::vector<int> frames;
 };
 
-Walks Synthesize(const graph::MotionGraph& g, const std::vector<std::vector<Vector2d>>& paths) {
+Walks Synthesize(const graph::MotionGraphPtr& g, const std::vector<std::vector<Vector2d>>& paths) {
+  const graph::ServingGraphPtr serving = graph::ServingGraph::ForSearch(g);  // the tables, once for all paths
   Walks w;
   for (const auto& p : paths) {
     graph::SynthesisRequest q;
     q.path = p;
     q.deadline_ms = 60000;
-    auto r = graph::Synthesize(g, q);
+    auto r = graph::Synthesize(*serving, q);
     w.mean_bl.push_back(r.ok() ? r->report.path_error_mean_bl : NAN);
     w.progress.push_back(r.ok() ? r->report.progress : NAN);
     w.frames.push_back(r.ok() ? r->motion.num_frames() : -1);
@@ -241,7 +242,7 @@ int RunKind(const Options& o, const Baseline& base, const std::string& spec) {
     for (const Vector2d& x : p) q.push_back(ToVariantFloor(vf.first, up, x));
     vpaths.push_back(q);
   }
-  const WalkDiff wd = CompareWalks(spec, base.walks, Synthesize(*built->graph, vpaths));
+  const WalkDiff wd = CompareWalks(spec, base.walks, Synthesize(built->graph, vpaths));
   const int n = static_cast<int>(base.clips.clips.size());
   const bool upm_ok = vf.upm_lo >= 0.9 * o.upm && vf.upm_hi <= 1.1 * o.upm;
   const bool ok = vf.identity <= 1e-5 && vf.travel_ok == n && vf.feet_ok == n && vf.lr_ok == n && vf.up_ok == n &&
@@ -282,7 +283,7 @@ int Run(int argc, char** argv) {
   base.report = built->report;
   const graph::BuildReport& rb = base.report;
   base.paths = Paths(o.upm, o.random_paths);
-  base.walks = Synthesize(*built->graph, base.paths);
+  base.walks = Synthesize(built->graph, base.paths);
   int wrong_up = 0;
   for (size_t c = 0; c < n; ++c)
     if (base.facts[c].body.up_axis != "+Y") {

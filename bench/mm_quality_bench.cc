@@ -49,7 +49,7 @@ struct Row {
 };
 
 // One Synthesize call, timed, and its output measured.
-Row Measure(const graph::MotionGraph& g, const graph::SynthesisRequest& r, double bl) {
+Row Measure(const graph::ServingGraph& g, const graph::SynthesisRequest& r, double bl) {
   Row row;
   const auto t0 = Clock::now();
   auto res = graph::Synthesize(g, r);
@@ -70,7 +70,7 @@ Row Measure(const graph::MotionGraph& g, const graph::SynthesisRequest& r, doubl
   row.progress = rep.progress;
   row.skate = graph::MeasureFootSkate(res->motion).mean;
   row.accel = graph::MeasureJointAcceleration(res->motion).max;
-  row.floor_step = graph::MeasureFloorJump({&res->motion}, g.database().travel).max;
+  row.floor_step = graph::MeasureFloorJump({&res->motion}, g.graph().database().travel).max;
   return row;
 }
 
@@ -91,7 +91,7 @@ constexpr const char* kHeader =
     "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
 // The random path suite, graph search (blend) and motion matching; returns the failures.
-int RunSuite(const graph::MotionGraph& g, double upm, double bl) {
+int RunSuite(const graph::ServingGraph& g, double upm, double bl) {
   const auto paths = bench::Suite(upm, 11);
   std::printf("\n## Random path suite (seed 11, %zu paths)\n\n%s", paths.size(), kHeader);
   const char* names[2] = {"graph search (blend)", "motion matching"};
@@ -151,17 +151,15 @@ int Run(int argc, char** argv) {
     std::fprintf(stderr, "mm_quality_bench: %s\n", loaded.error().message.c_str());
     return 1;
   }
-  const graph::MotionGraphPtr g = loaded.value();
-  const graph::MotionDatabase& db = g->database();
+  const graph::ServingGraphPtr g = loaded.value();
+  const graph::MotionDatabase& db = g->graph().database();
   const double bl = db.skeleton->CharacteristicLength();
-  std::string err;
-  const auto t_feat = Clock::now();
-  if (!g->matching(&err)) {
-    std::fprintf(stderr, "mm_quality_bench: %s\n", err.c_str());
+  if (!g->matching()) {
+    std::fprintf(stderr, "mm_quality_bench: %s\n", g->matching_error().c_str());
     return 1;
   }
-  std::printf("graph: %d clips, %d frames; features ready in %.3f s (stored in the file or built now)\n\n",
-              db.num_clips(), db.num_frames(), std::chrono::duration<double>(Clock::now() - t_feat).count());
+  std::printf("graph: %d clips, %d frames; features ready at load (stored in the file or built then)\n\n",
+              db.num_clips(), db.num_frames());
   std::printf("%s", kHeader);
   int failures = 0;
   for (const NamedPath& p : bench::NamedPaths(upm)) {

@@ -45,8 +45,9 @@ int Run(int argc, char** argv) {
     std::fprintf(stderr, "session_bench: %s\n", loaded.error().message.c_str());
     return 1;
   }
-  const graph::MotionGraphPtr g = loaded.value();
-  if (!g->matching()) {
+  const graph::ServingGraphPtr serving = loaded.value();
+  const graph::MotionGraph* g = &serving->graph();
+  if (!serving->matching()) {
     std::fprintf(stderr, "session_bench: the graph cannot be matched\n");
     return 1;
   }
@@ -54,7 +55,7 @@ int Run(int argc, char** argv) {
   std::vector<std::string> ids;
   for (int s = 0; s < sessions; ++s) {
     const int node = (s * 7919) % g->num_nodes();
-    auto id = store.Create("g", g, g->node(node).clip, g->node(node).frame, {}, {});
+    auto id = store.Create("g", serving, g->node(node).clip, g->node(node).frame, {}, {});
     if (!id.ok()) {
       std::fprintf(stderr, "session_bench: %s\n", id.error().message.c_str());
       return 1;

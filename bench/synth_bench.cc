@@ -48,7 +48,7 @@ std::string g_graph_file;
 double g_units_per_metre = 17.73;
 
 struct Setup {
-  graph::MotionGraphPtr graph;
+  graph::ServingGraphPtr serving;  // the graph and its tables (built at load, not timed)
   double speed = 0;  // typical walking speed, file units per second
   std::string error;
 };
@@ -56,8 +56,8 @@ struct Setup {
 // The speed synthesized walks travel at on this graph, file units per second:
 // a straight walk of 20 body lengths (the search's time term makes walks use the
 // graph's brisk gaits, well above the clips' median floor speed).
-Result<double> WalkingSpeed(const graph::MotionGraph& g) {
-  const double length = 20 * g.database().skeleton->CharacteristicLength();
+Result<double> WalkingSpeed(const graph::ServingGraph& g) {
+  const double length = 20 * g.graph().database().skeleton->CharacteristicLength();
   graph::SynthesisRequest r;
   r.path = {{0, 0}, {0, length}};
   r.deadline_ms = 60000;
@@ -79,17 +79,18 @@ const Setup& GetSetup() {
       s.error = loaded.error().message + " (set MOGRAPH_DATA, --graph or MOGRAPH_GRAPH)";
       return s;
     }
-    s.graph = loaded.value();
-    auto speed = WalkingSpeed(*s.graph);
+    s.serving = loaded.value();
+    auto speed = WalkingSpeed(*s.serving);
     if (!speed.ok()) {
       s.error = "walking speed: " + speed.error().message;
-      s.graph.reset();
+      s.serving.reset();
       return s;
     }
     s.speed = speed.value();
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     std::fprintf(stderr, "synth_bench: graph %s in %.1f s: %d nodes, %d edges; walking speed %.2f units/s (%.2f m/s)\n",
-                 file.c_str(), secs, s.graph->num_nodes(), s.graph->num_edges(), s.speed, s.speed / g_units_per_metre);
+                 file.c_str(), secs, s.serving->graph().num_nodes(), s.serving->graph().num_edges(), s.speed,
+                 s.speed / g_units_per_metre);
     return s;
   }();
   return setup;
@@ -127,7 +128,7 @@ std::vector<Vector2d> MakePath(const std::string& shape, double length) {
 
 void BM_Synth(benchmark::State& state, const std::string& shape) {
   const Setup& s = GetSetup();
-  if (!s.graph) {
+  if (!s.serving) {
     state.SkipWithError(s.error.c_str());
     return;
   }
@@ -139,7 +140,7 @@ void BM_Synth(benchmark::State& state, const std::string& shape) {
   double wall = 0;
   for (auto _ : state) {
     const auto t0 = Clock::now();
-    auto res = graph::Synthesize(*s.graph, r);
+    auto res = graph::Synthesize(*s.serving, r);
     wall += std::chrono::duration<double>(Clock::now() - t0).count();
     if (!res.ok()) {
       state.SkipWithError(res.error().message.c_str());

@@ -106,11 +106,12 @@ struct SuiteResult {
   graph::MotionQuality q_unfitted;  // the same walk rendered without path fitting (foot cleanup on)
 };
 
-SuiteResult RunOne(const graph::MotionGraph& g, const graph::SynthesisRequest& req) {
+SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisRequest& req) {
+  const graph::MotionGraph& g = serving.graph();
   SuiteResult r;
   const auto s0 = Clock::now();
   const double c0 = ThreadCpuSeconds();
-  auto res = graph::Synthesize(g, req, graph::SynthesisOptions{});
+  auto res = graph::Synthesize(serving, req, graph::SynthesisOptions{});
   r.cpu_s = ThreadCpuSeconds() - c0;
   r.wall_s = Seconds(s0, Clock::now());  // server-side: validation, search, render, foot cleanup, report
   if (!res.ok()) {
@@ -232,7 +233,7 @@ void PrintSuiteSummary(const SuiteTotals& t, const graph::FootSkate& src_skate, 
 
 // Runs the suite; prints the per-path table, the summary and the targets.
 // Returns the number of failed syntheses.
-int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, const std::vector<SuitePath>& paths,
+int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& base, const std::vector<SuitePath>& paths,
              uint64_t seed, double upm, int deadline_ms,
              const graph::FootSkate& src_skate, const graph::Acceleration& src_acc) {
   std::printf("\n## Random path suite (seed %llu, %zu paths)\n\n", static_cast<unsigned long long>(seed), paths.size());
@@ -250,7 +251,7 @@ int RunSuite(const graph::MotionGraph& g, const graph::SynthesisRequest& base, c
     graph::SynthesisRequest req = base;
     req.path = p.points;
     req.deadline_ms = deadline_ms;
-    const SuiteResult r = RunOne(g, req);
+    const SuiteResult r = RunOne(serving, req);
     if (!r.ok) {
       std::printf("| %zu | %s | %s | %.1f | failed: %s |\n", i, p.kind.c_str(), p.what.c_str(),
                   PolylineLength(p.points) / upm, r.error.c_str());
@@ -525,7 +526,8 @@ void PrintPeak(const graph::MotionGraph& g, const NamedPath& p, const graph::Syn
 }
 
 // The four named paths: "## Paths" and "## Targets". Returns the failed syntheses.
-int RunNamedPaths(const graph::MotionGraph& g, const BenchArgs& b, const SourceFigures& src) {
+int RunNamedPaths(const graph::ServingGraph& serving, const BenchArgs& b, const SourceFigures& src) {
+  const graph::MotionGraph& g = serving.graph();
   const graph::MotionDatabase& db = g.database();
   const double bl = db.skeleton->CharacteristicLength();
   const double upm = b.upm;
@@ -547,7 +549,7 @@ int RunNamedPaths(const graph::MotionGraph& g, const BenchArgs& b, const SourceF
     req.path = p.points;
     if (b.deadline_ms >= 0) req.deadline_ms = b.deadline_ms;
     const auto s0 = Clock::now();
-    auto res = graph::Synthesize(g, req, graph::SynthesisOptions{});
+    auto res = graph::Synthesize(serving, req, graph::SynthesisOptions{});
     const double total_s = Seconds(s0, Clock::now());
     if (!res.ok()) {
       std::printf("| %s | %.1f | failed: %s |\n", p.name.c_str(), PolylineLength(p.points) / upm,
@@ -599,12 +601,13 @@ int Run(int argc, char** argv) {
   const double graph_s = Seconds(t0, Clock::now());
   const SourceFigures src = MeasureSources(g->database());
   PrintGraphSection(*g, graph_origin, graph_s, b.upm, src, b.blends);
-  // The graph's search tables are built once per graph (by its first request; about
-  // 190 M instructions on cmu/): built here, so that no path's time includes them.
+  // The graph's search tables are built once per graph, when a server loads it (about
+  // 190 M instructions on cmu/): built here, before any path, so that no path's time
+  // includes them.
   const auto t1 = Clock::now();
-  graph::SearchTablesOf(*g);
+  const graph::ServingGraphPtr serving = graph::ServingGraph::ForSearch(g);
   std::printf("Search tables (once per graph, not counted in any path's time): %.0f ms\n\n", 1000 * Seconds(t1, Clock::now()));
-  int failures = RunNamedPaths(*g, b, src);
+  int failures = RunNamedPaths(*serving, b, src);
   // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
   // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
   std::vector<SuitePath> suite = b.suite ? Suite(b.upm, b.suite_seed) : std::vector<SuitePath>{};
@@ -613,7 +616,7 @@ int Run(int argc, char** argv) {
     std::printf("Suite paths as strokes: resampled every %g cm, jitter %g cm (sd per axis)\n\n", b.stroke_spacing_cm, b.stroke_jitter_cm);
   }
   if (b.suite)
-    failures += RunSuite(*g, b.base, suite, b.suite_seed, b.upm,
+    failures += RunSuite(*serving, b.base, suite, b.suite_seed, b.upm,
                          b.deadline_ms >= 0 ? b.deadline_ms : 60000, src.skate, src.acc);
   return failures == 0 ? 0 : 1;
 }

@@ -19,6 +19,7 @@
 #include <string>
 #include <string_view>
 
+#include "graph/feature_search.h"
 #include "graph/graph_file.h"
 
 namespace {
@@ -50,10 +51,13 @@ void Check(std::string_view bytes) {
       Die("error message without the 'graph file: fuzz: ' prefix", first.error().message);
     return;
   }
-  const std::string written = mg::graph::SerializeGraph(*first->graph, first->params, first->report);
+  // Written with the features it stored (the bundle's, when a server rewrites it).
+  const std::string written = mg::graph::SerializeGraph(*first->graph, first->params, first->report,
+                                                        first->matching ? &first->matching->features : nullptr);
   auto second = mg::graph::ParseGraph(written, "rewritten");
   if (!second.ok()) Die("SerializeGraph output does not parse", second.error().message);
-  const std::string again = mg::graph::SerializeGraph(*second->graph, second->params, second->report);
+  const std::string again = mg::graph::SerializeGraph(*second->graph, second->params, second->report,
+                                                      second->matching ? &second->matching->features : nullptr);
   if (again != written) Die("serialise -> parse -> serialise changed the bytes", "");
   if (second->graph->num_nodes() != first->graph->num_nodes() || second->graph->num_edges() != first->graph->num_edges())
     Die("round trip changed the graph's size", "");

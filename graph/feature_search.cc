@@ -382,24 +382,17 @@ FeatureMatch FeatureIndex::Nearest(const float* q, const std::array<float, kFeat
 
 namespace mg::graph {
 
-const MatchingTables* MotionGraph::matching(std::string* error) const {
-  std::call_once(matching_once_, [this] {
-    auto fd = BuildFeatureDatabase(*database_);
-    if (!fd.ok()) {
-      matching_error_ = fd.error().message;
-      return;
-    }
-    auto t = std::make_unique<MatchingTables>();
-    t->features = std::move(fd).value();
-    t->index = FeatureIndex(t->features);
-    matching_ = std::move(t);
-  });
-  if (!matching_ && error) *error = matching_error_;
-  return matching_.get();
+Result<std::shared_ptr<const MatchingTables>> BuildMatchingTables(const MotionDatabase& db) {
+  auto fd = BuildFeatureDatabase(db);
+  if (!fd.ok()) return fd.error();
+  return MatchingTablesOf(std::move(fd).value());
 }
 
-void MotionGraph::InstallMatching(std::unique_ptr<const MatchingTables> tables) const {
-  std::call_once(matching_once_, [&] { matching_ = std::move(tables); });
+std::shared_ptr<const MatchingTables> MatchingTablesOf(FeatureDatabase features) {
+  auto t = std::make_shared<MatchingTables>();
+  t->features = std::move(features);
+  t->index = FeatureIndex(t->features);
+  return t;
 }
 
 }  // namespace mg::graph

@@ -33,6 +33,7 @@
 
 #include <array>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "graph/feature_database.h"
@@ -106,10 +107,17 @@ class FeatureIndex {
 // controller's cost of carrying on; may differ from the index's in the last bits).
 float FeatureCost(const float* row, const float* q, const std::array<float, kFeatureDims>& w2);
 
-// What motion matching keeps per graph: the features and their index.
+// What motion matching keeps per graph (in its serving bundle, serving_graph.h):
+// the features and their index.
 struct MatchingTables {
   FeatureDatabase features;
   FeatureIndex index;
 };
+
+// The tables of a database: its features (BuildFeatureDatabase, whose errors
+// these are: kFailedPrecondition when it cannot be matched) and their index.
+Result<std::shared_ptr<const MatchingTables>> BuildMatchingTables(const MotionDatabase& db);
+// The tables of given features (a graph file's stored ones): their index built.
+std::shared_ptr<const MatchingTables> MatchingTablesOf(FeatureDatabase features);
 
 }  // namespace mg::graph

@@ -845,8 +845,8 @@ void EncodeFeatures(const FeatureDatabase& fd, Writer& w) {
   for (float v : fd.raw) w.F32(v);
 }
 
-// Null tables (built on first use instead) for a section version this reader
-// does not know; an error for a malformed one.
+// Null tables (the serving bundle builds them instead) for a section version
+// this reader does not know; an error for a malformed one.
 Result<std::unique_ptr<MatchingTables>> DecodeFeatures(Reader& r, const MotionDatabase& db) {
   const uint32_t version = r.U32();
   if (r.ok() && version != kFeaturesVersion) {
@@ -921,7 +921,13 @@ bool LooksLikeGraphFile(std::string_view first_bytes) {
   return first_bytes.size() >= sizeof(kMagic) && std::memcmp(first_bytes.data(), kMagic, sizeof(kMagic)) == 0;
 }
 
-std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report) {
+std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
+                           const FeatureDatabase* features) {
+  std::optional<FeatureDatabase> built;  // the features when not given (none when the database cannot be matched)
+  if (!features) {
+    auto fd = BuildFeatureDatabase(graph.database());
+    if (fd.ok()) features = &built.emplace(std::move(fd).value());
+  }
   // One buffer: the header's place, then the sections (the two large ones encoded in
   // place), then the header filled in. Fresh pages are costly here (page faults), so
   // the 21 MB of the cmu/ graph are written once, not copied from section to payload
@@ -934,8 +940,7 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
   out.Section(kTagTransitions, EncodeTransitions(graph));
   if (HasLongerBlends(graph)) out.Section(kTagBlendWindows, EncodeBlendWindows(graph));
   out.Section(kTagStats, EncodeReport(report));
-  if (const MatchingTables* mt = graph.matching())
-    out.SectionInPlace(kTagFeatures, [&](Writer& w) { EncodeFeatures(mt->features, w); });
+  if (features) out.SectionInPlace(kTagFeatures, [&](Writer& w) { EncodeFeatures(*features, w); });
   out.Section(kTagLayout, EncodeLayout(*graph.database().skeleton, graph.database().layout));
   out.Section(kTagSourceFrames, EncodeSourceFrames(graph.database()));
   const std::string_view payload = std::string_view(out.str()).substr(kGraphFileHeaderSize);
@@ -1091,19 +1096,19 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
   auto graph = MotionGraph::Build(std::move(db), std::move(transitions), options);
   if (!graph.ok()) return corrupt(graph.error().message);
   out.graph = std::move(graph).value();
-  if (sections.count(kTagFeatures)) {  // absent in older files: built on first use
+  if (sections.count(kTagFeatures)) {  // absent in older files: the serving bundle builds them
     Reader r(sections[kTagFeatures]);
     auto ft = DecodeFeatures(r, out.graph->database());
     if (!ft.ok()) return section_error(kTagFeatures, ft.error().message);
     MG_RETURN_IF_ERROR(finish(kTagFeatures, r));
-    if (*ft) out.graph->InstallMatching(std::move(ft).value());
+    out.matching = std::move(ft).value();
   }
   return out;
 }
 
 Status SaveGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
-                 const std::filesystem::path& path) {
-  return core::WriteFileAtomic(path, SerializeGraph(graph, params, report));
+                 const std::filesystem::path& path, const FeatureDatabase* features) {
+  return core::WriteFileAtomic(path, SerializeGraph(graph, params, report, features));
 }
 
 Result<LoadedGraph> LoadGraph(const std::filesystem::path& path) {

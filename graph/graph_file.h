@@ -20,8 +20,9 @@
 //     "TRAN" window frames, kept transitions (clips, frames, cost, align)
 //     "STAT" BuildReport as key/value records
 //     "FEAT" (optional) motion-matching features (feature_database.h): its own u32
-//            section version (1), then the FeatureDatabase fields; a file without
-//            it (or with an unknown section version) builds them on first use
+//            section version (1), then the FeatureDatabase fields; for a file
+//            without it (or with an unknown section version) the serving bundle
+//            (serving_graph.h) builds them when the graph is loaded
 //     "LAYO" (optional) body facts and the source layout
 //     "SRCF" (optional) per clip, i32: the piece's length in source frames
 //            (ClipSource::source_frames; absent in older files: 0)
@@ -43,6 +44,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -56,14 +58,23 @@ namespace mg::graph {
 inline constexpr uint32_t kGraphFileVersion = 1;
 inline constexpr size_t kGraphFileHeaderSize = 40;
 
+struct FeatureDatabase;  // feature_database.h
+struct MatchingTables;   // feature_search.h
+
 struct LoadedGraph {
   MotionGraphPtr graph;
   BuildParams params;
   BuildReport report;
+  // Motion matching's tables from the stored "FEAT" section (its index built),
+  // for the serving bundle (ServingGraph::Make); null when the file has none.
+  std::shared_ptr<const MatchingTables> matching;
 };
 
-// Serialises to bytes (the exact file content).
-std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report);
+// Serialises to bytes (the exact file content). `features`: motion matching's
+// features to store ("FEAT"), e.g. the serving bundle's; null: built from the
+// graph's database, and none stored when it cannot be matched.
+std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
+                           const FeatureDatabase* features = nullptr);
 // Parses bytes produced by SerializeGraph. Errors (code kCorrupt unless noted):
 //   "graph file: empty file", "graph file: not a mograph graph file (bad magic)",
 //   "graph file: version 3, expected 1", "graph file: truncated: expected N bytes, got M",
@@ -71,9 +82,10 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
 // source_name prefixes nothing; it is only used in messages when non-empty ("graph file: x.graph: ...").
 Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name = {});
 
-// Writes atomically (core::WriteFileAtomic: temp file + rename).
+// Writes atomically (core::WriteFileAtomic: temp file + rename); `features` as
+// SerializeGraph's.
 Status SaveGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
-                 const std::filesystem::path& path);
+                 const std::filesystem::path& path, const FeatureDatabase* features = nullptr);
 // Reads and parses; kIo when the file cannot be read, kNotFound when it does not exist.
 Result<LoadedGraph> LoadGraph(const std::filesystem::path& path);
 

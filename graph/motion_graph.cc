@@ -8,7 +8,6 @@
 #include <tuple>
 
 #include "core/rotation.h"
-#include "graph/feature_search.h"
 #include "graph/strong_components.h"
 
 namespace mg::graph {
@@ -319,31 +318,6 @@ double MotionGraph::SccShareOf(const MotionDatabase& database, std::vector<Trans
   for (const std::vector<int>& f : l.frames)
     if (!f.empty()) frames_kept += f.back() - f.front();
   return static_cast<double>(frames_kept) / database.num_frames();
-}
-
-struct MotionGraph::DerivedEntry {
-  const void* key = nullptr;
-  std::once_flag once;
-  std::shared_ptr<const void> object;
-};
-
-MotionGraph::~MotionGraph() = default;
-
-const void* MotionGraph::Derived(const void* key, DeriveFn make) const {
-  DerivedEntry* entry = nullptr;
-  {
-    std::lock_guard<std::mutex> lock(derived_mutex_);
-    for (const auto& e : derived_)
-      if (e->key == key) entry = e.get();
-    if (!entry) {
-      derived_.push_back(std::make_unique<DerivedEntry>());
-      entry = derived_.back().get();
-      entry->key = key;
-    }
-  }
-  // Built outside the list's lock: other keys are not held up by this build.
-  std::call_once(entry->once, [&] { entry->object = make(*this); });
-  return entry->object.get();
 }
 
 int MotionGraph::FindNode(int clip, int frame) const {

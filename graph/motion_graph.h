@@ -1,5 +1,7 @@
 // MotionGraph: the frozen graph the searches walk. Immutable once built, shared across
-// threads as MotionGraphPtr; a search keeps all its state outside it.
+// threads as MotionGraphPtr; a search keeps all its state outside it, and what the
+// searches derive from the graph (their tables) is kept beside it, in the serving
+// bundle (serving_graph.h).
 //
 // Nodes are choice points (clip, frame): the frames where a kept transition leaves
 // (A, i) or arrives (B, j + 1) (transition.h). Edges:
@@ -22,7 +24,6 @@
 
 #include <Eigen/Core>
 #include <memory>
-#include <mutex>
 #include <span>
 #include <string>
 #include <vector>
@@ -86,11 +87,8 @@ struct GraphAssemblyOptions {
   int window_frames = 10;
 };
 
-struct MatchingTables;  // feature_search.h
-
 class MotionGraph {
  public:
-  ~MotionGraph();
   // Assembles, prunes (largest SCC) and freezes. Fails with kUnsatisfiable when no
   // strongly connected component with a transition exists ("no usable SCC: ...
   // try a larger threshold").
@@ -98,8 +96,8 @@ class MotionGraph {
                                                           std::vector<Transition> candidates,
                                                           const GraphAssemblyOptions& options);
   // The share of the frames that Build's graph of `candidates` keeps (its
-  // stats().scc_share), from Build's pruning alone: no edges, floor samples or search
-  // tables. 0 where Build fails. The automatic threshold's trial graphs
+  // stats().scc_share), from Build's pruning alone: no edges or floor samples.
+  // 0 where Build fails. The automatic threshold's trial graphs
   // (ConnectivityThreshold) need only this.
   static double SccShareOf(const MotionDatabase& database, std::vector<Transition> candidates,
                            const GraphAssemblyOptions& options);
@@ -136,23 +134,6 @@ class MotionGraph {
   // The start when a request names none: the first node of the clip with the most
   // frames kept (the lowest clip index on a tie).
   int default_start_node() const { return default_start_; }
-  // Read-only data that another module derives from the frozen graph and keeps
-  // with it, e.g. the path search's tables (search_tables.h SearchTablesOf): the
-  // object make(*this) returns on the first call with `key` (the address of a
-  // variable of the module that defines it), kept for the graph's lifetime.
-  // Thread-safe: concurrent first callers wait for the one build. The graph
-  // neither knows the type nor reads the data; the caller casts the result.
-  using DeriveFn = std::shared_ptr<const void> (*)(const MotionGraph& graph);
-  const void* Derived(const void* key, DeriveFn make) const;
-  // Motion matching's features and their search index (feature_search.h): the
-  // ones installed by InstallMatching (the graph file's stored features), else
-  // built from the database on the first call (thread-safe, kept for the graph's
-  // lifetime). Null, with *error set when given, when the database cannot be
-  // matched (no two feet, every clip too short).
-  const MatchingTables* matching(std::string* error = nullptr) const;
-  // Sets the tables before the graph is shared (graph file loading); ignored
-  // once matching() has run or tables were installed.
-  void InstallMatching(std::unique_ptr<const MatchingTables> tables) const;
 
  private:
   MotionGraph() = default;
@@ -166,12 +147,6 @@ class MotionGraph {
   std::vector<Transition> transitions_;   // kept transitions only; Edge::transition indexes this
   GraphStats stats_;
   int default_start_ = 0;
-  struct DerivedEntry;  // one Derived() key: its once_flag and object
-  mutable std::mutex derived_mutex_;  // guards derived_'s list (not the builds)
-  mutable std::vector<std::unique_ptr<DerivedEntry>> derived_;
-  mutable std::once_flag matching_once_;
-  mutable std::unique_ptr<const MatchingTables> matching_;
-  mutable std::string matching_error_;
 };
 
 using MotionGraphPtr = std::shared_ptr<const MotionGraph>;

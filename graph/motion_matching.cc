@@ -56,12 +56,12 @@ Status ValidateMotionMatchingOptions(const MotionMatchingOptions& o) {
   return Status::Ok();
 }
 
-Result<MotionMatcher> MotionMatcher::Create(const MotionGraph& graph, int clip, int frame,
+Result<MotionMatcher> MotionMatcher::Create(const ServingGraph& serving, int clip, int frame,
                                             const core::FloorTransform& placement, const MotionMatchingOptions& options) {
   MG_RETURN_IF_ERROR(ValidateMotionMatchingOptions(options));
-  std::string err;
-  const MatchingTables* t = graph.matching(&err);
-  if (!t) return MakeError(ErrorCode::kFailedPrecondition, "motion matching: " + err);
+  const MatchingTables* t = serving.matching();
+  if (!t) return MakeError(ErrorCode::kFailedPrecondition, "motion matching: " + serving.matching_error());
+  const MotionGraph& graph = serving.graph();
   const MotionDatabase& db = graph.database();
   if (clip < 0 || clip >= db.num_clips())
     return MakeError(ErrorCode::kInvalidArgument, "motion matching: clip " + std::to_string(clip) + " out of range");
@@ -254,8 +254,9 @@ Status CleanFeet(const MotionDatabase& db, const std::vector<std::pair<int, int>
 
 }  // namespace
 
-Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const SynthesisRequest& r,
+Result<SynthesisResult> SynthesizeMotionMatching(const ServingGraph& serving, const SynthesisRequest& r,
                                                  const std::atomic<bool>* cancel) {
+  const MotionGraph& graph = serving.graph();
   MG_RETURN_IF_ERROR(ValidateRequest(graph, r));
   auto unsupported = [](const std::string& what) {
     return MakeError(ErrorCode::kInvalidArgument,
@@ -270,7 +271,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const
   auto start = ResolveStart(graph, r);
   if (!start.ok()) return start.error();
   const Node nd = graph.node(start->node);
-  auto mm = MotionMatcher::Create(graph, nd.clip, nd.frame, start->transform, r.matching);
+  auto mm = MotionMatcher::Create(serving, nd.clip, nd.frame, start->transform, r.matching);
   if (!mm.ok()) return mm.error();
   MotionMatcher& m = mm.value();
   const FeatureDatabase& fd = m.tables().features;

@@ -21,7 +21,8 @@
 // Deterministic: no randomness, ties go to the lowest global frame.
 //
 // Threading: a MotionMatcher is one character's state (a session, one request);
-// the graph and its MatchingTables are shared read-only.
+// the graph and its MatchingTables (its serving bundle's, serving_graph.h) are
+// shared read-only.
 #pragma once
 
 #include <array>
@@ -34,6 +35,7 @@
 #include "core/result.h"
 #include "graph/feature_search.h"
 #include "graph/motion_graph.h"
+#include "graph/serving_graph.h"
 
 namespace mg::graph {
 
@@ -54,10 +56,12 @@ struct DesiredTrajectory {
 
 class MotionMatcher {
  public:
-  // Starts at frame `frame` of clip `clip`, placed by `placement`. Errors:
-  // kFailedPrecondition when the graph's database cannot be matched (the
-  // reason), kInvalidArgument for a clip / frame out of range or bad options.
-  static Result<MotionMatcher> Create(const MotionGraph& graph, int clip, int frame,
+  // Starts at frame `frame` of clip `clip` of serving.graph(), placed by
+  // `placement`; reads the bundle's graph and matching tables, which must outlive
+  // the matcher (a session keeps the ServingGraphPtr). Errors: kFailedPrecondition
+  // when the bundle has no matching tables (its matching_error()), kInvalidArgument
+  // for a clip / frame out of range or bad options.
+  static Result<MotionMatcher> Create(const ServingGraph& serving, int clip, int frame,
                                       const core::FloorTransform& placement, const MotionMatchingOptions& options);
 
   // Advances one frame: searches when due, then returns the output pose of the
@@ -115,7 +119,7 @@ struct SynthesisResult;
 // with the played clips' contact labels, then the same report figures as the
 // graph search; transitions_used = switches, one segment per played piece,
 // search.rounds = search.expanded = feature searches, search.seconds = their time.
-Result<SynthesisResult> SynthesizeMotionMatching(const MotionGraph& graph, const SynthesisRequest& request,
+Result<SynthesisResult> SynthesizeMotionMatching(const ServingGraph& serving, const SynthesisRequest& request,
                                                  const std::atomic<bool>* cancel);
 
 }  // namespace mg::graph

@@ -107,12 +107,4 @@ double SustainedSlack(const MotionGraph& g, const std::vector<float>& sample_arc
   return node_slack + edge_slack + 1e-3;
 }
 
-const SearchTables& SearchTablesOf(const MotionGraph& graph) {
-  static const char key = 0;  // this module's Derived() key
-  const void* tables = graph.Derived(&key, [](const MotionGraph& g) -> std::shared_ptr<const void> {
-    return std::make_shared<const SearchTables>(ComputeSearchTables(g, DefaultReachFrames(g)));
-  });
-  return *static_cast<const SearchTables*>(tables);
-}
-
 }  // namespace mg::graph

@@ -1,7 +1,8 @@
 // Graph-only tables of the path search (path_search.h): per-sample arc
 // offsets, per-node floor samples, per-frame floor-step statistics and the
-// per-node reach over 8 s. They depend on nothing in a request: SearchTablesOf
-// computes them once per graph and every request on it shares them.
+// per-node reach over 8 s. They depend on nothing in a request: the serving
+// bundle (serving_graph.h) computes them once per graph, when the graph is
+// loaded or created, and every request on it shares them.
 //
 // Units: file units (floor distances), graph frames.
 #pragma once
@@ -52,11 +53,8 @@ struct SearchTables {
   int min_transition_frames = 1;
 };
 
-// The graph's shared tables (reach over DefaultReachFrames): computed on the
-// first call for `graph`, kept with it (MotionGraph::Derived) and shared.
-// Thread-safe: concurrent first callers wait for the one computation.
-const SearchTables& SearchTablesOf(const MotionGraph& graph);
-// All of the tables, the reach over `reach_frames` frames.
+// All of the tables, the reach over `reach_frames` frames (the shared ones,
+// ServingGraph::search_tables: over DefaultReachFrames).
 SearchTables ComputeSearchTables(const MotionGraph& graph, int reach_frames);
 // The reach alone over `reach_frames` frames, from `sample_arc`
 // (SearchTables::sample_arc): fills *reach, returns reach_rate.

@@ -13,7 +13,6 @@
 #include "graph/motion_quality.h"
 #include "graph/path_constraint.h"
 #include "graph/pose_match.h"
-#include "graph/search_tables.h"
 #include "graph/source_frames.h"
 #include "graph/synthesis_stages.h"
 #include "graph/walk_renderer.h"
@@ -274,11 +273,6 @@ Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest
   return sp;
 }
 
-Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,
-                                   const std::atomic<bool>* cancel) {
-  return Synthesize(graph, request, SynthesisOptions{}, cancel);
-}
-
 Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& given,
                                        const std::atomic<bool>* cancel) {
   auto by_source = ResolveSourcePositions(graph, given);
@@ -459,9 +453,10 @@ Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const Synthesis
   return out;
 }
 
-Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisRequest& r, const ResolvedSynthesis& resolved,
+Result<SearchedWalk> SearchStage(const ServingGraph& serving, const SynthesisRequest& r, const ResolvedSynthesis& resolved,
                                  const SynthesisOptions& so, std::chrono::steady_clock::time_point t_request,
                                  const std::atomic<bool>* cancel) {
+  const MotionGraph& graph = serving.graph();
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
   const SearchProblem& pb = resolved.problem;
   const bool has_path = pb.path.valid();
@@ -482,7 +477,7 @@ Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisReques
   double kept_miss = std::numeric_limits<double>::infinity();
   SearchStats total;
   for (int attempt = 0;; ++attempt) {
-    auto found = SearchWalk(graph, SearchTablesOf(graph), pb, po, cancel);
+    auto found = SearchWalk(graph, serving.search_tables(), pb, po, cancel);
     if (!found.ok()) return found.error();
     total.expanded += found->stats.expanded;
     total.greedy_steps += found->stats.greedy_steps;
@@ -698,19 +693,20 @@ namespace {
 
 // Synthesize in the graph's canonical frame (Y up; requests and output in it):
 // motion matching, or the stages of synthesis_stages.h.
-Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const SynthesisRequest& given,
+Result<SynthesisResult> SynthesizeCanonical(const ServingGraph& serving, const SynthesisRequest& given,
                                             const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+  const MotionGraph& graph = serving.graph();
   if (given.method == SynthesisMethod::kMotionMatching) {
     auto by_source = ResolveSourcePositions(graph, given);
     if (!by_source.ok()) return by_source.error();
-    return SynthesizeMotionMatching(graph, *by_source ? **by_source : given, cancel);
+    return SynthesizeMotionMatching(serving, *by_source ? **by_source : given, cancel);
   }
   auto valid = ValidateStage(graph, given, cancel);
   if (!valid.ok()) return valid.error();
   const SynthesisRequest& r = valid->request;
   auto resolved = ResolveStage(graph, r, so, cancel);
   if (!resolved.ok()) return resolved.error();
-  auto searched = SearchStage(graph, r, *resolved, so, valid->start, cancel);
+  auto searched = SearchStage(serving, r, *resolved, so, valid->start, cancel);
   if (!searched.ok()) return searched.error();
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "synthesis: cancelled");
   std::optional<RenderedWalk> rendered;
@@ -727,10 +723,10 @@ Result<SynthesisResult> SynthesizeCanonical(const MotionGraph& graph, const Synt
 
 }  // namespace
 
-Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request, const SynthesisOptions& so,
-                                   const std::atomic<bool>* cancel) {
-  const core::SourceLayout& layout = graph.database().layout;
-  if (!layout.source || layout.identity) return SynthesizeCanonical(graph, request, so, cancel);
+Result<SynthesisResult> Synthesize(const ServingGraph& serving, const SynthesisRequest& request,
+                                   const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+  const core::SourceLayout& layout = serving.graph().database().layout;
+  if (!layout.source || layout.identity) return SynthesizeCanonical(serving, request, so, cancel);
   // The request speaks the source files' floor coordinates; the graph is canonical.
   SynthesisRequest r = request;
   for (Eigen::Vector2d& p : r.path) p = core::SourceFloorToCanonical(layout, p);
@@ -740,12 +736,21 @@ Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequ
     l.position = core::SourceFloorToCanonical(layout, l.position);
     if (l.facing_rad) l.facing_rad = core::SourceHeadingToCanonical(layout, *l.facing_rad);
   }
-  auto result = SynthesizeCanonical(graph, r, so, cancel);
+  auto result = SynthesizeCanonical(serving, r, so, cancel);
   if (!result.ok() || result->motion.num_frames() == 0) return result;
   auto source = core::FromCanonical(result->motion, layout);
   if (!source.ok()) return MakeError(ErrorCode::kInternal, "synthesis: output layout: " + source.error().message);
   result->motion = std::move(source).value();
   return result;
+}
+
+Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,
+                                   const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+  // Not owned: the bundle lives for this call only, and `graph` outlives it.
+  const MotionGraphPtr unowned(MotionGraphPtr(), &graph);
+  const ServingGraphPtr serving = request.method == SynthesisMethod::kMotionMatching ? ServingGraph::Make(unowned)
+                                                                                      : ServingGraph::ForSearch(unowned);
+  return Synthesize(*serving, request, so, cancel);
 }
 
 }  // namespace mg::graph

@@ -10,6 +10,7 @@
 #include "core/result.h"
 #include "graph/motion_graph.h"
 #include "graph/path_search.h"
+#include "graph/serving_graph.h"
 #include "graph/synthesis_request.h"
 
 namespace mg::graph {
@@ -43,12 +44,26 @@ struct SynthesisOptions {
   PathFittingOptions fitting;
 };
 
-// The request searched and rendered on `graph` (immutable, shared across threads).
-// Errors: kInvalidArgument (the message names the request field), kUnsatisfiable
-// (a hard constraint missed: names it and the best error), kCancelled once *cancel
-// is true (polled by every stage).
+// Checks a request against a graph; the error message names the field:
+// "path: expected at least 2 points, got 1", "path[3]: not finite",
+// "start.clip: unknown clip 'x'", "constraints.poses[0].frame: 900 outside clip '07_01'
+// (0..95 graph frames at 30 fps; source frames 1..381 at 120 fps; ...)". Error
+// paths are the JSON request's field paths (constraints.poses[i], constraints.locations[i],
+// constraints.duration_s).
+Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request);
+
+// The request validated, searched (path following and/or constraints), rendered and
+// reported on `serving` (a graph and its tables, built once when it was loaded:
+// serving_graph.h; immutable, shared across threads). Errors: kInvalidArgument (the
+// message names the request field), kUnsatisfiable (a hard constraint missed: names
+// it and the best error), kCancelled once *cancel is true (polled by every stage).
+Result<SynthesisResult> Synthesize(const ServingGraph& serving, const SynthesisRequest& request,
+                                   const SynthesisOptions& options = {}, const std::atomic<bool>* cancel = nullptr);
+// For tests: the same on a bundle of `graph` made for this one call (its search
+// tables; motion matching's too when the request asks for that method), so the call
+// pays for building them. Servers, tools and benchmarks make the bundle once.
 Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,
-                                   const SynthesisOptions& options, const std::atomic<bool>* cancel = nullptr);
+                                   const SynthesisOptions& options = {}, const std::atomic<bool>* cancel = nullptr);
 
 // Where a walk starts (docs/synthesis.md "Start placement").
 struct StartPlacement {

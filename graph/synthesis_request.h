@@ -171,19 +171,4 @@ struct SynthesisResult {
   Walk walk;
 };
 
-// Checks a request against a graph; the error message names the field:
-// "path: expected at least 2 points, got 1", "path[3]: not finite",
-// "start.clip: unknown clip 'x'", "constraints.poses[0].frame: 900 outside clip '07_01'
-// (0..95 graph frames at 30 fps; source frames 1..381 at 120 fps; ...)". Error
-// paths are the JSON request's field paths (constraints.poses[i], constraints.locations[i],
-// constraints.duration_s).
-Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request);
-
-// Validates, searches a walk (path following and/or constraints), renders it and
-// reports. kInvalidArgument for a bad request, kUnsatisfiable when a constraint
-// cannot be met (the message names it and the best error reached), kCancelled
-// when *cancel becomes true.
-Result<SynthesisResult> Synthesize(const MotionGraph& graph, const SynthesisRequest& request,
-                                   const std::atomic<bool>* cancel = nullptr);
-
 }  // namespace mg::graph

@@ -53,16 +53,17 @@ struct ResolvedSynthesis {
 Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& request,
                                        const SynthesisOptions& options, const std::atomic<bool>* cancel = nullptr);
 
-// Search: SearchWalk with the request's knobs (horizon_s, commit_s, seed; deadline_ms
-// counted from `start`, max_expansions), again with the location weight 10x higher
-// while a location is missed (location retries, synthesis.h). The walk kept, its
-// constraint checks and the statistics summed over the runs.
+// Search: SearchWalk on the bundle's graph and search tables, with the request's
+// knobs (horizon_s, commit_s, seed; deadline_ms counted from `start`,
+// max_expansions), again with the location weight 10x higher while a location is
+// missed (location retries, synthesis.h). The walk kept, its constraint checks and
+// the statistics summed over the runs.
 struct SearchedWalk {
   SearchOutcome outcome;
   std::vector<ConstraintError> checks;  // CheckConstraints of outcome's walk
   SearchStats stats;
 };
-Result<SearchedWalk> SearchStage(const MotionGraph& graph, const SynthesisRequest& request,
+Result<SearchedWalk> SearchStage(const ServingGraph& serving, const SynthesisRequest& request,
                                  const ResolvedSynthesis& resolved, const SynthesisOptions& options,
                                  std::chrono::steady_clock::time_point start, const std::atomic<bool>* cancel = nullptr);
 

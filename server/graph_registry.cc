@@ -5,6 +5,7 @@
 
 #include "api/names.h"
 #include "core/file_io.h"
+#include "graph/feature_search.h"
 #include "graph/graph_file.h"
 #include "server/id_generator.h"
 
@@ -112,7 +113,7 @@ Result<std::unique_ptr<GraphRegistry>> GraphRegistry::Open(const fs::path& dir, 
         }
         reg->log_("store: refusing graph " + id + " ('" + info.name + "'): " + info.error);
       } else {
-        entry->graph = loaded->graph;
+        entry->serving = graph::ServingGraph::Make(loaded->graph, loaded->matching);
         info.params = loaded->params;
         info.report = loaded->report;
         info.progress = 1;
@@ -171,7 +172,7 @@ std::shared_ptr<GraphEntry> GraphRegistry::Find(std::string_view id_or_name) con
 
 GraphSnapshot GraphRegistry::Snapshot(const GraphEntry& entry) {
   std::lock_guard<std::mutex> lock(entry.mu);
-  return GraphSnapshot{entry.info, entry.graph, entry.png};
+  return GraphSnapshot{entry.info, entry.serving, entry.png};
 }
 
 std::vector<GraphSnapshot> GraphRegistry::List() const {
@@ -218,7 +219,7 @@ Result<GraphSnapshot> GraphRegistry::Remove(std::string_view id_or_name) {
   entry->deleted = true;
   const std::string& id = entry->id;
   RemoveFiles(id, {".json", ".graph", ".png"});
-  return GraphSnapshot{entry->info, entry->graph, entry->png};
+  return GraphSnapshot{entry->info, entry->serving, entry->png};
 }
 
 Result<GraphSnapshot> GraphRegistry::Unload(std::string_view id) {
@@ -241,7 +242,7 @@ Status GraphRegistry::Requeue(GraphEntry& entry) {
   entry.info.error.clear();
   entry.info.report.reset();
   entry.info.finished_at.clear();
-  entry.graph.reset();
+  entry.serving.reset();
   entry.png.reset();
   entry.older_format = false;
   entry.cancel.store(false);
@@ -265,7 +266,11 @@ Status GraphRegistry::Complete(GraphEntry& entry, graph::BuildOutput output, std
   const std::string& id = info.id;
   // The graph file and picture outside the entry lock (a large graph takes a while);
   // without their metadata nothing refers to them (Open removes them).
-  Status saved = graph::SaveGraph(*output.graph, info.params, output.report, PathFor(id, ".graph"));
+  // The bundle first: its matching features are the ones the file stores.
+  graph::ServingGraphPtr serving = graph::ServingGraph::Make(output.graph);
+  const graph::MatchingTables* matching = serving->matching();
+  Status saved = graph::SaveGraph(*output.graph, info.params, output.report, PathFor(id, ".graph"),
+                                  matching ? &matching->features : nullptr);
   if (saved.ok() && !png.empty()) saved = core::WriteFileAtomic(PathFor(id, ".png"), png);
   if (saved.ok()) {
     std::error_code ec;
@@ -304,7 +309,7 @@ Status GraphRegistry::Complete(GraphEntry& entry, graph::BuildOutput output, std
   }
   entry.info = std::move(info);
   if (saved.ok()) {
-    entry.graph = std::move(output.graph);
+    entry.serving = std::move(serving);
     if (!png.empty()) entry.png = std::make_shared<const std::string>(std::move(png));
   }
   return saved;
@@ -334,8 +339,8 @@ long long GraphRegistry::StoredJointFrames() const {
   std::shared_lock<std::shared_mutex> lock(mu_);
   for (const auto& [id, e] : graphs_) {
     std::lock_guard<std::mutex> el(e->mu);
-    if (e->graph) {
-      const graph::MotionDatabase& db = e->graph->database();
+    if (e->serving) {
+      const graph::MotionDatabase& db = e->serving->graph().database();
       total += static_cast<long long>(db.num_frames()) * (db.skeleton ? db.skeleton->num_joints() : 0);
     } else if (e->info.status == api::GraphStatus::kBuilding) {
       total += e->build_joint_frames;

@@ -19,8 +19,10 @@
 // entry lock while waiting for the map. File writes happen outside both locks, but
 // for the metadata a build's end writes (Complete) and Fail's: under the entry's lock,
 // so that a concurrent Remove either precedes them or removes what they wrote.
-// Served graphs are shared_ptr<const MotionGraph>: immutable, shared by request
-// threads.
+// Served graphs are serving bundles (graph/serving_graph.h: the graph, its search
+// tables, motion matching's tables), made once when the graph is loaded (Open) or
+// built (Complete), before any request sees it; immutable, shared by request threads.
+// No request builds a table.
 #pragma once
 
 #include <atomic>
@@ -38,6 +40,7 @@
 #include "core/result.h"
 #include "graph/graph_builder.h"
 #include "graph/motion_graph.h"
+#include "graph/serving_graph.h"
 #include "server/log.h"
 
 namespace mg::server {
@@ -46,7 +49,7 @@ struct GraphEntry {
   std::string id, name;                      // fixed at registration (read without the lock)
   mutable std::mutex mu;
   api::GraphInfo info;                       // guarded by mu
-  graph::MotionGraphPtr graph;               // guarded by mu; set once when ready
+  graph::ServingGraphPtr serving;            // guarded by mu; set once when ready (its tables built)
   std::shared_ptr<const std::string> png;    // guarded by mu; distance picture PNG bytes, may be null
   bool deleted = false;                      // guarded by mu; set by Remove, the build then discards its result
   std::atomic<bool> cancel{false};           // polled by the build
@@ -57,7 +60,7 @@ struct GraphEntry {
 // A consistent copy of an entry's state.
 struct GraphSnapshot {
   api::GraphInfo info;
-  graph::MotionGraphPtr graph;
+  graph::ServingGraphPtr serving;  // null unless ready
   std::shared_ptr<const std::string> png;
 };
 
@@ -88,7 +91,8 @@ class GraphRegistry {
   Status Requeue(GraphEntry& entry);
   // Build bookkeeping (no effect on a deleted entry). progress in [0, 1].
   void SetProgress(GraphEntry& entry, std::string_view stage, double progress);
-  // Saves graph file, picture and metadata, then serves the graph. A failing save
+  // Makes the graph's serving bundle (its tables), saves graph file (with the
+  // bundle's matching features), picture and metadata, then serves it. A failing save
   // marks the graph failed and returns the error; a graph deleted before or while it
   // saves: kCancelled, nothing of it left on disk.
   Status Complete(GraphEntry& entry, graph::BuildOutput output, std::string png);

@@ -365,7 +365,7 @@ bool Service::ReadyGraph(std::string_view id_or_name, GraphSnapshot* out, api::A
                                    core::Percent(info.progress) + "); poll GET /v1/graphs/" + info.id);
     return false;
   }
-  if (info.status == api::GraphStatus::kFailed || !out->graph) {
+  if (info.status == api::GraphStatus::kFailed || !out->serving) {
     *error = api::MakeApiError(409, "failed_precondition",
                                "graph '" + info.name + "' failed to build: " + info.error);
     return false;
@@ -687,7 +687,7 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
   if (stopping_.load())
     return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
   // fps 0 is the graph's own rate; above --max-output-fps it is rendered at the cap.
-  const double graph_fps = 1.0 / g.graph->database().frame_time;
+  const double graph_fps = 1.0 / g.serving->graph().database().frame_time;
   const bool fps_lowered = call->request.fps == 0 && graph_fps > lim.max_output_fps + 1e-9;
   if (fps_lowered) call->request.fps = lim.max_output_fps;
   if (auto refused = AcquireSynthesisSlot(call->request.deadline_ms)) return std::move(*refused);
@@ -720,7 +720,7 @@ HttpResponse Service::Synthesize(const HttpRequest& req) {
               " ms plus 1 s; ask for a shorter walk or a longer deadline_ms (capped by --deadline-cap-ms)"));
     return ErrorResponse(api::MakeApiError(503, "cancelled", "synthesis cancelled: the server is shutting down"));
   };
-  auto result = graph::Synthesize(*g.graph, call->request, so, &ticket.cancel);
+  auto result = graph::Synthesize(*g.serving, call->request, so, &ticket.cancel);
   if (!result.ok()) {
     if (result.error().code == ErrorCode::kCancelled) return cancelled();
     return ErrorResponse(api::ToApiError(result.error()));

@@ -66,14 +66,15 @@ HttpResponse Service::CreateSession(const HttpRequest& req) {
   GraphSnapshot g;
   api::ApiError error;
   if (!ReadyGraph(req.params.at(0), &g, &error)) return ErrorResponse(error);
-  const graph::MotionDatabase& db = g.graph->database();
+  const graph::MotionGraph& mg = g.serving->graph();
+  const graph::MotionDatabase& db = mg.database();
   auto body = ParseBody(req, options_.limits);
   if (!body.ok()) return ErrorResponse(api::ToApiError(body.error()));
   auto r_or = api::ObjectReader::Make(body.value(), "");
   if (!r_or.ok()) return ErrorResponse(api::ToApiError(r_or.error()));
   api::ObjectReader& r = r_or.value();
-  int clip = g.graph->node(g.graph->default_start_node()).clip;
-  int frame = g.graph->node(g.graph->default_start_node()).frame;
+  int clip = mg.node(mg.default_start_node()).clip;
+  int frame = mg.node(mg.default_start_node()).frame;
   if (const Json* st = r.Find("start")) {
     auto s_or = api::ObjectReader::Make(*st, "start");
     if (!s_or.ok()) return ErrorResponse(api::ToApiError(s_or.error()));
@@ -102,7 +103,7 @@ HttpResponse Service::CreateSession(const HttpRequest& req) {
   const core::FloorTransform placement =
       core::AlignFloor(db.floor[clip].position[frame], db.floor[clip].heading[frame], position, heading);
   bool at_limit = false;
-  auto id = sessions_.Create(g.info.id, g.graph, clip, frame, placement, options, &at_limit);
+  auto id = sessions_.Create(g.info.id, g.serving, clip, frame, placement, options, &at_limit);
   if (!id.ok()) {
     if (at_limit)
       return ErrorResponse(api::MakeApiError(429, "too_many_sessions", id.error().message));
@@ -168,7 +169,7 @@ HttpResponse Service::StepSession(const HttpRequest& req) {
   if (Status s = r.Finish(); !s.ok()) return BadRequest(s);
   auto step = sessions_.Step(g.info.id, req.params.at(1), in);
   if (!step.ok()) return ErrorResponse(api::ToApiError(step.error()));
-  return JsonResponse(200, StepJson(g.graph->database(), *step));
+  return JsonResponse(200, StepJson(g.serving->graph().database(), *step));
 }
 
 HttpResponse Service::DeleteSession(const HttpRequest& req) {

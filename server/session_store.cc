@@ -37,16 +37,16 @@ int SessionStore::size() const {
   return static_cast<int>(sessions_.size());
 }
 
-Result<std::string> SessionStore::Create(const std::string& graph_id, graph::MotionGraphPtr graph, int clip, int frame,
+Result<std::string> SessionStore::Create(const std::string& graph_id, graph::ServingGraphPtr serving, int clip, int frame,
                                          const core::FloorTransform& placement,
                                          const graph::MotionMatchingOptions& options, bool* at_limit) {
   if (at_limit) *at_limit = false;
-  if (!graph) return MakeError(ErrorCode::kNotFound, "graph '" + graph_id + "' not found");
-  auto matcher = graph::MotionMatcher::Create(*graph, clip, frame, placement, options);
+  if (!serving) return MakeError(ErrorCode::kNotFound, "graph '" + graph_id + "' not found");
+  auto matcher = graph::MotionMatcher::Create(*serving, clip, frame, placement, options);
   if (!matcher.ok()) return matcher.error();
   auto s = std::make_shared<Session>();
   s->graph_id = graph_id;
-  s->graph = std::move(graph);
+  s->serving = std::move(serving);
   s->matcher.emplace(std::move(matcher).value());
   std::lock_guard<std::mutex> lock(mu_);
   const auto now = now_();

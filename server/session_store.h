@@ -59,10 +59,10 @@ class SessionStore {
   using Clock = std::chrono::steady_clock;
   explicit SessionStore(SessionLimits limits = {}, std::function<Clock::time_point()> now = Clock::now);
 
-  // A new session on `graph` (kept alive by the session) at clip/frame placed by
+  // A new session on `serving` (kept alive by the session) at clip/frame placed by
   // `placement`. kFailedPrecondition when the limit is reached (after removing expired
   // sessions), and then *at_limit (when given) is set true; the matcher's errors otherwise.
-  Result<std::string> Create(const std::string& graph_id, graph::MotionGraphPtr graph, int clip, int frame,
+  Result<std::string> Create(const std::string& graph_id, graph::ServingGraphPtr serving, int clip, int frame,
                              const core::FloorTransform& placement, const graph::MotionMatchingOptions& options,
                              bool* at_limit = nullptr);
   // kNotFound for an unknown (or expired) session or one of another graph.
@@ -81,7 +81,7 @@ class SessionStore {
   struct Session {
     std::mutex mu;
     std::string graph_id;
-    graph::MotionGraphPtr graph;
+    graph::ServingGraphPtr serving;  // what matcher reads: kept alive with it
     std::optional<graph::MotionMatcher> matcher;
     Clock::time_point last_used;
   };

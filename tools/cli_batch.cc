@@ -215,7 +215,7 @@ extern "C" void OnStopSignal(int) { g_stop.store(true); }
 
 struct Context {
   const BatchArgs* args = nullptr;
-  const graph::MotionGraph* graph = nullptr;
+  graph::ServingGraphPtr serving;  // the graph and its tables, built once at load
   uint64_t graph_checksum = 0;
   fs::path dir;
 };
@@ -268,8 +268,8 @@ Outcome RunJob(const Context& c, const Job& j) {
   auto call = api::SynthesizeCallFromJson(*body, limits);
   if (!call.ok()) return fail(where + call.error().message);
   const graph::SynthesisRequest& req = call->request;
-  if (const Status s = graph::ValidateRequest(*c.graph, req); !s.ok()) return fail(where + s.error().message);
-  auto result = graph::Synthesize(*c.graph, req, graph::SynthesisOptions{}, &g_stop);
+  if (const Status s = graph::ValidateRequest(c.serving->graph(), req); !s.ok()) return fail(where + s.error().message);
+  auto result = graph::Synthesize(*c.serving, req, graph::SynthesisOptions{}, &g_stop);
   if (!result.ok()) {
     if (result.error().code == ErrorCode::kCancelled) {
       o.status = "cancelled";
@@ -361,7 +361,7 @@ void BatchMain(const BatchArgs& a) {
   auto graph_bytes = core::ReadFileToString(a.graph, std::numeric_limits<size_t>::max());
   if (!graph_bytes.ok()) Fail("batch: --graph: " + graph_bytes.error().message);
   const graph::LoadedGraph g = Unwrap(graph::ParseGraph(graph_bytes.value(), a.graph));
-  c.graph = g.graph.get();
+  c.serving = graph::ServingGraph::Make(g.graph, g.matching);
   c.graph_checksum = PayloadChecksum(graph_bytes.value());
   graph_bytes.value() = std::string();  // the parsed graph holds what it needs
 

@@ -161,7 +161,12 @@ void SynthMain(const SynthArgs& a) {
   const graph::MotionGraph& mg = *g.graph;
   if (const Status s = graph::ValidateRequest(mg, req); !s.ok())
     Fail(Attribute(s.error(), a, constraints_object));
-  auto result = graph::Synthesize(mg, req, graph::SynthesisOptions{});
+  // The graph's tables, built once here as a server builds them at load (the one
+  // request's method needs only its own).
+  const graph::ServingGraphPtr serving = req.method == graph::SynthesisMethod::kMotionMatching
+                                             ? graph::ServingGraph::Make(g.graph, g.matching)
+                                             : graph::ServingGraph::ForSearch(g.graph);
+  auto result = graph::Synthesize(*serving, req, graph::SynthesisOptions{});
   if (!result.ok()) Fail(Attribute(result.error(), a, constraints_object));
   const graph::SynthesisReport& rep = result->report;
 

@@ -158,11 +158,9 @@ TEST(FeatureDatabase, RejectsSkeletonWithoutFeetAndShortClips) {
 }
 
 TEST(FeatureSearch, EqualsBruteForceOnRandomQueries) {
-  const MotionGraphPtr& g = test::GeneratedGraph();
-  ASSERT_TRUE(g);
-  std::string err;
-  const MatchingTables* mt = g->matching(&err);
-  ASSERT_TRUE(mt) << err;
+  ASSERT_TRUE(test::GeneratedServing());
+  const MatchingTables* mt = test::GeneratedServing()->matching();
+  ASSERT_TRUE(mt) << test::GeneratedServing()->matching_error();
   const FeatureIndex& ix = mt->index;
   ASSERT_GT(ix.size(), 100);
   std::mt19937 rng(7);
@@ -304,17 +302,26 @@ TEST(FeatureDatabase, StoredInGraphFileAndBuiltForOldFiles) {
   ASSERT_TRUE(g);
   const std::string bytes = SerializeGraph(*g, BuildParams{}, BuildReport{});
   ASSERT_NE(bytes.find("FEAT"), std::string::npos);
-  const FeatureDatabase& built = g->matching()->features;
+  auto tables = BuildMatchingTables(g->database());
+  ASSERT_TRUE(tables.ok()) << tables.error().message;
+  const FeatureDatabase& built = tables.value()->features;
   for (const std::string& file : {bytes, WithoutSection(bytes, "FEAT")}) {
     auto loaded = ParseGraph(file);
     ASSERT_TRUE(loaded.ok()) << loaded.error().message;
-    const MatchingTables* mt = loaded->graph->matching();
-    ASSERT_TRUE(mt);
+    // The stored section is returned beside the graph; without it the serving
+    // bundle builds the same tables.
+    EXPECT_EQ(loaded->matching != nullptr, file == bytes);
+    const ServingGraphPtr serving = ServingGraph::Make(loaded->graph, loaded->matching);
+    const MatchingTables* mt = serving->matching();
+    ASSERT_TRUE(mt) << serving->matching_error();
+    if (loaded->matching) {
+      EXPECT_EQ(mt, loaded->matching.get());
+    }
     EXPECT_EQ(mt->features.raw, built.raw);
     EXPECT_EQ(mt->features.candidate, built.candidate);
     EXPECT_EQ(mt->features.mean, built.mean);
     EXPECT_EQ(mt->features.scale, built.scale);
-    EXPECT_EQ(mt->index.size(), g->matching()->index.size());
+    EXPECT_EQ(mt->index.size(), tables.value()->index.size());
   }
   // A stored feature section that does not fit the clips is refused.
   auto loaded = ParseGraph(bytes);

@@ -7,6 +7,7 @@
 
 #include "core/locomotion_generator.h"
 #include "graph/graph_builder.h"
+#include "graph/serving_graph.h"
 
 namespace mg::test {
 
@@ -17,6 +18,13 @@ inline const graph::MotionGraphPtr& GeneratedGraph() {
     return out.ok() ? out->graph : nullptr;
   }();
   return graph;
+}
+
+// Its serving bundle (search and matching tables), made once per test process as a
+// server makes it at load; null when the graph is.
+inline const graph::ServingGraphPtr& GeneratedServing() {
+  static const graph::ServingGraphPtr serving = GeneratedGraph() ? graph::ServingGraph::Make(GeneratedGraph()) : nullptr;
+  return serving;
 }
 
 }  // namespace mg::test

@@ -75,20 +75,21 @@ TEST(OlderGraphFile, LoadsAsTheGraphTheOlderBuildReported) {
   EXPECT_EQ(g.window_frames(), IntAfter(report, "window_frames"));
   EXPECT_DOUBLE_EQ(loaded->params.fps, 12.0);
 
-  // No FEAT section: the motion-matching tables are built on first use.
-  std::string error;
-  EXPECT_NE(g.matching(&error), nullptr) << error;
+  // No FEAT section: the serving bundle builds the motion-matching tables.
+  EXPECT_EQ(loaded->matching, nullptr);
+  const ServingGraphPtr serving = ServingGraph::Make(loaded->graph, loaded->matching);
+  EXPECT_NE(serving->matching(), nullptr) << serving->matching_error();
 
   // It serves: a graph search walk and a motion-matching walk along a path (cm).
   SynthesisRequest r;
   r.path = {{0, 0}, {300, 0}, {300, 200}};
   r.deadline_ms = 10000;
-  auto walk = Synthesize(g, r);
+  auto walk = Synthesize(*serving, r);
   ASSERT_TRUE(walk.ok()) << walk.error().message;
   EXPECT_GT(walk->motion.num_frames(), 30);
   EXPECT_GT(walk->report.progress, 0.5);
   r.method = SynthesisMethod::kMotionMatching;
-  auto mm = Synthesize(g, r);
+  auto mm = Synthesize(*serving, r);
   ASSERT_TRUE(mm.ok()) << mm.error().message;
   EXPECT_GT(mm->motion.num_frames(), 30);
 

@@ -75,10 +75,11 @@ struct SwitchRun {
   std::vector<int> switch_frames;
 };
 
-SwitchRun RunZigZag(const MotionGraph& g, double halflife) {
+SwitchRun RunZigZag(const ServingGraph& serving, double halflife) {
+  const MotionGraph& g = serving.graph();
   MotionMatchingOptions o;
   o.halflife_s = halflife;
-  auto m = MotionMatcher::Create(g, 0, 5, {}, o);
+  auto m = MotionMatcher::Create(serving, 0, 5, {}, o);
   EXPECT_TRUE(m.ok()) << m.error().message;
   SwitchRun run;
   run.motion = core::Motion(g.database().skeleton, g.database().frame_time, 0);
@@ -115,7 +116,7 @@ double MaxAccelerationAt(const core::Motion& m, const std::vector<int>& frames) 
 TEST(MotionMatching, SwitchesAreContinuous) {
   const MotionGraphPtr& g = test::GeneratedGraph();
   ASSERT_TRUE(g);
-  const SwitchRun with = RunZigZag(*g, 0.1), without = RunZigZag(*g, 0);
+  const SwitchRun with = RunZigZag(*test::GeneratedServing(), 0.1), without = RunZigZag(*test::GeneratedServing(), 0);
   ASSERT_GT(with.switch_frames.size(), 2u);
   // The same switches (the search does not see the offsets).
   EXPECT_EQ(with.switch_frames, without.switch_frames);

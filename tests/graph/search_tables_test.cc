@@ -1,15 +1,13 @@
 // The path search's graph-only tables (graph/search_tables.h): computed once per
-// graph, by whichever request comes first, and shared.
+// graph, when its serving bundle is made (graph/serving_graph.h), and shared.
 #include "graph/search_tables.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <memory>
 #include <random>
-#include <thread>
 #include <vector>
 
 #include "generated_graph.h"
@@ -18,18 +16,13 @@
 namespace mg::graph {
 namespace {
 
-TEST(SearchTablesTest, ComputedOnceSharedAndEqualToAFreshComputation) {
-  ASSERT_NE(test::GeneratedGraph(), nullptr);
-  const MotionGraph& g = *test::GeneratedGraph();
-  // First use from several threads at once (ctest runs each test in its own
-  // process, so the tables are not computed yet): one object for all.
-  std::vector<const SearchTables*> seen(8, nullptr);
-  std::vector<std::thread> threads;
-  for (size_t i = 0; i < seen.size(); ++i) threads.emplace_back([&, i] { seen[i] = &SearchTablesOf(g); });
-  for (auto& t : threads) t.join();
-  for (const SearchTables* p : seen) EXPECT_EQ(p, seen[0]);
-  // The same numbers as computing them afresh.
-  const SearchTables& shared = *seen[0];
+TEST(SearchTablesTest, TheBundlesTablesEqualAFreshComputation) {
+  ASSERT_NE(test::GeneratedServing(), nullptr);
+  const ServingGraph& serving = *test::GeneratedServing();
+  const MotionGraph& g = serving.graph();
+  // The bundle's (built once, when it was made) are the same numbers as computing
+  // them afresh.
+  const SearchTables& shared = serving.search_tables();
   const SearchTables fresh = ComputeSearchTables(g, DefaultReachFrames(g));
   EXPECT_EQ(shared.reach_frames, static_cast<int>(std::lround(8.0 / g.database().frame_time)));
   EXPECT_EQ(shared.sample_arc, fresh.sample_arc);
@@ -46,27 +39,12 @@ TEST(SearchTablesTest, ComputedOnceSharedAndEqualToAFreshComputation) {
     EXPECT_EQ(R[0], 0.f);
     for (int m = 1; m <= shared.reach_frames; ++m) ASSERT_GE(R[m], R[m - 1]) << "node " << n << " m " << m;
   }
-}
-
-// MotionGraph::Derived, which keeps SearchTablesOf's tables with the graph:
-// one object per key, built once, beside the other keys' objects.
-TEST(SearchTablesTest, DerivedKeepsOneObjectPerKey) {
-  ASSERT_NE(test::GeneratedGraph(), nullptr);
-  const MotionGraph& g = *test::GeneratedGraph();
-  static const char key_a = 0, key_b = 0;
-  static std::atomic<int> builds{0};
-  const MotionGraph::DeriveFn make = [](const MotionGraph& graph) -> std::shared_ptr<const void> {
-    ++builds;
-    return std::make_shared<const int>(graph.num_nodes());
-  };
-  const void* a = g.Derived(&key_a, make);
-  EXPECT_EQ(g.Derived(&key_a, make), a);
-  const void* b = g.Derived(&key_b, make);
-  EXPECT_NE(b, a);
-  EXPECT_EQ(builds.load(), 2);
-  EXPECT_EQ(*static_cast<const int*>(a), g.num_nodes());
-  EXPECT_NE(static_cast<const void*>(&SearchTablesOf(g)), a);
-  EXPECT_EQ(&SearchTablesOf(g), &SearchTablesOf(g));
+  // A search-only bundle has the same search tables and no matching tables.
+  const ServingGraphPtr search_only = ServingGraph::ForSearch(test::GeneratedGraph());
+  EXPECT_EQ(search_only->search_tables().reach, shared.reach);
+  EXPECT_EQ(search_only->matching(), nullptr);
+  EXPECT_FALSE(search_only->matching_error().empty());
+  ASSERT_NE(serving.matching(), nullptr) << serving.matching_error();
 }
 
 // A horizon past the shared table's 8 s gets a table of its own and still
@@ -92,8 +70,8 @@ TEST(SearchTablesTest, LongHorizonUsesItsOwnReach) {
 // row of a graph and on rows with runs of equal values, for x at the values, next
 // to them, between them and beyond both ends.
 TEST(SearchTablesTest, FramesToReachEqualsStdLowerBound) {
-  ASSERT_NE(test::GeneratedGraph(), nullptr);
-  const SearchTables& t = SearchTablesOf(*test::GeneratedGraph());
+  ASSERT_NE(test::GeneratedServing(), nullptr);
+  const SearchTables& t = test::GeneratedServing()->search_tables();
   const int M = t.reach_frames;
   ASSERT_GT(M, 0);
   std::mt19937 rng(3);
@@ -126,7 +104,7 @@ TEST(SearchTablesTest, FramesToReachEqualsStdLowerBound) {
 TEST(SearchTablesTest, SustainedSlackBoundsEveryNodeAndEdgeStretch) {
   ASSERT_NE(test::GeneratedGraph(), nullptr);
   const MotionGraph& g = *test::GeneratedGraph();
-  const SearchTables& t = SearchTablesOf(g);
+  const SearchTables& t = test::GeneratedServing()->search_tables();
   const int M = t.reach_frames;
   const double v = t.sustained_rate;
   ASSERT_GE(v, t.v_ref);

@@ -41,7 +41,7 @@ Result<SynthesisResult> RunStages(const SynthesisRequest& request, const Synthes
   if (!valid.ok()) return valid.error();
   auto resolved = ResolveStage(g, valid->request, so);
   if (!resolved.ok()) return resolved.error();
-  auto searched = SearchStage(g, valid->request, *resolved, so, valid->start);
+  auto searched = SearchStage(*test::GeneratedServing(), valid->request, *resolved, so, valid->start);
   if (!searched.ok()) return searched.error();
   auto rendered = RenderStage(g, valid->request, *searched);
   if (!rendered.ok()) return rendered.error();
@@ -141,7 +141,7 @@ TEST(SynthesisStagesTest, SearchRenderFitCleanupMeasureAlone) {
   ASSERT_TRUE(resolved.ok());
 
   // Search: a walk that covers the path, its statistics.
-  auto searched = SearchStage(g, valid->request, *resolved, so, valid->start);
+  auto searched = SearchStage(*test::GeneratedServing(), valid->request, *resolved, so, valid->start);
   ASSERT_TRUE(searched.ok()) << searched.error().message;
   const SearchOutcome& oc = searched->outcome;
   EXPECT_TRUE(oc.covered);

@@ -383,7 +383,7 @@ TEST_F(HostileTest, UploadsCutMidwayStoreNothing) {
 
 // Issue 12: a pose tolerance of an hour made a 3,600 s walk. Capped at 600 s.
 TEST_F(HostileTest, PoseToleranceCannotMakeAnHourLongWalk) {
-  const std::string clip = server_->server().service().graphs().List().at(0).graph->database().sources[0].name;
+  const std::string clip = server_->server().service().graphs().List().at(0).serving->graph().database().sources[0].name;
   auto r = server_->Client()->Post(
       "/v1/graphs/default/synthesize",
       R"({"constraints":{"poses":[{"clip":")" + clip + R"(","frame":0,"time_s":0,"tolerance_s":3600}]},"format":"json","deadline_ms":3000})",

@@ -6,6 +6,8 @@
 
 #include "core/file_io.h"
 #include "core/locomotion_generator.h"
+#include "graph/feature_search.h"
+#include "graph/synthesis.h"
 #include "server/build_job.h"
 #include "test_data.h"
 
@@ -36,6 +38,56 @@ TEST(BuildStageProgress, MonotoneOverStages) {
   EXPECT_LT(BuildStageProgress("no such stage", 0.5), 0);
 }
 
+// The tables a request reads are built when the graph is served, built (Complete)
+// or loaded (Open), before any request: a snapshot carries them, every request on
+// the graph shares the same ones, and a loaded graph's are those of the built one.
+void ExpectTablesBuilt(const graph::ServingGraph& s) {
+  const graph::MotionGraph& g = s.graph();
+  const graph::SearchTables& t = s.search_tables();
+  ASSERT_EQ(t.node_sample.size(), static_cast<size_t>(g.num_nodes()));
+  EXPECT_GT(t.reach_frames, 0);
+  EXPECT_EQ(t.reach.size(), static_cast<size_t>(g.num_nodes()) * (t.reach_frames + 1));
+  ASSERT_NE(s.matching(), nullptr) << s.matching_error();
+  EXPECT_EQ(s.matching()->features.num_frames, g.database().num_frames());
+  EXPECT_GT(s.matching()->index.size(), 0);
+}
+
+TEST(GraphRegistry, ServedGraphsCarryTheirTablesFromTheStart) {
+  const auto dir = test::TempDir() / "registry_tables";
+  auto reg = GraphRegistry::Open(dir, Quiet);
+  ASSERT_TRUE(reg.ok()) << reg.error().message;
+  api::GraphInfo info;
+  info.name = "gen";
+  info.origin = "test";
+  auto entry = (*reg)->Create(info);
+  ASSERT_TRUE(entry.ok());
+  RunBuildJob(**reg, entry.value(), GeneratedLoader(), Quiet);
+  const GraphSnapshot built = GraphRegistry::Snapshot(**entry);
+  ASSERT_NE(built.serving, nullptr) << built.info.error;
+  ExpectTablesBuilt(*built.serving);
+  // Two requests: the same bundle, hence the same tables, and the same walk.
+  const GraphSnapshot first = GraphRegistry::Snapshot(**entry), second = GraphRegistry::Snapshot(**entry);
+  EXPECT_EQ(first.serving, second.serving);
+  EXPECT_EQ(&first.serving->search_tables(), &second.serving->search_tables());
+  EXPECT_EQ(first.serving->matching(), second.serving->matching());
+  graph::SynthesisRequest r;
+  const double bl = first.serving->graph().database().skeleton->CharacteristicLength();
+  r.path = {{0, 0}, {0, 4 * bl}};
+  auto a = graph::Synthesize(*first.serving, r), b = graph::Synthesize(*second.serving, r);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->walk.edges, b->walk.edges);
+
+  // Loaded from its file by a new registry: tables built at Open, the stored features.
+  auto again = GraphRegistry::Open(dir, Quiet);
+  ASSERT_TRUE(again.ok());
+  const GraphSnapshot loaded = GraphRegistry::Snapshot(*(*again)->Find("gen"));
+  ASSERT_NE(loaded.serving, nullptr) << loaded.info.error;
+  ExpectTablesBuilt(*loaded.serving);
+  EXPECT_EQ(loaded.serving->matching()->features.raw, built.serving->matching()->features.raw);
+  EXPECT_EQ(loaded.serving->search_tables().reach, built.serving->search_tables().reach);
+  EXPECT_EQ(loaded.serving->search_tables().sample_arc, built.serving->search_tables().sample_arc);
+}
+
 TEST(GraphRegistry, BuildSaveReloadAndCancel) {
   const auto dir = test::TempDir() / "registry";
   auto reg = GraphRegistry::Open(dir, Quiet);
@@ -53,7 +105,7 @@ TEST(GraphRegistry, BuildSaveReloadAndCancel) {
   RunBuildJob(**reg, entry.value(), GeneratedLoader(), Quiet);
   GraphSnapshot snap = GraphRegistry::Snapshot(**entry);
   ASSERT_EQ(snap.info.status, api::GraphStatus::kReady) << snap.info.error;
-  ASSERT_NE(snap.graph, nullptr);
+  ASSERT_NE(snap.serving, nullptr);
   EXPECT_TRUE(std::filesystem::exists(dir / (id + ".graph")));
   EXPECT_TRUE(std::filesystem::exists(dir / (id + ".png")));
 
@@ -86,8 +138,8 @@ TEST(GraphRegistry, BuildSaveReloadAndCancel) {
   ASSERT_NE(e, nullptr);
   snap = GraphRegistry::Snapshot(*e);
   EXPECT_EQ(snap.info.status, api::GraphStatus::kReady);
-  ASSERT_NE(snap.graph, nullptr);
-  EXPECT_EQ(snap.graph->num_nodes(), GraphRegistry::Snapshot(**entry).graph->num_nodes());
+  ASSERT_NE(snap.serving, nullptr);
+  EXPECT_EQ(snap.serving->graph().num_nodes(), GraphRegistry::Snapshot(**entry).serving->graph().num_nodes());
   EXPECT_EQ(snap.info.report->transitions, GraphRegistry::Snapshot(**entry).info.report->transitions);
   ASSERT_NE(snap.png, nullptr);
   EXPECT_EQ(GraphRegistry::Snapshot(*(*again)->Find("cancelled")).info.status, api::GraphStatus::kFailed);
@@ -106,7 +158,7 @@ TEST(GraphRegistry, BuildSaveReloadAndCancel) {
   ASSERT_TRUE(third.ok());
   snap = GraphRegistry::Snapshot(*(*third)->Find(id));
   EXPECT_EQ(snap.info.status, api::GraphStatus::kFailed);
-  EXPECT_EQ(snap.graph, nullptr);
+  EXPECT_EQ(snap.serving, nullptr);
   bool refused = false;
   for (const auto& l : log) refused = refused || l.find("refusing graph " + id) != std::string::npos;
   EXPECT_TRUE(refused);

@@ -21,7 +21,7 @@ struct FakeClock {
 };
 
 TEST(SessionStore, MovesInTheCommandedDirectionDeterministically) {
-  const graph::MotionGraphPtr& g = test::GeneratedGraph();
+  const graph::ServingGraphPtr& g = test::GeneratedServing();
   ASSERT_TRUE(g);
   SessionStore store;
   std::vector<std::vector<Eigen::Vector2d>> runs;
@@ -53,7 +53,7 @@ TEST(SessionStore, MovesInTheCommandedDirectionDeterministically) {
 }
 
 TEST(SessionStore, ExpiresIdleSessionsAndBoundsTheCount) {
-  const graph::MotionGraphPtr& g = test::GeneratedGraph();
+  const graph::ServingGraphPtr& g = test::GeneratedServing();
   ASSERT_TRUE(g);
   FakeClock clock;
   SessionLimits limits;
@@ -92,7 +92,7 @@ TEST(SessionStore, ExpiresIdleSessionsAndBoundsTheCount) {
 }
 
 TEST(SessionStore, ParallelStepsOfDifferentSessions) {
-  const graph::MotionGraphPtr& g = test::GeneratedGraph();
+  const graph::ServingGraphPtr& g = test::GeneratedServing();
   ASSERT_TRUE(g);
   SessionStore store;
   std::vector<std::string> ids;
