@@ -202,9 +202,8 @@ const ObjectField<graph::MotionMatchingOptions> kMatchingFieldList[] = {
 const ObjectFields<graph::MotionMatchingOptions> kMatchingFields{
     .fields = kMatchingFieldList,
     .description = "motion matching's knobs",
-    .after = [](const ObjectReader& r, graph::MotionMatchingOptions* out) -> Status {
-      if (Status st = graph::ValidateMotionMatchingOptions(*out); !st.ok()) return FieldError(r.path(), st.error().message);
-      return Status::Ok();
+    .after = [](const ObjectReader& r, graph::MotionMatchingOptions* out) {
+      return graph::ValidateMotionMatchingOptions(*out, r.path());
     }};
 
 // What a field's reader reads into, and with what limits.

@@ -44,15 +44,17 @@ double ProjectOnWindow(const Polyline& pl, const Eigen::Vector2d& x, double lo, 
 
 }  // namespace
 
-Status ValidateMotionMatchingOptions(const MotionMatchingOptions& o) {
-  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); };
-  if (o.weights) MG_RETURN_IF_ERROR(ValidateWeights(*o.weights));
+Status ValidateMotionMatchingOptions(const MotionMatchingOptions& o, const std::string& field) {
+  auto bad = [&](const char* member, const std::string& detail) {
+    return MakeFieldError(ErrorCode::kInvalidArgument, field + "." + member, detail);
+  };
+  if (o.weights) MG_RETURN_IF_ERROR(ValidateWeights(*o.weights, field + ".weights"));
   if (!std::isfinite(o.search_interval_s) || o.search_interval_s <= 0 || o.search_interval_s > 10)
-    return bad("search_interval_s: expected (0, 10] s, got " + core::General(o.search_interval_s));
+    return bad("search_interval_s", "expected (0, 10] s, got " + core::General(o.search_interval_s));
   if (!std::isfinite(o.halflife_s) || o.halflife_s < 0 || o.halflife_s > 10)
-    return bad("halflife_s: expected [0, 10] s, got " + core::General(o.halflife_s));
+    return bad("halflife_s", "expected [0, 10] s, got " + core::General(o.halflife_s));
   if (!std::isfinite(o.ignore_near_s) || o.ignore_near_s < 0 || o.ignore_near_s > 10)
-    return bad("ignore_near_s: expected [0, 10] s, got " + core::General(o.ignore_near_s));
+    return bad("ignore_near_s", "expected [0, 10] s, got " + core::General(o.ignore_near_s));
   return Status::Ok();
 }
 

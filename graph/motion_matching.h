@@ -28,6 +28,7 @@
 #include <array>
 #include <atomic>
 #include <optional>
+#include <string>
 
 #include "core/floor_transform.h"
 #include "core/inertialization.h"
@@ -45,7 +46,9 @@ struct MotionMatchingOptions {
   double halflife_s = 0.1;                 // inertialization half-life, seconds (0: no inertialization)
   double ignore_near_s = 0.2;              // a match within this of the next frame of the same clip is no switch
 };
-Status ValidateMotionMatchingOptions(const MotionMatchingOptions& options);
+// The options' ranges; the message names the member under `field` (the request's
+// path, "matching.search_interval_s: expected (0, 10] s, got 0").
+Status ValidateMotionMatchingOptions(const MotionMatchingOptions& options, const std::string& field = "matching");
 
 // Desired future: world floor positions (x, z, file units) and headings
 // (radians, atan2(fx, fz)) at +F_1, +F_2, +F_3 frames.

@@ -375,6 +375,16 @@ TEST(ParseSynthesizeRequest, TypesAndRanges) {
   EXPECT_NE(ErrorOf("{\"path\": [[0,0],").find("malformed JSON"), std::string::npos);
 }
 
+// Motion matching's ranges (ValidateMotionMatchingOptions) name the field by its
+// request path, with the error's field set to it.
+TEST(ParseSynthesizeRequest, MatchingRangesNameTheField) {
+  EXPECT_EQ(ErrorOf(R"({"matching": {"search_interval_s": 0}})"), "matching.search_interval_s: expected (0, 10] s, got 0");
+  EXPECT_EQ(ErrorOf(R"({"matching": {"halflife_s": 11}})"), "matching.halflife_s: expected [0, 10] s, got 11");
+  auto r = ParseSynthesizeRequest(R"({"matching": {"search_interval_s": -1}})");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().field, "matching.search_interval_s");
+}
+
 TEST(ParseSynthesizeRequest, LimitsApplied) {
   SynthesizeLimits limits;
   limits.deadline_cap_ms = 300;

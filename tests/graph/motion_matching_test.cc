@@ -65,7 +65,9 @@ TEST(MotionMatching, RefusesConstraintsAndBadOptions) {
   EXPECT_NE(b.error().message.find("weights.foot_velocity"), std::string::npos) << b.error().message;
   r.matching.weights.reset();
   r.matching.search_interval_s = 0;
-  EXPECT_FALSE(Synthesize(*g, r).ok());
+  auto c = Synthesize(*g, r);
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.error().message.rfind("matching.search_interval_s: ", 0), 0u) << c.error().message;
 }
 
 // Steps a matcher along a zig-zag (switches are needed) and measures the world
