@@ -47,8 +47,10 @@ struct CustomField {
 // string, [x, z] point; an optional member is set when the field is present), or a
 // custom reader.
 template <class T, class Ctx>
-using FieldValue = std::variant<double T::*, std::optional<double> T::*, int T::*, std::optional<int> T::*,
-                                std::string T::*, Eigen::Vector2d T::*, CustomField<T, Ctx>>;
+using FieldValue =
+    std::variant<double T::*, std::optional<double> T::*, int T::*, std::optional<int> T::*, std::string T::*,
+                 std::optional<std::string> T::*, Eigen::Vector2d T::*, std::optional<Eigen::Vector2d> T::*,
+                 CustomField<T, Ctx>>;
 
 template <class T, class Ctx = NoContext>
 struct ObjectField {

@@ -5,6 +5,7 @@
 
 #include "api/build_params_json.h"
 #include "api/report_json.h"
+#include "api/session_request_json.h"
 #include "api/synthesize_request_json.h"
 
 namespace mg::api {
@@ -178,10 +179,7 @@ constexpr const char* kDocument = R"json(
       "parameters": [{"$ref": "#/components/parameters/GraphRef"}],
       "post": {
         "summary": "Start an interactive motion-matching session (one character); sessions expire when idle and are bounded in number", "security": [{"bearer": []}],
-        "requestBody": {"required": false, "content": {"application/json": {"schema": {"type": "object", "additionalProperties": false, "properties": {
-          "start": {"type": "object", "additionalProperties": false, "properties": {"clip": {"type": "string"}, "frame": {"type": "integer"}}, "description": "start pose: a clip frame (default: the graph's default start)"},
-          "position": {"$ref": "#/components/schemas/Point"}, "heading_rad": {"type": "number"},
-          "matching": {"$ref": "#/components/schemas/MatchingOptions"}}}}}},
+        "requestBody": {"required": false, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SessionStart"}}}},
         "responses": {
           "201": {"description": "{\"id\", \"joints\", \"parents\", \"graph\", \"frame_time_s\", \"idle_timeout_s\", \"max_frames_per_step\", \"frame\": SessionFrame}", "content": {"application/json": {"schema": {"type": "object"}}}},
           "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
@@ -226,6 +224,7 @@ const Json& OpenApiDocument() {
     d["components"]["schemas"]["SynthesisReport"] = SynthesisReportSchema();
     d["components"]["schemas"]["SynthesizeRequest"] = SynthesizeRequestSchema();
     d["components"]["schemas"]["MatchingOptions"] = MatchingOptionsSchema();
+    d["components"]["schemas"]["SessionStart"] = SessionStartSchema();
     return d;
   }();
   return document;

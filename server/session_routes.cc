@@ -13,6 +13,7 @@
 #include <cmath>
 
 #include "api/json_fields.h"
+#include "api/session_request_json.h"
 #include "api/synthesize_request_json.h"
 #include "core/kinematics.h"
 #include "core/rotation.h"
@@ -70,40 +71,27 @@ HttpResponse Service::CreateSession(const HttpRequest& req) {
   const graph::MotionDatabase& db = mg.database();
   auto body = ParseBody(req, options_.limits);
   if (!body.ok()) return ErrorResponse(api::ToApiError(body.error()));
-  auto r_or = api::ObjectReader::Make(body.value(), "");
-  if (!r_or.ok()) return ErrorResponse(api::ToApiError(r_or.error()));
-  api::ObjectReader& r = r_or.value();
+  auto call = api::ReadSessionStart(body.value());  // the field lists: api/session_request_json.h
+  if (!call.ok()) return ErrorResponse(api::ToApiError(call.error()));
   int clip = mg.node(mg.default_start_node()).clip;
   int frame = mg.node(mg.default_start_node()).frame;
-  if (const Json* st = r.Find("start")) {
-    auto s_or = api::ObjectReader::Make(*st, "start");
-    if (!s_or.ok()) return ErrorResponse(api::ToApiError(s_or.error()));
-    std::string name;
-    if (const Json* c = s_or->Find("clip")) {
-      if (Status s = api::ReadString(*c, "start.clip", &name); !s.ok()) return BadRequest(s);
-      clip = db.FindClip(name);
-      if (clip < 0) return ErrorResponse(api::MakeApiError(404, "not_found", "start.clip: unknown clip '" + name + "'"));
-      frame = 0;
-    }
-    if (Status s = s_or->Int("frame", 0, db.clips[clip].num_frames() - 1, &frame); !s.ok()) return BadRequest(s);
-    if (Status s = s_or->Finish(); !s.ok()) return BadRequest(s);
+  if (const std::optional<std::string>& name = call->start.clip) {
+    clip = db.FindClip(*name);
+    if (clip < 0) return ErrorResponse(api::MakeApiError(404, "not_found", "start.clip: unknown clip '" + *name + "'"));
+    frame = 0;
   }
-  Eigen::Vector2d position = db.floor[clip].position[frame];
-  double heading = db.floor[clip].heading[frame];
-  if (const Json* p = r.Find("position")) {
-    double x = 0, z = 0;
-    if (Status s = api::ReadPoint2(*p, "position", &x, &z); !s.ok()) return BadRequest(s);
-    position = {x, z};
+  if (call->start.frame) {
+    frame = *call->start.frame;
+    const int last = db.clips[clip].num_frames() - 1;
+    if (frame > last)
+      return BadRequest(api::FieldError("start.frame", "expected 0.." + std::to_string(last) + ", got " + std::to_string(frame)));
   }
-  if (Status s = r.Number("heading_rad", &heading); !s.ok()) return BadRequest(s);
-  graph::MotionMatchingOptions options;
-  if (const Json* m = r.Find("matching"))
-    if (Status s = api::ReadMatchingOptions(*m, &options); !s.ok()) return BadRequest(s);
-  if (Status s = r.Finish(); !s.ok()) return BadRequest(s);
+  const Eigen::Vector2d position = call->position.value_or(db.floor[clip].position[frame]);
+  const double heading = call->heading_rad.value_or(db.floor[clip].heading[frame]);
   const core::FloorTransform placement =
       core::AlignFloor(db.floor[clip].position[frame], db.floor[clip].heading[frame], position, heading);
   bool at_limit = false;
-  auto id = sessions_.Create(g.info.id, g.serving, clip, frame, placement, options, &at_limit);
+  auto id = sessions_.Create(g.info.id, g.serving, clip, frame, placement, call->matching, &at_limit);
   if (!id.ok()) {
     if (at_limit)
       return ErrorResponse(api::MakeApiError(429, "too_many_sessions", id.error().message));

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "api/openapi.h"
+#include "api/session_request_json.h"
 
 namespace mg::api {
 namespace {
@@ -95,7 +96,8 @@ TEST(ParseSynthesizeRequest, UnknownFieldsAnywhere) {
 
 // The keys an object of the body accepts, as the parser's unknown-field message for
 // "zz" lists them ("...: unknown field (expected one of a, b, c)").
-std::set<std::string> AcceptedKeys(const Result<SynthesizeCall>& r) {
+template <class T>
+std::set<std::string> AcceptedKeys(const Result<T>& r) {
   EXPECT_FALSE(r.ok());
   if (r.ok()) return {};
   const std::string& e = r.error().message;
@@ -142,6 +144,39 @@ TEST(ParseSynthesizeRequest, AcceptedKeysAreTheSchemasProperties) {
   EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"matching": {"zz": 1}})")), Properties(schemas["MatchingOptions"]));
   EXPECT_EQ(AcceptedKeys(ParseSynthesizeRequest(R"({"matching": {"weights": {"zz": 1}}})")),
             Properties(schemas["MatchingOptions"]["properties"]["weights"]));
+}
+
+// The session start body (POST /v1/graphs/{id}/sessions) is read from its field lists
+// too: the keys it accepts are its schema's, at both levels; the fields it reads land in
+// the struct, absent ones stay unset; messages name the field.
+TEST(ReadSessionStart, FromItsFieldLists) {
+  const Json& schemas = OpenApiDocument()["components"]["schemas"];
+  const Json& session = schemas["SessionStart"];
+  EXPECT_EQ(AcceptedKeys(ReadSessionStart(Json::parse(R"({"zz": 1})"))), Properties(session));
+  EXPECT_EQ(AcceptedKeys(ReadSessionStart(Json::parse(R"({"start": {"zz": 1}})"))),
+            Properties(session["properties"]["start"]));
+  EXPECT_EQ(OpenApiDocument()["paths"]["/v1/graphs/{id}/sessions"]["post"]["requestBody"]["content"]
+                             ["application/json"]["schema"]["$ref"],
+            "#/components/schemas/SessionStart");
+  auto r = ReadSessionStart(Json::parse(
+      R"({"start": {"clip": "a", "frame": 3}, "position": [1, 2], "heading_rad": 0.5, "matching": {"halflife_s": 0.2}})"));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->start.clip, "a");
+  EXPECT_EQ(r->start.frame, 3);
+  ASSERT_TRUE(r->position.has_value());
+  EXPECT_EQ(*r->position, Eigen::Vector2d(1, 2));
+  EXPECT_EQ(r->heading_rad, 0.5);
+  EXPECT_EQ(r->matching.halflife_s, 0.2);
+  auto empty = ReadSessionStart(Json::object());
+  ASSERT_TRUE(empty.ok());
+  EXPECT_FALSE(empty->start.clip || empty->start.frame || empty->position || empty->heading_rad);
+  auto bad = ReadSessionStart(Json::parse(R"({"start": {"frame": "x"}})"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().message, "start.frame: expected integer, got string");
+  bad = ReadSessionStart(Json::parse(R"({"matching": {"search_interval_s": 0}})"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().field, "matching.search_interval_s");
+  EXPECT_EQ(ReadSessionStart(Json::parse("[1]")).error().message, "body: expected object, got array");
 }
 
 // The defaults the schema states inside the body's objects are the structs' own, and
