@@ -1,58 +1,21 @@
-// Candidate transitions of a motion graph (Kovar, Gleicher, Pighin 2002): local
-// minima of the aligned window distance below a threshold.
-//
-// The matrix. Rows and columns are window starts (global frames, see
-// window_distance.h): entry (a, b) = D(window a, window b). Transition A_i -> B_j
-// (transition.h) is entry (a = i, b = j - k + 1). D is symmetric (D(a, b) = D(b, a)
-// with the inverse alignment), so one local minimum (a, b) of the matrix yields the
-// two transitions a -> b (from_frame i = a, to_frame j = b + k - 1) and b -> a
-// (i = b, j = a + k - 1), each kept when its frames exist (i + k <= frames(A),
-// j + 1 < frames(B): B must go on after the blend). Both directions are therefore
-// always evaluated; only half of the matrix is computed.
-// Entries are undefined (+inf) when a window crosses a clip boundary.
-//
-// Local minimum: a defined entry, below the threshold, not trivial, and no larger than
-// any of its 8 neighbours in the same clip pair; equal ones go to the first in
-// row-major order, so a plateau yields one minimum. The comparison is that of the
-// exact D: the float kernel's values decide where they differ by more than its
-// rounding (kFloatTieD), the double closed form (window_distance.h) where they do not.
-// So the same motion in another layout, unit or up axis, whose float values carry
-// other rounding, gives the same minima.
-// Trivial: a and b in the same clip with |a - b| < exclude_diagonal_frames, i.e.
-// the transition would skip (forward or back) fewer frames than that. Trivial
-// entries still serve as neighbours, so the sides of the zero-cost diagonal valley
-// never become minima.
-//
-// Contacts (Lee et al. 2002, require_contact_match with a contact_mask): a local
-// minimum is dropped unless the contact states agree where the windows are
-// blended: mask[a] == mask[b] and mask[a + k - 1] == mask[b + k - 1] (the first
-// and last blended frames, i.e. both ends of the transition).
-//
-// Threshold (relative cost = sqrt(D) / Skeleton::CharacteristicLength(), an RMS
-// point distance relative to the body size: unit-free, independent of the joint
-// count). Fixed: params.threshold (default kDefaultRelativeThreshold when a
-// caller wants a fixed one). Automatic (nullopt): see ResolveAutoThreshold.
-//
-// Modes. kDense evaluates every pair with the tiled GEMM kernel
-// (distance_kernel.h): memory O(N x tile), never N x N; tiles run on
-// num_threads threads and results are merged in tile order (identical for any
-// thread count). kCandidates (large databases): FLANN k-nearest neighbours of
-// heading- and position-invariant window features (see BuildWindowFeatures,
-// projected on their principal components; one deterministic k-d tree that reads
-// the row-major float matrix in place), the knn nearest non-trivial windows of
-// every window, the exact distance (float kernel) on those pairs only, then local
-// minima: every evaluated
-// pair below the cap that is no larger than its *evaluated* neighbours starts a
-// steepest descent on the exact distance (evaluating the 8 neighbours of each
-// step), which ends in a true local minimum of the full matrix by the definition
-// above. Then matches are propagated: when minima (x, y) and (x2, z) have x and x2 up
-// to 3 frames apart in one clip, the pair (y + x2 - x, z) is evaluated and descended
-// from too (windows that match one window likely match each other; with many takes of
-// one motion, a window's k nearest are its own copies and most transitions are only
-// reached this way), for up to 3 rounds. So candidate mode reports a subset of the
-// dense minima (recall measured in tests/graph/transition_finder_test.cc and the
-// benchmark).
-//
+// Candidate transitions of a motion graph (Kovar, Gleicher, Pighin 2002): the local
+// minima of the aligned window distance D (window_distance.h) below a threshold.
+// docs/graph.md ("Transition candidates") has the definitions in full and why they
+// are so; the contract:
+// - The matrix: entry (a, b) = D(window a, window b), a and b window starts (global
+//   frames), +inf when a window crosses a clip boundary. D is symmetric, so one
+//   minimum (a, b) gives transition a -> b (from_frame i = a, to_frame j = b + k - 1,
+//   transition.h) and b -> a, each kept when its frames exist (i + k <= frames(A),
+//   j + 1 < frames(B)).
+// - A local minimum: defined, below the threshold, not trivial (same clip and
+//   |a - b| < exclude_diagonal_frames), no larger than any of its 8 neighbours in the
+//   same clip pair (ties: the first in row-major order). Compared on the exact D, so
+//   the same motion in another layout, unit or up axis gives the same minima.
+// - Contacts (require_contact_match): dropped unless mask[a] == mask[b] and
+//   mask[a + k - 1] == mask[b + k - 1] (both ends of the blend).
+// - Costs are relative: sqrt(D) / Skeleton::CharacteristicLength() (unit-free).
+// - kDense finds every minimum; kCandidates (FLANN neighbours, then descents) a
+//   subset of them. Results do not depend on the thread count.
 // Each returned Transition carries the cost and align of the double-precision
 // reference (ReferenceWindowDistance), not the float kernel's value.
 #pragma once
@@ -74,35 +37,54 @@
 
 namespace mg::graph {
 
-// A sensible fixed threshold: RMS point distance of 3.5 % of the body size
-// (about 6 cm for a 1.75 m body).
+// The fixed threshold callers use when they want one: a relative cost of 0.035 (an
+// RMS point distance of 3.5 % of the body size, about 6 cm for a 1.75 m body).
 inline constexpr double kDefaultRelativeThreshold = 0.035;
 
+// An automatic threshold and how it was found.
 struct AutoThreshold {
-  double threshold = 0;
-  std::string description;  // "auto: ..." with the numbers
+  double threshold = 0;     // relative cost (unit-free), > 0
+  std::string description;  // for people: "auto: ..." with the rule's numbers
 };
 
+// What FindTransitions searches with (a build sets them from BuildParams,
+// build_params.h). Out-of-range values are refused (kInvalidArgument naming the field).
 struct TransitionFinderParams {
-  int window_frames = 10;              // k, ~1/3 s at the working rate (caller converts seconds)
-  std::optional<double> threshold;     // relative cost (see above); nullopt = automatic
-  bool require_contact_match = true;   // Lee et al. 2002: same foot-contact state where the windows are blended
-  std::vector<uint8_t> contact_mask;   // per global frame, bit f = foot f in contact (empty = no check)
+  // k, graph frames (>= 1): the window compared, and a transition's blend (unless
+  // max_blend_scale lengthens it). About 1/3 s at the working rate; the caller
+  // converts seconds.
+  int window_frames = 10;
+  // The relative cost a minimum must be below (> 0); nullopt: the automatic threshold
+  // (ResolveAutoThreshold over this search's minima).
+  std::optional<double> threshold;
+  // Lee et al. 2002: a minimum is kept only when the contact states agree at both ends
+  // of the blend (above). No effect while contact_mask is empty.
+  bool require_contact_match = true;
+  // Per global frame of the database (size num_frames, or empty: no check): bit f set
+  // when foot f is in contact (core/foot_contact.h).
+  std::vector<uint8_t> contact_mask;
+  // kDense: every pair (exact, O(N^2) time); kCandidates: FLANN neighbours (a subset of
+  // the minima, for large databases); kAuto: dense below dense_limit_frames frames.
   enum class Mode { kAuto, kDense, kCandidates } mode = Mode::kAuto;
-  int dense_limit_frames = kDefaultDenseLimitFrames;  // kAuto uses dense below this many frames, FLANN candidates above
-  int knn = kDefaultKnn;               // FLANN neighbours per window in candidate mode (trivial ones not counted)
-  int exclude_diagonal_frames = -1;    // same-clip pairs with |a - b| < this are trivial (a = i, b = j - k + 1); -1 = window_frames
-  int image_size = kDefaultImageSize;  // down-sampled distance image side (0 = none)
-  int num_threads = 2;                 // worker threads (>= 1); results do not depend on it
+  int dense_limit_frames = kDefaultDenseLimitFrames;  // kAuto's switch, database frames (>= 0)
+  // Candidate mode: the non-trivial FLANN neighbours searched per window (>= 1); more
+  // finds more of the dense minima, at more cost.
+  int knn = kDefaultKnn;
+  // Same-clip pairs with |a - b| below this many frames are trivial (never minima,
+  // still neighbours); >= 0, or -1: window_frames.
+  int exclude_diagonal_frames = -1;
+  // Side of the down-sampled distance image returned (TransitionFinderResult::image),
+  // pixels (>= 0); 0: none.
+  int image_size = kDefaultImageSize;
+  int num_threads = 2;  // worker threads (>= 1); results do not depend on it
   // Automatic mode only (threshold == nullopt): also return every transition below
   // AutoThresholdCap (TransitionFinderResult::below_cap), so that a second threshold
   // stage can choose again among them (ApplySecondThreshold). The result is otherwise
   // the first stage's.
   bool keep_below_cap = false;
-  // Blend windows from cost (blend_window.h, BuildParams::max_blend_scale): a
-  // transition costlier than kAutoThresholdMax gets a longer window (Transition::window);
-  // the automatic collection cap is kAutoThresholdMax scaled to the longest blend
-  // (AutoThresholdCap). 1 = every window k.
+  // A transition costlier than kAutoThresholdMax gets a blend window up to this many
+  // times k (blend_window.h, Transition::window), and the automatic collection cap
+  // rises with it (AutoThresholdCap). 1: every window k (BuildParams bounds it).
   double max_blend_scale = 1;
 };
 
@@ -118,32 +100,35 @@ struct BelowCapTransitions {
   double cap = 0;                       // the collection cap: AutoThresholdCap of the finder's params
 };
 
-// How candidate-mode features were normalised (stored so the same mapping can be
-// reproduced): feature = (raw - offset) * scale, per dimension; FLANN then searches
-// feature * projection (principal components holding >= 99 % of the variance,
-// at most 40 of them).
+// How candidate-mode features were normalised, so the same mapping can be reproduced:
+// feature = (raw - offset) * scale per raw dimension, then FLANN searches
+// feature * projection (the principal components holding >= 99 % of the variance, at
+// most 40 of them). P: the pose cloud's points.
 struct FeatureNormalisation {
   std::vector<float> offset, scale;  // per raw dimension (6 P)
-  std::vector<float> projection;     // 6 P x projected_dims, column-major
-  int projected_dims = 0;
-  double projected_energy = 0;       // share of the feature variance kept
+  std::vector<float> projection;     // 6 P x projected_dims, column-major (eigenvectors, largest first)
+  int projected_dims = 0;            // at most 40 (0: not candidate mode)
+  double projected_energy = 0;       // share of the feature variance kept, 0..1
 };
 
+// What FindTransitions found. Counts of minima are canonical (a < b: one per pair of
+// directions); candidates counts transitions (up to two per minimum).
 struct TransitionFinderResult {
   std::vector<Transition> candidates;  // sorted by (from_clip, from_frame, to_clip, to_frame)
-  double threshold_used = 0;           // relative (unit-free)
-  double threshold_used_units = 0;     // the same as an RMS distance in file units
+  double threshold_used = 0;           // relative (unit-free), the fixed or the resolved automatic one
+  double threshold_used_units = 0;     // the same as an RMS point distance, file units
   std::string threshold_mode;          // "fixed" or "auto: <rule and what it resolved to>"
   long long pairs_evaluated = 0;       // matrix entries computed (dense: half the matrix plus tile halos)
-  double seconds = 0;
+  double seconds = 0;                  // wall time of the search, s
   std::string mode_used;               // "dense" / "candidates"
-  int local_minima = 0;                // canonical minima (a < b) before threshold and contact filter
+  int local_minima = 0;                // canonical minima before the threshold and the contact rule
   int minima_below_threshold = 0;      // of those, below the threshold
-  int dropped_by_contacts = 0;         // canonical minima dropped by the contact rule
-  int dropped_no_blend_room = 0;       // canonical minima below the threshold too near a clip end for the
-                                       // blend their cost asks for (blend_window.h ExtendWindow)
-  FeatureNormalisation feature_normalisation;  // candidate mode only
-  DistanceImage image;
+  int dropped_by_contacts = 0;         // of those, dropped by the contact rule
+  // Of those below the threshold, too near a clip end for the blend their cost asks
+  // for (blend_window.h ExtendWindow): no transition made.
+  int dropped_no_blend_room = 0;
+  FeatureNormalisation feature_normalisation;  // candidate mode only (empty in dense mode)
+  DistanceImage image;                 // params.image_size pixels a side; empty when 0
   std::optional<BelowCapTransitions> below_cap;  // automatic mode with keep_below_cap only
 };
 
@@ -214,16 +199,12 @@ Result<TransitionFinderResult> FindTransitions(const MotionDatabase& db, const T
 // (c_m = kAutoThresholdMax when there are fewer minima), then moved clear of the
 // minimum costs next to it (ThresholdClearOfCosts; a clamped t moves across no cost
 // outwards, so no cost below kAutoThresholdMin is refused and none above
-// kAutoThresholdMax is kept, though the value may sit just outside the clamps). In words: aim at one
-// minimum - i.e. two transitions - per 1/kAutoTransitionsPerFrame frames, but never
-// refuse a transition whose cost is below the "certainly invisible" level and never
-// accept one above the "visibly bad" level. Nothing in it depends on units or joints.
+// kAutoThresholdMax is kept, though the value may sit just outside the clamps).
+// Nothing in it depends on units or joints; why these levels: docs/graph.md.
 inline constexpr double kAutoThresholdMin = 0.02;
-// Ties (body lengths^2, the unit of D). The float kernel's D carries rounding of about
-// 1e-7 of the windows' second moments: up to 7.7e-8 apart on the minima of cmu/ read in
-// another layout, unit or up axis (bench/layout_bench's kinds). Float values closer
-// than kFloatTieD are compared in double instead; double values closer than
-// kExactTieD are equal (exact ties of generated data, under double rounding).
+// Ties, in D's unit (body lengths^2). Float values of D closer than kFloatTieD are
+// compared in double instead (the float kernel's rounding: docs/graph.md); double
+// values closer than kExactTieD are equal.
 inline constexpr float kFloatTieD = 1e-6f;
 inline constexpr double kExactTieD = 1e-12;
 // An automatic threshold t is never left right next to a minimum cost, where that
