@@ -16,6 +16,8 @@
 
 namespace mg::core {
 
+// p' = Ry(theta) p + (tx, 0, tz): theta radians (any value; not wrapped), tx and tz
+// file units. The default is the identity.
 struct FloorTransform {
   double theta = 0, tx = 0, tz = 0;
 };

@@ -1,7 +1,6 @@
 // Numbers as text for messages, reports and the CLI, through fmt (libfmt-dev). Each
 // gives the same characters as the printf conversion it names (glibc, "C" locale:
-// fmt ignores the locale), so texts and JSON messages did not change when these
-// replaced the hand-written snprintf / ostringstream helpers.
+// fmt ignores the locale).
 #pragma once
 
 #include <fmt/format.h>

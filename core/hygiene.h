@@ -7,8 +7,9 @@
 // Findings (frame numbers are 0-based indices into the clip):
 // - kRestPose: frame 0 is a synthetic T-pose / rest pose put in front of the
 //   take by a converter: the mean per-joint rotation change (over the joints
-//   whose rotation changes at all in the clip) from frame 0 to the next good frame g is above rest_pose_factor x the clip's median frame-to-frame
-//   change, above rest_pose_factor x the change from g to g+1 (the jump is
+//   whose rotation changes at all in the clip) from frame 0 to the next good frame g
+//   is above rest_pose_factor x the clip's median frame-to-frame change, above
+//   rest_pose_factor x the change from g to g+1 (the jump is
 //   isolated; a ramp over several frames is motion) AND above rest_pose_min_deg.
 // - kZeroFrames: frames whose travel joint is exactly at the world origin (within
 //   1e-9 body lengths): dropped tracking written out as zeros, read in world terms so
@@ -20,11 +21,10 @@
 // - kJump: the travel joint (core/travel.h, of this clip) moves from frame a to
 //   a+1 faster than jump_body_lengths_per_s body lengths per second AND by more
 //   than jump_factor x the typical step there: the median of the ordinary steps
-//   up to 3 frames either side (the clip's median step when there are none). A
-//   discontinuity stands out against its neighbours; a fast but smooth leap
-//   does not. Transitions
-//   into or out of zero frames and a rest-pose frame 0 are reported under those
-//   findings, not as jumps.
+//   up to 3 frames either side (the clip's median step when there are none): a
+//   discontinuity stands out against its neighbours, a fast but smooth leap does
+//   not. Steps into or out of zero frames and a rest-pose frame 0 are reported
+//   under those findings, not as jumps.
 #pragma once
 
 #include <string>
@@ -38,8 +38,9 @@ enum class HygieneKind { kRestPose, kZeroFrames, kFrozen, kJump };
 
 const char* HygieneKindName(HygieneKind kind);  // "rest_pose", "zero_frames", "frozen", "jump"
 
+// One rule's finding on one clip.
 struct HygieneFinding {
-  HygieneKind kind = HygieneKind::kZeroFrames;
+  HygieneKind kind = HygieneKind::kZeroFrames;  // which rule (above)
   // Frames involved, inclusive. kRestPose: 0..0. kZeroFrames: the zero run.
   // kFrozen: the run of identical frames (first..last). kJump: a..a+1 (the clip
   // is cut between them; no frame is bad by itself).
@@ -48,11 +49,19 @@ struct HygieneFinding {
   std::string description;  // for people, e.g. "frames 1-4: every channel is 0"
 };
 
+// The rules' thresholds (kRestPose, kJump above); all relative to the clip or to the
+// body length, so the defaults carry over to any skeleton, unit and frame rate.
 struct HygieneOptions {
-  double rest_pose_factor = 8.0;       // x median rotation change
-  double rest_pose_min_deg = 3.0;      // mean per-joint rotation change, degrees
-  double jump_factor = 5.0;            // x typical per-frame displacement of the travel joint
-  double jump_body_lengths_per_s = 4.0;  // and faster than this (~7 m/s for a 1.8 m body)
+  // kRestPose: frame 0's rotation change must exceed this many times the clip's median
+  // frame-to-frame change (and the next frame's change), ...
+  double rest_pose_factor = 8.0;
+  // ... and this mean per-joint rotation change, degrees.
+  double rest_pose_min_deg = 3.0;
+  // kJump: a step (the travel joint's 3-D displacement in one frame, file units) must
+  // exceed this many times the typical step there, ...
+  double jump_factor = 5.0;
+  // ... and this speed, body lengths per second (4: about 7 m/s for a 1.8 m body).
+  double jump_body_lengths_per_s = 4.0;
 };
 
 struct HygieneReport {
@@ -64,6 +73,7 @@ struct HygieneReport {
   bool clean() const { return findings.empty(); }
 };
 
+// The findings of every rule on one clip (a clip without frames has none).
 HygieneReport AnalyzeClip(const Motion& motion, const HygieneOptions& options = {});
 
 // Half-open frame range [begin, end) of a clip.

@@ -40,16 +40,16 @@ struct LocomotionOptions {
   double gait_period_s = 1.0;                         // one full cycle = two steps
   double stride_cm = 120.0;                           // distance per cycle at cruise: speed = stride / period
   std::vector<double> turn_rates_deg_s = {15, 30, 60};  // each gives a left and a right turning clip
-  bool include_start_stop = true;
+  bool include_start_stop = true;                     // false: the set has no "walk_start_stop"
 };
 
 // One clip of the set. turn_rate_deg_s > 0 turns left (heading increases, towards
 // +X), < 0 right. start_stop: stand, speed up, walk, slow down, stand.
 struct WalkSpec {
-  std::string name;
-  double turn_rate_deg_s = 0;
-  bool start_stop = false;
-  double seconds = 4.0;
+  std::string name;            // the clip's name (Motion::name)
+  double turn_rate_deg_s = 0;  // heading change, degrees per second (> 0 left)
+  bool start_stop = false;     // the start/stop profile instead of a constant speed
+  double seconds = 4.0;        // duration, seconds (frames: max(2, round(seconds x fps) + 1))
 };
 
 SkeletonPtr LocomotionSkeleton();

@@ -44,7 +44,7 @@ namespace mg::core {
 
 struct MirrorMap {
   Eigen::Vector3d normal{1, 0, 0};  // n, unit, world frame of the clips (= rest frame of the root's parent)
-  std::vector<int> partner;         // per joint
+  std::vector<int> partner;         // per joint: p(j) (the joint itself when self-paired)
   std::vector<Eigen::Quaterniond> align;  // A_j per joint (identity for a skeleton symmetric about n)
   double max_error = 0;             // largest |A_j offset(c) - S offset(p(c))| over bones, file units
   int pairs = 0;                    // pairs of joints that are each other's partner (self-paired ones excepted)

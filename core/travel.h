@@ -52,9 +52,9 @@ FloorTrajectory ComputeFloorTrajectory(const Motion& motion, const TravelFrame& 
 
 // Summary numbers of a trajectory, file units / radians.
 struct TravelStats {
-  double path_length = 0;      // sum of per-frame floor displacements
-  double net_distance = 0;     // |position(last) - position(first)|
-  double heading_change = 0;   // heading(last) - heading(first), unwrapped
+  double path_length = 0;      // sum of per-frame floor displacements, file units
+  double net_distance = 0;     // |position(last) - position(first)|, file units
+  double heading_change = 0;   // heading(last) - heading(first), radians, unwrapped (any sign, may pass 2 pi)
 };
 TravelStats SummarizeTrajectory(const FloorTrajectory& trajectory);
 
