@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <random>
 
 #include "core/locomotion_generator.h"
@@ -199,6 +200,25 @@ TEST(EvaluateWalkTest, MatchesTheDefinition) {
   (void)transitions;
 }
 
+// The same problem searched best-first with `exact` and exhaustively with the
+// same options (SearchMode::kExhaustive), checked to give the same walk and cost;
+// nullopt (a failure recorded) when either search fails.
+struct BothSearches {
+  SearchOutcome exact, exhaustive;
+};
+std::optional<BothSearches> SearchBothWays(const MotionGraph& g, const SearchProblem& pb, const PathSearchOptions& exact,
+                                           uint32_t seed) {
+  PathSearchOptions exh = exact;
+  exh.mode = SearchMode::kExhaustive;
+  auto a = SearchWalk(g, pb, exact);
+  auto b = SearchWalk(g, pb, exh);
+  EXPECT_TRUE(a.ok() && b.ok()) << "seed " << seed;
+  if (!a.ok() || !b.ok()) return std::nullopt;
+  EXPECT_EQ(a->walk.edges, b->walk.edges) << "seed " << seed;
+  EXPECT_DOUBLE_EQ(a->cost, b->cost) << "seed " << seed;
+  return BothSearches{std::move(a).value(), std::move(b).value()};
+}
+
 // Exact best-first search (no tolerance, no merging) returns the same walk and
 // cost as enumerating every extension, round after round.
 TEST(PathSearchTest, BranchAndBoundEqualsExhaustiveOnRandomGraphs) {
@@ -210,13 +230,10 @@ TEST(PathSearchTest, BranchAndBoundEqualsExhaustiveOnRandomGraphs) {
     exact.horizon_s = 0.8;
     exact.commit_s = 0.2;
     exact.seed = seed;
-    PathSearchOptions exh = exact;
-    exh.mode = SearchMode::kExhaustive;
-    auto a = SearchWalk(*g, pb, exact);
-    auto b = SearchWalk(*g, pb, exh);
-    ASSERT_TRUE(a.ok() && b.ok());
-    EXPECT_EQ(a->walk.edges, b->walk.edges) << "seed " << seed;
-    EXPECT_DOUBLE_EQ(a->cost, b->cost) << "seed " << seed;
+    const auto r = SearchBothWays(*g, pb, exact, seed);
+    ASSERT_TRUE(r);
+    const SearchOutcome* a = &r->exact;
+    const SearchOutcome* b = &r->exhaustive;
     EXPECT_LT(a->stats.expanded, b->stats.expanded) << "seed " << seed;  // pruning did something
     EXPECT_GT(b->stats.expanded, 50 * b->stats.rounds) << "seed " << seed;  // a search worth the name
     EXPECT_TRUE(ValidateWalk(*g, a->walk).ok());
@@ -240,14 +257,9 @@ TEST(PathSearchTest, BranchAndBoundEqualsExhaustiveOnLongPaths) {
     exact.commit_s = 0.3;
     exact.seed = seed;
     exact.stall_recovery = false;  // the exhaustive reference has none
-    PathSearchOptions exh = exact;
-    exh.mode = SearchMode::kExhaustive;
-    auto a = SearchWalk(*g, pb, exact);
-    auto b = SearchWalk(*g, pb, exh);
-    ASSERT_TRUE(a.ok() && b.ok());
-    ASSERT_GT(a->frames, 300) << "seed " << seed;  // longer than the reach table's 240 frames
-    EXPECT_EQ(a->walk.edges, b->walk.edges) << "seed " << seed;
-    EXPECT_DOUBLE_EQ(a->cost, b->cost) << "seed " << seed;
+    const auto r = SearchBothWays(*g, pb, exact, seed);
+    ASSERT_TRUE(r);
+    ASSERT_GT(r->exact.frames, 300) << "seed " << seed;  // longer than the reach table's 240 frames
   }
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <string>
 
 #include "core/file_io.h"
 #include "core/locomotion_generator.h"
@@ -38,6 +39,14 @@ TEST(BuildStageProgress, MonotoneOverStages) {
   EXPECT_LT(BuildStageProgress("no such stage", 0.5), 0);
 }
 
+// A graph entry's info as these tests create it.
+api::GraphInfo TestGraphInfo(const std::string& name) {
+  api::GraphInfo info;
+  info.name = name;
+  info.origin = "test";
+  return info;
+}
+
 // The tables a request reads are built when the graph is served, built (Complete)
 // or loaded (Open), before any request: a snapshot carries them, every request on
 // the graph shares the same ones, and a loaded graph's are those of the built one.
@@ -56,9 +65,7 @@ TEST(GraphRegistry, ServedGraphsCarryTheirTablesFromTheStart) {
   const auto dir = test::TempDir() / "registry_tables";
   auto reg = GraphRegistry::Open(dir, Quiet);
   ASSERT_TRUE(reg.ok()) << reg.error().message;
-  api::GraphInfo info;
-  info.name = "gen";
-  info.origin = "test";
+  api::GraphInfo info = TestGraphInfo("gen");
   auto entry = (*reg)->Create(info);
   ASSERT_TRUE(entry.ok());
   RunBuildJob(**reg, entry.value(), GeneratedLoader(), Quiet);
@@ -93,9 +100,7 @@ TEST(GraphRegistry, BuildSaveReloadAndCancel) {
   auto reg = GraphRegistry::Open(dir, Quiet);
   ASSERT_TRUE(reg.ok()) << reg.error().message;
 
-  api::GraphInfo info;
-  info.name = "gen";
-  info.origin = "test";
+  api::GraphInfo info = TestGraphInfo("gen");
   auto entry = (*reg)->Create(info);
   ASSERT_TRUE(entry.ok());
   const std::string id = (*entry)->id;
