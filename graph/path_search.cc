@@ -140,7 +140,7 @@ Play PlayEdge(const Context& cx, double lambda, const State& in, int e, int roun
     const double a = in.arc + edge_arc[q];
     double fc = lambda;
     if (cx.has_path) {
-      const Eigen::Vector2d ref = cx.problem.path.At(std::min(a, cx.path_length), &cursor);
+      const Eigen::Vector2d ref = cx.problem.path.AtOnward(std::min(a, cx.path_length), &cursor);
       const double d2 = (p - ref).squaredNorm();
       fc += d2;
     }
@@ -751,7 +751,7 @@ class Searcher {
       const Eigen::Vector2d d = smp[q].position - s0;
       const Eigen::Vector2d p = st.last_position + Eigen::Vector2d(c * d.x() + sn * d.y(), -sn * d.x() + c * d.y());
       const double a = st.last_arc + (edge_arc[q] - edge_arc[q0]);
-      t += round_.lambda + (p - cx_.problem.path.At(std::min(a, cx_.path_length), &cursor)).squaredNorm();
+      t += round_.lambda + (p - cx_.problem.path.AtOnward(std::min(a, cx_.path_length), &cursor)).squaredNorm();
       end.last_frame = st.last_frame + (q - q0);
       end.last_arc = a;
       end.last_position = p;
@@ -788,7 +788,7 @@ class Searcher {
       for (int m0 = 1; m0 <= n; m0 += stride) {
         const int m = std::min(m0 + stride - 1, n);
         const double s = cx_.v_ref * m;
-        const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s;
+        const double r = (cx_.problem.path.AtOnward(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s;
         if (r <= 0) break;
         t += (m - m0 + 1) * r * r;
       }
@@ -844,7 +844,7 @@ class Searcher {
     for (int m0 = 1; m0 <= n; m0 += stride) {
       const int m = std::min(m0 + stride - 1, n);
       const double s = reach + cx_.step_max * (m + widest - 1);
-      const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s - jumps;
+      const double r = (cx_.problem.path.AtOnward(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s - jumps;
       if (r <= 0) break;
       t += (m - m0 + 1) * r * r;
       if (t > enough) break;
@@ -924,7 +924,7 @@ class Searcher {
       for (int m0 = 0; m0 < n; m0 += stride) {
         const int m = std::min(m0 + stride, n) - 1;
         const double s = base + R[m];
-        const double r = (cx_.problem.path.At(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s;
+        const double r = (cx_.problem.path.AtOnward(std::min(st.last_arc + s, cx_.path_length), &cursor) - st.last_position).norm() - s;
         if (r <= 0) break;
         t += (m - m0 + 1) * r * r;
       }

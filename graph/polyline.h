@@ -34,11 +34,23 @@ class Polyline {
     }
     return points_[i] + (s - cum_[i]) * dir_[i];
   }
+  // At() for a cursor that moves forward (s at or past the start of the cursor's
+  // segment, as along a walk): the same point and cursor, found by stepping on
+  // from the cursor's segment instead of through the bucket table (a step of a
+  // walk crosses a few segments at most; farther, the bucket table). Any other s: At().
+  Eigen::Vector2d AtOnward(double s, int* segment) const {
+    int i = *segment;
+    if (!(i >= 0 && i < segments_ && s >= cum_[i] && s < length_)) return AtSearch(s, segment);
+    for (const int far = i + 16; s > cum_[i + 1];)  // stops on the last segment: s < L = cum_[segments_]
+      if (++i == far) return AtSearch(s, segment);  // farther on: the bucket table
+    *segment = i;
+    return points_[i] + (s - cum_[i]) * dir_[i];
+  }
   // Unit direction of segment i.
   Eigen::Vector2d Direction(int i) const { return dir_[i]; }
 
  private:
-  Eigen::Vector2d AtSearch(double s, int* segment) const;  // At() for s outside (0, L), NaN, or no segment
+  Eigen::Vector2d AtSearch(double s, int* segment) const;  // At() through the bucket table (any s: clamped, NaN, no segment too)
   std::vector<Eigen::Vector2d> points_, dir_;
   std::vector<double> cum_;  // arc length at each point
   // Arc-length buckets of width L / bucket_.size(): bucket_[b] is the first segment

@@ -121,6 +121,43 @@ TEST(PolylineTest, BucketLookupFromAnyCursorEqualsPlainScan) {
   }
 }
 
+// AtOnward() is At() for a cursor moving forward (the search's walks): the same
+// point and cursor, bit for bit, over runs of forward steps of every size (a
+// few segments, and past its bucket-table fallback), at the points and their
+// neighbouring doubles, at 0 and L, past L, backward, and for NaN.
+TEST(PolylineTest, OnwardLookupEqualsAt) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector2d> corners = {{0, 0}};
+  for (int i = 0; i < 20; ++i) corners.push_back(corners.back() + Eigen::Vector2d(u(rng) * 8 - 4, u(rng) * 8 - 4));
+  const Polyline pl(RoundCorners(corners, 1.5));
+  const auto& cum = pl.arc_lengths();
+  const double L = pl.length();
+  std::vector<double> queries;
+  for (int run = 0; run < 400; ++run) {  // a walk: forward steps of one size from a random start
+    const double step = L * std::pow(10.0, -4 + 3.5 * u(rng));
+    for (double s = u(rng) * L; s < L + step; s += step * (0.5 + u(rng))) queries.push_back(s);
+    queries.push_back(u(rng) * L);  // then a jump back
+  }
+  for (double c : cum) {
+    queries.push_back(std::nextafter(c, -1.0));
+    queries.push_back(c);
+    queries.push_back(std::nextafter(c, 2 * L));
+  }
+  queries.insert(queries.end(), {0.0, -1.0, L, 2 * L, std::nan(""), 0.5 * L});
+  int a = 0, b = 0;
+  for (double s : queries) {
+    const Eigen::Vector2d pa = pl.At(s, &a), pb = pl.AtOnward(s, &b);
+    ASSERT_EQ(a, b) << "s = " << s;
+    if (s == s) {
+      ASSERT_EQ(pa.x(), pb.x()) << "s = " << s;
+      ASSERT_EQ(pa.y(), pb.y()) << "s = " << s;
+    } else {
+      ASSERT_TRUE(pb.hasNaN());
+    }
+  }
+}
+
 
 double ArcLength(const std::vector<Eigen::Vector2d>& p) {
   double l = 0;
