@@ -201,47 +201,45 @@ Status RunDense(const Context& ctx, const DistanceKernel& kernel, const MinimaSh
 
 uint64_t Key(int a, int b, int n) { return static_cast<uint64_t>(a) * static_cast<uint64_t>(n) + b; }
 
-// Memoised exact distances of a sparse set of pairs (symmetric): the candidate
-// pairs in sorted arrays (12 bytes a pair, found by a binary search inside their row:
-// the 10 h set has ~10^8 of them, which a node-based hash map held in ~16 GB and
-// reached with a cache miss per look-up), plus a hash map of the pairs the descents
-// evaluate on the way.
+// Exact distances of a sparse set of pairs (symmetric, canonical a < b) in sorted
+// arrays (12 bytes a pair, found by a binary search inside their row: the 10 h set has
+// ~10^8 of them, which a node-based hash map held in ~16 GB and reached with a cache
+// miss per look-up). Read-only while descents run on several threads; what they
+// evaluate on the way (DescentMemo) is added afterwards.
 class SparseDistances {
  public:
   // keys: sorted, unique canonical keys (Key(a, b, n), a < b); values: D of each.
-  SparseDistances(const DistanceKernel& kernel, int n, std::vector<uint64_t> keys, std::vector<float> values)
-      : kernel_(kernel), n_(n), keys_(std::move(keys)), values_(std::move(values)), row_start_(n + 1, 0) {
-    for (uint64_t key : keys_) ++row_start_[key / n_ + 1];
-    for (int a = 0; a < n_; ++a) row_start_[a + 1] += row_start_[a];
+  SparseDistances(int n, std::vector<uint64_t> keys, std::vector<float> values)
+      : n_(n), keys_(std::move(keys)), values_(std::move(values)), row_start_(n + 1, 0) {
+    CountRows();
   }
-  float Get(int a, int b) {
+  // The known value of (a, b) (either order), or null.
+  const float* Find(int a, int b) const {
     if (a > b) std::swap(a, b);
-    if (const float* v = Candidate(a, b)) return *v;
+    if (a < 0 || a >= n_) return nullptr;
     const uint64_t key = Key(a, b, n_);
-    auto it = extra_.find(key);
-    if (it != extra_.end()) return it->second;
-    const float d = kernel_.PairDistance(a, b);
-    extra_.emplace(key, d);
-    return d;
+    const auto first = keys_.begin() + row_start_[a], last = keys_.begin() + row_start_[a + 1];
+    const auto it = std::lower_bound(first, last, key);
+    return it != last && *it == key ? &values_[static_cast<size_t>(it - keys_.begin())] : nullptr;
   }
   // Known value or NaN.
   float Peek(int a, int b) const {
-    if (a > b) std::swap(a, b);
-    if (const float* v = Candidate(a, b)) return *v;
-    auto it = extra_.find(Key(a, b, n_));
-    return it == extra_.end() ? std::numeric_limits<float>::quiet_NaN() : it->second;
+    const float* v = Find(a, b);
+    return v ? *v : std::numeric_limits<float>::quiet_NaN();
   }
-  size_t size() const { return keys_.size() + extra_.size(); }
+  size_t size() const { return keys_.size(); }
   // f(a, b, D) for every known pair (a < b).
   template <class F>
   void ForEach(const F& f) const {
     for (size_t i = 0; i < keys_.size(); ++i) f(static_cast<int>(keys_[i] / n_), static_cast<int>(keys_[i] % n_), values_[i]);
-    for (const auto& [key, d] : extra_) f(static_cast<int>(key / n_), static_cast<int>(key % n_), d);
   }
-  // Adds candidate pairs (sorted, unique, none known yet) with their values: merged in
-  // place from the back (a copy of the arrays was their size again at the peak).
+  // Adds pairs (sorted, unique, none known yet) with their values: merged in place from
+  // the back into arrays grown to exactly the new size (a copy of the arrays, or a
+  // doubled capacity, was their size again at the peak).
   void Add(const std::vector<uint64_t>& keys, const std::vector<float>& values) {
     size_t i = keys_.size(), j = keys.size(), o = keys_.size() + keys.size();
+    keys_.reserve(o);
+    values_.reserve(o);
     keys_.resize(o);
     values_.resize(o);
     while (j > 0) {
@@ -255,27 +253,78 @@ class SparseDistances {
         values_[o] = values[j];
       }
     }
+    CountRows();
+  }
+  const std::vector<uint64_t>& keys() const { return keys_; }
+
+ private:
+  void CountRows() {
     std::fill(row_start_.begin(), row_start_.end(), 0);
     for (uint64_t key : keys_) ++row_start_[key / n_ + 1];
     for (int a = 0; a < n_; ++a) row_start_[a + 1] += row_start_[a];
   }
-  const std::vector<uint64_t>& keys() const { return keys_; }
-  const std::vector<float>& values() const { return values_; }
-
- private:
-  const float* Candidate(int a, int b) const {
-    if (a < 0 || a >= n_) return nullptr;
-    const uint64_t key = Key(a, b, n_);
-    const auto first = keys_.begin() + row_start_[a], last = keys_.begin() + row_start_[a + 1];
-    const auto it = std::lower_bound(first, last, key);
-    return it != last && *it == key ? &values_[static_cast<size_t>(it - keys_.begin())] : nullptr;
-  }
-  const DistanceKernel& kernel_;
   int n_;
   std::vector<uint64_t> keys_;
   std::vector<float> values_;
-  std::vector<size_t> row_start_;  // candidates of row a: [row_start_[a], row_start_[a + 1])
-  std::unordered_map<uint64_t, float> extra_;
+  std::vector<size_t> row_start_;  // pairs of row a: [row_start_[a], row_start_[a + 1])
+};
+
+// The pairs one thread's descents evaluate beyond the known ones (`known`, read-only
+// meanwhile): an open-addressing hash table (16 bytes a slot, at most half full),
+// then handed over with TakeAll. Which value a pair gets does not depend on who
+// evaluated it, so descents give the same minima on any number of threads.
+class DescentMemo {
+ public:
+  DescentMemo(const DistanceKernel& kernel, const SparseDistances& known, int n)
+      : kernel_(kernel), known_(known), n_(n) {}
+  float Get(int a, int b) {
+    if (a > b) std::swap(a, b);
+    if (const float* v = known_.Find(a, b)) return *v;
+    const uint64_t key = Key(a, b, n_);
+    if (2 * (count_ + 1) > slots_.size()) Grow();
+    size_t i = Slot(key);
+    while (slots_[i].key != kEmpty) {
+      if (slots_[i].key == key) return slots_[i].d;
+      i = (i + 1) & (slots_.size() - 1);
+    }
+    const float d = kernel_.PairDistance(a, b);
+    slots_[i] = {key, d};
+    ++count_;
+    return d;
+  }
+  // Appends every pair evaluated (key, D) to *out and empties the memo.
+  void TakeAll(std::vector<std::pair<uint64_t, float>>* out) {
+    for (const Entry& e : slots_)
+      if (e.key != kEmpty) out->emplace_back(e.key, e.d);
+    std::vector<Entry>().swap(slots_);
+    count_ = 0;
+  }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};
+  struct Entry {
+    uint64_t key = kEmpty;
+    float d = 0;
+  };
+  size_t Slot(uint64_t key) const { return static_cast<size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_); }
+  void Grow() {
+    std::vector<Entry> old = std::move(slots_);
+    const size_t size = old.empty() ? size_t{1} << 12 : 2 * old.size();
+    shift_ = 64 - static_cast<int>(std::log2(static_cast<double>(size)));
+    slots_.assign(size, Entry{});
+    for (const Entry& e : old) {
+      if (e.key == kEmpty) continue;
+      size_t i = Slot(e.key);
+      while (slots_[i].key != kEmpty) i = (i + 1) & (size - 1);
+      slots_[i] = e;
+    }
+  }
+  const DistanceKernel& kernel_;
+  const SparseDistances& known_;
+  int n_;
+  std::vector<Entry> slots_;
+  size_t count_ = 0;
+  int shift_ = 64;
 };
 
 // Principal components of the (centred) window features: the k-d trees of FLANN
@@ -470,7 +519,7 @@ std::vector<int> TakeFamilies(const std::unordered_map<uint64_t, int>& hits, con
 // Steepest descent on the exact distance from (a, b) (cost d) until a true local
 // minimum: that minimum when it is below the cap and not trivial, else nullopt (the
 // descent slid into the diagonal valley).
-std::optional<Minimum> Descend(const Context& ctx, SparseDistances& dist, int a, int b, float d) {
+std::optional<Minimum> Descend(const Context& ctx, DescentMemo& dist, int a, int b, float d) {
   for (int step = 0; step < 10000; ++step) {
     // The neighbour that beats this entry (Context::Beats), the smallest one (the
     // first in row-major order among equals); none beats a local minimum.
@@ -503,23 +552,42 @@ std::optional<Minimum> Descend(const Context& ctx, SparseDistances& dist, int a,
 }
 
 // The local minima reached from the seeds (those of `seeds`, canonical keys of known
-// pairs, that are below seed_below_d (D, at most the cap) and minima among the evaluated
-// pairs) by Descend, sorted by (a, b), each once.
-Result<std::vector<Minimum>> SparseMinima(const Context& ctx, SparseDistances& dist, const std::vector<uint64_t>& seeds,
-                                          float seed_below_d, const std::atomic<bool>* cancel) {
+// pairs, that are below seed_below_d (D, at most the cap) and minima among the pairs
+// known before the call) by Descend, sorted by (a, b), each once. The descents run in
+// parallel; the pairs they evaluate are added to `dist` afterwards, so which seeds
+// start a descent, and what each finds, does not depend on the thread count.
+Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKernel& kernel, SparseDistances& dist,
+                                          const std::vector<uint64_t>& seeds, float seed_below_d,
+                                          const std::atomic<bool>* cancel) {
   const int n = ctx.n;
-  std::vector<Minimum> found;
-  for (size_t i = 0; i < seeds.size(); ++i) {
-    if ((i & 4095) == 0 && cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-    const int a0 = static_cast<int>(seeds[i] / n), b0 = static_cast<int>(seeds[i] % n);
-    const float d0 = dist.Peek(a0, b0);
-    if (!(d0 < seed_below_d)) continue;
+  const int num_threads = std::max(1, ctx.params->num_threads);
+  std::vector<DescentMemo> memos;
+  memos.reserve(num_threads);
+  for (int t = 0; t < num_threads; ++t) memos.emplace_back(kernel, dist, n);
+  std::vector<std::vector<Minimum>> thread_found(num_threads);
+  std::atomic<bool> stopped{false};
+  ParallelFor(num_threads, seeds.size(), 2048, [&](const ParallelChunk& chunk) {
+    if (cancel && cancel->load()) stopped = true;
+    if (stopped.load()) return;
+    DescentMemo& memo = memos[chunk.slot];
     auto peek = [&](int a2, int b2) {
-      const float v = dist.Peek(a2, b2);
-      return std::isnan(v) ? kInf : v;
+      const float* v = dist.Find(a2, b2);
+      return v ? *v : kInf;
     };
-    if (!ctx.IsLocalMin(a0, b0, d0, peek)) continue;
-    if (const auto m = Descend(ctx, dist, a0, b0, d0)) found.push_back(*m);
+    for (size_t i = chunk.begin; i < chunk.end; ++i) {
+      const int a0 = static_cast<int>(seeds[i] / n), b0 = static_cast<int>(seeds[i] % n);
+      const float* v0 = dist.Find(a0, b0);
+      if (!v0 || !(*v0 < seed_below_d)) continue;
+      const float d0 = *v0;
+      if (!ctx.IsLocalMin(a0, b0, d0, peek)) continue;
+      if (const auto m = Descend(ctx, memo, a0, b0, d0)) thread_found[chunk.slot].push_back(*m);
+    }
+  });
+  if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+  std::vector<Minimum> found;
+  for (auto& tf : thread_found) {
+    found.insert(found.end(), tf.begin(), tf.end());
+    std::vector<Minimum>().swap(tf);
   }
   std::sort(found.begin(), found.end(), [](const Minimum& x, const Minimum& y) {
     return x.a != y.a ? x.a < y.a : x.b < y.b;
@@ -527,6 +595,21 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, SparseDistances& d
   found.erase(std::unique(found.begin(), found.end(),
                           [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
               found.end());
+  // What the descents evaluated (two threads may have evaluated a pair, to the same value).
+  std::vector<std::pair<uint64_t, float>> evaluated;
+  for (DescentMemo& memo : memos) memo.TakeAll(&evaluated);
+  std::sort(evaluated.begin(), evaluated.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  evaluated.erase(std::unique(evaluated.begin(), evaluated.end(),
+                              [](const auto& x, const auto& y) { return x.first == y.first; }),
+                  evaluated.end());
+  std::vector<uint64_t> keys(evaluated.size());
+  std::vector<float> values(evaluated.size());
+  for (size_t i = 0; i < evaluated.size(); ++i) {
+    keys[i] = evaluated[i].first;
+    values[i] = evaluated[i].second;
+  }
+  std::vector<std::pair<uint64_t, float>>().swap(evaluated);
+  dist.Add(keys, values);
   return found;
 }
 
@@ -611,7 +694,7 @@ Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseD
         values[i] = kernel.PairDistance(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n));
     });
     dist.Add(more, values);
-    auto found = SparseMinima(ctx, dist, more, level_d, cancel);
+    auto found = SparseMinima(ctx, kernel, dist, more, level_d, cancel);
     if (!found.ok()) return found.error();
     std::vector<Minimum> merged;
     merged.reserve(minima->size() + found->size());
@@ -692,9 +775,9 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
       values[i] = kernel.PairDistance(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n));
   });
   if (progress) progress(0.6);
-  SparseDistances dist(kernel, n, std::move(keys), std::move(values));
+  SparseDistances dist(n, std::move(keys), std::move(values));
 
-  auto found = SparseMinima(ctx, dist, dist.keys(), ctx.cap_d, cancel);
+  auto found = SparseMinima(ctx, kernel, dist, dist.keys(), ctx.cap_d, cancel);
   if (!found.ok()) return found.error();
   *minima = std::move(found).value();
   if (progress) progress(0.75);
