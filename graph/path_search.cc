@@ -320,6 +320,25 @@ class StateTable {
 // Constants of one search, derived from the options and the graph's search
 // tables before its first round (the objective's constants are in Context).
 // Never changed while the search runs.
+// The arc length s in [lo, hi] (within [0, L]) whose point P(s) of `path` is
+// nearest p (the first such s on ties): a local projection of p onto the path.
+double NearestArc(const Polyline& path, const Eigen::Vector2d& p, double lo, double hi) {
+  const auto& cum = path.arc_lengths();
+  const auto& pts = path.points();
+  lo = std::clamp(lo, 0.0, path.length());
+  hi = std::clamp(hi, lo, path.length());
+  int i = 0;
+  path.At(lo, &i);
+  double best_s = lo, best_d = kInf;
+  for (const int n = static_cast<int>(cum.size()) - 1; i < n && cum[i] <= hi; ++i) {
+    const double a = std::max(lo, cum[i]), b = std::min(hi, cum[i + 1]);
+    const double t = std::clamp(cum[i] + (p - pts[i]).dot(path.Direction(i)), a, b);
+    const double d = (pts[i] + (t - cum[i]) * path.Direction(i) - p).squaredNorm();
+    if (d < best_d) best_d = d, best_s = t;
+  }
+  return best_s;
+}
+
 struct SearchSettings {
   Clock::time_point start;           // when the search began; the deadline counts from here
   bool timed = false;                // deadline_ms > 0
@@ -346,6 +365,7 @@ struct SearchSettings {
   int long_horizon = 1;              // a recovery round's horizon: min(M, 2 H)
   int stall_window = 2;              // S = 2 H frames: a stall is less than v_ref / 4 of travel over them
   double time_weight_step = 0;       // stall_time_weight_step, >= 0
+  double anchor_drift = 0;           // re-anchoring (Searcher::Reanchor): file units; 0: off
 
   SearchSettings() = default;
   SearchSettings(SearchSettings&&) = default;  // keeps `reach` valid (own_reach's buffer moves)
@@ -391,6 +411,7 @@ SearchSettings MakeSettings(const Context& cx) {
   s.long_horizon = std::min(s.reach_frames, 2 * H);
   s.stall_window = 2 * H;
   s.time_weight_step = std::max(0.0, options.stall_time_weight_step);
+  s.anchor_drift = cx.has_path ? std::max(0.0, options.anchor_drift_bl) * cx.bl : 0;
   return s;
 }
 
@@ -515,6 +536,7 @@ class Searcher {
     StallRecovery stall;
     while (!w.cur.ended) {
       if (Cancelled()) return MakeError(ErrorCode::kCancelled, "search: cancelled");
+      if (settings_.anchor_drift > 0) Reanchor(&w.cur);
       if (settings_.recover) stall.Record(w);
       if (!StartRound(w, stall, &stats))
         return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
@@ -536,6 +558,29 @@ class Searcher {
   }
 
  private:
+  // Re-anchoring of the arc-length reference (PathSearchOptions::anchor_drift_bl):
+  // when the character's last counted position projects onto the path more than
+  // anchor_drift behind its arc a (the projection searched within 4 drifts
+  // behind a) and lies within anchor_drift of the path there, a is set back to
+  // the projection (at most kMaxAnchoredShare of the arc in all). Done at a
+  // round's start: the round's bounds are all relative to its root's arc, so
+  // they hold as before.
+  void Reanchor(State* cur) {
+    if (cur->last_frame < 0 || cur->ended) return;
+    const double lo = cur->last_arc - 4 * settings_.anchor_drift;
+    const double s = NearestArc(cx_.problem.path, cur->last_position, lo, cur->last_arc);
+    const double drift = cur->last_arc - s;
+    if (!(drift > settings_.anchor_drift)) return;
+    int seg = 0;
+    if ((cx_.problem.path.At(s, &seg) - cur->last_position).norm() > settings_.anchor_drift) return;  // off the path
+    if (anchored_ + drift > kMaxAnchoredShare * cur->last_arc) return;
+    anchored_ += drift;
+    ++anchors_;
+    cur->arc -= drift;
+    cur->last_arc -= drift;
+    cx_.problem.path.At(cur->last_arc, &cur->path_cursor);
+  }
+
   // A round from w.cur: its parameters, incumbents and search (counted in
   // stats->rounds). False when no edge leaves w.cur.
   bool StartRound(const Committed& w, const StallRecovery& stall, SearchStats* stats) {
@@ -650,7 +695,8 @@ class Searcher {
   }
 
   // The outcome of the committed walk. Its cost is J at the plain lambda: with
-  // recovery rounds (raised lambda) the walk is scored again.
+  // recovery rounds (raised lambda) the walk is scored again, unless it was
+  // re-anchored (J knows no anchors: the rounds' own sum then).
   SearchOutcome Finish(Committed w, int backtracks, const SearchStats& stats) const {
     SearchOutcome out;
     out.walk.start_node = cx_.problem.start_node;
@@ -658,7 +704,7 @@ class Searcher {
     out.walk.edges = std::move(w.edges);
     out.frames = w.cur.last_frame + 1;
     out.cost = w.cost;
-    if (backtracks > 0) out.cost = Replay(cx_, out.walk).cost;
+    if (backtracks > 0 && anchors_ == 0) out.cost = Replay(cx_, out.walk).cost;
     out.capped = w.cur.capped;
     out.covered = !cx_.has_path || w.cur.last_arc >= cx_.path_length;
     out.stats = stats;
@@ -1240,6 +1286,11 @@ class Searcher {
   const SearchSettings settings_;
   Round round_;
   // Counters and stop flags, over the whole search (the stop flags: per round).
+  int anchors_ = 0;             // re-anchorings (Reanchor), rewound ones included
+  double anchored_ = 0;         // arc they took back in all, file units
+  // At most this share of the arc walked is ever taken back: a walk that makes
+  // no headway still reaches the path's length (and end_extra past it).
+  static constexpr double kMaxAnchoredShare = 0.05;
   long long expanded_ = 0;      // node expansions of the best-first / exhaustive searches
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;

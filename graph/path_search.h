@@ -151,6 +151,20 @@ struct PathSearchOptions : SearchControls {
   // searches with time_weight x (1 + stall_time_weight_step (k - 1)).
   // SearchOutcome::cost is J with the plain time weight all the same.
   double stall_time_weight_step = 0.5;
+  // Re-anchoring of the arc-length reference (with a path), body lengths; <= 0:
+  // off. A walk's floor arc a grows faster than its progress along the path
+  // (the hips sway: ~0.15 % of the distance on cmu/), so on a long path P(a)
+  // runs ever farther ahead of the character: late corners are cut and swaying
+  // (brisk) clips look costly. At the start of a round, when the character's
+  // last counted position projects onto the path (searched within 4 drifts
+  // behind a) more than anchor_drift_bl behind a, and lies within
+  // anchor_drift_bl of the path there, a is set back to the projection (in all
+  // at most 5 % of the arc walked, so that a walk making no headway still ends). 0.15 bl, the largest deviation the quality targets allow: short
+  // paths rarely drift that far (5 of the bench's 200 suite walks changed), long
+  // ones are corrected every ~100 m (docs/path_search.md, "Long paths").
+  // EvaluateWalk's J knows no anchors: SearchOutcome::cost is the rounds' own
+  // when the walk was re-anchored.
+  double anchor_drift_bl = 0.15;
 };
 
 struct SearchOutcome {

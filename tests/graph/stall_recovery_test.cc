@@ -7,6 +7,8 @@
 // test says so and a new case must be found (scan corners of 60-150 degrees).
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -191,6 +193,42 @@ TEST_F(DefaultGraphStallTest, IdlePlansAreSearchedAgainBeforeTheyAreWalked) {
     EXPECT_LE(b.path_error_mean_bl, a.path_error_mean_bl + 0.01);
     EXPECT_FALSE(b.search.deadline_hit || b.search.budget_hit);
   }
+}
+
+// PathSearchOptions::anchor_drift_bl: a walk's floor arc grows faster than its
+// progress along the path (hip sway), so without re-anchoring the reference point
+// runs ahead of the character by ~0.15 % of the distance and a zigzag at the end
+// of a long straight is cut. Measured when written (the default graph, 18160
+// transitions): 400 m then 4 legs of 3 m at +-90 degrees, max deviation 0.811 bl
+// without, 0.072 bl with (300 m: 0.397 / 0.092; 500 m: 0.633 / 0.121).
+TEST_F(DefaultGraphStallTest, LongPathsAreReanchoredAndKeepTheirCorners) {
+  const MotionGraph& g = **graph_;
+  const double u = 17.73;  // CMU units per metre (data README)
+  SynthesisRequest rq;
+  rq.path = {{0, 0}, {400 * u, 0}};
+  Eigen::Vector2d dir(1, 0);
+  for (int leg = 0; leg < 4; ++leg) {
+    dir = leg % 2 == 0 ? Eigen::Vector2d(-dir.y(), dir.x()) : Eigen::Vector2d(dir.y(), -dir.x());
+    rq.path.push_back(rq.path.back() + 3 * u * dir);
+  }
+  rq.deadline_ms = 60000;  // the expansions decide, the same walk on any machine
+  SynthesisOptions so;
+  so.render = false;
+  so.search.anchor_drift_bl = 0;
+  auto drifting = Synthesize(g, rq, so);
+  ASSERT_TRUE(drifting.ok()) << drifting.error().message;
+  so.search.anchor_drift_bl = PathSearchOptions{}.anchor_drift_bl;
+  auto anchored = Synthesize(g, rq, so);
+  ASSERT_TRUE(anchored.ok()) << anchored.error().message;
+  const SynthesisReport& a = drifting->report;
+  const SynthesisReport& b = anchored->report;
+  std::printf("[ info ] 400 m + zigzag: without re-anchoring %d frames, max deviation %.3f bl, mean %.3f bl; "
+              "with: %d frames, %.3f bl, %.3f bl\n",
+              a.frames, a.path_error_max_bl, a.path_error_mean_bl, b.frames, b.path_error_max_bl, b.path_error_mean_bl);
+  EXPECT_GE(b.progress, 0.98);
+  EXPECT_LE(b.path_error_max_bl, 0.15);
+  EXPECT_LT(b.path_error_max_bl, 0.5 * a.path_error_max_bl);
+  EXPECT_FALSE(b.search.deadline_hit || b.search.budget_hit);
 }
 
 }  // namespace
