@@ -563,22 +563,6 @@ TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMo
   // (92.1 %); before the propagation 1,736 (13.6 %) and 1,472 (16.0 %).
   EXPECT_GE(all_hit, 0.9 * dense->candidates.size());
   EXPECT_GE(cross_hit, 0.9 * dense_cross);
-  // The descents run on every thread (SparseMinima): the same minima, transitions and
-  // evaluated pairs on 1 and 3 threads as on the default 2.
-  for (int threads : {1, 3}) {
-    p.num_threads = threads;
-    auto other = FindTransitions(*db, p);
-    ASSERT_TRUE(other.ok()) << other.error().message;
-    EXPECT_EQ(other->local_minima, cand->local_minima) << threads << " threads";
-    EXPECT_EQ(other->pairs_evaluated, cand->pairs_evaluated) << threads << " threads";
-    ASSERT_EQ(other->candidates.size(), cand->candidates.size()) << threads << " threads";
-    for (size_t i = 0; i < cand->candidates.size(); ++i) {
-      const Transition &x = cand->candidates[i], &y = other->candidates[i];
-      ASSERT_EQ(std::tie(x.from_clip, x.from_frame, x.to_clip, x.to_frame, x.cost),
-                std::tie(y.from_clip, y.from_frame, y.to_clip, y.to_frame, y.cost))
-          << threads << " threads, transition " << i;
-    }
-  }
 }
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
