@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <utility>
 
 namespace mg::graph {
 
@@ -51,6 +53,29 @@ Eigen::Vector2d Polyline::AtSearch(double s, int* segment) const {
   return points_[i] + (s - cum_[i]) * dir_[i];
 }
 
+namespace {
+
+// The arc of radius r leaving tangent point a along unit direction u1 and turning
+// by phi radians (to the left, counter-clockwise, when `left`), sampled every
+// <= 5 degrees: a first, the end tangent point last.
+std::vector<Eigen::Vector2d> CornerArc(const Eigen::Vector2d& a, const Eigen::Vector2d& u1, bool left, double r,
+                                       double phi) {
+  // Centre: from a, perpendicular to u1 towards the turn side.
+  const Eigen::Vector2d n1 = left ? Eigen::Vector2d(-u1.y(), u1.x()) : Eigen::Vector2d(u1.y(), -u1.x());
+  const Eigen::Vector2d c = a + n1 * r;
+  const int steps = std::max(1, static_cast<int>(std::ceil(phi / (5.0 * M_PI / 180))));
+  const Eigen::Vector2d v0 = a - c;
+  std::vector<Eigen::Vector2d> out;
+  for (int k = 0; k <= steps; ++k) {
+    const double ang = (left ? 1 : -1) * phi * k / steps;
+    const double ca = std::cos(ang), sa = std::sin(ang);
+    out.push_back(c + Eigen::Vector2d(ca * v0.x() - sa * v0.y(), sa * v0.x() + ca * v0.y()));
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius) {
   std::vector<Eigen::Vector2d> p;
   for (const Eigen::Vector2d& q : points)
@@ -71,18 +96,8 @@ std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& po
     double t = radius * std::tan(std::min(phi, 3.0) / 2);
     t = std::min({t, 0.5 * l1, 0.5 * l2});
     const double r = t / std::tan(std::min(phi, 3.0) / 2);
-    const Eigen::Vector2d a = p[i] - u1 * t;
-    // Centre: from a, perpendicular to u1 towards the turn side.
-    const Eigen::Vector2d n1 = cross > 0 ? Eigen::Vector2d(-u1.y(), u1.x()) : Eigen::Vector2d(u1.y(), -u1.x());
-    const Eigen::Vector2d c = a + n1 * r;
-    const int steps = std::max(1, static_cast<int>(std::ceil(phi / (5.0 * M_PI / 180))));
-    const Eigen::Vector2d v0 = a - c;
-    for (int k = 0; k <= steps; ++k) {
-      const double ang = (cross > 0 ? 1 : -1) * phi * k / steps;
-      const double ca = std::cos(ang), sa = std::sin(ang);
-      const Eigen::Vector2d q = c + Eigen::Vector2d(ca * v0.x() - sa * v0.y(), sa * v0.x() + ca * v0.y());
+    for (const Eigen::Vector2d& q : CornerArc(p[i] - u1 * t, u1, cross > 0, r, phi))
       if ((q - out.back()).norm() > 1e-9 * (1 + radius)) out.push_back(q);
-    }
   }
   if ((p.back() - out.back()).norm() > 0) out.push_back(p.back());
   return out;
@@ -114,6 +129,138 @@ std::vector<Eigen::Vector2d> SmoothDenseVertices(const std::vector<Eigen::Vector
       add(2 * points[n - 1] - points[j], (L - s[j]) + (L - s[i]));
     out[i] = acc / wsum;
   }
+  return out;
+}
+
+namespace {
+
+// Distance from q to the segment [a, b] (to a when a == b: a closed stroke's chord).
+double SegmentDistance(const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d d = b - a;
+  const double dd = d.squaredNorm();
+  const double t = dd > 0 ? std::clamp((q - a).dot(d) / dd, 0.0, 1.0) : 0.0;
+  return (q - a - t * d).norm();
+}
+
+// Douglas-Peucker at `tolerance` (file units): the indices of the vertices kept,
+// ascending, the ends included, every dropped vertex within `tolerance` of its
+// kept segment. Iterative (no recursion depth on any input); the distance
+// evaluations are capped at kSimplifyWorkPerVertex per vertex (a balanced
+// simplification of n vertices into k takes about n log2 k): empty beyond that.
+constexpr long long kSimplifyWorkPerVertex = 64;
+std::vector<int> SimplifiedVertices(const std::vector<Eigen::Vector2d>& p, double tolerance) {
+  const int n = static_cast<int>(p.size());
+  std::vector<char> keep(n, 0);
+  keep[0] = keep[n - 1] = 1;
+  const long long budget = kSimplifyWorkPerVertex * n;
+  long long work = 0;
+  std::vector<std::pair<int, int>> todo = {{0, n - 1}};
+  while (!todo.empty()) {
+    const auto [i, j] = todo.back();
+    todo.pop_back();
+    if (j - i < 2) continue;
+    work += j - i - 1;
+    if (work > budget) return {};
+    double worst = -1;
+    int at = -1;
+    for (int k = i + 1; k < j; ++k) {
+      const double d = SegmentDistance(p[k], p[i], p[j]);
+      if (d > worst) {
+        worst = d;
+        at = k;
+      }
+    }
+    if (worst <= tolerance) continue;
+    keep[at] = 1;
+    todo.emplace_back(i, at);
+    todo.emplace_back(at, j);
+  }
+  std::vector<int> out;
+  for (int i = 0; i < n; ++i)
+    if (keep[i]) out.push_back(i);
+  return out;
+}
+
+// One corner of the simplification rounded on the stroke: p[before] and p[after]
+// stay, the vertices between them are replaced by `arc`.
+struct DenseCorner {
+  int before = 0, after = 0;
+  std::vector<Eigen::Vector2d> arc;  // file units, from the stroke at the first tangent point to it at the second
+};
+
+// The point where the stroke p[from] .. p[to] (one step apart) crosses projection
+// `at` onto direction u from v: proj(p[from]) and proj(p[to]) straddle `at`.
+Eigen::Vector2d Crossing(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Eigen::Vector2d& v,
+                         const Eigen::Vector2d& u, double at) {
+  const double a0 = (p0 - v).dot(u), a1 = (p1 - v).dot(u);
+  return p0 + (p1 - p0) * ((at - a0) / (a1 - a0));
+}
+
+// Simplified vertex p[at] (its kept neighbours p[prev], p[next]) rounded as
+// RoundCorners rounds a vertex: the arc of `radius` tangent to the two kept
+// segments, its tangent length at most half of each. Nothing when no dropped
+// vertex lies next to it (a sparse corner: RoundCorners rounds it alone, exactly
+// as before) or when the arc moves the corner by no more than `tolerance` (file
+// units: a gentle curve of radius >= `radius`, whose simplified vertices lie on
+// the curve, is cut by at most `tolerance` radius / r, so it stays as drawn).
+// The arc is moved onto the stroke where it leaves it: at each tangent point
+// the stroke's own point there (where it crosses the normal to the kept segment)
+// replaces the arc's, the offset blended linearly along the arc, so the path
+// stays continuous.
+std::optional<DenseCorner> FitDenseCorner(const std::vector<Eigen::Vector2d>& p, int prev, int at, int next,
+                                          double radius, double tolerance) {
+  if (prev == at - 1 && next == at + 1) return std::nullopt;
+  const Eigen::Vector2d& v = p[at];
+  const Eigen::Vector2d d1 = v - p[prev], d2 = p[next] - v;
+  const double l1 = d1.norm(), l2 = d2.norm();
+  if (!(l1 > 0 && l2 > 0)) return std::nullopt;
+  const Eigen::Vector2d u1 = d1 / l1, u2 = d2 / l2;
+  const double cross = u1.x() * u2.y() - u1.y() * u2.x();
+  const double phi = std::atan2(std::abs(cross), u1.dot(u2));  // turn angle, 0..pi
+  if (phi < 1e-3) return std::nullopt;
+  const double half = std::min(phi, 3.0) / 2;
+  const double t = std::min({radius * std::tan(half), 0.5 * l1, 0.5 * l2});
+  const double r = t / std::tan(half);
+  if (r * (1 / std::cos(half) - 1) <= tolerance) return std::nullopt;
+  // The stroke's last vertex before the first tangent point (projection -t on
+  // u1 from v: p[prev]'s is -l1 <= -2t) and its first after the second (+t on u2).
+  DenseCorner c;
+  c.before = at - 1;
+  while (c.before > prev && (p[c.before] - v).dot(u1) > -t) --c.before;
+  c.after = at + 1;
+  while (c.after < next && (p[c.after] - v).dot(u2) < t) ++c.after;
+  const Eigen::Vector2d on_a = Crossing(p[c.before], p[c.before + 1], v, u1, -t);
+  const Eigen::Vector2d on_b = Crossing(p[c.after - 1], p[c.after], v, u2, t);
+  c.arc = CornerArc(v - u1 * t, u1, cross > 0, r, phi);
+  const Eigen::Vector2d da = on_a - c.arc.front(), db = on_b - c.arc.back();
+  const double steps = static_cast<double>(c.arc.size() - 1);
+  for (size_t k = 0; k < c.arc.size(); ++k) c.arc[k] += (1 - k / steps) * da + (k / steps) * db;
+  return c;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector2d> RoundDenseCorners(const std::vector<Eigen::Vector2d>& points, double radius,
+                                               double tolerance) {
+  std::vector<Eigen::Vector2d> p;
+  for (const Eigen::Vector2d& q : points)
+    if (p.empty() || (q - p.back()).norm() > 0) p.push_back(q);
+  if (!(radius > 0) || !(tolerance > 0) || p.size() < 4) return p;
+  const std::vector<int> keys = SimplifiedVertices(p, tolerance);
+  if (keys.size() < 3) return p;
+  std::vector<Eigen::Vector2d> out;
+  int copied = 0;  // p[0, copied) are in out
+  const auto emit = [&](const Eigen::Vector2d& q) {
+    if (out.empty() || (q - out.back()).norm() > 0) out.push_back(q);
+  };
+  for (size_t j = 1; j + 1 < keys.size(); ++j) {
+    const auto c = FitDenseCorner(p, keys[j - 1], keys[j], keys[j + 1], radius, tolerance);
+    if (!c || c->before < copied) continue;  // none, or overlapping the previous corner's arc
+    for (; copied <= c->before; ++copied) emit(p[copied]);
+    for (const Eigen::Vector2d& q : c->arc) emit(q);
+    copied = c->after;
+  }
+  for (; copied < static_cast<int>(p.size()); ++copied) emit(p[copied]);
   return out;
 }
 

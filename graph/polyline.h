@@ -70,6 +70,28 @@ class Polyline {
 // saves. radius <= 0 returns the points unchanged.
 std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& points, double radius);
 
+// The corners of a densely drawn polyline rounded as RoundCorners rounds a
+// sparse one's. On a stroke (a vertex every few cm) a corner is spread over many
+// vertices, and RoundCorners, which rounds each vertex within half of its
+// neighbouring segments, leaves it about as sharp as drawn. Here the polyline is
+// simplified first (Douglas-Peucker at `tolerance`, file units); each kept vertex
+// with dropped vertices next to it is a corner whose arc of `radius` (tangent
+// length at most half of each kept segment) replaces the stroke between its
+// tangent points, moved onto the stroke where it leaves it (the offset to the
+// stroke there blended along the arc, so the path stays continuous). A kept
+// vertex whose arc would move it by no more than `tolerance` is left as drawn:
+// a gentle curve of radius >= `radius` (an arc of a drawn circle, an S curve),
+// whose kept vertices lie on it and whose kept segments cut it by at most
+// `tolerance`, is never changed. A polyline whose vertices all survive the
+// simplification (any sparse one: corners farther apart than `tolerance` from
+// the chords of their neighbours) comes back as it was, corners left to
+// RoundCorners. Consecutive duplicate points are dropped. Work: at most 64
+// distance evaluations per vertex in the simplification (beyond that the
+// polyline comes back unchanged) and O(n) after it. radius <= 0 or
+// tolerance <= 0 returns the points unchanged.
+std::vector<Eigen::Vector2d> RoundDenseCorners(const std::vector<Eigen::Vector2d>& points, double radius,
+                                               double tolerance);
+
 // The polyline's vertices low-passed along its arc length: each interior vertex
 // goes to the Gaussian-weighted mean (standard deviation `sigma`, file units) of
 // the vertices within 3 sigma of arc length of it (at most 64 a side), the

@@ -409,6 +409,15 @@ void SetWalkEnd(const MotionGraph& graph, const SynthesisRequest& r, int max_tot
 // 0.002 bl. docs/quality.md, "Jittery paths".
 constexpr double kPathSmoothingBl = 0.05;
 
+// Tolerance of RoundDenseCorners on the smoothed path, body lengths (7 cm on a
+// 1.42 m body): the simplification that finds a dense stroke's corners drops
+// vertices within this of its segments, and a corner is rounded to the turning
+// radius only where that moves it by more than this. At least the smoothing's
+// own rounding of a corner (a Gaussian of sigma kPathSmoothingBl pulls a corner
+// in by 0.4 sigma |u2 - u1| <= 0.8 sigma, so a smoothed corner stays one vertex
+// of the simplification) and well above the jitter the smoothing leaves.
+constexpr double kCornerToleranceBl = 0.05;
+
 Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
                                        const std::atomic<bool>* cancel) {
   const MotionDatabase& db = graph.database();
@@ -422,8 +431,13 @@ Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const Synthesis
   pb.start_node = start->node;
   pb.start = start->transform;
   // The search follows the request's path with its dense vertices' jitter low-passed
-  // (kPathSmoothingBl) and its corners rounded to the graph's turning radius.
-  if (r.path.size() >= 2) pb.path = Polyline(RoundCorners(SmoothDenseVertices(r.path, kPathSmoothingBl * bl), EstimateTurnRadius(graph)));
+  // (kPathSmoothingBl) and its corners rounded to the graph's turning radius: those
+  // drawn densely (kCornerToleranceBl), then every vertex.
+  if (r.path.size() >= 2) {
+    const double turn = EstimateTurnRadius(graph);
+    const auto smooth = SmoothDenseVertices(r.path, kPathSmoothingBl * bl);
+    pb.path = Polyline(RoundCorners(RoundDenseCorners(smooth, turn, kCornerToleranceBl * bl), turn));
+  }
 
   // Poses: placed on the graph, tabulated over the time-expanded graph.
   const OutputLimit lim = LimitOf(graph, r, so);

@@ -215,5 +215,113 @@ TEST(SmoothDenseVerticesTest, CoincidentPointsAreBoundedWork) {
   for (size_t i = 0; i + 1 < p.size(); i += 997) EXPECT_LT((out[i] - p[i]).norm(), 1e-9) << i;
 }
 
+// The polyline resampled every <= `spacing` along each segment (its corners kept).
+std::vector<Eigen::Vector2d> Resampled(const std::vector<Eigen::Vector2d>& corners, double spacing) {
+  std::vector<Eigen::Vector2d> out = {corners[0]};
+  for (size_t i = 0; i + 1 < corners.size(); ++i) {
+    const Eigen::Vector2d d = corners[i + 1] - corners[i];
+    const int n = static_cast<int>(std::ceil(d.norm() / spacing));
+    for (int k = 1; k <= n; ++k) out.push_back(corners[i] + d * (static_cast<double>(k) / n));
+  }
+  return out;
+}
+
+// Distance from q to the polyline p.
+double DistanceTo(const Eigen::Vector2d& q, const std::vector<Eigen::Vector2d>& p) {
+  double best = (q - p[0]).norm();
+  for (size_t i = 0; i + 1 < p.size(); ++i) {
+    const Eigen::Vector2d d = p[i + 1] - p[i];
+    const double t = std::clamp((q - p[i]).dot(d) / d.squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (q - p[i] - t * d).norm());
+  }
+  return best;
+}
+
+// Largest distance from a point of a to the polyline b.
+double FarthestFrom(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  double m = 0;
+  for (const Eigen::Vector2d& q : a) m = std::max(m, DistanceTo(q, b));
+  return m;
+}
+
+// A right-angle corner drawn densely (a vertex every 0.03, with and without 0.015
+// of jitter per axis, smoothed as the synthesis smooths it) comes out as the
+// sparse corner's RoundCorners: both within the tolerance (plus the jitter the
+// smoothing leaves) of each other. RoundCorners alone leaves the stroke's corner
+// sharp: the sparse corner's arc, R (sqrt 2 - 1) inside the corner at its middle,
+// is missed by more than half of that.
+TEST(RoundDenseCornersTest, DenseCornerIsRoundedLikeTheSparseOne) {
+  const double radius = 0.7, tolerance = 0.05, sigma = 0.05;
+  const std::vector<Eigen::Vector2d> corner = {{0, 0}, {0, 3}, {3, 3}};
+  const auto sparse = RoundCorners(corner, radius);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 1);
+  for (double jitter : {0.0, 0.015}) {
+    SCOPED_TRACE(jitter);
+    auto stroke = Resampled(corner, 0.03);
+    for (size_t i = 1; i + 1 < stroke.size(); ++i) stroke[i] += jitter * Eigen::Vector2d(noise(rng), noise(rng));
+    const auto smooth = SmoothDenseVertices(stroke, sigma);
+    const auto out = RoundCorners(RoundDenseCorners(smooth, radius, tolerance), radius);
+    EXPECT_EQ(out.front(), stroke.front());
+    EXPECT_EQ(out.back(), stroke.back());
+    EXPECT_LT(FarthestFrom(out, sparse), tolerance + 3 * jitter);
+    EXPECT_LT(FarthestFrom(sparse, out), tolerance + 3 * jitter);
+    EXPECT_GT(FarthestFrom(sparse, RoundCorners(smooth, radius)), 0.5 * radius * (std::sqrt(2.0) - 1));
+  }
+}
+
+// Gentle curves stay as drawn: densely drawn arcs of radius >= radius +
+// tolerance (the simplification's vertices lie on them and its segments cut them
+// by at most the tolerance, so no arc of `radius` moves them by more) and an S
+// curve come back exactly; so does a sparse polyline, whose vertices all survive
+// the simplification (its corners are RoundCorners' alone). A tighter corner
+// between two dense arcs is rounded.
+TEST(RoundDenseCornersTest, GentleCurvesAndSparsePolylinesStay) {
+  const double radius = 0.7, tolerance = 0.05;
+  const std::vector<Eigen::Vector2d> zigzag = {{0, 0}, {3, 0.5}, {1, 4}, {5, 4.2}, {5.1, 8}};
+  EXPECT_EQ(RoundDenseCorners(zigzag, radius, tolerance), zigzag);
+  const auto arc = [](double r, double from, double to, const Eigen::Vector2d& centre) {
+    std::vector<Eigen::Vector2d> p;
+    const int n = static_cast<int>(std::ceil(std::abs(to - from) * r / 0.03));
+    for (int k = 0; k <= n; ++k) {
+      const double a = from + (to - from) * k / n;
+      p.push_back(centre + r * Eigen::Vector2d(std::cos(a), std::sin(a)));
+    }
+    return p;
+  };
+  for (double r : {radius + tolerance, 2 * radius, 5 * radius}) {
+    SCOPED_TRACE(r);
+    const auto circle = arc(r, 0, 1.8 * M_PI, {0, 0});
+    EXPECT_EQ(RoundDenseCorners(circle, radius, tolerance), circle);
+    auto s = arc(r, M_PI, M_PI / 2, {r, 0});  // a quarter, then a quarter turning back
+    const auto back = arc(r, -M_PI / 2, 0, {r, 2 * r});
+    s.insert(s.end(), back.begin() + 1, back.end());
+    EXPECT_EQ(RoundDenseCorners(s, radius, tolerance), s);
+    // The two quarters meeting at a right angle instead: a corner, rounded.
+    auto cornered = arc(r, M_PI, M_PI / 2, {r, 0});
+    const auto on = arc(r, M_PI, 3 * M_PI / 2, {2 * r, 2 * r});
+    cornered.insert(cornered.end(), on.begin() + 1, on.end());
+    EXPECT_GT(FarthestFrom({{r, r}}, RoundDenseCorners(cornered, radius, tolerance)), tolerance);
+  }
+}
+
+// Hostile input: a million coincident points (one segment after the duplicates
+// go) and a long dense random walk come back in bounded time, the ends kept.
+TEST(RoundDenseCornersTest, HostileInputIsBoundedWork) {
+  std::vector<Eigen::Vector2d> p(1000000, Eigen::Vector2d(3, 4));
+  p.back() = Eigen::Vector2d(10, 4);
+  const auto two = RoundDenseCorners(p, 1.0, 0.05);
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two.back(), p.back());
+  std::mt19937 rng(9);
+  std::normal_distribution<double> step(0, 0.03);
+  std::vector<Eigen::Vector2d> walk = {{0, 0}};
+  for (int i = 0; i < 200000; ++i) walk.push_back(walk.back() + Eigen::Vector2d(step(rng), step(rng)));
+  const auto out = RoundDenseCorners(walk, 0.7, 0.05);
+  ASSERT_GE(out.size(), 2u);
+  EXPECT_EQ(out.front(), walk.front());
+  EXPECT_EQ(out.back(), walk.back());
+}
+
 }  // namespace
 }  // namespace mg::graph

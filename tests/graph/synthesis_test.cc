@@ -187,6 +187,38 @@ TEST_F(SynthesisSetTest, JitteryStrokeIsWalkedLikeTheCleanPath) {
   EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + 0.05) << "frames " << a->report.frames << " -> " << b->report.frames;
 }
 
+// A sharp corner drawn densely (Turn90: a vertex every 0.03 bl, 0.015 bl of
+// jitter) is walked like the sparse corner: RoundDenseCorners (graph/polyline.h)
+// finds the corner the stroke spreads over many vertices and rounds it to the
+// turning radius, as RoundCorners rounds the sparse one's single vertex: 308
+// frames against 307, mean deviation 0.041 bl (to the jittery path) against 0.024.
+// Without it the smoothed stroke keeps a corner of radius about the smoothing's
+// sigma, the walk overshoots it and falls behind its reference: 381 frames, 0.146 bl.
+TEST_F(SynthesisSetTest, DenseSharpCornerIsWalkedLikeTheSparseOne) {
+  const Fixture* fx = Generated();
+  ASSERT_TRUE(fx && fx->graph);
+  const double bl = fx->bl, spacing = 0.03 * bl;
+  const std::vector<Vector2d> corner = Turn90(bl);
+  std::vector<Vector2d> stroke = {corner[0]};
+  for (size_t i = 0; i + 1 < corner.size(); ++i) {
+    const Vector2d d = corner[i + 1] - corner[i];
+    const int n = static_cast<int>(std::ceil(d.norm() / spacing));
+    for (int k = 1; k <= n; ++k) stroke.push_back(corner[i] + d * (static_cast<double>(k) / n));
+  }
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.015 * bl);
+  for (size_t i = 1; i < stroke.size(); ++i) stroke[i] += Vector2d(noise(rng), noise(rng));
+  SynthesisOptions so;
+  so.render = false;
+  auto a = Synthesize(*fx->graph, Along(corner), so);
+  auto b = Synthesize(*fx->graph, Along(stroke), so);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_GE(b->report.progress, 0.98);
+  EXPECT_LT(b->report.frames, 1.08 * a->report.frames) << "sparse corner " << a->report.frames << " frames";
+  EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + 0.03)
+      << "frames " << a->report.frames << " -> " << b->report.frames;
+}
+
 // The request's search controls (SearchControls, one definition with
 // PathSearchOptions) reach the search: its expansion budget stops it, and a
 // shorter commit makes more rounds.
