@@ -181,6 +181,46 @@ std::vector<int> SimplifiedVertices(const std::vector<Eigen::Vector2d>& p, doubl
   return out;
 }
 
+// Signed turn at p[at] from direction p[prev] -> p[at] to p[at] -> p[next],
+// radians, positive to the left (counter-clockwise); 0 on a zero-length segment.
+double SignedTurn(const std::vector<Eigen::Vector2d>& p, int prev, int at, int next) {
+  const Eigen::Vector2d d1 = p[at] - p[prev], d2 = p[next] - p[at];
+  if (!(d1.norm() > 0 && d2.norm() > 0)) return 0;
+  return std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2));
+}
+
+// The simplification's vertices with each corner of the stroke kept once. Where
+// the simplified chords meet a smoothed corner askew, it can keep two vertices
+// of one corner a few cm apart (each with part of its turn), and rounding either
+// within half of the short segment between them would leave the corner sharp.
+// Two neighbouring kept vertices that turn the same way, with dropped vertices
+// between them (never two vertices of a sparse polyline), closer together than
+// the sum of their arcs' tangent lengths at `radius` (the arcs would overlap),
+// are one corner: the one that turns less is dropped, and its neighbour's turn
+// then spans both. A vertex merges once at most (two of a smoothed corner, never
+// a cascade along a tight curve). O(kept vertices).
+std::vector<int> OneVertexPerCorner(const std::vector<Eigen::Vector2d>& p, const std::vector<int>& keys, double radius) {
+  const auto tangent = [&](double turn) { return radius * std::tan(std::min(std::abs(turn), 3.0) / 2); };
+  std::vector<int> out;
+  std::vector<char> merged;  // out[i] is the survivor of a merge: it merges no further
+  for (int key : keys) {
+    out.push_back(key);
+    merged.push_back(0);
+    const size_t m = out.size();
+    if (m < 4) continue;  // out[m - 3] and out[m - 2] both interior, their neighbours known
+    const int a = out[m - 3], b = out[m - 2];
+    const double ta = SignedTurn(p, out[m - 4], a, b), tb = SignedTurn(p, a, b, out[m - 1]);
+    if (merged[m - 3] || merged[m - 2] || b == a + 1 || ta * tb <= 0 ||
+        (p[b] - p[a]).norm() >= tangent(ta) + tangent(tb))
+      continue;
+    const size_t drop = std::abs(ta) < std::abs(tb) ? m - 3 : m - 2;
+    out.erase(out.begin() + static_cast<long>(drop));
+    merged.erase(merged.begin() + static_cast<long>(drop));
+    merged[m - 3] = 1;  // the survivor, now at m - 3
+  }
+  return out;
+}
+
 // One corner of the simplification rounded on the stroke: p[before] and p[after]
 // stay, the vertices between them are replaced by `arc`.
 struct DenseCorner {
@@ -246,7 +286,7 @@ std::vector<Eigen::Vector2d> RoundDenseCorners(const std::vector<Eigen::Vector2d
   for (const Eigen::Vector2d& q : points)
     if (p.empty() || (q - p.back()).norm() > 0) p.push_back(q);
   if (!(radius > 0) || !(tolerance > 0) || p.size() < 4) return p;
-  const std::vector<int> keys = SimplifiedVertices(p, tolerance);
+  const std::vector<int> keys = OneVertexPerCorner(p, SimplifiedVertices(p, tolerance), radius);
   if (keys.size() < 3) return p;
   std::vector<Eigen::Vector2d> out;
   int copied = 0;  // p[0, copied) are in out

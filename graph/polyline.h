@@ -78,11 +78,15 @@ std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& po
 // with dropped vertices next to it is a corner whose arc of `radius` (tangent
 // length at most half of each kept segment) replaces the stroke between its
 // tangent points, moved onto the stroke where it leaves it (the offset to the
-// stroke there blended along the arc, so the path stays continuous). A kept
-// vertex whose arc would move it by no more than `tolerance` is left as drawn:
-// a gentle curve of radius >= `radius` (an arc of a drawn circle, an S curve),
-// whose kept vertices lie on it and whose kept segments cut it by at most
-// `tolerance`, is never changed. A polyline whose vertices all survive the
+// stroke there blended along the arc, so the path stays continuous). Two kept
+// vertices of one corner (the simplification's segments can meet a smoothed
+// corner askew and keep two vertices of it a few tolerances apart) are merged
+// first. A kept vertex whose arc would move it by no more than `tolerance` is
+// left as drawn: a gentle curve (an arc of a drawn circle, an S curve), whose
+// kept vertices lie on it and whose kept segments cut it by at most
+// `tolerance`, is not changed when its radius is >= radius + tolerance (nor
+// merged when >= 2 radius: tests/graph/polyline_test.cc); tighter curves move by
+// less than `tolerance`. A polyline whose vertices all survive the
 // simplification (any sparse one: corners farther apart than `tolerance` from
 // the chords of their neighbours) comes back as it was, corners left to
 // RoundCorners. Consecutive duplicate points are dropped. Work: at most 64

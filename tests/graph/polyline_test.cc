@@ -270,12 +270,40 @@ TEST(RoundDenseCornersTest, DenseCornerIsRoundedLikeTheSparseOne) {
   }
 }
 
-// Gentle curves stay as drawn: densely drawn arcs of radius >= radius +
-// tolerance (the simplification's vertices lie on them and its segments cut them
-// by at most the tolerance, so no arc of `radius` moves them by more) and an S
-// curve come back exactly; so does a sparse polyline, whose vertices all survive
-// the simplification (its corners are RoundCorners' alone). A tighter corner
-// between two dense arcs is rounded.
+// Zigzags drawn densely (a vertex every 0.03, turns of 20-150 deg alternating,
+// legs of 1.4-2.8: the suite's zigzags and corners in body lengths, with the cmu/
+// graph's turning radius 0.22 and the synthesis's smoothing and tolerance of
+// 0.05): every corner is rounded as the sparse zigzag's, so the two prepared
+// paths lie within the tolerance of each other. That includes the corners where
+// the simplification keeps two vertices of one corner a few hundredths apart (one
+// of these 200 here: 0.148 apart when they are not merged, OneVertexPerCorner).
+TEST(RoundDenseCornersTest, DenseZigzagsAreRoundedLikeTheSparseOnes) {
+  const double radius = 0.22, tolerance = 0.05, sigma = 0.05;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(0, 1);
+  double worst = 0;
+  for (int path = 0; path < 200; ++path) {
+    std::vector<Eigen::Vector2d> corners = {{0, 0}};
+    double heading = 2 * M_PI * u(rng), side = u(rng) < 0.5 ? -1 : 1;
+    for (int leg = 0; leg < 5; ++leg) {
+      corners.push_back(corners.back() + (1.4 + 1.4 * u(rng)) * Eigen::Vector2d(std::cos(heading), std::sin(heading)));
+      heading += side * (20 + 130 * u(rng)) * M_PI / 180;
+      side = -side;
+    }
+    const auto sparse = RoundCorners(SmoothDenseVertices(corners, sigma), radius);
+    const auto dense = RoundCorners(RoundDenseCorners(SmoothDenseVertices(Resampled(corners, 0.03), sigma), radius, tolerance), radius);
+    worst = std::max({worst, FarthestFrom(dense, sparse), FarthestFrom(sparse, dense)});
+  }
+  EXPECT_LT(worst, tolerance);
+}
+
+// Gentle curves stay as drawn: densely drawn arcs of radius >= 2 radius (the
+// simplification's vertices lie on them and its segments cut them by at most the
+// tolerance, so no arc of `radius` moves them by more, and no two of its vertices
+// are one corner) and S curves come back exactly; one of radius + tolerance moves
+// by less than the tolerance. So does a sparse polyline, whose vertices all
+// survive the simplification (its corners are RoundCorners' alone). A sharp
+// corner between two dense arcs is rounded.
 TEST(RoundDenseCornersTest, GentleCurvesAndSparsePolylinesStay) {
   const double radius = 0.7, tolerance = 0.05;
   const std::vector<Eigen::Vector2d> zigzag = {{0, 0}, {3, 0.5}, {1, 4}, {5, 4.2}, {5.1, 8}};
@@ -289,7 +317,10 @@ TEST(RoundDenseCornersTest, GentleCurvesAndSparsePolylinesStay) {
     }
     return p;
   };
-  for (double r : {radius + tolerance, 2 * radius, 5 * radius}) {
+  const auto tight = arc(radius + tolerance, 0, 1.8 * M_PI, {0, 0});
+  const auto moved = RoundDenseCorners(tight, radius, tolerance);
+  EXPECT_LT(std::max(FarthestFrom(moved, tight), FarthestFrom(tight, moved)), tolerance);
+  for (double r : {2 * radius, 5 * radius}) {
     SCOPED_TRACE(r);
     const auto circle = arc(r, 0, 1.8 * M_PI, {0, 0});
     EXPECT_EQ(RoundDenseCorners(circle, radius, tolerance), circle);
