@@ -241,8 +241,10 @@ Eigen::Vector2d Crossing(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, c
 // segments, its tangent length at most half of each. Nothing when no dropped
 // vertex lies next to it (a sparse corner: RoundCorners rounds it alone, exactly
 // as before) or when the arc moves the corner by no more than `tolerance` (file
-// units: a gentle curve of radius >= `radius`, whose simplified vertices lie on
-// the curve, is cut by at most `tolerance` radius / r, so it stays as drawn).
+// units: on a gentle curve of radius r the simplified vertices lie on the curve
+// and its chords' sagitta is at most `tolerance`, so the arc cuts a vertex by at
+// most radius tolerance / (r - tolerance): no more than `tolerance` when
+// r >= radius + tolerance, and the curve stays as drawn).
 // The arc is moved onto the stroke where it leaves it: at each tangent point
 // the stroke's own point there (where it crosses the normal to the kept segment)
 // replaces the arc's, the offset blended linearly along the arc, so the path
