@@ -222,7 +222,44 @@ Status ValidateRequest(const MotionGraph& graph, const SynthesisRequest& request
   return Status::Ok();
 }
 
-Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest& r) {
+// Standard deviation of SmoothDenseVertices on the request's path, body lengths
+// (7 cm on a 1.42 m body). Hand strokes and recorded roots come with jitter at
+// vertex spacings of a few cm; its extra arc length made the walks slow down
+// (a 24 m loop drawn with 2 cm of jitter: 30.9 m of arc, walked 2.4x as long).
+// At 0.05 bl that loop's length is back within 0.7 % of the clean one's, a
+// clean densely sampled curve moves by at most 0.02 bl (r 0.6 m), and the
+// suite's polylines (10 cm arc samples, corners metres apart) by less than
+// 0.002 bl. docs/quality.md, "Jittery paths".
+constexpr double kPathSmoothingBl = 0.05;
+
+// Tolerance of RoundDenseCorners on the smoothed path, body lengths (7 cm on a
+// 1.42 m body): the simplification that finds a dense stroke's corners drops
+// vertices within this of its segments, and a corner is rounded to the turning
+// radius only where that moves it by more than this. At least the smoothing's
+// own rounding of a corner (a Gaussian of sigma kPathSmoothingBl pulls a corner
+// in by 0.4 sigma |u2 - u1| <= 0.8 sigma, so a smoothed corner stays one vertex
+// of the simplification) and well above the jitter the smoothing leaves.
+constexpr double kCornerToleranceBl = 0.05;
+
+namespace {
+
+// The polyline the search follows for the request's path (>= 2 points): its dense
+// vertices' jitter low-passed (kPathSmoothingBl) and its corners rounded to the
+// graph's turning radius, those drawn densely (kCornerToleranceBl), then every vertex.
+Polyline SearchPath(const MotionGraph& graph, const std::vector<Eigen::Vector2d>& path) {
+  const MotionDatabase& db = graph.database();
+  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
+  const double turn = EstimateTurnRadius(graph);
+  const auto smooth = SmoothDenseVertices(path, kPathSmoothingBl * bl);
+  return Polyline(RoundCorners(RoundDenseCorners(smooth, turn, kCornerToleranceBl * bl), turn));
+}
+
+// ResolveStart with the search's path (SearchPath; invalid without a path): the
+// walk starts at its first point, heading along its first segment. The request's
+// own first segment would not do on a hand stroke: a few cm long, its direction
+// is the pen's jitter (a 4 cm stroke with 2 cm of jitter started the walk facing
+// back: suite path 11 #6, 0.233 bl).
+Result<StartPlacement> ResolveStartOn(const MotionGraph& g, const SynthesisRequest& r, const Polyline& path) {
   const MotionDatabase& db = g.database();
   StartPlacement sp;
   sp.node = g.default_start_node();
@@ -261,16 +298,21 @@ Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest
 
   Eigen::Vector2d to = from;
   double to_heading = from_heading;
-  if (has_path) {
-    const Polyline pl(r.path);
-    to = pl.points()[0];
-    const Eigen::Vector2d dir = pl.Direction(0);
+  if (has_path && path.valid()) {
+    to = path.points()[0];
+    const Eigen::Vector2d dir = path.Direction(0);
     to_heading = std::atan2(dir.x(), dir.y());
   }
   if (r.start_position) to = *r.start_position;
   if (r.start_heading_rad) to_heading = *r.start_heading_rad;
   sp.transform = core::AlignFloor(from, from_heading, to, to_heading);
   return sp;
+}
+
+}  // namespace
+
+Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest& r) {
+  return ResolveStartOn(g, r, r.path.size() >= 2 ? SearchPath(g, r.path) : Polyline());
 }
 
 Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& given,
@@ -399,45 +441,19 @@ void SetWalkEnd(const MotionGraph& graph, const SynthesisRequest& r, int max_tot
 
 }  // namespace
 
-// Standard deviation of SmoothDenseVertices on the request's path, body lengths
-// (7 cm on a 1.42 m body). Hand strokes and recorded roots come with jitter at
-// vertex spacings of a few cm; its extra arc length made the walks slow down
-// (a 24 m loop drawn with 2 cm of jitter: 30.9 m of arc, walked 2.4x as long).
-// At 0.05 bl that loop's length is back within 0.7 % of the clean one's, a
-// clean densely sampled curve moves by at most 0.02 bl (r 0.6 m), and the
-// suite's polylines (10 cm arc samples, corners metres apart) by less than
-// 0.002 bl. docs/quality.md, "Jittery paths".
-constexpr double kPathSmoothingBl = 0.05;
-
-// Tolerance of RoundDenseCorners on the smoothed path, body lengths (7 cm on a
-// 1.42 m body): the simplification that finds a dense stroke's corners drops
-// vertices within this of its segments, and a corner is rounded to the turning
-// radius only where that moves it by more than this. At least the smoothing's
-// own rounding of a corner (a Gaussian of sigma kPathSmoothingBl pulls a corner
-// in by 0.4 sigma |u2 - u1| <= 0.8 sigma, so a smoothed corner stays one vertex
-// of the simplification) and well above the jitter the smoothing leaves.
-constexpr double kCornerToleranceBl = 0.05;
 
 Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
                                        const std::atomic<bool>* cancel) {
   const MotionDatabase& db = graph.database();
   const double dt = db.frame_time;
   const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
-  auto start = ResolveStart(graph, r);
-  if (!start.ok()) return start.error();
-
   ResolvedSynthesis out;
   SearchProblem& pb = out.problem;
+  if (r.path.size() >= 2) pb.path = SearchPath(graph, r.path);
+  auto start = ResolveStartOn(graph, r, pb.path);
+  if (!start.ok()) return start.error();
   pb.start_node = start->node;
   pb.start = start->transform;
-  // The search follows the request's path with its dense vertices' jitter low-passed
-  // (kPathSmoothingBl) and its corners rounded to the graph's turning radius: those
-  // drawn densely (kCornerToleranceBl), then every vertex.
-  if (r.path.size() >= 2) {
-    const double turn = EstimateTurnRadius(graph);
-    const auto smooth = SmoothDenseVertices(r.path, kPathSmoothingBl * bl);
-    pb.path = Polyline(RoundCorners(RoundDenseCorners(smooth, turn, kCornerToleranceBl * bl), turn));
-  }
 
   // Poses: placed on the graph, tabulated over the time-expanded graph.
   const OutputLimit lim = LimitOf(graph, r, so);

@@ -23,6 +23,7 @@
 #include "core/bvh_reader.h"
 #include "core/bvh_writer.h"
 #include "core/locomotion_generator.h"
+#include "core/rotation.h"
 #include "core/travel.h"
 #include "graph/graph_builder.h"
 #include "graph/motion_quality.h"
@@ -185,6 +186,33 @@ TEST_F(SynthesisSetTest, JitteryStrokeIsWalkedLikeTheCleanPath) {
   EXPECT_GE(b->report.progress, 0.98);
   EXPECT_LT(b->report.frames, 1.08 * a->report.frames) << "clean " << a->report.frames << " frames";
   EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + 0.05) << "frames " << a->report.frames << " -> " << b->report.frames;
+}
+
+// A stroke starts the walk heading along the path the search follows, not along
+// its own first segment: a pen's first few mm point anywhere (here the second
+// point lies behind the first, 180 degrees off). Before, ResolveStart took the
+// request's first segment, and on the bench's suite drawn with 2 cm of jitter
+// (synth_quality_bench --stroke 4:2) the walk of 11 #6 started facing back:
+// 195 frames and 0.233 bl against 131 frames and 0.014 bl now.
+TEST_F(SynthesisSetTest, AStrokeStartsAlongItsPathNotItsFirstSegment) {
+  const Fixture* fx = Generated();
+  ASSERT_TRUE(fx && fx->graph);
+  const double bl = fx->bl, spacing = 0.03 * bl;
+  std::vector<Vector2d> clean;
+  for (double y = 0; y < 4 * bl; y += spacing) clean.emplace_back(0, y);
+  std::vector<Vector2d> hooked = clean;
+  hooked[1] = clean[0] + Vector2d(0.005 * bl, -0.02 * bl);  // behind the first point
+  auto a = ResolveStart(*fx->graph, Along(clean));
+  auto b = ResolveStart(*fx->graph, Along(hooked));
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_LT(std::abs(core::WrapAngle(b->transform.theta - a->transform.theta)), 0.2)
+      << "clean " << a->transform.theta << " rad, hooked " << b->transform.theta << " rad";
+  SynthesisOptions so;
+  so.render = false;
+  auto wa = Synthesize(*fx->graph, Along(clean), so);
+  auto wb = Synthesize(*fx->graph, Along(hooked), so);
+  ASSERT_TRUE(wa.ok() && wb.ok());
+  EXPECT_LT(wb->report.frames, 1.08 * wa->report.frames) << "clean " << wa->report.frames << " frames";
 }
 
 // A sharp corner drawn densely (Turn90: a vertex every 0.03 bl, 0.015 bl of
