@@ -317,28 +317,33 @@ class StateTable {
   size_t used_ = 0;
 };
 
-// Constants of one search, derived from the options and the graph's search
-// tables before its first round (the objective's constants are in Context).
-// Never changed while the search runs.
-// The arc length s in [lo, hi] (within [0, L]) whose point P(s) of `path` is
-// nearest p (the first such s on ties): a local projection of p onto the path.
-double NearestArc(const Polyline& path, const Eigen::Vector2d& p, double lo, double hi) {
+// The point of `path` nearest p among the arc lengths in [lo, hi] (within
+// [0, L]): its arc length (the first such on ties) and its squared distance
+// to p, file units. A local projection of p onto the path.
+struct NearestPoint {
+  double arc = 0;
+  double d2 = 0;
+};
+NearestPoint NearestArc(const Polyline& path, const Eigen::Vector2d& p, double lo, double hi) {
   const auto& cum = path.arc_lengths();
   const auto& pts = path.points();
   lo = std::clamp(lo, 0.0, path.length());
   hi = std::clamp(hi, lo, path.length());
   int i = 0;
   path.At(lo, &i);
-  double best_s = lo, best_d = kInf;
+  NearestPoint best{lo, kInf};
   for (const int n = static_cast<int>(cum.size()) - 1; i < n && cum[i] <= hi; ++i) {
     const double a = std::max(lo, cum[i]), b = std::min(hi, cum[i + 1]);
     const double t = std::clamp(cum[i] + (p - pts[i]).dot(path.Direction(i)), a, b);
     const double d = (pts[i] + (t - cum[i]) * path.Direction(i) - p).squaredNorm();
-    if (d < best_d) best_d = d, best_s = t;
+    if (d < best.d2) best = {t, d};
   }
-  return best_s;
+  return best;
 }
 
+// Constants of one search, derived from the options and the graph's search
+// tables before its first round (the objective's constants are in Context).
+// Never changed while the search runs.
 struct SearchSettings {
   Clock::time_point start;           // when the search began; the deadline counts from here
   bool timed = false;                // deadline_ms > 0
@@ -568,11 +573,10 @@ class Searcher {
   void Reanchor(State* cur) {
     if (cur->last_frame < 0 || cur->ended) return;
     const double lo = cur->last_arc - 4 * settings_.anchor_drift;
-    const double s = NearestArc(cx_.problem.path, cur->last_position, lo, cur->last_arc);
-    const double drift = cur->last_arc - s;
+    const NearestPoint near = NearestArc(cx_.problem.path, cur->last_position, lo, cur->last_arc);
+    const double drift = cur->last_arc - near.arc;
     if (!(drift > settings_.anchor_drift)) return;
-    int seg = 0;
-    if ((cx_.problem.path.At(s, &seg) - cur->last_position).norm() > settings_.anchor_drift) return;  // off the path
+    if (near.d2 > settings_.anchor_drift * settings_.anchor_drift) return;  // off the path
     if (anchored_ + drift > kMaxAnchoredShare * cur->last_arc) return;
     anchored_ += drift;
     ++anchors_;
