@@ -419,6 +419,11 @@ Status SchedulePoses(const MotionGraph& graph, const SynthesisRequest& r, const 
   return MakeFieldError(ErrorCode::kUnsatisfiable, "constraints.poses[" + std::to_string(t.index) + "]", m);
 }
 
+// Was the whole expansion budget spent (budget_hit with every expansion used),
+// rather than some rounds stopped at their share of it (path_search.h,
+// SearchStats::budget_hit)?
+bool BudgetSpent(const SynthesisRequest& r, const SearchStats& s) { return s.expanded >= r.max_expansions; }
+
 // When the walk ends (synthesis.h "When the walk ends"): end_frame, min_frames, max_frames.
 void SetWalkEnd(const MotionGraph& graph, const SynthesisRequest& r, int max_total, int last_constrained,
                 SearchProblem* pb) {
@@ -660,7 +665,8 @@ void MeasurePath(const MotionGraph& graph, const SynthesisRequest& r, const Reso
   std::string reason;
   if (oc.capped && !oc.covered) reason = "not covered within " + core::Fixed(pb.max_frames * dt, 1) + " s of motion";
   else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + core::General(*r.duration_s) + " s";
-  else if (oc.stats.budget_hit) reason = "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent";
+  else if (oc.stats.budget_hit) reason = BudgetSpent(r, rep->search) ? "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent"
+                                                                 : "the search's rounds were held to their share of the expansion budget (max_expansions " + std::to_string(r.max_expansions) + ")";
   else if (oc.stats.deadline_hit) reason = "the search's deadline of " + std::to_string(r.deadline_ms) + " ms was reached";
   else if (!pb.locations.empty()) reason = "the location constraints pulled it off the path";
   if (auto w = PathStopsShortWarning(ce, pd, bl, reason)) rep->warnings.push_back(*w);
@@ -701,9 +707,14 @@ Result<SynthesisResult> MeasureStage(const MotionGraph& graph, const ValidatedRe
     MeasurePath(graph, r, resolved, oc, fit, rendered ? &res.motion : nullptr, &rep);
   if (oc.stats.deadline_hit)
     rep.warnings.push_back("search: deadline of " + std::to_string(r.deadline_ms) + " ms reached; the walk is the best found in time");
-  if (oc.stats.budget_hit)
+  if (oc.stats.budget_hit && BudgetSpent(r, rep.search))
     rep.warnings.push_back("search: expansion budget of " + std::to_string(r.max_expansions) +
                            " reached; the walk is the best found within it");
+  else if (oc.stats.budget_hit)
+    rep.warnings.push_back("search: rounds stopped at their share of the expansion budget (max_expansions " +
+                           std::to_string(r.max_expansions) + ", spread over the rounds the path needs at the graph's mean clip speed; " +
+                           std::to_string(rep.search.expanded) + " expanded in all); the walk is the best found within them: a larger "
+                           "max_expansions searches them fully");
 
   // Hard constraints not met: say which and the best error reached.
   for (const ConstraintError& ce : rep.constraints) {

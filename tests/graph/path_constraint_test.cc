@@ -112,5 +112,31 @@ TEST(PathConstraint, ExpansionBudgetIsHardAndAShortWalkSaysSo) {
   EXPECT_FALSE(full->report.search.budget_hit);
 }
 
+// A long path's rounds each get a share of max_expansions (twice the even
+// share over the rounds still to come); when they stop at it before the whole
+// budget is used, the warning says so instead of "budget reached" (a 1000 m
+// path on cmu/ said "expansion budget of 2000000 reached" after 23,035).
+TEST(PathConstraint, RoundsHeldToTheirShareAreNotReportedAsASpentBudget) {
+  SynthesisRequest r;
+  r.path = {{0, 0}, {20000, 0}};
+  r.deadline_ms = 60000;
+  int shares = 0;
+  for (long long budget : {3000LL, 20000LL}) {
+    SCOPED_TRACE(budget);
+    r.max_expansions = budget;
+    SynthesisOptions so;
+    so.render = false;
+    auto res = Synthesize(Generated(), r, so);
+    ASSERT_TRUE(res.ok()) << res.error().message;
+    const SynthesisReport& rep = res->report;
+    ASSERT_TRUE(rep.search.budget_hit);
+    const bool spent = rep.search.expanded >= budget;
+    shares += !spent;
+    EXPECT_EQ(Warned(rep, "expansion budget of " + std::to_string(budget) + " reached"), spent);
+    EXPECT_EQ(Warned(rep, "share of the expansion budget (max_expansions " + std::to_string(budget)), !spent);
+  }
+  EXPECT_GT(shares, 0) << "no budget left part of itself unused: the case is not tested";
+}
+
 }  // namespace
 }  // namespace mg::graph
