@@ -70,16 +70,21 @@ bool Warned(const SynthesisReport& rep, const std::string& needle) {
   return false;
 }
 
+// r synthesized on the generated set with max_expansions = budget, not rendered.
+auto WithBudget(SynthesisRequest r, long long budget) {
+  r.max_expansions = budget;
+  SynthesisOptions so;
+  so.render = false;
+  return Synthesize(Generated(), r, so);
+}
+
 TEST(PathConstraint, ExpansionBudgetIsHardAndAShortWalkSaysSo) {
   SynthesisRequest r;
   r.path = {{0, 0}, {400, 0}, {400, 400}};
   r.deadline_ms = 60000;
   for (long long budget : {1LL, 100LL, 1000LL}) {
     SCOPED_TRACE(budget);
-    r.max_expansions = budget;
-    SynthesisOptions so;
-    so.render = false;
-    auto res = Synthesize(Generated(), r, so);
+    auto res = WithBudget(r, budget);
     ASSERT_TRUE(res.ok()) << res.error().message;
     const SynthesisReport& rep = res->report;
     EXPECT_LE(rep.search.expanded, budget);
@@ -97,15 +102,11 @@ TEST(PathConstraint, ExpansionBudgetIsHardAndAShortWalkSaysSo) {
     }
   }
   // The budget of 100 is the case: it does stop short.
-  r.max_expansions = 100;
-  SynthesisOptions so;
-  so.render = false;
-  auto res = Synthesize(Generated(), r, so);
+  auto res = WithBudget(r, 100);
   ASSERT_TRUE(res.ok());
   EXPECT_FALSE(PathOf(res->report)->satisfied);
   // Without the budget the same path is followed to its end and met.
-  r.max_expansions = 2'000'000;
-  auto full = Synthesize(Generated(), r, so);
+  auto full = WithBudget(r, 2'000'000);
   ASSERT_TRUE(full.ok());
   EXPECT_TRUE(PathOf(full->report)->satisfied) << PathOf(full->report)->detail;
   EXPECT_FALSE(Warned(full->report, "stops short"));
@@ -123,10 +124,7 @@ TEST(PathConstraint, RoundsHeldToTheirShareAreNotReportedAsASpentBudget) {
   int shares = 0;
   for (long long budget : {3000LL, 20000LL}) {
     SCOPED_TRACE(budget);
-    r.max_expansions = budget;
-    SynthesisOptions so;
-    so.render = false;
-    auto res = Synthesize(Generated(), r, so);
+    auto res = WithBudget(r, budget);
     ASSERT_TRUE(res.ok()) << res.error().message;
     const SynthesisReport& rep = res->report;
     ASSERT_TRUE(rep.search.budget_hit);
