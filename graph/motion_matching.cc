@@ -270,7 +270,7 @@ Result<SynthesisResult> SynthesizeMotionMatching(const ServingGraph& serving, co
   const MotionDatabase& db = graph.database();
   const double dt = db.frame_time;
   const double bl = db.skeleton->CharacteristicLength();
-  auto start = ResolveStart(graph, r);
+  auto start = ResolveStart(serving, r);
   if (!start.ok()) return start.error();
   const Node nd = graph.node(start->node);
   auto mm = MotionMatcher::Create(serving, nd.clip, nd.frame, start->transform, r.matching);

@@ -37,6 +37,10 @@ class ServingGraph {
   const MotionGraphPtr& graph_ptr() const { return graph_; }
   // The path search's per-graph tables (search_tables.h), for SearchWalk.
   const SearchTables& search_tables() const { return search_; }
+  // The graph's turning radius, file units (EstimateTurnRadius; 0 when its clips
+  // never turn): the radius a request's path has its corners rounded to before
+  // the search follows it (synthesis.cc SearchPath), in both bundles.
+  double turn_radius() const { return turn_radius_; }
   // Motion matching's features and index (feature_search.h), or null: see
   // matching_error().
   const MatchingTables* matching() const { return matching_.get(); }
@@ -49,10 +53,20 @@ class ServingGraph {
   ServingGraph() = default;
   MotionGraphPtr graph_;
   SearchTables search_;
+  double turn_radius_ = 0;  // file units
   std::shared_ptr<const MatchingTables> matching_;
   std::string matching_error_;
 };
 
 using ServingGraphPtr = std::shared_ptr<const ServingGraph>;
+
+// A turning radius the graph's clips comfortably achieve, file units: over the
+// clips' floor trajectories, chords of one second before and after each frame
+// (a full gait cycle, so the hips' sway cancels); frames where both chords are
+// at least 0.1 body length long and the direction turns at >= 10 deg/s give a
+// radius (chord length / turn angle); the 20th percentile of those. 0 when the
+// clips never turn. Reads every frame of every clip: ServingGraph computes it
+// once per graph (turn_radius()).
+double EstimateTurnRadius(const MotionGraph& graph);
 
 }  // namespace mg::graph

@@ -83,35 +83,6 @@ double LargestClipStep(const MotionGraph& g) {
   return m;
 }
 
-// A turning radius the graph's clips comfortably achieve, file units: over the
-// clips' floor trajectories, chords of one second before and after each frame
-// (a full gait cycle, so the hips' sway cancels); frames where both chords are
-// at least 0.1 body length long and the direction turns at >= 10 deg/s give a
-// radius (chord length / turn angle); the 20th percentile of those. 0 when the
-// clips never turn.
-double EstimateTurnRadius(const MotionGraph& g) {
-  const MotionDatabase& db = g.database();
-  const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
-  const int w = std::max(1, static_cast<int>(std::lround(1.0 / db.frame_time)));
-  const double min_angle = 10.0 * M_PI / 180 * (w * db.frame_time);
-  std::vector<double> radii;
-  for (const core::FloorTrajectory& fl : db.floor) {
-    const int n = static_cast<int>(fl.position.size());
-    for (int f = w; f + w < n; f += std::max(1, w / 6)) {
-      const Eigen::Vector2d d1 = fl.position[f] - fl.position[f - w], d2 = fl.position[f + w] - fl.position[f];
-      const double l1 = d1.norm(), l2 = d2.norm();
-      if (l1 < 0.1 * bl || l2 < 0.1 * bl) continue;
-      const double ang = std::atan2(std::abs(d1.x() * d2.y() - d1.y() * d2.x()), d1.dot(d2));
-      if (ang < min_angle) continue;
-      radii.push_back(0.5 * (l1 + l2) / ang);
-    }
-  }
-  if (radii.empty()) return 0;
-  const size_t k = radii.size() / 5;
-  std::nth_element(radii.begin(), radii.begin() + k, radii.end());
-  return radii[k];
-}
-
 // Start and pose positions given as source frames or seconds (source_frames.h),
 // mapped to graph frames: a copy with clip / frame set and the source fields
 // cleared; nullopt when the request names none.
@@ -245,11 +216,12 @@ namespace {
 
 // The polyline the search follows for the request's path (>= 2 points): its dense
 // vertices' jitter low-passed (kPathSmoothingBl) and its corners rounded to the
-// graph's turning radius, those drawn densely (kCornerToleranceBl), then every vertex.
-Polyline SearchPath(const MotionGraph& graph, const std::vector<Eigen::Vector2d>& path) {
-  const MotionDatabase& db = graph.database();
+// graph's turning radius (the bundle's), those drawn densely (kCornerToleranceBl),
+// then every vertex.
+Polyline SearchPath(const ServingGraph& serving, const std::vector<Eigen::Vector2d>& path) {
+  const MotionDatabase& db = serving.graph().database();
   const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
-  const double turn = EstimateTurnRadius(graph);
+  const double turn = serving.turn_radius();
   const auto smooth = SmoothDenseVertices(path, kPathSmoothingBl * bl);
   return Polyline(RoundCorners(RoundDenseCorners(smooth, turn, kCornerToleranceBl * bl), turn));
 }
@@ -311,8 +283,8 @@ Result<StartPlacement> ResolveStartOn(const MotionGraph& g, const SynthesisReque
 
 }  // namespace
 
-Result<StartPlacement> ResolveStart(const MotionGraph& g, const SynthesisRequest& r) {
-  return ResolveStartOn(g, r, r.path.size() >= 2 ? SearchPath(g, r.path) : Polyline());
+Result<StartPlacement> ResolveStart(const ServingGraph& serving, const SynthesisRequest& r) {
+  return ResolveStartOn(serving.graph(), r, r.path.size() >= 2 ? SearchPath(serving, r.path) : Polyline());
 }
 
 Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const SynthesisRequest& given,
@@ -447,14 +419,15 @@ void SetWalkEnd(const MotionGraph& graph, const SynthesisRequest& r, int max_tot
 }  // namespace
 
 
-Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& r, const SynthesisOptions& so,
-                                       const std::atomic<bool>* cancel) {
+Result<ResolvedSynthesis> ResolveStage(const ServingGraph& serving, const SynthesisRequest& r,
+                                       const SynthesisOptions& so, const std::atomic<bool>* cancel) {
+  const MotionGraph& graph = serving.graph();
   const MotionDatabase& db = graph.database();
   const double dt = db.frame_time;
   const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
   ResolvedSynthesis out;
   SearchProblem& pb = out.problem;
-  if (r.path.size() >= 2) pb.path = SearchPath(graph, r.path);
+  if (r.path.size() >= 2) pb.path = SearchPath(serving, r.path);
   auto start = ResolveStartOn(graph, r, pb.path);
   if (!start.ok()) return start.error();
   pb.start_node = start->node;
@@ -745,7 +718,7 @@ Result<SynthesisResult> SynthesizeCanonical(const ServingGraph& serving, const S
   auto valid = ValidateStage(graph, given, cancel);
   if (!valid.ok()) return valid.error();
   const SynthesisRequest& r = valid->request;
-  auto resolved = ResolveStage(graph, r, so, cancel);
+  auto resolved = ResolveStage(serving, r, so, cancel);
   if (!resolved.ok()) return resolved.error();
   auto searched = SearchStage(serving, r, *resolved, so, valid->start, cancel);
   if (!searched.ok()) return searched.error();

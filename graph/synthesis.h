@@ -73,7 +73,10 @@ struct StartPlacement {
   // start_position and start_heading_rad.
   core::FloorTransform transform;
 };
-// The start node and W0 Synthesize uses for `request` (assumed valid: ValidateRequest).
-Result<StartPlacement> ResolveStart(const MotionGraph& graph, const SynthesisRequest& request);
+// The start node and W0 Synthesize uses for `request` (assumed valid: ValidateRequest)
+// on `serving`'s graph: with a path, its first point and the first segment's heading
+// of the path the search follows (the request's, corners rounded to the bundle's
+// turn_radius()).
+Result<StartPlacement> ResolveStart(const ServingGraph& serving, const SynthesisRequest& request);
 
 }  // namespace mg::graph

@@ -40,7 +40,7 @@ Result<ValidatedRequest> ValidateStage(const MotionGraph& graph, const Synthesis
                                        const std::atomic<bool>* cancel = nullptr);
 
 // Resolve: the start (ResolveStart) and the search problem: the path with corners
-// rounded to the graph's turning radius, the output's length limit (options.max_seconds,
+// rounded to the graph's turning radius (the bundle's turn_radius()), the output's length limit (options.max_seconds,
 // max_joint_frames; a duration, location or pose window beyond it is refused), the pose
 // schedule (kUnsatisfiable when a pose cannot be played in its window) and the location
 // targets. `request` as ValidateStage gives it.
@@ -50,7 +50,7 @@ struct ResolvedSynthesis {
   std::vector<PoseTarget> targets;         // ResolvePoseTargets, windows cut at the limit
   std::vector<double> location_tolerance;  // per location constraint, file units
 };
-Result<ResolvedSynthesis> ResolveStage(const MotionGraph& graph, const SynthesisRequest& request,
+Result<ResolvedSynthesis> ResolveStage(const ServingGraph& serving, const SynthesisRequest& request,
                                        const SynthesisOptions& options, const std::atomic<bool>* cancel = nullptr);
 
 // Search: SearchWalk on the bundle's graph and search tables, with the request's

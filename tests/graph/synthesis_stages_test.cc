@@ -39,7 +39,7 @@ Result<SynthesisResult> RunStages(const SynthesisRequest& request, const Synthes
   const MotionGraph& g = Graph();
   auto valid = ValidateStage(g, request);
   if (!valid.ok()) return valid.error();
-  auto resolved = ResolveStage(g, valid->request, so);
+  auto resolved = ResolveStage(*test::GeneratedServing(), valid->request, so);
   if (!resolved.ok()) return resolved.error();
   auto searched = SearchStage(*test::GeneratedServing(), valid->request, *resolved, so, valid->start);
   if (!searched.ok()) return searched.error();
@@ -107,9 +107,9 @@ TEST(SynthesisStagesTest, ResolveSetsTheStartTheEndAndTheLimit) {
   SynthesisRequest r;
   r.duration_s = 3;
   SynthesisOptions so;
-  auto resolved = ResolveStage(Graph(), r, so);
+  auto resolved = ResolveStage(*test::GeneratedServing(), r, so);
   ASSERT_TRUE(resolved.ok()) << resolved.error().message;
-  auto start = ResolveStart(Graph(), r);
+  auto start = ResolveStart(*test::GeneratedServing(), r);
   ASSERT_TRUE(start.ok());
   EXPECT_EQ(resolved->problem.start_node, start->node);
   EXPECT_FALSE(resolved->problem.path.valid());
@@ -117,15 +117,32 @@ TEST(SynthesisStagesTest, ResolveSetsTheStartTheEndAndTheLimit) {
   EXPECT_EQ(resolved->problem.max_frames, resolved->problem.end_frame);
   EXPECT_TRUE(resolved->schedule == nullptr);
 
-  auto with_path = ResolveStage(Graph(), TurnRequest(), so);
+  auto with_path = ResolveStage(*test::GeneratedServing(), TurnRequest(), so);
   ASSERT_TRUE(with_path.ok()) << with_path.error().message;
   EXPECT_TRUE(with_path->problem.path.valid());
   EXPECT_GT(with_path->problem.max_frames, 1);
 
   so.max_seconds = 2;
-  auto refused = ResolveStage(Graph(), r, so);
+  auto refused = ResolveStage(*test::GeneratedServing(), r, so);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.error().message, "constraints.duration_s: 3 s is longer than the limit of 2.0 s of motion (the server's limit)");
+}
+
+// The graph's turning radius is computed once, when a bundle is made (both kinds),
+// as EstimateTurnRadius gives it, and Resolve rounds the path's corners with the
+// bundle's: TurnRequest's 90-degree corner (legs of 3.5 bl) becomes an arc of that
+// radius, 2 r of the legs replaced by pi r / 2 of arc (sampled every 5 degrees:
+// chords 1e-4 shorter than the arc).
+TEST(SynthesisStagesTest, ResolveRoundsCornersToTheBundlesTurnRadius) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  const double bl = BodyLength(), r = EstimateTurnRadius(Graph());
+  ASSERT_GT(r, 0.01 * bl);
+  ASSERT_LT(r, 1.75 * bl);  // the arc fits within half of each leg
+  EXPECT_EQ(test::GeneratedServing()->turn_radius(), r);
+  EXPECT_EQ(ServingGraph::ForSearch(test::GeneratedGraph())->turn_radius(), r);
+  auto resolved = ResolveStage(*test::GeneratedServing(), TurnRequest(), SynthesisOptions{});
+  ASSERT_TRUE(resolved.ok()) << resolved.error().message;
+  EXPECT_NEAR(resolved->problem.path.length(), 7 * bl - (2 - M_PI / 2) * r, 1e-3 * r) << "radius " << r / bl << " bl";
 }
 
 TEST(SynthesisStagesTest, SearchRenderFitCleanupMeasureAlone) {
@@ -137,7 +154,7 @@ TEST(SynthesisStagesTest, SearchRenderFitCleanupMeasureAlone) {
   const SynthesisOptions so;
   auto valid = ValidateStage(g, r);
   ASSERT_TRUE(valid.ok());
-  auto resolved = ResolveStage(g, valid->request, so);
+  auto resolved = ResolveStage(*test::GeneratedServing(), valid->request, so);
   ASSERT_TRUE(resolved.ok());
 
   // Search: a walk that covers the path, its statistics.

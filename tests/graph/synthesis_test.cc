@@ -52,6 +52,7 @@ SynthesisRequest Along(const std::vector<Vector2d>& path) {
 // figures the outputs are compared with.
 struct Fixture {
   MotionGraphPtr graph;
+  ServingGraphPtr serving;  // graph's search bundle (ServingGraph::ForSearch)
   double bl = 1;
   FloorJump source_jump;
 };
@@ -63,6 +64,7 @@ Fixture* MakeFixture(Result<BuildOutput> built) {
     return f;
   }
   f->graph = built->graph;
+  f->serving = ServingGraph::ForSearch(f->graph);
   const MotionDatabase& db = f->graph->database();
   f->bl = db.skeleton->CharacteristicLength();
   std::vector<const core::Motion*> sources;
@@ -202,8 +204,8 @@ TEST_F(SynthesisSetTest, AStrokeStartsAlongItsPathNotItsFirstSegment) {
   for (double y = 0; y < 4 * bl; y += spacing) clean.emplace_back(0, y);
   std::vector<Vector2d> hooked = clean;
   hooked[1] = clean[0] + Vector2d(0.005 * bl, -0.02 * bl);  // behind the first point
-  auto a = ResolveStart(*fx->graph, Along(clean));
-  auto b = ResolveStart(*fx->graph, Along(hooked));
+  auto a = ResolveStart(*fx->serving, Along(clean));
+  auto b = ResolveStart(*fx->serving, Along(hooked));
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_LT(std::abs(core::WrapAngle(b->transform.theta - a->transform.theta)), 0.2)
       << "clean " << a->transform.theta << " rad, hooked " << b->transform.theta << " rad";
