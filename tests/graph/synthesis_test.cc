@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -151,6 +152,24 @@ TEST_F(SynthesisSetTest, GeneratedSetFollowsLineAndTurn) {
   }
 }
 
+// Synthesizes `reference` and `drawn` on `fx` (not rendered) and checks that
+// `drawn` is walked like `reference`: in fewer than frames_ratio x its frames
+// and, given extra_deviation (body lengths), with progress >= 0.98 and a mean
+// deviation (to `drawn` itself) less than extra_deviation above the reference's.
+void ExpectWalkedLike(const Fixture& fx, const std::vector<Vector2d>& reference, const std::vector<Vector2d>& drawn,
+                      double frames_ratio, std::optional<double> extra_deviation) {
+  SynthesisOptions so;
+  so.render = false;
+  auto a = Synthesize(*fx.serving, Along(reference), so);
+  auto b = Synthesize(*fx.serving, Along(drawn), so);
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  ASSERT_TRUE(b.ok()) << b.error().message;
+  EXPECT_LT(b->report.frames, frames_ratio * a->report.frames) << "reference " << a->report.frames << " frames";
+  if (!extra_deviation) return;
+  EXPECT_GE(b->report.progress, 0.98);
+  EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + *extra_deviation)
+      << "frames " << a->report.frames << " -> " << b->report.frames;
+}
 
 // A path drawn as a hand draws it (a vertex every 0.03 bl, 0.015 bl of jitter)
 // is walked like the clean one: the jitter's extra arc length (about 20 % here)
@@ -180,14 +199,7 @@ TEST_F(SynthesisSetTest, JitteryStrokeIsWalkedLikeTheCleanPath) {
     return l;
   };
   ASSERT_GT(length(stroke), 1.15 * length(clean));  // the jitter adds arc length
-  SynthesisOptions so;
-  so.render = false;
-  auto a = Synthesize(*fx->graph, Along(clean), so);
-  auto b = Synthesize(*fx->graph, Along(stroke), so);
-  ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_GE(b->report.progress, 0.98);
-  EXPECT_LT(b->report.frames, 1.08 * a->report.frames) << "clean " << a->report.frames << " frames";
-  EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + 0.05) << "frames " << a->report.frames << " -> " << b->report.frames;
+  ExpectWalkedLike(*fx, clean, stroke, 1.08, 0.05);
 }
 
 // A stroke starts the walk heading along the path the search follows, not along
@@ -209,12 +221,7 @@ TEST_F(SynthesisSetTest, AStrokeStartsAlongItsPathNotItsFirstSegment) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_LT(std::abs(core::WrapAngle(b->transform.theta - a->transform.theta)), 0.2)
       << "clean " << a->transform.theta << " rad, hooked " << b->transform.theta << " rad";
-  SynthesisOptions so;
-  so.render = false;
-  auto wa = Synthesize(*fx->graph, Along(clean), so);
-  auto wb = Synthesize(*fx->graph, Along(hooked), so);
-  ASSERT_TRUE(wa.ok() && wb.ok());
-  EXPECT_LT(wb->report.frames, 1.08 * wa->report.frames) << "clean " << wa->report.frames << " frames";
+  ExpectWalkedLike(*fx, clean, hooked, 1.08, std::nullopt);  // the frame count only
 }
 
 // A sharp corner drawn densely (Turn90: a vertex every 0.03 bl, 0.015 bl of
@@ -238,15 +245,7 @@ TEST_F(SynthesisSetTest, DenseSharpCornerIsWalkedLikeTheSparseOne) {
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0, 0.015 * bl);
   for (size_t i = 1; i < stroke.size(); ++i) stroke[i] += Vector2d(noise(rng), noise(rng));
-  SynthesisOptions so;
-  so.render = false;
-  auto a = Synthesize(*fx->graph, Along(corner), so);
-  auto b = Synthesize(*fx->graph, Along(stroke), so);
-  ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_GE(b->report.progress, 0.98);
-  EXPECT_LT(b->report.frames, 1.08 * a->report.frames) << "sparse corner " << a->report.frames << " frames";
-  EXPECT_LT(b->report.path_error_mean_bl, a->report.path_error_mean_bl + 0.03)
-      << "frames " << a->report.frames << " -> " << b->report.frames;
+  ExpectWalkedLike(*fx, corner, stroke, 1.08, 0.03);
 }
 
 // The request's search controls (SearchControls, one definition with
