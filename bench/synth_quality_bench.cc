@@ -607,6 +607,16 @@ int Run(int argc, char** argv) {
   const auto t1 = Clock::now();
   const graph::ServingGraphPtr serving = graph::ServingGraph::ForSearch(g);
   std::printf("Search tables (once per graph, not counted in any path's time): %.0f ms\n\n", 1000 * Seconds(t1, Clock::now()));
+  {
+    // What the search reads from the graph beside its edges: the reference speed v_ref (the
+    // objective's, search_tables.h) and the turning radius corners are rounded to.
+    const graph::MotionDatabase& db = g->database();
+    const double bl = db.skeleton->CharacteristicLength();
+    std::printf("Reference speed v_ref %.3f units per frame = %.2f m/s; turning radius (EstimateTurnRadius) %.2f units = "
+                "%.3f bl = %.2f m\n\n",
+                serving->search_tables().v_ref, serving->search_tables().v_ref / db.frame_time / b.upm,
+                serving->turn_radius(), serving->turn_radius() / bl, serving->turn_radius() / b.upm);
+  }
   int failures = RunNamedPaths(*serving, b, src);
   // The suite's walks do not depend on the machine's load unless a search hits its deadline; by default it
   // gets 60 s (never reached on these paths; the synthesis time is reported against the 100x target).
