@@ -99,6 +99,7 @@ struct SuiteResult {
   double seconds = 0, wall_s = 0, search_s = 0;
   double cpu_s = 0;            // this thread's CPU time for the Synthesize call (less load-dependent than wall_s)
   long long expanded = 0;      // search expansions (load-independent work)
+  int replans = 0, backtracks = 0;  // the search's stall recovery (SearchStats)
   bool deadline_hit = false;
   int transitions = 0;
   graph::PathFittingReport fitting;
@@ -123,6 +124,8 @@ SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisReq
   r.seconds = res->motion.duration();
   r.search_s = res->report.search.seconds;
   r.expanded = res->report.search.expanded;
+  r.replans = res->report.search.replans;
+  r.backtracks = res->report.search.backtracks;
   r.deadline_hit = res->report.search.deadline_hit;
   r.transitions = res->report.transitions_used;
   r.fitting = res->report.fitting;
@@ -242,8 +245,8 @@ int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& 
               "Synthesize call (validation, search, fitting, render with foot cleanup, report).\n\n",
               deadline_ms);
   std::printf("| # | kind | path | length m | frames | s | transitions | deadline hit | synth ms | realtime x | "
-              "cpu ms | expanded | mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "cpu ms | expanded | mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change | stall replans / backtracks |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   SuiteTotals totals;
   int failures = 0;
   for (size_t i = 0; i < paths.size(); ++i) {
@@ -261,12 +264,12 @@ int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& 
     const double realtime = r.seconds / std::max(r.wall_s, 1e-9);
     const graph::MotionQuality& q0 = r.q_unfitted;
     std::printf("| %zu | %s | %s | %.1f | %d | %.1f | %d | %s | %.0f | %.0f | %.0f | %lld | %.3f (%.3f) | %.3f (%.3f) | "
-                "%.3f (%.3f) | %.2f (%.2f) | %.0f (%.0f) | %.3f | %.3f |\n",
+                "%.3f (%.3f) | %.2f (%.2f) | %.0f (%.0f) | %.3f | %.3f | %d / %d |\n",
                 i, p.kind.c_str(), p.what.c_str(), PolylineLength(p.points) / upm, r.frames, r.seconds, r.transitions,
                 r.deadline_hit ? "**yes**" : "no", 1000 * r.wall_s, realtime, 1000 * r.cpu_s, r.expanded, r.q.path.mean_bl,
                 q0.path.mean_bl, r.q.path.max_bl, q0.path.max_bl, r.q.path.progress, q0.path.progress, r.q.skate.mean,
                 q0.skate.mean, r.q.acceleration.max, q0.acceleration.max, r.fitting.max_offset_bl,
-                r.fitting.max_speed_change);
+                r.fitting.max_speed_change, r.replans, r.backtracks);
     std::fflush(stdout);
     totals.Add(p.kind, r, realtime);
   }

@@ -551,6 +551,7 @@ class Searcher {
         } else {
           // Searched again as a recovery round before anything is committed.
           stall.Lengthen(w.cur.frame, settings_.horizon);
+          ++stats.replans;
           if (!StartRound(w, stall, &stats))
             return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
         }
@@ -713,6 +714,7 @@ class Searcher {
     out.covered = !cx_.has_path || w.cur.last_arc >= cx_.path_length;
     out.stats = stats;
     out.stats.expanded = expanded_;
+    out.stats.backtracks = backtracks;
     out.stats.greedy_steps = greedy_steps_;
     out.stats.seconds = std::chrono::duration<double>(Clock::now() - settings_.start).count();
     return out;

@@ -489,6 +489,8 @@ Result<SearchedWalk> SearchStage(const ServingGraph& serving, const SynthesisReq
     if (!found.ok()) return found.error();
     total.expanded += found->stats.expanded;
     total.greedy_steps += found->stats.greedy_steps;
+    total.replans += found->stats.replans;
+    total.backtracks += found->stats.backtracks;
     total.seconds += found->stats.seconds;
     total.rounds += found->stats.rounds;
     total.deadline_hit = total.deadline_hit || found->stats.deadline_hit;

@@ -36,6 +36,9 @@ void VisitFields(S& s, V&& v) {
   v("deadline_hit", s.deadline_hit, "stopped by deadline_ms: the walk is the best found so far");
   v("budget_hit", s.budget_hit, "stopped by max_expansions: the walk is the best found so far");
   v("rounds", s.rounds, "horizon rounds (path following) or search passes (constraints)");
+  v("replans", s.replans, "path following: plain rounds whose plan stood still, searched again with the long horizon");
+  v("backtracks", s.backtracks,
+    "path following: stall recoveries that went back and searched a stretch again (each costs several rounds)");
 }
 
 // JSON names in body lengths (bl, core/body_analysis.h) end in _bl, as the structs'.

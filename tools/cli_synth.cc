@@ -190,9 +190,12 @@ void SynthMain(const SynthArgs& a) {
                        rep.progress, rep.path_error_mean_bl, rep.path_error_max_bl, rep.arc_error_mean_bl,
                        rep.final_distance, bl));
   row("walk", fmt::format("{} segments, {} transitions", rep.segments.size(), rep.transitions_used));
-  row("search", fmt::format("{} nodes expanded (+ {} greedy steps) in {:.3f} s, {} rounds{}{}", rep.search.expanded,
-                       rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, rep.search.deadline_hit ? ", deadline hit" : "",
-                       rep.search.budget_hit ? ", expansion budget hit" : ""));
+  const std::string stalls = rep.search.replans + rep.search.backtracks > 0
+                                 ? fmt::format(" ({} replanned, {} stall backtracks)", rep.search.replans, rep.search.backtracks)
+                                 : "";
+  row("search", fmt::format("{} nodes expanded (+ {} greedy steps) in {:.3f} s, {} rounds{}{}{}", rep.search.expanded,
+                       rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, stalls,
+                       rep.search.deadline_hit ? ", deadline hit" : "", rep.search.budget_hit ? ", expansion budget hit" : ""));
   for (const graph::ConstraintError& c : rep.constraints)
     if (c.kind != graph::ConstraintKind::kPath) row("constraint", fmt::format("{}[{}] {}: {}", graph::ConstraintKindName(c.kind), c.index,
                                                    c.satisfied ? "met" : "NOT met", c.detail));

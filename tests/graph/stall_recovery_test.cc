@@ -100,6 +100,9 @@ TEST_F(StallRecoveryTest, ALeftTurnThatStallsWithoutRecoveryIsWalkedWithIt) {
   EXPECT_GE(b.progress, 0.98);
   EXPECT_LT(b.final_distance, 0.5 * bl);
   EXPECT_LT(b.frames, 20 * 30);  // 10 m at a walk ~ 8 s; 20 s is generous
+  // The report counts the recovery (SearchStats::replans, backtracks): none without it.
+  EXPECT_EQ(a.search.replans + a.search.backtracks, 0);
+  EXPECT_GT(b.search.replans + b.search.backtracks, 0);
 }
 
 // A walk that keeps stalling: past the corner it edges along the path in in-place
@@ -189,6 +192,10 @@ TEST_F(DefaultGraphStallTest, IdlePlansAreSearchedAgainBeforeTheyAreWalked) {
                 k, a.search.expanded, a.frames, a.path_error_mean_bl, b.search.expanded, b.frames,
                 b.path_error_mean_bl);
     EXPECT_LT(b.search.expanded, 0.7 * a.search.expanded);
+    // Reported: the late detector went back and never replanned; the early one replanned.
+    EXPECT_EQ(a.search.replans, 0);
+    EXPECT_GT(a.search.backtracks, 0);
+    EXPECT_GT(b.search.replans, 0);
     EXPECT_GE(b.progress, 0.98);
     EXPECT_LE(b.path_error_mean_bl, a.path_error_mean_bl + 0.01);
     EXPECT_FALSE(b.search.deadline_hit || b.search.budget_hit);
