@@ -5,9 +5,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <iterator>
 #include <limits>
+#include <new>
+#include <type_traits>
 #include <unordered_map>
 
 #include "core/format.h"
@@ -201,78 +204,125 @@ Status RunDense(const Context& ctx, const DistanceKernel& kernel, const MinimaSh
 
 uint64_t Key(int a, int b, int n) { return static_cast<uint64_t>(a) * static_cast<uint64_t>(n) + b; }
 
-// Exact distances of a sparse set of pairs (symmetric, canonical a < b) in sorted
-// arrays (12 bytes a pair, found by a binary search inside their row: the 10 h set has
-// ~10^8 of them, which a node-based hash map held in ~16 GB and reached with a cache
-// miss per look-up). Read-only while descents run on several threads; what they
-// evaluate on the way (DescentMemo) is added afterwards.
+// An array of trivially copyable T on malloc / realloc, grown to exactly the size asked:
+// glibc grows a large block with mremap, without a copy and without the old and the new
+// block resident at once, where std::vector's reserve copies (the known pairs below were
+// twice their size at every merge). New elements are not initialised.
+template <class T>
+class GrowableArray {
+ public:
+  static_assert(std::is_trivially_copyable_v<T>, "GrowableArray moves bytes");
+  GrowableArray() = default;
+  GrowableArray(const GrowableArray&) = delete;
+  GrowableArray& operator=(const GrowableArray&) = delete;
+  ~GrowableArray() { std::free(data_); }
+  void resize(size_t n) {
+    if (n > capacity_) {
+      void* p = std::realloc(data_, n * sizeof(T));
+      if (!p) throw std::bad_alloc();
+      data_ = static_cast<T*>(p);
+      capacity_ = n;
+    }
+    size_ = n;
+  }
+  size_t size() const { return size_; }
+  T* data() { return data_; }
+  const T* data() const { return data_; }
+  T& operator[](size_t i) { return data_[i]; }
+  const T& operator[](size_t i) const { return data_[i]; }
+
+ private:
+  T* data_ = nullptr;
+  size_t size_ = 0, capacity_ = 0;
+};
+
+// Exact distances of a sparse set of pairs (symmetric, canonical a < b), by row: the
+// columns of row a (4 bytes each, sorted) and their values at [row_start_[a],
+// row_start_[a + 1]), 8 bytes a pair, found by a binary search inside the row (the
+// 3 h set has ~10^8-10^9 of them, which a node-based hash map held in ~40 bytes each
+// and reached with a cache miss per look-up). Read-only while descents run on several
+// threads; what they evaluate on the way (DescentMemo) is added in between.
 class SparseDistances {
  public:
   // keys: sorted, unique canonical keys (Key(a, b, n), a < b); values: D of each.
-  SparseDistances(int n, std::vector<uint64_t> keys, std::vector<float> values)
-      : n_(n), keys_(std::move(keys)), values_(std::move(values)), row_start_(n + 1, 0) {
-    CountRows();
+  SparseDistances(int n, const std::vector<uint64_t>& keys, const std::vector<float>& values)
+      : n_(n), row_start_(static_cast<size_t>(n) + 1, 0) {
+    Add(keys.size(), [&](size_t i) { return keys[i]; }, [&](size_t i) { return values[i]; });
   }
   // The known value of (a, b) (either order), or null.
   const float* Find(int a, int b) const {
     if (a > b) std::swap(a, b);
     if (a < 0 || a >= n_) return nullptr;
-    const uint64_t key = Key(a, b, n_);
-    const auto first = keys_.begin() + row_start_[a], last = keys_.begin() + row_start_[a + 1];
-    const auto it = std::lower_bound(first, last, key);
-    return it != last && *it == key ? &values_[static_cast<size_t>(it - keys_.begin())] : nullptr;
+    const uint32_t* first = cols_.data() + row_start_[a];
+    const uint32_t* last = cols_.data() + row_start_[a + 1];
+    const uint32_t* it = std::lower_bound(first, last, static_cast<uint32_t>(b));
+    return it != last && *it == static_cast<uint32_t>(b) ? &values_[static_cast<size_t>(it - cols_.data())] : nullptr;
   }
   // Known value or NaN.
   float Peek(int a, int b) const {
     const float* v = Find(a, b);
     return v ? *v : std::numeric_limits<float>::quiet_NaN();
   }
-  size_t size() const { return keys_.size(); }
+  size_t size() const { return cols_.size(); }
+  // Pair i (0 <= i < size(), in (a, b) order) is (RowOf(i), ColumnOf(i)), a < b.
+  int RowOf(size_t i) const {
+    return static_cast<int>(std::upper_bound(row_start_.begin(), row_start_.end(), i) - row_start_.begin()) - 1;
+  }
+  int ColumnOf(size_t i) const { return static_cast<int>(cols_[i]); }
   // f(a, b, D) for every known pair (a < b).
   template <class F>
   void ForEach(const F& f) const {
-    for (size_t i = 0; i < keys_.size(); ++i) f(static_cast<int>(keys_[i] / n_), static_cast<int>(keys_[i] % n_), values_[i]);
+    for (int a = 0; a < n_; ++a)
+      for (size_t i = row_start_[a]; i < row_start_[a + 1]; ++i) f(a, static_cast<int>(cols_[i]), values_[i]);
   }
-  // Adds pairs (sorted, unique, none known yet) with their values: merged in place from
-  // the back into arrays grown to exactly the new size (a copy of the arrays, or a
-  // doubled capacity, was their size again at the peak).
-  void Add(const std::vector<uint64_t>& keys, const std::vector<float>& values) {
-    size_t i = keys_.size(), j = keys.size(), o = keys_.size() + keys.size();
-    keys_.reserve(o);
-    values_.reserve(o);
-    keys_.resize(o);
+  // Adds `count` pairs, key_at(j) (sorted, unique, none known yet) with value_at(j):
+  // merged in place from the back into arrays grown to exactly the new size.
+  template <class KeyAt, class ValueAt>
+  void Add(size_t count, const KeyAt& key_at, const ValueAt& value_at) {
+    if (count == 0) return;
+    const uint64_t n = static_cast<uint64_t>(n_);
+    size_t i = cols_.size(), j = count, o = cols_.size() + count;
+    cols_.resize(o);
     values_.resize(o);
+    int row = n_ - 1;  // the row of old pair i - 1
     while (j > 0) {
-      if (i > 0 && keys_[i - 1] > keys[j - 1]) {
+      const uint64_t key = key_at(j - 1);
+      const int a = static_cast<int>(key / n);
+      const uint32_t b = static_cast<uint32_t>(key % n);
+      if (i > 0)
+        while (row_start_[row] > i - 1) --row;
+      if (i > 0 && (row > a || (row == a && cols_[i - 1] > b))) {
         --i;
-        keys_[--o] = keys_[i];
+        --o;
+        cols_[o] = cols_[i];
         values_[o] = values_[i];
       } else {
         --j;
-        keys_[--o] = keys[j];
-        values_[o] = values[j];
+        --o;
+        cols_[o] = b;
+        values_[o] = value_at(j);
       }
     }
-    CountRows();
+    // Row a starts later by the pairs added to the rows before it.
+    size_t before = 0;
+    for (int a = 0; a <= n_; ++a) {
+      while (before < count && key_at(before) / n < static_cast<uint64_t>(a)) ++before;
+      row_start_[a] += before;
+    }
   }
-  const std::vector<uint64_t>& keys() const { return keys_; }
 
  private:
-  void CountRows() {
-    std::fill(row_start_.begin(), row_start_.end(), 0);
-    for (uint64_t key : keys_) ++row_start_[key / n_ + 1];
-    for (int a = 0; a < n_; ++a) row_start_[a + 1] += row_start_[a];
-  }
   int n_;
-  std::vector<uint64_t> keys_;
-  std::vector<float> values_;
   std::vector<size_t> row_start_;  // pairs of row a: [row_start_[a], row_start_[a + 1])
+  GrowableArray<uint32_t> cols_;
+  GrowableArray<float> values_;
 };
 
 // The pairs one thread's descents evaluate beyond the known ones (`known`, read-only
 // meanwhile): an open-addressing hash table (16 bytes a slot, at most half full),
-// then handed over with TakeAll. Which value a pair gets does not depend on who
-// evaluated it, so descents give the same minima on any number of threads.
+// emptied into the known pairs (TakeAll) whenever it holds `Full()` pairs. Which value
+// a pair gets does not depend on who evaluated it, so descents give the same minima on
+// any number of threads and with any memo size.
 class DescentMemo {
  public:
   DescentMemo(const DistanceKernel& kernel, const SparseDistances& known, int n)
@@ -292,11 +342,15 @@ class DescentMemo {
     ++count_;
     return d;
   }
-  // Appends every pair evaluated (key, D) to *out and empties the memo.
+  size_t size() const { return count_; }
+  // Appends every pair evaluated (key, D) to *out and empties the memo (its table kept
+  // for the next descents; freed with the memo).
   void TakeAll(std::vector<std::pair<uint64_t, float>>* out) {
-    for (const Entry& e : slots_)
-      if (e.key != kEmpty) out->emplace_back(e.key, e.d);
-    std::vector<Entry>().swap(slots_);
+    for (Entry& e : slots_)
+      if (e.key != kEmpty) {
+        out->emplace_back(e.key, e.d);
+        e.key = kEmpty;
+      }
     count_ = 0;
   }
 
@@ -551,39 +605,111 @@ std::optional<Minimum> Descend(const Context& ctx, DescentMemo& dist, int a, int
   return std::nullopt;
 }
 
-// The local minima reached from the seeds (those of `seeds`, canonical keys of known
-// pairs, that are below seed_below_d (D, at most the cap) and minima among the pairs
-// known before the call) by Descend, sorted by (a, b), each once. The descents run in
-// parallel; the pairs they evaluate are added to `dist` afterwards, so which seeds
-// start a descent, and what each finds, does not depend on the thread count.
-Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKernel& kernel, SparseDistances& dist,
-                                          const std::vector<uint64_t>& seeds, float seed_below_d,
-                                          const std::atomic<bool>* cancel) {
-  const int n = ctx.n;
+// A known pair that starts a descent, and its value.
+struct DescentStart {
+  int a = 0, b = 0;
+  float d = 0;
+};
+
+// Of the pairs seed_at(i), i < count (canonical (a, b), all known), those that start a
+// descent: below seed_below_d (D, at most the cap) and a minimum among the pairs known
+// now (unknown neighbours count as +inf). Chosen before any descent runs, so that the
+// pairs the descents add meanwhile (SparseMinima) do not change which seeds start one.
+// In parallel; the order of the result varies, which does not matter (SparseMinima
+// sorts what the descents find).
+template <class SeedAt>
+std::vector<DescentStart> DescentStarts(const Context& ctx, const SparseDistances& dist, size_t count,
+                                        const SeedAt& seed_at, float seed_below_d) {
   const int num_threads = std::max(1, ctx.params->num_threads);
-  std::vector<DescentMemo> memos;
-  memos.reserve(num_threads);
-  for (int t = 0; t < num_threads; ++t) memos.emplace_back(kernel, dist, n);
-  std::vector<std::vector<Minimum>> thread_found(num_threads);
-  std::atomic<bool> stopped{false};
-  ParallelFor(num_threads, seeds.size(), 2048, [&](const ParallelChunk& chunk) {
-    if (cancel && cancel->load()) stopped = true;
-    if (stopped.load()) return;
-    DescentMemo& memo = memos[chunk.slot];
+  std::vector<std::vector<DescentStart>> thread_starts(num_threads);
+  ParallelFor(num_threads, count, 4096, [&](const ParallelChunk& chunk) {
     auto peek = [&](int a2, int b2) {
       const float* v = dist.Find(a2, b2);
       return v ? *v : kInf;
     };
     for (size_t i = chunk.begin; i < chunk.end; ++i) {
-      const int a0 = static_cast<int>(seeds[i] / n), b0 = static_cast<int>(seeds[i] % n);
+      const auto [a0, b0] = seed_at(i);
       const float* v0 = dist.Find(a0, b0);
       if (!v0 || !(*v0 < seed_below_d)) continue;
-      const float d0 = *v0;
-      if (!ctx.IsLocalMin(a0, b0, d0, peek)) continue;
-      if (const auto m = Descend(ctx, memo, a0, b0, d0)) thread_found[chunk.slot].push_back(*m);
+      if (ctx.IsLocalMin(a0, b0, *v0, peek)) thread_starts[chunk.slot].push_back({a0, b0, *v0});
     }
   });
-  if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+  std::vector<DescentStart> out;
+  size_t total = 0;
+  for (const auto& t : thread_starts) total += t.size();
+  out.reserve(total);
+  for (auto& t : thread_starts) {
+    out.insert(out.end(), t.begin(), t.end());
+    std::vector<DescentStart>().swap(t);
+  }
+  return out;
+}
+
+// Every pair the memos hold, added to the known ones; the memos emptied (two threads
+// may have evaluated a pair, to the same value).
+void MergeMemos(std::vector<DescentMemo>& memos, SparseDistances& dist) {
+  size_t total = 0;
+  for (const DescentMemo& memo : memos) total += memo.size();
+  if (total == 0) return;
+  std::vector<std::pair<uint64_t, float>> evaluated;
+  evaluated.reserve(total);
+  for (DescentMemo& memo : memos) memo.TakeAll(&evaluated);
+  std::sort(evaluated.begin(), evaluated.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  evaluated.erase(std::unique(evaluated.begin(), evaluated.end(),
+                              [](const auto& x, const auto& y) { return x.first == y.first; }),
+                  evaluated.end());
+  dist.Add(
+      evaluated.size(), [&](size_t j) { return evaluated[j].first; }, [&](size_t j) { return evaluated[j].second; });
+}
+
+// A thread's memo holds this many pairs (16-byte slots, half full at most: its table
+// up to 2^24 slots, 256 MB) before all memos are merged into the known pairs (params'
+// descent_memo_pairs when set). Measured on the 3 h set: unbounded, the memos of one
+// propagation round grew to ~6 GB before their merge.
+constexpr long long kDescentMemoPairs = (1ll << 23) - (1ll << 18);
+
+// The local minima reached by Descend from `starts` (DescentStarts), sorted by (a, b),
+// each once. The descents run in parallel, each thread with its own memo of the pairs
+// it evaluates; when one memo holds descent_memo_pairs, the threads stop taking new
+// descents and all memos are merged into `dist` (MergeMemos), then the descents go on.
+// A descent's path does not depend on which pairs are known or in a memo (every pair has
+// one value), and `starts` were chosen before, so what is found, and `dist` afterwards,
+// depend neither on the thread count nor on the memo size.
+Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKernel& kernel, SparseDistances& dist,
+                                          const std::vector<DescentStart>& starts, const std::atomic<bool>* cancel) {
+  const int num_threads = std::max(1, ctx.params->num_threads);
+  const long long cap = ctx.params->descent_memo_pairs > 0 ? ctx.params->descent_memo_pairs : kDescentMemoPairs;
+  // Descents are handed out in chunks; a memo passes its cap by at most one chunk's pairs.
+  const size_t grain = static_cast<size_t>(std::clamp<long long>(cap / 256, 1, 256));
+  std::vector<DescentMemo> memos;
+  memos.reserve(num_threads);
+  for (int t = 0; t < num_threads; ++t) memos.emplace_back(kernel, dist, ctx.n);
+  std::vector<std::vector<Minimum>> thread_found(num_threads);
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stopped{false};
+  while (next.load() < starts.size()) {
+    std::atomic<bool> full{false};
+    // One item per thread, each taking chunks until the starts run out or a memo is full:
+    // every chunk taken is finished, so the starts [0, next) are done when it returns.
+    ParallelFor(num_threads, static_cast<size_t>(num_threads), 1, [&](const ParallelChunk& chunk) {
+      DescentMemo& memo = memos[chunk.slot];
+      while (!full.load() && !stopped.load()) {
+        if (cancel && cancel->load()) {
+          stopped = true;
+          return;
+        }
+        const size_t lo = next.fetch_add(grain);
+        if (lo >= starts.size()) return;
+        for (size_t i = lo, hi = std::min(starts.size(), lo + grain); i < hi; ++i) {
+          const DescentStart& s = starts[i];
+          if (const auto m = Descend(ctx, memo, s.a, s.b, s.d)) thread_found[chunk.slot].push_back(*m);
+        }
+        if (static_cast<long long>(memo.size()) >= cap) full = true;
+      }
+    });
+    if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
+    MergeMemos(memos, dist);
+  }
   std::vector<Minimum> found;
   for (auto& tf : thread_found) {
     found.insert(found.end(), tf.begin(), tf.end());
@@ -595,21 +721,6 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKern
   found.erase(std::unique(found.begin(), found.end(),
                           [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
               found.end());
-  // What the descents evaluated (two threads may have evaluated a pair, to the same value).
-  std::vector<std::pair<uint64_t, float>> evaluated;
-  for (DescentMemo& memo : memos) memo.TakeAll(&evaluated);
-  std::sort(evaluated.begin(), evaluated.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  evaluated.erase(std::unique(evaluated.begin(), evaluated.end(),
-                              [](const auto& x, const auto& y) { return x.first == y.first; }),
-                  evaluated.end());
-  std::vector<uint64_t> keys(evaluated.size());
-  std::vector<float> values(evaluated.size());
-  for (size_t i = 0; i < evaluated.size(); ++i) {
-    keys[i] = evaluated[i].first;
-    values[i] = evaluated[i].second;
-  }
-  std::vector<std::pair<uint64_t, float>>().swap(evaluated);
-  dist.Add(keys, values);
   return found;
 }
 
@@ -654,7 +765,15 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
       }
     }
   });
+  // Each thread's pairs unique first (one pair comes from many matches), then all of them.
+  size_t total = 0;
+  for (auto& t : thread_out) {
+    std::sort(t.begin(), t.end());
+    t.erase(std::unique(t.begin(), t.end()), t.end());
+    total += t.size();
+  }
   std::vector<uint64_t> out;
+  out.reserve(total);
   for (auto& t : thread_out) {
     out.insert(out.end(), t.begin(), t.end());
     std::vector<uint64_t>().swap(t);
@@ -686,15 +805,22 @@ Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseD
                             ? ctx.cap_d
                             : std::min(ctx.cap_d, static_cast<float>(kAutoThresholdMax * kAutoThresholdMax));
   for (int round = 0; round < kPropagationRounds; ++round) {
-    const std::vector<uint64_t> more = PropagatedPairs(ctx, *minima, dist, kPropagationReach, level_d);
+    std::vector<uint64_t> more = PropagatedPairs(ctx, *minima, dist, kPropagationReach, level_d);
     if (more.empty()) break;
-    std::vector<float> values(more.size());
-    ParallelFor(ctx.params->num_threads, more.size(), 4096, [&](const ParallelChunk& chunk) {
-      for (size_t i = chunk.begin; i < chunk.end; ++i)
-        values[i] = kernel.PairDistance(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n));
-    });
-    dist.Add(more, values);
-    auto found = SparseMinima(ctx, kernel, dist, more, level_d, cancel);
+    {
+      std::vector<float> values(more.size());
+      ParallelFor(ctx.params->num_threads, more.size(), 4096, [&](const ParallelChunk& chunk) {
+        for (size_t i = chunk.begin; i < chunk.end; ++i)
+          values[i] = kernel.PairDistance(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n));
+      });
+      dist.Add(more.size(), [&](size_t j) { return more[j]; }, [&](size_t j) { return values[j]; });
+    }
+    const std::vector<DescentStart> starts = DescentStarts(
+        ctx, dist, more.size(),
+        [&](size_t i) { return std::pair<int, int>(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n)); },
+        level_d);
+    std::vector<uint64_t>().swap(more);
+    auto found = SparseMinima(ctx, kernel, dist, starts, cancel);
     if (!found.ok()) return found.error();
     std::vector<Minimum> merged;
     merged.reserve(minima->size() + found->size());
@@ -775,9 +901,15 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
       values[i] = kernel.PairDistance(static_cast<int>(keys[i] / n), static_cast<int>(keys[i] % n));
   });
   if (progress) progress(0.6);
-  SparseDistances dist(n, std::move(keys), std::move(values));
+  SparseDistances dist(n, keys, values);
+  std::vector<uint64_t>().swap(keys);
+  std::vector<float>().swap(values);
 
-  auto found = SparseMinima(ctx, kernel, dist, dist.keys(), ctx.cap_d, cancel);
+  // Every candidate pair is a seed.
+  const std::vector<DescentStart> starts = DescentStarts(
+      ctx, dist, dist.size(), [&](size_t i) { return std::pair<int, int>(dist.RowOf(i), dist.ColumnOf(i)); },
+      ctx.cap_d);
+  auto found = SparseMinima(ctx, kernel, dist, starts, cancel);
   if (!found.ok()) return found.error();
   *minima = std::move(found).value();
   if (progress) progress(0.75);
@@ -794,6 +926,8 @@ Status ValidateParams(const MotionDatabase& db, const TransitionFinderParams& p)
   if (p.threshold)
     if (Status st = CheckRelativeThreshold(*p.threshold, "threshold"); !st.ok()) return bad(st.error().message);
   if (p.knn < 1) return bad("knn: expected >= 1, got " + std::to_string(p.knn));
+  if (p.descent_memo_pairs < 0)
+    return bad("descent_memo_pairs: expected >= 0, got " + std::to_string(p.descent_memo_pairs));
   if (p.image_size < 0) return bad("image_size: expected >= 0, got " + std::to_string(p.image_size));
   if (p.num_threads < 1) return bad("num_threads: expected >= 1, got " + std::to_string(p.num_threads));
   if (p.dense_limit_frames < 0)

@@ -70,6 +70,10 @@ struct TransitionFinderParams {
   // Candidate mode: the non-trivial FLANN neighbours searched per window (>= 1); more
   // finds more of the dense minima, at more cost.
   int knn = kDefaultKnn;
+  // Candidate mode: the pairs one thread's descents keep in their memo before every
+  // memo is merged into the known pairs (>= 0; 0: automatic, ~8.1 M: <= 256 MB a
+  // thread). Memory and time only: the result does not depend on it.
+  long long descent_memo_pairs = 0;
   // Same-clip pairs with |a - b| below this many frames are trivial (never minima,
   // still neighbours); >= 0, or -1: window_frames.
   int exclude_diagonal_frames = -1;

@@ -409,6 +409,9 @@ TEST_F(TransitionFinderTest, RejectsBadParameters) {
   p.knn = 0;
   expect_error(p, "knn");
   p = {};
+  p.descent_memo_pairs = -1;
+  expect_error(p, "descent_memo_pairs");
+  p = {};
   p.num_threads = 0;
   expect_error(p, "num_threads");
   MotionDatabase empty;
@@ -505,19 +508,25 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
 // The candidates must still hold the transitions between the two walks that the dense
 // search finds, those that arrive in or leave the first copy of either walk (the
 // representative take of its family, see RunCandidates), and nearly all others.
-TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMotions) {
+// Two generated walks (straight, turning), `copies` copies of each moved and turned on
+// the floor (the same features): clips 0..copies-1 the first walk's.
+Result<MotionDatabase> CopiedWalks(int copies) {
   core::WalkSpec straight{"straight", 0, false, 4.0};
   core::WalkSpec turn{"turn", 60, false, 4.0};
   const core::Motion walks[2] = {core::GenerateWalk(straight), core::GenerateWalk(turn)};
-  constexpr int kCopies = 12;
   std::vector<core::Motion> clips;
   for (int w = 0; w < 2; ++w)
-    for (int c = 0; c < kCopies; ++c) {
+    for (int c = 0; c < copies; ++c) {
       core::Motion m = MoveOnFloor(walks[w], {0.4 * c, 30.0 * c, -20.0 * c});
       m.set_name(std::string(w == 0 ? "straight_" : "turn_") + std::to_string(c));
       clips.push_back(std::move(m));
     }
-  auto db = DatabaseOf(std::move(clips));
+  return DatabaseOf(std::move(clips));
+}
+
+TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMotions) {
+  constexpr int kCopies = 12;
+  auto db = CopiedWalks(kCopies);
   ASSERT_TRUE(db.ok()) << db.error().message;
   ASSERT_EQ(db->num_clips(), 2 * kCopies);
   TransitionFinderParams p;
@@ -563,6 +572,56 @@ TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMo
   // (92.1 %); before the propagation 1,736 (13.6 %) and 1,472 (16.0 %).
   EXPECT_GE(all_hit, 0.9 * dense->candidates.size());
   EXPECT_GE(cross_hit, 0.9 * dense_cross);
+}
+
+// Two results of the same search are the same: transitions (with reference cost and
+// alignment), counts, pairs evaluated, threshold and image.
+void ExpectSameResult(const TransitionFinderResult& x, const TransitionFinderResult& y, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_EQ(x.local_minima, y.local_minima);
+  EXPECT_EQ(x.minima_below_threshold, y.minima_below_threshold);
+  EXPECT_EQ(x.pairs_evaluated, y.pairs_evaluated);
+  EXPECT_EQ(x.threshold_used, y.threshold_used);
+  EXPECT_EQ(x.image.values, y.image.values);
+  ASSERT_EQ(x.candidates.size(), y.candidates.size());
+  for (size_t i = 0; i < x.candidates.size(); ++i) {
+    const Transition &a = x.candidates[i], &b = y.candidates[i];
+    ASSERT_EQ(std::tie(a.from_clip, a.from_frame, a.to_clip, a.to_frame, a.window, a.cost),
+              std::tie(b.from_clip, b.from_frame, b.to_clip, b.to_frame, b.window, b.cost))
+        << "transition " << i;
+    EXPECT_EQ(std::tie(a.align.theta, a.align.tx, a.align.tz), std::tie(b.align.theta, b.align.tx, b.align.tz))
+        << "transition " << i;
+  }
+}
+
+// Candidate mode's memory saving against its reference setting, on the near-duplicate
+// walks (many descents, three propagation rounds): the descents' memos merged into the
+// known pairs every 2,048 pairs (descent_memo_pairs; the default merges once per batch
+// here) give exactly what one merge per batch gives, on 1 and 2 threads.
+TEST(TransitionFinderCandidates, MemoMergesDoNotChangeTheResult) {
+  auto db = CopiedWalks(12);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = kDefaultRelativeThreshold;
+  p.require_contact_match = false;
+  p.knn = 8;
+  p.mode = Mode::kCandidates;
+  p.image_size = 64;
+  p.descent_memo_pairs = 1ll << 40;  // never full
+  auto reference = FindTransitions(*db, p);
+  ASSERT_TRUE(reference.ok()) << reference.error().message;
+  std::printf("[ info ] %lld pairs evaluated, %d minima, %zu transitions\n", reference->pairs_evaluated,
+              reference->local_minima, reference->candidates.size());
+  ASSERT_GT(reference->pairs_evaluated, 20 * 2048);  // many merges below
+  ASSERT_GT(reference->candidates.size(), 1000u);
+  for (const auto& [threads, memo] : {std::pair{2, 0ll}, std::pair{1, 2048ll}, std::pair{2, 2048ll}}) {
+    p.num_threads = threads;
+    p.descent_memo_pairs = memo;
+    auto r = FindTransitions(*db, p);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    ExpectSameResult(*reference, *r, std::to_string(threads) + " threads, memo " + std::to_string(memo));
+  }
 }
 
 TEST(TransitionFinderCandidates, FeaturesIgnoreWhereAndWhichWayTheCharacterIs) {
