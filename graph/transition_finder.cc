@@ -731,18 +731,27 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKern
 // orientations of every minimum), giving the pair (y + x2 - x, z): with many takes of one
 // motion, a window's k nearest in feature space are its copies, and the transitions
 // between copies of two different motions are reached this way from the ones found.
-// Only minima below level_d (D) propagate. Returns the canonical keys of such pairs
+// Only minima below level_d (D) propagate, and only pairs of matches of which at least
+// one comes from a minimum with fresh[i] set (the others gave their pair in an earlier
+// round, which evaluated it: it is known now). Returns the canonical keys of such pairs
 // that are not known yet (sorted, unique).
 std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Minimum>& minima,
-                                      const SparseDistances& dist, int reach, float level_d) {
+                                      const std::vector<uint8_t>& fresh, const SparseDistances& dist, int reach,
+                                      float level_d) {
   const int n = ctx.n;
   const std::vector<int>& clip = ctx.cloud.frame_clip;
-  std::vector<std::pair<int, int>> match;  // (x, y): window x matches window y
+  struct Match {
+    int x, y;    // window x matches window y
+    bool fresh;  // from a minimum new since the previous round
+    bool operator<(const Match& o) const { return x != o.x ? x < o.x : y < o.y; }
+  };
+  std::vector<Match> match;
   match.reserve(2 * minima.size());
-  for (const Minimum& m : minima) {
+  for (size_t i = 0; i < minima.size(); ++i) {
+    const Minimum& m = minima[i];
     if (!(m.d < level_d)) continue;
-    match.emplace_back(m.a, m.b);
-    match.emplace_back(m.b, m.a);
+    match.push_back({m.a, m.b, fresh[i] != 0});
+    match.push_back({m.b, m.a, fresh[i] != 0});
   }
   std::sort(match.begin(), match.end());
   // In parallel over the matches (Peek only reads), then merged: the result does not
@@ -752,10 +761,11 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
   ParallelFor(num_threads, match.size(), 4096, [&](const ParallelChunk& chunk) {
     std::vector<uint64_t>& out = thread_out[chunk.slot];
     for (size_t i = chunk.begin; i < chunk.end; ++i) {
-      const auto [x, y] = match[i];
-      for (size_t j = i + 1; j < match.size() && match[j].first <= x + reach; ++j) {
-        const auto [x2, z] = match[j];
+      const auto [x, y, fresh_i] = match[i];
+      for (size_t j = i + 1; j < match.size() && match[j].x <= x + reach; ++j) {
+        const auto [x2, z, fresh_j] = match[j];
         if (clip[x2] != clip[x]) break;
+        if (!fresh_i && !fresh_j) continue;
         const int y2 = y + (x2 - x);
         if (y2 >= n || clip[y2] != clip[y] || !ctx.cloud.WindowInside(y2, ctx.k) || y2 == z || ctx.Trivial(y2, z))
           continue;
@@ -787,7 +797,8 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
 // exact distances and the descents from them, until a round finds no new minimum or
 // after kPropagationRounds. Measured on the 1 h benchmark set (6 takes of every cmu/
 // clip, threshold 0.0511): recall of the dense transitions 57.5 % -> 99.1 % with 3 rounds
-// (minima 201,504 -> 348,850 -> 361,910 -> 362,638).
+// (minima 201,504 -> 348,850 -> 361,910 -> 362,638). Rounds after the first pair only
+// matches of which one is new (PropagatedPairs): the same pairs, fewer look-ups.
 constexpr int kPropagationRounds = 3;
 constexpr int kPropagationReach = 3;
 
@@ -804,8 +815,10 @@ Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseD
   const float level_d = ctx.params->threshold
                             ? ctx.cap_d
                             : std::min(ctx.cap_d, static_cast<float>(kAutoThresholdMax * kAutoThresholdMax));
+  std::vector<uint8_t> fresh(minima->size(), 1);  // per minimum: not paired in a round yet
   for (int round = 0; round < kPropagationRounds; ++round) {
-    std::vector<uint64_t> more = PropagatedPairs(ctx, *minima, dist, kPropagationReach, level_d);
+    if (ctx.params->propagate_every_pair) std::fill(fresh.begin(), fresh.end(), 1);
+    std::vector<uint64_t> more = PropagatedPairs(ctx, *minima, fresh, dist, kPropagationReach, level_d);
     if (more.empty()) break;
     {
       std::vector<float> values(more.size());
@@ -822,12 +835,21 @@ Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseD
     std::vector<uint64_t>().swap(more);
     auto found = SparseMinima(ctx, kernel, dist, starts, cancel);
     if (!found.ok()) return found.error();
+    // Both sorted by position: the union, marking the minima not known before this round.
     std::vector<Minimum> merged;
     merged.reserve(minima->size() + found->size());
-    std::merge(minima->begin(), minima->end(), found->begin(), found->end(), std::back_inserter(merged), by_position);
-    merged.erase(std::unique(merged.begin(), merged.end(),
-                             [](const Minimum& x, const Minimum& y) { return x.a == y.a && x.b == y.b; }),
-                 merged.end());
+    fresh.clear();
+    for (size_t i = 0, j = 0; i < minima->size() || j < found->size();) {
+      const bool old_first = j == found->size() || (i < minima->size() && !by_position((*found)[j], (*minima)[i]));
+      if (old_first) {
+        if (j < found->size() && !by_position((*minima)[i], (*found)[j])) ++j;  // found again
+        merged.push_back((*minima)[i++]);
+        fresh.push_back(0);
+      } else {
+        merged.push_back((*found)[j++]);
+        fresh.push_back(1);
+      }
+    }
     const bool grew = merged.size() > minima->size();
     *minima = std::move(merged);
     if (!grew) break;

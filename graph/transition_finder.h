@@ -74,6 +74,10 @@ struct TransitionFinderParams {
   // memo is merged into the known pairs (>= 0; 0: automatic, ~8.1 M: <= 256 MB a
   // thread). Memory and time only: the result does not depend on it.
   long long descent_memo_pairs = 0;
+  // Candidate mode, the reference for tests: every propagation round pairs all the
+  // minima again, not only those with a minimum new since the previous round (the same
+  // result, more look-ups).
+  bool propagate_every_pair = false;
   // Same-clip pairs with |a - b| below this many frames are trivial (never minima,
   // still neighbours); >= 0, or -1: window_frames.
   int exclude_diagonal_frames = -1;

@@ -594,11 +594,13 @@ void ExpectSameResult(const TransitionFinderResult& x, const TransitionFinderRes
   }
 }
 
-// Candidate mode's memory saving against its reference setting, on the near-duplicate
-// walks (many descents, three propagation rounds): the descents' memos merged into the
-// known pairs every 2,048 pairs (descent_memo_pairs; the default merges once per batch
-// here) give exactly what one merge per batch gives, on 1 and 2 threads.
-TEST(TransitionFinderCandidates, MemoMergesDoNotChangeTheResult) {
+// Candidate mode's memory and look-up savings against its reference settings, on the
+// near-duplicate walks (many descents, three propagation rounds): the descents' memos
+// merged into the known pairs every 2,048 pairs (descent_memo_pairs; the default merges
+// once per batch here), and the propagation rounds pairing only minima new since the
+// previous round, give exactly what one merge per batch and every pair in every round
+// give, on 1 and 2 threads.
+TEST(TransitionFinderCandidates, MemoMergesAndRestrictedPropagationDoNotChangeTheResult) {
   auto db = CopiedWalks(12);
   ASSERT_TRUE(db.ok()) << db.error().message;
   TransitionFinderParams p;
@@ -609,6 +611,7 @@ TEST(TransitionFinderCandidates, MemoMergesDoNotChangeTheResult) {
   p.mode = Mode::kCandidates;
   p.image_size = 64;
   p.descent_memo_pairs = 1ll << 40;  // never full
+  p.propagate_every_pair = true;
   auto reference = FindTransitions(*db, p);
   ASSERT_TRUE(reference.ok()) << reference.error().message;
   std::printf("[ info ] %lld pairs evaluated, %d minima, %zu transitions\n", reference->pairs_evaluated,
@@ -618,6 +621,7 @@ TEST(TransitionFinderCandidates, MemoMergesDoNotChangeTheResult) {
   for (const auto& [threads, memo] : {std::pair{2, 0ll}, std::pair{1, 2048ll}, std::pair{2, 2048ll}}) {
     p.num_threads = threads;
     p.descent_memo_pairs = memo;
+    p.propagate_every_pair = false;
     auto r = FindTransitions(*db, p);
     ASSERT_TRUE(r.ok()) << r.error().message;
     ExpectSameResult(*reference, *r, std::to_string(threads) + " threads, memo " + std::to_string(memo));
