@@ -14,6 +14,8 @@
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
 
+#include "transition_result_compare.h"
+
 namespace mg::graph {
 namespace {
 
@@ -38,27 +40,6 @@ TransitionFinderParams DenseParams() {
   return p;
 }
 
-void ExpectSameResult(const TransitionFinderResult& a, const TransitionFinderResult& b, const std::string& what) {
-  ASSERT_EQ(a.candidates.size(), b.candidates.size()) << what;
-  for (size_t i = 0; i < a.candidates.size(); ++i) {
-    const Transition &x = a.candidates[i], &y = b.candidates[i];
-    EXPECT_EQ(std::tie(x.from_clip, x.from_frame, x.to_clip, x.to_frame), std::tie(y.from_clip, y.from_frame, y.to_clip, y.to_frame))
-        << what << " #" << i;
-    EXPECT_EQ(x.cost, y.cost) << what << " #" << i;
-    EXPECT_EQ(x.align.theta, y.align.theta) << what << " #" << i;
-    EXPECT_EQ(x.align.tx, y.align.tx) << what << " #" << i;
-    EXPECT_EQ(x.align.tz, y.align.tz) << what << " #" << i;
-  }
-  EXPECT_EQ(a.threshold_used, b.threshold_used) << what;
-  EXPECT_EQ(a.threshold_mode, b.threshold_mode) << what;
-  EXPECT_EQ(a.local_minima, b.local_minima) << what;
-  EXPECT_EQ(a.minima_below_threshold, b.minima_below_threshold) << what;
-  EXPECT_EQ(a.dropped_by_contacts, b.dropped_by_contacts) << what;
-  EXPECT_EQ(a.dropped_no_blend_room, b.dropped_no_blend_room) << what;
-  EXPECT_EQ(a.pairs_evaluated, b.pairs_evaluated) << what;
-  EXPECT_EQ(a.mode_used, b.mode_used) << what;
-  EXPECT_EQ(a.image.values, b.image.values) << what;
-}
 
 TEST(ShardedTransitions, ShardsJoinedGiveTheOneRunResult) {
   const MotionDatabase& db = Walks();
@@ -85,7 +66,7 @@ TEST(ShardedTransitions, ShardsJoinedGiveTheOneRunResult) {
       EXPECT_EQ(seen.size(), total) << "shards overlap, count " << count;
       auto joined = SelectTransitions(db, p, std::move(shards));
       ASSERT_TRUE(joined.ok()) << joined.error().message;
-      ExpectSameResult(*joined, *whole, (automatic ? "auto, " : "fixed, ") + std::to_string(count) + " shards");
+      ExpectSameTransitionResult(*joined, *whole, (automatic ? "auto, " : "fixed, ") + std::to_string(count) + " shards");
     }
   }
 }

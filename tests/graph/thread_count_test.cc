@@ -14,6 +14,7 @@
 #include "graph/build_stages.h"
 #include "graph/graph_builder.h"
 #include "graph/transition_finder.h"
+#include "transition_result_compare.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -50,32 +51,6 @@ std::shared_ptr<const MotionDatabase> CmuWalks() {
   return db;
 }
 
-void ExpectSame(const TransitionFinderResult& a, const TransitionFinderResult& b, const std::string& what) {
-  SCOPED_TRACE(what);
-  EXPECT_EQ(a.mode_used, b.mode_used);
-  EXPECT_EQ(a.threshold_used, b.threshold_used);
-  EXPECT_EQ(a.threshold_mode, b.threshold_mode);
-  EXPECT_EQ(a.pairs_evaluated, b.pairs_evaluated);
-  EXPECT_EQ(a.local_minima, b.local_minima);
-  EXPECT_EQ(a.minima_below_threshold, b.minima_below_threshold);
-  EXPECT_EQ(a.dropped_by_contacts, b.dropped_by_contacts);
-  ASSERT_EQ(a.candidates.size(), b.candidates.size());
-  for (size_t i = 0; i < a.candidates.size(); ++i) {
-    const Transition &x = a.candidates[i], &y = b.candidates[i];
-    ASSERT_EQ(std::tie(x.from_clip, x.from_frame, x.to_clip, x.to_frame),
-              std::tie(y.from_clip, y.from_frame, y.to_clip, y.to_frame))
-        << "transition " << i;
-    EXPECT_EQ(x.cost, y.cost) << "transition " << i;
-    EXPECT_EQ(std::tie(x.align.theta, x.align.tx, x.align.tz), std::tie(y.align.theta, y.align.tx, y.align.tz))
-        << "transition " << i;
-  }
-  EXPECT_EQ(a.image.width, b.image.width);
-  EXPECT_EQ(a.image.values, b.image.values);
-  EXPECT_EQ(a.feature_normalisation.offset, b.feature_normalisation.offset);
-  EXPECT_EQ(a.feature_normalisation.scale, b.feature_normalisation.scale);
-  EXPECT_EQ(a.feature_normalisation.projection, b.feature_normalisation.projection);
-}
-
 void CheckThreadCounts(const MotionDatabase& db, Mode mode, const std::string& label) {
   for (const bool automatic : {false, true}) {
     TransitionFinderParams p;
@@ -93,7 +68,7 @@ void CheckThreadCounts(const MotionDatabase& db, Mode mode, const std::string& l
       p.num_threads = threads;
       auto many = FindTransitions(db, p);
       ASSERT_TRUE(many.ok()) << many.error().message;
-      ExpectSame(*one, *many,
+      ExpectSameTransitionResult(*one, *many,
                  label + (automatic ? " auto" : " fixed") + " threshold, 1 vs " + std::to_string(threads) + " threads");
     }
   }

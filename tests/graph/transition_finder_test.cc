@@ -15,6 +15,7 @@
 #include "graph/build_stages.h"
 #include "graph/distance_kernel.h"
 #include "graph/window_distance.h"
+#include "transition_result_compare.h"
 #include "test_data.h"
 
 namespace mg::graph {
@@ -574,26 +575,6 @@ TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMo
   EXPECT_GE(cross_hit, 0.9 * dense_cross);
 }
 
-// Two results of the same search are the same: transitions (with reference cost and
-// alignment), counts, pairs evaluated, threshold and image.
-void ExpectSameResult(const TransitionFinderResult& x, const TransitionFinderResult& y, const std::string& what) {
-  SCOPED_TRACE(what);
-  EXPECT_EQ(x.local_minima, y.local_minima);
-  EXPECT_EQ(x.minima_below_threshold, y.minima_below_threshold);
-  EXPECT_EQ(x.pairs_evaluated, y.pairs_evaluated);
-  EXPECT_EQ(x.threshold_used, y.threshold_used);
-  EXPECT_EQ(x.image.values, y.image.values);
-  ASSERT_EQ(x.candidates.size(), y.candidates.size());
-  for (size_t i = 0; i < x.candidates.size(); ++i) {
-    const Transition &a = x.candidates[i], &b = y.candidates[i];
-    ASSERT_EQ(std::tie(a.from_clip, a.from_frame, a.to_clip, a.to_frame, a.window, a.cost),
-              std::tie(b.from_clip, b.from_frame, b.to_clip, b.to_frame, b.window, b.cost))
-        << "transition " << i;
-    EXPECT_EQ(std::tie(a.align.theta, a.align.tx, a.align.tz), std::tie(b.align.theta, b.align.tx, b.align.tz))
-        << "transition " << i;
-  }
-}
-
 // Candidate mode's memory and look-up savings against its reference settings, on the
 // near-duplicate walks (many descents, three propagation rounds): the descents' memos
 // merged into the known pairs every 2,048 pairs (descent_memo_pairs; the default merges
@@ -624,7 +605,7 @@ TEST(TransitionFinderCandidates, MemoMergesAndRestrictedPropagationDoNotChangeTh
     p.propagate_every_pair = false;
     auto r = FindTransitions(*db, p);
     ASSERT_TRUE(r.ok()) << r.error().message;
-    ExpectSameResult(*reference, *r, std::to_string(threads) + " threads, memo " + std::to_string(memo));
+    ExpectSameTransitionResult(*reference, *r, std::to_string(threads) + " threads, memo " + std::to_string(memo));
   }
 }
 
