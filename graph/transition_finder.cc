@@ -724,6 +724,19 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKern
   return found;
 }
 
+// Appends key to *out; when *out fills its capacity it is made unique first (sorted), and
+// its capacity doubles only when that freed less than half of it: one pair comes from many
+// matches (a run of minima along a diagonal gives the same pair), and on the 3 h set one
+// round's pairs with their repeats held ~3.5 GB.
+void AppendKey(std::vector<uint64_t>* out, uint64_t key) {
+  if (out->size() == out->capacity() && out->size() >= 4096) {
+    std::sort(out->begin(), out->end());
+    out->erase(std::unique(out->begin(), out->end()), out->end());
+    if (2 * out->size() > out->capacity()) out->reserve(2 * out->capacity());
+  }
+  out->push_back(key);
+}
+
 // Matches are transitive: when window x matches window y (a local minimum (x, y)) and a
 // window x2 of the same clip a little later matches z (minimum (x2, z)), then y's
 // window shifted by x2 - x likely matches z. So each found minimum pairs with those
@@ -758,6 +771,7 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
   // depend on the thread count.
   const int num_threads = std::max(1, ctx.params->num_threads);
   std::vector<std::vector<uint64_t>> thread_out(num_threads);
+  const bool reference = ctx.params->propagate_every_pair;  // repeats kept until the end
   ParallelFor(num_threads, match.size(), 4096, [&](const ParallelChunk& chunk) {
     std::vector<uint64_t>& out = thread_out[chunk.slot];
     for (size_t i = chunk.begin; i < chunk.end; ++i) {
@@ -771,7 +785,8 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
           continue;
         const int a = std::min(y2, z), b = std::max(y2, z);
         if (!std::isnan(dist.Peek(a, b))) continue;
-        out.push_back(Key(a, b, n));
+        if (reference) out.push_back(Key(a, b, n));
+        else AppendKey(&out, Key(a, b, n));
       }
     }
   });

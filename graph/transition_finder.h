@@ -75,8 +75,9 @@ struct TransitionFinderParams {
   // thread). Memory and time only: the result does not depend on it.
   long long descent_memo_pairs = 0;
   // Candidate mode, the reference for tests: every propagation round pairs all the
-  // minima again, not only those with a minimum new since the previous round (the same
-  // result, more look-ups).
+  // minima again, not only those with a minimum new since the previous round, and keeps
+  // the repeats of a pair until the round's end (the same result, more look-ups and
+  // memory).
   bool propagate_every_pair = false;
   // Same-clip pairs with |a - b| below this many frames are trivial (never minima,
   // still neighbours); >= 0, or -1: window_frames.
