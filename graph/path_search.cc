@@ -560,7 +560,8 @@ class Searcher {
       if (!Commit(&w)) return MakeError(ErrorCode::kInternal, "search: committed edge became infeasible");
       if (settings_.recover) stall.Check(cx_, settings_, &w);
     }
-    return Finish(std::move(w), stall.backtracks(), stats);
+    stats.backtracks = stall.backtracks();
+    return Finish(std::move(w), stats);
   }
 
  private:
@@ -702,19 +703,18 @@ class Searcher {
   // The outcome of the committed walk. Its cost is J at the plain lambda: with
   // recovery rounds (raised lambda) the walk is scored again, unless it was
   // re-anchored (J knows no anchors: the rounds' own sum then).
-  SearchOutcome Finish(Committed w, int backtracks, const SearchStats& stats) const {
+  SearchOutcome Finish(Committed w, const SearchStats& stats) const {
     SearchOutcome out;
     out.walk.start_node = cx_.problem.start_node;
     out.walk.start = cx_.problem.start;
     out.walk.edges = std::move(w.edges);
     out.frames = w.cur.last_frame + 1;
     out.cost = w.cost;
-    if (backtracks > 0 && anchors_ == 0) out.cost = Replay(cx_, out.walk).cost;
+    if (stats.backtracks > 0 && anchors_ == 0) out.cost = Replay(cx_, out.walk).cost;
     out.capped = w.cur.capped;
     out.covered = !cx_.has_path || w.cur.last_arc >= cx_.path_length;
     out.stats = stats;
     out.stats.expanded = expanded_;
-    out.stats.backtracks = backtracks;
     out.stats.greedy_steps = greedy_steps_;
     out.stats.seconds = std::chrono::duration<double>(Clock::now() - settings_.start).count();
     return out;
