@@ -640,8 +640,11 @@ void MeasurePath(const MotionGraph& graph, const SynthesisRequest& r, const Reso
   std::string reason;
   if (oc.capped && !oc.covered) reason = "not covered within " + core::Fixed(pb.max_frames * dt, 1) + " s of motion";
   else if (r.duration_s && !oc.covered) reason = "not covered within duration_s " + core::General(*r.duration_s) + " s";
-  else if (oc.stats.budget_hit) reason = BudgetSpent(r, rep->search) ? "the search's expansion budget (max_expansions " + std::to_string(r.max_expansions) + ") was spent"
-                                                                 : "the search's rounds were held to their share of the expansion budget (max_expansions " + std::to_string(r.max_expansions) + ")";
+  else if (oc.stats.budget_hit) {
+    const std::string budget = "(max_expansions " + std::to_string(r.max_expansions) + ")";
+    reason = BudgetSpent(r, rep->search) ? "the search's expansion budget " + budget + " was spent"
+                                         : "the search's rounds were held to their share of the expansion budget " + budget;
+  }
   else if (oc.stats.deadline_hit) reason = "the search's deadline of " + std::to_string(r.deadline_ms) + " ms was reached";
   else if (!pb.locations.empty()) reason = "the location constraints pulled it off the path";
   if (auto w = PathStopsShortWarning(ce, pd, bl, reason)) rep->warnings.push_back(*w);
