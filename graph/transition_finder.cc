@@ -724,14 +724,19 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKern
   return found;
 }
 
+// Sorts *keys and drops the repeats.
+void SortUnique(std::vector<uint64_t>* keys) {
+  std::sort(keys->begin(), keys->end());
+  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
+}
+
 // Appends key to *out; when *out fills its capacity it is made unique first (sorted), and
 // its capacity doubles only when that freed less than half of it: one pair comes from many
 // matches (a run of minima along a diagonal gives the same pair), and on the 3 h set one
 // round's pairs with their repeats held ~3.5 GB.
 void AppendKey(std::vector<uint64_t>* out, uint64_t key) {
   if (out->size() == out->capacity() && out->size() >= 4096) {
-    std::sort(out->begin(), out->end());
-    out->erase(std::unique(out->begin(), out->end()), out->end());
+    SortUnique(out);
     if (2 * out->size() > out->capacity()) out->reserve(2 * out->capacity());
   }
   out->push_back(key);
@@ -793,8 +798,7 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
   // Each thread's pairs unique first (one pair comes from many matches), then all of them.
   size_t total = 0;
   for (auto& t : thread_out) {
-    std::sort(t.begin(), t.end());
-    t.erase(std::unique(t.begin(), t.end()), t.end());
+    SortUnique(&t);
     total += t.size();
   }
   std::vector<uint64_t> out;
@@ -803,8 +807,7 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
     out.insert(out.end(), t.begin(), t.end());
     std::vector<uint64_t>().swap(t);
   }
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+  SortUnique(&out);
   return out;
 }
 
@@ -928,8 +931,7 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
                                      &keys, nullptr));
   }
   if (cancel && cancel->load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-  std::sort(keys.begin(), keys.end());
-  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  SortUnique(&keys);
   keys.shrink_to_fit();
   // Exact distances of the candidates, in parallel (each value is independent).
   std::vector<float> values(keys.size());
