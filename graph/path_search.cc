@@ -367,6 +367,7 @@ struct SearchSettings {
   // Stall recovery (PathSearchOptions::stall_recovery).
   bool recover = false;              // on for this problem
   bool replan = false;               // stall_replan: idle plans caught before they are committed
+  bool early_backtrack = false;      // stall_early_backtrack: a replan standing still over two commits goes back
   int long_horizon = 1;              // a recovery round's horizon: min(M, 2 H)
   int stall_window = 2;              // S = 2 H frames: a stall is less than v_ref / 4 of travel over them
   double time_weight_step = 0;       // stall_time_weight_step, >= 0
@@ -413,6 +414,7 @@ SearchSettings MakeSettings(const Context& cx) {
   s.recover = options.stall_recovery && cx.has_path && cx.problem.end_frame <= 0 && !cx.problem.stages &&
               options.mode == SearchMode::kBranchAndBound;
   s.replan = s.recover && options.stall_replan;
+  s.early_backtrack = s.replan && options.stall_early_backtrack;
   s.long_horizon = std::min(s.reach_frames, 2 * H);
   s.stall_window = 2 * H;
   s.time_weight_step = std::max(0.0, options.stall_time_weight_step);
@@ -482,12 +484,12 @@ class StallRecovery {
   // stall_replan): it and the rounds starting before frame + H search long,
   // without going back.
   void Lengthen(int frame, int H) { long_until_ = std::max(long_until_, frame + H); }
-  // A recovery round whose plan stands still too: a stall, found before it is
-  // walked. Goes back 2 H frames, with the time weight of the next stall in a
-  // row; true when it rewound (false: the backtracks are spent).
-  bool StallAhead(const SearchSettings& s, Committed* w) {
+  // A recovery round at frame f whose plan stands still too: a stall, found
+  // before it is walked. Goes back 2 H frames before f, with the time weight of
+  // the next stall in a row; true when it rewound (false: the backtracks are
+  // spent).
+  bool StallAhead(const SearchSettings& s, int f, Committed* w) {
     if (backtracks_ >= kMaxBacktracks) return false;
-    const int f = w->cur.frame;
     streak_ = std::max(streak_, 1) + 1;
     last_stall_ = f;
     RewindTo(f - 2 * s.horizon, f + s.horizon, w);
@@ -547,13 +549,19 @@ class Searcher {
         return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
       if (settings_.replan && IdlesInCommit(w.cur)) {
         if (stall.Recovering(w.cur.frame)) {
-          if (stall.StallAhead(settings_, &w)) continue;
+          if (stall.StallAhead(settings_, w.cur.frame, &w)) continue;
         } else {
           // Searched again as a recovery round before anything is committed.
           stall.Lengthen(w.cur.frame, settings_.horizon);
           ++stats.replans;
           if (!StartRound(w, stall, &stats))
             return MakeError(ErrorCode::kInternal, "search: no edge leaves node " + std::to_string(w.cur.node));
+          // A replan whose plan stands still over two of its commits: the next
+          // recovery round would start standing and, as a rule, stall ahead
+          // (stall_early_backtrack). Go back now, to where that stall would take
+          // the walk.
+          if (settings_.early_backtrack)
+            if (const int next = IdlesOverTwoCommits(w.cur); next >= 0 && stall.StallAhead(settings_, next, &w)) continue;
         }
       }
       if (cancelled_) return MakeError(ErrorCode::kCancelled, "search: cancelled");
@@ -729,6 +737,30 @@ class Searcher {
     size_t used = 0;
     if (!PlayKept(false, &st, &g, &used) || st.ended || st.frame <= cur.frame) return false;
     return StallRecovery::StandsStill(cx_, cur.last_position, st.last_position, st.frame - cur.frame);
+  }
+
+  // A recovery round's plan from cur that stands still over its commit and the
+  // commit after it (StallRecovery::StandsStill over each, the walk neither
+  // starting nor ending there): the frame the commit reaches, at which the next
+  // round would start; -1 otherwise.
+  int IdlesOverTwoCommits(const State& cur) {
+    if (cur.last_frame < 0 || EndsWithin(cur)) return -1;
+    State st = cur;
+    double g = 0;
+    size_t used = 0;
+    if (!PlayKept(false, &st, &g, &used) || st.ended || st.frame <= cur.frame) return -1;
+    if (!StallRecovery::StandsStill(cx_, cur.last_position, st.last_position, st.frame - cur.frame)) return -1;
+    const int next = st.frame;
+    const State mid = st;
+    int played = 0;
+    for (; used < best_edges_.size() && !st.ended && played < round_.commit; ++used) {
+      State n;
+      if (PlayEdge(cx_, round_.lambda, st, best_edges_[used], INT_MAX, kInf, &n, &g) != Play::kOk) return -1;
+      played += n.frame - st.frame;
+      st = n;
+    }
+    if (st.ended || played < round_.commit) return -1;
+    return StallRecovery::StandsStill(cx_, mid.last_position, st.last_position, st.frame - mid.frame) ? next : -1;
   }
 
   // Does the round's best extension end the walk?

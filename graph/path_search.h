@@ -147,6 +147,12 @@ struct PathSearchOptions : SearchControls {
   // committed; a recovery round whose committed part would, counts as a stall
   // (same budget and time weight) and goes back 2 H frames.
   bool stall_replan = true;
+  // With stall_replan: a replan whose plan stands still over its commit and the
+  // commit after it goes back at once, 2 H frames before the frame its commit
+  // reaches, as a stall ahead found there (the next recovery round, which as a
+  // rule stands still too, is not searched). Off: the replan is committed and
+  // the next round decides.
+  bool stall_early_backtrack = true;
   // The k-th stall in a row at one stretch (each within 2 H frames of the last)
   // searches with time_weight x (1 + stall_time_weight_step (k - 1)).
   // SearchOutcome::cost is J with the plain time weight all the same.

@@ -202,6 +202,47 @@ TEST_F(DefaultGraphStallTest, IdlePlansAreSearchedAgainBeforeTheyAreWalked) {
   }
 }
 
+// stall_early_backtrack: a replan whose plan stands still over two of its commits
+// goes back at once, where the next (recovery) round would have gone after
+// standing still too. Case from the random suite, measured when chosen (session
+// 16, the default graph of 18160 transitions): seed 11 path 13, a 3-leg zigzag
+// with a 66-degree corner, the slowest suite path by real-time factor: the same
+// walk, 52557 -> 46247 expansions and 12 -> 11 rounds (the round skipped cost
+// 6310). If the case stops stalling (a change to the build or the search), the
+// replan or backtrack checks fail here: find another (synth_quality_bench
+// seeds 11-15, the paths with "1 / 1" in the last column).
+TEST_F(DefaultGraphStallTest, ReplansThatStandStillGoBackAtOnce) {
+  const MotionGraph& g = **graph_;
+  const auto suite = bench::Suite(17.73, 11);  // CMU units per metre (data README)
+  SCOPED_TRACE("suite seed 11 path 13: " + suite[13].what);
+  SynthesisRequest rq;
+  rq.path = suite[13].points;
+  rq.deadline_ms = 60000;  // the expansions decide, the same walk on any machine
+  SynthesisOptions so;
+  so.render = false;
+  so.search.stall_early_backtrack = false;
+  auto late = Synthesize(g, rq, so);
+  ASSERT_TRUE(late.ok()) << late.error().message;
+  so.search.stall_early_backtrack = true;
+  auto early = Synthesize(g, rq, so);
+  ASSERT_TRUE(early.ok()) << early.error().message;
+  const SynthesisReport& a = late->report;
+  const SynthesisReport& b = early->report;
+  std::printf("[ info ] next round decides: %lld expansions, %d rounds; back at once: %lld, %d rounds\n",
+              a.search.expanded, a.search.rounds, b.search.expanded, b.search.rounds);
+  // The case: one replan, then one backtrack, either way.
+  ASSERT_EQ(a.search.replans, 1);
+  ASSERT_EQ(a.search.backtracks, 1);
+  EXPECT_EQ(b.search.replans, 1);
+  EXPECT_EQ(b.search.backtracks, 1);
+  // The same walk, one round fewer.
+  EXPECT_EQ(late->walk.edges, early->walk.edges);
+  EXPECT_EQ(a.frames, b.frames);
+  EXPECT_EQ(b.search.rounds, a.search.rounds - 1);
+  EXPECT_LT(b.search.expanded, 0.95 * a.search.expanded);
+  EXPECT_FALSE(b.search.deadline_hit || b.search.budget_hit);
+}
+
 // PathSearchOptions::anchor_drift_bl: a walk's floor arc grows faster than its
 // progress along the path (hip sway), so without re-anchoring the reference point
 // runs ahead of the character by ~0.15 % of the distance and a zigzag at the end
