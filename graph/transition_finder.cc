@@ -1249,22 +1249,28 @@ Selection SelectMinima(const Context& ctx, const std::vector<Minimum>& minima, c
   return out;
 }
 
-// Exact cost and alignment of each selected transition, from the reference
-// (independent pairs: in parallel, stored by index; the first error in order is the
-// one reported).
-Status ReferenceCosts(const Context& ctx, Selection* sel) {
-  std::vector<Status> ref_status(sel->transitions.size());
-  ParallelFor(ctx.params->num_threads, sel->transitions.size(), 256, [&](const ParallelChunk& chunk) {
-    for (size_t s = chunk.begin; s < chunk.end; ++s) {
-      auto ref = ReferenceWindowDistance(ctx.cloud, sel->windows[s].first, sel->windows[s].second, ctx.k);
+// Exact cost and alignment of the pool's transitions with from <= minimum_cost < below,
+// from the reference (independent pairs: in parallel, stored by index); a failed one
+// gets a NaN cost and the first error in order is the one returned.
+Status ReferenceCosts(const PoseCloud& cloud, double from, double below, BelowCapTransitions* pool) {
+  std::vector<size_t> todo;
+  for (size_t s = 0; s < pool->transitions.size(); ++s)
+    if (pool->minimum_cost[s] >= from && pool->minimum_cost[s] < below) todo.push_back(s);
+  std::vector<Status> ref_status(todo.size());
+  ParallelFor(pool->num_threads, todo.size(), 256, [&](const ParallelChunk& chunk) {
+    for (size_t i = chunk.begin; i < chunk.end; ++i) {
+      const size_t s = todo[i];
+      auto ref = ReferenceWindowDistance(cloud, pool->windows[s].first, pool->windows[s].second, pool->window_frames);
       if (!ref.ok()) {
-        ref_status[s] = ref.error();
+        ref_status[i] = ref.error();
+        pool->transitions[s].cost = std::numeric_limits<float>::quiet_NaN();
         continue;
       }
-      sel->transitions[s].cost = static_cast<float>(ref->cost);
-      sel->transitions[s].align = ref->align;
+      pool->transitions[s].cost = static_cast<float>(ref->cost);
+      pool->transitions[s].align = ref->align;
     }
   });
+  pool->costed_below = std::max(pool->costed_below, below);
   for (const Status& st : ref_status)
     if (!st.ok()) return FinderError(st.error());
   return Status::Ok();
@@ -1279,17 +1285,29 @@ BelowCapTransitions SortedPool(Selection sel, std::vector<float> costs, double l
             [&](size_t x, size_t y) { return TransitionLess(sel.transitions[x], sel.transitions[y]); });
   std::vector<Transition> sorted;
   std::vector<float> sorted_cost;
+  std::vector<std::pair<int, int>> sorted_windows;
   sorted.reserve(order.size());
   sorted_cost.reserve(order.size());
+  sorted_windows.reserve(order.size());
   for (size_t i : order) {
     sorted.push_back(sel.transitions[i]);
     sorted_cost.push_back(sel.minimum_cost[i]);
+    sorted_windows.push_back(sel.windows[i]);
   }
-  return BelowCapTransitions{std::move(sorted), std::move(sorted_cost), std::move(costs),
-                             std::move(sel.dropped_costs), std::move(sel.no_room_costs), length, cap};
+  BelowCapTransitions pool;
+  pool.transitions = std::move(sorted);
+  pool.minimum_cost = std::move(sorted_cost);
+  pool.minima_cost = std::move(costs);
+  pool.dropped_cost = std::move(sel.dropped_costs);
+  pool.no_room_cost = std::move(sel.no_room_costs);
+  pool.length = length;
+  pool.cap = cap;
+  pool.windows = std::move(sorted_windows);
+  return pool;
 }
 
-Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found,
+// Moves the pose cloud out of ctx when it keeps the pool (keep_below_cap).
+Result<TransitionFinderResult> Select(Context& ctx, TransitionMinima found,
                                       const std::function<void(double)>& progress) {
   const TransitionFinderParams& params = *ctx.params;
   TransitionFinderResult result;
@@ -1318,10 +1336,17 @@ Result<TransitionFinderResult> Select(const Context& ctx, TransitionMinima found
   // reference. For a second auto stage (keep_below_cap), everything below the cap.
   const double cap = AutoThresholdCap(ctx.k, params.max_blend_scale);
   Selection sel = SelectMinima(ctx, minima, costs, keep ? std::max(result.threshold_used, cap) : result.threshold_used);
-  MG_RETURN_IF_ERROR(ReferenceCosts(ctx, &sel));
   BelowCapTransitions pool = SortedPool(std::move(sel), std::move(costs), ctx.length, cap);
+  pool.window_frames = ctx.k;
+  pool.num_threads = params.num_threads;
+  // The reference for the transitions taken now; a second stage adds the rest it takes.
+  MG_RETURN_IF_ERROR(ReferenceCosts(ctx.cloud, -std::numeric_limits<double>::infinity(),
+                                    keep ? result.threshold_used : std::numeric_limits<double>::infinity(), &pool));
   SelectBelow(pool, result.threshold_used, &result);
-  if (keep) result.below_cap = std::move(pool);
+  if (keep) {
+    pool.reference = std::make_shared<const PoseCloud>(std::move(ctx.cloud));
+    result.below_cap = std::move(pool);
+  }
   if (progress) progress(1.0);
   return result;
 }
@@ -1332,7 +1357,11 @@ void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& s
   if (!result->below_cap) return;
   const double first = result->threshold_used;
   result->threshold_mode += "; " + second.description;
-  SelectBelow(*result->below_cap, std::clamp(second.threshold, first, std::max(first, result->below_cap->cap)), result);
+  BelowCapTransitions& pool = *result->below_cap;
+  const double t = std::clamp(second.threshold, first, std::max(first, pool.cap));
+  // A failed reference leaves a NaN cost, which the graph refuses (see the header).
+  if (pool.reference) (void)ReferenceCosts(*pool.reference, pool.costed_below, t, &pool);
+  SelectBelow(pool, t, result);
   result->below_cap.reset();
 }
 
@@ -1349,7 +1378,7 @@ Result<TransitionFinderResult> SelectTransitions(const MotionDatabase& db, const
                                                  const std::function<void(double)>& progress) {
   auto ctx_or = MakeContext(db, params);
   if (!ctx_or.ok()) return ctx_or.error();
-  const Context& ctx = ctx_or.value();
+  Context& ctx = ctx_or.value();
   if (shards.empty()) return MakeError(ErrorCode::kInvalidArgument, "transitions: no minima shards");
   const int count = shards.front().shard.count;
   std::vector<int> seen(static_cast<size_t>(std::max(count, 1)), 0);

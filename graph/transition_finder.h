@@ -24,8 +24,10 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/result.h"
@@ -99,6 +101,11 @@ struct TransitionFinderParams {
 
 // What a second automatic threshold stage chooses among (keep_below_cap): a transition
 // is in at threshold t when its minimum_cost < t.
+// Only the transitions a stage takes get the reference cost and alignment
+// (ReferenceWindowDistance, Transition::cost and align): those with minimum_cost <
+// costed_below; ApplySecondThreshold adds the others it takes, from `reference`. The
+// rest keep cost 0 and the identity alignment (the trial graphs of the second stage
+// read neither). On cmu/ 22 k of the pool's ~150 k transitions are taken.
 struct BelowCapTransitions {
   std::vector<Transition> transitions;  // minimum cost < cap, contact rule applied, sorted like candidates
   std::vector<float> minimum_cost;      // per transition: the cost of its local minimum
@@ -107,6 +114,11 @@ struct BelowCapTransitions {
   std::vector<float> no_room_cost;      // the minima too near a clip end for their blend (for dropped_no_blend_room)
   double length = 0;                    // the pose cloud's characteristic length (threshold_used_units)
   double cap = 0;                       // the collection cap: AutoThresholdCap of the finder's params
+  double costed_below = 0;              // transitions with minimum_cost below this have their reference
+  std::vector<std::pair<int, int>> windows;  // per transition: its matched window starts (from, to), global frames
+  std::shared_ptr<const PoseCloud> reference;  // the finder's pose cloud, for the reference of the others
+  int window_frames = 0;                // k of the reference
+  int num_threads = 1;                  // the finder's, for the reference
 };
 
 // How candidate-mode features were normalised, so the same mapping can be reproduced:
@@ -146,7 +158,10 @@ struct TransitionFinderResult {
 // below_cap at second.threshold, clamped to [the first stage's threshold_used,
 // below_cap->cap]; candidates, threshold_used(_units), minima_below_threshold,
 // dropped_by_contacts and dropped_no_blend_room follow it, threshold_mode gets "; " + second.description, and
-// below_cap is released. A result without below_cap is left as it is.
+// below_cap is released. A result without below_cap is left as it is. The candidates
+// it adds get their reference cost and alignment here (in parallel); one whose
+// reference fails (it cannot for windows the finder found) gets a NaN cost, which
+// MotionGraph::Build refuses.
 void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second);
 
 // ---- The search in two halves, for sharded builds (mograph build --shard / --merge).

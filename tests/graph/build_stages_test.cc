@@ -185,6 +185,41 @@ TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
   EXPECT_EQ(whole->dropped_by_contacts, refined.dropped_by_contacts);
   ASSERT_EQ(whole->candidates.size(), refined.candidates.size());
   for (size_t i = 0; i < refined.candidates.size(); ++i) EXPECT_EQ(whole->candidates[i].cost, refined.candidates[i].cost);
+  // The finder gave the reference cost and alignment only to the first stage's
+  // transitions; a second stage computes them for those it adds: they are the ones a
+  // search at its threshold, fixed, computes for all. The threshold: in the middle of
+  // the widest gap between the pool's minimum costs above the first stage's (so no
+  // cost is near it), here above the connectivity stage's, which adds none.
+  std::vector<float> levels;
+  for (float c : pool.minimum_cost)
+    if (c > first->threshold_used) levels.push_back(c);
+  std::sort(levels.begin(), levels.end());
+  ASSERT_GT(levels.size(), 10u);
+  double raised_to = 0, widest = 0;
+  for (size_t i = levels.size() / 4; i + 1 < levels.size(); ++i)
+    if (levels[i + 1] - levels[i] > widest) {
+      widest = levels[i + 1] - levels[i];
+      raised_to = 0.5 * (static_cast<double>(levels[i]) + levels[i + 1]);
+    }
+  TransitionFinderResult raised = first.value();
+  ApplySecondThreshold(&raised, AutoThreshold{raised_to, "raised"});
+  EXPECT_EQ(raised.threshold_used, raised_to);
+  EXPECT_GT(raised.candidates.size(), first->candidates.size() + 10);  // it added some
+  TransitionFinderParams fixed_tp = tp;
+  fixed_tp.threshold = raised_to;
+  fixed_tp.keep_below_cap = false;
+  auto eager = FindTransitions(*database, fixed_tp);
+  ASSERT_TRUE(eager.ok()) << eager.error().message;
+  ASSERT_EQ(eager->candidates.size(), raised.candidates.size());
+  for (size_t i = 0; i < raised.candidates.size(); ++i) {
+    const Transition &x = eager->candidates[i], &y = raised.candidates[i];
+    ASSERT_EQ(std::tie(x.from_clip, x.from_frame, x.to_clip, x.to_frame, x.window),
+              std::tie(y.from_clip, y.from_frame, y.to_clip, y.to_frame, y.window))
+        << i;
+    EXPECT_EQ(x.cost, y.cost) << i;
+    EXPECT_GT(y.cost, 0.0f) << i;
+    EXPECT_EQ(std::tie(x.align.theta, x.align.tx, x.align.tz), std::tie(y.align.theta, y.align.tx, y.align.tz)) << i;
+  }
 
   // A second threshold below the first stage's is clamped to it: the first stage's choice.
   TransitionFinderResult lower = first.value();
