@@ -13,6 +13,10 @@
 #include <type_traits>
 #include <unordered_map>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/format.h"
 #include "graph/blend_window.h"
 #include "graph/distance_kernel.h"
@@ -112,6 +116,33 @@ bool NoneBelow16(const float* p, float cap) {
   return below == 0;
 }
 
+// Bit i set when entry p[i] (i < 16) may be a local minimum by its row alone: below
+// cap and no neighbour p[i - 1], p[i + 1] clearly smaller (by kFloatTieD, as Beats
+// compares). Reads p[-1] .. p[16]; branch-free. It ignores clip boundaries, which is
+// exact for windows of k >= 2 frames: the window before a clip's first is not valid
+// (+inf), and a clip's last window start is not valid itself.
+uint32_t RowCandidates16(const float* p, float cap) {
+#if defined(__SSE2__)
+  const __m128 c = _mm_set1_ps(cap), tie = _mm_set1_ps(kFloatTieD);
+  uint32_t bits = 0;
+  for (int q = 0; q < 16; q += 4) {
+    const __m128 d = _mm_loadu_ps(p + q), lower = _mm_sub_ps(d, tie);
+    const __m128 left = _mm_cmplt_ps(_mm_loadu_ps(p + q - 1), lower);
+    const __m128 right = _mm_cmplt_ps(_mm_loadu_ps(p + q + 1), lower);
+    const __m128 keep = _mm_andnot_ps(_mm_or_ps(left, right), _mm_cmplt_ps(d, c));
+    bits |= static_cast<uint32_t>(_mm_movemask_ps(keep)) << q;
+  }
+  return bits;
+#else
+  uint32_t bits = 0;
+  for (int i = 0; i < 16; ++i) {
+    const float lower = p[i] - kFloatTieD;
+    bits |= static_cast<uint32_t>(p[i] < cap && !(p[i - 1] < lower) && !(p[i + 1] < lower)) << i;
+  }
+  return bits;
+#endif
+}
+
 // One tile: canonical rows [r0, r1), i.e. entries (a, b) with a in the tile and b > a.
 void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageMap& im, int r0, int r1,
                   DenseWorker* w, std::vector<Minimum>* out, long long* pairs) {
@@ -137,7 +168,16 @@ void RunDenseTile(const Context& ctx, const DistanceKernel& kernel, const ImageM
       }
     }
     const int* clip = ctx.cloud.frame_clip.data();
-    for (int b = a + 1; b < n; ++b) {
+    int b = a + 1;
+    // Most of the matrix lies above the cap, and of the rest most entries have a
+    // smaller row neighbour: 16 entries at a time, the survivors to the full test.
+    if (ctx.k >= 2)
+      for (; b + 17 <= n; b += 16)
+        for (uint32_t bits = RowCandidates16(row + b, ctx.cap_d); bits != 0; bits &= bits - 1) {
+          const int e = b + __builtin_ctz(bits);
+          if (!ctx.Trivial(a, e) && ctx.IsLocalMin(a, e, row[e], value)) out->push_back({a, e, row[e]});
+        }
+    for (; b < n; ++b) {
       // Most of the matrix lies above the cap: skip such runs 16 entries at a time.
       if (b + 16 <= n && NoneBelow16(row + b, ctx.cap_d)) {
         b += 15;
