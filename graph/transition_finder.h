@@ -105,7 +105,7 @@ struct TransitionFinderParams {
 // (ReferenceWindowDistance, Transition::cost and align): those with minimum_cost <
 // costed_below; ApplySecondThreshold adds the others it takes, from `reference`. The
 // rest keep cost 0 and the identity alignment (the trial graphs of the second stage
-// read neither). On cmu/ 22 k of the pool's ~150 k transitions are taken.
+// read neither). On cmu/ 22 k are taken, of up to 2 for each of 82,906 minima.
 struct BelowCapTransitions {
   std::vector<Transition> transitions;  // minimum cost < cap, contact rule applied, sorted like candidates
   std::vector<float> minimum_cost;      // per transition: the cost of its local minimum
