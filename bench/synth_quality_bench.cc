@@ -26,10 +26,12 @@
 // Run:  build/bench/synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N]
 //                                       [--units-per-metre U] [--save FILE] [--verbose]
 //                                       [--horizon-s S] [--commit-s S] [--blends] [--stroke SPACING:JITTER]
+//                                       [--cleanup-share]
 // (--horizon-s / --commit-s: the request's search horizon and commit, to compare settings;
 // --verbose: where each output's acceleration peak is, and the walk around it, on stderr;
 // --stroke 4:1: the suite's paths resampled every 4 cm with 1 cm of jitter, as a hand draws them;
-// --blends: every kept transition's blend against its sources, PrintBlendVisibility)
+// --blends: every kept transition's blend against its sources, PrintBlendVisibility;
+// --cleanup-share: each suite request also without the foot cleanup (twice the time), PrintCleanupShare)
 // Prints a Markdown table (the one in docs/quality.md) and exits 0 when every
 // path was synthesized (targets are reported, not enforced).
 #include <algorithm>
@@ -105,9 +107,11 @@ struct SuiteResult {
   graph::PathFittingReport fitting;
   graph::MotionQuality q;
   graph::MotionQuality q_unfitted;  // the same walk rendered without path fitting (foot cleanup on)
+  bool has_uncleaned = false;       // --cleanup-share: q_uncleaned holds
+  graph::MotionQuality q_uncleaned; // the same request with foot_cleanup = false (the same walk, fitted, not cleaned)
 };
 
-SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisRequest& req) {
+SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisRequest& req, bool cleanup_share) {
   const graph::MotionGraph& g = serving.graph();
   SuiteResult r;
   const auto s0 = Clock::now();
@@ -136,7 +140,50 @@ SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisReq
   ro.fps = req.fps;
   auto plain = graph::RenderWalk(g, res->walk, ro);
   if (plain.ok()) r.q_unfitted = graph::MeasureQuality(*plain, g.database().travel, req.path);
+  if (cleanup_share && req.foot_cleanup) {
+    // The cleanup runs after the search and the fitting: the same request without it is the
+    // same walk, fitted and not cleaned (unless a search deadline cuts it differently).
+    graph::SynthesisRequest raw = req;
+    raw.foot_cleanup = false;
+    auto un = graph::Synthesize(serving, raw, graph::SynthesisOptions{});
+    if (un.ok() && un->motion.num_frames() == r.frames) {
+      r.has_uncleaned = true;
+      r.q_uncleaned = graph::MeasureQuality(un->motion, g.database().travel, req.path);
+    }
+  }
   return r;
+}
+
+// --cleanup-share: per suite path, the walk with the foot cleanup against the same walk
+// without it: largest joint acceleration (u/s^2) and skate mean (u/s).
+struct CleanupShare {
+  std::vector<size_t> path;
+  std::vector<double> acc, acc0, skate, skate0;
+};
+
+void PrintCleanupShare(const CleanupShare& c, const graph::Acceleration& src_acc) {
+  if (c.path.empty()) return;
+  std::printf("\n### The foot cleanup's share (--cleanup-share)\n\n");
+  std::printf("| # | max accel u/s^2 cleaned (not) | ratio | skate mean u/s cleaned (not) |\n|---|---|---|---|\n");
+  int over2 = 0, raised = 0, over_src = 0, over_src0 = 0;
+  double worst = 0, skate_sum = 0, skate0_sum = 0;
+  for (size_t i = 0; i < c.path.size(); ++i) {
+    const double ratio = c.acc[i] / std::max(c.acc0[i], 1e-9);
+    std::printf("| %zu | %.0f (%.0f) | %.2f | %.2f (%.2f) |\n", c.path[i], c.acc[i], c.acc0[i], ratio, c.skate[i],
+                c.skate0[i]);
+    over2 += ratio > 2;
+    raised += ratio > 1 + 1e-9;
+    over_src += c.acc[i] > src_acc.max;
+    over_src0 += c.acc0[i] > src_acc.max;
+    worst = std::max(worst, ratio);
+    skate_sum += c.skate[i];
+    skate0_sum += c.skate0[i];
+  }
+  const double n = static_cast<double>(c.path.size());
+  std::printf("\nCleanup share over %zu walks: cleaned peak > 2x the uncleaned walk's on %d, above it on %d (largest "
+              "ratio %.2f); above the sources' largest (%.0f u/s^2) on %d cleaned, %d uncleaned; skate mean over the walks "
+              "%.3f u/s cleaned, %.3f not\n",
+              c.path.size(), over2, raised, worst, src_acc.max, over_src, over_src0, skate_sum / n, skate0_sum / n);
 }
 
 // The suite's per-path figures, in path order (failed paths left out), with path
@@ -237,7 +284,7 @@ void PrintSuiteSummary(const SuiteTotals& t, const graph::FootSkate& src_skate, 
 // Runs the suite; prints the per-path table, the summary and the targets.
 // Returns the number of failed syntheses.
 int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& base, const std::vector<SuitePath>& paths,
-             uint64_t seed, double upm, int deadline_ms,
+             uint64_t seed, double upm, int deadline_ms, bool cleanup_share,
              const graph::FootSkate& src_skate, const graph::Acceleration& src_acc) {
   std::printf("\n## Random path suite (seed %llu, %zu paths)\n\n", static_cast<unsigned long long>(seed), paths.size());
   std::printf("Deadline %d ms. Path fitting on (the default); in parentheses the same walk rendered without it "
@@ -248,13 +295,14 @@ int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& 
               "cpu ms | expanded | mean dev bl | max dev bl | progress | skate mean u/s | max accel u/s^2 | fit offset bl | fit speed change | stall replans / backtracks |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   SuiteTotals totals;
+  CleanupShare share;
   int failures = 0;
   for (size_t i = 0; i < paths.size(); ++i) {
     const SuitePath& p = paths[i];
     graph::SynthesisRequest req = base;
     req.path = p.points;
     req.deadline_ms = deadline_ms;
-    const SuiteResult r = RunOne(serving, req);
+    const SuiteResult r = RunOne(serving, req, cleanup_share);
     if (!r.ok) {
       std::printf("| %zu | %s | %s | %.1f | failed: %s |\n", i, p.kind.c_str(), p.what.c_str(),
                   PolylineLength(p.points) / upm, r.error.c_str());
@@ -272,10 +320,18 @@ int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& 
                 r.fitting.max_speed_change, r.replans, r.backtracks);
     std::fflush(stdout);
     totals.Add(p.kind, r, realtime);
+    if (r.has_uncleaned) {
+      share.path.push_back(i);
+      share.acc.push_back(r.q.acceleration.max);
+      share.acc0.push_back(r.q_uncleaned.acceleration.max);
+      share.skate.push_back(r.q.skate.mean);
+      share.skate0.push_back(r.q_uncleaned.skate.mean);
+    }
   }
   if (totals.means.empty()) return failures;
   PrintUnfittedAndKinds(totals, paths);
   PrintSuiteSummary(totals, src_skate, src_acc);
+  PrintCleanupShare(share, src_acc);
   return failures;
 }
 
@@ -360,6 +416,7 @@ struct BenchArgs {
   int deadline_ms = -1;
   double upm = 17.73;
   bool verbose = false, named = true, suite = true, blends = false;
+  bool cleanup_share = false;  // --cleanup-share: each suite request again without the foot cleanup
   uint64_t suite_seed = 11;
   double stroke_spacing_cm = 0, stroke_jitter_cm = 0;  // --stroke SPACING:JITTER (cm): the suite drawn as a hand would
   graph::SynthesisRequest base;  // the request's search settings (defaults unless given)
@@ -390,6 +447,7 @@ bool ParseArgs(int argc, char** argv, BenchArgs* out) {
     else if (a == "--no-named") b.named = false;
     else if (a == "--no-suite") b.suite = false;
     else if (a == "--blends") b.blends = true;
+    else if (a == "--cleanup-share") b.cleanup_share = true;
     else if (a == "--suite-seed") b.suite_seed = std::strtoull(next().c_str(), nullptr, 10);
     else if (a == "--stroke") {
       const std::string v = next();
@@ -404,7 +462,7 @@ bool ParseArgs(int argc, char** argv, BenchArgs* out) {
     else {
       std::fprintf(stderr,
                    "usage: synth_quality_bench [--graph FILE] [--data DIR] [--set SUBDIR] [--deadline-ms N] "
-                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--blends] [--suite-seed S] [--horizon-s S] [--commit-s S]\n");
+                   "[--units-per-metre U] [--save FILE] [--verbose] [--no-named] [--no-suite] [--blends] [--cleanup-share] [--suite-seed S] [--horizon-s S] [--commit-s S]\n");
       return false;
     }
   }
@@ -630,7 +688,7 @@ int Run(int argc, char** argv) {
   }
   if (b.suite)
     failures += RunSuite(*serving, b.base, suite, b.suite_seed, b.upm,
-                         b.deadline_ms >= 0 ? b.deadline_ms : 60000, src.skate, src.acc);
+                         b.deadline_ms >= 0 ? b.deadline_ms : 60000, b.cleanup_share, src.skate, src.acc);
   return failures == 0 ? 0 : 1;
 }
 
