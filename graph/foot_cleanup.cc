@@ -342,6 +342,133 @@ Status SolveFeet(core::Motion* motion, const std::vector<FootPlan>& plans, const
   return Status::Ok();
 }
 
+// Root height, then the legs' IK, for the plans as they stand (on the input motion).
+// report: max_root_drop, frames_corrected, max_residual (reset first).
+Status ApplyPlans(core::Motion* motion, const std::vector<FootPlan>& plans, const WorldPose& wp, int ramp,
+                  const FootCleanupOptions& options, FootCleanupReport* report) {
+  report->max_root_drop = 0;
+  report->frames_corrected = 0;
+  report->max_residual = 0;
+  const core::Skeleton& sk = motion->skeleton();
+  const int carrier = core::CarrierJoint(sk);
+  if (options.adjust_root_height && carrier >= 0 && options.max_root_drop > 0 && !plans.empty())
+    report->max_root_drop =
+        LowerRoot(motion, carrier, plans, wp, ramp, options.max_root_drop * sk.CharacteristicLength());
+  return SolveFeet(motion, plans, wp, report);
+}
+
+// The acceleration guard (FootCleanupOptions::limit_acceleration).
+constexpr int kGuardRounds = 6;       // rounds that halve the weights at an overshooting frame (kGuardKeep)
+constexpr int kGuardZeroRounds = 4;   // then rounds that zero them there, before the guard stops (what remains is kept)
+constexpr double kGuardKeep = 0.5;    // a halving round keeps this share of the weight at an overshooting frame
+constexpr double kGuardSlack = 1e-3;  // relative: an acceleration this close to its limit is not over it
+
+// The largest joint acceleration over the interior frames (file units / s^2) of the
+// world positions `pos` (frame-major, nj per frame).
+double LargestAcceleration(const std::vector<Eigen::Vector3d>& pos, int nf, int nj, double dt) {
+  double mx = 0;
+  const double inv_dt2 = 1.0 / (dt * dt);
+  for (int f = 1; f + 1 < nf; ++f)
+    for (int j = 0; j < nj; ++j) {
+      const size_t i = static_cast<size_t>(f) * nj + j;
+      mx = std::max(mx, (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2);
+    }
+  return mx;
+}
+
+constexpr uint8_t kBody = 0x80;  // Overshoots' flag: a joint outside the legs (moved only by the root drop)
+
+// Per joint, the plans it belongs to as a bit set: bit k when it is plan k's hip or
+// below it (its leg); a joint in no leg (moved only by the root drop) gets every plan
+// and kBody.
+std::vector<uint8_t> LegsOfJoints(const core::Skeleton& sk, const std::vector<FootPlan>& plans) {
+  const int nj = sk.num_joints();
+  const uint8_t all = static_cast<uint8_t>(((1u << plans.size()) - 1) | kBody);
+  std::vector<uint8_t> legs(nj, 0);
+  for (size_t k = 0; k < plans.size(); ++k) legs[plans[k].chain.a] |= static_cast<uint8_t>(1u << k);
+  for (int j = 1; j < nj; ++j) legs[j] |= legs[sk.parent(j)];  // parent(j) < j
+  for (int j = 0; j < nj; ++j)
+    if (legs[j] == 0) legs[j] = all;
+  return legs;
+}
+
+// Per frame, the plans to weaken there (bit k: plan k): those whose legs hold a joint
+// accelerating beyond `limit` (u/s^2) at that frame. Counts the frames in *over_frames.
+std::vector<uint8_t> Overshoots(const std::vector<Eigen::Vector3d>& pos, int nf, int nj, double dt, double limit,
+                                const std::vector<uint8_t>& legs, int* over_frames) {
+  std::vector<uint8_t> over(nf, 0);
+  const double inv_dt2 = 1.0 / (dt * dt);
+  *over_frames = 0;
+  for (int f = 1; f + 1 < nf; ++f) {
+    for (int j = 0; j < nj; ++j) {
+      const size_t i = static_cast<size_t>(f) * nj + j;
+      const double a = (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2;
+      if (a > limit * (1 + kGuardSlack)) over[f] |= legs[j];
+    }
+    *over_frames += over[f] != 0;
+  }
+  return over;
+}
+
+// Lowers plan k's weights around every frame f with bit k in `over`: by the factor
+// 1 - (1 - keep) (1 - smoothstep(|g - f| / (w + 1))) at frame g (`keep` at f,
+// back to 1 at w + 1 frames away), the smallest factor where dips overlap; w = r for a
+// leg joint, 2r for a joint outside the legs (kBody: the root drop at f is widened and
+// smoothed from the needs of frames up to 2r away, LowerRoot). Returns the number of
+// (plan, frame) weights lowered.
+int Weaken(const std::vector<uint8_t>& over, int r, double keep, std::vector<FootPlan>* plans) {
+  const int nf = static_cast<int>(over.size());
+  int lowered = 0;
+  for (size_t k = 0; k < plans->size(); ++k) {
+    std::vector<double> factor(nf, 1.0);
+    for (int f = 0; f < nf; ++f) {
+      if (!(over[f] & (1u << k))) continue;
+      const int w = over[f] & kBody ? 2 * r : r;
+      for (int g = std::max(0, f - w); g <= std::min(nf - 1, f + w); ++g) {
+        const double u = static_cast<double>(std::abs(g - f)) / (w + 1);
+        factor[g] = std::min(factor[g], 1 - (1 - keep) * core::TransitionSmoothstep(u));
+      }
+    }
+    std::vector<double>& w = (*plans)[k].weight;
+    for (int f = 0; f < nf; ++f) {
+      if (factor[f] >= 1 || w[f] <= 0) continue;
+      w[f] *= factor[f];
+      ++lowered;
+    }
+  }
+  return lowered;
+}
+
+// The guard (header, step 6): while some joint of the cleaned motion accelerates
+// beyond the input's largest joint acceleration, the plans' weights are lowered around
+// those frames (Weaken: halved, then zeroed) and the plans applied again to the input;
+// what is left after the last round is kept (guard_gave_up). report: guard_rounds,
+// guard_weights, guard_gave_up, and the figures ApplyPlans sets.
+Status GuardAccelerations(core::Motion* motion, const core::Motion& input, std::vector<FootPlan>* plans,
+                          const WorldPose& wp, int ramp, const FootCleanupOptions& options, FootCleanupReport* report) {
+  const core::Skeleton& sk = input.skeleton();
+  const int nf = input.num_frames(), nj = input.num_joints();
+  const double dt = input.frame_time();
+  const std::vector<uint8_t> legs = LegsOfJoints(sk, *plans);
+  // One limit for every joint, the input's largest acceleration: the walk's peak may not
+  // rise (a limit per joint or per leg is too strict: on cmu/ the guard then stopped the
+  // cleanup on many walks, docs/quality.md).
+  const double limit = LargestAcceleration(wp.pos, nf, nj, dt);
+  for (int round = 0;; ++round) {
+    int over_frames = 0;
+    const std::vector<uint8_t> over = Overshoots(core::GlobalPositions(*motion), nf, nj, dt, limit, legs, &over_frames);
+    if (over_frames == 0) return Status::Ok();
+    if (round == kGuardRounds + kGuardZeroRounds) {
+      report->guard_gave_up = true;
+      return Status::Ok();
+    }
+    report->guard_rounds = round + 1;
+    report->guard_weights += Weaken(over, std::max(ramp, 1), round < kGuardRounds ? kGuardKeep : 0.0, plans);
+    *motion = input;
+    MG_RETURN_IF_ERROR(ApplyPlans(motion, *plans, wp, ramp, options, report));
+  }
+}
+
 }  // namespace
 
 Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::FootJoints& feet,
@@ -364,10 +491,10 @@ Result<FootCleanupReport> CleanupFootSkate(core::Motion* motion, const core::Foo
     ++report.feet;
     plans.push_back(std::move(*plan));
   }
-  const int carrier = core::CarrierJoint(sk);
-  if (options.adjust_root_height && carrier >= 0 && options.max_root_drop > 0 && !plans.empty())
-    report.max_root_drop = LowerRoot(motion, carrier, plans, wp, ramp, options.max_root_drop * L);
-  MG_RETURN_IF_ERROR(SolveFeet(motion, plans, wp, &report));
+  if (plans.empty()) return report;
+  const core::Motion input = options.limit_acceleration ? *motion : core::Motion();
+  MG_RETURN_IF_ERROR(ApplyPlans(motion, plans, wp, ramp, options, &report));
+  if (options.limit_acceleration) MG_RETURN_IF_ERROR(GuardAccelerations(motion, input, &plans, wp, ramp, options, &report));
   return report;
 }
 

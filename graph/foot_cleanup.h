@@ -34,6 +34,21 @@
 //     at most max_root_drop body lengths, widened and smoothed over `blend_s`
 //     (running max, then moving average) so it never pops; done before the IK.
 //     The floor trajectory (x, z) of every joint above the legs is unchanged.
+//  6. Acceleration guard: the cleanup must not raise the motion's largest
+//     joint acceleration (second difference of the world positions, file
+//     units / s^2, over all joints and interior frames: what
+//     motion_quality.h's MeasureJointAcceleration reports). Where a joint of
+//     the result accelerates beyond the input's largest (slack 0.1 %), the IK
+//     weights of the foot whose leg holds it (both feet for a joint outside the
+//     legs, which only the root drop moves) are lowered around that frame
+//     (halved there, eased back to 1 over `blend_s` either side, 2 `blend_s`
+//     for the root drop's reach) and steps 5-4 run again on the input: 6
+//     halving rounds, then 4 that zero the weight at the frame; what is left
+//     then is kept (guard_gave_up). The foot skates there a little instead of
+//     jumping between two held spots (label flicker carried through a
+//     transition's blend, contact phases too close to move between, a
+//     standing shuffle). A per-joint or per-leg limit was tried and is too
+//     strict (docs/quality.md, "The foot cleanup's acceleration guard").
 //
 // Frames: world = the motion's frame (file units, Y up). Only the local rotations
 // of hip, knee and ankle and the carrier's translation change; skeleton, frame
@@ -53,6 +68,7 @@ struct FootCleanupOptions {
   bool adjust_root_height = true;
   double max_root_drop = 0.05;   // largest lowering of the character, body lengths (CharacteristicLength)
   double pivot_height = 0.02;    // sigma of the pivot weights (step 2), body lengths; > 0
+  bool limit_acceleration = true;  // the acceleration guard (step 6)
 };
 
 struct FootCleanupReport {
@@ -62,6 +78,9 @@ struct FootCleanupReport {
   double max_correction = 0;     // largest |d(f)| inside a phase, file units
   double max_root_drop = 0;      // largest lowering applied, file units
   double max_residual = 0;       // largest |ankle - goal| left after IK at full weight, file units
+  int guard_rounds = 0;          // step 6: rounds that lowered weights (0: nothing accelerated beyond its limit)
+  int guard_weights = 0;         // (foot, frame) weights lowered, summed over the rounds
+  bool guard_gave_up = false;    // the last round still left a joint over its limit (that result is kept)
 };
 
 // Cleans `motion` in place with the given labels (contacts.num_frames must equal

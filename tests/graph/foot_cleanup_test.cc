@@ -11,6 +11,7 @@
 #include "core/kinematics.h"
 #include "core/limb_ik.h"
 #include "core/locomotion_generator.h"
+#include "core/runs.h"
 #include "core/time_warp.h"
 #include "graph/motion_quality.h"
 #include "test_data.h"
@@ -178,6 +179,51 @@ TEST(FootCleanupTest, RealClipsGetNoLegPop) {
     const double before = MaxLegAcceleration(*m), after = MaxLegAcceleration(cleaned);
     EXPECT_GT(before, 0);
     EXPECT_LE(after, 1.25 * before) << "before " << before << ", after " << after;
+    // The acceleration guard (step 6): the clip's largest joint acceleration does not
+    // rise (its slack 0.1 %); without the guard it does on 131_01..03 (2466 -> 2584).
+    const Acceleration a0 = MeasureJointAcceleration(*m), a1 = MeasureJointAcceleration(cleaned);
+    EXPECT_LE(a1.max, 1.001 * a0.max) << "frame " << a1.max_frame << " joint " << a1.max_joint;
+  }
+}
+
+// Labels that flicker off for a frame or two inside a contact phase (labels carried
+// through a transition's blend switch from one clip's to the other's: cmu_daz/ walks,
+// docs/quality.md) split the phase in two, each held at its own spot: the foot had to
+// jump between them in the gap (on cmu_daz/ 52 of 200 suite walks got a cleanup peak
+// over 2x the uncleaned walk's). The acceleration guard (step 6) keeps every joint
+// within the largest acceleration it has in the input, and the foot still mostly
+// planted; without it the jump is there.
+TEST(FootCleanupTest, SplitPhaseMakesNoJump) {
+  const Fixture fx = MakeFixture();
+  // A slow, large slide: the two halves of a phase are held apart.
+  const core::Motion skating = AddSkate(fx.walk, 0.06 * fx.L, 1.6);
+  const double limit = MeasureJointAcceleration(skating).max;
+  core::Run longest;
+  for (const core::Run& r : core::RunsOfSet(fx.contacts.contact[0]))
+    if (r.end - r.begin > longest.end - longest.begin) longest = r;
+  ASSERT_GE(longest.end - longest.begin, 12);
+  for (int gap : {1, 2}) {
+    SCOPED_TRACE(gap);
+    core::FootContacts c = fx.contacts;
+    const int mid = (longest.begin + longest.end) / 2;
+    for (int f = mid; f < mid + gap; ++f) c.contact[0][f] = 0;
+    FootCleanupOptions unguarded;
+    unguarded.limit_acceleration = false;
+    core::Motion jumped = skating;
+    ASSERT_TRUE(CleanupFootSkate(&jumped, fx.feet, c, unguarded).ok());
+    if (gap == 1) {  // 1.4x the input's largest acceleration without the guard (2 frames: 1.04x)
+      ASSERT_GT(MeasureJointAcceleration(jumped).max, 1.2 * limit) << "the split phase should make the unguarded cleanup jump";
+    }
+
+    core::Motion cleaned = skating;
+    auto r = CleanupFootSkate(&cleaned, fx.feet, c);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_GT(r->guard_rounds, 0);
+    EXPECT_FALSE(r->guard_gave_up);
+    const Acceleration a = MeasureJointAcceleration(cleaned);
+    EXPECT_LE(a.max, limit * (1 + 1e-3)) << "frame " << a.max_frame << " joint " << a.max_joint;
+    // Still a cleanup: the planted feet slide much less than in the input.
+    EXPECT_LT(ContactSpeed(cleaned, fx.feet, fx.contacts, 1) * 3, ContactSpeed(skating, fx.feet, fx.contacts, 1));
   }
 }
 
@@ -230,6 +276,7 @@ TEST(FootCleanupTest, LowersTheRootWhenAPlantedFootIsOutOfReach) {
   core::Motion no_drop = skating;
   FootCleanupOptions o;
   o.adjust_root_height = false;
+  o.limit_acceleration = false;  // the stretched legs' IK without the drop is jerky: the guard would undo it
   auto r2 = CleanupFootSkate(&no_drop, fx.feet, fx.contacts, o);
   ASSERT_TRUE(r2.ok());
   EXPECT_EQ(r2->max_root_drop, 0.0);
