@@ -4,12 +4,15 @@
 // the candidate search at that same fixed threshold; recall = share of the dense
 // transitions the candidate mode finds (exactly, and within +-1 frame), precision,
 // pairs evaluated and wall time of each, and whether two candidate runs agree.
+// Both searches run with the same take budget (TransitionFinderParams::takes_per_family,
+// --takes; 0: none in either), so that they compare like with like.
 //
 // Run:  build/bench/candidate_recall_bench [--data DIR] [--set cmu] [--knn K] [--threshold T]
-//                                          [--dense-cache FILE] [--no-repeat]
-// (defaults: $MOGRAPH_DATA or the shared data folder, cmu, BuildParams{}.knn, auto).
+//                                          [--takes T] [--dense-cache FILE] [--no-repeat]
+// (defaults: $MOGRAPH_DATA or the shared data folder, cmu, BuildParams{}.knn, auto,
+// kDefaultTakesPerFamily).
 // --dense-cache FILE: the dense result (threshold and transitions) is read from FILE when
-// it exists and was made from a database of the same frame count, else computed and
+// it exists and was made from a database of the same frame count and take budget, else computed and
 // written there, so that candidate-mode variants on a large set are compared against one
 // dense run (at 1 h it takes minutes). --no-repeat skips the second candidate run (the
 // determinism check), for timing the candidate search alone.
@@ -37,6 +40,7 @@ namespace {
 // What the recall is measured against: the dense search's threshold and transitions.
 struct DenseResult {
   int num_frames = 0;
+  int takes_per_family = 0;
   double threshold = 0;
   std::string threshold_mode;
   long long pairs_evaluated = 0;
@@ -45,14 +49,16 @@ struct DenseResult {
   bool from_cache = false;
 };
 
-// The cache file: a header line "mograph-dense-cache 2 FRAMES THRESHOLD PAIRS SECONDS",
+// The cache file: a header line "mograph-dense-cache 3 FRAMES TAKES THRESHOLD PAIRS SECONDS",
 // the threshold mode on the next line, then "from_clip from_frame to_clip to_frame cost" lines.
-bool ReadDense(const std::filesystem::path& path, int num_frames, DenseResult* out) {
+bool ReadDense(const std::filesystem::path& path, int num_frames, int takes, DenseResult* out) {
   std::ifstream in(path);
   std::string magic;
   int version = 0;
-  if (!(in >> magic >> version >> out->num_frames >> out->threshold >> out->pairs_evaluated >> out->seconds) ||
-      magic != "mograph-dense-cache" || version != 2 || out->num_frames != num_frames)
+  if (!(in >> magic >> version >> out->num_frames >> out->takes_per_family >> out->threshold >>
+        out->pairs_evaluated >> out->seconds) ||
+      magic != "mograph-dense-cache" || version != 3 || out->num_frames != num_frames ||
+      out->takes_per_family != takes)
     return false;
   in >> std::ws;
   std::getline(in, out->threshold_mode);
@@ -64,8 +70,8 @@ bool ReadDense(const std::filesystem::path& path, int num_frames, DenseResult* o
 bool WriteDense(const std::filesystem::path& path, const DenseResult& d) {
   std::ofstream out(path);
   out.precision(17);
-  out << "mograph-dense-cache 2 " << d.num_frames << ' ' << d.threshold << ' ' << d.pairs_evaluated << ' '
-      << d.seconds << '\n'
+  out << "mograph-dense-cache 3 " << d.num_frames << ' ' << d.takes_per_family << ' ' << d.threshold << ' '
+      << d.pairs_evaluated << ' ' << d.seconds << '\n'
       << d.threshold_mode << '\n';
   for (const auto& t : d.transitions)
     out << t.from_clip << ' ' << t.from_frame << ' ' << t.to_clip << ' ' << t.to_frame << ' ' << t.cost << '\n';
@@ -76,7 +82,7 @@ bool WriteDense(const std::filesystem::path& path, const DenseResult& d) {
 // its cached result (see --dense-cache). False (message printed) on an error.
 bool DenseOf(const std::shared_ptr<const graph::MotionDatabase>& db, graph::TransitionFinderParams p,
              const std::filesystem::path& cache, DenseResult* dense) {
-  if (!cache.empty() && ReadDense(cache, db->num_frames(), dense)) {
+  if (!cache.empty() && ReadDense(cache, db->num_frames(), p.takes_per_family, dense)) {
     dense->from_cache = true;
     return true;
   }
@@ -93,8 +99,8 @@ bool DenseOf(const std::shared_ptr<const graph::MotionDatabase>& db, graph::Tran
                                                                              found->threshold_used, p.window_frames,
                                                                              graph::kAutoSccShare, pool.cap));
   }
-  *dense = {db->num_frames(), found->threshold_used, found->threshold_mode, found->pairs_evaluated, found->seconds,
-            std::move(found->candidates), false};
+  *dense = {db->num_frames(), p.takes_per_family, found->threshold_used, found->threshold_mode,
+            found->pairs_evaluated, found->seconds, std::move(found->candidates), false};
   if (!cache.empty() && !WriteDense(cache, *dense))
     std::fprintf(stderr, "candidate_recall_bench: could not write %s\n", cache.c_str());
   return true;
@@ -132,6 +138,7 @@ int Run(int argc, char** argv) {
   std::filesystem::path data = std::getenv("MOGRAPH_DATA") ? std::getenv("MOGRAPH_DATA") : MOGRAPH_DEFAULT_DATA;
   std::string set = "cmu";
   int knn = graph::BuildParams{}.knn;
+  int takes = graph::kDefaultTakesPerFamily;
   std::optional<double> threshold;
   std::filesystem::path cache;
   bool repeat = true;
@@ -142,11 +149,12 @@ int Run(int argc, char** argv) {
     else if (a == "--set") set = next();
     else if (a == "--knn") knn = std::atoi(next().c_str());
     else if (a == "--threshold") threshold = std::atof(next().c_str());
+    else if (a == "--takes") takes = std::atoi(next().c_str());
     else if (a == "--dense-cache") cache = next();
     else if (a == "--no-repeat") repeat = false;
     else {
       std::fprintf(stderr,
-                   "usage: candidate_recall_bench [--data DIR] [--set SUBDIR] [--knn K] [--threshold T] "
+                   "usage: candidate_recall_bench [--data DIR] [--set SUBDIR] [--knn K] [--threshold T] [--takes T] "
                    "[--dense-cache FILE] [--no-repeat]\n");
       return 2;
     }
@@ -177,6 +185,7 @@ int Run(int argc, char** argv) {
   p.num_threads = 2;
   p.threshold = threshold;
   p.keep_below_cap = true;
+  p.takes_per_family = std::max(0, takes);
   DenseResult dense;
   if (!DenseOf(db, p, cache, &dense)) return 1;
   p.threshold = dense.threshold;
@@ -198,8 +207,8 @@ int Run(int argc, char** argv) {
   const RecallCounts rc = CountRecall(dense, found);
   const int exact = rc.exact, near = rc.near;
   const double nd = std::max<size_t>(1, dense.transitions.size());
-  std::printf("%s: %d frames at 30 fps, threshold %.4f (%s)\n", set.c_str(), db->num_frames(), *p.threshold,
-              dense.threshold_mode.c_str());
+  std::printf("%s: %d frames at 30 fps, threshold %.4f (%s), takes per family %d in both modes\n", set.c_str(),
+              db->num_frames(), *p.threshold, dense.threshold_mode.c_str(), p.takes_per_family);
   std::printf("| mode | transitions | pairs evaluated | share of dense pairs | wall s |\n|---|---|---|---|---|\n");
   std::printf("| dense%s | %zu | %lld | 100 %% | %.2f |\n", dense.from_cache ? " (cache)" : "", dense.transitions.size(),
               dense.pairs_evaluated, dense.seconds);

@@ -610,6 +610,129 @@ std::vector<int> TakeFamilies(const std::unordered_map<uint64_t, int>& hits, con
   return family;
 }
 
+// TransitionFinderParams::takes_per_family resolved for the mode: 0 = no budget.
+int TakesPerFamily(const TransitionFinderParams& p, bool dense) {
+  if (p.takes_per_family >= 0) return p.takes_per_family;
+  return dense ? 0 : kDefaultTakesPerFamily;
+}
+
+// The take budget (TransitionFinderParams::takes_per_family) on `minima` (sorted by
+// (a, b)), families as TakeFamilies gives them: keep[i] = 1 when minimum i stays.
+// Window w sees each minimum it is an end of, grouped by the family of the clip at the
+// other end; in each family the takes are ranked by w's cheapest minimum into them
+// (equal ones: the lower clip first) and the minima into the first `takes` are kept
+// by w; a minimum stays when either of its windows keeps it. What a window keeps
+// depends only on its own minima (in parallel, the same for any thread count), and the
+// budget applied again keeps everything (each window's first takes keep their minima).
+std::vector<uint8_t> TakeBudget(const Context& ctx, const std::vector<int>& family, int takes,
+                                const std::vector<Minimum>& minima) {
+  const int n = ctx.n;
+  const std::vector<int>& clip = ctx.cloud.frame_clip;
+  const size_t m = minima.size();
+  // Window w's minima: as a at [a_start[w], a_start[w + 1]) of `minima`, as b at
+  // [b_start[w], b_start[w + 1]) of by_b (a counting sort by b).
+  std::vector<uint32_t> a_start(static_cast<size_t>(n) + 1, 0), b_start(static_cast<size_t>(n) + 1, 0);
+  for (const Minimum& x : minima) {
+    ++a_start[x.a + 1];
+    ++b_start[x.b + 1];
+  }
+  for (int w = 0; w < n; ++w) {
+    a_start[w + 1] += a_start[w];
+    b_start[w + 1] += b_start[w];
+  }
+  std::vector<uint32_t> by_b(m);
+  {
+    std::vector<uint32_t> next(b_start.begin(), b_start.end() - 1);
+    for (size_t i = 0; i < m; ++i) by_b[next[minima[i].b]++] = static_cast<uint32_t>(i);
+  }
+  // Written by window a and by window b respectively: no two threads write one byte.
+  std::vector<uint8_t> kept_by_a(m, 0), kept_by_b(m, 0);
+  struct End {
+    int family, clip;  // of the other end
+    float d;
+    uint32_t i;
+    bool as_b;  // w is the minimum's b
+    bool operator<(const End& o) const {
+      if (family != o.family) return family < o.family;
+      if (clip != o.clip) return clip < o.clip;
+      return d != o.d ? d < o.d : i < o.i;
+    }
+  };
+  struct Take {
+    float d;     // w's cheapest minimum into it (float kernel)
+    uint32_t i;  // that minimum
+    int clip;
+    size_t begin, end;  // its ends, sorted
+    double exact = std::numeric_limits<double>::quiet_NaN();  // D of minimum i in double, when needed
+  };
+  // Whether take x ranks before take y: as Context::Beats orders entries, by the float
+  // values unless they are within kFloatTieD, then by the double closed form, equal ones
+  // (within kExactTieD) by clip. So both modes, whose float kernels round differently,
+  // rank copies of one take alike.
+  auto before = [&](Take& x, Take& y) {
+    if (x.d < y.d - kFloatTieD) return true;
+    if (x.d > y.d + kFloatTieD) return false;
+    if (std::isnan(x.exact)) x.exact = ctx.Exact(minima[x.i].a, minima[x.i].b);
+    if (std::isnan(y.exact)) y.exact = ctx.Exact(minima[y.i].a, minima[y.i].b);
+    if (std::abs(x.exact - y.exact) <= kExactTieD) return x.clip < y.clip;
+    return x.exact < y.exact;
+  };
+  const int num_threads = std::max(1, ctx.params->num_threads);
+  std::vector<std::vector<End>> ends_of(num_threads);
+  std::vector<std::vector<Take>> takes_of(num_threads);
+  ParallelFor(num_threads, static_cast<size_t>(n), 4096, [&](const ParallelChunk& chunk) {
+    std::vector<End>& ends = ends_of[chunk.slot];
+    std::vector<Take>& tk = takes_of[chunk.slot];
+    for (size_t w = chunk.begin; w < chunk.end; ++w) {
+      ends.clear();
+      for (uint32_t i = a_start[w]; i < a_start[w + 1]; ++i) {
+        const int c = clip[minima[i].b];
+        ends.push_back({family[c], c, minima[i].d, i, false});
+      }
+      for (uint32_t j = b_start[w]; j < b_start[w + 1]; ++j) {
+        const uint32_t i = by_b[j];
+        const int c = clip[minima[i].a];
+        ends.push_back({family[c], c, minima[i].d, i, true});
+      }
+      std::sort(ends.begin(), ends.end());
+      for (size_t g = 0; g < ends.size();) {  // one family of the other end: [g, h)
+        size_t h = g;
+        tk.clear();
+        while (h < ends.size() && ends[h].family == ends[g].family) {
+          const size_t t0 = h;
+          while (h < ends.size() && ends[h].family == ends[g].family && ends[h].clip == ends[t0].clip) ++h;
+          tk.push_back({ends[t0].d, ends[t0].i, ends[t0].clip, t0, h});
+        }
+        // The first `takes` by `before`, each the first of the rest in clip order that no
+        // later one ranks before (a scan: `before` need not be transitive near ties).
+        const size_t keep = std::min(tk.size(), static_cast<size_t>(takes));
+        if (keep < tk.size())
+          for (size_t t = 0; t < keep; ++t) {
+            size_t best = t;
+            for (size_t u = t + 1; u < tk.size(); ++u)
+              if (before(tk[u], tk[best])) best = u;
+            std::rotate(tk.begin() + static_cast<std::ptrdiff_t>(t), tk.begin() + static_cast<std::ptrdiff_t>(best),
+                        tk.begin() + static_cast<std::ptrdiff_t>(best) + 1);
+          }
+        for (size_t t = 0; t < keep; ++t)
+          for (size_t e = tk[t].begin; e < tk[t].end; ++e) (ends[e].as_b ? kept_by_b : kept_by_a)[ends[e].i] = 1;
+        g = h;
+      }
+    }
+  });
+  for (size_t i = 0; i < m; ++i) kept_by_a[i] |= kept_by_b[i];
+  return kept_by_a;
+}
+
+// The entries of *v whose keep[i] is set, in order.
+template <class T>
+void KeepOnly(const std::vector<uint8_t>& keep, std::vector<T>* v) {
+  size_t o = 0;
+  for (size_t i = 0; i < v->size(); ++i)
+    if (keep[i]) (*v)[o++] = (*v)[i];
+  v->resize(o);
+}
+
 // Steepest descent on the exact distance from (a, b) (cost d) until a true local
 // minimum: that minimum when it is below the cap and not trivial, else nullopt (the
 // descent slid into the diagonal valley).
@@ -791,11 +914,16 @@ void AppendKey(std::vector<uint64_t>* out, uint64_t key) {
 // between copies of two different motions are reached this way from the ones found.
 // Only minima below level_d (D) propagate, and only pairs of matches of which at least
 // one comes from a minimum with fresh[i] set (the others gave their pair in an earlier
-// round, which evaluated it: it is known now). Returns the canonical keys of such pairs
-// that are not known yet (sorted, unique).
-std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Minimum>& minima,
-                                      const std::vector<uint8_t>& fresh, const SparseDistances& dist, int reach,
-                                      float level_d) {
+// round, which evaluated it: it is known now). The pairs not known yet are evaluated and
+// added to `dist`, block by block of kPropagationBlock matches (each block's pairs, with
+// their repeats, held at once: on the 3 h set one round's were ~3.5 GB, 7.1 GB peak);
+// a block's pairs known from an earlier block are skipped, so the pairs added, and their
+// values, are those of one block. Returns their canonical keys (sorted, unique).
+constexpr size_t kPropagationBlock = size_t{1} << 22;
+
+std::vector<uint64_t> PropagatedPairs(const Context& ctx, const DistanceKernel& kernel,
+                                      const std::vector<Minimum>& minima, const std::vector<uint8_t>& fresh,
+                                      SparseDistances& dist, int reach, float level_d) {
   const int n = ctx.n;
   const std::vector<int>& clip = ctx.cloud.frame_clip;
   struct Match {
@@ -812,43 +940,55 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
     match.push_back({m.b, m.a, fresh[i] != 0});
   }
   std::sort(match.begin(), match.end());
-  // In parallel over the matches (Peek only reads), then merged: the result does not
-  // depend on the thread count.
   const int num_threads = std::max(1, ctx.params->num_threads);
-  std::vector<std::vector<uint64_t>> thread_out(num_threads);
-  const bool reference = ctx.params->propagate_every_pair;  // repeats kept until the end
-  ParallelFor(num_threads, match.size(), 4096, [&](const ParallelChunk& chunk) {
-    std::vector<uint64_t>& out = thread_out[chunk.slot];
-    for (size_t i = chunk.begin; i < chunk.end; ++i) {
-      const auto [x, y, fresh_i] = match[i];
-      for (size_t j = i + 1; j < match.size() && match[j].x <= x + reach; ++j) {
-        const auto [x2, z, fresh_j] = match[j];
-        if (clip[x2] != clip[x]) break;
-        if (!fresh_i && !fresh_j) continue;
-        const int y2 = y + (x2 - x);
-        if (y2 >= n || clip[y2] != clip[y] || !ctx.cloud.WindowInside(y2, ctx.k) || y2 == z || ctx.Trivial(y2, z))
-          continue;
-        const int a = std::min(y2, z), b = std::max(y2, z);
-        if (!std::isnan(dist.Peek(a, b))) continue;
-        if (reference) out.push_back(Key(a, b, n));
-        else AppendKey(&out, Key(a, b, n));
+  const bool reference = ctx.params->propagate_every_pair;  // repeats kept until the block's end
+  std::vector<uint64_t> all;
+  for (size_t block = 0; block < match.size(); block += kPropagationBlock) {
+    const size_t block_end = std::min(match.size(), block + kPropagationBlock);
+    // In parallel over the block's matches (Peek only reads), then merged: the result does
+    // not depend on the thread count.
+    std::vector<std::vector<uint64_t>> thread_out(num_threads);
+    ParallelFor(num_threads, block_end - block, 4096, [&](const ParallelChunk& chunk) {
+      std::vector<uint64_t>& out = thread_out[chunk.slot];
+      for (size_t i = block + chunk.begin; i < block + chunk.end; ++i) {
+        const auto [x, y, fresh_i] = match[i];
+        for (size_t j = i + 1; j < match.size() && match[j].x <= x + reach; ++j) {
+          const auto [x2, z, fresh_j] = match[j];
+          if (clip[x2] != clip[x]) break;
+          if (!fresh_i && !fresh_j) continue;
+          const int y2 = y + (x2 - x);
+          if (y2 >= n || clip[y2] != clip[y] || !ctx.cloud.WindowInside(y2, ctx.k) || y2 == z || ctx.Trivial(y2, z))
+            continue;
+          const int a = std::min(y2, z), b = std::max(y2, z);
+          if (!std::isnan(dist.Peek(a, b))) continue;
+          if (reference) out.push_back(Key(a, b, n));
+          else AppendKey(&out, Key(a, b, n));
+        }
       }
+    });
+    // Each thread's pairs unique first (one pair comes from many matches), then all of them.
+    size_t total = 0;
+    for (auto& t : thread_out) {
+      SortUnique(&t);
+      total += t.size();
     }
-  });
-  // Each thread's pairs unique first (one pair comes from many matches), then all of them.
-  size_t total = 0;
-  for (auto& t : thread_out) {
-    SortUnique(&t);
-    total += t.size();
+    std::vector<uint64_t> more;
+    more.reserve(total);
+    for (auto& t : thread_out) {
+      more.insert(more.end(), t.begin(), t.end());
+      std::vector<uint64_t>().swap(t);
+    }
+    SortUnique(&more);
+    std::vector<float> values(more.size());
+    ParallelFor(num_threads, more.size(), 4096, [&](const ParallelChunk& chunk) {
+      for (size_t i = chunk.begin; i < chunk.end; ++i)
+        values[i] = kernel.PairDistance(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n));
+    });
+    dist.Add(more.size(), [&](size_t j) { return more[j]; }, [&](size_t j) { return values[j]; });
+    all.insert(all.end(), more.begin(), more.end());
   }
-  std::vector<uint64_t> out;
-  out.reserve(total);
-  for (auto& t : thread_out) {
-    out.insert(out.end(), t.begin(), t.end());
-    std::vector<uint64_t>().swap(t);
-  }
-  SortUnique(&out);
-  return out;
+  std::sort(all.begin(), all.end());  // the blocks' pairs are disjoint
+  return all;
 }
 
 // Propagation (PropagatedPairs) after the first descents: rounds of new pairs, their
@@ -860,8 +1000,12 @@ std::vector<uint64_t> PropagatedPairs(const Context& ctx, const std::vector<Mini
 constexpr int kPropagationRounds = 3;
 constexpr int kPropagationReach = 3;
 
+// With a take budget (takes > 0, families as TakeFamilies gives them) every round's
+// union is budgeted (TakeBudget) before the next round pairs it: the matches a window
+// propagates are then bounded by what the motions hold, not by their copies.
 Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseDistances& dist,
-                       const std::atomic<bool>* cancel, std::vector<Minimum>* minima) {
+                       const std::vector<int>& family, int takes, const std::atomic<bool>* cancel,
+                       std::vector<Minimum>* minima) {
   const int n = ctx.n;
   auto by_position = [](const Minimum& x, const Minimum& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; };
   // A fixed threshold propagates every minimum (all are below it). The automatic one
@@ -876,16 +1020,8 @@ Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseD
   std::vector<uint8_t> fresh(minima->size(), 1);  // per minimum: not paired in a round yet
   for (int round = 0; round < kPropagationRounds; ++round) {
     if (ctx.params->propagate_every_pair) std::fill(fresh.begin(), fresh.end(), 1);
-    std::vector<uint64_t> more = PropagatedPairs(ctx, *minima, fresh, dist, kPropagationReach, level_d);
+    std::vector<uint64_t> more = PropagatedPairs(ctx, kernel, *minima, fresh, dist, kPropagationReach, level_d);
     if (more.empty()) break;
-    {
-      std::vector<float> values(more.size());
-      ParallelFor(ctx.params->num_threads, more.size(), 4096, [&](const ParallelChunk& chunk) {
-        for (size_t i = chunk.begin; i < chunk.end; ++i)
-          values[i] = kernel.PairDistance(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n));
-      });
-      dist.Add(more.size(), [&](size_t j) { return more[j]; }, [&](size_t j) { return values[j]; });
-    }
     const std::vector<DescentStart> starts = DescentStarts(
         ctx, dist, more.size(),
         [&](size_t i) { return std::pair<int, int>(static_cast<int>(more[i] / n), static_cast<int>(more[i] % n)); },
@@ -908,7 +1044,12 @@ Status PropagateMinima(const Context& ctx, const DistanceKernel& kernel, SparseD
         fresh.push_back(1);
       }
     }
-    const bool grew = merged.size() > minima->size();
+    if (takes > 0 && !family.empty()) {
+      const std::vector<uint8_t> keep = TakeBudget(ctx, family, takes, merged);
+      KeepOnly(keep, &merged);
+      KeepOnly(keep, &fresh);
+    }
+    const bool grew = std::find(fresh.begin(), fresh.end(), 1) != fresh.end();  // a new minimum kept
     *minima = std::move(merged);
     if (!grew) break;
   }
@@ -926,6 +1067,43 @@ void DrawSparseImage(int n, int image_size, const SparseDistances& dist, Distanc
     float& v1 = image->values[static_cast<size_t>(im.pixel[a]) * im.side + im.pixel[b]];
     v1 = std::min(v1, d);
   });
+}
+
+// Pass 1 of the neighbour search (every window's knn nearest, CandidatePass), its
+// candidate keys appended to *keys, and the families of near-duplicate takes its hits
+// give (TakeFamilies: per clip its family's lowest clip, empty when there are none).
+Status FirstPass(const Context& ctx, const FeatureMatrix& reduced, const std::vector<int>& windows,
+                 const std::function<void(double)>& progress, const std::atomic<bool>* cancel,
+                 std::vector<uint64_t>* keys, std::vector<int>* family) {
+  const int num_clips = ctx.cloud.num_clips();
+  std::vector<int> clip_windows(num_clips, 0);  // feature rows per clip
+  for (int a : windows) ++clip_windows[ctx.cloud.frame_clip[a]];
+  // hits[(X, Y)] = windows of clip X with a pass-1 neighbour in clip Y (X != Y).
+  std::vector<std::unordered_map<uint64_t, int>> thread_hits(std::max(1, ctx.params->num_threads));
+  MG_RETURN_IF_ERROR(
+      CandidatePass(ctx, reduced, windows, windows, nullptr, progress, 0.05, 0.25, cancel, keys, &thread_hits));
+  std::unordered_map<uint64_t, int> hits;
+  for (auto& th : thread_hits) {
+    for (const auto& [pair, count] : th) hits[pair] += count;
+    std::unordered_map<uint64_t, int>().swap(th);
+  }
+  *family = TakeFamilies(hits, clip_windows);
+  return Status::Ok();
+}
+
+// The families of candidate mode's first pass, for a take budget in dense mode (the
+// same features and search: both modes budget with the same families).
+Result<std::vector<int>> FirstPassFamilies(const Context& ctx) {
+  auto features = BuildWindowFeatures(*ctx.db, ctx.cloud, ctx.k);
+  if (!features.ok()) return FinderError(features.error());
+  std::vector<int> family;
+  if (features->data.rows() < 2) return family;
+  FeatureNormalisation norm;
+  const FeatureMatrix reduced = ReduceFeatures(features->data, &norm);
+  features->data.resize(0, 0);
+  std::vector<uint64_t> keys;
+  MG_RETURN_IF_ERROR(FirstPass(ctx, reduced, features->windows, nullptr, nullptr, &keys, &family));
+  return family;
 }
 
 Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std::function<void(double)>& progress,
@@ -947,22 +1125,10 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
   // representative take of every other family (pass 2, below).
   std::vector<uint64_t> keys;
   const std::vector<int>& clip_of = ctx.cloud.frame_clip;
-  const int num_clips = ctx.cloud.num_clips();
-  std::vector<int> clip_windows(num_clips, 0);  // feature rows per clip
-  for (int a : features.windows) ++clip_windows[clip_of[a]];
-  // hits[(X, Y)] = windows of clip X with a pass-1 neighbour in clip Y (X != Y).
-  std::vector<std::unordered_map<uint64_t, int>> thread_hits(std::max(1, ctx.params->num_threads));
-  MG_RETURN_IF_ERROR(CandidatePass(ctx, reduced, features.windows, features.windows, nullptr, progress, 0.05, 0.25,
-                                   cancel, &keys, &thread_hits));
-  std::unordered_map<uint64_t, int> hits;
-  for (auto& th : thread_hits) {
-    for (const auto& [pair, count] : th) hits[pair] += count;
-    std::unordered_map<uint64_t, int>().swap(th);
-  }
+  std::vector<int> family;
+  MG_RETURN_IF_ERROR(FirstPass(ctx, reduced, features.windows, progress, cancel, &keys, &family));
   // Pass 2 searches the windows of one representative take per family (the lowest
   // clip index), skipping the window's own family.
-  std::vector<int> family = TakeFamilies(hits, clip_windows);
-  std::unordered_map<uint64_t, int>().swap(hits);
   if (!family.empty()) {
     std::vector<int> rep_windows;
     for (int a : features.windows)
@@ -991,8 +1157,10 @@ Status RunCandidates(const Context& ctx, const DistanceKernel& kernel, const std
   auto found = SparseMinima(ctx, kernel, dist, starts, cancel);
   if (!found.ok()) return found.error();
   *minima = std::move(found).value();
+  const int takes = TakesPerFamily(*ctx.params, /*dense=*/false);
+  if (takes > 0 && !family.empty()) KeepOnly(TakeBudget(ctx, family, takes, *minima), minima);
   if (progress) progress(0.75);
-  MG_RETURN_IF_ERROR(PropagateMinima(ctx, kernel, dist, cancel, minima));
+  MG_RETURN_IF_ERROR(PropagateMinima(ctx, kernel, dist, family, takes, cancel, minima));
   *pairs_evaluated = static_cast<long long>(dist.size());
   DrawSparseImage(n, ctx.params->image_size, dist, image);
   if (progress) progress(0.9);
@@ -1007,6 +1175,8 @@ Status ValidateParams(const MotionDatabase& db, const TransitionFinderParams& p)
   if (p.knn < 1) return bad("knn: expected >= 1, got " + std::to_string(p.knn));
   if (p.descent_memo_pairs < 0)
     return bad("descent_memo_pairs: expected >= 0, got " + std::to_string(p.descent_memo_pairs));
+  if (p.takes_per_family < -1)
+    return bad("takes_per_family: expected -1 (automatic) or >= 0, got " + std::to_string(p.takes_per_family));
   if (p.image_size < 0) return bad("image_size: expected >= 0, got " + std::to_string(p.image_size));
   if (p.num_threads < 1) return bad("num_threads: expected >= 1, got " + std::to_string(p.num_threads));
   if (p.dense_limit_frames < 0)
@@ -1356,6 +1526,12 @@ Result<TransitionFinderResult> Select(Context& ctx, TransitionMinima found,
   result.feature_normalisation = std::move(found.feature_normalisation);
   result.image = std::move(found.image);
   FinishImage(&result.image);
+  // Candidate mode budgets its minima as it searches; dense mode only when asked.
+  if (const int takes = TakesPerFamily(params, /*dense=*/true); found.mode_used == "dense" && takes > 0) {
+    auto family = FirstPassFamilies(ctx);
+    if (!family.ok()) return family.error();
+    if (!family->empty()) KeepOnly(TakeBudget(ctx, *family, takes, found.minima), &found.minima);
+  }
   const std::vector<Minimum>& minima = found.minima;
 
   // Threshold.

@@ -15,7 +15,9 @@
 //   mask[a + k - 1] == mask[b + k - 1] (both ends of the blend).
 // - Costs are relative: sqrt(D) / Skeleton::CharacteristicLength() (unit-free).
 // - kDense finds every minimum; kCandidates (FLANN neighbours, then descents) a
-//   subset of them. Results do not depend on the thread count.
+//   subset of them, within a budget per window for near-duplicate takes
+//   (takes_per_family; dense mode only when asked). Results do not depend on the
+//   thread count.
 // Each returned Transition carries the cost and align of the double-precision
 // reference (ReferenceWindowDistance), not the float kernel's value.
 #pragma once
@@ -81,6 +83,17 @@ struct TransitionFinderParams {
   // the repeats of a pair until the round's end (the same result, more look-ups and
   // memory).
   bool propagate_every_pair = false;
+  // The budget of near-duplicate takes (many takes of one walk; a benchmark set's
+  // resampled copies): a window keeps its minima with at most this many takes of each
+  // family of near-duplicates, those holding its cheapest minima there (docs/graph.md,
+  // "session 16"); a minimum stays when either of its windows keeps it. Families:
+  // clips of which at least half the windows of each have a first-pass neighbour in
+  // the other (the second neighbour pass's). On copy sets the minima otherwise grow as
+  // frames x copies (every window has one with every copy of itself), and the search
+  // with them. -1: kDefaultTakesPerFamily in candidate mode, none in dense mode;
+  // 0: none; >= 1: in either mode (dense mode then runs the first neighbour pass for
+  // the families, so that the two modes can be compared like with like).
+  int takes_per_family = -1;
   // Same-clip pairs with |a - b| below this many frames are trivial (never minima,
   // still neighbours); >= 0, or -1: window_frames.
   int exclude_diagonal_frames = -1;
@@ -98,6 +111,9 @@ struct TransitionFinderParams {
   // rises with it (AutoThresholdCap). 1: every window k (BuildParams bounds it).
   double max_blend_scale = 1;
 };
+
+// TransitionFinderParams::takes_per_family's candidate-mode default.
+inline constexpr int kDefaultTakesPerFamily = 2;
 
 // What a second automatic threshold stage chooses among (keep_below_cap): a transition
 // is in at threshold t when its minimum_cost < t.

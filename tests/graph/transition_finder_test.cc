@@ -415,6 +415,9 @@ TEST_F(TransitionFinderTest, RejectsBadParameters) {
   p = {};
   p.num_threads = 0;
   expect_error(p, "num_threads");
+  p = {};
+  p.takes_per_family = -2;
+  expect_error(p, "takes_per_family");
   MotionDatabase empty;
   auto r = FindTransitions(empty, {});
   ASSERT_FALSE(r.ok());
@@ -535,6 +538,7 @@ TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMo
   p.threshold = kDefaultRelativeThreshold;
   p.require_contact_match = false;
   p.knn = 8;
+  p.takes_per_family = 0;  // every minimum (the budget: TakeBudgetBoundsTheMinimaOfCopies... below)
   auto motion_of = [&](int clip) { return clip / kCopies; };
   auto cross = [&](const Transition& t) { return motion_of(t.from_clip) != motion_of(t.to_clip); };
   p.mode = Mode::kDense;
@@ -573,6 +577,83 @@ TEST(TransitionFinderCandidates, NearDuplicateTakesDoNotHideTransitionsBetweenMo
   // (92.1 %); before the propagation 1,736 (13.6 %) and 1,472 (16.0 %).
   EXPECT_GE(all_hit, 0.9 * dense->candidates.size());
   EXPECT_GE(cross_hit, 0.9 * dense_cross);
+}
+
+// The take budget (takes_per_family) on copies of two walks: without it the minima a
+// frame grow with the copies (every window has one with every copy of itself); with
+// it they stay about the same from 4 to 12 copies, every take still has transitions to
+// and from the other walk, and candidate mode finds what dense mode with the same
+// budget finds.
+TEST(TransitionFinderCandidates, TakeBudgetBoundsTheMinimaOfCopiesAndKeepsTheWaysBetweenMotions) {
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = kDefaultRelativeThreshold;
+  p.require_contact_match = false;
+  p.knn = 8;
+  p.image_size = 0;
+  struct Run {
+    int copies;
+    double budget_per_frame = 0, all_per_frame = 0;
+  };
+  std::vector<Run> runs = {{4}, {12}};
+  for (Run& run : runs) {
+    auto db = CopiedWalks(run.copies);
+    ASSERT_TRUE(db.ok()) << db.error().message;
+    const int copies = run.copies;
+    auto motion_of = [&](int clip) { return clip / copies; };
+    p.mode = Mode::kCandidates;
+    p.takes_per_family = 0;
+    auto all = FindTransitions(*db, p);
+    ASSERT_TRUE(all.ok()) << all.error().message;
+    p.takes_per_family = -1;  // candidate mode's default budget
+    auto cand = FindTransitions(*db, p);
+    ASSERT_TRUE(cand.ok()) << cand.error().message;
+    run.all_per_frame = static_cast<double>(all->local_minima) / db->num_frames();
+    run.budget_per_frame = static_cast<double>(cand->local_minima) / db->num_frames();
+    // Every take keeps ways to and from the other walk.
+    std::vector<int> out_cross(db->num_clips(), 0), in_cross(db->num_clips(), 0);
+    for (const Transition& t : cand->candidates)
+      if (motion_of(t.from_clip) != motion_of(t.to_clip)) {
+        ++out_cross[t.from_clip];
+        ++in_cross[t.to_clip];
+      }
+    for (int c = 0; c < db->num_clips(); ++c) {
+      EXPECT_GT(out_cross[c], 0) << copies << " copies, clip " << c;
+      EXPECT_GT(in_cross[c], 0) << copies << " copies, clip " << c;
+    }
+    // Like with like: dense mode with the same budget.
+    p.mode = Mode::kDense;
+    p.takes_per_family = kDefaultTakesPerFamily;
+    auto dense = FindTransitions(*db, p);
+    ASSERT_TRUE(dense.ok()) << dense.error().message;
+    using Key = std::tuple<int, int, int, int>;
+    std::set<Key> found;
+    for (const Transition& t : cand->candidates) found.insert({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+    int hit = 0;
+    for (const Transition& t : dense->candidates) hit += found.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+    // A window keeps a way into every family it had one into: the windows leaving for the
+    // other walk are (nearly: a kept minimum may lack room for its blend) the same with
+    // the budget as without (dense mode: every minimum).
+    p.takes_per_family = 0;
+    auto dense_all = FindTransitions(*db, p);
+    ASSERT_TRUE(dense_all.ok()) << dense_all.error().message;
+    auto leaving = [&](const TransitionFinderResult& r) {
+      std::set<std::pair<int, int>> windows;
+      for (const Transition& t : r.candidates)
+        if (motion_of(t.from_clip) != motion_of(t.to_clip)) windows.insert({t.from_clip, t.from_frame});
+      return windows.size();
+    };
+    std::printf("[ info ] %d copies: minima %d without the budget, %d with it (dense with it %d); transitions %zu, "
+                "%d of the %zu dense ones with the budget found; windows leaving for the other walk (dense) %zu "
+                "without the budget, %zu with it\n",
+                copies, all->local_minima, cand->local_minima, dense->local_minima, cand->candidates.size(), hit,
+                dense->candidates.size(), leaving(*dense_all), leaving(*dense));
+    EXPECT_GE(hit, 0.9 * dense->candidates.size()) << copies << " copies";
+    EXPECT_GE(leaving(*dense), 0.98 * leaving(*dense_all)) << copies << " copies";
+  }
+  // 3x the copies: without the budget the minima a frame grow with them, with it not.
+  EXPECT_GT(runs[1].all_per_frame, 2 * runs[0].all_per_frame);
+  EXPECT_LT(runs[1].budget_per_frame, 1.25 * runs[0].budget_per_frame);
 }
 
 // Candidate mode's memory and look-up savings against its reference settings, on the
