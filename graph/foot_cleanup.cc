@@ -361,7 +361,6 @@ Status ApplyPlans(core::Motion* motion, const std::vector<FootPlan>& plans, cons
 constexpr int kGuardRounds = 6;       // rounds that halve the weights at an overshooting frame (kGuardKeep)
 constexpr int kGuardZeroRounds = 4;   // then rounds that zero them there, before the guard stops (what remains is kept)
 constexpr double kGuardKeep = 0.5;    // a halving round keeps this share of the weight at an overshooting frame
-constexpr double kGuardSlack = 1e-3;  // relative: an acceleration this close to its limit is not over it
 
 // The largest joint acceleration over the interior frames (file units / s^2) of the
 // world positions `pos` (frame-major, nj per frame).
@@ -395,6 +394,7 @@ std::vector<uint8_t> LegsOfJoints(const core::Skeleton& sk, const std::vector<Fo
 // Per frame, the plans to weaken there (bit k: plan k): those whose legs hold a joint
 // accelerating beyond `limit` (u/s^2) at that frame. Counts the frames in *over_frames.
 std::vector<uint8_t> Overshoots(const std::vector<Eigen::Vector3d>& pos, int nf, int nj, double dt, double limit,
+                                double slack,
                                 const std::vector<uint8_t>& legs, int* over_frames) {
   std::vector<uint8_t> over(nf, 0);
   const double inv_dt2 = 1.0 / (dt * dt);
@@ -403,7 +403,7 @@ std::vector<uint8_t> Overshoots(const std::vector<Eigen::Vector3d>& pos, int nf,
     for (int j = 0; j < nj; ++j) {
       const size_t i = static_cast<size_t>(f) * nj + j;
       const double a = (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2;
-      if (a > limit * (1 + kGuardSlack)) over[f] |= legs[j];
+      if (a > limit * (1 + slack)) over[f] |= legs[j];
     }
     *over_frames += over[f] != 0;
   }
@@ -456,7 +456,8 @@ Status GuardAccelerations(core::Motion* motion, const core::Motion& input, std::
   const double limit = LargestAcceleration(wp.pos, nf, nj, dt);
   for (int round = 0;; ++round) {
     int over_frames = 0;
-    const std::vector<uint8_t> over = Overshoots(core::GlobalPositions(*motion), nf, nj, dt, limit, legs, &over_frames);
+    const std::vector<uint8_t> over = Overshoots(core::GlobalPositions(*motion), nf, nj, dt, limit,
+                                                   std::max(0.0, options.acceleration_slack), legs, &over_frames);
     if (over_frames == 0) return Status::Ok();
     if (round == kGuardRounds + kGuardZeroRounds) {
       report->guard_gave_up = true;

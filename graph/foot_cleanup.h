@@ -38,7 +38,8 @@
 //     joint acceleration (second difference of the world positions, file
 //     units / s^2, over all joints and interior frames: what
 //     motion_quality.h's MeasureJointAcceleration reports). Where a joint of
-//     the result accelerates beyond the input's largest (slack 0.1 %), the IK
+//     the result accelerates beyond the input's largest (slack
+//     acceleration_slack, 3 %), the IK
 //     weights of the foot whose leg holds it (both feet for a joint outside the
 //     legs, which only the root drop moves) are lowered around that frame
 //     (halved there, eased back to 1 over `blend_s` either side, 2 `blend_s`
@@ -69,6 +70,11 @@ struct FootCleanupOptions {
   double max_root_drop = 0.05;   // largest lowering of the character, body lengths (CharacteristicLength)
   double pivot_height = 0.02;    // sigma of the pivot weights (step 2), body lengths; > 0
   bool limit_acceleration = true;  // the acceleration guard (step 6)
+  // Relative: the guard lets the largest acceleration rise this much (>= 0). 3 %: on the
+  // cmu/ suite (seeds 11-15) 0.1 % raised the largest skate 1.63 -> 1.81 u/s (over the
+  // sources' 1.79) for peaks 1.008x the input's; 3 % keeps cmu/'s skate as without the
+  // guard and still removes cmu_daz/'s pops (docs/quality.md).
+  double acceleration_slack = 0.03;
 };
 
 struct FootCleanupReport {
