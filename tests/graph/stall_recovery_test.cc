@@ -159,6 +159,26 @@ class DefaultGraphStallTest : public CmuGraphTest {
   static void SetUpTestSuite() { BuildCmu(BuildParams{}); }
 };
 
+// A suite path searched twice (no rendering), with a stall option of the search off
+// and then on: the expansions decide, the same walk on any machine.
+struct OffAndOn {
+  SynthesisResult off, on;
+};
+OffAndOn SearchWithAndWithout(const MotionGraph& g, const bench::SuitePath& p, bool PathSearchOptions::*option) {
+  SynthesisRequest rq;
+  rq.path = p.points;
+  rq.deadline_ms = 60000;
+  SynthesisOptions so;
+  so.render = false;
+  so.search.*option = false;
+  auto off = Synthesize(g, rq, so);
+  so.search.*option = true;
+  auto on = Synthesize(g, rq, so);
+  if (!off.ok() || !on.ok()) ADD_FAILURE() << (off.ok() ? on.error().message : off.error().message);
+  if (!off.ok() || !on.ok()) return {};
+  return {std::move(*off), std::move(*on)};
+}
+
 // stall_replan: a round whose plan would stand still is searched again with the
 // long horizon before anything is committed, and a long round that still would
 // goes back at once, instead of walking 2 H frames of standing still before the
@@ -174,19 +194,10 @@ TEST_F(DefaultGraphStallTest, IdlePlansAreSearchedAgainBeforeTheyAreWalked) {
   const auto suite = bench::Suite(17.73, 11);  // CMU units per metre (data README)
   for (const int k : {25, 23}) {
     SCOPED_TRACE("suite seed 11 path " + std::to_string(k) + ": " + suite[k].what);
-    SynthesisRequest rq;
-    rq.path = suite[k].points;
-    rq.deadline_ms = 60000;  // the expansions decide, the same walk on any machine
-    SynthesisOptions so;
-    so.render = false;
-    so.search.stall_replan = false;
-    auto late = Synthesize(g, rq, so);
-    ASSERT_TRUE(late.ok()) << late.error().message;
-    so.search.stall_replan = true;
-    auto early = Synthesize(g, rq, so);
-    ASSERT_TRUE(early.ok()) << early.error().message;
-    const SynthesisReport& a = late->report;
-    const SynthesisReport& b = early->report;
+    const OffAndOn r = SearchWithAndWithout(g, suite[k], &PathSearchOptions::stall_replan);
+    ASSERT_FALSE(HasFailure());
+    const SynthesisReport& a = r.off.report;  // found when walked
+    const SynthesisReport& b = r.on.report;   // found before
     std::printf("[ info ] path %d: stall found when walked: %lld expansions, %d frames, mean deviation %.3f bl; "
                 "before: %lld, %d frames, %.3f bl\n",
                 k, a.search.expanded, a.frames, a.path_error_mean_bl, b.search.expanded, b.frames,
@@ -215,19 +226,10 @@ TEST_F(DefaultGraphStallTest, ReplansThatStandStillGoBackAtOnce) {
   const MotionGraph& g = **graph_;
   const auto suite = bench::Suite(17.73, 11);  // CMU units per metre (data README)
   SCOPED_TRACE("suite seed 11 path 13: " + suite[13].what);
-  SynthesisRequest rq;
-  rq.path = suite[13].points;
-  rq.deadline_ms = 60000;  // the expansions decide, the same walk on any machine
-  SynthesisOptions so;
-  so.render = false;
-  so.search.stall_early_backtrack = false;
-  auto late = Synthesize(g, rq, so);
-  ASSERT_TRUE(late.ok()) << late.error().message;
-  so.search.stall_early_backtrack = true;
-  auto early = Synthesize(g, rq, so);
-  ASSERT_TRUE(early.ok()) << early.error().message;
-  const SynthesisReport& a = late->report;
-  const SynthesisReport& b = early->report;
+  const OffAndOn r = SearchWithAndWithout(g, suite[13], &PathSearchOptions::stall_early_backtrack);
+  ASSERT_FALSE(HasFailure());
+  const SynthesisReport& a = r.off.report;  // the next round decides
+  const SynthesisReport& b = r.on.report;   // back at once
   std::printf("[ info ] next round decides: %lld expansions, %d rounds; back at once: %lld, %d rounds\n",
               a.search.expanded, a.search.rounds, b.search.expanded, b.search.rounds);
   // The case: one replan, then one backtrack, either way.
@@ -236,7 +238,7 @@ TEST_F(DefaultGraphStallTest, ReplansThatStandStillGoBackAtOnce) {
   EXPECT_EQ(b.search.replans, 1);
   EXPECT_EQ(b.search.backtracks, 1);
   // The same walk, one round fewer.
-  EXPECT_EQ(late->walk.edges, early->walk.edges);
+  EXPECT_EQ(r.off.walk.edges, r.on.walk.edges);
   EXPECT_EQ(a.frames, b.frames);
   EXPECT_EQ(b.search.rounds, a.search.rounds - 1);
   EXPECT_LT(b.search.expanded, 0.95 * a.search.expanded);
