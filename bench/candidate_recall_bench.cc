@@ -95,9 +95,13 @@ bool DenseOf(const std::shared_ptr<const graph::MotionDatabase>& db, graph::Tran
   }
   if (found->below_cap) {
     const graph::BelowCapTransitions& pool = *found->below_cap;
-    graph::ApplySecondThreshold(&found.value(), graph::ConnectivityThreshold(db, pool.transitions, pool.minimum_cost,
-                                                                             found->threshold_used, p.window_frames,
-                                                                             graph::kAutoSccShare, pool.cap));
+    const Status st = graph::ApplySecondThreshold(
+        &found.value(), graph::ConnectivityThreshold(db, pool.transitions, pool.minimum_cost, found->threshold_used,
+                                                     p.window_frames, graph::kAutoSccShare, pool.cap));
+    if (!st.ok()) {
+      std::fprintf(stderr, "candidate_recall_bench: dense: %s\n", st.error().message.c_str());
+      return false;
+    }
   }
   *dense = {db->num_frames(), p.takes_per_family, found->threshold_used, found->threshold_mode,
             found->pairs_evaluated, found->seconds, std::move(found->candidates), false};

@@ -575,11 +575,11 @@ Result<ContactMask> ContactsStage(const MotionDatabase& db, const BuildParams& p
   return mask;
 }
 
-void ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
-                       TransitionFinderResult* found) {
-  if (!found->below_cap) return;
+Status ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
+                         TransitionFinderResult* found) {
+  if (!found->below_cap) return Status::Ok();
   const BelowCapTransitions& pool = *found->below_cap;
-  ApplySecondThreshold(found, ConnectivityThreshold(db, pool.transitions, pool.minimum_cost, found->threshold_used,
+  return ApplySecondThreshold(found, ConnectivityThreshold(db, pool.transitions, pool.minimum_cost, found->threshold_used,
                                                     params.window_frames(), params.connectivity, pool.cap));
 }
 
@@ -628,7 +628,7 @@ void ReportTransitions(const TransitionFinderResult& tr, BuildReport* report) {
 Result<TransitionFinderResult> Finished(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
                                         Result<TransitionFinderResult> found, BuildReport* report) {
   if (!found.ok()) return TransitionsError(found.error());
-  ConnectivityStage(db, params, &found.value());
+  if (Status st = ConnectivityStage(db, params, &found.value()); !st.ok()) return TransitionsError(st.error());
   ReportTransitions(found.value(), report);
   return found;
 }

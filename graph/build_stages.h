@@ -167,8 +167,9 @@ Result<TransitionFinderResult> MergeTransitionsStage(const std::shared_ptr<const
 TransitionFinderParams TransitionParamsFor(ContactMask contacts, const BuildParams& params);
 // The automatic threshold's second stage, after the finder (TransitionsStage and
 // MergeTransitionsStage call it): ConnectivityThreshold on `found`'s below_cap, then
-// ApplySecondThreshold. A fixed threshold (no below_cap) leaves `found` as it is.
-void ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
+// ApplySecondThreshold (its error, if any). A fixed threshold (no below_cap) leaves
+// `found` as it is.
+[[nodiscard]] Status ConnectivityStage(const std::shared_ptr<const MotionDatabase>& db, const BuildParams& params,
                        TransitionFinderResult* found);
 
 // Graph: MotionGraph::Build (largest SCC, frozen CSR). report: transitions, nodes,

@@ -1569,16 +1569,16 @@ Result<TransitionFinderResult> Select(Context& ctx, TransitionMinima found,
 
 }  // namespace
 
-void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second) {
-  if (!result->below_cap) return;
+Status ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second) {
+  if (!result->below_cap) return Status::Ok();
   const double first = result->threshold_used;
   result->threshold_mode += "; " + second.description;
   BelowCapTransitions& pool = *result->below_cap;
   const double t = std::clamp(second.threshold, first, std::max(first, pool.cap));
-  // A failed reference leaves a NaN cost, which the graph refuses (see the header).
-  if (pool.reference) (void)ReferenceCosts(*pool.reference, pool.costed_below, t, &pool);
+  const Status costed = pool.reference ? ReferenceCosts(*pool.reference, pool.costed_below, t, &pool) : Status::Ok();
   SelectBelow(pool, t, result);
   result->below_cap.reset();
+  return costed;
 }
 
 Result<TransitionMinima> FindTransitionMinima(const MotionDatabase& db, const TransitionFinderParams& params,

@@ -176,9 +176,9 @@ struct TransitionFinderResult {
 // dropped_by_contacts and dropped_no_blend_room follow it, threshold_mode gets "; " + second.description, and
 // below_cap is released. A result without below_cap is left as it is. The candidates
 // it adds get their reference cost and alignment here (in parallel); one whose
-// reference fails (it cannot for windows the finder found) gets a NaN cost, which
-// MotionGraph::Build refuses.
-void ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second);
+// reference fails (it cannot for windows the finder found) gets a NaN cost, and the
+// first such error is returned (the result is then not to be used).
+[[nodiscard]] Status ApplySecondThreshold(TransitionFinderResult* result, const AutoThreshold& second);
 
 // ---- The search in two halves, for sharded builds (mograph build --shard / --merge).
 // FindTransitions = FindTransitionMinima (the distance matrix and its local minima:

@@ -172,7 +172,7 @@ TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
                                                      first->threshold_used, params.window_frames(), params.connectivity,
                                                      pool.cap);
   TransitionFinderResult refined = first.value();
-  ConnectivityStage(database, params, &refined);
+  ASSERT_TRUE(ConnectivityStage(database, params, &refined).ok());
   EXPECT_FALSE(refined.below_cap.has_value());
   EXPECT_EQ(refined.threshold_mode, first->threshold_mode + "; " + second.description);
   EXPECT_EQ(refined.threshold_used,
@@ -202,7 +202,7 @@ TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
       raised_to = 0.5 * (static_cast<double>(levels[i]) + levels[i + 1]);
     }
   TransitionFinderResult raised = first.value();
-  ApplySecondThreshold(&raised, AutoThreshold{raised_to, "raised"});
+  ASSERT_TRUE(ApplySecondThreshold(&raised, AutoThreshold{raised_to, "raised"}).ok());
   EXPECT_EQ(raised.threshold_used, raised_to);
   EXPECT_GT(raised.candidates.size(), first->candidates.size() + 10);  // it added some
   TransitionFinderParams fixed_tp = tp;
@@ -223,7 +223,7 @@ TEST(BuildStagesTest, ConnectivityStageFollowsTheFinder) {
 
   // A second threshold below the first stage's is clamped to it: the first stage's choice.
   TransitionFinderResult lower = first.value();
-  ApplySecondThreshold(&lower, AutoThreshold{0.0, "lower"});
+  ASSERT_TRUE(ApplySecondThreshold(&lower, AutoThreshold{0.0, "lower"}).ok());
   EXPECT_EQ(lower.threshold_used, first->threshold_used);
   EXPECT_EQ(lower.candidates.size(), first->candidates.size());
   EXPECT_EQ(lower.threshold_mode, first->threshold_mode + "; lower");
