@@ -696,12 +696,18 @@ class Searcher {
   // extension ends the walk), adding their cost to *g; *used: how many edges.
   // False when an edge no longer plays.
   bool PlayKept(bool ends, State* st, double* g, size_t* used) {
-    int committed = 0;
     *used = 0;
-    while (*used < best_edges_.size() && !st->ended && (ends || committed < round_.commit)) {
+    return PlayOn(ends ? -1 : round_.commit, st, g, used);
+  }
+  // Plays the round's best extension on from edge *used and *st until `frames`
+  // output frames are played (< 0: all its edges), adding their cost to *g and
+  // counting the edges in *used. False when an edge no longer plays.
+  bool PlayOn(int frames, State* st, double* g, size_t* used) {
+    int played = 0;
+    while (*used < best_edges_.size() && !st->ended && (frames < 0 || played < frames)) {
       State next;
       if (PlayEdge(cx_, round_.lambda, *st, best_edges_[*used], INT_MAX, kInf, &next, g) != Play::kOk) return false;
-      committed += next.frame - st->frame;
+      played += next.frame - st->frame;
       *st = next;
       ++*used;
     }
@@ -731,12 +737,17 @@ class Searcher {
   // Would what Commit keeps of the round's best extension stand still
   // (StallRecovery::StandsStill), the walk neither starting nor ending there?
   bool IdlesInCommit(const State& cur) {
-    if (cur.last_frame < 0 || EndsWithin(cur)) return false;
-    State st = cur;
-    double g = 0;
+    State end;
     size_t used = 0;
-    if (!PlayKept(false, &st, &g, &used) || st.ended || st.frame <= cur.frame) return false;
-    return StallRecovery::StandsStill(cx_, cur.last_position, st.last_position, st.frame - cur.frame);
+    return IdleCommit(cur, &end, &used);
+  }
+  // IdlesInCommit, and where the commit ends: the state *end after its *used edges.
+  bool IdleCommit(const State& cur, State* end, size_t* used) {
+    if (cur.last_frame < 0 || EndsWithin(cur)) return false;
+    *end = cur;
+    double g = 0;
+    if (!PlayKept(false, end, &g, used) || end->ended || end->frame <= cur.frame) return false;
+    return StallRecovery::StandsStill(cx_, cur.last_position, end->last_position, end->frame - cur.frame);
   }
 
   // A recovery round's plan from cur that stands still over its commit and the
@@ -744,23 +755,13 @@ class Searcher {
   // starting nor ending there): the frame the commit reaches, at which the next
   // round would start; -1 otherwise.
   int IdlesOverTwoCommits(const State& cur) {
-    if (cur.last_frame < 0 || EndsWithin(cur)) return -1;
-    State st = cur;
-    double g = 0;
+    State mid;
     size_t used = 0;
-    if (!PlayKept(false, &st, &g, &used) || st.ended || st.frame <= cur.frame) return -1;
-    if (!StallRecovery::StandsStill(cx_, cur.last_position, st.last_position, st.frame - cur.frame)) return -1;
-    const int next = st.frame;
-    const State mid = st;
-    int played = 0;
-    for (; used < best_edges_.size() && !st.ended && played < round_.commit; ++used) {
-      State n;
-      if (PlayEdge(cx_, round_.lambda, st, best_edges_[used], INT_MAX, kInf, &n, &g) != Play::kOk) return -1;
-      played += n.frame - st.frame;
-      st = n;
-    }
-    if (st.ended || played < round_.commit) return -1;
-    return StallRecovery::StandsStill(cx_, mid.last_position, st.last_position, st.frame - mid.frame) ? next : -1;
+    if (!IdleCommit(cur, &mid, &used)) return -1;
+    State st = mid;
+    double g = 0;
+    if (!PlayOn(round_.commit, &st, &g, &used) || st.ended || st.frame - mid.frame < round_.commit) return -1;
+    return StallRecovery::StandsStill(cx_, mid.last_position, st.last_position, st.frame - mid.frame) ? mid.frame : -1;
   }
 
   // Does the round's best extension end the walk?
