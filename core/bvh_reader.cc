@@ -163,7 +163,8 @@ bool ParseDouble(std::string_view tok, double* out) {
 
 class Cursor {
  public:
-  explicit Cursor(std::string_view text) : p_(text.data()), end_(text.data() + text.size()) {}
+  explicit Cursor(std::string_view text, size_t first_line = 1)
+      : p_(text.data()), end_(text.data() + text.size()), line_(first_line) {}
 
   size_t line() const { return line_; }
   bool AtEnd() const { return p_ == end_; }
@@ -222,6 +223,41 @@ class Cursor {
   size_t line_ = 1;
 };
 
+// A motion row that does not read: its line and the message after "line N: ".
+struct RowError {
+  size_t line = 0;
+  std::string message;
+};
+
+// One row of row->size() values on the cursor's current line (blanks before it skipped).
+std::optional<RowError> ReadRowValues(Cursor& cur, std::vector<double>* row) {
+  const int num_channels = static_cast<int>(row->size());
+  const size_t row_line = cur.line();
+  const char* const end = cur.end();
+  const char*& p = cur.pos();
+  int count = 0;
+  for (;;) {
+    while (p != end && IsBlank(*p)) ++p;
+    if (p == end || IsEol(*p)) break;
+    const char* b = p;
+    while (p != end && !IsSpace(*p)) ++p;
+    if (count < num_channels) {
+      const std::string_view tok(b, static_cast<size_t>(p - b));
+      double v;
+      if (!ParseDouble(tok, &v))
+        return RowError{row_line, "value " + std::to_string(count + 1) + ": expected a number, found " + Quote(tok)};
+      if (!std::isfinite(v))
+        return RowError{row_line,
+                        "value " + std::to_string(count + 1) + ": expected a finite number, found " + Quote(tok)};
+      (*row)[count] = v;
+    }
+    ++count;
+  }
+  if (count != num_channels)
+    return RowError{row_line, "expected " + std::to_string(num_channels) + " values, got " + std::to_string(count)};
+  return std::nullopt;
+}
+
 // Per joint: which columns of a motion row feed it.
 struct JointLayout {
   int num_rot = 0;
@@ -266,6 +302,8 @@ class Parser {
   // One row of row->size() values on the current line; *row_start = where it began.
   std::optional<Error> ReadRow(std::vector<double>* row, const char** row_start);
   Result<Motion> ParseMotion(SkeletonPtr skeleton);
+  // The rows in pieces (BvhReadOptions::motion_chunk_bytes), the same result.
+  Result<Motion> ParseMotionInChunks(SkeletonPtr skeleton, double frame_time, const FrameCount& count);
 
   struct Open {
     int joint;
@@ -582,31 +620,118 @@ std::optional<Error> Parser::CheckFrameCount(const Skeleton& skeleton, const Fra
 }
 
 std::optional<Error> Parser::ReadRow(std::vector<double>* row, const char** row_start) {
-  const int num_channels = static_cast<int>(row->size());
-  const size_t row_line = cur_.line();
-  const char* const end = cur_.end();
-  const char*& p = cur_.pos();
-  *row_start = p;
-  int count = 0;
-  for (;;) {
-    while (p != end && IsBlank(*p)) ++p;
-    if (p == end || IsEol(*p)) break;
-    const char* b = p;
-    while (p != end && !IsSpace(*p)) ++p;
-    if (count < num_channels) {
-      const std::string_view tok(b, static_cast<size_t>(p - b));
-      double v;
-      if (!ParseDouble(tok, &v))
-        return Fail(row_line, "value " + std::to_string(count + 1) + ": expected a number, found " + Quote(tok));
-      if (!std::isfinite(v))
-        return Fail(row_line, "value " + std::to_string(count + 1) + ": expected a finite number, found " + Quote(tok));
-      (*row)[count] = v;
-    }
-    ++count;
-  }
-  if (count != num_channels)
-    return Fail(row_line, "expected " + std::to_string(num_channels) + " values, got " + std::to_string(count));
+  *row_start = cur_.pos();
+  if (auto err = ReadRowValues(cur_, row)) return Fail(err->line, err->message);
   return std::nullopt;
+}
+
+// ---- The MOTION rows in pieces (BvhReadOptions::motion_chunk_bytes).
+
+// Whole lines [begin, end) of the motion text; first_row / first_line from the pieces
+// before it (row = a line holding anything but blanks; line ends: LF, CRLF, lone CR).
+struct MotionChunk {
+  const char* begin = nullptr;
+  const char* end = nullptr;
+  uint64_t rows = 0;  // counting pass
+  uint64_t eols = 0;
+  uint64_t first_row = 0;
+  size_t first_line = 0;
+  std::optional<RowError> error;  // parsing pass: the piece's first bad row before row `frames`
+  std::optional<RowError> extra;  // parsing pass: row `frames` (one past the last declared), if here
+};
+
+// Cuts [b, e) into pieces of about chunk_bytes (>= 1), each ending just past a line
+// end and never between the CR and LF of a CRLF (so the pieces' line counts add up).
+std::vector<MotionChunk> SplitAtLineEnds(const char* b, const char* e, size_t chunk_bytes) {
+  std::vector<MotionChunk> chunks;
+  for (const char* start = b; start != e;) {
+    const char* cut = static_cast<size_t>(e - start) > chunk_bytes ? start + chunk_bytes : e;
+    while (cut != e && !(IsEol(cut[-1]) && !(cut[-1] == '\r' && *cut == '\n'))) ++cut;
+    MotionChunk c;
+    c.begin = start;
+    c.end = cut;
+    chunks.push_back(c);
+    start = cut;
+  }
+  return chunks;
+}
+
+// The counting pass: rows and line ends of one piece, as Cursor counts them.
+void CountRows(MotionChunk* c) {
+  bool content = false;
+  for (const char* p = c->begin; p != c->end; ++p) {
+    const char ch = *p;
+    if (ch == '\n' || (ch == '\r' && (p + 1 == c->end || p[1] != '\n'))) {
+      c->rows += content;
+      ++c->eols;
+      content = false;
+    } else if (ch != '\r' && !IsBlank(ch)) {
+      content = true;
+    }
+  }
+  c->rows += content;
+}
+
+// The parsing pass: the piece's rows into frames first_row.. of *motion (rows from
+// `frames` on are not read: the first of them is the piece's `extra`).
+void ParseChunkRows(const Skeleton& sk, const std::vector<JointLayout>& layout, uint64_t frames, MotionChunk* c,
+                    Motion* motion) {
+  Cursor cur(std::string_view(c->begin, static_cast<size_t>(c->end - c->begin)), c->first_line);
+  std::vector<double> row(sk.num_channels());
+  Pose pose;
+  pose.rotations.resize(sk.num_joints());
+  pose.translations.resize(sk.translated_joints().size());
+  for (uint64_t g = c->first_row;; ++g) {
+    cur.SkipSpace();
+    if (cur.AtEnd()) return;
+    if (g >= frames) {
+      const size_t line = cur.line();
+      c->extra = RowError{line, Quote(cur.TokenOnLine())};
+      return;
+    }
+    if (auto err = ReadRowValues(cur, &row)) {
+      c->error = std::move(err);
+      return;
+    }
+    RowToPose(sk, layout, row, &pose);
+    motion->SetPose(static_cast<int>(g), pose);
+  }
+}
+
+Result<Motion> Parser::ParseMotionInChunks(SkeletonPtr skeleton, double frame_time, const FrameCount& count) {
+  const uint64_t frames = count.declared;
+  const std::vector<JointLayout> layout = ColumnLayout(*skeleton);
+  std::vector<MotionChunk> chunks = SplitAtLineEnds(cur_.pos(), cur_.end(), options_.motion_chunk_bytes);
+  auto run = [&](const std::function<void(size_t)>& task) {
+    if (options_.run_tasks) {
+      options_.run_tasks(chunks.size(), task);
+    } else {
+      for (size_t i = 0; i < chunks.size(); ++i) task(i);
+    }
+  };
+  run([&](size_t i) { CountRows(&chunks[i]); });
+  uint64_t rows = 0;
+  size_t line = cur_.line();
+  for (MotionChunk& c : chunks) {
+    c.first_row = rows;
+    c.first_line = line;
+    rows += c.rows;
+    line += c.eols;
+  }
+  // Frames are allocated for rows that are there (at most `frames`, which fit the bound).
+  Motion motion(skeleton, frame_time, static_cast<int>(std::min(rows, frames)));
+  run([&](size_t i) { ParseChunkRows(*skeleton, layout, frames, &chunks[i], &motion); });
+  for (const MotionChunk& c : chunks) {
+    if (c.error) return Fail(c.error->line, c.error->message);
+    if (c.extra)
+      return Fail(c.extra->line, "expected end of file after the " + std::to_string(frames) +
+                                     " rows declared by Frames: (line " + std::to_string(count.line) +
+                                     "), found another row starting " + c.extra->message);
+  }
+  if (rows < frames)
+    return Fail(line, "truncated motion: expected " + std::to_string(frames) + " rows (Frames: on line " +
+                          std::to_string(count.line) + "), got " + std::to_string(rows));
+  return motion;
 }
 
 Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
@@ -648,6 +773,9 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
                   ErrorCode::kInvalidArgument);
     return Motion(std::move(skeleton), frame_time, frames);
   }
+  if (options_.motion_chunk_bytes > 0 && cur_.remaining() > options_.motion_chunk_bytes &&
+      !over_budget(static_cast<uint64_t>(frames)))
+    return ParseMotionInChunks(std::move(skeleton), frame_time, count);
 
   Pose pose;
   pose.rotations.resize(nj);

@@ -49,6 +49,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <string_view>
 
 #include "core/motion.h"
@@ -64,6 +65,15 @@ struct BvhReadOptions {
   // max(max_memory_ratio x input bytes, memory_floor_bytes); beyond: kInvalidArgument.
   double max_memory_ratio = 4;
   size_t memory_floor_bytes = size_t{64} << 20;
+  // > 0: the MOTION rows of a text longer than this are read in pieces of about this many
+  // bytes, cut at line ends: a pass counting each piece's rows and line ends, then one
+  // parsing each piece into its place, both through run_tasks. The result is the one-pass
+  // parser's, bit for bit, errors with the same line and message (the first bad row
+  // wins). Used when the declared frames fit the memory bound (else the one pass reads).
+  size_t motion_chunk_bytes = 0;
+  // Runs task(0) .. task(count - 1), each once, in any order, on any threads (the tasks
+  // write distinct pieces). Empty: one after another on the calling thread.
+  std::function<void(size_t count, const std::function<void(size_t)>& task)> run_tasks;
 };
 
 // Parses BVH text. source_name is used in error messages ("bvh: <source_name>: line N: ...").

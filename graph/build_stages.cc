@@ -7,6 +7,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <set>
@@ -407,7 +408,16 @@ Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dir
   if (!listed.ok()) return listed.error();
   const std::vector<std::filesystem::path>& files = listed.value();
 
-  // Parse on a few threads (files are independent); results keep the input order.
+  // Parse on a few threads (files are independent); results keep the input order. A
+  // large file's rows are parsed in pieces on the threads too (the same values: one
+  // large file would otherwise be the stage's floor, on one thread).
+  core::BvhReadOptions read;
+  read.motion_chunk_bytes = size_t{256} << 10;
+  read.run_tasks = [](size_t n, const std::function<void(size_t)>& task) {
+    ParallelFor(HardwareThreads(), n, 1, [&](const ParallelChunk& chunk) {
+      for (size_t i = chunk.begin; i < chunk.end; ++i) task(i);
+    });
+  };
   std::vector<Result<core::Motion>> parsed(files.size(), MakeError(ErrorCode::kInternal, "not read"));
   std::vector<uint64_t> checksums(files.size(), 0);
   ForEachItem(
@@ -419,7 +429,7 @@ Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dir
           return;
         }
         checksums[i] = Fnv1a64(text.value());
-        parsed[i] = core::ParseBvh(text.value(), files[i].filename().string());
+        parsed[i] = core::ParseBvh(text.value(), files[i].filename().string(), read);
       },
       nullptr);
 

@@ -13,9 +13,11 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/file_io.h"
@@ -637,6 +639,171 @@ TEST(BvhReaderFile, SetsNameToStemAndNamesFileInErrors) {
   EXPECT_FALSE(ReadBvhFile(dir / "walk_01.bvh", small).ok());
 }
 
+// ------------------------------------------------- motion rows in pieces
+
+// Bit-for-bit equality of two parsed motions (memcmp: -0 and 0 differ).
+void ExpectSameBits(const Motion& a, const Motion& b) {
+  ASSERT_EQ(a.num_frames(), b.num_frames());
+  ASSERT_EQ(a.num_joints(), b.num_joints());
+  ASSERT_EQ(a.num_slots(), b.num_slots());
+  EXPECT_EQ(a.frame_time(), b.frame_time());
+  const size_t f = static_cast<size_t>(a.num_frames());
+  EXPECT_EQ(std::memcmp(a.rotations_data(), b.rotations_data(), f * a.num_joints() * sizeof(Eigen::Quaterniond)), 0);
+  EXPECT_EQ(std::memcmp(a.translations_data(), b.translations_data(), f * a.num_slots() * sizeof(Eigen::Vector3d)), 0);
+}
+
+// Parses `text` in pieces of chunk_bytes, the tasks run last to first (or on threads),
+// and expects the one-pass result: the same bits, or the same error message.
+void ExpectPiecesGiveTheOnePass(const std::string& text, size_t chunk_bytes, bool threads) {
+  SCOPED_TRACE("pieces of " + std::to_string(chunk_bytes) + " bytes" + (threads ? ", on threads" : "") + ", text:\n" +
+               text.substr(0, 2000));
+  BvhReadOptions pieces;
+  pieces.motion_chunk_bytes = chunk_bytes;
+  size_t calls = 0, largest = 0;
+  pieces.run_tasks = [&](size_t n, const std::function<void(size_t)>& task) {
+    ++calls;
+    largest = std::max(largest, n);
+    if (!threads) {
+      for (size_t i = n; i-- > 0;) task(i);
+      return;
+    }
+    std::vector<std::thread> pool;
+    for (size_t t = 0; t < 3; ++t)
+      pool.emplace_back([&, t] {
+        for (size_t i = t; i < n; i += 3) task(i);
+      });
+    for (auto& th : pool) th.join();
+  };
+  auto one = ParseBvh(text, "f");
+  auto many = ParseBvh(text, "f", pieces);
+  // The pieces' path ran (the motion text here is always longer than a piece).
+  EXPECT_EQ(calls, 2u);
+  EXPECT_GT(largest, 1u);
+  ASSERT_EQ(one.ok(), many.ok()) << (one.ok() ? many.error().message : one.error().message);
+  if (!one.ok()) {
+    EXPECT_EQ(one.error().message, many.error().message);
+    EXPECT_EQ(one.error().code, many.error().code);
+    return;
+  }
+  ExpectSameBits(*one, *many);
+}
+
+// kSmall's hierarchy with `rows` rows of varied numbers, joined by `eols` in turn, with
+// blank and blanks-only lines between some rows.
+std::vector<std::string> ManyRows(int rows, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> value(-180, 180);
+  std::vector<std::string> lines(kSmall.begin(), kSmall.begin() + 16);
+  lines.push_back("Frames: " + std::to_string(rows));
+  lines.push_back("Frame Time: 0.0083333");
+  for (int r = 0; r < rows; ++r) {
+    std::string row;
+    for (int c = 0; c < 9; ++c) {
+      char buf[64];
+      const int style = static_cast<int>(rng() % 4);
+      const double v = value(rng);
+      std::snprintf(buf, sizeof buf, style == 0 ? "%.6f" : style == 1 ? "%.3e" : style == 2 ? "%g" : "%.17g", v);
+      row += (c ? (rng() % 5 == 0 ? "\t " : " ") : "") + std::string(buf);
+    }
+    lines.push_back(row);
+    if (rng() % 7 == 0) lines.push_back(rng() % 2 ? "" : " \t ");
+  }
+  return lines;
+}
+
+std::string JoinMixed(const std::vector<std::string>& lines, uint32_t seed, bool final_eol = true) {
+  static const char* kEols[] = {"\n", "\r\n", "\r"};
+  std::mt19937 rng(seed);
+  std::string s;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    s += lines[i];
+    if (i + 1 < lines.size() || final_eol) s += kEols[rng() % 3];
+  }
+  return s;
+}
+
+TEST(BvhReaderPieces, AcceptedTextsGiveTheOnePassBits) {
+  const auto lines = ManyRows(60, 1);
+  std::vector<std::string> texts = {Join(lines), Join(lines, "\r\n"), Join(lines, "\r"), JoinMixed(lines, 2),
+                                    JoinMixed(lines, 3, false), Join(lines) + "\n\n  \t\n"};
+  for (const auto& text : texts)
+    for (size_t bytes : {1, 2, 3, 7, 64, 100, 999})
+      for (bool threads : {false, true}) ExpectPiecesGiveTheOnePass(text, bytes, threads);
+}
+
+TEST(BvhReaderPieces, RejectedTextsGiveTheOnePassError) {
+  const auto lines = ManyRows(40, 4);
+  const int first_row = 18, last_row = static_cast<int>(lines.size()) - 1;  // 0-based
+  std::vector<std::vector<std::string>> bad;
+  auto with = [&](int at, const std::string& row) {
+    auto l = lines;
+    l[at] = row;
+    bad.push_back(l);
+  };
+  with(first_row + 5, "1 2 3 4 5 6 7 8 x9");                   // not a number
+  with(first_row + 11, "1 2 3 4 5 6 7 8");                     // too few values
+  with(last_row - 2, "1 2 3 4 5 6 7 8 9 10");                  // too many
+  with(first_row + 20, std::string("1 2 3 4 5 6 7 8 9\x01"));  // a control character
+  with(first_row + 3, "1 2 3 nan 5 6 7 8 9");                  // not finite
+  auto two = lines;  // two bad rows: the first one is the error
+  two[first_row + 9] = "1 2";
+  two[first_row + 30] = "1 2 3";
+  bad.push_back(two);
+  auto extra = lines;  // rows past Frames:, one of them bad too
+  extra.push_back("7 7 7 7 7 7 7 7 7");
+  extra.push_back("bad");
+  bad.push_back(extra);
+  auto fewer = lines;  // Frames: fewer than the rows, the row past it bad
+  fewer[16] = "Frames: 12";
+  fewer[first_row + 14] = "oops";
+  bad.push_back(fewer);
+  auto zero = lines;
+  zero[16] = "Frames: 0";
+  bad.push_back(zero);
+  auto truncated = lines;  // more declared than there are rows
+  truncated[16] = "Frames: 45";
+  bad.push_back(truncated);
+  truncated[first_row + 35] = "1 2 3 4 5 6 7 8 9 0";  // truncated, but a bad row comes first
+  bad.push_back(truncated);
+  for (size_t k = 0; k < bad.size(); ++k) {
+    SCOPED_TRACE("rejected text " + std::to_string(k));
+    for (const auto& text : {Join(bad[k]), Join(bad[k], "\r\n"), JoinMixed(bad[k], 5 + static_cast<uint32_t>(k))}) {
+      ASSERT_FALSE(ParseBvh(text, "f").ok());
+      for (size_t bytes : {1, 5, 31, 200})
+        for (bool threads : {false, true}) ExpectPiecesGiveTheOnePass(text, bytes, threads);
+    }
+  }
+  // The line is the bad row's, counted across pieces (line 28 of the LF text).
+  BvhReadOptions pieces;
+  pieces.motion_chunk_bytes = 16;
+  ExpectError(Join(two), first_row + 10, {"expected 9 values, got 2"}, pieces);
+}
+
+TEST(BvhReaderPieces, MemoryBoundStaysTheOnePass) {
+  // A skeleton whose frames take far more than their text: the declared frames do not fit
+  // the bound, so the one pass reads and refuses at the row it always did.
+  std::string s = "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n";
+  for (int i = 0; i < 4; ++i) s += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n";
+  for (int i = 0; i < 4; ++i) s += "}\n";
+  s += "}\nMOTION\nFrames: 400\nFrame Time: 0.1\n";
+  for (int r = 0; r < 400; ++r) s += "1\n";
+  BvhReadOptions tight;
+  tight.memory_floor_bytes = 0;
+  tight.max_memory_ratio = 0.5;
+  auto one = ParseBvh(s, "f", tight);
+  ASSERT_FALSE(one.ok());
+  tight.motion_chunk_bytes = 64;
+  size_t calls = 0;
+  tight.run_tasks = [&](size_t n, const std::function<void(size_t)>& task) {
+    ++calls;
+    for (size_t i = 0; i < n; ++i) task(i);
+  };
+  auto many = ParseBvh(s, "f", tight);
+  ASSERT_FALSE(many.ok());
+  EXPECT_EQ(one.error().message, many.error().message);
+  EXPECT_EQ(calls, 0u);
+}
+
 // --------------------------------------------------------------- real clips
 
 struct Loaded {
@@ -805,6 +972,16 @@ TEST_F(BvhRealData, CrlfCopyOfARealFileParsesIdentically) {
   auto a = ParseBvh(*text), b = ParseBvh(crlf);
   ASSERT_TRUE(a.ok() && b.ok());
   ExpectSameMotion(*a, *b);
+}
+
+TEST_F(BvhRealData, LargestCmuFileInPiecesOnThreadsGivesTheSameBits) {
+  const auto files = test::BvhFiles("cmu");
+  const auto largest = *std::max_element(files.begin(), files.end(), [](const auto& a, const auto& b) {
+    return std::filesystem::file_size(a) < std::filesystem::file_size(b);
+  });
+  auto text = ReadFileToString(largest);
+  ASSERT_TRUE(text.ok());
+  for (size_t bytes : {size_t{4096}, size_t{256} << 10}) ExpectPiecesGiveTheOnePass(*text, bytes, true);
 }
 
 }  // namespace
