@@ -656,20 +656,32 @@ std::vector<MotionChunk> SplitAtLineEnds(const char* b, const char* e, size_t ch
   return chunks;
 }
 
-// The counting pass: rows and line ends of one piece, as Cursor counts them.
+// The first `ch` in [p, e), or e.
+const char* FindOrEnd(const char* p, const char* e, char ch) {
+  const void* hit = std::memchr(p, ch, static_cast<size_t>(e - p));
+  return hit ? static_cast<const char*>(hit) : e;
+}
+
+// The counting pass: rows and line ends of one piece, as Cursor counts them. Line ends
+// are found with memchr (each byte looked at once: the next LF and the next CR are kept
+// until passed); a line is a row when anything but blanks precedes its end.
 void CountRows(MotionChunk* c) {
-  bool content = false;
-  for (const char* p = c->begin; p != c->end; ++p) {
-    const char ch = *p;
-    if (ch == '\n' || (ch == '\r' && (p + 1 == c->end || p[1] != '\n'))) {
-      c->rows += content;
-      ++c->eols;
-      content = false;
-    } else if (ch != '\r' && !IsBlank(ch)) {
-      content = true;
-    }
+  const char* const e = c->end;
+  const char* p = c->begin;
+  const char* lf = FindOrEnd(p, e, '\n');
+  const char* cr = FindOrEnd(p, e, '\r');
+  for (;;) {
+    if (lf < p) lf = FindOrEnd(p, e, '\n');
+    if (cr < p) cr = FindOrEnd(p, e, '\r');
+    const char* const line_end = std::min(lf, cr);
+    const char* q = p;
+    while (q != line_end && IsBlank(*q)) ++q;
+    c->rows += q != line_end;
+    if (line_end == e) return;
+    ++c->eols;
+    p = line_end + 1;
+    if (*line_end == '\r' && p != e && *p == '\n') ++p;  // CRLF: one line end
   }
-  c->rows += content;
 }
 
 // The parsing pass: the piece's rows into frames first_row.. of *motion (rows from
