@@ -409,12 +409,12 @@ Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dir
   const std::vector<std::filesystem::path>& files = listed.value();
 
   // Parse on a few threads (files are independent); results keep the input order. A
-  // large file's rows are parsed in pieces on the threads too (the same values: one
-  // large file would otherwise be the stage's floor, on one thread).
+  // large file's rows are parsed in pieces on the same threads too (the same values;
+  // one large file would otherwise be the stage's floor, on one thread).
   core::BvhReadOptions read;
   read.motion_chunk_bytes = size_t{256} << 10;
   read.run_tasks = [](size_t n, const std::function<void(size_t)>& task) {
-    ParallelFor(HardwareThreads(), n, 1, [&](const ParallelChunk& chunk) {
+    NestedParallelFor(HardwareThreads(), n, 1, [&](const ParallelChunk& chunk) {
       for (size_t i = chunk.begin; i < chunk.end; ++i) task(i);
     });
   };
@@ -428,8 +428,24 @@ Result<ClipSet> LoadStage(const std::vector<std::filesystem::path>& files_or_dir
           parsed[i] = MakeError(text.error().code, "bvh: " + text.error().message);
           return;
         }
-        checksums[i] = Fnv1a64(text.value());
-        parsed[i] = core::ParseBvh(text.value(), files[i].filename().string(), read);
+        const std::string& bytes = text.value();
+        auto checksum = [&] { checksums[i] = Fnv1a64(bytes); };
+        auto parse = [&] { parsed[i] = core::ParseBvh(bytes, files[i].filename().string(), read); };
+        if (bytes.size() <= read.motion_chunk_bytes) {
+          checksum();
+          parse();
+          return;
+        }
+        // A large file's checksum (a serial chain, ~1 ns a byte) beside its parse.
+        NestedParallelFor(HardwareThreads(), 2, 1, [&](const ParallelChunk& chunk) {
+          for (size_t k = chunk.begin; k < chunk.end; ++k) {
+            if (k == 0) {
+              checksum();
+            } else {
+              parse();
+            }
+          }
+        });
       },
       nullptr);
 

@@ -48,4 +48,27 @@ void ParallelFor(int max_threads, size_t n, size_t grain, const Body& body) {
   });
 }
 
+// ParallelFor for a loop inside the body of another: called on a thread of a loop's
+// arena, its chunks go to that arena (the enclosing loop's threads and cap), so a thread
+// that has finished the outer items helps with the inner ones (a fresh arena would
+// leave the inner loop to its caller: the other threads wait in the outer one). Called
+// outside any loop it is ParallelFor(max_threads, ...). slot: the thread's index in the
+// enclosing arena.
+template <class Body>
+void NestedParallelFor(int max_threads, size_t n, size_t grain, const Body& body) {
+  if (tbb::this_task_arena::current_thread_index() == tbb::task_arena::not_initialized) {
+    ParallelFor(max_threads, n, grain, body);
+    return;
+  }
+  if (n == 0) return;
+  const std::thread::id caller = std::this_thread::get_id();
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, n, std::max<size_t>(grain, 1)),
+      [&](const tbb::blocked_range<size_t>& r) {
+        body(ParallelChunk{r.begin(), r.end(), tbb::this_task_arena::current_thread_index(),
+                           std::this_thread::get_id() == caller});
+      },
+      tbb::simple_partitioner());
+}
+
 }  // namespace mg::graph
