@@ -69,7 +69,8 @@ struct BvhReadOptions {
   // bytes, cut at line ends: a pass counting each piece's rows and line ends, then one
   // parsing each piece into its place, both through run_tasks. The result is the one-pass
   // parser's, bit for bit, errors with the same line and message (the first bad row
-  // wins). Used when the declared frames fit the memory bound (else the one pass reads).
+  // wins). Frames are allocated for the rows counted (at most Frames:). Used when the
+  // declared frames fit the memory bound (else the one pass reads).
   size_t motion_chunk_bytes = 0;
   // Runs task(0) .. task(count - 1), each once, in any order, on any threads (the tasks
   // write distinct pieces). Empty: one after another on the calling thread.
