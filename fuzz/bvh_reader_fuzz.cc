@@ -2,10 +2,13 @@
 // - ParseBvh never crashes, hangs, leaks or trips ASan/UBSan, whatever the bytes;
 // - whatever it accepts, FormatBvh writes text that ParseBvh accepts again, with the
 //   same joints (names, parents, channels, End Sites) and frame count;
-// - every rejection carries the "bvh: <source>: " prefix.
+// - every rejection carries the "bvh: <source>: " prefix;
+// - the MOTION rows read in pieces (BvhReadOptions::motion_chunk_bytes, 1..64 bytes from
+//   the input's size) give the one pass's result: its error message, or its bits.
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <string_view>
 
@@ -24,6 +27,22 @@ namespace {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   auto first = mg::core::ParseBvh(text, "fuzz");
+  mg::core::BvhReadOptions pieces;
+  pieces.motion_chunk_bytes = 1 + size % 64;
+  auto cut = mg::core::ParseBvh(text, "fuzz", pieces);
+  if (cut.ok() != first.ok() || (!first.ok() && cut.error().message != first.error().message))
+    Die("the rows in pieces give another result than the one pass",
+        (first.ok() ? std::string("accepted") : first.error().message) + "\n--- in pieces:\n" +
+            (cut.ok() ? std::string("accepted") : cut.error().message));
+  if (first.ok()) {
+    const size_t f = static_cast<size_t>(first->num_frames());
+    if (cut->num_frames() != first->num_frames() ||
+        std::memcmp(cut->rotations_data(), first->rotations_data(),
+                    f * first->num_joints() * sizeof(*first->rotations_data())) != 0 ||
+        std::memcmp(cut->translations_data(), first->translations_data(),
+                    f * first->num_slots() * sizeof(*first->translations_data())) != 0)
+      Die("the rows in pieces give other values than the one pass", std::to_string(f) + " frames");
+  }
   if (!first.ok()) {
     if (first.error().message.rfind("bvh: fuzz: ", 0) != 0)
       Die("error message without the source prefix", first.error().message);
