@@ -652,32 +652,71 @@ class Searcher {
     ShareLimits(cur);
     stop_ = false;
     path_.clear();
+    const Clock::time_point began = Clock::now();
+    const long long expanded_before = expanded_;
     if (settings_.merge) table_.Clear();
     if (mode == SearchMode::kBranchAndBound) AStar(cur);
     else Exhaustive(cur, 0, 0);
+    round_seconds_.push_back(std::chrono::duration<double>(Clock::now() - began).count());
+    round_expansions_.push_back(double(expanded_ - expanded_before));
     if (stop_by_time_) stats->deadline_hit = true;
     if (stop_by_budget_) stats->budget_hit = true;
     stop_by_time_ = stop_by_budget_ = false;
   }
 
-  // The round's share of what is left of the limits: twice the even share over
-  // the rounds still to come (estimated from the distance or frames left).
+  // The round's share of what is left of the limits (time and expansions): twice
+  // the even share over the rounds still to come (counted from the distance
+  // left at the pace walked so far, or the frames left), or more when the rounds
+  // so far say the others will not need it (RoundShare). Before, the rounds were
+  // counted at v_ref and got twice the even share only: a long path's first
+  // rounds were cut at a sliver of the limit (200 m, 2 s: ~12 ms a round, while
+  // a standing start in a cold process needs more), the walk was locked into the
+  // slow gait the cut rounds left it in, and the whole search used 3 % of its
+  // deadline (docs/path_search.md, "The limits' share on long paths").
   void ShareLimits(const State& cur) {
     const SearchProblem& problem = cx_.problem;
     const long long budget = settings_.budget;
     double frames_left;
     if (problem.end_frame > 0) frames_left = problem.end_frame - cur.frame;
-    else if (cx_.has_path) frames_left = std::max((cx_.path_length - cur.arc) / cx_.v_ref, double(problem.min_frames - cur.frame));
-    else frames_left = settings_.horizon;
+    else if (cx_.has_path) {
+      // At the pace walked so far (v_ref, the graph's typical pace, at the
+      // least): v_ref alone counted a brisk walk's rounds ~3x over.
+      const double pace = cur.frame > 0 ? std::max(cx_.v_ref, cur.arc / cur.frame) : cx_.v_ref;
+      frames_left = std::max((cx_.path_length - cur.arc) / pace, double(problem.min_frames - cur.frame));
+    } else {
+      frames_left = settings_.horizon;
+    }
     const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
-    const long long left = budget - expanded_;
-    round_.budget_end = budget == LLONG_MAX ? LLONG_MAX : expanded_ + std::max(1LL, static_cast<long long>(2.0 * left / rounds_left));
-    round_.budget_end = std::min(round_.budget_end, budget);
+    if (budget != LLONG_MAX) {
+      const double share = RoundShare(double(budget - expanded_), Median(round_expansions_), rounds_left);
+      round_.budget_end = std::min(budget, expanded_ + std::max(1LL, static_cast<long long>(share)));
+    } else {
+      round_.budget_end = LLONG_MAX;
+    }
     round_.has_deadline = settings_.timed;
     if (settings_.timed) {
-      const auto left_t = settings_.deadline - Clock::now();
-      round_.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(left_t * std::min(1.0, 2.0 / rounds_left));
+      const double left_t = std::chrono::duration<double>(settings_.deadline - Clock::now()).count();
+      const double share = std::max(0.0, RoundShare(left_t, Median(round_seconds_), rounds_left));
+      round_.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(share));
     }
+  }
+  // Of `left` (seconds or expansions), what the next round may take: twice the
+  // even share over rounds_left, or more while the rounds so far (`typical`: the
+  // median round) say the others will not need it (ShareLimits). The median,
+  // not the mean: the first rounds (a standing start) and stall recoveries cost
+  // many times a plain round's, and a mean they inflate took the spare from
+  // every round after them.
+  static double RoundShare(double left, double typical, double rounds_left) {
+    const double even = left * std::min(1.0, 2.0 / rounds_left);
+    const double spare = std::min(kMaxRoundShare * left, left - 2 * typical * (rounds_left - 1));
+    return std::max(even, spare);
+  }
+  // The median of v (0 when empty); v is reordered.
+  static double Median(std::vector<double>& v) {
+    if (v.empty()) return 0;
+    auto mid = v.begin() + v.size() / 2;
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
   }
 
   // Commits the first round_.commit frames' worth of the round's best
@@ -1331,6 +1370,9 @@ class Searcher {
   // no headway still reaches the path's length (and end_extra past it).
   static constexpr double kMaxAnchoredShare = 0.05;
   long long expanded_ = 0;      // node expansions of the best-first / exhaustive searches
+  // What each round searched so far took (ShareLimits): seconds, expansions.
+  std::vector<double> round_seconds_, round_expansions_;
+  static constexpr double kMaxRoundShare = 0.25;  // most of the time left one round may take
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;
   // The round's best complete extension and its score.

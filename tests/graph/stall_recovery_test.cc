@@ -245,6 +245,40 @@ TEST_F(DefaultGraphStallTest, ReplansThatStandStillGoBackAtOnce) {
   EXPECT_FALSE(b.search.deadline_hit || b.search.budget_hit);
 }
 
+// The search's limits (max_expansions here, deadline_ms alike) are shared out
+// round by round (Searcher::ShareLimits). A long path's rounds were counted at
+// the graph's reference pace (v_ref, 0.59 m/s on cmu/) and each got twice the
+// even share: a walk at 1 m/s was counted ~3x over, the standing start's first
+// rounds were cut, the walk was locked into the slow gait they left it in and
+// used a fraction of its limit. Measured when written (the default graph,
+// 120 m straight): unlimited 2074 frames, 97,329 expansions, max deviation
+// 0.022 bl; with 250,000 expansions allowed the old sharing gave 3461 frames,
+// 29,733 expansions used, max 0.793 bl. Now the pace walked so far counts the
+// rounds, and a round may take more while the median round says the others
+// will not need it: 1.5x the unlimited walk's expansions give the same walk.
+TEST_F(DefaultGraphStallTest, LongPathsShareTheirLimitsByWhatRoundsNeed) {
+  const MotionGraph& g = **graph_;
+  const double u = 17.73;  // CMU units per metre (data README)
+  SynthesisRequest rq;
+  rq.path = {{0, 0}, {120 * u, 0}};
+  rq.deadline_ms = 600000;  // the expansions decide, on any machine
+  SynthesisOptions so;
+  so.render = false;
+  auto free = Synthesize(g, rq, so);
+  ASSERT_TRUE(free.ok()) << free.error().message;
+  rq.max_expansions = free->report.search.expanded * 3 / 2;
+  auto limited = Synthesize(g, rq, so);
+  ASSERT_TRUE(limited.ok()) << limited.error().message;
+  std::printf("[ info ] unlimited: %d frames, %lld expansions, max deviation %.3f bl; %lld allowed: %d frames, "
+              "%lld expansions, max %.3f bl\n",
+              free->report.frames, free->report.search.expanded, free->report.path_error_max_bl, rq.max_expansions,
+              limited->report.frames, limited->report.search.expanded, limited->report.path_error_max_bl);
+  EXPECT_FALSE(free->report.search.budget_hit);
+  EXPECT_FALSE(limited->report.search.budget_hit);
+  EXPECT_EQ(limited->walk.edges, free->walk.edges);
+  EXPECT_EQ(limited->report.frames, free->report.frames);
+}
+
 // PathSearchOptions::anchor_drift_bl: a walk's floor arc grows faster than its
 // progress along the path (hip sway), so without re-anchoring the reference point
 // runs ahead of the character by ~0.15 % of the distance and a zigzag at the end
