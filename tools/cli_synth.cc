@@ -216,7 +216,7 @@ void AddSynthCommand(CLI::App& app) {
   auto a = std::make_shared<SynthArgs>();
   cmd->add_option("--graph", a->graph, "Graph file (from 'mograph build')")->required();
   cmd->add_option("--path", a->path,
-                  "Floor path, JSON: [[x, z], ...] or {\"path\": [...]}, file units (optional when --constraints is a "
+                  "Floor path file, JSON: [[x, z], ...] or {\"path\": [...]}, file units (optional when --constraints is a "
                   "request body with a path)");
   cmd->add_option("--out", a->out, "BVH file to write (atomically)")->required();
   cmd->add_option("--report", a->report, "Also write the synthesis report (the HTTP API's JSON report)");
@@ -226,7 +226,7 @@ void AddSynthCommand(CLI::App& app) {
                   "source file, as 'mograph info' counts them) or CLIP:source_time_s=S (seconds into it); the "
                   "clip's node nearest that frame (default: the graph's default start)");
   cmd->add_option("--constraints", a->constraints,
-                  "Constraints, JSON: the request's \"constraints\" object, or a whole request body of POST "
+                  "Constraints file, JSON: the request's \"constraints\" object, or a whole request body of POST "
                   "/v1/graphs/{id}/synthesize (its \"path\" then replaces --path)");
   cmd->add_option("--fps", a->fps, "Output frame rate (Hz), 1..240; default: the graph's")
       ->check(CLI::Range(1.0, 240.0));
