@@ -27,6 +27,21 @@ struct ParallelChunk {
   bool on_caller = false;
 };
 
+namespace detail {
+// The chunks of [0, n) on the current arena's threads (ParallelFor, NestedParallelFor);
+// `caller`: the thread that called them (ParallelChunk::on_caller).
+template <class Body>
+void RunChunks(size_t n, size_t grain, std::thread::id caller, const Body& body) {
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, n, std::max<size_t>(grain, 1)),
+      [&](const tbb::blocked_range<size_t>& r) {
+        body(ParallelChunk{r.begin(), r.end(), tbb::this_task_arena::current_thread_index(),
+                           std::this_thread::get_id() == caller});
+      },
+      tbb::simple_partitioner());
+}
+}  // namespace detail
+
 // Calls body(chunk) for chunks covering [0, n) exactly once each, on at most
 // max_threads threads (the caller's among them; < 1 counts as 1). Chunks hold at most
 // `grain` items (>= 1); they are handed out as threads free up, so which thread runs
@@ -37,15 +52,7 @@ void ParallelFor(int max_threads, size_t n, size_t grain, const Body& body) {
   if (n == 0) return;
   const std::thread::id caller = std::this_thread::get_id();
   tbb::task_arena arena(std::max(1, max_threads));
-  arena.execute([&] {
-    tbb::parallel_for(
-        tbb::blocked_range<size_t>(0, n, std::max<size_t>(grain, 1)),
-        [&](const tbb::blocked_range<size_t>& r) {
-          body(ParallelChunk{r.begin(), r.end(), tbb::this_task_arena::current_thread_index(),
-                             std::this_thread::get_id() == caller});
-        },
-        tbb::simple_partitioner());
-  });
+  arena.execute([&] { detail::RunChunks(n, grain, caller, body); });
 }
 
 // ParallelFor for a loop inside the body of another: called on a thread of a loop's
@@ -61,14 +68,7 @@ void NestedParallelFor(int max_threads, size_t n, size_t grain, const Body& body
     return;
   }
   if (n == 0) return;
-  const std::thread::id caller = std::this_thread::get_id();
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, n, std::max<size_t>(grain, 1)),
-      [&](const tbb::blocked_range<size_t>& r) {
-        body(ParallelChunk{r.begin(), r.end(), tbb::this_task_arena::current_thread_index(),
-                           std::this_thread::get_id() == caller});
-      },
-      tbb::simple_partitioner());
+  detail::RunChunks(n, grain, std::this_thread::get_id(), body);
 }
 
 }  // namespace mg::graph
