@@ -50,9 +50,12 @@
 
 #include "graph/graph_builder.h"
 #include "graph/graph_file.h"
+#include "core/floor_transform.h"
 #include "graph/motion_quality.h"
+#include "graph/path_fitting.h"
 #include "graph/search_tables.h"
 #include "graph/synthesis.h"
+#include "graph/walk.h"
 #include "graph/walk_renderer.h"
 #include "path_suite.h"
 
@@ -109,7 +112,61 @@ struct SuiteResult {
   graph::MotionQuality q_unfitted;  // the same walk rendered without path fitting (foot cleanup on)
   bool has_uncleaned = false;       // --cleanup-share: q_uncleaned holds
   graph::MotionQuality q_uncleaned; // the same request with foot_cleanup = false (the same walk, fitted, not cleaned)
+  // --cleanup-share, the stages' shares: the same walk not cleaned, rendered without fitting
+  // (raw), with only the fitting's translation d (heading offsets 0) and with only its heading
+  // offsets phi (turned about the travel joint, d = 0); largest joint acceleration u/s^2, and
+  // whether the peak of raw / of the fitted walk is on a transition's blended frame.
+  double acc_raw = 0, acc_d_only = 0, acc_phi_only = 0, acc_fit_check = 0;
+  bool raw_peak_blend = false, fit_peak_blend = false;
 };
+
+// The largest floor step inside the graph's clip edges (as graph/synthesis.cc gives the
+// fitting's max_step), file units.
+double LargestClipStep(const graph::MotionGraph& g) {
+  double m = 0;
+  for (int e = 0; e < g.num_edges(); ++e) {
+    const graph::Edge& ed = g.edge(e);
+    if (ed.kind != graph::EdgeKind::kClip) continue;
+    const auto s = g.samples(ed);
+    for (size_t i = 1; i < s.size(); ++i) m = std::max(m, (s[i].position - s[i - 1].position).norm());
+  }
+  return m;
+}
+
+// SuiteResult's stage shares (acc_raw ... fit_peak_blend) for the walk of `res`.
+void StageShares(const graph::MotionGraph& g, const graph::SynthesisRequest& req, const graph::SynthesisResult& res,
+                 SuiteResult* r) {
+  const graph::MotionDatabase& db = g.database();
+  graph::RenderOptions ro;
+  ro.foot_cleanup = false;
+  ro.max_frames = res.report.frames;
+  auto render = [&](const std::vector<core::FloorTransform>* c, bool* blend) {
+    ro.corrections = c;
+    auto out = graph::RenderWalkDetailed(g, res.walk, ro);
+    if (!out.ok()) return -1.0;
+    const graph::Acceleration a = graph::MeasureJointAcceleration(out->motion);
+    if (blend && a.max_frame >= 0 && a.max_frame < static_cast<int>(out->origins.size()))
+      *blend = out->origins[a.max_frame].weight_b > 0;
+    return a.max;
+  };
+  r->acc_raw = render(nullptr, &r->raw_peak_blend);
+  std::vector<graph::FloorSample> samples = graph::WalkFloorSamples(g, res.walk);
+  if (static_cast<int>(samples.size()) > res.report.frames) samples.resize(res.report.frames);
+  graph::PathFittingOptions fo = graph::SynthesisOptions{}.fitting;
+  if (fo.max_step <= 0) fo.max_step = LargestClipStep(g) * (1 - 1e-6);
+  auto fit = graph::FitPath(samples, req.path, db.frame_time, db.skeleton->CharacteristicLength(), fo);
+  if (!fit.ok()) return;
+  r->acc_fit_check = render(&fit->corrections, &r->fit_peak_blend);
+  std::vector<core::FloorTransform> d_only = fit->corrections, phi_only = fit->corrections;
+  for (size_t f = 0; f < samples.size() && f < d_only.size(); ++f) {
+    const Vector2d x = samples[f].position, y = core::Apply(fit->corrections[f], x);
+    d_only[f] = core::FloorTransform{0, y.x() - x.x(), y.y() - x.y()};
+    const Vector2d rx = core::Apply(core::FloorTransform{phi_only[f].theta, 0, 0}, x);
+    phi_only[f] = core::FloorTransform{phi_only[f].theta, x.x() - rx.x(), x.y() - rx.y()};
+  }
+  r->acc_d_only = render(&d_only, nullptr);
+  r->acc_phi_only = render(&phi_only, nullptr);
+}
 
 SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisRequest& req, bool cleanup_share) {
   const graph::MotionGraph& g = serving.graph();
@@ -150,6 +207,7 @@ SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisReq
       r.has_uncleaned = true;
       r.q_uncleaned = graph::MeasureQuality(un->motion, g.database().travel, req.path);
     }
+    StageShares(g, req, *res, &r);
   }
   return r;
 }
@@ -159,18 +217,22 @@ SuiteResult RunOne(const graph::ServingGraph& serving, const graph::SynthesisReq
 struct CleanupShare {
   std::vector<size_t> path;
   std::vector<double> acc, acc0, skate, skate0;
+  std::vector<SuiteResult> stages;  // the stage shares (SuiteResult::acc_raw ...)
 };
 
 void PrintCleanupShare(const CleanupShare& c, const graph::Acceleration& src_acc) {
   if (c.path.empty()) return;
   std::printf("\n### The foot cleanup's share (--cleanup-share)\n\n");
-  std::printf("| # | max accel u/s^2 cleaned (not) | ratio | skate mean u/s cleaned (not) |\n|---|---|---|---|\n");
+  std::printf("| # | max accel u/s^2 cleaned (not) | ratio | skate mean u/s cleaned (not) | not cleaned: no fitting / d only / "
+              "phi only / both (peak on a blend: raw, fitted) |\n|---|---|---|---|---|\n");
   int over2 = 0, raised = 0, over_src = 0, over_src0 = 0;
   double worst = 0, skate_sum = 0, skate0_sum = 0;
   for (size_t i = 0; i < c.path.size(); ++i) {
     const double ratio = c.acc[i] / std::max(c.acc0[i], 1e-9);
-    std::printf("| %zu | %.0f (%.0f) | %.2f | %.2f (%.2f) |\n", c.path[i], c.acc[i], c.acc0[i], ratio, c.skate[i],
-                c.skate0[i]);
+    const SuiteResult& st = c.stages[i];
+    std::printf("| %zu | %.0f (%.0f) | %.2f | %.2f (%.2f) | %.0f / %.0f / %.0f / %.0f (%s, %s) |\n", c.path[i], c.acc[i],
+                c.acc0[i], ratio, c.skate[i], c.skate0[i], st.acc_raw, st.acc_d_only, st.acc_phi_only, st.acc_fit_check,
+                st.raw_peak_blend ? "blend" : "clip", st.fit_peak_blend ? "blend" : "clip");
     over2 += ratio > 2;
     raised += ratio > 1 + 1e-9;
     over_src += c.acc[i] > src_acc.max;
@@ -179,6 +241,21 @@ void PrintCleanupShare(const CleanupShare& c, const graph::Acceleration& src_acc
     skate_sum += c.skate[i];
     skate0_sum += c.skate0[i];
   }
+  double raw = 0, d_only = 0, phi_only = 0, both = 0;
+  int raw_blend = 0, fit_blend = 0, fit_raised = 0;
+  for (const SuiteResult& st : c.stages) {
+    raw = std::max(raw, st.acc_raw);
+    d_only = std::max(d_only, st.acc_d_only);
+    phi_only = std::max(phi_only, st.acc_phi_only);
+    both = std::max(both, st.acc_fit_check);
+    raw_blend += st.raw_peak_blend;
+    fit_blend += st.fit_peak_blend;
+    fit_raised += st.acc_fit_check > st.acc_raw * (1 + 1e-9);
+  }
+  std::printf("\nStages, not cleaned, largest over the walks (u/s^2): no fitting %.0f, d only %.0f, phi only %.0f, "
+              "fitted %.0f (sources' %.0f); the fitting raised the peak on %d of %zu walks; peak on a blended frame: "
+              "%d unfitted, %d fitted\n",
+              raw, d_only, phi_only, both, src_acc.max, fit_raised, c.stages.size(), raw_blend, fit_blend);
   const double n = static_cast<double>(c.path.size());
   std::printf("\nCleanup share over %zu walks: cleaned peak > 2x the uncleaned walk's on %d, above it on %d (largest "
               "ratio %.2f); above the sources' largest (%.0f u/s^2) on %d cleaned, %d uncleaned; skate mean over the walks "
@@ -326,6 +403,7 @@ int RunSuite(const graph::ServingGraph& serving, const graph::SynthesisRequest& 
       share.acc0.push_back(r.q_uncleaned.acceleration.max);
       share.skate.push_back(r.q.skate.mean);
       share.skate0.push_back(r.q_uncleaned.skate.mean);
+      share.stages.push_back(r);
     }
   }
   if (totals.means.empty()) return failures;
