@@ -113,8 +113,9 @@ struct SuiteResult {
   bool has_uncleaned = false;       // --cleanup-share: q_uncleaned holds
   graph::MotionQuality q_uncleaned; // the same request with foot_cleanup = false (the same walk, fitted, not cleaned)
   // --cleanup-share, the stages' shares: the same walk not cleaned, rendered without fitting
-  // (raw), with only the fitting's translation d (heading offsets 0) and with only its heading
-  // offsets phi (turned about the travel joint, d = 0); largest joint acceleration u/s^2, and
+  // (raw), and fitted without the fitting's acceleration guard: with only its translation d
+  // (heading offsets 0), only its heading offsets phi (turned about the travel joint, d = 0)
+  // and both; largest joint acceleration u/s^2, and
   // whether the peak of raw / of the fitted walk is on a transition's blended frame.
   double acc_raw = 0, acc_d_only = 0, acc_phi_only = 0, acc_fit_check = 0;
   bool raw_peak_blend = false, fit_peak_blend = false;
@@ -153,6 +154,7 @@ void StageShares(const graph::MotionGraph& g, const graph::SynthesisRequest& req
   std::vector<graph::FloorSample> samples = graph::WalkFloorSamples(g, res.walk);
   if (static_cast<int>(samples.size()) > res.report.frames) samples.resize(res.report.frames);
   graph::PathFittingOptions fo = graph::SynthesisOptions{}.fitting;
+  fo.limit_acceleration = false;  // the fitting's own share, before its acceleration guard
   if (fo.max_step <= 0) fo.max_step = LargestClipStep(g) * (1 - 1e-6);
   auto fit = graph::FitPath(samples, req.path, db.frame_time, db.skeleton->CharacteristicLength(), fo);
   if (!fit.ok()) return;
@@ -223,14 +225,14 @@ struct CleanupShare {
 void PrintCleanupShare(const CleanupShare& c, const graph::Acceleration& src_acc) {
   if (c.path.empty()) return;
   std::printf("\n### The foot cleanup's share (--cleanup-share)\n\n");
-  std::printf("| # | max accel u/s^2 cleaned (not) | ratio | skate mean u/s cleaned (not) | not cleaned: no fitting / d only / "
-              "phi only / both (peak on a blend: raw, fitted) |\n|---|---|---|---|---|\n");
+  std::printf("| # | max accel u/s^2 cleaned (not) | ratio | skate mean u/s cleaned (not) | not cleaned: no fitting / unguarded "
+              "fitting d only / phi only / both (peak on a blend: raw, unguarded fitted) |\n|---|---|---|---|---|\n");
   int over2 = 0, raised = 0, over_src = 0, over_src0 = 0;
   double worst = 0, skate_sum = 0, skate0_sum = 0;
   for (size_t i = 0; i < c.path.size(); ++i) {
     const double ratio = c.acc[i] / std::max(c.acc0[i], 1e-9);
     const SuiteResult& st = c.stages[i];
-    std::printf("| %zu | %.0f (%.0f) | %.2f | %.2f (%.2f) | %.0f / %.0f / %.0f / %.0f (%s, %s) |\n", c.path[i], c.acc[i],
+    std::printf("| %zu | %.1f (%.1f) | %.2f | %.2f (%.2f) | %.1f / %.0f / %.0f / %.0f (%s, %s) |\n", c.path[i], c.acc[i],
                 c.acc0[i], ratio, c.skate[i], c.skate0[i], st.acc_raw, st.acc_d_only, st.acc_phi_only, st.acc_fit_check,
                 st.raw_peak_blend ? "blend" : "clip", st.fit_peak_blend ? "blend" : "clip");
     over2 += ratio > 2;
@@ -252,9 +254,9 @@ void PrintCleanupShare(const CleanupShare& c, const graph::Acceleration& src_acc
     fit_blend += st.fit_peak_blend;
     fit_raised += st.acc_fit_check > st.acc_raw * (1 + 1e-9);
   }
-  std::printf("\nStages, not cleaned, largest over the walks (u/s^2): no fitting %.0f, d only %.0f, phi only %.0f, "
-              "fitted %.0f (sources' %.0f); the fitting raised the peak on %d of %zu walks; peak on a blended frame: "
-              "%d unfitted, %d fitted\n",
+  std::printf("\nStages, not cleaned, largest over the walks (u/s^2): no fitting %.0f; the fitting without its "
+              "acceleration guard: d only %.0f, phi only %.0f, both %.0f (sources' %.0f; it raised the peak on %d of %zu "
+              "walks); peak on a blended frame: %d unfitted, %d unguarded fitted\n",
               raw, d_only, phi_only, both, src_acc.max, fit_raised, c.stages.size(), raw_blend, fit_blend);
   const double n = static_cast<double>(c.path.size());
   std::printf("\nCleanup share over %zu walks: cleaned peak > 2x the uncleaned walk's on %d, above it on %d (largest "

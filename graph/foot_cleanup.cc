@@ -12,6 +12,7 @@
 #include "core/rotation.h"
 #include "core/runs.h"
 #include "core/stitching.h"
+#include "graph/motion_quality.h"
 
 namespace mg::graph {
 namespace {
@@ -115,6 +116,9 @@ Status CheckInputs(const core::Motion* motion, const core::FootJoints& feet, con
   if (!std::isfinite(o.max_root_drop) || o.max_root_drop < 0)
     return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: max_root_drop: expected a finite value >= 0, got " +
                                                       std::to_string(o.max_root_drop));
+  if (!std::isfinite(o.acceleration_cap))
+    return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: acceleration_cap: expected a finite value, got " +
+                                                      std::to_string(o.acceleration_cap));
   if (!std::isfinite(o.pivot_height) || o.pivot_height <= 0)
     return MakeError(ErrorCode::kInvalidArgument, "foot cleanup: pivot_height: expected a finite value > 0, got " +
                                                       std::to_string(o.pivot_height));
@@ -392,9 +396,8 @@ std::vector<uint8_t> LegsOfJoints(const core::Skeleton& sk, const std::vector<Fo
 }
 
 // Per frame, the plans to weaken there (bit k: plan k): those whose legs hold a joint
-// accelerating beyond `limit` (u/s^2) at that frame. Counts the frames in *over_frames.
+// accelerating beyond `limit` (u/s^2, slack and cap included) at that frame. Counts the frames in *over_frames.
 std::vector<uint8_t> Overshoots(const std::vector<Eigen::Vector3d>& pos, int nf, int nj, double dt, double limit,
-                                double slack,
                                 const std::vector<uint8_t>& legs, int* over_frames) {
   std::vector<uint8_t> over(nf, 0);
   const double inv_dt2 = 1.0 / (dt * dt);
@@ -403,7 +406,7 @@ std::vector<uint8_t> Overshoots(const std::vector<Eigen::Vector3d>& pos, int nf,
     for (int j = 0; j < nj; ++j) {
       const size_t i = static_cast<size_t>(f) * nj + j;
       const double a = (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2;
-      if (a > limit * (1 + slack)) over[f] |= legs[j];
+      if (a > limit) over[f] |= legs[j];
     }
     *over_frames += over[f] != 0;
   }
@@ -453,11 +456,11 @@ Status GuardAccelerations(core::Motion* motion, const core::Motion& input, std::
   // One limit for every joint, the input's largest acceleration: the walk's peak may not
   // rise (a limit per joint or per leg is too strict: on cmu/ the guard then stopped the
   // cleanup on many walks, docs/quality.md).
-  const double limit = LargestAcceleration(wp.pos, nf, nj, dt);
+  const double limit = AllowedAcceleration(LargestAcceleration(wp.pos, nf, nj, dt), options.acceleration_slack,
+                                           options.acceleration_cap);
   for (int round = 0;; ++round) {
     int over_frames = 0;
-    const std::vector<uint8_t> over = Overshoots(core::GlobalPositions(*motion), nf, nj, dt, limit,
-                                                   std::max(0.0, options.acceleration_slack), legs, &over_frames);
+    const std::vector<uint8_t> over = Overshoots(core::GlobalPositions(*motion), nf, nj, dt, limit, legs, &over_frames);
     if (over_frames == 0) return Status::Ok();
     if (round == kGuardRounds + kGuardZeroRounds) {
       report->guard_gave_up = true;

@@ -39,7 +39,8 @@
 //     units / s^2, over all joints and interior frames: what
 //     motion_quality.h's MeasureJointAcceleration reports). Where a joint of
 //     the result accelerates beyond the input's largest (slack
-//     acceleration_slack, 3 %), the IK
+//     acceleration_slack, 3 %, but not past acceleration_cap, the sources'
+//     largest, unless the input already is), the IK
 //     weights of the foot whose leg holds it (both feet for a joint outside the
 //     legs, which only the root drop moves) are lowered around that frame
 //     (halved there, eased back to 1 over `blend_s` either side, 2 `blend_s`
@@ -75,6 +76,11 @@ struct FootCleanupOptions {
   // sources' 1.79) for peaks 1.008x the input's; 3 % keeps cmu/'s skate as without the
   // guard and still removes cmu_daz/'s pops (docs/quality.md).
   double acceleration_slack = 0.03;
+  // The slack never lifts the limit past this (u/s^2; motion_quality.h AllowedAcceleration:
+  // max(input's largest, min(input's largest x (1 + slack), cap))); <= 0: no cap.
+  // Synthesize passes the sources' largest joint acceleration (ServingGraph::
+  // source_acceleration): on cmu_max/ the 3 % slack took walks 2.7 % past it.
+  double acceleration_cap = 0;
 };
 
 struct FootCleanupReport {

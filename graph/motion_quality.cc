@@ -170,6 +170,23 @@ Acceleration MeasureJointAcceleration(const core::Motion& motion) {
   return MeasureJointAcceleration(std::vector<const core::Motion*>{&motion});
 }
 
+double LargestJointAcceleration(const std::vector<Eigen::Vector3d>& pos, int num_joints, double dt) {
+  const int nj = num_joints, nf = nj > 0 ? static_cast<int>(pos.size()) / nj : 0;
+  const double inv_dt2 = 1.0 / (dt * dt);
+  double mx = 0;
+  for (int f = 1; f + 1 < nf; ++f)
+    for (int j = 0; j < nj; ++j) {
+      const size_t i = static_cast<size_t>(f) * nj + j;
+      mx = std::max(mx, (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2);
+    }
+  return mx;
+}
+
+double AllowedAcceleration(double peak, double slack, double cap) {
+  const double raised = peak * (1 + std::max(0.0, slack));
+  return (cap > 0 ? std::max(peak, std::min(raised, cap)) : raised) * (1 + kAccelerationTie);
+}
+
 FloorJump MeasureFloorJump(const std::vector<const core::Motion*>& clips, const core::TravelFrame& travel) {
   FloorJump out;
   for (size_t c = 0; c < clips.size(); ++c) {

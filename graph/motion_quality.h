@@ -95,6 +95,20 @@ struct Acceleration {
 };
 Acceleration MeasureJointAcceleration(const std::vector<const core::Motion*>& clips);
 Acceleration MeasureJointAcceleration(const core::Motion& motion);
+// The same maximum alone (no percentile) of world positions `pos` (frame-major,
+// num_joints per frame, frame time dt seconds), units/s^2; 0 under 3 frames.
+double LargestJointAcceleration(const std::vector<Eigen::Vector3d>& pos, int num_joints, double dt);
+
+// The largest joint acceleration a stage that edits a motion (path fitting, foot
+// cleanup: their acceleration guards) may leave, units/s^2: the motion's own `peak`
+// raised by at most `slack` (relative, >= 0), but not past `cap` (the sources'
+// largest; <= 0: no cap) unless the peak already is:
+// max(peak, min(peak (1 + slack), cap)) (1 + kAccelerationTie). The last factor keeps
+// a tie from being decided by rounding: a frame played as it is accelerates as in its
+// source, to rounding that depends on where the walk is (a guard that fired on it in
+// one place and not in another would break the walks' invariance under rigid moves).
+constexpr double kAccelerationTie = 1e-6;
+double AllowedAcceleration(double peak, double slack, double cap);
 
 // Largest frame-to-frame floor displacement |x_{f+1} - x_f| of the travel
 // joint (core::ComputeFloorTrajectory with `travel`), file units, over clips.

@@ -41,6 +41,27 @@ struct PathFittingOptions {
   // When the walk ended at the path's end, its last frame is moved onto the path's
   // last point (docs/synthesis.md, "end"); false: fitted like every other frame.
   bool end_at_path_end = true;
+  // The acceleration guard (FitPath with the walk's joints): the fitted walk's largest
+  // joint acceleration may exceed the unfitted walk's by at most acceleration_slack
+  // (relative), and not past acceleration_cap (u/s^2; <= 0: none) unless the unfitted
+  // walk already does (motion_quality.h AllowedAcceleration). Where a joint would, the
+  // correction (d_f and phi_f) is scaled down around that frame: by kGuardKeep there,
+  // eased back to 1 over smooth_s either side, the limits above applied again; 6 such
+  // rounds, then 4 that scale it to 0 there; what is left is kept (guard_gave_up).
+  // Synthesize passes the sources' largest as the cap (ServingGraph::source_acceleration):
+  // on cmu_max/ the heading offsets alone took the suite's walks from the sources' 2466
+  // to 2476 u/s^2 (docs/quality.md, "The path fitting's acceleration guard").
+  bool limit_acceleration = true;
+  double acceleration_slack = 0.03;
+  double acceleration_cap = 0;
+};
+
+// The walk's joints for the acceleration guard: world positions (file units) of every
+// joint at every graph-rate frame of the walk, frame-major, num_joints per frame, before
+// any correction (core::GlobalPositions of the rendered walk). Null: no guard.
+struct WalkJoints {
+  const std::vector<Eigen::Vector3d>* positions = nullptr;
+  int num_joints = 0;
 };
 
 // What the fitting changed (all zero when it did not run).
@@ -56,6 +77,11 @@ struct PathFittingReport {
   // Mean matched distance |x_f - t_f| before and after the fitting, body lengths.
   double mean_error_before_bl = 0;
   double mean_error_after_bl = 0;
+  // The acceleration guard (not in the JSON report): rounds that scaled the correction
+  // down (0: no joint beyond the limit, or no guard), and whether the last round still
+  // left one beyond it (that result is kept).
+  int guard_rounds = 0;
+  bool guard_gave_up = false;
 };
 
 struct PathFitting {
@@ -69,10 +95,12 @@ struct PathFitting {
 // frame (x_f, h_f; WalkFloorSamples); `path`: the requested polyline (>= 2 points,
 // world floor, file units); dt: graph frame time, seconds; bl: body length, file
 // units; `pinned`: frames whose correction must be the identity (met location
-// constraints), indices into `samples` (others ignored). Errors (kInvalidArgument):
-// dt or bl not > 0, fewer than 2 distinct path points, non-finite samples, options
-// out of range.
+// constraints), indices into `samples` (others ignored); `joints`: the walk's joints
+// for the acceleration guard (options.limit_acceleration), one frame per sample.
+// Errors (kInvalidArgument): dt or bl not > 0, fewer than 2 distinct path points,
+// non-finite samples, options out of range, joints given for another frame count.
 Result<PathFitting> FitPath(const std::vector<FloorSample>& samples, const std::vector<Eigen::Vector2d>& path, double dt,
-                            double bl, const PathFittingOptions& options = {}, const std::vector<int>& pinned = {});
+                            double bl, const PathFittingOptions& options = {}, const std::vector<int>& pinned = {},
+                            const WalkJoints& joints = {});
 
 }  // namespace mg::graph

@@ -5,7 +5,9 @@
 #include <utility>
 #include <vector>
 
+#include "core/kinematics.h"
 #include "graph/feature_search.h"
+#include "graph/motion_quality.h"
 
 namespace mg::graph {
 
@@ -32,10 +34,23 @@ double EstimateTurnRadius(const MotionGraph& g) {
   return radii[k];
 }
 
+namespace {
+
+// ServingGraph::source_acceleration: over every database clip.
+double SourceAcceleration(const MotionGraph& graph) {
+  double mx = 0;
+  for (const core::Motion& m : graph.database().clips)
+    if (m.num_joints() > 0) mx = std::max(mx, LargestJointAcceleration(core::GlobalPositions(m), m.num_joints(), m.frame_time()));
+  return mx;
+}
+
+}  // namespace
+
 std::shared_ptr<const ServingGraph> ServingGraph::ForSearch(MotionGraphPtr graph) {
   std::shared_ptr<ServingGraph> s(new ServingGraph);
   s->search_ = ComputeSearchTables(*graph, DefaultReachFrames(*graph));
   s->turn_radius_ = EstimateTurnRadius(*graph);
+  s->source_acceleration_ = SourceAcceleration(*graph);
   s->graph_ = std::move(graph);
   s->matching_error_ = "motion matching tables not built for this graph (a graph-search-only bundle)";
   return s;
@@ -46,6 +61,7 @@ std::shared_ptr<const ServingGraph> ServingGraph::Make(MotionGraphPtr graph,
   std::shared_ptr<ServingGraph> s(new ServingGraph);
   s->search_ = ComputeSearchTables(*graph, DefaultReachFrames(*graph));
   s->turn_radius_ = EstimateTurnRadius(*graph);
+  s->source_acceleration_ = SourceAcceleration(*graph);
   if (!matching) {
     auto built = BuildMatchingTables(graph->database());
     if (built.ok())

@@ -41,6 +41,11 @@ class ServingGraph {
   // never turn): the radius a request's path has its corners rounded to before
   // the search follows it (synthesis.cc SearchPath), in both bundles.
   double turn_radius() const { return turn_radius_; }
+  // The largest joint acceleration of the graph's source clips (every database clip,
+  // motion_quality.h MeasureJointAcceleration), file units / s^2: the cap the path
+  // fitting's and the foot cleanup's acceleration guards keep their slack under
+  // (synthesis.cc FitStage, CleanupStage), in both bundles.
+  double source_acceleration() const { return source_acceleration_; }
   // Motion matching's features and index (feature_search.h), or null: see
   // matching_error().
   const MatchingTables* matching() const { return matching_.get(); }
@@ -54,6 +59,7 @@ class ServingGraph {
   MotionGraphPtr graph_;
   SearchTables search_;
   double turn_radius_ = 0;  // file units
+  double source_acceleration_ = 0;  // file units / s^2
   std::shared_ptr<const MatchingTables> matching_;
   std::string matching_error_;
 };

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/format.h"
+#include "core/kinematics.h"
 #include "graph/constraint_search.h"
 #include "graph/motion_quality.h"
 #include "graph/path_constraint.h"
@@ -541,7 +542,8 @@ Result<RenderedWalk> RenderStage(const MotionGraph& graph, const SynthesisReques
 
 Result<std::optional<PathFitting>> FitStage(const MotionGraph& graph, const SynthesisRequest& r,
                                             const ResolvedSynthesis& resolved, const SearchedWalk& searched,
-                                            const SynthesisOptions& so, RenderedWalk* rendered) {
+                                            const SynthesisOptions& so, RenderedWalk* rendered,
+                                            double source_acceleration) {
   // Path fitting: per-frame corrections bending the walk toward the path.
   if (!resolved.problem.path.valid() || !r.path_fitting) return std::optional<PathFitting>();
   const MotionDatabase& db = graph.database();
@@ -555,16 +557,26 @@ Result<std::optional<PathFitting>> FitStage(const MotionGraph& graph, const Synt
   std::vector<int> pinned;  // location constraints stay where the search met them
   for (const LocationTarget& t : resolved.problem.locations) pinned.push_back(t.frame);
   const double bl = db.skeleton ? db.skeleton->CharacteristicLength() : 1.0;
-  auto fr = FitPath(samples, r.path, db.frame_time, bl, fo, pinned);
+  if (source_acceleration > 0) fo.acceleration_cap = source_acceleration;
+  // The guard's joints: the rendered walk before the corrections (graph rate, one frame per sample).
+  std::vector<Eigen::Vector3d> joints;
+  WalkJoints walk_joints;
+  if (rendered && fo.limit_acceleration && rendered->motion.num_frames() == static_cast<int>(samples.size())) {
+    joints = core::GlobalPositions(rendered->motion);
+    walk_joints = WalkJoints{&joints, rendered->motion.num_joints()};
+  }
+  auto fr = FitPath(samples, r.path, db.frame_time, bl, fo, pinned, walk_joints);
   if (!fr.ok()) return fr.error();
   if (rendered) MG_RETURN_IF_ERROR(ApplyFloorCorrections(fr->corrections, &rendered->motion));
   return std::optional<PathFitting>(std::move(fr).value());
 }
 
 Status CleanupStage(const MotionGraph& graph, const SynthesisRequest& r, RenderedWalk* rendered,
-                    const std::atomic<bool>* cancel) {
+                    const std::atomic<bool>* cancel, double source_acceleration) {
   // RenderOptionsFor's max_frames is not used by FinishRender.
-  return FinishRender(graph, RenderOptionsFor(r, -1, cancel), rendered);
+  RenderOptions ro = RenderOptionsFor(r, -1, cancel);
+  if (source_acceleration > 0) ro.cleanup.acceleration_cap = source_acceleration;
+  return FinishRender(graph, ro, rendered);
 }
 
 namespace {
@@ -734,9 +746,9 @@ Result<SynthesisResult> SynthesizeCanonical(const ServingGraph& serving, const S
     if (!stitched.ok()) return stitched.error();
     rendered = std::move(stitched).value();
   }
-  auto fit = FitStage(graph, r, *resolved, *searched, so, rendered ? &*rendered : nullptr);
+  auto fit = FitStage(graph, r, *resolved, *searched, so, rendered ? &*rendered : nullptr, serving.source_acceleration());
   if (!fit.ok()) return fit.error();
-  if (rendered) MG_RETURN_IF_ERROR(CleanupStage(graph, r, &*rendered, cancel));
+  if (rendered) MG_RETURN_IF_ERROR(CleanupStage(graph, r, &*rendered, cancel, serving.source_acceleration()));
   return MeasureStage(graph, *valid, *resolved, std::move(searched).value(), *fit, rendered ? &*rendered : nullptr);
 }
 

@@ -74,16 +74,19 @@ Result<RenderedWalk> RenderStage(const MotionGraph& graph, const SynthesisReques
 
 // Fit: with a path and request.path_fitting, the per-frame floor corrections bending
 // the walk toward the request's path (FitPath on the walk's floor samples; location
-// targets stay pinned; options.fitting), applied to `rendered` when given. nullopt
-// without a path or with path fitting off.
+// targets stay pinned; options.fitting), applied to `rendered` when given; with it,
+// the fitting's acceleration guard on the rendered walk's joints, capped at
+// `source_acceleration` (u/s^2, ServingGraph::source_acceleration; <= 0: options.fitting's
+// own cap). nullopt without a path or with path fitting off.
 Result<std::optional<PathFitting>> FitStage(const MotionGraph& graph, const SynthesisRequest& request,
                                             const ResolvedSynthesis& resolved, const SearchedWalk& searched,
-                                            const SynthesisOptions& options, RenderedWalk* rendered = nullptr);
+                                            const SynthesisOptions& options, RenderedWalk* rendered = nullptr,
+                                            double source_acceleration = 0);
 
-// Cleanup: foot-skate cleanup (request.foot_cleanup) and the time warp to request.fps
-// (FinishRender).
+// Cleanup: foot-skate cleanup (request.foot_cleanup; its acceleration guard's cap
+// `source_acceleration`, u/s^2, <= 0: none) and the time warp to request.fps (FinishRender).
 Status CleanupStage(const MotionGraph& graph, const SynthesisRequest& request, RenderedWalk* rendered,
-                    const std::atomic<bool>* cancel = nullptr);
+                    const std::atomic<bool>* cancel = nullptr, double source_acceleration = 0);
 
 // Measure: the result: the walk, its motion (empty when rendered is null), and the
 // report: segments, constraints, frames, path figures measured on the output (or, not

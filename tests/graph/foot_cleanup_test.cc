@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -227,6 +229,39 @@ TEST(FootCleanupTest, SplitPhaseMakesNoJump) {
     // Still a cleanup: the planted feet slide much less than in the input.
     EXPECT_LT(ContactSpeed(cleaned, fx.feet, fx.contacts, 1) * 3, ContactSpeed(skating, fx.feet, fx.contacts, 1));
   }
+}
+
+// The guard's cap (FootCleanupOptions::acceleration_cap, the sources' largest in
+// Synthesize): the slack lets the peak rise, but not past the cap. On cmu_max/ the 3 %
+// slack took walks whose peak was the sources' own past it (docs/quality.md).
+TEST(FootCleanupTest, SlackStopsAtTheCap) {
+  const Fixture fx = MakeFixture();
+  const core::Motion skating = AddSkate(fx.walk, 0.06 * fx.L, 1.6);
+  const double limit = MeasureJointAcceleration(skating).max;
+  core::Run longest;
+  for (const core::Run& r : core::RunsOfSet(fx.contacts.contact[0]))
+    if (r.end - r.begin > longest.end - longest.begin) longest = r;
+  core::FootContacts c = fx.contacts;
+  c.contact[0][(longest.begin + longest.end) / 2] = 0;  // the split phase of SplitPhaseMakesNoJump: 1.4x unguarded
+  FootCleanupOptions o;
+  o.acceleration_slack = 0.2;
+  core::Motion slack_only = skating;
+  ASSERT_TRUE(CleanupFootSkate(&slack_only, fx.feet, c, o).ok());
+  ASSERT_GT(MeasureJointAcceleration(slack_only).max, limit * 1.001) << "the slack alone should let the peak rise";
+  for (double cap : {limit, 1.05 * limit, 0.5 * limit}) {
+    SCOPED_TRACE(cap);
+    o.acceleration_cap = cap;
+    core::Motion capped = skating;
+    auto r = CleanupFootSkate(&capped, fx.feet, c, o);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_FALSE(r->guard_gave_up);
+    // A cap below the input's own peak leaves the input's peak as the limit.
+    EXPECT_LE(MeasureJointAcceleration(capped).max, std::max(cap, limit) * (1 + 1e-9));
+    EXPECT_LT(ContactSpeed(capped, fx.feet, fx.contacts, 1) * 3, ContactSpeed(skating, fx.feet, fx.contacts, 1));
+  }
+  o.acceleration_cap = std::numeric_limits<double>::infinity();
+  core::Motion bad = skating;
+  EXPECT_FALSE(CleanupFootSkate(&bad, fx.feet, c, o).ok());
 }
 
 TEST(FootCleanupTest, CleanMotionIsLeftAlmostUnchanged) {

@@ -182,6 +182,80 @@ TEST(PathFittingTest, ACornerThatTurnsBackIsMatchedToTheLegTheWalkIsOn) {
   EXPECT_GT(after.progress, 0.999);
 }
 
+// The walk's joints for the acceleration guard: the travel joint at its floor sample
+// (0.9 bl up) and four joints 0.3 bl around it that each make one sharp jerk at frame
+// f0 (a Gaussian bump of 0.002 bl, ~32 u/s^2), toward +x, -x, +z and -z: whatever
+// acceleration the correction adds there, it raises one of them.
+std::vector<Eigen::Vector3d> JerkingJoints(const std::vector<FloorSample>& s, int f0) {
+  const Eigen::Vector3d dir[4] = {{1, 0, 0}, {-1, 0, 0}, {0, 0, 1}, {0, 0, -1}};
+  std::vector<Eigen::Vector3d> p;
+  for (size_t f = 0; f < s.size(); ++f) {
+    const Eigen::Vector3d root(s[f].position.x(), 0.9 * kBl, s[f].position.y());
+    p.push_back(root);
+    const double u = (static_cast<double>(f) - f0) / 1.5, bump = 0.002 * kBl * std::exp(-u * u);
+    for (const Eigen::Vector3d& d : dir) p.push_back(root + 0.3 * kBl * Eigen::Vector3d(d.z(), -0.5, d.x()) + bump * d);
+  }
+  return p;
+}
+
+// The fitted joints: frame f's moved by C_f.
+std::vector<Eigen::Vector3d> FittedJoints(const std::vector<Eigen::Vector3d>& p, int nj, const PathFitting& fit) {
+  std::vector<Eigen::Vector3d> out(p.size());
+  for (size_t i = 0; i < p.size(); ++i) out[i] = core::Apply(fit.corrections[i / nj], p[i]);
+  return out;
+}
+
+// The acceleration guard: with the cap at the walk's own peak (its jerks are the
+// sources' largest, as on cmu_max/), the fitted walk's largest joint acceleration
+// does not rise, while the fitting still bends the walk toward the path within its
+// limits. Without the guard (limit_acceleration = false, or no joints) it rises.
+TEST(PathFittingTest, TheGuardKeepsTheFittedWalksAccelerationWithinTheCap) {
+  std::vector<FloorSample> s(300);  // 10 s straight along +Z (no sway); the path bends 17 degrees at 4 bl
+  for (int f = 0; f < 300; ++f) s[f].position = Vector2d(0, f * 0.035 * kBl);
+  const std::vector<Vector2d> path{{0, 0}, {0, 4 * kBl}, {2 * kBl, 10.5 * kBl}};
+  constexpr int nj = 5;
+  // The jerks where the fitting alone accelerates a joint most (a point 0.3 bl beside the walk).
+  auto plain = FitPath(s, path, kDt, kBl);
+  ASSERT_TRUE(plain.ok());
+  std::vector<Eigen::Vector3d> q;
+  for (const FloorSample& x : s) q.push_back(Eigen::Vector3d(x.position.x() + 0.3 * kBl, 0, x.position.y()));
+  const std::vector<Eigen::Vector3d> moved = FittedJoints(q, 1, *plain);
+  int f0 = 1;
+  for (int f = 1; f + 1 < 300; ++f)
+    if ((moved[f + 1] - 2 * moved[f] + moved[f - 1]).norm() > (moved[f0 + 1] - 2 * moved[f0] + moved[f0 - 1]).norm()) f0 = f;
+  const std::vector<Eigen::Vector3d> p = JerkingJoints(s, f0);
+  const double peak = LargestJointAcceleration(p, nj, kDt);
+  PathFittingOptions o;
+  o.acceleration_cap = peak;
+  PathFittingOptions off = o;
+  off.limit_acceleration = false;
+  auto unguarded = FitPath(s, path, kDt, kBl, off, {}, WalkJoints{&p, nj});
+  ASSERT_TRUE(unguarded.ok()) << unguarded.error().message;
+  ASSERT_GT(LargestJointAcceleration(FittedJoints(p, nj, *unguarded), nj, kDt), peak * 1.001)
+      << "the unguarded fitting should raise the peak (frame " << f0 << ")";
+  auto no_joints = FitPath(s, path, kDt, kBl, o);
+  ASSERT_TRUE(no_joints.ok());
+  EXPECT_EQ(no_joints->report.guard_rounds, 0);
+  for (size_t f = 0; f < s.size(); ++f) EXPECT_EQ(no_joints->corrections[f].tx, unguarded->corrections[f].tx);
+
+  auto fit = FitPath(s, path, kDt, kBl, o, {}, WalkJoints{&p, nj});
+  ASSERT_TRUE(fit.ok()) << fit.error().message;
+  EXPECT_GT(fit->report.guard_rounds, 0);
+  EXPECT_FALSE(fit->report.guard_gave_up);
+  EXPECT_LE(LargestJointAcceleration(FittedJoints(p, nj, *fit), nj, kDt), peak * (1 + 1e-9));
+  ExpectWithinLimits(s, *fit, o);
+  // Still a fitting: nearly as close to the path as without the guard.
+  EXPECT_LT(fit->report.mean_error_after_bl, 0.7 * fit->report.mean_error_before_bl);  // 0.59 -> 0.38 bl
+  EXPECT_LT(fit->report.mean_error_after_bl, unguarded->report.mean_error_after_bl + 0.01);
+  // A slack without a cap lets it rise, by that much at most.
+  o.acceleration_cap = 0;
+  o.acceleration_slack = 0.0005;
+  auto slack = FitPath(s, path, kDt, kBl, o, {}, WalkJoints{&p, nj});
+  ASSERT_TRUE(slack.ok());
+  EXPECT_LE(LargestJointAcceleration(FittedJoints(p, nj, *slack), nj, kDt), peak * (1.0005 + 1e-9));
+  EXPECT_FALSE(FitPath(s, path, kDt, kBl, {}, {}, WalkJoints{&p, 4}).ok());  // 5 joints per frame, not 4
+}
+
 TEST(PathFittingTest, RefusesBadInput) {
   const std::vector<FloorSample> s = Walk(30, 1, 0);
   EXPECT_FALSE(FitPath(s, {{0, 0}}, kDt, kBl).ok());
@@ -194,6 +268,9 @@ TEST(PathFittingTest, RefusesBadInput) {
   EXPECT_NE(r.error().message.find("frame 3"), std::string::npos);
   PathFittingOptions o;
   o.smooth_s = -1;
+  EXPECT_FALSE(FitPath(s, {{0, 0}, {0, 1}}, kDt, kBl, o).ok());
+  o = PathFittingOptions{};
+  o.acceleration_slack = -0.1;
   EXPECT_FALSE(FitPath(s, {{0, 0}, {0, 1}}, kDt, kBl, o).ok());
 }
 

@@ -45,9 +45,10 @@ Result<SynthesisResult> RunStages(const SynthesisRequest& request, const Synthes
   if (!searched.ok()) return searched.error();
   auto rendered = RenderStage(g, valid->request, *searched);
   if (!rendered.ok()) return rendered.error();
-  auto fit = FitStage(g, valid->request, *resolved, *searched, so, &*rendered);
+  const double cap = test::GeneratedServing()->source_acceleration();  // the guards' cap, as Synthesize passes it
+  auto fit = FitStage(g, valid->request, *resolved, *searched, so, &*rendered, cap);
   if (!fit.ok()) return fit.error();
-  MG_RETURN_IF_ERROR(CleanupStage(g, valid->request, &*rendered));
+  MG_RETURN_IF_ERROR(CleanupStage(g, valid->request, &*rendered, nullptr, cap));
   return MeasureStage(g, *valid, *resolved, std::move(searched).value(), *fit, &*rendered);
 }
 
@@ -133,6 +134,18 @@ TEST(SynthesisStagesTest, ResolveSetsTheStartTheEndAndTheLimit) {
 // bundle's: TurnRequest's 90-degree corner (legs of 3.5 bl) becomes an arc of that
 // radius, 2 r of the legs replaced by pi r / 2 of arc (sampled every 5 degrees:
 // chords 1e-4 shorter than the arc).
+// The acceleration guards' cap: the sources' largest joint acceleration, over every
+// database clip, in both bundles.
+TEST(SynthesisStagesTest, TheBundleHoldsTheSourcesLargestAcceleration) {
+  ASSERT_NE(test::GeneratedGraph(), nullptr);
+  std::vector<const core::Motion*> clips;
+  for (const core::Motion& m : Graph().database().clips) clips.push_back(&m);
+  const double a = MeasureJointAcceleration(clips).max;
+  EXPECT_GT(a, 0);
+  EXPECT_NEAR(test::GeneratedServing()->source_acceleration(), a, 1e-9 * a);
+  EXPECT_NEAR(ServingGraph::ForSearch(test::GeneratedGraph())->source_acceleration(), a, 1e-9 * a);
+}
+
 TEST(SynthesisStagesTest, ResolveRoundsCornersToTheBundlesTurnRadius) {
   ASSERT_NE(test::GeneratedGraph(), nullptr);
   const double bl = BodyLength(), r = EstimateTurnRadius(Graph());
