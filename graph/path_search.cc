@@ -676,19 +676,24 @@ class Searcher {
   void ShareLimits(const State& cur) {
     const SearchProblem& problem = cx_.problem;
     const long long budget = settings_.budget;
-    double frames_left;
-    if (problem.end_frame > 0) frames_left = problem.end_frame - cur.frame;
-    else if (cx_.has_path) {
-      // At the pace walked so far (v_ref, the graph's typical pace, at the
-      // least): v_ref alone counted a brisk walk's rounds ~3x over.
+    // The rounds to come, counted at the graph's reference pace v_ref (a slow
+    // one: the count is high, which keeps a reserve for the last rounds when the
+    // limit is short) and at the pace walked so far (the expected count: v_ref
+    // counted a brisk walk's rounds ~3x over).
+    double frames_left, frames_at_pace;
+    if (problem.end_frame > 0) {
+      frames_left = frames_at_pace = problem.end_frame - cur.frame;
+    } else if (cx_.has_path) {
       const double pace = cur.frame > 0 ? std::max(cx_.v_ref, cur.arc / cur.frame) : cx_.v_ref;
-      frames_left = std::max((cx_.path_length - cur.arc) / pace, double(problem.min_frames - cur.frame));
+      frames_left = std::max((cx_.path_length - cur.arc) / cx_.v_ref, double(problem.min_frames - cur.frame));
+      frames_at_pace = std::max((cx_.path_length - cur.arc) / pace, double(problem.min_frames - cur.frame));
     } else {
-      frames_left = settings_.horizon;
+      frames_left = frames_at_pace = settings_.horizon;
     }
     const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
+    const double rounds_expected = std::max(1.0, std::ceil(frames_at_pace / round_.commit));
     if (budget != LLONG_MAX) {
-      const double share = RoundShare(double(budget - expanded_), Median(round_expansions_), rounds_left);
+      const double share = RoundShare(double(budget - expanded_), Typical(round_expansions_), rounds_left, rounds_expected);
       round_.budget_end = std::min(budget, expanded_ + std::max(1LL, static_cast<long long>(share)));
     } else {
       round_.budget_end = LLONG_MAX;
@@ -696,27 +701,33 @@ class Searcher {
     round_.has_deadline = settings_.timed;
     if (settings_.timed) {
       const double left_t = std::chrono::duration<double>(settings_.deadline - Clock::now()).count();
-      const double share = std::max(0.0, RoundShare(left_t, Median(round_seconds_), rounds_left));
+      const double share = std::max(0.0, RoundShare(left_t, Typical(round_seconds_), rounds_left, rounds_expected));
       round_.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(share));
     }
   }
   // Of `left` (seconds or expansions), what the next round may take: twice the
-  // even share over rounds_left, or more while the rounds so far (`typical`: the
-  // median round) say the others will not need it (ShareLimits). The median,
-  // not the mean: the first rounds (a standing start) and stall recoveries cost
-  // many times a plain round's, and a mean they inflate took the spare from
-  // every round after them.
-  static double RoundShare(double left, double typical, double rounds_left) {
+  // even share over rounds_left (counted at v_ref), or more while the rounds so
+  // far (`typical`: their mean cost) say the rounds_expected - 1 others (counted
+  // at the pace walked) will not need it, twice over (ShareLimits). When the
+  // limit is short of what the rounds need, the spare is gone and the even
+  // share keeps some search for every round to the last (rounds after the limit
+  // are greedy, and a greedy walk can leave the path: docs/path_search.md).
+  // The first two rounds (typical < 0) may take kFirstRoundEvens even shares: a
+  // standing start measured at 2-3x a plain round's expansions, more in a cold
+  // process, while a short limit keeps nearly all of its even split.
+  static double RoundShare(double left, double typical, double rounds_left, double rounds_expected) {
     const double even = left * std::min(1.0, 2.0 / rounds_left);
-    const double spare = std::min(kMaxRoundShare * left, left - 2 * typical * (rounds_left - 1));
-    return std::max(even, spare);
+    const double spare = typical >= 0 ? left - 2 * typical * (rounds_expected - 1) : kFirstRoundEvens * even;
+    return std::max(even, std::min(kMaxRoundShare * left, spare));
   }
-  // The median of v (0 when empty); v is reordered.
-  static double Median(std::vector<double>& v) {
-    if (v.empty()) return 0;
-    auto mid = v.begin() + v.size() / 2;
-    std::nth_element(v.begin(), mid, v.end());
-    return *mid;
+  // A round's typical cost from the rounds so far: their mean, the first
+  // round's left out (a standing start, several times a plain round's: a mean
+  // it inflates took the spare from every round after it); -1 before two rounds.
+  static double Typical(const std::vector<double>& v) {
+    if (v.size() < 2) return -1;
+    double sum = 0;
+    for (size_t i = 1; i < v.size(); ++i) sum += v[i];
+    return sum / double(v.size() - 1);
   }
 
   // Commits the first round_.commit frames' worth of the round's best
@@ -1372,7 +1383,8 @@ class Searcher {
   long long expanded_ = 0;      // node expansions of the best-first / exhaustive searches
   // What each round searched so far took (ShareLimits): seconds, expansions.
   std::vector<double> round_seconds_, round_expansions_;
-  static constexpr double kMaxRoundShare = 0.25;  // most of the time left one round may take
+  static constexpr double kMaxRoundShare = 0.25;  // most of what is left one round may take
+  static constexpr double kFirstRoundEvens = 8;   // the first round's most, in even shares
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;
   // The round's best complete extension and its score.
