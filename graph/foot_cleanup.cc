@@ -425,10 +425,14 @@ int Weaken(const std::vector<uint8_t>& over, int r, double keep, std::vector<Foo
   for (size_t k = 0; k < plans->size(); ++k) {
     std::vector<double> factor(nf, 1.0);
     for (int f = 0; f < nf; ++f) {
-      if (!(over[f] & (1u << k))) continue;
-      const int w = over[f] & kBody ? 2 * r : r;
-      for (int g = std::max(0, f - w); g <= std::min(nf - 1, f + w); ++g) {
-        const double u = static_cast<double>(std::abs(g - f)) / (w + 1);
+      // A zeroing round (keep 0) zeroes every plan over f +- (2r + 1), the root drop's reach
+      // (LowerRoot: the other foot's need moves the flagged leg too), then eases back over r.
+      const bool all = keep <= 0 && over[f];
+      if (!(over[f] & (1u << k)) && !all) continue;
+      const int flat = all ? 2 * r + 1 : 0;
+      const int w = all ? r : over[f] & kBody ? 2 * r : r;
+      for (int g = std::max(0, f - flat - w); g <= std::min(nf - 1, f + flat + w); ++g) {
+        const double u = static_cast<double>(std::max(0, std::abs(g - f) - flat)) / (w + 1);
         factor[g] = std::min(factor[g], 1 - (1 - keep) * core::TransitionSmoothstep(u));
       }
     }

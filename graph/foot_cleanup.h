@@ -45,7 +45,8 @@
 //     legs, which only the root drop moves) are lowered around that frame
 //     (halved there, eased back to 1 over `blend_s` either side, 2 `blend_s`
 //     for the root drop's reach) and steps 5-4 run again on the input: 6
-//     halving rounds, then 4 that zero the weight at the frame; what is left
+//     halving rounds, then 4 that zero every foot's weight over the root
+//     drop's reach (2 blend_s + 1 frame either side); what is left
 //     then is kept (guard_gave_up). The foot skates there a little instead of
 //     jumping between two held spots (label flicker carried through a
 //     transition's blend, contact phases too close to move between, a

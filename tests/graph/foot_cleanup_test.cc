@@ -185,6 +185,14 @@ TEST(FootCleanupTest, RealClipsGetNoLegPop) {
     // rise beyond its slack (3 %); without the guard it does on 131_01 (2466 -> 2584, 1.048x).
     const Acceleration a0 = MeasureJointAcceleration(*m), a1 = MeasureJointAcceleration(cleaned);
     EXPECT_LE(a1.max, (1 + FootCleanupOptions{}.acceleration_slack + 1e-9) * a0.max) << "frame " << a1.max_frame << " joint " << a1.max_joint;
+    // Capped at the clip's own peak (the sources' largest, played as it is, as on cmu_max/):
+    // it does not rise, to the tie factor (the zeroing rounds clear the root drop's reach).
+    FootCleanupOptions capped;
+    capped.acceleration_cap = a0.max;
+    core::Motion at_cap = *m;
+    ASSERT_TRUE(CleanupFootSkate(&at_cap, capped).ok());
+    const Acceleration a2 = MeasureJointAcceleration(at_cap);
+    EXPECT_LE(a2.max, (1 + kAccelerationTie + 1e-9) * a0.max) << "frame " << a2.max_frame << " joint " << a2.max_joint;
   }
 }
 
