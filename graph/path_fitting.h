@@ -77,7 +77,7 @@ struct PathFittingReport {
   // Mean matched distance |x_f - t_f| before and after the fitting, body lengths.
   double mean_error_before_bl = 0;
   double mean_error_after_bl = 0;
-  // The acceleration guard (not in the JSON report): rounds that scaled the correction
+  // The acceleration guard: rounds that scaled the correction
   // down (0: no joint beyond the limit, or no guard), and whether the last round still
   // left one beyond it (that result is kept).
   int guard_rounds = 0;

@@ -53,6 +53,10 @@ void VisitFields(S& f, V&& v) {
   v("max_extra_turn_deg_s", f.max_extra_turn_deg_s, "largest added turning rate (degrees per second)");
   v("mean_error_before_bl", f.mean_error_before_bl, "mean distance to the matched path point before fitting (body lengths)");
   v("mean_error_after_bl", f.mean_error_after_bl, "the same after fitting (body lengths)");
+  v("guard_rounds", f.guard_rounds,
+    "acceleration guard: rounds that scaled the correction down where a joint passed the sources' largest acceleration "
+    "(0: none needed)");
+  v("guard_gave_up", f.guard_gave_up, "acceleration guard: its last round still left a joint beyond the limit (kept)");
 }
 
 // The text of an enum field in the JSON and the schema (api/fields_json.h finds it by
