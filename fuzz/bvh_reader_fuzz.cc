@@ -36,11 +36,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             (cut.ok() ? std::string("accepted") : cut.error().message));
   if (first.ok()) {
     const size_t f = static_cast<size_t>(first->num_frames());
+    // memcmp of 0 bytes may still not be given a null pointer (a motion of 0 frames).
+    const auto same = [](const void* x, const void* y, size_t n) { return n == 0 || std::memcmp(x, y, n) == 0; };
     if (cut->num_frames() != first->num_frames() ||
-        std::memcmp(cut->rotations_data(), first->rotations_data(),
-                    f * first->num_joints() * sizeof(*first->rotations_data())) != 0 ||
-        std::memcmp(cut->translations_data(), first->translations_data(),
-                    f * first->num_slots() * sizeof(*first->translations_data())) != 0)
+        !same(cut->rotations_data(), first->rotations_data(), f * first->num_joints() * sizeof(*first->rotations_data())) ||
+        !same(cut->translations_data(), first->translations_data(),
+              f * first->num_slots() * sizeof(*first->translations_data())))
       Die("the rows in pieces give other values than the one pass", std::to_string(f) + " frames");
   }
   if (!first.ok()) {
