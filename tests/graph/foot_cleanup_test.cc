@@ -196,6 +196,14 @@ TEST(FootCleanupTest, RealClipsGetNoLegPop) {
   }
 }
 
+// The longest contact phase of foot k.
+core::Run LongestContact(const core::FootContacts& c, int k) {
+  core::Run longest;
+  for (const core::Run& r : core::RunsOfSet(c.contact[k]))
+    if (r.end - r.begin > longest.end - longest.begin) longest = r;
+  return longest;
+}
+
 // Labels that flicker off for a frame or two inside a contact phase (labels carried
 // through a transition's blend switch from one clip's to the other's: cmu_daz/ walks,
 // docs/quality.md) split the phase in two, each held at its own spot: the foot had to
@@ -208,9 +216,7 @@ TEST(FootCleanupTest, SplitPhaseMakesNoJump) {
   // A slow, large slide: the two halves of a phase are held apart.
   const core::Motion skating = AddSkate(fx.walk, 0.06 * fx.L, 1.6);
   const double limit = MeasureJointAcceleration(skating).max;
-  core::Run longest;
-  for (const core::Run& r : core::RunsOfSet(fx.contacts.contact[0]))
-    if (r.end - r.begin > longest.end - longest.begin) longest = r;
+  const core::Run longest = LongestContact(fx.contacts, 0);
   ASSERT_GE(longest.end - longest.begin, 12);
   for (int gap : {1, 2}) {
     SCOPED_TRACE(gap);
@@ -246,9 +252,7 @@ TEST(FootCleanupTest, SlackStopsAtTheCap) {
   const Fixture fx = MakeFixture();
   const core::Motion skating = AddSkate(fx.walk, 0.06 * fx.L, 1.6);
   const double limit = MeasureJointAcceleration(skating).max;
-  core::Run longest;
-  for (const core::Run& r : core::RunsOfSet(fx.contacts.contact[0]))
-    if (r.end - r.begin > longest.end - longest.begin) longest = r;
+  const core::Run longest = LongestContact(fx.contacts, 0);
   core::FootContacts c = fx.contacts;
   c.contact[0][(longest.begin + longest.end) / 2] = 0;  // the split phase of SplitPhaseMakesNoJump: 1.4x unguarded
   FootCleanupOptions o;
