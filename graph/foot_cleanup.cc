@@ -366,19 +366,6 @@ constexpr int kGuardRounds = 6;       // rounds that halve the weights at an ove
 constexpr int kGuardZeroRounds = 4;   // then rounds that zero them there, before the guard stops (what remains is kept)
 constexpr double kGuardKeep = 0.5;    // a halving round keeps this share of the weight at an overshooting frame
 
-// The largest joint acceleration over the interior frames (file units / s^2) of the
-// world positions `pos` (frame-major, nj per frame).
-double LargestAcceleration(const std::vector<Eigen::Vector3d>& pos, int nf, int nj, double dt) {
-  double mx = 0;
-  const double inv_dt2 = 1.0 / (dt * dt);
-  for (int f = 1; f + 1 < nf; ++f)
-    for (int j = 0; j < nj; ++j) {
-      const size_t i = static_cast<size_t>(f) * nj + j;
-      mx = std::max(mx, (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2);
-    }
-  return mx;
-}
-
 constexpr uint8_t kBody = 0x80;  // Overshoots' flag: a joint outside the legs (moved only by the root drop)
 
 // Per joint, the plans it belongs to as a bit set: bit k when it is plan k's hip or
@@ -405,8 +392,7 @@ std::vector<uint8_t> Overshoots(const std::vector<Eigen::Vector3d>& pos, int nf,
   for (int f = 1; f + 1 < nf; ++f) {
     for (int j = 0; j < nj; ++j) {
       const size_t i = static_cast<size_t>(f) * nj + j;
-      const double a = (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2;
-      if (a > limit) over[f] |= legs[j];
+      if (JointAccelerationAt(pos, i, nj, inv_dt2) > limit) over[f] |= legs[j];
     }
     *over_frames += over[f] != 0;
   }
@@ -460,7 +446,7 @@ Status GuardAccelerations(core::Motion* motion, const core::Motion& input, std::
   // One limit for every joint, the input's largest acceleration: the walk's peak may not
   // rise (a limit per joint or per leg is too strict: on cmu/ the guard then stopped the
   // cleanup on many walks, docs/quality.md).
-  const double limit = AllowedAcceleration(LargestAcceleration(wp.pos, nf, nj, dt), options.acceleration_slack,
+  const double limit = AllowedAcceleration(LargestJointAcceleration(wp.pos, nj, dt), options.acceleration_slack,
                                            options.acceleration_cap);
   for (int round = 0;; ++round) {
     int over_frames = 0;

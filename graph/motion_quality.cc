@@ -151,7 +151,7 @@ Acceleration MeasureJointAcceleration(const std::vector<const core::Motion*>& cl
     for (int f = 1; f + 1 < nf; ++f)
       for (int j = 0; j < nj; ++j) {
         const size_t i = static_cast<size_t>(f) * nj + j;
-        const double a = (g[i + nj] - 2 * g[i] + g[i - nj]).norm() * inv_dt2;
+        const double a = JointAccelerationAt(g, i, nj, inv_dt2);
         values.push_back(a);
         if (a > out.max || out.max_clip < 0) {
           out.max = a;
@@ -177,7 +177,7 @@ double LargestJointAcceleration(const std::vector<Eigen::Vector3d>& pos, int num
   for (int f = 1; f + 1 < nf; ++f)
     for (int j = 0; j < nj; ++j) {
       const size_t i = static_cast<size_t>(f) * nj + j;
-      mx = std::max(mx, (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2);
+      mx = std::max(mx, JointAccelerationAt(pos, i, nj, inv_dt2));
     }
   return mx;
 }

@@ -95,6 +95,13 @@ struct Acceleration {
 };
 Acceleration MeasureJointAcceleration(const std::vector<const core::Motion*>& clips);
 Acceleration MeasureJointAcceleration(const core::Motion& motion);
+// The acceleration of joint sample i (frame i / nj, not the first or the last) of world
+// positions `pos` (frame-major, nj per frame), units/s^2 with inv_dt2 = 1 / dt^2:
+// |p_{f+1} - 2 p_f + p_{f-1}| / dt^2. Every acceleration figure and guard (this file,
+// foot_cleanup.cc, path_fitting.cc) computes it so.
+inline double JointAccelerationAt(const std::vector<Eigen::Vector3d>& pos, size_t i, int nj, double inv_dt2) {
+  return (pos[i + nj] - 2 * pos[i] + pos[i - nj]).norm() * inv_dt2;
+}
 // The same maximum alone (no percentile) of world positions `pos` (frame-major,
 // num_joints per frame, frame time dt seconds), units/s^2; 0 under 3 frames.
 double LargestJointAcceleration(const std::vector<Eigen::Vector3d>& pos, int num_joints, double dt);

@@ -225,7 +225,7 @@ std::vector<char> OverLimit(const WalkJoints& joints, const std::vector<core::Fl
   for (int f = 1; f + 1 < n; ++f) {
     for (int j = 0; j < nj && !over[f]; ++j) {
       const size_t i = static_cast<size_t>(f) * nj + j;
-      over[f] = (p[i + nj] - 2 * p[i] + p[i - nj]).norm() * inv_dt2 > limit;
+      over[f] = JointAccelerationAt(p, i, nj, inv_dt2) > limit;
     }
     *count += over[f];
   }
