@@ -258,6 +258,18 @@ std::optional<RowError> ReadRowValues(Cursor& cur, std::vector<double>* row) {
   return std::nullopt;
 }
 
+// The two endings of the MOTION rows that both parsers (Parser::ParseMotion and
+// ParseMotionInChunks) refuse, in the same words: fewer rows than Frames: declared, and
+// a row past them (`token`: its start, quoted). frames_line: the Frames: line.
+std::string TruncatedMotion(uint64_t frames, size_t frames_line, uint64_t got) {
+  return "truncated motion: expected " + std::to_string(frames) + " rows (Frames: on line " +
+         std::to_string(frames_line) + "), got " + std::to_string(got);
+}
+std::string RowPastFrames(uint64_t frames, size_t frames_line, const std::string& token) {
+  return "expected end of file after the " + std::to_string(frames) + " rows declared by Frames: (line " +
+         std::to_string(frames_line) + "), found another row starting " + token;
+}
+
 // Per joint: which columns of a motion row feed it.
 struct JointLayout {
   int num_rot = 0;
@@ -735,14 +747,9 @@ Result<Motion> Parser::ParseMotionInChunks(SkeletonPtr skeleton, double frame_ti
   run([&](size_t i) { ParseChunkRows(*skeleton, layout, frames, &chunks[i], &motion); });
   for (const MotionChunk& c : chunks) {
     if (c.error) return Fail(c.error->line, c.error->message);
-    if (c.extra)
-      return Fail(c.extra->line, "expected end of file after the " + std::to_string(frames) +
-                                     " rows declared by Frames: (line " + std::to_string(count.line) +
-                                     "), found another row starting " + c.extra->message);
+    if (c.extra) return Fail(c.extra->line, RowPastFrames(frames, count.line, c.extra->message));
   }
-  if (rows < frames)
-    return Fail(line, "truncated motion: expected " + std::to_string(frames) + " rows (Frames: on line " +
-                          std::to_string(count.line) + "), got " + std::to_string(rows));
+  if (rows < frames) return Fail(line, TruncatedMotion(frames, count.line, rows));
   return motion;
 }
 
@@ -798,10 +805,7 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
   uint64_t row_bytes = 1;
   for (int f = 0; f < frames; ++f) {
     cur_.SkipSpace();  // blank lines between rows are allowed
-    if (cur_.AtEnd())
-      return Fail(cur_.line(), "truncated motion: expected " + std::to_string(frames) +
-                                   " rows (Frames: on line " + std::to_string(frames_line) + "), got " +
-                                   std::to_string(f));
+    if (cur_.AtEnd()) return Fail(cur_.line(), TruncatedMotion(frames, frames_line, f));
     const size_t row_line = cur_.line();
     const char* row_start = nullptr;
     if (auto err = ReadRow(&row, &row_start)) return *err;
@@ -830,10 +834,7 @@ Result<Motion> Parser::ParseMotion(SkeletonPtr skeleton) {
     motion.AppendPose(pose);
   }
   cur_.SkipSpace();
-  if (!cur_.AtEnd())
-    return Fail(cur_.line(), "expected end of file after the " + std::to_string(frames) +
-                                 " rows declared by Frames: (line " + std::to_string(frames_line) +
-                                 "), found another row starting " + Quote(cur_.TokenOnLine()));
+  if (!cur_.AtEnd()) return Fail(cur_.line(), RowPastFrames(frames, frames_line, Quote(cur_.TokenOnLine())));
   return motion;
 }
 
