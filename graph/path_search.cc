@@ -657,8 +657,8 @@ class Searcher {
     if (settings_.merge) table_.Clear();
     if (mode == SearchMode::kBranchAndBound) AStar(cur);
     else Exhaustive(cur, 0, 0);
-    round_seconds_.push_back(std::chrono::duration<double>(Clock::now() - began).count());
-    round_expansions_.push_back(double(expanded_ - expanded_before));
+    round_seconds_.Add(std::chrono::duration<double>(Clock::now() - began).count());
+    round_expansions_.Add(double(expanded_ - expanded_before));
     if (stop_by_time_) stats->deadline_hit = true;
     if (stop_by_budget_) stats->budget_hit = true;
     stop_by_time_ = stop_by_budget_ = false;
@@ -693,7 +693,7 @@ class Searcher {
     const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
     const double rounds_expected = std::max(1.0, std::ceil(frames_at_pace / round_.commit));
     if (budget != LLONG_MAX) {
-      const double share = RoundShare(double(budget - expanded_), Typical(round_expansions_), rounds_left, rounds_expected);
+      const double share = RoundShare(double(budget - expanded_), round_expansions_.Typical(), rounds_left, rounds_expected);
       round_.budget_end = std::min(budget, expanded_ + std::max(1LL, static_cast<long long>(share)));
     } else {
       round_.budget_end = LLONG_MAX;
@@ -701,7 +701,7 @@ class Searcher {
     round_.has_deadline = settings_.timed;
     if (settings_.timed) {
       const double left_t = std::chrono::duration<double>(settings_.deadline - Clock::now()).count();
-      const double share = std::max(0.0, RoundShare(left_t, Typical(round_seconds_), rounds_left, rounds_expected));
+      const double share = std::max(0.0, RoundShare(left_t, round_seconds_.Typical(), rounds_left, rounds_expected));
       round_.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(share));
     }
   }
@@ -719,15 +719,6 @@ class Searcher {
     const double even = left * std::min(1.0, 2.0 / rounds_left);
     const double spare = typical >= 0 ? left - 2 * typical * (rounds_expected - 1) : kFirstRoundEvens * even;
     return std::max(even, std::min(kMaxRoundShare * left, spare));
-  }
-  // A round's typical cost from the rounds so far: their mean, the first
-  // round's left out (a standing start, several times a plain round's: a mean
-  // it inflates took the spare from every round after it); -1 before two rounds.
-  static double Typical(const std::vector<double>& v) {
-    if (v.size() < 2) return -1;
-    double sum = 0;
-    for (size_t i = 1; i < v.size(); ++i) sum += v[i];
-    return sum / double(v.size() - 1);
   }
 
   // Commits the first round_.commit frames' worth of the round's best
@@ -1381,8 +1372,19 @@ class Searcher {
   // no headway still reaches the path's length (and end_extra past it).
   static constexpr double kMaxAnchoredShare = 0.05;
   long long expanded_ = 0;      // node expansions of the best-first / exhaustive searches
-  // What each round searched so far took (ShareLimits): seconds, expansions.
-  std::vector<double> round_seconds_, round_expansions_;
+  // What the rounds searched so far took (ShareLimits): a round's typical cost is
+  // their mean, the first round's left out (a standing start, several times a plain
+  // round's: a mean it inflates took the spare from every round after it); -1
+  // before two rounds.
+  struct RoundCosts {
+    int rounds = 0;
+    double after_first = 0;  // the sum over rounds 2..
+    void Add(double cost) {
+      if (rounds++ > 0) after_first += cost;
+    }
+    double Typical() const { return rounds < 2 ? -1 : after_first / (rounds - 1); }
+  };
+  RoundCosts round_seconds_, round_expansions_;  // seconds, expansions
   static constexpr double kMaxRoundShare = 0.25;  // most of what is left one round may take
   static constexpr double kFirstRoundEvens = 8;   // the first round's most, in even shares
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)

@@ -42,7 +42,8 @@ class ServingGraph {
   // the search follows it (synthesis.cc SearchPath), in both bundles.
   double turn_radius() const { return turn_radius_; }
   // The largest joint acceleration of the graph's source clips (every database clip,
-  // motion_quality.h MeasureJointAcceleration), file units / s^2: the cap the path
+  // motion_quality.h LargestJointAcceleration: MeasureJointAcceleration's max),
+  // file units / s^2, computed once when the bundle is made: the cap the path
   // fitting's and the foot cleanup's acceleration guards keep their slack under
   // (synthesis.cc FitStage, CleanupStage), in both bundles.
   double source_acceleration() const { return source_acceleration_; }
