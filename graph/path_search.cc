@@ -430,6 +430,8 @@ struct Round {
   int commit = 1;                    // frames it commits: C, or 2 C (at most its horizon) in recovery
   double lambda = 0;                 // the per-frame time cost in force (cx.lambda, raised in recovery)
   long long budget_end = LLONG_MAX;  // stop when the expansions reach it
+  int beam = 0;                      // expansions per output frame: settings' beam, or narrower (NarrowRound)
+  double rounds_expected = 1;        // rounds still to come, at the pace walked (ShareLimits)
   bool has_deadline = false;
   Clock::time_point deadline;        // stop when the clock passes it (when has_deadline)
 };
@@ -599,9 +601,11 @@ class Searcher {
   // stats->rounds). False when no edge leaves w.cur.
   bool StartRound(const Committed& w, const StallRecovery& stall, SearchStats* stats) {
     ++stats->rounds;
+    round_began_ = Clock::now();
     BeginRound(w.cur, stall);
+    const bool search = PlanSearch(w.cur, stats);
     if (!SeedIncumbents(w.cur, w.warm)) return false;
-    SearchRound(w.cur, stats);
+    if (search) SearchRound(w.cur, stats);
     return true;
   }
 
@@ -640,25 +644,39 @@ class Searcher {
   // The round's best-first (or exhaustive) search from cur, within its share
   // of the limits; improves best_ / best_edges_. Records in *stats when a limit
   // stopped it or was already spent (the round then keeps its incumbent).
-  void SearchRound(const State& cur, SearchStats* stats) {
-    const SearchMode mode = cx_.options.mode;
+  bool PlanSearch(const State& cur, SearchStats* stats) {
     const bool spent = expanded_ >= settings_.budget || (settings_.timed && Clock::now() >= settings_.deadline);
-    if (mode == SearchMode::kGreedy) return;
+    if (cx_.options.mode == SearchMode::kGreedy) return false;
     if (spent) {
       if (expanded_ >= settings_.budget) stats->budget_hit = true;
       else stats->deadline_hit = true;
-      return;
+      return false;
     }
     ShareLimits(cur);
+    bool by_time = false;
+    // A narrowed round is one the limits cut too: the report says which.
+    if (NarrowRound(stats->rounds, &by_time)) {
+      (by_time ? stats->deadline_hit : stats->budget_hit) = true;
+      ++stats->narrowed_rounds;
+    }
+    last_beam_ = round_.beam;
+    return true;
+  }
+  void SearchRound(const State& cur, SearchStats* stats) {
+    const SearchMode mode = cx_.options.mode;
     stop_ = false;
     path_.clear();
-    const Clock::time_point began = Clock::now();
     const long long expanded_before = expanded_;
     if (settings_.merge) table_.Clear();
     if (mode == SearchMode::kBranchAndBound) AStar(cur);
     else Exhaustive(cur, 0, 0);
-    round_seconds_.Add(std::chrono::duration<double>(Clock::now() - began).count());
+    round_seconds_.Add(std::chrono::duration<double>(Clock::now() - round_began_).count());
     round_expansions_.Add(double(expanded_ - expanded_before));
+    if (round_.beam > 0) {
+      // A round its share stopped counts as full: it needed more than it had.
+      const double fill = (stop_by_time_ || stop_by_budget_) ? 1.0 : double(expanded_ - expanded_before) / BeamSlots(round_.beam);
+      beam_fill_.Add(fill);
+    }
     if (stop_by_time_) stats->deadline_hit = true;
     if (stop_by_budget_) stats->budget_hit = true;
     stop_by_time_ = stop_by_budget_ = false;
@@ -692,6 +710,7 @@ class Searcher {
     }
     const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
     const double rounds_expected = std::max(1.0, std::ceil(frames_at_pace / round_.commit));
+    round_.rounds_expected = rounds_expected;
     if (budget != LLONG_MAX) {
       const double share = RoundShare(double(budget - expanded_), round_expansions_.Typical(), rounds_left, rounds_expected);
       round_.budget_end = std::min(budget, expanded_ + std::max(1LL, static_cast<long long>(share)));
@@ -1120,7 +1139,67 @@ class Searcher {
   // in a stall-recovery round (horizon round_.horizon beyond the plain settings_.horizon) half of it past
   // the plain horizon: that stretch is there to see the way out of the stall, not
   // to choose among near-equal walks.
-  int BeamAt(int fi) const { return (round_.horizon > settings_.horizon && fi >= settings_.horizon) ? std::max(1, (settings_.beam + 1) / 2) : settings_.beam; }
+  int BeamAt(int fi) const { return (round_.horizon > settings_.horizon && fi >= settings_.horizon) ? std::max(1, (round_.beam + 1) / 2) : round_.beam; }
+  // The expansions a round of this horizon may make at beam b: b for each frame of the
+  // plain horizon, half of b past it (BeamAt).
+  double BeamSlots(int b) const {
+    const int plain = std::min(round_.horizon, settings_.horizon);
+    return double(b) * plain + double((b + 1) / 2) * (round_.horizon - plain);
+  }
+  // Sets round_.beam: settings_.beam, unless what the limits leave for a round
+  // (an even split of what is left over the rounds expected at the pace walked:
+  // expansions, and seconds at the search's Children calls a second so far, the
+  // incumbents' greedy steps taken out) is short of what a round at that beam
+  // takes (its slots times the share of them the rounds so far used). Then the
+  // beam that split pays for (at least kMinBeam, at most twice the last round's),
+  // and the round may take that split even where its share (ShareLimits) is less.
+  // Before two rounds, nothing says what a round takes (the first, a standing
+  // start, takes more) and the round's share stands in for the split. Why: a
+  // best-first round stopped by its share has looked only a few frames deep and
+  // keeps its greedy incumbent. On a long path with a short limit every round was
+  // stopped that way (100 ms, 150 m: 256 expansions a round against ~2,100), and
+  // the walk, greedy from round to round, left the path by tens of body lengths; a
+  // narrow round reaches its horizon and follows the path (docs/path_search.md,
+  // "Short limits"). Returns which limit narrowed it (*by_time: the deadline).
+  // With limits the walk needs less than, the beam stays settings_.beam.
+  bool NarrowRound(int rounds_done, bool* by_time) {
+    round_.beam = settings_.beam;
+    if (settings_.beam <= 0) return false;
+    const bool known = beam_fill_.Typical() >= 0;
+    const double rounds = round_.rounds_expected;
+    const Clock::time_point now = Clock::now();
+    double budget_cap = kInf, time_cap = kInf;  // expansions, Children calls
+    double rate = 0;                            // Children calls a second
+    if (round_.budget_end != LLONG_MAX)
+      budget_cap = known ? double(settings_.budget - expanded_) / rounds : double(round_.budget_end - expanded_);
+    if (round_.has_deadline) {
+      const double work = double(expanded_ + greedy_steps_);
+      const double spent = std::chrono::duration<double>(now - settings_.start).count();
+      if (work > 0 && spent > 0) {
+        rate = work / spent;
+        const double greedy = double(greedy_steps_) / std::max(1, rounds_done);
+        const double all_left = std::max(0.0, std::chrono::duration<double>(settings_.deadline - now).count());
+        const double round_left = std::max(0.0, std::chrono::duration<double>(round_.deadline - now).count());
+        time_cap = known ? all_left * rate / rounds - greedy : round_left * rate;
+      }
+    }
+    const double cap = std::min(budget_cap, time_cap);
+    const double fill = known ? std::clamp(beam_fill_.Typical(), 0.05, 1.0) : 1.0;
+    if (cap >= fill * BeamSlots(settings_.beam) && last_beam_ >= settings_.beam) return false;
+    const double per_beam = fill * BeamSlots(2) / 2;  // expansions a unit of beam takes
+    // At most twice the last round's beam: a round that ended at once (its
+    // incumbent proven best) says little about what a wider one would take.
+    const int most = std::min(settings_.beam, 2 * std::max(1, last_beam_));
+    round_.beam = std::max(std::min(kMinBeam, most), static_cast<int>(std::min(std::max(0.0, cap) / per_beam, double(most))));
+    if (round_.beam >= settings_.beam) return false;  // back to the full beam (cap was enough)
+    if (known && budget_cap < kInf)
+      round_.budget_end = std::min(settings_.budget, std::max(round_.budget_end, expanded_ + static_cast<long long>(budget_cap)));
+    if (known && time_cap < kInf && rate > 0)
+      round_.deadline = std::min(settings_.deadline, std::max(round_.deadline, now + std::chrono::duration_cast<Clock::duration>(
+                                                                                     std::chrono::duration<double>(std::max(0.0, time_cap) / rate))));
+    *by_time = time_cap < budget_cap;
+    return true;
+  }
   // Expansions of frame fi allowed in one heading sector: half its beam, rounded up.
   int SectorCapAt(int fi) const { return (BeamAt(fi) + 1) / 2; }
   uint64_t Tie(int edge) const { return SplitMix64(cx_.options.seed ^ (static_cast<uint64_t>(edge) * 0x9E3779B97F4A7C15ull)); }
@@ -1387,6 +1466,12 @@ class Searcher {
   RoundCosts round_seconds_, round_expansions_;  // seconds, expansions
   static constexpr double kMaxRoundShare = 0.25;  // most of what is left one round may take
   static constexpr double kFirstRoundEvens = 8;   // the first round's most, in even shares
+  // The share of its beam's slots a round uses (NarrowRound), as round costs: the
+  // mean without the first round (1 for a round its share stopped).
+  RoundCosts beam_fill_;
+  static constexpr int kMinBeam = 2;
+  int last_beam_ = 1 << 20;  // the last searched round's beam (NarrowRound)
+  Clock::time_point round_began_;  // when the round's incumbents began (its cost counts from here)
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;
   // The round's best complete extension and its score.

@@ -16,7 +16,8 @@
 // Threading: the graph and its search tables (search_tables.h, built once per
 // graph: ServingGraph::search_tables) are only read; all scratch lives in the
 // call. Deterministic for a graph, problem and seed unless the deadline stops a
-// round.
+// round or narrows its beam (limits shorter than the walk needs: docs/path_search.md,
+// "Short limits").
 #pragma once
 
 #include <Eigen/Core>
@@ -128,7 +129,9 @@ struct PathSearchOptions : SearchControls {
   double merge_angle_rad = 0.035;
   // Beam (kBranchAndBound): at most beam_width expansions per output frame of
   // a round, the best-bounded prefixes; a child whose frame is full is not
-  // played. An approximation; 0: off (exact within the tolerances).
+  // played. An approximation; 0: off (exact within the tolerances). Narrower in
+  // a round that the limits (deadline_ms, max_expansions) leave less than a
+  // full round takes (SearchStats::narrowed_rounds).
   int beam_width = 64;
   // Beam diversity: at most half of a frame's beam (rounded up) goes to
   // prefixes whose next frame heads into one of beam_heading_sectors equal

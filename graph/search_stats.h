@@ -9,8 +9,10 @@ struct SearchStats {
   long long expanded = 0;     // best-first search nodes expanded (all rounds); never over max_expansions
   long long greedy_steps = 0; // greedy descent steps (round incumbents, rounds after the budget): not budgeted
   double seconds = 0;         // wall-clock search time
-  bool deadline_hit = false;  // stopped by deadline_ms: the walk is the best found so far
-  bool budget_hit = false;    // stopped by max_expansions: the walk is the best found so far
+  // A round stopped, or searched at a narrower beam (narrowed_rounds), by deadline_ms /
+  // max_expansions: the walk is the best found within them.
+  bool deadline_hit = false;
+  bool budget_hit = false;
   int rounds = 0;             // horizon rounds (path following) / search passes (constraints)
   // Path following's stall recovery (path_search.h): plain rounds whose plan stood
   // still and were searched again with the long horizon, and the times the walk went
@@ -18,6 +20,10 @@ struct SearchStats {
   // more: the slowest requests are those with backtracks. 0 for the constraint search.
   int replans = 0;
   int backtracks = 0;
+  // Path following: rounds searched at a narrower beam than beam_width because the
+  // limits left less than a full round takes (path_search.h; docs/path_search.md,
+  // "Short limits"). 0 for the constraint search.
+  int narrowed_rounds = 0;
 };
 
 }  // namespace mg::graph

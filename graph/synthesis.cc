@@ -492,6 +492,7 @@ Result<SearchedWalk> SearchStage(const ServingGraph& serving, const SynthesisReq
     total.greedy_steps += found->stats.greedy_steps;
     total.replans += found->stats.replans;
     total.backtracks += found->stats.backtracks;
+    total.narrowed_rounds += found->stats.narrowed_rounds;
     total.seconds += found->stats.seconds;
     total.rounds += found->stats.rounds;
     total.deadline_hit = total.deadline_hit || found->stats.deadline_hit;

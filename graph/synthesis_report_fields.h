@@ -33,12 +33,14 @@ void VisitFields(S& s, V&& v) {
   v("greedy_steps", s.greedy_steps,
     "greedy descent steps (each round's incumbent, the rounds after the budget): not budgeted");
   v("seconds", s.seconds, "wall-clock search time (seconds)");
-  v("deadline_hit", s.deadline_hit, "stopped by deadline_ms: the walk is the best found so far");
-  v("budget_hit", s.budget_hit, "stopped by max_expansions: the walk is the best found so far");
+  v("deadline_hit", s.deadline_hit, "a round stopped or narrowed by deadline_ms: the walk is the best found in time");
+  v("budget_hit", s.budget_hit, "a round stopped or narrowed by max_expansions: the walk is the best found within it");
   v("rounds", s.rounds, "horizon rounds (path following) or search passes (constraints)");
   v("replans", s.replans, "path following: plain rounds whose plan stood still, searched again with the long horizon");
   v("backtracks", s.backtracks,
     "path following: stall recoveries that went back and searched a stretch again (each costs several rounds)");
+  v("narrowed_rounds", s.narrowed_rounds,
+    "path following: rounds searched at a narrower beam because the limits left less than a full round takes");
 }
 
 // JSON names in body lengths (bl, core/body_analysis.h) end in _bl, as the structs'.

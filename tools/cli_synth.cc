@@ -193,8 +193,10 @@ void SynthMain(const SynthArgs& a) {
   const std::string stalls = rep.search.replans + rep.search.backtracks > 0
                                  ? fmt::format(" ({} replanned, {} stall backtracks)", rep.search.replans, rep.search.backtracks)
                                  : "";
-  row("search", fmt::format("{} nodes expanded (+ {} greedy steps) in {:.3f} s, {} rounds{}{}{}", rep.search.expanded,
-                       rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, stalls,
+  const std::string narrowed =
+      rep.search.narrowed_rounds > 0 ? fmt::format(", {} at a narrower beam (short limits)", rep.search.narrowed_rounds) : "";
+  row("search", fmt::format("{} nodes expanded (+ {} greedy steps) in {:.3f} s, {} rounds{}{}{}{}", rep.search.expanded,
+                       rep.search.greedy_steps, rep.search.seconds, rep.search.rounds, stalls, narrowed,
                        rep.search.deadline_hit ? ", deadline hit" : "", rep.search.budget_hit ? ", expansion budget hit" : ""));
   for (const graph::ConstraintError& c : rep.constraints)
     if (c.kind != graph::ConstraintKind::kPath) row("constraint", fmt::format("{}[{}] {}: {}", graph::ConstraintKindName(c.kind), c.index,

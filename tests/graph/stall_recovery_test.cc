@@ -279,6 +279,52 @@ TEST_F(DefaultGraphStallTest, LongPathsShareTheirLimitsByWhatRoundsNeed) {
   EXPECT_EQ(limited->report.frames, free->report.frames);
 }
 
+// NarrowRound: with far fewer expansions than a walk needs, every round searched
+// at the full beam was stopped by its share a few frames deep and kept its greedy
+// incumbent, and the walk, greedy from round to round, left the path. A round now
+// narrows its beam to what an even split of the limit pays for and reaches its
+// horizon. Measured when written with `mograph synth --no-path-fitting` (the
+// default graph; 8 legs of 10 m turning 60-130 degrees either way; unlimited:
+// 110,040 expansions, 2209 frames, mean deviation 0.022 bl), with 10 / 12 / 15 /
+// 20 % of the expansions allowed: before, mean 19.9 / 19.9 / 2.49 / 2.49 bl, max
+// 44.2 / 44.2 / 10.3 / 10.3 bl, progress 0.125 / 0.125 / 1 / 1; now mean 0.188 /
+// 0.653 / 0.075 / 0.185 bl, max 1.18 / 3.02 / 0.46 / 1.92 bl, progress >= 0.93.
+// Which walk a short limit gives is chaotic (a few expansions more or less change
+// it), so the test asks what holds for all of them: the walk keeps to the path.
+TEST_F(DefaultGraphStallTest, ShortLimitsNarrowTheBeamAndTheWalkKeepsToThePath) {
+  const MotionGraph& g = **graph_;
+  const double u = 17.73;  // CMU units per metre (data README)
+  SynthesisRequest rq;
+  rq.path = {{0, 0}};
+  double heading = 0;
+  for (double turn : {100, -60, 120, -90, 70, -130, 90, -100}) {
+    rq.path.push_back(rq.path.back() + 10 * u * Eigen::Vector2d(std::cos(heading), std::sin(heading)));
+    heading += turn * M_PI / 180;
+  }
+  rq.deadline_ms = 600000;  // the expansions decide, on any machine
+  SynthesisOptions so;
+  so.render = false;
+  auto free = Synthesize(g, rq, so);
+  ASSERT_TRUE(free.ok()) << free.error().message;
+  EXPECT_FALSE(free->report.search.budget_hit);
+  int close = 0;  // walks with mean deviation <= 0.3 bl
+  for (int percent : {10, 12, 15, 20}) {
+    rq.max_expansions = free->report.search.expanded * percent / 100;
+    auto limited = Synthesize(g, rq, so);
+    ASSERT_TRUE(limited.ok()) << limited.error().message;
+    const SynthesisReport& r = limited->report;
+    std::printf("[ info ] %d %% of %lld expansions: %d frames, mean deviation %.3f bl, max %.3f bl, progress %.3f\n",
+                percent, free->report.search.expanded, r.frames, r.path_error_mean_bl, r.path_error_max_bl, r.progress);
+    EXPECT_TRUE(r.search.budget_hit);
+    EXPECT_LE(r.search.expanded, rq.max_expansions);
+    EXPECT_GE(r.progress, 0.9) << percent << " %";
+    EXPECT_LE(r.path_error_mean_bl, 1.0) << percent << " %";
+    EXPECT_LE(r.path_error_max_bl, 4.0) << percent << " %";
+    close += r.path_error_mean_bl <= 0.3;
+  }
+  EXPECT_GE(close, 3);
+}
+
 // PathSearchOptions::anchor_drift_bl: a walk's floor arc grows faster than its
 // progress along the path (hip sway), so without re-anchoring the reference point
 // runs ahead of the character by ~0.15 % of the distance and a zigzag at the end
