@@ -708,6 +708,11 @@ class Searcher {
     } else {
       frames_left = frames_at_pace = settings_.horizon;
     }
+    // No walk goes past max_frames (the safety cap): a path longer than the cap
+    // walks has no rounds beyond it to keep a share for.
+    const double frames_cap = std::max(1, problem.max_frames - cur.frame);
+    frames_left = std::min(frames_left, frames_cap);
+    frames_at_pace = std::min(frames_at_pace, frames_cap);
     const double rounds_left = std::max(1.0, std::ceil(frames_left / round_.commit));
     const double rounds_expected = std::max(1.0, std::ceil(frames_at_pace / round_.commit));
     round_.rounds_expected = rounds_expected;
@@ -1168,10 +1173,13 @@ class Searcher {
     const bool known = beam_fill_.Typical() >= 0;
     const double rounds = round_.rounds_expected;
     const Clock::time_point now = Clock::now();
-    double budget_cap = kInf, time_cap = kInf;  // expansions, Children calls
+    double budget_cap = kInf, time_cap = kInf;  // the split: expansions, Children calls
+    double share = kInf;                        // the round's share (ShareLimits), the same units
     double rate = 0;                            // Children calls a second
-    if (round_.budget_end != LLONG_MAX)
-      budget_cap = known ? double(settings_.budget - expanded_) / rounds : double(round_.budget_end - expanded_);
+    if (round_.budget_end != LLONG_MAX) {
+      share = double(round_.budget_end - expanded_);
+      budget_cap = known ? double(settings_.budget - expanded_) / rounds : share;
+    }
     if (round_.has_deadline) {
       const double work = double(expanded_ + greedy_steps_);
       const double spent = std::chrono::duration<double>(now - settings_.start).count();
@@ -1180,12 +1188,17 @@ class Searcher {
         const double greedy = double(greedy_steps_) / std::max(1, rounds_done);
         const double all_left = std::max(0.0, std::chrono::duration<double>(settings_.deadline - now).count());
         const double round_left = std::max(0.0, std::chrono::duration<double>(round_.deadline - now).count());
+        share = std::min(share, round_left * rate);
         time_cap = known ? all_left * rate / rounds - greedy : round_left * rate;
       }
     }
     const double cap = std::min(budget_cap, time_cap);
     const double fill = known ? std::clamp(beam_fill_.Typical(), 0.05, 1.0) : 1.0;
-    if (cap >= fill * BeamSlots(settings_.beam) && last_beam_ >= settings_.beam) return false;
+    // A round whose own share pays for a full one keeps the full beam: the split
+    // alone, measured over a few rounds, also falls short on a passing slow spell
+    // of the host, with the limit ample.
+    const double full = fill * BeamSlots(settings_.beam);
+    if ((share >= full || cap >= full) && last_beam_ >= settings_.beam) return false;
     const double per_beam = fill * BeamSlots(2) / 2;  // expansions a unit of beam takes
     // At most twice the last round's beam: a round that ended at once (its
     // incumbent proven best) says little about what a wider one would take.
