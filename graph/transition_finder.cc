@@ -430,11 +430,35 @@ constexpr int kPcaMaxDims = 40;
 // One k-d tree (FLANN's KDTreeSingleIndex: deterministic, unlike its randomised
 // forest, which shuffles with std::random_device), approximate search with
 // eps = 2 (a branch is skipped unless it could hold a point within 1/(1+eps) of
-// the current k-th distance). Measured on the full cmu/ set (18.6k windows,
-// 37 dims): recall of the dense transitions 97.2 %, the same as the exact search
-// (eps = 0) at a third of its time.
+// the current k-th distance), stopped after KnnSearchSteps steps (BoundedKnnResult).
+// Measured on the full cmu/ set (18.6k windows, 37 dims), before the bound: recall of
+// the dense transitions 97.2 %, the same as the exact search (eps = 0) at a third of
+// its time.
 constexpr int kFlannLeafSize = 10;
 constexpr float kFlannEps = 2.0f;
+
+// The steps one k-NN query may take (BoundedKnnResult), automatically 2 for every
+// neighbour asked: 298 for knn 128. The exact search (eps = 2) took 622, 1,193 and 1,288
+// steps a query (the mean) on the 10 min, 1 h and 3 h sets, and its time a query grew
+// with the tree (docs/graph.md, session 18); bounded, the pass costs the same a query at
+// any size. <= 0: no bound.
+constexpr long long kKnnStepsPerNeighbour = 2;
+long long KnnSearchSteps(const TransitionFinderParams& p, int want) {
+  if (p.knn_search_steps != 0) return p.knn_search_steps;
+  return kKnnStepsPerNeighbour * want;
+}
+
+// The families of near-duplicate takes (TakeFamilies) are counted on every
+// kFamilySampleStride-th window of each clip (its first included), searched with
+// kFamilySampleSteps times the bound: at the bound itself the families moved away from
+// the exact search's (windows in representative takes: 11,916 against 11,547 on the 1 h
+// set, 8,505 against 8,829 on cmu/); sampled, 11,363 and 8,829, for an eighth of the
+// queries at up to 8x the steps.
+constexpr int kFamilySampleStride = 8;
+constexpr long long kFamilySampleSteps = 8;
+bool FamilySample(const PoseCloud& cloud, int window) {
+  return (window - cloud.clip_offset[cloud.frame_clip[window]]) % kFamilySampleStride == 0;
+}
 
 using FeatureMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
@@ -462,15 +486,60 @@ FeatureMatrix ReduceFeatures(const FeatureMatrix& data, FeatureNormalisation* no
   return out;
 }
 
+// Sorts *keys and drops the repeats.
+void SortUnique(std::vector<uint64_t>* keys) {
+  std::sort(keys->begin(), keys->end());
+  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
+}
+
+// Appends key to *out; when *out fills its capacity it is made unique first (sorted), and
+// its capacity doubles only when that freed less than half of it: one pair comes from many
+// matches (a run of minima along a diagonal gives the same pair), and on the 3 h set one
+// round's pairs with their repeats held ~3.5 GB; a window is often its k-NN's k-NN.
+void AppendKey(std::vector<uint64_t>* out, uint64_t key) {
+  if (out->size() == out->capacity() && out->size() >= 4096) {
+    SortUnique(out);
+    if (2 * out->size() > out->capacity()) out->reserve(2 * out->capacity());
+  }
+  out->push_back(key);
+}
+
+// FLANN's k nearest (its sorted list, KNNSimpleResultSet), counting the search's steps:
+// KDTreeSingleIndex asks the list's worst distance once at every leaf it enters and once
+// before every branch it might backtrack into. After max_steps (> 0) of them the list
+// answers -1, below every distance: no leaf adds a point and no branch is entered, so the
+// search unwinds and keeps what it found. The steps are in the tree's own (depth-first)
+// order, so the result is deterministic; max_steps <= 0: no bound.
+class BoundedKnnResult : public flann::KNNSimpleResultSet<float> {
+ public:
+  explicit BoundedKnnResult(size_t k) : flann::KNNSimpleResultSet<float>(k) {}
+  // Empties the list for the next query, which may take max_steps.
+  void Restart(long long max_steps) {
+    clear();
+    max_steps_ = max_steps;
+    steps_ = 0;
+  }
+  float worstDist() const override {
+    if (max_steps_ > 0 && steps_ >= max_steps_) return -1.0f;
+    ++steps_;
+    return flann::KNNSimpleResultSet<float>::worstDist();
+  }
+
+ private:
+  long long max_steps_ = 0;
+  mutable long long steps_ = 0;
+};
+
 // One neighbour search of candidate mode: for every window (queries[r] = features
 // row r, window start windows[r]) its knn nearest non-trivial windows among `indexed`
 // (window starts, a subset of `windows` in the same order), skipping those whose clip is
 // in the window's own family when `family` is given (family[clip] = its
-// representative). Appends the canonical keys of the pairs to *keys; when `hits` is
-// given, counts per thread, for every window of clip X and every other clip Y among its
-// neighbours, hits[(X, Y)] += 1. Rows are searched in chunks (the neighbour lists of
-// every row at once took rows x want x 8 bytes); a query's neighbours do not depend on
-// its chunk, so the keys (once sorted) do not depend on the thread count.
+// representative); a query takes at most KnnSearchSteps steps in the tree, so that its
+// cost does not grow with the database. Appends the canonical keys of the pairs to *keys
+// (unique within each thread's share); when `hits` is given, counts per thread, for every
+// family sample window (FamilySample) of clip X and every other clip Y among its
+// neighbours, hits[(X, Y)] += 1. Rows are searched in chunks; a query's neighbours do not
+// depend on its chunk, so the keys (once sorted) do not depend on the thread count.
 Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std::vector<int>& windows,
                      const std::vector<int>& indexed, const std::vector<int>* family,
                      const std::function<void(double)>& progress, double progress_from, double progress_to,
@@ -496,51 +565,48 @@ Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std
   // are the closest of all and do not count, so ask for enough extra.
   const int want = std::max(1, std::min(num_indexed - 1, ctx.params->knn + 2 * ctx.exclude + 1));
   flann::Matrix<float> dataset(const_cast<float*>(data), num_indexed, dims);
-  flann::Index<flann::L2<float>> index(dataset, flann::KDTreeSingleIndexParams(kFlannLeafSize, /*reorder=*/false));
+  flann::KDTreeSingleIndex<flann::L2<float>> index(dataset,
+                                                    flann::KDTreeSingleIndexParams(kFlannLeafSize, /*reorder=*/false));
   index.buildIndex();
+  const long long max_steps = KnnSearchSteps(*ctx.params, want);
+  const flann::SearchParams search(flann::FLANN_CHECKS_UNLIMITED, kFlannEps);
   constexpr int kChunkRows = 4096;
   const int num_chunks = (rows + kChunkRows - 1) / kChunkRows;
   const int num_threads = std::max(1, std::min(ctx.params->num_threads, num_chunks));
   std::vector<std::vector<uint64_t>> thread_keys(num_threads);
-  struct Scratch {
-    std::vector<int> nn_index;
-    std::vector<float> nn_dist;
-    std::vector<int> clips;  // distinct other clips among one window's neighbours
-  };
-  std::vector<Scratch> scratch(num_threads);
   std::atomic<int> chunks_done{0};
   std::atomic<bool> stopped{false};
   ParallelFor(num_threads, num_chunks, 1, [&](const ParallelChunk& chunk) {
     const int id = chunk.slot;
-    std::vector<int>& nn_index = scratch[id].nn_index;
-    std::vector<float>& nn_dist = scratch[id].nn_dist;
-    std::vector<int>& clips = scratch[id].clips;
-    nn_index.resize(static_cast<size_t>(kChunkRows) * want);
-    nn_dist.resize(static_cast<size_t>(kChunkRows) * want);
+    BoundedKnnResult result(static_cast<size_t>(want));
+    std::vector<size_t> nn_index(want);
+    std::vector<float> nn_dist(want);
+    std::vector<int> clips;  // distinct other clips among one window's neighbours
     for (size_t c = chunk.begin; c < chunk.end; ++c) {
       if (cancel && cancel->load()) stopped = true;
       if (stopped.load()) return;
       const int lo = static_cast<int>(c) * kChunkRows;
       const int hi = std::min(rows, lo + kChunkRows);
-      flann::Matrix<float> q(const_cast<float*>(queries.data()) + static_cast<size_t>(lo) * dims, hi - lo, dims);
-      flann::Matrix<int> idx(nn_index.data(), hi - lo, want);
-      flann::Matrix<float> dst(nn_dist.data(), hi - lo, want);
-      index.knnSearch(q, idx, dst, want, flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, kFlannEps));
       for (int r = lo; r < hi; ++r) {
         const int a = windows[r];
         const int ca = ctx.cloud.frame_clip[a];
+        const bool sample = hits && FamilySample(ctx.cloud, a);  // counted for the families
+        result.Restart(sample && max_steps > 0 ? kFamilySampleSteps * max_steps : max_steps);
+        index.findNeighbors(result, queries.data() + static_cast<size_t>(r) * dims, search);
+        const int found = static_cast<int>(std::min(result.size(), static_cast<size_t>(want)));
+        result.copy(nn_index.data(), nn_dist.data(), static_cast<size_t>(found));
         int kept = 0;
         clips.clear();
-        for (int j = 0; j < want && kept < ctx.params->knn; ++j) {
-          const int nb = nn_index[static_cast<size_t>(r - lo) * want + j];
-          if (nb < 0 || nb >= num_indexed) continue;
+        for (int j = 0; j < found && kept < ctx.params->knn; ++j) {
+          const size_t nb = nn_index[j];
+          if (nb >= static_cast<size_t>(num_indexed)) continue;
           const int b = indexed[nb];
           if (b == a || ctx.Trivial(a, b)) continue;
           const int cb = ctx.cloud.frame_clip[b];
           if (family && (*family)[cb] == (*family)[ca]) continue;
           ++kept;
-          thread_keys[id].push_back(Key(std::min(a, b), std::max(a, b), n));
-          if (hits && cb != ca && std::find(clips.begin(), clips.end(), cb) == clips.end()) clips.push_back(cb);
+          AppendKey(&thread_keys[id], Key(std::min(a, b), std::max(a, b), n));
+          if (sample && cb != ca && std::find(clips.begin(), clips.end(), cb) == clips.end()) clips.push_back(cb);
         }
         for (int cb : clips) ++(*hits)[id][static_cast<uint64_t>(ca) * num_clips + cb];
       }
@@ -549,11 +615,12 @@ Status CandidatePass(const Context& ctx, const FeatureMatrix& queries, const std
     }
   });
   if (stopped.load()) return MakeError(ErrorCode::kCancelled, "transitions: cancelled");
-  size_t total = keys->size();
-  for (const auto& tk : thread_keys) total += tk.size();
-  keys->reserve(total);
+  // Each thread's keys made unique (a pair is often its two windows' mutual neighbour),
+  // then appended one thread at a time, each freed before the next is copied.
   for (auto& tk : thread_keys) {
-    keys->insert(keys->end(), tk.begin(), tk.end());
+    SortUnique(&tk);
+    if (keys->empty()) keys->swap(tk);
+    else keys->insert(keys->end(), tk.begin(), tk.end());
     std::vector<uint64_t>().swap(tk);
   }
   return Status::Ok();
@@ -580,9 +647,9 @@ Error FinderError(const Error& e) { return MakeError(e.code, "transitions: " + e
 
 // Families of near-duplicate takes (many takes of one walk; the benchmark set's
 // resampled copies), from the pass-1 hits (hits[X * clips + Y] = windows of clip X with
-// a neighbour in clip Y, X != Y; clip_windows: feature rows per clip): clips X and Y
-// are near-duplicates when at least half of the windows of each have a pass-1
-// neighbour in the other. Then a window's k nearest are mostly copies of itself in the
+// a neighbour in clip Y, X != Y; clip_windows: feature rows per clip; both counting the
+// family sample windows only, FamilySample): clips X and Y are near-duplicates when at
+// least half of the windows of each have a pass-1 neighbour in the other. Then a window's k nearest are mostly copies of itself in the
 // other takes of its family, and cross-family transitions are never evaluated
 // (measured: SCC share 12 % at 10 h against 50 % at 10 min). Per clip, its family's
 // lowest clip index; empty when no two clips are near-duplicates.
@@ -887,24 +954,6 @@ Result<std::vector<Minimum>> SparseMinima(const Context& ctx, const DistanceKern
   return found;
 }
 
-// Sorts *keys and drops the repeats.
-void SortUnique(std::vector<uint64_t>* keys) {
-  std::sort(keys->begin(), keys->end());
-  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
-}
-
-// Appends key to *out; when *out fills its capacity it is made unique first (sorted), and
-// its capacity doubles only when that freed less than half of it: one pair comes from many
-// matches (a run of minima along a diagonal gives the same pair), and on the 3 h set one
-// round's pairs with their repeats held ~3.5 GB.
-void AppendKey(std::vector<uint64_t>* out, uint64_t key) {
-  if (out->size() == out->capacity() && out->size() >= 4096) {
-    SortUnique(out);
-    if (2 * out->size() > out->capacity()) out->reserve(2 * out->capacity());
-  }
-  out->push_back(key);
-}
-
 // Matches are transitive: when window x matches window y (a local minimum (x, y)) and a
 // window x2 of the same clip a little later matches z (minimum (x2, z)), then y's
 // window shifted by x2 - x likely matches z. So each found minimum pairs with those
@@ -1076,9 +1125,10 @@ Status FirstPass(const Context& ctx, const FeatureMatrix& reduced, const std::ve
                  const std::function<void(double)>& progress, const std::atomic<bool>* cancel,
                  std::vector<uint64_t>* keys, std::vector<int>* family) {
   const int num_clips = ctx.cloud.num_clips();
-  std::vector<int> clip_windows(num_clips, 0);  // feature rows per clip
-  for (int a : windows) ++clip_windows[ctx.cloud.frame_clip[a]];
-  // hits[(X, Y)] = windows of clip X with a pass-1 neighbour in clip Y (X != Y).
+  std::vector<int> clip_windows(num_clips, 0);  // feature rows per clip counted for the families
+  for (int a : windows)
+    if (FamilySample(ctx.cloud, a)) ++clip_windows[ctx.cloud.frame_clip[a]];
+  // hits[(X, Y)] = those windows of clip X with a pass-1 neighbour in clip Y (X != Y).
   std::vector<std::unordered_map<uint64_t, int>> thread_hits(std::max(1, ctx.params->num_threads));
   MG_RETURN_IF_ERROR(
       CandidatePass(ctx, reduced, windows, windows, nullptr, progress, 0.05, 0.25, cancel, keys, &thread_hits));
@@ -1173,6 +1223,9 @@ Status ValidateParams(const MotionDatabase& db, const TransitionFinderParams& p)
   if (p.threshold)
     if (Status st = CheckRelativeThreshold(*p.threshold, "threshold"); !st.ok()) return bad(st.error().message);
   if (p.knn < 1) return bad("knn: expected >= 1, got " + std::to_string(p.knn));
+  if (p.knn_search_steps < -1)
+    return bad("knn_search_steps: expected -1 (no bound), 0 (automatic) or >= 1, got " +
+               std::to_string(p.knn_search_steps));
   if (p.descent_memo_pairs < 0)
     return bad("descent_memo_pairs: expected >= 0, got " + std::to_string(p.descent_memo_pairs));
   if (p.takes_per_family < -1)

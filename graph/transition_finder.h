@@ -74,6 +74,12 @@ struct TransitionFinderParams {
   // Candidate mode: the non-trivial FLANN neighbours searched per window (>= 1); more
   // finds more of the dense minima, at more cost.
   int knn = kDefaultKnn;
+  // Candidate mode: the steps one window's k-NN search may take in the k-d tree (leaves
+  // entered plus branches weighed on the way back, in the tree's depth-first order; it
+  // then keeps the nearest it found), so that a query costs the same at any database
+  // size. 0: automatic (2 a neighbour asked: 298 for knn 128), -1: no bound (the k-d
+  // tree's search with eps = 2 to its end), >= 1: this many.
+  long long knn_search_steps = 0;
   // Candidate mode: the pairs one thread's descents keep in their memo before every
   // memo is merged into the known pairs (>= 0; 0: automatic, ~8.1 M: <= 256 MB a
   // thread). Memory and time only: the result does not depend on it.

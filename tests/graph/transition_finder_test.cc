@@ -480,6 +480,27 @@ TEST(TransitionFinderCandidates, FlannCandidatesRecallTheDenseTransitions) {
   // both paths may break near-ties differently; 0.984 at the frame-based body length).
   EXPECT_GE(precision, 0.98);
   EXPECT_LT(cand->pairs_evaluated, dense->pairs_evaluated / 5);
+  // The k-NN search's bound (knn_search_steps) is in force: 2 steps a query (one leaf,
+  // one branch; the family samples 8x that) find less than the automatic bound (the
+  // descents and the propagation still reach most), which finds nearly what the
+  // unbounded search finds.
+  auto recall_at = [&](long long steps) {
+    TransitionFinderParams q = p;
+    q.knn_search_steps = steps;
+    auto r = FindTransitions(*db, q);
+    EXPECT_TRUE(r.ok()) << r.error().message;
+    if (!r.ok()) return 0.0;
+    std::set<Key> got;
+    for (const Transition& t : r->candidates) got.insert({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+    int h = 0;
+    for (const Transition& t : dense->candidates) h += got.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+    return static_cast<double>(h) / std::max<size_t>(1, dense->candidates.size());
+  };
+  const double exact_recall = recall_at(-1), tiny_recall = recall_at(2);
+  std::printf("[ info ] recall with the k-NN search unbounded %.4f, bounded (automatic) %.4f, at 2 steps %.4f\n",
+              exact_recall, recall, tiny_recall);
+  EXPECT_GE(recall, exact_recall - 0.02);
+  EXPECT_LT(tiny_recall, recall - 0.02);  // measured: 0.9328 against 0.9776
   // Features: one row per valid window, normalisation stored.
   auto cloud = BuildPoseCloud(*db);
   ASSERT_TRUE(cloud.ok());
@@ -654,6 +675,51 @@ TEST(TransitionFinderCandidates, TakeBudgetBoundsTheMinimaOfCopiesAndKeepsTheWay
   // 3x the copies: without the budget the minima a frame grow with them, with it not.
   EXPECT_GT(runs[1].all_per_frame, 2 * runs[0].all_per_frame);
   EXPECT_LT(runs[1].budget_per_frame, 1.25 * runs[0].budget_per_frame);
+}
+
+// The k-NN search bounded in steps (knn_search_steps; session 18: the k-d tree's exact
+// search took more steps a query, and more time a step, as the database grew). On the
+// near-duplicate walks (knn 8, no budget: what the search reaches) the automatic bound
+// finds nearly what the unbounded search finds (that the bound is in force:
+// FlannCandidatesRecallTheDenseTransitions).
+TEST(TransitionFinderCandidates, BoundedNeighbourSearchKeepsTheTransitions) {
+  auto db = CopiedWalks(12);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = kDefaultRelativeThreshold;
+  p.require_contact_match = false;
+  p.knn = 8;
+  p.takes_per_family = 0;
+  p.image_size = 0;
+  p.mode = Mode::kDense;
+  auto dense = FindTransitions(*db, p);
+  ASSERT_TRUE(dense.ok()) << dense.error().message;
+  using Key = std::tuple<int, int, int, int>;
+  std::set<Key> want;
+  for (const Transition& t : dense->candidates) want.insert({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+  p.mode = Mode::kCandidates;
+  struct Run {
+    long long steps;
+    double recall = 0;
+    long long pairs = 0;
+  };
+  std::vector<Run> runs = {{-1}, {0}};
+  for (Run& run : runs) {
+    p.knn_search_steps = run.steps;
+    auto cand = FindTransitions(*db, p);
+    ASSERT_TRUE(cand.ok()) << cand.error().message;
+    int hit = 0;
+    for (const Transition& t : cand->candidates) hit += want.count({t.from_clip, t.from_frame, t.to_clip, t.to_frame});
+    run.recall = static_cast<double>(hit) / std::max<size_t>(1, want.size());
+    run.pairs = cand->pairs_evaluated;
+    std::printf("[ info ] knn_search_steps %lld: %lld pairs evaluated, %zu transitions, recall %.4f of %zu\n",
+                run.steps, run.pairs, cand->candidates.size(), run.recall, want.size());
+  }
+  EXPECT_GE(runs[1].recall, 0.9);
+  EXPECT_GE(runs[1].recall, runs[0].recall - 0.02);
+  p.knn_search_steps = -2;
+  EXPECT_FALSE(FindTransitions(*db, p).ok());
 }
 
 // Candidate mode's memory and look-up savings against its reference settings, on the
