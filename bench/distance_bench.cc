@@ -1,6 +1,7 @@
 // Distance kernel benchmark: pairs of windows per second for
 //   FastPath      DistanceKernel::ComputeBlock (GEMMs + diagonal window sums + closed form),
-//                 the path it chooses (AVX2 where the CPU has it); FastPathEigen: Eigen's path
+//                 the path it chooses (the widest the CPU has: AVX-512, AVX2); FastPathAvx2,
+//                 FastPathEigen: those paths
 //   GemmOnly      only the six Eigen matrix products ComputeBlock performs (same shapes,
 //                 same float precision): "Eigen's own GEMM rate" for this job
 //   EigenGemmWide the same products as single wide GEMMs (all N columns at once, no
@@ -121,8 +122,9 @@ void FastPath(benchmark::State& state, graph::DistanceBlockPath path) {
   // Multiply-adds per window pair in the GEMMs: 5 P (frames) + 5 k (windows).
   state.counters["MAC/pair"] = 5.0 * s->cloud.num_points() + 5.0 * kWindow;
 }
-// The path ComputeBlock chooses (AVX2 where the CPU has it), and Eigen's.
+// The path ComputeBlock chooses (the widest the CPU has), AVX2's, and Eigen's.
 void BM_FastPath(benchmark::State& state) { FastPath(state, graph::DistanceBlockPath::kAuto); }
+void BM_FastPathAvx2(benchmark::State& state) { FastPath(state, graph::DistanceBlockPath::kAvx2); }
 void BM_FastPathEigen(benchmark::State& state) { FastPath(state, graph::DistanceBlockPath::kEigen); }
 
 // Tile height: rows per ComputeBlock call (the finder uses 64 + 2 halo rows).
@@ -251,6 +253,7 @@ void Sizes(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_FastPath)->Apply(Sizes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastPathAvx2)->Apply(Sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastPathEigen)->Apply(Sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FastPathTileRows)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_GemmOnly)->Apply(Sizes)->Unit(benchmark::kMillisecond);

@@ -153,26 +153,28 @@ void DistanceKernel::GemmOnly(int r0, int r1, int c0, int c1, Workspace* ws) con
 }
 
 bool DistanceKernel::Supported(DistanceBlockPath path) {
-  if (path != DistanceBlockPath::kAvx2) return true;
+  if (path != DistanceBlockPath::kAvx2 && path != DistanceBlockPath::kAvx512) return true;
 #if defined(MG_DISTANCE_AVX2)
   __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2");
+  if (path == DistanceBlockPath::kAvx2) return __builtin_cpu_supports("avx2");
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
 #else
   return false;
 #endif
 }
 
 DistanceBlockPath DistanceKernel::AutoPath() {
-  static const DistanceBlockPath path =
-      Supported(DistanceBlockPath::kAvx2) ? DistanceBlockPath::kAvx2 : DistanceBlockPath::kEigen;
+  static const DistanceBlockPath path = Supported(DistanceBlockPath::kAvx512) ? DistanceBlockPath::kAvx512
+                                        : Supported(DistanceBlockPath::kAvx2) ? DistanceBlockPath::kAvx2
+                                                                              : DistanceBlockPath::kEigen;
   return path;
 }
 
 void DistanceKernel::ComputeBlock(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws,
                                   DistanceBlockPath path) const {
   if (path == DistanceBlockPath::kAuto) path = AutoPath();
-  if (path == DistanceBlockPath::kAvx2 && Supported(path)) {
-    ComputeBlockAvx2(r0, r1, c0, c1, out, stride, ws);
+  if ((path == DistanceBlockPath::kAvx2 || path == DistanceBlockPath::kAvx512) && Supported(path)) {
+    ComputeBlockSimd(r0, r1, c0, c1, out, stride, ws, path == DistanceBlockPath::kAvx512);
     return;
   }
   ComputeBlockEigen(r0, r1, c0, c1, out, stride, ws);
@@ -319,6 +321,9 @@ __attribute__((target("avx2"))) void GemmRows(const float* a, int lda, const flo
   for (; q < num_panels; ++q) GemmTile<NF, 1>(a, lda, panels + q * panel, depth, c + 8 * q, ldc);
 }
 
+void EigenOrderEntries(const float* a, int lda, const float* b, int ldb, int rows, int cols, int depth,
+                       Eigen::Index mc, Eigen::Index nc, float* c, int ldc);
+
 // C (rows x cols, row stride ldc) = A B^T, each entry as Eigen's SSE GEMM sums it.
 __attribute__((target("avx2"))) void GemmAvx2(const float* a, int lda, const float* b, int ldb, int rows, int cols,
                                               int depth, Eigen::Index mc, Eigen::Index nc, float* c, int ldc,
@@ -340,7 +345,13 @@ __attribute__((target("avx2"))) void GemmAvx2(const float* a, int lda, const flo
   for (; f < rows; ++f) GemmRows<1>(a + f * sa, lda, panels, num_panels, depth, c + f * sc, ldc);
   for (int g = 8 * num_panels; g < cols; ++g)
     for (int r = 0; r < rows; ++r) c[r * sc + g] = EigenOrderDot(a + r * sa, b + g * sb, depth, SumOrder::kSequential);
-  // The entries Eigen sums in another order: each block's last rows (our columns).
+  EigenOrderEntries(a, lda, b, ldb, rows, cols, depth, mc, nc, c, ldc);
+}
+
+// The entries Eigen sums in another order than the plain sequential one (each block's
+// last rows, our columns: see above), overwritten in C = A B^T.
+void EigenOrderEntries(const float* a, int lda, const float* b, int ldb, int rows, int cols, int depth,
+                       Eigen::Index mc, Eigen::Index nc, float* c, int ldc) {
   for (Eigen::Index i2 = 0; i2 < cols; i2 += mc) {
     const int am = static_cast<int>(std::min<Eigen::Index>(mc, cols - i2));
     const int m8 = am / 8 * 8, m4 = m8 + (am - m8) / 4 * 4;
@@ -357,6 +368,76 @@ __attribute__((target("avx2"))) void GemmAvx2(const float* a, int lda, const flo
       }
     }
   }
+}
+
+// The same GEMM 16 columns wide (AVX-512): each entry is still the plain sequential
+// sum (a product rounded, then the add; this file is compiled with -ffp-contract=off,
+// so no FMA), only more entries at once. NF rows x NP panels of 16 columns; the last
+// panel's lanes past the columns (zero padding in the pack) are not stored (`last`).
+template <int NF, int NP>
+__attribute__((target("avx2,avx512f,avx512vl"))) inline void GemmTile16(const float* a, int lda, const float* panels,
+                                                                       int depth, float* c, int ldc, __mmask16 last) {
+  __m512 acc[NF][NP];
+  for (int i = 0; i < NF; ++i)
+    for (int j = 0; j < NP; ++j) acc[i][j] = _mm512_setzero_ps();
+  for (int p = 0; p < depth; ++p) {
+    __m512 b[NP];
+    for (int j = 0; j < NP; ++j) b[j] = _mm512_loadu_ps(panels + (static_cast<size_t>(j) * depth + p) * 16);
+    for (int i = 0; i < NF; ++i) {
+      const __m512 x = _mm512_set1_ps(a[static_cast<size_t>(i) * lda + p]);
+      for (int j = 0; j < NP; ++j) acc[i][j] = _mm512_add_ps(acc[i][j], _mm512_mul_ps(x, b[j]));
+    }
+  }
+  for (int i = 0; i < NF; ++i) {
+    for (int j = 0; j + 1 < NP; ++j) _mm512_storeu_ps(c + static_cast<size_t>(i) * ldc + 16 * j, acc[i][j]);
+    _mm512_mask_storeu_ps(c + static_cast<size_t>(i) * ldc + 16 * (NP - 1), last, acc[i][NP - 1]);
+  }
+}
+
+template <int NF>
+__attribute__((target("avx2,avx512f,avx512vl"))) void GemmRows16(const float* a, int lda, const float* panels,
+                                                                int num_panels, int depth, __mmask16 last, float* c,
+                                                                int ldc) {
+  const size_t panel = static_cast<size_t>(depth) * 16;
+  const __mmask16 all = 0xFFFF;
+  int q = 0;
+  for (; q + 2 < num_panels; q += 2) GemmTile16<NF, 2>(a, lda, panels + q * panel, depth, c + 16 * q, ldc, all);
+  if (q + 2 == num_panels) {
+    GemmTile16<NF, 2>(a, lda, panels + q * panel, depth, c + 16 * q, ldc, last);
+  } else if (q < num_panels) {
+    GemmTile16<NF, 1>(a, lda, panels + q * panel, depth, c + 16 * q, ldc, last);
+  }
+}
+
+// GemmAvx2's product (every entry as Eigen's SSE GEMM sums it), 16 columns at a time.
+__attribute__((target("avx2,avx512f,avx512vl"))) void GemmAvx512(const float* a, int lda, const float* b, int ldb,
+                                                                int rows, int cols, int depth, Eigen::Index mc,
+                                                                Eigen::Index nc, float* c, int ldc,
+                                                                std::vector<float>* pack) {
+  // B's rows in panels of 16, term-major: panel q holds B[16 q + l][p] at [16 p + l];
+  // the last panel's missing rows are zeros.
+  const int num_panels = (cols + 15) / 16;
+  const size_t panel = static_cast<size_t>(depth) * 16;
+  if (pack->size() < num_panels * panel) pack->resize(num_panels * panel);
+  float* panels = pack->data();
+  for (int q = 0; q < num_panels; ++q)
+    for (int l = 0; l < 16; ++l) {
+      float* dst = panels + q * panel + l;
+      if (16 * q + l >= cols) {
+        for (int p = 0; p < depth; ++p) dst[16 * p] = 0.0f;
+        continue;
+      }
+      const float* row = b + static_cast<size_t>(16 * q + l) * ldb;
+      for (int p = 0; p < depth; ++p) dst[16 * p] = row[p];
+    }
+  const int tail = cols - 16 * (num_panels - 1);  // columns in the last panel, 1..16
+  const __mmask16 last = static_cast<__mmask16>((1u << tail) - 1);
+  const size_t sa = lda, sc = ldc;
+  int f = 0;
+  for (; f + 8 <= rows; f += 8) GemmRows16<8>(a + f * sa, lda, panels, num_panels, depth, last, c + f * sc, ldc);
+  for (; f + 4 <= rows; f += 4) GemmRows16<4>(a + f * sa, lda, panels, num_panels, depth, last, c + f * sc, ldc);
+  for (; f < rows; ++f) GemmRows16<1>(a + f * sa, lda, panels, num_panels, depth, last, c + f * sc, ldc);
+  EigenOrderEntries(a, lda, b, ldb, rows, cols, depth, mc, nc, c, ldc);
 }
 
 // Eigen's SSE psqrt under EIGEN_FAST_MATH: the rsqrt estimate, one Newton step,
@@ -439,8 +520,8 @@ __attribute__((target("avx2"))) void DistanceRowAvx2(const RowInputs& in, float*
 }  // namespace
 #endif
 
-void DistanceKernel::ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride,
-                                      Workspace* ws) const {
+void DistanceKernel::ComputeBlockSimd(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride,
+                                      Workspace* ws, bool avx512) const {
 #if defined(MG_DISTANCE_AVX2)
   const int rows = r1 - r0;
   if (rows <= 0 || c1 <= c0) return;
@@ -453,7 +534,7 @@ void DistanceKernel::ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out
     const int depth = static_cast<int>(lhs.cols());
     Eigen::Index mc = 0, nc = 0;
     if (GemmMirrored(pr, pc, depth, &mc, &nc)) {
-      GemmAvx2(lhs.data() + static_cast<size_t>(l0) * depth, depth, rhs.data() + static_cast<size_t>(q0) * depth, depth,
+      (avx512 ? GemmAvx512 : GemmAvx2)(lhs.data() + static_cast<size_t>(l0) * depth, depth, rhs.data() + static_cast<size_t>(q0) * depth, depth,
                pr, pc, depth, mc, nc, dst.data(), pc, &ws->pack);
     } else {
       dst.noalias() = lhs.middleRows(l0, pr) * rhs.middleRows(q0, pc).transpose();
@@ -499,6 +580,7 @@ void DistanceKernel::ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out
     }
   }
 #else
+  (void)avx512;
   ComputeBlockEigen(r0, r1, c0, c1, out, stride, ws);
 #endif
 }

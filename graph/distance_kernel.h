@@ -50,8 +50,9 @@ namespace mg::graph {
 // of each row), so the output is bit-for-bit Eigen's (tests/graph/distance_kernel_test.cc)
 // and the graph does not depend on which path ran; about 2x faster. Only built where
 // the library's Eigen is that SSE code (x86-64 without AVX or FMA: the portable
-// x86-64-v2 build, not MOGRAPH_NATIVE). kAuto: kAvx2 where supported, else kEigen.
-enum class DistanceBlockPath { kAuto, kEigen, kAvx2 };
+// x86-64-v2 build, not MOGRAPH_NATIVE). kAvx512: the same with the GEMMs 16 columns
+// wide (AVX-512F/VL, chosen at run time), the same bits. kAuto: the widest supported.
+enum class DistanceBlockPath { kAuto, kEigen, kAvx2, kAvx512 };
 
 class DistanceKernel {
  public:
@@ -62,7 +63,7 @@ class DistanceKernel {
     RowMatrix s1, s2, s3;   // frame-pair products of one column block
     RowMatrix t1, t2, t3;   // window-pair products of one column block
     Eigen::ArrayXf acc1, acc2, acc3;
-    std::vector<float> pack;  // kAvx2: the column side of one product, in panels of 8
+    std::vector<float> pack;  // kAvx2 / kAvx512: the column side of one product, in panels of 8 / 16
   };
 
   // Whether this build and CPU can run `path` (kAuto and kEigen always).
@@ -103,7 +104,8 @@ class DistanceKernel {
 
  private:
   void ComputeBlockEigen(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws) const;
-  void ComputeBlockAvx2(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws) const;
+  void ComputeBlockSimd(int r0, int r1, int c0, int c1, float* out, std::ptrdiff_t stride, Workspace* ws,
+                        bool avx512) const;
 
   int n_ = 0, k_ = 1, np_ = 0;
   double length_ = 1;

@@ -158,10 +158,10 @@ TEST_F(DistanceKernelTest, BlocksAgreeWithEachOtherAndWithPairs) {
 // blocks, a few rows or columns, rows and columns at every remainder of Eigen's
 // micro-kernels) and outputs at every alignment (Eigen's sqrt differs between its
 // packets and its scalar head and tail). Where the CPU lacks AVX2 it says so.
-TEST_F(DistanceKernelTest, Avx2PathGivesEigensBitsExactly) {
-  if (!DistanceKernel::Supported(DistanceBlockPath::kAvx2)) GTEST_SKIP() << "no AVX2 path on this build or CPU";
-  EXPECT_EQ(DistanceKernel::AutoPath(), DistanceBlockPath::kAvx2);
-  const int n = cloud_->num_frames;
+// ComputeBlock on `path` gives the Eigen path's floats bit for bit (memcmp).
+void ExpectEigensBits(const DistanceKernel& kernel, const MotionDatabase& db, const PoseCloud& cloud,
+                      DistanceBlockPath path) {
+  const int n = cloud.num_frames;
   struct Shape {
     int r0, rows, c0, cols, pad;
   };
@@ -169,25 +169,39 @@ TEST_F(DistanceKernelTest, Avx2PathGivesEigensBitsExactly) {
                                {n - 70, 70, n - 69, 69, 1},     // the last tile
                                {10, 2, 5, 3, 3},                // tiny: Eigen's coefficient-wise products
                                {300, 1, 0, 700, 2},             // one row
-                               {db_->clip_offset[1] - 12, 30, db_->clip_offset[1] - 40, 600, 1}};  // clip ends
+                               {db.clip_offset[1] - 12, 30, db.clip_offset[1] - 40, 600, 1}};  // clip ends
   for (int rows = 2; rows <= 13; ++rows)
-    for (int cols : {5, 8, 9, 13, 17, 28, 515, 521, 530}) shapes.push_back({400 + rows, rows, 700, cols, rows % 4});
+    for (int cols : {5, 8, 9, 13, 16, 17, 24, 28, 31, 33, 47, 515, 521, 530})
+      shapes.push_back({400 + rows, rows, 700, cols, rows % 4});
   DistanceKernel::Workspace ws_eigen, ws_avx2;
   long long finite = 0;
   for (const Shape& sh : shapes) {
     const std::ptrdiff_t stride = sh.cols + sh.pad;
     std::vector<float> eigen(static_cast<size_t>(sh.rows) * stride + 4, -1.0f), avx2 = eigen;
     for (int offset = 0; offset < 4; ++offset) {  // every alignment of the output within 16 bytes
-      kernel_->ComputeBlock(sh.r0, sh.r0 + sh.rows, sh.c0, sh.c0 + sh.cols, eigen.data() + offset, stride, &ws_eigen,
-                            DistanceBlockPath::kEigen);
-      kernel_->ComputeBlock(sh.r0, sh.r0 + sh.rows, sh.c0, sh.c0 + sh.cols, avx2.data() + offset, stride, &ws_avx2,
-                            DistanceBlockPath::kAvx2);
+      kernel.ComputeBlock(sh.r0, sh.r0 + sh.rows, sh.c0, sh.c0 + sh.cols, eigen.data() + offset, stride, &ws_eigen,
+                          DistanceBlockPath::kEigen);
+      kernel.ComputeBlock(sh.r0, sh.r0 + sh.rows, sh.c0, sh.c0 + sh.cols, avx2.data() + offset, stride, &ws_avx2, path);
       ASSERT_EQ(std::memcmp(eigen.data(), avx2.data(), eigen.size() * sizeof(float)), 0)
           << "block rows " << sh.r0 << "+" << sh.rows << " cols " << sh.c0 << "+" << sh.cols << " offset " << offset;
       for (float v : eigen) finite += std::isfinite(v) && v != -1.0f;
     }
   }
   EXPECT_GT(finite, 1000000);
+}
+
+TEST_F(DistanceKernelTest, Avx2PathGivesEigensBitsExactly) {
+  if (!DistanceKernel::Supported(DistanceBlockPath::kAvx2)) GTEST_SKIP() << "no AVX2 path on this build or CPU";
+  if (!DistanceKernel::Supported(DistanceBlockPath::kAvx512)) {
+    EXPECT_EQ(DistanceKernel::AutoPath(), DistanceBlockPath::kAvx2);
+  }
+  ExpectEigensBits(*kernel_, *db_, *cloud_, DistanceBlockPath::kAvx2);
+}
+
+TEST_F(DistanceKernelTest, Avx512PathGivesEigensBitsExactly) {
+  if (!DistanceKernel::Supported(DistanceBlockPath::kAvx512)) GTEST_SKIP() << "no AVX-512 path on this build or CPU";
+  EXPECT_EQ(DistanceKernel::AutoPath(), DistanceBlockPath::kAvx512);
+  ExpectEigensBits(*kernel_, *db_, *cloud_, DistanceBlockPath::kAvx512);
 }
 
 TEST_F(DistanceKernelTest, InvalidWindowsAreInfinite) {
