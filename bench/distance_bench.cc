@@ -94,6 +94,7 @@ const Subset* GetSubset(int n) {
   auto kernel = graph::DistanceKernel::Create(s->cloud, kWindow);
   if (!kernel.ok()) return nullptr;
   s->kernel = std::make_unique<graph::DistanceKernel>(std::move(kernel.value()));
+  s->kernel->PackColumns(1);  // as the finder does before its tiles
   auto contacts = graph::ContactsStage(s->db, graph::BuildParams{});
   if (contacts.ok()) s->contacts = std::move(contacts.value());
   return (cache[n] = std::move(s)).get();

@@ -95,6 +95,13 @@ class DistanceKernel {
   // (candidate mode). +inf when either window is not valid().
   float PairDistance(int a, int b) const;
 
+  // Packs the column side of every product once for the kAvx512 path (panels of 16
+  // frames or windows, on up to num_threads threads; ~the size of the precomputed
+  // matrices): ComputeBlock then skips its own packing for column blocks starting at a
+  // multiple of 16 (the finder's tiles). Without it, or on other paths, nothing changes;
+  // the floats are the same either way. Not thread-safe with ComputeBlock.
+  void PackColumns(int num_threads);
+
   // Only the six matrix products ComputeBlock performs for this block (same shapes,
   // same precision), nothing else: the benchmark's GEMM baseline.
   void GemmOnly(int r0, int r1, int c0, int c1, Workspace* ws) const;
@@ -118,6 +125,11 @@ class DistanceKernel {
   RowMatrix wd_;   // [d_x | d_z]   2k
   RowMatrix wdb_;  // [d_z | -d_x]  2k
   RowMatrix we_;   // e             k
+  // PackColumns' panels of hq_ .. we_ (empty until then).
+  struct ColumnPanels {
+    std::vector<float> hq, hb, vq, wd, wdb, we;
+  };
+  ColumnPanels panels16_;
   std::vector<float> hs_, vs_, mh_, penalty_;  // H_a, V_a, m_a; penalty 0 or +inf per window
   std::vector<uint8_t> valid_;
 };

@@ -1423,6 +1423,7 @@ Result<TransitionMinima> MinimaIn(const Context& ctx, const MinimaShard& shard,
   const bool dense = UseDense(ctx, *ctx.params);
   out.mode_used = dense ? "dense" : "candidates";
   if (dense) {
+    kernel->PackColumns(ctx.params->num_threads);
     MG_RETURN_IF_ERROR(RunDense(ctx, kernel.value(), shard, progress, cancel, &out.minima, &out.image,
                                 &out.pairs_evaluated));
   } else {

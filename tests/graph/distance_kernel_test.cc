@@ -172,7 +172,10 @@ void ExpectEigensBits(const DistanceKernel& kernel, const MotionDatabase& db, co
                                {db.clip_offset[1] - 12, 30, db.clip_offset[1] - 40, 600, 1}};  // clip ends
   for (int rows = 2; rows <= 13; ++rows)
     for (int cols : {5, 8, 9, 13, 16, 17, 24, 28, 31, 33, 47, 515, 521, 530})
-      shapes.push_back({400 + rows, rows, 700, cols, rows % 4});
+      for (int c0 : {700, 704})  // 704: PackColumns' panels (a multiple of 16)
+        shapes.push_back({400 + rows, rows, c0, cols, rows % 4});
+  shapes.push_back({999, 130, 1024, n - 1024, 0});  // a finder tile, columns from a multiple of 16
+  shapes.push_back({n - 130, 130, n - 128, 128, 0});
   DistanceKernel::Workspace ws_eigen, ws_avx2;
   long long finite = 0;
   for (const Shape& sh : shapes) {
@@ -202,6 +205,10 @@ TEST_F(DistanceKernelTest, Avx512PathGivesEigensBitsExactly) {
   if (!DistanceKernel::Supported(DistanceBlockPath::kAvx512)) GTEST_SKIP() << "no AVX-512 path on this build or CPU";
   EXPECT_EQ(DistanceKernel::AutoPath(), DistanceBlockPath::kAvx512);
   ExpectEigensBits(*kernel_, *db_, *cloud_, DistanceBlockPath::kAvx512);
+  // With the columns packed once (as the finder does): the same bits again.
+  DistanceKernel packed = *kernel_;
+  packed.PackColumns(3);
+  ExpectEigensBits(packed, *db_, *cloud_, DistanceBlockPath::kAvx512);
 }
 
 TEST_F(DistanceKernelTest, InvalidWindowsAreInfinite) {
