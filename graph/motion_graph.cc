@@ -24,27 +24,39 @@ struct Layout {
   std::vector<std::vector<int>> frames;  // per clip
   std::vector<int> first_node;           // per clip, index of its first node
   int num_nodes = 0;
-  int NodeOf(int clip, int frame) const {
-    const auto& f = frames[clip];
-    auto it = std::lower_bound(f.begin(), f.end(), frame);
-    return first_node[clip] + static_cast<int>(it - f.begin());
-  }
+  // Per clip c and frame f in [0, frames of c]: the first node at or after f, at
+  // node_at[slot[c] + f] (what a binary search of frames[c] gives, without it).
+  std::vector<int> slot, node_at;
+  int NodeOf(int clip, int frame) const { return node_at[slot[clip] + frame]; }
 };
 
+// The transitions' frames must lie in their clips (CheckCandidates): from_frame and
+// to_frame + 1 in [0, frames of the clip].
 Layout MakeLayout(const MotionDatabase& db, const std::vector<Transition>& ts) {
   Layout l;
-  l.frames.assign(db.num_clips(), {});
+  const int nc = db.num_clips();
+  l.slot.resize(nc + 1, 0);
+  for (int c = 0; c < nc; ++c) l.slot[c + 1] = l.slot[c] + db.clips[c].num_frames() + 1;
+  // Mark the node frames, then read them back in order (sorted, unique).
+  std::vector<uint8_t> is_node(l.slot[nc], 0);
   for (const Transition& t : ts) {
-    l.frames[t.from_clip].push_back(t.from_frame);
-    l.frames[t.to_clip].push_back(t.to_frame + 1);
+    is_node[l.slot[t.from_clip] + t.from_frame] = 1;
+    is_node[l.slot[t.to_clip] + t.to_frame + 1] = 1;
   }
-  l.first_node.resize(db.num_clips());
-  for (int c = 0; c < db.num_clips(); ++c) {
-    auto& f = l.frames[c];
-    std::sort(f.begin(), f.end());
-    f.erase(std::unique(f.begin(), f.end()), f.end());
+  l.frames.assign(nc, {});
+  l.first_node.resize(nc);
+  l.node_at.resize(l.slot[nc]);
+  for (int c = 0; c < nc; ++c) {
     l.first_node[c] = l.num_nodes;
-    l.num_nodes += static_cast<int>(f.size());
+    const int s0 = l.slot[c], s1 = l.slot[c + 1];
+    for (int s = s0; s < s1; ++s)
+      if (is_node[s]) l.frames[c].push_back(s - s0);
+    int next = l.num_nodes + static_cast<int>(l.frames[c].size());
+    for (int s = s1 - 1; s >= s0; --s) {
+      if (is_node[s]) --next;
+      l.node_at[s] = next;
+    }
+    l.num_nodes += static_cast<int>(l.frames[c].size());
   }
   return l;
 }

@@ -315,5 +315,47 @@ TEST(MotionGraphTest, BuildIsDeterministicAndIdempotentOnKeptTransitions) {
   ExpectCsrConsistent(*g1.value());
 }
 
+// The nodes are exactly the kept transitions' ends (leaving frame, arriving frame + 1),
+// sorted by clip and frame, and every edge meets them there (the layout's frame -> node
+// table, motion_graph.cc). Random transitions from every legal leaving frame to every
+// legal arriving one, most of them on cycles.
+TEST(MotionGraphTest, NodesAreTheTransitionEndsAndEdgesMeetThem) {
+  const int frames = 60, k = 5;
+  auto db = Database(4, frames);
+  std::mt19937 rng(16);
+  std::uniform_int_distribution<int> clip(0, 3), from(0, frames - k), to(k - 1, frames - 2);
+  std::vector<Transition> ts;
+  for (int i = 0; i < 300; ++i) ts.push_back(T(clip(rng), from(rng), clip(rng), to(rng)));
+  auto g = MotionGraph::Build(db, ts, K(k));
+  ASSERT_TRUE(g.ok()) << g.error().message;
+  const MotionGraph& mg = *g.value();
+  std::set<std::pair<int, int>> ends;
+  for (const Transition& t : mg.transitions()) {
+    ends.insert({t.from_clip, t.from_frame});
+    ends.insert({t.to_clip, t.to_frame + 1});
+  }
+  ASSERT_EQ(mg.num_nodes(), static_cast<int>(ends.size()));
+  int n = 0;
+  for (const auto& [c, f] : ends) {
+    EXPECT_EQ(mg.node(n).clip, c);
+    EXPECT_EQ(mg.node(n).frame, f);
+    ++n;
+  }
+  EXPECT_GT(mg.transitions().size(), 200u);
+  for (int e = 0; e < mg.num_edges(); ++e) {
+    const Edge& ed = mg.edge(e);
+    if (ed.kind == EdgeKind::kClip) {
+      EXPECT_EQ(ed.target, ed.source + 1);
+      continue;
+    }
+    const Transition& t = mg.transitions()[ed.transition];
+    EXPECT_EQ(mg.node(ed.source).clip, t.from_clip);
+    EXPECT_EQ(mg.node(ed.source).frame, t.from_frame);
+    EXPECT_EQ(mg.node(ed.target).clip, t.to_clip);
+    EXPECT_EQ(mg.node(ed.target).frame, t.to_frame + 1);
+  }
+  ExpectCsrConsistent(mg);
+}
+
 }  // namespace
 }  // namespace mg::graph
