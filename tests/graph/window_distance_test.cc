@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "core/rotation.h"
@@ -160,6 +161,31 @@ TEST_F(WindowDistanceTest, ResidualEqualsClosedFormAndIsSymmetric) {
       EXPECT_GE(sum, r->distance_sq - 1e-9);
     }
   }
+}
+
+// The residual applies the alignment with its cos and sin taken once per window pair:
+// bit for bit the sum of core::Apply per point (w_p / k, then the squared norm).
+TEST_F(WindowDistanceTest, ResidualIsTheSumOfCoreApplyBitForBit) {
+  std::mt19937 rng(12);
+  std::uniform_int_distribution<int> any(0, cloud_->num_frames - 1);
+  int checked = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int a = any(rng), b = any(rng);
+    if (!cloud_->WindowInside(a, kK) || !cloud_->WindowInside(b, kK)) continue;
+    auto r = ReferenceWindowDistance(*cloud_, a, b, kK);
+    ASSERT_TRUE(r.ok());
+    double sum = 0;
+    for (int t = 0; t < kK; ++t)
+      for (int p = 0; p < cloud_->num_points(); ++p) {
+        const double* pa = cloud_->point(a + t, p);
+        const double* pb = cloud_->point(b + t, p);
+        const Eigen::Vector3d q = core::Apply(r->align, Eigen::Vector3d(pb[0], pb[1], pb[2]));
+        sum += cloud_->points.weight[p] / kK * (Eigen::Vector3d(pa[0], pa[1], pa[2]) - q).squaredNorm();
+      }
+    ASSERT_EQ(std::memcmp(&sum, &r->distance_sq, sizeof(double)), 0) << "pair " << a << ", " << b;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
 }
 
 TEST_F(WindowDistanceTest, RejectsWindowsCrossingAClipBoundary) {
