@@ -17,4 +17,28 @@ Result<std::string> ReadFileToString(const std::filesystem::path& path, size_t m
 // `path`, so a crash never leaves a half-written file behind.
 Status WriteFileAtomic(const std::filesystem::path& path, std::string_view data);
 
+// WriteFileAtomic in pieces: bytes written at any offsets (WriteAt: pwrite, so threads
+// may write disjoint ranges at once) into "<path>.tmp.<pid>.<n>", then synced and
+// renamed over `path` by Commit. Destroyed uncommitted (or after a failed write), it
+// removes the temp file: `path` is then untouched.
+class AtomicFile {
+ public:
+  static Result<AtomicFile> Create(const std::filesystem::path& path);
+  AtomicFile(AtomicFile&& other) noexcept;
+  AtomicFile& operator=(AtomicFile&&) = delete;
+  ~AtomicFile();
+  Status WriteAt(size_t offset, std::string_view data);
+  // Starts the disk writeback of what is written so far (Linux; a hint elsewhere
+  // ignored), so that Commit's fsync waits for less.
+  void StartWriteback();
+  // fsync, rename over the path, fsync of the folder. Once only.
+  Status Commit();
+
+ private:
+  AtomicFile(std::filesystem::path path, std::filesystem::path tmp, int fd);
+  void Drop();
+  std::filesystem::path path_, tmp_;
+  int fd_ = -1;
+};
+
 }  // namespace mg::core

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <system_error>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -921,38 +922,57 @@ bool LooksLikeGraphFile(std::string_view first_bytes) {
   return first_bytes.size() >= sizeof(kMagic) && std::memcmp(first_bytes.data(), kMagic, sizeof(kMagic)) == 0;
 }
 
-std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
-                           const FeatureDatabase* features) {
+namespace {
+
+// The sections up to the clips (the header's place first, zeros): ~87 % of the cmu/
+// file. The large one is encoded in place: fresh pages are costly here (page faults),
+// so its 19 MB are written once, not copied from section to payload to file image.
+void AppendHeadSections(const MotionGraph& graph, const BuildParams& params, Writer& out) {
+  out.Bytes(std::string(kGraphFileHeaderSize, '\0'));
+  out.Section(kTagParams, EncodeParams(params));
+  out.Section(kTagSkeleton, EncodeSkeleton(*graph.database().skeleton));
+  out.SectionInPlace(kTagClips, [&](Writer& w) { EncodeClips(graph.database(), w); });
+}
+
+// The sections after the clips.
+void AppendTailSections(const MotionGraph& graph, const BuildReport& report, const FeatureDatabase* features,
+                        Writer& out) {
   std::optional<FeatureDatabase> built;  // the features when not given (none when the database cannot be matched)
   if (!features) {
     auto fd = BuildFeatureDatabase(graph.database());
     if (fd.ok()) features = &built.emplace(std::move(fd).value());
   }
-  // One buffer: the header's place, then the sections (the two large ones encoded in
-  // place), then the header filled in. Fresh pages are costly here (page faults), so
-  // the 21 MB of the cmu/ graph are written once, not copied from section to payload
-  // to file image.
-  Writer out;
-  out.Bytes(std::string(kGraphFileHeaderSize, '\0'));
-  out.Section(kTagParams, EncodeParams(params));
-  out.Section(kTagSkeleton, EncodeSkeleton(*graph.database().skeleton));
-  out.SectionInPlace(kTagClips, [&](Writer& w) { EncodeClips(graph.database(), w); });
   out.Section(kTagTransitions, EncodeTransitions(graph));
   if (HasLongerBlends(graph)) out.Section(kTagBlendWindows, EncodeBlendWindows(graph));
   out.Section(kTagStats, EncodeReport(report));
   if (features) out.SectionInPlace(kTagFeatures, [&](Writer& w) { EncodeFeatures(*features, w); });
   out.Section(kTagLayout, EncodeLayout(*graph.database().skeleton, graph.database().layout));
   out.Section(kTagSourceFrames, EncodeSourceFrames(graph.database()));
-  const std::string_view payload = std::string_view(out.str()).substr(kGraphFileHeaderSize);
+}
 
+// The header: magic, version, header size, the payload's size and checksum (the
+// payload: everything after the header), the header's own checksum.
+std::string GraphFileHeader(size_t payload_size, uint64_t payload_checksum) {
   Writer header;
   header.Bytes(std::string_view(kMagic, sizeof(kMagic)));
   header.U32(kGraphFileVersion);
   header.U32(static_cast<uint32_t>(kGraphFileHeaderSize));
-  header.U64(payload.size());
-  header.U64(Fnv1a64(payload));
+  header.U64(payload_size);
+  header.U64(payload_checksum);
   header.U64(Fnv1a64(header.str()));
-  out.str().replace(0, kGraphFileHeaderSize, header.str());
+  return std::move(header.str());
+}
+
+}  // namespace
+
+std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
+                           const FeatureDatabase* features) {
+  // One buffer: the header's place, the sections, then the header filled in.
+  Writer out;
+  AppendHeadSections(graph, params, out);
+  AppendTailSections(graph, report, features, out);
+  const std::string_view payload = std::string_view(out.str()).substr(kGraphFileHeaderSize);
+  out.str().replace(0, kGraphFileHeaderSize, GraphFileHeader(payload.size(), Fnv1a64(payload)));
   return std::move(out.str());
 }
 
@@ -1108,7 +1128,26 @@ Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_n
 
 Status SaveGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
                  const std::filesystem::path& path, const FeatureDatabase* features) {
-  return core::WriteFileAtomic(path, SerializeGraph(graph, params, report, features));
+  // SerializeGraph's bytes, but the payload's checksum (FNV-1a: one serial chain, ~1.5 ns
+  // a byte) runs on a thread of its own: over the head sections while the tail ones are
+  // encoded and both are written, then over the tail; the header is written last.
+  auto file = core::AtomicFile::Create(path);
+  if (!file.ok()) return file.error();
+  Writer head;
+  AppendHeadSections(graph, params, head);
+  const std::string_view head_payload = std::string_view(head.str()).substr(kGraphFileHeaderSize);
+  uint64_t head_checksum = 0;
+  std::thread checksum([&] { head_checksum = Fnv1a64(head_payload); });
+  Writer tail;
+  AppendTailSections(graph, report, features, tail);
+  Status written = file->WriteAt(kGraphFileHeaderSize, head_payload);
+  if (written.ok()) written = file->WriteAt(head.size(), tail.str());
+  file->StartWriteback();
+  checksum.join();
+  MG_RETURN_IF_ERROR(written);
+  const uint64_t payload_checksum = Fnv1a64(tail.str(), head_checksum);
+  MG_RETURN_IF_ERROR(file->WriteAt(0, GraphFileHeader(head_payload.size() + tail.size(), payload_checksum)));
+  return file->Commit();
 }
 
 Result<LoadedGraph> LoadGraph(const std::filesystem::path& path) {

@@ -82,8 +82,9 @@ std::string SerializeGraph(const MotionGraph& graph, const BuildParams& params, 
 // source_name prefixes nothing; it is only used in messages when non-empty ("graph file: x.graph: ...").
 Result<LoadedGraph> ParseGraph(std::string_view bytes, std::string_view source_name = {});
 
-// Writes atomically (core::WriteFileAtomic: temp file + rename); `features` as
-// SerializeGraph's.
+// Writes atomically (core::AtomicFile: temp file + rename) the bytes SerializeGraph
+// gives, the payload's checksum computed beside the encoding and the writes;
+// `features` as SerializeGraph's.
 Status SaveGraph(const MotionGraph& graph, const BuildParams& params, const BuildReport& report,
                  const std::filesystem::path& path, const FeatureDatabase* features = nullptr);
 // Reads and parses; kIo when the file cannot be read, kNotFound when it does not exist.

@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <random>
+#include <thread>
 
 #include "core/file_io.h"
 #include "test_data.h"
@@ -570,6 +571,44 @@ TEST(GraphFileTest, SaveIsAtomicAndLeavesNoTempFiles) {
   auto bytes = core::ReadFileToString(dir / "g.graph");
   ASSERT_TRUE(bytes.ok());
   EXPECT_EQ(bytes.value(), Bytes());
+}
+
+// core::AtomicFile (SaveGraph's writer): pieces written at their offsets, out of order
+// and from two threads at once, make the file at Commit; a file never committed leaves
+// nothing behind and the old file untouched.
+TEST(GraphFileTest, AtomicFileWritesPiecesAtTheirOffsets) {
+  const std::filesystem::path dir = test::TempDir() / "atomic_file";
+  std::filesystem::create_directories(dir);
+  std::string data(300000, '\0');
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>('a' + i * 7 % 26);
+  const std::string_view all(data);
+  {
+    auto f = core::AtomicFile::Create(dir / "f");
+    ASSERT_TRUE(f.ok()) << f.error().message;
+    Status tail = Status::Ok();
+    std::thread other([&] { tail = f->WriteAt(200000, all.substr(200000)); });
+    ASSERT_TRUE(f->WriteAt(10, all.substr(10, 199990)).ok());
+    other.join();
+    ASSERT_TRUE(tail.ok());
+    f->StartWriteback();
+    ASSERT_TRUE(f->WriteAt(0, all.substr(0, 10)).ok());
+    ASSERT_TRUE(f->Commit().ok());
+    EXPECT_FALSE(f->Commit().ok());
+  }
+  auto bytes = core::ReadFileToString(dir / "f");
+  ASSERT_TRUE(bytes.ok());
+  EXPECT_EQ(bytes.value(), data);
+  {
+    auto g = core::AtomicFile::Create(dir / "f");
+    ASSERT_TRUE(g.ok());
+    ASSERT_TRUE(g->WriteAt(0, "new").ok());
+  }  // dropped uncommitted
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.path().filename() != "f";
+  EXPECT_EQ(files, 0);
+  bytes = core::ReadFileToString(dir / "f");
+  ASSERT_TRUE(bytes.ok());
+  EXPECT_EQ(bytes.value(), data);
 }
 
 }  // namespace
