@@ -10,6 +10,8 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <map>
+#include <memory>
 #include <cstddef>
 #include <thread>
 
@@ -28,6 +30,12 @@ struct ParallelChunk {
 };
 
 namespace detail {
+// How many chunks of ParallelFor loops this thread is running (nested ones count).
+inline int& ChunksRunning() {
+  thread_local int running = 0;
+  return running;
+}
+
 // The chunks of [0, n) on the current arena's threads (ParallelFor, NestedParallelFor);
 // `caller`: the thread that called them (ParallelChunk::on_caller).
 template <class Body>
@@ -35,10 +43,26 @@ void RunChunks(size_t n, size_t grain, std::thread::id caller, const Body& body)
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, n, std::max<size_t>(grain, 1)),
       [&](const tbb::blocked_range<size_t>& r) {
+        struct Running {
+          Running() { ++ChunksRunning(); }
+          ~Running() { --ChunksRunning(); }
+        } running;
         body(ParallelChunk{r.begin(), r.end(), tbb::this_task_arena::current_thread_index(),
                            std::this_thread::get_id() == caller});
       },
       tbb::simple_partitioner());
+}
+
+// The calling thread's arena of `threads` threads, kept from loop to loop: TBB's
+// workers join an arena they have just worked in within ~0.05 ms, a fresh one often
+// only after milliseconds (so a loop of a few milliseconds ran on its caller alone).
+// Per calling thread, so that loops called at the same time from different threads
+// keep their own caps.
+inline tbb::task_arena& KeptArena(int threads) {
+  thread_local std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+  std::unique_ptr<tbb::task_arena>& a = arenas[threads];
+  if (!a) a = std::make_unique<tbb::task_arena>(threads);
+  return *a;
 }
 }  // namespace detail
 
@@ -51,7 +75,15 @@ template <class Body>
 void ParallelFor(int max_threads, size_t n, size_t grain, const Body& body) {
   if (n == 0) return;
   const std::thread::id caller = std::this_thread::get_id();
-  tbb::task_arena arena(std::max(1, max_threads));
+  const int threads = std::max(1, max_threads);
+  if (detail::ChunksRunning() == 0) {  // a loop of its own: the caller's kept arena
+    detail::KeptArena(threads).execute([&] { detail::RunChunks(n, grain, caller, body); });
+    return;
+  }
+  // Inside a chunk of another loop: a fresh arena, so that this thread, while it waits
+  // for the inner chunks, cannot take up chunks of the outer loop (which would share
+  // its slot).
+  tbb::task_arena arena(threads);
   arena.execute([&] { detail::RunChunks(n, grain, caller, body); });
 }
 
