@@ -677,6 +677,18 @@ TEST(TransitionFinderCandidates, TakeBudgetBoundsTheMinimaOfCopiesAndKeepsTheWay
   EXPECT_LT(runs[1].budget_per_frame, 1.25 * runs[0].budget_per_frame);
 }
 
+// The finder settings of the tests on the near-duplicate walks: window kK, the default
+// threshold, no contact match, knn 8, in `mode`.
+TransitionFinderParams CopiedWalksParams(Mode mode) {
+  TransitionFinderParams p;
+  p.window_frames = kK;
+  p.threshold = kDefaultRelativeThreshold;
+  p.require_contact_match = false;
+  p.knn = 8;
+  p.mode = mode;
+  return p;
+}
+
 // The k-NN search bounded in steps (knn_search_steps; session 18: the k-d tree's exact
 // search took more steps a query, and more time a step, as the database grew). On the
 // near-duplicate walks (knn 8, no budget: what the search reaches) the automatic bound
@@ -685,14 +697,9 @@ TEST(TransitionFinderCandidates, TakeBudgetBoundsTheMinimaOfCopiesAndKeepsTheWay
 TEST(TransitionFinderCandidates, BoundedNeighbourSearchKeepsTheTransitions) {
   auto db = CopiedWalks(12);
   ASSERT_TRUE(db.ok()) << db.error().message;
-  TransitionFinderParams p;
-  p.window_frames = kK;
-  p.threshold = kDefaultRelativeThreshold;
-  p.require_contact_match = false;
-  p.knn = 8;
+  TransitionFinderParams p = CopiedWalksParams(Mode::kDense);
   p.takes_per_family = 0;
   p.image_size = 0;
-  p.mode = Mode::kDense;
   auto dense = FindTransitions(*db, p);
   ASSERT_TRUE(dense.ok()) << dense.error().message;
   using Key = std::tuple<int, int, int, int>;
@@ -731,12 +738,7 @@ TEST(TransitionFinderCandidates, BoundedNeighbourSearchKeepsTheTransitions) {
 TEST(TransitionFinderCandidates, MemoMergesAndRestrictedPropagationDoNotChangeTheResult) {
   auto db = CopiedWalks(12);
   ASSERT_TRUE(db.ok()) << db.error().message;
-  TransitionFinderParams p;
-  p.window_frames = kK;
-  p.threshold = kDefaultRelativeThreshold;
-  p.require_contact_match = false;
-  p.knn = 8;
-  p.mode = Mode::kCandidates;
+  TransitionFinderParams p = CopiedWalksParams(Mode::kCandidates);
   p.image_size = 64;
   p.descent_memo_pairs = 1ll << 40;  // never full
   p.propagate_every_pair = true;
