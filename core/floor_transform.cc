@@ -44,8 +44,7 @@ void ApplyToRow(const Skeleton& sk, int carrier, const FloorTransform& t, Eigen:
 }  // namespace
 
 Eigen::Vector3d Apply(const FloorTransform& t, const Eigen::Vector3d& p) {
-  const double c = std::cos(t.theta), s = std::sin(t.theta);
-  return Eigen::Vector3d(c * p.x() + s * p.z() + t.tx, p.y(), -s * p.x() + c * p.z() + t.tz);
+  return ApplyWith(t, std::cos(t.theta), std::sin(t.theta), p);
 }
 
 Eigen::Vector2d Apply(const FloorTransform& t, const Eigen::Vector2d& xz) {

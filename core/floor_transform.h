@@ -23,6 +23,12 @@ struct FloorTransform {
 };
 
 Eigen::Vector3d Apply(const FloorTransform& t, const Eigen::Vector3d& p);
+// Apply(t, p) for callers that carry cos_t = std::cos(t.theta) and sin_t =
+// std::sin(t.theta) (one transform applied to many points): the same values bit for
+// bit (Apply is this with them), without the trigonometry.
+inline Eigen::Vector3d ApplyWith(const FloorTransform& t, double cos_t, double sin_t, const Eigen::Vector3d& p) {
+  return Eigen::Vector3d(cos_t * p.x() + sin_t * p.z() + t.tx, p.y(), -sin_t * p.x() + cos_t * p.z() + t.tz);
+}
 // A floor point given as (x, z).
 Eigen::Vector2d Apply(const FloorTransform& t, const Eigen::Vector2d& xz);
 inline Eigen::Vector2d ApplyXZ(const FloorTransform& t, const Eigen::Vector2d& xz) { return Apply(t, xz); }

@@ -100,16 +100,15 @@ Result<WindowMatch> ReferenceWindowDistance(const PoseCloud& cloud, int a, int b
   const int np = cloud.num_points();
   const WeightsOverK wk(cloud.points.weight, k);
   // core::Apply(out.align, point b) with its cos and sin taken once for the window
-  // pair, not once per point (the same values, so the same sum; window_distance_test
-  // checks it against core::Apply).
+  // pair, not once per point (core::ApplyWith: the same values, so the same sum;
+  // window_distance_test checks it against core::Apply).
   const double c = std::cos(out.align.theta), s = std::sin(out.align.theta);
-  const double tx = out.align.tx, tz = out.align.tz;
   double sum = 0;
   for (int t = 0; t < k; ++t)
     for (int p = 0; p < np; ++p) {
       const double* pa = cloud.point(a + t, p);
       const double* pb = cloud.point(b + t, p);
-      const Eigen::Vector3d q(c * pb[0] + s * pb[2] + tx, pb[1], -s * pb[0] + c * pb[2] + tz);
+      const Eigen::Vector3d q = core::ApplyWith(out.align, c, s, Eigen::Vector3d(pb[0], pb[1], pb[2]));
       sum += wk[p] * (Eigen::Vector3d(pa[0], pa[1], pa[2]) - q).squaredNorm();
     }
   out.distance_sq = sum;
