@@ -663,26 +663,27 @@ void DistanceKernel::ComputeBlockSimd(int r0, int r1, int c0, int c1, float* out
     in.two_inv_k = 2 * inv_k;
     // Strips of columns, each over all rows: row i reads rows i .. i + k - 1 of s1..s3,
     // which then stay in L1 from one row to the next (~30 KB at k = 10).
-    for (in.j0 = 0; in.j0 < cw; in.j0 += kRowStrip)
-    for (int i = 0; i < rows; ++i) {
+    for (in.j0 = 0; in.j0 < cw; in.j0 += kRowStrip) {
       in.j1 = std::min(cw, in.j0 + kRowStrip);
-      const int a = r0 + i;
-      float* o = out + i * stride + (cb0 - c0);
-      if (!valid_[a]) {
-        std::fill(o + in.j0, o + in.j1, inf);
-        continue;
+      for (int i = 0; i < rows; ++i) {
+        const int a = r0 + i;
+        float* o = out + i * stride + (cb0 - c0);
+        if (!valid_[a]) {
+          std::fill(o + in.j0, o + in.j1, inf);
+          continue;
+        }
+        EigenPacketRange(o, cw, &in.packet_begin, &in.packet_end);
+        in.p1 = s1.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
+        in.p2 = s2.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
+        in.p3 = s3.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
+        const std::ptrdiff_t ti = static_cast<std::ptrdiff_t>(i) * cw;
+        in.t1 = t1.data() + ti;
+        in.t2 = t2.data() + ti;
+        in.t3 = t3.data() + ti;
+        in.base_a = hs_[a] + vs_[a];
+        in.m_a = mh_[a];
+        (avx512 ? DistanceRowAvx512 : DistanceRowAvx2)(in, o);
       }
-      EigenPacketRange(o, cw, &in.packet_begin, &in.packet_end);
-      in.p1 = s1.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
-      in.p2 = s2.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
-      in.p3 = s3.data() + static_cast<std::ptrdiff_t>(i) * frame_cols;
-      const std::ptrdiff_t ti = static_cast<std::ptrdiff_t>(i) * cw;
-      in.t1 = t1.data() + ti;
-      in.t2 = t2.data() + ti;
-      in.t3 = t3.data() + ti;
-      in.base_a = hs_[a] + vs_[a];
-      in.m_a = mh_[a];
-      (avx512 ? DistanceRowAvx512 : DistanceRowAvx2)(in, o);
     }
   }
 #else
