@@ -601,11 +601,11 @@ class Searcher {
   // stats->rounds). False when no edge leaves w.cur.
   bool StartRound(const Committed& w, const StallRecovery& stall, SearchStats* stats) {
     ++stats->rounds;
-    round_began_ = Clock::now();
+    const Clock::time_point began = Clock::now();  // the round's cost counts from here, its incumbents included
     BeginRound(w.cur, stall);
     const bool search = PlanSearch(w.cur, stats);
     if (!SeedIncumbents(w.cur, w.warm)) return false;
-    if (search) SearchRound(w.cur, stats);
+    if (search) SearchRound(w.cur, began, stats);
     return true;
   }
 
@@ -641,9 +641,10 @@ class Searcher {
     return !best_edges_.empty();
   }
 
-  // The round's best-first (or exhaustive) search from cur, within its share
-  // of the limits; improves best_ / best_edges_. Records in *stats when a limit
-  // stopped it or was already spent (the round then keeps its incumbent).
+  // Whether the round from cur searches (false: greedy mode, or a limit already
+  // spent, recorded in *stats: the round keeps its incumbent), and then its share
+  // of the limits and its beam (ShareLimits, NarrowRound; a narrowed round is
+  // recorded in *stats too).
   bool PlanSearch(const State& cur, SearchStats* stats) {
     const bool spent = expanded_ >= settings_.budget || (settings_.timed && Clock::now() >= settings_.deadline);
     if (cx_.options.mode == SearchMode::kGreedy) return false;
@@ -662,7 +663,10 @@ class Searcher {
     last_beam_ = round_.beam;
     return true;
   }
-  void SearchRound(const State& cur, SearchStats* stats) {
+  // The round's best-first (or exhaustive) search from cur, within what PlanSearch
+  // gave it; improves best_ / best_edges_. Records in *stats when a limit stopped it.
+  // began: when the round started (its cost, ShareLimits, counts its incumbents too).
+  void SearchRound(const State& cur, Clock::time_point began, SearchStats* stats) {
     const SearchMode mode = cx_.options.mode;
     stop_ = false;
     path_.clear();
@@ -670,7 +674,7 @@ class Searcher {
     if (settings_.merge) table_.Clear();
     if (mode == SearchMode::kBranchAndBound) AStar(cur);
     else Exhaustive(cur, 0, 0);
-    round_seconds_.Add(std::chrono::duration<double>(Clock::now() - round_began_).count());
+    round_seconds_.Add(std::chrono::duration<double>(Clock::now() - began).count());
     round_expansions_.Add(double(expanded_ - expanded_before));
     if (round_.beam > 0) {
       // A round its share stopped counts as full: it needed more than it had.
@@ -1484,7 +1488,6 @@ class Searcher {
   RoundCosts beam_fill_;
   static constexpr int kMinBeam = 2;
   int last_beam_ = 1 << 20;  // the last searched round's beam (NarrowRound)
-  Clock::time_point round_began_;  // when the round's incumbents began (its cost counts from here)
   long long greedy_steps_ = 0;  // greedy descent steps (incumbents, rounds after the budget)
   bool stop_ = false, stop_by_time_ = false, stop_by_budget_ = false, cancelled_ = false;
   // The round's best complete extension and its score.
